@@ -1,0 +1,136 @@
+//! The one diagnostic type. Shape after Ruff's `ruff_db::diagnostic` and
+//! Typst's `diag.rs`: a code, a severity, a terse message, a primary span,
+//! secondary labels and hints.
+
+use crate::Span;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Error,
+    Warning,
+    Info,
+}
+
+/// A stable diagnostic code such as `EP001`. The prefix names the phase that
+/// reports it (STYLE.md: `EP` parse, `ER` resolve, `ET` type, `EI` instantiate,
+/// `EF` flatten, `ED` DAE, `ES` solve, `EC` codegen, `EX` simulation, `W…`
+/// warnings). Codes are never reused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct Code(pub &'static str);
+
+impl Code {
+    pub fn as_str(self) -> &'static str {
+        self.0
+    }
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.0)
+    }
+}
+
+/// Every code Causa reports, with a one-line summary. New codes are appended;
+/// none is ever renumbered or reused.
+pub mod codes {
+    use super::Code;
+
+    /// Syntax error: unexpected text where the grammar expects something else.
+    pub const EP001: Code = Code("EP001");
+    /// Syntax error: a required token or construct is missing.
+    pub const EP002: Code = Code("EP002");
+    /// A `end Name;` closes a class with a different name (MLS A.2.2).
+    pub const EP003: Code = Code("EP003");
+    /// A lexical error inside a token (bad escape, unterminated string or comment).
+    pub const EP004: Code = Code("EP004");
+    /// The file is not valid UTF-8 (MLS 2.1 requires UTF-8 source).
+    pub const EP005: Code = Code("EP005");
+    /// Parsing gave up on an input that is too deeply nested.
+    pub const EP006: Code = Code("EP006");
+
+    /// Library loading: a file or directory could not be read.
+    pub const EL001: Code = Code("EL001");
+    /// Library loading: a `within` clause disagrees with the file's place in the library.
+    pub const EL002: Code = Code("EL002");
+    /// Library loading: `package.order` names an entry that does not exist.
+    pub const WL001: Code = Code("WL001");
+
+    /// All codes with their summaries, for `causa` documentation and tests.
+    pub const ALL: &[(Code, &str)] = &[
+        (EP001, "unexpected text"),
+        (EP002, "missing token or construct"),
+        (EP003, "mismatched end name"),
+        (EP004, "malformed token"),
+        (EP005, "file is not UTF-8"),
+        (EP006, "nesting too deep"),
+        (EL001, "cannot read library file"),
+        (EL002, "within clause does not match library location"),
+        (WL001, "package.order names a missing entry"),
+    ];
+}
+
+/// A secondary span with a message, shown beside the primary one.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Label {
+    pub span: Span,
+    pub message: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Diagnostic {
+    pub code: Code,
+    pub severity: Severity,
+    /// One terse phrase, lower case, no trailing period.
+    pub message: String,
+    /// Where the problem is. `None` only for problems with no source location
+    /// (e.g. an unreadable library directory named on the command line).
+    pub span: Option<Span>,
+    pub labels: Vec<Label>,
+    pub hints: Vec<String>,
+}
+
+impl Diagnostic {
+    pub fn error(code: Code, message: impl Into<String>, span: Span) -> Diagnostic {
+        Diagnostic::new(code, Severity::Error, message, Some(span))
+    }
+
+    pub fn warning(code: Code, message: impl Into<String>, span: Span) -> Diagnostic {
+        Diagnostic::new(code, Severity::Warning, message, Some(span))
+    }
+
+    pub fn new(
+        code: Code,
+        severity: Severity,
+        message: impl Into<String>,
+        span: Option<Span>,
+    ) -> Diagnostic {
+        Diagnostic {
+            code,
+            severity,
+            message: message.into(),
+            span,
+            labels: Vec::new(),
+            hints: Vec::new(),
+        }
+    }
+
+    pub fn with_label(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+        });
+        self
+    }
+
+    pub fn with_hint(mut self, hint: impl Into<String>) -> Diagnostic {
+        self.hints.push(hint.into());
+        self
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity == Severity::Error
+    }
+}
