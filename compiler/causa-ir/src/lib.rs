@@ -1,11 +1,10 @@
-//! STUB — being written by the lead.
-pub mod ast {
-    /// A whole `.mo` file (MLS A.2.1 stored-definition).
-    #[derive(Clone, Debug, Default, PartialEq)]
-    pub struct StoredDefinition {
-        /// `within A.B;` if present, as a dotted name.
-        pub within: Option<String>,
-        /// Names of the top-level classes, in order.
-        pub class_names: Vec<String>,
-    }
-}
+//! Causa's intermediate representations, as plain data.
+//!
+//! - [`ast`]: one file's abstract syntax tree (MLS Appendix A), produced by
+//!   `causa-lower`; [`print`] writes it back as Modelica text.
+//!
+//! Invariant: this crate is plain data. The only logic allowed is read-only
+//! traversal (printing, span queries); phases live in their own crates.
+
+pub mod ast;
+pub mod print;

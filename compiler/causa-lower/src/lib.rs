@@ -1,10 +1,1370 @@
-//! STUB — being written by the lead. API contract:
-use causa_base::Diagnostic;
+//! Lowering the Modelica concrete syntax tree into the typed AST.
+//!
+//! Input: a [`causa_syntax::Parse`] and its text. Output: an
+//! [`ast::StoredDefinition`] plus lowering diagnostics (mismatched `end`
+//! names, malformed literals, nesting limits). Syntax errors themselves are
+//! already in `Parse::diagnostics`.
+//!
+//! Invariants:
+//! - Lowering never fails and never panics: ERROR nodes and constructs with
+//!   missing parts are left out of the tree (they were reported by the
+//!   parser), never filled in with invented values.
+//! - Every AST node gets the span of the syntax node it came from.
+//! - Recursion depth is bounded ([`MAX_DEPTH`]); deeper input is reported as
+//!   EP006 instead of overflowing the stack.
+//!
+//! Later (issue 3) this crate also resolves names and instantiates classes;
+//! this module is its syntax-facing entry.
+
+mod cst;
+
+use causa_base::{Diagnostic, FileId, Span, codes};
 use causa_ir::ast;
 use causa_syntax::Parse;
+use cst::{Children, F, K};
+use tree_sitter::Node;
 
-/// Lower a parsed file into the AST. Never fails; returns lowering diagnostics
-/// (the parse diagnostics stay in `parse.diagnostics`).
-pub fn lower(_parse: &Parse, _text: &str) -> (ast::StoredDefinition, Vec<Diagnostic>) {
-    (ast::StoredDefinition::default(), Vec::new())
+/// Deepest nesting of expressions / classes lowered before giving up with
+/// EP006. Real models nest a few dozen levels; this bounds stack use.
+pub const MAX_DEPTH: u32 = 400;
+
+/// Lower a parsed file into the AST. Returns lowering diagnostics (the parse
+/// diagnostics stay in `parse.diagnostics`).
+pub fn lower<'t>(parse: &'t Parse, text: &'t str) -> (ast::StoredDefinition, Vec<Diagnostic>) {
+    let root = parse.tree.root_node();
+    let mut l = Lowerer {
+        cursor: root.walk(),
+        text,
+        file: parse.file,
+        diags: Vec::new(),
+        depth: 0,
+        too_deep: false,
+    };
+    let def = l.stored_definition(root);
+    (def, l.diags)
+}
+
+struct Lowerer<'t> {
+    cursor: tree_sitter::TreeCursor<'t>,
+    text: &'t str,
+    file: FileId,
+    diags: Vec<Diagnostic>,
+    depth: u32,
+    too_deep: bool,
+}
+
+/// A node is usable when it is neither an ERROR nor a MISSING placeholder.
+fn usable(n: &Node) -> bool {
+    !n.is_error() && !n.is_missing()
+}
+
+impl<'t> Lowerer<'t> {
+    fn kids(&mut self, n: Node<'t>) -> Children<'t> {
+        Children::collect(&mut self.cursor, n)
+    }
+
+    fn span(&self, n: Node<'t>) -> Span {
+        Span::new(self.file, n.start_byte()..n.end_byte())
+    }
+
+    fn text(&self, n: Node<'t>) -> &'t str {
+        self.text.get(n.start_byte()..n.end_byte()).unwrap_or("")
+    }
+
+    /// Enter one level of recursion; `false` (and one EP006) when too deep.
+    fn enter(&mut self, n: Node<'t>) -> bool {
+        if self.depth >= MAX_DEPTH {
+            if !self.too_deep {
+                self.too_deep = true;
+                self.diags.push(Diagnostic::error(
+                    codes::EP006,
+                    format!("nesting deeper than {MAX_DEPTH} levels"),
+                    self.span(n),
+                ));
+            }
+            return false;
+        }
+        self.depth += 1;
+        true
+    }
+
+    fn leave(&mut self) {
+        self.depth -= 1;
+    }
+
+    // ── Stored definition and classes ────────────────────────────────────
+
+    fn stored_definition(&mut self, root: Node<'t>) -> ast::StoredDefinition {
+        let mut within = None;
+        let mut classes = Vec::new();
+        let mut pending_final = false;
+        for (field, child) in self.kids(root) {
+            match (field, K::of(child)) {
+                (Some(F::Within), _) => within = Some(self.within(child)),
+                (Some(F::Final), _) => pending_final = true,
+                (Some(F::Class), K::ClassDefinition) => {
+                    if let Some(class) = self.class_definition(child) {
+                        classes.push(ast::StoredClass {
+                            is_final: pending_final,
+                            class,
+                        });
+                    }
+                    pending_final = false;
+                }
+                _ => {}
+            }
+        }
+        ast::StoredDefinition {
+            within,
+            classes,
+            span: self.span(root),
+        }
+    }
+
+    fn within(&mut self, n: Node<'t>) -> ast::Within {
+        let name = self
+            .kids(n)
+            .field(F::Name)
+            .and_then(|c| self.name(c, false));
+        ast::Within {
+            name,
+            span: self.span(n),
+        }
+    }
+
+    fn class_definition(&mut self, n: Node<'t>) -> Option<ast::ClassDef> {
+        if !self.enter(n) {
+            return None;
+        }
+        let r = self.class_definition_inner(n);
+        self.leave();
+        r
+    }
+
+    fn class_definition_inner(&mut self, n: Node<'t>) -> Option<ast::ClassDef> {
+        let mut encapsulated = false;
+        let mut prefixes = None;
+        let mut specifier = None;
+        for (field, child) in self.kids(n) {
+            match field {
+                Some(F::Encapsulated) => encapsulated = true,
+                Some(F::Prefixes) => prefixes = Some(child),
+                Some(F::Specifier) => specifier = Some(child),
+                _ => {}
+            }
+        }
+        let (partial, purity, kind) = self.class_prefixes(prefixes?)?;
+        let spec = specifier?;
+        let (name, body) = self.class_specifier(spec)?;
+        Some(ast::ClassDef {
+            encapsulated,
+            partial,
+            purity,
+            kind,
+            name,
+            body,
+            span: self.span(n),
+        })
+    }
+
+    fn class_prefixes(
+        &mut self,
+        n: Node<'t>,
+    ) -> Option<(bool, Option<ast::Purity>, ast::ClassKind)> {
+        let mut partial = false;
+        let mut purity = None;
+        let mut operator = false;
+        let mut expandable = false;
+        let mut kind = None;
+        for (_, child) in self.kids(n) {
+            if child.is_missing() {
+                continue;
+            }
+            match child.kind() {
+                "partial" => partial = true,
+                "pure" => purity = Some(ast::Purity::Pure),
+                "impure" => purity = Some(ast::Purity::Impure),
+                "operator" => operator = true,
+                "expandable" => expandable = true,
+                "class" => kind = Some(ast::ClassKind::Class),
+                "model" => kind = Some(ast::ClassKind::Model),
+                "record" => kind = Some(ast::ClassKind::Record),
+                "block" => kind = Some(ast::ClassKind::Block),
+                "connector" => kind = Some(ast::ClassKind::Connector),
+                "type" => kind = Some(ast::ClassKind::Type),
+                "package" => kind = Some(ast::ClassKind::Package),
+                "function" => kind = Some(ast::ClassKind::Function),
+                _ => {}
+            }
+        }
+        let kind = match (kind, operator, expandable) {
+            (Some(ast::ClassKind::Record), true, _) => ast::ClassKind::OperatorRecord,
+            (Some(ast::ClassKind::Function), true, _) => ast::ClassKind::OperatorFunction,
+            (Some(ast::ClassKind::Connector), _, true) => ast::ClassKind::ExpandableConnector,
+            (Some(k), _, _) => k,
+            (None, true, _) => ast::ClassKind::Operator,
+            (None, false, _) => return None,
+        };
+        Some((partial, purity, kind))
+    }
+
+    fn class_specifier(&mut self, n: Node<'t>) -> Option<(ast::Ident, ast::ClassBody)> {
+        let kids = self.kids(n);
+        let name = self.ident(kids.field(F::Name)?)?;
+        let body = match K::of(n) {
+            K::LongClassSpecifier | K::ExtendsClassSpecifier => {
+                let extends =
+                    (K::of(n) == K::ExtendsClassSpecifier).then(|| ast::ExtendsSpecifier {
+                        modification: kids
+                            .field(F::Modification)
+                            .map(|m| self.class_modification(m)),
+                    });
+                let description = kids
+                    .field(F::Description)
+                    .map(|d| self.description_string(d))
+                    .unwrap_or_default();
+                let composition = self.composition(n);
+                let end_name = kids.field(F::EndName).and_then(|e| self.ident(e));
+                let end_name = match end_name {
+                    Some(e) => e,
+                    // `end` without a name was reported by the parser.
+                    None => return None,
+                };
+                if end_name.name != name.name {
+                    self.diags.push(
+                        Diagnostic::error(
+                            codes::EP003,
+                            format!("`end {}` closes class `{}`", end_name.name, name.name),
+                            end_name.span,
+                        )
+                        .with_label(name.span, "the class is declared here")
+                        .with_hint(format!("write `end {};`", name.name)),
+                    );
+                }
+                ast::ClassBody::Long(Box::new(ast::LongClass {
+                    extends,
+                    description,
+                    composition,
+                    end_name,
+                }))
+            }
+            K::ShortClassSpecifier => {
+                let base_prefix = kids.field(F::BasePrefix).map(|p| match p.kind() {
+                    "input" => ast::Causality::Input,
+                    _ => ast::Causality::Output,
+                });
+                let base = self.type_specifier(kids.field(F::Type)?)?;
+                let subscripts = kids.field(F::Subscripts).map(|s| self.subscripts(s));
+                let modification = kids
+                    .field(F::Modification)
+                    .map(|m| self.class_modification(m));
+                ast::ClassBody::Short(Box::new(ast::ShortClass {
+                    base_prefix,
+                    base,
+                    subscripts,
+                    modification,
+                    description: self.description(&kids),
+                }))
+            }
+            K::EnumerationClassSpecifier => {
+                let literals = if kids.field(F::Unspecified).is_some() {
+                    None
+                } else {
+                    Some(
+                        kids.fields(F::Literal)
+                            .filter_map(|lit| self.enum_literal(lit))
+                            .collect(),
+                    )
+                };
+                ast::ClassBody::Enumeration(Box::new(ast::EnumerationClass {
+                    literals,
+                    description: self.description(&kids),
+                }))
+            }
+            K::DerClassSpecifier => {
+                let function = self.type_specifier(kids.field(F::Type)?)?;
+                let variables = kids
+                    .fields(F::Variable)
+                    .filter_map(|v| self.ident(v))
+                    .collect();
+                ast::ClassBody::Der(Box::new(ast::DerClass {
+                    function,
+                    variables,
+                    description: self.description(&kids),
+                }))
+            }
+            _ => return None,
+        };
+        Some((name, body))
+    }
+
+    fn enum_literal(&mut self, n: Node<'t>) -> Option<ast::EnumLiteral> {
+        let kids = self.kids(n);
+        Some(ast::EnumLiteral {
+            name: self.ident(kids.field(F::Name)?)?,
+            description: self.description(&kids),
+            span: self.span(n),
+        })
+    }
+
+    /// The composition children of a long class specifier.
+    fn composition(&mut self, n: Node<'t>) -> ast::Composition {
+        let mut comp = ast::Composition {
+            elements: Vec::new(),
+            sections: Vec::new(),
+            external: None,
+            annotation: None,
+        };
+        for (field, child) in self.kids(n) {
+            if !usable(&child) {
+                continue;
+            }
+            match (field, K::of(child)) {
+                (Some(F::External), _) => comp.external = self.external(child),
+                (Some(F::Annotation), _) => comp.annotation = self.annotation(child),
+                (_, K::PublicSection) => comp.sections.push(ast::Section::Public {
+                    elements: self.element_list(child),
+                    span: self.span(child),
+                }),
+                (_, K::ProtectedSection) => comp.sections.push(ast::Section::Protected {
+                    elements: self.element_list(child),
+                    span: self.span(child),
+                }),
+                (_, K::EquationSection) => {
+                    let kids = self.kids(child);
+                    let initial = kids.field(F::Initial).is_some();
+                    let equations = self.equations(kids.iter().map(|(_, c)| c));
+                    comp.sections.push(ast::Section::Equation {
+                        initial,
+                        equations,
+                        span: self.span(child),
+                    });
+                }
+                (_, K::AlgorithmSection) => {
+                    let kids = self.kids(child);
+                    let initial = kids.field(F::Initial).is_some();
+                    let statements = self.statements(kids.iter().map(|(_, c)| c));
+                    comp.sections.push(ast::Section::Algorithm {
+                        initial,
+                        statements,
+                        span: self.span(child),
+                    });
+                }
+                (_, k) if k.is_element() => {
+                    if let Some(e) = self.element(child) {
+                        comp.elements.push(e);
+                    }
+                }
+                _ => {}
+            }
+        }
+        comp
+    }
+
+    fn element_list(&mut self, n: Node<'t>) -> Vec<ast::Element> {
+        let mut out = Vec::new();
+        for (_, child) in self.kids(n) {
+            if usable(&child) && K::of(child).is_element() {
+                if let Some(e) = self.element(child) {
+                    out.push(e);
+                }
+            }
+        }
+        out
+    }
+
+    fn external(&mut self, n: Node<'t>) -> Option<ast::External> {
+        let kids = self.kids(n);
+        let language = kids
+            .field(F::Language)
+            .and_then(|l| self.kids(l).first_of(K::String))
+            .map(|s| self.string(s));
+        let call = kids.field(F::Call).and_then(|c| {
+            let ck = self.kids(c);
+            Some(ast::ExternalCall {
+                output: ck.field(F::Output).and_then(|o| self.component_ref(o)),
+                function: self.ident(ck.field(F::Function)?)?,
+                arguments: ck
+                    .field(F::Arguments)
+                    .map(|a| self.expression_list(a))
+                    .unwrap_or_default(),
+                span: self.span(c),
+            })
+        });
+        Some(ast::External {
+            language,
+            call,
+            annotation: kids.field(F::Annotation).and_then(|a| self.annotation(a)),
+            span: self.span(n),
+        })
+    }
+
+    // ── Elements ─────────────────────────────────────────────────────────
+
+    fn element(&mut self, n: Node<'t>) -> Option<ast::Element> {
+        match K::of(n) {
+            K::ImportClause => self.import(n).map(ast::Element::Import),
+            K::ExtendsClause => self.extends(n).map(ast::Element::Extends),
+            K::ClassElement => {
+                let kids = self.kids(n);
+                let prefixes = element_prefixes(&kids);
+                let class = self.class_definition(kids.field(F::Definition)?)?;
+                let constraint = self.constraint(&kids);
+                Some(ast::Element::Class(ast::ClassElement {
+                    prefixes,
+                    class: Box::new(class),
+                    constraint,
+                    span: self.span(n),
+                }))
+            }
+            K::ComponentElement => {
+                let kids = self.kids(n);
+                let prefixes = element_prefixes(&kids);
+                let clause = self.component_clause(kids.field(F::Clause)?)?;
+                let constraint = self.constraint(&kids);
+                Some(ast::Element::Component(ast::ComponentElement {
+                    prefixes,
+                    clause,
+                    constraint,
+                    span: self.span(n),
+                }))
+            }
+            _ => None,
+        }
+    }
+
+    /// The constraining clause of an element, with the description that
+    /// follows it.
+    fn constraint(&mut self, kids: &Children<'t>) -> Option<ast::Constraint> {
+        let c = kids.field(F::Constraint)?;
+        let mut constraint = self.constraining_clause(c)?;
+        constraint.description = self.description(kids);
+        Some(constraint)
+    }
+
+    fn constraining_clause(&mut self, n: Node<'t>) -> Option<ast::Constraint> {
+        let kids = self.kids(n);
+        Some(ast::Constraint {
+            base: self.type_specifier(kids.field(F::Type)?)?,
+            modification: kids
+                .field(F::Modification)
+                .map(|m| self.class_modification(m)),
+            description: ast::Description::default(),
+            span: self.span(n),
+        })
+    }
+
+    fn import(&mut self, n: Node<'t>) -> Option<ast::Import> {
+        let kids = self.kids(n);
+        let description = self.description(&kids);
+        let kind = if let Some(alias) = kids.field(F::Alias) {
+            ast::ImportKind::Renaming {
+                alias: self.ident(alias)?,
+                name: self.name(kids.field(F::Name)?, false)?,
+            }
+        } else {
+            let parts: Vec<ast::Ident> = kids
+                .fields(F::Part)
+                .map(|p| self.ident(p))
+                .collect::<Option<_>>()?;
+            let first = kids.field(F::Part)?;
+            let last = kids.fields(F::Part).last()?;
+            let name = ast::Name {
+                global: false,
+                parts,
+                span: Span::new(self.file, first.start_byte()..last.end_byte()),
+            };
+            if kids.field(F::Wildcard).is_some() {
+                ast::ImportKind::Unqualified(name)
+            } else if let Some(list) = kids.field(F::Imports) {
+                let imports = self
+                    .kids(list)
+                    .iter()
+                    .filter(|(_, c)| usable(c) && K::of(*c).is_ident())
+                    .filter_map(|(_, c)| self.ident(c))
+                    .collect();
+                ast::ImportKind::Multiple { name, imports }
+            } else {
+                ast::ImportKind::Qualified(name)
+            }
+        };
+        Some(ast::Import {
+            kind,
+            description,
+            span: self.span(n),
+        })
+    }
+
+    fn extends(&mut self, n: Node<'t>) -> Option<ast::Extends> {
+        let kids = self.kids(n);
+        Some(ast::Extends {
+            base: self.type_specifier(kids.field(F::Type)?)?,
+            modification: kids
+                .field(F::Modification)
+                .map(|m| self.class_modification(m)),
+            annotation: kids.field(F::Annotation).and_then(|a| self.annotation(a)),
+            span: self.span(n),
+        })
+    }
+
+    fn component_clause(&mut self, n: Node<'t>) -> Option<ast::ComponentClause> {
+        let kids = self.kids(n);
+        let prefix = kids.field(F::Prefix).map(type_prefix).unwrap_or_default();
+        let type_name = self.type_specifier(kids.field(F::Type)?)?;
+        let subscripts = kids.field(F::Subscripts).map(|s| self.subscripts(s));
+        let components: Vec<_> = kids
+            .fields(F::Component)
+            .filter_map(|c| self.component_declaration(c))
+            .collect();
+        if components.is_empty() {
+            return None;
+        }
+        Some(ast::ComponentClause {
+            prefix,
+            type_name,
+            subscripts,
+            components,
+            span: self.span(n),
+        })
+    }
+
+    fn component_declaration(&mut self, n: Node<'t>) -> Option<ast::ComponentDecl> {
+        let kids = self.kids(n);
+        let decl = kids.field(F::Declaration)?;
+        let dk = self.kids(decl);
+        let name = self.ident(dk.field(F::Name)?)?;
+        let subscripts = dk.field(F::Subscripts).map(|s| self.subscripts(s));
+        let modification = dk.field(F::Modification).and_then(|m| self.modification(m));
+        let condition = kids
+            .field(F::Condition)
+            .and_then(|c| self.kids(c).field(F::Condition))
+            .and_then(|e| self.expr(e));
+        Some(ast::ComponentDecl {
+            name,
+            subscripts,
+            modification,
+            condition,
+            description: self.description(&kids),
+            span: self.span(n),
+        })
+    }
+
+    // ── Modifications ────────────────────────────────────────────────────
+
+    fn modification(&mut self, n: Node<'t>) -> Option<ast::Modification> {
+        let kids = self.kids(n);
+        let class_modification = kids
+            .field(F::ClassModification)
+            .map(|m| self.class_modification(m));
+        let value = match kids.field(F::Value) {
+            Some(v) => {
+                let assign = kids.iter().any(|(_, c)| c.kind() == ":=");
+                let value = if K::of(v) == K::Break {
+                    ast::ModificationExpr::Break(self.span(v))
+                } else {
+                    ast::ModificationExpr::Expr(self.expr(v)?)
+                };
+                Some(ast::ModificationValue { assign, value })
+            }
+            None => None,
+        };
+        if class_modification.is_none() && value.is_none() {
+            return None;
+        }
+        Some(ast::Modification {
+            class_modification,
+            value,
+            span: self.span(n),
+        })
+    }
+
+    fn class_modification(&mut self, n: Node<'t>) -> ast::ClassModification {
+        let mut arguments = Vec::new();
+        if self.enter(n) {
+            for (_, child) in self.kids(n) {
+                if !usable(&child) {
+                    continue;
+                }
+                if let Some(a) = self.argument(child) {
+                    arguments.push(a);
+                }
+            }
+            self.leave();
+        }
+        ast::ClassModification {
+            arguments,
+            span: self.span(n),
+        }
+    }
+
+    fn argument(&mut self, n: Node<'t>) -> Option<ast::Argument> {
+        let kids = self.kids(n);
+        match K::of(n) {
+            K::ElementModification => Some(ast::Argument::Modification(ast::ElementModification {
+                each: kids.field(F::Each).is_some(),
+                is_final: kids.field(F::Final).is_some(),
+                name: self.name(kids.field(F::Name)?, false)?,
+                modification: kids
+                    .field(F::Modification)
+                    .and_then(|m| self.modification(m)),
+                description: kids
+                    .field(F::Description)
+                    .map(|d| self.description_string(d))
+                    .unwrap_or_default(),
+                span: self.span(n),
+            })),
+            K::ElementRedeclaration | K::ElementReplaceable => {
+                let element = if let Some(c) = kids.field(F::Class) {
+                    let prefixes = self.kids(c);
+                    let (partial, purity, kind) =
+                        self.class_prefixes(prefixes.field(F::Prefixes)?)?;
+                    let (name, body) = self.class_specifier(prefixes.field(F::Specifier)?)?;
+                    ast::RedeclaredElement::Class(Box::new(ast::ClassDef {
+                        encapsulated: false,
+                        partial,
+                        purity,
+                        kind,
+                        name,
+                        body,
+                        span: self.span(c),
+                    }))
+                } else {
+                    let c = kids.field(F::Component)?;
+                    ast::RedeclaredElement::Component(self.component_clause1(c)?)
+                };
+                Some(ast::Argument::Redeclaration(ast::ElementRedeclaration {
+                    redeclare: K::of(n) == K::ElementRedeclaration,
+                    each: kids.field(F::Each).is_some(),
+                    is_final: kids.field(F::Final).is_some(),
+                    replaceable: kids.field(F::Replaceable).is_some()
+                        || K::of(n) == K::ElementReplaceable,
+                    element,
+                    constraint: kids
+                        .field(F::Constraint)
+                        .and_then(|c| self.constraining_clause(c)),
+                    span: self.span(n),
+                }))
+            }
+            K::InheritanceModification => {
+                if let Some(c) = kids.field(F::Connect) {
+                    let ck = self.kids(c);
+                    Some(ast::Argument::Break(ast::InheritanceBreak::Connect {
+                        from: self.component_ref(ck.field(F::From)?)?,
+                        to: self.component_ref(ck.field(F::To)?)?,
+                        span: self.span(c),
+                    }))
+                } else {
+                    Some(ast::Argument::Break(ast::InheritanceBreak::Element(
+                        self.ident(kids.field(F::Name)?)?,
+                    )))
+                }
+            }
+            _ => None,
+        }
+    }
+
+    /// A component-clause1 (one declaration) as a component clause.
+    fn component_clause1(&mut self, n: Node<'t>) -> Option<ast::ComponentClause> {
+        let kids = self.kids(n);
+        let prefix = kids.field(F::Prefix).map(type_prefix).unwrap_or_default();
+        let type_name = self.type_specifier(kids.field(F::Type)?)?;
+        let c = kids.field(F::Component)?;
+        let ck = self.kids(c);
+        let decl = ck.field(F::Declaration)?;
+        let dk = self.kids(decl);
+        let component = ast::ComponentDecl {
+            name: self.ident(dk.field(F::Name)?)?,
+            subscripts: dk.field(F::Subscripts).map(|s| self.subscripts(s)),
+            modification: dk.field(F::Modification).and_then(|m| self.modification(m)),
+            condition: None,
+            description: self.description(&ck),
+            span: self.span(c),
+        };
+        Some(ast::ComponentClause {
+            prefix,
+            type_name,
+            subscripts: None,
+            components: vec![component],
+            span: self.span(n),
+        })
+    }
+
+    // ── Descriptions ─────────────────────────────────────────────────────
+
+    fn description(&mut self, kids: &Children<'t>) -> ast::Description {
+        ast::Description {
+            strings: kids
+                .field(F::Description)
+                .map(|d| self.description_string(d))
+                .unwrap_or_default(),
+            annotation: kids.field(F::Annotation).and_then(|a| self.annotation(a)),
+        }
+    }
+
+    fn description_string(&mut self, n: Node<'t>) -> Vec<ast::StringLit> {
+        self.kids(n)
+            .iter()
+            .filter(|(_, c)| usable(c) && K::of(*c) == K::String)
+            .map(|(_, c)| self.string(c))
+            .collect()
+    }
+
+    fn annotation(&mut self, n: Node<'t>) -> Option<ast::Annotation> {
+        let m = self.kids(n).field(F::Modification)?;
+        Some(ast::Annotation {
+            modification: self.class_modification(m),
+            span: self.span(n),
+        })
+    }
+
+    // ── Equations ────────────────────────────────────────────────────────
+
+    fn equations(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Equation> {
+        let mut out = Vec::new();
+        for n in nodes {
+            if usable(&n) && K::of(n).is_equation() {
+                if let Some(eq) = self.equation(n) {
+                    out.push(eq);
+                }
+            }
+        }
+        out
+    }
+
+    fn equation(&mut self, n: Node<'t>) -> Option<ast::Equation> {
+        if !self.enter(n) {
+            return None;
+        }
+        let r = self.equation_inner(n);
+        self.leave();
+        r
+    }
+
+    fn equation_inner(&mut self, n: Node<'t>) -> Option<ast::Equation> {
+        let kids = self.kids(n);
+        let kind = match K::of(n) {
+            K::SimpleEquation => ast::EquationKind::Simple {
+                lhs: self.expr(kids.field(F::Left)?)?,
+                rhs: self.expr(kids.field(F::Right)?)?,
+            },
+            K::CallEquation => ast::EquationKind::Call {
+                function: self.component_ref(kids.field(F::Function)?)?,
+                arguments: self.call_arguments(kids.field(F::Arguments)?)?,
+            },
+            K::ConnectEquation => ast::EquationKind::Connect {
+                from: self.component_ref(kids.field(F::From)?)?,
+                to: self.component_ref(kids.field(F::To)?)?,
+            },
+            K::ForEquation => ast::EquationKind::For {
+                indices: self.for_indices(kids.field(F::Indices)?),
+                body: self.equations(kids.iter().map(|(_, c)| c)),
+            },
+            K::IfEquation => {
+                let mut branches = vec![ast::EquationBranch {
+                    condition: self.expr(kids.field(F::Condition)?)?,
+                    body: self.equations(kids.iter().map(|(_, c)| c)),
+                }];
+                for clause in kids.fields(F::Elseif) {
+                    let ck = self.kids(clause);
+                    branches.push(ast::EquationBranch {
+                        condition: self.expr(ck.field(F::Condition)?)?,
+                        body: self.equations(ck.iter().map(|(_, c)| c)),
+                    });
+                }
+                let else_branch = kids.field(F::Else).map(|e| {
+                    let ek = self.kids(e);
+                    self.equations(ek.iter().map(|(_, c)| c))
+                });
+                ast::EquationKind::If {
+                    branches,
+                    else_branch,
+                }
+            }
+            K::WhenEquation => {
+                let mut branches = vec![ast::EquationBranch {
+                    condition: self.expr(kids.field(F::Condition)?)?,
+                    body: self.equations(kids.iter().map(|(_, c)| c)),
+                }];
+                for clause in kids.fields(F::Elsewhen) {
+                    let ck = self.kids(clause);
+                    branches.push(ast::EquationBranch {
+                        condition: self.expr(ck.field(F::Condition)?)?,
+                        body: self.equations(ck.iter().map(|(_, c)| c)),
+                    });
+                }
+                ast::EquationKind::When { branches }
+            }
+            _ => return None,
+        };
+        Some(ast::Equation {
+            kind,
+            description: self.description(&kids),
+            span: self.span(n),
+        })
+    }
+
+    fn statements(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Statement> {
+        let mut out = Vec::new();
+        for n in nodes {
+            if usable(&n) && K::of(n).is_statement() {
+                if let Some(s) = self.statement(n) {
+                    out.push(s);
+                }
+            }
+        }
+        out
+    }
+
+    fn statement(&mut self, n: Node<'t>) -> Option<ast::Statement> {
+        if !self.enter(n) {
+            return None;
+        }
+        let r = self.statement_inner(n);
+        self.leave();
+        r
+    }
+
+    fn statement_inner(&mut self, n: Node<'t>) -> Option<ast::Statement> {
+        let kids = self.kids(n);
+        let kind = match K::of(n) {
+            K::AssignmentStatement => ast::StatementKind::Assignment {
+                target: self.component_ref(kids.field(F::Target)?)?,
+                value: self.expr(kids.field(F::Value)?)?,
+            },
+            K::CallStatement => ast::StatementKind::Call {
+                function: self.component_ref(kids.field(F::Function)?)?,
+                arguments: self.call_arguments(kids.field(F::Arguments)?)?,
+            },
+            K::MultiAssignmentStatement => ast::StatementKind::MultiAssignment {
+                targets: self.output_list(kids.field(F::Targets)?)?,
+                function: self.component_ref(kids.field(F::Function)?)?,
+                arguments: self.call_arguments(kids.field(F::Arguments)?)?,
+            },
+            K::BreakStatement => ast::StatementKind::Break,
+            K::ReturnStatement => ast::StatementKind::Return,
+            K::ForStatement => ast::StatementKind::For {
+                indices: self.for_indices(kids.field(F::Indices)?),
+                body: self.statements(kids.iter().map(|(_, c)| c)),
+            },
+            K::WhileStatement => ast::StatementKind::While {
+                condition: self.expr(kids.field(F::Condition)?)?,
+                body: self.statements(kids.iter().map(|(_, c)| c)),
+            },
+            K::IfStatement => {
+                let mut branches = vec![ast::StatementBranch {
+                    condition: self.expr(kids.field(F::Condition)?)?,
+                    body: self.statements(kids.iter().map(|(_, c)| c)),
+                }];
+                for clause in kids.fields(F::Elseif) {
+                    let ck = self.kids(clause);
+                    branches.push(ast::StatementBranch {
+                        condition: self.expr(ck.field(F::Condition)?)?,
+                        body: self.statements(ck.iter().map(|(_, c)| c)),
+                    });
+                }
+                let else_branch = kids.field(F::Else).map(|e| {
+                    let ek = self.kids(e);
+                    self.statements(ek.iter().map(|(_, c)| c))
+                });
+                ast::StatementKind::If {
+                    branches,
+                    else_branch,
+                }
+            }
+            K::WhenStatement => {
+                let mut branches = vec![ast::StatementBranch {
+                    condition: self.expr(kids.field(F::Condition)?)?,
+                    body: self.statements(kids.iter().map(|(_, c)| c)),
+                }];
+                for clause in kids.fields(F::Elsewhen) {
+                    let ck = self.kids(clause);
+                    branches.push(ast::StatementBranch {
+                        condition: self.expr(ck.field(F::Condition)?)?,
+                        body: self.statements(ck.iter().map(|(_, c)| c)),
+                    });
+                }
+                ast::StatementKind::When { branches }
+            }
+            _ => return None,
+        };
+        Some(ast::Statement {
+            kind,
+            description: self.description(&kids),
+            span: self.span(n),
+        })
+    }
+
+    fn for_indices(&mut self, n: Node<'t>) -> Vec<ast::ForIndex> {
+        let mut out = Vec::new();
+        for (_, idx) in self.kids(n) {
+            if !usable(&idx) || K::of(idx) != K::ForIndex {
+                continue;
+            }
+            let ik = self.kids(idx);
+            let Some(name) = ik.field(F::Name).and_then(|i| self.ident(i)) else {
+                continue;
+            };
+            let range = match ik.field(F::Range) {
+                Some(r) => match self.expr(r) {
+                    Some(e) => Some(e),
+                    None => continue,
+                },
+                None => None,
+            };
+            out.push(ast::ForIndex {
+                name,
+                range,
+                span: self.span(idx),
+            });
+        }
+        out
+    }
+
+    // ── Expressions ──────────────────────────────────────────────────────
+
+    fn expr(&mut self, n: Node<'t>) -> Option<ast::Expr> {
+        if !usable(&n) || !self.enter(n) {
+            return None;
+        }
+        let r = self.expr_inner(n);
+        self.leave();
+        r
+    }
+
+    fn boxed(&mut self, n: Option<Node<'t>>) -> Option<Box<ast::Expr>> {
+        self.expr(n?).map(Box::new)
+    }
+
+    fn expr_inner(&mut self, n: Node<'t>) -> Option<ast::Expr> {
+        let kind = match K::of(n) {
+            K::UnsignedNumber => self.number(n)?,
+            K::String => ast::ExprKind::String(self.string(n)),
+            K::Boolean => ast::ExprKind::Bool(self.text(n) == "true"),
+            K::EndExpression => ast::ExprKind::End,
+            K::ComponentReference => ast::ExprKind::Ref(self.component_ref(n)?),
+            K::FunctionCall => {
+                let kids = self.kids(n);
+                let f = kids.field(F::Function)?;
+                let function = if K::of(f) == K::BuiltinFunction {
+                    ast::CallTarget::Builtin(ast::Ident {
+                        name: self.text(f).to_string(),
+                        span: self.span(f),
+                    })
+                } else {
+                    ast::CallTarget::Ref(self.component_ref(f)?)
+                };
+                ast::ExprKind::Call {
+                    function,
+                    arguments: self.call_arguments(kids.field(F::Arguments)?)?,
+                }
+            }
+            K::OrExpression
+            | K::AndExpression
+            | K::RelationalExpression
+            | K::AdditiveExpression
+            | K::MultiplicativeExpression
+            | K::PowerExpression => {
+                let kids = self.kids(n);
+                let op = binary_op(kids.field(F::Operator)?.kind())?;
+                ast::ExprKind::Binary {
+                    op,
+                    lhs: self.boxed(kids.field(F::Left))?,
+                    rhs: self.boxed(kids.field(F::Right))?,
+                }
+            }
+            K::NotExpression | K::UnaryExpression => {
+                let kids = self.kids(n);
+                let op = match kids.field(F::Operator)?.kind() {
+                    "not" => ast::UnaryOp::Not,
+                    "-" => ast::UnaryOp::Minus,
+                    "+" => ast::UnaryOp::Plus,
+                    ".-" => ast::UnaryOp::ElemMinus,
+                    ".+" => ast::UnaryOp::ElemPlus,
+                    _ => return None,
+                };
+                ast::ExprKind::Unary {
+                    op,
+                    operand: self.boxed(kids.field(F::Operand))?,
+                }
+            }
+            K::IfExpression => {
+                let kids = self.kids(n);
+                let mut branches = vec![(
+                    self.expr(kids.field(F::Condition)?)?,
+                    self.expr(kids.field(F::Then)?)?,
+                )];
+                for clause in kids.fields(F::Elseif) {
+                    let ck = self.kids(clause);
+                    branches.push((
+                        self.expr(ck.field(F::Condition)?)?,
+                        self.expr(ck.field(F::Then)?)?,
+                    ));
+                }
+                ast::ExprKind::If {
+                    branches,
+                    else_value: self.boxed(kids.field(F::Else))?,
+                }
+            }
+            K::RangeExpression => {
+                let kids = self.kids(n);
+                let step = match kids.field(F::Step) {
+                    Some(s) => Some(Box::new(self.expr(s)?)),
+                    None => None,
+                };
+                ast::ExprKind::Range {
+                    start: self.boxed(kids.field(F::Start))?,
+                    step,
+                    stop: self.boxed(kids.field(F::Stop))?,
+                }
+            }
+            K::ArrayExpression => {
+                let kids = self.kids(n);
+                let elements: Option<Vec<_>> =
+                    kids.fields(F::Element).map(|e| self.expr(e)).collect();
+                ast::ExprKind::Array(elements?)
+            }
+            K::ArrayComprehension => {
+                let kids = self.kids(n);
+                ast::ExprKind::Comprehension {
+                    element: self.boxed(kids.field(F::Element))?,
+                    indices: self.for_indices(kids.field(F::Indices)?),
+                }
+            }
+            K::MatrixExpression => {
+                let kids = self.kids(n);
+                let rows: Option<Vec<_>> = kids
+                    .fields(F::Row)
+                    .map(|r| Some(self.expression_list(r)))
+                    .collect();
+                ast::ExprKind::Matrix(rows?)
+            }
+            K::ParenthesizedExpression => {
+                let kids = self.kids(n);
+                let list = self.output_list(kids.field(F::List)?)?;
+                let base = match <[_; 1]>::try_from(list) {
+                    Ok([Some(single)]) => single,
+                    Ok([None]) => ast::Expr {
+                        kind: ast::ExprKind::Tuple(vec![None]),
+                        span: self.span(n),
+                    },
+                    Err(list) => ast::Expr {
+                        kind: ast::ExprKind::Tuple(list),
+                        span: self.span(kids.field(F::List)?),
+                    },
+                };
+                if let Some(s) = kids.field(F::Subscripts) {
+                    ast::ExprKind::Subscripted {
+                        base: Box::new(base),
+                        subscripts: self.subscripts(s),
+                    }
+                } else if let Some(m) = kids.field(F::Member) {
+                    ast::ExprKind::Member {
+                        base: Box::new(base),
+                        member: self.ident(m)?,
+                    }
+                } else {
+                    // `(e)`: the grouping is already in the tree's shape;
+                    // keep the parenthesized span for the editor.
+                    return Some(ast::Expr {
+                        kind: base.kind,
+                        span: self.span(n),
+                    });
+                }
+            }
+            K::FunctionPartialApplication => {
+                let kids = self.kids(n);
+                let function = self.type_specifier(kids.field(F::Function)?)?;
+                let arguments: Option<Vec<_>> = kids
+                    .fields(F::Argument)
+                    .map(|a| self.named_argument(a))
+                    .collect();
+                ast::ExprKind::PartialApplication {
+                    function,
+                    arguments: arguments?,
+                }
+            }
+            _ => return None,
+        };
+        Some(ast::Expr {
+            kind,
+            span: self.span(n),
+        })
+    }
+
+    fn number(&mut self, n: Node<'t>) -> Option<ast::ExprKind> {
+        let text = self.text(n);
+        let is_integer = text.bytes().all(|b| b.is_ascii_digit());
+        if is_integer {
+            match text.parse::<u64>() {
+                Ok(v) => return Some(ast::ExprKind::Integer(v)),
+                Err(_) => {
+                    self.diags.push(Diagnostic::error(
+                        codes::EP004,
+                        "integer literal is too large",
+                        self.span(n),
+                    ).with_hint("write it as a Real literal, e.g. with a trailing `.0`, if a Real is meant"));
+                    return None;
+                }
+            }
+        }
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Some(ast::ExprKind::Real(v)),
+            _ => {
+                self.diags.push(Diagnostic::error(
+                    codes::EP004,
+                    "real literal is out of range",
+                    self.span(n),
+                ));
+                None
+            }
+        }
+    }
+
+    fn output_list(&mut self, n: Node<'t>) -> Option<Vec<Option<ast::Expr>>> {
+        // Elements are separated by commas; an omitted element is a comma
+        // with no expression before it.
+        let mut out = Vec::new();
+        let mut current: Option<ast::Expr> = None;
+        let mut seen_any = false;
+        for (field, child) in self.kids(n) {
+            match (field, child.kind()) {
+                (Some(F::Element), _) => {
+                    current = Some(self.expr(child)?);
+                    seen_any = true;
+                }
+                (_, ",") => {
+                    out.push(current.take());
+                    seen_any = true;
+                }
+                _ => {}
+            }
+        }
+        if seen_any {
+            out.push(current);
+        }
+        Some(out)
+    }
+
+    fn expression_list(&mut self, n: Node<'t>) -> Vec<ast::Expr> {
+        self.kids(n)
+            .iter()
+            .filter(|(_, c)| c.is_named() && usable(c))
+            .filter_map(|(_, c)| self.expr(c))
+            .collect()
+    }
+
+    fn call_arguments(&mut self, n: Node<'t>) -> Option<ast::CallArguments> {
+        let kids = self.kids(n);
+        let mut args = ast::CallArguments {
+            span: Some(self.span(n)),
+            ..Default::default()
+        };
+        for a in kids.fields(F::Argument) {
+            if K::of(a) == K::NamedArgument {
+                args.named.push(self.named_argument(a)?);
+            } else {
+                args.positional.push(self.expr(a)?);
+            }
+        }
+        if let Some(ix) = kids.field(F::Indices) {
+            args.iterators = Some(self.for_indices(ix));
+        }
+        Some(args)
+    }
+
+    fn named_argument(&mut self, n: Node<'t>) -> Option<ast::NamedArgument> {
+        let kids = self.kids(n);
+        Some(ast::NamedArgument {
+            name: self.ident(kids.field(F::Name)?)?,
+            value: self.expr(kids.field(F::Value)?)?,
+            span: self.span(n),
+        })
+    }
+
+    fn subscripts(&mut self, n: Node<'t>) -> Vec<ast::Subscript> {
+        let mut out = Vec::new();
+        for (_, c) in self.kids(n) {
+            if !usable(&c) || !c.is_named() {
+                continue;
+            }
+            if K::of(c) == K::Colon {
+                out.push(ast::Subscript::Colon(self.span(c)));
+            } else if let Some(e) = self.expr(c) {
+                out.push(ast::Subscript::Expr(e));
+            }
+        }
+        out
+    }
+
+    // ── Names and literals ───────────────────────────────────────────────
+
+    fn ident(&mut self, n: Node<'t>) -> Option<ast::Ident> {
+        if !usable(&n) || n.start_byte() == n.end_byte() {
+            return None;
+        }
+        if K::of(n) == K::QuotedIdentifier {
+            self.check_escapes(n, 1);
+        }
+        Some(ast::Ident {
+            name: self.text(n).to_string(),
+            span: self.span(n),
+        })
+    }
+
+    fn name(&mut self, n: Node<'t>, global: bool) -> Option<ast::Name> {
+        if !usable(&n) {
+            return None;
+        }
+        let parts: Vec<ast::Ident> = self
+            .kids(n)
+            .iter()
+            .filter(|(_, c)| K::of(*c).is_ident())
+            .map(|(_, c)| self.ident(c))
+            .collect::<Option<_>>()?;
+        if parts.is_empty() {
+            return None;
+        }
+        Some(ast::Name {
+            global,
+            parts,
+            span: self.span(n),
+        })
+    }
+
+    fn type_specifier(&mut self, n: Node<'t>) -> Option<ast::Name> {
+        let kids = self.kids(n);
+        let global = kids.field(F::Global).is_some();
+        let mut name = self.name(kids.field(F::Name)?, global)?;
+        name.span = self.span(n);
+        Some(name)
+    }
+
+    fn component_ref(&mut self, n: Node<'t>) -> Option<ast::ComponentRef> {
+        if !usable(&n) {
+            return None;
+        }
+        let mut global = false;
+        let mut parts: Vec<ast::RefPart> = Vec::new();
+        for (field, c) in self.kids(n) {
+            if field == Some(F::Global) {
+                global = true;
+            } else if K::of(c).is_ident() {
+                parts.push(ast::RefPart {
+                    name: self.ident(c)?,
+                    subscripts: None,
+                });
+            } else if K::of(c) == K::ArraySubscripts {
+                let subs = self.subscripts(c);
+                parts.last_mut()?.subscripts = Some(subs);
+            }
+        }
+        if parts.is_empty() {
+            return None;
+        }
+        Some(ast::ComponentRef {
+            global,
+            parts,
+            span: self.span(n),
+        })
+    }
+
+    fn string(&mut self, n: Node<'t>) -> ast::StringLit {
+        self.check_escapes(n, 1);
+        let text = self.text(n);
+        let raw = text
+            .get(1..text.len().saturating_sub(1).max(1))
+            .unwrap_or("")
+            .to_string();
+        ast::StringLit {
+            raw,
+            span: self.span(n),
+        }
+    }
+
+    /// MLS 2.4.6: the only escapes are `\' \" \? \\ \a \b \f \n \r \t \v`.
+    fn check_escapes(&mut self, n: Node<'t>, quote_len: usize) {
+        let text = self.text(n);
+        if !text.contains('\\') {
+            return;
+        }
+        let bytes = text.as_bytes();
+        let mut i = quote_len;
+        while i + 1 < bytes.len() {
+            if bytes[i] == b'\\' {
+                let next = bytes[i + 1];
+                if !matches!(
+                    next,
+                    b'\'' | b'"' | b'?' | b'\\' | b'a' | b'b' | b'f' | b'n' | b'r' | b't' | b'v'
+                ) {
+                    let start = n.start_byte() + i;
+                    let ch_len = text[i + 1..].chars().next().map_or(1, char::len_utf8);
+                    self.diags.push(
+                        Diagnostic::error(
+                            codes::EP004,
+                            "unknown escape sequence",
+                            Span::new(self.file, start..start + 1 + ch_len),
+                        )
+                        .with_hint(
+                            "valid escapes are \\' \\\" \\? \\\\ \\a \\b \\f \\n \\r \\t \\v",
+                        ),
+                    );
+                }
+                i += 2;
+            } else {
+                i += 1;
+            }
+        }
+    }
+}
+
+fn element_prefixes(kids: &Children<'_>) -> ast::ElementPrefixes {
+    ast::ElementPrefixes {
+        redeclare: kids.field(F::Redeclare).is_some(),
+        is_final: kids.field(F::Final).is_some(),
+        inner: kids.field(F::Inner).is_some(),
+        outer: kids.field(F::Outer).is_some(),
+        replaceable: kids.field(F::Replaceable).is_some(),
+    }
+}
+
+fn type_prefix(n: Node<'_>) -> ast::TypePrefix {
+    let mut p = ast::TypePrefix::default();
+    for (_, c) in Children::new(n) {
+        match c.kind() {
+            "flow" => p.connector = Some(ast::ConnectorPrefix::Flow),
+            "stream" => p.connector = Some(ast::ConnectorPrefix::Stream),
+            "discrete" => p.variability = Some(ast::Variability::Discrete),
+            "parameter" => p.variability = Some(ast::Variability::Parameter),
+            "constant" => p.variability = Some(ast::Variability::Constant),
+            "input" => p.causality = Some(ast::Causality::Input),
+            "output" => p.causality = Some(ast::Causality::Output),
+            _ => {}
+        }
+    }
+    p
+}
+
+fn binary_op(token: &str) -> Option<ast::BinaryOp> {
+    use ast::BinaryOp as B;
+    Some(match token {
+        "or" => B::Or,
+        "and" => B::And,
+        "<" => B::Lt,
+        "<=" => B::Le,
+        ">" => B::Gt,
+        ">=" => B::Ge,
+        "==" => B::Eq,
+        "<>" => B::Ne,
+        "+" => B::Add,
+        "-" => B::Sub,
+        ".+" => B::ElemAdd,
+        ".-" => B::ElemSub,
+        "*" => B::Mul,
+        "/" => B::Div,
+        ".*" => B::ElemMul,
+        "./" => B::ElemDiv,
+        "^" => B::Pow,
+        ".^" => B::ElemPow,
+        _ => return None,
+    })
 }

@@ -1,13 +1,204 @@
-//! STUB — being written by the lead. API contract:
-use causa_base::{Diagnostic, FileId};
+//! Parsing Modelica text with the one grammar (`grammars/tree-sitter-modelica`).
+//!
+//! Input: a file's text. Output: a [`Parse`] — the tree-sitter concrete syntax
+//! tree plus syntax diagnostics (`EP…`) in words a Modelica user understands.
+//! Lowering to the AST is `causa-lower`'s job.
+//!
+//! Invariants:
+//! - Parsing never fails and never panics: every input gives a tree, possibly
+//!   with ERROR and MISSING nodes, and each of those becomes a diagnostic.
+//! - This crate knows nothing about IR, LSP or tokio, so syntax-only features
+//!   (folding, highlighting, formatting) work on broken code.
+//! - Edits are incremental: [`Parse::edit`] then [`Parse::reparse`] reuses the
+//!   unchanged parts of the old tree.
 
-/// One parsed file: the tree-sitter tree plus syntax diagnostics.
+mod errors;
+
+use causa_base::{Diagnostic, FileId};
+use std::cell::RefCell;
+pub use tree_sitter::{Node, Tree};
+
+/// The Modelica tree-sitter language.
+pub fn language() -> tree_sitter::Language {
+    tree_sitter_modelica::LANGUAGE.into()
+}
+
+thread_local! {
+    static PARSER: RefCell<tree_sitter::Parser> = RefCell::new(new_parser());
+}
+
+fn new_parser() -> tree_sitter::Parser {
+    let mut parser = tree_sitter::Parser::new();
+    parser
+        .set_language(&language())
+        .expect("the generated parser's ABI matches the tree-sitter crate");
+    parser
+}
+
+/// One parsed file.
+#[derive(Clone)]
 pub struct Parse {
     pub file: FileId,
+    pub tree: Tree,
     pub diagnostics: Vec<Diagnostic>,
 }
 
+impl std::fmt::Debug for Parse {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Parse")
+            .field("file", &self.file)
+            .field("diagnostics", &self.diagnostics)
+            .finish_non_exhaustive()
+    }
+}
+
 /// Parse a Modelica text. Never fails, never panics.
-pub fn parse(file: FileId, _text: &str) -> Parse {
-    Parse { file, diagnostics: Vec::new() }
+pub fn parse(file: FileId, text: &str) -> Parse {
+    let tree = parse_tree(text, None);
+    let diagnostics = errors::collect(file, text, &tree);
+    Parse {
+        file,
+        tree,
+        diagnostics,
+    }
+}
+
+fn parse_tree(text: &str, old: Option<&Tree>) -> Tree {
+    PARSER.with(|p| {
+        let mut parser = p.borrow_mut();
+        // No timeout or cancellation flag is ever set, so parsing always
+        // returns a tree; should that change, fall back to a fresh parse.
+        match parser.parse(text, old) {
+            Some(tree) => tree,
+            None => {
+                parser.reset();
+                new_parser()
+                    .parse(text, None)
+                    .expect("a parser without timeout always returns a tree")
+            }
+        }
+    })
+}
+
+/// One text change: the bytes `start..old_end` of the old text were replaced
+/// by `new_text`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TextEdit {
+    pub start: usize,
+    pub old_end: usize,
+    pub new_text: String,
+}
+
+impl TextEdit {
+    /// Apply the edit to `text`. Offsets are clamped to char boundaries of
+    /// the text, so a bad edit never panics.
+    pub fn apply(&self, text: &str) -> String {
+        let start = floor_char_boundary(text, self.start);
+        let end = floor_char_boundary(text, self.old_end.max(self.start));
+        let mut out = String::with_capacity(text.len() + self.new_text.len());
+        out.push_str(&text[..start]);
+        out.push_str(&self.new_text);
+        out.push_str(&text[end..]);
+        out
+    }
+}
+
+fn floor_char_boundary(text: &str, offset: usize) -> usize {
+    let mut i = offset.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+fn point_at(text: &str, offset: usize) -> tree_sitter::Point {
+    let before = &text.as_bytes()[..offset];
+    let row = before.iter().filter(|&&b| b == b'\n').count();
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    tree_sitter::Point {
+        row,
+        column: offset - line_start,
+    }
+}
+
+impl Parse {
+    /// Record an edit of `old_text` in the tree so that the next
+    /// [`Parse::reparse`] reuses the unchanged parts. Returns the new text.
+    pub fn edit(&mut self, old_text: &str, edit: &TextEdit) -> String {
+        let new_text = edit.apply(old_text);
+        let start = floor_char_boundary(old_text, edit.start);
+        let old_end = floor_char_boundary(old_text, edit.old_end.max(edit.start));
+        let new_end = start + edit.new_text.len();
+        self.tree.edit(&tree_sitter::InputEdit {
+            start_byte: start,
+            old_end_byte: old_end,
+            new_end_byte: new_end,
+            start_position: point_at(old_text, start),
+            old_end_position: point_at(old_text, old_end),
+            new_end_position: point_at(&new_text, new_end),
+        });
+        new_text
+    }
+
+    /// Parse `new_text` reusing this (edited) tree.
+    pub fn reparse(&self, new_text: &str) -> Parse {
+        let tree = parse_tree(new_text, Some(&self.tree));
+        let diagnostics = errors::collect(self.file, new_text, &tree);
+        Parse {
+            file: self.file,
+            tree,
+            diagnostics,
+        }
+    }
+
+    pub fn root(&self) -> Node<'_> {
+        self.tree.root_node()
+    }
+
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn incremental_reparse_matches_fresh_parse() {
+        let text = "model A\n  Real x;\nequation\n  der(x) = -x;\nend A;\n";
+        let mut p = parse(FileId(0), text);
+        assert!(p.diagnostics.is_empty(), "{:?}", p.diagnostics);
+        let edit = TextEdit {
+            start: 17,
+            old_end: 17,
+            new_text: "\n  Real y".into(),
+        };
+        let new_text = p.edit(text, &edit);
+        assert_eq!(
+            new_text,
+            "model A\n  Real x;\n  Real y;\nequation\n  der(x) = -x;\nend A;\n"
+        );
+        let q = p.reparse(&new_text);
+        let fresh = parse(FileId(0), &new_text);
+        assert_eq!(q.root().to_sexp(), fresh.root().to_sexp());
+        assert!(q.diagnostics.is_empty());
+    }
+
+    #[test]
+    fn edits_out_of_range_do_not_panic() {
+        let text = "model Ä end Ä;";
+        let mut p = parse(FileId(0), text);
+        let edit = TextEdit {
+            start: 7,
+            old_end: 1000,
+            new_text: String::new(),
+        };
+        let new_text = p.edit(text, &edit);
+        let q = p.reparse(&new_text);
+        assert!(!q.diagnostics.is_empty());
+    }
 }
