@@ -1,0 +1,608 @@
+//! The session: [`AnalysisHost`] owns the inputs (file texts, library roots,
+//! the loader) and hands out [`Analysis`] snapshots that compute results on
+//! demand and cache them.
+//!
+//! Results are cached per file and keyed by the hash of the file's text (and
+//! its library place), as STYLE.md asks: start without salsa, cache parses by
+//! text hash, and keep the cache behind `apply_change` and snapshots so an
+//! incremental engine can replace it without touching the server.
+//!
+//! Invariant: phases never call each other; this module chains them
+//! (`causa_syntax::parse`, then `causa_lower::lower`).
+
+use crate::library::{
+    self, ClassSource, LibraryFile, LibraryListing, LibraryPlace, LibraryRoots, LoadError,
+    PackageOrder, TopLevelPackage,
+};
+use crate::loader::Loader;
+use crate::source_db::{SourceDb, SourceFile};
+use causa_base::{Diagnostic, FileId, Severity, Span};
+use causa_ir::ast;
+use causa_syntax::Parse;
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError};
+
+/// Everything known about one file at one text.
+#[derive(Debug)]
+pub struct FileAnalysis {
+    pub file: FileId,
+    pub parse: Parse,
+    pub ast: ast::StoredDefinition,
+    /// All of the file's diagnostics, in source order: encoding (`EP005`),
+    /// syntax (`EP…`), lowering, and library placement (`EL002`).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+struct CacheEntry {
+    text_hash: u64,
+    place: Option<LibraryPlace>,
+    analysis: Arc<FileAnalysis>,
+}
+
+type Cache = HashMap<FileId, CacheEntry>;
+
+/// Edits to the inputs, applied at once by [`AnalysisHost::apply_change`].
+#[derive(Clone, Debug, Default)]
+pub struct Change {
+    opened: Vec<(PathBuf, Arc<str>)>,
+    closed: Vec<PathBuf>,
+}
+
+impl Change {
+    pub fn new() -> Change {
+        Change::default()
+    }
+
+    /// The text of `path` is now `text` (an editor buffer). It overrides the
+    /// file on disk until [`close_file`](Self::close_file).
+    pub fn set_file_text(&mut self, path: impl Into<PathBuf>, text: impl Into<Arc<str>>) {
+        self.opened.push((path.into(), text.into()));
+    }
+
+    /// `path` is no longer edited; its next load reads the disk again.
+    pub fn close_file(&mut self, path: impl Into<PathBuf>) {
+        self.closed.push(path.into());
+    }
+}
+
+/// Owns a session's inputs. Mutation happens here; reads go through
+/// [`Analysis`] snapshots.
+pub struct AnalysisHost {
+    loader: Arc<dyn Loader>,
+    roots: LibraryRoots,
+    db: Arc<SourceDb>,
+    /// Files whose text came from an editor, not the loader.
+    overlays: HashSet<FileId>,
+    cache: Arc<Mutex<Cache>>,
+}
+
+impl AnalysisHost {
+    pub fn new(loader: Arc<dyn Loader>, roots: LibraryRoots) -> AnalysisHost {
+        AnalysisHost {
+            loader,
+            roots,
+            db: Arc::new(SourceDb::new()),
+            overlays: HashSet::new(),
+            cache: Arc::new(Mutex::new(Cache::new())),
+        }
+    }
+
+    pub fn loader(&self) -> &dyn Loader {
+        &*self.loader
+    }
+
+    pub fn roots(&self) -> &LibraryRoots {
+        &self.roots
+    }
+
+    pub fn set_roots(&mut self, roots: LibraryRoots) {
+        self.roots = roots;
+    }
+
+    pub fn db(&self) -> &SourceDb {
+        &self.db
+    }
+
+    /// A snapshot of the current inputs. It stays valid (and consistent)
+    /// while the host changes; results it computes are shared with later
+    /// snapshots whose text is the same.
+    pub fn analysis(&self) -> Analysis {
+        Analysis {
+            db: Arc::clone(&self.db),
+            cache: Arc::clone(&self.cache),
+        }
+    }
+
+    pub fn apply_change(&mut self, change: Change) {
+        let db = Arc::make_mut(&mut self.db);
+        for (path, text) in change.opened {
+            let file = db.set_file_text(&path, text);
+            self.overlays.insert(file);
+        }
+        for path in change.closed {
+            if let Some(file) = db.try_file_id(&path) {
+                self.overlays.remove(&file);
+            }
+        }
+    }
+
+    /// Reads `path` through the loader (unless an editor holds it) and
+    /// registers it as a file outside any library.
+    pub fn load_file(&mut self, path: &Path) -> Result<FileId, LoadError> {
+        self.load(path, None)
+    }
+
+    /// Reads a library file and records the class it must define, so its
+    /// `within` clause is checked.
+    pub fn load_library_file(&mut self, file: &LibraryFile) -> Result<FileId, LoadError> {
+        self.load(&file.path, Some(file.place.clone()))
+    }
+
+    fn load(&mut self, path: &Path, place: Option<LibraryPlace>) -> Result<FileId, LoadError> {
+        let file = match self.db.try_file_id(path) {
+            Some(file) if self.overlays.contains(&file) => file,
+            _ => {
+                let bytes = self
+                    .loader
+                    .read(path)
+                    .map_err(|error| LoadError::io(path, &error))?;
+                Arc::make_mut(&mut self.db).set_file_bytes(path, &bytes)
+            }
+        };
+        if place.is_some() && self.db.file(file).place() != place.as_ref() {
+            Arc::make_mut(&mut self.db).set_place(file, place);
+        }
+        Ok(file)
+    }
+
+    /// Where the class `qualified` may be defined (no file is read).
+    pub fn try_locate_class(&self, qualified: &str) -> Option<ClassSource> {
+        self.roots.try_locate_class(&*self.loader, qualified)
+    }
+
+    /// Every file of `package`, in load order; reads only listings and
+    /// `package.order` files.
+    pub fn list_library(&mut self, package: &TopLevelPackage) -> LibraryListing {
+        let db = Arc::make_mut(&mut self.db);
+        library::list_library_files(&*self.loader, db, package)
+    }
+
+    /// `WL001` for the entries of a `package.order` that exist nowhere.
+    pub fn package_order_diagnostics(&mut self, order: &PackageOrder) -> Vec<Diagnostic> {
+        let Ok(package_file) = self.load(&order.package_file, None) else {
+            // The missing package.mo is reported where the files are loaded.
+            return Vec::new();
+        };
+        let analysis = self.analysis().file(package_file);
+        let text = self.db.text(package_file).clone();
+        library::missing_order_entries(order, |name| {
+            analysis.ast.class_names().any(|class| class == name)
+                // FIXME(lead): ask the AST for the classes and constants of
+                // the package once it has them. Until then a name counts as
+                // declared if package.mo mentions it at all, which never
+                // warns wrongly but misses a name that appears only in text.
+                || mentions_identifier(&text, name)
+        })
+    }
+
+    /// Loads and analyses standalone files (the `FILE` arguments of `causa
+    /// check`).
+    pub fn check_paths(&mut self, paths: &[PathBuf]) -> CheckReport {
+        let mut report = CheckReport::default();
+        for path in paths {
+            match self.load_file(path) {
+                Ok(file) => report.add_modelica(file, &self.analysis()),
+                Err(error) => report.load_errors.push(error),
+            }
+        }
+        report
+    }
+
+    /// Loads and analyses every file of `package`, plus its `package.order`
+    /// files.
+    pub fn check_library(&mut self, package: &TopLevelPackage) -> CheckReport {
+        let listing = self.list_library(package);
+        let mut report = CheckReport {
+            load_errors: listing.errors.clone(),
+            ..CheckReport::default()
+        };
+        for file in &listing.files {
+            match self.load_library_file(file) {
+                Ok(id) => report.add_modelica(id, &self.analysis()),
+                Err(error) => report.load_errors.push(error),
+            }
+        }
+        for order in &listing.orders {
+            let diagnostics = self.package_order_diagnostics(order);
+            report.add(CheckedFile {
+                file: order.order_file,
+                kind: FileKind::PackageOrder,
+                diagnostics,
+            });
+        }
+        report
+    }
+
+    /// Loads and analyses the files that hold the class `qualified` and its
+    /// enclosing packages; `None` if no library root has it.
+    pub fn check_class(&mut self, qualified: &str) -> Option<CheckReport> {
+        let source = self.try_locate_class(qualified)?;
+        let mut report = CheckReport::default();
+        for file in source.files() {
+            match self.load_library_file(file) {
+                Ok(id) => report.add_modelica(id, &self.analysis()),
+                Err(error) => report.load_errors.push(error),
+            }
+        }
+        Some(report)
+    }
+}
+
+/// A consistent view of the inputs that computes results lazily.
+#[derive(Clone)]
+pub struct Analysis {
+    db: Arc<SourceDb>,
+    cache: Arc<Mutex<Cache>>,
+}
+
+impl Analysis {
+    pub fn db(&self) -> &SourceDb {
+        &self.db
+    }
+
+    /// Parses and lowers `file`, or returns the cached result for its text.
+    pub fn file(&self, file: FileId) -> Arc<FileAnalysis> {
+        let source = self.db.file(file);
+        if let Some(entry) = self.lock().get(&file)
+            && entry.text_hash == source.text_hash()
+            && entry.place.as_ref() == source.place()
+        {
+            return Arc::clone(&entry.analysis);
+        }
+        // Computed without the lock: other files are analysed meanwhile.
+        let analysis = Arc::new(analyze(file, source));
+        self.lock().insert(
+            file,
+            CacheEntry {
+                text_hash: source.text_hash(),
+                place: source.place().cloned(),
+                analysis: Arc::clone(&analysis),
+            },
+        );
+        analysis
+    }
+
+    pub fn diagnostics(&self, file: FileId) -> Vec<Diagnostic> {
+        self.file(file).diagnostics.clone()
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Cache> {
+        // A panic while holding the lock leaves the map itself intact.
+        self.cache.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+fn analyze(file: FileId, source: &SourceFile) -> FileAnalysis {
+    let text = source.text();
+    let parse = causa_syntax::parse(file, text);
+    let (ast, lower_diagnostics) = causa_lower::lower(&parse, text);
+    let mut diagnostics: Vec<Diagnostic> =
+        source.encoding_diagnostic().cloned().into_iter().collect();
+    diagnostics.extend(parse.diagnostics.iter().cloned());
+    diagnostics.extend(lower_diagnostics);
+    if let Some(place) = source.place() {
+        diagnostics.extend(placement_diagnostics(file, place, &ast));
+    }
+    // Stable: diagnostics at one position keep the order phases gave them.
+    diagnostics.sort_by_key(|d| d.span.map(|s| (s.start, s.end)));
+    FileAnalysis {
+        file,
+        parse,
+        ast,
+        diagnostics,
+    }
+}
+
+/// Checks that need the file's place in a library. This is the one function
+/// that reads the AST for library placement.
+fn placement_diagnostics(
+    file: FileId,
+    place: &LibraryPlace,
+    def: &ast::StoredDefinition,
+) -> Option<Diagnostic> {
+    // A file that lowered to no class has nothing to place (its syntax
+    // errors say why).
+    // FIXME: also report a file that does not store exactly one class named
+    // `place.simple_name()` (MLS 13.4.1, 13.4.2); it needs a code of its own.
+    let first_class = def.classes.first()?;
+    let insert_at = Span::new(
+        file,
+        first_class.class.span.range().start..first_class.class.span.range().start,
+    );
+    let within = def.within_name();
+    library::within_diagnostic(
+        place,
+        within.as_deref(),
+        def.within.as_ref().map(|w| w.span),
+        insert_at,
+    )
+}
+
+/// Whether `name` occurs in `text` as a whole identifier.
+fn mentions_identifier(text: &str, name: &str) -> bool {
+    let is_ident_byte = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
+    let bytes = text.as_bytes();
+    text.match_indices(name).any(|(at, _)| {
+        let before = at.checked_sub(1).map(|i| bytes[i]);
+        let after = bytes.get(at + name.len()).copied();
+        !before.is_some_and(is_ident_byte) && !after.is_some_and(is_ident_byte)
+    })
+}
+
+/// What a checked file is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    Modelica,
+    PackageOrder,
+}
+
+/// One file's share of a [`CheckReport`].
+#[derive(Clone, Debug)]
+pub struct CheckedFile {
+    pub file: FileId,
+    pub kind: FileKind,
+    /// Diagnostics pointing into `file`, in source order.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// The outcome of checking files: per-file diagnostics and files that could
+/// not be read.
+#[derive(Clone, Debug, Default)]
+pub struct CheckReport {
+    /// In check order, each file once.
+    pub files: Vec<CheckedFile>,
+    pub load_errors: Vec<LoadError>,
+}
+
+impl CheckReport {
+    fn add_modelica(&mut self, file: FileId, analysis: &Analysis) {
+        if self.contains(file) {
+            return;
+        }
+        self.add(CheckedFile {
+            file,
+            kind: FileKind::Modelica,
+            diagnostics: analysis.diagnostics(file),
+        });
+    }
+
+    fn add(&mut self, checked: CheckedFile) {
+        if !self.contains(checked.file) {
+            self.files.push(checked);
+        }
+    }
+
+    fn contains(&self, file: FileId) -> bool {
+        self.files.iter().any(|checked| checked.file == file)
+    }
+
+    /// Appends `other`, skipping files already in `self`.
+    pub fn merge(&mut self, other: CheckReport) {
+        for checked in other.files {
+            self.add(checked);
+        }
+        for error in other.load_errors {
+            if !self.load_errors.contains(&error) {
+                self.load_errors.push(error);
+            }
+        }
+    }
+
+    /// The number of Modelica files checked.
+    pub fn modelica_file_count(&self) -> usize {
+        self.files
+            .iter()
+            .filter(|checked| checked.kind == FileKind::Modelica)
+            .count()
+    }
+
+    /// Every diagnostic with a source location, file by file.
+    pub fn diagnostics(&self) -> impl Iterator<Item = &Diagnostic> {
+        self.files.iter().flat_map(|checked| &checked.diagnostics)
+    }
+
+    pub fn count(&self, severity: Severity) -> usize {
+        let load_errors = if severity == Severity::Error {
+            self.load_errors.len()
+        } else {
+            0
+        };
+        load_errors
+            + self
+                .diagnostics()
+                .filter(|d| d.severity == severity)
+                .count()
+    }
+
+    /// Whether any error was found (files that could not be read included).
+    pub fn has_errors(&self) -> bool {
+        self.count(Severity::Error) > 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FsLoader;
+    use causa_base::codes;
+
+    fn fixtures() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../test-fixtures/lib")
+    }
+
+    fn host() -> AnalysisHost {
+        let mut roots = LibraryRoots::new();
+        roots.add_dir(&FsLoader, &fixtures()).expect("fixture root");
+        AnalysisHost::new(Arc::new(FsLoader), roots)
+    }
+
+    #[test]
+    fn results_are_cached_by_text_hash() {
+        let mut host = host();
+        let mut change = Change::new();
+        change.set_file_text("scratch.mo", "model M end M;");
+        host.apply_change(change);
+        let file = host
+            .db()
+            .try_file_id(Path::new("scratch.mo"))
+            .expect("file");
+
+        let before = host.analysis();
+        let first = before.file(file);
+        assert!(Arc::ptr_eq(&first, &host.analysis().file(file)));
+
+        let mut change = Change::new();
+        change.set_file_text("scratch.mo", "model M Real x; end M;");
+        host.apply_change(change);
+        let second = host.analysis().file(file);
+        assert!(!Arc::ptr_eq(&first, &second));
+        // The old snapshot still sees the old text.
+        assert_eq!(&**before.db().text(file), "model M end M;");
+
+        // Back to the first text: same hash, recomputed once, then cached.
+        let mut change = Change::new();
+        change.set_file_text("scratch.mo", "model M end M;");
+        host.apply_change(change);
+        let third = host.analysis().file(file);
+        assert!(Arc::ptr_eq(&third, &host.analysis().file(file)));
+    }
+
+    #[test]
+    fn editor_text_wins_over_the_disk_until_closed() {
+        let mut host = host();
+        let path = fixtures().join("Solo.mo");
+        let mut change = Change::new();
+        change.set_file_text(path.clone(), "package Solo end Solo;");
+        host.apply_change(change);
+        let file = host.load_file(&path).expect("load");
+        assert_eq!(&**host.db().text(file), "package Solo end Solo;");
+
+        let mut change = Change::new();
+        change.close_file(path.clone());
+        host.apply_change(change);
+        let again = host.load_file(&path).expect("load");
+        assert_eq!(again, file);
+        assert!(host.db().text(file).contains("model Part"));
+    }
+
+    #[test]
+    fn non_utf8_files_are_still_analysed_with_ep005() {
+        let mut host = host();
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../test-fixtures/cli/not-utf8.mo");
+        let report = host.check_paths(&[path]);
+        assert_eq!(report.modelica_file_count(), 1);
+        let codes: Vec<_> = report.diagnostics().map(|d| d.code).collect();
+        assert!(codes.contains(&codes::EP005), "{codes:?}");
+        assert!(report.has_errors());
+    }
+
+    #[test]
+    fn unreadable_files_become_el001() {
+        let mut host = host();
+        let report = host.check_paths(&[fixtures().join("absent.mo")]);
+        assert_eq!(report.modelica_file_count(), 0);
+        assert_eq!(report.load_errors.len(), 1);
+        assert_eq!(report.load_errors[0].diagnostic.code, codes::EL001);
+        assert!(report.has_errors());
+    }
+
+    #[test]
+    fn checking_a_library_reads_every_file_and_its_package_order() {
+        let mut host = host();
+        let package = host
+            .roots()
+            .try_find_top_level(&FsLoader, "MiniLib")
+            .expect("MiniLib");
+        let report = host.check_library(&package);
+        assert_eq!(report.modelica_file_count(), 6);
+        assert!(report.load_errors.is_empty());
+        let warnings: Vec<&Diagnostic> = report
+            .diagnostics()
+            .filter(|d| d.code == codes::WL001)
+            .collect();
+        // `Constants` is declared in package.mo; only `Missing` is reported.
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        let span = warnings[0].span.expect("span");
+        assert!(host.db().path(span.file).ends_with("MiniLib/package.order"));
+        assert_eq!(&host.db().text(span.file)[span.range()], "Missing");
+
+        let others: Vec<&Diagnostic> = report
+            .diagnostics()
+            .filter(|d| d.code != codes::WL001)
+            .collect();
+        assert!(
+            others.is_empty(),
+            "the fixtures are valid Modelica: {others:?}"
+        );
+
+        // Every library file knows the class it stores.
+        let places: Vec<&str> = report
+            .files
+            .iter()
+            .filter(|f| f.kind == FileKind::Modelica)
+            .map(|f| host.db().file(f.file).place().expect("place").class_name())
+            .collect();
+        assert_eq!(places[..2], ["MiniLib", "MiniLib.Sub"]);
+    }
+
+    #[test]
+    fn within_clauses_are_checked_against_the_library_layout() {
+        let mut host = host();
+        let path = fixtures().join("MiniLib/Sub/A.mo");
+        let mut change = Change::new();
+        change.set_file_text(path.clone(), "within MiniLib;\nmodel A\nend A;\n");
+        host.apply_change(change);
+        let report = host.check_class("MiniLib.Sub.A").expect("found");
+        let el002: Vec<&Diagnostic> = report
+            .diagnostics()
+            .filter(|d| d.code == codes::EL002)
+            .collect();
+        assert_eq!(el002.len(), 1, "{el002:?}");
+        let span = el002[0].span.expect("span");
+        assert_eq!(
+            host.db().path(span.file),
+            host.db().path(report.files[2].file)
+        );
+        assert_eq!(&host.db().text(span.file)[span.range()], "within MiniLib;");
+
+        // The same text outside a library is fine: nothing to compare with.
+        let mut change = Change::new();
+        change.set_file_text("elsewhere/A.mo", "within MiniLib;\nmodel A\nend A;\n");
+        host.apply_change(change);
+        let report = host.check_paths(&["elsewhere/A.mo".into()]);
+        assert_eq!(report.diagnostics().count(), 0);
+    }
+
+    #[test]
+    fn checking_a_class_loads_its_enclosing_packages() {
+        let mut host = host();
+        let report = host.check_class("MiniLib.Sub.A").expect("found");
+        let paths: Vec<&Path> = report
+            .files
+            .iter()
+            .map(|f| host.db().path(f.file))
+            .collect();
+        assert_eq!(paths.len(), 3);
+        assert!(paths[2].ends_with("MiniLib/Sub/A.mo"));
+        assert!(host.check_class("Nowhere.A").is_none());
+    }
+
+    #[test]
+    fn identifiers_are_matched_whole() {
+        assert!(mentions_identifier("package Constants end", "Constants"));
+        assert!(!mentions_identifier("ConstantsX _Constants", "Constants"));
+        assert!(mentions_identifier("(Constants)", "Constants"));
+    }
+}

@@ -1,0 +1,5 @@
+model SyntaxError
+  Real x
+equation
+  x = ;
+end SyntaxError;

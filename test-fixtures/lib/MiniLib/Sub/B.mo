@@ -1,0 +1,4 @@
+within MiniLib.Sub;
+model B
+  extends A(k = 3);
+end B;

@@ -1,0 +1,3 @@
+within MiniLib;
+package Sub "A sub-package stored as a directory"
+end Sub;

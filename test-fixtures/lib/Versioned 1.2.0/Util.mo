@@ -1,0 +1,4 @@
+within Versioned;
+model Util
+  parameter Real gain = 1;
+end Util;
