@@ -24,6 +24,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Check Modelica files, a model or whole libraries for errors.
+    #[command(
+        after_help = "Exit status: 0 no errors (warnings allowed), 1 errors found, 2 usage or I/O error.\nLibrary roots: the --lib directories, then MODELICAPATH (separated by ':')."
+    )]
     Check(check::CheckArgs),
 }
 

@@ -15,7 +15,7 @@ use std::ops::Range;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Format {
-    /// rustc-style text with source excerpts.
+    /// Text like rustc's, with source excerpts.
     Human,
     /// One JSON object per diagnostic per line.
     Json,

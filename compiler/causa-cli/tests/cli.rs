@@ -225,7 +225,10 @@ fn a_model_defined_in_a_file_needs_no_library() {
     assert_eq!(code(&missing), 2);
     let text = stderr(&missing);
     // The file's own result is still printed before the usage error.
-    assert!(text.starts_with("checked 1 file: 0 errors, 0 warnings\n"), "{text}");
+    assert!(
+        text.starts_with("checked 1 file: 0 errors, 0 warnings\n"),
+        "{text}"
+    );
     assert!(text.contains("cannot find model `NotOk`"), "{text}");
 }
 
