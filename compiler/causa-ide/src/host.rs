@@ -170,8 +170,11 @@ impl AnalysisHost {
 
     /// `WL001` for the entries of a `package.order` that exist nowhere.
     pub fn package_order_diagnostics(&mut self, order: &PackageOrder) -> Vec<Diagnostic> {
-        let Ok(package_file) = self.load(&order.package_file, None) else {
-            // The missing package.mo is reported where the files are loaded.
+        // Usually loaded already, by `check_library`.
+        let loaded = self.db.try_file_id(&order.package_file);
+        let Some(package_file) = loaded.or_else(|| self.load(&order.package_file, None).ok())
+        else {
+            // A missing package.mo is reported where the files are loaded.
             return Vec::new();
         };
         let analysis = self.analysis().file(package_file);
@@ -476,6 +479,37 @@ mod tests {
         host.apply_change(change);
         let third = host.analysis().file(file);
         assert!(Arc::ptr_eq(&third, &host.analysis().file(file)));
+    }
+
+    #[test]
+    fn snapshots_are_shared_across_threads() {
+        fn assert_send_sync<T: Send + Sync>() {}
+        assert_send_sync::<AnalysisHost>();
+        assert_send_sync::<Analysis>();
+
+        let mut host = host();
+        let mut change = Change::new();
+        change.set_file_text("a.mo", "model A end A;");
+        change.set_file_text("b.mo", "model B Real x end B;");
+        host.apply_change(change);
+        let files: Vec<FileId> = host.db().files().collect();
+        let analysis = host.analysis();
+        let results: Vec<Arc<FileAnalysis>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = files
+                .iter()
+                .map(|&file| {
+                    let analysis = analysis.clone();
+                    scope.spawn(move || analysis.file(file))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|handle| handle.join().expect("no panic"))
+                .collect()
+        });
+        assert!(results[0].diagnostics.is_empty());
+        assert!(!results[1].diagnostics.is_empty(), "missing `;` after `x`");
+        assert!(Arc::ptr_eq(&results[1], &host.analysis().file(files[1])));
     }
 
     #[test]
