@@ -52,6 +52,22 @@ module.exports = grammar({
 
   word: $ => $.identifier,
 
+  // MLS 2.3.3: keywords are reserved and can never be identifiers. (`der`,
+  // `initial` and `pure` appear as their own tokens where they are allowed.)
+  reserved: {
+    global: _ => [
+      'algorithm', 'and', 'annotation', 'block', 'break', 'class', 'connect',
+      'connector', 'constant', 'constrainedby', 'der', 'discrete', 'each',
+      'else', 'elseif', 'elsewhen', 'encapsulated', 'end', 'enumeration',
+      'equation', 'expandable', 'extends', 'external', 'false', 'final',
+      'flow', 'for', 'function', 'if', 'import', 'impure', 'in', 'initial',
+      'inner', 'input', 'loop', 'model', 'not', 'operator', 'or', 'outer',
+      'output', 'package', 'parameter', 'partial', 'protected', 'public',
+      'pure', 'record', 'redeclare', 'replaceable', 'return', 'stream',
+      'then', 'true', 'type', 'when', 'while', 'within',
+    ],
+  },
+
   extras: $ => [/\s/, /\uFEFF/, $.comment],
 
   // Precedence-only and choice-only productions are inlined so the parser
@@ -769,7 +785,8 @@ module.exports = grammar({
     identifier: _ => /[A-Za-z_][A-Za-z0-9_]*/,
 
     // Q-IDENT (MLS 2.3.1): any character but `'` and `\`, or an escape.
-    quoted_identifier: _ => token(seq("'", repeat(choice(/[^'\\]/, /\\[^\n]/)), "'")),
+    // At least one character, and no line breaks (MLS 2.3.1 Q-CHAR).
+    quoted_identifier: _ => token(seq("'", repeat1(choice(/[^'\\\r\n]/, /\\[^\r\n]/)), "'")),
 
     // STRING (MLS 2.4.6): may span lines. Escapes are checked when lowering
     // so that a bad escape is a precise diagnostic, not a failed token.

@@ -366,7 +366,9 @@ pub struct ModificationValue {
 pub enum ModificationExpr {
     Expr(Expr),
     /// `= break` removes a binding (MLS 7.4).
-    Break(Span),
+    Break {
+        span: Span,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -777,7 +779,9 @@ pub struct RefPart {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Subscript {
     /// `:` — the whole dimension.
-    Colon(Span),
+    Colon {
+        span: Span,
+    },
     Expr(Expr),
 }
 

@@ -225,11 +225,8 @@ impl<'t> Lowerer<'t> {
                     .unwrap_or_default();
                 let composition = self.composition(n);
                 let end_name = kids.field(F::EndName).and_then(|e| self.ident(e));
-                let end_name = match end_name {
-                    Some(e) => e,
-                    // `end` without a name was reported by the parser.
-                    None => return None,
-                };
+                // `end` without a name was reported by the parser.
+                let end_name = end_name?;
                 if end_name.name != name.name {
                     self.diags.push(
                         Diagnostic::error(
@@ -364,10 +361,11 @@ impl<'t> Lowerer<'t> {
     fn element_list(&mut self, n: Node<'t>) -> Vec<ast::Element> {
         let mut out = Vec::new();
         for (_, child) in self.kids(n) {
-            if usable(&child) && K::of(child).is_element() {
-                if let Some(e) = self.element(child) {
-                    out.push(e);
-                }
+            if usable(&child)
+                && K::of(child).is_element()
+                && let Some(e) = self.element(child)
+            {
+                out.push(e);
             }
         }
         out
@@ -560,7 +558,7 @@ impl<'t> Lowerer<'t> {
             Some(v) => {
                 let assign = kids.iter().any(|(_, c)| c.kind() == ":=");
                 let value = if K::of(v) == K::Break {
-                    ast::ModificationExpr::Break(self.span(v))
+                    ast::ModificationExpr::Break { span: self.span(v) }
                 } else {
                     ast::ModificationExpr::Expr(self.expr(v)?)
                 };
@@ -722,10 +720,11 @@ impl<'t> Lowerer<'t> {
     fn equations(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Equation> {
         let mut out = Vec::new();
         for n in nodes {
-            if usable(&n) && K::of(n).is_equation() {
-                if let Some(eq) = self.equation(n) {
-                    out.push(eq);
-                }
+            if usable(&n)
+                && K::of(n).is_equation()
+                && let Some(eq) = self.equation(n)
+            {
+                out.push(eq);
             }
         }
         out
@@ -806,10 +805,11 @@ impl<'t> Lowerer<'t> {
     fn statements(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Statement> {
         let mut out = Vec::new();
         for n in nodes {
-            if usable(&n) && K::of(n).is_statement() {
-                if let Some(s) = self.statement(n) {
-                    out.push(s);
-                }
+            if usable(&n)
+                && K::of(n).is_statement()
+                && let Some(s) = self.statement(n)
+            {
+                out.push(s);
             }
         }
         out
@@ -1043,6 +1043,8 @@ impl<'t> Lowerer<'t> {
                 let list = self.output_list(kids.field(F::List)?)?;
                 let base = match <[_; 1]>::try_from(list) {
                     Ok([Some(single)]) => single,
+                    // Not produced by `output_list` (an omitted element
+                    // needs a comma), but keep the tree faithful if it were.
                     Ok([None]) => ast::Expr {
                         kind: ast::ExprKind::Tuple(vec![None]),
                         span: self.span(n),
@@ -1188,7 +1190,7 @@ impl<'t> Lowerer<'t> {
                 continue;
             }
             if K::of(c) == K::Colon {
-                out.push(ast::Subscript::Colon(self.span(c)));
+                out.push(ast::Subscript::Colon { span: self.span(c) });
             } else if let Some(e) = self.expr(c) {
                 out.push(ast::Subscript::Expr(e));
             }

@@ -18,16 +18,41 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
     if !root.has_error() {
         return out;
     }
+    // An unterminated comment, string or quoted name swallows the rest of
+    // the file; say that once instead of reporting the debris after it.
+    let unterminated = unterminated_token(text);
+    if let Some((at, what)) = unterminated {
+        let len = if what == "block comment" { 2 } else { 1 };
+        out.push(
+            Diagnostic::error(
+                codes::EP004,
+                format!("unterminated {what}"),
+                Span::new(file, at..at + len),
+            )
+            .with_hint(match what {
+                "block comment" => "close it with `*/`",
+                "string" => "close it with `\"`",
+                _ => "close it with `'`",
+            }),
+        );
+    }
+    let cutoff = unterminated.map_or(usize::MAX, |(at, _)| at);
     let mut cursor = root.walk();
     // Pre-order walk that only enters subtrees containing an error.
     'walk: loop {
         let node = cursor.node();
         let mut descend = node.has_error();
+        if node.start_byte() >= cutoff {
+            break;
+        }
         if node.is_missing() {
             out.push(missing(file, text, node));
             descend = false;
         } else if node.is_error() {
-            out.push(unexpected(file, text, node));
+            let d = unexpected(file, text, node);
+            if d.span.is_none_or(|s| (s.start as usize) < cutoff) {
+                out.push(d);
+            }
             descend = false;
         }
         if out.len() >= MAX_ERRORS {
@@ -48,8 +73,72 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
     out
 }
 
+/// The start of a comment, string or quoted identifier that never ends
+/// (MLS 2.3 and 2.4), found by a small scan of the text.
+fn unterminated_token(text: &str) -> Option<(usize, &'static str)> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                let start = i;
+                i += 2;
+                loop {
+                    if i + 1 >= b.len() {
+                        return Some((start, "block comment"));
+                    }
+                    if b[i] == b'*' && b[i + 1] == b'/' {
+                        i += 2;
+                        break;
+                    }
+                    i += 1;
+                }
+                continue;
+            }
+            q @ (b'"' | b'\'') => {
+                let start = i;
+                i += 1;
+                loop {
+                    if i >= b.len() {
+                        let what = if q == b'"' { "string" } else { "quoted name" };
+                        return Some((start, what));
+                    }
+                    if b[i] == b'\\' {
+                        i += 2;
+                        continue;
+                    }
+                    if b[i] == q {
+                        break;
+                    }
+                    // A quoted identifier cannot span lines; a stray `'` is
+                    // a different error, reported by the parser.
+                    if q == b'\'' && b[i] == b'\n' {
+                        break;
+                    }
+                    i += 1;
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
 fn missing(file: FileId, text: &str, node: Node) -> Diagnostic {
-    let what = describe_symbol(node.kind(), node.is_named());
+    let in_expression = node
+        .parent()
+        .is_some_and(|p| p.kind() == "component_reference");
+    let what = if in_expression && node.kind() == "identifier" {
+        "an expression".to_string()
+    } else {
+        describe_symbol(node.kind(), node.is_named())
+    };
     // A MISSING node is zero-width; point just after the previous token so
     // the caret sits where the user must type.
     let at = previous_token_end(node).unwrap_or(node.start_byte());
@@ -61,35 +150,157 @@ fn missing(file: FileId, text: &str, node: Node) -> Diagnostic {
 }
 
 fn unexpected(file: FileId, text: &str, node: Node) -> Diagnostic {
-    let first = first_leaf(node);
-    let (start, end) = (first.start_byte(), first.end_byte());
-    let span = Span::new(file, start..end);
-    let message = if start >= text.len() {
-        "unexpected end of file".to_string()
-    } else {
-        let token = text.get(start..end).unwrap_or("");
-        format!("unexpected {}", describe_token(first, token))
+    let language = node.language();
+    let culprit = first_invalid_leaf(&language, node);
+    let (leaf, expected) = match culprit {
+        Some(leaf) => (Some(leaf), expected_in_state(&language, leaf.parse_state())),
+        None => (None, None),
+    };
+    let at_eof = only_trivia_after(node);
+    let (span, message) = match leaf {
+        Some(leaf) => {
+            let token = text.get(leaf.start_byte()..leaf.end_byte()).unwrap_or("");
+            (
+                Span::new(file, leaf.start_byte()..leaf.end_byte()),
+                format!("unexpected {}", describe_token(leaf, token)),
+            )
+        }
+        None if at_eof => {
+            // Every token was acceptable where it stood: the text simply
+            // stops before the construct is complete.
+            let end = node.end_byte();
+            let what = unclosed_class(text, node)
+                .map(|name| format!("; `{name}` is missing its `end {name};`"))
+                .unwrap_or_default();
+            (
+                Span::new(file, end..end),
+                format!("unexpected end of file{what}"),
+            )
+        }
+        None => {
+            let first = first_leaf(node);
+            let token = text.get(first.start_byte()..first.end_byte()).unwrap_or("");
+            (
+                Span::new(file, first.start_byte()..first.end_byte()),
+                format!("unexpected {}", describe_token(first, token)),
+            )
+        }
     };
     let mut diag = Diagnostic::error(codes::EP001, message, span);
-    if let Some(expected) = expected_before(node) {
+    if let Some(expected) = expected.or_else(|| expected_before(node)) {
         diag = diag.with_hint(format!("expected {expected}"));
-    }
-    if node.end_byte() > end + 1 {
-        let rest = Span::new(file, end..node.end_byte());
-        diag = diag.with_label(rest, "the parser skipped this text while recovering");
     }
     diag
 }
 
+/// Whether nothing but comments follows `node` in the file.
+fn only_trivia_after(node: Node) -> bool {
+    let mut current = node;
+    loop {
+        let mut sibling = current.next_sibling();
+        while let Some(s) = sibling {
+            if !s.is_extra() && s.start_byte() < s.end_byte() {
+                return false;
+            }
+            sibling = s.next_sibling();
+        }
+        match current.parent() {
+            Some(p) => current = p,
+            None => return true,
+        }
+    }
+}
+
+/// The name of the last class opened inside an ERROR node, for "missing
+/// `end`" messages on truncated files.
+fn unclosed_class(text: &str, error: Node) -> Option<String> {
+    let mut cursor = error.walk();
+    let mut last = None;
+    let mut stack = vec![error];
+    while let Some(n) = stack.pop() {
+        if n.kind() == "class_prefixes"
+            && let Some(next) = n.next_sibling()
+        {
+            let id = if matches!(next.kind(), "identifier" | "quoted_identifier") {
+                Some(next)
+            } else {
+                next.child(0)
+                    .filter(|id| matches!(id.kind(), "identifier" | "quoted_identifier"))
+            };
+            if let Some(id) = id {
+                last = text.get(id.start_byte()..id.end_byte()).map(str::to_string);
+            }
+        }
+        let kids: Vec<Node> = n.children(&mut cursor).collect();
+        stack.extend(kids.into_iter().rev());
+    }
+    last
+}
+
+/// Leaves inside an ERROR node keep the parse state they were read in. The
+/// first leaf that the grammar does not accept in its own state is where the
+/// text went wrong.
+fn first_invalid_leaf<'t>(
+    language: &tree_sitter::LanguageRef<'_>,
+    error: Node<'t>,
+) -> Option<Node<'t>> {
+    const MAX_LEAVES: usize = 20_000;
+    let mut cursor = error.walk();
+    let mut seen = 0;
+    'walk: loop {
+        let node = cursor.node();
+        if node.child_count() == 0 && !node.is_extra() && node.start_byte() < node.end_byte() {
+            seen += 1;
+            if seen > MAX_LEAVES {
+                return None;
+            }
+            let state = node.parse_state();
+            let symbol = node.grammar_id();
+            let accepted = language
+                .lookahead_iterator(state)
+                .is_some_and(|mut it| it.any(|s| s == symbol));
+            if !accepted {
+                return Some(node);
+            }
+        }
+        if cursor.goto_first_child() {
+            continue;
+        }
+        loop {
+            if cursor.node() == error {
+                return None;
+            }
+            if cursor.goto_next_sibling() {
+                continue 'walk;
+            }
+            if !cursor.goto_parent() {
+                break 'walk;
+            }
+        }
+    }
+    None
+}
+
 /// How to name an offending token in a message.
 fn describe_token(node: Node, token: &str) -> String {
+    let is_word = token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
     match node.kind() {
+        _ if is_word && KEYWORDS.contains(&token) => format!("keyword `{token}`"),
         "identifier" | "quoted_identifier" => format!("name `{token}`"),
         "unsigned_number" => format!("number `{token}`"),
         "string" => "string".to_string(),
         "comment" => "comment".to_string(),
+        _ if token.starts_with('\'') => "malformed quoted name".to_string(),
         _ => {
-            let short: String = token.chars().take(40).collect();
+            // Text the lexer could not read as any token can run on; show
+            // its first word only.
+            let short: String = token
+                .split_whitespace()
+                .next()
+                .unwrap_or("")
+                .chars()
+                .take(40)
+                .collect();
             if short.is_empty() {
                 "text".to_string()
             } else {
@@ -98,6 +309,69 @@ fn describe_token(node: Node, token: &str) -> String {
         }
     }
 }
+
+/// Modelica's reserved words (MLS 2.3.3).
+const KEYWORDS: &[&str] = &[
+    "algorithm",
+    "and",
+    "annotation",
+    "block",
+    "break",
+    "class",
+    "connect",
+    "connector",
+    "constant",
+    "constrainedby",
+    "der",
+    "discrete",
+    "each",
+    "else",
+    "elseif",
+    "elsewhen",
+    "encapsulated",
+    "end",
+    "enumeration",
+    "equation",
+    "expandable",
+    "extends",
+    "external",
+    "false",
+    "final",
+    "flow",
+    "for",
+    "function",
+    "if",
+    "import",
+    "impure",
+    "in",
+    "initial",
+    "inner",
+    "input",
+    "loop",
+    "model",
+    "not",
+    "operator",
+    "or",
+    "outer",
+    "output",
+    "package",
+    "parameter",
+    "partial",
+    "protected",
+    "public",
+    "pure",
+    "record",
+    "redeclare",
+    "replaceable",
+    "return",
+    "stream",
+    "then",
+    "true",
+    "type",
+    "when",
+    "while",
+    "within",
+];
 
 /// Describe a grammar symbol in Modelica words.
 fn describe_symbol(kind: &str, named: bool) -> String {
@@ -110,7 +384,7 @@ fn describe_symbol(kind: &str, named: bool) -> String {
         "string" => "a string".into(),
         "end_expression" => "`end`".into(),
         "boolean" => "`true` or `false`".into(),
-        other => format!("{}", other.replace('_', " ")),
+        other => other.replace('_', " "),
     }
 }
 
@@ -118,6 +392,7 @@ fn describe_symbol(kind: &str, named: bool) -> String {
 /// "an expression" instead of listing them.
 const EXPRESSION_STARTS: &[&str] = &[
     "identifier",
+    "quoted_identifier",
     "unsigned_number",
     "string",
     "(",
@@ -131,53 +406,97 @@ const EXPRESSION_STARTS: &[&str] = &[
     "not",
     "-",
     "+",
+    ".-",
+    ".+",
+    "end",
+    ".",
+];
+
+const OPERATORS: &[&str] = &[
+    "+", "-", ".+", ".-", "*", "/", ".*", "./", "^", ".^", "<", "<=", ">", ">=", "==", "<>", "and",
+    "or", ":",
+];
+
+/// Named symbols that are tokens (the rest are nonterminals).
+const NAMED_TOKENS: &[&str] = &[
+    "identifier",
+    "quoted_identifier",
+    "unsigned_number",
+    "string",
 ];
 
 /// What the parser would have accepted just before `error`, from the parse
 /// state after the last good token.
 fn expected_before(error: Node) -> Option<String> {
     let prev = previous_leaf(error)?;
-    let state = prev.next_parse_state();
-    let language = error.language();
-    let mut lookahead = language.lookahead_iterator(state)?;
-    let mut symbols: Vec<(&'static str, bool)> = Vec::new();
-    for sym in &mut lookahead {
+    expected_in_state(&error.language(), prev.next_parse_state())
+}
+
+/// The tokens valid in `state`, in words: punctuation first (the usual fix),
+/// then keywords, then "a name"/"an expression", then "an operator".
+fn expected_in_state(language: &tree_sitter::LanguageRef<'_>, state: u16) -> Option<String> {
+    let lookahead = language.lookahead_iterator(state)?;
+    let mut tokens: Vec<(&'static str, bool)> = Vec::new();
+    for sym in lookahead {
         if !language.node_kind_is_visible(sym) {
             continue;
         }
         let Some(name) = language.node_kind_for_id(sym) else {
             continue;
         };
-        // Leak-free: names are 'static in the generated parser; re-borrow
-        // through the language table.
-        let name: &'static str = static_name(name);
         let named = language.node_kind_is_named(sym);
-        if matches!(name, "comment" | "ERROR" | "end") && named {
+        if named && !NAMED_TOKENS.contains(&name) {
             continue;
         }
-        if !symbols.contains(&(name, named)) {
-            symbols.push((name, named));
+        let name = static_name(name);
+        if !tokens.contains(&(name, named)) {
+            tokens.push((name, named));
         }
     }
-    if symbols.is_empty() {
+    if tokens.is_empty() {
         return None;
     }
-    let expr_hits = symbols
+    let starts = tokens
         .iter()
         .filter(|(n, _)| EXPRESSION_STARTS.contains(n))
         .count();
-    let mut words: Vec<String> = Vec::new();
-    let expression = expr_hits >= 4;
-    for (name, named) in &symbols {
-        if expression && EXPRESSION_STARTS.contains(name) {
+    let expression = starts >= 4;
+    let operators = tokens.iter().filter(|(n, _)| OPERATORS.contains(n)).count();
+    let operator_word = operators >= 3;
+    let mut punctuation = Vec::new();
+    let mut keywords = Vec::new();
+    let mut names = Vec::new();
+    for &(name, named) in &tokens {
+        if expression && EXPRESSION_STARTS.contains(&name) {
             continue;
         }
-        words.push(describe_symbol(name, *named));
+        if operator_word && OPERATORS.contains(&name) {
+            continue;
+        }
+        if named {
+            // A description string is allowed almost everywhere; naming it
+            // would only add noise.
+            if name != "string" || tokens.len() <= 3 {
+                names.push(describe_symbol(name, true));
+            }
+        } else if name.chars().all(|c| c.is_ascii_alphabetic()) {
+            keywords.push(format!("`{name}`"));
+        } else {
+            punctuation.push(format!("`{name}`"));
+        }
     }
+    let mut words = punctuation;
+    words.extend(keywords);
+    words.extend(names);
     if expression {
         words.push("an expression".into());
     }
-    words.dedup();
+    if operator_word {
+        words.push("an operator".into());
+    }
+    if words.is_empty() {
+        return None;
+    }
     const MAX_WORDS: usize = 6;
     let many = words.len() > MAX_WORDS;
     words.truncate(MAX_WORDS);
@@ -187,13 +506,13 @@ fn expected_before(error: Node) -> Option<String> {
 fn static_name(name: &str) -> &'static str {
     // Every symbol name the grammar can produce, so messages can hold
     // `&'static str` without allocation per lookahead symbol.
-    match tree_sitter_modelica_names().iter().find(|n| **n == name) {
+    match symbol_names().iter().find(|n| **n == name) {
         Some(n) => n,
         None => "symbol",
     }
 }
 
-fn tree_sitter_modelica_names() -> &'static [&'static str] {
+fn symbol_names() -> &'static [&'static str] {
     use std::sync::OnceLock;
     static NAMES: OnceLock<Vec<&'static str>> = OnceLock::new();
     NAMES.get_or_init(|| {
@@ -223,7 +542,7 @@ fn first_leaf(mut node: Node) -> Node {
 
 fn last_leaf(mut node: Node) -> Node {
     while node.child_count() > 0 {
-        match node.child(node.child_count() as u32 - 1) {
+        match node.child(node.child_count() - 1) {
             Some(child) => node = child,
             None => break,
         }

@@ -175,7 +175,7 @@ mod tests {
         let edit = TextEdit {
             start: 17,
             old_end: 17,
-            new_text: "\n  Real y".into(),
+            new_text: "\n  Real y;".into(),
         };
         let new_text = p.edit(text, &edit);
         assert_eq!(

@@ -1,0 +1,5 @@
+model MissingExpression
+  Real x;
+equation
+  x = ; // error[EP002]
+end MissingExpression;

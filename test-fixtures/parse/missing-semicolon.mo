@@ -1,0 +1,7 @@
+model MissingSemicolon
+  Real x // error[EP002]
+  Real y;
+equation
+  x = y;
+  y = 1;
+end MissingSemicolon;

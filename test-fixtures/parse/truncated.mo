@@ -1,0 +1,4 @@
+model Truncated
+  Real x;
+equation
+  x = 1; // error[EP001]

@@ -1,0 +1,5 @@
+model UnterminatedComment
+  Real x;
+  /* this comment never ends // error[EP004]
+  Real y;
+end UnterminatedComment;

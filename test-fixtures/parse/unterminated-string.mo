@@ -1,0 +1,3 @@
+model UnterminatedString
+  parameter String s = "no end; // error[EP004]
+end UnterminatedString;

@@ -1,0 +1,7 @@
+model WrongEnd
+  Real x;
+equation
+  if x > 1 then
+    x = 1;
+  end for; // error[EP001]
+end WrongEnd;
