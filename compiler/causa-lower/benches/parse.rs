@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo bench -p causa-lower --bench parse -- [ROOT] [--repeat N] [--json OUT]
-//!     [--incremental FILE]
+//!     [--incremental FILE] [--incremental-only]
 //! ```
 //!
 //! ROOT defaults to `$CAUSA_MSL`; the file set is every `*.mo` under
@@ -47,11 +47,13 @@ fn main() {
     let mut repeat = 5usize;
     let mut json: Option<PathBuf> = None;
     let mut incremental: Option<PathBuf> = None;
+    let mut skip_full = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|s| s.parse().ok()).unwrap_or(5),
             "--json" => json = args.next().map(PathBuf::from),
             "--incremental" => incremental = args.next().map(PathBuf::from),
+            "--incremental-only" => skip_full = true,
             _ => root = Some(PathBuf::from(a)),
         }
     }
@@ -81,7 +83,7 @@ fn main() {
     let mut parse_only = Vec::new();
     let mut parse_lower = Vec::new();
     let mut diagnostics = 0;
-    for _ in 0..repeat {
+    for _ in 0..if skip_full { 0 } else { repeat } {
         let t = Instant::now();
         for (i, text) in texts.iter().enumerate() {
             std::hint::black_box(causa_syntax::parse(FileId(i as u32), text));
@@ -97,8 +99,11 @@ fn main() {
         }
         parse_lower.push(t.elapsed().as_secs_f64());
     }
-    let p = median(&mut parse_only);
-    let pl = median(&mut parse_lower);
+    let (p, pl) = if skip_full {
+        (f64::NAN, f64::NAN)
+    } else {
+        (median(&mut parse_only), median(&mut parse_lower))
+    };
     println!(
         "files {}  MB {:.3}  diagnostics {}",
         files.len(),
@@ -119,44 +124,67 @@ fn main() {
     });
     let text = String::from_utf8_lossy(&std::fs::read(&target).unwrap_or_default()).into_owned();
     let base = causa_syntax::parse(FileId(0), &text);
-    let mut times = Vec::new();
+    // Two kinds of one-character edit at 200 evenly spaced offsets: typing
+    // over a character with one of the same class (digit for digit, letter
+    // for letter: the file stays valid), and inserting a space (which often
+    // splits a token and makes the file invalid, so error recovery runs).
     let n_edits = 200;
-    for k in 0..n_edits {
-        // Insert a space at evenly spaced offsets (a one-character edit that
-        // keeps the file valid almost everywhere).
-        let mut at = text.len() * (k + 1) / (n_edits + 1);
-        while !text.is_char_boundary(at) {
-            at += 1;
+    let mut results = Vec::new();
+    for kind in ["retype", "insert-space"] {
+        let mut times = Vec::new();
+        for k in 0..n_edits {
+            let mut at = text.len() * (k + 1) / (n_edits + 1);
+            while !text.is_char_boundary(at) {
+                at += 1;
+            }
+            let edit = if kind == "retype" {
+                let c = text[at..].chars().next().unwrap_or(' ');
+                let replacement = if c.is_ascii_digit() {
+                    if c == '1' { "2" } else { "1" }
+                } else if c.is_ascii_alphabetic() {
+                    if c == 'x' { "y" } else { "x" }
+                } else {
+                    c.encode_utf8(&mut [0; 4]).to_string().leak()
+                };
+                TextEdit {
+                    start: at,
+                    old_end: at + c.len_utf8(),
+                    new_text: replacement.into(),
+                }
+            } else {
+                TextEdit {
+                    start: at,
+                    old_end: at,
+                    new_text: " ".into(),
+                }
+            };
+            let mut tree = base.clone();
+            let t = Instant::now();
+            let new_text = tree.edit(&text, &edit);
+            let reparsed = tree.reparse(&new_text);
+            times.push(t.elapsed().as_secs_f64());
+            std::hint::black_box(reparsed);
         }
-        let mut tree = base.clone();
-        let edit = TextEdit {
-            start: at,
-            old_end: at,
-            new_text: " ".into(),
-        };
-        let t = Instant::now();
-        let new_text = tree.edit(&text, &edit);
-        let reparsed = tree.reparse(&new_text);
-        times.push(t.elapsed().as_secs_f64());
-        std::hint::black_box(reparsed);
+        let med = median(&mut times);
+        let max = times.iter().copied().fold(0.0, f64::max);
+        println!(
+            "incremental  {kind:<12} {} ({:.0} KB): median {:.3} ms, max {:.3} ms over {} edits",
+            target.display(),
+            text.len() as f64 / 1e3,
+            med * 1e3,
+            max * 1e3,
+            n_edits
+        );
+        results
+            .push(serde_json::json!({"kind": kind, "median_ms": med * 1e3, "max_ms": max * 1e3}));
     }
-    let inc = median(&mut times);
-    let max = times.iter().copied().fold(0.0, f64::max);
-    println!(
-        "incremental  {} ({:.0} KB): median {:.3} ms, max {:.3} ms over {} one-char edits",
-        target.display(),
-        text.len() as f64 / 1e3,
-        inc * 1e3,
-        max * 1e3,
-        n_edits
-    );
     if let Some(out) = json {
         let v = serde_json::json!({
             "files": files.len(), "bytes": bytes, "diagnostics": diagnostics,
             "parse_seconds": p, "parse_mb_per_s": mb / p,
             "parse_lower_seconds": pl, "parse_lower_mb_per_s": mb / pl,
             "incremental_file": target.display().to_string(),
-            "incremental_median_ms": inc * 1e3, "incremental_max_ms": max * 1e3,
+            "incremental": results,
         });
         std::fs::write(out, serde_json::to_string_pretty(&v).unwrap_or_default()).ok();
     }

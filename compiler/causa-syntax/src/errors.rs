@@ -256,9 +256,12 @@ fn first_invalid_leaf<'t>(
             }
             let state = node.parse_state();
             let symbol = node.grammar_id();
-            let accepted = language
-                .lookahead_iterator(state)
-                .is_some_and(|mut it| it.any(|s| s == symbol));
+            // A shift action is the common case and a table lookup; only
+            // otherwise scan the state's whole lookahead set (reductions).
+            let accepted = language.next_state(state, symbol) != 0
+                || language
+                    .lookahead_iterator(state)
+                    .is_some_and(|mut it| it.any(|s| s == symbol));
             if !accepted {
                 return Some(node);
             }
@@ -441,14 +444,11 @@ fn expected_in_state(language: &tree_sitter::LanguageRef<'_>, state: u16) -> Opt
         if !language.node_kind_is_visible(sym) {
             continue;
         }
-        let Some(name) = language.node_kind_for_id(sym) else {
-            continue;
-        };
+        let name = symbol_name(sym);
         let named = language.node_kind_is_named(sym);
         if named && !NAMED_TOKENS.contains(&name) {
             continue;
         }
-        let name = static_name(name);
         if !tokens.contains(&(name, named)) {
             tokens.push((name, named));
         }
@@ -503,25 +503,21 @@ fn expected_in_state(language: &tree_sitter::LanguageRef<'_>, state: u16) -> Opt
     Some(join_words(&words, many))
 }
 
-fn static_name(name: &str) -> &'static str {
-    // Every symbol name the grammar can produce, so messages can hold
-    // `&'static str` without allocation per lookahead symbol.
-    match symbol_names().iter().find(|n| **n == name) {
-        Some(n) => n,
-        None => "symbol",
-    }
-}
-
-fn symbol_names() -> &'static [&'static str] {
+/// Every symbol name of the grammar, indexed by symbol id, so messages can
+/// hold `&'static str` without a lookup per lookahead symbol.
+fn symbol_name(id: u16) -> &'static str {
     use std::sync::OnceLock;
     static NAMES: OnceLock<Vec<&'static str>> = OnceLock::new();
-    NAMES.get_or_init(|| {
+    let names = NAMES.get_or_init(|| {
         let language = crate::language();
         (0..language.node_kind_count() as u16)
-            .filter_map(|id| language.node_kind_for_id(id))
-            .map(|n| &*Box::leak(n.to_owned().into_boxed_str()))
+            .map(|id| {
+                let name = language.node_kind_for_id(id).unwrap_or("symbol");
+                &*Box::leak(name.to_owned().into_boxed_str())
+            })
             .collect()
-    })
+    });
+    names.get(id as usize).copied().unwrap_or("symbol")
 }
 
 fn join_words(words: &[String], more: bool) -> String {

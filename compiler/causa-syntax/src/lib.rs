@@ -111,16 +111,28 @@ fn floor_char_boundary(text: &str, offset: usize) -> usize {
     i
 }
 
+/// The tree-sitter point (row, byte column) at `offset` of `text`.
 fn point_at(text: &str, offset: usize) -> tree_sitter::Point {
     let before = &text.as_bytes()[..offset];
-    let row = before.iter().filter(|&&b| b == b'\n').count();
-    let line_start = before
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |i| i + 1);
+    let row = memchr::memchr_iter(b'\n', before).count();
+    let line_start = memchr::memrchr(b'\n', before).map_or(0, |i| i + 1);
     tree_sitter::Point {
         row,
         column: offset - line_start,
+    }
+}
+
+/// The point reached from `start` by writing `text` there.
+fn point_after(start: tree_sitter::Point, text: &[u8]) -> tree_sitter::Point {
+    match memchr::memrchr(b'\n', text) {
+        Some(last) => tree_sitter::Point {
+            row: start.row + memchr::memchr_iter(b'\n', text).count(),
+            column: text.len() - last - 1,
+        },
+        None => tree_sitter::Point {
+            row: start.row,
+            column: start.column + text.len(),
+        },
     }
 }
 
@@ -132,13 +144,16 @@ impl Parse {
         let start = floor_char_boundary(old_text, edit.start);
         let old_end = floor_char_boundary(old_text, edit.old_end.max(edit.start));
         let new_end = start + edit.new_text.len();
+        // One scan up to the edit; the other points follow from the
+        // (usually tiny) replaced and inserted texts.
+        let start_position = point_at(old_text, start);
         self.tree.edit(&tree_sitter::InputEdit {
             start_byte: start,
             old_end_byte: old_end,
             new_end_byte: new_end,
-            start_position: point_at(old_text, start),
-            old_end_position: point_at(old_text, old_end),
-            new_end_position: point_at(&new_text, new_end),
+            start_position,
+            old_end_position: point_after(start_position, &old_text.as_bytes()[start..old_end]),
+            new_end_position: point_after(start_position, edit.new_text.as_bytes()),
         });
         new_text
     }
@@ -186,6 +201,17 @@ mod tests {
         let fresh = parse(FileId(0), &new_text);
         assert_eq!(q.root().to_sexp(), fresh.root().to_sexp());
         assert!(q.diagnostics.is_empty());
+    }
+
+    #[test]
+    fn points_follow_from_the_edit() {
+        let text = "ab\ncd\nef";
+        let start = point_at(text, 4);
+        assert_eq!((start.row, start.column), (1, 1));
+        let after = point_after(start, b"x\nyz");
+        assert_eq!((after.row, after.column), (2, 2));
+        let same_line = point_after(start, b"xy");
+        assert_eq!((same_line.row, same_line.column), (1, 3));
     }
 
     #[test]
