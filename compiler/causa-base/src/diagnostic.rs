@@ -55,8 +55,38 @@ pub mod codes {
     pub const EL001: Code = Code("EL001");
     /// Library loading: a `within` clause disagrees with the file's place in the library.
     pub const EL002: Code = Code("EL002");
+    /// Library loading: a library file does not store exactly one class named
+    /// after the file (MLS 13.4.1, 13.4.2).
+    pub const EL003: Code = Code("EL003");
     /// Library loading: `package.order` names an entry that does not exist.
     pub const WL001: Code = Code("WL001");
+
+    /// Resolve: a name that no enclosing scope, import or library defines (MLS 5.3).
+    pub const ER001: Code = Code("ER001");
+    /// Resolve: a modifier names an element the class does not have (MLS 7.2).
+    pub const ER002: Code = Code("ER002");
+    /// Resolve: a name denotes a component where a class is needed, or the reverse.
+    pub const ER003: Code = Code("ER003");
+    /// Resolve: the model to flatten does not exist.
+    pub const ER004: Code = Code("ER004");
+    /// Type: an expression has the wrong type or shape for its place (MLS 6).
+    pub const ET001: Code = Code("ET001");
+    /// Instantiate: a construct the front end does not support yet.
+    pub const EI001: Code = Code("EI001");
+    /// Instantiate: a structural expression (array size, condition, range) cannot be evaluated (MLS 4.5).
+    pub const EI002: Code = Code("EI002");
+    /// Instantiate: the instance tree is recursive or too deep.
+    pub const EI003: Code = Code("EI003");
+    /// Instantiate: a partial class is instantiated (MLS 4.7).
+    pub const EI004: Code = Code("EI004");
+    /// Instantiate: an `outer` element has no matching `inner` (MLS 5.4).
+    pub const EI005: Code = Code("EI005");
+    /// Flatten: a `connect` argument is not a connector, or the connectors do not match (MLS 9.3).
+    pub const EF001: Code = Code("EF001");
+    /// Flatten: an overconstrained connection graph is inconsistent (MLS 9.4).
+    pub const EF002: Code = Code("EF002");
+    /// Flatten: the model is not balanced: equation and unknown counts differ (MLS 4.7).
+    pub const WF001: Code = Code("WF001");
 
     /// All codes with their summaries, for `causa` documentation and tests.
     pub const ALL: &[(Code, &str)] = &[
@@ -68,7 +98,24 @@ pub mod codes {
         (EP006, "nesting too deep"),
         (EL001, "cannot read library file"),
         (EL002, "within clause does not match library location"),
+        (
+            EL003,
+            "library file does not store exactly one class named after it",
+        ),
         (WL001, "package.order names a missing entry"),
+        (ER001, "unknown name"),
+        (ER002, "modifier of a non-existent element"),
+        (ER003, "wrong kind of element"),
+        (ER004, "model not found"),
+        (ET001, "type mismatch"),
+        (EI001, "not supported yet"),
+        (EI002, "structural expression cannot be evaluated"),
+        (EI003, "recursive or too deep instance tree"),
+        (EI004, "partial class instantiated"),
+        (EI005, "outer element without inner"),
+        (EF001, "invalid connection"),
+        (EF002, "inconsistent connection graph"),
+        (WF001, "unbalanced model"),
     ];
 }
 

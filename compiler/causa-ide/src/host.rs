@@ -16,7 +16,7 @@ use crate::library::{
 };
 use crate::loader::Loader;
 use crate::source_db::{SourceDb, SourceFile};
-use causa_base::{Diagnostic, FileId, Severity, Span};
+use causa_base::{Diagnostic, FileId, Severity, Span, codes};
 use causa_ir::ast;
 use causa_syntax::Parse;
 use std::collections::{HashMap, HashSet};
@@ -46,6 +46,7 @@ type Cache = HashMap<FileId, CacheEntry>;
 #[derive(Clone, Debug, Default)]
 pub struct Change {
     opened: Vec<(PathBuf, Arc<str>)>,
+    parsed: Vec<(PathBuf, Arc<str>, Parse)>,
     closed: Vec<PathBuf>,
 }
 
@@ -58,6 +59,18 @@ impl Change {
     /// file on disk until [`close_file`](Self::close_file).
     pub fn set_file_text(&mut self, path: impl Into<PathBuf>, text: impl Into<Arc<str>>) {
         self.opened.push((path.into(), text.into()));
+    }
+
+    /// Like [`set_file_text`](Self::set_file_text), with the parse of
+    /// `text` already made (the server reparses incrementally per edit);
+    /// analysis reuses it instead of parsing again.
+    pub fn set_file_text_parsed(
+        &mut self,
+        path: impl Into<PathBuf>,
+        text: impl Into<Arc<str>>,
+        parse: Parse,
+    ) {
+        self.parsed.push((path.into(), text.into(), parse));
     }
 
     /// `path` is no longer edited; its next load reads the disk again.
@@ -74,6 +87,8 @@ pub struct AnalysisHost {
     db: Arc<SourceDb>,
     /// Files whose text came from an editor, not the loader.
     overlays: HashSet<FileId>,
+    /// Parses handed in with editor texts, keyed by the text's hash.
+    parses: Arc<HashMap<FileId, (u64, Parse)>>,
     cache: Arc<Mutex<Cache>>,
 }
 
@@ -84,6 +99,7 @@ impl AnalysisHost {
             roots,
             db: Arc::new(SourceDb::new()),
             overlays: HashSet::new(),
+            parses: Arc::new(HashMap::new()),
             cache: Arc::new(Mutex::new(Cache::new())),
         }
     }
@@ -110,6 +126,7 @@ impl AnalysisHost {
     pub fn analysis(&self) -> Analysis {
         Analysis {
             db: Arc::clone(&self.db),
+            parses: Arc::clone(&self.parses),
             cache: Arc::clone(&self.cache),
         }
     }
@@ -119,10 +136,18 @@ impl AnalysisHost {
         for (path, text) in change.opened {
             let file = db.set_file_text(&path, text);
             self.overlays.insert(file);
+            Arc::make_mut(&mut self.parses).remove(&file);
+        }
+        for (path, text, parse) in change.parsed {
+            let file = db.set_file_text(&path, text);
+            self.overlays.insert(file);
+            let hash = db.file(file).text_hash();
+            Arc::make_mut(&mut self.parses).insert(file, (hash, parse));
         }
         for path in change.closed {
             if let Some(file) = db.try_file_id(&path) {
                 self.overlays.remove(&file);
+                Arc::make_mut(&mut self.parses).remove(&file);
             }
         }
     }
@@ -178,15 +203,8 @@ impl AnalysisHost {
             return Vec::new();
         };
         let analysis = self.analysis().file(package_file);
-        let text = self.db.text(package_file).clone();
-        library::missing_order_entries(order, |name| {
-            analysis.ast.class_names().any(|class| class == name)
-                // FIXME(lead): ask the AST for the classes and constants of
-                // the package once it has them. Until then a name counts as
-                // declared if package.mo mentions it at all, which never
-                // warns wrongly but misses a name that appears only in text.
-                || mentions_identifier(&text, name)
-        })
+        let declared = declared_names(&analysis.ast);
+        library::missing_order_entries(order, |name| declared.contains(&name))
     }
 
     /// Loads and analyses standalone files (the `FILE` arguments of `causa
@@ -246,6 +264,7 @@ impl AnalysisHost {
 #[derive(Clone)]
 pub struct Analysis {
     db: Arc<SourceDb>,
+    parses: Arc<HashMap<FileId, (u64, Parse)>>,
     cache: Arc<Mutex<Cache>>,
 }
 
@@ -264,7 +283,12 @@ impl Analysis {
             return Arc::clone(&entry.analysis);
         }
         // Computed without the lock: other files are analysed meanwhile.
-        let analysis = Arc::new(analyze(file, source));
+        let parse = self
+            .parses
+            .get(&file)
+            .filter(|(hash, _)| *hash == source.text_hash())
+            .map(|(_, parse)| parse.clone());
+        let analysis = Arc::new(analyze(file, source, parse));
         self.lock().insert(
             file,
             CacheEntry {
@@ -286,9 +310,9 @@ impl Analysis {
     }
 }
 
-fn analyze(file: FileId, source: &SourceFile) -> FileAnalysis {
+fn analyze(file: FileId, source: &SourceFile, parse: Option<Parse>) -> FileAnalysis {
     let text = source.text();
-    let parse = causa_syntax::parse(file, text);
+    let parse = parse.unwrap_or_else(|| causa_syntax::parse(file, text));
     let (ast, lower_diagnostics) = causa_lower::lower(&parse, text);
     let mut diagnostics: Vec<Diagnostic> =
         source.encoding_diagnostic().cloned().into_iter().collect();
@@ -313,34 +337,87 @@ fn placement_diagnostics(
     file: FileId,
     place: &LibraryPlace,
     def: &ast::StoredDefinition,
-) -> Option<Diagnostic> {
+) -> Vec<Diagnostic> {
     // A file that lowered to no class has nothing to place (its syntax
     // errors say why).
-    // FIXME: also report a file that does not store exactly one class named
-    // `place.simple_name()` (MLS 13.4.1, 13.4.2); it needs a code of its own.
-    let first_class = def.classes.first()?;
+    let Some(first_class) = def.classes.first() else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    // MLS 13.4.1/13.4.2: a library file stores exactly one class, named as
+    // the file (or, for `package.mo`, as its directory).
+    let expected = place.simple_name();
+    if def.classes.len() > 1 {
+        let extra = &def.classes[1].class;
+        out.push(
+            Diagnostic::error(
+                codes::EL003,
+                format!(
+                    "a library file stores one class, but this one stores {}",
+                    def.classes.len()
+                ),
+                extra.name.span,
+            )
+            .with_label(first_class.class.name.span, "the file's class")
+            .with_hint(format!("move `{}` into a file of its own", extra.name.name)),
+        );
+    }
+    if first_class.class.name.name != expected {
+        out.push(
+            Diagnostic::error(
+                codes::EL003,
+                format!(
+                    "the file must store class `{expected}`, but stores `{}`",
+                    first_class.class.name.name
+                ),
+                first_class.class.name.span,
+            )
+            .with_hint(format!(
+                "rename the class to `{expected}`, or the file to match the class"
+            )),
+        );
+    }
     let insert_at = Span::new(
         file,
         first_class.class.span.range().start..first_class.class.span.range().start,
     );
     let within = def.within_name();
-    library::within_diagnostic(
+    out.extend(library::within_diagnostic(
         place,
         within.as_deref(),
         def.within.as_ref().map(|w| w.span),
         insert_at,
-    )
+    ));
+    out
 }
 
-/// Whether `name` occurs in `text` as a whole identifier.
-fn mentions_identifier(text: &str, name: &str) -> bool {
-    let is_ident_byte = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
-    let bytes = text.as_bytes();
-    text.match_indices(name).any(|(at, _)| {
-        let before = at.checked_sub(1).map(|i| bytes[i]);
-        let after = bytes.get(at + name.len()).copied();
-        !before.is_some_and(is_ident_byte) && !after.is_some_and(is_ident_byte)
-    })
+/// The classes and components a `package.mo` declares in its package, in
+/// every public and protected section: the names a `package.order` may list
+/// (MLS 13.4.1.1).
+fn declared_names(def: &ast::StoredDefinition) -> Vec<&str> {
+    let mut names = Vec::new();
+    for stored in &def.classes {
+        let ast::ClassBody::Long(long) = &stored.class.body else {
+            continue;
+        };
+        let comp = &long.composition;
+        let sections = comp.sections.iter().filter_map(|s| match s {
+            ast::Section::Public { elements, .. } | ast::Section::Protected { elements, .. } => {
+                Some(elements)
+            }
+            _ => None,
+        });
+        for element in std::iter::once(&comp.elements).chain(sections).flatten() {
+            match element {
+                ast::Element::Class(c) => names.push(c.class.name.name.as_str()),
+                ast::Element::Component(c) => {
+                    names.extend(c.clause.components.iter().map(|d| d.name.name.as_str()));
+                }
+                ast::Element::Import(_) | ast::Element::Extends(_) => {}
+            }
+        }
+    }
+    names
 }
 
 /// What a checked file is.
@@ -634,9 +711,38 @@ mod tests {
     }
 
     #[test]
-    fn identifiers_are_matched_whole() {
-        assert!(mentions_identifier("package Constants end", "Constants"));
-        assert!(!mentions_identifier("ConstantsX _Constants", "Constants"));
-        assert!(mentions_identifier("(Constants)", "Constants"));
+    fn a_library_file_stores_one_class_named_after_it() {
+        let mut roots = LibraryRoots::new();
+        let root = fixtures()
+            .parent()
+            .expect("test-fixtures")
+            .join("lib-errors");
+        roots.add_dir(&FsLoader, &root).expect("fixture root");
+        let mut host = AnalysisHost::new(Arc::new(FsLoader), roots);
+        let package = host
+            .roots()
+            .try_find_top_level(host.loader(), "Misplaced")
+            .expect("Misplaced is a package");
+        let report = host.check_library(&package);
+        let messages: Vec<String> = report
+            .diagnostics()
+            .filter(|d| d.code == codes::EL003)
+            .map(|d| d.message.clone())
+            .collect();
+        assert_eq!(
+            messages,
+            [
+                "the file must store class `Wrong`, but stores `Other`",
+                "a library file stores one class, but this one stores 2",
+            ]
+        );
+    }
+
+    #[test]
+    fn package_order_names_are_the_declared_classes_and_constants() {
+        let text = "package P\n  constant Real c = 1;\n  model M end M;\nprotected\n  record R end R;\nequation\nend P;";
+        let parse = causa_syntax::parse(FileId(0), text);
+        let (ast, _) = causa_lower::lower(&parse, text);
+        assert_eq!(declared_names(&ast), ["c", "M", "R"]);
     }
 }

@@ -1,0 +1,5 @@
+within Misplaced;
+model Other
+end Other;
+model Extra
+end Extra;

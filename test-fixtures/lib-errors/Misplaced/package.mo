@@ -1,0 +1,2 @@
+package Misplaced
+end Misplaced;
