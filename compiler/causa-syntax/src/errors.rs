@@ -153,7 +153,18 @@ fn unexpected(file: FileId, text: &str, node: Node) -> Diagnostic {
     let language = node.language();
     let culprit = first_invalid_leaf(&language, node);
     let (leaf, expected) = match culprit {
-        Some(leaf) => (Some(leaf), expected_in_state(&language, leaf.parse_state())),
+        Some(leaf) => {
+            // After `end`, the useful answer is which block it closes (`end`
+            // could also start an expression, which is never what was meant).
+            let closes = previous_leaf(leaf)
+                .filter(|p| text.get(p.start_byte()..p.end_byte()) == Some("end"))
+                .and_then(|_| block_keyword_in_state(&language, leaf.parse_state()));
+            let expected = match closes {
+                Some(kw) => Some(format!("`{kw}` (this `end` closes an `{kw}` block)")),
+                None => expected_in_state(&language, leaf.parse_state()),
+            };
+            (Some(leaf), expected)
+        }
         None => (None, None),
     };
     let at_eof = only_trivia_after(node);
@@ -191,6 +202,25 @@ fn unexpected(file: FileId, text: &str, node: Node) -> Diagnostic {
         diag = diag.with_hint(format!("expected {expected}"));
     }
     diag
+}
+
+/// The block keyword (`if`, `for`, `when`, `while`) valid in `state`, if
+/// exactly one is.
+fn block_keyword_in_state(
+    language: &tree_sitter::LanguageRef<'_>,
+    state: u16,
+) -> Option<&'static str> {
+    let mut found = None;
+    for sym in language.lookahead_iterator(state)? {
+        let name = symbol_name(sym);
+        if !language.node_kind_is_named(sym) && matches!(name, "if" | "for" | "when" | "while") {
+            if found.is_some() {
+                return None;
+            }
+            found = Some(name);
+        }
+    }
+    found
 }
 
 /// Whether nothing but comments follows `node` in the file.
