@@ -8,10 +8,16 @@
 //! it holds no compiler logic. Nothing is written to stdout by `check`.
 
 mod check;
+mod fmt;
 mod render;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+
+// The compiler allocates many small AST and IR nodes; mimalloc makes parse +
+// lower of the MSL markedly faster than the system allocator.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 /// Causa, a Modelica compiler.
 #[derive(Parser)]
@@ -28,6 +34,16 @@ enum Command {
         after_help = "Exit status: 0 no errors (warnings allowed), 1 errors found, 2 usage or I/O error.\nLibrary roots: the --lib directories, then MODELICAPATH (separated by ':')."
     )]
     Check(check::CheckArgs),
+    /// Format Modelica files in place (or, with --check, list those that would change).
+    #[command(
+        after_help = "Exit status: 0 formatted (or, with --check, nothing to change), 1 files would change or have syntax errors, 2 usage or I/O error."
+    )]
+    Fmt(fmt::FmtArgs),
+    /// Run the language server (LSP over stdio; stdout carries only protocol traffic).
+    #[command(
+        after_help = "Library roots: the `causa.libraries` setting, the workspace folders, then MODELICAPATH."
+    )]
+    Lsp,
 }
 
 /// The exit codes of every `causa` command.
@@ -55,5 +71,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check(args) => check::run(args).into(),
+        Command::Fmt(args) => fmt::run(args).into(),
+        Command::Lsp => causa_server::run_stdio(),
     }
 }

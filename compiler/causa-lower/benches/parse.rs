@@ -17,6 +17,10 @@
 #![allow(clippy::print_stdout, reason = "a benchmark prints its figures")]
 
 use causa_base::FileId;
+
+// The same allocator as the `causa` binary, so the figures are the CLI's.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use causa_syntax::TextEdit;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -82,6 +86,7 @@ fn main() {
 
     let mut parse_only = Vec::new();
     let mut parse_lower = Vec::new();
+    let mut lower_only = Vec::new();
     let mut diagnostics = 0;
     for _ in 0..if skip_full { 0 } else { repeat } {
         let t = Instant::now();
@@ -98,11 +103,25 @@ fn main() {
             std::hint::black_box(ast);
         }
         parse_lower.push(t.elapsed().as_secs_f64());
+        let parses: Vec<_> = texts
+            .iter()
+            .enumerate()
+            .map(|(i, text)| causa_syntax::parse(FileId(i as u32), text))
+            .collect();
+        let t = Instant::now();
+        for (p, text) in parses.iter().zip(&texts) {
+            std::hint::black_box(causa_lower::lower(p, text));
+        }
+        lower_only.push(t.elapsed().as_secs_f64());
     }
-    let (p, pl) = if skip_full {
-        (f64::NAN, f64::NAN)
+    let (p, pl, lo) = if skip_full {
+        (f64::NAN, f64::NAN, f64::NAN)
     } else {
-        (median(&mut parse_only), median(&mut parse_lower))
+        (
+            median(&mut parse_only),
+            median(&mut parse_lower),
+            median(&mut lower_only),
+        )
     };
     println!(
         "files {}  MB {:.3}  diagnostics {}",
@@ -112,6 +131,7 @@ fn main() {
     );
     println!("parse        median {:.3} s  {:.1} MB/s", p, mb / p);
     println!("parse+lower  median {:.3} s  {:.1} MB/s", pl, mb / pl);
+    println!("lower alone  median {:.3} s  {:.1} MB/s", lo, mb / lo);
 
     // Incremental reparse after a one-character edit.
     let target = incremental.unwrap_or_else(|| {
@@ -183,6 +203,7 @@ fn main() {
             "files": files.len(), "bytes": bytes, "diagnostics": diagnostics,
             "parse_seconds": p, "parse_mb_per_s": mb / p,
             "parse_lower_seconds": pl, "parse_lower_mb_per_s": mb / pl,
+            "lower_seconds": lo,
             "incremental_file": target.display().to_string(),
             "incremental": results,
         });

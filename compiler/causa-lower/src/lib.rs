@@ -223,7 +223,7 @@ impl<'t> Lowerer<'t> {
                     .field(F::Description)
                     .map(|d| self.description_string(d))
                     .unwrap_or_default();
-                let composition = self.composition(n);
+                let composition = self.composition(&kids);
                 let end_name = kids.field(F::EndName).and_then(|e| self.ident(e));
                 // `end` without a name was reported by the parser.
                 let end_name = end_name?;
@@ -304,15 +304,15 @@ impl<'t> Lowerer<'t> {
         })
     }
 
-    /// The composition children of a long class specifier.
-    fn composition(&mut self, n: Node<'t>) -> ast::Composition {
+    /// The composition: the children of a long class specifier.
+    fn composition(&mut self, kids: &Children<'t>) -> ast::Composition {
         let mut comp = ast::Composition {
             elements: Vec::new(),
             sections: Vec::new(),
             external: None,
             annotation: None,
         };
-        for (field, child) in self.kids(n) {
+        for (field, child) in kids.iter() {
             if !usable(&child) {
                 continue;
             }
