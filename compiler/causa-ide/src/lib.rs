@@ -30,6 +30,7 @@ pub mod library;
 mod loader;
 mod source_db;
 
+pub use causa_syntax::format;
 pub use fs_loader::FsLoader;
 pub use host::{Analysis, AnalysisHost, Change, CheckReport, CheckedFile, FileAnalysis, FileKind};
 pub use library::{LibraryRoots, LoadError};

@@ -12,9 +12,9 @@
 //! - Two spaces per nesting level: class bodies, the contents of sections
 //!   (`equation`, `algorithm`, `public`, `protected`), and the bodies of
 //!   `if`/`for`/`when`/`while` equations and statements. Section keywords,
-//!   `external`, `else`/`elseif`/`elsewhen` and `end` stand at the level of
-//!   the construct they belong to; a class annotation is indented like an
-//!   element.
+//!   `else`/`elseif`/`elsewhen` and `end` stand at the level of the
+//!   construct they belong to; a class annotation and an `external` clause
+//!   are indented like elements (as in the MSL).
 //! - One element, equation or statement per line.
 //! - Spaces around binary operators, `=` and `:=`, and after commas and
 //!   semicolons; none inside brackets, before `(` of a call or modification,
@@ -68,7 +68,10 @@ impl fmt::Display for FormatError {
                 )
             }
             FormatError::TooDeep => {
-                write!(f, "the text nests deeper than {MAX_DEPTH} levels; not formatted")
+                write!(
+                    f,
+                    "the text nests deeper than {MAX_DEPTH} levels; not formatted"
+                )
             }
             FormatError::UnexpectedText { range } => write!(
                 f,
@@ -111,7 +114,8 @@ pub fn format_range(text: &str, range: Range<usize>) -> Result<TextEdit, FormatE
     let parse = crate::parse(FileId(0), text);
     let root = parse.tree.root_node();
     let layout = Layout::build(text, root)?;
-    let range = range.start.min(text.len())..range.end.clamp(range.start.min(text.len()), text.len());
+    let range =
+        range.start.min(text.len())..range.end.clamp(range.start.min(text.len()), text.len());
     let (first, last) = match layout.enclosing_units(root, range) {
         Some(units) => units,
         None => {
@@ -165,30 +169,37 @@ pub fn format_range(text: &str, range: Range<usize>) -> Result<TextEdit, FormatE
 }
 
 fn first_error(node: Node<'_>) -> Option<Range<usize>> {
-    if node.is_error() || node.is_missing() {
-        return Some(node.byte_range());
+    // A loop, not recursion: erroneous input may nest deeply.
+    let mut node = node;
+    loop {
+        if node.is_error() || node.is_missing() {
+            return Some(node.byte_range());
+        }
+        if !node.has_error() {
+            return None;
+        }
+        let mut cursor = node.walk();
+        let next = node
+            .children(&mut cursor)
+            .find(|c| c.has_error() || c.is_error() || c.is_missing());
+        node = next?;
     }
-    if !node.has_error() {
-        return None;
-    }
-    let mut cursor = node.walk();
-    let children: Vec<Node<'_>> = node.children(&mut cursor).collect();
-    children.into_iter().find_map(first_error)
 }
 
 /// Whether an ERROR or MISSING node overlaps `range`.
 fn has_error_in(node: Node<'_>, range: Range<usize>) -> bool {
-    if !node.has_error() || node.end_byte() < range.start || node.start_byte() > range.end {
-        return false;
+    let mut stack = vec![node];
+    while let Some(node) = stack.pop() {
+        if !node.has_error() || node.end_byte() < range.start || node.start_byte() > range.end {
+            continue;
+        }
+        if node.is_error() || node.is_missing() {
+            return true;
+        }
+        let mut cursor = node.walk();
+        stack.extend(node.children(&mut cursor));
     }
-    if node.is_error() || node.is_missing() {
-        return true;
-    }
-    let mut cursor = node.walk();
-    let children: Vec<Node<'_>> = node.children(&mut cursor).collect();
-    children
-        .into_iter()
-        .any(|child| has_error_in(child, range.clone()))
+    false
 }
 
 /// Where a token must start a line.
@@ -196,26 +207,30 @@ fn has_error_in(node: Node<'_>, range: Range<usize>) -> bool {
 struct LineStart {
     /// Nesting level: the indentation is `level * INDENT`.
     level: usize,
-    /// An `end`, `else`, section keyword or `external`: a comment just
+    /// An `end`, `else` or section keyword: a comment just
     /// before it belongs to the body, one level deeper.
     closes_body: bool,
+    /// The head of an `if`/`for`/`when`/`while` (or `elseif`/`elsewhen`)
+    /// whose body follows: its continuation lines are indented twice, so
+    /// they stand apart from the body.
+    header: bool,
 }
 
 /// One token (a leaf of the CST, a string or a comment) and what the layout
 /// needs to know about it.
 #[derive(Clone, Debug)]
-struct Token {
+struct Token<'a> {
     start: usize,
     end: usize,
-    kind: &'static str,
-    parent: &'static str,
+    kind: &'a str,
+    parent: &'a str,
     line_start: Option<LineStart>,
     /// An ERROR node or a MISSING token: written verbatim with the
     /// whitespace around it.
     verbatim: bool,
 }
 
-impl Token {
+impl Token<'_> {
     fn is_comment(&self) -> bool {
         self.kind == "comment"
     }
@@ -248,6 +263,21 @@ const UNITS: &[&str] = &[
     "while_statement",
 ];
 
+/// Units and clauses with a condition or indices before a body.
+const HEADERS: &[&str] = &[
+    "for_equation",
+    "if_equation",
+    "when_equation",
+    "for_statement",
+    "if_statement",
+    "when_statement",
+    "while_statement",
+    "elseif_equation_clause",
+    "elsewhen_equation_clause",
+    "elseif_statement_clause",
+    "elsewhen_statement_clause",
+];
+
 const SECTIONS: &[&str] = &[
     "public_section",
     "protected_section",
@@ -269,7 +299,7 @@ const ATOMIC: &[&str] = &["string", "comment", "quoted_identifier", "unsigned_nu
 
 struct Layout<'t> {
     text: &'t str,
-    tokens: Vec<Token>,
+    tokens: Vec<Token<'t>>,
     /// Formatting units (elements, equations, statements, class
     /// definitions, `within` clauses): node id → first and last token.
     units: Vec<(usize, usize, usize)>,
@@ -287,7 +317,7 @@ struct Rendered {
 }
 
 struct Walker<'t> {
-    tokens: Vec<Token>,
+    tokens: Vec<Token<'t>>,
     units: Vec<(usize, usize, usize)>,
     pending: Option<LineStart>,
     _text: &'t str,
@@ -317,7 +347,10 @@ impl<'t> Layout<'t> {
             }
             prev_end = token.end;
         }
-        if bad_gap.is_none() && !text[prev_end.min(text.len())..].chars().all(char::is_whitespace)
+        if bad_gap.is_none()
+            && !text[prev_end.min(text.len())..]
+                .chars()
+                .all(char::is_whitespace)
         {
             bad_gap = Some(prev_end..text.len());
         }
@@ -407,32 +440,40 @@ impl<'t> Layout<'t> {
         if self.bom {
             out.push('\u{feff}');
         }
-        // Open brackets: (indentation of the line that opened it).
-        let mut brackets: Vec<usize> = Vec::new();
-        // Indentation of the current output line.
+        let mut ctx = Context {
+            brackets: Vec::new(),
+            base: INDENT,
+        };
+        // Indentation of the current output line, and where it starts.
         let mut line_indent = 0usize;
-        // Level of the last unit start: the base for continuation lines.
-        let mut base_level = 0usize;
+        let mut line_start = out.len();
+        // The bracket just written, whose alignment the next token sets.
+        let mut just_opened = false;
         for (i, token) in self.tokens.iter().enumerate() {
             if let Some(ls) = token.line_start {
-                brackets.clear();
-                base_level = ls.level;
+                ctx.brackets.clear();
+                ctx.base = (ls.level + if ls.header { 2 } else { 1 }) * INDENT;
             }
+            let mut new_line = false;
             if i > 0 {
                 let prev = &self.tokens[i - 1];
                 if prev.verbatim || token.verbatim {
                     out.push_str(self.gap(i));
-                    line_indent = current_indent(&out);
+                    line_start = out.rfind('\n').map_or(0, |n| n + 1);
+                    line_indent =
+                        out[line_start..].len() - out[line_start..].trim_start_matches(' ').len();
                 } else {
-                    match self.separator(i, &brackets, base_level) {
+                    match self.separator(i, &ctx) {
                         Sep::None => {}
                         Sep::Space => out.push(' '),
                         Sep::Lines(n, indent) => {
                             for _ in 0..n {
                                 out.push_str(self.newline);
                             }
+                            line_start = out.len();
                             out.extend(std::iter::repeat_n(' ', indent));
                             line_indent = indent;
+                            new_line = true;
                         }
                     }
                 }
@@ -440,14 +481,37 @@ impl<'t> Layout<'t> {
                 out.extend(std::iter::repeat_n(' ', ls.level * INDENT));
                 line_indent = ls.level * INDENT;
             }
+            if just_opened {
+                just_opened = false;
+                if !new_line && !token.is_comment() && self.newlines_before(i) == 0 {
+                    // Continuation lines may line up with this token.
+                    if let Some(b) = ctx.brackets.last_mut() {
+                        b.align = Some((
+                            self.column_in(token.start),
+                            out[line_start..].chars().count(),
+                        ));
+                    }
+                }
+            }
             let start = out.len();
             out.push_str(&self.text[token.start..token.end]);
             token_out.push((start, out.len()));
+            if let Some(n) = out[start..].rfind('\n') {
+                // A multi-line string or comment: columns count from its
+                // last line.
+                line_start = start + n + 1;
+            }
             if !token.is_comment() && !token.verbatim {
                 match token.kind {
-                    "(" | "[" | "{" => brackets.push(line_indent),
+                    "(" | "[" | "{" => {
+                        ctx.brackets.push(Bracket {
+                            line_indent,
+                            align: None,
+                        });
+                        just_opened = true;
+                    }
                     ")" | "]" | "}" => {
-                        brackets.pop();
+                        ctx.brackets.pop();
                     }
                     _ => {}
                 }
@@ -462,8 +526,14 @@ impl<'t> Layout<'t> {
         }
     }
 
+    /// The column (in chars) of byte `offset` of the input.
+    fn column_in(&self, offset: usize) -> usize {
+        let line_start = self.text[..offset].rfind('\n').map_or(0, |n| n + 1);
+        self.text[line_start..offset].chars().count()
+    }
+
     /// The whitespace to write before token `i` (`i > 0`).
-    fn separator(&self, i: usize, brackets: &[usize], base_level: usize) -> Sep {
+    fn separator(&self, i: usize, ctx: &Context) -> Sep {
         let prev = &self.tokens[i - 1];
         let next = &self.tokens[i];
         let newlines = self.newlines_before(i);
@@ -473,16 +543,14 @@ impl<'t> Layout<'t> {
             if newlines == 0 && !line_comment {
                 return Sep::Space;
             }
-            return Sep::Lines(lines, self.comment_indent(i, brackets, base_level));
+            return Sep::Lines(lines, self.comment_indent(i, ctx));
         }
         if let Some(ls) = next.line_start {
             return Sep::Lines(lines, ls.level * INDENT);
         }
-        if line_comment || (newlines > 0 && !matches!(next.kind, ";" | ",")) {
-            return Sep::Lines(lines, continuation_indent(next, brackets, base_level));
-        }
-        if newlines > 0 && prev.is_comment() {
-            return Sep::Lines(lines, continuation_indent(next, brackets, base_level));
+        if line_comment || (newlines > 0 && (prev.is_comment() || !matches!(next.kind, ";" | ",")))
+        {
+            return Sep::Lines(lines, self.continuation_indent(i, ctx));
         }
         if prev.is_comment() {
             return Sep::Space;
@@ -496,16 +564,55 @@ impl<'t> Layout<'t> {
 
     /// Indentation of a comment that starts a line: that of the code after
     /// it, or of the body when that code closes one.
-    fn comment_indent(&self, i: usize, brackets: &[usize], base_level: usize) -> usize {
-        match self.tokens[i..].iter().find(|t| !t.is_comment()) {
-            Some(next) => match next.line_start {
-                Some(ls) if ls.closes_body => (ls.level + 1) * INDENT,
-                Some(ls) => ls.level * INDENT,
-                None => continuation_indent(next, brackets, base_level),
-            },
-            None => 0,
+    fn comment_indent(&self, i: usize, ctx: &Context) -> usize {
+        let Some(next) = self.tokens[i..].iter().find(|t| !t.is_comment()) else {
+            return 0;
+        };
+        match next.line_start {
+            Some(ls) if ls.closes_body => (ls.level + 1) * INDENT,
+            Some(ls) => ls.level * INDENT,
+            None if matches!(next.kind, ")" | "]" | "}") => ctx
+                .brackets
+                .last()
+                .map_or(ctx.base, |b| b.line_indent + INDENT),
+            None => self.continuation_indent(i, ctx),
         }
     }
+
+    /// Indentation of token `i` on a continuation line: lined up with the
+    /// first token after the innermost open bracket when the input lined it
+    /// up so, else two spaces past the line that opened that bracket (a
+    /// closing bracket: that line's indentation), else the unit's base.
+    fn continuation_indent(&self, i: usize, ctx: &Context) -> usize {
+        let token = &self.tokens[i];
+        match ctx.brackets.last() {
+            Some(b) if matches!(token.kind, ")" | "]" | "}") => b.line_indent,
+            Some(b) => match b.align {
+                Some((input, output))
+                    if self.newlines_before(i) > 0 && self.column_in(token.start) == input =>
+                {
+                    output
+                }
+                _ => b.line_indent + INDENT,
+            },
+            None => ctx.base,
+        }
+    }
+}
+
+/// What the renderer knows at one point: the open brackets and the
+/// indentation of continuation lines outside brackets.
+struct Context {
+    brackets: Vec<Bracket>,
+    base: usize,
+}
+
+struct Bracket {
+    /// Indentation of the line that opened the bracket.
+    line_indent: usize,
+    /// The input and output columns of the token after the bracket, when it
+    /// is on the bracket's line.
+    align: Option<(usize, usize)>,
 }
 
 enum Sep {
@@ -513,19 +620,6 @@ enum Sep {
     Space,
     /// Newlines, then spaces of indentation.
     Lines(usize, usize),
-}
-
-fn current_indent(out: &str) -> usize {
-    let line = out.rsplit('\n').next().unwrap_or("");
-    line.len() - line.trim_start_matches(' ').len()
-}
-
-fn continuation_indent(next: &Token, brackets: &[usize], base_level: usize) -> usize {
-    match brackets.last() {
-        Some(&opener) if matches!(next.kind, ")" | "]" | "}") => opener,
-        Some(&opener) => opener + INDENT,
-        None => (base_level + 1) * INDENT,
-    }
 }
 
 fn is_name(token: &Token) -> bool {
@@ -537,7 +631,8 @@ fn is_name(token: &Token) -> bool {
 
 /// Whether two tokens on one line are separated by a space.
 fn space_between(prev: &Token, next: &Token) -> bool {
-    let unary = |t: &Token| t.parent == "unary_expression" && matches!(t.kind, "+" | "-" | ".+" | ".-");
+    let unary =
+        |t: &Token| t.parent == "unary_expression" && matches!(t.kind, "+" | "-" | ".+" | ".-");
     let tight = |t: &Token| {
         matches!(t.kind, "^" | ".^") || (t.kind == ":" && t.parent == "range_expression")
     };
@@ -556,17 +651,23 @@ fn space_between(prev: &Token, next: &Token) -> bool {
     match next.kind {
         // A call, a modification, a declaration's subscripts; not the
         // parenthesized expression after an operator or keyword.
-        "(" => !(is_name(prev) || matches!(prev.kind, "der" | "initial" | "pure" | "connect" | "enumeration" | "end")),
+        "(" => {
+            !(is_name(prev)
+                || matches!(
+                    prev.kind,
+                    "der" | "initial" | "pure" | "connect" | "enumeration" | "end"
+                ))
+        }
         "[" => !(is_name(prev) || matches!(prev.kind, "]" | ")" | "end")),
         _ => true,
     }
 }
 
-impl Walker<'_> {
+impl<'t> Walker<'t> {
     fn walk(
         &mut self,
-        node: Node<'_>,
-        parent: &'static str,
+        node: Node<'t>,
+        parent: &'t str,
         level: usize,
         depth: u32,
     ) -> Result<(), FormatError> {
@@ -579,12 +680,15 @@ impl Walker<'_> {
             return Ok(());
         }
         if node.child_count() == 0 || ATOMIC.contains(&kind) {
-            self.push(node, parent, false);
+            // An empty file's root is a leaf with no text: no token.
+            if node.start_byte() < node.end_byte() {
+                self.push(node, parent, false);
+            }
             return Ok(());
         }
         let first_token = self.tokens.len();
         let mut cursor = node.walk();
-        let children: Vec<Node<'_>> = node.children(&mut cursor).collect();
+        let children: Vec<Node<'t>> = node.children(&mut cursor).collect();
         let mut after_final = false;
         for child in children {
             let ck = child.kind();
@@ -598,7 +702,10 @@ impl Walker<'_> {
                 "long_class_specifier" | "extends_class_specifier" => {
                     if ELEMENTS.contains(&ck) || ck == "annotation_clause" {
                         (level + 1, Some((level + 1, false)))
-                    } else if SECTIONS.contains(&ck) || ck == "external_clause" || ck == "end" {
+                    } else if ck == "external_clause" {
+                        // Indented like an element, as the MSL writes it.
+                        (level + 1, Some((level + 1, false)))
+                    } else if SECTIONS.contains(&ck) || ck == "end" {
                         (level, Some((level, true)))
                     } else {
                         (level, None)
@@ -623,7 +730,12 @@ impl Walker<'_> {
                 _ => (level, None),
             };
             if let Some((level, closes_body)) = line {
-                self.pending = Some(LineStart { level, closes_body });
+                let header = HEADERS.contains(&ck);
+                self.pending = Some(LineStart {
+                    level,
+                    closes_body,
+                    header,
+                });
             }
             self.walk(child, kind, child_level, depth + 1)?;
         }
@@ -637,7 +749,7 @@ impl Walker<'_> {
         Ok(())
     }
 
-    fn push(&mut self, node: Node<'_>, parent: &'static str, verbatim: bool) {
+    fn push(&mut self, node: Node<'t>, parent: &'t str, verbatim: bool) {
         let kind = node.kind();
         let line_start = if kind == "comment" {
             None

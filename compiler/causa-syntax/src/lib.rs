@@ -13,8 +13,10 @@
 //!   unchanged parts of the old tree.
 
 mod errors;
+pub mod format;
 
 use causa_base::{Diagnostic, FileId};
+pub use format::format;
 use std::cell::RefCell;
 pub use tree_sitter::{Node, Tree};
 

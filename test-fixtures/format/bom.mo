@@ -1,0 +1,3 @@
+﻿model Bom
+Real x;
+end Bom;

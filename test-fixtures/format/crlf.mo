@@ -1,0 +1,7 @@
+model Crlf
+  Real x=1;
+equation
+
+
+  x=2 ;
+end Crlf;
