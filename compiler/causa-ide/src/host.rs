@@ -250,10 +250,27 @@ impl AnalysisHost {
     pub fn check_class(&mut self, qualified: &str) -> Option<CheckReport> {
         let source = self.try_locate_class(qualified)?;
         let mut report = CheckReport::default();
+        let mut deepest = None;
         for file in source.files() {
             match self.load_library_file(file) {
-                Ok(id) => report.add_modelica(id, &self.analysis()),
+                Ok(id) => {
+                    report.add_modelica(id, &self.analysis());
+                    deepest = Some(id);
+                }
                 Err(error) => report.load_errors.push(error),
+            }
+        }
+        // The file that may hold the class was read; when the class is
+        // nested inside it (`A/package.mo` holding `A.B`), it must really be
+        // declared there, or the class does not exist.
+        if let Some(id) = deepest
+            && !source.nested.is_empty()
+        {
+            let analysis = self.analysis().file(id);
+            let declared = analysis.parse.diagnostics.iter().any(Diagnostic::is_error)
+                || declares_nested(&analysis.ast, &source.nested);
+            if !declared {
+                return None;
             }
         }
         Some(report)
@@ -389,6 +406,38 @@ fn placement_diagnostics(
         insert_at,
     ));
     out
+}
+
+/// Whether the file's class declares the classes `nested` (outermost first)
+/// inside one another, in any of its public or protected sections.
+fn declares_nested(def: &ast::StoredDefinition, nested: &[String]) -> bool {
+    let Some(mut class) = def.classes.first().map(|c| &c.class) else {
+        return false;
+    };
+    for name in nested {
+        let ast::ClassBody::Long(long) = &class.body else {
+            return false;
+        };
+        let comp = &long.composition;
+        let sections = comp.sections.iter().filter_map(|s| match s {
+            ast::Section::Public { elements, .. } | ast::Section::Protected { elements, .. } => {
+                Some(elements)
+            }
+            _ => None,
+        });
+        let found = std::iter::once(&comp.elements)
+            .chain(sections)
+            .flatten()
+            .find_map(|e| match e {
+                ast::Element::Class(c) if c.class.name.name == *name => Some(&*c.class),
+                _ => None,
+            });
+        match found {
+            Some(inner) => class = inner,
+            None => return false,
+        }
+    }
+    true
 }
 
 /// The classes and components a `package.mo` declares in its package, in
@@ -708,6 +757,9 @@ mod tests {
         assert_eq!(paths.len(), 3);
         assert!(paths[2].ends_with("MiniLib/Sub/A.mo"));
         assert!(host.check_class("Nowhere.A").is_none());
+        // `MiniLib/package.mo` could hold `MiniLib.Nope`, but does not.
+        assert!(host.check_class("MiniLib.Nope").is_none());
+        assert!(host.check_class("MiniLib.Constants").is_some());
     }
 
     #[test]
