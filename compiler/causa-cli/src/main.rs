@@ -8,6 +8,8 @@
 //! it holds no compiler logic. Nothing is written to stdout by `check`.
 
 mod check;
+mod coverage;
+mod flatten;
 mod fmt;
 mod render;
 
@@ -34,6 +36,13 @@ enum Command {
         after_help = "Exit status: 0 no errors (warnings allowed), 1 errors found, 2 usage or I/O error.\nLibrary roots: the --lib directories, then MODELICAPATH (separated by ':')."
     )]
     Check(check::CheckArgs),
+    /// Flatten a model and print it as Base Modelica text.
+    #[command(
+        after_help = "Exit status: 0 flattened, 1 the model has errors, 2 usage or I/O error."
+    )]
+    Flatten(flatten::FlattenArgs),
+    /// Measure MSL example coverage per phase (table on stdout, JSON with --json).
+    Coverage(coverage::CoverageArgs),
     /// Format Modelica files in place (or, with --check, list those that would change).
     #[command(
         after_help = "Exit status: 0 formatted (or, with --check, nothing to change), 1 files would change or have syntax errors, 2 usage or I/O error."
@@ -71,6 +80,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Check(args) => check::run(args).into(),
+        Command::Flatten(args) => flatten::run(args).into(),
+        Command::Coverage(args) => coverage::run(args).into(),
         Command::Fmt(args) => fmt::run(args).into(),
         Command::Lsp => causa_server::run_stdio(),
     }

@@ -24,6 +24,8 @@
 //!   directory listings only; a `.mo` file is read when it is analysed.
 #![deny(clippy::unwrap_used)]
 
+pub mod coverage;
+mod flatten;
 mod fs_loader;
 mod host;
 pub mod library;
@@ -31,6 +33,7 @@ mod loader;
 mod source_db;
 
 pub use causa_syntax::format;
+pub use flatten::{FlatResult, Flattener};
 pub use fs_loader::FsLoader;
 pub use host::{Analysis, AnalysisHost, Change, CheckReport, CheckedFile, FileAnalysis, FileKind};
 pub use library::{LibraryRoots, LoadError};

@@ -1,0 +1,170 @@
+//! `causa coverage --msl DIR [--json OUT.json] [--only PREFIX]`: the MSL
+//! example coverage benchmark (issue 3). Prints a per-library table with
+//! the share of models passing each phase, then timings; writes the same
+//! figures as JSON. The format is stable: it is the project's coverage
+//! gate, and later phases add columns.
+
+use crate::{Exit, usage_error};
+use causa_ide::coverage::{self, ModelOutcome, PHASES};
+use causa_ide::{AnalysisHost, Flattener, FsLoader, LibraryRoots};
+use clap::Args;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct CoverageArgs {
+    /// The MSL root (the directory holding `Modelica/`).
+    #[arg(long, value_name = "DIR")]
+    msl: PathBuf,
+
+    /// Write the results as JSON here.
+    #[arg(long, value_name = "OUT.json")]
+    json: Option<PathBuf>,
+
+    /// Only models whose name starts with this prefix.
+    #[arg(long, value_name = "PREFIX")]
+    only: Option<String>,
+
+    /// The model timed cold (fresh session: load the library, flatten).
+    #[arg(long, default_value = "Modelica.Fluid.Examples.HeatingSystem")]
+    cold: String,
+}
+
+#[derive(Serialize)]
+struct Row {
+    library: String,
+    n: usize,
+    /// Models passing each phase, in the order of `phases`.
+    passed: Vec<usize>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    msl: String,
+    phases: Vec<String>,
+    libraries: Vec<Row>,
+    total: Row,
+    reparse: usize,
+    warm_median_flatten_ms: f64,
+    cold_model: String,
+    cold_seconds: f64,
+    models: Vec<ModelOutcome>,
+}
+
+fn host(msl: &PathBuf) -> Result<AnalysisHost, Exit> {
+    let loader = Arc::new(FsLoader);
+    let mut roots = LibraryRoots::new();
+    if let Err(e) = roots.add_dir(&*loader, msl) {
+        return Err(usage_error(format_args!("--msl: {e}")));
+    }
+    Ok(AnalysisHost::new(loader, roots))
+}
+
+pub fn run(args: CoverageArgs) -> Exit {
+    // Cold first, in a fresh session.
+    let cold_seconds = {
+        let mut h = match host(&args.msl) {
+            Ok(h) => h,
+            Err(e) => return e,
+        };
+        let start = Instant::now();
+        let _ = Flattener::new().flatten(&mut h, &args.cold);
+        start.elapsed().as_secs_f64()
+    };
+    let mut h = match host(&args.msl) {
+        Ok(h) => h,
+        Err(e) => return e,
+    };
+    let mut names = coverage::example_models(&mut h, "Modelica");
+    if let Some(p) = &args.only {
+        names.retain(|n| n.starts_with(p.as_str()));
+    }
+    let mut flattener = Flattener::new();
+    let mut models = Vec::new();
+    for name in &names {
+        models.push(coverage::run_model(&mut h, &mut flattener, name));
+    }
+    // Warm: every file is parsed now; flatten each example again.
+    let mut warm: Vec<f64> = Vec::new();
+    let mut fresh = Flattener::new();
+    for m in &models {
+        if m.passed >= 2 {
+            let start = Instant::now();
+            let _ = fresh.flatten(&mut h, &m.name);
+            warm.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    warm.sort_by(f64::total_cmp);
+    let warm_median = warm.get(warm.len() / 2).copied().unwrap_or(0.0);
+
+    let mut by_lib: BTreeMap<String, Row> = BTreeMap::new();
+    let mut total = Row {
+        library: "total".into(),
+        n: 0,
+        passed: vec![0; PHASES.len()],
+    };
+    for m in &models {
+        let row = by_lib.entry(m.library.clone()).or_insert_with(|| Row {
+            library: m.library.clone(),
+            n: 0,
+            passed: vec![0; PHASES.len()],
+        });
+        row.n += 1;
+        total.n += 1;
+        for k in 0..m.passed.min(PHASES.len()) {
+            row.passed[k] += 1;
+            total.passed[k] += 1;
+        }
+    }
+    let reparse = models.iter().filter(|m| m.reparse).count();
+    let mut out = String::new();
+    out.push_str(&format!("{:<28} {:>5}", "library", "n"));
+    for p in PHASES {
+        out.push_str(&format!(" {p:>14}"));
+    }
+    out.push('\n');
+    for row in by_lib.values().chain(std::iter::once(&total)) {
+        out.push_str(&format!("{:<28} {:>5}", row.library, row.n));
+        for &k in &row.passed {
+            let share = if row.n == 0 {
+                0.0
+            } else {
+                100.0 * k as f64 / row.n as f64
+            };
+            out.push_str(&format!(" {k:>5} {share:>6.1}%"));
+        }
+        out.push('\n');
+    }
+    out.push_str(&format!(
+        "reparse of flat output: {reparse}/{}\nwarm median flatten: {warm_median:.2} ms\ncold {}: {cold_seconds:.3} s\n",
+        total.passed.last().copied().unwrap_or(0),
+        args.cold
+    ));
+    let _ = std::io::stdout().write_all(out.as_bytes());
+    if let Some(path) = &args.json {
+        let report = Report {
+            msl: args.msl.display().to_string(),
+            phases: PHASES.iter().map(|p| (*p).to_owned()).collect(),
+            libraries: by_lib.into_values().collect(),
+            total,
+            reparse,
+            warm_median_flatten_ms: warm_median,
+            cold_model: args.cold.clone(),
+            cold_seconds,
+            models,
+        };
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        #[allow(
+            clippy::disallowed_methods,
+            reason = "the CLI writes the report it was asked to"
+        )]
+        if let Err(e) = std::fs::write(path, text) {
+            return usage_error(format_args!("{}: {e}", path.display()));
+        }
+    }
+    Exit::Ok
+}

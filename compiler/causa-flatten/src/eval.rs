@@ -1,0 +1,871 @@
+//! Constant and structural-parameter evaluation (MLS 3.8, 4.5): array
+//! sizes, conditions of conditional components and structural `if`s,
+//! `for` ranges, and package constants.
+//!
+//! Evaluation works on the AST in the scope an expression was written in:
+//! a name is resolved by lookup, and its binding (after modifiers) is
+//! evaluated in turn. `None` means "not evaluable here" (a non-constant
+//! variable, a call of a user function, a missing binding); the caller
+//! decides whether that is an error.
+
+use crate::Ctx;
+use crate::lookup::{ClassBody, Found, InstRef, Prim, ScopeKind};
+use crate::modify::Mod;
+use causa_ir::ast::{self, BinaryOp, ExprKind, UnaryOp};
+use causa_ir::flat;
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Value {
+    Bool(bool),
+    Int(i64),
+    Real(f64),
+    Str(String),
+    Enum {
+        ty: String,
+        name: String,
+        index: usize,
+    },
+    Array(Vec<Value>),
+    Record(Vec<(String, Value)>),
+}
+
+impl Value {
+    pub fn as_f64(&self) -> Option<f64> {
+        match self {
+            Value::Int(i) => Some(*i as f64),
+            Value::Real(r) => Some(*r),
+            _ => None,
+        }
+    }
+
+    pub fn as_i64(&self) -> Option<i64> {
+        match self {
+            Value::Int(i) => Some(*i),
+            Value::Enum { index, .. } => Some(*index as i64),
+            _ => None,
+        }
+    }
+
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Value::Bool(b) => Some(*b),
+            _ => None,
+        }
+    }
+
+    /// The value as a flat expression (for an inlined constant).
+    pub fn to_expr(&self) -> Option<flat::Expr> {
+        Some(match self {
+            Value::Bool(b) => flat::Expr::Bool(*b),
+            Value::Int(i) => flat::Expr::Integer(*i),
+            Value::Real(r) => flat::Expr::Real(*r),
+            Value::Str(s) => flat::Expr::String(s.clone()),
+            Value::Enum { ty, name, .. } => flat::Expr::EnumLiteral {
+                ty: ty.clone(),
+                literal: name.clone(),
+            },
+            Value::Array(items) => {
+                flat::Expr::Array(items.iter().map(Value::to_expr).collect::<Option<_>>()?)
+            }
+            Value::Record(_) => return None,
+        })
+    }
+
+    fn index(&self, idx: &[usize]) -> Option<Value> {
+        let mut v = self.clone();
+        for &i in idx {
+            v = match v {
+                Value::Array(items) => items.get(i.checked_sub(1)?)?.clone(),
+                _ => return None,
+            };
+        }
+        Some(v)
+    }
+}
+
+/// An evaluation or translation scope: the instance (or package or
+/// function) the expression is written in, plus iterators in force.
+#[derive(Clone)]
+pub(crate) struct Scope<'a> {
+    pub inst: InstRef<'a>,
+    /// `Some` for an iterator with a known value (an unrolled loop).
+    pub iters: Vec<(String, Option<Value>)>,
+}
+
+impl<'a> Scope<'a> {
+    pub fn new(inst: &InstRef<'a>) -> Scope<'a> {
+        Scope {
+            inst: inst.clone(),
+            iters: Vec::new(),
+        }
+    }
+
+    pub fn iter(&self, name: &str) -> Option<&Option<Value>> {
+        self.iters
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
+    }
+}
+
+fn num_op(op: BinaryOp, a: &Value, b: &Value) -> Option<Value> {
+    use Value::{Array, Bool, Int, Real};
+    match (a, b) {
+        (Array(x), Array(y)) if !matches!(op, BinaryOp::Mul) || x.len() != y.len() => {
+            if x.len() != y.len() {
+                return None;
+            }
+            Some(Array(
+                x.iter()
+                    .zip(y)
+                    .map(|(p, q)| num_op(op, p, q))
+                    .collect::<Option<_>>()?,
+            ))
+        }
+        (Array(x), Array(y)) => {
+            // `*` of two vectors: the scalar product (MLS 10.6.4).
+            let mut acc = Int(0);
+            for (p, q) in x.iter().zip(y) {
+                acc = num_op(BinaryOp::Add, &acc, &num_op(BinaryOp::Mul, p, q)?)?;
+            }
+            Some(acc)
+        }
+        (Array(x), s) => Some(Array(
+            x.iter().map(|p| num_op(op, p, s)).collect::<Option<_>>()?,
+        )),
+        (s, Array(y)) => Some(Array(
+            y.iter().map(|q| num_op(op, s, q)).collect::<Option<_>>()?,
+        )),
+        (Int(x), Int(y)) => match op {
+            BinaryOp::Add | BinaryOp::ElemAdd => Some(Int(x.checked_add(*y)?)),
+            BinaryOp::Sub | BinaryOp::ElemSub => Some(Int(x.checked_sub(*y)?)),
+            BinaryOp::Mul | BinaryOp::ElemMul => Some(Int(x.checked_mul(*y)?)),
+            BinaryOp::Div | BinaryOp::ElemDiv => (*y != 0).then(|| Real(*x as f64 / *y as f64)),
+            BinaryOp::Pow | BinaryOp::ElemPow => Some(Real((*x as f64).powf(*y as f64))),
+            _ => cmp_op(op, x.cmp(y)).map(Bool),
+        },
+        (Bool(x), Bool(y)) => match op {
+            BinaryOp::And => Some(Bool(*x && *y)),
+            BinaryOp::Or => Some(Bool(*x || *y)),
+            _ => cmp_op(op, x.cmp(y)).map(Bool),
+        },
+        (Value::Str(x), Value::Str(y)) => match op {
+            BinaryOp::Add => Some(Value::Str(format!("{x}{y}"))),
+            _ => cmp_op(op, x.cmp(y)).map(Bool),
+        },
+        (Value::Enum { index: x, .. }, Value::Enum { index: y, .. }) => {
+            cmp_op(op, x.cmp(y)).map(Bool)
+        }
+        _ => {
+            let (x, y) = (a.as_f64()?, b.as_f64()?);
+            match op {
+                BinaryOp::Add | BinaryOp::ElemAdd => Some(Real(x + y)),
+                BinaryOp::Sub | BinaryOp::ElemSub => Some(Real(x - y)),
+                BinaryOp::Mul | BinaryOp::ElemMul => Some(Real(x * y)),
+                BinaryOp::Div | BinaryOp::ElemDiv => Some(Real(x / y)),
+                BinaryOp::Pow | BinaryOp::ElemPow => Some(Real(x.powf(y))),
+                _ => cmp_op(op, x.partial_cmp(&y)?).map(Bool),
+            }
+        }
+    }
+}
+
+fn cmp_op(op: BinaryOp, o: std::cmp::Ordering) -> Option<bool> {
+    use std::cmp::Ordering::{Equal, Greater, Less};
+    Some(match op {
+        BinaryOp::Lt => o == Less,
+        BinaryOp::Le => o != Greater,
+        BinaryOp::Gt => o == Greater,
+        BinaryOp::Ge => o != Less,
+        BinaryOp::Eq => o == Equal,
+        BinaryOp::Ne => o != Equal,
+        _ => return None,
+    })
+}
+
+fn flatten_values(v: &Value, out: &mut Vec<Value>) {
+    match v {
+        Value::Array(items) => items.iter().for_each(|i| flatten_values(i, out)),
+        other => out.push(other.clone()),
+    }
+}
+
+fn dims_of(v: &Value) -> Vec<usize> {
+    match v {
+        Value::Array(items) => {
+            let mut d = vec![items.len()];
+            if let Some(first) = items.first() {
+                d.extend(dims_of(first));
+            }
+            d
+        }
+        _ => Vec::new(),
+    }
+}
+
+fn filled(dims: &[usize], v: &Value) -> Value {
+    match dims.split_first() {
+        None => v.clone(),
+        Some((&n, rest)) => Value::Array(vec![filled(rest, v); n]),
+    }
+}
+
+impl<'a> Ctx<'a> {
+    pub(crate) fn eval(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> Option<Value> {
+        if self.eval_depth > 64 {
+            return None;
+        }
+        self.eval_depth += 1;
+        let v = self.eval_inner(e, sc);
+        self.eval_depth -= 1;
+        v
+    }
+
+    fn eval_inner(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> Option<Value> {
+        Some(match &e.kind {
+            ExprKind::Integer(i) => Value::Int(i64::try_from(*i).ok()?),
+            ExprKind::Real(r) => Value::Real(*r),
+            ExprKind::Bool(b) => Value::Bool(*b),
+            ExprKind::String(s) => Value::Str(s.raw.clone()),
+            ExprKind::Ref(r) => return self.eval_ref(r, sc),
+            ExprKind::Unary { op, operand } => {
+                let v = self.eval(operand, sc)?;
+                match (op, v) {
+                    (UnaryOp::Not, Value::Bool(b)) => Value::Bool(!b),
+                    (UnaryOp::Minus | UnaryOp::ElemMinus, v) => {
+                        num_op(BinaryOp::Sub, &Value::Int(0), &v)?
+                    }
+                    (UnaryOp::Plus | UnaryOp::ElemPlus, v) => v,
+                    _ => return None,
+                }
+            }
+            ExprKind::Binary { op, lhs, rhs } => {
+                let a = self.eval(lhs, sc)?;
+                // `and`/`or` short-circuit so a guard can protect the rest.
+                match (op, &a) {
+                    (BinaryOp::And, Value::Bool(false)) => return Some(a),
+                    (BinaryOp::Or, Value::Bool(true)) => return Some(a),
+                    _ => {}
+                }
+                let b = self.eval(rhs, sc)?;
+                num_op(*op, &a, &b)?
+            }
+            ExprKind::If {
+                branches,
+                else_value,
+            } => {
+                for (c, v) in branches {
+                    if self.eval(c, sc)?.as_bool()? {
+                        return self.eval(v, sc);
+                    }
+                }
+                return self.eval(else_value, sc);
+            }
+            ExprKind::Range { start, step, stop } => {
+                let a = self.eval(start, sc)?;
+                let b = self.eval(stop, sc)?;
+                let st = match step {
+                    Some(s) => Some(self.eval(s, sc)?),
+                    None => None,
+                };
+                return range_values(&a, st.as_ref(), &b);
+            }
+            ExprKind::Array(items) => Value::Array(
+                items
+                    .iter()
+                    .map(|i| self.eval(i, sc))
+                    .collect::<Option<_>>()?,
+            ),
+            ExprKind::Matrix(rows) => {
+                let rows: Vec<Vec<Value>> = rows
+                    .iter()
+                    .map(|r| r.iter().map(|i| self.eval(i, sc)).collect::<Option<_>>())
+                    .collect::<Option<_>>()?;
+                Value::Array(rows.into_iter().map(Value::Array).collect())
+            }
+            ExprKind::Comprehension { element, indices } => {
+                let mut out = Vec::new();
+                self.eval_iterations(element, indices, sc, &mut out)?;
+                Value::Array(out)
+            }
+            ExprKind::Call {
+                function,
+                arguments,
+            } => return self.eval_call(function, arguments, sc),
+            ExprKind::Subscripted { base, subscripts } => {
+                let v = self.eval(base, sc)?;
+                let idx = self.eval_indices(subscripts, sc)?;
+                v.index(&idx)?
+            }
+            _ => return None,
+        })
+    }
+
+    fn eval_iterations(
+        &mut self,
+        element: &'a ast::Expr,
+        indices: &'a [ast::ForIndex],
+        sc: &Scope<'a>,
+        out: &mut Vec<Value>,
+    ) -> Option<()> {
+        let Some((first, rest)) = indices.split_first() else {
+            out.push(self.eval(element, sc)?);
+            return Some(());
+        };
+        let range = self.eval(first.range.as_ref()?, sc)?;
+        let Value::Array(items) = range else {
+            return None;
+        };
+        for v in items {
+            let mut inner = sc.clone();
+            inner.iters.push((first.name.name.clone(), Some(v)));
+            self.eval_iterations(element, rest, &inner, out)?;
+        }
+        Some(())
+    }
+
+    pub(crate) fn eval_indices(
+        &mut self,
+        subs: &'a [ast::Subscript],
+        sc: &Scope<'a>,
+    ) -> Option<Vec<usize>> {
+        subs.iter()
+            .map(|s| match s {
+                ast::Subscript::Expr(e) => {
+                    let v = self.eval(e, sc)?;
+                    usize::try_from(v.as_i64()?).ok()
+                }
+                ast::Subscript::Colon { .. } => None,
+            })
+            .collect()
+    }
+
+    fn eval_call(
+        &mut self,
+        function: &'a ast::CallTarget,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+    ) -> Option<Value> {
+        let name = match function {
+            ast::CallTarget::Builtin(i) => i.name.clone(),
+            ast::CallTarget::Ref(r) => {
+                let dotted: Vec<&str> = r.parts.iter().map(|p| p.name.name.as_str()).collect();
+                let dotted = dotted.join(".");
+                if r.parts.len() == 1 && self.lookup_first(&sc.inst, &dotted).is_some() {
+                    // A user function or record constructor.
+                    return self.eval_constructor(r, args, sc);
+                }
+                dotted
+            }
+        };
+        if let Some(iters) = &args.iterators {
+            let element = args.positional.first()?;
+            let mut vals = Vec::new();
+            self.eval_iterations(element, iters, sc, &mut vals)?;
+            return reduce(&name, &vals);
+        }
+        if name == "size" {
+            let target = args.positional.first()?;
+            let dims = self.eval_dims_of(target, sc)?;
+            return match args.positional.get(1) {
+                Some(d) => {
+                    let d = usize::try_from(self.eval(d, sc)?.as_i64()?).ok()?;
+                    Some(Value::Int(*dims.get(d.checked_sub(1)?)? as i64))
+                }
+                None => Some(Value::Array(
+                    dims.iter().map(|&d| Value::Int(d as i64)).collect(),
+                )),
+            };
+        }
+        let vals: Vec<Value> = args
+            .positional
+            .iter()
+            .map(|a| self.eval(a, sc))
+            .collect::<Option<_>>()?;
+        let f1 = |f: fn(f64) -> f64| Some(Value::Real(f(vals.first()?.as_f64()?)));
+        match (name.as_str(), vals.as_slice()) {
+            ("noEvent" | "smooth" | "pure", [.., v]) => Some(v.clone()),
+            ("abs", [Value::Int(i)]) => Some(Value::Int(i.abs())),
+            ("abs", _) => f1(f64::abs),
+            ("sqrt", _) => f1(f64::sqrt),
+            ("sin", _) => f1(f64::sin),
+            ("cos", _) => f1(f64::cos),
+            ("tan", _) => f1(f64::tan),
+            ("exp", _) => f1(f64::exp),
+            ("log", _) => f1(f64::ln),
+            ("log10", _) => f1(f64::log10),
+            ("atan", _) => f1(f64::atan),
+            ("floor", _) => f1(f64::floor),
+            ("ceil", _) => f1(f64::ceil),
+            ("integer", [v]) => Some(Value::Int(v.as_f64()?.floor() as i64)),
+            ("Integer", [v]) => Some(Value::Int(v.as_i64()?)),
+            ("sign", [v]) => Some(Value::Int(v.as_f64()?.signum() as i64)),
+            ("div", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a / b)),
+            ("mod", [Value::Int(a), Value::Int(b)]) if *b != 0 => {
+                Some(Value::Int(a.rem_euclid(*b)))
+            }
+            ("rem", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a % b)),
+            ("min" | "max" | "sum" | "product", [v @ Value::Array(_)]) => reduce(&name, &{
+                let mut flat = Vec::new();
+                flatten_values(v, &mut flat);
+                flat
+            }),
+            ("min" | "max", [a, b]) => reduce(&name, &[a.clone(), b.clone()]),
+            ("fill", [v, dims @ ..]) => {
+                let dims: Vec<usize> = dims
+                    .iter()
+                    .map(|d| usize::try_from(d.as_i64()?).ok())
+                    .collect::<Option<_>>()?;
+                Some(filled(&dims, v))
+            }
+            ("zeros" | "ones", dims) => {
+                let dims: Vec<usize> = dims
+                    .iter()
+                    .map(|d| usize::try_from(d.as_i64()?).ok())
+                    .collect::<Option<_>>()?;
+                let v = Value::Int(i64::from(name == "ones"));
+                Some(filled(&dims, &v))
+            }
+            ("ndims", [v]) => Some(Value::Int(dims_of(v).len() as i64)),
+            ("scalar", [v]) => {
+                let mut flat = Vec::new();
+                flatten_values(v, &mut flat);
+                (flat.len() == 1).then(|| flat.remove(0))
+            }
+            ("vector", [v]) => {
+                let mut flat = Vec::new();
+                flatten_values(v, &mut flat);
+                Some(Value::Array(flat))
+            }
+            ("cat", [dim, rest @ ..]) if dim.as_i64() == Some(1) => {
+                let mut out = Vec::new();
+                for r in rest {
+                    match r {
+                        Value::Array(items) => out.extend(items.iter().cloned()),
+                        _ => return None,
+                    }
+                }
+                Some(Value::Array(out))
+            }
+            ("String", [v]) => Some(Value::Str(match v {
+                Value::Int(i) => i.to_string(),
+                Value::Real(r) => r.to_string(),
+                Value::Bool(b) => b.to_string(),
+                Value::Str(s) => s.clone(),
+                Value::Enum { name, .. } => name.clone(),
+                _ => return None,
+            })),
+            _ => None,
+        }
+    }
+
+    /// A record constructor call with constant arguments (MLS 12.6).
+    fn eval_constructor(
+        &mut self,
+        r: &'a ast::ComponentRef,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+    ) -> Option<Value> {
+        let name = ast::Name {
+            global: r.global,
+            parts: r.parts.iter().map(|p| p.name.clone()).collect(),
+            span: r.span,
+        };
+        let class = self.lookup_class_name_quiet(&name, &sc.inst)?;
+        let class = self.resolve_short(class, r.span)?;
+        let def = class.def()?;
+        if def.kind != ast::ClassKind::Record && def.kind != ast::ClassKind::OperatorRecord {
+            return None;
+        }
+        let inst = self.new_inst(&class, None, ScopeKind::Package)?;
+        let members = self.members(&inst);
+        let mut fields = Vec::new();
+        let mut positional = args.positional.iter();
+        for m in &members.list {
+            let crate::lookup::Member::Component(c) = m else {
+                continue;
+            };
+            let v = if c.protected {
+                continue;
+            } else if let Some(a) = positional.next() {
+                self.eval(a, sc)?
+            } else if let Some(na) = args.named.iter().find(|n| n.name.name == c.name) {
+                self.eval(&na.value, sc)?
+            } else {
+                let b = c.modifier.binding.clone()?;
+                let bsc = Scope::new(&b.scope);
+                self.eval(b.expr, &bsc)?.index(&b.index)?
+            };
+            fields.push((c.name.clone(), v));
+        }
+        Some(Value::Record(fields))
+    }
+
+    /// The value of a name: an iterator, a constant or parameter with a
+    /// binding, an enumeration literal, or a field of a record constant.
+    fn eval_ref(&mut self, r: &'a ast::ComponentRef, sc: &Scope<'a>) -> Option<Value> {
+        let first = &r.parts[0];
+        if r.parts.len() == 1
+            && let Some(v) = sc.iter(&first.name.name)
+        {
+            let v = v.clone()?;
+            let idx = match &first.subscripts {
+                Some(s) => self.eval_indices(s, sc)?,
+                None => Vec::new(),
+            };
+            return v.index(&idx);
+        }
+        if first.name.name == "time" && r.parts.len() == 1 {
+            return None;
+        }
+        let mut found = if r.global {
+            self.lookup_global(&first.name.name)?
+        } else {
+            self.lookup_first(&sc.inst, &first.name.name)?
+        };
+        let mut value: Option<Value> = None;
+        for (i, part) in r.parts.iter().enumerate() {
+            let last = i + 1 == r.parts.len();
+            if let Some(v) = value.take() {
+                // A field of a record value.
+                let Value::Record(fields) = v else {
+                    return None;
+                };
+                let f = fields.into_iter().find(|(n, _)| *n == part.name.name)?.1;
+                let idx = match &part.subscripts {
+                    Some(s) => self.eval_indices(s, sc)?,
+                    None => Vec::new(),
+                };
+                value = Some(f.index(&idx)?);
+                continue;
+            }
+            if i > 0 {
+                found = match found {
+                    Found::Class(c) => {
+                        if let Some(lit) = self.enum_literal(&c, &part.name.name) {
+                            return last.then_some(lit);
+                        }
+                        self.class_member(&c, &part.name.name)?
+                    }
+                    Found::Component { member, root } => {
+                        let (inst, _) = self.component_inst(&member, &root, &[])?;
+                        self.inst_member(&inst, &part.name.name)?
+                    }
+                };
+            }
+            match &found {
+                Found::Class(_) => {
+                    if last {
+                        return None;
+                    }
+                }
+                Found::Component { member, root } => {
+                    let idx = match &part.subscripts {
+                        Some(s) => self.eval_indices(s, sc)?,
+                        None => Vec::new(),
+                    };
+                    let var = member.clause.prefix.variability;
+                    let is_const = matches!(
+                        var,
+                        Some(ast::Variability::Constant | ast::Variability::Parameter)
+                    ) || root.kind == ScopeKind::Package;
+                    if member.prefixes.outer && !member.prefixes.inner {
+                        let (m, rt) = self.find_inner(member, root)?;
+                        found = Found::Component {
+                            member: m,
+                            root: rt,
+                        };
+                        let Found::Component { member, root } = &found else {
+                            return None;
+                        };
+                        if last {
+                            return self.member_value(member, root, &idx);
+                        }
+                        continue;
+                    }
+                    if last {
+                        if !is_const {
+                            return None;
+                        }
+                        return self.member_value(member, root, &idx);
+                    }
+                    if !idx.is_empty() || self.is_record_member(member) {
+                        // A field of a record constant or of an element.
+                        if let Some(v) = self.member_value(member, root, &idx)
+                            && matches!(v, Value::Record(_))
+                        {
+                            value = Some(v);
+                            continue;
+                        }
+                        if !idx.is_empty() {
+                            let (inst, _) = self.component_inst(member, root, &idx)?;
+                            // Continue the walk from the element instance.
+                            return self.eval_rest(&r.parts[i + 1..], &inst, sc);
+                        }
+                    }
+                }
+            }
+        }
+        value
+    }
+
+    fn eval_rest(
+        &mut self,
+        parts: &'a [ast::RefPart],
+        inst: &InstRef<'a>,
+        sc: &Scope<'a>,
+    ) -> Option<Value> {
+        let (first, rest) = parts.split_first()?;
+        let Found::Component { member, root } = self.inst_member(inst, &first.name.name)? else {
+            return None;
+        };
+        let idx = match &first.subscripts {
+            Some(s) => self.eval_indices(s, sc)?,
+            None => Vec::new(),
+        };
+        if rest.is_empty() {
+            return self.member_value(&member, &root, &idx);
+        }
+        let (inst, _) = self.component_inst(&member, &root, &idx)?;
+        self.eval_rest(rest, &inst, sc)
+    }
+
+    fn is_record_member(&mut self, m: &crate::lookup::CompMember<'a>) -> bool {
+        let Some(class) = self.lookup_class_name_quiet(&m.clause.type_name, &m.type_scope) else {
+            return false;
+        };
+        let Some(class) = self.resolve_short(class, m.decl.span) else {
+            return false;
+        };
+        class.def().is_some_and(|d| {
+            matches!(
+                d.kind,
+                ast::ClassKind::Record | ast::ClassKind::OperatorRecord
+            )
+        })
+    }
+
+    pub(crate) fn enum_literal(
+        &mut self,
+        class: &crate::lookup::ClassRef<'a>,
+        name: &str,
+    ) -> Option<Value> {
+        let class = self.resolve_short(
+            class.clone(),
+            causa_base::Span::new(causa_base::FileId(0), 0..0),
+        )?;
+        match class.body {
+            ClassBody::Builtin(Prim::StateSelect) => {
+                let lits = ["never", "avoid", "default", "prefer", "always"];
+                let index = lits.iter().position(|l| *l == name)? + 1;
+                Some(Value::Enum {
+                    ty: "StateSelect".into(),
+                    name: name.into(),
+                    index,
+                })
+            }
+            ClassBody::Builtin(Prim::AssertionLevel) => {
+                let lits = ["error", "warning"];
+                let index = lits.iter().position(|l| *l == name)? + 1;
+                Some(Value::Enum {
+                    ty: "AssertionLevel".into(),
+                    name: name.into(),
+                    index,
+                })
+            }
+            ClassBody::Ast(def) => {
+                let ast::ClassBody::Enumeration(e) = &def.body else {
+                    return None;
+                };
+                let index = e
+                    .literals
+                    .as_ref()?
+                    .iter()
+                    .position(|l| l.name.name == name)?
+                    + 1;
+                Some(Value::Enum {
+                    ty: class.qname.clone(),
+                    name: name.into(),
+                    index,
+                })
+            }
+            _ => None,
+        }
+    }
+
+    /// The value of a component's binding (or, for a parameter without
+    /// one, its `start`), element `idx` of it.
+    pub(crate) fn member_value(
+        &mut self,
+        m: &crate::lookup::CompMember<'a>,
+        root: &InstRef<'a>,
+        idx: &[usize],
+    ) -> Option<Value> {
+        let key = root
+            .prefix
+            .as_ref()
+            .map(|p| format!("{p}/{}", m.name))
+            .unwrap_or_else(|| format!("{}.{}", root.qname, m.name));
+        let whole = if let Some(v) = self.eval_cache.get(&key) {
+            v.clone()
+        } else {
+            self.eval_cache.insert(key.clone(), None);
+            let mods = self.effective_mod(m);
+            let b = mods
+                .binding
+                .clone()
+                .filter(|_| !mods.broken)
+                .or_else(|| mods.sub("start").binding);
+            let v = b.and_then(|b| {
+                let sc = Scope::new(&b.scope);
+                self.eval(b.expr, &sc)?.index(&b.index)
+            });
+            self.eval_cache.insert(key, v.clone());
+            v
+        };
+        whole?.index(idx)
+    }
+
+    /// The component's modifier merged with its type's modifiers.
+    pub(crate) fn effective_mod(&mut self, m: &crate::lookup::CompMember<'a>) -> Mod<'a> {
+        match self.lookup_class_name_quiet(&m.clause.type_name, &m.type_scope) {
+            Some(class) => match self.resolve_short(class, m.decl.span) {
+                Some(c) => Mod::merge(&m.modifier, &c.mods),
+                None => m.modifier.clone(),
+            },
+            None => m.modifier.clone(),
+        }
+    }
+
+    /// The array dimensions of a name's value (for `size`).
+    fn eval_dims_of(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> Option<Vec<usize>> {
+        if let ExprKind::Ref(r) = &e.kind
+            && r.parts.len() == 1
+            && r.parts[0].subscripts.is_none()
+            && sc.iter(&r.parts[0].name.name).is_none()
+            && let Some(Found::Component { member, root }) =
+                self.lookup_first(&sc.inst, &r.parts[0].name.name)
+            && let Some(d) = self.member_dims(&member, &root)
+        {
+            return Some(d);
+        }
+        let v = self.eval(e, sc)?;
+        Some(dims_of(&v))
+    }
+
+    /// The evaluated dimensions of a component (declaration, then type).
+    pub(crate) fn member_dims(
+        &mut self,
+        m: &crate::lookup::CompMember<'a>,
+        root: &InstRef<'a>,
+    ) -> Option<Vec<usize>> {
+        let sc = Scope::new(&m.owner);
+        let mut out = Vec::new();
+        let mut colon = false;
+        let subs = m
+            .decl
+            .subscripts
+            .iter()
+            .flatten()
+            .chain(m.clause.subscripts.iter().flatten());
+        for s in subs {
+            match s {
+                ast::Subscript::Expr(e) => {
+                    out.push(usize::try_from(self.eval(e, &sc)?.as_i64()?).ok()?);
+                }
+                ast::Subscript::Colon { .. } => colon = true,
+            }
+        }
+        if colon || out.is_empty() {
+            // Sizes from the binding (`Real x[:] = {1, 2}`) or the type.
+            if let Some(v) = self.member_value(m, root, &[]) {
+                let d = dims_of(&v);
+                if colon || !d.is_empty() {
+                    return Some(d);
+                }
+            }
+            if colon {
+                return None;
+            }
+        }
+        let (_, tdims) = self.type_dims(m)?;
+        out.extend(tdims);
+        Some(out)
+    }
+}
+
+fn reduce(name: &str, vals: &[Value]) -> Option<Value> {
+    let mut it = vals.iter();
+    match name {
+        "sum" => {
+            let mut acc = Value::Int(0);
+            for v in it {
+                acc = num_op(BinaryOp::Add, &acc, v)?;
+            }
+            Some(acc)
+        }
+        "product" => {
+            let mut acc = Value::Int(1);
+            for v in it {
+                acc = num_op(BinaryOp::Mul, &acc, v)?;
+            }
+            Some(acc)
+        }
+        "min" | "max" => {
+            let mut acc = it.next()?.clone();
+            for v in it {
+                let less = num_op(BinaryOp::Lt, v, &acc)?.as_bool()?;
+                if less == (name == "min") {
+                    acc = v.clone();
+                }
+            }
+            Some(acc)
+        }
+        _ => None,
+    }
+}
+
+pub(crate) fn range_values(a: &Value, step: Option<&Value>, b: &Value) -> Option<Value> {
+    match (a, b, step) {
+        (Value::Int(a), Value::Int(b), None | Some(Value::Int(_))) => {
+            let s = step.and_then(Value::as_i64).unwrap_or(1);
+            if s == 0 {
+                return None;
+            }
+            let mut out = Vec::new();
+            let mut i = *a;
+            while (s > 0 && i <= *b) || (s < 0 && i >= *b) {
+                out.push(Value::Int(i));
+                i += s;
+                if out.len() > 1_000_000 {
+                    return None;
+                }
+            }
+            Some(Value::Array(out))
+        }
+        (Value::Enum { ty, .. }, Value::Enum { .. }, None) => {
+            let _ = ty;
+            None
+        }
+        _ => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            let s = match step {
+                Some(s) => s.as_f64()?,
+                None => 1.0,
+            };
+            if s == 0.0 {
+                return None;
+            }
+            let n = ((b - a) / s + 1e-10).floor();
+            if !(0.0..1e6).contains(&n) {
+                return Some(Value::Array(Vec::new()));
+            }
+            Some(Value::Array(
+                (0..=n as usize)
+                    .map(|k| Value::Real(a + k as f64 * s))
+                    .collect(),
+            ))
+        }
+    }
+}

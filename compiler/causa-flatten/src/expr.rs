@@ -1,0 +1,1613 @@
+//! The translation pass: expressions, equations, statements and functions
+//! from the AST, in the scope they were written in, to the Flat IR.
+//!
+//! Names become flat variable references (MLS 5.3 lookup, then the
+//! instance path), package constants are inlined when they evaluate
+//! (MLS 4.5) and kept as global constants otherwise, functions are kept as
+//! functions under their qualified name (MLS 12), structural `if`-equations
+//! with parameter conditions are resolved (MLS 8.3.4) and `for`-equations
+//! are unrolled when they hold `connect` or index arrays of components
+//! (MLS 8.3.2, 9.1).
+
+use crate::Ctx;
+use crate::connect::Connection;
+use crate::eval::{Scope, Value};
+use crate::instantiate::Node;
+use crate::lookup::{ClassBody, ClassRef, Found, InstRef, Member, ScopeKind};
+use causa_base::{Diagnostic, Span, codes};
+use causa_ir::{ast, flat};
+
+type R<T> = Result<T, ()>;
+
+/// Annotation entries kept in the Flat IR, printed as text.
+pub(crate) fn selected_annotation(a: &ast::Annotation, keep: &[&str]) -> Option<String> {
+    let kept: Vec<String> = a
+        .modification
+        .arguments
+        .iter()
+        .filter(|arg| match arg {
+            ast::Argument::Modification(m) => m
+                .name
+                .parts
+                .first()
+                .is_some_and(|p| keep.contains(&p.name.as_str())),
+            _ => false,
+        })
+        .map(|arg| arg.to_string())
+        .collect();
+    if kept.is_empty() {
+        None
+    } else {
+        Some(format!("annotation({})", kept.join(", ")))
+    }
+}
+
+pub(crate) fn subscript(e: flat::Expr, subs: Vec<flat::Subscript>) -> flat::Expr {
+    if subs.is_empty() {
+        return e;
+    }
+    match e {
+        flat::Expr::Ref(mut r) => {
+            if let Some(last) = r.parts.last_mut() {
+                last.subscripts.extend(subs);
+            }
+            flat::Expr::Ref(r)
+        }
+        flat::Expr::Array(mut items)
+            if subs.len() == 1
+                && matches!(&subs[0], flat::Subscript::Expr(flat::Expr::Integer(i)) if *i >= 1 && (*i as usize) <= items.len()) =>
+        {
+            let flat::Subscript::Expr(flat::Expr::Integer(i)) = subs[0] else {
+                unreachable!("checked by the guard")
+            };
+            items.swap_remove(i as usize - 1)
+        }
+        other => flat::Expr::Index {
+            base: Box::new(other),
+            subscripts: subs,
+        },
+    }
+}
+
+fn contains_connect(eqs: &[ast::Equation]) -> bool {
+    eqs.iter().any(|e| match &e.kind {
+        ast::EquationKind::Connect { .. } => true,
+        ast::EquationKind::For { body, .. } => contains_connect(body),
+        ast::EquationKind::If {
+            branches,
+            else_branch,
+        } => {
+            branches.iter().any(|b| contains_connect(&b.body))
+                || else_branch.as_ref().is_some_and(|b| contains_connect(b))
+        }
+        ast::EquationKind::Call { function, .. } => function
+            .parts
+            .first()
+            .is_some_and(|p| p.name.name == "Connections"),
+        _ => false,
+    })
+}
+
+/// Builtins whose first argument names a connector or record instance
+/// rather than a value.
+const INSTANCE_ARGUMENTS: &[&str] = &[
+    "cardinality",
+    "Connections.root",
+    "Connections.potentialRoot",
+    "Connections.branch",
+    "Connections.isRoot",
+    "Connections.rooted",
+    "Connections.uniqueRoot",
+    "Connections.uniqueRootIndices",
+    "rooted",
+];
+
+impl<'a> Ctx<'a> {
+    fn unsupported(&mut self, what: &str, span: Span) {
+        self.diags.push(Diagnostic::error(
+            codes::EI001,
+            format!("not supported yet: {what}"),
+            span,
+        ));
+    }
+
+    pub(crate) fn expr(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> R<flat::Expr> {
+        use ast::ExprKind as K;
+        Ok(match &e.kind {
+            K::Integer(i) => match i64::try_from(*i) {
+                Ok(i) => flat::Expr::Integer(i),
+                Err(_) => flat::Expr::Real(*i as f64),
+            },
+            K::Real(r) => flat::Expr::Real(*r),
+            K::Bool(b) => flat::Expr::Bool(*b),
+            K::String(s) => flat::Expr::String(s.raw.clone()),
+            K::Ref(r) => self.ref_expr(r, sc, false)?,
+            K::Call {
+                function,
+                arguments,
+            } => match function {
+                ast::CallTarget::Builtin(i) => self.builtin_call(&i.name, arguments, sc)?,
+                ast::CallTarget::Ref(r) => self.call(r, arguments, sc, e.span)?,
+            },
+            K::Unary { op, operand } => flat::Expr::Unary {
+                op: *op,
+                operand: Box::new(self.expr(operand, sc)?),
+            },
+            K::Binary { op, lhs, rhs } => flat::Expr::Binary {
+                op: *op,
+                lhs: Box::new(self.expr(lhs, sc)?),
+                rhs: Box::new(self.expr(rhs, sc)?),
+            },
+            K::If {
+                branches,
+                else_value,
+            } => {
+                let mut out = Vec::new();
+                for (c, v) in branches {
+                    out.push((self.expr(c, sc)?, self.expr(v, sc)?));
+                }
+                flat::Expr::If {
+                    branches: out,
+                    else_value: Box::new(self.expr(else_value, sc)?),
+                }
+            }
+            K::Range { start, step, stop } => flat::Expr::Range {
+                start: Box::new(self.expr(start, sc)?),
+                step: match step {
+                    Some(s) => Some(Box::new(self.expr(s, sc)?)),
+                    None => None,
+                },
+                stop: Box::new(self.expr(stop, sc)?),
+            },
+            K::Array(items) => {
+                flat::Expr::Array(items.iter().map(|i| self.expr(i, sc)).collect::<R<_>>()?)
+            }
+            K::Matrix(rows) => flat::Expr::Matrix(
+                rows.iter()
+                    .map(|r| r.iter().map(|i| self.expr(i, sc)).collect::<R<_>>())
+                    .collect::<R<_>>()?,
+            ),
+            K::Comprehension { element, indices } => {
+                let (iters, inner) = self.iterators(indices, sc)?;
+                flat::Expr::Comprehension {
+                    element: Box::new(self.expr(element, &inner)?),
+                    iterators: iters,
+                }
+            }
+            K::Tuple(items) => flat::Expr::Tuple(
+                items
+                    .iter()
+                    .map(|i| i.as_ref().map(|i| self.expr(i, sc)).transpose())
+                    .collect::<R<_>>()?,
+            ),
+            K::Subscripted { base, subscripts } => {
+                let b = self.expr(base, sc)?;
+                let subs = self.subscripts(subscripts, sc)?;
+                subscript(b, subs)
+            }
+            K::Member { base, member } => flat::Expr::Member {
+                base: Box::new(self.expr(base, sc)?),
+                member: member.name.clone(),
+            },
+            K::End => flat::Expr::End,
+            K::PartialApplication {
+                function,
+                arguments,
+            } => {
+                let Some(class) = self.lookup_class_name(function, &sc.inst, false) else {
+                    return Err(());
+                };
+                let name = self.ensure_function(&class, function.span)?;
+                let mut named = Vec::new();
+                for a in arguments {
+                    named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
+                }
+                flat::Expr::PartialApplication {
+                    function: name,
+                    named,
+                }
+            }
+        })
+    }
+
+    fn iterators(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        sc: &Scope<'a>,
+    ) -> R<(Vec<(String, flat::Expr)>, Scope<'a>)> {
+        let mut inner = sc.clone();
+        let mut out = Vec::new();
+        for i in indices {
+            let Some(range) = &i.range else {
+                self.unsupported("a `for` iterator without range (MLS 10.4.1.1)", i.span);
+                return Err(());
+            };
+            let r = self.expr(range, &inner)?;
+            inner.iters.push((i.name.name.clone(), None));
+            out.push((i.name.name.clone(), r));
+        }
+        Ok((out, inner))
+    }
+
+    fn subscripts(
+        &mut self,
+        subs: &'a [ast::Subscript],
+        sc: &Scope<'a>,
+    ) -> R<Vec<flat::Subscript>> {
+        subs.iter()
+            .map(|s| match s {
+                ast::Subscript::Colon { .. } => Ok(flat::Subscript::Colon),
+                ast::Subscript::Expr(e) => {
+                    // Literal indices stay literal; known iterators are
+                    // substituted (unrolled loops).
+                    if let ast::ExprKind::Ref(r) = &e.kind
+                        && r.parts.len() == 1
+                        && r.parts[0].subscripts.is_none()
+                        && let Some(Some(v)) = sc.iter(&r.parts[0].name.name)
+                        && let Some(x) = v.to_expr()
+                    {
+                        return Ok(flat::Subscript::Expr(x));
+                    }
+                    Ok(flat::Subscript::Expr(self.expr(e, sc)?))
+                }
+            })
+            .collect()
+    }
+
+    /// A name as an expression. `instance` allows names of structured
+    /// instances (connectors, records) as results.
+    pub(crate) fn ref_expr(
+        &mut self,
+        r: &'a ast::ComponentRef,
+        sc: &Scope<'a>,
+        instance: bool,
+    ) -> R<flat::Expr> {
+        let first = &r.parts[0];
+        let name = first.name.name.as_str();
+        if r.parts.len() == 1 && !r.global {
+            if let Some(v) = sc.iter(name) {
+                let base = match v {
+                    Some(v) => v.to_expr().ok_or(())?,
+                    None => flat::Expr::Iterator(name.to_owned()),
+                };
+                let subs = match &first.subscripts {
+                    Some(s) => self.subscripts(s, sc)?,
+                    None => Vec::new(),
+                };
+                return Ok(subscript(base, subs));
+            }
+            if name == "time" {
+                return Ok(flat::Expr::var("time"));
+            }
+        }
+        let found = if r.global {
+            self.lookup_global(name)
+        } else {
+            self.lookup_first(&sc.inst, name)
+        };
+        let Some(found) = found else {
+            self.unknown_name(name, &sc.inst, first.name.span, "name");
+            return Err(());
+        };
+        match found {
+            Found::Component { member, root } => {
+                let local = crate::Ctx::root_of(&sc.inst);
+                let in_instance = std::rc::Rc::ptr_eq(&root, &local);
+                match root.kind {
+                    ScopeKind::Function if in_instance => {
+                        let mut parts = Vec::new();
+                        for p in &r.parts {
+                            parts.push(flat::RefPart {
+                                name: p.name.name.clone(),
+                                subscripts: match &p.subscripts {
+                                    Some(s) => self.subscripts(s, sc)?,
+                                    None => Vec::new(),
+                                },
+                            });
+                        }
+                        Ok(flat::Expr::Ref(flat::ComponentRef { parts }))
+                    }
+                    ScopeKind::Instance if in_instance => {
+                        let prefix = root.prefix.clone().unwrap_or_default();
+                        self.instance_ref(&prefix, &r.parts, sc, instance, r.span)
+                    }
+                    _ => self.constant_ref(&member, &root, &r.parts, sc, r.span),
+                }
+            }
+            Found::Class(class) => self.class_path_ref(class, &r.parts[1..], sc, r.span),
+        }
+    }
+
+    /// `A.B.c` where `A.B` is a class: an enumeration literal or a package
+    /// constant.
+    fn class_path_ref(
+        &mut self,
+        mut class: ClassRef<'a>,
+        rest: &'a [ast::RefPart],
+        sc: &Scope<'a>,
+        span: Span,
+    ) -> R<flat::Expr> {
+        for (i, part) in rest.iter().enumerate() {
+            let pname = &part.name.name;
+            if let Some(Value::Enum { ty, name, .. }) = self.enum_literal(&class, pname) {
+                if let Ok(resolved) = self.resolve_short(class.clone(), span).ok_or(())
+                    && let Some(def) = resolved.def()
+                    && let ast::ClassBody::Enumeration(e) = &def.body
+                {
+                    self.register_enum(&ty, e, def.span);
+                }
+                return Ok(flat::Expr::EnumLiteral { ty, literal: name });
+            }
+            match self.class_member(&class, pname) {
+                Some(Found::Class(c)) => class = c,
+                Some(Found::Component { member, root }) => {
+                    return self.constant_ref(&member, &root, &rest[i..], sc, span);
+                }
+                None => {
+                    self.unknown_member(&class, pname, part.name.span);
+                    return Err(());
+                }
+            }
+        }
+        self.diags.push(Diagnostic::error(
+            codes::ER003,
+            format!("`{}` is a class, not a value", class.qname),
+            span,
+        ));
+        Err(())
+    }
+
+    /// A constant of a package (or a constant reached from an enclosing
+    /// scope): inlined when it evaluates, a global constant otherwise.
+    fn constant_ref(
+        &mut self,
+        member: &crate::lookup::CompMember<'a>,
+        root: &InstRef<'a>,
+        parts: &'a [ast::RefPart],
+        sc: &Scope<'a>,
+        span: Span,
+    ) -> R<flat::Expr> {
+        let first = &parts[0];
+        let mut idx = Vec::new();
+        let mut symbolic = Vec::new();
+        if let Some(subs) = &first.subscripts {
+            match self.eval_indices(subs, sc) {
+                Some(i) => idx = i,
+                None => symbolic = self.subscripts(subs, sc)?,
+            }
+        }
+        let mut value = self.member_value(member, root, &idx);
+        for p in &parts[1..] {
+            value = match value {
+                Some(Value::Record(fields)) => {
+                    let v = fields
+                        .into_iter()
+                        .find(|(n, _)| *n == p.name.name)
+                        .map(|f| f.1);
+                    match (&p.subscripts, v) {
+                        (Some(s), Some(v)) => {
+                            let i = self.eval_indices(s, sc);
+                            i.and_then(|i| {
+                                let mut v = v;
+                                for k in i {
+                                    v = match v {
+                                        Value::Array(items) => {
+                                            items.get(k.checked_sub(1)?)?.clone()
+                                        }
+                                        _ => return None,
+                                    };
+                                }
+                                Some(v)
+                            })
+                        }
+                        (None, v) => v,
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+        }
+        if let Some(v) = &value
+            && let Some(e) = v.to_expr()
+        {
+            return Ok(subscript(e, symbolic));
+        }
+        if parts.len() > 1 {
+            self.unsupported(
+                &format!(
+                    "a field of the non-constant record `{}` in a package",
+                    member.name
+                ),
+                span,
+            );
+            return Err(());
+        }
+        // A global constant (MCP-0031 keeps them beside the model).
+        let qname = format!("{}.{}", root.qname, member.name);
+        if !self.constants.contains_key(&qname) {
+            self.constants.insert(qname.clone(), None);
+            let var = self.global_constant(member, root, &qname)?;
+            self.constants.insert(qname.clone(), Some(var));
+        }
+        let mut subs: Vec<flat::Subscript> = idx
+            .iter()
+            .map(|&i| flat::Subscript::Expr(flat::Expr::Integer(i as i64)))
+            .collect();
+        subs.extend(symbolic);
+        Ok(subscript(flat::Expr::var(qname), subs))
+    }
+
+    fn global_constant(
+        &mut self,
+        member: &crate::lookup::CompMember<'a>,
+        root: &InstRef<'a>,
+        qname: &str,
+    ) -> R<flat::Variable> {
+        let (class, _) = self.type_dims(member).ok_or(())?;
+        let ty = self.value_type(&class, member.decl.span)?;
+        let dims = match self.member_dims(member, root) {
+            Some(d) => d.into_iter().map(|d| flat::Dim::Fixed(d as u64)).collect(),
+            None => Vec::new(),
+        };
+        let mods = self.effective_mod(member);
+        let binding = match &mods.binding {
+            Some(b) => Some(self.binding_expr(b)?),
+            None => None,
+        };
+        Ok(flat::Variable {
+            name: qname.to_owned(),
+            ty,
+            dims,
+            variability: if member.clause.prefix.variability == Some(ast::Variability::Parameter) {
+                flat::Variability::Parameter
+            } else {
+                flat::Variability::Constant
+            },
+            causality: flat::Causality::None,
+            connector: None,
+            is_final: false,
+            protected: false,
+            binding,
+            attributes: Vec::new(),
+            description: crate::instantiate::description(&member.decl.description.strings),
+            span: member.decl.span,
+        })
+    }
+
+    /// The flat type of a value of class `class` (functions, constants).
+    pub(crate) fn value_type(&mut self, class: &ClassRef<'a>, span: Span) -> R<flat::Type> {
+        use crate::lookup::Prim;
+        Ok(match class.body {
+            ClassBody::Builtin(p) => match p {
+                Prim::Real => flat::Type::Real,
+                Prim::Integer => flat::Type::Integer,
+                Prim::Boolean => flat::Type::Boolean,
+                Prim::String => flat::Type::String,
+                Prim::Clock => flat::Type::Clock,
+                Prim::StateSelect => flat::Type::Enumeration("StateSelect".into()),
+                Prim::AssertionLevel => flat::Type::Enumeration("AssertionLevel".into()),
+                Prim::ExternalObject => flat::Type::ExternalObject(class.qname.clone()),
+            },
+            ClassBody::Ast(def) => {
+                if let ast::ClassBody::Enumeration(e) = &def.body {
+                    self.register_enum(&class.qname, e, def.span);
+                    return Ok(flat::Type::Enumeration(class.qname.clone()));
+                }
+                for (e, _) in crate::lookup::elements(def) {
+                    if let ast::Element::Extends(ext) = e
+                        && let [p] = ext.base.parts.as_slice()
+                    {
+                        match p.name.as_str() {
+                            "Real" => return Ok(flat::Type::Real),
+                            "Integer" => return Ok(flat::Type::Integer),
+                            "Boolean" => return Ok(flat::Type::Boolean),
+                            "String" => return Ok(flat::Type::String),
+                            "ExternalObject" => {
+                                return Ok(flat::Type::ExternalObject(class.qname.clone()));
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+                if matches!(
+                    def.kind,
+                    ast::ClassKind::Record | ast::ClassKind::OperatorRecord
+                ) {
+                    self.register_record(class, span)?;
+                    return Ok(flat::Type::Record(class.qname.clone()));
+                }
+                // A function-typed argument or other class: kept by name.
+                flat::Type::Record(class.qname.clone())
+            }
+        })
+    }
+
+    fn register_record(&mut self, class: &ClassRef<'a>, span: Span) -> R<()> {
+        if self.types.contains_key(&class.qname) {
+            return Ok(());
+        }
+        // Placeholder first: records may refer to themselves indirectly.
+        self.types.insert(
+            class.qname.clone(),
+            flat::TypeDef::Record {
+                name: class.qname.clone(),
+                fields: Vec::new(),
+                span,
+            },
+        );
+        let inst = self
+            .new_inst(class, Some(String::new()), ScopeKind::Function)
+            .ok_or(())?;
+        let fields = self.function_variables(&inst)?;
+        self.types.insert(
+            class.qname.clone(),
+            flat::TypeDef::Record {
+                name: class.qname.clone(),
+                fields,
+                span: class.def().map_or(span, |d| d.span),
+            },
+        );
+        Ok(())
+    }
+
+    /// A name inside an instance: a flat variable, an element of an array
+    /// of components, or (with `instance`) a structured instance.
+    fn instance_ref(
+        &mut self,
+        prefix: &str,
+        parts: &'a [ast::RefPart],
+        sc: &Scope<'a>,
+        instance: bool,
+        span: Span,
+    ) -> R<flat::Expr> {
+        let mut path = prefix.to_owned();
+        for (i, part) in parts.iter().enumerate() {
+            let last = i + 1 == parts.len();
+            path = if path.is_empty() {
+                part.name.name.clone()
+            } else {
+                format!("{path}.{}", part.name.name)
+            };
+            // Follow `outer` aliases.
+            let mut guard = 0;
+            while let Some(Node::Alias(t)) = self.nodes.get(&path) {
+                path = t.clone();
+                guard += 1;
+                if guard > 16 {
+                    break;
+                }
+            }
+            match self.nodes.get(&path) {
+                Some(Node::Var(_)) => {
+                    let mut subs = match &part.subscripts {
+                        Some(s) => self.subscripts(s, sc)?,
+                        None => Vec::new(),
+                    };
+                    if !last {
+                        // A record field behind a primitive? Not possible.
+                        self.unsupported(
+                            &format!("member access on the scalar `{}`", part.name.name),
+                            span,
+                        );
+                        return Err(());
+                    }
+                    let e = flat::Expr::var(path);
+                    let e = subscript(e, std::mem::take(&mut subs));
+                    return Ok(e);
+                }
+                Some(Node::Array { dims }) => {
+                    let dims = dims.clone();
+                    match &part.subscripts {
+                        Some(s) => match self.eval_indices(s, sc) {
+                            Some(idx) if idx.len() == dims.len() => {
+                                let parts: Vec<String> = idx.iter().map(usize::to_string).collect();
+                                path = format!("{path}[{}]", parts.join(","));
+                            }
+                            _ => {
+                                self.need_unroll = true;
+                                self.unsupported(
+                                    &format!(
+                                        "a non-constant index into the array of components `{}`",
+                                        part.name.name
+                                    ),
+                                    span,
+                                );
+                                return Err(());
+                            }
+                        },
+                        None => {
+                            // `a.x` over an array of components: the array
+                            // of the elements' `x` (MLS 10.6.1).
+                            if dims.len() != 1 {
+                                self.unsupported(
+                                    "a multi-dimensional array of components used as a whole",
+                                    span,
+                                );
+                                return Err(());
+                            }
+                            let mut items = Vec::new();
+                            for k in 1..=dims[0] {
+                                let elem = format!("{path}[{k}]");
+                                items.push(self.instance_ref(
+                                    &elem,
+                                    &parts[i + 1..],
+                                    sc,
+                                    instance,
+                                    span,
+                                )?);
+                            }
+                            return Ok(flat::Expr::Array(items));
+                        }
+                    }
+                    if last {
+                        if instance {
+                            return Ok(flat::Expr::var(path));
+                        }
+                        return Ok(flat::Expr::var(path));
+                    }
+                }
+                Some(Node::Struct { .. }) => {
+                    if let Some(s) = &part.subscripts
+                        && !s.is_empty()
+                    {
+                        self.diags.push(Diagnostic::error(
+                            codes::ET001,
+                            format!("`{}` is not an array", part.name.name),
+                            span,
+                        ));
+                        return Err(());
+                    }
+                    if last {
+                        // A whole record or connector: kept as one name.
+                        return Ok(flat::Expr::var(path));
+                    }
+                }
+                Some(Node::Alias(_)) => return Err(()),
+                None => {
+                    if self.disabled.contains(&path) {
+                        self.diags.push(Diagnostic::error(
+                            codes::ER001,
+                            format!(
+                                "`{}` is a disabled conditional component; it may only be used in `connect` (MLS 4.4.5)",
+                                part.name.name
+                            ),
+                            span,
+                        ));
+                        return Err(());
+                    }
+                    // Constants of a component's class (`medium.nX`) and
+                    // other names that are not variables.
+                    return self.instance_member_constant(&path, parts, i, sc, span);
+                }
+            }
+        }
+        Ok(flat::Expr::var(path))
+    }
+
+    /// `comp.c` where `c` is a constant or a class element of the
+    /// component's class, not instantiated as a variable.
+    fn instance_member_constant(
+        &mut self,
+        path: &str,
+        parts: &'a [ast::RefPart],
+        i: usize,
+        sc: &Scope<'a>,
+        span: Span,
+    ) -> R<flat::Expr> {
+        // Walk the declarations again to find the element.
+        let mut found = self.lookup_first(&sc.inst, &parts[0].name.name);
+        for p in &parts[1..=i] {
+            found = match found {
+                Some(Found::Component { member, root }) => {
+                    let idx = match &member.decl.subscripts {
+                        Some(_) => vec![1],
+                        None => Vec::new(),
+                    };
+                    self.component_inst(&member, &root, &idx)
+                        .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
+                }
+                Some(Found::Class(c)) => self.class_member(&c, &p.name.name),
+                None => None,
+            };
+        }
+        match found {
+            Some(Found::Component { member, root }) => {
+                if let Some(v) = self.member_value(&member, &root, &[])
+                    && let Some(e) = v.to_expr()
+                {
+                    let subs = match &parts[i].subscripts {
+                        Some(s) => self.subscripts(s, sc)?,
+                        None => Vec::new(),
+                    };
+                    return Ok(subscript(e, subs));
+                }
+                self.diags.push(Diagnostic::error(
+                    codes::ER001,
+                    format!("`{path}` is not a variable of the flat model"),
+                    span,
+                ));
+                Err(())
+            }
+            Some(Found::Class(c)) => self.class_path_ref(c, &parts[i + 1..], sc, span),
+            None => {
+                let name = &parts[i].name;
+                let mut d = Diagnostic::error(
+                    codes::ER001,
+                    format!("unknown name `{}`", name.name),
+                    name.span,
+                );
+                let prefix = path.rsplit_once('.').map_or("", |p| p.0);
+                let siblings = self
+                    .nodes
+                    .keys()
+                    .filter_map(|k| {
+                        let rest = if prefix.is_empty() {
+                            Some(k.as_str())
+                        } else {
+                            k.strip_prefix(prefix).and_then(|r| r.strip_prefix('.'))
+                        };
+                        rest.filter(|r| !r.contains('.'))
+                    })
+                    .collect::<Vec<_>>();
+                if let Some(best) = crate::did_you_mean(&name.name, siblings.into_iter()) {
+                    d = d.with_hint(format!("did you mean `{best}`?"));
+                }
+                self.diags.push(d);
+                Err(())
+            }
+        }
+    }
+
+    fn call(
+        &mut self,
+        r: &'a ast::ComponentRef,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+        span: Span,
+    ) -> R<flat::Expr> {
+        let dotted: String = r
+            .parts
+            .iter()
+            .map(|p| p.name.name.as_str())
+            .collect::<Vec<_>>()
+            .join(".");
+        let first = &r.parts[0].name.name;
+        let found = if r.global {
+            self.lookup_global(first)
+        } else {
+            self.lookup_first(&sc.inst, first)
+        };
+        let Some(found) = found else {
+            if crate::BUILTIN_FUNCTIONS.contains(&dotted.as_str())
+                || dotted.starts_with("Connections.")
+            {
+                return self.builtin_call(&dotted, args, sc);
+            }
+            self.unknown_name(first, &sc.inst, r.parts[0].name.span, "function");
+            return Err(());
+        };
+        let mut found = found;
+        for p in &r.parts[1..] {
+            found = match found {
+                Found::Class(c) => match self.class_member(&c, &p.name.name) {
+                    Some(f) => f,
+                    None => {
+                        self.unknown_member(&c, &p.name.name, p.name.span);
+                        return Err(());
+                    }
+                },
+                Found::Component { member, root } => {
+                    // `medium.f(...)`: a function of a component's class.
+                    match self
+                        .component_inst(&member, &root, &[])
+                        .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
+                    {
+                        Some(f) => f,
+                        None => {
+                            self.unsupported(&format!("calling `{dotted}`"), span);
+                            return Err(());
+                        }
+                    }
+                }
+            };
+        }
+        match found {
+            Found::Class(class) => {
+                if let ClassBody::Builtin(_) = class.body {
+                    // `Real(x)`, `Integer(e)`, `String(x)`: conversions.
+                    return self.builtin_call(&class.qname, args, sc);
+                }
+                let class = self.resolve_short(class, span).ok_or(())?;
+                let def = class.def().ok_or(())?;
+                let fname = match def.kind {
+                    ast::ClassKind::Function | ast::ClassKind::OperatorFunction => {
+                        self.ensure_function(&class, span)?
+                    }
+                    ast::ClassKind::Record | ast::ClassKind::OperatorRecord => {
+                        self.register_record(&class, span)?;
+                        class.qname.clone()
+                    }
+                    _ => {
+                        // An external object's constructor (MLS 12.9.7).
+                        match self.class_member(&class, "constructor") {
+                            Some(Found::Class(ctor)) => self.ensure_function(&ctor, span)?,
+                            _ => {
+                                self.diags.push(Diagnostic::error(
+                                    codes::ER003,
+                                    format!(
+                                        "`{dotted}` is a {}, not a function",
+                                        def.kind.keyword()
+                                    ),
+                                    r.span,
+                                ));
+                                return Err(());
+                            }
+                        }
+                    }
+                };
+                let (arguments, named, red) = self.call_arguments(args, sc)?;
+                if let Some((iters, element)) = red {
+                    return Ok(flat::Expr::Reduction {
+                        function: flat::quote(&fname),
+                        element: Box::new(element),
+                        iterators: iters,
+                    });
+                }
+                Ok(flat::Expr::Call {
+                    function: fname,
+                    builtin: false,
+                    arguments,
+                    named,
+                })
+            }
+            Found::Component { member, root } => {
+                // A functional argument inside a function (MLS 12.4.2).
+                if root.kind == ScopeKind::Function {
+                    let (arguments, named, _) = self.call_arguments(args, sc)?;
+                    return Ok(flat::Expr::Call {
+                        function: member.name.clone(),
+                        builtin: false,
+                        arguments,
+                        named,
+                    });
+                }
+                self.diags.push(Diagnostic::error(
+                    codes::ER003,
+                    format!("`{dotted}` is a component, not a function"),
+                    r.span,
+                ));
+                Err(())
+            }
+        }
+    }
+
+    #[allow(clippy::type_complexity, reason = "a private helper's tuple")]
+    fn call_arguments(
+        &mut self,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+    ) -> R<(
+        Vec<flat::Expr>,
+        Vec<(String, flat::Expr)>,
+        Option<(Vec<(String, flat::Expr)>, flat::Expr)>,
+    )> {
+        if let Some(iters) = &args.iterators {
+            let (its, inner) = self.iterators(iters, sc)?;
+            let element = args.positional.first().ok_or(())?;
+            let e = self.expr(element, &inner)?;
+            return Ok((Vec::new(), Vec::new(), Some((its, e))));
+        }
+        let mut positional = Vec::new();
+        for a in &args.positional {
+            positional.push(self.expr(a, sc)?);
+        }
+        let mut named = Vec::new();
+        for a in &args.named {
+            named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
+        }
+        Ok((positional, named, None))
+    }
+
+    fn builtin_call(
+        &mut self,
+        name: &str,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+    ) -> R<flat::Expr> {
+        if let Some(iters) = &args.iterators {
+            let (its, inner) = self.iterators(iters, sc)?;
+            let element = args.positional.first().ok_or(())?;
+            let e = self.expr(element, &inner)?;
+            return Ok(flat::Expr::Reduction {
+                function: name.to_owned(),
+                element: Box::new(e),
+                iterators: its,
+            });
+        }
+        let mut arguments = Vec::new();
+        for (k, a) in args.positional.iter().enumerate() {
+            if k == 0
+                && INSTANCE_ARGUMENTS.contains(&name)
+                && let ast::ExprKind::Ref(r) = &a.kind
+            {
+                arguments.push(self.ref_expr(r, sc, true)?);
+                continue;
+            }
+            if name == "Connections.branch"
+                && k == 1
+                && let ast::ExprKind::Ref(r) = &a.kind
+            {
+                arguments.push(self.ref_expr(r, sc, true)?);
+                continue;
+            }
+            arguments.push(self.expr(a, sc)?);
+        }
+        let mut named = Vec::new();
+        for a in &args.named {
+            named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
+        }
+        Ok(flat::Expr::Call {
+            function: name.to_owned(),
+            builtin: true,
+            arguments,
+            named,
+        })
+    }
+
+    // ── Equations ───────────────────────────────────────────────────────
+
+    pub(crate) fn equation(
+        &mut self,
+        e: &'a ast::Equation,
+        sc: &Scope<'a>,
+        out: &mut Vec<flat::Equation>,
+    ) {
+        use ast::EquationKind as K;
+        let span = e.span;
+        match &e.kind {
+            K::Simple { lhs, rhs } => {
+                if let (Ok(l), Ok(r)) = (self.expr(lhs, sc), self.expr(rhs, sc)) {
+                    out.push(flat::Equation {
+                        kind: flat::EquationKind::Simple { lhs: l, rhs: r },
+                        span,
+                    });
+                }
+            }
+            K::Connect { from, to } => self.connect(from, to, sc, span),
+            K::If {
+                branches,
+                else_branch,
+            } => {
+                // A structural `if` with parameter conditions is resolved
+                // here (MLS 8.3.4); otherwise it is kept.
+                let mut chosen: Option<Option<&'a Vec<ast::Equation>>> = None;
+                for b in branches {
+                    match self.eval(&b.condition, sc).and_then(|v| v.as_bool()) {
+                        Some(true) => {
+                            chosen = Some(Some(&b.body));
+                            break;
+                        }
+                        Some(false) => continue,
+                        None => {
+                            chosen = None;
+                            break;
+                        }
+                    }
+                }
+                let all_false = branches
+                    .iter()
+                    .all(|b| self.eval(&b.condition, sc).and_then(|v| v.as_bool()) == Some(false));
+                if all_false {
+                    chosen = Some(else_branch.as_ref());
+                }
+                if let Some(body) = chosen {
+                    for e in body.into_iter().flatten() {
+                        self.equation(e, sc, out);
+                    }
+                    return;
+                }
+                let has_connect = branches.iter().any(|b| contains_connect(&b.body))
+                    || else_branch.as_ref().is_some_and(|b| contains_connect(b));
+                if has_connect {
+                    let cond = &branches[0].condition;
+                    self.diags.push(Diagnostic::error(
+                        codes::EI002,
+                        "cannot evaluate the condition of an `if` with `connect` inside (MLS 8.3.4 needs a parameter expression)",
+                        cond.span,
+                    ));
+                    return;
+                }
+                let mut fb = Vec::new();
+                for b in branches {
+                    let Ok(c) = self.expr(&b.condition, sc) else {
+                        return;
+                    };
+                    let mut body = Vec::new();
+                    for e in &b.body {
+                        self.equation(e, sc, &mut body);
+                    }
+                    fb.push((c, body));
+                }
+                let mut eb = Vec::new();
+                for e in else_branch.iter().flatten() {
+                    self.equation(e, sc, &mut eb);
+                }
+                out.push(flat::Equation {
+                    kind: flat::EquationKind::If {
+                        branches: fb,
+                        else_branch: eb,
+                    },
+                    span,
+                });
+            }
+            K::For { indices, body } => self.for_equation(indices, body, sc, out, span),
+            K::When { branches } => {
+                let mut fb = Vec::new();
+                for b in branches {
+                    let Ok(c) = self.expr(&b.condition, sc) else {
+                        return;
+                    };
+                    let mut body = Vec::new();
+                    for e in &b.body {
+                        self.equation(e, sc, &mut body);
+                    }
+                    fb.push((c, body));
+                }
+                out.push(flat::Equation {
+                    kind: flat::EquationKind::When { branches: fb },
+                    span,
+                });
+            }
+            K::Call {
+                function,
+                arguments,
+            } => {
+                let name: String = function
+                    .parts
+                    .iter()
+                    .map(|p| p.name.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(".");
+                if name.starts_with("Connections.") {
+                    if let Ok(flat::Expr::Call { arguments, .. }) =
+                        self.builtin_call(&name, arguments, sc)
+                    {
+                        self.graph.record(&name, arguments, span);
+                    }
+                    return;
+                }
+                if let Ok(flat::Expr::Call {
+                    function,
+                    arguments,
+                    named,
+                    ..
+                }) = self.call(function, arguments, sc, span)
+                {
+                    out.push(flat::Equation {
+                        kind: flat::EquationKind::Call {
+                            function,
+                            arguments,
+                            named,
+                        },
+                        span,
+                    });
+                }
+            }
+        }
+    }
+
+    fn for_equation(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        body: &'a [ast::Equation],
+        sc: &Scope<'a>,
+        out: &mut Vec<flat::Equation>,
+        span: Span,
+    ) {
+        if !contains_connect(body) {
+            // Try to keep the loop.
+            let mark = self.diags.len();
+            self.need_unroll = false;
+            if let Ok((iters, inner)) = self.iterators(indices, sc) {
+                let mut fb = Vec::new();
+                for e in body {
+                    self.equation(e, &inner, &mut fb);
+                }
+                if !self.need_unroll {
+                    out.push(flat::Equation {
+                        kind: flat::EquationKind::For {
+                            iterators: iters,
+                            body: fb,
+                        },
+                        span,
+                    });
+                    return;
+                }
+            }
+            if !self.need_unroll {
+                return;
+            }
+            self.diags.truncate(mark);
+            self.need_unroll = false;
+        }
+        self.unroll(indices, body, sc, out);
+    }
+
+    fn unroll(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        body: &'a [ast::Equation],
+        sc: &Scope<'a>,
+        out: &mut Vec<flat::Equation>,
+    ) {
+        let Some((first, rest)) = indices.split_first() else {
+            for e in body {
+                self.equation(e, sc, out);
+            }
+            return;
+        };
+        let Some(range) = &first.range else {
+            self.unsupported("a `for` iterator without range (MLS 10.4.1.1)", first.span);
+            return;
+        };
+        let Some(Value::Array(values)) = self.eval(range, sc) else {
+            self.diags.push(Diagnostic::error(
+                codes::EI002,
+                "cannot evaluate the range of a `for` loop that must be unrolled (MLS 8.3.2)",
+                range.span,
+            ));
+            return;
+        };
+        for v in values {
+            let mut inner = sc.clone();
+            inner.iters.push((first.name.name.clone(), Some(v)));
+            self.unroll(rest, body, &inner, out);
+        }
+    }
+
+    fn connect(
+        &mut self,
+        from: &'a ast::ComponentRef,
+        to: &'a ast::ComponentRef,
+        sc: &Scope<'a>,
+        span: Span,
+    ) {
+        let Some(a) = self.connector_paths(from, sc) else {
+            return;
+        };
+        let Some(b) = self.connector_paths(to, sc) else {
+            return;
+        };
+        if a.is_empty() || b.is_empty() {
+            // A disabled conditional connector (MLS 4.4.5).
+            return;
+        }
+        if a.len() != b.len() {
+            self.diags.push(Diagnostic::error(
+                codes::EF001,
+                format!(
+                    "`connect` of arrays of different sizes ({} and {})",
+                    a.len(),
+                    b.len()
+                ),
+                span,
+            ));
+            return;
+        }
+        let a_outside = from.parts.len() == 1;
+        let b_outside = to.parts.len() == 1;
+        for (pa, pb) in a.into_iter().zip(b) {
+            self.connections.push(Connection {
+                a: pa,
+                b: pb,
+                a_outside,
+                b_outside,
+                span,
+            });
+        }
+    }
+
+    /// The flat paths of the connectors a `connect` argument names (several
+    /// for an array of connectors); empty for a disabled one.
+    fn connector_paths(&mut self, r: &'a ast::ComponentRef, sc: &Scope<'a>) -> Option<Vec<String>> {
+        let prefix = crate::Ctx::root_of(&sc.inst)
+            .prefix
+            .clone()
+            .unwrap_or_default();
+        let mut paths = vec![prefix];
+        for part in &r.parts {
+            let mut next = Vec::new();
+            for p in &paths {
+                let mut path = if p.is_empty() {
+                    part.name.name.clone()
+                } else {
+                    format!("{p}.{}", part.name.name)
+                };
+                let mut guard = 0;
+                while let Some(Node::Alias(t)) = self.nodes.get(&path) {
+                    path = t.clone();
+                    guard += 1;
+                    if guard > 16 {
+                        break;
+                    }
+                }
+                if self.disabled.contains(&path) {
+                    continue;
+                }
+                match self.nodes.get(&path) {
+                    Some(Node::Array { dims }) => {
+                        let dims = dims.clone();
+                        let idx: Vec<Vec<usize>> = match &part.subscripts {
+                            Some(s) => {
+                                let mut sets = Vec::new();
+                                for (k, sub) in s.iter().enumerate() {
+                                    match sub {
+                                        ast::Subscript::Colon { .. } => {
+                                            sets.push((1..=dims[k]).collect::<Vec<_>>())
+                                        }
+                                        ast::Subscript::Expr(e) => match self.eval(e, sc) {
+                                            Some(Value::Int(i)) => sets.push(vec![i as usize]),
+                                            Some(Value::Array(items)) => sets.push(
+                                                items
+                                                    .iter()
+                                                    .filter_map(|v| v.as_i64().map(|i| i as usize))
+                                                    .collect(),
+                                            ),
+                                            _ => {
+                                                self.diags.push(Diagnostic::error(
+                                                    codes::EI002,
+                                                    "cannot evaluate the index of a connector in `connect`",
+                                                    e.span,
+                                                ));
+                                                return None;
+                                            }
+                                        },
+                                    }
+                                }
+                                for &d in &dims[s.len().min(dims.len())..] {
+                                    sets.push((1..=d).collect());
+                                }
+                                cartesian(&sets)
+                            }
+                            None => crate::instantiate::index_tuples(&dims),
+                        };
+                        for t in idx {
+                            let s: Vec<String> = t.iter().map(usize::to_string).collect();
+                            next.push(format!("{path}[{}]", s.join(",")));
+                        }
+                    }
+                    Some(Node::Var(_)) => {
+                        if let Some(s) = &part.subscripts {
+                            match self.eval_indices(s, sc) {
+                                Some(idx) => {
+                                    let s: Vec<String> = idx.iter().map(usize::to_string).collect();
+                                    next.push(format!("{path}#{}", s.join(",")));
+                                }
+                                None => {
+                                    self.diags.push(Diagnostic::error(
+                                        codes::EI002,
+                                        "cannot evaluate the index of a connector in `connect`",
+                                        r.span,
+                                    ));
+                                    return None;
+                                }
+                            }
+                        } else {
+                            next.push(path);
+                        }
+                    }
+                    Some(_) => next.push(path),
+                    None => {
+                        self.diags.push(Diagnostic::error(
+                            codes::EF001,
+                            format!(
+                                "`connect` argument `{}` is not a connector of the model",
+                                r.parts
+                                    .iter()
+                                    .map(|p| p.name.name.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(".")
+                            ),
+                            r.span,
+                        ));
+                        return None;
+                    }
+                }
+            }
+            paths = next;
+        }
+        Some(paths)
+    }
+
+    // ── Statements ──────────────────────────────────────────────────────
+
+    pub(crate) fn statements(
+        &mut self,
+        stmts: &'a [ast::Statement],
+        sc: &Scope<'a>,
+    ) -> Vec<flat::Statement> {
+        let mut out = Vec::new();
+        for s in stmts {
+            if let Ok(s) = self.statement(s, sc) {
+                out.push(s);
+            }
+        }
+        out
+    }
+
+    fn statement(&mut self, s: &'a ast::Statement, sc: &Scope<'a>) -> R<flat::Statement> {
+        use ast::StatementKind as K;
+        let kind = match &s.kind {
+            K::Assignment { target, value } => flat::StatementKind::Assignment {
+                target: self.ref_expr(target, sc, true)?,
+                value: self.expr(value, sc)?,
+            },
+            K::Call {
+                function,
+                arguments,
+            } => match self.call(function, arguments, sc, s.span)? {
+                flat::Expr::Call {
+                    function,
+                    arguments,
+                    named,
+                    ..
+                } => flat::StatementKind::Call {
+                    function,
+                    arguments,
+                    named,
+                },
+                _ => return Err(()),
+            },
+            K::MultiAssignment {
+                targets,
+                function,
+                arguments,
+            } => {
+                let mut ts = Vec::new();
+                for t in targets {
+                    ts.push(match t {
+                        Some(t) => Some(self.expr(t, sc)?),
+                        None => None,
+                    });
+                }
+                flat::StatementKind::MultiAssignment {
+                    targets: ts,
+                    value: self.call(function, arguments, sc, s.span)?,
+                }
+            }
+            K::Break => flat::StatementKind::Break,
+            K::Return => flat::StatementKind::Return,
+            K::If {
+                branches,
+                else_branch,
+            } => {
+                let mut fb = Vec::new();
+                for b in branches {
+                    let c = self.expr(&b.condition, sc)?;
+                    fb.push((c, self.statements(&b.body, sc)));
+                }
+                flat::StatementKind::If {
+                    branches: fb,
+                    else_branch: else_branch
+                        .as_ref()
+                        .map(|b| self.statements(b, sc))
+                        .unwrap_or_default(),
+                }
+            }
+            K::For { indices, body } => {
+                let (iters, inner) = self.iterators(indices, sc)?;
+                flat::StatementKind::For {
+                    iterators: iters,
+                    body: self.statements(body, &inner),
+                }
+            }
+            K::While { condition, body } => flat::StatementKind::While {
+                condition: self.expr(condition, sc)?,
+                body: self.statements(body, sc),
+            },
+            K::When { branches } => {
+                let mut fb = Vec::new();
+                for b in branches {
+                    let c = self.expr(&b.condition, sc)?;
+                    fb.push((c, self.statements(&b.body, sc)));
+                }
+                flat::StatementKind::When { branches: fb }
+            }
+        };
+        Ok(flat::Statement { kind, span: s.span })
+    }
+
+    // ── Functions ───────────────────────────────────────────────────────
+
+    /// Flattens the function `class` once; returns its flat name.
+    pub(crate) fn ensure_function(&mut self, class: &ClassRef<'a>, span: Span) -> R<String> {
+        let class = self.resolve_short(class.clone(), span).ok_or(())?;
+        let qname = class.qname.clone();
+        if self.functions.contains_key(&qname) {
+            return Ok(qname);
+        }
+        self.functions.insert(qname.clone(), None);
+        let def = class.def().ok_or(())?;
+        let inst = self
+            .new_inst(&class, Some(String::new()), ScopeKind::Function)
+            .ok_or(())?;
+        let variables = self.function_variables(&inst).unwrap_or_default();
+        let members = self.members(&inst);
+        let sc = Scope::new(&inst);
+        let mut algorithms = Vec::new();
+        let mut external = None;
+        let mut annotation = None;
+        let parts: Vec<InstRef<'a>> = members
+            .parts
+            .iter()
+            .rev()
+            .cloned()
+            .chain(std::iter::once(inst.clone()))
+            .collect();
+        for part in &parts {
+            let psc = Scope::new(part);
+            let _ = &sc;
+            if let ast::ClassBody::Long(l) = &part.def.body {
+                for s in &l.composition.sections {
+                    if let ast::Section::Algorithm { statements, .. } = s {
+                        algorithms.push(self.statements(statements, &psc));
+                    }
+                }
+                if let Some(ext) = &l.composition.external {
+                    external = Some(self.external(ext, &psc));
+                }
+                if let Some(a) = &l.composition.annotation
+                    && let Some(text) = selected_annotation(
+                        a,
+                        &[
+                            "derivative",
+                            "inverse",
+                            "Inline",
+                            "LateInline",
+                            "smoothOrder",
+                            "InlineAfterIndexReduction",
+                            "GenerateEvents",
+                        ],
+                    )
+                {
+                    annotation = Some(text);
+                }
+            }
+        }
+        let f = flat::Function {
+            name: qname.clone(),
+            impure: def.purity == Some(ast::Purity::Impure),
+            variables,
+            algorithms,
+            external,
+            annotation,
+            span: def.span,
+        };
+        self.functions.insert(qname.clone(), Some(f));
+        Ok(qname)
+    }
+
+    fn external(&mut self, ext: &'a ast::External, sc: &Scope<'a>) -> flat::External {
+        let (output, function, arguments) = match &ext.call {
+            Some(call) => {
+                let output = call
+                    .output
+                    .as_ref()
+                    .and_then(|o| self.ref_expr(o, sc, true).ok());
+                let args = call
+                    .arguments
+                    .iter()
+                    .filter_map(|a| self.expr(a, sc).ok())
+                    .collect();
+                (output, Some(call.function.name.clone()), args)
+            }
+            None => (None, None, Vec::new()),
+        };
+        flat::External {
+            language: ext.language.as_ref().map(|l| l.raw.clone()),
+            output,
+            function,
+            arguments,
+            annotation: ext.annotation.as_ref().and_then(|a| {
+                selected_annotation(
+                    a,
+                    &["Library", "Include", "IncludeDirectory", "LibraryDirectory"],
+                )
+            }),
+        }
+    }
+
+    /// The components of a function or record, as flat variables named by
+    /// their simple names.
+    pub(crate) fn function_variables(&mut self, inst: &InstRef<'a>) -> R<Vec<flat::Variable>> {
+        let members = self.members(inst);
+        let mut out = Vec::new();
+        for m in &members.list {
+            let Member::Component(c) = m else { continue };
+            let Some((class, tdims)) = self.type_dims(c) else {
+                self.lookup_class_name(&c.clause.type_name, &c.type_scope, false);
+                continue;
+            };
+            let Ok(ty) = self.value_type(&class, c.decl.span) else {
+                continue;
+            };
+            let sc = Scope::new(&c.owner);
+            let mut dims = Vec::new();
+            for s in c
+                .decl
+                .subscripts
+                .iter()
+                .flatten()
+                .chain(c.clause.subscripts.iter().flatten())
+            {
+                dims.push(match s {
+                    ast::Subscript::Colon { .. } => flat::Dim::Colon,
+                    ast::Subscript::Expr(e) => match self.eval(e, &sc).and_then(|v| v.as_i64()) {
+                        Some(n) if n >= 0 => flat::Dim::Fixed(n as u64),
+                        _ => match self.expr(e, &sc) {
+                            Ok(x) => flat::Dim::Expr(x),
+                            Err(()) => continue,
+                        },
+                    },
+                });
+            }
+            dims.extend(tdims.into_iter().map(|d| flat::Dim::Fixed(d as u64)));
+            let mods = crate::modify::Mod::merge(&c.modifier, &class.mods);
+            let binding = match &mods.binding {
+                Some(b) if !mods.broken => self.binding_expr(b).ok(),
+                _ => None,
+            };
+            let mut attributes = Vec::new();
+            for (n, m) in &mods.subs {
+                if crate::instantiate::ATTRIBUTES.contains(&n.as_str())
+                    && let Some(b) = &m.binding
+                    && let Ok(e) = self.binding_expr(b)
+                {
+                    attributes.push((n.clone(), e));
+                }
+            }
+            out.push(flat::Variable {
+                name: c.name.clone(),
+                ty,
+                dims,
+                variability: match c.clause.prefix.variability {
+                    Some(ast::Variability::Constant) => flat::Variability::Constant,
+                    Some(ast::Variability::Parameter) => flat::Variability::Parameter,
+                    Some(ast::Variability::Discrete) => flat::Variability::Discrete,
+                    None => flat::Variability::Continuous,
+                },
+                causality: match c.clause.prefix.causality {
+                    Some(ast::Causality::Input) => flat::Causality::Input,
+                    Some(ast::Causality::Output) => flat::Causality::Output,
+                    None => flat::Causality::None,
+                },
+                connector: None,
+                is_final: false,
+                protected: c.protected,
+                binding,
+                attributes,
+                description: crate::instantiate::description(&c.decl.description.strings),
+                span: c.decl.span,
+            });
+        }
+        // Protected variables last, so the printer needs one `protected`.
+        out.sort_by_key(|v| v.protected);
+        Ok(out)
+    }
+}
+
+fn cartesian(sets: &[Vec<usize>]) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new()];
+    for s in sets {
+        let mut next = Vec::new();
+        for t in &out {
+            for &i in s {
+                let mut t = t.clone();
+                t.push(i);
+                next.push(t);
+            }
+        }
+        out = next;
+    }
+    out
+}

@@ -1,0 +1,885 @@
+//! The structure pass: instantiate the model's components recursively
+//! (MLS 5.6 instantiation), evaluating conditions (MLS 4.4.5) and array
+//! sizes (MLS 4.5, 10.1), binding `outer` to `inner` (MLS 5.4), and
+//! creating one flat variable per primitive component.
+
+use crate::connect::{Connection, Graph};
+use crate::eval::{Scope, Value};
+use crate::lookup::{ClassBody, ClassRef, CompMember, Found, InstRef, Member, Prim, ScopeKind};
+use crate::modify::{Binding, Mod};
+use crate::{Arena, ClassLibrary, Config};
+use causa_base::{Diagnostic, Span, codes};
+use causa_ir::{ast, flat};
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::ops::Range;
+
+/// Attributes of the primitive types that a modifier may set (MLS 4.9).
+pub(crate) const ATTRIBUTES: &[&str] = &[
+    "start",
+    "fixed",
+    "nominal",
+    "min",
+    "max",
+    "unit",
+    "displayUnit",
+    "quantity",
+    "stateSelect",
+    "unbounded",
+];
+
+pub(crate) enum Node {
+    /// An instance of a structured class (model, block, connector, record).
+    Struct {
+        /// The variables of the instance, contiguous in `Ctx::vars`.
+        vars: Range<usize>,
+        overconstrained: bool,
+    },
+    /// An array of structured instances: elements are `name[i,j]`.
+    Array {
+        dims: Vec<usize>,
+    },
+    Var(usize),
+    /// An `outer` element, bound to its `inner` (MLS 5.4).
+    Alias(String),
+}
+
+pub(crate) struct PendingVar<'a> {
+    pub var: usize,
+    pub binding: Option<Binding<'a>>,
+    pub attributes: Vec<(String, Binding<'a>)>,
+}
+
+/// Prefixes that propagate from a structured component to its elements.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Inherited {
+    variability: Option<ast::Variability>,
+    causality: Option<ast::Causality>,
+    top_level: bool,
+}
+
+pub(crate) struct Ctx<'a> {
+    pub library: &'a dyn ClassLibrary,
+    pub arena: &'a Arena,
+    pub diags: Vec<Diagnostic>,
+    pub depth: usize,
+    pub eval_depth: usize,
+    pub packages: HashMap<String, InstRef<'a>>,
+    pub loaded: HashMap<String, Option<ClassRef<'a>>>,
+    pub eval_cache: HashMap<String, Option<Value>>,
+    pub nodes: HashMap<String, Node>,
+    pub vars: Vec<flat::Variable>,
+    pub pending_vars: Vec<PendingVar<'a>>,
+    pub pending_sections: Vec<(InstRef<'a>, &'a ast::Section)>,
+    pub outers: Vec<(String, String, Span)>,
+    pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
+    pub disabled: HashSet<String>,
+    pub stream_flow: HashMap<String, String>,
+    pub equations: Vec<flat::Equation>,
+    pub initial_equations: Vec<flat::Equation>,
+    pub algorithms: Vec<flat::Algorithm>,
+    pub initial_algorithms: Vec<flat::Algorithm>,
+    pub functions: BTreeMap<String, Option<flat::Function>>,
+    pub types: BTreeMap<String, flat::TypeDef>,
+    pub constants: BTreeMap<String, Option<flat::Variable>>,
+    pub connections: Vec<Connection>,
+    pub graph: Graph,
+    pub insts: usize,
+    /// Set when a loop body indexes an array of components with the loop
+    /// iterator, so the loop must be unrolled.
+    pub need_unroll: bool,
+    /// The `equalityConstraint` function of each overconstrained record
+    /// instance (MLS 9.4).
+    pub oc_functions: HashMap<String, ClassRef<'a>>,
+}
+
+fn join(prefix: &str, name: &str) -> String {
+    if prefix.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{prefix}.{name}")
+    }
+}
+
+fn index_suffix(idx: &[usize]) -> String {
+    let parts: Vec<String> = idx.iter().map(usize::to_string).collect();
+    format!("[{}]", parts.join(","))
+}
+
+/// Every index tuple of an array of the given dimensions, in row-major order.
+pub(crate) fn index_tuples(dims: &[usize]) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new()];
+    for &d in dims {
+        let mut next = Vec::with_capacity(out.len() * d);
+        for t in &out {
+            for i in 1..=d {
+                let mut t = t.clone();
+                t.push(i);
+                next.push(t);
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// The text of a description string list.
+pub(crate) fn description(strings: &[ast::StringLit]) -> Option<String> {
+    if strings.is_empty() {
+        None
+    } else {
+        Some(strings.iter().map(|s| s.raw.as_str()).collect())
+    }
+}
+
+enum TypeClass<'a> {
+    Prim(flat::Type),
+    Struct(ClassRef<'a>),
+}
+
+impl<'a> Ctx<'a> {
+    pub(crate) fn new(library: &'a dyn ClassLibrary, arena: &'a Arena) -> Ctx<'a> {
+        Ctx {
+            library,
+            arena,
+            diags: Vec::new(),
+            depth: 0,
+            eval_depth: 0,
+            packages: HashMap::new(),
+            loaded: HashMap::new(),
+            eval_cache: HashMap::new(),
+            nodes: HashMap::new(),
+            vars: Vec::new(),
+            pending_vars: Vec::new(),
+            pending_sections: Vec::new(),
+            outers: Vec::new(),
+            inners: HashMap::new(),
+            disabled: HashSet::new(),
+            stream_flow: HashMap::new(),
+            equations: Vec::new(),
+            initial_equations: Vec::new(),
+            algorithms: Vec::new(),
+            initial_algorithms: Vec::new(),
+            functions: BTreeMap::new(),
+            types: BTreeMap::new(),
+            constants: BTreeMap::new(),
+            connections: Vec::new(),
+            graph: Graph::default(),
+            insts: 0,
+            need_unroll: false,
+            oc_functions: HashMap::new(),
+        }
+    }
+
+    pub(crate) fn flatten_model(&mut self, name: &str, config: &Config) -> Option<flat::Model> {
+        let parts: Vec<&str> = name.split('.').collect();
+        let mut found = self.lookup_global(parts[0]);
+        for p in &parts[1..] {
+            found = match found {
+                Some(Found::Class(c)) => self.class_member(&c, p),
+                _ => None,
+            };
+        }
+        let Some(Found::Class(class)) = found else {
+            self.diags.push(Diagnostic::new(
+                codes::ER004,
+                causa_base::Severity::Error,
+                format!("cannot find model `{name}`"),
+                None,
+            ));
+            return None;
+        };
+        let def = class.def()?;
+        let span = def.span;
+        let class = self.resolve_short(class, span)?;
+        let def = class.def()?;
+        if def.partial {
+            self.diags.push(Diagnostic::error(
+                codes::EI004,
+                format!("`{name}` is partial and cannot be flattened (MLS 4.7)"),
+                def.name.span,
+            ));
+        }
+        if matches!(def.kind, ast::ClassKind::Package | ast::ClassKind::Function) {
+            self.diags.push(Diagnostic::error(
+                codes::EI001,
+                format!(
+                    "not supported yet: flattening a {} (`{name}`); give a model",
+                    def.kind.keyword()
+                ),
+                def.name.span,
+            ));
+            return None;
+        }
+        let top = self.new_inst(&class, Some(String::new()), ScopeKind::Instance)?;
+        let inherited = Inherited {
+            top_level: true,
+            ..Inherited::default()
+        };
+        self.instantiate_members(&top, inherited);
+        self.bind_outers();
+        self.translate_pending();
+        self.finish_connections();
+        let annotation = match &def.body {
+            ast::ClassBody::Long(l) => l
+                .composition
+                .annotation
+                .as_ref()
+                .and_then(|a| crate::expr::selected_annotation(a, &["experiment"])),
+            _ => None,
+        };
+        let desc = match &def.body {
+            ast::ClassBody::Long(l) => description(&l.description),
+            ast::ClassBody::Short(s) => description(&s.description.strings),
+            _ => None,
+        };
+        let model = flat::Model {
+            name: name.to_owned(),
+            description: desc,
+            types: std::mem::take(&mut self.types).into_values().collect(),
+            functions: std::mem::take(&mut self.functions)
+                .into_values()
+                .flatten()
+                .collect(),
+            constants: std::mem::take(&mut self.constants)
+                .into_values()
+                .flatten()
+                .collect(),
+            variables: std::mem::take(&mut self.vars),
+            equations: std::mem::take(&mut self.equations),
+            initial_equations: std::mem::take(&mut self.initial_equations),
+            algorithms: std::mem::take(&mut self.algorithms),
+            initial_algorithms: std::mem::take(&mut self.initial_algorithms),
+            annotation,
+            span,
+        };
+        if config.check_balance && !self.diags.iter().any(Diagnostic::is_error) {
+            crate::connect::check_balance(&model, &mut self.diags);
+        }
+        Some(model)
+    }
+
+    /// Instantiates the components of `inst` and queues its equations.
+    pub(crate) fn instantiate_members(&mut self, inst: &InstRef<'a>, inh: Inherited) {
+        self.insts += 1;
+        if self.depth > 60 || self.insts > 200_000 {
+            self.diags.push(Diagnostic::error(
+                codes::EI003,
+                format!("instance tree of `{}` is too deep or too large", inst.qname),
+                inst.def.name.span,
+            ));
+            return;
+        }
+        self.depth += 1;
+        let members = self.members(inst);
+        self.check_modifiers(inst, &members);
+        let prefix = inst.prefix.clone().unwrap_or_default();
+        for m in &members.list {
+            if let Member::Component(c) = m
+                && c.prefixes.inner
+            {
+                self.inners
+                    .insert(join(&prefix, &c.name), (c.clone(), inst.clone()));
+            }
+        }
+        for m in &members.list {
+            if let Member::Component(c) = m {
+                self.instantiate_component(inst, c, inh);
+            }
+        }
+        let parts = std::iter::once(inst.clone()).chain(members.parts.iter().cloned());
+        for part in parts {
+            if let ast::ClassBody::Long(l) = &part.def.body {
+                for s in &l.composition.sections {
+                    if matches!(
+                        s,
+                        ast::Section::Equation { .. } | ast::Section::Algorithm { .. }
+                    ) {
+                        self.pending_sections.push((part.clone(), s));
+                    }
+                }
+            }
+        }
+        self.depth -= 1;
+    }
+
+    /// Modifiers must name elements of the class (MLS 7.2).
+    fn check_modifiers(&mut self, inst: &InstRef<'a>, members: &crate::lookup::Members<'a>) {
+        for (name, m) in &inst.mods.subs {
+            if members.get(name).is_none() {
+                let span = m.span.unwrap_or(inst.def.name.span);
+                let mut d = Diagnostic::error(
+                    codes::ER002,
+                    format!(
+                        "modifier of non-existent element `{name}` in `{}`",
+                        inst.qname
+                    ),
+                    span,
+                );
+                if let Some(best) =
+                    crate::did_you_mean(name, members.map.keys().map(String::as_str))
+                {
+                    d = d.with_hint(format!("did you mean `{best}`?"));
+                }
+                self.diags.push(d);
+            }
+        }
+    }
+
+    /// The type of a component, short classes followed, with the array
+    /// dimensions the type adds.
+    pub(crate) fn type_dims(&mut self, m: &CompMember<'a>) -> Option<(ClassRef<'a>, Vec<usize>)> {
+        let class = self.lookup_class_name_quiet(&m.clause.type_name, &m.type_scope)?;
+        let mut class = class;
+        let mut dims = Vec::new();
+        for _ in 0..64 {
+            let Some(def) = class.def() else { break };
+            let ast::ClassBody::Short(s) = &def.body else {
+                break;
+            };
+            if let (Some(subs), Some(scope)) = (&s.subscripts, &class.scope) {
+                let sc = Scope::new(scope);
+                for sub in subs {
+                    match sub {
+                        ast::Subscript::Expr(e) => {
+                            dims.push(usize::try_from(self.eval(e, &sc)?.as_i64()?).ok()?)
+                        }
+                        ast::Subscript::Colon { .. } => return None,
+                    }
+                }
+            }
+            let scope = class.scope.clone()?;
+            let base = self.lookup_class_name_quiet(&s.base, &scope)?;
+            let own = s
+                .modification
+                .as_ref()
+                .map(|cm| Mod::from_class_mod(cm, &scope))
+                .unwrap_or_default();
+            let mods = Mod::merge(&class.mods, &Mod::merge(&own, &base.mods));
+            let qname = if mods.is_empty() {
+                base.qname.clone()
+            } else {
+                class.qname.clone()
+            };
+            class = ClassRef {
+                mods,
+                qname,
+                ..base
+            };
+        }
+        Some((class, dims))
+    }
+
+    pub(crate) fn lookup_class_name_quiet(
+        &mut self,
+        name: &ast::Name,
+        scope: &InstRef<'a>,
+    ) -> Option<ClassRef<'a>> {
+        let n = self.diags.len();
+        let r = self.lookup_class_name(name, scope, false);
+        self.diags.truncate(n);
+        r
+    }
+
+    /// What a class is as the type of a component.
+    fn classify(&mut self, class: &ClassRef<'a>) -> TypeClass<'a> {
+        match class.body {
+            ClassBody::Builtin(p) => TypeClass::Prim(match p {
+                Prim::Real => flat::Type::Real,
+                Prim::Integer => flat::Type::Integer,
+                Prim::Boolean => flat::Type::Boolean,
+                Prim::String => flat::Type::String,
+                Prim::Clock => flat::Type::Clock,
+                Prim::StateSelect => flat::Type::Enumeration("StateSelect".into()),
+                Prim::AssertionLevel => flat::Type::Enumeration("AssertionLevel".into()),
+                Prim::ExternalObject => flat::Type::ExternalObject(class.qname.clone()),
+            }),
+            ClassBody::Ast(def) => {
+                if let ast::ClassBody::Enumeration(e) = &def.body {
+                    self.register_enum(&class.qname, e, def.span);
+                    return TypeClass::Prim(flat::Type::Enumeration(class.qname.clone()));
+                }
+                // `type T extends Real(...)` and external objects.
+                for (e, _) in crate::lookup::elements(def) {
+                    if let ast::Element::Extends(ext) = e
+                        && let [p] = ext.base.parts.as_slice()
+                    {
+                        match p.name.as_str() {
+                            "ExternalObject" => {
+                                return TypeClass::Prim(flat::Type::ExternalObject(
+                                    class.qname.clone(),
+                                ));
+                            }
+                            "Real" | "Integer" | "Boolean" | "String" => {
+                                let t = match p.name.as_str() {
+                                    "Real" => flat::Type::Real,
+                                    "Integer" => flat::Type::Integer,
+                                    "Boolean" => flat::Type::Boolean,
+                                    _ => flat::Type::String,
+                                };
+                                return TypeClass::Prim(t);
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+                TypeClass::Struct(class.clone())
+            }
+        }
+    }
+
+    pub(crate) fn register_enum(&mut self, qname: &str, e: &ast::EnumerationClass, span: Span) {
+        if self.types.contains_key(qname) {
+            return;
+        }
+        let literals = e
+            .literals
+            .iter()
+            .flatten()
+            .map(|l| l.name.name.clone())
+            .collect();
+        self.types.insert(
+            qname.to_owned(),
+            flat::TypeDef::Enumeration {
+                name: qname.to_owned(),
+                literals,
+                span,
+            },
+        );
+    }
+
+    /// The instance of a structured component (element `idx` of an array)
+    /// for lookup and evaluation, without instantiating it.
+    pub(crate) fn component_inst(
+        &mut self,
+        m: &CompMember<'a>,
+        root: &InstRef<'a>,
+        idx: &[usize],
+    ) -> Option<(InstRef<'a>, ClassRef<'a>)> {
+        let (class, _) = self.type_dims(m)?;
+        class.def()?;
+        let mods = Mod::merge(&m.modifier, &class.mods).indexed(idx);
+        let mut name = m.name.clone();
+        if !idx.is_empty() {
+            name.push_str(&index_suffix(idx));
+        }
+        let prefix = root.prefix.as_ref().map(|p| join(p, &name));
+        let kind = if prefix.is_some() {
+            ScopeKind::Instance
+        } else {
+            ScopeKind::Package
+        };
+        let c = ClassRef {
+            mods,
+            ..class.clone()
+        };
+        Some((self.new_inst(&c, prefix, kind)?, class))
+    }
+
+    /// The `inner` element an `outer` one stands for (MLS 5.4).
+    pub(crate) fn find_inner(
+        &mut self,
+        m: &CompMember<'a>,
+        root: &InstRef<'a>,
+    ) -> Option<(CompMember<'a>, InstRef<'a>)> {
+        let mut prefix = root.prefix.clone()?;
+        loop {
+            // The enclosing instances of `prefix`, innermost first.
+            let parent = match prefix.rfind('.') {
+                Some(i) => prefix[..i].to_owned(),
+                None if prefix.is_empty() => return None,
+                None => String::new(),
+            };
+            if let Some(found) = self.inners.get(&join(&parent, &m.name)) {
+                return Some(found.clone());
+            }
+            prefix = parent;
+        }
+    }
+
+    fn instantiate_component(&mut self, parent: &InstRef<'a>, c: &CompMember<'a>, inh: Inherited) {
+        let prefix = join(parent.prefix.as_deref().unwrap_or(""), &c.name);
+        if c.prefixes.outer && !c.prefixes.inner {
+            self.outers.push((prefix, c.name.clone(), c.decl.span));
+            return;
+        }
+        let owner_scope = Scope::new(&c.owner);
+        if let Some(cond) = &c.decl.condition {
+            match self.eval(cond, &owner_scope).and_then(|v| v.as_bool()) {
+                Some(true) => {}
+                Some(false) => {
+                    self.disabled.insert(prefix);
+                    return;
+                }
+                None => {
+                    self.diags.push(Diagnostic::error(
+                        codes::EI002,
+                        format!(
+                            "cannot evaluate the condition of `{}` (MLS 4.4.5 needs a parameter expression)",
+                            c.name
+                        ),
+                        cond.span,
+                    ));
+                    return;
+                }
+            }
+        }
+        let Some(class) = self.lookup_class_name(&c.clause.type_name, &c.type_scope, false) else {
+            return;
+        };
+        let _ = class;
+        let Some((class, type_dims)) = self.type_dims(c) else {
+            self.diags.push(Diagnostic::error(
+                codes::EI002,
+                format!("cannot evaluate the array size of the type of `{}`", c.name),
+                c.clause.type_name.span,
+            ));
+            return;
+        };
+        let mut dims = Vec::new();
+        let mut colon = false;
+        for s in c
+            .decl
+            .subscripts
+            .iter()
+            .flatten()
+            .chain(c.clause.subscripts.iter().flatten())
+        {
+            match s {
+                ast::Subscript::Expr(e) => {
+                    match self.eval(e, &owner_scope).and_then(|v| v.as_i64()) {
+                        Some(n) if n >= 0 => dims.push(n as usize),
+                        _ => {
+                            self.diags.push(Diagnostic::error(
+                                codes::EI002,
+                                format!(
+                                    "cannot evaluate the array size of `{}` (MLS 10.1)",
+                                    c.name
+                                ),
+                                e.span,
+                            ));
+                            return;
+                        }
+                    }
+                }
+                ast::Subscript::Colon { span } => {
+                    colon = true;
+                    let _ = span;
+                }
+            }
+        }
+        if colon {
+            match self.member_dims(c, parent) {
+                Some(d) => dims = d,
+                None => {
+                    self.diags.push(Diagnostic::error(
+                        codes::EI002,
+                        format!("cannot deduce the size of `{}` from its binding", c.name),
+                        c.decl.span,
+                    ));
+                    return;
+                }
+            }
+        } else {
+            dims.extend(type_dims);
+        }
+        let mods = Mod::merge(&c.modifier, &class.mods);
+        let variability = c.clause.prefix.variability.or(inh.variability);
+        let causality = c.clause.prefix.causality.or(inh.causality).or_else(|| {
+            // `connector RealInput = input Real` (MLS 4.5.1 type prefixes).
+            self.short_causality(c)
+        });
+        match self.classify(&class) {
+            TypeClass::Prim(ty) => {
+                let variability = match variability {
+                    Some(ast::Variability::Constant) => flat::Variability::Constant,
+                    Some(ast::Variability::Parameter) => flat::Variability::Parameter,
+                    Some(ast::Variability::Discrete) => flat::Variability::Discrete,
+                    None if ty != flat::Type::Real => flat::Variability::Discrete,
+                    None => flat::Variability::Continuous,
+                };
+                let causality = match causality {
+                    Some(ast::Causality::Input) if inh.top_level => flat::Causality::Input,
+                    Some(ast::Causality::Output) if inh.top_level => flat::Causality::Output,
+                    _ => flat::Causality::None,
+                };
+                let connector = match c.clause.prefix.connector {
+                    Some(ast::ConnectorPrefix::Flow) => Some(flat::ConnectorKind::Flow),
+                    Some(ast::ConnectorPrefix::Stream) => Some(flat::ConnectorKind::Stream),
+                    None => None,
+                };
+                let mut attributes = Vec::new();
+                for (name, m) in &mods.subs {
+                    if !ATTRIBUTES.contains(&name.as_str()) {
+                        let mut d = Diagnostic::error(
+                            codes::ER002,
+                            format!(
+                                "modifier of non-existent attribute `{name}` of `{}`",
+                                c.name
+                            ),
+                            m.span.unwrap_or(c.decl.span),
+                        );
+                        if let Some(best) = crate::did_you_mean(name, ATTRIBUTES.iter().copied()) {
+                            d = d.with_hint(format!("did you mean `{best}`?"));
+                        }
+                        self.diags.push(d);
+                        continue;
+                    }
+                    if let Some(b) = &m.binding {
+                        attributes.push((name.clone(), b.clone()));
+                    }
+                }
+                let index = self.vars.len();
+                self.vars.push(flat::Variable {
+                    name: prefix.clone(),
+                    ty,
+                    dims: dims.iter().map(|&d| flat::Dim::Fixed(d as u64)).collect(),
+                    variability,
+                    causality,
+                    connector,
+                    is_final: mods.is_final || c.prefixes.is_final,
+                    protected: c.protected,
+                    binding: None,
+                    attributes: Vec::new(),
+                    description: description(&c.decl.description.strings),
+                    span: c.decl.span,
+                });
+                self.pending_vars.push(PendingVar {
+                    var: index,
+                    binding: mods.binding.clone().filter(|_| !mods.broken),
+                    attributes,
+                });
+                self.nodes
+                    .insert(prefix, crate::instantiate::Node::Var(index));
+            }
+            TypeClass::Struct(class) => {
+                let def = class.def().expect("structured classes have a definition");
+                if def.partial {
+                    self.diags.push(Diagnostic::error(
+                        codes::EI004,
+                        format!(
+                            "component `{}` has the partial class `{}` as type (MLS 4.7)",
+                            c.name, class.qname
+                        ),
+                        c.clause.type_name.span,
+                    ));
+                    return;
+                }
+                let child_inh = Inherited {
+                    variability,
+                    causality,
+                    top_level: false,
+                };
+                if !dims.is_empty() {
+                    self.nodes
+                        .insert(prefix.clone(), Node::Array { dims: dims.clone() });
+                }
+                for idx in index_tuples(&dims) {
+                    let path = if idx.is_empty() {
+                        prefix.clone()
+                    } else {
+                        format!("{prefix}{}", index_suffix(&idx))
+                    };
+                    let cref = ClassRef {
+                        mods: mods.indexed(&idx),
+                        ..class.clone()
+                    };
+                    let Some(inst) = self.new_inst(&cref, Some(path.clone()), ScopeKind::Instance)
+                    else {
+                        return;
+                    };
+                    let start = self.vars.len();
+                    let connector = matches!(
+                        def.kind,
+                        ast::ClassKind::Connector | ast::ClassKind::ExpandableConnector
+                    );
+                    let expandable = def.kind == ast::ClassKind::ExpandableConnector;
+                    if expandable {
+                        self.diags.push(Diagnostic::error(
+                            codes::EI001,
+                            format!(
+                                "not supported yet: expandable connector `{}` (MLS 9.1.3)",
+                                c.name
+                            ),
+                            c.decl.span,
+                        ));
+                    }
+                    self.instantiate_members(&inst, child_inh);
+                    let members = self.members(&inst);
+                    let overconstrained = members
+                        .get("equalityConstraint")
+                        .is_some_and(|m| matches!(m, Member::Class(_)));
+                    if overconstrained
+                        && let Some(Found::Class(f)) = self.inst_member(&inst, "equalityConstraint")
+                    {
+                        self.oc_functions.insert(path.clone(), f);
+                    }
+                    let end = self.vars.len();
+                    if connector {
+                        self.link_streams(&path, start..end);
+                    }
+                    self.nodes.insert(
+                        path,
+                        Node::Struct {
+                            vars: start..end,
+                            overconstrained,
+                        },
+                    );
+                }
+            }
+        }
+    }
+
+    fn short_causality(&mut self, c: &CompMember<'a>) -> Option<ast::Causality> {
+        let mut class = self.lookup_class_name_quiet(&c.clause.type_name, &c.type_scope)?;
+        for _ in 0..16 {
+            let def = class.def()?;
+            let ast::ClassBody::Short(s) = &def.body else {
+                return None;
+            };
+            if s.base_prefix.is_some() {
+                return s.base_prefix;
+            }
+            let scope = class.scope.clone()?;
+            class = self.lookup_class_name_quiet(&s.base, &scope)?;
+        }
+        None
+    }
+
+    /// Each stream variable's flow partner in its connector (MLS 15.1).
+    fn link_streams(&mut self, path: &str, vars: Range<usize>) {
+        let direct = |name: &str| {
+            name.strip_prefix(path)
+                .and_then(|r| r.strip_prefix('.'))
+                .is_some_and(|r| !r.contains('.'))
+        };
+        let flow = self.vars[vars.clone()]
+            .iter()
+            .find(|v| v.connector == Some(flat::ConnectorKind::Flow) && direct(&v.name))
+            .map(|v| v.name.clone());
+        if let Some(flow) = flow {
+            for v in &self.vars[vars] {
+                if v.connector == Some(flat::ConnectorKind::Stream) && direct(&v.name) {
+                    self.stream_flow.insert(v.name.clone(), flow.clone());
+                }
+            }
+        }
+    }
+
+    fn bind_outers(&mut self) {
+        for (prefix, name, span) in std::mem::take(&mut self.outers) {
+            let mut cur = prefix.as_str();
+            let mut target = None;
+            while let Some(i) = cur.rfind('.') {
+                let parent = &cur[..i];
+                let parent = match parent.rfind('.') {
+                    Some(j) => &parent[..j],
+                    None => "",
+                };
+                let candidate = join(parent, &name);
+                if self.inners.contains_key(&candidate) {
+                    target = Some(candidate);
+                    break;
+                }
+                cur = &cur[..i];
+            }
+            match target {
+                Some(t) => {
+                    self.nodes.insert(prefix, Node::Alias(t));
+                }
+                None => self.diags.push(Diagnostic::error(
+                    codes::EI005,
+                    format!("`outer {name}` has no matching `inner` declaration in an enclosing instance (MLS 5.4)"),
+                    span,
+                )),
+            }
+        }
+    }
+
+    /// Translates the queued bindings, attributes and sections.
+    fn translate_pending(&mut self) {
+        for p in std::mem::take(&mut self.pending_vars) {
+            if let Some(b) = &p.binding
+                && let Ok(e) = self.binding_expr(b)
+            {
+                self.vars[p.var].binding = Some(e);
+            }
+            for (name, b) in &p.attributes {
+                if let Ok(e) = self.binding_expr(b) {
+                    self.vars[p.var].attributes.push((name.clone(), e));
+                }
+            }
+        }
+        for (scope, section) in std::mem::take(&mut self.pending_sections) {
+            let sc = Scope::new(&scope);
+            match section {
+                ast::Section::Equation {
+                    initial, equations, ..
+                } => {
+                    let mut out = Vec::new();
+                    for e in equations {
+                        self.equation(e, &sc, &mut out);
+                    }
+                    if *initial {
+                        self.initial_equations.extend(out);
+                    } else {
+                        self.equations.extend(out);
+                    }
+                }
+                ast::Section::Algorithm {
+                    initial,
+                    statements,
+                    span,
+                } => {
+                    let stmts = self.statements(statements, &sc);
+                    let alg = flat::Algorithm {
+                        statements: stmts,
+                        span: *span,
+                    };
+                    if *initial {
+                        self.initial_algorithms.push(alg);
+                    } else {
+                        self.algorithms.push(alg);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// A modifier binding as a flat expression, element `index` selected.
+    pub(crate) fn binding_expr(&mut self, b: &Binding<'a>) -> Result<flat::Expr, ()> {
+        let sc = Scope::new(&b.scope);
+        if b.index.is_empty() {
+            return self.expr(b.expr, &sc);
+        }
+        // Prefer the evaluated element for a literal array binding.
+        if let ast::ExprKind::Array(_) | ast::ExprKind::Matrix(_) = &b.expr.kind
+            && let Some(e) = pick_element(b.expr, &b.index)
+        {
+            return self.expr(e, &sc);
+        }
+        let e = self.expr(b.expr, &sc)?;
+        Ok(crate::expr::subscript(
+            e,
+            b.index
+                .iter()
+                .map(|&i| flat::Subscript::Expr(flat::Expr::Integer(i as i64)))
+                .collect(),
+        ))
+    }
+}
+
+fn pick_element<'e>(e: &'e ast::Expr, idx: &[usize]) -> Option<&'e ast::Expr> {
+    let Some((&first, rest)) = idx.split_first() else {
+        return Some(e);
+    };
+    match &e.kind {
+        ast::ExprKind::Array(items) => pick_element(items.get(first.checked_sub(1)?)?, rest),
+        ast::ExprKind::Matrix(rows) => {
+            let row = rows.get(first.checked_sub(1)?)?;
+            let (&second, rest) = rest.split_first()?;
+            pick_element(row.get(second.checked_sub(1)?)?, rest)
+        }
+        _ => None,
+    }
+}

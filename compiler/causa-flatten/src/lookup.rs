@@ -1,0 +1,887 @@
+//! The class tree and name lookup (MLS 5.3, 5.6, 7.1, 13.2).
+//!
+//! An [`Inst`] is a class in a context: a package, a function, or one
+//! instance of a model with its modifiers. Its members (local elements plus
+//! inherited ones, with modifiers and redeclarations applied, MLS 5.6.1) are
+//! computed lazily. An inherited part is an `Inst` of the base class whose
+//! `root` is the derived instance: lookup inside it sees the whole instance
+//! (so redeclared elements win) and then the base class's own enclosing
+//! scopes.
+
+use crate::Ctx;
+use crate::modify::{Mod, Redecl};
+use causa_base::{Diagnostic, codes};
+use causa_ir::ast;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::{Rc, Weak};
+
+pub(crate) type InstRef<'a> = Rc<Inst<'a>>;
+
+/// The primitive types of MLS 4.9 (and `Clock`, `ExternalObject`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Prim {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Clock,
+    StateSelect,
+    AssertionLevel,
+    ExternalObject,
+}
+
+#[derive(Clone, Copy)]
+pub(crate) enum ClassBody<'a> {
+    Ast(&'a ast::ClassDef),
+    Builtin(Prim),
+}
+
+/// A class found by lookup: its definition, qualified name, the scope it is
+/// an element of, and the modifiers applied to it.
+#[derive(Clone)]
+pub(crate) struct ClassRef<'a> {
+    pub body: ClassBody<'a>,
+    pub qname: String,
+    pub scope: Option<InstRef<'a>>,
+    pub mods: Mod<'a>,
+}
+
+impl<'a> ClassRef<'a> {
+    pub fn def(&self) -> Option<&'a ast::ClassDef> {
+        match self.body {
+            ClassBody::Ast(d) => Some(d),
+            ClassBody::Builtin(_) => None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum ScopeKind {
+    Package,
+    Instance,
+    Function,
+}
+
+pub(crate) struct Inst<'a> {
+    pub def: &'a ast::ClassDef,
+    pub qname: String,
+    /// The flat path of the instance (`""` for the top model); `None` for
+    /// packages and functions.
+    pub prefix: Option<String>,
+    pub kind: ScopeKind,
+    pub parent: Option<InstRef<'a>>,
+    pub mods: Mod<'a>,
+    /// For an inherited part: the instance it is part of.
+    pub root: Option<Weak<Inst<'a>>>,
+    pub members: RefCell<MembersState<'a>>,
+    /// Whether the library stores this class in its own file or directory,
+    /// so members missing from the AST may be separate files.
+    pub library_path: bool,
+}
+
+#[derive(Default)]
+pub(crate) enum MembersState<'a> {
+    #[default]
+    NotStarted,
+    InProgress,
+    Done(Rc<Members<'a>>),
+}
+
+#[derive(Clone)]
+pub(crate) struct CompMember<'a> {
+    pub name: String,
+    pub clause: &'a ast::ComponentClause,
+    pub decl: &'a ast::ComponentDecl,
+    pub prefixes: ast::ElementPrefixes,
+    /// The class (part) that declares it: its binding and dimensions are
+    /// evaluated here.
+    pub owner: InstRef<'a>,
+    /// Where its type name is looked up (the redeclaration's scope for a
+    /// redeclared component).
+    pub type_scope: InstRef<'a>,
+    pub modifier: Mod<'a>,
+    pub protected: bool,
+}
+
+#[derive(Clone)]
+pub(crate) struct ClassMember<'a> {
+    pub def: &'a ast::ClassDef,
+    pub scope: InstRef<'a>,
+    pub mods: Mod<'a>,
+}
+
+#[derive(Clone)]
+pub(crate) enum Member<'a> {
+    Component(CompMember<'a>),
+    Class(ClassMember<'a>),
+}
+
+#[derive(Default)]
+pub(crate) struct Members<'a> {
+    pub map: HashMap<String, usize>,
+    pub list: Vec<Member<'a>>,
+    /// Inherited parts, outermost base last, for their equations.
+    pub parts: Vec<InstRef<'a>>,
+}
+
+impl<'a> Members<'a> {
+    pub fn get(&self, name: &str) -> Option<&Member<'a>> {
+        self.map.get(name).map(|&i| &self.list[i])
+    }
+
+    fn insert(&mut self, name: &str, m: Member<'a>, replace: bool) {
+        match self.map.get(name) {
+            Some(&i) => {
+                if replace {
+                    self.list[i] = m;
+                }
+            }
+            None => {
+                self.map.insert(name.to_owned(), self.list.len());
+                self.list.push(m);
+            }
+        }
+    }
+}
+
+/// What a simple name denotes in a scope.
+#[derive(Clone)]
+pub(crate) enum Found<'a> {
+    /// A component of `root` (the instance that holds it).
+    Component {
+        member: CompMember<'a>,
+        root: InstRef<'a>,
+    },
+    Class(ClassRef<'a>),
+}
+
+/// Functions and operators of MLS 3.7, 10.3, 16 and 17 that need no
+/// declaration.
+pub const BUILTIN_FUNCTIONS: &[&str] = &[
+    "abs",
+    "sign",
+    "sqrt",
+    "div",
+    "mod",
+    "rem",
+    "ceil",
+    "floor",
+    "integer",
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "exp",
+    "log",
+    "log10",
+    "der",
+    "initial",
+    "terminal",
+    "noEvent",
+    "smooth",
+    "sample",
+    "pre",
+    "edge",
+    "change",
+    "reinit",
+    "delay",
+    "cardinality",
+    "homotopy",
+    "semiLinear",
+    "inStream",
+    "actualStream",
+    "getInstanceName",
+    "spatialDistribution",
+    "assert",
+    "terminate",
+    "size",
+    "ndims",
+    "fill",
+    "zeros",
+    "ones",
+    "cat",
+    "cross",
+    "transpose",
+    "sum",
+    "product",
+    "min",
+    "max",
+    "scalar",
+    "vector",
+    "matrix",
+    "identity",
+    "diagonal",
+    "linspace",
+    "outerProduct",
+    "symmetric",
+    "skew",
+    "array",
+    "String",
+    "Integer",
+    "Boolean",
+    "Real",
+    "Clock",
+    "hold",
+    "subSample",
+    "superSample",
+    "shiftSample",
+    "backSample",
+    "previous",
+    "interval",
+    "firstTick",
+    "transition",
+    "initialState",
+    "activeState",
+    "ticksInState",
+    "timeInState",
+    "pure",
+    "print",
+    "EnumToInteger",
+    "promote",
+];
+
+fn builtin_type(name: &str) -> Option<Prim> {
+    Some(match name {
+        "Real" => Prim::Real,
+        "Integer" => Prim::Integer,
+        "Boolean" => Prim::Boolean,
+        "String" => Prim::String,
+        "Clock" => Prim::Clock,
+        "StateSelect" => Prim::StateSelect,
+        "AssertionLevel" => Prim::AssertionLevel,
+        "ExternalObject" => Prim::ExternalObject,
+        _ => return None,
+    })
+}
+
+/// Every element of a composition with its visibility.
+pub(crate) fn elements(def: &ast::ClassDef) -> impl Iterator<Item = (&ast::Element, bool)> {
+    let comp = match &def.body {
+        ast::ClassBody::Long(l) => Some(&l.composition),
+        _ => None,
+    };
+    comp.into_iter().flat_map(|c| {
+        c.elements.iter().map(|e| (e, false)).chain(
+            c.sections
+                .iter()
+                .flat_map(|s| match s {
+                    ast::Section::Public { elements, .. } => Some((elements, false)),
+                    ast::Section::Protected { elements, .. } => Some((elements, true)),
+                    _ => None,
+                })
+                .flat_map(|(els, p)| els.iter().map(move |e| (e, p))),
+        )
+    })
+}
+
+impl<'a> Ctx<'a> {
+    pub(crate) fn new_inst(
+        &self,
+        class: &ClassRef<'a>,
+        prefix: Option<String>,
+        kind: ScopeKind,
+    ) -> Option<InstRef<'a>> {
+        let def = class.def()?;
+        Some(Rc::new(Inst {
+            def,
+            qname: class.qname.clone(),
+            prefix,
+            kind,
+            parent: class.scope.clone(),
+            mods: class.mods.clone(),
+            root: None,
+            members: RefCell::new(MembersState::NotStarted),
+            library_path: class.scope.as_ref().is_none_or(|s| s.library_path)
+                && class.mods.is_empty(),
+        }))
+    }
+
+    /// The instance an inherited part belongs to.
+    pub(crate) fn root_of(inst: &InstRef<'a>) -> InstRef<'a> {
+        match inst.root.as_ref().and_then(Weak::upgrade) {
+            Some(r) => r,
+            None => inst.clone(),
+        }
+    }
+
+    /// The members of `inst` (of its root, for an inherited part).
+    pub(crate) fn members(&mut self, inst: &InstRef<'a>) -> Rc<Members<'a>> {
+        let root = Self::root_of(inst);
+        {
+            let state = root.members.borrow();
+            match &*state {
+                MembersState::Done(m) => return m.clone(),
+                MembersState::InProgress => return Rc::new(Members::default()),
+                MembersState::NotStarted => {}
+            }
+        }
+        *root.members.borrow_mut() = MembersState::InProgress;
+        let mut out = Members::default();
+        self.depth += 1;
+        if self.depth < 200 {
+            self.collect(&root, &root, &mut out, 0);
+        }
+        self.depth -= 1;
+        let out = Rc::new(out);
+        *root.members.borrow_mut() = MembersState::Done(out.clone());
+        out
+    }
+
+    /// Adds the elements of `part` (the root itself or an inherited part)
+    /// to `out`: inherited elements first, then local ones, which replace
+    /// inherited elements of the same name (MLS 7.1, 7.3).
+    fn collect(
+        &mut self,
+        root: &InstRef<'a>,
+        part: &InstRef<'a>,
+        out: &mut Members<'a>,
+        depth: usize,
+    ) {
+        if depth > 40 {
+            self.diags.push(Diagnostic::error(
+                codes::EI003,
+                format!("inheritance of `{}` is too deep or recursive", part.qname),
+                part.def.name.span,
+            ));
+            return;
+        }
+        let def = part.def;
+        // Bases: `extends` clauses, a short class's base, and the base of a
+        // class extension (`redeclare model extends M`, MLS 7.3.1).
+        let mut bases: Vec<(ClassRef<'a>, Mod<'a>)> = Vec::new();
+        match &def.body {
+            ast::ClassBody::Short(s) => {
+                if let Some(base) = self.lookup_class_name(&s.base, part, true) {
+                    let m = s
+                        .modification
+                        .as_ref()
+                        .map(|cm| Mod::from_class_mod(cm, part))
+                        .unwrap_or_default();
+                    bases.push((base, m));
+                }
+            }
+            ast::ClassBody::Long(l) => {
+                if let Some(ext) = &l.extends {
+                    let m = ext
+                        .modification
+                        .as_ref()
+                        .map(|cm| Mod::from_class_mod(cm, part))
+                        .unwrap_or_default();
+                    match self.class_extension_base(part) {
+                        Some(base) => bases.push((base, m)),
+                        None => self.diags.push(Diagnostic::error(
+                            codes::ER001,
+                            format!(
+                                "`extends {}`: no inherited class of that name to extend",
+                                def.name.name
+                            ),
+                            def.name.span,
+                        )),
+                    }
+                }
+            }
+            _ => {}
+        }
+        for (e, _) in elements(def) {
+            if let ast::Element::Extends(ext) = e {
+                let Some(base) = self.lookup_class_name(&ext.base, part, true) else {
+                    continue;
+                };
+                let m = ext
+                    .modification
+                    .as_ref()
+                    .map(|cm| Mod::from_class_mod(cm, part))
+                    .unwrap_or_default();
+                bases.push((base, m));
+            }
+        }
+        for (base, m) in bases {
+            let base = match self.resolve_short(base, part.def.name.span) {
+                Some(b) => b,
+                None => continue,
+            };
+            let ClassBody::Ast(bdef) = base.body else {
+                // `extends Real` etc.: a type with a primitive base has no
+                // members to inherit.
+                continue;
+            };
+            let mods = Mod::merge(&part.mods, &Mod::merge(&m, &base.mods));
+            let sub = Rc::new(Inst {
+                def: bdef,
+                qname: base.qname.clone(),
+                prefix: root.prefix.clone(),
+                kind: root.kind,
+                parent: base.scope.clone(),
+                mods,
+                root: Some(Rc::downgrade(root)),
+                members: RefCell::new(MembersState::NotStarted),
+                library_path: false,
+            });
+            out.parts.push(sub.clone());
+            self.collect(root, &sub, out, depth + 1);
+        }
+        for (e, protected) in elements(def) {
+            match e {
+                ast::Element::Component(c) => {
+                    for decl in &c.clause.components {
+                        let name = &decl.name.name;
+                        let outer = part.mods.sub(name);
+                        let (clause, type_scope, decl_mod) = match &outer.redecl {
+                            Some(Redecl::Component { clause, scope }) => {
+                                (*clause, scope.clone(), Mod::default())
+                            }
+                            _ => (
+                                &c.clause,
+                                part.clone(),
+                                decl.modification
+                                    .as_ref()
+                                    .map(|m| Mod::from_modification(m, part))
+                                    .unwrap_or_default(),
+                            ),
+                        };
+                        // A redeclaration keeps the original declaration's
+                        // modifiers below its own (MLS 7.3.2).
+                        let base_mod = match &outer.redecl {
+                            Some(Redecl::Component { .. }) => decl
+                                .modification
+                                .as_ref()
+                                .map(|m| Mod::from_modification(m, part))
+                                .unwrap_or_default(),
+                            _ => Mod::default(),
+                        };
+                        let mut modifier = Mod::merge(&outer, &Mod::merge(&decl_mod, &base_mod));
+                        modifier.redecl = None;
+                        let decl_ref = match &outer.redecl {
+                            Some(Redecl::Component { clause, .. }) => {
+                                clause.components.first().unwrap_or(decl)
+                            }
+                            _ => decl,
+                        };
+                        out.insert(
+                            name,
+                            Member::Component(CompMember {
+                                name: name.clone(),
+                                clause,
+                                decl: decl_ref,
+                                prefixes: c.prefixes,
+                                owner: part.clone(),
+                                type_scope,
+                                modifier,
+                                protected,
+                            }),
+                            true,
+                        );
+                    }
+                }
+                ast::Element::Class(ce) => {
+                    let name = &ce.class.name.name;
+                    let outer = part.mods.sub(name);
+                    let member = match &outer.redecl {
+                        Some(Redecl::Class { def, scope }) => ClassMember {
+                            def,
+                            scope: scope.clone(),
+                            mods: Mod::default(),
+                        },
+                        _ => ClassMember {
+                            def: &ce.class,
+                            scope: part.clone(),
+                            mods: Mod {
+                                redecl: None,
+                                ..outer
+                            },
+                        },
+                    };
+                    out.insert(name, Member::Class(member), true);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// The inherited class that a class extension `model extends M` extends.
+    fn class_extension_base(&mut self, part: &InstRef<'a>) -> Option<ClassRef<'a>> {
+        let scope = part.parent.clone()?;
+        let name = &part.def.name.name;
+        let members = self.members(&scope);
+        for p in &members.parts {
+            for (e, _) in elements(p.def) {
+                if let ast::Element::Class(ce) = e
+                    && &ce.class.name.name == name
+                    && !std::ptr::eq(&*ce.class, part.def)
+                {
+                    return Some(ClassRef {
+                        body: ClassBody::Ast(&ce.class),
+                        qname: format!("{}.{}", p.qname, name),
+                        scope: Some(p.clone()),
+                        mods: p.mods.sub(name),
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// Follows short class definitions (`type V = Real(unit = "V")`,
+    /// `package M = Water`) to the class they stand for, merging their
+    /// modifiers (outer first).
+    pub(crate) fn resolve_short(
+        &mut self,
+        mut class: ClassRef<'a>,
+        span: causa_base::Span,
+    ) -> Option<ClassRef<'a>> {
+        for _ in 0..64 {
+            let Some(def) = class.def() else {
+                return Some(class);
+            };
+            let ast::ClassBody::Short(s) = &def.body else {
+                return Some(class);
+            };
+            let scope = match &class.scope {
+                Some(s) => s.clone(),
+                None => return Some(class),
+            };
+            // The base and the modifiers of a short class definition are
+            // looked up in its enclosing scope (MLS 4.5.1).
+            let base = self.lookup_class_name(&s.base, &scope, false)?;
+            let own = s
+                .modification
+                .as_ref()
+                .map(|cm| Mod::from_class_mod(cm, &scope))
+                .unwrap_or_default();
+            let mods = Mod::merge(&class.mods, &Mod::merge(&own, &base.mods));
+            let qname = if mods.is_empty() {
+                base.qname.clone()
+            } else {
+                class.qname.clone()
+            };
+            class = ClassRef {
+                mods,
+                qname,
+                ..base
+            };
+        }
+        self.diags.push(Diagnostic::error(
+            codes::EI003,
+            format!("short class definitions of `{}` are circular", class.qname),
+            span,
+        ));
+        None
+    }
+
+    /// A class by name (`A.B.C`), as a type or base class.
+    pub(crate) fn lookup_class_name(
+        &mut self,
+        name: &ast::Name,
+        scope: &InstRef<'a>,
+        for_extends: bool,
+    ) -> Option<ClassRef<'a>> {
+        let parts: Vec<&str> = name.parts.iter().map(|p| p.name.as_str()).collect();
+        let found = if name.global {
+            self.lookup_global(parts[0])
+        } else if for_extends {
+            self.lookup_first_for_extends(scope, parts[0])
+        } else {
+            self.lookup_first(scope, parts[0])
+        };
+        let Some(found) = found else {
+            self.unknown_name(parts[0], scope, name.parts[0].span, "class");
+            return None;
+        };
+        let mut class = match found {
+            Found::Class(c) => c,
+            Found::Component { .. } => {
+                self.diags.push(Diagnostic::error(
+                    codes::ER003,
+                    format!("`{}` is a component, not a class", parts[0]),
+                    name.parts[0].span,
+                ));
+                return None;
+            }
+        };
+        for (i, part) in parts.iter().enumerate().skip(1) {
+            match self.class_member(&class, part) {
+                Some(Found::Class(c)) => class = c,
+                Some(Found::Component { .. }) => {
+                    self.diags.push(Diagnostic::error(
+                        codes::ER003,
+                        format!("`{part}` is a component, not a class"),
+                        name.parts[i].span,
+                    ));
+                    return None;
+                }
+                None => {
+                    self.unknown_member(&class, part, name.parts[i].span);
+                    return None;
+                }
+            }
+        }
+        Some(class)
+    }
+
+    /// The package instance of a class, cached when it is unmodified.
+    pub(crate) fn package_inst(&mut self, class: &ClassRef<'a>) -> Option<InstRef<'a>> {
+        let class = self.resolve_short(class.clone(), class.def()?.name.span)?;
+        class.def()?;
+        let cacheable = class.mods.is_empty();
+        if cacheable && let Some(i) = self.packages.get(&class.qname) {
+            return Some(i.clone());
+        }
+        let inst = self.new_inst(&class, None, ScopeKind::Package)?;
+        if cacheable {
+            self.packages.insert(class.qname.clone(), inst.clone());
+        }
+        Some(inst)
+    }
+
+    /// Member `name` of a class used as a package (MLS 5.3.2).
+    pub(crate) fn class_member(&mut self, class: &ClassRef<'a>, name: &str) -> Option<Found<'a>> {
+        let inst = self.package_inst(class)?;
+        self.inst_member(&inst, name)
+    }
+
+    pub(crate) fn inst_member(&mut self, inst: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
+        let members = self.members(inst);
+        if let Some(m) = members.get(name) {
+            return Some(self.found(m, inst));
+        }
+        // A sub-package stored in its own file or directory.
+        // While the members are being computed (an `extends` naming a class
+        // of the class itself, as `package Icons extends Icons.Package`),
+        // the local class definitions are visible (MLS 5.6.1).
+        let root = Self::root_of(inst);
+        for (e, _) in elements(root.def) {
+            if let ast::Element::Class(ce) = e
+                && ce.class.name.name == name
+            {
+                return Some(Found::Class(ClassRef {
+                    body: ClassBody::Ast(&ce.class),
+                    qname: format!("{}.{name}", root.qname),
+                    scope: Some(root.clone()),
+                    mods: Mod::default(),
+                }));
+            }
+        }
+        self.try_library_child(inst, name).map(Found::Class)
+    }
+
+    fn found(&self, m: &Member<'a>, inst: &InstRef<'a>) -> Found<'a> {
+        let root = Self::root_of(inst);
+        match m {
+            Member::Component(c) => Found::Component {
+                member: c.clone(),
+                root,
+            },
+            Member::Class(c) => Found::Class(ClassRef {
+                body: ClassBody::Ast(c.def),
+                qname: format!("{}.{}", root.qname, c.def.name.name),
+                scope: Some(c.scope.clone()),
+                mods: c.mods.clone(),
+            }),
+        }
+    }
+
+    /// A class stored in its own file or directory inside the library
+    /// package `scope` (MLS 13.4).
+    fn try_library_child(&mut self, scope: &InstRef<'a>, name: &str) -> Option<ClassRef<'a>> {
+        let root = Self::root_of(scope);
+        if !(root.library_path && root.def.kind == ast::ClassKind::Package) {
+            return None;
+        }
+        let q = format!("{}.{name}", root.qname);
+        self.load_library_class(&q, Some(root))
+    }
+
+    /// The first part of a name, looked up from `scope` outwards (MLS 5.3.1).
+    pub(crate) fn lookup_first(&mut self, scope: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
+        let mut cur = Some(scope.clone());
+        while let Some(s) = cur {
+            let members = self.members(&s);
+            if let Some(m) = members.get(name) {
+                return Some(self.found(m, &s));
+            }
+            if let Some(f) = self.lookup_import(&s, name) {
+                return Some(f);
+            }
+            if let Some(c) = self.try_library_child(&s, name) {
+                return Some(Found::Class(c));
+            }
+            if s.def.encapsulated {
+                break;
+            }
+            cur = s.parent.clone();
+        }
+        self.lookup_global(name)
+    }
+
+    /// Lookup of an `extends` base: local classes and imports, then the
+    /// enclosing scopes, without the (not yet known) inherited elements
+    /// (MLS 5.6.1).
+    fn lookup_first_for_extends(&mut self, scope: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
+        for (e, _) in elements(scope.def) {
+            if let ast::Element::Class(ce) = e
+                && ce.class.name.name == name
+            {
+                let outer = scope.mods.sub(name);
+                let (def, sc) = match &outer.redecl {
+                    Some(Redecl::Class { def, scope }) => (*def, scope.clone()),
+                    _ => (&*ce.class, scope.clone()),
+                };
+                return Some(Found::Class(ClassRef {
+                    body: ClassBody::Ast(def),
+                    qname: format!("{}.{name}", Self::root_of(scope).qname),
+                    scope: Some(sc),
+                    mods: Mod::default(),
+                }));
+            }
+        }
+        if let Some(f) = self.lookup_import(scope, name) {
+            return Some(f);
+        }
+        if let Some(c) = self.try_library_child(scope, name) {
+            return Some(Found::Class(c));
+        }
+        if scope.def.encapsulated {
+            return self.lookup_global(name);
+        }
+        match scope.parent.clone() {
+            Some(p) => self.lookup_first(&p, name),
+            None => self.lookup_global(name),
+        }
+    }
+
+    /// The four import forms (MLS 13.2.1); imports are not inherited.
+    fn lookup_import(&mut self, scope: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
+        let mut unqualified = Vec::new();
+        for (e, _) in elements(scope.def) {
+            let ast::Element::Import(imp) = e else {
+                continue;
+            };
+            match &imp.kind {
+                ast::ImportKind::Qualified(n) => {
+                    if n.parts.last().is_some_and(|p| p.name == name) {
+                        return self.lookup_global_path(n);
+                    }
+                }
+                ast::ImportKind::Renaming { alias, name: n } => {
+                    if alias.name == name {
+                        return self.lookup_global_path(n);
+                    }
+                }
+                ast::ImportKind::Multiple { name: n, imports } => {
+                    if imports.iter().any(|i| i.name == name)
+                        && let Some(Found::Class(pkg)) = self.lookup_global_path(n)
+                    {
+                        return self.class_member(&pkg, name);
+                    }
+                }
+                ast::ImportKind::Unqualified(n) => unqualified.push(n),
+            }
+        }
+        for n in unqualified {
+            if let Some(Found::Class(pkg)) = self.lookup_global_path(n)
+                && let Some(f) = self.class_member(&pkg, name)
+            {
+                return Some(f);
+            }
+        }
+        None
+    }
+
+    /// A fully qualified name, from the top level.
+    pub(crate) fn lookup_global_path(&mut self, n: &ast::Name) -> Option<Found<'a>> {
+        let mut found = self.lookup_global(&n.parts.first()?.name)?;
+        for p in &n.parts[1..] {
+            let Found::Class(c) = found else {
+                return None;
+            };
+            found = self.class_member(&c, &p.name)?;
+        }
+        Some(found)
+    }
+
+    /// A top-level class or builtin type.
+    pub(crate) fn lookup_global(&mut self, name: &str) -> Option<Found<'a>> {
+        if let Some(p) = builtin_type(name) {
+            return Some(Found::Class(ClassRef {
+                body: ClassBody::Builtin(p),
+                qname: name.to_owned(),
+                scope: None,
+                mods: Mod::default(),
+            }));
+        }
+        self.load_library_class(name, None).map(Found::Class)
+    }
+
+    pub(crate) fn load_library_class(
+        &mut self,
+        qname: &str,
+        scope: Option<InstRef<'a>>,
+    ) -> Option<ClassRef<'a>> {
+        if let Some(cached) = self.loaded.get(qname) {
+            return cached.clone();
+        }
+        let simple = qname.rsplit('.').next().unwrap_or(qname);
+        let result = self.library.try_load_class(qname).and_then(|file| {
+            let def = self.arena.keep(file);
+            def.classes
+                .iter()
+                .find(|c| c.class.name.name == simple)
+                .map(|c| ClassRef {
+                    body: ClassBody::Ast(&c.class),
+                    qname: qname.to_owned(),
+                    scope: scope.clone(),
+                    mods: Mod::default(),
+                })
+        });
+        self.loaded.insert(qname.to_owned(), result.clone());
+        result
+    }
+
+    pub(crate) fn unknown_name(
+        &mut self,
+        name: &str,
+        scope: &InstRef<'a>,
+        span: causa_base::Span,
+        what: &str,
+    ) {
+        let mut candidates: Vec<String> = Vec::new();
+        let mut cur = Some(scope.clone());
+        while let Some(s) = cur {
+            let m = self.members(&s);
+            candidates.extend(m.map.keys().cloned());
+            cur = s.parent.clone();
+        }
+        let mut d = Diagnostic::error(codes::ER001, format!("unknown {what} `{name}`"), span);
+        if let Some(best) = crate::did_you_mean(name, candidates.iter().map(String::as_str)) {
+            d = d.with_hint(format!("did you mean `{best}`?"));
+        }
+        self.diags.push(d);
+    }
+
+    pub(crate) fn unknown_member(
+        &mut self,
+        class: &ClassRef<'a>,
+        name: &str,
+        span: causa_base::Span,
+    ) {
+        let mut d = Diagnostic::error(
+            codes::ER001,
+            format!("`{}` has no element `{name}`", class.qname),
+            span,
+        );
+        if let Some(inst) = self.package_inst(class) {
+            let m = self.members(&inst);
+            if let Some(best) = crate::did_you_mean(name, m.map.keys().map(String::as_str)) {
+                d = d.with_hint(format!("did you mean `{best}`?"));
+            }
+        }
+        self.diags.push(d);
+    }
+}

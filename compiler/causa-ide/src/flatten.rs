@@ -1,0 +1,123 @@
+//! Flattening in the session: [`Flattener`] feeds `causa_flatten::flatten`
+//! with classes loaded lazily by qualified name (library roots first
+//! located with `LibraryRoots::try_locate_class`, then parsed and lowered
+//! through the [`Analysis`](crate::Analysis) cache) and caches each model's
+//! result until one of the files it read changes.
+//!
+//! Invariant: phases never call each other; this module chains parse/lower
+//! (through `Analysis::file`) and flatten.
+
+use crate::host::{AnalysisHost, FileAnalysis};
+use causa_base::{Diagnostic, FileId};
+use causa_flatten::{ClassLibrary, Config, SharedFile};
+use causa_ir::{ast, flat};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+impl AsRef<ast::StoredDefinition> for FileAnalysis {
+    fn as_ref(&self) -> &ast::StoredDefinition {
+        &self.ast
+    }
+}
+
+/// The outcome of flattening one model.
+#[derive(Debug)]
+pub struct FlatResult {
+    /// `None` when the model was not found.
+    pub model: Option<flat::Model>,
+    pub diagnostics: Vec<Diagnostic>,
+    /// The files the flattening read, with their text hashes.
+    pub files: Vec<(FileId, u64)>,
+}
+
+impl FlatResult {
+    pub fn has_errors(&self) -> bool {
+        self.model.is_none() || self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Flattens models by qualified name and caches the results per model.
+#[derive(Default)]
+pub struct Flattener {
+    cache: HashMap<String, Arc<FlatResult>>,
+    /// Standalone files (outside any library) whose top-level classes are
+    /// visible by name, searched before the library roots.
+    standalone: Vec<FileId>,
+    pub config: Config,
+}
+
+impl Flattener {
+    pub fn new() -> Flattener {
+        Flattener::default()
+    }
+
+    /// Makes the top-level classes of `file` visible to lookup.
+    pub fn add_standalone(&mut self, file: FileId) {
+        if !self.standalone.contains(&file) {
+            self.standalone.push(file);
+            self.cache.clear();
+        }
+    }
+
+    /// Flattens the model `name` (a qualified class name), or returns the
+    /// cached result if none of the files it read has changed.
+    pub fn flatten(&mut self, host: &mut AnalysisHost, name: &str) -> Arc<FlatResult> {
+        if let Some(cached) = self.cache.get(name)
+            && cached
+                .files
+                .iter()
+                .all(|&(file, hash)| host.db().file(file).text_hash() == hash)
+        {
+            return Arc::clone(cached);
+        }
+        let library = SessionLibrary {
+            host: RefCell::new(host),
+            standalone: &self.standalone,
+            read: RefCell::new(Vec::new()),
+        };
+        let (model, diagnostics) = causa_flatten::flatten(&library, name, &self.config);
+        let read = library.read.into_inner();
+        let host = library.host.into_inner();
+        let files = read
+            .into_iter()
+            .map(|file| (file, host.db().file(file).text_hash()))
+            .collect();
+        let result = Arc::new(FlatResult {
+            model,
+            diagnostics,
+            files,
+        });
+        self.cache.insert(name.to_owned(), Arc::clone(&result));
+        result
+    }
+}
+
+struct SessionLibrary<'h> {
+    host: RefCell<&'h mut AnalysisHost>,
+    standalone: &'h [FileId],
+    read: RefCell<Vec<FileId>>,
+}
+
+impl ClassLibrary for SessionLibrary<'_> {
+    fn try_load_class(&self, qualified: &str) -> Option<SharedFile> {
+        let mut host = self.host.borrow_mut();
+        if !qualified.contains('.') {
+            for &file in self.standalone {
+                let analysis = host.analysis().file(file);
+                if analysis.ast.class_names().any(|n| n == qualified) {
+                    self.read.borrow_mut().push(file);
+                    return Some(analysis);
+                }
+            }
+        }
+        let source = host.try_locate_class(qualified)?;
+        if !source.nested.is_empty() {
+            return None;
+        }
+        let file = host.load_library_file(&source.file).ok()?;
+        self.read.borrow_mut().push(file);
+        let analysis = host.analysis().file(file);
+        Some(analysis)
+    }
+}
