@@ -4,6 +4,8 @@
 //!   `causa-lower`; [`print`] writes it back as Modelica text.
 //! - [`flat`]: a flattened model (one namespace of variables, equations,
 //!   functions), produced by `causa-flatten`; its `Display` is Base Modelica.
+//! - [`solve`]: the Solver IR, straight-line register programs for residuals,
+//!   right-hand sides, zero crossings and event updates, read by `causa-sim`.
 //!
 //! Invariant: this crate is plain data. The only logic allowed is read-only
 //! traversal (printing, span queries); phases live in their own crates.
@@ -11,3 +13,4 @@
 pub mod ast;
 pub mod flat;
 pub mod print;
+pub mod solve;

@@ -1,0 +1,634 @@
+//! The Solver IR: a solver-ready hybrid model whose equations are flat,
+//! straight-line register programs.
+//!
+//! Input: produced by the DAE → Solve lowering (`causa-solve`, not written
+//! yet) from a DAE of index ≤ 1, or built by hand in tests. Output: read by
+//! `causa-sim` (interpreter, Cranelift JIT, forward-mode AD, integrators)
+//! and by code generators that want scalar code.
+//!
+//! # Programs
+//!
+//! A [`Program`] is a tape of [`Inst`]s in static single assignment form:
+//! instruction `i` defines register `Reg(i)` (f64), and may only read
+//! registers defined before it. There are no jumps: `if` expressions become
+//! [`Op::Select`], so every program is one basic block. Inputs are read with
+//! [`Op::Load`] from named slots ([`Slot`]): time `t`, states `x`, state
+//! derivatives `xdot`, algebraics `y`, parameters `p`, discrete values `d`,
+//! and the tangent slots `dx`, `dxdot`, `dy` used by Jacobian-vector
+//! programs. Results are written with [`Op::Store`] into the program's output
+//! vector of length [`Program::n_out`]. Booleans are `0.0`/`1.0`.
+//!
+//! # The model
+//!
+//! A [`Model`] holds the variables (Modelica names, start and nominal
+//! values), and these programs:
+//!
+//! - [`Model::ode`]: explicit form, `xdot = f(t, x, p, d)` and the
+//!   algebraic outputs `y = g(t, x, p, d)`; and/or
+//! - [`Model::dae`]: linear-implicit residual form over the unknowns
+//!   `u = [x; y]`, `F(t, x, xdot, y, p, d) = 0`. Differential rows are affine
+//!   in `xdot` with a constant coefficient (the mass matrix `∂F/∂xdot`);
+//!   algebraic rows do not read `xdot`. Index ≤ 1: `∂F/∂[xdot, y]` is
+//!   regular on the consistent manifold.
+//! - [`Model::zero_crossings`]: functions `z(t, x, y, p, d)` whose sign
+//!   changes are state events (MLS 8.5).
+//! - [`Model::time_events`]: `sample(start, interval)` schedules (MLS 16.5.2
+//!   / 3.7.5) whose instants are hit exactly.
+//! - [`Model::update`]: the event update, run at every event instant until
+//!   a fixed point (MLS 8.6 event iteration): it reads `pre` values from the
+//!   `d` slot and the current continuous values, and writes the new states
+//!   (reinit, MLS 8.3.6; rows that are not reinitialised copy `x`) followed
+//!   by the new discrete values: output `i < n_states` is `x[i]`, output
+//!   `n_states + j` is `d[j]`.
+//! - [`Model::outputs`]: extra recorded signals (e.g. `der(x)`), named in
+//!   [`Model::output_names`].
+//!
+//! # Lowering contract (DAE → Solve)
+//!
+//! Each scalar equation becomes one `Store` (the residual or right-hand
+//! side). A `when` condition `c` becomes a discrete Boolean `d[k] = c` in the
+//! update program; the body is guarded by `c and not pre(c)` (edge) through
+//! `Select`. A relation in continuous equations that generates events
+//! (MLS 8.5) is a [`Op::Compare`] with [`Relation::Event`] naming the zero
+//! crossing `a - b` that locates its switching; `noEvent(...)` relations use
+//! [`Relation::NoEvent`]. Every instruction carries the span of the equation
+//! or expression it came from, so a solver failure can point at the source.
+//!
+//! Invariants:
+//! - Plain data; the only logic is read-only traversal and printing.
+//! - Registers are defined before use, and a `Store` index is `< n_out`.
+//! - `Display` is deterministic (floats print with Rust's shortest
+//!   round-trip form), for snapshots.
+
+use causa_base::Span;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A register: the value defined by instruction number `.0` of a program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct Reg(pub u32);
+
+/// An input vector of a program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Slot {
+    /// Time; the only index is 0.
+    Time,
+    /// States `x`.
+    X,
+    /// State derivatives `xdot` (residual form only).
+    Xdot,
+    /// Algebraic variables `y`.
+    Y,
+    /// Parameters `p`.
+    P,
+    /// Discrete values `d` (in the update program: their `pre` values).
+    D,
+    /// Tangent of `x` (Jacobian-vector programs).
+    DX,
+    /// Tangent of `xdot`.
+    DXdot,
+    /// Tangent of `y`.
+    DY,
+}
+
+impl Slot {
+    pub const ALL: [Slot; 9] = [
+        Slot::Time,
+        Slot::X,
+        Slot::Xdot,
+        Slot::Y,
+        Slot::P,
+        Slot::D,
+        Slot::DX,
+        Slot::DXdot,
+        Slot::DY,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Slot::Time => "t",
+            Slot::X => "x",
+            Slot::Xdot => "xdot",
+            Slot::Y => "y",
+            Slot::P => "p",
+            Slot::D => "d",
+            Slot::DX => "dx",
+            Slot::DXdot => "dxdot",
+            Slot::DY => "dy",
+        }
+    }
+
+    /// Position in [`Slot::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// One-argument operations. Semantics follow MLS 3.7.1 (`abs`, `sign`,
+/// `sqrt`, `integer`, `floor`, `ceil`) and 3.7.3 (elementary functions).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum UnaryOp {
+    Neg,
+    /// Logical not on `0.0`/`1.0`.
+    Not,
+    Abs,
+    /// `sign(x)`: -1, 0 or 1 (MLS 3.7.1).
+    Sign,
+    Sqrt,
+    /// `floor(x)` (also `integer(x)`, MLS 3.7.1).
+    Floor,
+    Ceil,
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Tanh,
+    Exp,
+    Log,
+    Log10,
+}
+
+impl UnaryOp {
+    pub const ALL: [UnaryOp; 19] = [
+        UnaryOp::Neg,
+        UnaryOp::Not,
+        UnaryOp::Abs,
+        UnaryOp::Sign,
+        UnaryOp::Sqrt,
+        UnaryOp::Floor,
+        UnaryOp::Ceil,
+        UnaryOp::Sin,
+        UnaryOp::Cos,
+        UnaryOp::Tan,
+        UnaryOp::Asin,
+        UnaryOp::Acos,
+        UnaryOp::Atan,
+        UnaryOp::Sinh,
+        UnaryOp::Cosh,
+        UnaryOp::Tanh,
+        UnaryOp::Exp,
+        UnaryOp::Log,
+        UnaryOp::Log10,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            UnaryOp::Neg => "neg",
+            UnaryOp::Not => "not",
+            UnaryOp::Abs => "abs",
+            UnaryOp::Sign => "sign",
+            UnaryOp::Sqrt => "sqrt",
+            UnaryOp::Floor => "floor",
+            UnaryOp::Ceil => "ceil",
+            UnaryOp::Sin => "sin",
+            UnaryOp::Cos => "cos",
+            UnaryOp::Tan => "tan",
+            UnaryOp::Asin => "asin",
+            UnaryOp::Acos => "acos",
+            UnaryOp::Atan => "atan",
+            UnaryOp::Sinh => "sinh",
+            UnaryOp::Cosh => "cosh",
+            UnaryOp::Tanh => "tanh",
+            UnaryOp::Exp => "exp",
+            UnaryOp::Log => "log",
+            UnaryOp::Log10 => "log10",
+        }
+    }
+}
+
+/// Two-argument operations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum BinaryOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    /// `a ^ b` for real `b` (MLS 3.4).
+    Pow,
+    /// `atan2(a, b)` (MLS 3.7.3).
+    Atan2,
+    /// `min(a, b)`: `if a < b then a else b` (MLS 3.7.1).
+    Min,
+    /// `max(a, b)`: `if a > b then a else b`.
+    Max,
+    /// `div(a, b)`: `a / b` truncated toward zero (MLS 3.7.1).
+    DivTrunc,
+    /// `mod(a, b) = a - floor(a / b) * b` (MLS 3.7.1).
+    Mod,
+    /// `rem(a, b) = a - div(a, b) * b` (MLS 3.7.1).
+    Rem,
+    /// Logical and on `0.0`/`1.0`.
+    And,
+    /// Logical or on `0.0`/`1.0`.
+    Or,
+}
+
+impl BinaryOp {
+    pub const ALL: [BinaryOp; 13] = [
+        BinaryOp::Add,
+        BinaryOp::Sub,
+        BinaryOp::Mul,
+        BinaryOp::Div,
+        BinaryOp::Pow,
+        BinaryOp::Atan2,
+        BinaryOp::Min,
+        BinaryOp::Max,
+        BinaryOp::DivTrunc,
+        BinaryOp::Mod,
+        BinaryOp::Rem,
+        BinaryOp::And,
+        BinaryOp::Or,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BinaryOp::Add => "add",
+            BinaryOp::Sub => "sub",
+            BinaryOp::Mul => "mul",
+            BinaryOp::Div => "div",
+            BinaryOp::Pow => "pow",
+            BinaryOp::Atan2 => "atan2",
+            BinaryOp::Min => "min",
+            BinaryOp::Max => "max",
+            BinaryOp::DivTrunc => "div_trunc",
+            BinaryOp::Mod => "mod",
+            BinaryOp::Rem => "rem",
+            BinaryOp::And => "and",
+            BinaryOp::Or => "or",
+        }
+    }
+}
+
+/// Relations (MLS 3.5); the result is `1.0` or `0.0`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum CmpOp {
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+}
+
+impl CmpOp {
+    pub fn name(self) -> &'static str {
+        match self {
+            CmpOp::Lt => "lt",
+            CmpOp::Le => "le",
+            CmpOp::Gt => "gt",
+            CmpOp::Ge => "ge",
+            CmpOp::Eq => "eq",
+            CmpOp::Ne => "ne",
+        }
+    }
+}
+
+/// Whether a relation generates events (MLS 8.5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Relation {
+    /// Inside `noEvent(...)`, or in a discrete context: no event.
+    NoEvent,
+    /// Generates events; its switching is located by zero crossing `.0` of
+    /// [`Model::zero_crossings`].
+    Event(u32),
+}
+
+/// The operation of one instruction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Op {
+    Const(f64),
+    /// Read element `index` of an input slot.
+    Load {
+        slot: Slot,
+        index: u32,
+    },
+    /// Write a register to output `index`. Defines no useful register (its
+    /// register holds the stored value).
+    Store {
+        index: u32,
+        src: Reg,
+    },
+    Unary(UnaryOp, Reg),
+    Binary(BinaryOp, Reg, Reg),
+    /// `a ^ n` for an integer exponent.
+    PowI(Reg, i32),
+    Compare {
+        op: CmpOp,
+        a: Reg,
+        b: Reg,
+        relation: Relation,
+    },
+    /// `if cond <> 0 then a else b`.
+    Select {
+        cond: Reg,
+        a: Reg,
+        b: Reg,
+    },
+    /// A call of [`Model::functions`]`[function]` with scalar arguments and a
+    /// scalar result.
+    Call {
+        function: u32,
+        args: Vec<Reg>,
+    },
+}
+
+/// One instruction: an operation and, where derived from source, its span.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Inst {
+    pub op: Op,
+    pub span: Option<Span>,
+}
+
+/// A straight-line SSA program (see the module documentation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Program {
+    /// What the program computes (`rhs`, `residual`, `zero_crossings`...).
+    pub name: String,
+    pub insts: Vec<Inst>,
+    /// Length of the output vector.
+    pub n_out: u32,
+}
+
+impl Program {
+    pub fn new(name: impl Into<String>, n_out: u32) -> Program {
+        Program {
+            name: name.into(),
+            insts: Vec::new(),
+            n_out,
+        }
+    }
+
+    /// The largest index read from each slot plus one (0 when unread), in
+    /// the order of [`Slot::ALL`].
+    pub fn slot_extents(&self) -> [u32; 9] {
+        let mut extents = [0; 9];
+        for inst in &self.insts {
+            if let Op::Load { slot, index } = inst.op {
+                let e = &mut extents[slot.index()];
+                *e = (*e).max(index + 1);
+            }
+        }
+        extents
+    }
+
+    /// Whether any instruction reads `slot`.
+    pub fn reads(&self, slot: Slot) -> bool {
+        self.slot_extents()[slot.index()] > 0
+    }
+}
+
+/// How a variable is known to the solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Variable {
+    /// The Modelica name (`inertia1.w`, `a[2].b`).
+    pub name: String,
+    /// Start value (states, algebraics, discretes) or value (parameters).
+    pub start: f64,
+    /// Scale for error control (MLS 4.9 `nominal`), 1 when not given.
+    pub nominal: f64,
+    pub span: Option<Span>,
+}
+
+/// The explicit ODE form.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OdeForm {
+    /// `xdot = f(t, x, p, d)`: `n_out == n_states`; reads no `xdot`, `y`.
+    pub rhs: Program,
+    /// `y = g(t, x, p, d)`: `n_out == n_algebraics`; reads no `xdot`, `y`.
+    pub algebraics: Program,
+}
+
+/// The linear-implicit residual form over `u = [x; y]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DaeForm {
+    /// `F(t, x, xdot, y, p, d)`: `n_out == n_states + n_algebraics`.
+    pub residual: Program,
+    /// Per residual row: `true` if the row is differential (reads `xdot`).
+    pub differential: Vec<bool>,
+}
+
+/// `sample(start, interval)`: events at `start + k * interval`, `k ≥ 0`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TimeEvent {
+    pub start: f64,
+    /// `None` for a single event at `start` (e.g. `time >= T`).
+    pub interval: Option<f64>,
+    /// A discrete variable the simulator sets to `1.0` for the first pass
+    /// of the event iteration at this schedule's instants and to `0.0`
+    /// otherwise, so it reads as `edge(sample(start, interval))`
+    /// (MLS 16.5.2 / 3.7.5): a `when sample(...)` body guarded by it runs
+    /// once per instant.
+    pub indicator: Option<u32>,
+    pub span: Option<Span>,
+}
+
+/// A function the programs call by index, resolved by name by the
+/// simulator's registry (builtin or external).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FunctionRef {
+    pub name: String,
+    pub arity: u32,
+    pub span: Option<Span>,
+}
+
+/// A sparsity pattern in compressed-row form: row `i` has nonzero columns
+/// `cols[row_starts[i]..row_starts[i + 1]]`, sorted.
+#[derive(Clone, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Sparsity {
+    pub n_rows: u32,
+    pub n_cols: u32,
+    pub row_starts: Vec<u32>,
+    pub cols: Vec<u32>,
+}
+
+impl Sparsity {
+    pub fn nnz(&self) -> usize {
+        self.cols.len()
+    }
+
+    pub fn row(&self, i: usize) -> &[u32] {
+        &self.cols[self.row_starts[i] as usize..self.row_starts[i + 1] as usize]
+    }
+}
+
+/// A solver-ready hybrid model (see the module documentation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Model {
+    pub name: String,
+    pub states: Vec<Variable>,
+    pub algebraics: Vec<Variable>,
+    pub parameters: Vec<Variable>,
+    pub discretes: Vec<Variable>,
+    pub ode: Option<OdeForm>,
+    pub dae: Option<DaeForm>,
+    pub zero_crossings: Program,
+    pub time_events: Vec<TimeEvent>,
+    /// Outputs: `[x_new; d_new]` (see the module documentation).
+    pub update: Program,
+    pub outputs: Program,
+    pub output_names: Vec<String>,
+    pub functions: Vec<FunctionRef>,
+    /// Pattern of `∂F/∂[x, y]` (DAE form) or `∂f/∂x` (ODE form), when the
+    /// lowering computed it.
+    pub jacobian_sparsity: Option<Sparsity>,
+    pub span: Option<Span>,
+}
+
+impl Model {
+    pub fn n_states(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn n_algebraics(&self) -> usize {
+        self.algebraics.len()
+    }
+
+    pub fn n_discretes(&self) -> usize {
+        self.discretes.len()
+    }
+
+    pub fn n_zero_crossings(&self) -> usize {
+        self.zero_crossings.n_out as usize
+    }
+
+    /// Every program of the model with a label, in a fixed order.
+    pub fn programs(&self) -> Vec<&Program> {
+        let mut all = Vec::new();
+        if let Some(ode) = &self.ode {
+            all.push(&ode.rhs);
+            all.push(&ode.algebraics);
+        }
+        if let Some(dae) = &self.dae {
+            all.push(&dae.residual);
+        }
+        all.push(&self.zero_crossings);
+        all.push(&self.update);
+        all.push(&self.outputs);
+        all
+    }
+}
+
+fn fmt_span(f: &mut fmt::Formatter<'_>, span: Option<Span>) -> fmt::Result {
+    match span {
+        Some(span) => write!(f, "  @{}:{}..{}", span.file.0, span.start, span.end),
+        None => Ok(()),
+    }
+}
+
+impl fmt::Display for Reg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "r{}", self.0)
+    }
+}
+
+impl fmt::Display for Op {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Op::Const(value) => write!(f, "const {value:?}"),
+            Op::Load { slot, index } => write!(f, "load {}[{index}]", slot.name()),
+            Op::Store { index, src } => write!(f, "store out[{index}], {src}"),
+            Op::Unary(op, a) => write!(f, "{} {a}", op.name()),
+            Op::Binary(op, a, b) => write!(f, "{} {a}, {b}", op.name()),
+            Op::PowI(a, n) => write!(f, "powi {a}, {n}"),
+            Op::Compare { op, a, b, relation } => {
+                write!(f, "{} {a}, {b}", op.name())?;
+                match relation {
+                    Relation::NoEvent => write!(f, " noevent"),
+                    Relation::Event(z) => write!(f, " event z{z}"),
+                }
+            }
+            Op::Select { cond, a, b } => write!(f, "select {cond}, {a}, {b}"),
+            Op::Call { function, args } => {
+                write!(f, "call f{function}(")?;
+                for (i, arg) in args.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    write!(f, "{arg}")?;
+                }
+                write!(f, ")")
+            }
+        }
+    }
+}
+
+impl fmt::Display for Program {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "program {} (out {}):", self.name, self.n_out)?;
+        for (i, inst) in self.insts.iter().enumerate() {
+            write!(f, "  r{i} = {}", inst.op)?;
+            fmt_span(f, inst.span)?;
+            writeln!(f)?;
+        }
+        Ok(())
+    }
+}
+
+fn fmt_vars(f: &mut fmt::Formatter<'_>, kind: &str, vars: &[Variable]) -> fmt::Result {
+    for (i, var) in vars.iter().enumerate() {
+        write!(
+            f,
+            "{kind}[{i}] {} start={:?} nominal={:?}",
+            var.name, var.start, var.nominal
+        )?;
+        fmt_span(f, var.span)?;
+        writeln!(f)?;
+    }
+    Ok(())
+}
+
+impl fmt::Display for Model {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "model {}", self.name)?;
+        fmt_vars(f, "x", &self.states)?;
+        fmt_vars(f, "y", &self.algebraics)?;
+        fmt_vars(f, "p", &self.parameters)?;
+        fmt_vars(f, "d", &self.discretes)?;
+        for (i, function) in self.functions.iter().enumerate() {
+            writeln!(f, "f{i} {}/{}", function.name, function.arity)?;
+        }
+        for event in &self.time_events {
+            match event.interval {
+                Some(interval) => write!(f, "sample({:?}, {:?})", event.start, interval)?,
+                None => write!(f, "time event {:?}", event.start)?,
+            }
+            if let Some(d) = event.indicator {
+                write!(f, " -> d[{d}]")?;
+            }
+            fmt_span(f, event.span)?;
+            writeln!(f)?;
+        }
+        if let Some(dae) = &self.dae {
+            write!(f, "differential rows:")?;
+            for (i, &differential) in dae.differential.iter().enumerate() {
+                if differential {
+                    write!(f, " {i}")?;
+                }
+            }
+            writeln!(f)?;
+        }
+        for program in self.programs() {
+            write!(f, "{program}")?;
+        }
+        for (i, name) in self.output_names.iter().enumerate() {
+            writeln!(f, "out[{i}] {name}")?;
+        }
+        if let Some(sparsity) = &self.jacobian_sparsity {
+            writeln!(
+                f,
+                "jacobian sparsity {}x{}, {} nonzeros",
+                sparsity.n_rows,
+                sparsity.n_cols,
+                sparsity.nnz()
+            )?;
+            for row in 0..sparsity.n_rows as usize {
+                writeln!(f, "  row {row}: {:?}", sparsity.row(row))?;
+            }
+        }
+        Ok(())
+    }
+}

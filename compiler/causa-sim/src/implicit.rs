@@ -1,0 +1,181 @@
+//! diffsol's implicit integrators (BDF, ESDIRK34, TR-BDF2) as [`Stepper`]s,
+//! fed the forward-mode AD Jacobian through `rhs_implicit(rhs, jvp)` and,
+//! for the residual form, the constant mass matrix `∂F/∂xdot`.
+//!
+//! One solver serves the whole run: after an event the state is moved back
+//! to the event time (`state_mut_back`), replaced, and made consistent
+//! (`set_consistent` for a mass matrix), which restarts the method at
+//! first order.
+
+use crate::SimError;
+use crate::simulate::{Driver, Method, Stepper};
+use crate::system::{Form, System};
+use diffsol::{
+    NalgebraLU, NalgebraMat, NalgebraVec, NewtonNonlinearSolver, NoLineSearch, OdeBuilder,
+    OdeEquationsImplicit, OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, Vector,
+};
+use std::cell::RefCell;
+use std::rc::Rc;
+
+type M = NalgebraMat<f64>;
+type LS = NalgebraLU<f64>;
+
+fn err(e: diffsol::DiffsolError) -> SimError {
+    SimError::new(format!("integrator failed: {e}"))
+}
+
+struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>>, S> {
+    solver: S,
+    problem: &'a OdeSolverProblem<Eqn>,
+    sys: Rc<RefCell<System>>,
+    has_mass: bool,
+    steps: u64,
+}
+
+impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
+where
+    Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>, M = M, C = diffsol::NalgebraContext>
+        + 'a,
+    S: OdeSolverMethod<'a, Eqn>,
+{
+    fn t(&self) -> f64 {
+        self.solver.state().t
+    }
+
+    fn u(&self) -> Vec<f64> {
+        self.solver.state().y.clone_as_vec()
+    }
+
+    fn step(&mut self, t_stop: f64) -> Result<(), SimError> {
+        if t_stop > self.t() {
+            self.solver.set_stop_time(t_stop).map_err(err)?;
+        }
+        match self.solver.step().map_err(err)? {
+            OdeSolverStopReason::InternalTimestep
+            | OdeSolverStopReason::TstopReached
+            | OdeSolverStopReason::RootFound(..) => {}
+        }
+        self.steps += 1;
+        Ok(())
+    }
+
+    fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SimError> {
+        if t >= self.t() {
+            out.copy_from_slice(self.solver.state().y.batch_as_slice(0));
+            return Ok(());
+        }
+        let v = self.solver.interpolate(t).map_err(err)?;
+        out.copy_from_slice(v.batch_as_slice(0));
+        Ok(())
+    }
+
+    fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError> {
+        self.solver.state_mut_back(t).map_err(err)?;
+        let ctx = *self.problem.context();
+        let n = u.len();
+        let mut state = self.solver.state_mut();
+        state.y.copy_from(&NalgebraVec::from_slice(u, ctx));
+        let mut dy = vec![0.0; n];
+        self.sys.borrow_mut().rhs(t, u, &mut dy);
+        state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
+        if self.has_mass {
+            let mut newton = NewtonNonlinearSolver::new(LS::default(), NoLineSearch);
+            state
+                .set_consistent(self.problem, &mut newton)
+                .map_err(|e| err(e).at_time(t))?;
+        }
+        // Start the restarted method with a modest step.
+        let h = *state.h;
+        *state.h = h.abs().min(1e-3 * t.abs().max(1.0)).max(1e-10);
+        Ok(())
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+}
+
+/// Run `driver` with a diffsol method from `(t0, u0)`. Returns the steps taken.
+pub fn run(
+    sys: &Rc<RefCell<System>>,
+    driver: &mut Driver,
+    method: Method,
+    rtol: f64,
+    atol: &[f64],
+    t0: f64,
+    u0: &[f64],
+) -> Result<u64, SimError> {
+    let (form, mass) = {
+        let s = sys.borrow();
+        (s.form, s.mass.clone())
+    };
+    let has_mass = form == Form::Dae;
+    let (s1, s2) = (sys.clone(), sys.clone());
+    let init = u0.to_vec();
+    let builder = OdeBuilder::<M>::new()
+        .t0(t0)
+        .rtol(rtol)
+        .atol(atol.to_vec())
+        .h0(1e-6 * t0.abs().max(1.0))
+        .rhs_implicit(
+            move |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| s1.borrow_mut().rhs(t, x, y),
+            move |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
+                s2.borrow_mut().jvp(t, x, v, y)
+            },
+        )
+        .init(
+            move |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(&init),
+            u0.len(),
+        );
+    if has_mass {
+        let problem = builder
+            .mass(
+                move |v: &[f64], _p: &[f64], _t: f64, beta: f64, y: &mut [f64]| {
+                    if beta == 0.0 {
+                        y.iter_mut().for_each(|e| *e = 0.0);
+                    } else {
+                        y.iter_mut().for_each(|e| *e *= beta);
+                    }
+                    for &(i, j, m) in &mass {
+                        y[i] += m * v[j];
+                    }
+                },
+            )
+            .build()
+            .map_err(err)?;
+        drive(&problem, sys, driver, method, has_mass)
+    } else {
+        let problem = builder.build().map_err(err)?;
+        drive(&problem, sys, driver, method, has_mass)
+    }
+}
+
+fn drive<Eqn>(
+    problem: &OdeSolverProblem<Eqn>,
+    sys: &Rc<RefCell<System>>,
+    driver: &mut Driver,
+    method: Method,
+    has_mass: bool,
+) -> Result<u64, SimError>
+where
+    Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>, M = M, C = diffsol::NalgebraContext>,
+{
+    macro_rules! go {
+        ($solver:expr) => {{
+            let mut stepper = DiffsolStepper {
+                solver: $solver.map_err(err)?,
+                problem,
+                sys: sys.clone(),
+                has_mass,
+                steps: 0,
+            };
+            driver.run(&mut stepper)?;
+            Ok(stepper.steps)
+        }};
+    }
+    match method {
+        Method::Esdirk34 => go!(problem.esdirk34::<LS>()),
+        Method::TrBdf2 => go!(problem.tr_bdf2::<LS>()),
+        _ => go!(problem.bdf::<LS>()),
+    }
+}

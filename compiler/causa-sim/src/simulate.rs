@@ -1,0 +1,531 @@
+//! The hybrid simulation driver (MLS 8.5 events, 8.6 event iteration).
+//!
+//! Between events an integrator ([`Stepper`]) advances `u`. After each step
+//! the zero crossings are evaluated; a sign change is located by the
+//! Illinois method on the step's dense output, and the earliest root is the
+//! event time. Time events (`sample`) limit the step so they are hit
+//! exactly. At an event the left limit is recorded, the update program is
+//! iterated to a fixed point (`pre` values in `d`), the right limit is
+//! recorded, and the integrator restarts from the new state.
+//!
+//! A zero crossing that is exactly zero right after an event is masked
+//! until it leaves zero. Otherwise every sign change is an event, also one
+//! right after the previous event (a ball that bounced at `h ≈ -1e-13`
+//! crosses `h = 0` upwards at once): that event resets the relation
+//! `h < 0`, which the next bounce's edge needs (MLS 8.5).
+
+use crate::SimError;
+use crate::exec::BackendKind;
+use crate::functions::Registry;
+use crate::implicit;
+use crate::result::SimResult;
+use crate::rk45::Rk45;
+use crate::system::{Form, System, SystemConfig};
+use causa_ir::solve::Model;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// An integrator as the driver sees it.
+pub trait Stepper {
+    fn t(&self) -> f64;
+    fn u(&self) -> Vec<f64>;
+    /// One internal step, ending at `t_stop` at the latest (exactly on it
+    /// when reached).
+    fn step(&mut self, t_stop: f64) -> Result<(), SimError>;
+    /// The dense output at `t` within the last step.
+    fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SimError>;
+    /// Continue from `(t, u)` after an event; `t` lies within the last step.
+    fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError>;
+    fn steps(&self) -> u64;
+}
+
+/// Integration method (`--solver`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Method {
+    /// BDF: robust for stiff and non-stiff models and the residual form.
+    #[default]
+    Auto,
+    Rk45,
+    Bdf,
+    Esdirk34,
+    TrBdf2,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Auto | Method::Bdf => "bdf",
+            Method::Rk45 => "rk45",
+            Method::Esdirk34 => "esdirk34",
+            Method::TrBdf2 => "tr_bdf2",
+        }
+    }
+}
+
+/// Options of one run.
+#[derive(Clone, Debug)]
+pub struct SimConfig {
+    pub start: f64,
+    pub stop: f64,
+    /// Output grid spacing; `None`: every accepted step.
+    pub interval: Option<f64>,
+    pub tolerance: f64,
+    pub method: Method,
+    pub backend: BackendKind,
+    /// Use the residual form even if the model has an ODE form.
+    pub prefer_dae: bool,
+    pub max_event_iterations: usize,
+    /// Stop with an error after this many events (event storms, Zeno).
+    pub max_events: u64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            start: 0.0,
+            stop: 1.0,
+            interval: Some(0.002),
+            tolerance: 1e-6,
+            method: Method::Auto,
+            backend: BackendKind::Jit,
+            prefer_dae: false,
+            max_event_iterations: 100,
+            max_events: 100_000,
+        }
+    }
+}
+
+/// What the run did (the `solver` part of the report).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimStats {
+    pub method: &'static str,
+    pub backend: &'static str,
+    pub jit_fallback: Option<String>,
+    pub steps: u64,
+    pub rhs_evals: u64,
+    pub jvp_evals: u64,
+    pub events: u64,
+    /// Times of the events, in order (state and time events).
+    pub event_times: Vec<f64>,
+}
+
+/// Simulate `model` and return the result on the output grid plus both
+/// sides of every event.
+pub fn simulate(
+    model: &Model,
+    registry: &Registry,
+    config: &SimConfig,
+) -> Result<(SimResult, SimStats), SimError> {
+    let system = System::new(
+        model,
+        registry,
+        SystemConfig {
+            backend: config.backend,
+            prefer_dae: config.prefer_dae,
+        },
+    )?;
+    if config.method == Method::Rk45 && system.form == Form::Dae {
+        return Err(SimError::new(
+            "rk45 needs the ODE form; this model has only a residual form",
+        ));
+    }
+    let sys = Rc::new(RefCell::new(system));
+    let mut driver = Driver::new(model, sys.clone(), config);
+    let mut u = sys.borrow().start(model);
+    driver.initial_event(config.start, &mut u)?;
+    let rtol = config.tolerance;
+    let atol = driver.atol.clone();
+    let steps = match config.method {
+        Method::Rk45 => {
+            let mut rk = Rk45::new(sys.clone(), rtol, atol, config.start, &u);
+            driver.run(&mut rk)?;
+            rk.steps
+        }
+        method => implicit::run(&sys, &mut driver, method, rtol, &atol, config.start, &u)?,
+    };
+    let s = sys.borrow();
+    let stats = SimStats {
+        method: config.method.name(),
+        backend: s.backend_name(),
+        jit_fallback: s.jit_fallback.clone(),
+        steps,
+        rhs_evals: s.counters.rhs_evals,
+        jvp_evals: s.counters.jvp_evals,
+        events: driver.event_times.len() as u64,
+        event_times: std::mem::take(&mut driver.event_times),
+    };
+    drop(s);
+    Ok((driver.result, stats))
+}
+
+/// The per-run state of event handling and recording.
+pub struct Driver {
+    sys: Rc<RefCell<System>>,
+    pub atol: Vec<f64>,
+    start: f64,
+    stop: f64,
+    interval: Option<f64>,
+    next_grid: u64,
+    max_event_iterations: usize,
+    max_events: u64,
+    /// `(start, interval, indicator, next k)` per time event.
+    schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
+    /// Sign of each zero crossing since the last event; 0 = masked.
+    signs: Vec<f64>,
+    z: Vec<f64>,
+    pub result: SimResult,
+    pub event_times: Vec<f64>,
+    recorded: Vec<bool>,
+}
+
+fn sgn(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+impl Driver {
+    pub fn new(model: &Model, sys: Rc<RefCell<System>>, config: &SimConfig) -> Driver {
+        let s = sys.borrow();
+        let mut nominal: Vec<f64> = model.states.iter().map(|v| v.nominal.abs()).collect();
+        if s.form == Form::Dae {
+            nominal.extend(model.algebraics.iter().map(|v| v.nominal.abs()));
+        }
+        let atol = nominal
+            .iter()
+            .map(|n| config.tolerance * n.max(1e-12))
+            .collect();
+        let mut names: Vec<String> = Vec::new();
+        let mut recorded = Vec::new();
+        for v in model
+            .states
+            .iter()
+            .chain(&model.algebraics)
+            .chain(&model.discretes)
+        {
+            let keep = !v.name.starts_with('$');
+            recorded.push(keep);
+            if keep {
+                names.push(v.name.clone());
+            }
+        }
+        names.extend(model.output_names.iter().cloned());
+        let nz = s.nz;
+        drop(s);
+        Driver {
+            sys,
+            atol,
+            start: config.start,
+            stop: config.stop,
+            interval: config.interval,
+            next_grid: 1,
+            max_event_iterations: config.max_event_iterations,
+            max_events: config.max_events,
+            schedule: model
+                .time_events
+                .iter()
+                .map(|e| (e.start, e.interval, e.indicator.map(|d| d as usize), 0))
+                .collect(),
+            signs: vec![0.0; nz],
+            z: vec![0.0; nz],
+            result: SimResult::new(names),
+            event_times: Vec::new(),
+            recorded,
+        }
+    }
+
+    fn record(&mut self, t: f64, u: &[f64]) {
+        let mut s = self.sys.borrow_mut();
+        let (nx, ny, nd, n_out) = (s.nx, s.ny, s.nd, s.n_out);
+        let mut y = vec![0.0; ny];
+        s.algebraics(t, u, &mut y);
+        let mut out = vec![0.0; n_out];
+        s.outputs(t, u, &mut out);
+        let mut row = Vec::with_capacity(nx + ny + nd + n_out);
+        let all = u[..nx].iter().chain(&y).chain(&s.d);
+        for (v, keep) in all.zip(&self.recorded) {
+            if *keep {
+                row.push(*v);
+            }
+        }
+        row.extend(out);
+        drop(s);
+        self.result.push(t, &row);
+    }
+
+    fn next_time_event(&self) -> Option<(f64, usize)> {
+        self.schedule
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &(start, interval, _, k))| match interval {
+                Some(dt) => Some((start + k as f64 * dt, i)),
+                None if k == 0 => Some((start, i)),
+                None => None,
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    fn eval_z(&mut self, t: f64, u: &[f64]) {
+        let mut z = std::mem::take(&mut self.z);
+        self.sys.borrow_mut().zero_crossings(t, u, &mut z);
+        self.z = z;
+    }
+
+    /// Reset the zero-crossing signs after an event, masking those in the band.
+    fn reset_signs(&mut self, t: f64, u: &[f64]) {
+        self.eval_z(t, u);
+        for (s, &z) in self.signs.iter_mut().zip(&self.z) {
+            *s = sgn(z);
+        }
+    }
+
+    /// Event iteration to a fixed point (MLS 8.6). Returns whether anything changed.
+    fn iterate(&mut self, t: f64, u: &mut [f64], indicators: &[usize]) -> Result<bool, SimError> {
+        let mut s = self.sys.borrow_mut();
+        let (nx, nd) = (s.nx, s.nd);
+        for &i in indicators {
+            s.d[i] = 1.0;
+        }
+        let mut out = vec![0.0; nx + nd];
+        let mut changed = false;
+        let mut converged = false;
+        for _ in 0..self.max_event_iterations {
+            s.update(t, u, &mut out);
+            let same_x = out[..nx] == u[..nx];
+            let same_d = out[nx..] == s.d[..];
+            if same_x && same_d {
+                converged = true;
+                break;
+            }
+            changed = true;
+            u[..nx].copy_from_slice(&out[..nx]);
+            s.d.copy_from_slice(&out[nx..]);
+            // Indicators hold `edge(sample(...))`: true on the first pass only.
+            for &i in indicators {
+                s.d[i] = 0.0;
+            }
+        }
+        if !converged {
+            return Err(SimError::new(format!(
+                "event iteration did not reach a fixed point in {} iterations",
+                self.max_event_iterations
+            ))
+            .at_time(t));
+        }
+        if u.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::new("the event update produced a non-finite state").at_time(t));
+        }
+        Ok(changed)
+    }
+
+    /// The initial event: update to a fixed point at the start time (time
+    /// events at the start included), then record the first row.
+    pub fn initial_event(&mut self, t0: f64, u: &mut [f64]) -> Result<(), SimError> {
+        let mut indicators = Vec::new();
+        while let Some((te, i)) = self.next_time_event() {
+            if te > t0 {
+                break;
+            }
+            if te == t0
+                && let Some(ind) = self.schedule[i].2
+            {
+                indicators.push(ind);
+            }
+            self.schedule[i].3 += 1;
+        }
+        self.iterate(t0, u, &indicators)?;
+        self.clear_indicators(&indicators);
+        self.record(t0, u);
+        self.reset_signs(t0, u);
+        Ok(())
+    }
+
+    fn clear_indicators(&mut self, indicators: &[usize]) {
+        let mut s = self.sys.borrow_mut();
+        for &i in indicators {
+            s.d[i] = 0.0;
+        }
+    }
+
+    fn emit_grid_until(
+        &mut self,
+        stepper: &dyn Stepper,
+        t_end: f64,
+        inclusive: bool,
+    ) -> Result<(), SimError> {
+        let Some(dt) = self.interval else {
+            return Ok(());
+        };
+        let n = stepper.u().len();
+        let mut buf = vec![0.0; n];
+        loop {
+            let tg = self.start + self.next_grid as f64 * dt;
+            let tg = if tg > self.stop - 1e-12 * dt {
+                self.stop
+            } else {
+                tg
+            };
+            let due = if inclusive { tg <= t_end } else { tg < t_end };
+            if !due || tg > self.stop {
+                break;
+            }
+            stepper.interpolate(tg, &mut buf)?;
+            self.record(tg, &buf);
+            if tg >= self.stop {
+                self.next_grid = u64::MAX / 2;
+                break;
+            }
+            self.next_grid += 1;
+        }
+        Ok(())
+    }
+
+    /// Skip grid points at exactly `t` (the event rows cover them).
+    fn skip_grid_at(&mut self, t: f64) {
+        if let Some(dt) = self.interval {
+            while self.start + self.next_grid as f64 * dt <= t * (1.0 + 1e-14) {
+                self.next_grid += 1;
+            }
+        }
+    }
+
+    /// Locate the earliest zero crossing in the last step: `(t_event, index)`.
+    fn locate(&mut self, stepper: &dyn Stepper, t0: f64, t1: f64) -> Result<Option<f64>, SimError> {
+        let crossed: Vec<usize> = (0..self.signs.len())
+            .filter(|&k| self.signs[k] != 0.0 && sgn(self.z[k]) != self.signs[k])
+            .collect();
+        if crossed.is_empty() {
+            return Ok(None);
+        }
+        let n = stepper.u().len();
+        let mut buf = vec![0.0; n];
+        let mut zbuf = vec![0.0; self.z.len()];
+        let mut best = t1;
+        for k in crossed {
+            let s0 = self.signs[k];
+            let mut g = |t: f64| -> Result<f64, SimError> {
+                stepper.interpolate(t, &mut buf)?;
+                self.sys.borrow_mut().zero_crossings(t, &buf, &mut zbuf);
+                Ok(zbuf[k] * s0)
+            };
+            // Illinois: `a` keeps the old sign (g > 0), `b` the new (g <= 0).
+            let (mut a, mut ga) = (t0, g(t0)?.max(f64::MIN_POSITIVE));
+            let (mut b, mut gb) = (best.min(t1), g(best.min(t1))?);
+            if gb > 0.0 {
+                // Not crossed before the best root found so far.
+                continue;
+            }
+            let tol = 1e-13 * t1.abs().max(1.0);
+            let mut side = 0;
+            for _ in 0..200 {
+                if b - a <= tol {
+                    break;
+                }
+                let mut c = (ga * b - gb * a) / (ga - gb);
+                if !(c > a && c < b) {
+                    c = 0.5 * (a + b);
+                }
+                let gc = g(c)?;
+                if gc > 0.0 {
+                    a = c;
+                    ga = gc;
+                    if side == 1 {
+                        gb *= 0.5;
+                    }
+                    side = 1;
+                } else {
+                    b = c;
+                    gb = gc;
+                    if side == -1 {
+                        ga *= 0.5;
+                    }
+                    side = -1;
+                }
+            }
+            best = b;
+        }
+        Ok(Some(best))
+    }
+
+    fn event(
+        &mut self,
+        stepper: &mut dyn Stepper,
+        te: f64,
+        indicators: &[usize],
+    ) -> Result<(), SimError> {
+        let n = stepper.u().len();
+        let mut u = vec![0.0; n];
+        stepper.interpolate(te, &mut u)?;
+        self.emit_grid_until(stepper, te, false)?;
+        self.skip_grid_at(te);
+        self.record(te, &u);
+        self.iterate(te, &mut u, indicators)?;
+        self.clear_indicators(indicators);
+        self.record(te, &u);
+        self.event_times.push(te);
+        if self.event_times.len() as u64 > self.max_events {
+            return Err(SimError::new(format!("more than {} events", self.max_events)).at_time(te));
+        }
+        stepper.restart(te, &u)?;
+        self.reset_signs(te, &u);
+        Ok(())
+    }
+
+    /// Integrate from the stepper's time to the stop time.
+    pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
+        while stepper.t() < self.stop {
+            let t0 = stepper.t();
+            let time_event = self.next_time_event().filter(|&(te, _)| te <= self.stop);
+            let t_limit = time_event.map_or(self.stop, |(te, _)| te.min(self.stop));
+            stepper.step(t_limit).map_err(|e| e.at_time(t0))?;
+            let t1 = stepper.t();
+            let u1 = stepper.u();
+            if u1.iter().any(|v| !v.is_finite()) {
+                return Err(SimError::new("the state became non-finite").at_time(t1));
+            }
+            self.eval_z(t1, &u1);
+            if let Some(te) = self.locate(stepper, t0, t1)? {
+                self.event(stepper, te, &[])?;
+                continue;
+            }
+            // Unmask crossings that have left the band.
+            for (s, &z) in self.signs.iter_mut().zip(&self.z) {
+                if *s == 0.0 && z != 0.0 {
+                    *s = sgn(z);
+                }
+            }
+            if let Some((te, _)) = time_event
+                && t1 >= te
+            {
+                let mut indicators = Vec::new();
+                while let Some((tn, i)) = self.next_time_event() {
+                    if tn > te {
+                        break;
+                    }
+                    if let Some(ind) = self.schedule[i].2 {
+                        indicators.push(ind);
+                    }
+                    self.schedule[i].3 += 1;
+                }
+                self.event(stepper, te, &indicators)?;
+                continue;
+            }
+            if self.interval.is_some() {
+                self.emit_grid_until(stepper, t1, true)?;
+            } else {
+                self.record(t1, &u1);
+            }
+        }
+        if self.interval.is_none() || self.result.time.last() != Some(&self.stop) {
+            let u = stepper.u();
+            if self.result.time.last() != Some(&stepper.t()) {
+                self.record(stepper.t(), &u);
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,345 @@
+//! A model's programs compiled for one backend, with the scratch buffers
+//! and the views the integrators need: `f(t, u)`, `J(t, u)·v`, the mass
+//! matrix, zero crossings, the event update and the outputs.
+//!
+//! The unknown vector `u` is `x` for the ODE form and `[x; y]` for the
+//! residual (DAE) form. For the residual form the integrators solve
+//! `M u' = f(t, u)` with `f(t, u) = -F(t, x, 0, y)` and `M = ∂F/∂xdot`
+//! (constant by the Solver IR contract).
+
+use crate::SimError;
+use crate::ad::{self, Partials};
+use crate::exec::{Backend, BackendKind, Inputs};
+use crate::functions::{FunctionTable, Registry};
+use crate::jit;
+use causa_ir::solve::{Model, Program, Slot};
+
+/// Which form of the model the integrators use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Form {
+    Ode,
+    Dae,
+}
+
+/// Evaluation counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub rhs_evals: u64,
+    pub jvp_evals: u64,
+}
+
+/// Options for [`System::new`].
+#[derive(Clone, Copy, Debug)]
+pub struct SystemConfig {
+    pub backend: BackendKind,
+    /// Use the residual form even when the model has an ODE form.
+    pub prefer_dae: bool,
+}
+
+impl Default for SystemConfig {
+    fn default() -> Self {
+        SystemConfig {
+            backend: BackendKind::Jit,
+            prefer_dae: false,
+        }
+    }
+}
+
+const K_MAIN: usize = 0;
+const K_JVP: usize = 1;
+const K_ALG: usize = 2;
+const K_ZC: usize = 3;
+const K_UPDATE: usize = 4;
+const K_OUT: usize = 5;
+const K_MASS: usize = 6;
+
+pub struct System {
+    backend: Box<dyn Backend>,
+    /// Why the JIT was not used, when it was requested and failed.
+    pub jit_fallback: Option<String>,
+    pub form: Form,
+    pub nx: usize,
+    pub ny: usize,
+    pub nd: usize,
+    pub nz: usize,
+    pub n_out: usize,
+    pub p: Vec<f64>,
+    pub d: Vec<f64>,
+    /// Nonzeros `(row, col, value)` of the mass matrix (DAE form).
+    pub mass: Vec<(usize, usize, f64)>,
+    pub counters: Counters,
+    zeros: Vec<f64>,
+    y: Vec<f64>,
+    xdot: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
+fn program_or_empty(p: Option<&Program>, name: &str, n_out: usize) -> Program {
+    p.cloned()
+        .unwrap_or_else(|| Program::new(name, n_out as u32))
+}
+
+impl System {
+    pub fn new(
+        model: &Model,
+        registry: &Registry,
+        config: SystemConfig,
+    ) -> Result<System, SimError> {
+        let functions = registry.resolve(&model.functions)?;
+        let (nx, ny, nd) = (model.n_states(), model.n_algebraics(), model.n_discretes());
+        let form = match (&model.ode, &model.dae) {
+            (Some(_), Some(_)) if config.prefer_dae => Form::Dae,
+            (Some(_), _) => Form::Ode,
+            (None, Some(_)) => Form::Dae,
+            (None, None) => {
+                return Err(
+                    SimError::new("the model has neither an ODE nor a residual form")
+                        .at(model.span),
+                );
+            }
+        };
+        check_len(&model.update, nx + nd)?;
+        let mut partials = Partials::new(&functions);
+        let (main, jvp, alg, mass) = match form {
+            Form::Ode => {
+                let ode = model.ode.as_ref().expect("ODE form");
+                check_len(&ode.rhs, nx)?;
+                check_len(&ode.algebraics, ny)?;
+                let jvp = ad::jvp(&ode.rhs, &[Slot::X], &functions, &mut partials)?;
+                (
+                    ode.rhs.clone(),
+                    jvp,
+                    ode.algebraics.clone(),
+                    Program::new("mass", 0),
+                )
+            }
+            Form::Dae => {
+                let dae = model.dae.as_ref().expect("DAE form");
+                check_len(&dae.residual, nx + ny)?;
+                let jvp = ad::jvp(
+                    &dae.residual,
+                    &[Slot::X, Slot::Y],
+                    &functions,
+                    &mut partials,
+                )?;
+                let mass = ad::jvp(&dae.residual, &[Slot::Xdot], &functions, &mut partials)?;
+                (
+                    dae.residual.clone(),
+                    jvp,
+                    Program::new("algebraics", 0),
+                    mass,
+                )
+            }
+        };
+        let functions: FunctionTable = partials.finish(&functions);
+        let programs = vec![
+            main,
+            jvp,
+            alg,
+            model.zero_crossings.clone(),
+            model.update.clone(),
+            program_or_empty(Some(&model.outputs), "outputs", 0),
+            mass,
+        ];
+        let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
+        let n = nx + ny;
+        let mut system = System {
+            backend,
+            jit_fallback,
+            form,
+            nx,
+            ny,
+            nd,
+            nz: model.n_zero_crossings(),
+            n_out: model.outputs.n_out as usize,
+            p: model.parameters.iter().map(|v| v.start).collect(),
+            d: model.discretes.iter().map(|v| v.start).collect(),
+            mass: Vec::new(),
+            counters: Counters::default(),
+            zeros: vec![0.0; n.max(1)],
+            y: model.algebraics.iter().map(|v| v.start).collect(),
+            xdot: vec![0.0; nx],
+            tmp: vec![0.0; n.max(nx + nd).max(1)],
+        };
+        if form == Form::Dae {
+            system.assemble_mass();
+        }
+        Ok(system)
+    }
+
+    pub fn backend_name(&self) -> &'static str {
+        self.backend.name()
+    }
+
+    /// Length of `u`.
+    pub fn n_unknowns(&self) -> usize {
+        match self.form {
+            Form::Ode => self.nx,
+            Form::Dae => self.nx + self.ny,
+        }
+    }
+
+    /// The start values as `u`.
+    pub fn start(&self, model: &Model) -> Vec<f64> {
+        let mut u: Vec<f64> = model.states.iter().map(|v| v.start).collect();
+        if self.form == Form::Dae {
+            u.extend(model.algebraics.iter().map(|v| v.start));
+        }
+        u
+    }
+
+    fn assemble_mass(&mut self) {
+        let n = self.nx + self.ny;
+        let mut dxdot = vec![0.0; self.nx];
+        let mut col = vec![0.0; n];
+        let zeros = vec![0.0; n];
+        for j in 0..self.nx {
+            dxdot.iter_mut().for_each(|v| *v = 0.0);
+            dxdot[j] = 1.0;
+            let inputs = Inputs {
+                t: 0.0,
+                x: &zeros[..self.nx],
+                xdot: &zeros[..self.nx],
+                y: &zeros[self.nx..],
+                p: &self.p,
+                d: &self.d,
+                dxdot: &dxdot,
+                ..Inputs::default()
+            };
+            self.backend.eval(K_MASS, &inputs, &mut col);
+            for (i, &v) in col.iter().enumerate() {
+                if v != 0.0 {
+                    self.mass.push((i, j, v));
+                }
+            }
+        }
+    }
+
+    /// Whether `M` is the identity on the state rows and zero elsewhere, so
+    /// that `xdot = f(t, u)[..nx]`.
+    pub fn mass_is_semi_explicit(&self) -> bool {
+        self.mass.len() == self.nx && self.mass.iter().all(|&(i, j, v)| i == j && v == 1.0)
+    }
+
+    fn split<'a>(&self, u: &'a [f64]) -> (&'a [f64], &'a [f64]) {
+        match self.form {
+            Form::Ode => (u, &[]),
+            Form::Dae => u.split_at(self.nx),
+        }
+    }
+
+    /// `f(t, u)`.
+    pub fn rhs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.counters.rhs_evals += 1;
+        let (x, y) = self.split(u);
+        let inputs = Inputs {
+            t,
+            x,
+            xdot: &self.zeros[..self.nx],
+            y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        self.backend.eval(K_MAIN, &inputs, out);
+        if self.form == Form::Dae {
+            out.iter_mut().for_each(|v| *v = -*v);
+        }
+    }
+
+    /// `∂f/∂u (t, u) · v`.
+    pub fn jvp(&mut self, t: f64, u: &[f64], v: &[f64], out: &mut [f64]) {
+        self.counters.jvp_evals += 1;
+        let (x, y) = self.split(u);
+        let (dx, dy) = self.split(v);
+        let inputs = Inputs {
+            t,
+            x,
+            xdot: &self.zeros[..self.nx],
+            y,
+            p: &self.p,
+            d: &self.d,
+            dx,
+            dxdot: &self.zeros[..self.nx],
+            dy,
+        };
+        self.backend.eval(K_JVP, &inputs, out);
+        if self.form == Form::Dae {
+            out.iter_mut().for_each(|v| *v = -*v);
+        }
+    }
+
+    /// Fill the internal `y` and `xdot` buffers for `u`.
+    fn fill_derived(&mut self, t: f64, u: &[f64]) {
+        let nx = self.nx;
+        let mut tmp = std::mem::take(&mut self.tmp);
+        self.rhs(t, u, &mut tmp[..self.n_unknowns()]);
+        self.xdot.copy_from_slice(&tmp[..nx]);
+        self.tmp = tmp;
+        match self.form {
+            Form::Ode => {
+                let inputs = Inputs {
+                    t,
+                    x: u,
+                    xdot: &self.xdot,
+                    p: &self.p,
+                    d: &self.d,
+                    ..Inputs::default()
+                };
+                self.backend.eval(K_ALG, &inputs, &mut self.y);
+            }
+            Form::Dae => self.y.copy_from_slice(&u[nx..]),
+        }
+    }
+
+    fn eval_with_derived(&mut self, kernel: usize, t: f64, u: &[f64], out: &mut [f64]) {
+        self.fill_derived(t, u);
+        let inputs = Inputs {
+            t,
+            x: &u[..self.nx],
+            xdot: &self.xdot,
+            y: &self.y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        self.backend.eval(kernel, &inputs, out);
+    }
+
+    /// The algebraic variables at `(t, u)`.
+    pub fn algebraics(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.fill_derived(t, u);
+        out.copy_from_slice(&self.y);
+    }
+
+    /// The state derivatives at `(t, u)`.
+    pub fn state_derivatives(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.fill_derived(t, u);
+        out.copy_from_slice(&self.xdot);
+    }
+
+    pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_ZC, t, u, out);
+    }
+
+    /// One pass of the event update: `out = [x_new; d_new]`, reading `pre`
+    /// values from `self.d`.
+    pub fn update(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_UPDATE, t, u, out);
+    }
+
+    pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_OUT, t, u, out);
+    }
+}
+
+fn check_len(program: &Program, n: usize) -> Result<(), SimError> {
+    if program.n_out as usize == n {
+        Ok(())
+    } else {
+        Err(SimError::new(format!(
+            "program `{}` has {} outputs, the model needs {n}",
+            program.name, program.n_out
+        )))
+    }
+}
