@@ -64,9 +64,9 @@ impl Stage {
 }
 
 pub fn run(args: CheckArgs) -> Exit {
-    if args.stage != Stage::Parse {
+    if !matches!(args.stage, Stage::Parse | Stage::Flatten) {
         return usage_error(format_args!(
-            "`--stage {}` is not implemented yet in this build; only `--stage parse` is",
+            "`--stage {}` is not implemented yet in this build; only `parse` and `flatten` are",
             args.stage.name()
         ));
     }
@@ -123,6 +123,39 @@ pub fn run(args: CheckArgs) -> Exit {
     }
 
     print(&host, &report, args.format);
+    if args.stage == Stage::Flatten && report.load_errors.is_empty() && !report.has_errors() {
+        // Flatten the model (or, with FILE alone, its single class).
+        let mut flattener = causa_ide::Flattener::new();
+        for checked in &report.files {
+            flattener.add_standalone(checked.file);
+        }
+        let model = args.model.clone().or_else(|| {
+            let names: Vec<String> = report
+                .files
+                .iter()
+                .flat_map(|f| {
+                    let a = host.analysis().file(f.file);
+                    a.ast.class_names().map(str::to_owned).collect::<Vec<_>>()
+                })
+                .collect();
+            (names.len() == 1).then(|| names[0].clone())
+        });
+        let Some(model) = model else {
+            return usage_error(
+                "`--stage flatten` needs --model NAME (or one FILE with one class)",
+            );
+        };
+        let result = flattener.flatten(&mut host, &model);
+        let printer = render::Printer::new(host.db(), args.format);
+        for d in &result.diagnostics {
+            printer.print(d);
+        }
+        return if result.has_errors() {
+            Exit::ModelErrors
+        } else {
+            Exit::Ok
+        };
+    }
     if !report.load_errors.is_empty() {
         Exit::Usage
     } else if report.has_errors() {

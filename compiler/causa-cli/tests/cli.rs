@@ -262,7 +262,7 @@ fn an_unknown_model_is_a_usage_error() {
 
 #[test]
 fn later_stages_say_they_are_not_implemented() {
-    for stage in ["flatten", "dae", "solve"] {
+    for stage in ["dae", "solve"] {
         let output = causa(&["check", "--stage", stage, "test-fixtures/cli/ok.mo"]);
         assert_eq!(code(&output), 2, "--stage {stage}");
         assert!(
@@ -273,6 +273,24 @@ fn later_stages_say_they_are_not_implemented() {
     }
     let parse = causa(&["check", "--stage", "parse", "test-fixtures/cli/ok.mo"]);
     assert_eq!(code(&parse), 0);
+    let flatten = causa(&[
+        "check",
+        "--stage",
+        "flatten",
+        "test-fixtures/flatten/errors.mo",
+        "--model",
+        "Top",
+    ]);
+    assert_eq!(code(&flatten), 1, "{}", stderr(&flatten));
+    let flatten = causa(&[
+        "check",
+        "--stage",
+        "flatten",
+        "test-fixtures/flatten/connect-flow-sum.mo",
+        "--model",
+        "Circuit",
+    ]);
+    assert_eq!(code(&flatten), 0, "{}", stderr(&flatten));
 }
 
 #[test]
