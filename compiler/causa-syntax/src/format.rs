@@ -21,11 +21,15 @@
 //!   before `[` of subscripts, after a unary operator, around `.` in names,
 //!   around `^`/`.^` and around the `:` of a range (`1:n`, `x^2`, as the MSL
 //!   writes them). `annotation (` keeps the MSL's space.
-//! - The user's line breaks inside an element or equation are kept: such a
-//!   continuation line is indented two spaces past the line that opened the
-//!   innermost bracket still open (or past the element's first line), and a
-//!   line that starts with a closing bracket lines up with the line that
-//!   opened it. So hand-made annotation layouts keep their shape.
+//! - The user's line breaks inside an element or equation are kept. Such a
+//!   continuation line stays lined up when the input lined it up with the
+//!   first token after the innermost open bracket or with a token of the
+//!   line above (aligned arguments, matrices, `elseif a or` / `b then`);
+//!   otherwise it is indented two spaces past the line that opened the
+//!   innermost bracket still open, or past the unit's first line (four
+//!   spaces in the head of an `if`/`for`/`when`/`while`, to set it off from
+//!   the body). A line that starts with a closing bracket lines up with the
+//!   line that opened it. So hand-made annotation layouts keep their shape.
 //! - Blank lines are kept, runs of them collapsed to one. Trailing comments
 //!   stay on their line, one space after the code; comments on their own
 //!   line are indented like the code that follows them (like the body, when
@@ -155,10 +159,11 @@ pub fn format_range(text: &str, range: Range<usize>) -> Result<TextEdit, FormatE
     // Replace the whitespace before the first token too, so the first line
     // gets its indentation.
     let old_start = layout.gap_start(first);
-    let new_start = if first == 0 {
-        0
-    } else {
-        rendered.token_out[first - 1].1
+    let new_start = match first {
+        // The byte order mark is kept, before `old_start`.
+        0 if layout.bom => '\u{feff}'.len_utf8(),
+        0 => 0,
+        _ => rendered.token_out[first - 1].1,
     };
     let new_end = rendered.token_out[last].1;
     Ok(TextEdit {
@@ -225,6 +230,8 @@ struct Token<'a> {
     kind: &'a str,
     parent: &'a str,
     line_start: Option<LineStart>,
+    /// Column (in chars) of the token's start in the input.
+    col: usize,
     /// An ERROR node or a MISSING token: written verbatim with the
     /// whitespace around it.
     verbatim: bool,
@@ -320,7 +327,6 @@ struct Walker<'t> {
     tokens: Vec<Token<'t>>,
     units: Vec<(usize, usize, usize)>,
     pending: Option<LineStart>,
-    _text: &'t str,
 }
 
 impl<'t> Layout<'t> {
@@ -329,7 +335,6 @@ impl<'t> Layout<'t> {
             tokens: Vec::new(),
             units: Vec::new(),
             pending: None,
-            _text: text,
         };
         walker.walk(root, "", 0, 0)?;
         let bom = text.starts_with('\u{feff}');
@@ -353,6 +358,18 @@ impl<'t> Layout<'t> {
                 .all(char::is_whitespace)
         {
             bad_gap = Some(prev_end..text.len());
+        }
+        // Input columns, in one pass.
+        let mut col = 0usize;
+        let mut at = 0usize;
+        for token in &mut walker.tokens {
+            if token.start < at {
+                break;
+            }
+            col = advance(col, &text[at..token.start]);
+            token.col = col;
+            col = advance(col, &text[token.start..token.end]);
+            at = token.end;
         }
         let newline = match text.find('\n') {
             Some(i) if i > 0 && text.as_bytes()[i - 1] == b'\r' => "\r\n",
@@ -443,10 +460,11 @@ impl<'t> Layout<'t> {
         let mut ctx = Context {
             brackets: Vec::new(),
             base: INDENT,
+            anchors: Vec::new(),
         };
-        // Indentation of the current output line, and where it starts.
+        // Indentation of the current output line, and the output column.
         let mut line_indent = 0usize;
-        let mut line_start = out.len();
+        let mut col = 0usize;
         // The bracket just written, whose alignment the next token sets.
         let mut just_opened = false;
         for (i, token) in self.tokens.iter().enumerate() {
@@ -458,49 +476,68 @@ impl<'t> Layout<'t> {
             if i > 0 {
                 let prev = &self.tokens[i - 1];
                 if prev.verbatim || token.verbatim {
-                    out.push_str(self.gap(i));
-                    line_start = out.rfind('\n').map_or(0, |n| n + 1);
-                    line_indent =
-                        out[line_start..].len() - out[line_start..].trim_start_matches(' ').len();
+                    let gap = self.gap(i);
+                    out.push_str(gap);
+                    if gap.contains('\n') {
+                        let line_start = out.rfind('\n').map_or(0, |n| n + 1);
+                        line_indent = out[line_start..].len()
+                            - out[line_start..].trim_start_matches(' ').len();
+                        ctx.anchors.clear();
+                        new_line = true;
+                    }
+                    col = advance(col, gap);
                 } else {
                     match self.separator(i, &ctx) {
                         Sep::None => {}
-                        Sep::Space => out.push(' '),
+                        Sep::Space => {
+                            out.push(' ');
+                            col += 1;
+                        }
                         Sep::Lines(n, indent) => {
                             for _ in 0..n {
                                 out.push_str(self.newline);
                             }
-                            line_start = out.len();
                             out.extend(std::iter::repeat_n(' ', indent));
                             line_indent = indent;
+                            col = indent;
+                            ctx.anchors.clear();
                             new_line = true;
                         }
                     }
                 }
-            } else if let Some(ls) = token.line_start {
-                out.extend(std::iter::repeat_n(' ', ls.level * INDENT));
-                line_indent = ls.level * INDENT;
+            } else {
+                new_line = true;
+                if let Some(ls) = token.line_start {
+                    out.extend(std::iter::repeat_n(' ', ls.level * INDENT));
+                    line_indent = ls.level * INDENT;
+                    col = line_indent;
+                }
+            }
+            if !token.is_comment() && (!new_line || (i > 0 && token.line_start.is_none())) {
+                // Continuation lines may line up with this token: any token
+                // but the first of a unit's first line (lining up with that
+                // is no alignment, just a missing indentation).
+                ctx.anchors.push((token.col, col));
             }
             if just_opened {
                 just_opened = false;
                 if !new_line && !token.is_comment() && self.newlines_before(i) == 0 {
                     // Continuation lines may line up with this token.
                     if let Some(b) = ctx.brackets.last_mut() {
-                        b.align = Some((
-                            self.column_in(token.start),
-                            out[line_start..].chars().count(),
-                        ));
+                        b.align = Some((token.col, col));
                     }
                 }
             }
             let start = out.len();
             out.push_str(&self.text[token.start..token.end]);
             token_out.push((start, out.len()));
-            if let Some(n) = out[start..].rfind('\n') {
+            let token_text = &out[start..];
+            if token_text.contains('\n') {
                 // A multi-line string or comment: columns count from its
-                // last line.
-                line_start = start + n + 1;
+                // last line, and nothing before it is an anchor.
+                ctx.anchors.clear();
             }
+            col = advance(col, token_text);
             if !token.is_comment() && !token.verbatim {
                 match token.kind {
                     "(" | "[" | "{" => {
@@ -524,12 +561,6 @@ impl<'t> Layout<'t> {
             text: out,
             token_out,
         }
-    }
-
-    /// The column (in chars) of byte `offset` of the input.
-    fn column_in(&self, offset: usize) -> usize {
-        let line_start = self.text[..offset].rfind('\n').map_or(0, |n| n + 1);
-        self.text[line_start..offset].chars().count()
     }
 
     /// The whitespace to write before token `i` (`i > 0`).
@@ -579,23 +610,28 @@ impl<'t> Layout<'t> {
         }
     }
 
-    /// Indentation of token `i` on a continuation line: lined up with the
-    /// first token after the innermost open bracket when the input lined it
-    /// up so, else two spaces past the line that opened that bracket (a
-    /// closing bracket: that line's indentation), else the unit's base.
+    /// Indentation of token `i` on a continuation line. A closing bracket
+    /// lines up with the line that opened it. Otherwise, when the input
+    /// lined the token up with the first token after the innermost open
+    /// bracket, or with a token of the line above, it stays lined up; else
+    /// it goes two spaces past the line that opened the innermost bracket,
+    /// or, outside brackets, to the unit's continuation indentation.
     fn continuation_indent(&self, i: usize, ctx: &Context) -> usize {
         let token = &self.tokens[i];
+        let starts_line = self.newlines_before(i) > 0;
+        // Lined up in the input with a token of the line above.
+        let anchored = ctx
+            .anchors
+            .iter()
+            .find(|a| starts_line && a.0 == token.col)
+            .map(|a| a.1);
         match ctx.brackets.last() {
             Some(b) if matches!(token.kind, ")" | "]" | "}") => b.line_indent,
             Some(b) => match b.align {
-                Some((input, output))
-                    if self.newlines_before(i) > 0 && self.column_in(token.start) == input =>
-                {
-                    output
-                }
-                _ => b.line_indent + INDENT,
+                Some((input, output)) if starts_line && token.col == input => output,
+                _ => anchored.unwrap_or(b.line_indent + INDENT),
             },
-            None => ctx.base,
+            None => anchored.unwrap_or(ctx.base),
         }
     }
 }
@@ -605,6 +641,10 @@ impl<'t> Layout<'t> {
 struct Context {
     brackets: Vec<Bracket>,
     base: usize,
+    /// Input and output columns of the tokens on the current output line
+    /// (but a unit's first token): a continuation line that the input lined
+    /// up with one of them stays lined up.
+    anchors: Vec<(usize, usize)>,
 }
 
 struct Bracket {
@@ -620,6 +660,14 @@ enum Sep {
     Space,
     /// Newlines, then spaces of indentation.
     Lines(usize, usize),
+}
+
+/// The column after writing `s` at column `col`.
+fn advance(col: usize, s: &str) -> usize {
+    match s.rfind('\n') {
+        Some(n) => s[n + 1..].chars().count(),
+        None => col + s.chars().count(),
+    }
 }
 
 fn is_name(token: &Token) -> bool {
@@ -762,6 +810,7 @@ impl<'t> Walker<'t> {
             kind,
             parent,
             line_start,
+            col: 0,
             verbatim,
         });
     }

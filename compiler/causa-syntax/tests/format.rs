@@ -165,6 +165,10 @@ fn line_endings_and_a_byte_order_mark_are_kept() {
         format(inner_bom),
         Err(FormatError::UnexpectedText { .. }) | Err(FormatError::SyntaxError { .. })
     ));
+    // Range formatting the class keeps the mark too (and adds no newline
+    // after the range).
+    let edit = format_range(bom, 5..6).unwrap();
+    assert_eq!(edit.apply(bom), "\u{feff}model A\n  Real x;\nend A;");
     assert_eq!(format("").unwrap(), "");
     assert_eq!(format("  \n\n").unwrap(), "");
 }
@@ -218,19 +222,35 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
 fn every_msl_file_keeps_its_properties() {
     let Some(files) = msl_files() else { return };
     let mut failures = Vec::new();
-    let mut changed = 0;
+    // Each property counted on its own, so a report says which one fails.
+    let (mut idempotent, mut same_tokens, mut same_comments) = (0, 0, 0);
+    let (mut changed, mut comments) = (0, 0);
     for path in &files {
         let text =
             std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        match check_properties(&text) {
-            Ok(formatted) => changed += usize::from(formatted != text),
-            Err(e) => failures.push(format!("{}: {e}", path.display())),
+        let once = match format(&text) {
+            Ok(once) => once,
+            Err(e) => {
+                failures.push(format!("{}: refused: {e}", path.display()));
+                continue;
+            }
+        };
+        changed += usize::from(once != text);
+        idempotent += usize::from(format(&once).as_ref() == Ok(&once));
+        let (code_in, comments_in) = tokens(&text);
+        let (code_out, comments_out) = tokens(&once);
+        same_tokens += usize::from(code_in == code_out);
+        same_comments += usize::from(comments_in == comments_out);
+        comments += comments_in.len();
+        if let Err(e) = check_properties(&text) {
+            failures.push(format!("{}: {e}", path.display()));
         }
     }
     eprintln!(
-        "{} MSL files: {} idempotent, meaning- and comment-preserving ({changed} changed by formatting), {} failed",
+        "{} MSL files ({changed} changed by formatting): {idempotent} idempotent, \
+         {same_tokens} with the same tokens, {same_comments} with the same comments \
+         ({comments} comments in all); {} failures",
         files.len(),
-        files.len() - failures.len(),
         failures.len()
     );
     assert!(
