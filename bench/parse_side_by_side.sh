@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Parse throughput of Causa and Rumoca on the same MSL files, side by side.
+#
+#   bench/parse_side_by_side.sh [MSL_ROOT] [ROUNDS]
+#
+# Runs Causa's parse benchmark (parse and parse + lower, one thread) and
+# rumoca.validate_source / rumoca.format alternately for ROUNDS rounds (the
+# machine is shared and noisy: alternating keeps both under the same load),
+# then prints each side's median MB/s and the ratios. JSON of every run goes
+# to bench/out/ (git-ignored).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+msl="${1:-${CAUSA_MSL:?give MSL_ROOT or set CAUSA_MSL}}"
+rounds="${2:-3}"
+mkdir -p bench/out
+cargo bench -p causa-lower --bench parse --no-run -q
+for r in $(seq 1 "$rounds"); do
+  cargo bench -q -p causa-lower --bench parse -- "$msl" --repeat 3 --json "bench/out/causa_parse_$r.json" >/dev/null
+  python3 bench/rumoca_parse.py "$msl" --repeat 1 --json "bench/out/rumoca_validate_$r.json" >/dev/null
+  python3 bench/rumoca_parse.py "$msl" --repeat 1 --api format --json "bench/out/rumoca_format_$r.json" >/dev/null
+  echo "round $r of $rounds done" >&2
+done
+python3 - "$rounds" <<'PY'
+import json, statistics, sys
+rounds = int(sys.argv[1])
+def load(kind, key):
+    vals = []
+    for r in range(1, rounds + 1):
+        d = json.load(open(f"bench/out/{kind}_{r}.json"))
+        vals.append(d[key])
+    return statistics.median(vals)
+def rumoca(kind):
+    vals = []
+    for r in range(1, rounds + 1):
+        d = json.load(open(f"bench/out/{kind}_{r}.json"))
+        vals.append(d.get("mb_per_s") or d.get("best_mb_per_s") or d["median_mb_per_s"])
+    return statistics.median(vals)
+parse = load("causa_parse", "parse_mb_per_s")
+parse_lower = load("causa_parse", "parse_lower_mb_per_s")
+validate = rumoca("rumoca_validate")
+fmt = rumoca("rumoca_format")
+print(f"causa parse          {parse:6.1f} MB/s")
+print(f"causa parse + lower  {parse_lower:6.1f} MB/s")
+print(f"rumoca validate      {validate:6.2f} MB/s   ratio (parse + lower) {parse_lower / validate:5.1f}x")
+print(f"rumoca format        {fmt:6.2f} MB/s   ratio (parse + lower) {parse_lower / fmt:5.1f}x")
+PY
