@@ -28,6 +28,7 @@ pub mod coverage;
 mod flatten;
 mod fs_loader;
 mod host;
+pub mod ide;
 pub mod library;
 mod loader;
 mod source_db;

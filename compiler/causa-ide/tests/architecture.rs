@@ -38,6 +38,9 @@ const ALLOWED: &[(&str, &[&str])] = &[
         "causa-ide",
         &[
             "causa-syntax",
+            // The editor queries (highlights, folds) for semantic tokens
+            // and folding ranges.
+            "tree-sitter-modelica",
             "causa-ir",
             "causa-lower",
             "causa-flatten",
@@ -47,7 +50,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "causa-sim",
         ],
     ),
-    ("causa-server", &["causa-ide"]),
+    ("causa-server", &["causa-ide", "causa-syntax"]),
     ("causa-cli", &["causa-ide", "causa-server"]),
 ];
 

@@ -1,0 +1,178 @@
+//! Feature handlers: call `causa_ide::ide` on the session and convert the
+//! results to LSP types (positions through [`crate::convert`] only).
+
+use crate::convert;
+use crate::server::State;
+use causa_ide::ide::folding::{self, FoldKind};
+use causa_ide::ide::highlight::{self, Modifier, TokenKind};
+use causa_ide::ide::symbols::{self, SymbolKind};
+use ropey::Rope;
+use tower_lsp_server::ls_types as lsp;
+
+fn symbol_kind(kind: SymbolKind) -> lsp::SymbolKind {
+    match kind {
+        SymbolKind::Package => lsp::SymbolKind::PACKAGE,
+        SymbolKind::Model | SymbolKind::Class | SymbolKind::Block => lsp::SymbolKind::CLASS,
+        SymbolKind::Connector => lsp::SymbolKind::INTERFACE,
+        SymbolKind::Record => lsp::SymbolKind::STRUCT,
+        SymbolKind::Type => lsp::SymbolKind::TYPE_PARAMETER,
+        SymbolKind::Function => lsp::SymbolKind::FUNCTION,
+        SymbolKind::Operator => lsp::SymbolKind::OPERATOR,
+        SymbolKind::Enumeration => lsp::SymbolKind::ENUM,
+        SymbolKind::EnumLiteral => lsp::SymbolKind::ENUM_MEMBER,
+        SymbolKind::Component => lsp::SymbolKind::VARIABLE,
+        SymbolKind::Parameter => lsp::SymbolKind::PROPERTY,
+        SymbolKind::Constant => lsp::SymbolKind::CONSTANT,
+    }
+}
+
+fn to_lsp_symbol(rope: &Rope, symbol: &symbols::DocumentSymbol) -> lsp::DocumentSymbol {
+    #[allow(deprecated, reason = "`deprecated` is a required field of the struct")]
+    lsp::DocumentSymbol {
+        name: symbol.name.clone(),
+        detail: (!symbol.detail.is_empty()).then(|| symbol.detail.clone()),
+        kind: symbol_kind(symbol.kind),
+        tags: None,
+        deprecated: None,
+        range: convert::span_to_range(rope, symbol.span),
+        selection_range: convert::span_to_range(rope, symbol.name_span),
+        children: Some(
+            symbol
+                .children
+                .iter()
+                .map(|child| to_lsp_symbol(rope, child))
+                .collect(),
+        ),
+    }
+}
+
+pub fn document_symbols(state: &State, uri: &lsp::Uri) -> Option<Vec<lsp::DocumentSymbol>> {
+    let doc = state.doc(uri)?;
+    let analysis = state.host.analysis().file(doc.file);
+    Some(
+        symbols::document_symbols(&analysis.ast)
+            .iter()
+            .map(|symbol| to_lsp_symbol(&doc.rope, symbol))
+            .collect(),
+    )
+}
+
+pub fn folding_ranges(state: &State, uri: &lsp::Uri) -> Option<Vec<lsp::FoldingRange>> {
+    let doc = state.doc(uri)?;
+    let mut out = Vec::new();
+    for fold in folding::folding_ranges(&doc.parse, &doc.text) {
+        let start = convert::offset_to_position(&doc.rope, fold.range.start);
+        let end = convert::offset_to_position(&doc.rope, fold.range.end);
+        // Keep the closing line (`end M;`, `end when;`) visible.
+        let end_line = match fold.kind {
+            FoldKind::Comment => end.line,
+            FoldKind::Region => end.line.saturating_sub(1),
+        };
+        if end_line <= start.line {
+            continue;
+        }
+        out.push(lsp::FoldingRange {
+            start_line: start.line,
+            start_character: None,
+            end_line,
+            end_character: None,
+            kind: Some(match fold.kind {
+                FoldKind::Comment => lsp::FoldingRangeKind::Comment,
+                FoldKind::Region => lsp::FoldingRangeKind::Region,
+            }),
+            collapsed_text: None,
+        });
+    }
+    Some(out)
+}
+
+pub fn semantic_tokens_legend() -> lsp::SemanticTokensLegend {
+    let token_type = |kind: TokenKind| match kind {
+        TokenKind::Namespace => lsp::SemanticTokenType::NAMESPACE,
+        TokenKind::Type => lsp::SemanticTokenType::TYPE,
+        TokenKind::Function => lsp::SemanticTokenType::FUNCTION,
+        TokenKind::Variable => lsp::SemanticTokenType::VARIABLE,
+        TokenKind::Parameter => lsp::SemanticTokenType::PARAMETER,
+        TokenKind::Property => lsp::SemanticTokenType::PROPERTY,
+        TokenKind::EnumMember => lsp::SemanticTokenType::ENUM_MEMBER,
+        TokenKind::Keyword => lsp::SemanticTokenType::KEYWORD,
+        TokenKind::Comment => lsp::SemanticTokenType::COMMENT,
+        TokenKind::String => lsp::SemanticTokenType::STRING,
+        TokenKind::Number => lsp::SemanticTokenType::NUMBER,
+        TokenKind::Operator => lsp::SemanticTokenType::OPERATOR,
+        TokenKind::Decorator => lsp::SemanticTokenType::DECORATOR,
+    };
+    let modifier = |m: Modifier| match m {
+        Modifier::Declaration => lsp::SemanticTokenModifier::DECLARATION,
+        Modifier::Readonly => lsp::SemanticTokenModifier::READONLY,
+        Modifier::DefaultLibrary => lsp::SemanticTokenModifier::DEFAULT_LIBRARY,
+        Modifier::Documentation => lsp::SemanticTokenModifier::DOCUMENTATION,
+    };
+    lsp::SemanticTokensLegend {
+        token_types: TokenKind::ALL.iter().map(|&k| token_type(k)).collect(),
+        token_modifiers: Modifier::ALL.iter().map(|&m| modifier(m)).collect(),
+    }
+}
+
+/// Semantic tokens, delta-encoded; tokens that span lines (block comments,
+/// long strings) are split per line.
+pub fn semantic_tokens(
+    state: &State,
+    uri: &lsp::Uri,
+    range: Option<lsp::Range>,
+) -> Option<lsp::SemanticTokens> {
+    let doc = state.doc(uri)?;
+    let bytes = range.map(|r| convert::range_from_lsp(&doc.rope, r));
+    let tokens = highlight::highlight(&doc.parse, &doc.text, bytes);
+    let mut data = Vec::with_capacity(tokens.len());
+    let (mut prev_line, mut prev_start) = (0u32, 0u32);
+    let mut push = |line: u32, start: u32, length: u32, kind: TokenKind, modifiers: u32| {
+        if length == 0 {
+            return;
+        }
+        let delta_line = line - prev_line;
+        let delta_start = if delta_line == 0 {
+            start - prev_start
+        } else {
+            start
+        };
+        data.push(lsp::SemanticToken {
+            delta_line,
+            delta_start,
+            length,
+            token_type: kind as u32,
+            token_modifiers_bitset: modifiers,
+        });
+        prev_line = line;
+        prev_start = start;
+    };
+    for token in tokens {
+        let start = convert::offset_to_position(&doc.rope, token.range.start);
+        let end = convert::offset_to_position(&doc.rope, token.range.end);
+        for line in start.line..=end.line {
+            let from = if line == start.line {
+                start.character
+            } else {
+                0
+            };
+            let to = if line == end.line {
+                end.character
+            } else {
+                let line_end =
+                    convert::position_to_offset(&doc.rope, lsp::Position::new(line, u32::MAX));
+                convert::offset_to_position(&doc.rope, line_end).character
+            };
+            push(
+                line,
+                from,
+                to.saturating_sub(from),
+                token.kind,
+                token.modifiers,
+            );
+        }
+    }
+    Some(lsp::SemanticTokens {
+        result_id: None,
+        data,
+    })
+}

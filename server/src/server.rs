@@ -1,0 +1,513 @@
+//! The `LanguageServer` implementation: state, text sync, diagnostics, and
+//! the feature handlers (which call `causa_ide::ide` and convert).
+
+use crate::config::{self, Settings};
+use crate::convert;
+use crate::dispatch;
+use crate::document::Document;
+use crate::features;
+use causa_base::{Diagnostic, FileId, Severity};
+use causa_ide::{Analysis, AnalysisHost, Change, FsLoader, LibraryRoots};
+use ropey::Rope;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::Duration;
+use tower_lsp_server::jsonrpc::Result;
+use tower_lsp_server::ls_types as lsp;
+use tower_lsp_server::{Client, LanguageServer, LspService, Server};
+
+/// Milliseconds between the last edit and the diagnostics run.
+const DEFAULT_DIAGNOSTICS_DELAY_MS: u64 = 20;
+
+/// Runs the server on stdin/stdout until the client exits.
+pub fn run_stdio() -> std::process::ExitCode {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(runtime) => runtime,
+        Err(error) => {
+            eprintln!("causa lsp: cannot start the async runtime: {error}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    runtime.block_on(async {
+        let (service, socket) = LspService::new(Backend::new);
+        Server::new(tokio::io::stdin(), tokio::io::stdout(), socket)
+            .serve(service)
+            .await;
+    });
+    // The stdin reader thread may still be blocked on a read; don't wait.
+    runtime.shutdown_background();
+    std::process::ExitCode::SUCCESS
+}
+
+pub(crate) struct State {
+    pub host: AnalysisHost,
+    pub docs: HashMap<lsp::Uri, Document>,
+    pub settings: Settings,
+    pub workspace_dirs: Vec<PathBuf>,
+    /// What was last published per document, to skip identical updates.
+    published: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
+}
+
+impl State {
+    pub fn doc(&self, uri: &lsp::Uri) -> Option<&Document> {
+        self.docs.get(uri)
+    }
+}
+
+pub(crate) struct Backend {
+    client: Client,
+    state: Arc<Mutex<State>>,
+    /// Bumped by every edit; a diagnostics run for an older value is stale.
+    revision: Arc<AtomicU64>,
+}
+
+pub(crate) fn lock(state: &Mutex<State>) -> MutexGuard<'_, State> {
+    // A panic while holding the lock is caught at the handler edge; the
+    // state is still usable.
+    state.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn path_of(uri: &lsp::Uri) -> PathBuf {
+    match uri.to_file_path() {
+        Some(path) => path.into_owned(),
+        // `untitled:` buffers and other schemes: a path no disk file has.
+        None => PathBuf::from(uri.as_str()),
+    }
+}
+
+impl Backend {
+    fn new(client: Client) -> Backend {
+        let host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
+        Backend {
+            client,
+            state: Arc::new(Mutex::new(State {
+                host,
+                docs: HashMap::new(),
+                settings: Settings::default(),
+                workspace_dirs: Vec::new(),
+                published: HashMap::new(),
+            })),
+            revision: Arc::new(AtomicU64::new(0)),
+        }
+    }
+
+    async fn log(&self, typ: lsp::MessageType, message: impl std::fmt::Display) {
+        self.client.log_message(typ, message).await;
+    }
+
+    /// Rebuilds the library roots from the settings, the workspace folders
+    /// and `MODELICAPATH`. Reads directory listings only.
+    fn apply_settings(&self, settings: Settings) -> Vec<String> {
+        let mut state = lock(&self.state);
+        let (roots, problems) = config::library_roots(
+            state.host.loader(),
+            &settings,
+            &state.workspace_dirs,
+            std::env::var_os("MODELICAPATH"),
+        );
+        state.host.set_roots(roots);
+        state.settings = settings;
+        problems
+    }
+
+    async fn pull_configuration(&self) {
+        let items = vec![lsp::ConfigurationItem {
+            scope_uri: None,
+            section: Some("causa".to_owned()),
+        }];
+        // A client that never answers must not keep a handler (and so the
+        // server's shutdown) waiting.
+        let answer = tokio::time::timeout(Duration::from_secs(2), self.client.configuration(items));
+        match answer.await {
+            Err(_) => {
+                self.log(
+                    lsp::MessageType::LOG,
+                    "workspace/configuration: no answer within 2 s",
+                )
+                .await;
+            }
+            Ok(Ok(values)) => {
+                if let Some(value) = values.first().filter(|v| !v.is_null()) {
+                    self.settings_changed(value).await;
+                }
+            }
+            Ok(Err(error)) => {
+                self.log(
+                    lsp::MessageType::LOG,
+                    format!("workspace/configuration: {error}"),
+                )
+                .await;
+            }
+        }
+    }
+
+    async fn settings_changed(&self, value: &serde_json::Value) {
+        match Settings::from_json(value) {
+            Ok(settings) => {
+                let unchanged = lock(&self.state).settings == settings;
+                if !unchanged {
+                    for problem in self.apply_settings(settings) {
+                        self.log(lsp::MessageType::WARNING, problem).await;
+                    }
+                    self.schedule_diagnostics();
+                }
+            }
+            Err(message) => self.log(lsp::MessageType::WARNING, message).await,
+        }
+    }
+
+    /// Starts a debounced diagnostics run for every open document. A run
+    /// overtaken by a newer edit does nothing, or drops its results.
+    fn schedule_diagnostics(&self) {
+        let revision = self.revision.fetch_add(1, Ordering::SeqCst) + 1;
+        let latest = Arc::clone(&self.revision);
+        let state = Arc::clone(&self.state);
+        let client = self.client.clone();
+        let delay = lock(&self.state)
+            .settings
+            .diagnostics_delay_ms
+            .unwrap_or(DEFAULT_DIAGNOSTICS_DELAY_MS);
+        tokio::spawn(async move {
+            tokio::time::sleep(Duration::from_millis(delay)).await;
+            if latest.load(Ordering::SeqCst) != revision {
+                return;
+            }
+            // A snapshot: the lock is released before the compiler runs.
+            let (analysis, docs) = {
+                let state = lock(&state);
+                let docs: Vec<(lsp::Uri, FileId, i32, Rope)> = state
+                    .docs
+                    .iter()
+                    .map(|(uri, doc)| (uri.clone(), doc.file, doc.version, doc.rope.clone()))
+                    .collect();
+                (state.host.analysis(), docs)
+            };
+            let computed = dispatch::blocking("diagnostics", move || {
+                docs.into_iter()
+                    .map(|(uri, file, version, rope)| {
+                        let diagnostics = analysis.diagnostics(file);
+                        let lsp_diagnostics =
+                            to_lsp_diagnostics(&analysis, &uri, &rope, &diagnostics);
+                        (uri, version, lsp_diagnostics)
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .await;
+            let computed = match computed {
+                Ok(computed) => computed,
+                Err(error) => {
+                    client
+                        .log_message(lsp::MessageType::ERROR, error.message)
+                        .await;
+                    return;
+                }
+            };
+            if latest.load(Ordering::SeqCst) != revision {
+                return; // Stale: a newer run publishes instead.
+            }
+            let mut to_publish = Vec::new();
+            {
+                let mut state = lock(&state);
+                for (uri, version, diagnostics) in computed {
+                    let current = state.docs.get(&uri).map(|doc| doc.version);
+                    if current != Some(version) || state.published.get(&uri) == Some(&diagnostics) {
+                        continue;
+                    }
+                    state.published.insert(uri.clone(), diagnostics.clone());
+                    to_publish.push((uri, version, diagnostics));
+                }
+            }
+            for (uri, version, diagnostics) in to_publish {
+                client
+                    .publish_diagnostics(uri, diagnostics, Some(version))
+                    .await;
+            }
+        });
+    }
+
+    /// Runs a feature on the blocking pool with the state locked there (it
+    /// may load library files into the session).
+    async fn with_state<T: Send + 'static>(
+        &self,
+        what: &'static str,
+        f: impl FnOnce(&mut State) -> T + Send + 'static,
+    ) -> Result<T> {
+        let state = Arc::clone(&self.state);
+        let result = dispatch::blocking(what, move || f(&mut lock(&state))).await;
+        if let Err(error) = &result {
+            self.log(lsp::MessageType::ERROR, &error.message).await;
+        }
+        result
+    }
+}
+
+fn to_lsp_diagnostics(
+    analysis: &Analysis,
+    uri: &lsp::Uri,
+    rope: &Rope,
+    diagnostics: &[Diagnostic],
+) -> Vec<lsp::Diagnostic> {
+    let _ = analysis;
+    diagnostics
+        .iter()
+        .map(|d| {
+            let range = d.span.map_or_else(lsp::Range::default, |span| {
+                convert::span_to_range(rope, span)
+            });
+            let mut message = d.message.clone();
+            for hint in &d.hints {
+                message.push_str("\nhint: ");
+                message.push_str(hint);
+            }
+            let related: Vec<lsp::DiagnosticRelatedInformation> = d
+                .labels
+                .iter()
+                .filter(|label| d.span.is_some_and(|span| span.file == label.span.file))
+                .map(|label| lsp::DiagnosticRelatedInformation {
+                    location: lsp::Location::new(
+                        uri.clone(),
+                        convert::span_to_range(rope, label.span),
+                    ),
+                    message: label.message.clone(),
+                })
+                .collect();
+            lsp::Diagnostic {
+                range,
+                severity: Some(match d.severity {
+                    Severity::Error => lsp::DiagnosticSeverity::ERROR,
+                    Severity::Warning => lsp::DiagnosticSeverity::WARNING,
+                    Severity::Info => lsp::DiagnosticSeverity::INFORMATION,
+                }),
+                code: Some(lsp::NumberOrString::String(d.code.as_str().to_owned())),
+                source: Some("causa".to_owned()),
+                message,
+                related_information: (!related.is_empty()).then_some(related),
+                ..lsp::Diagnostic::default()
+            }
+        })
+        .collect()
+}
+
+fn workspace_dirs(params: &lsp::InitializeParams) -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = params
+        .workspace_folders
+        .iter()
+        .flatten()
+        .filter_map(|folder| folder.uri.to_file_path().map(|p| p.into_owned()))
+        .collect();
+    #[allow(
+        deprecated,
+        reason = "clients that predate workspace folders send root_uri"
+    )]
+    if dirs.is_empty()
+        && let Some(root) = params.root_uri.as_ref().and_then(|uri| uri.to_file_path())
+    {
+        dirs.push(root.into_owned());
+    }
+    dirs
+}
+
+pub(crate) fn server_capabilities() -> lsp::ServerCapabilities {
+    lsp::ServerCapabilities {
+        position_encoding: Some(lsp::PositionEncodingKind::UTF16),
+        text_document_sync: Some(lsp::TextDocumentSyncCapability::Options(
+            lsp::TextDocumentSyncOptions {
+                open_close: Some(true),
+                change: Some(lsp::TextDocumentSyncKind::INCREMENTAL),
+                save: Some(lsp::TextDocumentSyncSaveOptions::Supported(false)),
+                ..lsp::TextDocumentSyncOptions::default()
+            },
+        )),
+        document_symbol_provider: Some(lsp::OneOf::Left(true)),
+        folding_range_provider: Some(lsp::FoldingRangeProviderCapability::Simple(true)),
+        semantic_tokens_provider: Some(
+            lsp::SemanticTokensServerCapabilities::SemanticTokensOptions(
+                lsp::SemanticTokensOptions {
+                    legend: features::semantic_tokens_legend(),
+                    range: Some(true),
+                    full: Some(lsp::SemanticTokensFullOptions::Bool(true)),
+                    ..lsp::SemanticTokensOptions::default()
+                },
+            ),
+        ),
+        ..lsp::ServerCapabilities::default()
+    }
+}
+
+impl LanguageServer for Backend {
+    async fn initialize(&self, params: lsp::InitializeParams) -> Result<lsp::InitializeResult> {
+        let started = std::time::Instant::now();
+        lock(&self.state).workspace_dirs = workspace_dirs(&params);
+        let settings = match params
+            .initialization_options
+            .as_ref()
+            .map(Settings::from_json)
+        {
+            Some(Ok(settings)) => settings,
+            Some(Err(message)) => {
+                self.log(lsp::MessageType::WARNING, message).await;
+                Settings::default()
+            }
+            None => Settings::default(),
+        };
+        let problems = dispatch::catch("initialize", || self.apply_settings(settings))
+            .unwrap_or_else(|error| vec![error.message.into_owned()]);
+        for problem in problems {
+            self.log(lsp::MessageType::WARNING, problem).await;
+        }
+        eprintln!(
+            "causa lsp: initialized in {:.1} ms",
+            started.elapsed().as_secs_f64() * 1e3
+        );
+        Ok(lsp::InitializeResult {
+            capabilities: server_capabilities(),
+            server_info: Some(lsp::ServerInfo {
+                name: "causa".to_owned(),
+                version: Some(env!("CARGO_PKG_VERSION").to_owned()),
+            }),
+            offset_encoding: None,
+        })
+    }
+
+    async fn initialized(&self, _: lsp::InitializedParams) {
+        self.pull_configuration().await;
+    }
+
+    async fn shutdown(&self) -> Result<()> {
+        Ok(())
+    }
+
+    async fn did_change_configuration(&self, params: lsp::DidChangeConfigurationParams) {
+        if params.settings.is_null() || params.settings.as_object().is_some_and(|o| o.is_empty()) {
+            self.pull_configuration().await;
+        } else {
+            self.settings_changed(&params.settings).await;
+        }
+    }
+
+    async fn did_open(&self, params: lsp::DidOpenTextDocumentParams) {
+        let doc = params.text_document;
+        let result = dispatch::catch("didOpen", || {
+            let mut state = lock(&self.state);
+            let path = path_of(&doc.uri);
+            // Register the path first: the parse needs the file's id.
+            let mut change = Change::new();
+            change.set_file_text(path.clone(), doc.text.as_str());
+            state.host.apply_change(change);
+            let Some(file) = state.host.db().try_file_id(&path) else {
+                return;
+            };
+            let document = Document::new(path.clone(), file, doc.version, &doc.text);
+            let mut change = Change::new();
+            change.set_file_text_parsed(path, Arc::clone(&document.text), document.parse.clone());
+            state.host.apply_change(change);
+            state.docs.insert(doc.uri.clone(), document);
+        });
+        if let Err(error) = result {
+            self.log(lsp::MessageType::ERROR, error.message).await;
+        }
+        self.schedule_diagnostics();
+    }
+
+    async fn did_change(&self, params: lsp::DidChangeTextDocumentParams) {
+        let uri = params.text_document.uri;
+        let version = params.text_document.version;
+        // Applied before any `.await`, so edits keep their order.
+        let result = dispatch::catch("didChange", || {
+            let mut state = lock(&self.state);
+            let Some(doc) = state.docs.get_mut(&uri) else {
+                return false;
+            };
+            doc.apply_changes(version, params.content_changes);
+            let mut change = Change::new();
+            change.set_file_text_parsed(doc.path.clone(), Arc::clone(&doc.text), doc.parse.clone());
+            state.host.apply_change(change);
+            true
+        });
+        match result {
+            Ok(true) => {}
+            Ok(false) => {
+                self.log(
+                    lsp::MessageType::WARNING,
+                    format!(
+                        "didChange for a document that is not open: {}",
+                        uri.as_str()
+                    ),
+                )
+                .await;
+            }
+            Err(error) => self.log(lsp::MessageType::ERROR, error.message).await,
+        }
+        self.schedule_diagnostics();
+    }
+
+    async fn document_symbol(
+        &self,
+        params: lsp::DocumentSymbolParams,
+    ) -> Result<Option<lsp::DocumentSymbolResponse>> {
+        let uri = params.text_document.uri;
+        self.with_state("documentSymbol", move |state| {
+            features::document_symbols(state, &uri).map(lsp::DocumentSymbolResponse::Nested)
+        })
+        .await
+    }
+
+    async fn folding_range(
+        &self,
+        params: lsp::FoldingRangeParams,
+    ) -> Result<Option<Vec<lsp::FoldingRange>>> {
+        let uri = params.text_document.uri;
+        self.with_state("foldingRange", move |state| {
+            features::folding_ranges(state, &uri)
+        })
+        .await
+    }
+
+    async fn semantic_tokens_full(
+        &self,
+        params: lsp::SemanticTokensParams,
+    ) -> Result<Option<lsp::SemanticTokensResult>> {
+        let uri = params.text_document.uri;
+        self.with_state("semanticTokens/full", move |state| {
+            features::semantic_tokens(state, &uri, None).map(lsp::SemanticTokensResult::Tokens)
+        })
+        .await
+    }
+
+    async fn semantic_tokens_range(
+        &self,
+        params: lsp::SemanticTokensRangeParams,
+    ) -> Result<Option<lsp::SemanticTokensRangeResult>> {
+        let uri = params.text_document.uri;
+        let range = params.range;
+        self.with_state("semanticTokens/range", move |state| {
+            features::semantic_tokens(state, &uri, Some(range))
+                .map(lsp::SemanticTokensRangeResult::Tokens)
+        })
+        .await
+    }
+
+    async fn did_close(&self, params: lsp::DidCloseTextDocumentParams) {
+        let uri = params.text_document.uri;
+        let closed = {
+            let mut state = lock(&self.state);
+            let closed = state.docs.remove(&uri);
+            if let Some(doc) = &closed {
+                let mut change = Change::new();
+                change.close_file(doc.path.clone());
+                state.host.apply_change(change);
+            }
+            state.published.remove(&uri);
+            closed.is_some()
+        };
+        if closed {
+            self.client.publish_diagnostics(uri, Vec::new(), None).await;
+        }
+    }
+}
