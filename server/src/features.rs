@@ -176,3 +176,177 @@ pub fn semantic_tokens(
         data,
     })
 }
+
+/// The open document and the byte offset of a position in it.
+fn doc_offset<'s>(
+    state: &'s State,
+    at: &lsp::TextDocumentPositionParams,
+) -> Option<(&'s crate::document::Document, usize)> {
+    let doc = state.doc(&at.text_document.uri)?;
+    Some((doc, convert::position_to_offset(&doc.rope, at.position)))
+}
+
+pub fn hover(state: &mut State, at: &lsp::TextDocumentPositionParams) -> Option<lsp::Hover> {
+    let (doc, offset) = doc_offset(state, at)?;
+    let (file, rope) = (doc.file, doc.rope.clone());
+    let result = causa_ide::ide::hover::hover(&mut state.host, file, offset)?;
+    Some(lsp::Hover {
+        contents: lsp::HoverContents::Markup(lsp::MarkupContent {
+            kind: lsp::MarkupKind::Markdown,
+            value: result.markdown,
+        }),
+        range: Some(convert::range_to_lsp(&rope, result.range)),
+    })
+}
+
+pub fn definition(
+    state: &mut State,
+    at: &lsp::TextDocumentPositionParams,
+) -> Option<lsp::GotoDefinitionResponse> {
+    let (doc, offset) = doc_offset(state, at)?;
+    let file = doc.file;
+    let target = causa_ide::ide::resolve::goto_definition(&mut state.host, file, offset)?;
+    let uri = state.uri_of(target.file)?;
+    let rope = state.rope_of(target.file);
+    Some(lsp::GotoDefinitionResponse::Link(vec![lsp::LocationLink {
+        origin_selection_range: None,
+        target_uri: uri,
+        target_range: convert::span_to_range(&rope, target.full_span),
+        target_selection_range: convert::span_to_range(&rope, target.focus_span),
+    }]))
+}
+
+pub fn completion(
+    state: &mut State,
+    at: &lsp::TextDocumentPositionParams,
+) -> Option<lsp::CompletionResponse> {
+    use causa_ide::ide::completion::{self, CompletionKind};
+    let (doc, offset) = doc_offset(state, at)?;
+    let file = doc.file;
+    let items = completion::completions(&mut state.host, file, offset)
+        .into_iter()
+        .map(|item| lsp::CompletionItem {
+            kind: Some(match item.kind {
+                CompletionKind::Keyword => lsp::CompletionItemKind::KEYWORD,
+                CompletionKind::Snippet => lsp::CompletionItemKind::SNIPPET,
+                CompletionKind::Function => lsp::CompletionItemKind::FUNCTION,
+                CompletionKind::Class => lsp::CompletionItemKind::CLASS,
+                CompletionKind::Package => lsp::CompletionItemKind::MODULE,
+                CompletionKind::Type => lsp::CompletionItemKind::TYPE_PARAMETER,
+                CompletionKind::Component => lsp::CompletionItemKind::VARIABLE,
+                CompletionKind::EnumLiteral => lsp::CompletionItemKind::ENUM_MEMBER,
+            }),
+            detail: item.detail,
+            documentation: item.documentation.map(|value| {
+                lsp::Documentation::MarkupContent(lsp::MarkupContent {
+                    kind: lsp::MarkupKind::Markdown,
+                    value,
+                })
+            }),
+            insert_text_format: Some(if item.is_snippet {
+                lsp::InsertTextFormat::SNIPPET
+            } else {
+                lsp::InsertTextFormat::PLAIN_TEXT
+            }),
+            insert_text: item.insert_text,
+            label: item.label,
+            ..lsp::CompletionItem::default()
+        })
+        .collect();
+    Some(lsp::CompletionResponse::Array(items))
+}
+
+pub fn signature_help(
+    state: &mut State,
+    at: &lsp::TextDocumentPositionParams,
+) -> Option<lsp::SignatureHelp> {
+    let (doc, offset) = doc_offset(state, at)?;
+    let file = doc.file;
+    let info = causa_ide::ide::signature::signature_help(&mut state.host, file, offset)?;
+    let markdown = |value: String| {
+        lsp::Documentation::MarkupContent(lsp::MarkupContent {
+            kind: lsp::MarkupKind::Markdown,
+            value,
+        })
+    };
+    Some(lsp::SignatureHelp {
+        signatures: vec![lsp::SignatureInformation {
+            label: info.label,
+            documentation: info.documentation.map(markdown),
+            parameters: Some(
+                info.parameters
+                    .into_iter()
+                    .map(|p| lsp::ParameterInformation {
+                        label: lsp::ParameterLabel::Simple(p.label),
+                        documentation: p.documentation.map(markdown),
+                    })
+                    .collect(),
+            ),
+            active_parameter: Some(info.active_parameter as u32),
+        }],
+        active_signature: Some(0),
+        active_parameter: Some(info.active_parameter as u32),
+    })
+}
+
+pub fn document_links(state: &mut State, uri: &lsp::Uri) -> Option<Vec<lsp::DocumentLink>> {
+    let doc = state.doc(uri)?;
+    let links = causa_ide::ide::links::document_links(&state.host, doc.file);
+    Some(
+        links
+            .into_iter()
+            .filter_map(|link| {
+                Some(lsp::DocumentLink {
+                    range: convert::range_to_lsp(&doc.rope, link.range),
+                    target: Some(lsp::Uri::from_file_path(&link.target)?),
+                    tooltip: None,
+                    data: None,
+                })
+            })
+            .collect(),
+    )
+}
+
+/// Symbols of the open documents matching `query`, then the library
+/// top-level packages (found from directory listings only).
+pub fn workspace_symbols(state: &mut State, query: &str) -> Vec<lsp::WorkspaceSymbol> {
+    let mut out = Vec::new();
+    for (uri, doc) in &state.docs {
+        let analysis = state.host.analysis().file(doc.file);
+        let outline = symbols::document_symbols(&analysis.ast);
+        let mut found = Vec::new();
+        symbols::flatten_matching(&outline, query, None, &mut found);
+        for (symbol, container) in found {
+            out.push(lsp::WorkspaceSymbol {
+                name: symbol.name.clone(),
+                kind: symbol_kind(symbol.kind),
+                tags: None,
+                container_name: container,
+                location: lsp::OneOf::Left(lsp::Location::new(
+                    uri.clone(),
+                    convert::span_to_range(&doc.rope, symbol.name_span),
+                )),
+                data: None,
+            });
+        }
+    }
+    let query = query.to_lowercase();
+    let roots = state.host.roots().clone();
+    for package in roots.top_level_packages(state.host.loader()) {
+        if !package.name.to_lowercase().contains(&query) {
+            continue;
+        }
+        let Some(uri) = lsp::Uri::from_file_path(package.file()) else {
+            continue;
+        };
+        out.push(lsp::WorkspaceSymbol {
+            name: package.name.clone(),
+            kind: lsp::SymbolKind::PACKAGE,
+            tags: None,
+            container_name: Some("library".to_owned()),
+            location: lsp::OneOf::Right(lsp::WorkspaceLocation { uri }),
+            data: None,
+        });
+    }
+    out
+}

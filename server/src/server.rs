@@ -58,6 +58,22 @@ impl State {
     pub fn doc(&self, uri: &lsp::Uri) -> Option<&Document> {
         self.docs.get(uri)
     }
+
+    /// The URI of a file: the open document's, else a `file:` URI.
+    pub fn uri_of(&self, file: FileId) -> Option<lsp::Uri> {
+        if let Some((uri, _)) = self.docs.iter().find(|(_, doc)| doc.file == file) {
+            return Some(uri.clone());
+        }
+        lsp::Uri::from_file_path(self.host.db().path(file))
+    }
+
+    /// The rope of a file: the open document's, else built from its text.
+    pub fn rope_of(&self, file: FileId) -> Rope {
+        match self.docs.values().find(|doc| doc.file == file) {
+            Some(doc) => doc.rope.clone(),
+            None => Rope::from_str(self.host.db().text(file)),
+        }
+    }
 }
 
 pub(crate) struct Backend {
@@ -325,6 +341,22 @@ pub(crate) fn server_capabilities() -> lsp::ServerCapabilities {
             },
         )),
         document_symbol_provider: Some(lsp::OneOf::Left(true)),
+        workspace_symbol_provider: Some(lsp::OneOf::Left(true)),
+        hover_provider: Some(lsp::HoverProviderCapability::Simple(true)),
+        definition_provider: Some(lsp::OneOf::Left(true)),
+        completion_provider: Some(lsp::CompletionOptions {
+            trigger_characters: Some(vec![".".to_owned()]),
+            ..lsp::CompletionOptions::default()
+        }),
+        signature_help_provider: Some(lsp::SignatureHelpOptions {
+            trigger_characters: Some(vec!["(".to_owned(), ",".to_owned()]),
+            retrigger_characters: None,
+            work_done_progress_options: lsp::WorkDoneProgressOptions::default(),
+        }),
+        document_link_provider: Some(lsp::DocumentLinkOptions {
+            resolve_provider: Some(false),
+            work_done_progress_options: lsp::WorkDoneProgressOptions::default(),
+        }),
         folding_range_provider: Some(lsp::FoldingRangeProviderCapability::Simple(true)),
         semantic_tokens_provider: Some(
             lsp::SemanticTokensServerCapabilities::SemanticTokensOptions(
@@ -454,6 +486,65 @@ impl LanguageServer for Backend {
         let uri = params.text_document.uri;
         self.with_state("documentSymbol", move |state| {
             features::document_symbols(state, &uri).map(lsp::DocumentSymbolResponse::Nested)
+        })
+        .await
+    }
+
+    async fn symbol(
+        &self,
+        params: lsp::WorkspaceSymbolParams,
+    ) -> Result<Option<lsp::WorkspaceSymbolResponse>> {
+        let query = params.query;
+        self.with_state("workspace/symbol", move |state| {
+            Some(lsp::WorkspaceSymbolResponse::Nested(
+                features::workspace_symbols(state, &query),
+            ))
+        })
+        .await
+    }
+
+    async fn hover(&self, params: lsp::HoverParams) -> Result<Option<lsp::Hover>> {
+        let at = params.text_document_position_params;
+        self.with_state("hover", move |state| features::hover(state, &at))
+            .await
+    }
+
+    async fn goto_definition(
+        &self,
+        params: lsp::GotoDefinitionParams,
+    ) -> Result<Option<lsp::GotoDefinitionResponse>> {
+        let at = params.text_document_position_params;
+        self.with_state("definition", move |state| features::definition(state, &at))
+            .await
+    }
+
+    async fn completion(
+        &self,
+        params: lsp::CompletionParams,
+    ) -> Result<Option<lsp::CompletionResponse>> {
+        let at = params.text_document_position;
+        self.with_state("completion", move |state| features::completion(state, &at))
+            .await
+    }
+
+    async fn signature_help(
+        &self,
+        params: lsp::SignatureHelpParams,
+    ) -> Result<Option<lsp::SignatureHelp>> {
+        let at = params.text_document_position_params;
+        self.with_state("signatureHelp", move |state| {
+            features::signature_help(state, &at)
+        })
+        .await
+    }
+
+    async fn document_link(
+        &self,
+        params: lsp::DocumentLinkParams,
+    ) -> Result<Option<Vec<lsp::DocumentLink>>> {
+        let uri = params.text_document.uri;
+        self.with_state("documentLink", move |state| {
+            features::document_links(state, &uri)
         })
         .await
     }

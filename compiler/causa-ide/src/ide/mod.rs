@@ -9,8 +9,14 @@
 //! semantic lookup (modifiers, redeclarations, full inheritance) replaces
 //! it once `causa-flatten` has it.
 
+pub mod builtins;
+pub mod completion;
 pub mod folding;
 pub mod highlight;
+pub mod hover;
+pub mod links;
+pub mod resolve;
+pub mod signature;
 pub mod symbols;
 
 #[cfg(test)]
