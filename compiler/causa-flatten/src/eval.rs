@@ -27,6 +27,9 @@ pub(crate) enum Value {
     },
     Array(Vec<Value>),
     Record(Vec<(String, Value)>),
+    /// A function's variable before its first assignment (`interp.rs`);
+    /// every operation on it fails.
+    Undef,
 }
 
 impl Value {
@@ -67,7 +70,7 @@ impl Value {
             Value::Array(items) => {
                 flat::Expr::Array(items.iter().map(Value::to_expr).collect::<Option<_>>()?)
             }
-            Value::Record(_) => return None,
+            Value::Record(_) | Value::Undef => return None,
         })
     }
 
@@ -204,7 +207,7 @@ fn dims_of(v: &Value) -> Vec<usize> {
     }
 }
 
-fn filled(dims: &[usize], v: &Value) -> Value {
+pub(crate) fn filled(dims: &[usize], v: &Value) -> Value {
     match dims.split_first() {
         None => v.clone(),
         Some((&n, rest)) => Value::Array(vec![filled(rest, v); n]),
@@ -295,8 +298,7 @@ impl<'a> Ctx<'a> {
             } => return self.eval_call(function, arguments, sc),
             ExprKind::Subscripted { base, subscripts } => {
                 let v = self.eval(base, sc)?;
-                let idx = self.eval_indices(subscripts, sc)?;
-                v.index(&idx)?
+                self.eval_select(&v, subscripts, sc)?
             }
             _ => return None,
         })
@@ -352,11 +354,28 @@ impl<'a> Ctx<'a> {
             ast::CallTarget::Ref(r) => {
                 let dotted: Vec<&str> = r.parts.iter().map(|p| p.name.name.as_str()).collect();
                 let dotted = dotted.join(".");
-                if r.parts.len() == 1 && self.lookup_first(&sc.inst, &dotted).is_some() {
-                    // A user function or record constructor.
-                    return self.eval_constructor(r, args, sc);
+                let qname = ast::Name {
+                    global: r.global,
+                    parts: r.parts.iter().map(|p| p.name.clone()).collect(),
+                    span: r.span,
+                };
+                match self.lookup_class_name_quiet(&qname, &sc.inst) {
+                    // `Real(x)`, `Integer(e)`, `String(x)`: conversions.
+                    Some(c) if matches!(c.body, ClassBody::Builtin(_)) => dotted,
+                    Some(c) => {
+                        let c = self.resolve_short(c, r.span)?;
+                        return match c.def()?.kind {
+                            // A pure function called with constant
+                            // arguments is evaluated (MLS 12.4, 4.5).
+                            ast::ClassKind::Function | ast::ClassKind::OperatorFunction => {
+                                self.eval_function(&c, args, sc)?.into_iter().next()
+                            }
+                            _ => self.eval_constructor(r, args, sc),
+                        };
+                    }
+                    None if r.parts.len() == 1 => dotted,
+                    None => return None,
                 }
-                dotted
             }
         };
         if let Some(iters) = &args.iterators {
@@ -383,81 +402,7 @@ impl<'a> Ctx<'a> {
             .iter()
             .map(|a| self.eval(a, sc))
             .collect::<Option<_>>()?;
-        let f1 = |f: fn(f64) -> f64| Some(Value::Real(f(vals.first()?.as_f64()?)));
-        match (name.as_str(), vals.as_slice()) {
-            ("noEvent" | "smooth" | "pure", [.., v]) => Some(v.clone()),
-            ("abs", [Value::Int(i)]) => Some(Value::Int(i.abs())),
-            ("abs", _) => f1(f64::abs),
-            ("sqrt", _) => f1(f64::sqrt),
-            ("sin", _) => f1(f64::sin),
-            ("cos", _) => f1(f64::cos),
-            ("tan", _) => f1(f64::tan),
-            ("exp", _) => f1(f64::exp),
-            ("log", _) => f1(f64::ln),
-            ("log10", _) => f1(f64::log10),
-            ("atan", _) => f1(f64::atan),
-            ("floor", _) => f1(f64::floor),
-            ("ceil", _) => f1(f64::ceil),
-            ("integer", [v]) => Some(Value::Int(v.as_f64()?.floor() as i64)),
-            ("Integer", [v]) => Some(Value::Int(v.as_i64()?)),
-            ("sign", [v]) => Some(Value::Int(v.as_f64()?.signum() as i64)),
-            ("div", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a / b)),
-            ("mod", [Value::Int(a), Value::Int(b)]) if *b != 0 => {
-                Some(Value::Int(a.rem_euclid(*b)))
-            }
-            ("rem", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a % b)),
-            ("min" | "max" | "sum" | "product", [v @ Value::Array(_)]) => reduce(&name, &{
-                let mut flat = Vec::new();
-                flatten_values(v, &mut flat);
-                flat
-            }),
-            ("min" | "max", [a, b]) => reduce(&name, &[a.clone(), b.clone()]),
-            ("fill", [v, dims @ ..]) => {
-                let dims: Vec<usize> = dims
-                    .iter()
-                    .map(|d| usize::try_from(d.as_i64()?).ok())
-                    .collect::<Option<_>>()?;
-                Some(filled(&dims, v))
-            }
-            ("zeros" | "ones", dims) => {
-                let dims: Vec<usize> = dims
-                    .iter()
-                    .map(|d| usize::try_from(d.as_i64()?).ok())
-                    .collect::<Option<_>>()?;
-                let v = Value::Int(i64::from(name == "ones"));
-                Some(filled(&dims, &v))
-            }
-            ("ndims", [v]) => Some(Value::Int(dims_of(v).len() as i64)),
-            ("scalar", [v]) => {
-                let mut flat = Vec::new();
-                flatten_values(v, &mut flat);
-                (flat.len() == 1).then(|| flat.remove(0))
-            }
-            ("vector", [v]) => {
-                let mut flat = Vec::new();
-                flatten_values(v, &mut flat);
-                Some(Value::Array(flat))
-            }
-            ("cat", [dim, rest @ ..]) if dim.as_i64() == Some(1) => {
-                let mut out = Vec::new();
-                for r in rest {
-                    match r {
-                        Value::Array(items) => out.extend(items.iter().cloned()),
-                        _ => return None,
-                    }
-                }
-                Some(Value::Array(out))
-            }
-            ("String", [v]) => Some(Value::Str(match v {
-                Value::Int(i) => i.to_string(),
-                Value::Real(r) => r.to_string(),
-                Value::Bool(b) => b.to_string(),
-                Value::Str(s) => s.clone(),
-                Value::Enum { name, .. } => name.clone(),
-                _ => return None,
-            })),
-            _ => None,
-        }
+        builtin_value(&name, &vals)
     }
 
     /// A record constructor call with constant arguments (MLS 12.6).
@@ -506,15 +451,22 @@ impl<'a> Ctx<'a> {
     /// binding, an enumeration literal, or a field of a record constant.
     fn eval_ref(&mut self, r: &'a ast::ComponentRef, sc: &Scope<'a>) -> Option<Value> {
         let first = &r.parts[0];
-        if r.parts.len() == 1
-            && let Some(v) = sc.iter(&first.name.name)
-        {
-            let v = v.clone()?;
-            let idx = match &first.subscripts {
-                Some(s) => self.eval_indices(s, sc)?,
-                None => Vec::new(),
-            };
-            return v.index(&idx);
+        if let Some(v) = sc.iter(&first.name.name) {
+            // An iterator or a function's local variable (`interp.rs`),
+            // then its elements and record fields.
+            let mut v = v.clone()?;
+            for (i, part) in r.parts.iter().enumerate() {
+                if i > 0 {
+                    let Value::Record(fields) = v else {
+                        return None;
+                    };
+                    v = fields.into_iter().find(|(n, _)| *n == part.name.name)?.1;
+                }
+                if let Some(s) = &part.subscripts {
+                    v = self.eval_select(&v, s, sc)?;
+                }
+            }
+            return (v != Value::Undef).then_some(v);
         }
         if first.name.name == "time" && r.parts.len() == 1 {
             return None;
@@ -754,6 +706,33 @@ impl<'a> Ctx<'a> {
         Some(dims_of(&v))
     }
 
+    /// The size of a `fill`, `zeros` or `ones` call with constant sizes.
+    fn constructor_dims(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> Option<Vec<usize>> {
+        let ExprKind::Call {
+            function: ast::CallTarget::Ref(r),
+            arguments,
+        } = &e.kind
+        else {
+            return None;
+        };
+        let [part] = r.parts.as_slice() else {
+            return None;
+        };
+        let (sizes, element) = match part.name.name.as_str() {
+            "fill" => (arguments.positional.get(1..)?, arguments.positional.first()),
+            "zeros" | "ones" => (arguments.positional.as_slice(), None),
+            _ => return None,
+        };
+        let mut out = Vec::new();
+        for d in sizes {
+            out.push(usize::try_from(self.eval(d, sc)?.as_i64()?).ok()?);
+        }
+        if let Some(el) = element {
+            out.extend(self.eval_dims_of(el, sc)?);
+        }
+        Some(out)
+    }
+
     /// The evaluated dimensions of a component (declaration, then type).
     pub(crate) fn member_dims(
         &mut self,
@@ -779,6 +758,15 @@ impl<'a> Ctx<'a> {
         }
         if colon || out.is_empty() {
             // Sizes from the binding (`Real x[:] = {1, 2}`) or the type.
+            // `fill(0.0, 0, 2)` has size {0, 2}, which its (empty) value
+            // cannot tell (MLS 10.3.3).
+            if colon
+                && let Some(b) = self.effective_mod(m).binding
+                && b.index.is_empty()
+                && let Some(d) = self.constructor_dims(b.expr, &Scope::new(&b.scope))
+            {
+                return Some(d);
+            }
             if let Some(v) = self.member_value(m, root, &[]) {
                 let d = dims_of(&v);
                 if colon || !d.is_empty() {
@@ -867,5 +855,134 @@ pub(crate) fn range_values(a: &Value, step: Option<&Value>, b: &Value) -> Option
                     .collect(),
             ))
         }
+    }
+}
+
+/// A builtin function (MLS 3.7, 10.3) of constant arguments.
+pub(crate) fn builtin_value(name: &str, vals: &[Value]) -> Option<Value> {
+    let f1 = |f: fn(f64) -> f64| Some(Value::Real(f(vals.first()?.as_f64()?)));
+    match (name, vals) {
+        ("noEvent" | "smooth" | "pure", [.., v]) => Some(v.clone()),
+        ("abs", [Value::Int(i)]) => Some(Value::Int(i.abs())),
+        ("abs", _) => f1(f64::abs),
+        ("sqrt", _) => f1(f64::sqrt),
+        ("sin", _) => f1(f64::sin),
+        ("cos", _) => f1(f64::cos),
+        ("tan", _) => f1(f64::tan),
+        ("exp", _) => f1(f64::exp),
+        ("log", _) => f1(f64::ln),
+        ("log10", _) => f1(f64::log10),
+        ("atan", _) => f1(f64::atan),
+        ("floor", _) => f1(f64::floor),
+        ("ceil", _) => f1(f64::ceil),
+        ("asin", _) => f1(f64::asin),
+        ("acos", _) => f1(f64::acos),
+        ("sinh", _) => f1(f64::sinh),
+        ("cosh", _) => f1(f64::cosh),
+        ("tanh", _) => f1(f64::tanh),
+        ("atan2", [y, x]) => Some(Value::Real(y.as_f64()?.atan2(x.as_f64()?))),
+        ("identity", [n]) => {
+            let n = usize::try_from(n.as_i64()?).ok()?;
+            Some(Value::Array(
+                (0..n)
+                    .map(|i| Value::Array((0..n).map(|j| Value::Int(i64::from(i == j))).collect()))
+                    .collect(),
+            ))
+        }
+        ("linspace", [a, b, n]) => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            let n = usize::try_from(n.as_i64()?).ok()?;
+            if n < 2 {
+                return None;
+            }
+            Some(Value::Array(
+                (0..n)
+                    .map(|k| Value::Real(a + (b - a) * k as f64 / (n - 1) as f64))
+                    .collect(),
+            ))
+        }
+        ("transpose", [Value::Array(rows)]) => {
+            let cols = match rows.first() {
+                Some(Value::Array(c)) => c.len(),
+                _ => return None,
+            };
+            let mut out = vec![Vec::with_capacity(rows.len()); cols];
+            for r in rows {
+                let Value::Array(items) = r else { return None };
+                if items.len() != cols {
+                    return None;
+                }
+                for (j, v) in items.iter().enumerate() {
+                    out[j].push(v.clone());
+                }
+            }
+            Some(Value::Array(out.into_iter().map(Value::Array).collect()))
+        }
+        ("integer", [v]) => Some(Value::Int(v.as_f64()?.floor() as i64)),
+        ("Integer", [v]) => Some(Value::Int(v.as_i64()?)),
+        ("sign", [v]) => Some(Value::Int(v.as_f64()?.signum() as i64)),
+        ("div", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a / b)),
+        ("mod", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a.rem_euclid(*b))),
+        ("rem", [Value::Int(a), Value::Int(b)]) if *b != 0 => Some(Value::Int(a % b)),
+        ("mod", [a, b]) => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            Some(Value::Real(a - (a / b).floor() * b))
+        }
+        ("rem", [a, b]) => {
+            let (a, b) = (a.as_f64()?, b.as_f64()?);
+            Some(Value::Real(a - (a / b).trunc() * b))
+        }
+        ("div", [a, b]) => Some(Value::Real((a.as_f64()? / b.as_f64()?).trunc())),
+        ("min" | "max" | "sum" | "product", [v @ Value::Array(_)]) => reduce(name, &{
+            let mut flat = Vec::new();
+            flatten_values(v, &mut flat);
+            flat
+        }),
+        ("min" | "max", [a, b]) => reduce(name, &[a.clone(), b.clone()]),
+        ("fill", [v, dims @ ..]) => {
+            let dims: Vec<usize> = dims
+                .iter()
+                .map(|d| usize::try_from(d.as_i64()?).ok())
+                .collect::<Option<_>>()?;
+            Some(filled(&dims, v))
+        }
+        ("zeros" | "ones", dims) => {
+            let dims: Vec<usize> = dims
+                .iter()
+                .map(|d| usize::try_from(d.as_i64()?).ok())
+                .collect::<Option<_>>()?;
+            let v = Value::Int(i64::from(name == "ones"));
+            Some(filled(&dims, &v))
+        }
+        ("ndims", [v]) => Some(Value::Int(dims_of(v).len() as i64)),
+        ("scalar", [v]) => {
+            let mut flat = Vec::new();
+            flatten_values(v, &mut flat);
+            (flat.len() == 1).then(|| flat.remove(0))
+        }
+        ("vector", [v]) => {
+            let mut flat = Vec::new();
+            flatten_values(v, &mut flat);
+            Some(Value::Array(flat))
+        }
+        ("cat", [dim, rest @ ..]) if dim.as_i64() == Some(1) => {
+            let mut out = Vec::new();
+            for r in rest {
+                match r {
+                    Value::Array(items) => out.extend(items.iter().cloned()),
+                    _ => return None,
+                }
+            }
+            Some(Value::Array(out))
+        }
+        ("String", [v]) => Some(Value::Str(match v {
+            Value::Int(i) => i.to_string(),
+            Value::Real(r) => r.to_string(),
+            Value::Bool(b) => b.to_string(),
+            Value::Str(s) => s.clone(),
+            Value::Enum { name, .. } => name.clone(),
+            _ => return None,
+        })),
+        _ => None,
     }
 }

@@ -66,6 +66,12 @@ pub(crate) struct Ctx<'a> {
     pub packages: HashMap<String, InstRef<'a>>,
     pub loaded: HashMap<String, Option<ClassRef<'a>>>,
     pub eval_cache: HashMap<String, Option<Value>>,
+    /// Results of compile-time function calls by function and arguments.
+    pub fn_cache: HashMap<String, Option<Vec<Value>>>,
+    /// Nesting of compile-time function calls and the statements executed
+    /// by the outermost one (`interp.rs`).
+    pub fn_depth: usize,
+    pub fn_steps: usize,
     pub nodes: HashMap<String, Node>,
     pub vars: Vec<flat::Variable>,
     pub pending_vars: Vec<PendingVar<'a>>,
@@ -147,6 +153,9 @@ impl<'a> Ctx<'a> {
             packages: HashMap::new(),
             loaded: HashMap::new(),
             eval_cache: HashMap::new(),
+            fn_cache: HashMap::new(),
+            fn_depth: 0,
+            fn_steps: 0,
             nodes: HashMap::new(),
             vars: Vec::new(),
             pending_vars: Vec::new(),
@@ -167,6 +176,86 @@ impl<'a> Ctx<'a> {
             insts: 0,
             need_unroll: false,
             oc_functions: HashMap::new(),
+        }
+    }
+
+    /// The class `name` by its qualified name, from the top level.
+    fn find_top_class(&mut self, name: &str) -> Option<ClassRef<'a>> {
+        let parts: Vec<&str> = name.split('.').collect();
+        let mut found = self.lookup_global(parts[0]);
+        for p in &parts[1..] {
+            found = match found {
+                Some(Found::Class(c)) => self.class_member(&c, p),
+                _ => None,
+            };
+        }
+        match found {
+            Some(Found::Class(c)) => Some(c),
+            _ => None,
+        }
+    }
+
+    /// See [`crate::unbound_inputs`].
+    pub(crate) fn unbound_top_inputs(&mut self, name: &str) -> Option<Vec<String>> {
+        let class = self.find_top_class(name)?;
+        let span = class.def()?.span;
+        let class = self.resolve_short(class, span)?;
+        let top = self.new_inst(&class, Some(String::new()), ScopeKind::Instance)?;
+        let mut out = Vec::new();
+        self.unbound_inputs_of(&top, "", 0, &mut out);
+        Some(out)
+    }
+
+    /// The unbound inputs among the public members of `inst`, and inside
+    /// its (non-expandable) connectors: the members of a top-level
+    /// connector are top-level too (MLS 4.7).
+    fn unbound_inputs_of(
+        &mut self,
+        inst: &InstRef<'a>,
+        prefix: &str,
+        depth: usize,
+        out: &mut Vec<String>,
+    ) {
+        if depth > 8 {
+            return;
+        }
+        let members = self.members(inst);
+        for m in &members.list {
+            let Member::Component(c) = m else { continue };
+            if c.protected {
+                continue;
+            }
+            if let Some(cond) = &c.decl.condition
+                && self
+                    .eval(cond, &Scope::new(&c.owner))
+                    .and_then(|v| v.as_bool())
+                    == Some(false)
+            {
+                continue;
+            }
+            let path = join(prefix, &c.name);
+            let causality = c
+                .clause
+                .prefix
+                .causality
+                .or_else(|| self.short_causality(c));
+            if causality == Some(ast::Causality::Input) {
+                let mods = self.effective_mod(c);
+                if mods.binding.is_none() || mods.broken {
+                    out.push(path);
+                }
+                continue;
+            }
+            let Some((class, _)) = self.type_dims(c) else {
+                continue;
+            };
+            if class
+                .def()
+                .is_some_and(|d| d.kind == ast::ClassKind::Connector)
+                && let Some((sub, _)) = self.component_inst(c, inst, &[])
+            {
+                self.unbound_inputs_of(&sub, &path, depth + 1, out);
+            }
         }
     }
 
@@ -334,7 +423,17 @@ impl<'a> Ctx<'a> {
         for _ in 0..64 {
             let Some(def) = class.def() else { break };
             let ast::ClassBody::Short(s) = &def.body else {
-                break;
+                // `type Orientation extends QuaternionBase; ... end` with
+                // `type QuaternionBase = Real[4]`: a type whose only base is
+                // a (possibly array) type of a primitive is that type
+                // (MLS 4.9, 7.1).
+                match self.type_base(&class) {
+                    Some(next) => {
+                        class = next;
+                        continue;
+                    }
+                    None => break,
+                }
             };
             if let (Some(subs), Some(scope)) = (&s.subscripts, &class.scope) {
                 let sc = Scope::new(scope);
@@ -367,6 +466,45 @@ impl<'a> Ctx<'a> {
             };
         }
         Some((class, dims))
+    }
+
+    /// The base of a long `type` definition that has exactly one
+    /// `extends` and no components, when that base is a primitive type or
+    /// a short type definition, with the modifiers merged (outer first).
+    fn type_base(&mut self, class: &ClassRef<'a>) -> Option<ClassRef<'a>> {
+        let def = class.def()?;
+        if def.kind != ast::ClassKind::Type {
+            return None;
+        }
+        let mut base = None;
+        for (e, _) in crate::lookup::elements(def) {
+            match e {
+                ast::Element::Extends(ext) if base.is_none() => base = Some(ext),
+                ast::Element::Extends(_) | ast::Element::Component(_) => return None,
+                _ => {}
+            }
+        }
+        let ext = base?;
+        let inst = self.new_inst(class, None, ScopeKind::Package)?;
+        let found = self.lookup_class_name_quiet(&ext.base, &inst)?;
+        let primitive_like = match found.body {
+            ClassBody::Builtin(_) => true,
+            ClassBody::Ast(d) => matches!(d.body, ast::ClassBody::Short(_)),
+        };
+        if !primitive_like {
+            return None;
+        }
+        let own = ext
+            .modification
+            .as_ref()
+            .map(|cm| Mod::from_class_mod(cm, &inst))
+            .unwrap_or_default();
+        let mods = Mod::merge(&class.mods, &Mod::merge(&own, &found.mods));
+        Some(ClassRef {
+            mods,
+            qname: class.qname.clone(),
+            ..found
+        })
     }
 
     pub(crate) fn lookup_class_name_quiet(

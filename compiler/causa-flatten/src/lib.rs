@@ -30,6 +30,7 @@ mod connect;
 mod eval;
 mod expr;
 mod instantiate;
+mod interp;
 mod lookup;
 mod modify;
 
@@ -81,6 +82,16 @@ pub fn flatten(
     let mut diagnostics = ctx.diags;
     diagnostics.dedup();
     (model, diagnostics)
+}
+
+/// The top-level inputs of the model `name` that have no binding,
+/// inherited ones included (MLS 7.1: the members of a class are its own
+/// and its bases' elements); a conditional input whose condition is false
+/// is absent (MLS 4.4.5). `None` when the class cannot be found.
+pub fn unbound_inputs(library: &dyn ClassLibrary, name: &str) -> Option<Vec<String>> {
+    let arena = Arena::default();
+    let mut ctx = Ctx::new(library, &arena);
+    ctx.unbound_top_inputs(name)
 }
 
 /// Keeps the loaded files alive for one flattening, so the instance tree

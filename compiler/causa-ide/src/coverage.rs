@@ -1,7 +1,8 @@
 //! The MSL coverage benchmark: which example models pass which phase.
 //!
 //! The example set is every non-partial model or block under
-//! `Modelica.*.Examples.*` that has no unbound top-level input. Each is run
+//! `Modelica.*.Examples.*` that has no unbound top-level input, inherited
+//! inputs included (e.g. the `u` of an `extends Interfaces.SISO`). Each is run
 //! through the phases in order (`parse`, then `flatten`); a model counts
 //! for a phase only if it passed every phase before it, so the shares are
 //! non-increasing from left to right. Later phases add columns.
@@ -74,6 +75,13 @@ pub fn example_models(host: &mut AnalysisHost, top: &str) -> Vec<String> {
     }
     out.sort();
     out.dedup();
+    // Inherited inputs: ask the flattener for the members of each candidate.
+    let mut flattener = Flattener::new();
+    out.retain(|name| {
+        flattener
+            .unbound_inputs(host, name)
+            .is_none_or(|inputs| inputs.is_empty())
+    });
     out
 }
 
@@ -105,7 +113,8 @@ fn collect_examples(def: &ast::ClassDef, qname: &str, out: &mut Vec<String>) {
     }
 }
 
-/// Top-level inputs declared in the class itself without a binding.
+/// Top-level inputs declared in the class itself without a binding (a
+/// cheap first filter; inherited inputs are checked by the flattener).
 fn has_unbound_inputs(def: &ast::ClassDef) -> bool {
     let ast::ClassBody::Long(l) = &def.body else {
         return false;

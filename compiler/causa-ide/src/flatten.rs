@@ -60,6 +60,17 @@ impl Flattener {
         }
     }
 
+    /// The unbound top-level inputs of the class `name`, inherited ones
+    /// included (see `causa_flatten::unbound_inputs`).
+    pub fn unbound_inputs(&mut self, host: &mut AnalysisHost, name: &str) -> Option<Vec<String>> {
+        let library = SessionLibrary {
+            host: RefCell::new(host),
+            standalone: &self.standalone,
+            read: RefCell::new(Vec::new()),
+        };
+        causa_flatten::unbound_inputs(&library, name)
+    }
+
     /// Flattens the model `name` (a qualified class name), or returns the
     /// cached result if none of the files it read has changed.
     pub fn flatten(&mut self, host: &mut AnalysisHost, name: &str) -> Arc<FlatResult> {
