@@ -88,6 +88,25 @@ pub mod codes {
     /// Flatten: the model is not balanced: equation and unknown counts differ (MLS 4.7).
     pub const WF001: Code = Code("WF001");
 
+    /// DAE: a construct the DAE phase does not support yet.
+    pub const ED001: Code = Code("ED001");
+    /// DAE: the system is over- or under-determined (equation and unknown counts differ).
+    pub const ED002: Code = Code("ED002");
+    /// DAE: the system is structurally singular (structural index > 1 included).
+    pub const ED003: Code = Code("ED003");
+    /// DAE: a parameter or constant that the equations use has no value.
+    pub const ED004: Code = Code("ED004");
+    /// DAE: the initialization is over-determined (MLS 8.6).
+    pub const ED005: Code = Code("ED005");
+    /// DAE: the initialization is under-determined; states start at their start values.
+    pub const WD001: Code = Code("WD001");
+    /// Solve: a construct the Solver IR lowering does not support yet.
+    pub const ES001: Code = Code("ES001");
+    /// Solve: an initial equation cannot be used to compute the initial state.
+    pub const ES002: Code = Code("ES002");
+    /// Simulation: the simulation failed (integrator, event iteration, non-finite values).
+    pub const EX001: Code = Code("EX001");
+
     /// All codes with their summaries, for `causa` documentation and tests.
     pub const ALL: &[(Code, &str)] = &[
         (EP001, "unexpected text"),
@@ -116,6 +135,15 @@ pub mod codes {
         (EF001, "invalid connection"),
         (EF002, "inconsistent connection graph"),
         (WF001, "unbalanced model"),
+        (ED001, "not supported in simulation yet"),
+        (ED002, "over- or under-determined system"),
+        (ED003, "structurally singular system"),
+        (ED004, "parameter without a value"),
+        (ED005, "over-determined initialization"),
+        (WD001, "under-determined initialization"),
+        (ES001, "not supported by the solver lowering yet"),
+        (ES002, "unusable initial equation"),
+        (EX001, "simulation failed"),
     ];
 }
 

@@ -12,6 +12,7 @@ mod coverage;
 mod flatten;
 mod fmt;
 mod render;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -41,6 +42,11 @@ enum Command {
         after_help = "Exit status: 0 flattened, 1 the model has errors, 2 usage or I/O error."
     )]
     Flatten(flatten::FlattenArgs),
+    /// Simulate a model and write its result (CSV on stdout, or -o FILE).
+    #[command(
+        after_help = "Exit status: 0 simulated, 1 the model has errors or the simulation failed, 2 usage or I/O error."
+    )]
+    Simulate(simulate::SimulateArgs),
     /// Measure MSL example coverage per phase (table on stdout, JSON with --json).
     Coverage(coverage::CoverageArgs),
     /// Format Modelica files in place (or, with --check, list those that would change).
@@ -81,6 +87,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check(args) => check::run(args).into(),
         Command::Flatten(args) => flatten::run(args).into(),
+        Command::Simulate(args) => simulate::run(args).into(),
         Command::Coverage(args) => coverage::run(args).into(),
         Command::Fmt(args) => fmt::run(args).into(),
         Command::Lsp => causa_server::run_stdio(),

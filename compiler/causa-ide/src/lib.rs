@@ -31,6 +31,7 @@ mod host;
 pub mod ide;
 pub mod library;
 mod loader;
+pub mod simulate;
 mod source_db;
 
 pub use causa_syntax::format;

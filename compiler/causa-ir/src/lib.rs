@@ -4,6 +4,7 @@
 //!   `causa-lower`; [`print`] writes it back as Modelica text.
 //! - [`flat`]: a flattened model (one namespace of variables, equations,
 //!   functions), produced by `causa-flatten`; its `Display` is Base Modelica.
+//! - [`dae`]: the hybrid DAE (MLS Appendix B), produced by `causa-dae`.
 //! - [`solve`]: the Solver IR, straight-line register programs for residuals,
 //!   right-hand sides, zero crossings and event updates, read by `causa-sim`.
 //!
@@ -11,6 +12,7 @@
 //! traversal (printing, span queries); phases live in their own crates.
 
 pub mod ast;
+pub mod dae;
 pub mod flat;
 pub mod print;
 pub mod solve;

@@ -1,0 +1,264 @@
+//! `causa simulate [FILE] --model NAME [--start T0] [--stop T1] [--interval DT]
+//! [--tolerance TOL] [--solver auto|bdf|esdirk|rk45] [--no-jit]
+//! [-o RESULT.csv|.mat|.json] [--signals a,b] [--report REPORT.json]`
+//! (DESIGN.md "The command line"). Without `-o` the CSV goes to stdout.
+//! Diagnostics go to stderr; `--report` is written also on failure.
+
+use crate::flatten::session;
+use crate::render::{self, Format};
+use crate::{Exit, usage_error};
+use causa_ide::simulate::{SimulateOptions, SimulationRun};
+use causa_ide::{Flattener, SourceDb};
+use clap::{Args, ValueEnum};
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Solver {
+    Auto,
+    Bdf,
+    Esdirk,
+    Rk45,
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// A Modelica file to load first (its classes are visible by name).
+    #[arg(value_name = "FILE")]
+    file: Option<PathBuf>,
+
+    /// The model to simulate; may be omitted when FILE holds one class.
+    #[arg(long, value_name = "NAME")]
+    model: Option<String>,
+
+    /// Start time (default: the experiment annotation, else 0).
+    #[arg(long, value_name = "T0")]
+    start: Option<f64>,
+
+    /// Stop time (default: the experiment annotation, else 1).
+    #[arg(long, value_name = "T1")]
+    stop: Option<f64>,
+
+    /// Output interval (default: the experiment annotation, else 500 intervals).
+    #[arg(long, value_name = "DT")]
+    interval: Option<f64>,
+
+    /// Relative tolerance (default: the experiment annotation, else 1e-6).
+    #[arg(long, value_name = "TOL")]
+    tolerance: Option<f64>,
+
+    /// Integration method.
+    #[arg(long, value_enum, default_value_t = Solver::Auto)]
+    solver: Solver,
+
+    /// Run the programs on the interpreter instead of the Cranelift JIT.
+    #[arg(long)]
+    no_jit: bool,
+
+    /// Result file: `.csv`, `.mat` (v4, Dymola/OpenModelica layout) or `.json`.
+    #[arg(short = 'o', value_name = "RESULT")]
+    output: Option<PathBuf>,
+
+    /// Only these signals (comma-separated Modelica names), besides time.
+    #[arg(long, value_name = "a,b,...", value_delimiter = ',')]
+    signals: Vec<String>,
+
+    /// Write a JSON report (phases, timings, sizes, solver statistics, error).
+    #[arg(long, value_name = "REPORT.json")]
+    report: Option<PathBuf>,
+
+    /// How to print diagnostics on stderr.
+    #[arg(long, value_enum, default_value_t = Format::Human)]
+    format: Format,
+
+    /// A library root, or one package directory. Repeatable; searched
+    /// before MODELICAPATH.
+    #[arg(long = "lib", value_name = "DIR")]
+    libs: Vec<PathBuf>,
+}
+
+#[allow(
+    clippy::disallowed_methods,
+    reason = "the CLI writes the files it was asked to"
+)]
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Exit> {
+    std::fs::write(path, bytes).map_err(|e| usage_error(format_args!("{}: {e}", path.display())))
+}
+
+pub fn run(args: SimulateArgs) -> Exit {
+    let mut host = match session(&args.libs) {
+        Ok(h) => h,
+        Err(e) => return e,
+    };
+    let mut flattener = Flattener::new();
+    let mut model = args.model.clone();
+    let mut file = None;
+    if let Some(path) = &args.file {
+        let id = match host.load_file(path) {
+            Ok(f) => f,
+            Err(error) => return usage_error(error),
+        };
+        flattener.add_standalone(id);
+        file = Some(id);
+        if model.is_none() {
+            let analysis = host.analysis().file(id);
+            let names: Vec<&str> = analysis.ast.class_names().collect();
+            match names.as_slice() {
+                [one] => model = Some((*one).to_owned()),
+                _ => return usage_error("FILE holds several classes: give --model NAME"),
+            }
+        }
+    }
+    let Some(model) = model else {
+        return usage_error("nothing to simulate: give --model NAME (and optionally FILE)");
+    };
+    let options = SimulateOptions {
+        start: args.start,
+        stop: args.stop,
+        interval: args.interval,
+        tolerance: args.tolerance,
+        method: match args.solver {
+            Solver::Auto => causa_ide::simulate::Method::Auto,
+            Solver::Bdf => causa_ide::simulate::Method::Bdf,
+            Solver::Esdirk => causa_ide::simulate::Method::Esdirk34,
+            Solver::Rk45 => causa_ide::simulate::Method::Rk45,
+        },
+        interpreter: args.no_jit,
+    };
+    let run = causa_ide::simulate::simulate(&mut host, &mut flattener, file, &model, &options);
+    let printer = render::Printer::new(host.db(), args.format);
+    for d in &run.diagnostics {
+        printer.print(d);
+    }
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&report(&run, &model, host.db()))
+            .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+        if let Err(e) = write_file(path, text.as_bytes()) {
+            return e;
+        }
+    }
+    let Some(result) = &run.result else {
+        return Exit::ModelErrors;
+    };
+    let result = if args.signals.is_empty() {
+        result.clone()
+    } else {
+        let mut cols = Vec::new();
+        for s in &args.signals {
+            match result.names.iter().position(|n| n == s) {
+                Some(j) => cols.push(j),
+                None => return usage_error(format_args!("--signals: no signal named `{s}`")),
+            }
+        }
+        let mut narrowed = causa_ide::simulate::SimResult::new(
+            cols.iter().map(|&j| result.names[j].clone()).collect(),
+        );
+        for k in 0..result.len() {
+            let row = result.row(k);
+            let picked: Vec<f64> = cols.iter().map(|&j| row[j]).collect();
+            narrowed.push(result.time[k], &picked);
+        }
+        narrowed
+    };
+    let mut bytes = Vec::new();
+    let ext = args
+        .output
+        .as_ref()
+        .and_then(|p| p.extension())
+        .and_then(|e| e.to_str())
+        .unwrap_or("csv")
+        .to_ascii_lowercase();
+    let written = match ext.as_str() {
+        "csv" => result.write_csv(&mut bytes),
+        "mat" => result.write_mat(&run.parameters, &mut bytes),
+        "json" => {
+            let mut signals = serde_json::Map::new();
+            for (j, name) in result.names.iter().enumerate() {
+                let col: Vec<Value> = (0..result.len())
+                    .map(|k| json_number(result.row(k)[j]))
+                    .collect();
+                signals.insert(name.clone(), Value::Array(col));
+            }
+            let v = json!({
+                "model": model,
+                "time": result.time.iter().map(|t| json_number(*t)).collect::<Vec<_>>(),
+                "signals": signals,
+            });
+            bytes = v.to_string().into_bytes();
+            Ok(())
+        }
+        other => return usage_error(format_args!("-o: unknown result format `.{other}`")),
+    };
+    if let Err(e) = written {
+        return usage_error(e);
+    }
+    match &args.output {
+        Some(path) => {
+            if let Err(e) = write_file(path, &bytes) {
+                return e;
+            }
+        }
+        None => {
+            let _ = std::io::stdout().write_all(&bytes);
+        }
+    }
+    Exit::Ok
+}
+
+fn json_number(v: f64) -> Value {
+    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
+}
+
+/// The DESIGN.md report.
+fn report(run: &SimulationRun, model: &str, db: &SourceDb) -> Value {
+    let phases: Vec<Value> = run
+        .phases
+        .iter()
+        .map(|p| json!({"phase": p.phase, "ok": p.ok, "seconds": p.seconds}))
+        .collect();
+    let mut v = json!({
+        "causa_version": env!("CARGO_PKG_VERSION"),
+        "model": model,
+        "ok": run.ok(),
+        "phases": phases,
+    });
+    if let Some(s) = &run.sizes {
+        v["sizes"] = json!({
+            "scalar_equations": s.scalar_equations,
+            "states": s.states,
+            "algebraics": s.algebraics,
+            "discrete": s.discrete,
+            "parameters": s.parameters,
+            "zero_crossings": s.zero_crossings,
+        });
+    }
+    if let Some(s) = &run.stats {
+        v["solver"] = json!({
+            "method": s.method,
+            "backend": s.backend,
+            "steps": s.steps,
+            "rhs_evals": s.rhs_evals,
+            "jacobian_evals": s.jvp_evals,
+            "events": s.events,
+        });
+    }
+    if let Some((phase, d)) = &run.error {
+        let mut e = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
+        if let Some(span) = d.span {
+            let text: &str = db.text(span.file);
+            let offset = (span.start as usize).min(text.len());
+            let lc = db.line_index(span.file).line_col(offset);
+            let line_start = offset.saturating_sub(lc.col as usize);
+            let column = text
+                .get(line_start..offset)
+                .map_or(lc.col as usize, |s| s.chars().count())
+                + 1;
+            e["file"] = json!(db.path(span.file).display().to_string());
+            e["line"] = json!(lc.line + 1);
+            e["column"] = json!(column);
+        }
+        v["error"] = e;
+    }
+    v
+}

@@ -1,0 +1,304 @@
+//! The DAE phase: flat model → hybrid DAE (MLS Appendix B).
+//!
+//! Input: a [`flat::Model`]. Output: a [`dae::Dae`] and diagnostics
+//! (`ED…` errors, `WD…` warnings), from [`build_dae`].
+//!
+//! Steps, each in its own module:
+//! - [`expand`]: scalarization (arrays, `for`, `if` with parameter
+//!   conditions, inlined functions), parameter and start values.
+//! - roles (here): `der(x)` makes `x` a state (MLS B.1); `discrete`,
+//!   non-Real and `when`-assigned variables are discrete (MLS 4.5).
+//! - [`structure`]: alias elimination (`a = b`, `a = -b`), matching
+//!   (augmenting paths), BLT (Tarjan), single equations solved
+//!   symbolically when linear in their unknown, structural index check, and
+//!   the initialization plan (MLS 8.6).
+//!
+//! Invariants:
+//! - No IO and no panic on user input; every failure is a diagnostic with
+//!   the span of the equation or variable involved.
+//! - Depends only on `causa-base` and `causa-ir`.
+//! - Index reduction is not done yet: a structurally singular system
+//!   (structural index > 1 included) is diagnosed (`ED003`) with the
+//!   equations and unknowns involved.
+
+mod expand;
+mod structure;
+pub mod sym;
+
+use causa_base::{Diagnostic, codes};
+use causa_ir::dae::{self, Role};
+use causa_ir::flat::{self, Expr};
+use std::collections::{HashMap, HashSet};
+
+/// Options of [`build_dae`].
+#[derive(Clone, Debug, Default)]
+pub struct Config {}
+
+/// Builds the hybrid DAE of a flat model. Returns `None` when errors leave
+/// no DAE to continue with.
+pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec<Diagnostic>) {
+    let _ = config;
+    let mut ex = expand::Expander::new(model);
+    let mut eqs = Vec::new();
+    let mut whens = Vec::new();
+    ex.equations(&model.equations, &mut eqs, &mut whens);
+    let mut initial = Vec::new();
+    let mut initial_whens = Vec::new();
+    ex.equations(&model.initial_equations, &mut initial, &mut initial_whens);
+    for alg in model.algorithms.iter().chain(&model.initial_algorithms) {
+        if !alg.statements.is_empty() {
+            ex.diagnostics.push(Diagnostic::error(
+                codes::ED001,
+                "algorithm sections are not supported in simulation yet",
+                alg.span,
+            ));
+        }
+    }
+    for w in &initial_whens {
+        ex.diagnostics.push(Diagnostic::error(
+            codes::ED001,
+            "a when-equation in an initial equation section",
+            w.span,
+        ));
+    }
+    // Bindings of non-parameter variables are equations (MLS 4.4.3).
+    let mut binding_eqs = Vec::new();
+    for s in &ex.scalars {
+        if s.flat.variability > flat::Variability::Parameter
+            && let Some(b) = ex.element_binding(s)
+        {
+            match b {
+                Ok(rhs) => binding_eqs.push(expand::ScalarEq {
+                    lhs: sym::var(&s.name),
+                    rhs,
+                    span: s.flat.span,
+                }),
+                Err(m) => ex.diagnostics.push(Diagnostic::error(
+                    codes::ED001,
+                    format!(
+                        "the binding of `{}` is not supported in simulation yet: {m}",
+                        s.name
+                    ),
+                    s.flat.span,
+                )),
+            }
+        }
+    }
+    binding_eqs.append(&mut eqs);
+    let eqs = binding_eqs;
+
+    let mut variables = Vec::new();
+    for s in &ex.scalars {
+        let role = match s.flat.variability {
+            flat::Variability::Constant => Role::Constant,
+            flat::Variability::Parameter => Role::Parameter,
+            flat::Variability::Discrete => Role::Discrete,
+            flat::Variability::Continuous => {
+                if s.flat.ty != flat::Type::Real || s.when_assigned {
+                    Role::Discrete
+                } else {
+                    Role::Algebraic
+                }
+            }
+        };
+        let start = ex.element_attribute(s, "start");
+        let start_value = start.as_ref().and_then(|e| ex.eval(e).ok());
+        let fixed = ex
+            .element_attribute(s, "fixed")
+            .and_then(|e| ex.eval(&e).ok())
+            .map(|v| v != 0.0);
+        let nominal = ex
+            .element_attribute(s, "nominal")
+            .and_then(|e| ex.eval(&e).ok());
+        let state_select = ex
+            .element_attribute(s, "stateSelect")
+            .and_then(|e| ex.eval(&e).ok())
+            .and_then(|v| {
+                ["never", "avoid", "default", "prefer", "always"]
+                    .get((v as usize).wrapping_sub(1))
+                    .map(|s| (*s).to_owned())
+            });
+        let (binding, value) = if role <= Role::Constant && role >= Role::Parameter {
+            let binding = ex.element_binding(s).and_then(Result::ok);
+            (binding, ex.value(&s.name))
+        } else {
+            (None, None)
+        };
+        variables.push(dae::Variable {
+            name: s.name.clone(),
+            role,
+            ty: s.flat.ty.clone(),
+            causality: s.flat.causality,
+            binding,
+            value,
+            start,
+            start_value,
+            fixed,
+            nominal,
+            state_select,
+            description: s.flat.description.clone(),
+            span: s.flat.span,
+        });
+    }
+    let mut diagnostics = std::mem::take(&mut ex.diagnostics);
+    let roles: HashMap<String, Role> = variables.iter().map(|v| (v.name.clone(), v.role)).collect();
+    // Discrete equations: the left (or right) side is a discrete variable.
+    let mut continuous = Vec::new();
+    let mut discrete_equations = Vec::new();
+    let continuous_side = |x: &Expr| {
+        let mut found = false;
+        sym::walk(x, &mut |s| {
+            found |= sym::try_der_name(s).is_some()
+                || sym::try_ref_name(s).is_some_and(|n| roles.get(n) == Some(&Role::Algebraic));
+        });
+        found
+    };
+    for e in eqs {
+        let side_discrete =
+            |x: &Expr| sym::try_ref_name(x).is_some_and(|n| roles.get(n) == Some(&Role::Discrete));
+        if side_discrete(&e.lhs) {
+            discrete_equations.push(dae::Equation {
+                lhs: e.lhs,
+                rhs: e.rhs,
+                span: e.span,
+            });
+        } else if side_discrete(&e.rhs) && !continuous_side(&e.lhs) {
+            discrete_equations.push(dae::Equation {
+                lhs: e.rhs,
+                rhs: e.lhs,
+                span: e.span,
+            });
+        } else {
+            continuous.push(dae::Equation {
+                lhs: e.lhs,
+                rhs: e.rhs,
+                span: e.span,
+            });
+        }
+    }
+    let whens: Vec<dae::When> = whens
+        .into_iter()
+        .map(|w| dae::When {
+            branches: w.branches,
+            span: w.span,
+        })
+        .collect();
+    let initial_equations: Vec<dae::Equation> = initial
+        .into_iter()
+        .map(|e| dae::Equation {
+            lhs: e.lhs,
+            rhs: e.rhs,
+            span: e.span,
+        })
+        .collect();
+    if diagnostics.iter().any(Diagnostic::is_error) {
+        return (None, diagnostics);
+    }
+    let mut dae = dae::Dae {
+        name: model.name.clone(),
+        variables,
+        aliases: Vec::new(),
+        equations: continuous,
+        discrete_equations,
+        whens,
+        initial_equations,
+        zero_crossings: Vec::new(),
+        samples: Vec::new(),
+        blocks: Vec::new(),
+        initialization: dae::Initialization::default(),
+        experiment: experiment(model.annotation.as_deref()),
+        span: model.span,
+    };
+    check_parameters(&dae, &mut diagnostics);
+    structure::eliminate_aliases(&mut dae);
+    structure::assign_states(&mut dae, &mut diagnostics);
+    structure::order(&mut dae, &mut diagnostics);
+    structure::events(&mut dae, &mut diagnostics);
+    structure::initialization(&mut dae, &mut diagnostics);
+    if diagnostics.iter().any(Diagnostic::is_error) {
+        return (None, diagnostics);
+    }
+    (Some(dae), diagnostics)
+}
+
+/// Every parameter or constant that an equation uses must have a value.
+fn check_parameters(dae: &dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let mut used = HashSet::new();
+    let mut collect = |e: &Expr| {
+        sym::walk(e, &mut |s| {
+            if let Some(n) = sym::try_ref_name(s) {
+                used.insert(n.to_owned());
+            }
+        })
+    };
+    for e in dae
+        .equations
+        .iter()
+        .chain(&dae.discrete_equations)
+        .chain(&dae.initial_equations)
+    {
+        collect(&e.lhs);
+        collect(&e.rhs);
+    }
+    for w in &dae.whens {
+        for b in &w.branches {
+            collect(&b.condition);
+            for a in &b.actions {
+                match a {
+                    dae::WhenAction::Assign { value, .. }
+                    | dae::WhenAction::Reinit { value, .. } => collect(value),
+                    dae::WhenAction::Assert { condition, .. } => collect(condition),
+                    dae::WhenAction::Terminate { .. } => {}
+                }
+            }
+        }
+    }
+    for v in &dae.variables {
+        if v.role >= Role::Parameter && v.value.is_none() && used.contains(&v.name) {
+            diagnostics.push(Diagnostic::error(
+                codes::ED004,
+                format!("the value of `{}` cannot be evaluated", v.name),
+                v.span,
+            ));
+        }
+    }
+}
+
+/// Reads `experiment(StartTime = …, StopTime = …, Interval = …, Tolerance = …)`
+/// from the printed annotation.
+fn experiment(annotation: Option<&str>) -> dae::Experiment {
+    let mut e = dae::Experiment::default();
+    let Some(text) = annotation else {
+        return e;
+    };
+    let Some(at) = text.find("experiment(") else {
+        return e;
+    };
+    let body = &text[at + "experiment(".len()..];
+    let value = |key: &str| -> Option<f64> {
+        let mut from = 0;
+        while let Some(i) = body[from..].find(key) {
+            let i = from + i;
+            from = i + key.len();
+            let before = body[..i].chars().next_back();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                continue;
+            }
+            let rest = body[i + key.len()..].trim_start();
+            let Some(rest) = rest.strip_prefix('=') else {
+                continue;
+            };
+            let rest = rest.trim_start();
+            let end = rest
+                .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+                .unwrap_or(rest.len());
+            return rest[..end].parse().ok();
+        }
+        None
+    };
+    e.start_time = value("StartTime");
+    e.stop_time = value("StopTime");
+    e.interval = value("Interval");
+    e.tolerance = value("Tolerance");
+    e
+}

@@ -1,0 +1,727 @@
+//! Structural analysis: alias elimination, states, matching, BLT, zero
+//! crossings and samples, and the initialization plan.
+
+use crate::sym;
+use causa_base::{Diagnostic, Severity, codes};
+use causa_ir::ast::BinaryOp;
+use causa_ir::dae::{self, Block, Role};
+use causa_ir::flat::Expr;
+use std::collections::{HashMap, HashSet};
+
+fn map_all(d: &mut dae::Dae, f: &mut dyn FnMut(&Expr) -> Expr) {
+    for e in d
+        .equations
+        .iter_mut()
+        .chain(d.discrete_equations.iter_mut())
+        .chain(d.initial_equations.iter_mut())
+    {
+        e.lhs = f(&e.lhs);
+        e.rhs = f(&e.rhs);
+    }
+    for w in &mut d.whens {
+        for b in &mut w.branches {
+            b.condition = f(&b.condition);
+            for a in &mut b.actions {
+                match a {
+                    dae::WhenAction::Assign { value, .. } => *value = f(value),
+                    dae::WhenAction::Reinit { state, value, .. } => {
+                        *value = f(value);
+                        // A reinit of an alias reinitialises its target.
+                        if let Some(n) = sym::try_ref_name(&f(&sym::var(state))) {
+                            *state = n.to_owned();
+                        }
+                    }
+                    dae::WhenAction::Assert { condition, .. } => *condition = f(condition),
+                    dae::WhenAction::Terminate { .. } => {}
+                }
+            }
+        }
+    }
+}
+
+/// Terms `±v` of `e`, or `None` if `e` is not such a sum.
+fn terms(e: &Expr, sign: bool, out: &mut Vec<(bool, String)>) -> bool {
+    if let Some(n) = sym::try_ref_name(e) {
+        out.push((sign, n.to_owned()));
+        return true;
+    }
+    match e {
+        Expr::Integer(0) => true,
+        Expr::Real(r) if *r == 0.0 => true,
+        Expr::Unary {
+            op: causa_ir::ast::UnaryOp::Minus,
+            operand,
+        } => terms(operand, !sign, out),
+        Expr::Binary {
+            op: BinaryOp::Add,
+            lhs,
+            rhs,
+        } => terms(lhs, sign, out) && terms(rhs, sign, out),
+        Expr::Binary {
+            op: BinaryOp::Sub,
+            lhs,
+            rhs,
+        } => terms(lhs, sign, out) && terms(rhs, !sign, out),
+        _ => false,
+    }
+}
+
+fn diffed(d: &dae::Dae) -> HashSet<String> {
+    let mut set = HashSet::new();
+    for e in &d.equations {
+        for side in [&e.lhs, &e.rhs] {
+            sym::walk(side, &mut |s| {
+                if let Some(n) = sym::try_der_name(s) {
+                    set.insert(n.to_owned());
+                }
+            });
+        }
+    }
+    set
+}
+
+/// Alias elimination: continuous equations `a = ±b` between two
+/// continuous unknowns remove one of them (the representative prefers a
+/// differentiated variable, then a fixed start, then any start, then the
+/// shorter path).
+pub fn eliminate_aliases(d: &mut dae::Dae) {
+    let candidates: HashMap<String, usize> = d
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.role == Role::Algebraic)
+        .map(|(i, v)| (v.name.clone(), i))
+        .collect();
+    let differentiated = diffed(d);
+    // name → (parent, negated relative to parent)
+    let mut parent: HashMap<String, (String, bool)> = HashMap::new();
+    fn find(parent: &HashMap<String, (String, bool)>, x: &str) -> (String, bool) {
+        let mut cur = x.to_owned();
+        let mut neg = false;
+        while let Some((p, n)) = parent.get(&cur) {
+            neg ^= *n;
+            cur = p.clone();
+        }
+        (cur, neg)
+    }
+    let score = |name: &str| {
+        let v = &d.variables[candidates[name]];
+        (
+            differentiated.contains(name),
+            v.fixed == Some(true),
+            v.start.is_some(),
+            std::cmp::Reverse(name.matches('.').count()),
+            std::cmp::Reverse(name.to_owned()),
+        )
+    };
+    let mut keep = Vec::new();
+    let mut aliases = Vec::new();
+    for e in std::mem::take(&mut d.equations) {
+        let mut t = Vec::new();
+        let is_alias = terms(&e.lhs, true, &mut t)
+            && terms(&e.rhs, false, &mut t)
+            && t.len() == 2
+            && t[0].1 != t[1].1
+            && t.iter().all(|(_, n)| candidates.contains_key(n));
+        if !is_alias {
+            keep.push(e);
+            continue;
+        }
+        let (ra, na) = find(&parent, &t[0].1);
+        let (rb, nb) = find(&parent, &t[1].1);
+        if ra == rb {
+            keep.push(e);
+            continue;
+        }
+        // s0 a + s1 b = 0  ⇒  a = -(s1/s0) b; negated when the signs agree.
+        let rel_neg = t[0].0 == t[1].0;
+        // ra = (±) rb: a = na·ra, b = nb·rb, a = rel·b ⇒ ra = na·rel·nb·rb.
+        let neg = na ^ rel_neg ^ nb;
+        let (child, root) = if score(&ra) >= score(&rb) {
+            (rb, ra)
+        } else {
+            (ra, rb)
+        };
+        parent.insert(child.clone(), (root, neg));
+        aliases.push((child, e.span));
+    }
+    d.equations = keep;
+    let mut resolved: HashMap<String, (String, bool)> = HashMap::new();
+    for (child, span) in &aliases {
+        let (root, neg) = find(&parent, child);
+        resolved.insert(child.clone(), (root.clone(), neg));
+        d.aliases.push(dae::Alias {
+            name: child.clone(),
+            target: root,
+            negated: neg,
+            span: *span,
+        });
+    }
+    d.aliases.sort_by(|a, b| a.name.cmp(&b.name));
+    // Start values move to the representative when it has none.
+    for a in &d.aliases {
+        let (ci, ri) = (candidates[&a.name], candidates[&a.target]);
+        let (start, start_value, fixed) = {
+            let c = &d.variables[ci];
+            (c.start.clone(), c.start_value, c.fixed)
+        };
+        let r = &mut d.variables[ri];
+        let takes = (r.start.is_none() && start.is_some())
+            || (r.fixed != Some(true) && fixed == Some(true));
+        if takes {
+            r.start = start.map(|s| if a.negated { sym::neg(s) } else { s });
+            r.start_value = start_value.map(|v| if a.negated { -v } else { v });
+            if fixed.is_some() {
+                r.fixed = fixed;
+            }
+        }
+    }
+    let mut subst = |e: &Expr| {
+        sym::map(e, &mut |s| {
+            if let Some(n) = sym::try_ref_name(s)
+                && let Some((root, neg)) = resolved.get(n)
+            {
+                let r = sym::var(root);
+                return Some(if *neg { sym::neg(r) } else { r });
+            }
+            if let Some(n) = sym::try_der_name(s)
+                && let Some((root, neg)) = resolved.get(n)
+            {
+                let r = sym::der(root);
+                return Some(if *neg { sym::neg(r) } else { r });
+            }
+            None
+        })
+    };
+    map_all(d, &mut subst);
+    let removed: HashSet<&str> = d.aliases.iter().map(|a| a.name.as_str()).collect();
+    d.variables.retain(|v| !removed.contains(v.name.as_str()));
+}
+
+/// `der(x)` makes `x` a state (MLS B.1); states go first.
+pub fn assign_states(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let differentiated = diffed(d);
+    for v in &mut d.variables {
+        if differentiated.contains(&v.name) {
+            match v.role {
+                Role::Algebraic => v.role = Role::State,
+                Role::State => {}
+                other => diagnostics.push(Diagnostic::error(
+                    codes::ED001,
+                    format!(
+                        "`der` of the {} `{}` is not supported yet",
+                        other.name(),
+                        v.name
+                    ),
+                    v.span,
+                )),
+            }
+        }
+    }
+    d.variables.sort_by_key(|v| v.role);
+}
+
+/// The unknown of `i` as an expression: a variable or `der(x)`.
+fn unknown_expr(name: &str) -> Expr {
+    match name.strip_prefix("der(").and_then(|s| s.strip_suffix(')')) {
+        Some(x) => sym::der(x),
+        None => sym::var(name),
+    }
+}
+
+/// Matching (augmenting paths) and BLT (Tarjan) of the continuous
+/// equations, with single equations solved symbolically where linear.
+pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let mut unknowns: Vec<String> = Vec::new();
+    for v in &d.variables {
+        match v.role {
+            Role::State => unknowns.push(format!("der({})", v.name)),
+            Role::Algebraic => unknowns.push(v.name.clone()),
+            _ => {}
+        }
+    }
+    let uindex: HashMap<String, usize> = unknowns
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.clone(), i))
+        .collect();
+    let adj: Vec<Vec<usize>> = d
+        .equations
+        .iter()
+        .map(|e| {
+            let mut set = Vec::new();
+            for side in [&e.lhs, &e.rhs] {
+                sym::walk(side, &mut |s| {
+                    let key = if let Some(n) = sym::try_der_name(s) {
+                        format!("der({n})")
+                    } else if let Some(n) = sym::try_ref_name(s) {
+                        n.to_owned()
+                    } else {
+                        return;
+                    };
+                    if let Some(&u) = uindex.get(&key)
+                        && !set.contains(&u)
+                    {
+                        set.push(u);
+                    }
+                });
+            }
+            set
+        })
+        .collect();
+    let (eq_of, var_of) = matching(&adj, unknowns.len());
+    let unmatched_eqs: Vec<usize> = (0..adj.len()).filter(|&i| var_of[i].is_none()).collect();
+    let unmatched_vars: Vec<usize> = (0..unknowns.len())
+        .filter(|&j| eq_of[j].is_none())
+        .collect();
+    if !unmatched_eqs.is_empty() || !unmatched_vars.is_empty() {
+        let n_eq = adj.len();
+        let n_var = unknowns.len();
+        let names = |list: &[usize]| {
+            list.iter()
+                .take(10)
+                .map(|&j| format!("`{}`", unknowns[j]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let (code, message) = if n_eq > n_var {
+            (
+                codes::ED002,
+                format!("the system is over-determined: {n_eq} equations for {n_var} unknowns"),
+            )
+        } else if n_eq < n_var {
+            (
+                codes::ED002,
+                format!(
+                    "the system is under-determined: {n_eq} equations for {n_var} unknowns; no equation determines {}",
+                    names(&unmatched_vars)
+                ),
+            )
+        } else {
+            let states: Vec<&String> = unmatched_vars
+                .iter()
+                .map(|&j| &unknowns[j])
+                .filter(|n| n.starts_with("der("))
+                .collect();
+            (
+                codes::ED003,
+                if states.is_empty() {
+                    format!(
+                        "the system is structurally singular: no equation is left for {}",
+                        names(&unmatched_vars)
+                    )
+                } else {
+                    format!(
+                        "the DAE has structural index > 1 (index reduction is not implemented yet): the states' derivatives {} are constrained",
+                        names(&unmatched_vars)
+                    )
+                },
+            )
+        };
+        let span = unmatched_eqs
+            .first()
+            .map(|&i| d.equations[i].span)
+            .or_else(|| {
+                unmatched_vars.first().and_then(|&j| {
+                    let name = unknowns[j].trim_start_matches("der(").trim_end_matches(')');
+                    d.try_variable(name).map(|v| v.span)
+                })
+            })
+            .unwrap_or(d.span);
+        let mut diag = Diagnostic::error(code, message, span);
+        for &i in unmatched_eqs.iter().skip(1).take(5) {
+            diag = diag.with_label(d.equations[i].span, "this equation is not needed");
+        }
+        if !unmatched_eqs.is_empty() {
+            diag = diag.with_hint(format!(
+                "{} equations have no unknown left to determine",
+                unmatched_eqs.len()
+            ));
+        }
+        diagnostics.push(diag);
+        return;
+    }
+    // Tarjan over equations: i depends on the equation matched to each of
+    // its unknowns. SCCs come out dependencies first.
+    let deps: Vec<Vec<usize>> = adj
+        .iter()
+        .enumerate()
+        .map(|(i, us)| {
+            us.iter()
+                .filter_map(|&u| eq_of[u])
+                .filter(|&j| j != i)
+                .collect()
+        })
+        .collect();
+    for scc in tarjan(&deps) {
+        if let [i] = scc.as_slice() {
+            let u = var_of[*i].unwrap_or(0);
+            let name = &unknowns[u];
+            let atom = unknown_expr(name);
+            let e = &d.equations[*i];
+            match solve_for(&e.lhs, &e.rhs, &atom) {
+                Some(solution) => d.blocks.push(Block::Solved {
+                    unknown: name.clone(),
+                    equation: *i,
+                    solution,
+                }),
+                None => d.blocks.push(Block::Implicit {
+                    unknowns: vec![name.clone()],
+                    equations: vec![*i],
+                }),
+            }
+        } else {
+            let mut eqs = scc.clone();
+            eqs.sort_unstable();
+            d.blocks.push(Block::Implicit {
+                unknowns: eqs
+                    .iter()
+                    .map(|&i| unknowns[var_of[i].unwrap_or(0)].clone())
+                    .collect(),
+                equations: eqs,
+            });
+        }
+    }
+}
+
+/// Solves `lhs = rhs` for `atom` when it is linear in it.
+pub fn solve_for(lhs: &Expr, rhs: &Expr, atom: &Expr) -> Option<Expr> {
+    if lhs == atom && !sym::contains(rhs, atom) {
+        return Some(rhs.clone());
+    }
+    if rhs == atom && !sym::contains(lhs, atom) {
+        return Some(lhs.clone());
+    }
+    let r = sym::sub(lhs.clone(), rhs.clone());
+    let a = sym::partial(&r, atom)?;
+    if sym::contains(&a, atom) || matches!(a, Expr::Integer(0)) {
+        return None;
+    }
+    let b = sym::simplify(&sym::substitute(&r, atom, &Expr::Integer(0)));
+    Some(sym::simplify(&sym::div(sym::neg(b), a)))
+}
+
+/// Maximum matching by augmenting paths: `(eq_of[var], var_of[eq])`.
+fn matching(adj: &[Vec<usize>], n_vars: usize) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
+    let mut eq_of = vec![None; n_vars];
+    let mut var_of = vec![None; adj.len()];
+    // Cheap greedy pass first.
+    for (i, us) in adj.iter().enumerate() {
+        if let Some(&u) = us.iter().find(|&&u| eq_of[u].is_none()) {
+            eq_of[u] = Some(i);
+            var_of[i] = Some(u);
+        }
+    }
+    let mut visited = vec![0usize; n_vars];
+    let mut stamp = 0;
+    for i in 0..adj.len() {
+        if var_of[i].is_some() {
+            continue;
+        }
+        stamp += 1;
+        augment(i, adj, &mut eq_of, &mut var_of, &mut visited, stamp);
+    }
+    (eq_of, var_of)
+}
+
+/// One augmenting-path search from equation `start` (iterative DFS).
+fn augment(
+    start: usize,
+    adj: &[Vec<usize>],
+    eq_of: &mut [Option<usize>],
+    var_of: &mut [Option<usize>],
+    visited: &mut [usize],
+    stamp: usize,
+) -> bool {
+    // Stack of (equation, next neighbour position); path of chosen vars.
+    let mut stack: Vec<(usize, usize)> = vec![(start, 0)];
+    let mut path: Vec<usize> = Vec::new();
+    while let Some(&mut (eq, ref mut pos)) = stack.last_mut() {
+        if *pos >= adj[eq].len() {
+            stack.pop();
+            path.pop();
+            continue;
+        }
+        let u = adj[eq][*pos];
+        *pos += 1;
+        if visited[u] == stamp {
+            continue;
+        }
+        visited[u] = stamp;
+        path.push(u);
+        match eq_of[u] {
+            None => {
+                // Flip the path.
+                for (k, &(e, _)) in stack.iter().enumerate() {
+                    let v = path[k];
+                    eq_of[v] = Some(e);
+                    var_of[e] = Some(v);
+                }
+                return true;
+            }
+            Some(next) => stack.push((next, 0)),
+        }
+    }
+    false
+}
+
+/// Tarjan's strongly connected components (iterative), dependencies first.
+fn tarjan(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
+    let n = deps.len();
+    let mut index = vec![usize::MAX; n];
+    let mut low = vec![0; n];
+    let mut on_stack = vec![false; n];
+    let mut stack = Vec::new();
+    let mut out = Vec::new();
+    let mut next = 0;
+    for root in 0..n {
+        if index[root] != usize::MAX {
+            continue;
+        }
+        let mut call: Vec<(usize, usize)> = vec![(root, 0)];
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on_stack[root] = true;
+        while let Some(&mut (v, ref mut pos)) = call.last_mut() {
+            if *pos < deps[v].len() {
+                let w = deps[v][*pos];
+                *pos += 1;
+                if index[w] == usize::MAX {
+                    index[w] = next;
+                    low[w] = next;
+                    next += 1;
+                    stack.push(w);
+                    on_stack[w] = true;
+                    call.push((w, 0));
+                } else if on_stack[w] {
+                    low[v] = low[v].min(index[w]);
+                }
+            } else {
+                call.pop();
+                if let Some(&(parent, _)) = call.last() {
+                    low[parent] = low[parent].min(low[v]);
+                }
+                if low[v] == index[v] {
+                    let mut scc = Vec::new();
+                    while let Some(w) = stack.pop() {
+                        on_stack[w] = false;
+                        scc.push(w);
+                        if w == v {
+                            break;
+                        }
+                    }
+                    out.push(scc);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Zero crossings of event-generating relations (MLS 8.5) and samples.
+pub fn events(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let continuous: HashSet<String> = d
+        .variables
+        .iter()
+        .filter(|v| matches!(v.role, Role::State | Role::Algebraic))
+        .map(|v| v.name.clone())
+        .collect();
+    let mut found: Vec<dae::ZeroCrossing> = Vec::new();
+    let mut samples: Vec<dae::Sample> = Vec::new();
+    let values: HashMap<String, f64> = d
+        .variables
+        .iter()
+        .filter_map(|v| v.value.map(|x| (v.name.clone(), x)))
+        .collect();
+    let mut visit = |e: &Expr, span: causa_base::Span, diagnostics: &mut Vec<Diagnostic>| {
+        relations(e, &mut |rel| {
+            let mut dynamic = false;
+            sym::walk(rel, &mut |s| {
+                if let Some(n) = sym::try_ref_name(s) {
+                    dynamic |= n == "time" || continuous.contains(n);
+                }
+            });
+            if dynamic && !found.iter().any(|z| z.relation == *rel) {
+                found.push(dae::ZeroCrossing {
+                    relation: rel.clone(),
+                    span,
+                });
+            }
+        });
+        sym::walk(e, &mut |s| {
+            if let Expr::Call {
+                function,
+                arguments,
+                ..
+            } = s
+                && function == "sample"
+            {
+                let ev = |k: usize| {
+                    arguments
+                        .get(k)
+                        .ok_or_else(|| "`sample` needs a start and an interval".to_owned())
+                        .and_then(|a| sym::eval(a, &mut |n| values.get(n).copied()))
+                };
+                match (ev(0), ev(1)) {
+                    (Ok(start), Ok(interval)) if interval > 0.0 => {
+                        if !samples.iter().any(|x| x.call == *s) {
+                            samples.push(dae::Sample {
+                                call: s.clone(),
+                                start,
+                                interval,
+                                span,
+                            });
+                        }
+                    }
+                    (Err(m), _) | (_, Err(m)) => diagnostics.push(Diagnostic::error(
+                        codes::ED001,
+                        format!("this sample cannot be scheduled: {m}"),
+                        span,
+                    )),
+                    _ => diagnostics.push(Diagnostic::error(
+                        codes::ED001,
+                        "the interval of sample must be positive",
+                        span,
+                    )),
+                }
+            }
+        });
+    };
+    for e in d.equations.iter().chain(&d.discrete_equations) {
+        visit(&e.lhs, e.span, diagnostics);
+        visit(&e.rhs, e.span, diagnostics);
+    }
+    for w in &d.whens {
+        for b in &w.branches {
+            visit(&b.condition, b.span, diagnostics);
+        }
+    }
+    d.zero_crossings = found;
+    d.samples = samples;
+}
+
+/// Calls `f` on each `<`, `<=`, `>`, `>=` relation outside `noEvent`.
+fn relations(e: &Expr, f: &mut dyn FnMut(&Expr)) {
+    match e {
+        Expr::Call { function, .. } if function == "noEvent" || function == "sample" => {}
+        Expr::Binary { op, lhs, rhs } => {
+            if matches!(
+                op,
+                BinaryOp::Lt | BinaryOp::Le | BinaryOp::Gt | BinaryOp::Ge
+            ) {
+                f(e);
+            }
+            relations(lhs, f);
+            relations(rhs, f);
+        }
+        Expr::Unary { operand, .. } => relations(operand, f),
+        Expr::Call { arguments, .. } => arguments.iter().for_each(|a| relations(a, f)),
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                relations(c, f);
+                relations(v, f);
+            }
+            relations(else_value, f);
+        }
+        _ => {}
+    }
+}
+
+/// The initialization plan (MLS 8.6): fixed start values and initial
+/// equations must determine the states; states left free start at their
+/// `start` value (a warning names them); too many conditions is an error.
+pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let states: Vec<&dae::Variable> = d
+        .variables
+        .iter()
+        .filter(|v| v.role == Role::State)
+        .collect();
+    let fixed: Vec<String> = states
+        .iter()
+        .filter(|v| v.fixed == Some(true))
+        .map(|v| v.name.clone())
+        .collect();
+    let free: Vec<&str> = states
+        .iter()
+        .filter(|v| v.fixed != Some(true))
+        .map(|v| v.name.as_str())
+        .collect();
+    let findex: HashMap<&str, usize> = free.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+    // Each initial equation determines one free state it mentions (or,
+    // failing that, any free state: it may act through algebraics).
+    let adj: Vec<Vec<usize>> = d
+        .initial_equations
+        .iter()
+        .map(|e| {
+            let mut set = Vec::new();
+            for side in [&e.lhs, &e.rhs] {
+                sym::walk(side, &mut |s| {
+                    let n = sym::try_der_name(s).or_else(|| sym::try_ref_name(s));
+                    if let Some(&k) = n.and_then(|n| findex.get(n))
+                        && !set.contains(&k)
+                    {
+                        set.push(k);
+                    }
+                });
+            }
+            if set.is_empty() {
+                set = (0..free.len()).collect();
+            }
+            set
+        })
+        .collect();
+    let (eq_of, var_of) = matching(&adj, free.len());
+    let extra: Vec<usize> = (0..adj.len()).filter(|&i| var_of[i].is_none()).collect();
+    if let Some(&first) = extra.first() {
+        let mut diag = Diagnostic::error(
+            codes::ED005,
+            format!(
+                "the initialization is over-determined: {} initial equations and {} fixed start values for {} states",
+                d.initial_equations.len(),
+                fixed.len(),
+                states.len()
+            ),
+            d.initial_equations[first].span,
+        );
+        if !fixed.is_empty() {
+            diag = diag.with_hint(format!(
+                "fixed states: {}",
+                fixed
+                    .iter()
+                    .take(10)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        diagnostics.push(diag);
+    }
+    let defaulted: Vec<String> = (0..free.len())
+        .filter(|&k| eq_of[k].is_none())
+        .map(|k| free[k].to_owned())
+        .collect();
+    if !defaulted.is_empty() {
+        let first = d.try_variable(&defaulted[0]).map_or(d.span, |v| v.span);
+        let list = defaulted
+            .iter()
+            .take(10)
+            .map(|n| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        diagnostics.push(Diagnostic::new(
+            codes::WD001,
+            Severity::Warning,
+            format!("the initialization is under-determined: {list} start at their start values"),
+            Some(first),
+        ));
+    }
+    d.initialization = dae::Initialization {
+        fixed_states: fixed,
+        defaulted_states: defaulted,
+    };
+}

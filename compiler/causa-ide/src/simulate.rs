@@ -1,0 +1,231 @@
+//! Simulation in the session: flatten (through [`Flattener`]) →
+//! `causa_dae::build_dae` → `causa_solve::lower` → `causa_sim::simulate`,
+//! timing each phase with the DESIGN.md phase names (`parse`, `flatten`,
+//! `dae`, `solve`, `init`, `simulate`) and keeping what is known when a
+//! phase fails, for `causa simulate --report`.
+//!
+//! Invariant: phases never call each other; this module chains them.
+
+use crate::flatten::Flattener;
+use crate::host::AnalysisHost;
+use causa_base::{Diagnostic, FileId, Span, codes};
+use causa_ir::{dae, solve};
+use causa_sim::exec::BackendKind;
+use causa_sim::functions::Registry;
+use causa_sim::{SimConfig, SimStats};
+
+// The CLI depends on this crate only (STYLE.md): the result type and the
+// method choice it needs come through here.
+pub use causa_sim::{Method, SimResult};
+use std::time::Instant;
+
+/// Options of one run; `None` takes the experiment annotation, then the
+/// DESIGN.md defaults (0..1 s, 500 intervals, 1e-6).
+#[derive(Clone, Debug, Default)]
+pub struct SimulateOptions {
+    pub start: Option<f64>,
+    pub stop: Option<f64>,
+    pub interval: Option<f64>,
+    pub tolerance: Option<f64>,
+    pub method: Method,
+    pub interpreter: bool,
+}
+
+/// One phase of the run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseTime {
+    pub phase: &'static str,
+    pub ok: bool,
+    pub seconds: f64,
+}
+
+/// Sizes known after the DAE phase.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sizes {
+    pub scalar_equations: usize,
+    pub states: usize,
+    pub algebraics: usize,
+    pub discrete: usize,
+    pub parameters: usize,
+    pub zero_crossings: usize,
+}
+
+/// The outcome of [`simulate`].
+#[derive(Default)]
+pub struct SimulationRun {
+    pub phases: Vec<PhaseTime>,
+    pub sizes: Option<Sizes>,
+    pub stats: Option<SimStats>,
+    pub result: Option<SimResult>,
+    /// Parameter names and values (for MAT files).
+    pub parameters: Vec<(String, f64)>,
+    pub diagnostics: Vec<Diagnostic>,
+    /// The phase that failed and its first error.
+    pub error: Option<(&'static str, Diagnostic)>,
+    /// The time span and tolerance used.
+    pub config: Option<SimConfig>,
+    pub dae: Option<dae::Dae>,
+    pub model: Option<solve::Model>,
+}
+
+impl SimulationRun {
+    pub fn ok(&self) -> bool {
+        self.error.is_none() && self.result.is_some()
+    }
+
+    fn phase(&mut self, phase: &'static str, ok: bool, since: Instant) {
+        self.phases.push(PhaseTime {
+            phase,
+            ok,
+            seconds: since.elapsed().as_secs_f64(),
+        });
+    }
+
+    fn fail(&mut self, phase: &'static str, since: Instant) {
+        self.phase(phase, false, since);
+        let first = self.diagnostics.iter().find(|d| d.is_error()).cloned();
+        self.error = Some((
+            phase,
+            first.unwrap_or_else(|| {
+                Diagnostic::new(
+                    codes::EX001,
+                    causa_base::Severity::Error,
+                    format!("the {phase} phase failed"),
+                    None,
+                )
+            }),
+        ));
+    }
+}
+
+fn sim_error(e: causa_sim::SimError, fallback: Option<Span>) -> Diagnostic {
+    Diagnostic::new(
+        codes::EX001,
+        causa_base::Severity::Error,
+        e.to_string(),
+        e.span.or(fallback),
+    )
+}
+
+/// Flattens, builds the DAE, lowers and simulates `model`. `file` is a
+/// standalone file already added to `flattener` (its parse is timed).
+pub fn simulate(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<FileId>,
+    model: &str,
+    options: &SimulateOptions,
+) -> SimulationRun {
+    let mut run = SimulationRun::default();
+    let t = Instant::now();
+    if let Some(file) = file {
+        let analysis = host.analysis().file(file);
+        run.diagnostics.extend(analysis.diagnostics.iter().cloned());
+        if analysis.diagnostics.iter().any(Diagnostic::is_error) {
+            run.fail("parse", t);
+            return run;
+        }
+    }
+    run.phase("parse", true, t);
+
+    let t = Instant::now();
+    let flat = flattener.flatten(host, model);
+    run.diagnostics.extend(flat.diagnostics.iter().cloned());
+    let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
+        run.fail("flatten", t);
+        return run;
+    };
+    run.phase("flatten", true, t);
+
+    let t = Instant::now();
+    let (dae, diagnostics) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    run.diagnostics.extend(diagnostics);
+    let Some(dae) = dae else {
+        run.fail("dae", t);
+        return run;
+    };
+    run.sizes = Some(Sizes {
+        scalar_equations: dae.equations.len(),
+        states: dae.count(dae::Role::State),
+        algebraics: dae.count(dae::Role::Algebraic),
+        discrete: dae.count(dae::Role::Discrete),
+        parameters: dae.count(dae::Role::Parameter),
+        zero_crossings: dae.zero_crossings.len(),
+    });
+    run.phase("dae", true, t);
+
+    let t = Instant::now();
+    let lowered = causa_solve::lower(&dae, &causa_solve::Config::default());
+    let model_ir = match lowered {
+        Ok(m) => m,
+        Err(diagnostics) => {
+            run.diagnostics.extend(diagnostics);
+            run.dae = Some(dae);
+            run.fail("solve", t);
+            return run;
+        }
+    };
+    run.phase("solve", true, t);
+    run.parameters = model_ir
+        .parameters
+        .iter()
+        .map(|p| (p.name.clone(), p.start))
+        .collect();
+
+    let e = &dae.experiment;
+    let start = options.start.or(e.start_time).unwrap_or(0.0);
+    let stop = options.stop.or(e.stop_time).unwrap_or(1.0);
+    let interval = options
+        .interval
+        .or(e.interval)
+        .unwrap_or((stop - start) / 500.0);
+    let tolerance = options.tolerance.or(e.tolerance).unwrap_or(1e-6);
+    let config = SimConfig {
+        start,
+        stop,
+        interval: (interval > 0.0).then_some(interval),
+        tolerance,
+        method: options.method,
+        backend: if options.interpreter {
+            BackendKind::Interpreter
+        } else {
+            BackendKind::Jit
+        },
+        ..SimConfig::default()
+    };
+    run.config = Some(config.clone());
+    let registry = Registry::new();
+
+    // Initialization: the initial event iteration and consistent
+    // algebraics, on the interpreter, without integrating.
+    let t = Instant::now();
+    let init = SimConfig {
+        stop: start,
+        backend: BackendKind::Interpreter,
+        ..config.clone()
+    };
+    if let Err(err) = causa_sim::simulate(&model_ir, &registry, &init) {
+        run.diagnostics.push(sim_error(err, Some(dae.span)));
+        run.dae = Some(dae);
+        run.model = Some(model_ir);
+        run.fail("init", t);
+        return run;
+    }
+    run.phase("init", true, t);
+
+    let t = Instant::now();
+    match causa_sim::simulate(&model_ir, &registry, &config) {
+        Ok((result, stats)) => {
+            run.result = Some(result);
+            run.stats = Some(stats);
+            run.phase("simulate", true, t);
+        }
+        Err(err) => {
+            run.diagnostics.push(sim_error(err, Some(dae.span)));
+            run.fail("simulate", t);
+        }
+    }
+    run.dae = Some(dae);
+    run.model = Some(model_ir);
+    run
+}

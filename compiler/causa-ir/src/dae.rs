@@ -1,0 +1,368 @@
+//! The hybrid DAE (MLS Appendix B): scalar variables by role and scalar
+//! equations by category, with the structural analysis that the solver
+//! lowering needs (the causal order of the continuous equations as BLT
+//! blocks) and the initialization plan.
+//!
+//! Input: produced by `causa_dae::build_dae` from a [`crate::flat::Model`].
+//! Output: read by the Solver IR lowering (`causa_solve::lower`), code
+//! generators and the editor.
+//!
+//! Expressions are [`flat::Expr`] trees over scalar names: every variable
+//! reference is one [`flat::RefPart`] whose name is the whole scalar name
+//! (`a.b[2].c`, subscripts folded in) and has no subscripts. `der(x)` is the
+//! builtin call `der` of a state; `pre(v)` of a discrete variable.
+//!
+//! Invariants:
+//! - Plain data; the only logic is read-only traversal and printing.
+//! - Every variable and equation keeps the span of the flat node it came
+//!   from (for an alias, the equation that made it one).
+//! - The continuous equations and the unknowns (algebraic variables and the
+//!   derivatives of the states) are equally many, and [`Dae::blocks`]
+//!   covers each of them once, in an order where a block only uses unknowns
+//!   of earlier blocks (Tarjan's BLT, MLS B.1 "sorted").
+//! - `Display` is deterministic, for snapshots.
+
+use crate::flat::{self, Expr};
+use causa_base::Span;
+use serde::Serialize;
+use std::fmt::{self, Write};
+
+/// A model as a hybrid DAE (MLS Appendix B).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Dae {
+    pub name: String,
+    /// Every scalar variable except the aliases, states first, then
+    /// algebraics, discretes, parameters and constants (each in flat order).
+    pub variables: Vec<Variable>,
+    /// Variables removed by alias elimination (`a = b`, `a = -b`).
+    pub aliases: Vec<Alias>,
+    /// Continuous equations `lhs = rhs` (MLS B.1 c).
+    pub equations: Vec<Equation>,
+    /// Equations of discrete-time variables outside `when` (MLS B.1 b),
+    /// e.g. `b = x > 0` for a Boolean `b`; the left side is the variable.
+    pub discrete_equations: Vec<Equation>,
+    /// `when` equations with their `elsewhen` branches (MLS 8.3.5).
+    pub whens: Vec<When>,
+    /// Initial equations (MLS 8.6), scalar.
+    pub initial_equations: Vec<Equation>,
+    /// Relations that generate events (MLS 8.5), each once: the zero
+    /// crossing of `a op b` is `a - b`.
+    pub zero_crossings: Vec<ZeroCrossing>,
+    /// `sample(start, interval)` schedules (MLS 16.5.2 / 3.7.5).
+    pub samples: Vec<Sample>,
+    /// The continuous equations in causal order (BLT).
+    pub blocks: Vec<Block>,
+    /// The initialization plan (MLS 8.6).
+    pub initialization: Initialization,
+    /// The `experiment` annotation (StartTime, StopTime, Interval, Tolerance).
+    pub experiment: Experiment,
+    pub span: Span,
+}
+
+/// The role of a scalar variable (MLS B.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub enum Role {
+    /// Appears differentiated: `der(x)` is an unknown, `x` is known.
+    State,
+    /// A continuous-time unknown that does not appear differentiated.
+    Algebraic,
+    /// A discrete-time variable (Real, Integer, Boolean, enumeration):
+    /// changes only at events.
+    Discrete,
+    Parameter,
+    Constant,
+}
+
+impl Role {
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::State => "state",
+            Role::Algebraic => "algebraic",
+            Role::Discrete => "discrete",
+            Role::Parameter => "parameter",
+            Role::Constant => "constant",
+        }
+    }
+}
+
+/// One scalar variable.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Variable {
+    /// The scalar name (`inertia1.w`, `a[2].b`).
+    pub name: String,
+    pub role: Role,
+    /// `Real`, `Integer`, `Boolean`, an enumeration, …
+    pub ty: flat::Type,
+    /// Top-level `input`/`output` (MLS 4.4.2.2).
+    pub causality: flat::Causality,
+    /// Parameters and constants: the binding expression.
+    pub binding: Option<Expr>,
+    /// Parameters and constants: the evaluated value (Booleans `0`/`1`,
+    /// enumerations their 1-based index).
+    pub value: Option<f64>,
+    /// The `start` attribute, and its value where it could be evaluated.
+    pub start: Option<Expr>,
+    pub start_value: Option<f64>,
+    /// The `fixed` attribute where given (MLS 4.9.4 default: `true` for
+    /// parameters and constants, `false` otherwise).
+    pub fixed: Option<bool>,
+    pub nominal: Option<f64>,
+    /// `stateSelect` literal (`never`, `avoid`, `default`, `prefer`, `always`).
+    pub state_select: Option<String>,
+    pub description: Option<String>,
+    pub span: Span,
+}
+
+/// `name = sign * target`, removed from the unknowns.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Alias {
+    pub name: String,
+    pub target: String,
+    pub negated: bool,
+    /// The equation that made the alias.
+    pub span: Span,
+}
+
+/// A scalar equation `lhs = rhs`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Equation {
+    pub lhs: Expr,
+    pub rhs: Expr,
+    pub span: Span,
+}
+
+/// One `when` equation with its `elsewhen` branches, in priority order.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct When {
+    pub branches: Vec<WhenBranch>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WhenBranch {
+    pub condition: Expr,
+    pub actions: Vec<WhenAction>,
+    pub span: Span,
+}
+
+/// What a `when` branch does when its condition becomes true.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum WhenAction {
+    /// `v = e` for a discrete variable `v` (MLS 8.3.5).
+    Assign {
+        target: String,
+        value: Expr,
+        span: Span,
+    },
+    /// `reinit(x, e)` of a state (MLS 8.3.6).
+    Reinit {
+        state: String,
+        value: Expr,
+        span: Span,
+    },
+    /// `terminate("...")` (MLS 8.3.8).
+    Terminate { message: String, span: Span },
+    /// `assert(condition, "...")` inside a `when` (MLS 8.3.7).
+    Assert {
+        condition: Expr,
+        message: String,
+        span: Span,
+    },
+}
+
+/// An event-generating relation `a op b` (MLS 8.5).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ZeroCrossing {
+    /// The relation as written (after alias substitution).
+    pub relation: Expr,
+    pub span: Span,
+}
+
+/// A `sample(start, interval)` call.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// The call as written, to find it again in conditions.
+    pub call: Expr,
+    pub start: f64,
+    pub interval: f64,
+    pub span: Span,
+}
+
+/// One block of the BLT decomposition of the continuous equations.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum Block {
+    /// Equation `equation` solved for `unknown` (a variable name, or
+    /// `der(x)` for a state derivative): `unknown = solution`.
+    Solved {
+        unknown: String,
+        equation: usize,
+        solution: Expr,
+    },
+    /// Equations solved together (an algebraic loop, or one equation that
+    /// is not linear in its unknown), left implicit for the residual form.
+    Implicit {
+        unknowns: Vec<String>,
+        equations: Vec<usize>,
+    },
+}
+
+/// How the initial state is determined (MLS 8.6).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Initialization {
+    /// States whose `start` is an initial condition (`fixed = true`).
+    pub fixed_states: Vec<String>,
+    /// States left free by the initial equations and `fixed`, that start
+    /// at their `start` value (the initialization was under-determined).
+    pub defaulted_states: Vec<String>,
+}
+
+/// The `experiment` annotation (values as written, in seconds).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Experiment {
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub interval: Option<f64>,
+    pub tolerance: Option<f64>,
+}
+
+impl Dae {
+    pub fn try_variable(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    pub fn count(&self, role: Role) -> usize {
+        self.variables.iter().filter(|v| v.role == role).count()
+    }
+}
+
+// ── Printing ────────────────────────────────────────────────────────────
+
+fn opt_f64(out: &mut String, key: &str, v: Option<f64>) {
+    if let Some(v) = v {
+        let _ = write!(out, " {key}={v:?}");
+    }
+}
+
+impl fmt::Display for Dae {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut out = String::new();
+        let _ = writeln!(out, "dae {}", flat::quote(&self.name));
+        for v in &self.variables {
+            let _ = write!(out, "  {} {} {}", v.role.name(), v.ty, flat::quote(&v.name));
+            match v.causality {
+                flat::Causality::Input => out.push_str(" input"),
+                flat::Causality::Output => out.push_str(" output"),
+                flat::Causality::None => {}
+            }
+            if let Some(b) = &v.binding {
+                let _ = write!(out, " = {b}");
+            }
+            opt_f64(&mut out, "value", v.value);
+            if let Some(s) = &v.start {
+                let _ = write!(out, " start={s}");
+            }
+            if let Some(fixed) = v.fixed {
+                let _ = write!(out, " fixed={fixed}");
+            }
+            opt_f64(&mut out, "nominal", v.nominal);
+            if let Some(s) = &v.state_select {
+                let _ = write!(out, " stateSelect={s}");
+            }
+            out.push('\n');
+        }
+        for a in &self.aliases {
+            let sign = if a.negated { "-" } else { "" };
+            let _ = writeln!(
+                out,
+                "  alias {} = {sign}{}",
+                flat::quote(&a.name),
+                flat::quote(&a.target)
+            );
+        }
+        let eqs = |out: &mut String, title: &str, eqs: &[Equation]| {
+            if !eqs.is_empty() {
+                let _ = writeln!(out, "{title}");
+                for (i, e) in eqs.iter().enumerate() {
+                    let _ = writeln!(out, "  [{i}] {} = {}", e.lhs, e.rhs);
+                }
+            }
+        };
+        eqs(&mut out, "equations", &self.equations);
+        eqs(&mut out, "discrete equations", &self.discrete_equations);
+        eqs(&mut out, "initial equations", &self.initial_equations);
+        for w in &self.whens {
+            for (i, b) in w.branches.iter().enumerate() {
+                let kw = if i == 0 { "when" } else { "elsewhen" };
+                let _ = writeln!(out, "{kw} {}", b.condition);
+                for a in &b.actions {
+                    match a {
+                        WhenAction::Assign { target, value, .. } => {
+                            let _ = writeln!(out, "  {} := {value}", flat::quote(target));
+                        }
+                        WhenAction::Reinit { state, value, .. } => {
+                            let _ = writeln!(out, "  reinit({}, {value})", flat::quote(state));
+                        }
+                        WhenAction::Terminate { message, .. } => {
+                            let _ = writeln!(out, "  terminate(\"{message}\")");
+                        }
+                        WhenAction::Assert {
+                            condition, message, ..
+                        } => {
+                            let _ = writeln!(out, "  assert({condition}, \"{message}\")");
+                        }
+                    }
+                }
+            }
+        }
+        for (i, z) in self.zero_crossings.iter().enumerate() {
+            let _ = writeln!(out, "zero crossing z{i}: {}", z.relation);
+        }
+        for s in &self.samples {
+            let _ = writeln!(out, "sample start={:?} interval={:?}", s.start, s.interval);
+        }
+        if !self.blocks.is_empty() {
+            let _ = writeln!(out, "blocks");
+        }
+        for (i, b) in self.blocks.iter().enumerate() {
+            match b {
+                Block::Solved {
+                    unknown,
+                    equation,
+                    solution,
+                } => {
+                    let _ = writeln!(out, "  {i}: [{equation}] {unknown} := {solution}");
+                }
+                Block::Implicit {
+                    unknowns,
+                    equations,
+                } => {
+                    let _ = writeln!(
+                        out,
+                        "  {i}: implicit {:?} in {}",
+                        equations,
+                        unknowns.join(", ")
+                    );
+                }
+            }
+        }
+        let init = &self.initialization;
+        if !init.fixed_states.is_empty() || !init.defaulted_states.is_empty() {
+            let _ = writeln!(
+                out,
+                "initialization fixed: [{}] defaulted: [{}]",
+                init.fixed_states.join(", "),
+                init.defaulted_states.join(", ")
+            );
+        }
+        let e = &self.experiment;
+        if *e != Experiment::default() {
+            out.push_str("experiment");
+            opt_f64(&mut out, "StartTime", e.start_time);
+            opt_f64(&mut out, "StopTime", e.stop_time);
+            opt_f64(&mut out, "Interval", e.interval);
+            opt_f64(&mut out, "Tolerance", e.tolerance);
+            out.push('\n');
+        }
+        f.write_str(&out)
+    }
+}

@@ -1,0 +1,865 @@
+//! The solve phase: hybrid DAE → Solver IR.
+//!
+//! Input: a [`dae::Dae`] (index ≤ 1, with its BLT blocks). Output: a
+//! [`solve::Model`] from [`lower`], or diagnostics (`ES…`).
+//!
+//! - When every BLT block is solved explicitly, the model gets the
+//!   explicit ODE form: the right-hand side evaluates the blocks in causal
+//!   order and stores `der(x)`; the algebraics program does the same and
+//!   stores the algebraic variables. Otherwise (algebraic loops, equations
+//!   not linear in their unknown) it gets the linear-implicit residual form
+//!   over `[x; y]`, one row per equation, which the BDF integrators solve
+//!   with the mass matrix derived by AD.
+//! - Each event-generating relation of the DAE (MLS 8.5) is a
+//!   [`solve::Relation::Event`] naming its zero crossing `a - b`.
+//! - `when` conditions become internal discretes `$when…`; a branch is
+//!   active when its condition becomes true (`c and not pre(c)`, MLS 8.3.5)
+//!   and no earlier branch is. `sample(...)` reads an indicator discrete the
+//!   simulator sets on the first pass of event iteration; `initial()` reads
+//!   `$initial`, true only in the first pass of the initial event.
+//! - Outputs: `der(x)` of every state, every alias and every parameter, so
+//!   results hold all variables by Modelica name.
+//!
+//! Invariants:
+//! - No IO; failures are diagnostics with the span of the equation.
+//! - Depends only on `causa-base` and `causa-ir`.
+
+use causa_base::{Diagnostic, Span, codes};
+use causa_ir::ast::{self, BinaryOp as AstOp};
+use causa_ir::dae::{self, Role};
+use causa_ir::flat::Expr;
+use causa_ir::solve::{
+    self, BinaryOp, CmpOp, DaeForm, Inst, OdeForm, Op, Program, Reg, Relation, Slot, UnaryOp,
+};
+use std::collections::HashMap;
+
+/// Options of [`lower`].
+#[derive(Clone, Debug, Default)]
+pub struct Config {
+    /// Emit the residual form even when the ODE form is possible.
+    pub force_dae: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Access {
+    X(u32),
+    Y(u32),
+    P(u32),
+    D(u32),
+    Const(f64),
+}
+
+/// How algebraics and derivatives are read in a program.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// From registers computed earlier in the same program (ODE form).
+    Causal,
+    /// From the `y` and `xdot` slots.
+    Loads,
+}
+
+struct Names {
+    access: HashMap<String, Access>,
+    /// State name → index, for `der(x)`.
+    states: HashMap<String, u32>,
+    zero_crossings: Vec<Expr>,
+    samples: Vec<(Expr, u32)>,
+    initial: u32,
+}
+
+struct Emitter<'n> {
+    program: Program,
+    names: &'n Names,
+    mode: Mode,
+    /// Causal mode: unknown (`v` or `der(x)`) → register.
+    computed: HashMap<String, Reg>,
+    span: Option<Span>,
+    no_event: usize,
+}
+
+impl<'n> Emitter<'n> {
+    fn new(name: &str, n_out: usize, names: &'n Names, mode: Mode) -> Emitter<'n> {
+        Emitter {
+            program: Program::new(name, n_out as u32),
+            names,
+            mode,
+            computed: HashMap::new(),
+            span: None,
+            no_event: 0,
+        }
+    }
+
+    fn push(&mut self, op: Op) -> Reg {
+        let r = Reg(self.program.insts.len() as u32);
+        self.program.insts.push(Inst {
+            op,
+            span: self.span,
+        });
+        r
+    }
+
+    fn c(&mut self, v: f64) -> Reg {
+        self.push(Op::Const(v))
+    }
+
+    fn load(&mut self, slot: Slot, index: u32) -> Reg {
+        self.push(Op::Load { slot, index })
+    }
+
+    fn store(&mut self, index: usize, src: Reg) {
+        self.push(Op::Store {
+            index: index as u32,
+            src,
+        });
+    }
+
+    fn bin(&mut self, op: BinaryOp, a: Reg, b: Reg) -> Reg {
+        self.push(Op::Binary(op, a, b))
+    }
+
+    fn un(&mut self, op: UnaryOp, a: Reg) -> Reg {
+        self.push(Op::Unary(op, a))
+    }
+
+    fn name(&mut self, name: &str) -> Result<Reg, String> {
+        if name == "time" {
+            return Ok(self.load(Slot::Time, 0));
+        }
+        if let Some(&r) = self.computed.get(name) {
+            return Ok(r);
+        }
+        match self.names.access.get(name) {
+            Some(Access::X(i)) => Ok(self.load(Slot::X, *i)),
+            Some(Access::Y(i)) => {
+                if self.mode == Mode::Causal {
+                    Err(format!("`{name}` is used before it is computed"))
+                } else {
+                    Ok(self.load(Slot::Y, *i))
+                }
+            }
+            Some(Access::P(i)) => Ok(self.load(Slot::P, *i)),
+            Some(Access::D(i)) => Ok(self.load(Slot::D, *i)),
+            Some(Access::Const(v)) => Ok(self.c(*v)),
+            None => Err(format!("unknown variable `{name}`")),
+        }
+    }
+
+    /// `pre(v)`: in every program the `d` slot holds the values before the
+    /// current event iteration pass.
+    fn pre_name(&mut self, name: &str) -> Result<Reg, String> {
+        match self.names.access.get(name) {
+            Some(Access::D(i)) => Ok(self.load(Slot::D, *i)),
+            _ => {
+                let saved = self.computed.remove(name);
+                let r = self.name(name);
+                if let Some(s) = saved {
+                    self.computed.insert(name.to_owned(), s);
+                }
+                r
+            }
+        }
+    }
+
+    fn der(&mut self, name: &str) -> Result<Reg, String> {
+        let key = format!("der({name})");
+        if let Some(&r) = self.computed.get(&key) {
+            return Ok(r);
+        }
+        let Some(&i) = self.names.states.get(name) else {
+            return Err(format!("`der({name})` of a variable that is not a state"));
+        };
+        if self.mode == Mode::Causal {
+            return Err(format!("`{key}` is used before it is computed"));
+        }
+        Ok(self.load(Slot::Xdot, i))
+    }
+
+    fn expr(&mut self, e: &Expr) -> Result<Reg, String> {
+        Ok(match e {
+            Expr::Integer(i) => self.c(*i as f64),
+            Expr::Real(r) => self.c(*r),
+            Expr::Bool(b) => self.c(if *b { 1.0 } else { 0.0 }),
+            Expr::Ref(_) => {
+                let name = causa_dae_name(e).ok_or_else(|| format!("the reference `{e}`"))?;
+                self.name(name)?
+            }
+            Expr::Unary { op, operand } => {
+                let a = self.expr(operand)?;
+                match op {
+                    ast::UnaryOp::Not => self.un(UnaryOp::Not, a),
+                    ast::UnaryOp::Minus | ast::UnaryOp::ElemMinus => self.un(UnaryOp::Neg, a),
+                    ast::UnaryOp::Plus | ast::UnaryOp::ElemPlus => a,
+                }
+            }
+            Expr::Binary { op, lhs, rhs } => {
+                let cmp = match op {
+                    AstOp::Lt => Some(CmpOp::Lt),
+                    AstOp::Le => Some(CmpOp::Le),
+                    AstOp::Gt => Some(CmpOp::Gt),
+                    AstOp::Ge => Some(CmpOp::Ge),
+                    AstOp::Eq => Some(CmpOp::Eq),
+                    AstOp::Ne => Some(CmpOp::Ne),
+                    _ => None,
+                };
+                if let Some(cmp) = cmp {
+                    let relation = match self.names.zero_crossings.iter().position(|z| z == e) {
+                        Some(z) if self.no_event == 0 => Relation::Event(z as u32),
+                        _ => Relation::NoEvent,
+                    };
+                    let a = self.expr(lhs)?;
+                    let b = self.expr(rhs)?;
+                    return Ok(self.push(Op::Compare {
+                        op: cmp,
+                        a,
+                        b,
+                        relation,
+                    }));
+                }
+                if matches!(op, AstOp::Pow | AstOp::ElemPow)
+                    && let Expr::Integer(n) = rhs.as_ref()
+                    && n.unsigned_abs() <= 64
+                {
+                    let a = self.expr(lhs)?;
+                    return Ok(self.push(Op::PowI(a, *n as i32)));
+                }
+                let a = self.expr(lhs)?;
+                let b = self.expr(rhs)?;
+                let op = match op {
+                    AstOp::Or => BinaryOp::Or,
+                    AstOp::And => BinaryOp::And,
+                    AstOp::Add | AstOp::ElemAdd => BinaryOp::Add,
+                    AstOp::Sub | AstOp::ElemSub => BinaryOp::Sub,
+                    AstOp::Mul | AstOp::ElemMul => BinaryOp::Mul,
+                    AstOp::Div | AstOp::ElemDiv => BinaryOp::Div,
+                    _ => BinaryOp::Pow,
+                };
+                self.bin(op, a, b)
+            }
+            Expr::If {
+                branches,
+                else_value,
+            } => {
+                let mut acc = self.expr(else_value)?;
+                for (c, v) in branches.iter().rev() {
+                    let c = self.expr(c)?;
+                    let v = self.expr(v)?;
+                    acc = self.push(Op::Select {
+                        cond: c,
+                        a: v,
+                        b: acc,
+                    });
+                }
+                acc
+            }
+            Expr::Call {
+                function,
+                builtin: true,
+                arguments,
+                ..
+            } => self.builtin(e, function, arguments)?,
+            other => return Err(format!("the expression `{other}`")),
+        })
+    }
+
+    fn builtin(&mut self, call: &Expr, function: &str, args: &[Expr]) -> Result<Reg, String> {
+        let unary = match function {
+            "abs" => Some(UnaryOp::Abs),
+            "sign" => Some(UnaryOp::Sign),
+            "sqrt" => Some(UnaryOp::Sqrt),
+            "floor" | "integer" => Some(UnaryOp::Floor),
+            "ceil" => Some(UnaryOp::Ceil),
+            "sin" => Some(UnaryOp::Sin),
+            "cos" => Some(UnaryOp::Cos),
+            "tan" => Some(UnaryOp::Tan),
+            "asin" => Some(UnaryOp::Asin),
+            "acos" => Some(UnaryOp::Acos),
+            "atan" => Some(UnaryOp::Atan),
+            "sinh" => Some(UnaryOp::Sinh),
+            "cosh" => Some(UnaryOp::Cosh),
+            "tanh" => Some(UnaryOp::Tanh),
+            "exp" => Some(UnaryOp::Exp),
+            "log" => Some(UnaryOp::Log),
+            "log10" => Some(UnaryOp::Log10),
+            _ => None,
+        };
+        if let (Some(op), [a]) = (unary, args) {
+            let a = self.expr(a)?;
+            return Ok(self.un(op, a));
+        }
+        let binary = match function {
+            "atan2" => Some(BinaryOp::Atan2),
+            "min" => Some(BinaryOp::Min),
+            "max" => Some(BinaryOp::Max),
+            "div" => Some(BinaryOp::DivTrunc),
+            "mod" => Some(BinaryOp::Mod),
+            "rem" => Some(BinaryOp::Rem),
+            _ => None,
+        };
+        if let (Some(op), [a, b]) = (binary, args) {
+            let a = self.expr(a)?;
+            let b = self.expr(b)?;
+            return Ok(self.bin(op, a, b));
+        }
+        match (function, args) {
+            ("der", [x]) => {
+                let name = causa_dae_name(x).ok_or_else(|| format!("`der({x})`"))?;
+                self.der(name)
+            }
+            ("pre", [x]) => {
+                let name = causa_dae_name(x).ok_or_else(|| format!("`pre({x})`"))?;
+                self.pre_name(name)
+            }
+            ("edge", [x]) => {
+                let name = causa_dae_name(x).ok_or_else(|| format!("`edge({x})`"))?;
+                let b = self.name(name)?;
+                let p = self.pre_name(name)?;
+                let np = self.un(UnaryOp::Not, p);
+                Ok(self.bin(BinaryOp::And, b, np))
+            }
+            ("change", [x]) => {
+                let name = causa_dae_name(x).ok_or_else(|| format!("`change({x})`"))?;
+                let a = self.name(name)?;
+                let b = self.pre_name(name)?;
+                Ok(self.push(Op::Compare {
+                    op: CmpOp::Ne,
+                    a,
+                    b,
+                    relation: Relation::NoEvent,
+                }))
+            }
+            ("noEvent", [x]) => {
+                self.no_event += 1;
+                let r = self.expr(x);
+                self.no_event -= 1;
+                r
+            }
+            ("smooth", [_, x]) | ("homotopy", [x, _]) => self.expr(x),
+            ("semiLinear", [x, a, b]) => {
+                let xv = self.expr(x)?;
+                let zero = self.c(0.0);
+                let relation = Relation::NoEvent;
+                let c = self.push(Op::Compare {
+                    op: CmpOp::Ge,
+                    a: xv,
+                    b: zero,
+                    relation,
+                });
+                let a = self.expr(a)?;
+                let b = self.expr(b)?;
+                let xa = self.bin(BinaryOp::Mul, xv, a);
+                let xb = self.bin(BinaryOp::Mul, xv, b);
+                Ok(self.push(Op::Select {
+                    cond: c,
+                    a: xa,
+                    b: xb,
+                }))
+            }
+            ("initial", []) => Ok(self.load(Slot::D, self.names.initial)),
+            ("terminal", []) => Ok(self.c(0.0)),
+            ("sample", _) => match self.names.samples.iter().find(|(s, _)| s == call) {
+                Some(&(_, d)) => Ok(self.load(Slot::D, d)),
+                None => Err("a `sample` outside a when condition".into()),
+            },
+            (f, _) => Err(format!("the builtin `{f}` with {} arguments", args.len())),
+        }
+    }
+}
+
+fn causa_dae_name(e: &Expr) -> Option<&str> {
+    match e {
+        Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
+            Some(&r.parts[0].name)
+        }
+        _ => None,
+    }
+}
+
+fn var(name: &str, start: f64, nominal: Option<f64>, span: Span) -> solve::Variable {
+    solve::Variable {
+        name: name.to_owned(),
+        start,
+        nominal: nominal
+            .filter(|n| *n != 0.0 && n.is_finite())
+            .unwrap_or(1.0),
+        span: Some(span),
+    }
+}
+
+fn fail(message: String, span: Span) -> Diagnostic {
+    Diagnostic::error(codes::ES001, message, span)
+}
+
+/// Lowers a DAE to the Solver IR.
+pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnostic>> {
+    let mut diagnostics = Vec::new();
+    let mut states = Vec::new();
+    let mut algebraics = Vec::new();
+    let mut parameters = Vec::new();
+    let mut discretes = Vec::new();
+    let mut access = HashMap::new();
+    let mut state_index = HashMap::new();
+    let values: HashMap<&str, f64> = d
+        .variables
+        .iter()
+        .filter_map(|v| v.value.map(|x| (v.name.as_str(), x)))
+        .collect();
+    // Initial equations `x = e(parameters)` give start values (MLS 8.6).
+    let mut initial_starts: HashMap<String, f64> = HashMap::new();
+    for e in &d.initial_equations {
+        let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
+            .into_iter()
+            .find_map(|(a, b)| {
+                let name = causa_dae_name(a)?;
+                let v = d.try_variable(name)?;
+                if v.role != Role::State {
+                    return None;
+                }
+                let value = eval(b, &values).ok()?;
+                Some((name.to_owned(), value))
+            });
+        match solved {
+            Some((n, v)) => {
+                initial_starts.insert(n, v);
+            }
+            None => diagnostics.push(Diagnostic::error(
+                codes::ES002,
+                format!(
+                    "only initial equations `state = expression of parameters` are supported yet, not `{} = {}`",
+                    e.lhs, e.rhs
+                ),
+                e.span,
+            )),
+        }
+    }
+    for v in &d.variables {
+        let start = initial_starts
+            .get(&v.name)
+            .copied()
+            .or(v.start_value)
+            .unwrap_or(0.0);
+        match v.role {
+            Role::State => {
+                let i = states.len() as u32;
+                access.insert(v.name.clone(), Access::X(i));
+                state_index.insert(v.name.clone(), i);
+                states.push(var(&v.name, start, v.nominal, v.span));
+            }
+            Role::Algebraic => {
+                access.insert(v.name.clone(), Access::Y(algebraics.len() as u32));
+                algebraics.push(var(&v.name, start, v.nominal, v.span));
+            }
+            Role::Discrete => {
+                access.insert(v.name.clone(), Access::D(discretes.len() as u32));
+                discretes.push(var(&v.name, start, None, v.span));
+            }
+            Role::Parameter => {
+                if let Some(value) = v.value {
+                    access.insert(v.name.clone(), Access::P(parameters.len() as u32));
+                    parameters.push(var(&v.name, value, None, v.span));
+                }
+            }
+            Role::Constant => {
+                if let Some(value) = v.value {
+                    access.insert(v.name.clone(), Access::Const(value));
+                }
+            }
+        }
+    }
+    let mut when_conds = Vec::new();
+    for (w, when) in d.whens.iter().enumerate() {
+        for (k, b) in when.branches.iter().enumerate() {
+            when_conds.push(discretes.len() as u32);
+            discretes.push(var(&format!("$when{w}.{k}"), 0.0, None, b.span));
+        }
+    }
+    let mut samples = Vec::new();
+    let mut time_events = Vec::new();
+    for (k, s) in d.samples.iter().enumerate() {
+        let ind = discretes.len() as u32;
+        discretes.push(var(&format!("$sample{k}"), 0.0, None, s.span));
+        samples.push((s.call.clone(), ind));
+        time_events.push(solve::TimeEvent {
+            start: s.start,
+            interval: Some(s.interval),
+            indicator: Some(ind),
+            span: Some(s.span),
+        });
+    }
+    let initial = discretes.len() as u32;
+    discretes.push(var("$initial", 1.0, None, d.span));
+    let names = Names {
+        access,
+        states: state_index,
+        zero_crossings: d
+            .zero_crossings
+            .iter()
+            .map(|z| z.relation.clone())
+            .collect(),
+        samples,
+        initial,
+    };
+    let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
+    let explicit = !config.force_dae
+        && d.blocks
+            .iter()
+            .all(|b| matches!(b, dae::Block::Solved { .. }));
+
+    let mut guard = |r: Result<(), String>, span: Span| {
+        if let Err(m) = r {
+            diagnostics.push(fail(
+                format!("{m} is not supported by the solver lowering yet"),
+                span,
+            ));
+        }
+    };
+    // The causal sequence, for the ODE form.
+    let causal = |name: &str,
+                  n_out: usize,
+                  store_alg: bool,
+                  guard: &mut dyn FnMut(Result<(), String>, Span)| {
+        let mut em = Emitter::new(name, n_out, &names, Mode::Causal);
+        for b in &d.blocks {
+            let dae::Block::Solved {
+                unknown,
+                equation,
+                solution,
+            } = b
+            else {
+                continue;
+            };
+            let span = d.equations[*equation].span;
+            em.span = Some(span);
+            match em.expr(solution) {
+                Ok(r) => {
+                    em.computed.insert(unknown.clone(), r);
+                }
+                Err(m) => guard(Err(m), span),
+            }
+        }
+        em.span = None;
+        let keys: Vec<String> = if store_alg {
+            algebraics.iter().map(|v| v.name.clone()).collect()
+        } else {
+            states.iter().map(|v| format!("der({})", v.name)).collect()
+        };
+        for (i, k) in keys.iter().enumerate() {
+            if let Some(&r) = em.computed.get(k) {
+                em.store(i, r);
+            }
+        }
+        em.program
+    };
+    let (ode, dae_form) = if explicit {
+        let rhs = causal("rhs", nx, false, &mut guard);
+        let alg = causal("algebraics", ny, true, &mut guard);
+        (
+            Some(OdeForm {
+                rhs,
+                algebraics: alg,
+            }),
+            None,
+        )
+    } else {
+        let mut em = Emitter::new("residual", nx + ny, &names, Mode::Loads);
+        let mut differential = Vec::new();
+        if d.equations.len() != nx + ny {
+            guard(
+                Err(format!(
+                    "a residual form with {} equations for {} unknowns",
+                    d.equations.len(),
+                    nx + ny
+                )),
+                d.span,
+            );
+        }
+        for (i, e) in d.equations.iter().enumerate() {
+            em.span = Some(e.span);
+            let r = em.expr(&e.lhs).and_then(|a| {
+                let b = em.expr(&e.rhs)?;
+                Ok(em.bin(BinaryOp::Sub, a, b))
+            });
+            match r {
+                Ok(r) => em.store(i, r),
+                Err(m) => guard(Err(m), e.span),
+            }
+            let mut reads_der = false;
+            for side in [&e.lhs, &e.rhs] {
+                walk(side, &mut |s| {
+                    if let Expr::Call { function, .. } = s {
+                        reads_der |= function == "der";
+                    }
+                });
+            }
+            differential.push(reads_der);
+        }
+        (
+            None,
+            Some(DaeForm {
+                residual: em.program,
+                differential,
+            }),
+        )
+    };
+
+    // Zero crossings.
+    let mut zc = Emitter::new(
+        "zero_crossings",
+        d.zero_crossings.len(),
+        &names,
+        Mode::Loads,
+    );
+    for (i, z) in d.zero_crossings.iter().enumerate() {
+        zc.span = Some(z.span);
+        let r = match &z.relation {
+            Expr::Binary { lhs, rhs, .. } => zc.expr(lhs).and_then(|a| {
+                let b = zc.expr(rhs)?;
+                Ok(zc.bin(BinaryOp::Sub, a, b))
+            }),
+            other => Err(format!("the relation `{other}`")),
+        };
+        match r {
+            Ok(r) => zc.store(i, r),
+            Err(m) => guard(Err(m), z.span),
+        }
+    }
+
+    // The event update: [x_new; d_new].
+    let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
+    let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
+    let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    for e in &d.discrete_equations {
+        up.span = Some(e.span);
+        let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n)) else {
+            guard(
+                Err(format!("the discrete equation `{} = {}`", e.lhs, e.rhs)),
+                e.span,
+            );
+            continue;
+        };
+        match up.expr(&e.rhs) {
+            Ok(r) => {
+                d_new[*i as usize] = r;
+                up.computed
+                    .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+            }
+            Err(m) => guard(Err(m), e.span),
+        }
+    }
+    let not_initial = {
+        let i = up.load(Slot::D, initial);
+        up.un(UnaryOp::Not, i)
+    };
+    let mut k = 0;
+    for when in &d.whens {
+        let mut earlier: Option<Reg> = None;
+        for b in &when.branches {
+            let cond_d = when_conds[k];
+            k += 1;
+            up.span = Some(b.span);
+            let c = match up.expr(&b.condition) {
+                Ok(c) => c,
+                Err(m) => {
+                    guard(Err(m), b.span);
+                    continue;
+                }
+            };
+            d_new[cond_d as usize] = c;
+            let pre = up.load(Slot::D, cond_d);
+            let not_pre = up.un(UnaryOp::Not, pre);
+            let mut edge = up.bin(BinaryOp::And, c, not_pre);
+            let mut uses_initial = false;
+            let mut uses_sample = false;
+            walk(&b.condition, &mut |s| {
+                if let Expr::Call { function, .. } = s {
+                    uses_initial |= function == "initial";
+                    uses_sample |= function == "sample";
+                }
+            });
+            // MLS 8.6: when-clauses are not active at initialization unless
+            // their condition uses initial().
+            if !uses_initial && !uses_sample {
+                edge = up.bin(BinaryOp::And, edge, not_initial);
+            }
+            let active = match earlier {
+                Some(e) => {
+                    let ne = up.un(UnaryOp::Not, e);
+                    up.bin(BinaryOp::And, edge, ne)
+                }
+                None => edge,
+            };
+            earlier = Some(match earlier {
+                Some(e) => up.bin(BinaryOp::Or, e, edge),
+                None => edge,
+            });
+            for a in &b.actions {
+                match a {
+                    dae::WhenAction::Assign {
+                        target,
+                        value,
+                        span,
+                    } => {
+                        up.span = Some(*span);
+                        let slot = match names.access.get(target) {
+                            Some(Access::D(i)) => *i as usize,
+                            _ => {
+                                guard(Err(format!("assigning `{target}` in a when")), *span);
+                                continue;
+                            }
+                        };
+                        match up.expr(value) {
+                            Ok(v) => {
+                                let cur = d_new[slot];
+                                d_new[slot] = up.push(Op::Select {
+                                    cond: active,
+                                    a: v,
+                                    b: cur,
+                                });
+                                up.computed.insert(target.clone(), d_new[slot]);
+                            }
+                            Err(m) => guard(Err(m), *span),
+                        }
+                    }
+                    dae::WhenAction::Reinit { state, value, span } => {
+                        up.span = Some(*span);
+                        let Some(&i) = names.states.get(state) else {
+                            guard(
+                                Err(format!("reinit of `{state}`, which is not a state")),
+                                *span,
+                            );
+                            continue;
+                        };
+                        match up.expr(value) {
+                            Ok(v) => {
+                                let cur = x_new[i as usize];
+                                x_new[i as usize] = up.push(Op::Select {
+                                    cond: active,
+                                    a: v,
+                                    b: cur,
+                                });
+                            }
+                            Err(m) => guard(Err(m), *span),
+                        }
+                    }
+                    dae::WhenAction::Assert { .. } => {}
+                    dae::WhenAction::Terminate { span, .. } => {
+                        guard(Err("terminate()".into()), *span);
+                    }
+                }
+            }
+        }
+    }
+    up.span = None;
+    d_new[initial as usize] = up.c(0.0);
+    for (i, r) in x_new.into_iter().chain(d_new).enumerate() {
+        up.store(i, r);
+    }
+
+    // Outputs: der(x), aliases, parameters.
+    let mut output_names = Vec::new();
+    let mut out_exprs: Vec<(Expr, Option<Span>)> = Vec::new();
+    for v in &states {
+        output_names.push(format!("der({})", v.name));
+        out_exprs.push((
+            Expr::Call {
+                function: "der".into(),
+                builtin: true,
+                arguments: vec![Expr::var(&v.name)],
+                named: Vec::new(),
+            },
+            v.span,
+        ));
+    }
+    for a in &d.aliases {
+        output_names.push(a.name.clone());
+        let t = Expr::var(&a.target);
+        let e = if a.negated {
+            Expr::Unary {
+                op: ast::UnaryOp::Minus,
+                operand: Box::new(t),
+            }
+        } else {
+            t
+        };
+        out_exprs.push((e, Some(a.span)));
+    }
+    for v in &parameters {
+        output_names.push(v.name.clone());
+        out_exprs.push((Expr::var(&v.name), v.span));
+    }
+    let mut out = Emitter::new("outputs", out_exprs.len(), &names, Mode::Loads);
+    for (i, (e, span)) in out_exprs.iter().enumerate() {
+        out.span = *span;
+        match out.expr(e) {
+            Ok(r) => out.store(i, r),
+            Err(m) => guard(Err(m), span.unwrap_or(d.span)),
+        }
+    }
+    if !diagnostics.is_empty() {
+        return Err(diagnostics);
+    }
+    Ok(solve::Model {
+        name: d.name.clone(),
+        states,
+        algebraics,
+        parameters,
+        discretes,
+        ode,
+        dae: dae_form,
+        zero_crossings: zc.program,
+        time_events,
+        update: up.program,
+        outputs: out.program,
+        output_names,
+        functions: Vec::new(),
+        jacobian_sparsity: None,
+        span: Some(d.span),
+    })
+}
+
+fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
+    f(e);
+    match e {
+        Expr::Call { arguments, .. } => arguments.iter().for_each(|a| walk(a, f)),
+        Expr::Unary { operand, .. } => walk(operand, f),
+        Expr::Binary { lhs, rhs, .. } => {
+            walk(lhs, f);
+            walk(rhs, f);
+        }
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                walk(c, f);
+                walk(v, f);
+            }
+            walk(else_value, f);
+        }
+        _ => {}
+    }
+}
+
+/// Evaluates an expression of parameters (for initial equations).
+fn eval(e: &Expr, values: &HashMap<&str, f64>) -> Result<f64, ()> {
+    Ok(match e {
+        Expr::Integer(i) => *i as f64,
+        Expr::Real(r) => *r,
+        Expr::Ref(_) => *values.get(causa_dae_name(e).ok_or(())?).ok_or(())?,
+        Expr::Unary {
+            op: ast::UnaryOp::Minus,
+            operand,
+        } => -eval(operand, values)?,
+        Expr::Binary { op, lhs, rhs } => {
+            let (a, b) = (eval(lhs, values)?, eval(rhs, values)?);
+            match op {
+                AstOp::Add => a + b,
+                AstOp::Sub => a - b,
+                AstOp::Mul => a * b,
+                AstOp::Div => a / b,
+                AstOp::Pow => a.powf(b),
+                _ => return Err(()),
+            }
+        }
+        _ => return Err(()),
+    })
+}
