@@ -11,7 +11,7 @@ use clap::Args;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -55,7 +55,7 @@ struct Report {
     models: Vec<ModelOutcome>,
 }
 
-fn host(msl: &PathBuf) -> Result<AnalysisHost, Exit> {
+fn host(msl: &Path) -> Result<AnalysisHost, Exit> {
     let loader = Arc::new(FsLoader);
     let mut roots = LibraryRoots::new();
     if let Err(e) = roots.add_dir(&*loader, msl) {
