@@ -1276,24 +1276,58 @@ impl<'a> Ctx<'a> {
                             next.push(format!("{path}[{}]", s.join(",")));
                         }
                     }
-                    Some(Node::Var(_)) => {
-                        if let Some(s) = &part.subscripts {
-                            match self.eval_indices(s, sc) {
-                                Some(idx) => {
-                                    let s: Vec<String> = idx.iter().map(usize::to_string).collect();
-                                    next.push(format!("{path}#{}", s.join(",")));
-                                }
-                                None => {
-                                    self.diags.push(Diagnostic::error(
-                                        codes::EI002,
-                                        "cannot evaluate the index of a connector in `connect`",
-                                        r.span,
-                                    ));
-                                    return None;
-                                }
-                            }
-                        } else {
+                    Some(&Node::Var(v)) => {
+                        // A primitive array connector is an array of scalar
+                        // connectors, connected element-wise (MLS 9.1), so
+                        // `connect(sensor.i, i)` with `sensor[3]` and
+                        // `RealOutput i[3]` pairs `sensor[k].i` with `i[k]`.
+                        let dims: Option<Vec<usize>> = self.vars[v]
+                            .dims
+                            .iter()
+                            .map(|d| match d {
+                                flat::Dim::Fixed(n) => usize::try_from(*n).ok(),
+                                _ => None,
+                            })
+                            .collect();
+                        let Some(dims) = dims else {
                             next.push(path);
+                            continue;
+                        };
+                        let mut sets = Vec::new();
+                        for (k, sub) in part.subscripts.iter().flatten().enumerate() {
+                            let full = (1..=dims.get(k).copied().unwrap_or(0)).collect();
+                            match sub {
+                                ast::Subscript::Colon { .. } => sets.push(full),
+                                ast::Subscript::Expr(e) => match self.eval(e, sc) {
+                                    Some(Value::Int(i)) if i >= 1 => sets.push(vec![i as usize]),
+                                    Some(Value::Array(items)) => sets.push(
+                                        items
+                                            .iter()
+                                            .filter_map(|v| v.as_i64().map(|i| i as usize))
+                                            .collect(),
+                                    ),
+                                    _ => {
+                                        self.diags.push(Diagnostic::error(
+                                            codes::EI002,
+                                            "cannot evaluate the index of a connector in `connect`",
+                                            r.span,
+                                        ));
+                                        return None;
+                                    }
+                                },
+                            }
+                        }
+                        let given = part.subscripts.as_ref().map_or(0, Vec::len);
+                        for &d in &dims[given.min(dims.len())..] {
+                            sets.push((1..=d).collect());
+                        }
+                        if sets.is_empty() {
+                            next.push(path);
+                            continue;
+                        }
+                        for t in cartesian(&sets) {
+                            let s: Vec<String> = t.iter().map(usize::to_string).collect();
+                            next.push(format!("{path}#{}", s.join(",")));
                         }
                     }
                     Some(_) => next.push(path),

@@ -435,8 +435,14 @@ impl<'a> Ctx<'a> {
                     None => break,
                 }
             };
-            if let (Some(subs), Some(scope)) = (&s.subscripts, &class.scope) {
-                let sc = Scope::new(scope);
+            // A top-level short class (in a standalone file) has the
+            // global scope as its enclosing scope (MLS 5.3.1).
+            let scope = match &class.scope {
+                Some(s) => s.clone(),
+                None => self.new_inst(&class, None, ScopeKind::Package)?,
+            };
+            if let Some(subs) = &s.subscripts {
+                let sc = Scope::new(&scope);
                 for sub in subs {
                     match sub {
                         ast::Subscript::Expr(e) => {
@@ -446,7 +452,6 @@ impl<'a> Ctx<'a> {
                     }
                 }
             }
-            let scope = class.scope.clone()?;
             let base = self.lookup_class_name_quiet(&s.base, &scope)?;
             let own = s
                 .modification

@@ -543,9 +543,11 @@ impl<'a> Ctx<'a> {
             let ast::ClassBody::Short(s) = &def.body else {
                 return Some(class);
             };
+            // A top-level short class (in a standalone file) is looked up
+            // from the global scope (MLS 5.3.1).
             let scope = match &class.scope {
                 Some(s) => s.clone(),
-                None => return Some(class),
+                None => self.new_inst(&class, None, ScopeKind::Package)?,
             };
             // The base and the modifiers of a short class definition are
             // looked up in its enclosing scope (MLS 4.5.1).
