@@ -510,7 +510,17 @@ impl<'a> Ctx<'a> {
         let scope = part.parent.clone()?;
         let name = &part.def.name.name;
         let members = self.members(&scope);
-        for p in &members.parts {
+        // The extended class is the one the declaring class inherits: its
+        // bases follow it in the pre-order list of parts. Searching parts
+        // before it would find a more derived extension of the same name
+        // and recurse (MLS 7.3.1, Media's `redeclare model extends
+        // BaseProperties` at several levels).
+        let start = members
+            .parts
+            .iter()
+            .position(|p| Rc::ptr_eq(p, &scope))
+            .map_or(0, |i| i + 1);
+        for p in &members.parts[start..] {
             for (e, _) in elements(p.def) {
                 if let ast::Element::Class(ce) = e
                     && &ce.class.name.name == name
