@@ -13,9 +13,10 @@ cd "$(dirname "$0")/.."
 msl="${1:-${CAUSA_MSL:?give MSL_ROOT or set CAUSA_MSL}}"
 rounds="${2:-3}"
 mkdir -p bench/out
+out="$(pwd)/bench/out"
 cargo bench -p causa-lower --bench parse --no-run -q
 for r in $(seq 1 "$rounds"); do
-  cargo bench -q -p causa-lower --bench parse -- "$msl" --repeat 3 --json "bench/out/causa_parse_$r.json" >/dev/null
+  cargo bench -q -p causa-lower --bench parse -- "$msl" --repeat 3 --json "$out/causa_parse_$r.json" >/dev/null
   python3 bench/rumoca_parse.py "$msl" --repeat 1 --json "bench/out/rumoca_validate_$r.json" >/dev/null
   python3 bench/rumoca_parse.py "$msl" --repeat 1 --api format --json "bench/out/rumoca_format_$r.json" >/dev/null
   echo "round $r of $rounds done" >&2

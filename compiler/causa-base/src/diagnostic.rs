@@ -106,6 +106,14 @@ pub mod codes {
     pub const ES002: Code = Code("ES002");
     /// Simulation: the simulation failed (integrator, event iteration, non-finite values).
     pub const EX001: Code = Code("EX001");
+    /// Codegen: the target cannot express a feature the model uses (events, discrete variables, …).
+    pub const EC001: Code = Code("EC001");
+    /// Codegen: the target needs an explicit ODE, but an algebraic loop is not solved explicitly.
+    pub const EC002: Code = Code("EC002");
+    /// Codegen: an expression has no translation in the target (a function call, an array, …).
+    pub const EC003: Code = Code("EC003");
+    /// Codegen: a template failed to render (a bug in the target's templates).
+    pub const EC004: Code = Code("EC004");
 
     /// All codes with their summaries, for `causa` documentation and tests.
     pub const ALL: &[(Code, &str)] = &[
@@ -144,6 +152,10 @@ pub mod codes {
         (ES001, "not supported by the solver lowering yet"),
         (ES002, "unusable initial equation"),
         (EX001, "simulation failed"),
+        (EC001, "feature not supported by the target"),
+        (EC002, "algebraic loop in an ODE-only target"),
+        (EC003, "expression without a translation in the target"),
+        (EC004, "template error"),
     ];
 }
 

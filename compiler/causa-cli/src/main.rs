@@ -8,6 +8,7 @@
 //! it holds no compiler logic. Nothing is written to stdout by `check`.
 
 mod check;
+mod codegen;
 mod coverage;
 mod flatten;
 mod fmt;
@@ -47,6 +48,11 @@ enum Command {
         after_help = "Exit status: 0 simulated, 1 the model has errors or the simulation failed, 2 usage or I/O error."
     )]
     Simulate(simulate::SimulateArgs),
+    /// Generate code for another ecosystem (CasADi, SymPy, JAX, Base Modelica) from a model.
+    #[command(
+        after_help = "Exit status: 0 generated, 1 the model has errors or the target cannot express it, 2 usage or I/O error."
+    )]
+    Codegen(codegen::CodegenArgs),
     /// Measure MSL example coverage per phase (table on stdout, JSON with --json).
     Coverage(coverage::CoverageArgs),
     /// Format Modelica files in place (or, with --check, list those that would change).
@@ -88,6 +94,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(args).into(),
         Command::Flatten(args) => flatten::run(args).into(),
         Command::Simulate(args) => simulate::run(args).into(),
+        Command::Codegen(args) => codegen::run(args).into(),
         Command::Coverage(args) => coverage::run(args).into(),
         Command::Fmt(args) => fmt::run(args).into(),
         Command::Lsp => causa_server::run_stdio(),

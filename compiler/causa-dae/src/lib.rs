@@ -94,7 +94,12 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             flat::Variability::Parameter => Role::Parameter,
             flat::Variability::Discrete => Role::Discrete,
             flat::Variability::Continuous => {
-                if s.flat.ty != flat::Type::Real || s.when_assigned {
+                // A top-level input without a binding is known, set from
+                // outside (MLS 4.4.2.2): not an unknown of the equations; it
+                // keeps its value between events, like a discrete variable.
+                let free_input =
+                    s.flat.causality == flat::Causality::Input && s.flat.binding.is_none();
+                if s.flat.ty != flat::Type::Real || s.when_assigned || free_input {
                     Role::Discrete
                 } else {
                     Role::Algebraic

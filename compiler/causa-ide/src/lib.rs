@@ -24,6 +24,7 @@
 //!   directory listings only; a `.mo` file is read when it is analysed.
 #![deny(clippy::unwrap_used)]
 
+pub mod codegen;
 pub mod coverage;
 mod flatten;
 mod fs_loader;

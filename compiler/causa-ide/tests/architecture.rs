@@ -166,7 +166,13 @@ fn nothing_below_the_ide_layer_reads_the_file_system() {
     // exemptions to the crates allowed to do IO.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut problems = Vec::new();
-    for krate in ["causa-base", "causa-syntax", "causa-ir", "causa-lower"] {
+    for krate in [
+        "causa-base",
+        "causa-syntax",
+        "causa-ir",
+        "causa-lower",
+        "causa-codegen",
+    ] {
         let src = root.join("compiler").join(krate).join("src");
         for file in rust_files(&src) {
             let text = std::fs::read_to_string(&file).expect("readable source");

@@ -207,6 +207,8 @@ fn main() {
             "incremental_file": target.display().to_string(),
             "incremental": results,
         });
-        std::fs::write(out, serde_json::to_string_pretty(&v).unwrap_or_default()).ok();
+        if let Err(e) = std::fs::write(&out, serde_json::to_string_pretty(&v).unwrap_or_default()) {
+            eprintln!("parse bench: cannot write {}: {e}", out.display());
+        }
     }
 }

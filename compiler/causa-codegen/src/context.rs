@@ -1,0 +1,810 @@
+//! The template context (version [`CONTEXT_VERSION`], documented in
+//! `templates/CONTEXT.md`), built from a [`dae::Dae`].
+//!
+//! The builder may transform (it converts expressions, orders the explicit
+//! assignments, forms residuals `lhs - rhs`) but never changes the DAE.
+//! It also lists the model features a target must support ([`Feature`]),
+//! each with the span that uses it, so a target that cannot express one
+//! refuses with a diagnostic instead of emitting wrong code.
+
+use crate::expr::{self, Expr, Names};
+use causa_base::Span;
+use causa_ir::{dae, flat};
+use serde::{Serialize, Serializer};
+use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
+
+/// The version of the context data model. Bumped on every change that a
+/// template could notice (a field renamed, removed or re-meant); adding a
+/// field bumps the minor number in CONTEXT.md only.
+pub const CONTEXT_VERSION: u32 = 1;
+
+/// An expression as the templates see it: a minijinja object printed by
+/// the dialect filters (and as Modelica by default); serialized as a tree
+/// elsewhere.
+#[derive(Clone, Debug)]
+pub struct ExprValue(pub Arc<Expr>);
+
+impl Serialize for ExprValue {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if minijinja::value::serializing_for_value() {
+            minijinja::Value::from_object(ExprObject(self.0.clone())).serialize(s)
+        } else {
+            self.0.serialize(s)
+        }
+    }
+}
+
+/// The minijinja object behind an [`ExprValue`].
+#[derive(Debug)]
+pub struct ExprObject(pub Arc<Expr>);
+
+impl minijinja::value::Object for ExprObject {
+    fn get_value(self: &Arc<Self>, key: &minijinja::Value) -> Option<minijinja::Value> {
+        // The tree's fields (`op`, `args`, `name`, …), for templates that
+        // inspect an expression.
+        let tree = minijinja::Value::from(minijinja::value::Serde(&*self.0));
+        tree.get_item(key).ok().filter(|v| !v.is_undefined())
+    }
+
+    fn render(self: &Arc<Self>, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&expr::print(&self.0, expr::Dialect::Modelica))
+    }
+}
+
+fn ev(e: Expr) -> ExprValue {
+    ExprValue(Arc::new(e))
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SpanInfo {
+    pub file: u32,
+    pub start: u32,
+    pub end: u32,
+}
+
+impl From<Span> for SpanInfo {
+    fn from(s: Span) -> SpanInfo {
+        SpanInfo {
+            file: s.file.0,
+            start: s.start,
+            end: s.end,
+        }
+    }
+}
+
+/// One scalar variable of the model.
+#[derive(Clone, Debug, Serialize)]
+pub struct Var {
+    /// The Modelica name (`a.b[2]`).
+    pub name: String,
+    /// The identifier in generated code (`a_b_2`), unique and never a
+    /// keyword or a name the templates use.
+    pub ident: String,
+    /// Position in its vector (`x`, `u`, `p`, `y`), from 0.
+    pub index: usize,
+    pub role: &'static str,
+    pub ty: String,
+    /// `start` (states, algebraics, inputs): its value, or `null`.
+    pub start: Option<f64>,
+    /// Parameters and constants: the value.
+    pub value: Option<f64>,
+    pub fixed: Option<bool>,
+    pub nominal: Option<f64>,
+    pub unit: Option<String>,
+    pub description: Option<String>,
+    pub span: SpanInfo,
+}
+
+/// `target := value` in causal order (one solved BLT block).
+#[derive(Clone, Debug, Serialize)]
+pub struct Assignment {
+    /// `state_derivative` or `algebraic`.
+    pub kind: &'static str,
+    /// The Modelica name of the unknown (`der(x)` or `y`).
+    pub name: String,
+    /// The identifier assigned (`der_x`, or the algebraic's ident).
+    pub ident: String,
+    /// For `state_derivative`: the state's index in `x`.
+    pub state_index: Option<usize>,
+    pub value: ExprValue,
+    pub span: SpanInfo,
+}
+
+/// `0 = lhs - rhs` of one continuous equation.
+#[derive(Clone, Debug, Serialize)]
+pub struct Residual {
+    pub index: usize,
+    pub lhs: ExprValue,
+    pub rhs: ExprValue,
+    /// `lhs - rhs`.
+    pub residual: ExprValue,
+    pub span: SpanInfo,
+}
+
+/// A relation that generates events, with its indicator `a - b` (`a op b`).
+#[derive(Clone, Debug, Serialize)]
+pub struct ZeroCrossing {
+    pub index: usize,
+    pub relation: ExprValue,
+    pub indicator: ExprValue,
+    /// `<`, `<=`, `>`, `>=`.
+    pub op: &'static str,
+    pub span: SpanInfo,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WhenAction {
+    /// `reinit`, `assign`, `terminate` or `assert`.
+    pub kind: &'static str,
+    pub target: Option<String>,
+    pub target_ident: Option<String>,
+    /// `reinit`: the state's index in `x`.
+    pub state_index: Option<usize>,
+    pub value: Option<ExprValue>,
+    pub message: Option<String>,
+    pub span: SpanInfo,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WhenBranch {
+    pub condition: ExprValue,
+    /// The zero crossing whose sign change triggers this branch, when the
+    /// condition is one relation listed in `zero_crossings`.
+    pub zero_crossing: Option<usize>,
+    pub actions: Vec<WhenAction>,
+    /// When every action is a `reinit`: the state vector after the event,
+    /// in state order (the reinit value, or the state itself); `pre(v)`
+    /// reads the value before the event.
+    pub reset: Option<Vec<ExprValue>>,
+    pub span: SpanInfo,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct When {
+    pub index: usize,
+    pub branches: Vec<WhenBranch>,
+    pub span: SpanInfo,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct AliasInfo {
+    pub name: String,
+    pub target: String,
+    pub negated: bool,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ModelInfo {
+    /// The qualified Modelica name.
+    pub name: String,
+    /// The name with dots as underscores (output file stem).
+    pub ident: String,
+    pub description: Option<String>,
+}
+
+/// The whole context of one rendering.
+#[derive(Clone, Debug, Serialize)]
+pub struct Context {
+    pub context_version: u32,
+    pub causa_version: &'static str,
+    pub model: ModelInfo,
+    pub target: crate::TargetInfo,
+    pub states: Vec<Var>,
+    pub inputs: Vec<Var>,
+    pub parameters: Vec<Var>,
+    pub constants: Vec<Var>,
+    pub algebraics: Vec<Var>,
+    pub discretes: Vec<Var>,
+    pub aliases: Vec<AliasInfo>,
+    /// `true` when every BLT block is solved: `assignments` computes all
+    /// of `der(x)` (and the algebraics) explicitly.
+    pub explicit: bool,
+    pub assignments: Vec<Assignment>,
+    /// `der(x)` per state, in state order, each an identifier assigned by
+    /// `assignments` (only when `explicit`).
+    pub derivatives: Vec<String>,
+    pub residuals: Vec<Residual>,
+    pub zero_crossings: Vec<ZeroCrossing>,
+    pub whens: Vec<When>,
+    pub initial_equations: Vec<Residual>,
+    pub experiment: dae::Experiment,
+    /// The features the model uses (names as in `target.toml`).
+    pub features: Vec<&'static str>,
+    /// Whether any expression reads `time`.
+    pub uses_time: bool,
+}
+
+/// A model feature that a target may not support.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Feature {
+    /// `when` equations (with `reinit` or discrete assignments).
+    When,
+    /// Relations that generate events (zero crossings).
+    ZeroCrossings,
+    /// `sample` clocks.
+    Sample,
+    /// Discrete-time variables (other than free top-level inputs).
+    Discrete,
+    /// An algebraic loop or an equation not solved explicitly by the BLT.
+    ImplicitBlocks,
+    /// Algebraic variables (solved explicitly).
+    Algebraics,
+}
+
+impl Feature {
+    pub const ALL: &[Feature] = &[
+        Feature::When,
+        Feature::ZeroCrossings,
+        Feature::Sample,
+        Feature::Discrete,
+        Feature::ImplicitBlocks,
+        Feature::Algebraics,
+    ];
+
+    /// The name used in `target.toml` (`features = [...]`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Feature::When => "when",
+            Feature::ZeroCrossings => "zero_crossings",
+            Feature::Sample => "sample",
+            Feature::Discrete => "discrete",
+            Feature::ImplicitBlocks => "implicit",
+            Feature::Algebraics => "algebraics",
+        }
+    }
+
+    /// How a diagnostic names it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Feature::When => "`when` equations (events)",
+            Feature::ZeroCrossings => "event-generating relations (zero crossings)",
+            Feature::Sample => "`sample` (time events)",
+            Feature::Discrete => "discrete-time variables",
+            Feature::ImplicitBlocks => "an algebraic loop (equations not solved explicitly)",
+            Feature::Algebraics => "algebraic variables",
+        }
+    }
+}
+
+/// A feature use: the feature, the span that uses it, and other spans.
+#[derive(Clone, Debug)]
+pub struct FeatureUse {
+    pub feature: Feature,
+    pub span: Span,
+    pub related: Vec<Span>,
+}
+
+/// An expression without a translation, with the span of its equation.
+#[derive(Clone, Debug)]
+pub struct Untranslatable {
+    pub what: String,
+    pub span: Span,
+}
+
+/// The context and the features the model uses.
+pub struct Built {
+    pub context: Context,
+    pub uses: Vec<FeatureUse>,
+}
+
+const RESERVED: &[&str] = &[
+    // Python keywords and soft keywords.
+    "False",
+    "None",
+    "True",
+    "and",
+    "as",
+    "assert",
+    "async",
+    "await",
+    "break",
+    "class",
+    "continue",
+    "def",
+    "del",
+    "elif",
+    "else",
+    "except",
+    "finally",
+    "for",
+    "from",
+    "global",
+    "if",
+    "import",
+    "in",
+    "is",
+    "lambda",
+    "nonlocal",
+    "not",
+    "or",
+    "pass",
+    "raise",
+    "return",
+    "try",
+    "while",
+    "with",
+    "yield",
+    "match",
+    "case",
+    "type", // Names the templates use.
+    "time",
+    "t",
+    "y",
+    "args",
+    "math",
+    "ca",
+    "sp",
+    "jnp",
+    "jax",
+    "np",
+    "self",
+    "f",
+    "F",
+    "x",
+    "u",
+    "p",
+    "z",
+    "alg",
+    "zero_crossings",
+    "EVENTS",
+    "SYMBOL",
+    "STATES",
+    "INPUTS",
+    "PARAMETERS",
+    "ALGEBRAICS",
+    "PARAMETER_VALUES",
+    "START",
+    "INPUT_START",
+    "UNITS",
+    "Model",
+    "ode_fn",
+    "residual_fn",
+    "default_args",
+    "y0",
+    "sympy",
+    "casadi", // C, JavaScript and Julia words.
+    "double",
+    "int",
+    "const",
+    "static",
+    "void",
+    "function",
+    "var",
+    "let",
+    "end",
+    "begin",
+    "struct",
+    "module",
+    "export",
+    "default",
+    "new",
+    "this",
+    "switch",
+    "goto",
+    "typeof",
+];
+
+/// A unique identifier for a Modelica scalar name.
+fn ident_for(name: &str, used: &mut HashSet<String>) -> String {
+    let mut s = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() {
+            s.push(c);
+        } else if !s.ends_with('_') {
+            s.push('_');
+        }
+    }
+    let mut s = s.trim_end_matches('_').to_owned();
+    if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit() || c == '_') {
+        s.insert_str(0, "v_");
+    }
+    // `der_`/`pre_` prefixes name derivatives and pre values.
+    if s.starts_with("der_") || s.starts_with("pre_") || s.starts_with("causa_") {
+        s.insert_str(0, "v_");
+    }
+    if RESERVED.contains(&s.as_str()) {
+        s.push('_');
+    }
+    let mut candidate = s.clone();
+    let mut k = 2;
+    while used.contains(&candidate) {
+        candidate = format!("{s}_{k}");
+        k += 1;
+    }
+    used.insert(candidate.clone());
+    candidate
+}
+
+fn unit_of(flat: Option<&flat::Model>, name: &str) -> Option<String> {
+    let model = flat?;
+    // The flat variable of the scalar: the name itself, or the array it
+    // is an element of (`a[2]` → `a`).
+    let base = name.split('[').next().unwrap_or(name);
+    let v = model
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .or_else(|| model.variables.iter().find(|v| v.name == base))?;
+    v.attributes
+        .iter()
+        .find_map(|(k, e)| match (k.as_str(), e) {
+            ("unit", flat::Expr::String(s)) => Some(s.clone()),
+            _ => None,
+        })
+}
+
+fn relation_op(e: &flat::Expr) -> Option<(&'static str, &flat::Expr, &flat::Expr)> {
+    use causa_ir::ast::BinaryOp;
+    match e {
+        flat::Expr::Binary { op, lhs, rhs } => {
+            let s = match op {
+                BinaryOp::Lt => "<",
+                BinaryOp::Le => "<=",
+                BinaryOp::Gt => ">",
+                BinaryOp::Ge => ">=",
+                _ => return None,
+            };
+            Some((s, lhs, rhs))
+        }
+        _ => None,
+    }
+}
+
+/// Builds the context of `dae`. `flat` (optional) supplies attributes the
+/// DAE does not carry (units).
+pub fn build(
+    dae: &dae::Dae,
+    flat: Option<&flat::Model>,
+    target: crate::TargetInfo,
+) -> Result<Built, Untranslatable> {
+    let mut used: HashSet<String> = HashSet::new();
+    let mut idents: HashMap<String, String> = HashMap::new();
+    let mut states = Vec::new();
+    let mut inputs = Vec::new();
+    let mut parameters = Vec::new();
+    let mut constants = Vec::new();
+    let mut algebraics = Vec::new();
+    let mut discretes = Vec::new();
+    let mut uses = Vec::new();
+    for v in &dae.variables {
+        let ident = ident_for(&v.name, &mut used);
+        idents.insert(v.name.clone(), ident.clone());
+        let is_input = v.causality == flat::Causality::Input
+            && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete);
+        let (list, role): (&mut Vec<Var>, &'static str) = if is_input {
+            (&mut inputs, "input")
+        } else {
+            match v.role {
+                dae::Role::State => (&mut states, "state"),
+                dae::Role::Algebraic => (&mut algebraics, "algebraic"),
+                dae::Role::Discrete => (&mut discretes, "discrete"),
+                dae::Role::Parameter => (&mut parameters, "parameter"),
+                dae::Role::Constant => (&mut constants, "constant"),
+            }
+        };
+        if role == "discrete" {
+            uses.push(FeatureUse {
+                feature: Feature::Discrete,
+                span: v.span,
+                related: Vec::new(),
+            });
+        }
+        list.push(Var {
+            name: v.name.clone(),
+            ident,
+            index: list.len(),
+            role,
+            ty: v.ty.to_string(),
+            start: v.start_value,
+            value: v.value,
+            fixed: v.fixed,
+            nominal: v.nominal,
+            unit: unit_of(flat, &v.name),
+            description: v.description.clone(),
+            span: v.span.into(),
+        });
+    }
+    let inline = HashMap::new();
+    let names = Names {
+        idents: &idents,
+        inline: &inline,
+    };
+    let conv = |e: &flat::Expr, span: Span| {
+        expr::convert(e, &names).map_err(|what| Untranslatable { what, span })
+    };
+
+    let state_index: HashMap<&str, usize> =
+        states.iter().map(|s| (s.name.as_str(), s.index)).collect();
+    let algebraic_ident: HashMap<&str, &str> = algebraics
+        .iter()
+        .map(|a| (a.name.as_str(), a.ident.as_str()))
+        .collect();
+    if let Some(a) = dae
+        .variables
+        .iter()
+        .find(|v| algebraic_ident.contains_key(v.name.as_str()))
+    {
+        uses.push(FeatureUse {
+            feature: Feature::Algebraics,
+            span: a.span,
+            related: Vec::new(),
+        });
+    }
+
+    let mut assignments = Vec::new();
+    let mut explicit = true;
+    for b in &dae.blocks {
+        match b {
+            dae::Block::Solved {
+                unknown,
+                equation,
+                solution,
+            } => {
+                let span = dae.equations[*equation].span;
+                let value = ev(conv(solution, span)?);
+                if let Some(state) = unknown
+                    .strip_prefix("der(")
+                    .and_then(|s| s.strip_suffix(')'))
+                {
+                    let index = state_index.get(state).copied();
+                    assignments.push(Assignment {
+                        kind: "state_derivative",
+                        name: unknown.clone(),
+                        ident: format!("der_{}", idents[state]),
+                        state_index: index,
+                        value,
+                        span: span.into(),
+                    });
+                } else {
+                    assignments.push(Assignment {
+                        kind: "algebraic",
+                        name: unknown.clone(),
+                        ident: idents
+                            .get(unknown.as_str())
+                            .cloned()
+                            .unwrap_or_else(|| unknown.clone()),
+                        state_index: None,
+                        value,
+                        span: span.into(),
+                    });
+                }
+            }
+            dae::Block::Implicit { equations, .. } => {
+                explicit = false;
+                let spans: Vec<Span> = equations.iter().map(|&i| dae.equations[i].span).collect();
+                uses.push(FeatureUse {
+                    feature: Feature::ImplicitBlocks,
+                    span: spans[0],
+                    related: spans[1..].to_vec(),
+                });
+            }
+        }
+    }
+    let derivatives = if explicit {
+        states.iter().map(|s| format!("der_{}", s.ident)).collect()
+    } else {
+        Vec::new()
+    };
+
+    let residual = |i: usize, e: &dae::Equation| -> Result<Residual, Untranslatable> {
+        let lhs = conv(&e.lhs, e.span)?;
+        let rhs = conv(&e.rhs, e.span)?;
+        let residual = match &rhs {
+            Expr::Number { value } if *value == 0.0 => lhs.clone(),
+            _ => Expr::Binary {
+                bin: expr::Bin::Sub,
+                lhs: Box::new(lhs.clone()),
+                rhs: Box::new(rhs.clone()),
+            },
+        };
+        Ok(Residual {
+            index: i,
+            lhs: ev(lhs),
+            rhs: ev(rhs),
+            residual: ev(residual),
+            span: e.span.into(),
+        })
+    };
+    let residuals = dae
+        .equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| residual(i, e))
+        .collect::<Result<Vec<_>, _>>()?;
+    let initial_equations = dae
+        .initial_equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| residual(i, e))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    let mut zero_crossings = Vec::new();
+    for (i, z) in dae.zero_crossings.iter().enumerate() {
+        uses.push(FeatureUse {
+            feature: Feature::ZeroCrossings,
+            span: z.span,
+            related: Vec::new(),
+        });
+        let Some((op, a, b)) = relation_op(&z.relation) else {
+            return Err(Untranslatable {
+                what: format!("the event relation `{}`", z.relation),
+                span: z.span,
+            });
+        };
+        let indicator = Expr::Binary {
+            bin: expr::Bin::Sub,
+            lhs: Box::new(conv(a, z.span)?),
+            rhs: Box::new(conv(b, z.span)?),
+        };
+        zero_crossings.push(ZeroCrossing {
+            index: i,
+            relation: ev(conv(&z.relation, z.span)?),
+            indicator: ev(indicator),
+            op,
+            span: z.span.into(),
+        });
+    }
+    for s in &dae.samples {
+        uses.push(FeatureUse {
+            feature: Feature::Sample,
+            span: s.span,
+            related: Vec::new(),
+        });
+    }
+
+    let mut whens = Vec::new();
+    for (i, w) in dae.whens.iter().enumerate() {
+        uses.push(FeatureUse {
+            feature: Feature::When,
+            span: w.span,
+            related: Vec::new(),
+        });
+        let mut branches = Vec::new();
+        for b in &w.branches {
+            let zero_crossing = dae
+                .zero_crossings
+                .iter()
+                .position(|z| z.relation == b.condition);
+            let mut actions = Vec::new();
+            for a in &b.actions {
+                actions.push(match a {
+                    dae::WhenAction::Assign {
+                        target,
+                        value,
+                        span,
+                    } => WhenAction {
+                        kind: "assign",
+                        target: Some(target.clone()),
+                        target_ident: idents.get(target).cloned(),
+                        state_index: None,
+                        value: Some(ev(conv(value, *span)?)),
+                        message: None,
+                        span: (*span).into(),
+                    },
+                    dae::WhenAction::Reinit { state, value, span } => WhenAction {
+                        kind: "reinit",
+                        target: Some(state.clone()),
+                        target_ident: idents.get(state).cloned(),
+                        state_index: state_index.get(state.as_str()).copied(),
+                        value: Some(ev(conv(value, *span)?)),
+                        message: None,
+                        span: (*span).into(),
+                    },
+                    dae::WhenAction::Terminate { message, span } => WhenAction {
+                        kind: "terminate",
+                        target: None,
+                        target_ident: None,
+                        state_index: None,
+                        value: None,
+                        message: Some(message.clone()),
+                        span: (*span).into(),
+                    },
+                    dae::WhenAction::Assert {
+                        condition,
+                        message,
+                        span,
+                    } => WhenAction {
+                        kind: "assert",
+                        target: None,
+                        target_ident: None,
+                        state_index: None,
+                        value: Some(ev(conv(condition, *span)?)),
+                        message: Some(message.clone()),
+                        span: (*span).into(),
+                    },
+                });
+            }
+            let reset = if actions.iter().all(|a| a.kind == "reinit") {
+                let mut r: Vec<ExprValue> = states
+                    .iter()
+                    .map(|s| {
+                        ev(Expr::Var {
+                            name: s.name.clone(),
+                            ident: s.ident.clone(),
+                        })
+                    })
+                    .collect();
+                for a in &actions {
+                    if let (Some(i), Some(v)) = (a.state_index, &a.value) {
+                        r[i] = v.clone();
+                    }
+                }
+                Some(r)
+            } else {
+                None
+            };
+            branches.push(WhenBranch {
+                condition: ev(conv(&b.condition, b.span)?),
+                zero_crossing,
+                actions,
+                reset,
+                span: b.span.into(),
+            });
+        }
+        whens.push(When {
+            index: i,
+            branches,
+            span: w.span.into(),
+        });
+    }
+
+    let mut features: Vec<&'static str> = Vec::new();
+    for f in Feature::ALL {
+        if uses.iter().any(|u| u.feature == *f) {
+            features.push(f.key());
+        }
+    }
+    let mut uses_time = false;
+    {
+        let mut see = |e: &ExprValue| e.0.walk(&mut |x| uses_time |= *x == Expr::Time);
+        assignments.iter().for_each(|a| see(&a.value));
+        residuals.iter().for_each(|r| see(&r.residual));
+        zero_crossings.iter().for_each(|z| see(&z.indicator));
+        for w in &whens {
+            for b in &w.branches {
+                see(&b.condition);
+                b.actions
+                    .iter()
+                    .filter_map(|a| a.value.as_ref())
+                    .for_each(&mut see);
+            }
+        }
+    }
+    let context = Context {
+        uses_time,
+        context_version: CONTEXT_VERSION,
+        causa_version: env!("CARGO_PKG_VERSION"),
+        model: ModelInfo {
+            name: dae.name.clone(),
+            ident: dae.name.replace('.', "_"),
+            description: flat.and_then(|f| f.description.clone()),
+        },
+        target,
+        states,
+        inputs,
+        parameters,
+        constants,
+        algebraics,
+        discretes,
+        aliases: dae
+            .aliases
+            .iter()
+            .map(|a| AliasInfo {
+                name: a.name.clone(),
+                target: a.target.clone(),
+                negated: a.negated,
+            })
+            .collect(),
+        explicit,
+        assignments,
+        derivatives,
+        residuals,
+        zero_crossings,
+        whens,
+        initial_equations,
+        experiment: dae.experiment.clone(),
+        features,
+    };
+    Ok(Built { context, uses })
+}

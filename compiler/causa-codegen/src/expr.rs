@@ -1,0 +1,845 @@
+//! Expression trees of the template context and their printers.
+//!
+//! Input: scalar [`flat::Expr`] trees of the DAE (`causa_ir::dae`). Output:
+//! [`Expr`], a small tree over the operators and builtins that code
+//! generators can express, and one printer per [`Dialect`] (the filters
+//! `py`, `casadi`, `sympy`, `jnp`, `c`, `js`, `julia`, `modelica` of the
+//! templates).
+//!
+//! Variables are printed by their identifier in the generated code (see
+//! `context.rs`: `ident`); templates bind these names before using an
+//! expression. `time` is the identifier `time`, `der(x)` is `der_<x>` and
+//! `pre(v)` is `pre_<v>`.
+//!
+//! Invariant: a construct without a faithful translation (a function call,
+//! an array, a string) is an error naming the construct, never a guess.
+
+use causa_ir::ast::{BinaryOp, UnaryOp};
+use causa_ir::flat;
+use serde::Serialize;
+use std::collections::HashMap;
+use std::fmt::Write;
+
+/// An expression of the template context.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "op", rename_all = "snake_case")]
+pub enum Expr {
+    Number {
+        value: f64,
+    },
+    Bool {
+        value: bool,
+    },
+    /// A variable by Modelica name, with its identifier in generated code.
+    Var {
+        name: String,
+        ident: String,
+    },
+    Time,
+    /// `der(x)` of a state (in residuals).
+    Der {
+        name: String,
+        ident: String,
+    },
+    /// `pre(v)` (in event actions).
+    Pre {
+        name: String,
+        ident: String,
+    },
+    Neg {
+        arg: Box<Expr>,
+    },
+    Not {
+        arg: Box<Expr>,
+    },
+    Binary {
+        bin: Bin,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    /// A builtin function of one or two arguments (MLS 3.7).
+    Call {
+        function: Builtin,
+        args: Vec<Expr>,
+    },
+    /// `if c then a else b` (MLS 3.6.5), `elseif` nested in `otherwise`.
+    If {
+        condition: Box<Expr>,
+        then: Box<Expr>,
+        otherwise: Box<Expr>,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bin {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+    And,
+    Or,
+}
+
+/// The builtins every dialect prints (MLS 3.7.1, 3.7.3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Builtin {
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Atan2,
+    Sinh,
+    Cosh,
+    Tanh,
+    Exp,
+    Log,
+    Log10,
+    Sqrt,
+    Abs,
+    Sign,
+    Min,
+    Max,
+    Floor,
+    Ceil,
+}
+
+impl Builtin {
+    fn try_from_name(name: &str) -> Option<(Builtin, usize)> {
+        use Builtin::*;
+        Some(match name {
+            "sin" => (Sin, 1),
+            "cos" => (Cos, 1),
+            "tan" => (Tan, 1),
+            "asin" => (Asin, 1),
+            "acos" => (Acos, 1),
+            "atan" => (Atan, 1),
+            "atan2" => (Atan2, 2),
+            "sinh" => (Sinh, 1),
+            "cosh" => (Cosh, 1),
+            "tanh" => (Tanh, 1),
+            "exp" => (Exp, 1),
+            "log" => (Log, 1),
+            "log10" => (Log10, 1),
+            "sqrt" => (Sqrt, 1),
+            "abs" => (Abs, 1),
+            "sign" => (Sign, 1),
+            "min" => (Min, 2),
+            "max" => (Max, 2),
+            "floor" | "integer" => (Floor, 1),
+            "ceil" => (Ceil, 1),
+            _ => return None,
+        })
+    }
+
+    /// The Modelica (and C math / Julia) name.
+    pub fn name(self) -> &'static str {
+        use Builtin::*;
+        match self {
+            Sin => "sin",
+            Cos => "cos",
+            Tan => "tan",
+            Asin => "asin",
+            Acos => "acos",
+            Atan => "atan",
+            Atan2 => "atan2",
+            Sinh => "sinh",
+            Cosh => "cosh",
+            Tanh => "tanh",
+            Exp => "exp",
+            Log => "log",
+            Log10 => "log10",
+            Sqrt => "sqrt",
+            Abs => "abs",
+            Sign => "sign",
+            Min => "min",
+            Max => "max",
+            Floor => "floor",
+            Ceil => "ceil",
+        }
+    }
+}
+
+/// Maps Modelica scalar names to identifiers while converting.
+pub struct Names<'a> {
+    pub idents: &'a HashMap<String, String>,
+    /// Parameters and constants that are inlined as numbers (none by
+    /// default: they stay symbols).
+    pub inline: &'a HashMap<String, f64>,
+}
+
+impl Names<'_> {
+    fn ident(&self, name: &str) -> Result<String, String> {
+        self.idents
+            .get(name)
+            .cloned()
+            .ok_or_else(|| format!("the variable `{name}`, unknown to code generation"))
+    }
+}
+
+fn ref_name(e: &flat::Expr) -> Option<&str> {
+    match e {
+        flat::Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
+            Some(&r.parts[0].name)
+        }
+        _ => None,
+    }
+}
+
+/// Converts a scalar DAE expression; the error names what has no
+/// translation.
+pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
+    Ok(match e {
+        flat::Expr::Integer(i) => Expr::Number { value: *i as f64 },
+        flat::Expr::Real(r) => Expr::Number { value: *r },
+        flat::Expr::Bool(b) => Expr::Bool { value: *b },
+        flat::Expr::Ref(_) => {
+            let Some(name) = ref_name(e) else {
+                return Err(format!("the reference `{e}`"));
+            };
+            if name == "time" {
+                Expr::Time
+            } else if let Some(v) = names.inline.get(name) {
+                Expr::Number { value: *v }
+            } else {
+                Expr::Var {
+                    name: name.to_owned(),
+                    ident: names.ident(name)?,
+                }
+            }
+        }
+        flat::Expr::Unary { op, operand } => {
+            let arg = Box::new(convert(operand, names)?);
+            match op {
+                UnaryOp::Minus | UnaryOp::ElemMinus => Expr::Neg { arg },
+                UnaryOp::Plus | UnaryOp::ElemPlus => *arg,
+                UnaryOp::Not => Expr::Not { arg },
+            }
+        }
+        flat::Expr::Binary { op, lhs, rhs } => {
+            let bin = match op {
+                BinaryOp::Add | BinaryOp::ElemAdd => Bin::Add,
+                BinaryOp::Sub | BinaryOp::ElemSub => Bin::Sub,
+                BinaryOp::Mul | BinaryOp::ElemMul => Bin::Mul,
+                BinaryOp::Div | BinaryOp::ElemDiv => Bin::Div,
+                BinaryOp::Pow | BinaryOp::ElemPow => Bin::Pow,
+                BinaryOp::Lt => Bin::Lt,
+                BinaryOp::Le => Bin::Le,
+                BinaryOp::Gt => Bin::Gt,
+                BinaryOp::Ge => Bin::Ge,
+                BinaryOp::Eq => Bin::Eq,
+                BinaryOp::Ne => Bin::Ne,
+                BinaryOp::And => Bin::And,
+                BinaryOp::Or => Bin::Or,
+            };
+            Expr::Binary {
+                bin,
+                lhs: Box::new(convert(lhs, names)?),
+                rhs: Box::new(convert(rhs, names)?),
+            }
+        }
+        flat::Expr::If {
+            branches,
+            else_value,
+        } => {
+            let mut out = convert(else_value, names)?;
+            for (c, v) in branches.iter().rev() {
+                out = Expr::If {
+                    condition: Box::new(convert(c, names)?),
+                    then: Box::new(convert(v, names)?),
+                    otherwise: Box::new(out),
+                };
+            }
+            out
+        }
+        flat::Expr::Call {
+            function,
+            builtin: true,
+            arguments,
+            named,
+        } if named.is_empty() => {
+            let one = |k: usize| -> Result<&flat::Expr, String> {
+                arguments
+                    .get(k)
+                    .ok_or_else(|| format!("`{function}` with too few arguments"))
+            };
+            match function.as_str() {
+                "der" | "pre" => {
+                    let Some(name) = arguments.first().and_then(ref_name) else {
+                        return Err(format!("`{e}`"));
+                    };
+                    let ident = names.ident(name)?;
+                    if function == "der" {
+                        Expr::Der {
+                            name: name.to_owned(),
+                            ident: format!("der_{ident}"),
+                        }
+                    } else {
+                        Expr::Pre {
+                            name: name.to_owned(),
+                            ident: format!("pre_{ident}"),
+                        }
+                    }
+                }
+                // Event-free forms and homotopy's actual expression (MLS
+                // 3.7.4, 3.7.5): the value is the argument.
+                "noEvent" | "smooth" | "homotopy" => {
+                    let k = usize::from(function == "smooth");
+                    convert(one(k)?, names)?
+                }
+                _ => {
+                    let Some((function_kind, arity)) = Builtin::try_from_name(function) else {
+                        return Err(format!("the builtin `{function}`"));
+                    };
+                    if arguments.len() != arity {
+                        return Err(format!("`{function}` with {} arguments", arguments.len()));
+                    }
+                    Expr::Call {
+                        function: function_kind,
+                        args: arguments
+                            .iter()
+                            .map(|a| convert(a, names))
+                            .collect::<Result<_, _>>()?,
+                    }
+                }
+            }
+        }
+        flat::Expr::Call { function, .. } => return Err(format!("the function call `{function}`")),
+        other => return Err(format!("the expression `{other}`")),
+    })
+}
+
+/// The syntax an expression is printed in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dialect {
+    /// Plain Python with the `math` module imported as `math`.
+    Python,
+    /// CasADi symbols (`import casadi as ca`).
+    Casadi,
+    /// SymPy (`import sympy as sp`), exact rationals for literals.
+    Sympy,
+    /// `jax.numpy` as `jnp`.
+    Jax,
+    /// C99 with `<math.h>`.
+    C,
+    /// JavaScript with `Math`.
+    Js,
+    Julia,
+    /// Base Modelica (quoted names).
+    Modelica,
+}
+
+impl Dialect {
+    pub const ALL: &[(&str, Dialect)] = &[
+        ("py", Dialect::Python),
+        ("casadi", Dialect::Casadi),
+        ("sympy", Dialect::Sympy),
+        ("jnp", Dialect::Jax),
+        ("c", Dialect::C),
+        ("js", Dialect::Js),
+        ("julia", Dialect::Julia),
+        ("modelica", Dialect::Modelica),
+    ];
+}
+
+// Precedence levels, loosest first.
+const OR: u8 = 1;
+const AND: u8 = 2;
+const NOT: u8 = 3;
+const REL: u8 = 4;
+const ADD: u8 = 5;
+const MUL: u8 = 6;
+const NEG: u8 = 7;
+const POW: u8 = 8;
+const ATOM: u8 = 10;
+
+fn bin_prec(b: Bin) -> u8 {
+    match b {
+        Bin::Or => OR,
+        Bin::And => AND,
+        Bin::Lt | Bin::Le | Bin::Gt | Bin::Ge | Bin::Eq | Bin::Ne => REL,
+        Bin::Add | Bin::Sub => ADD,
+        Bin::Mul | Bin::Div => MUL,
+        Bin::Pow => POW,
+    }
+}
+
+/// Prints `e` in `dialect`.
+pub fn print(e: &Expr, dialect: Dialect) -> String {
+    let mut p = Printer {
+        d: dialect,
+        out: String::new(),
+    };
+    p.expr(e, 0);
+    p.out
+}
+
+struct Printer {
+    d: Dialect,
+    out: String,
+}
+
+impl Printer {
+    /// Writes `e`, in parentheses when it binds looser than `min`.
+    fn expr(&mut self, e: &Expr, min: u8) {
+        let prec = self.prec(e);
+        let paren = prec < min;
+        if paren {
+            self.out.push('(');
+        }
+        self.bare(e);
+        if paren {
+            self.out.push(')');
+        }
+    }
+
+    /// The precedence of `e` as this dialect prints it.
+    fn prec(&self, e: &Expr) -> u8 {
+        use Dialect::*;
+        match e {
+            // Modelica's unary minus is at the additive level (MLS A.2.7).
+            Expr::Number { value } if *value < 0.0 || value.is_sign_negative() => {
+                if self.d == Modelica { ADD } else { NEG }
+            }
+            Expr::Neg { .. } => {
+                if self.d == Modelica {
+                    ADD
+                } else {
+                    NEG
+                }
+            }
+            Expr::Not { .. } => match self.d {
+                Python | Modelica => NOT,
+                C | Js | Julia => NEG,
+                Casadi | Sympy | Jax => ATOM,
+            },
+            Expr::Binary { bin, .. } => match (self.d, bin) {
+                // Logic and relations are function calls where Python's
+                // operators would not build an expression.
+                (Casadi | Jax, Bin::And | Bin::Or) => ATOM,
+                (Sympy, b) if bin_prec(*b) <= REL => ATOM,
+                (C | Js, Bin::Pow) => ATOM,
+                (C | Js, Bin::Or) => OR,
+                (C | Js, Bin::And) => AND,
+                // Julia's `&`/`|` on Booleans bind like multiplication and
+                // addition; always parenthesise their operands.
+                (Julia, Bin::And) => MUL,
+                (Julia, Bin::Or) => ADD,
+                (_, b) => bin_prec(*b),
+            },
+            Expr::If { .. } => match self.d {
+                Modelica => 0,
+                C | Js => 0,
+                _ => ATOM,
+            },
+            _ => ATOM,
+        }
+    }
+
+    fn number(&mut self, v: f64) {
+        use Dialect::*;
+        if !v.is_finite() {
+            let s = match (self.d, v.is_nan()) {
+                (Python, true) => "math.nan",
+                (Python, false) => "math.inf",
+                (Casadi, true) => "ca.nan",
+                (Casadi, false) => "ca.inf",
+                (Sympy, true) => "sp.nan",
+                (Sympy, false) => "sp.oo",
+                (Jax, true) => "jnp.nan",
+                (Jax, false) => "jnp.inf",
+                (C, true) => "NAN",
+                (C, false) => "INFINITY",
+                (Js, true) | (Julia, true) => "NaN",
+                (Js, false) => "Infinity",
+                (Julia, false) => "Inf",
+                (Modelica, true) => "(0.0/0.0)",
+                (Modelica, false) => "1e308*10",
+            };
+            if v < 0.0 {
+                self.out.push('-');
+            }
+            self.out.push_str(s);
+            return;
+        }
+        if self.d == Sympy {
+            if v.fract() == 0.0 && v.abs() < 1e15 {
+                let _ = write!(self.out, "sp.Integer({})", v as i64);
+            } else {
+                let _ = write!(self.out, "sp.Rational('{v:?}')");
+            }
+            return;
+        }
+        let s = format!("{v:?}");
+        self.out.push_str(&s);
+    }
+
+    fn call(&mut self, name: &str, args: &[&Expr]) {
+        self.out.push_str(name);
+        self.out.push('(');
+        for (i, a) in args.iter().enumerate() {
+            if i > 0 {
+                self.out.push_str(", ");
+            }
+            self.expr(a, 0);
+        }
+        self.out.push(')');
+    }
+
+    fn bare(&mut self, e: &Expr) {
+        use Dialect::*;
+        match e {
+            Expr::Number { value } => self.number(*value),
+            Expr::Bool { value } => {
+                let s = match (self.d, value) {
+                    (Python | Casadi | Jax, true) => "True",
+                    (Python | Casadi | Jax, false) => "False",
+                    (Sympy, true) => "sp.true",
+                    (Sympy, false) => "sp.false",
+                    (C, true) => "1",
+                    (C, false) => "0",
+                    (_, true) => "true",
+                    (_, false) => "false",
+                };
+                self.out.push_str(s);
+            }
+            Expr::Var { name, ident } | Expr::Der { name, ident } | Expr::Pre { name, ident } => {
+                if self.d == Modelica {
+                    let q = flat::quote(name);
+                    match e {
+                        Expr::Der { .. } => {
+                            let _ = write!(self.out, "der({q})");
+                        }
+                        Expr::Pre { .. } => {
+                            let _ = write!(self.out, "pre({q})");
+                        }
+                        _ => self.out.push_str(&q),
+                    }
+                } else {
+                    self.out.push_str(ident);
+                }
+            }
+            Expr::Time => self.out.push_str("time"),
+            Expr::Neg { arg } => {
+                self.out.push('-');
+                let min = if self.d == Modelica { MUL } else { NEG + 1 };
+                self.expr(arg, min);
+            }
+            Expr::Not { arg } => match self.d {
+                Python => {
+                    self.out.push_str("not ");
+                    self.expr(arg, NOT);
+                }
+                Modelica => {
+                    self.out.push_str("not ");
+                    self.expr(arg, NOT);
+                }
+                C | Js | Julia => {
+                    self.out.push('!');
+                    self.expr(arg, NEG + 1);
+                }
+                Casadi => self.call("ca.logic_not", &[arg]),
+                Sympy => self.call("sp.Not", &[arg]),
+                Jax => self.call("jnp.logical_not", &[arg]),
+            },
+            Expr::Binary { bin, lhs, rhs } => self.binary(*bin, lhs, rhs),
+            Expr::Call { function, args } => self.builtin(*function, args),
+            Expr::If {
+                condition,
+                then,
+                otherwise,
+            } => match self.d {
+                Python => {
+                    // Right-nested conditional expressions need no parentheses.
+                    self.out.push('(');
+                    self.expr(then, 0);
+                    self.out.push_str(" if ");
+                    self.expr(condition, 0);
+                    self.out.push_str(" else ");
+                    self.expr(otherwise, 0);
+                    self.out.push(')');
+                }
+                Casadi => self.call("ca.if_else", &[condition, then, otherwise]),
+                Jax => self.call("jnp.where", &[condition, then, otherwise]),
+                Julia => self.call("ifelse", &[condition, then, otherwise]),
+                Sympy => {
+                    self.out.push_str("sp.Piecewise((");
+                    self.expr(then, 0);
+                    self.out.push_str(", ");
+                    self.expr(condition, 0);
+                    self.out.push_str("), (");
+                    self.expr(otherwise, 0);
+                    self.out.push_str(", True))");
+                }
+                C | Js => {
+                    self.expr(condition, OR + 1);
+                    self.out.push_str(" ? ");
+                    self.expr(then, OR + 1);
+                    self.out.push_str(" : ");
+                    self.expr(otherwise, 0);
+                }
+                Modelica => {
+                    self.out.push_str("if ");
+                    self.expr(condition, 0);
+                    self.out.push_str(" then ");
+                    self.expr(then, 0);
+                    self.out.push_str(" else ");
+                    self.expr(otherwise, 0);
+                }
+            },
+        }
+    }
+
+    fn binary(&mut self, bin: Bin, lhs: &Expr, rhs: &Expr) {
+        use Dialect::*;
+        let fname = match (self.d, bin) {
+            (Casadi, Bin::And) => Some("ca.logic_and"),
+            (Casadi, Bin::Or) => Some("ca.logic_or"),
+            (Jax, Bin::And) => Some("jnp.logical_and"),
+            (Jax, Bin::Or) => Some("jnp.logical_or"),
+            (Sympy, Bin::And) => Some("sp.And"),
+            (Sympy, Bin::Or) => Some("sp.Or"),
+            (Sympy, Bin::Lt) => Some("sp.Lt"),
+            (Sympy, Bin::Le) => Some("sp.Le"),
+            (Sympy, Bin::Gt) => Some("sp.Gt"),
+            (Sympy, Bin::Ge) => Some("sp.Ge"),
+            (Sympy, Bin::Eq) => Some("sp.Eq"),
+            (Sympy, Bin::Ne) => Some("sp.Ne"),
+            (C, Bin::Pow) => Some("pow"),
+            (Js, Bin::Pow) => Some("Math.pow"),
+            _ => None,
+        };
+        if let Some(f) = fname {
+            self.call(f, &[lhs, rhs]);
+            return;
+        }
+        let sym = match (self.d, bin) {
+            (_, Bin::Add) => "+",
+            (_, Bin::Sub) => "-",
+            (_, Bin::Mul) => "*",
+            (_, Bin::Div) => "/",
+            (Modelica | Julia, Bin::Pow) => "^",
+            (_, Bin::Pow) => "**",
+            (_, Bin::Lt) => "<",
+            (_, Bin::Le) => "<=",
+            (_, Bin::Gt) => ">",
+            (_, Bin::Ge) => ">=",
+            (Modelica, Bin::Eq) => "==",
+            (Modelica, Bin::Ne) => "<>",
+            (Js, Bin::Eq) => "===",
+            (Js, Bin::Ne) => "!==",
+            (_, Bin::Eq) => "==",
+            (_, Bin::Ne) => "!=",
+            (Modelica | Python, Bin::And) => "and",
+            (Modelica | Python, Bin::Or) => "or",
+            (Julia, Bin::And) => "&",
+            (Julia, Bin::Or) => "|",
+            (_, Bin::And) => "&&",
+            (_, Bin::Or) => "||",
+        };
+        let prec = self.prec(&Expr::Binary {
+            bin,
+            lhs: Box::new(Expr::Time),
+            rhs: Box::new(Expr::Time),
+        });
+        let (lmin, rmin) = match bin {
+            // Relations and powers do not associate: parenthesise both
+            // sides at the same level (Modelica's `^` is non-associative,
+            // Python's `**` right-associative).
+            Bin::Pow => (POW + 1, POW + 1),
+            b if bin_prec(b) == REL => (REL + 1, REL + 1),
+            _ => (prec, prec + 1),
+        };
+        // Julia's `&`/`|` need parenthesised comparisons.
+        let (lmin, rmin) = if self.d == Julia && matches!(bin, Bin::And | Bin::Or) {
+            (ATOM, ATOM)
+        } else {
+            (lmin, rmin)
+        };
+        self.expr(lhs, lmin);
+        let _ = write!(self.out, " {sym} ");
+        self.expr(rhs, rmin);
+    }
+
+    fn builtin(&mut self, f: Builtin, args: &[Expr]) {
+        use Builtin::*;
+        use Dialect::*;
+        let refs: Vec<&Expr> = args.iter().collect();
+        let name: String = match self.d {
+            Python => match f {
+                Abs => "abs".into(),
+                Min => "min".into(),
+                Max => "max".into(),
+                Sign => {
+                    // No `math.sign`: copysign is wrong at 0.
+                    self.out.push_str("((");
+                    self.expr(&args[0], REL + 1);
+                    self.out.push_str(" > 0) - (");
+                    self.expr(&args[0], REL + 1);
+                    self.out.push_str(" < 0))");
+                    return;
+                }
+                _ => format!("math.{}", f.name()),
+            },
+            Casadi => match f {
+                Abs => "ca.fabs".into(),
+                Min => "ca.fmin".into(),
+                Max => "ca.fmax".into(),
+                Log10 => "ca.log10".into(),
+                _ => format!("ca.{}", f.name()),
+            },
+            Sympy => match f {
+                Abs => "sp.Abs".into(),
+                Min => "sp.Min".into(),
+                Max => "sp.Max".into(),
+                Ceil => "sp.ceiling".into(),
+                Log10 => {
+                    self.out.push_str("sp.log(");
+                    self.expr(&args[0], 0);
+                    self.out.push_str(", 10)");
+                    return;
+                }
+                _ => format!("sp.{}", f.name()),
+            },
+            Jax => match f {
+                Min => "jnp.minimum".into(),
+                Max => "jnp.maximum".into(),
+                Asin => "jnp.arcsin".into(),
+                Acos => "jnp.arccos".into(),
+                Atan => "jnp.arctan".into(),
+                Atan2 => "jnp.arctan2".into(),
+                _ => format!("jnp.{}", f.name()),
+            },
+            C => match f {
+                Abs => "fabs".into(),
+                Min => "fmin".into(),
+                Max => "fmax".into(),
+                Sign => {
+                    self.out.push_str("((double)(");
+                    self.expr(&args[0], REL + 1);
+                    self.out.push_str(" > 0) - (double)(");
+                    self.expr(&args[0], REL + 1);
+                    self.out.push_str(" < 0))");
+                    return;
+                }
+                _ => f.name().into(),
+            },
+            Js => format!("Math.{}", f.name()),
+            Julia | Modelica => f.name().into(),
+        };
+        self.call(&name, &refs);
+    }
+}
+
+impl Expr {
+    /// Calls `f` on `self` and every subexpression, parents first.
+    pub fn walk(&self, f: &mut impl FnMut(&Expr)) {
+        f(self);
+        match self {
+            Expr::Neg { arg } | Expr::Not { arg } => arg.walk(f),
+            Expr::Binary { lhs, rhs, .. } => {
+                lhs.walk(f);
+                rhs.walk(f);
+            }
+            Expr::Call { args, .. } => args.iter().for_each(|a| a.walk(f)),
+            Expr::If {
+                condition,
+                then,
+                otherwise,
+            } => {
+                condition.walk(f);
+                then.walk(f);
+                otherwise.walk(f);
+            }
+            _ => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(n: &str) -> Expr {
+        Expr::Var {
+            name: n.into(),
+            ident: n.into(),
+        }
+    }
+    fn b(bin: Bin, l: Expr, r: Expr) -> Expr {
+        Expr::Binary {
+            bin,
+            lhs: Box::new(l),
+            rhs: Box::new(r),
+        }
+    }
+
+    #[test]
+    fn precedence_inserts_only_needed_parentheses() {
+        // a - (b - c), (a - b) - c, -(x^2), (-x)^2, a / (b * c)
+        let e = b(Bin::Sub, v("a"), b(Bin::Sub, v("b"), v("c")));
+        assert_eq!(print(&e, Dialect::Python), "a - (b - c)");
+        let e = b(Bin::Sub, b(Bin::Sub, v("a"), v("b")), v("c"));
+        assert_eq!(print(&e, Dialect::Python), "a - b - c");
+        let e = Expr::Neg {
+            arg: Box::new(b(Bin::Pow, v("x"), Expr::Number { value: 2.0 })),
+        };
+        assert_eq!(print(&e, Dialect::Python), "-x ** 2.0");
+        assert_eq!(print(&e, Dialect::C), "-pow(x, 2.0)");
+        let e = b(
+            Bin::Pow,
+            Expr::Neg {
+                arg: Box::new(v("x")),
+            },
+            Expr::Number { value: 2.0 },
+        );
+        assert_eq!(print(&e, Dialect::Julia), "(-x) ^ 2.0");
+        let e = b(
+            Bin::Sub,
+            v("a"),
+            Expr::Neg {
+                arg: Box::new(b(Bin::Mul, v("b"), v("c"))),
+            },
+        );
+        assert_eq!(print(&e, Dialect::Modelica), "'a' - (-'b' * 'c')");
+        assert_eq!(print(&e, Dialect::Python), "a - -(b * c)");
+        let e = b(Bin::Div, v("a"), b(Bin::Mul, v("b"), v("c")));
+        assert_eq!(print(&e, Dialect::Jax), "a / (b * c)");
+        assert_eq!(
+            print(&e, Dialect::Sympy),
+            "a / (b * c)",
+            "symbols print by identifier"
+        );
+    }
+
+    #[test]
+    fn if_expressions_and_literals_per_dialect() {
+        let e = Expr::If {
+            condition: Box::new(b(Bin::Lt, v("x"), Expr::Number { value: 0.0 })),
+            then: Box::new(Expr::Number { value: 0.5 }),
+            otherwise: Box::new(v("x")),
+        };
+        assert_eq!(print(&e, Dialect::Casadi), "ca.if_else(x < 0.0, 0.5, x)");
+        assert_eq!(print(&e, Dialect::Jax), "jnp.where(x < 0.0, 0.5, x)");
+        assert_eq!(
+            print(&e, Dialect::Sympy),
+            "sp.Piecewise((sp.Rational('0.5'), sp.Lt(x, sp.Integer(0))), (x, True))"
+        );
+        assert_eq!(print(&e, Dialect::C), "x < 0.0 ? 0.5 : x");
+        assert_eq!(
+            print(&e, Dialect::Modelica),
+            "if 'x' < 0.0 then 0.5 else 'x'"
+        );
+        assert_eq!(print(&e, Dialect::Python), "(0.5 if x < 0.0 else x)");
+    }
+}

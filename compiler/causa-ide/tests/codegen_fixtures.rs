@@ -1,0 +1,135 @@
+//! Code generation fixtures: every `test-fixtures/codegen/*.mo` is rendered
+//! through every built-in target. The output (the generated files, or the
+//! diagnostics of a target that refuses the model) is snapshotted for
+//! review; the generated code itself is proven by its consumers in
+//! `tests/codegen/` (pytest with CasADi, SymPy, JAX).
+#![allow(clippy::disallowed_methods, reason = "tests read fixtures from disk")]
+
+use causa_base::{Diagnostic, LineIndex};
+use causa_ide::codegen::{codegen, targets};
+use causa_ide::{AnalysisHost, Change, Flattener, FsLoader, LibraryRoots};
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+fn fixtures() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../test-fixtures/codegen");
+    let mut list: Vec<_> = std::fs::read_dir(&dir)
+        .expect("fixture folder")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mo"))
+        .collect();
+    list.sort();
+    list
+}
+
+/// Generates `target` for the fixture: the files, or the diagnostics as
+/// `code line:col-line:col message` lines.
+fn render(path: &Path, target: &str) -> Result<String, (String, Vec<Diagnostic>)> {
+    let text = std::fs::read_to_string(path).expect("fixture is readable");
+    let mut host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
+    let name = "fixture.mo";
+    let mut change = Change::new();
+    change.set_file_text(name, text.as_str());
+    host.apply_change(change);
+    let file = host.load_file(name.as_ref()).expect("overlay");
+    let model = host
+        .analysis()
+        .file(file)
+        .ast
+        .class_names()
+        .last()
+        .expect("a class")
+        .to_owned();
+    let mut flattener = Flattener::new();
+    flattener.add_standalone(file);
+    let run = codegen(&mut host, &mut flattener, Some(file), &model, target).expect("a target");
+    match run.files {
+        Some(files) => {
+            let mut out = String::new();
+            for f in files {
+                let _ = writeln!(out, "──── {} ────", f.name);
+                out.push_str(&f.text);
+            }
+            Ok(out)
+        }
+        None => {
+            let index = LineIndex::new(&text);
+            let mut out = String::new();
+            for d in &run.diagnostics {
+                let at = d.span.map(|s| {
+                    let (a, b) = (
+                        index.line_col(s.start as usize),
+                        index.line_col(s.end as usize),
+                    );
+                    format!("{}:{}-{}:{}", a.line + 1, a.col + 1, b.line + 1, b.col + 1)
+                });
+                let _ = writeln!(out, "{} {} {}", d.code, at.unwrap_or_default(), d.message);
+            }
+            Err((out, run.diagnostics))
+        }
+    }
+}
+
+#[test]
+fn codegen_snapshots() {
+    let list = fixtures();
+    assert!(list.len() >= 3, "{list:?}");
+    for path in list {
+        let stem = path.file_stem().and_then(|s| s.to_str()).expect("a name");
+        for (target, _) in targets() {
+            let out = match render(&path, &target) {
+                Ok(text) => text,
+                Err((diagnostics, _)) => format!("refused:\n{diagnostics}"),
+            };
+            insta::assert_snapshot!(format!("{stem}.{target}"), out);
+        }
+    }
+}
+
+fn codes_of(path: &str, target: &str) -> Vec<&'static str> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../test-fixtures/codegen")
+        .join(path);
+    match render(&p, target) {
+        Ok(_) => Vec::new(),
+        Err((_, ds)) => ds.iter().map(|d| d.code.as_str()).collect(),
+    }
+}
+
+#[test]
+fn targets_without_events_refuse_when_equations() {
+    // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
+    // targets refuse it naming the feature (EC001); the zero crossing is
+    // refused too. CasADi and Base Modelica express it.
+    for target in ["jax", "sympy"] {
+        let codes = codes_of("BouncingBall.mo", target);
+        assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
+    }
+    for target in ["casadi-mx", "casadi-sx", "base-modelica"] {
+        assert_eq!(
+            codes_of("BouncingBall.mo", target),
+            Vec::<&str>::new(),
+            "{target}"
+        );
+    }
+}
+
+#[test]
+fn ode_only_targets_refuse_algebraic_loops() {
+    for target in ["jax", "sympy"] {
+        assert_eq!(
+            codes_of("AlgebraicLoop.mo", target),
+            vec!["EC002"],
+            "{target}"
+        );
+    }
+    for target in ["casadi-mx", "base-modelica"] {
+        assert_eq!(
+            codes_of("AlgebraicLoop.mo", target),
+            Vec::<&str>::new(),
+            "{target}"
+        );
+    }
+}

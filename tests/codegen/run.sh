@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The code generation consumers: renders the fixtures with the real `causa`
+# binary and runs CasADi, SymPy and JAX on the generated modules (pytest).
+# Installs the pinned consumers (requirements.txt) into target/codegen-venv;
+# skips, saying so, when Python or pip cannot provide them.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+
+python="${PYTHON:-python3}"
+venv=target/codegen-venv
+if ! command -v "$python" >/dev/null; then
+  echo "codegen consumers: SKIPPED, no $python on PATH"
+  exit 0
+fi
+if [[ ! -x "$venv/bin/python" ]] && ! "$python" -m venv "$venv"; then
+  echo "codegen consumers: SKIPPED, $python cannot create a virtual environment"
+  exit 0
+fi
+if ! "$venv/bin/python" -m pip --version >/dev/null 2>&1; then
+  echo "codegen consumers: SKIPPED, pip is unavailable in $venv"
+  exit 0
+fi
+if ! "$venv/bin/python" -m pip install -q --disable-pip-version-check -r tests/codegen/requirements.txt; then
+  echo "codegen consumers: SKIPPED, pip could not install tests/codegen/requirements.txt"
+  exit 0
+fi
+cargo build -q -p causa-cli
+CAUSA_BIN="$PWD/target/debug/causa" "$venv/bin/python" -m pytest tests/codegen -q -p no:cacheprovider "$@"

@@ -1,0 +1,86 @@
+"""Events, the DAE residual form and refusals, through the real consumers
+(CasADi) and the real `causa` binary."""
+
+import math
+
+import numpy as np
+
+from conftest import FIXTURES, causa, generate, load
+
+
+def test_casadi_bouncing_ball_events(tmp_path):
+    """Integrate f, locate the zero crossing of h, apply the reset map: the
+    first impact is at sqrt(2 h0 / g) and the rebound speed is e times the
+    impact speed."""
+    import casadi as ca
+
+    mod = load(generate(tmp_path, "BouncingBall.mo", "casadi-mx") / "BouncingBall.py", "BB_casadi")
+    assert mod.STATES == ["h", "v"] and mod.PARAMETERS == ["e", "g"]
+    p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    e, g = p
+    x = ca.MX.sym("x", 2)
+    dt = ca.MX.sym("dt")
+    ode = {"x": x, "p": dt, "ode": dt * mod.f(x, [], p)}
+    step = ca.integrator("step", "cvodes", ode, 0, 1, {"abstol": 1e-12, "reltol": 1e-12})
+    ev = mod.EVENTS[0]
+    assert ev["zero_crossing"] == 0 and ev["actions"] == ["reinit"]
+    x0 = np.array([mod.START["h"], mod.START["v"]])
+    # Bisect the event time on the indicator h - 0.
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        xm = np.array(step(x0=x0, p=mid)["xf"]).ravel()
+        if float(mod.zero_crossings(xm, [], p)) > 0:
+            lo = mid
+        else:
+            hi = mid
+    t_hit = hi
+    x_hit = np.array(step(x0=x0, p=t_hit)["xf"]).ravel()
+    x_plus = np.array(ev["reset"](x_hit, [], p)).ravel()
+    assert abs(t_hit - math.sqrt(2 * 1.0 / g)) < 1e-9
+    assert abs(x_plus[1] + e * x_hit[1]) < 1e-12 and x_plus[1] > 0
+
+
+def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
+    """y + y^3 = x is not solved by the BLT: casadi-mx emits F (no f), and
+    a rootfinder on F gives xdot = -k y with y the real root."""
+    import casadi as ca
+
+    mod = load(generate(tmp_path, "AlgebraicLoop.mo", "casadi-mx") / "AlgebraicLoop.py", "AL_casadi")
+    assert not hasattr(mod, "f")
+    assert mod.ALGEBRAICS == ["y"]
+    w = ca.MX.sym("w", 2)  # (der(x), y)
+    x = 2.0
+    res = mod.F(w[0], x, w[1], [], [mod.PARAMETER_VALUES["k"]])
+    solve = ca.rootfinder("solve", "newton", ca.Function("r", [w], [res]))
+    xdot, y = np.array(solve([0.0, 1.0])).ravel()
+    assert abs(y + y**3 - x) < 1e-12 and abs(y - 1.0) < 1e-12
+    assert abs(xdot + y) < 1e-12
+
+
+def test_ode_only_targets_refuse_with_a_span(tmp_path):
+    for fixture, code in [("BouncingBall.mo", "EC001"), ("AlgebraicLoop.mo", "EC002")]:
+        for target in ["jax", "sympy"]:
+            r = causa("codegen", str(FIXTURES / fixture), "--target", target, "-o", str(tmp_path / target))
+            assert r.returncode == 1, r.stderr
+            assert f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr
+
+
+def test_base_modelica_round_trip_simulates_the_same(tmp_path):
+    """The emitted Base Modelica text is read back by causa and simulates
+    like the source model."""
+    for fixture, model in [("BouncingBall.mo", "BouncingBall"), ("AlgebraicLoop.mo", "AlgebraicLoop")]:
+        out = generate(tmp_path, fixture, "base-modelica")
+        emitted = out / f"{model}.mo"
+        a = causa("simulate", str(FIXTURES / fixture), "--stop", "2", "-o", str(tmp_path / "a.csv"))
+        b = causa("simulate", str(emitted), "--stop", "2", "-o", str(tmp_path / "b.csv"))
+        assert a.returncode == 0, a.stderr
+        assert b.returncode == 0, b.stderr
+        ha = (tmp_path / "a.csv").read_text().splitlines()[0].split(",")
+        hb = (tmp_path / "b.csv").read_text().splitlines()[0].split(",")
+        # Quoted names stay quoted (`'h'`): the same variables, in order.
+        assert [n.replace("'", "") for n in hb] == ha
+        ta = np.loadtxt(tmp_path / "a.csv", delimiter=",", skiprows=1)
+        tb = np.loadtxt(tmp_path / "b.csv", delimiter=",", skiprows=1)
+        assert ta.shape == tb.shape and ta.shape[0] > 10
+        np.testing.assert_allclose(ta, tb, rtol=0, atol=1e-9, err_msg=fixture)
