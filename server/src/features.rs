@@ -350,3 +350,42 @@ pub fn workspace_symbols(state: &mut State, query: &str) -> Vec<lsp::WorkspaceSy
     }
     out
 }
+
+/// Document or range formatting with `causa_syntax::format` (the code
+/// `causa fmt` uses). Text with syntax errors is refused with a message.
+pub fn format(
+    state: &State,
+    uri: &lsp::Uri,
+    range: Option<lsp::Range>,
+) -> tower_lsp_server::jsonrpc::Result<Option<Vec<lsp::TextEdit>>> {
+    let Some(doc) = state.doc(uri) else {
+        return Ok(None);
+    };
+    let refused = |error: causa_syntax::format::FormatError| tower_lsp_server::jsonrpc::Error {
+        // LSP `RequestFailed`.
+        code: tower_lsp_server::jsonrpc::ErrorCode::ServerError(-32803),
+        message: error.to_string().into(),
+        data: None,
+    };
+    let edit = match range {
+        None => {
+            let formatted = causa_syntax::format(&doc.text).map_err(refused)?;
+            if formatted == *doc.text {
+                return Ok(Some(Vec::new()));
+            }
+            causa_syntax::TextEdit {
+                start: 0,
+                old_end: doc.text.len(),
+                new_text: formatted,
+            }
+        }
+        Some(range) => {
+            let bytes = convert::range_from_lsp(&doc.rope, range);
+            causa_syntax::format::format_range(&doc.text, bytes).map_err(refused)?
+        }
+    };
+    Ok(Some(vec![lsp::TextEdit {
+        range: convert::range_to_lsp(&doc.rope, edit.start..edit.old_end),
+        new_text: edit.new_text,
+    }]))
+}

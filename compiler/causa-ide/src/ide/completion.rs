@@ -254,7 +254,8 @@ fn class_members_depth(
     out: &mut Vec<CompletionItem>,
     depth: usize,
 ) {
-    let Some(def) = class.class().cloned() else {
+    let analysis = std::sync::Arc::clone(&class.analysis);
+    let Some(def) = resolve::class_at(&analysis.ast, &class.path) else {
         return;
     };
     if let ast::ClassBody::Enumeration(e) = &def.body {
@@ -266,7 +267,7 @@ fn class_members_depth(
         }
     }
     let mut bases = Vec::new();
-    for element in resolve::elements(&def) {
+    for element in resolve::elements(def) {
         match element {
             ast::Element::Component(c) => {
                 for decl in &c.clause.components {

@@ -376,7 +376,9 @@ impl<'h> Resolver<'h> {
         name: &str,
         with_imports: bool,
     ) -> Option<Definition> {
-        let def = class.class()?.clone();
+        // Borrowed from a local handle, not cloned: classes can be huge.
+        let analysis = Arc::clone(&class.analysis);
+        let def = class_at(&analysis.ast, &class.path)?;
         if let ast::ClassBody::Enumeration(e) = &def.body
             && e.literals.iter().flatten().any(|l| l.name.name == name)
         {
@@ -385,17 +387,17 @@ impl<'h> Resolver<'h> {
                 name: name.to_owned(),
             });
         }
-        if find_component(&def, name).is_some() {
+        if find_component(def, name).is_some() {
             return Some(Definition::Component {
                 owner: class.clone(),
                 name: name.to_owned(),
             });
         }
-        if nested_classes(&def).any(|c| c.name.name == name) {
+        if nested_classes(def).any(|c| c.name.name == name) {
             return Some(Definition::Class(class.child(name)));
         }
         if with_imports {
-            for element in elements(&def) {
+            for element in elements(def) {
                 let ast::Element::Import(import) = element else {
                     continue;
                 };
@@ -433,7 +435,7 @@ impl<'h> Resolver<'h> {
         // Inherited members (MLS 7.1), and members of a short class's base.
         let bases: Vec<ast::Name> = match &def.body {
             ast::ClassBody::Short(short) => vec![short.base.clone()],
-            _ => elements(&def)
+            _ => elements(def)
                 .filter_map(|e| match e {
                     ast::Element::Extends(x) => Some(x.base.clone()),
                     _ => None,
