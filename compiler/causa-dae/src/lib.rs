@@ -12,16 +12,19 @@
 //!   (augmenting paths), BLT (Tarjan), single equations solved
 //!   symbolically when linear in their unknown, structural index check, and
 //!   the initialization plan (MLS 8.6).
+//! - [`index`]: index reduction (Pantelides, dummy derivatives).
 //!
 //! Invariants:
 //! - No IO and no panic on user input; every failure is a diagnostic with
 //!   the span of the equation or variable involved.
 //! - Depends only on `causa-base` and `causa-ir`.
-//! - Index reduction is not done yet: a structurally singular system
-//!   (structural index > 1 included) is diagnosed (`ED003`) with the
-//!   equations and unknowns involved.
+//! - Index reduction ([`index`]: Pantelides with dummy derivatives) runs
+//!   between roles and matching; a system that stays structurally
+//!   singular is diagnosed (`ED003`) with the equations and unknowns
+//!   involved.
 
 mod expand;
+mod index;
 mod structure;
 pub mod sym;
 
@@ -217,6 +220,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     check_parameters(&dae, &mut diagnostics);
     structure::eliminate_aliases(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
+    index::reduce_index(&mut dae, &mut diagnostics);
     structure::order(&mut dae, &mut diagnostics);
     structure::events(&mut dae, &mut diagnostics);
     structure::initialization(&mut dae, &mut diagnostics);

@@ -221,22 +221,21 @@ pub fn assign_states(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     d.variables.sort_by_key(|v| v.role);
 }
 
-/// The unknown of `i` as an expression: a variable or `der(x)`.
-fn unknown_expr(name: &str) -> Expr {
-    match name.strip_prefix("der(").and_then(|s| s.strip_suffix(')')) {
-        Some(x) => sym::der(x),
-        None => sym::var(name),
-    }
-}
-
 /// Matching (augmenting paths) and BLT (Tarjan) of the continuous
 /// equations, with single equations solved symbolically where linear.
 pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     let mut unknowns: Vec<String> = Vec::new();
+    let mut atoms: Vec<Expr> = Vec::new();
     for v in &d.variables {
         match v.role {
-            Role::State => unknowns.push(format!("der({})", v.name)),
-            Role::Algebraic => unknowns.push(v.name.clone()),
+            Role::State => {
+                unknowns.push(format!("der({})", v.name));
+                atoms.push(sym::der(&v.name));
+            }
+            Role::Algebraic => {
+                unknowns.push(v.name.clone());
+                atoms.push(sym::var(&v.name));
+            }
             _ => {}
         }
     }
@@ -312,7 +311,7 @@ pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
                     )
                 } else {
                     format!(
-                        "the DAE has structural index > 1 (index reduction is not implemented yet): the states' derivatives {} are constrained",
+                        "the system is structurally singular and index reduction could not resolve it: the states' derivatives {} are constrained",
                         names(&unmatched_vars)
                     )
                 },
@@ -357,7 +356,7 @@ pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
         if let [i] = scc.as_slice() {
             let u = var_of[*i].unwrap_or(0);
             let name = &unknowns[u];
-            let atom = unknown_expr(name);
+            let atom = atoms[u].clone();
             let e = &d.equations[*i];
             match solve_for(&e.lhs, &e.rhs, &atom) {
                 Some(solution) => d.blocks.push(Block::Solved {

@@ -411,6 +411,19 @@ pub struct DaeForm {
     pub differential: Vec<bool>,
 }
 
+/// The part of the initialization (MLS 8.6) that start values and
+/// `state = f(parameters)` equations do not settle: residuals of the
+/// initial equations, read with the derived values of `x` (`y` and
+/// `xdot` as the integration sees them), that the simulator drives to
+/// zero by varying the states listed in `free`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitSystem {
+    /// `n_out == free.len()`; reads `x`, `xdot`, `y`, `p`, `d`, `t`.
+    pub residual: Program,
+    /// Indices of the states the initialization solves for.
+    pub free: Vec<u32>,
+}
+
 /// `sample(start, interval)`: events at `start + k * interval`, `k ≥ 0`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeEvent {
@@ -475,6 +488,9 @@ pub struct Model {
     /// Pattern of `∂F/∂[x, y]` (DAE form) or `∂f/∂x` (ODE form), when the
     /// lowering computed it.
     pub jacobian_sparsity: Option<Sparsity>,
+    /// The initialization system, when initial equations need solving.
+    #[serde(default)]
+    pub initial: Option<InitSystem>,
     pub span: Option<Span>,
 }
 
@@ -508,6 +524,9 @@ impl Model {
         all.push(&self.zero_crossings);
         all.push(&self.update);
         all.push(&self.outputs);
+        if let Some(init) = &self.initial {
+            all.push(&init.residual);
+        }
         all
     }
 }

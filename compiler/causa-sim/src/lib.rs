@@ -28,6 +28,7 @@ pub mod build;
 pub mod exec;
 pub mod functions;
 pub mod implicit;
+pub mod init;
 pub mod jit;
 mod math;
 pub mod result;

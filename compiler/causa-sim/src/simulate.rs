@@ -132,6 +132,7 @@ pub fn simulate(
     let sys = Rc::new(RefCell::new(system));
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);
+    crate::init::solve(model, &mut sys.borrow_mut(), config.start, &mut u)?;
     driver.initial_event(config.start, &mut u)?;
     let rtol = config.tolerance;
     let atol = driver.atol.clone();

@@ -52,6 +52,7 @@ const K_ZC: usize = 3;
 const K_UPDATE: usize = 4;
 const K_OUT: usize = 5;
 const K_MASS: usize = 6;
+const K_INIT: usize = 7;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -140,6 +141,7 @@ impl System {
             model.update.clone(),
             program_or_empty(Some(&model.outputs), "outputs", 0),
             mass,
+            program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let n = nx + ny;
@@ -330,6 +332,46 @@ impl System {
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_OUT, t, u, out);
+    }
+
+    /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.
+    pub fn residual_with(&mut self, t: f64, x: &[f64], xdot: &[f64], y: &[f64], out: &mut [f64]) {
+        let inputs = Inputs {
+            t,
+            x,
+            xdot,
+            y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        self.backend.eval(K_MAIN, &inputs, out);
+    }
+
+    /// The initialization residuals with explicit `x`, `xdot` and `y`.
+    pub fn initial_residuals_with(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        xdot: &[f64],
+        y: &[f64],
+        out: &mut [f64],
+    ) {
+        let inputs = Inputs {
+            t,
+            x,
+            xdot,
+            y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        self.backend.eval(K_INIT, &inputs, out);
+    }
+
+    /// The residuals of the initialization system at `(t, u)`.
+    pub fn initial_residuals(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_INIT, t, u, out);
     }
 }
 

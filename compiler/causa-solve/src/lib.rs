@@ -31,7 +31,7 @@ use causa_ir::flat::Expr;
 use causa_ir::solve::{
     self, BinaryOp, CmpOp, DaeForm, Inst, OdeForm, Op, Program, Reg, Relation, Slot, UnaryOp,
 };
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Options of [`lower`].
 #[derive(Clone, Debug, Default)]
@@ -403,15 +403,20 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         .iter()
         .filter_map(|v| v.value.map(|x| (v.name.as_str(), x)))
         .collect();
-    // Initial equations `x = e(parameters)` give start values (MLS 8.6).
+    // Initial equations `x = e(parameters)` give start values (MLS 8.6);
+    // the others form the initialization system the simulator solves.
     let mut initial_starts: HashMap<String, f64> = HashMap::new();
+    let mut initial_residuals: Vec<&dae::Equation> = Vec::new();
     for e in &d.initial_equations {
         let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
             .into_iter()
             .find_map(|(a, b)| {
                 let name = causa_dae_name(a)?;
                 let v = d.try_variable(name)?;
-                if v.role != Role::State {
+                if v.role != Role::State
+                    || v.fixed == Some(true)
+                    || initial_starts.contains_key(name)
+                {
                     return None;
                 }
                 let value = eval(b, &values).ok()?;
@@ -421,14 +426,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             Some((n, v)) => {
                 initial_starts.insert(n, v);
             }
-            None => diagnostics.push(Diagnostic::error(
-                codes::ES002,
-                format!(
-                    "only initial equations `state = expression of parameters` are supported yet, not `{} = {}`",
-                    e.lhs, e.rhs
-                ),
-                e.span,
-            )),
+            None => initial_residuals.push(e),
         }
     }
     for v in &d.variables {
@@ -794,6 +792,51 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             Err(m) => guard(Err(m), span.unwrap_or(d.span)),
         }
     }
+    // The initialization system: the states left to the initial
+    // equations by the DAE's plan, less those set directly above.
+    let mut initial = None;
+    if !initial_residuals.is_empty() {
+        let settled: HashSet<&str> = d
+            .initialization
+            .fixed_states
+            .iter()
+            .chain(&d.initialization.defaulted_states)
+            .map(String::as_str)
+            .chain(initial_starts.keys().map(String::as_str))
+            .collect();
+        let free: Vec<u32> = states
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| !settled.contains(v.name.as_str()))
+            .map(|(i, _)| i as u32)
+            .collect();
+        if free.len() != initial_residuals.len() {
+            guard(
+                Err(format!(
+                    "an initialization system of {} equations for {} free states",
+                    initial_residuals.len(),
+                    free.len()
+                )),
+                initial_residuals[0].span,
+            );
+        }
+        let mut em = Emitter::new("initial", initial_residuals.len(), &names, Mode::Loads);
+        for (i, e) in initial_residuals.iter().enumerate() {
+            em.span = Some(e.span);
+            let r = em.expr(&e.lhs).and_then(|a| {
+                let b = em.expr(&e.rhs)?;
+                Ok(em.bin(BinaryOp::Sub, a, b))
+            });
+            match r {
+                Ok(r) => em.store(i, r),
+                Err(m) => guard(Err(m), e.span),
+            }
+        }
+        initial = Some(solve::InitSystem {
+            residual: em.program,
+            free,
+        });
+    }
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
@@ -812,6 +855,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         output_names,
         functions: Vec::new(),
         jacobian_sparsity: None,
+        initial,
         span: Some(d.span),
     })
 }
