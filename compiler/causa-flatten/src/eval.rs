@@ -67,6 +67,10 @@ impl Value {
                 ty: ty.clone(),
                 literal: name.clone(),
             },
+            // An empty array's value does not tell its element type, and
+            // `{}` is not an expression (MLS 10.4): the caller keeps the
+            // expression it came from.
+            Value::Array(items) if items.is_empty() => return None,
             Value::Array(items) => {
                 flat::Expr::Array(items.iter().map(Value::to_expr).collect::<Option<_>>()?)
             }
@@ -268,6 +272,11 @@ impl<'a> Ctx<'a> {
             ExprKind::Range { start, step, stop } => {
                 let a = self.eval(start, sc)?;
                 let b = self.eval(stop, sc)?;
+                if let (Value::Enum { ty, index: i0, .. }, Value::Enum { index: i1, .. }, None) =
+                    (&a, &b, step)
+                {
+                    return self.enum_range(ty, *i0, *i1);
+                }
                 let st = match step {
                     Some(s) => Some(self.eval(s, sc)?),
                     None => None,
@@ -325,6 +334,74 @@ impl<'a> Ctx<'a> {
             self.eval_iterations(element, rest, &inner, out)?;
         }
         Some(())
+    }
+
+    /// `E.a:E.c`: the literals of the enumeration `ty` from index `from`
+    /// to `to` (MLS 10.4.1.1).
+    fn enum_range(&mut self, ty: &str, from: usize, to: usize) -> Option<Value> {
+        let literals = self.enum_literals(ty)?;
+        Some(Value::Array(
+            (from..=to)
+                .map(|index| {
+                    Some(Value::Enum {
+                        ty: ty.to_owned(),
+                        name: literals.get(index.checked_sub(1)?)?.clone(),
+                        index,
+                    })
+                })
+                .collect::<Option<_>>()?,
+        ))
+    }
+
+    /// The literal names of the enumeration type `ty` (a qualified name).
+    fn enum_literals(&mut self, ty: &str) -> Option<Vec<String>> {
+        let class = self.find_top_class(ty)?;
+        let class =
+            self.resolve_short(class, causa_base::Span::new(causa_base::FileId(0), 0..0))?;
+        let ast::ClassBody::Enumeration(e) = &class.def()?.body else {
+            return None;
+        };
+        Some(
+            e.literals
+                .iter()
+                .flatten()
+                .map(|l| l.name.name.clone())
+                .collect(),
+        )
+    }
+
+    /// An array dimension (MLS 10.1): an Integer expression, or an
+    /// enumeration type or `Boolean`, whose size is its number of values.
+    pub(crate) fn eval_dim(&mut self, e: &'a ast::Expr, sc: &Scope<'a>) -> Option<usize> {
+        if let Some(v) = self.eval(e, sc) {
+            return match v {
+                Value::Int(n) => usize::try_from(n).ok(),
+                _ => None,
+            };
+        }
+        let ExprKind::Ref(r) = &e.kind else {
+            return None;
+        };
+        if r.parts.iter().any(|p| p.subscripts.is_some()) {
+            return None;
+        }
+        let name = ast::Name {
+            global: r.global,
+            parts: r.parts.iter().map(|p| p.name.clone()).collect(),
+            span: r.span,
+        };
+        let class = self.lookup_class_name_quiet(&name, &sc.inst)?;
+        let class = self.resolve_short(class, r.span)?;
+        match class.body {
+            ClassBody::Builtin(Prim::Boolean) => Some(2),
+            ClassBody::Builtin(Prim::StateSelect) => Some(5),
+            ClassBody::Builtin(Prim::AssertionLevel) => Some(2),
+            ClassBody::Builtin(_) => None,
+            ClassBody::Ast(def) => match &def.body {
+                ast::ClassBody::Enumeration(e) => Some(e.literals.as_ref()?.len()),
+                _ => None,
+            },
+        }
     }
 
     pub(crate) fn eval_indices(
@@ -659,7 +736,12 @@ impl<'a> Ctx<'a> {
             .as_ref()
             .map(|p| format!("{p}/{}", m.name))
             .unwrap_or_else(|| format!("{}.{}", root.qname, m.name));
-        let whole = if let Some(v) = self.eval_cache.get(&key) {
+        // A modified class reached as a package (the element instance of a
+        // record constant, `component_inst`) shares its qualified name with
+        // every other modification of that class, so its values are not
+        // cached by name.
+        let cacheable = root.prefix.is_some() || root.mods.is_empty();
+        let whole = if let Some(v) = self.eval_cache.get(&key).filter(|_| cacheable) {
             v.clone()
         } else {
             self.eval_cache.insert(key.clone(), None);
@@ -669,14 +751,123 @@ impl<'a> Ctx<'a> {
                 .clone()
                 .filter(|_| !mods.broken)
                 .or_else(|| mods.sub("start").binding);
-            let v = b.and_then(|b| {
-                let sc = Scope::new(&b.scope);
-                self.eval(b.expr, &sc)?.index(&b.index)
-            });
+            let v = match b {
+                Some(b) => {
+                    let sc = Scope::new(&b.scope);
+                    self.eval(b.expr, &sc).and_then(|v| v.index(&b.index))
+                }
+                None => self.record_from_modifiers(m, &mods, &key, 0),
+            };
             self.eval_cache.insert(key, v.clone());
             v
         };
         whole?.index(idx)
+    }
+
+    /// The value of a record component without a binding: the record its
+    /// modifiers and the field defaults build (MLS 12.6: the record
+    /// constructor's inputs default to the field bindings; `constant
+    /// DataRecord H2O(name = "H2O", MM = 0.018, R_s = R/H2O.MM)`). Fields
+    /// that do not evaluate are left out, so a use of one fails instead of
+    /// seeing an invented value. While the fields are evaluated the cache
+    /// holds the fields so far, so a modifier may refer to an earlier field
+    /// of the same constant. `None` if the component is not a scalar record.
+    fn record_from_modifiers(
+        &mut self,
+        m: &crate::lookup::CompMember<'a>,
+        mods: &Mod<'a>,
+        key: &str,
+        depth: usize,
+    ) -> Option<Value> {
+        if depth > 8 {
+            return None;
+        }
+        let class = self.lookup_class_name_quiet(&m.clause.type_name, &m.type_scope)?;
+        let class = self.resolve_short(class, m.decl.span)?;
+        if !matches!(
+            class.def()?.kind,
+            ast::ClassKind::Record | ast::ClassKind::OperatorRecord
+        ) {
+            return None;
+        }
+        // An array of records: one record per element, built from the
+        // element's modifiers (`each`, or element `i` of an array binding
+        // of a field, MLS 7.2.5).
+        let sc = Scope::new(&m.owner);
+        let mut dims = Vec::new();
+        for s in m
+            .decl
+            .subscripts
+            .iter()
+            .flatten()
+            .chain(m.clause.subscripts.iter().flatten())
+        {
+            match s {
+                ast::Subscript::Expr(e) => dims.push(self.eval_dim(e, &sc)?),
+                ast::Subscript::Colon { .. } => return None,
+            }
+        }
+        let (class, tdims) = self.type_dims(m)?;
+        dims.extend(tdims);
+        if dims.iter().product::<usize>() > 10_000 {
+            return None;
+        }
+        let class = crate::lookup::ClassRef {
+            mods: Mod::merge(mods, &class.mods),
+            ..class
+        };
+        let key = if dims.is_empty() { key } else { "" };
+        self.record_elements(&class, &dims, &mut Vec::new(), key, depth)
+    }
+
+    /// The record (or nested array of records) of `class` for the
+    /// elements of `dims` after `idx`.
+    fn record_elements(
+        &mut self,
+        class: &crate::lookup::ClassRef<'a>,
+        dims: &[usize],
+        idx: &mut Vec<usize>,
+        key: &str,
+        depth: usize,
+    ) -> Option<Value> {
+        if let Some((&n, rest)) = dims.split_first() {
+            let mut items = Vec::with_capacity(n);
+            for k in 1..=n {
+                idx.push(k);
+                let item = self.record_elements(class, rest, idx, key, depth);
+                idx.pop();
+                items.push(item?);
+            }
+            return Some(Value::Array(items));
+        }
+        let class = crate::lookup::ClassRef {
+            mods: class.mods.indexed(idx),
+            ..class.clone()
+        };
+        let inst = self.new_inst(&class, None, ScopeKind::Package)?;
+        let members = self.members(&inst);
+        let mut fields = Vec::new();
+        for member in &members.list {
+            let crate::lookup::Member::Component(c) = member else {
+                continue;
+            };
+            let fm = self.effective_mod(c);
+            let v = match fm.binding.clone().filter(|_| !fm.broken) {
+                Some(b) => {
+                    let sc = Scope::new(&b.scope);
+                    self.eval(b.expr, &sc).and_then(|v| v.index(&b.index))
+                }
+                None => self.record_from_modifiers(c, &fm, "", depth + 1),
+            };
+            if let Some(v) = v {
+                fields.push((c.name.clone(), v));
+                if !key.is_empty() {
+                    self.eval_cache
+                        .insert(key.to_owned(), Some(Value::Record(fields.clone())));
+                }
+            }
+        }
+        Some(Value::Record(fields))
     }
 
     /// The component's modifier merged with its type's modifiers.
@@ -702,8 +893,131 @@ impl<'a> Ctx<'a> {
         {
             return Some(d);
         }
+        if let ExprKind::Ref(r) = &e.kind
+            && r.parts.len() > 1
+            && let Some(d) = self.path_dims(r, sc)
+        {
+            return Some(d);
+        }
         let v = self.eval(e, sc)?;
         Some(dims_of(&v))
+    }
+
+    /// The declared dimensions of `a.b.c` through scalar components
+    /// (`stop.on` of a sibling instance), whatever its value.
+    fn path_dims(&mut self, r: &'a ast::ComponentRef, sc: &Scope<'a>) -> Option<Vec<usize>> {
+        let (first, rest) = r.parts.split_first()?;
+        if r.global || sc.iter(&first.name.name).is_some() {
+            return None;
+        }
+        if r.parts.iter().any(|p| p.subscripts.is_some()) {
+            return None;
+        }
+        let mut found = self.lookup_first(&sc.inst, &first.name.name)?;
+        for p in rest {
+            found = match found {
+                Found::Component { member, root } => {
+                    if !self.member_dims(&member, &root)?.is_empty() {
+                        return None;
+                    }
+                    let (inst, _) = self.component_inst(&member, &root, &[])?;
+                    self.inst_member(&inst, &p.name.name)?
+                }
+                Found::Class(c) => self.class_member(&c, &p.name.name)?,
+            };
+        }
+        match found {
+            Found::Component { member, root } => self.member_dims(&member, &root),
+            Found::Class(_) => None,
+        }
+    }
+
+    /// The array dimensions of an expression from its form where its value
+    /// does not evaluate: literal arrays and matrices, names with known
+    /// dimensions, and element-wise operations on them (MLS 10.6).
+    fn shape_of(&mut self, e: &'a ast::Expr, sc: &Scope<'a>, depth: usize) -> Option<Vec<usize>> {
+        if depth > 16 {
+            return None;
+        }
+        match &e.kind {
+            ExprKind::Integer(_) | ExprKind::Real(_) | ExprKind::Bool(_) | ExprKind::String(_) => {
+                Some(Vec::new())
+            }
+            ExprKind::Array(items) => {
+                let mut d = vec![items.len()];
+                if let Some(first) = items.first() {
+                    d.extend(self.shape_of(first, sc, depth + 1)?);
+                }
+                Some(d)
+            }
+            ExprKind::Matrix(rows) => {
+                // `[a, b; c, d]` with scalar entries (MLS 10.4.2).
+                let cols = rows.first().map_or(0, Vec::len);
+                for row in rows {
+                    if row.len() != cols {
+                        return None;
+                    }
+                    for x in row {
+                        if !self.shape_of(x, sc, depth + 1)?.is_empty() {
+                            return None;
+                        }
+                    }
+                }
+                Some(vec![rows.len(), cols])
+            }
+            ExprKind::Unary { operand, .. } => self.shape_of(operand, sc, depth + 1),
+            ExprKind::Binary { op, lhs, rhs } => {
+                let a = self.shape_of(lhs, sc, depth + 1)?;
+                let b = self.shape_of(rhs, sc, depth + 1)?;
+                match (a.is_empty(), b.is_empty()) {
+                    (true, true) => Some(a),
+                    (false, true) if !matches!(op, BinaryOp::Pow) => Some(a),
+                    (true, false)
+                        if matches!(
+                            op,
+                            BinaryOp::Mul
+                                | BinaryOp::ElemMul
+                                | BinaryOp::ElemAdd
+                                | BinaryOp::ElemSub
+                                | BinaryOp::ElemDiv
+                        ) =>
+                    {
+                        Some(b)
+                    }
+                    (false, false)
+                        if a == b
+                            && !matches!(op, BinaryOp::Mul | BinaryOp::Div | BinaryOp::Pow) =>
+                    {
+                        Some(a)
+                    }
+                    _ => None,
+                }
+            }
+            ExprKind::If {
+                branches,
+                else_value,
+            } => {
+                // The selected branch, or the shape all branches share.
+                for (c, v) in branches {
+                    match self.eval(c, sc).and_then(|c| c.as_bool()) {
+                        Some(true) => return self.shape_of(v, sc, depth + 1),
+                        Some(false) => continue,
+                        None => {
+                            let shape = self.shape_of(else_value, sc, depth + 1)?;
+                            for (_, v) in branches {
+                                if self.shape_of(v, sc, depth + 1)? != shape {
+                                    return None;
+                                }
+                            }
+                            return Some(shape);
+                        }
+                    }
+                }
+                self.shape_of(else_value, sc, depth + 1)
+            }
+            ExprKind::Ref(_) => self.eval_dims_of(e, sc),
+            _ => self.eval(e, sc).map(|v| dims_of(&v)),
+        }
     }
 
     /// The size of a `fill`, `zeros` or `ones` call with constant sizes.
@@ -750,9 +1064,7 @@ impl<'a> Ctx<'a> {
             .chain(m.clause.subscripts.iter().flatten());
         for s in subs {
             match s {
-                ast::Subscript::Expr(e) => {
-                    out.push(usize::try_from(self.eval(e, &sc)?.as_i64()?).ok()?);
-                }
+                ast::Subscript::Expr(e) => out.push(self.eval_dim(e, &sc)?),
                 ast::Subscript::Colon { .. } => colon = true,
             }
         }
@@ -766,6 +1078,16 @@ impl<'a> Ctx<'a> {
                 && let Some(d) = self.constructor_dims(b.expr, &Scope::new(&b.scope))
             {
                 return Some(d);
+            }
+            // The shape of the binding, which is known even when its
+            // values are not (`OCV_SOC[:, 2] = [SOCmin, v1; SOCmax, 1]`
+            // with parameters bound later, MLS 10.1).
+            if colon
+                && let Some(b) = self.effective_mod(m).binding
+                && let Some(d) = self.shape_of(b.expr, &Scope::new(&b.scope), 0)
+                && d.len() >= b.index.len()
+            {
+                return Some(d[b.index.len()..].to_vec());
             }
             if let Some(v) = self.member_value(m, root, &[]) {
                 let d = dims_of(&v);

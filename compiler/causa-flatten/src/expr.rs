@@ -142,13 +142,34 @@ impl<'a> Ctx<'a> {
                 branches,
                 else_value,
             } => {
+                let mark = self.diags.len();
+                let unroll = self.need_unroll;
                 let mut out = Vec::new();
+                let mut failed = false;
                 for (c, v) in branches {
-                    out.push((self.expr(c, sc)?, self.expr(v, sc)?));
+                    match (self.expr(c, sc), self.expr(v, sc)) {
+                        (Ok(c), Ok(v)) => out.push((c, v)),
+                        _ => failed = true,
+                    }
                 }
-                flat::Expr::If {
-                    branches: out,
-                    else_value: Box::new(self.expr(else_value, sc)?),
+                let else_flat = self.expr(else_value, sc);
+                match else_flat {
+                    Ok(e) if !failed => flat::Expr::If {
+                        branches: out,
+                        else_value: Box::new(e),
+                    },
+                    _ => {
+                        // A branch that cannot be translated is dropped
+                        // when the conditions evaluate (an unrolled
+                        // `if i == 1 then a else x[i - 1]` with `i = 1`):
+                        // only the selected branch is part of the model.
+                        let Some(live) = self.selected_branch(branches, else_value, sc) else {
+                            return Err(());
+                        };
+                        self.diags.truncate(mark);
+                        self.need_unroll = unroll;
+                        return self.expr(live, sc);
+                    }
                 }
             }
             K::Range { start, step, stop } => flat::Expr::Range {
@@ -168,11 +189,15 @@ impl<'a> Ctx<'a> {
                     .collect::<R<_>>()?,
             ),
             K::Comprehension { element, indices } => {
-                let (iters, inner) = self.iterators(indices, sc)?;
-                flat::Expr::Comprehension {
-                    element: Box::new(self.expr(element, &inner)?),
-                    iterators: iters,
-                }
+                return self
+                    .expanded_if_needed(indices, element, sc, |this, inner| {
+                        let (iters, inner) = this.iterators(indices, inner)?;
+                        Ok(flat::Expr::Comprehension {
+                            element: Box::new(this.expr(element, &inner)?),
+                            iterators: iters,
+                        })
+                    })
+                    .map(|r| r.unwrap_or_else(|expanded| expanded));
             }
             K::Tuple(items) => flat::Expr::Tuple(
                 items
@@ -208,6 +233,92 @@ impl<'a> Ctx<'a> {
                 }
             }
         })
+    }
+
+    /// Translates an iterator construct with `keep` (symbolic iterators).
+    /// When its element indexes an array of components with an iterator,
+    /// the iterations are expanded instead (MLS 10.4.1: an array
+    /// constructor denotes the array of its iterations; MLS 10.3.4.1: a
+    /// reduction reduces that array): the result is `Err` with the array of
+    /// the translated elements, the last iterator varying slowest
+    /// (MLS 10.4.1.2). When the ranges do not evaluate here the original
+    /// diagnostic stands and the need to unroll is passed on, so an
+    /// enclosing `for`-equation can still unroll.
+    fn expanded_if_needed(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        element: &'a ast::Expr,
+        sc: &Scope<'a>,
+        keep: impl FnOnce(&mut Self, &Scope<'a>) -> R<flat::Expr>,
+    ) -> R<Result<flat::Expr, flat::Expr>> {
+        let outer = std::mem::replace(&mut self.need_unroll, false);
+        let mark = self.diags.len();
+        let kept = keep(self, sc);
+        if !self.need_unroll {
+            self.need_unroll = outer;
+            return kept.map(Ok);
+        }
+        let kept_diags = self.diags.split_off(mark);
+        self.need_unroll = false;
+        match self.expand_iterations(element, indices, sc) {
+            Some(Ok(items)) if !self.need_unroll => {
+                self.need_unroll = outer;
+                Ok(Err(items))
+            }
+            Some(Err(())) if !self.need_unroll => {
+                self.need_unroll = outer;
+                Err(())
+            }
+            _ => {
+                self.diags.truncate(mark);
+                self.diags.extend(kept_diags);
+                self.need_unroll = true;
+                Err(())
+            }
+        }
+    }
+
+    /// The element of an iterator construct for every evaluated iteration,
+    /// as nested arrays (one level per iterator, the last one outermost);
+    /// `None` when a range does not evaluate.
+    fn expand_iterations(
+        &mut self,
+        element: &'a ast::Expr,
+        indices: &'a [ast::ForIndex],
+        sc: &Scope<'a>,
+    ) -> Option<R<flat::Expr>> {
+        let Some((last, rest)) = indices.split_last() else {
+            return Some(self.expr(element, sc));
+        };
+        let Value::Array(values) = self.eval(last.range.as_ref()?, sc)? else {
+            return None;
+        };
+        let mut items = Vec::new();
+        for v in values {
+            let mut inner = sc.clone();
+            inner.iters.push((last.name.name.clone(), Some(v)));
+            match self.expand_iterations(element, rest, &inner)? {
+                Ok(e) => items.push(e),
+                Err(()) => return Some(Err(())),
+            }
+        }
+        Some(Ok(flat::Expr::Array(items)))
+    }
+
+    /// The branch of an if-expression that its evaluated conditions
+    /// select; `None` when a condition before it does not evaluate.
+    fn selected_branch(
+        &mut self,
+        branches: &'a [(ast::Expr, ast::Expr)],
+        else_value: &'a ast::Expr,
+        sc: &Scope<'a>,
+    ) -> Option<&'a ast::Expr> {
+        for (c, v) in branches {
+            if self.eval(c, sc)?.as_bool()? {
+                return Some(v);
+            }
+        }
+        Some(else_value)
     }
 
     fn iterators(
@@ -378,34 +489,21 @@ impl<'a> Ctx<'a> {
         }
         let mut value = self.member_value(member, root, &idx);
         for p in &parts[1..] {
-            value = match value {
-                Some(Value::Record(fields)) => {
-                    let v = fields
-                        .into_iter()
-                        .find(|(n, _)| *n == p.name.name)
-                        .map(|f| f.1);
-                    match (&p.subscripts, v) {
-                        (Some(s), Some(v)) => {
-                            let i = self.eval_indices(s, sc);
-                            i.and_then(|i| {
-                                let mut v = v;
-                                for k in i {
-                                    v = match v {
-                                        Value::Array(items) => {
-                                            items.get(k.checked_sub(1)?)?.clone()
-                                        }
-                                        _ => return None,
-                                    };
-                                }
-                                Some(v)
-                            })
-                        }
-                        (None, v) => v,
-                        _ => None,
+            let sel = match &p.subscripts {
+                Some(s) => match self.eval_indices(s, sc) {
+                    Some(i) => i,
+                    None => {
+                        value = None;
+                        break;
                     }
-                }
-                _ => None,
+                },
+                None => Vec::new(),
             };
+            value = value.and_then(|v| field_value(v, &p.name.name, &sel));
+        }
+        // `fluidConstants[:].molarMass` selects every element anyway.
+        if symbolic.iter().all(|s| matches!(s, flat::Subscript::Colon)) {
+            symbolic.clear();
         }
         if let Some(v) = &value
             && let Some(e) = v.to_expr()
@@ -597,47 +695,36 @@ impl<'a> Ctx<'a> {
                 }
                 Some(Node::Array { dims }) => {
                     let dims = dims.clone();
-                    match &part.subscripts {
-                        Some(s) => match self.eval_indices(s, sc) {
-                            Some(idx) if idx.len() == dims.len() => {
-                                let parts: Vec<String> = idx.iter().map(usize::to_string).collect();
-                                path = format!("{path}[{}]", parts.join(","));
-                            }
-                            _ => {
-                                self.need_unroll = true;
-                                self.unsupported(
-                                    &format!(
-                                        "a non-constant index into the array of components `{}`",
-                                        part.name.name
-                                    ),
-                                    span,
-                                );
-                                return Err(());
-                            }
-                        },
-                        None => {
-                            // `a.x` over an array of components: the array
-                            // of the elements' `x` (MLS 10.6.1).
-                            if dims.len() != 1 {
-                                self.unsupported(
-                                    "a multi-dimensional array of components used as a whole",
-                                    span,
-                                );
-                                return Err(());
-                            }
-                            let mut items = Vec::new();
-                            for k in 1..=dims[0] {
-                                let elem = format!("{path}[{k}]");
-                                items.push(self.instance_ref(
-                                    &elem,
-                                    &parts[i + 1..],
-                                    sc,
-                                    instance,
-                                    span,
-                                )?);
-                            }
-                            return Ok(flat::Expr::Array(items));
-                        }
+                    let subs = part.subscripts.as_deref().unwrap_or_default();
+                    if let Some(idx) = self.eval_indices(subs, sc)
+                        && idx.len() == dims.len()
+                    {
+                        let parts: Vec<String> = idx.iter().map(usize::to_string).collect();
+                        path = format!("{path}[{}]", parts.join(","));
+                    } else {
+                        // A slice (`pin[:].v`, `a[{1, 3}]`) or the whole
+                        // array (`a.x`, MLS 10.6.1): the array of the
+                        // selected elements' members (MLS 10.5).
+                        let Some(sets) = self.index_sets(subs, &dims, sc) else {
+                            self.need_unroll = true;
+                            self.unsupported(
+                                &format!(
+                                    "a non-constant index into the array of components `{}`",
+                                    part.name.name
+                                ),
+                                span,
+                            );
+                            return Err(());
+                        };
+                        return self.component_slice(
+                            &path,
+                            &sets,
+                            &mut Vec::new(),
+                            &parts[i + 1..],
+                            sc,
+                            instance,
+                            span,
+                        );
                     }
                     if last {
                         if instance {
@@ -684,6 +771,73 @@ impl<'a> Ctx<'a> {
         Ok(flat::Expr::var(path))
     }
 
+    /// The indices each subscript of an array of components selects, and
+    /// whether it keeps its dimension (a colon, a vector) or not (a
+    /// scalar index); missing trailing subscripts select everything.
+    /// `None` when a subscript does not evaluate.
+    fn index_sets(
+        &mut self,
+        subs: &'a [ast::Subscript],
+        dims: &[usize],
+        sc: &Scope<'a>,
+    ) -> Option<Vec<(Vec<usize>, bool)>> {
+        if subs.len() > dims.len() {
+            return None;
+        }
+        let mut sets = Vec::new();
+        for (k, sub) in subs.iter().enumerate() {
+            sets.push(match sub {
+                ast::Subscript::Colon { .. } => ((1..=dims[k]).collect(), true),
+                ast::Subscript::Expr(e) => match self.eval(e, sc)? {
+                    Value::Array(items) => (
+                        items
+                            .iter()
+                            .map(|v| usize::try_from(v.as_i64()?).ok())
+                            .collect::<Option<_>>()?,
+                        true,
+                    ),
+                    v => (vec![usize::try_from(v.as_i64()?).ok()?], false),
+                },
+            });
+        }
+        for &d in &dims[subs.len()..] {
+            sets.push(((1..=d).collect(), true));
+        }
+        Some(sets)
+    }
+
+    /// The nested array of `rest` in each selected element of the array of
+    /// components `path`.
+    #[allow(clippy::too_many_arguments, reason = "a private recursive helper")]
+    fn component_slice(
+        &mut self,
+        path: &str,
+        sets: &[(Vec<usize>, bool)],
+        idx: &mut Vec<usize>,
+        rest: &'a [ast::RefPart],
+        sc: &Scope<'a>,
+        instance: bool,
+        span: Span,
+    ) -> R<flat::Expr> {
+        let Some(((set, keep), more)) = sets.split_first() else {
+            let parts: Vec<String> = idx.iter().map(usize::to_string).collect();
+            let elem = format!("{path}[{}]", parts.join(","));
+            return self.instance_ref(&elem, rest, sc, instance, span);
+        };
+        let mut items = Vec::new();
+        for &k in set {
+            idx.push(k);
+            let item = self.component_slice(path, more, idx, rest, sc, instance, span);
+            idx.pop();
+            items.push(item?);
+        }
+        if *keep {
+            Ok(flat::Expr::Array(items))
+        } else {
+            items.pop().ok_or(())
+        }
+    }
+
     /// `comp.c` where `c` is a constant or a class element of the
     /// component's class, not instantiated as a variable.
     fn instance_member_constant(
@@ -715,6 +869,19 @@ impl<'a> Ctx<'a> {
                 if let Some(v) = self.member_value(&member, &root, &[])
                     && let Some(e) = v.to_expr()
                 {
+                    let subs = match &parts[i].subscripts {
+                        Some(s) => self.subscripts(s, sc)?,
+                        None => Vec::new(),
+                    };
+                    return Ok(subscript(e, subs));
+                }
+                // A constant whose value has no literal form (an empty
+                // array): its binding, translated where it was written.
+                let mods = self.effective_mod(&member);
+                if member.clause.prefix.variability == Some(ast::Variability::Constant)
+                    && let Some(b) = mods.binding.filter(|_| !mods.broken)
+                {
+                    let e = self.binding_expr(&b)?;
                     let subs = match &parts[i].subscripts {
                         Some(s) => self.subscripts(s, sc)?,
                         None => Vec::new(),
@@ -915,14 +1082,38 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
     ) -> R<flat::Expr> {
         if let Some(iters) = &args.iterators {
-            let (its, inner) = self.iterators(iters, sc)?;
             let element = args.positional.first().ok_or(())?;
-            let e = self.expr(element, &inner)?;
-            return Ok(flat::Expr::Reduction {
-                function: name.to_owned(),
-                element: Box::new(e),
-                iterators: its,
-            });
+            let r = self.expanded_if_needed(iters, element, sc, |this, sc| {
+                let (its, inner) = this.iterators(iters, sc)?;
+                let e = this.expr(element, &inner)?;
+                Ok(flat::Expr::Reduction {
+                    function: name.to_owned(),
+                    element: Box::new(e),
+                    iterators: its,
+                })
+            })?;
+            return match r {
+                Ok(e) => Ok(e),
+                // The reduction of the expanded iterations (MLS 10.3.4.1).
+                Err(flat::Expr::Array(items)) if items.is_empty() => match name {
+                    "sum" => Ok(flat::Expr::Integer(0)),
+                    "product" => Ok(flat::Expr::Integer(1)),
+                    _ => {
+                        self.diags.push(Diagnostic::error(
+                            codes::EI002,
+                            format!("`{name}` reduction over an empty range (MLS 10.3.4.1)"),
+                            element.span,
+                        ));
+                        Err(())
+                    }
+                },
+                Err(array) => Ok(flat::Expr::Call {
+                    function: name.to_owned(),
+                    builtin: true,
+                    arguments: vec![array],
+                    named: Vec::new(),
+                }),
+            };
         }
         let mut arguments = Vec::new();
         for (k, a) in args.positional.iter().enumerate() {
@@ -945,6 +1136,19 @@ impl<'a> Ctx<'a> {
         let mut named = Vec::new();
         for a in &args.named {
             named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
+        }
+        // `sum(ports.m_flow)` over zero ports: the sum of an empty array
+        // is zero and its product one (MLS 10.3.4), and `{}` is not an
+        // expression.
+        if let [flat::Expr::Array(items)] = arguments.as_slice()
+            && items.is_empty()
+            && named.is_empty()
+        {
+            match name {
+                "sum" => return Ok(flat::Expr::Integer(0)),
+                "product" => return Ok(flat::Expr::Integer(1)),
+                _ => {}
+            }
         }
         Ok(flat::Expr::Call {
             function: name.to_owned(),
@@ -1096,6 +1300,11 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// A `for`-equation is kept as a loop when it can be (MLS 8.3.2
+    /// defines it by its expansion, which a later phase may do); it is
+    /// unrolled here when it holds `connect` or its body indexes an array
+    /// of components with the iterator, since the flat model has no
+    /// arrays of components.
     fn for_equation(
         &mut self,
         indices: &'a [ast::ForIndex],
@@ -1104,16 +1313,17 @@ impl<'a> Ctx<'a> {
         out: &mut Vec<flat::Equation>,
         span: Span,
     ) {
+        let outer = std::mem::replace(&mut self.need_unroll, false);
         if !contains_connect(body) {
             // Try to keep the loop.
             let mark = self.diags.len();
-            self.need_unroll = false;
             if let Ok((iters, inner)) = self.iterators(indices, sc) {
                 let mut fb = Vec::new();
                 for e in body {
                     self.equation(e, &inner, &mut fb);
                 }
                 if !self.need_unroll {
+                    self.need_unroll = outer;
                     out.push(flat::Equation {
                         kind: flat::EquationKind::For {
                             iterators: iters,
@@ -1125,12 +1335,14 @@ impl<'a> Ctx<'a> {
                 }
             }
             if !self.need_unroll {
+                self.need_unroll = outer;
                 return;
             }
             self.diags.truncate(mark);
             self.need_unroll = false;
         }
         self.unroll(indices, body, sc, out);
+        self.need_unroll |= outer;
     }
 
     fn unroll(
@@ -1156,6 +1368,11 @@ impl<'a> Ctx<'a> {
                 "cannot evaluate the range of a `for` loop that must be unrolled (MLS 8.3.2)",
                 range.span,
             ));
+            // A range that depends on an enclosing loop's iterator
+            // evaluates once that loop is unrolled.
+            if sc.iters.iter().any(|(_, v)| v.is_none()) {
+                self.need_unroll = true;
+            }
             return;
         };
         for v in values {
@@ -1362,11 +1579,81 @@ impl<'a> Ctx<'a> {
     ) -> Vec<flat::Statement> {
         let mut out = Vec::new();
         for s in stmts {
-            if let Ok(s) = self.statement(s, sc) {
+            if let ast::StatementKind::For { indices, body } = &s.kind {
+                self.for_statement(indices, body, sc, s.span, &mut out);
+            } else if let Ok(s) = self.statement(s, sc) {
                 out.push(s);
             }
         }
         out
+    }
+
+    /// A `for`-statement is kept as a loop unless its body indexes an
+    /// array of components with the iterator; then it is unrolled, which
+    /// executes the same assignments in the same order (MLS 11.2.2.1),
+    /// unless a `break` leaves it.
+    fn for_statement(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        body: &'a [ast::Statement],
+        sc: &Scope<'a>,
+        span: Span,
+        out: &mut Vec<flat::Statement>,
+    ) {
+        let outer = std::mem::replace(&mut self.need_unroll, false);
+        let mark = self.diags.len();
+        if let Ok((iterators, inner)) = self.iterators(indices, sc) {
+            let body = self.statements(body, &inner);
+            if !self.need_unroll {
+                self.need_unroll = outer;
+                out.push(flat::Statement {
+                    kind: flat::StatementKind::For { iterators, body },
+                    span,
+                });
+                return;
+            }
+        }
+        if !self.need_unroll || breaks(body) {
+            self.need_unroll |= outer;
+            return;
+        }
+        let kept = self.diags.split_off(mark);
+        self.need_unroll = false;
+        let mut unrolled = Vec::new();
+        if self.unroll_statements(indices, body, sc, &mut unrolled) && !self.need_unroll {
+            self.need_unroll = outer;
+            out.extend(unrolled);
+        } else {
+            self.diags.truncate(mark);
+            self.diags.extend(kept);
+            self.need_unroll = true;
+        }
+    }
+
+    /// The body of a `for`-statement for every evaluated iteration;
+    /// `false` when a range does not evaluate.
+    fn unroll_statements(
+        &mut self,
+        indices: &'a [ast::ForIndex],
+        body: &'a [ast::Statement],
+        sc: &Scope<'a>,
+        out: &mut Vec<flat::Statement>,
+    ) -> bool {
+        let Some((first, rest)) = indices.split_first() else {
+            out.extend(self.statements(body, sc));
+            return true;
+        };
+        let Some(Value::Array(values)) = first.range.as_ref().and_then(|r| self.eval(r, sc)) else {
+            return false;
+        };
+        for v in values {
+            let mut inner = sc.clone();
+            inner.iters.push((first.name.name.clone(), Some(v)));
+            if !self.unroll_statements(rest, body, &inner, out) {
+                return false;
+            }
+        }
+        true
     }
 
     fn statement(&mut self, s: &'a ast::Statement, sc: &Scope<'a>) -> R<flat::Statement> {
@@ -1576,9 +1863,9 @@ impl<'a> Ctx<'a> {
             {
                 dims.push(match s {
                     ast::Subscript::Colon { .. } => flat::Dim::Colon,
-                    ast::Subscript::Expr(e) => match self.eval(e, &sc).and_then(|v| v.as_i64()) {
-                        Some(n) if n >= 0 => flat::Dim::Fixed(n as u64),
-                        _ => match self.expr(e, &sc) {
+                    ast::Subscript::Expr(e) => match self.eval_dim(e, &sc) {
+                        Some(n) => flat::Dim::Fixed(n as u64),
+                        None => match self.expr(e, &sc) {
                             Ok(x) => flat::Dim::Expr(x),
                             Err(()) => continue,
                         },
@@ -1628,6 +1915,43 @@ impl<'a> Ctx<'a> {
         out.sort_by_key(|v| v.protected);
         Ok(out)
     }
+}
+
+/// The field `name` (element `sel` of it) of a record value, or of each
+/// record of an array of records (`fluidConstants[:].molarMass`, MLS 10.6.1).
+fn field_value(v: Value, name: &str, sel: &[usize]) -> Option<Value> {
+    match v {
+        Value::Record(fields) => {
+            let mut f = fields.into_iter().find(|(n, _)| n == name)?.1;
+            for &k in sel {
+                f = match f {
+                    Value::Array(items) => items.into_iter().nth(k.checked_sub(1)?)?,
+                    _ => return None,
+                };
+            }
+            Some(f)
+        }
+        Value::Array(items) => Some(Value::Array(
+            items
+                .into_iter()
+                .map(|x| field_value(x, name, sel))
+                .collect::<Option<_>>()?,
+        )),
+        _ => None,
+    }
+}
+
+/// Whether a loop body has a `break` that leaves this loop.
+fn breaks(stmts: &[ast::Statement]) -> bool {
+    stmts.iter().any(|s| match &s.kind {
+        ast::StatementKind::Break => true,
+        ast::StatementKind::If {
+            branches,
+            else_branch,
+        } => branches.iter().any(|b| breaks(&b.body)) || else_branch.as_deref().is_some_and(breaks),
+        ast::StatementKind::When { branches } => branches.iter().any(|b| breaks(&b.body)),
+        _ => false,
+    })
 }
 
 fn cartesian(sets: &[Vec<usize>]) -> Vec<Vec<usize>> {

@@ -180,7 +180,7 @@ impl<'a> Ctx<'a> {
     }
 
     /// The class `name` by its qualified name, from the top level.
-    fn find_top_class(&mut self, name: &str) -> Option<ClassRef<'a>> {
+    pub(crate) fn find_top_class(&mut self, name: &str) -> Option<ClassRef<'a>> {
         let parts: Vec<&str> = name.split('.').collect();
         let mut found = self.lookup_global(parts[0]);
         for p in &parts[1..] {
@@ -445,9 +445,7 @@ impl<'a> Ctx<'a> {
                 let sc = Scope::new(&scope);
                 for sub in subs {
                     match sub {
-                        ast::Subscript::Expr(e) => {
-                            dims.push(usize::try_from(self.eval(e, &sc)?.as_i64()?).ok()?)
-                        }
+                        ast::Subscript::Expr(e) => dims.push(self.eval_dim(e, &sc)?),
                         ast::Subscript::Colon { .. } => return None,
                     }
                 }
@@ -688,22 +686,17 @@ impl<'a> Ctx<'a> {
             .chain(c.clause.subscripts.iter().flatten())
         {
             match s {
-                ast::Subscript::Expr(e) => {
-                    match self.eval(e, &owner_scope).and_then(|v| v.as_i64()) {
-                        Some(n) if n >= 0 => dims.push(n as usize),
-                        _ => {
-                            self.diags.push(Diagnostic::error(
-                                codes::EI002,
-                                format!(
-                                    "cannot evaluate the array size of `{}` (MLS 10.1)",
-                                    c.name
-                                ),
-                                e.span,
-                            ));
-                            return;
-                        }
+                ast::Subscript::Expr(e) => match self.eval_dim(e, &owner_scope) {
+                    Some(n) => dims.push(n),
+                    None => {
+                        self.diags.push(Diagnostic::error(
+                            codes::EI002,
+                            format!("cannot evaluate the array size of `{}` (MLS 10.1)", c.name),
+                            e.span,
+                        ));
+                        return;
                     }
-                }
+                },
                 ast::Subscript::Colon { span } => {
                     colon = true;
                     let _ = span;
