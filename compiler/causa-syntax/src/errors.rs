@@ -343,8 +343,8 @@ fn describe_token(node: Node, token: &str) -> String {
     }
 }
 
-/// Modelica's reserved words (MLS 2.3.3).
-const KEYWORDS: &[&str] = &[
+/// Modelica's reserved words (MLS 2.3.3), as the grammar reserves them.
+pub const KEYWORDS: &[&str] = &[
     "algorithm",
     "and",
     "annotation",

@@ -13,6 +13,8 @@
 //!   unchanged parts of the old tree.
 
 mod errors;
+
+pub use errors::KEYWORDS;
 pub mod format;
 
 use causa_base::{Diagnostic, FileId};
