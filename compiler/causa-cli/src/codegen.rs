@@ -2,7 +2,7 @@
 //! `causa codegen --list`: renders a model through one target's templates
 //! and writes `<M>.py` (etc.) into DIR, or prints a single file on stdout.
 
-use crate::flatten::session;
+use crate::flatten::{load_model, session};
 use crate::render::{self, Format};
 use crate::{Exit, usage_error};
 use causa_ide::Flattener;
@@ -59,26 +59,15 @@ pub fn run(args: CodegenArgs) -> Exit {
         Err(e) => return e,
     };
     let mut flattener = Flattener::new();
-    let mut model = args.model.clone();
-    let mut file = None;
-    if let Some(path) = &args.file {
-        let id = match host.load_file(path) {
-            Ok(f) => f,
-            Err(error) => return usage_error(error),
-        };
-        flattener.add_standalone(id);
-        file = Some(id);
-        if model.is_none() {
-            let analysis = host.analysis().file(id);
-            let names: Vec<&str> = analysis.ast.class_names().collect();
-            match names.as_slice() {
-                [one] => model = Some((*one).to_owned()),
-                _ => return usage_error("FILE holds several classes: give --model NAME"),
-            }
-        }
-    }
-    let Some(model) = model else {
-        return usage_error("nothing to generate: give --model NAME (and optionally FILE)");
+    let (file, model) = match load_model(
+        &mut host,
+        &mut flattener,
+        args.file.as_deref(),
+        args.model.as_deref(),
+        "generate",
+    ) {
+        Ok(found) => found,
+        Err(e) => return e,
     };
     let Some(run) = codegen::codegen(&mut host, &mut flattener, file, &model, target) else {
         return usage_error(format_args!(

@@ -50,6 +50,39 @@ pub fn session(libs: &[PathBuf]) -> Result<AnalysisHost, Exit> {
     Ok(AnalysisHost::new(loader, roots))
 }
 
+/// Loads FILE, if given, as a standalone file, and names the model: `--model`,
+/// or else the one class FILE holds. `what` is the command's verb, for the
+/// usage message.
+pub fn load_model(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<&std::path::Path>,
+    model: Option<&str>,
+    what: &str,
+) -> Result<(Option<causa_base::FileId>, String), Exit> {
+    let mut model = model.map(str::to_owned);
+    let mut id = None;
+    if let Some(path) = file {
+        let file = host.load_file(path).map_err(usage_error)?;
+        flattener.add_standalone(file);
+        id = Some(file);
+        if model.is_none() {
+            let analysis = host.analysis().file(file);
+            let names: Vec<&str> = analysis.ast.class_names().collect();
+            match names.as_slice() {
+                [one] => model = Some((*one).to_owned()),
+                _ => return Err(usage_error("FILE holds several classes: give --model NAME")),
+            }
+        }
+    }
+    match model {
+        Some(model) => Ok((id, model)),
+        None => Err(usage_error(format_args!(
+            "nothing to {what}: give --model NAME (and optionally FILE)"
+        ))),
+    }
+}
+
 pub fn run(args: FlattenArgs) -> Exit {
     let mut host = match session(&args.libs) {
         Ok(h) => h,

@@ -4,7 +4,7 @@
 //! (DESIGN.md "The command line"). Without `-o` the CSV goes to stdout.
 //! Diagnostics go to stderr; `--report` is written also on failure.
 
-use crate::flatten::session;
+use crate::flatten::{load_model, session};
 use crate::render::{self, Format};
 use crate::{Exit, usage_error};
 use causa_ide::simulate::{SimulateOptions, SimulationRun};
@@ -92,26 +92,15 @@ pub fn run(args: SimulateArgs) -> Exit {
         Err(e) => return e,
     };
     let mut flattener = Flattener::new();
-    let mut model = args.model.clone();
-    let mut file = None;
-    if let Some(path) = &args.file {
-        let id = match host.load_file(path) {
-            Ok(f) => f,
-            Err(error) => return usage_error(error),
-        };
-        flattener.add_standalone(id);
-        file = Some(id);
-        if model.is_none() {
-            let analysis = host.analysis().file(id);
-            let names: Vec<&str> = analysis.ast.class_names().collect();
-            match names.as_slice() {
-                [one] => model = Some((*one).to_owned()),
-                _ => return usage_error("FILE holds several classes: give --model NAME"),
-            }
-        }
-    }
-    let Some(model) = model else {
-        return usage_error("nothing to simulate: give --model NAME (and optionally FILE)");
+    let (file, model) = match load_model(
+        &mut host,
+        &mut flattener,
+        args.file.as_deref(),
+        args.model.as_deref(),
+        "simulate",
+    ) {
+        Ok(found) => found,
+        Err(e) => return e,
     };
     let options = SimulateOptions {
         start: args.start,
