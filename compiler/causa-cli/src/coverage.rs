@@ -32,6 +32,19 @@ pub struct CoverageArgs {
     /// The model timed cold (fresh session: load the library, flatten).
     #[arg(long, default_value = "Modelica.Fluid.Examples.HeatingSystem")]
     cold: String,
+
+    /// Go on through the `dae`, `solve`, `init` and `simulate` phases.
+    #[arg(long)]
+    simulate: bool,
+
+    /// The MAP-LIB reference results root (with `Modelica/`): compare each
+    /// simulated example with its reference (implies --simulate).
+    #[arg(long, value_name = "DIR")]
+    refs: Option<PathBuf>,
+
+    /// Wall-time limit of each model's initialization and integration.
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    wall_limit: f64,
 }
 
 #[derive(Serialize)]
@@ -52,7 +65,15 @@ struct Report {
     warm_median_flatten_ms: f64,
     cold_model: String,
     cold_seconds: f64,
+    agreement: Option<AgreementTotals>,
     models: Vec<ModelOutcome>,
+}
+
+#[derive(Serialize)]
+struct AgreementTotals {
+    simulated: usize,
+    compared: usize,
+    agree: usize,
 }
 
 fn host(msl: &Path) -> Result<AnalysisHost, Exit> {
@@ -83,10 +104,52 @@ pub fn run(args: CoverageArgs) -> Exit {
     if let Some(p) = &args.only {
         names.retain(|n| n.starts_with(p.as_str()));
     }
+    let options = coverage::RunOptions {
+        simulate: args.simulate || args.refs.is_some(),
+        wall_limit: (args.wall_limit.is_finite() && args.wall_limit > 0.0)
+            .then(|| std::time::Duration::from_secs_f64(args.wall_limit)),
+        references: args.refs.clone(),
+    };
+    let phases = if options.simulate {
+        PHASES
+    } else {
+        &PHASES[..coverage::FRONT_END_PHASES]
+    };
     let mut flattener = Flattener::new();
     let mut models = Vec::new();
     for name in &names {
-        models.push(coverage::run_model(&mut h, &mut flattener, name));
+        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            coverage::run_model(&mut h, &mut flattener, name, &options)
+        }));
+        match run {
+            Ok(outcome) => models.push(outcome),
+            Err(panic) => {
+                let message = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+                    .unwrap_or_default();
+                models.push(ModelOutcome::panicked(name, message));
+                // The session may hold half-built state: start afresh.
+                flattener = Flattener::new();
+            }
+        }
+        if std::env::var_os("CAUSA_COVERAGE_PROGRESS").is_some()
+            && let Some(m) = models.last()
+        {
+            eprintln!(
+                "{} {}/{} {}",
+                m.name,
+                m.passed,
+                phases.len(),
+                m.error.as_ref().map_or(String::new(), |e| format!(
+                    "[{}] {}: {}",
+                    e.phase,
+                    e.code,
+                    e.message.lines().next().unwrap_or("")
+                ))
+            );
+        }
     }
     // Warm: every file is parsed now; flatten each example again.
     let mut warm: Vec<f64> = Vec::new();
@@ -105,17 +168,17 @@ pub fn run(args: CoverageArgs) -> Exit {
     let mut total = Row {
         library: "total".into(),
         n: 0,
-        passed: vec![0; PHASES.len()],
+        passed: vec![0; phases.len()],
     };
     for m in &models {
         let row = by_lib.entry(m.library.clone()).or_insert_with(|| Row {
             library: m.library.clone(),
             n: 0,
-            passed: vec![0; PHASES.len()],
+            passed: vec![0; phases.len()],
         });
         row.n += 1;
         total.n += 1;
-        for k in 0..m.passed.min(PHASES.len()) {
+        for k in 0..m.passed.min(phases.len()) {
             row.passed[k] += 1;
             total.passed[k] += 1;
         }
@@ -123,7 +186,7 @@ pub fn run(args: CoverageArgs) -> Exit {
     let reparse = models.iter().filter(|m| m.reparse).count();
     let mut out = String::new();
     out.push_str(&format!("{:<28} {:>5}", "library", "n"));
-    for p in PHASES {
+    for p in phases {
         out.push_str(&format!(" {p:>14}"));
     }
     out.push('\n');
@@ -141,14 +204,37 @@ pub fn run(args: CoverageArgs) -> Exit {
     }
     out.push_str(&format!(
         "reparse of flat output: {reparse}/{}\nwarm median flatten: {warm_median:.2} ms\ncold {}: {cold_seconds:.3} s\n",
-        total.passed.last().copied().unwrap_or(0),
+        total.passed[coverage::FRONT_END_PHASES - 1],
         args.cold
     ));
+    let mut agreement = None;
+    if options.references.is_some() {
+        let compared: Vec<_> = models.iter().filter_map(|m| m.agreement.as_ref()).collect();
+        let agree = compared.iter().filter(|a| a.agrees).count();
+        let simulated = models.iter().filter(|m| m.passed == PHASES.len()).count();
+        out.push_str(&format!(
+            "simulated {simulated}/{}; with a reference {}; agree {agree}/{} ({:.1}%)\n",
+            models.len(),
+            compared.len(),
+            compared.len(),
+            if compared.is_empty() {
+                0.0
+            } else {
+                100.0 * agree as f64 / compared.len() as f64
+            }
+        ));
+        agreement = Some(AgreementTotals {
+            simulated,
+            compared: compared.len(),
+            agree,
+        });
+    }
     let _ = std::io::stdout().write_all(out.as_bytes());
     if let Some(path) = &args.json {
         let report = Report {
             msl: args.msl.display().to_string(),
-            phases: PHASES.iter().map(|p| (*p).to_owned()).collect(),
+            phases: phases.iter().map(|p| (*p).to_owned()).collect(),
+            agreement,
             libraries: by_lib.into_values().collect(),
             total,
             reparse,

@@ -5,10 +5,11 @@
 //! (MLS 12.4), and parameters and start values are evaluated.
 
 use crate::sym;
+use crate::value::Val;
 use causa_base::{Diagnostic, Span, codes};
 use causa_ir::ast::BinaryOp;
 use causa_ir::dae::{WhenAction, WhenBranch};
-use causa_ir::flat::{self, Expr, Subscript};
+use causa_ir::flat::{self, Expr};
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 
@@ -33,17 +34,33 @@ pub struct WhenEq {
 }
 
 pub struct Expander<'a> {
-    functions: HashMap<&'a str, &'a flat::Function>,
-    arrays: HashMap<String, Vec<usize>>,
+    pub(crate) functions: HashMap<&'a str, &'a flat::Function>,
+    /// Record types by name: their fields (MLS 12.6 record constructors).
+    pub(crate) record_types: HashMap<&'a str, &'a [flat::Variable]>,
+    pub(crate) arrays: HashMap<String, Vec<usize>>,
     pub scalars: Vec<Scalar<'a>>,
     pub index: HashMap<String, usize>,
     /// Variables the simulation cannot represent (strings, records…).
-    skipped: HashMap<String, &'static str>,
-    enums: HashMap<(String, String), f64>,
-    iters: RefCell<Vec<(String, i64)>>,
+    pub(crate) skipped: HashMap<String, &'static str>,
+    /// Record-typed variables (their value is their binding).
+    pub(crate) record_vars: HashMap<String, &'a flat::Variable>,
+    /// A record prefix (`frame_a.R`) and its direct children's flat names.
+    pub(crate) record_children: HashMap<String, Vec<String>>,
+    /// An array of records (`v`) and its elements (`[1]`, `v[1]`).
+    pub(crate) record_elements: HashMap<String, Vec<(Vec<i64>, String)>>,
+    pub(crate) enums: HashMap<(String, String), f64>,
+    pub(crate) iters: RefCell<Vec<(String, i64)>>,
     values: RefCell<HashMap<String, Option<f64>>>,
     in_progress: RefCell<HashSet<String>>,
-    depth: RefCell<usize>,
+    /// The locals of the functions being inlined, innermost last.
+    pub(crate) frames: RefCell<Vec<HashMap<String, Val>>>,
+    /// Statements executed while inlining (bounded).
+    pub(crate) work: RefCell<usize>,
+    /// While a when-statement of an algorithm runs: its reinit, assert and
+    /// terminate actions.
+    pub(crate) when_actions: RefCell<Option<Vec<WhenAction>>>,
+    /// The conditions of the enclosing `if`-statement branches.
+    pub(crate) path: RefCell<Vec<Expr>>,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -51,7 +68,7 @@ fn unsupported(what: impl Into<String>, span: Span) -> Diagnostic {
     Diagnostic::error(codes::ED001, what, span)
 }
 
-fn element_names(base: &str, dims: &[usize]) -> Vec<String> {
+pub(crate) fn element_names(base: &str, dims: &[usize]) -> Vec<String> {
     let mut out = vec![String::new()];
     for &d in dims {
         let mut next = Vec::with_capacity(out.len() * d);
@@ -92,15 +109,31 @@ impl<'a> Expander<'a> {
                 .iter()
                 .map(|f| (f.name.as_str(), f))
                 .collect(),
+            record_types: model
+                .types
+                .iter()
+                .filter_map(|t| match t {
+                    flat::TypeDef::Record { name, fields, .. } => {
+                        Some((name.as_str(), fields.as_slice()))
+                    }
+                    _ => None,
+                })
+                .collect(),
             arrays: HashMap::new(),
             scalars: Vec::new(),
             index: HashMap::new(),
             skipped: HashMap::new(),
+            record_vars: HashMap::new(),
+            record_children: HashMap::new(),
+            record_elements: HashMap::new(),
             enums,
             iters: RefCell::new(Vec::new()),
             values: RefCell::new(HashMap::new()),
             in_progress: RefCell::new(HashSet::new()),
-            depth: RefCell::new(0),
+            frames: RefCell::new(Vec::new()),
+            work: RefCell::new(0),
+            when_actions: RefCell::new(None),
+            path: RefCell::new(Vec::new()),
             diagnostics: Vec::new(),
         };
         for v in model.constants.iter().chain(&model.variables) {
@@ -118,6 +151,9 @@ impl<'a> Expander<'a> {
             _ => None,
         };
         if let Some(why) = why {
+            if matches!(v.ty, flat::Type::Record(_)) {
+                self.record_vars.insert(v.name.clone(), v);
+            }
             self.skipped.insert(v.name.clone(), why);
             return;
         }
@@ -135,6 +171,7 @@ impl<'a> Expander<'a> {
         if !dims.is_empty() {
             self.arrays.insert(v.name.clone(), dims.clone());
         }
+        self.index_records(&v.name);
         for (elem, name) in element_names(&v.name, &dims).into_iter().enumerate() {
             self.index.insert(name.clone(), self.scalars.len());
             self.scalars.push(Scalar {
@@ -214,482 +251,22 @@ impl<'a> Expander<'a> {
         }))
     }
 
-    fn int(&self, e: &Expr) -> Result<i64, String> {
-        let items = self.expand(e)?;
-        let [item] = items.as_slice() else {
-            return Err(format!("`{e}` is not a scalar"));
-        };
-        let v = self.eval(item)?;
-        if v.fract() != 0.0 {
-            return Err(format!("`{e}` is not an integer"));
-        }
-        Ok(v as i64)
-    }
-
-    /// The values of a `for` range or iterator array.
-    fn range(&self, e: &Expr) -> Result<Vec<i64>, String> {
-        let items = self.expand(e)?;
-        items
-            .iter()
-            .map(|i| {
-                let v = self.eval(i)?;
-                Ok(v as i64)
-            })
-            .collect()
-    }
-
-    fn subscript_values(&self, sub: &Subscript, dim: usize) -> Result<Vec<i64>, String> {
-        match sub {
-            Subscript::Colon => Ok((1..=dim as i64).collect()),
-            Subscript::Expr(Expr::End) => Ok(vec![dim as i64]),
-            Subscript::Expr(e) => {
-                let e = sym::map(e, &mut |s| {
-                    matches!(s, Expr::End).then_some(Expr::Integer(dim as i64))
-                });
-                self.range(&e)
-            }
-        }
-    }
-
-    fn resolve_ref(&self, r: &flat::ComponentRef) -> Result<Vec<Expr>, String> {
-        let mut base = String::new();
-        let last = r.parts.len() - 1;
-        for (i, p) in r.parts.iter().enumerate() {
-            if i > 0 {
-                base.push('.');
-            }
-            base.push_str(&p.name);
-            if i < last && !p.subscripts.is_empty() {
-                let idx: Vec<String> = p
-                    .subscripts
-                    .iter()
-                    .map(|s| match s {
-                        Subscript::Expr(e) => self.int(e).map(|v| v.to_string()),
-                        Subscript::Colon => Err("a `:` subscript inside a name".to_owned()),
-                    })
-                    .collect::<Result<_, _>>()?;
-                base.push_str(&format!("[{}]", idx.join(",")));
-            }
-        }
-        let subs = &r.parts[last].subscripts;
-        if base == "time" && subs.is_empty() {
-            return Ok(vec![sym::var("time")]);
-        }
-        if let Some(dims) = self.arrays.get(&base) {
-            let mut lists = Vec::new();
-            for (k, &d) in dims.iter().enumerate() {
-                match subs.get(k) {
-                    Some(s) => lists.push(self.subscript_values(s, d)?),
-                    None => lists.push((1..=d as i64).collect()),
-                }
-            }
-            if subs.len() > dims.len() {
-                return Err(format!("too many subscripts for `{base}`"));
-            }
-            let mut names = vec![String::new()];
-            for list in lists {
-                let mut next = Vec::new();
-                for prefix in &names {
-                    for i in &list {
-                        next.push(if prefix.is_empty() {
-                            i.to_string()
-                        } else {
-                            format!("{prefix},{i}")
-                        });
-                    }
-                }
-                names = next;
-            }
-            return names
-                .into_iter()
-                .map(|s| {
-                    let name = format!("{base}[{s}]");
-                    if self.index.contains_key(&name) {
-                        Ok(sym::var(&name))
-                    } else {
-                        Err(format!("`{name}` is out of bounds"))
-                    }
-                })
-                .collect();
-        }
-        if !subs.is_empty() {
-            return Err(format!("`{base}` is not an array"));
-        }
-        if self.index.contains_key(&base) {
-            return Ok(vec![sym::var(&base)]);
-        }
-        if let Some(why) = self.skipped.get(&base) {
-            return Err(format!(
-                "`{base}` is {why}, which simulation does not support yet"
-            ));
-        }
-        Err(format!("unknown variable `{base}`"))
-    }
-
     /// Expands `e` into its scalar elements (one for a scalar expression).
     pub fn expand(&self, e: &Expr) -> Result<Vec<Expr>, String> {
-        Ok(match e {
-            Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) => vec![e.clone()],
-            Expr::String(_) => return Err("a String expression".into()),
-            Expr::Iterator(name) => {
-                let iters = self.iters.borrow();
-                let (_, v) = iters
-                    .iter()
-                    .rev()
-                    .find(|(n, _)| n == name)
-                    .ok_or_else(|| format!("unknown iterator `{name}`"))?;
-                vec![Expr::Integer(*v)]
-            }
-            Expr::EnumLiteral { ty, literal } => {
-                let v = if ty == "StateSelect" {
-                    sym::state_select_index(literal)
-                } else {
-                    self.enums.get(&(ty.clone(), literal.clone())).copied()
-                };
-                let v = v.ok_or_else(|| format!("unknown literal `{ty}.{literal}`"))?;
-                vec![Expr::Integer(v as i64)]
-            }
-            Expr::Ref(r) => {
-                // Iterators of `for` equations may arrive as plain names.
-                if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() {
-                    let iters = self.iters.borrow();
-                    if let Some((_, v)) = iters.iter().rev().find(|(n, _)| *n == r.parts[0].name) {
-                        return Ok(vec![Expr::Integer(*v)]);
-                    }
-                }
-                self.resolve_ref(r)?
-            }
-            Expr::Call {
-                function,
-                builtin: true,
-                arguments,
-                named,
-            } => self.builtin(function, arguments, named)?,
-            Expr::Call {
-                function,
-                builtin: false,
-                arguments,
-                named,
-            } => vec![self.inline(function, arguments, named)?],
-            Expr::Unary { op, operand } => self
-                .expand(operand)?
-                .into_iter()
-                .map(|o| match op {
-                    causa_ir::ast::UnaryOp::Minus | causa_ir::ast::UnaryOp::ElemMinus => {
-                        sym::neg(o)
-                    }
-                    causa_ir::ast::UnaryOp::Plus | causa_ir::ast::UnaryOp::ElemPlus => o,
-                    causa_ir::ast::UnaryOp::Not => Expr::Unary {
-                        op: *op,
-                        operand: Box::new(o),
-                    },
-                })
-                .collect(),
-            Expr::Binary { op, lhs, rhs } => {
-                let a = self.expand(lhs)?;
-                let b = self.expand(rhs)?;
-                if *op == BinaryOp::Mul && a.len() > 1 && a.len() == b.len() {
-                    // vector * vector is the scalar product (MLS 10.6.4).
-                    let mut sum = Expr::Integer(0);
-                    for (x, y) in a.into_iter().zip(b) {
-                        sum = sym::add(sum, sym::mul(x, y));
-                    }
-                    return Ok(vec![sum]);
-                }
-                zip(a, b, |x, y| sym::bin(*op, x, y))?
-            }
-            Expr::If {
-                branches,
-                else_value,
-            } => {
-                let mut conds = Vec::new();
-                for (c, v) in branches {
-                    let c = self.scalar(c)?;
-                    match self.eval(&c) {
-                        Ok(b) if conds.is_empty() => {
-                            if b != 0.0 {
-                                return self.expand(v);
-                            }
-                        }
-                        _ => conds.push((c, self.expand(v)?)),
-                    }
-                }
-                let else_items = self.expand(else_value)?;
-                if conds.is_empty() {
-                    return Ok(else_items);
-                }
-                let n = else_items.len();
-                (0..n)
-                    .map(|k| {
-                        Ok(Expr::If {
-                            branches: conds
-                                .iter()
-                                .map(|(c, items)| {
-                                    let item = pick(items, k, n)?;
-                                    Ok((c.clone(), item))
-                                })
-                                .collect::<Result<_, String>>()?,
-                            else_value: Box::new(else_items[k].clone()),
-                        })
-                    })
-                    .collect::<Result<_, String>>()?
-            }
-            Expr::Range { start, step, stop } => {
-                let a = self.eval(&self.scalar(start)?)?;
-                let s = match step {
-                    Some(s) => self.eval(&self.scalar(s)?)?,
-                    None => 1.0,
-                };
-                let b = self.eval(&self.scalar(stop)?)?;
-                if s == 0.0 {
-                    return Err("a range with step 0".into());
-                }
-                let n = ((b - a) / s + 1e-10).floor() + 1.0;
-                let n = n.max(0.0) as usize;
-                let int = [start.as_ref(), stop.as_ref()]
-                    .iter()
-                    .all(|e| !matches!(e, Expr::Real(_)));
-                (0..n)
-                    .map(|k| {
-                        let v = a + k as f64 * s;
-                        if int && v.fract() == 0.0 {
-                            Expr::Integer(v as i64)
-                        } else {
-                            Expr::Real(v)
-                        }
-                    })
-                    .collect()
-            }
-            Expr::Array(items) => {
-                let mut out = Vec::new();
-                for i in items {
-                    out.extend(self.expand(i)?);
-                }
-                out
-            }
-            Expr::Matrix(rows) => {
-                let mut out = Vec::new();
-                for i in rows.iter().flatten() {
-                    out.extend(self.expand(i)?);
-                }
-                out
-            }
-            Expr::Reduction {
-                function,
-                element,
-                iterators,
-            } => {
-                let items = self.iterate(element, iterators)?;
-                vec![fold(function, items)?]
-            }
-            Expr::Comprehension { element, iterators } => self.iterate(element, iterators)?,
-            Expr::Index { base, subscripts } => {
-                let items = self.expand(base)?;
-                match subscripts.as_slice() {
-                    [Subscript::Expr(s)] => {
-                        let k = self.int(s)?;
-                        vec![
-                            items
-                                .get((k - 1).max(0) as usize)
-                                .cloned()
-                                .ok_or_else(|| format!("index {k} is out of bounds"))?,
-                        ]
-                    }
-                    _ => return Err(format!("the subscripted expression `{e}`")),
-                }
-            }
-            other => return Err(format!("the expression `{other}`")),
-        })
-    }
-
-    fn iterate(&self, element: &Expr, iterators: &[(String, Expr)]) -> Result<Vec<Expr>, String> {
-        let Some(((name, range), rest)) = iterators.split_first() else {
-            return self.expand(element);
-        };
-        let values = self.range(range)?;
-        let mut out = Vec::new();
-        for v in values {
-            self.iters.borrow_mut().push((name.clone(), v));
-            let r = self.iterate(element, rest);
-            self.iters.borrow_mut().pop();
-            out.extend(r?);
-        }
-        Ok(out)
+        Ok(self.val(e)?.scalars())
     }
 
     pub fn scalar(&self, e: &Expr) -> Result<Expr, String> {
-        let mut items = self.expand(e)?;
-        if items.len() == 1 {
-            Ok(items.remove(0))
-        } else {
-            Err(format!(
-                "`{e}` has {} elements where a scalar is needed",
-                items.len()
-            ))
-        }
-    }
-
-    fn builtin(
-        &self,
-        function: &str,
-        arguments: &[Expr],
-        named: &[(String, Expr)],
-    ) -> Result<Vec<Expr>, String> {
-        if !named.is_empty() && function != "smooth" {
-            return Err(format!("named arguments of `{function}`"));
-        }
-        let args = arguments
-            .iter()
-            .map(|a| self.expand(a))
-            .collect::<Result<Vec<_>, _>>()?;
-        let one = |k: usize| -> Result<&Vec<Expr>, String> {
-            args.get(k)
-                .ok_or_else(|| format!("`{function}` needs more arguments"))
-        };
-        Ok(match function {
-            "size" => {
-                let Some(Expr::Ref(r)) = arguments.first() else {
-                    return Err("`size` of an expression".into());
-                };
-                let name = &r.parts[0].name;
-                let dims = self.arrays.get(name).cloned().unwrap_or_default();
-                match arguments.get(1) {
-                    Some(k) => {
-                        let k = self.int(k)? as usize;
-                        vec![Expr::Integer(*dims.get(k - 1).unwrap_or(&1) as i64)]
-                    }
-                    None => dims.iter().map(|&d| Expr::Integer(d as i64)).collect(),
-                }
-            }
-            "sum" | "product" if args.len() == 1 => vec![fold(function, args[0].clone())?],
-            "min" | "max" if args.len() == 1 => vec![fold(function, args[0].clone())?],
-            "fill" | "zeros" | "ones" => {
-                let (value, dims) = match function {
-                    "fill" => (self.scalar(&arguments[0])?, &arguments[1..]),
-                    "zeros" => (Expr::Integer(0), arguments),
-                    _ => (Expr::Integer(1), arguments),
-                };
-                let mut n = 1;
-                for d in dims {
-                    n *= self.int(d)?.max(0) as usize;
-                }
-                vec![value; n]
-            }
-            "scalar" => one(0)?.clone(),
-            "vector" => one(0)?.clone(),
-            "cat" => return Err("`cat`".into()),
-            "der" => one(0)?
-                .iter()
-                .map(|a| match sym::try_ref_name(a) {
-                    Some(_) => Ok(sym::call("der", vec![a.clone()])),
-                    None if self.eval(a).is_ok() => Ok(Expr::Integer(0)),
-                    None => Err(format!("`der` of the expression `{a}`")),
-                })
-                .collect::<Result<_, String>>()?,
-            _ => {
-                let n = args.iter().map(Vec::len).max().unwrap_or(1);
-                (0..n)
-                    .map(|k| {
-                        Ok(sym::call(
-                            function,
-                            args.iter()
-                                .map(|a| pick(a, k, n))
-                                .collect::<Result<_, String>>()?,
-                        ))
-                    })
-                    .collect::<Result<_, String>>()?
-            }
-        })
-    }
-
-    /// Inlines a call of a function whose algorithm only assigns scalars.
-    fn inline(
-        &self,
-        function: &str,
-        arguments: &[Expr],
-        named: &[(String, Expr)],
-    ) -> Result<Expr, String> {
-        let f = self
-            .functions
-            .get(function)
-            .ok_or_else(|| format!("unknown function `{function}`"))?;
-        if f.external.is_some() {
-            return Err(format!("the external function `{function}`"));
-        }
-        if *self.depth.borrow() > 32 {
-            return Err(format!("calls of `{function}` nested too deeply"));
-        }
-        let inputs: Vec<&flat::Variable> = f
-            .variables
-            .iter()
-            .filter(|v| v.causality == flat::Causality::Input)
-            .collect();
-        let outputs: Vec<&flat::Variable> = f
-            .variables
-            .iter()
-            .filter(|v| v.causality == flat::Causality::Output)
-            .collect();
-        let [output] = outputs.as_slice() else {
-            return Err(format!("`{function}` has several outputs"));
-        };
-        let mut env: HashMap<String, Expr> = HashMap::new();
-        for (k, input) in inputs.iter().enumerate() {
-            if !input.dims.is_empty() {
-                return Err(format!("`{function}` takes an array argument"));
-            }
-            let arg = arguments
-                .get(k)
-                .or_else(|| named.iter().find(|(n, _)| *n == input.name).map(|(_, e)| e));
-            let value = match arg {
-                Some(a) => self.scalar(a)?,
-                None => {
-                    let d = input
-                        .binding
-                        .as_ref()
-                        .ok_or_else(|| format!("`{function}` needs argument `{}`", input.name))?;
-                    subst_env(d, &env)
-                }
-            };
-            env.insert(input.name.clone(), value);
-        }
-        if let Some(b) = &output.binding {
-            env.insert(output.name.clone(), subst_env(b, &env));
-        }
-        for v in &f.variables {
-            if v.causality == flat::Causality::None
-                && let Some(b) = &v.binding
-            {
-                let e = subst_env(b, &env);
-                env.insert(v.name.clone(), e);
+        let v = self.val(e)?;
+        match v {
+            Val::S(x) => Ok(x),
+            other => {
+                let n = other.clone().scalars().len();
+                other
+                    .into_scalar()
+                    .map_err(|_| format!("`{e}` has {n} elements where a scalar is needed"))
             }
         }
-        for alg in &f.algorithms {
-            for s in alg {
-                match &s.kind {
-                    flat::StatementKind::Assignment { target, value } => {
-                        let Some(t) = sym::try_ref_name(target) else {
-                            return Err(format!("`{function}` assigns to `{target}`"));
-                        };
-                        let e = subst_env(value, &env);
-                        env.insert(t.to_owned(), e);
-                    }
-                    flat::StatementKind::Call { function: c, .. } if c == "assert" => {}
-                    _ => {
-                        return Err(format!(
-                            "`{function}`, whose algorithm is more than assignments"
-                        ));
-                    }
-                }
-            }
-        }
-        let result = env
-            .get(&output.name)
-            .cloned()
-            .ok_or_else(|| format!("`{function}` does not assign its output"))?;
-        *self.depth.borrow_mut() += 1;
-        let r = self.scalar(&result);
-        *self.depth.borrow_mut() -= 1;
-        r
     }
 
     /// Expands an equation list into scalar equations, `when`s and
@@ -717,12 +294,48 @@ impl<'a> Expander<'a> {
         let err = |m: String| unsupported(format!("{m} is not supported in simulation yet"), span);
         match &eq.kind {
             flat::EquationKind::Simple { lhs, rhs } => {
-                if matches!(lhs, Expr::Tuple(_)) {
-                    return Err(err("an equation with several outputs".into()));
+                *self.work.borrow_mut() = 0;
+                if let Expr::Tuple(targets) = lhs {
+                    // `(a, b) = f(x)` (MLS 8.3.1).
+                    let Expr::Call {
+                        function,
+                        builtin: false,
+                        arguments,
+                        named,
+                    } = rhs
+                    else {
+                        return Err(err(format!("the equation `{lhs} = {rhs}`")));
+                    };
+                    let outs = self.call_val(function, arguments, named).map_err(err)?;
+                    if outs.len() < targets.len() {
+                        return Err(err(format!(
+                            "`{function}` has {} outputs, the equation takes {}",
+                            outs.len(),
+                            targets.len()
+                        )));
+                    }
+                    for (t, v) in targets.iter().zip(outs) {
+                        let Some(t) = t else { continue };
+                        let a = self.val(t).map_err(err)?;
+                        for (l, r) in Val::pairs(a, v).map_err(|m| {
+                            Diagnostic::error(
+                                codes::ED001,
+                                format!("array sizes differ: {m}"),
+                                span,
+                            )
+                        })? {
+                            out.push(ScalarEq {
+                                lhs: l,
+                                rhs: r,
+                                span,
+                            });
+                        }
+                    }
+                    return Ok(());
                 }
-                let a = self.expand(lhs).map_err(err)?;
-                let b = self.expand(rhs).map_err(err)?;
-                for (l, r) in zip_pairs(a, b).map_err(|m| {
+                let a = self.val(lhs).map_err(err)?;
+                let b = self.val(rhs).map_err(err)?;
+                for (l, r) in Val::pairs(a, b).map_err(|m| {
                     Diagnostic::error(codes::ED001, format!("array sizes differ: {m}"), span)
                 })? {
                     out.push(ScalarEq {
@@ -839,7 +452,7 @@ impl<'a> Expander<'a> {
             self.equations(body, out, whens);
             return Ok(());
         };
-        let values = self.range(range).map_err(|m| {
+        let values = self.range_values(range).map_err(|m| {
             Diagnostic::error(
                 codes::ED001,
                 format!("the range of this for-equation cannot be evaluated: {m}"),
@@ -869,9 +482,9 @@ impl<'a> Expander<'a> {
         };
         match &eq.kind {
             flat::EquationKind::Simple { lhs, rhs } => {
-                let targets = self.expand(lhs).map_err(err)?;
-                let values = self.expand(rhs).map_err(err)?;
-                for (t, v) in zip_pairs(targets, values).map_err(err)? {
+                let targets = self.val(lhs).map_err(err)?;
+                let values = self.val(rhs).map_err(err)?;
+                for (t, v) in Val::pairs(targets, values).map_err(err)? {
                     let Some(name) = sym::try_ref_name(&t) else {
                         return Err(err(format!("the equation `{t} = {v}`")));
                     };
@@ -974,31 +587,7 @@ fn iterators_tail(rest: &[(String, Expr)]) -> &[(String, Expr)] {
     rest
 }
 
-fn pick(items: &[Expr], k: usize, n: usize) -> Result<Expr, String> {
-    if items.len() == 1 {
-        Ok(items[0].clone())
-    } else if items.len() == n {
-        Ok(items[k].clone())
-    } else {
-        Err(format!("sizes {} and {n} differ", items.len()))
-    }
-}
-
-fn zip(a: Vec<Expr>, b: Vec<Expr>, f: impl Fn(Expr, Expr) -> Expr) -> Result<Vec<Expr>, String> {
-    Ok(zip_pairs(a, b)?.into_iter().map(|(x, y)| f(x, y)).collect())
-}
-
-fn zip_pairs(a: Vec<Expr>, b: Vec<Expr>) -> Result<Vec<(Expr, Expr)>, String> {
-    let n = a.len().max(b.len());
-    if a.len() != b.len() && a.len() != 1 && b.len() != 1 {
-        return Err(format!("{} and {} elements", a.len(), b.len()));
-    }
-    (0..n)
-        .map(|k| Ok((pick(&a, k, n)?, pick(&b, k, n)?)))
-        .collect()
-}
-
-fn fold(function: &str, items: Vec<Expr>) -> Result<Expr, String> {
+pub(crate) fn fold(function: &str, items: Vec<Expr>) -> Result<Expr, String> {
     let mut it = items.into_iter();
     let Some(first) = it.next() else {
         return Ok(match function {
@@ -1011,11 +600,4 @@ fn fold(function: &str, items: Vec<Expr>) -> Result<Expr, String> {
         "product" => sym::mul(acc, e),
         f => sym::call(f, vec![acc, e]),
     }))
-}
-
-fn subst_env(e: &Expr, env: &HashMap<String, Expr>) -> Expr {
-    sym::map(e, &mut |s| {
-        let name = sym::try_ref_name(s)?;
-        env.get(name).cloned()
-    })
 }

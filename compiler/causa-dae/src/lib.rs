@@ -23,10 +23,13 @@
 //!   singular is diagnosed (`ED003`) with the equations and unknowns
 //!   involved.
 
+mod algorithm;
+mod eval;
 mod expand;
 mod index;
 mod structure;
 pub mod sym;
+mod value;
 
 use causa_base::{Diagnostic, codes};
 use causa_ir::dae::{self, Role};
@@ -48,13 +51,14 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     let mut initial = Vec::new();
     let mut initial_whens = Vec::new();
     ex.equations(&model.initial_equations, &mut initial, &mut initial_whens);
-    for alg in model.algorithms.iter().chain(&model.initial_algorithms) {
-        if !alg.statements.is_empty() {
-            ex.diagnostics.push(Diagnostic::error(
-                codes::ED001,
-                "algorithm sections are not supported in simulation yet",
-                alg.span,
-            ));
+    for alg in &model.algorithms {
+        if let Err(d) = ex.algorithm(alg, &mut eqs, &mut whens) {
+            ex.diagnostics.push(d);
+        }
+    }
+    for alg in &model.initial_algorithms {
+        if let Err(d) = ex.algorithm(alg, &mut initial, &mut initial_whens) {
+            ex.diagnostics.push(d);
         }
     }
     for w in &initial_whens {

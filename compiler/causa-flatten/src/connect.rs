@@ -87,6 +87,23 @@ impl Elem {
     }
 }
 
+/// `0` for a scalar, `zeros(n, m, ...)` for an array of `dims`.
+fn zeros_of(dims: &[flat::Dim]) -> flat::Expr {
+    if dims.is_empty() {
+        return flat::Expr::Integer(0);
+    }
+    call(
+        "zeros",
+        dims.iter()
+            .map(|d| match d {
+                flat::Dim::Fixed(n) => flat::Expr::Integer(*n as i64),
+                flat::Dim::Expr(e) => e.clone(),
+                flat::Dim::Colon => flat::Expr::Integer(0),
+            })
+            .collect(),
+    )
+}
+
 struct UnionFind {
     parent: Vec<usize>,
 }
@@ -353,9 +370,20 @@ impl Ctx<'_> {
                             if elems[m].outside { neg(e) } else { e }
                         })
                         .collect();
+                    // An array flow (connected as a whole) sums to zeros(n).
+                    let first = &elems[members[0]];
+                    let dims = if first.subscript.is_none() {
+                        self.vars
+                            .iter()
+                            .find(|v| v.name == first.var)
+                            .map(|v| v.dims.clone())
+                            .unwrap_or_default()
+                    } else {
+                        Vec::new()
+                    };
                     self.equations.push(flat::Equation {
                         kind: flat::EquationKind::Simple {
-                            lhs: flat::Expr::Integer(0),
+                            lhs: zeros_of(&dims),
                             rhs: sum(terms),
                         },
                         span,
@@ -379,21 +407,7 @@ impl Ctx<'_> {
                 zero.push(flat::Equation {
                     kind: flat::EquationKind::Simple {
                         lhs: flat::Expr::var(v.name.clone()),
-                        rhs: if v.dims.is_empty() {
-                            flat::Expr::Integer(0)
-                        } else {
-                            call(
-                                "zeros",
-                                v.dims
-                                    .iter()
-                                    .map(|d| match d {
-                                        flat::Dim::Fixed(n) => flat::Expr::Integer(*n as i64),
-                                        flat::Dim::Expr(e) => e.clone(),
-                                        flat::Dim::Colon => flat::Expr::Integer(0),
-                                    })
-                                    .collect(),
-                            )
-                        },
+                        rhs: zeros_of(&v.dims),
                     },
                     span: v.span,
                 });

@@ -42,6 +42,35 @@ pub(crate) fn selected_annotation(a: &ast::Annotation, keep: &[&str]) -> Option<
     }
 }
 
+/// `(e).a.b[1].c` for the field path `a.b[1].c` (empty: `e`).
+pub(crate) fn member_path(e: &flat::Expr, path: &str) -> flat::Expr {
+    let mut out = e.clone();
+    if path.is_empty() {
+        return out;
+    }
+    for seg in path.split('.') {
+        let (name, idx) = match seg.find('[') {
+            Some(k) => (&seg[..k], Some(&seg[k + 1..seg.len() - 1])),
+            None => (seg, None),
+        };
+        out = flat::Expr::Member {
+            base: Box::new(out),
+            member: name.to_owned(),
+        };
+        if let Some(idx) = idx {
+            out = flat::Expr::Index {
+                base: Box::new(out),
+                subscripts: idx
+                    .split(',')
+                    .filter_map(|i| i.trim().parse::<i64>().ok())
+                    .map(|i| flat::Subscript::Expr(flat::Expr::Integer(i)))
+                    .collect(),
+            };
+        }
+    }
+    out
+}
+
 pub(crate) fn subscript(e: flat::Expr, subs: Vec<flat::Subscript>) -> flat::Expr {
     if subs.is_empty() {
         return e;

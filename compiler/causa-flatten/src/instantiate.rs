@@ -96,6 +96,9 @@ pub(crate) struct Ctx<'a> {
     /// The `equalityConstraint` function of each overconstrained record
     /// instance (MLS 9.4).
     pub oc_functions: HashMap<String, ClassRef<'a>>,
+    /// Record components with a binding: the path, the binding, the
+    /// record's variables and whether it is a parameter or constant.
+    pub record_bindings: Vec<(String, Binding<'a>, Range<usize>, bool)>,
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -176,6 +179,7 @@ impl<'a> Ctx<'a> {
             insts: 0,
             need_unroll: false,
             oc_functions: HashMap::new(),
+            record_bindings: Vec::new(),
         }
     }
 
@@ -853,6 +857,18 @@ impl<'a> Ctx<'a> {
                     if connector {
                         self.link_streams(&path, start..end);
                     }
+                    // `R r = f(...)` for a record: the binding gives the
+                    // fields their values (MLS 4.4.3, 12.6).
+                    if def.kind == ast::ClassKind::Record
+                        && let Some(b) = cref.mods.binding.clone().filter(|_| !cref.mods.broken)
+                    {
+                        let parameter = matches!(
+                            variability,
+                            Some(ast::Variability::Parameter | ast::Variability::Constant)
+                        );
+                        self.record_bindings
+                            .push((path.clone(), b, start..end, parameter));
+                    }
                     self.nodes.insert(
                         path,
                         Node::Struct {
@@ -933,6 +949,32 @@ impl<'a> Ctx<'a> {
 
     /// Translates the queued bindings, attributes and sections.
     fn translate_pending(&mut self) {
+        for (path, b, vars, parameter) in std::mem::take(&mut self.record_bindings) {
+            let Ok(e) = self.binding_expr(&b) else {
+                continue;
+            };
+            for i in vars.clone() {
+                let suffix = self.vars[i].name[path.len()..]
+                    .trim_start_matches('.')
+                    .to_owned();
+                self.vars[i].binding = parameter.then(|| crate::expr::member_path(&e, &suffix));
+            }
+            // Pending field bindings (record defaults) are replaced.
+            for p in &mut self.pending_vars {
+                if vars.contains(&p.var) {
+                    p.binding = None;
+                }
+            }
+            if !parameter {
+                self.equations.push(flat::Equation {
+                    kind: flat::EquationKind::Simple {
+                        lhs: flat::Expr::var(path.clone()),
+                        rhs: e,
+                    },
+                    span: b.expr.span,
+                });
+            }
+        }
         for p in std::mem::take(&mut self.pending_vars) {
             if let Some(b) = &p.binding
                 && let Ok(e) = self.binding_expr(b)

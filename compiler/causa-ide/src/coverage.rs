@@ -14,7 +14,34 @@ use causa_ir::ast;
 use std::time::Instant;
 
 /// The phases of the table, in order.
-pub const PHASES: &[&str] = &["parse", "flatten"];
+pub const PHASES: &[&str] = &["parse", "flatten", "dae", "solve", "init", "simulate"];
+
+/// The phases up to `flatten` (the table without `--simulate`).
+pub const FRONT_END_PHASES: usize = 2;
+
+/// What [`run_model`] does beyond flattening.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Go on through `dae`, `solve`, `init` and `simulate`.
+    pub simulate: bool,
+    /// The wall-time limit of each model's initialization and integration.
+    pub wall_limit: Option<std::time::Duration>,
+    /// The MAP-LIB reference results root (`.../Modelica/A/B/Example/Example.csv`).
+    pub references: Option<std::path::PathBuf>,
+}
+
+/// A model's comparison with its reference, in brief.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Agreement {
+    pub channels: usize,
+    pub high: usize,
+    pub near: usize,
+    pub deviating: usize,
+    pub agrees: bool,
+    /// The channel with the largest `ê` (missing channels first).
+    pub worst: Option<String>,
+    pub worst_e_hat: Option<f64>,
+}
 
 /// One example model's outcome.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -26,8 +53,35 @@ pub struct ModelOutcome {
     /// Whether the flat output parses again with zero diagnostics.
     pub reparse: bool,
     pub flatten_seconds: f64,
+    /// Seconds per phase after `flatten` (`dae`, `solve`, `init`, `simulate`).
+    pub phase_seconds: Vec<(String, f64)>,
+    /// Scalar equations of the DAE.
+    pub equations: Option<usize>,
+    /// The comparison with the reference result, when there is one.
+    pub agreement: Option<Agreement>,
     /// The first error of the first failing phase.
     pub error: Option<OutcomeError>,
+}
+
+impl ModelOutcome {
+    /// The outcome of a run that panicked (a bug: reported, never hidden).
+    pub fn panicked(name: &str, message: String) -> ModelOutcome {
+        ModelOutcome {
+            name: name.to_owned(),
+            library: library_of(name),
+            passed: 0,
+            reparse: false,
+            flatten_seconds: 0.0,
+            phase_seconds: Vec::new(),
+            equations: None,
+            agreement: None,
+            error: Some(OutcomeError {
+                phase: "panic".into(),
+                code: "panic".into(),
+                message,
+            }),
+        }
+    }
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -154,7 +208,12 @@ pub fn reparses_cleanly(text: &str) -> Result<(), Vec<Diagnostic>> {
 }
 
 /// Runs one example through the phases.
-pub fn run_model(host: &mut AnalysisHost, flattener: &mut Flattener, name: &str) -> ModelOutcome {
+pub fn run_model(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    name: &str,
+    options: &RunOptions,
+) -> ModelOutcome {
     let library = library_of(name);
     let mut outcome = ModelOutcome {
         name: name.to_owned(),
@@ -162,6 +221,9 @@ pub fn run_model(host: &mut AnalysisHost, flattener: &mut Flattener, name: &str)
         passed: 0,
         reparse: false,
         flatten_seconds: 0.0,
+        phase_seconds: Vec::new(),
+        equations: None,
+        agreement: None,
         error: None,
     };
     // parse: the files that store the class and its packages.
@@ -202,5 +264,93 @@ pub fn run_model(host: &mut AnalysisHost, flattener: &mut Flattener, name: &str)
     };
     outcome.passed = 2;
     outcome.reparse = reparses_cleanly(&model.to_string()).is_ok();
+    if options.simulate {
+        simulate_model(host, flattener, name, options, &mut outcome);
+    }
     outcome
+}
+
+/// The reference CSV and signal list of `name`, when the root has them.
+fn reference(
+    host: &AnalysisHost,
+    root: &std::path::Path,
+    name: &str,
+) -> Option<(crate::compare::Table, Vec<String>)> {
+    let mut dir = root.to_path_buf();
+    for part in name.split('.') {
+        dir.push(part);
+    }
+    let last = name.rsplit('.').next()?;
+    let csv = host.loader().read(&dir.join(format!("{last}.csv"))).ok()?;
+    let signals = host
+        .loader()
+        .read(&dir.join("comparisonSignals.txt"))
+        .ok()?;
+    let table = crate::compare::parse_csv(&String::from_utf8_lossy(&csv)).ok()?;
+    Some((
+        table,
+        crate::compare::parse_signals(&String::from_utf8_lossy(&signals)),
+    ))
+}
+
+/// The phases after `flatten`, and the comparison with the reference.
+fn simulate_model(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    name: &str,
+    options: &RunOptions,
+    outcome: &mut ModelOutcome,
+) {
+    let reference = options
+        .references
+        .as_deref()
+        .and_then(|root| reference(host, root, name));
+    // On the reference's grid, so interpolation between coarser output
+    // points does not count as a deviation.
+    let interval = reference.as_ref().and_then(|(table, _)| {
+        let t = table.column("time")?;
+        let (first, last) = (*t.first()?, *t.last()?);
+        let mut distinct: Vec<f64> = t.to_vec();
+        distinct.dedup();
+        (distinct.len() > 1 && last > first).then(|| (last - first) / (distinct.len() - 1) as f64)
+    });
+    let sim_options = crate::simulate::SimulateOptions {
+        interval,
+        wall_limit: options.wall_limit,
+        ..Default::default()
+    };
+    let run = crate::simulate::simulate(host, flattener, None, name, &sim_options);
+    outcome.equations = run.sizes.as_ref().map(|s| s.scalar_equations);
+    for p in &run.phases {
+        if !matches!(p.phase, "parse" | "flatten") {
+            outcome.phase_seconds.push((p.phase.to_owned(), p.seconds));
+            if p.ok {
+                outcome.passed += 1;
+            }
+        }
+    }
+    if let Some((phase, d)) = &run.error {
+        outcome.error = Some(OutcomeError {
+            phase: (*phase).into(),
+            code: d.code.to_string(),
+            message: d.message.clone(),
+        });
+    }
+    if let (Some(result), Some((table, signals))) = (&run.result, &reference) {
+        let c = crate::compare::compare(result, table, signals);
+        let worst = c.channels.iter().max_by(|a, b| {
+            a.e_hat
+                .unwrap_or(f64::INFINITY)
+                .total_cmp(&b.e_hat.unwrap_or(f64::INFINITY))
+        });
+        outcome.agreement = Some(Agreement {
+            channels: c.channels.len(),
+            high: c.high,
+            near: c.near,
+            deviating: c.deviating,
+            agrees: c.agrees,
+            worst: worst.map(|w| w.name.clone()),
+            worst_e_hat: worst.and_then(|w| w.e_hat),
+        });
+    }
 }

@@ -25,6 +25,7 @@
 #![deny(clippy::unwrap_used)]
 
 pub mod codegen;
+pub mod compare;
 pub mod coverage;
 mod flatten;
 mod fs_loader;

@@ -29,6 +29,8 @@ pub struct SimulateOptions {
     pub tolerance: Option<f64>,
     pub method: Method,
     pub interpreter: bool,
+    /// The wall-time limit of initialization plus integration.
+    pub wall_limit: Option<std::time::Duration>,
 }
 
 /// One phase of the run.
@@ -191,6 +193,7 @@ pub fn simulate(
         } else {
             BackendKind::Jit
         },
+        wall_limit: options.wall_limit,
         ..SimConfig::default()
     };
     run.config = Some(config.clone());

@@ -24,6 +24,7 @@ use crate::system::{Form, System, SystemConfig};
 use causa_ir::solve::Model;
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::time::{Duration, Instant};
 
 /// An integrator as the driver sees it.
 pub trait Stepper {
@@ -77,6 +78,8 @@ pub struct SimConfig {
     pub max_event_iterations: usize,
     /// Stop with an error after this many events (event storms, Zeno).
     pub max_events: u64,
+    /// Stop with an error when the run has taken this long (wall clock).
+    pub wall_limit: Option<std::time::Duration>,
 }
 
 impl Default for SimConfig {
@@ -91,6 +94,7 @@ impl Default for SimConfig {
             prefer_dae: false,
             max_event_iterations: 100,
             max_events: 100_000,
+            wall_limit: None,
         }
     }
 }
@@ -169,6 +173,8 @@ pub struct Driver {
     next_grid: u64,
     max_event_iterations: usize,
     max_events: u64,
+    /// When the wall-time limit runs out, and the limit (for the message).
+    deadline: Option<(Instant, Duration)>,
     /// `(start, interval, indicator, next k)` per time event.
     schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
     /// Sign of each zero crossing since the last event; 0 = masked.
@@ -226,6 +232,7 @@ impl Driver {
             next_grid: 1,
             max_event_iterations: config.max_event_iterations,
             max_events: config.max_events,
+            deadline: config.wall_limit.map(|d| (Instant::now() + d, d)),
             schedule: model
                 .time_events
                 .iter()
@@ -476,10 +483,24 @@ impl Driver {
         Ok(())
     }
 
+    /// The wall-time limit (`--wall-limit`): an error naming the time reached.
+    pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
+        match self.deadline {
+            Some((at, limit)) if Instant::now() > at => Err(SimError::new(format!(
+                "the wall-time limit of {} s ran out before the stop time {}",
+                limit.as_secs_f64(),
+                self.stop
+            ))
+            .at_time(t)),
+            _ => Ok(()),
+        }
+    }
+
     /// Integrate from the stepper's time to the stop time.
     pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
         while stepper.t() < self.stop {
             let t0 = stepper.t();
+            self.check_deadline(t0)?;
             let time_event = self.next_time_event().filter(|&(te, _)| te <= self.stop);
             let t_limit = time_event.map_or(self.stop, |(te, _)| te.min(self.stop));
             stepper.step(t_limit).map_err(|e| e.at_time(t0))?;

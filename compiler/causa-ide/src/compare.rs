@@ -1,0 +1,229 @@
+//! Comparison of a simulation result with a reference result (MAP-LIB
+//! `ReferenceResults`: per example a CSV and `comparisonSignals.txt`).
+//!
+//! The metric is the simulation issue's: per channel, the time-averaged
+//! absolute deviation (trapezoidal over the reference times, the result
+//! interpolated linearly; at an event, where a series has two rows at one
+//! time, the right limit) divided by the reference's 5–95 % span, `e`,
+//! mapped to `ê = e / (1 + e)`. A channel is *high* at `ê ≤ 0.05`, *near* at
+//! `ê ≤ 0.20`, otherwise *deviating*; a channel missing from the result is
+//! deviating. A model agrees with ≥ 80 % high and ≤ 1 % deviating channels,
+//! or ≥ 90 % high-or-near and ≤ 10 % deviating.
+
+use crate::simulate::SimResult;
+
+/// A CSV result as columns.
+#[derive(Clone, Debug, Default)]
+pub struct Table {
+    pub names: Vec<String>,
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Table {
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
+    }
+}
+
+/// Parses a CSV with a header row of (optionally quoted) names and numeric
+/// rows. Rows with a field that is not a number are an error.
+pub fn parse_csv(text: &str) -> Result<Table, String> {
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header = lines.next().ok_or("the CSV is empty")?;
+    let names: Vec<String> = header
+        .split(',')
+        .map(|h| h.trim().trim_matches('"').to_owned())
+        .collect();
+    let mut columns = vec![Vec::new(); names.len()];
+    for (k, line) in lines.enumerate() {
+        for (i, field) in line.split(',').enumerate().take(names.len()) {
+            let v: f64 = field
+                .trim()
+                .parse()
+                .map_err(|_| format!("row {}: `{}` is not a number", k + 2, field.trim()))?;
+            columns[i].push(v);
+        }
+    }
+    Ok(Table { names, columns })
+}
+
+/// The signal names of a `comparisonSignals.txt` (without `time`).
+pub fn parse_signals(text: &str) -> Vec<String> {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && *l != "time")
+        .map(str::to_owned)
+        .collect()
+}
+
+/// One channel's figures.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Channel {
+    pub name: String,
+    /// `None` when the result lacks the signal.
+    pub e_hat: Option<f64>,
+    /// max over the reference times of `|sim - ref| / max(|ref|, floor)`.
+    pub max_rel: Option<f64>,
+}
+
+/// A model's comparison.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Comparison {
+    pub channels: Vec<Channel>,
+    pub high: usize,
+    pub near: usize,
+    pub deviating: usize,
+    pub agrees: bool,
+}
+
+/// Linear interpolation in `(ts, vs)` at `t`; at a repeated time, the last
+/// row (the right limit).
+fn interp(ts: &[f64], vs: &[f64], t: f64) -> f64 {
+    if ts.is_empty() {
+        return f64::NAN;
+    }
+    if t <= ts[0] {
+        return vs[0];
+    }
+    if t >= ts[ts.len() - 1] {
+        return vs[vs.len() - 1];
+    }
+    let i = ts.partition_point(|&x| x <= t); // ts[i-1] <= t < ts[i]
+    let (t0, t1) = (ts[i - 1], ts[i]);
+    if t1 == t0 {
+        return vs[i];
+    }
+    let w = (t - t0) / (t1 - t0);
+    vs[i - 1] * (1.0 - w) + vs[i] * w
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let k = (sorted.len() - 1) as f64 * q;
+    let lo = k.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (k - lo as f64)
+}
+
+/// `ê` and the max relative error of one channel.
+pub fn channel_error(st: &[f64], sv: &[f64], rt: &[f64], rv: &[f64]) -> (f64, f64) {
+    let sim: Vec<f64> = rt.iter().map(|&t| interp(st, sv, t)).collect();
+    let peak = rv.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let floor = 1e-3 * peak + 1e-12;
+    let mut max_rel = 0.0f64;
+    for (a, b) in sim.iter().zip(rv) {
+        let rel = (a - b).abs() / b.abs().max(floor);
+        max_rel = if rel.is_nan() {
+            f64::INFINITY
+        } else {
+            max_rel.max(rel)
+        };
+    }
+    let dur = rt.last().copied().unwrap_or(0.0) - rt.first().copied().unwrap_or(0.0);
+    let mean_dev = if dur > 0.0 {
+        let mut acc = 0.0;
+        for k in 1..rt.len() {
+            acc += 0.5
+                * ((sim[k] - rv[k]).abs() + (sim[k - 1] - rv[k - 1]).abs())
+                * (rt[k] - rt[k - 1]);
+        }
+        acc / dur
+    } else {
+        (sim[0] - rv[0]).abs()
+    };
+    let mut sorted: Vec<f64> = rv.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let span = percentile(&sorted, 0.95) - percentile(&sorted, 0.05);
+    let e = if span > 0.0 {
+        mean_dev / span
+    } else if mean_dev <= 1e-12 * (1.0 + peak) {
+        0.0
+    } else {
+        mean_dev / (peak + 1e-12)
+    };
+    let e_hat = if e.is_nan() { 1.0 } else { e / (1.0 + e) };
+    (e_hat, max_rel)
+}
+
+/// Compares `result` with `reference` on `signals`.
+pub fn compare(result: &SimResult, reference: &Table, signals: &[String]) -> Comparison {
+    let rt = reference.column("time").unwrap_or(&[]);
+    let mut channels = Vec::new();
+    for name in signals {
+        let sim = result.names.iter().position(|n| n == name);
+        let refc = reference.column(name);
+        let (e_hat, max_rel) = match (sim, refc) {
+            (Some(i), Some(rv)) if !rt.is_empty() => {
+                let w = result.names.len();
+                let sv: Vec<f64> = (0..result.time.len())
+                    .map(|k| result.values[k * w + i])
+                    .collect();
+                let (e, m) = channel_error(&result.time, &sv, rt, rv);
+                (Some(e), Some(m))
+            }
+            _ => (None, None),
+        };
+        channels.push(Channel {
+            name: name.clone(),
+            e_hat,
+            max_rel,
+        });
+    }
+    let n = channels.len();
+    let high = channels
+        .iter()
+        .filter(|c| c.e_hat.is_some_and(|e| e <= 0.05))
+        .count();
+    let near = channels
+        .iter()
+        .filter(|c| c.e_hat.is_some_and(|e| e <= 0.20))
+        .count();
+    let deviating = n - near;
+    let nf = n as f64;
+    let agrees = n > 0
+        && ((high as f64 >= 0.8 * nf && deviating as f64 <= 0.01 * nf)
+            || (near as f64 >= 0.9 * nf && deviating as f64 <= 0.1 * nf));
+    Comparison {
+        channels,
+        high,
+        near,
+        deviating,
+        agrees,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identical_signals_agree_and_shifted_ones_do_not() {
+        let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.01).collect();
+        let v: Vec<f64> = t.iter().map(|x| x.sin()).collect();
+        let (e, m) = channel_error(&t, &v, &t, &v);
+        assert_eq!(e, 0.0);
+        assert_eq!(m, 0.0);
+        // A constant offset of a quarter of the 5-95 % span: e = 0.25.
+        let lo = percentile(&v, 0.05);
+        let hi = percentile(&v, 0.95);
+        let shifted: Vec<f64> = v.iter().map(|x| x + 0.25 * (hi - lo)).collect();
+        let (e, _) = channel_error(&t, &shifted, &t, &v);
+        assert!((e - 0.25 / 1.25).abs() < 1e-9, "{e}");
+    }
+
+    #[test]
+    fn right_limit_at_events_and_csv() {
+        let table = parse_csv("\"time\",\"x\"\n0,1\n1,1\n1,2\n2,2\n").unwrap();
+        let t = table.column("time").unwrap();
+        let x = table.column("x").unwrap();
+        assert_eq!(interp(t, x, 1.0), 2.0);
+        assert_eq!(interp(t, x, 0.5), 1.0);
+        assert!(parse_csv("time,x\n0,a\n").is_err());
+        assert_eq!(parse_signals("time\na.b\n\nc\n"), vec!["a.b", "c"]);
+    }
+}
