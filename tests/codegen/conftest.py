@@ -48,3 +48,45 @@ def pvtol(tmp_path_factory):
         out = generate(root, "PVTOL.mo", target)
         mods[target] = load(out / "PVTOL.py", "PVTOL_" + target.replace("-", "_"))
     return mods
+
+
+def native_rhs(tmp_root, fixture, points, model=None):
+    """der(x) at `points` ([{name: value, "time": t}]) evaluated natively by
+    `causa codegen --eval-rhs` (the simulator's path, no template): the
+    reference for the generated code. Returns (state names, [xdot])."""
+    import json
+
+    path = tmp_root / "points.json"
+    path.write_text(json.dumps(points))
+    args = ["codegen", str(FIXTURES / fixture), "--eval-rhs", str(path)]
+    if model:
+        args += ["--model", model]
+    r = causa(*args)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    return out["states"], out["xdot"]
+
+
+def random_points(rng, n=5):
+    """n random PVTOL points: states, inputs and parameters by name."""
+    points = []
+    for _ in range(n):
+        pt = {"time": float(rng.uniform(0, 10))}
+        for name in ["x", "z", "theta", "vx", "vz", "omega"]:
+            pt[name] = float(rng.uniform(-2, 2))
+        pt["T"] = float(rng.uniform(0, 50))
+        pt["M"] = float(rng.uniform(-1, 1))
+        for name, value in [("m", 2.496), ("J", 0.0344), ("g", 9.80665)]:
+            pt[name] = float(value * rng.uniform(0.5, 1.5))
+        points.append(pt)
+    return points
+
+
+def max_relative_error(a, b):
+    """max |a - b| / max(|a|, |b|) elementwise (0 where both are 0)."""
+    import numpy as np
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = np.maximum(np.abs(a), np.abs(b))
+    err = np.where(scale > 0, np.abs(a - b) / np.where(scale > 0, scale, 1), 0.0)
+    return float(np.max(err))

@@ -25,4 +25,4 @@ if ! "$venv/bin/python" -m pip install -q --disable-pip-version-check -r tests/c
   exit 0
 fi
 cargo build -q -p causa-cli
-CAUSA_BIN="$PWD/target/debug/causa" "$venv/bin/python" -m pytest tests/codegen -q -p no:cacheprovider "$@"
+CAUSA_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/causa" "$venv/bin/python" -m pytest tests/codegen -q -p no:cacheprovider "$@"

@@ -22,7 +22,7 @@ pub struct CodegenArgs {
     model: Option<String>,
 
     /// The target (see --list).
-    #[arg(long, value_name = "TARGET", required_unless_present = "list")]
+    #[arg(long, value_name = "TARGET", required_unless_present_any = ["list", "eval_rhs"])]
     target: Option<String>,
 
     /// Write the files into this directory (created if missing) instead of stdout.
@@ -32,6 +32,14 @@ pub struct CodegenArgs {
     /// List the targets and exit.
     #[arg(long)]
     list: bool,
+
+    /// Instead of generating code, evaluate the right-hand side natively
+    /// (through the simulator, not a template) at the points of this JSON
+    /// file, `[{"time": t, "<name>": value, ...}, ...]`, and print
+    /// `{"states": [...], "xdot": [[...], ...]}`: the reference the
+    /// consumer tests compare generated code with.
+    #[arg(long, value_name = "POINTS.json", conflicts_with_all = ["target", "list"])]
+    eval_rhs: Option<PathBuf>,
 
     /// How to print diagnostics on stderr.
     #[arg(long, value_enum, default_value_t = Format::Human)]
@@ -51,9 +59,9 @@ pub fn run(args: CodegenArgs) -> Exit {
         let _ = std::io::stdout().write_all(out.as_bytes());
         return Exit::Ok;
     }
-    let Some(target) = args.target.as_deref() else {
+    if args.target.is_none() && args.eval_rhs.is_none() {
         return usage_error("give --target TARGET (see --list)");
-    };
+    }
     let mut host = match session(&args.libs) {
         Ok(h) => h,
         Err(e) => return e,
@@ -69,6 +77,10 @@ pub fn run(args: CodegenArgs) -> Exit {
         Ok(found) => found,
         Err(e) => return e,
     };
+    if let Some(points) = &args.eval_rhs {
+        return eval_rhs(&mut host, &mut flattener, file, &model, points, args.format);
+    }
+    let target = args.target.as_deref().unwrap_or_default();
     let Some(run) = codegen::codegen(&mut host, &mut flattener, file, &model, target) else {
         return usage_error(format_args!(
             "unknown target `{target}` (see `causa codegen --list`)"
@@ -109,4 +121,61 @@ pub fn run(args: CodegenArgs) -> Exit {
         }
     }
     Exit::Ok
+}
+
+/// `--eval-rhs POINTS.json`.
+fn eval_rhs(
+    host: &mut causa_ide::AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<causa_base::FileId>,
+    model: &str,
+    points: &std::path::Path,
+    format: Format,
+) -> Exit {
+    #[allow(
+        clippy::disallowed_methods,
+        reason = "the CLI reads the points file it was given"
+    )]
+    let text = match std::fs::read_to_string(points) {
+        Ok(t) => t,
+        Err(e) => return usage_error(format_args!("{}: {e}", points.display())),
+    };
+    let parsed: Vec<serde_json::Map<String, serde_json::Value>> = match serde_json::from_str(&text)
+    {
+        Ok(p) => p,
+        Err(e) => return usage_error(format_args!("{}: {e}", points.display())),
+    };
+    let mut list = Vec::new();
+    for object in parsed {
+        let mut point = codegen::Point::default();
+        for (name, value) in object {
+            let Some(v) = value.as_f64() else {
+                return usage_error(format_args!(
+                    "{}: `{name}` is not a number",
+                    points.display()
+                ));
+            };
+            if name == "time" {
+                point.time = v;
+            } else {
+                point.values.push((name, v));
+            }
+        }
+        list.push(point);
+    }
+    let result = codegen::native_rhs(host, flattener, file, model, &list);
+    let printer = render::Printer::new(host.db(), format);
+    match result {
+        Ok(rhs) => {
+            let json = serde_json::json!({"states": rhs.states, "xdot": rhs.xdot});
+            let _ = writeln!(std::io::stdout(), "{json}");
+            Exit::Ok
+        }
+        Err(diagnostics) => {
+            for d in &diagnostics {
+                printer.print(d);
+            }
+            Exit::ModelErrors
+        }
+    }
 }

@@ -19,6 +19,9 @@ use std::sync::Arc;
 /// field bumps the minor number in CONTEXT.md only.
 pub const CONTEXT_VERSION: u32 = 1;
 
+/// The minor number (CONTEXT.md): fields added since the major.
+pub const CONTEXT_MINOR: u32 = 1;
+
 /// An expression as the templates see it: a minijinja object printed by
 /// the dialect filters (and as Modelica by default); serialized as a tree
 /// elsewhere.
@@ -84,6 +87,8 @@ pub struct Var {
     /// Position in its vector (`x`, `u`, `p`, `y`), from 0.
     pub index: usize,
     pub role: &'static str,
+    /// `input`, `output` or `none` (the Modelica prefix, MLS 4.4.2.2).
+    pub causality: &'static str,
     pub ty: String,
     /// `start` (states, algebraics, inputs): its value, or `null`.
     pub start: Option<f64>,
@@ -108,7 +113,20 @@ pub struct Assignment {
     /// For `state_derivative`: the state's index in `x`.
     pub state_index: Option<usize>,
     pub value: ExprValue,
+    /// The states and inputs the value depends on, directly or through
+    /// earlier assignments, in vector order (states first).
+    pub depends: Vec<Dependency>,
     pub span: SpanInfo,
+}
+
+/// A known that an assignment depends on.
+#[derive(Clone, Debug, Serialize, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Dependency {
+    /// `state` or `input`.
+    pub role: &'static str,
+    /// Position in `x` or `u`.
+    pub index: usize,
+    pub name: String,
 }
 
 /// `0 = lhs - rhs` of one continuous equation.
@@ -327,7 +345,8 @@ const RESERVED: &[&str] = &[
     "yield",
     "match",
     "case",
-    "type", // Names the templates use.
+    "type",
+    // Names the templates use.
     "time",
     "t",
     "y",
@@ -363,7 +382,8 @@ const RESERVED: &[&str] = &[
     "default_args",
     "y0",
     "sympy",
-    "casadi", // C, JavaScript and Julia words.
+    "casadi",
+    // C, JavaScript and Julia words.
     "double",
     "int",
     "const",
@@ -383,6 +403,80 @@ const RESERVED: &[&str] = &[
     "switch",
     "goto",
     "typeof",
+    // The rest of C99's keywords, the <math.h> names the C and Julia
+    // printers call unqualified, and JavaScript's reserved words and
+    // globals (context 1.1).
+    "auto",
+    "case",
+    "char",
+    "do",
+    "enum",
+    "extern",
+    "float",
+    "inline",
+    "long",
+    "register",
+    "restrict",
+    "short",
+    "signed",
+    "sizeof",
+    "typedef",
+    "union",
+    "unsigned",
+    "volatile",
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "exp",
+    "log",
+    "log10",
+    "sqrt",
+    "fabs",
+    "fmin",
+    "fmax",
+    "floor",
+    "ceil",
+    "pow",
+    "abs",
+    "min",
+    "max",
+    "sign",
+    "ifelse",
+    "NAN",
+    "INFINITY",
+    "HUGE_VAL",
+    "isnan",
+    "isinf",
+    "isfinite",
+    "catch",
+    "delete",
+    "extends",
+    "implements",
+    "instanceof",
+    "interface",
+    "package",
+    "private",
+    "protected",
+    "public",
+    "super",
+    "throw",
+    "Math",
+    "NaN",
+    "Infinity",
+    "undefined",
+    "arguments",
+    "eval",
+    "null",
+    "true",
+    "false",
+    "xdot",
 ];
 
 /// A unique identifier for a Modelica scalar name.
@@ -495,6 +589,11 @@ pub fn build(
             ident,
             index: list.len(),
             role,
+            causality: match v.causality {
+                flat::Causality::Input => "input",
+                flat::Causality::Output => "output",
+                flat::Causality::None => "none",
+            },
             ty: v.ty.to_string(),
             start: v.start_value,
             value: v.value,
@@ -554,6 +653,7 @@ pub fn build(
                         ident: format!("der_{}", idents[state]),
                         state_index: index,
                         value,
+                        depends: Vec::new(),
                         span: span.into(),
                     });
                 } else {
@@ -566,6 +666,7 @@ pub fn build(
                             .unwrap_or_else(|| unknown.clone()),
                         state_index: None,
                         value,
+                        depends: Vec::new(),
                         span: span.into(),
                     });
                 }
@@ -578,6 +679,43 @@ pub fn build(
                     span: spans[0],
                     related: spans[1..].to_vec(),
                 });
+            }
+        }
+    }
+    // Dependencies: the states and inputs each assignment reads, through
+    // the algebraics assigned before it (causal order).
+    {
+        let known: HashMap<&str, Dependency> = states
+            .iter()
+            .map(|v| ("state", v))
+            .chain(inputs.iter().map(|v| ("input", v)))
+            .map(|(role, v)| {
+                (
+                    v.name.as_str(),
+                    Dependency {
+                        role,
+                        index: v.index,
+                        name: v.name.clone(),
+                    },
+                )
+            })
+            .collect();
+        let mut through: HashMap<String, std::collections::BTreeSet<Dependency>> = HashMap::new();
+        for a in &mut assignments {
+            let mut deps = std::collections::BTreeSet::new();
+            a.value.0.walk(&mut |e| {
+                if let Expr::Var { name, .. } = e {
+                    if let Some(d) = known.get(name.as_str()) {
+                        deps.insert(d.clone());
+                    } else if let Some(ds) = through.get(name) {
+                        deps.extend(ds.iter().cloned());
+                    }
+                }
+            });
+            a.depends = deps.iter().cloned().collect();
+            a.depends.sort_by_key(|d| (d.role != "state", d.index));
+            if a.kind == "algebraic" {
+                through.insert(a.name.clone(), deps);
             }
         }
     }

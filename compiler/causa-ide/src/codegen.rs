@@ -63,3 +63,104 @@ pub fn codegen(
     }
     Some(run)
 }
+
+/// One point of [`native_rhs`]: values by Modelica name (states, inputs,
+/// parameters); names not given keep their start or parameter value.
+#[derive(Clone, Debug, Default)]
+pub struct Point {
+    pub time: f64,
+    pub values: Vec<(String, f64)>,
+}
+
+/// The native right-hand side at some points: state names, and `der(x)`
+/// in state order per point.
+#[derive(Clone, Debug, Default)]
+pub struct NativeRhs {
+    pub states: Vec<String>,
+    pub xdot: Vec<Vec<f64>>,
+}
+
+/// Evaluates the model's ODE right-hand side natively, through the
+/// simulator's path (`causa_solve::lower` and the `causa_sim` interpreter)
+/// and not through any template: the reference the generated code of
+/// every target is compared with. `Err` carries the diagnostics (a model
+/// error, or a model without an explicit ODE form).
+pub fn native_rhs(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<FileId>,
+    model: &str,
+    points: &[Point],
+) -> Result<NativeRhs, Vec<Diagnostic>> {
+    use causa_sim::exec::{Backend, Inputs, Interpreter};
+    let mut diagnostics = Vec::new();
+    if let Some(file) = file {
+        let analysis = host.analysis().file(file);
+        diagnostics.extend(analysis.diagnostics.iter().cloned());
+        if analysis.diagnostics.iter().any(Diagnostic::is_error) {
+            return Err(diagnostics);
+        }
+    }
+    let flat = flattener.flatten(host, model);
+    diagnostics.extend(flat.diagnostics.iter().cloned());
+    let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
+        return Err(diagnostics);
+    };
+    let (dae, ds) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    diagnostics.extend(ds);
+    let Some(dae) = dae.filter(|_| !diagnostics.iter().any(Diagnostic::is_error)) else {
+        return Err(diagnostics);
+    };
+    let m = causa_solve::lower(&dae, &causa_solve::Config::default())?;
+    let fail = |message: String| {
+        vec![Diagnostic::error(
+            causa_base::codes::EX001,
+            message,
+            dae.span,
+        )]
+    };
+    let Some(ode) = &m.ode else {
+        return Err(fail(
+            "the model has no explicit ODE form to evaluate".to_owned(),
+        ));
+    };
+    let functions = causa_sim::functions::Registry::new()
+        .resolve(&m.functions)
+        .map_err(|e| fail(e.to_string()))?;
+    let mut backend = Interpreter::new(std::slice::from_ref(&ode.rhs), functions)
+        .map_err(|e| fail(e.to_string()))?;
+    let mut out = NativeRhs {
+        states: m.states.iter().map(|s| s.name.clone()).collect(),
+        xdot: Vec::new(),
+    };
+    for point in points {
+        let mut x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
+        let mut p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
+        let mut d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
+        let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+        for (name, value) in &point.values {
+            let slot = [&m.states, &m.parameters, &m.discretes]
+                .into_iter()
+                .zip([&mut x, &mut p, &mut d])
+                .find_map(|(vars, vals)| {
+                    vars.iter().position(|v| &v.name == name).map(|i| (vals, i))
+                });
+            match slot {
+                Some((vals, i)) => vals[i] = *value,
+                None => return Err(fail(format!("`{name}` is not a state, input or parameter"))),
+            }
+        }
+        let mut xdot = vec![0.0; m.states.len()];
+        let inputs = Inputs {
+            t: point.time,
+            x: &x,
+            y: &y,
+            p: &p,
+            d: &d,
+            ..Inputs::default()
+        };
+        backend.eval(0, &inputs, &mut xdot);
+        out.xdot.push(xdot);
+    }
+    Ok(out)
+}

@@ -103,7 +103,7 @@ fn targets_without_events_refuse_when_equations() {
     // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
     // targets refuse it naming the feature (EC001); the zero crossing is
     // refused too. CasADi and Base Modelica express it.
-    for target in ["jax", "sympy"] {
+    for target in ["jax", "sympy", "embedded-c"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
@@ -118,7 +118,7 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy"] {
+    for target in ["jax", "sympy", "embedded-c"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],
