@@ -60,6 +60,12 @@ impl Flattener {
         }
     }
 
+    /// Forgets every cached result (their file ids belong to a session
+    /// whose files were dropped).
+    pub fn clear_cache(&mut self) {
+        self.cache.clear();
+    }
+
     /// The unbound top-level inputs of the class `name`, inherited ones
     /// included (see `causa_flatten::unbound_inputs`).
     pub fn unbound_inputs(&mut self, host: &mut AnalysisHost, name: &str) -> Option<Vec<String>> {

@@ -152,6 +152,41 @@ impl AnalysisHost {
         }
     }
 
+    /// A copy of the inputs that shares this host's result cache, for work
+    /// that must not hold the session while it runs (the server flattens
+    /// on a fork). Files the fork loads get ids after this host's; see
+    /// [`adopt_files`](Self::adopt_files).
+    pub fn fork(&self) -> AnalysisHost {
+        AnalysisHost {
+            loader: Arc::clone(&self.loader),
+            roots: self.roots.clone(),
+            db: Arc::clone(&self.db),
+            overlays: self.overlays.clone(),
+            parses: Arc::clone(&self.parses),
+            cache: Arc::clone(&self.cache),
+        }
+    }
+
+    /// Takes over the files that `fork` registered after it was forked
+    /// when this host had `base_len` files, so the files stay loaded.
+    /// Only possible while this host registered no file since; returns
+    /// whether the fork's file ids are valid here.
+    pub fn adopt_files(&mut self, fork: &AnalysisHost, base_len: usize) -> bool {
+        if self.db.len() != base_len {
+            return fork.db.len() == base_len;
+        }
+        if fork.db.len() == base_len {
+            return true;
+        }
+        let db = Arc::make_mut(&mut self.db);
+        for file in (base_len..fork.db.len()).map(|i| FileId(i as u32)) {
+            if db.adopt(file, fork.db.file(file)).is_none() {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Reads `path` through the loader (unless an editor holds it) and
     /// registers it as a file outside any library.
     pub fn load_file(&mut self, path: &Path) -> Result<FileId, LoadError> {
@@ -605,6 +640,25 @@ mod tests {
         host.apply_change(change);
         let third = host.analysis().file(file);
         assert!(Arc::ptr_eq(&third, &host.analysis().file(file)));
+    }
+
+    #[test]
+    fn files_a_fork_loads_are_adopted_when_the_host_did_not_grow() {
+        let mut host = host();
+        let base = host.db().len();
+        let mut fork = host.fork();
+        let file = fork.load_file(&fixtures().join("Solo.mo")).expect("load");
+        assert!(host.adopt_files(&fork, base));
+        assert_eq!(host.db().path(file), fork.db().path(file));
+        assert!(host.analysis().file(file).diagnostics.is_empty());
+
+        let base = host.db().len();
+        let mut fork = host.fork();
+        fork.load_file(&fixtures().join("MiniLib/package.mo"))
+            .expect("load");
+        host.load_file(&fixtures().join("MiniLib/Sub/A.mo"))
+            .expect("load");
+        assert!(!host.adopt_files(&fork, base), "both registered a file");
     }
 
     #[test]

@@ -92,6 +92,18 @@ impl SourceDb {
         self.files[file.0 as usize].place = place;
     }
 
+    /// Appends a file registered in another database that was cloned
+    /// from this one, keeping its id; `None` (and no change) when the id
+    /// is not the next one here or the path is already registered.
+    pub fn adopt(&mut self, file: FileId, source: &SourceFile) -> Option<FileId> {
+        if file.0 as usize != self.files.len() || self.by_path.contains_key(&source.path) {
+            return None;
+        }
+        self.by_path.insert(source.path.clone(), file);
+        self.files.push(source.clone());
+        Some(file)
+    }
+
     /// The file behind `file`. Panics on an id from another database, which
     /// is a bug in the caller.
     pub fn file(&self, file: FileId) -> &SourceFile {

@@ -9,13 +9,16 @@
 //! semantic lookup (modifiers, redeclarations, full inheritance) replaces
 //! it once `causa-flatten` has it.
 
+pub mod actions;
 pub mod builtins;
 pub mod completion;
 pub mod folding;
 pub mod highlight;
 pub mod hover;
 pub mod links;
+pub mod references;
 pub mod resolve;
+pub mod semantic;
 pub mod signature;
 pub mod symbols;
 

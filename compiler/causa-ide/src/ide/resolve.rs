@@ -516,7 +516,10 @@ impl<'h> Resolver<'h> {
         self.resolve_class_name(owner, &type_name)
     }
 
-    /// What the name under the cursor denotes.
+    /// What the name under the cursor denotes. A name in a modifier
+    /// (`A a(k = 1)`, `extends B(k = 1)`, `type T = Real(unit = "V")`) or a
+    /// named argument (`f(u = 1)`) denotes an element of the modified class
+    /// or of the called function (MLS 7.2, 12.4.1), not a name in scope.
     pub fn definition_at(
         &mut self,
         file: FileId,
@@ -526,8 +529,177 @@ impl<'h> Resolver<'h> {
         let text = self.host.db().text(file).clone();
         let name = name_at(&analysis, &text, offset)?;
         let scope = enclosing_path(&analysis.ast, offset);
+        let ctx = Ctx {
+            file,
+            analysis: &analysis,
+            text: &text,
+            scope: &scope,
+        };
+        if let Some(node) = ident_node(&analysis, name.span)
+            && let Some(found) = self.element_named_at(&ctx, node)
+        {
+            return found.map(|d| (name, d));
+        }
         let found = self.resolve_parts(file, &analysis, &scope, &name.parts, name.global);
         found.map(|d| (name, d))
+    }
+
+    /// For an identifier inside a modifier's or named argument's name:
+    /// `Some(what it denotes)`; `None` when the identifier is elsewhere.
+    fn element_named_at(&mut self, ctx: &Ctx<'_>, ident: Node<'_>) -> Option<Option<Definition>> {
+        let parent = ident.parent()?;
+        if parent.kind() == "named_argument" {
+            if parent.child_by_field_name("name") != Some(ident) {
+                return None;
+            }
+            let call = parent.parent()?.parent()?;
+            if call.kind() != "function_call" {
+                return Some(None);
+            }
+            let function = call.child_by_field_name("function")?;
+            let Some(Definition::Class(class)) = self.resolve_node_name(ctx, function) else {
+                return Some(None);
+            };
+            let name = &ctx.text[ident.byte_range()];
+            return Some(self.member(&class, name, false));
+        }
+        let em = parent.parent()?;
+        if parent.kind() != "name" || em.kind() != "element_modification" {
+            return None;
+        }
+        // The parts of the modifier's name up to the identifier.
+        let mut parts = Vec::new();
+        let mut cursor = parent.walk();
+        for child in parent.children(&mut cursor) {
+            if is_ident(&child) && child.start_byte() <= ident.start_byte() {
+                parts.push(ctx.text[child.byte_range()].to_owned());
+            }
+        }
+        let Some(owner) = self.modified_class(ctx, em) else {
+            return Some(None);
+        };
+        Some(self.members_path(owner, &parts))
+    }
+
+    /// `a.b.c` as members of `class`, through component types.
+    fn members_path(&mut self, class: ClassRef, parts: &[String]) -> Option<Definition> {
+        let mut current = Definition::Class(class);
+        for part in parts {
+            current = match current {
+                Definition::Class(class) => self.member(&class, part, false)?,
+                Definition::Component { owner, name } => {
+                    let ty = self.type_of(&owner, &name)?;
+                    self.member(&ty, part, false)?
+                }
+                Definition::EnumLiteral { .. } => return None,
+            };
+        }
+        Some(current)
+    }
+
+    /// The class whose elements the modifier `em` (an
+    /// `element_modification`) modifies. `None` inside annotations and
+    /// where the class is not found.
+    fn modified_class(&mut self, ctx: &Ctx<'_>, em: Node<'_>) -> Option<ClassRef> {
+        if self.depth > MAX_DEPTH {
+            return None;
+        }
+        let modification = em.parent()?;
+        let holder = modification.parent()?;
+        fn type_of_holder(holder: Node<'_>) -> Option<Node<'_>> {
+            holder.child_by_field_name("type")
+        }
+        match (modification.kind(), holder.kind()) {
+            ("class_or_inheritance_modification", "extends_clause")
+            | ("class_modification", "short_class_specifier" | "constraining_clause") => {
+                let ty = type_of_holder(holder)?;
+                match self.resolve_node_name(ctx, ty)? {
+                    Definition::Class(class) => Some(class),
+                    _ => None,
+                }
+            }
+            ("class_modification", "modification") => {
+                let outer = holder.parent()?;
+                match outer.kind() {
+                    "declaration" => {
+                        let clause = outer.parent()?.parent()?;
+                        let ty = type_of_holder(clause)?;
+                        match self.resolve_node_name(ctx, ty)? {
+                            Definition::Class(class) => Some(class),
+                            _ => None,
+                        }
+                    }
+                    "element_modification" => {
+                        let owner = {
+                            self.depth += 1;
+                            let owner = self.modified_class(ctx, outer);
+                            self.depth -= 1;
+                            owner?
+                        };
+                        let name = outer.child_by_field_name("name")?;
+                        let parts = ident_parts(ctx.text, name);
+                        match self.members_path(owner, &parts)? {
+                            Definition::Class(class) => Some(class),
+                            Definition::Component { owner, name } => self.type_of(&owner, &name),
+                            Definition::EnumLiteral { .. } => None,
+                        }
+                    }
+                    _ => None,
+                }
+            }
+            _ => None,
+        }
+    }
+
+    /// What a `type_specifier`, `name` or `component_reference` node
+    /// denotes, looked up from the cursor's scope.
+    fn resolve_node_name(&mut self, ctx: &Ctx<'_>, node: Node<'_>) -> Option<Definition> {
+        let name = if node.kind() == "type_specifier" {
+            node.child_by_field_name("name")?
+        } else {
+            node
+        };
+        let parts = ident_parts(ctx.text, name);
+        let global = node.child(0).is_some_and(|c| c.kind() == ".")
+            || name.child(0).is_some_and(|c| c.kind() == ".");
+        self.resolve_parts(ctx.file, ctx.analysis, ctx.scope, &parts, global)
+    }
+}
+
+/// Where a name is being resolved.
+struct Ctx<'a> {
+    file: FileId,
+    analysis: &'a Arc<FileAnalysis>,
+    text: &'a str,
+    scope: &'a [String],
+}
+
+/// The identifiers directly under a `name` or `component_reference`.
+fn ident_parts(text: &str, name: Node<'_>) -> Vec<String> {
+    let mut cursor = name.walk();
+    name.children(&mut cursor)
+        .filter(is_ident)
+        .map(|c| text[c.byte_range()].to_owned())
+        .collect()
+}
+
+/// The identifier node covering exactly `span`.
+fn ident_node(analysis: &FileAnalysis, span: Span) -> Option<Node<'_>> {
+    let range = span.range();
+    let node = analysis
+        .parse
+        .root()
+        .descendant_for_byte_range(range.start, range.end)?;
+    (is_ident(&node) && node.byte_range() == range).then_some(node)
+}
+
+impl Definition {
+    /// Identity of what a name denotes: its file and the span of its name
+    /// in the declaration. Two names denote the same thing when their keys
+    /// are equal.
+    pub fn key(&self) -> Option<(FileId, std::ops::Range<usize>)> {
+        let (_, focus) = self.spans()?;
+        Some((focus.file, focus.range()))
     }
 }
 
