@@ -12,6 +12,7 @@ mod codegen;
 mod coverage;
 mod flatten;
 mod fmt;
+mod html_report;
 mod render;
 mod simulate;
 

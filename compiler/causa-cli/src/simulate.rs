@@ -1,10 +1,13 @@
 //! `causa simulate [FILE] --model NAME [--start T0] [--stop T1] [--interval DT]
 //! [--tolerance TOL] [--solver auto|bdf|esdirk|rk45] [--no-jit]
-//! [-o RESULT.csv|.mat|.json] [--signals a,b] [--report REPORT.json]`
-//! (DESIGN.md "The command line"). Without `-o` the CSV goes to stdout.
-//! Diagnostics go to stderr; `--report` is written also on failure.
+//! [-o RESULT.csv|.mat|.json] [--signals a,b] [--report REPORT.json]
+//! [--html REPORT.html [--plot a,b | --plot-all]]` (DESIGN.md "The command
+//! line"). Without `-o` the CSV goes to stdout. Diagnostics go to stderr;
+//! `--report` and `--html` are written also on failure. The JSON result is
+//! the webview payload (`causa_ide::results`, `webview/README.md`).
 
 use crate::flatten::{load_model, session};
+use crate::html_report::{self, PlotChoice};
 use crate::render::{self, Format};
 use crate::{Exit, usage_error};
 use causa_ide::simulate::{SimulateOptions, SimulationRun};
@@ -56,6 +59,11 @@ pub struct SimulateArgs {
     #[arg(long)]
     no_jit: bool,
 
+    /// Stop with an error when initialization and integration take longer
+    /// than this many seconds of wall time.
+    #[arg(long, value_name = "SECONDS")]
+    wall_limit: Option<f64>,
+
     /// Result file: `.csv`, `.mat` (v4, Dymola/OpenModelica layout) or `.json`.
     #[arg(short = 'o', value_name = "RESULT")]
     output: Option<PathBuf>,
@@ -67,6 +75,18 @@ pub struct SimulateArgs {
     /// Write a JSON report (phases, timings, sizes, solver statistics, error).
     #[arg(long, value_name = "REPORT.json")]
     report: Option<PathBuf>,
+
+    /// Write a self-contained HTML report (summary, SVG plots, parameters).
+    #[arg(long, value_name = "REPORT.html")]
+    html: Option<PathBuf>,
+
+    /// The signals the HTML report plots (default: the states, at most 24).
+    #[arg(long, value_name = "a,b,...", value_delimiter = ',', requires = "html")]
+    plot: Vec<String>,
+
+    /// Plot every signal in the HTML report (parameters excepted).
+    #[arg(long, requires = "html", conflicts_with = "plot")]
+    plot_all: bool,
 
     /// How to print diagnostics on stderr.
     #[arg(long, value_enum, default_value_t = Format::Human)]
@@ -114,16 +134,40 @@ pub fn run(args: SimulateArgs) -> Exit {
             Solver::Rk45 => causa_ide::simulate::Method::Rk45,
         },
         interpreter: args.no_jit,
+        wall_limit: args
+            .wall_limit
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .map(std::time::Duration::from_secs_f64),
     };
     let run = causa_ide::simulate::simulate(&mut host, &mut flattener, file, &model, &options);
     let printer = render::Printer::new(host.db(), args.format);
     for d in &run.diagnostics {
         printer.print(d);
     }
+    let summary = report(&run, &model, host.db());
     if let Some(path) = &args.report {
-        let text = serde_json::to_string_pretty(&report(&run, &model, host.db()))
+        let text = serde_json::to_string_pretty(&summary)
             .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
         if let Err(e) = write_file(path, text.as_bytes()) {
+            return e;
+        }
+    }
+    // Units and descriptions come from the flat model (cached by the run).
+    let flat = flattener.flatten(&mut host, &model);
+    if let Some(path) = &args.html {
+        let choice = if args.plot_all {
+            PlotChoice::All
+        } else if args.plot.is_empty() {
+            PlotChoice::Default
+        } else {
+            PlotChoice::Chosen(args.plot.clone())
+        };
+        let input = html_report::input(&run, &model, &summary, Some(&flat));
+        let html = match html_report::render(&input, &choice) {
+            Ok(html) => html,
+            Err(e) => return usage_error(e),
+        };
+        if let Err(e) = write_file(path, html.as_bytes()) {
             return e;
         }
     }
@@ -162,20 +206,8 @@ pub fn run(args: SimulateArgs) -> Exit {
         "csv" => result.write_csv(&mut bytes),
         "mat" => result.write_mat(&run.parameters, &mut bytes),
         "json" => {
-            let mut signals = serde_json::Map::new();
-            for (j, name) in result.names.iter().enumerate() {
-                let col: Vec<Value> = (0..result.len())
-                    .map(|k| json_number(result.row(k)[j]))
-                    .collect();
-                signals.insert(name.clone(), Value::Array(col));
-            }
-            let v = json!({
-                "model": model,
-                "time": result.time.iter().map(|t| json_number(*t)).collect::<Vec<_>>(),
-                "signals": signals,
-            });
-            bytes = v.to_string().into_bytes();
-            Ok(())
+            let payload = causa_ide::results::payload(&run, &result, &model, flat.model.as_ref());
+            serde_json::to_writer(&mut bytes, &payload).map_err(std::io::Error::other)
         }
         other => return usage_error(format_args!("-o: unknown result format `.{other}`")),
     };
@@ -193,10 +225,6 @@ pub fn run(args: SimulateArgs) -> Exit {
         }
     }
     Exit::Ok
-}
-
-fn json_number(v: f64) -> Value {
-    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
 }
 
 /// The DESIGN.md report.

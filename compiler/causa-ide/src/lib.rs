@@ -32,6 +32,7 @@ mod fs_loader;
 mod host;
 pub mod ide;
 pub mod library;
+pub mod results;
 mod loader;
 pub mod simulate;
 mod source_db;

@@ -64,6 +64,8 @@ const HEAVY: &[(&str, &str)] = &[
     ("tower-lsp-server", "causa-server"),
     ("tokio", "causa-server"),
     ("ropey", "causa-server"),
+    // SVG plots of `causa simulate --html` (compiler/causa-cli/src/html_report.rs).
+    ("plotters", "causa-cli"),
 ];
 
 fn metadata() -> Value {
