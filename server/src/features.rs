@@ -307,15 +307,22 @@ pub fn document_links(state: &mut State, uri: &lsp::Uri) -> Option<Vec<lsp::Docu
     )
 }
 
-/// Symbols of the open documents matching `query`, then the library
-/// top-level packages (found from directory listings only).
+/// Symbols of the open documents and the workspace files matching
+/// `query`, then the library top-level packages (found from directory
+/// listings only).
 pub fn workspace_symbols(state: &mut State, query: &str) -> Vec<lsp::WorkspaceSymbol> {
     let mut out = Vec::new();
-    for (uri, doc) in &state.docs {
-        let analysis = state.host.analysis().file(doc.file);
+    for file in crate::navigation::searched_files(state) {
+        let analysis = state.host.analysis().file(file);
         let outline = symbols::document_symbols(&analysis.ast);
         let mut found = Vec::new();
         symbols::flatten_matching(&outline, query, None, &mut found);
+        if found.is_empty() {
+            continue;
+        }
+        let (Some(uri), rope) = (state.uri_of(file), state.rope_of(file)) else {
+            continue;
+        };
         for (symbol, container) in found {
             out.push(lsp::WorkspaceSymbol {
                 name: symbol.name.clone(),
@@ -324,7 +331,7 @@ pub fn workspace_symbols(state: &mut State, query: &str) -> Vec<lsp::WorkspaceSy
                 container_name: container,
                 location: lsp::OneOf::Left(lsp::Location::new(
                     uri.clone(),
-                    convert::span_to_range(&doc.rope, symbol.name_span),
+                    convert::span_to_range(&rope, symbol.name_span),
                 )),
                 data: None,
             });

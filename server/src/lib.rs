@@ -19,9 +19,11 @@
 
 mod config;
 mod convert;
+mod diagnostics;
 mod dispatch;
 mod document;
 mod features;
+mod navigation;
 mod server;
 
 pub use server::run_stdio;

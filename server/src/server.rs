@@ -2,16 +2,17 @@
 //! the feature handlers (which call `causa_ide::ide` and convert).
 
 use crate::config::{self, Settings};
-use crate::convert;
+use crate::diagnostics::Diagnostics;
 use crate::dispatch;
 use crate::document::Document;
 use crate::features;
-use causa_base::{Diagnostic, FileId, Severity};
-use causa_ide::{Analysis, AnalysisHost, Change, FsLoader, LibraryRoots};
+use crate::navigation;
+use causa_base::FileId;
+use causa_ide::{AnalysisHost, Change, Flattener, FsLoader, LibraryRoots};
 use ropey::Rope;
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 use tower_lsp_server::jsonrpc::Result;
@@ -51,7 +52,9 @@ pub(crate) struct State {
     pub settings: Settings,
     pub workspace_dirs: Vec<PathBuf>,
     /// What was last published per document, to skip identical updates.
-    published: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
+    pub published: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
+    /// The last semantic diagnostics per document.
+    pub semantic: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
 }
 
 impl State {
@@ -79,8 +82,7 @@ impl State {
 pub(crate) struct Backend {
     client: Client,
     state: Arc<Mutex<State>>,
-    /// Bumped by every edit; a diagnostics run for an older value is stale.
-    revision: Arc<AtomicU64>,
+    diagnostics: Diagnostics,
 }
 
 pub(crate) fn lock(state: &Mutex<State>) -> MutexGuard<'_, State> {
@@ -100,16 +102,24 @@ fn path_of(uri: &lsp::Uri) -> PathBuf {
 impl Backend {
     fn new(client: Client) -> Backend {
         let host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
+        let state = Arc::new(Mutex::new(State {
+            host,
+            docs: HashMap::new(),
+            settings: Settings::default(),
+            workspace_dirs: Vec::new(),
+            published: HashMap::new(),
+            semantic: HashMap::new(),
+        }));
+        let diagnostics = Diagnostics {
+            client: client.clone(),
+            state: Arc::clone(&state),
+            revision: Arc::new(AtomicU64::new(0)),
+            flattener: Arc::new(Mutex::new(Flattener::new())),
+        };
         Backend {
             client,
-            state: Arc::new(Mutex::new(State {
-                host,
-                docs: HashMap::new(),
-                settings: Settings::default(),
-                workspace_dirs: Vec::new(),
-                published: HashMap::new(),
-            })),
-            revision: Arc::new(AtomicU64::new(0)),
+            state,
+            diagnostics,
         }
     }
 
@@ -178,73 +188,14 @@ impl Backend {
         }
     }
 
-    /// Starts a debounced diagnostics run for every open document. A run
-    /// overtaken by a newer edit does nothing, or drops its results.
+    /// Starts a debounced diagnostics run (syntax, then semantic) for
+    /// every open document; see [`crate::diagnostics`].
     fn schedule_diagnostics(&self) {
-        let revision = self.revision.fetch_add(1, Ordering::SeqCst) + 1;
-        let latest = Arc::clone(&self.revision);
-        let state = Arc::clone(&self.state);
-        let client = self.client.clone();
         let delay = lock(&self.state)
             .settings
             .diagnostics_delay_ms
             .unwrap_or(DEFAULT_DIAGNOSTICS_DELAY_MS);
-        tokio::spawn(async move {
-            tokio::time::sleep(Duration::from_millis(delay)).await;
-            if latest.load(Ordering::SeqCst) != revision {
-                return;
-            }
-            // A snapshot: the lock is released before the compiler runs.
-            let (analysis, docs) = {
-                let state = lock(&state);
-                let docs: Vec<(lsp::Uri, FileId, i32, Rope)> = state
-                    .docs
-                    .iter()
-                    .map(|(uri, doc)| (uri.clone(), doc.file, doc.version, doc.rope.clone()))
-                    .collect();
-                (state.host.analysis(), docs)
-            };
-            let computed = dispatch::blocking("diagnostics", move || {
-                docs.into_iter()
-                    .map(|(uri, file, version, rope)| {
-                        let diagnostics = analysis.diagnostics(file);
-                        let lsp_diagnostics =
-                            to_lsp_diagnostics(&analysis, &uri, &rope, &diagnostics);
-                        (uri, version, lsp_diagnostics)
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .await;
-            let computed = match computed {
-                Ok(computed) => computed,
-                Err(error) => {
-                    client
-                        .log_message(lsp::MessageType::ERROR, error.message)
-                        .await;
-                    return;
-                }
-            };
-            if latest.load(Ordering::SeqCst) != revision {
-                return; // Stale: a newer run publishes instead.
-            }
-            let mut to_publish = Vec::new();
-            {
-                let mut state = lock(&state);
-                for (uri, version, diagnostics) in computed {
-                    let current = state.docs.get(&uri).map(|doc| doc.version);
-                    if current != Some(version) || state.published.get(&uri) == Some(&diagnostics) {
-                        continue;
-                    }
-                    state.published.insert(uri.clone(), diagnostics.clone());
-                    to_publish.push((uri, version, diagnostics));
-                }
-            }
-            for (uri, version, diagnostics) in to_publish {
-                client
-                    .publish_diagnostics(uri, diagnostics, Some(version))
-                    .await;
-            }
-        });
+        self.diagnostics.schedule(Duration::from_millis(delay));
     }
 
     /// Runs a feature on the blocking pool with the state locked there (it
@@ -261,53 +212,6 @@ impl Backend {
         }
         result
     }
-}
-
-fn to_lsp_diagnostics(
-    analysis: &Analysis,
-    uri: &lsp::Uri,
-    rope: &Rope,
-    diagnostics: &[Diagnostic],
-) -> Vec<lsp::Diagnostic> {
-    let _ = analysis;
-    diagnostics
-        .iter()
-        .map(|d| {
-            let range = d.span.map_or_else(lsp::Range::default, |span| {
-                convert::span_to_range(rope, span)
-            });
-            let mut message = d.message.clone();
-            for hint in &d.hints {
-                message.push_str("\nhint: ");
-                message.push_str(hint);
-            }
-            let related: Vec<lsp::DiagnosticRelatedInformation> = d
-                .labels
-                .iter()
-                .filter(|label| d.span.is_some_and(|span| span.file == label.span.file))
-                .map(|label| lsp::DiagnosticRelatedInformation {
-                    location: lsp::Location::new(
-                        uri.clone(),
-                        convert::span_to_range(rope, label.span),
-                    ),
-                    message: label.message.clone(),
-                })
-                .collect();
-            lsp::Diagnostic {
-                range,
-                severity: Some(match d.severity {
-                    Severity::Error => lsp::DiagnosticSeverity::ERROR,
-                    Severity::Warning => lsp::DiagnosticSeverity::WARNING,
-                    Severity::Info => lsp::DiagnosticSeverity::INFORMATION,
-                }),
-                code: Some(lsp::NumberOrString::String(d.code.as_str().to_owned())),
-                source: Some("causa".to_owned()),
-                message,
-                related_information: (!related.is_empty()).then_some(related),
-                ..lsp::Diagnostic::default()
-            }
-        })
-        .collect()
 }
 
 fn workspace_dirs(params: &lsp::InitializeParams) -> Vec<PathBuf> {
@@ -360,6 +264,22 @@ pub(crate) fn server_capabilities() -> lsp::ServerCapabilities {
             work_done_progress_options: lsp::WorkDoneProgressOptions::default(),
         }),
         folding_range_provider: Some(lsp::FoldingRangeProviderCapability::Simple(true)),
+        references_provider: Some(lsp::OneOf::Left(true)),
+        document_highlight_provider: Some(lsp::OneOf::Left(true)),
+        rename_provider: Some(lsp::OneOf::Right(lsp::RenameOptions {
+            prepare_provider: Some(true),
+            work_done_progress_options: lsp::WorkDoneProgressOptions::default(),
+        })),
+        code_action_provider: Some(lsp::CodeActionProviderCapability::Options(
+            lsp::CodeActionOptions {
+                code_action_kinds: Some(vec![lsp::CodeActionKind::QUICKFIX]),
+                ..lsp::CodeActionOptions::default()
+            },
+        )),
+        inlay_hint_provider: Some(lsp::OneOf::Left(true)),
+        code_lens_provider: Some(lsp::CodeLensOptions {
+            resolve_provider: Some(false),
+        }),
         semantic_tokens_provider: Some(
             lsp::SemanticTokensServerCapabilities::SemanticTokensOptions(
                 lsp::SemanticTokensOptions {
@@ -609,6 +529,67 @@ impl LanguageServer for Backend {
         .await
     }
 
+    async fn references(&self, params: lsp::ReferenceParams) -> Result<Option<Vec<lsp::Location>>> {
+        self.with_state("references", move |state| {
+            navigation::references(state, &params)
+        })
+        .await
+    }
+
+    async fn document_highlight(
+        &self,
+        params: lsp::DocumentHighlightParams,
+    ) -> Result<Option<Vec<lsp::DocumentHighlight>>> {
+        let at = params.text_document_position_params;
+        self.with_state("documentHighlight", move |state| {
+            navigation::document_highlight(state, &at)
+        })
+        .await
+    }
+
+    async fn prepare_rename(
+        &self,
+        params: lsp::TextDocumentPositionParams,
+    ) -> Result<Option<lsp::PrepareRenameResponse>> {
+        self.with_state("prepareRename", move |state| {
+            navigation::prepare_rename(state, &params)
+        })
+        .await?
+    }
+
+    async fn rename(&self, params: lsp::RenameParams) -> Result<Option<lsp::WorkspaceEdit>> {
+        self.with_state("rename", move |state| navigation::rename(state, &params))
+            .await?
+    }
+
+    async fn code_action(
+        &self,
+        params: lsp::CodeActionParams,
+    ) -> Result<Option<lsp::CodeActionResponse>> {
+        self.with_state("codeAction", move |state| {
+            navigation::code_actions(state, &params)
+        })
+        .await
+    }
+
+    async fn inlay_hint(
+        &self,
+        params: lsp::InlayHintParams,
+    ) -> Result<Option<Vec<lsp::InlayHint>>> {
+        self.with_state("inlayHint", move |state| {
+            navigation::inlay_hints(state, &params)
+        })
+        .await
+    }
+
+    async fn code_lens(&self, params: lsp::CodeLensParams) -> Result<Option<Vec<lsp::CodeLens>>> {
+        let uri = params.text_document.uri;
+        self.with_state("codeLens", move |state| {
+            navigation::code_lenses(state, &uri)
+        })
+        .await
+    }
+
     async fn did_close(&self, params: lsp::DidCloseTextDocumentParams) {
         let uri = params.text_document.uri;
         let closed = {
@@ -620,6 +601,7 @@ impl LanguageServer for Backend {
                 state.host.apply_change(change);
             }
             state.published.remove(&uri);
+            state.semantic.remove(&uri);
             closed.is_some()
         };
         if closed {

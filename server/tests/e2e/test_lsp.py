@@ -59,7 +59,7 @@ async def test_document_symbols_are_nested(client):
     assert [s.name for s in symbols] == ["Circuit"]
     assert [c.name for c in symbols[0].children] == ["gain", "Decay"]
     decay = symbols[0].children[1]
-    assert [c.name for c in decay.children] == ["tau", "x", "a"]
+    assert [c.name for c in decay.children] == ["tau", "x", "a", "z"]
     assert decay.kind == types.SymbolKind.Class
 
 
@@ -98,7 +98,7 @@ async def test_definition_reaches_library_files(client):
 async def test_completion_lists_scope_and_library_members(client):
     uri = open_file(client, CIRCUIT)
     items = await client.text_document_completion_async(
-        types.CompletionParams(text_document=doc(uri), position=position_of(CIRCUIT, "a.y = gain", 0))
+        types.CompletionParams(text_document=doc(uri), position=position_of(CIRCUIT, "z = a.y", 0))
     )
     labels = {i.label for i in items}
     assert {"tau", "x", "a", "gain", "der", "sin", "equation", "MiniLib"} <= labels
