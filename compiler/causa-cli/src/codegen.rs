@@ -93,6 +93,27 @@ pub fn run(args: CodegenArgs) -> Exit {
     let Some(files) = run.files else {
         return Exit::ModelErrors;
     };
+    if let Some(built) = codegen::package(target, &files) {
+        let Some(dir) = &args.output else {
+            return usage_error(format_args!(
+                "target `{target}` builds an archive: give -o DIR"
+            ));
+        };
+        let package = match built {
+            Ok(p) => p,
+            Err(e) => return usage_error(e),
+        };
+        #[allow(
+            clippy::disallowed_methods,
+            reason = "the CLI writes the archive it was asked to"
+        )]
+        let written = std::fs::create_dir_all(dir)
+            .and_then(|()| std::fs::write(dir.join(&package.name), &package.bytes));
+        if let Err(e) = written {
+            return usage_error(format_args!("{}: {e}", dir.join(&package.name).display()));
+        }
+        return Exit::Ok;
+    }
     match &args.output {
         Some(dir) =>
         {
@@ -105,6 +126,11 @@ pub fn run(args: CodegenArgs) -> Exit {
                     return usage_error(format_args!("{}: {e}", dir.display()));
                 }
                 let path = dir.join(&f.name);
+                if let Some(parent) = path.parent()
+                    && let Err(e) = std::fs::create_dir_all(parent)
+                {
+                    return usage_error(format_args!("{}: {e}", parent.display()));
+                }
                 if let Err(e) = std::fs::write(&path, &f.text) {
                     return usage_error(format_args!("{}: {e}", path.display()));
                 }

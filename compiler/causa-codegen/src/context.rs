@@ -248,6 +248,8 @@ pub enum Feature {
     ImplicitBlocks,
     /// Algebraic variables (solved explicitly).
     Algebraics,
+    /// `initial equation`s (MLS 8.6) that a target must solve itself.
+    InitialEquations,
 }
 
 impl Feature {
@@ -258,6 +260,7 @@ impl Feature {
         Feature::Discrete,
         Feature::ImplicitBlocks,
         Feature::Algebraics,
+        Feature::InitialEquations,
     ];
 
     /// The name used in `target.toml` (`features = [...]`).
@@ -269,6 +272,7 @@ impl Feature {
             Feature::Discrete => "discrete",
             Feature::ImplicitBlocks => "implicit",
             Feature::Algebraics => "algebraics",
+            Feature::InitialEquations => "initial_equations",
         }
     }
 
@@ -281,6 +285,7 @@ impl Feature {
             Feature::Discrete => "discrete-time variables",
             Feature::ImplicitBlocks => "an algebraic loop (equations not solved explicitly)",
             Feature::Algebraics => "algebraic variables",
+            Feature::InitialEquations => "initial equations",
         }
     }
 }
@@ -757,6 +762,13 @@ pub fn build(
         .map(|(i, e)| residual(i, e))
         .collect::<Result<Vec<_>, _>>()?;
 
+    if let Some(e) = dae.initial_equations.first() {
+        uses.push(FeatureUse {
+            feature: Feature::InitialEquations,
+            span: e.span,
+            related: dae.initial_equations[1..].iter().map(|e| e.span).collect(),
+        });
+    }
     let mut zero_crossings = Vec::new();
     for (i, z) in dae.zero_crossings.iter().enumerate() {
         uses.push(FeatureUse {

@@ -5,6 +5,11 @@
 //! Invariant: phases never call each other; this module chains them. It
 //! returns the files as text: writing them is the caller's business.
 
+// Building `.fmu` archives (compiler and zip): IO, so here and not in
+// causa-codegen.
+#[path = "fmu.rs"]
+pub mod fmu;
+
 use crate::flatten::Flattener;
 use crate::host::AnalysisHost;
 use causa_base::{Diagnostic, FileId};
@@ -17,6 +22,40 @@ pub fn targets() -> Vec<(String, String)> {
         .iter()
         .map(|t| (t.name.clone(), t.description.clone()))
         .collect()
+}
+
+/// When `target` packages its files into an archive (`package = "fmu"` in
+/// its `target.toml` options): builds it from the generated `files`
+/// (compiling the C sources, see [`crate::fmu`]). `None` for targets whose
+/// files are the output.
+pub fn package(target: &str, files: &[OutputFile]) -> Option<Result<fmu::Package, String>> {
+    let set = TargetSet::builtin();
+    let spec = set.try_target(target)?;
+    let opt = |k: &str| {
+        spec.options
+            .get(k)
+            .and_then(|v| v.as_str())
+            .map(str::to_owned)
+    };
+    if opt("package").as_deref() != Some("fmu") {
+        return None;
+    }
+    // The model identifier is the stem of the source file (`sources/{model}.c`).
+    let template = opt("source").unwrap_or_else(|| "sources/{model}.c".to_owned());
+    let (prefix, suffix) = template.split_once("{model}").unwrap_or((&template, ""));
+    let Some(source) = files
+        .iter()
+        .find(|f| f.name.starts_with(prefix) && f.name.ends_with(suffix))
+    else {
+        return Some(Err(format!("target `{target}` rendered no `{template}`")));
+    };
+    let model_identifier = source.name[prefix.len()..source.name.len() - suffix.len()].to_owned();
+    let options = fmu::FmuOptions {
+        platform: opt("platform").unwrap_or_else(|| "x86_64-linux".to_owned()),
+        source: source.name.clone(),
+        model_identifier,
+    };
+    Some(fmu::build(files, &options))
 }
 
 /// The outcome of [`codegen`]: the files when it succeeded, and every

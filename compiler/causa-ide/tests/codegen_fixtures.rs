@@ -24,6 +24,11 @@ fn fixtures() -> Vec<PathBuf> {
     list
 }
 
+fn verbatim(name: &str) -> bool {
+    (name.starts_with("sources/fmi") && name.ends_with(".h"))
+        || name.starts_with("documentation/licenses/")
+}
+
 /// Generates `target` for the fixture: the files, or the diagnostics as
 /// `code line:col-line:col message` lines.
 fn render(path: &Path, target: &str) -> Result<String, (String, Vec<Diagnostic>)> {
@@ -49,6 +54,17 @@ fn render(path: &Path, target: &str) -> Result<String, (String, Vec<Diagnostic>)
         Some(files) => {
             let mut out = String::new();
             for f in files {
+                // The FMI headers and their license are copied verbatim
+                // from the standard: named, not repeated.
+                if verbatim(&f.name) {
+                    let _ = writeln!(
+                        out,
+                        "──── {} (verbatim, {} bytes) ────",
+                        f.name,
+                        f.text.len()
+                    );
+                    continue;
+                }
                 let _ = writeln!(out, "──── {} ────", f.name);
                 out.push_str(&f.text);
             }
@@ -107,7 +123,7 @@ fn targets_without_events_refuse_when_equations() {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
-    for target in ["casadi-mx", "casadi-sx", "base-modelica"] {
+    for target in ["casadi-mx", "casadi-sx", "base-modelica", "fmi2", "fmi3"] {
         assert_eq!(
             codes_of("BouncingBall.mo", target),
             Vec::<&str>::new(),
@@ -118,7 +134,7 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy", "embedded-c"] {
+    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],

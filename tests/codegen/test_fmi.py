@@ -1,0 +1,177 @@
+"""FMI 2.0 and 3.0 (issue 7 acceptance): `causa codegen --target fmi2/fmi3`
+builds dual-mode (Model Exchange + Co-Simulation) FMUs with the system C
+compiler; fmpy validates them and simulates PVTOL (hover trim, the 10 %
+over-thrust climb against its closed form) and the bouncing ball (events)."""
+
+import ctypes
+import shutil
+import time
+import zipfile
+
+import numpy as np
+import pytest
+
+from conftest import FIXTURES, causa, generate
+
+M_, G_ = 2.496, 9.80665
+KINDS = ["ModelExchange", "CoSimulation"]
+PLATFORM = {"fmi2": "linux64", "fmi3": "x86_64-linux"}
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None, reason="no C compiler")
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    """{(target, fixture stem): path of the .fmu}."""
+    root = tmp_path_factory.mktemp("fmi")
+    out = {}
+    for target in ["fmi2", "fmi3"]:
+        for fixture in ["PVTOL", "BouncingBall"]:
+            d = generate(root / fixture, f"{fixture}.mo", target)
+            assert sorted(p.name for p in d.iterdir()) == [f"{fixture}.fmu"]
+            out[target, fixture] = d / f"{fixture}.fmu"
+    return out
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_archive_layout_and_fmpy_validation(fmus, target):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    for fixture in ["PVTOL", "BouncingBall"]:
+        path = fmus[target, fixture]
+        names = zipfile.ZipFile(path).namelist()
+        assert names[0] == "modelDescription.xml"
+        assert f"binaries/{PLATFORM[target]}/{fixture}.so" in names
+        assert f"sources/{fixture}.c" in names
+        assert validate_fmu(str(path)) == [], (target, fixture)
+        md = read_model_description(str(path))
+        assert md.modelExchange is not None and md.coSimulation is not None
+    md = read_model_description(str(fmus[target, "PVTOL"]))
+    by_name = {v.name: v for v in md.modelVariables}
+    assert by_name["T"].causality == "input" and by_name["T"].unit == "N"
+    assert by_name["m"].causality == "parameter" and float(by_name["m"].start) == M_
+    assert by_name["z"].initial == "exact" and by_name["z"].unit == "m"
+    # der(vx) = -T/m sin(theta) depends on theta and T; der(x) on vx only.
+    deps = {d.variable.name: sorted(v.name for v in d.dependencies) for d in md.derivatives}
+    assert deps["der(x)"] == ["vx"] and deps["der(vx)"] == ["T", "theta"]
+    assert deps["der(omega)"] == ["M"]
+    bb = read_model_description(str(fmus[target, "BouncingBall"]))
+    assert bb.numberOfEventIndicators == 1
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_pvtol_hover_and_climb(fmus, target, kind):
+    from fmpy import simulate_fmu
+
+    path = str(fmus[target, "PVTOL"])
+    tol = {"relative_tolerance": 1e-12} if kind == "ModelExchange" else {}
+    hover = simulate_fmu(path, fmi_type=kind, stop_time=2.0, output_interval=0.01,
+                         start_values={"T": M_ * G_}, output=["z", "theta", "x"], **tol)
+    assert hover["time"][-1] == pytest.approx(2.0, abs=1e-12)
+    assert abs(hover["z"][-1]) <= 1e-12 and np.max(np.abs(hover["x"])) == 0.0
+    climb = simulate_fmu(path, fmi_type=kind, stop_time=2.0, output_interval=0.01,
+                         start_values={"T": 1.1 * M_ * G_}, output=["z", "theta"], **tol)
+    closed = 0.5 * (0.1 * G_) * climb["time"] ** 2
+    err = float(np.max(np.abs(climb["z"] - closed)))
+    print(f"{target} {kind}: hover z(2 s) = {hover['z'][-1]:.1e}, climb max |z - 0.05 g t^2| = {err:.2e}")
+    assert err <= 1e-9
+    assert np.all(climb["theta"] == 0.0)
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_bouncing_ball_events(fmus, target, kind):
+    """The first impact at sqrt(2 h0 / g) is located (ME: by fmpy's event
+    indicators, CS: by the FMU's own bisection) and the reinit rebounds with
+    e times the impact speed: the second arc is the closed-form parabola."""
+    from fmpy import simulate_fmu
+
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    r = simulate_fmu(str(fmus[target, "BouncingBall"]), fmi_type=kind, stop_time=1.5, output_interval=0.001,
+                     output=["h", "v"], **tol)
+    g, e = 9.81, 0.8
+    t1 = np.sqrt(2.0 / g)
+    v1 = g * t1
+    t2 = t1 + 2 * e * v1 / g
+    t = r["time"]
+    arc = (t > t1 + 1e-6) & (t < t2 - 1e-6)
+    closed = e * v1 * (t[arc] - t1) - 0.5 * g * (t[arc] - t1) ** 2
+    err = float(np.max(np.abs(r["h"][arc] - closed)))
+    print(f"{target} {kind}: bouncing ball second arc max error {err:.2e}")
+    assert err <= 1e-6
+    assert r["h"].min() > -1e-6
+    assert np.any(r["v"] > 0)
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_cost_per_step(fmus, target):
+    """The cost of one Model Exchange right-hand side (set states, get
+    derivatives) and of one Co-Simulation step (10 internal RK4 steps of
+    1 ms), through fmpy's ctypes calls."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model, FMU2Slave
+    from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+    path = str(fmus[target, "PVTOL"])
+    md = read_model_description(path)
+    unzipped = extract(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    n = 2000
+    if target == "fmi2":
+        me = FMU2Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier,
+                       instanceName="me")
+        me.instantiate()
+        me.setupExperiment(startTime=0.0)
+    else:
+        me = FMU3Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier,
+                       instanceName="me")
+        me.instantiate()
+    me.enterInitializationMode()
+    me.exitInitializationMode()
+    me.enterContinuousTimeMode()
+    x = np.zeros(6)
+    dx = np.zeros(6)
+    px = x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    pdx = dx.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+    derivatives = me.getDerivatives if target == "fmi2" else me.getContinuousStateDerivatives
+    t0 = time.perf_counter()
+    for _ in range(n):
+        me.setContinuousStates(px, 6)
+        derivatives(pdx, 6)
+    me_cost = (time.perf_counter() - t0) / n
+    me.terminate()
+    me.freeInstance()
+
+    if target == "fmi2":
+        cs = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                       instanceName="cs")
+        cs.instantiate()
+        cs.setupExperiment(startTime=0.0)
+    else:
+        cs = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                       instanceName="cs")
+        cs.instantiate()
+    cs.enterInitializationMode()
+    cs.setReal([vr["T"]], [1.1 * M_ * G_]) if target == "fmi2" else cs.setFloat64([vr["T"]], [1.1 * M_ * G_])
+    cs.exitInitializationMode()
+    h, steps = 0.01, 200
+    t0 = time.perf_counter()
+    for k in range(steps):
+        cs.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+    cs_cost = (time.perf_counter() - t0) / steps
+    z = (cs.getReal if target == "fmi2" else cs.getFloat64)([vr["z"]])[0]
+    cs.terminate()
+    cs.freeInstance()
+    print(f"{target} PVTOL cost per step: ME rhs {me_cost * 1e6:.2f} us, CS doStep(10 ms = 10 RK4 steps) "
+          f"{cs_cost * 1e6:.2f} us")
+    assert abs(z - 0.5 * 0.1 * G_ * 4.0) <= 1e-9
+
+
+def test_fmi_targets_refuse_algebraic_loops(tmp_path):
+    for target in ["fmi2", "fmi3"]:
+        r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", target, "-o", str(tmp_path / target))
+        assert r.returncode == 1 and "error[EC002]" in r.stderr and "AlgebraicLoop.mo:" in r.stderr, r.stderr
+        r = causa("codegen", str(FIXTURES / "PVTOL.mo"), "--target", target)
+        assert r.returncode == 2 and "-o DIR" in r.stderr, r.stderr
