@@ -123,7 +123,7 @@ fn targets_without_events_refuse_when_equations() {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
-    for target in ["casadi-mx", "casadi-sx", "base-modelica", "fmi2", "fmi3"] {
+    for target in ["casadi-mx", "casadi-sx", "base-modelica", "fmi2", "fmi3", "js"] {
         assert_eq!(
             codes_of("BouncingBall.mo", target),
             Vec::<&str>::new(),
@@ -134,7 +134,7 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3"] {
+    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3", "js"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],
