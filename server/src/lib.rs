@@ -25,5 +25,6 @@ mod document;
 mod features;
 mod navigation;
 mod server;
+mod transport;
 
 pub use server::run_stdio;

@@ -37,9 +37,14 @@ pub fn run_stdio() -> std::process::ExitCode {
     };
     runtime.block_on(async {
         let (service, socket) = LspService::new(Backend::new);
-        Server::new(tokio::io::stdin(), tokio::io::stdout(), socket)
-            .serve(service)
-            .await;
+        // Malformed frames are answered by the guard, never seen by
+        // tower-lsp (which would stop reading at the first one).
+        crate::transport::serve_guarded(
+            tokio::io::stdin(),
+            tokio::io::stdout(),
+            |input, output| Server::new(input, output, socket).serve(service),
+        )
+        .await;
     });
     // The stdin reader thread may still be blocked on a read; don't wait.
     runtime.shutdown_background();
