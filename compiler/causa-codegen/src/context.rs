@@ -482,6 +482,16 @@ const RESERVED: &[&str] = &[
     "true",
     "false",
     "xdot",
+    // The rest of Julia's keywords.
+    "baremodule",
+    "elseif",
+    "local",
+    "macro",
+    "quote",
+    "using",
+    "mutable",
+    "primitive",
+    "abstract",
 ];
 
 /// A unique identifier for a Modelica scalar name.
