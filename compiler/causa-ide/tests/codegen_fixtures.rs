@@ -119,11 +119,18 @@ fn targets_without_events_refuse_when_equations() {
     // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
     // targets refuse it naming the feature (EC001); the zero crossing is
     // refused too. CasADi and Base Modelica express it.
-    for target in ["jax", "sympy", "embedded-c"] {
+    for target in ["jax", "sympy", "embedded-c", "julia-mtk"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
-    for target in ["casadi-mx", "casadi-sx", "base-modelica", "fmi2", "fmi3", "js"] {
+    for target in [
+        "casadi-mx",
+        "casadi-sx",
+        "base-modelica",
+        "fmi2",
+        "fmi3",
+        "js",
+    ] {
         assert_eq!(
             codes_of("BouncingBall.mo", target),
             Vec::<&str>::new(),
@@ -141,7 +148,7 @@ fn ode_only_targets_refuse_algebraic_loops() {
             "{target}"
         );
     }
-    for target in ["casadi-mx", "base-modelica"] {
+    for target in ["casadi-mx", "base-modelica", "julia-mtk"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             Vec::<&str>::new(),
