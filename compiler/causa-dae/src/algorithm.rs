@@ -96,6 +96,7 @@ impl<'a> Expander<'a> {
             frame.insert(base.clone(), self.initial_value(base, in_when)?);
         }
         *self.work.borrow_mut() = 0;
+        *self.inline_nodes.borrow_mut() = 0;
         self.frames.borrow_mut().push(frame);
         let r = self.exec_section(stmts);
         let frame = self.frames.borrow_mut().pop().unwrap_or_default();

@@ -21,8 +21,14 @@ use std::collections::HashMap;
 /// The placeholder of a variable not assigned yet.
 const UNDEF: &str = "$undef";
 
+/// Scalars larger than this are folded to numbers when they can be.
+const FOLD_SIZE: usize = 24;
+
+/// The most operations inlining may build for one equation.
+const MAX_NODES: usize = 100_000;
+
 /// The largest number of statements one top-level inlining may execute.
-const WORK_LIMIT: usize = 2_000_000;
+const WORK_LIMIT: usize = 200_000;
 
 fn undef() -> Val {
     Val::S(sym::var(UNDEF))
@@ -1015,9 +1021,46 @@ impl<'a> Expander<'a> {
         Ok(())
     }
 
+    /// Folds a scalar to a number when it is known before simulation and
+    /// either refers to nothing or is large: function bodies run on
+    /// parameters (filter coefficients, table sizes) would otherwise build
+    /// ever larger trees. Small parameter expressions stay symbolic.
+    fn fold(&self, v: Val) -> VResult<Val> {
+        v.map(&mut |e| {
+            if matches!(e, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_)) {
+                return Ok(e);
+            }
+            let mut nodes = 0usize;
+            let mut refs = false;
+            sym::walk(&e, &mut |s| {
+                nodes += 1;
+                refs |= matches!(s, Expr::Ref(_));
+            });
+            if (!refs || nodes > FOLD_SIZE)
+                && !is_undef(&e)
+                && let Ok(x) = self.eval(&e)
+            {
+                return Ok(if x.fract() == 0.0 && x.abs() < 1e15 {
+                    Expr::Integer(x as i64)
+                } else {
+                    Expr::Real(x)
+                });
+            }
+            let mut total = self.inline_nodes.borrow_mut();
+            *total += nodes;
+            if *total > MAX_NODES {
+                return Err(format!(
+                    "inlining builds more than {MAX_NODES} operations (functions whose result is only known during simulation are inlined; calling them at run time is not supported yet)"
+                ));
+            }
+            Ok(e)
+        })
+    }
+
     /// Assigns `v` to a local target, guarded by `dead` (the statement does
     /// not happen where `dead` holds).
     fn assign(&self, target: &Expr, v: Val, dead: &Expr) -> VResult<()> {
+        let v = self.fold(v)?;
         let Expr::Ref(r) = target else {
             return Err(format!("an assignment to `{target}`"));
         };

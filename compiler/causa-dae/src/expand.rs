@@ -56,6 +56,10 @@ pub struct Expander<'a> {
     pub(crate) frames: RefCell<Vec<HashMap<String, Val>>>,
     /// Statements executed while inlining (bounded).
     pub(crate) work: RefCell<usize>,
+    /// Operations built while inlining one equation (bounded).
+    pub(crate) inline_nodes: RefCell<usize>,
+    /// Expanded bindings by flat variable.
+    bindings: RefCell<HashMap<String, Result<Vec<Expr>, String>>>,
     /// While a when-statement of an algorithm runs: its reinit, assert and
     /// terminate actions.
     pub(crate) when_actions: RefCell<Option<Vec<WhenAction>>>,
@@ -132,6 +136,8 @@ impl<'a> Expander<'a> {
             in_progress: RefCell::new(HashSet::new()),
             frames: RefCell::new(Vec::new()),
             work: RefCell::new(0),
+            inline_nodes: RefCell::new(0),
+            bindings: RefCell::new(HashMap::new()),
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
             diagnostics: Vec::new(),
@@ -183,6 +189,22 @@ impl<'a> Expander<'a> {
         }
     }
 
+    /// Whether `name` is a parameter whose value is not known yet.
+    pub fn is_unknown_parameter(&self, name: &str) -> bool {
+        self.index
+            .get(name)
+            .is_some_and(|&i| self.scalars[i].flat.variability == flat::Variability::Parameter)
+            && self.value(name).is_none()
+    }
+
+    /// Sets the value of a parameter computed by an initial equation.
+    pub fn set_value(&self, name: &str, v: f64) {
+        let mut values = self.values.borrow_mut();
+        // Values that could not be evaluated before may be known now.
+        values.retain(|_, v| v.is_some());
+        values.insert(name.to_owned(), Some(v));
+    }
+
     /// The value of a parameter or constant scalar, evaluated on demand.
     pub fn value(&self, name: &str) -> Option<f64> {
         if let Some(v) = self.values.borrow().get(name) {
@@ -201,7 +223,15 @@ impl<'a> Expander<'a> {
             .binding
             .as_ref()
             .or_else(|| self.attribute(s.flat, "start"));
+        // A binding is evaluated in the model's scope, not in the function
+        // or loop being expanded when the value is asked for.
+        let frames = std::mem::take(&mut *self.frames.borrow_mut());
+        let iters = std::mem::take(&mut *self.iters.borrow_mut());
+        let path = std::mem::take(&mut *self.path.borrow_mut());
         let v = expr.and_then(|e| self.element_value(e, s.elem));
+        *self.frames.borrow_mut() = frames;
+        *self.iters.borrow_mut() = iters;
+        *self.path.borrow_mut() = path;
         self.in_progress.borrow_mut().remove(name);
         self.values.borrow_mut().insert(name.to_owned(), v);
         v
@@ -238,7 +268,20 @@ impl<'a> Expander<'a> {
 
     pub fn element_binding(&self, s: &Scalar<'a>) -> Option<Result<Expr, String>> {
         let e = s.flat.binding.as_ref()?;
-        Some(self.expand(e).and_then(|items| {
+        let cached = self.bindings.borrow().get(&s.flat.name).cloned();
+        let expanded = match cached {
+            Some(r) => r,
+            None => {
+                *self.work.borrow_mut() = 0;
+                *self.inline_nodes.borrow_mut() = 0;
+                let r = self.expand(e);
+                self.bindings
+                    .borrow_mut()
+                    .insert(s.flat.name.clone(), r.clone());
+                r
+            }
+        };
+        Some(expanded.and_then(|items| {
             let n = items.len();
             if n == 1 {
                 Ok(items.into_iter().next().unwrap_or(Expr::Integer(0)))
@@ -295,6 +338,7 @@ impl<'a> Expander<'a> {
         match &eq.kind {
             flat::EquationKind::Simple { lhs, rhs } => {
                 *self.work.borrow_mut() = 0;
+                *self.inline_nodes.borrow_mut() = 0;
                 if let Expr::Tuple(targets) = lhs {
                     // `(a, b) = f(x)` (MLS 8.3.1).
                     let Expr::Call {

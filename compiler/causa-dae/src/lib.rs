@@ -61,6 +61,25 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             ex.diagnostics.push(d);
         }
     }
+    // Parameters computed at initialization (`fixed = false`, MLS 8.6)
+    // by an initial equation `p = f(known values)` get that value now.
+    loop {
+        let mut progress = false;
+        initial.retain(|e| {
+            if let Some(name) = sym::try_ref_name(&e.lhs)
+                && ex.is_unknown_parameter(name)
+                && let Ok(v) = ex.eval(&e.rhs)
+            {
+                ex.set_value(name, v);
+                progress = true;
+                return false;
+            }
+            true
+        });
+        if !progress {
+            break;
+        }
+    }
     for w in &initial_whens {
         ex.diagnostics.push(Diagnostic::error(
             codes::ED001,

@@ -155,6 +155,9 @@ pub fn simulate(
         zero_crossings: dae.zero_crossings.len(),
     });
     run.phase("dae", true, t);
+    if std::env::var("CAUSA_DUMP").is_ok_and(|v| v.split(',').any(|s| s == "dae")) {
+        eprintln!("{dae}");
+    }
 
     let t = Instant::now();
     let lowered = causa_solve::lower(&dae, &causa_solve::Config::default());
@@ -168,6 +171,9 @@ pub fn simulate(
         }
     };
     run.phase("solve", true, t);
+    if std::env::var("CAUSA_DUMP").is_ok_and(|v| v.split(',').any(|s| s == "solve")) {
+        eprintln!("{model_ir}");
+    }
     run.parameters = model_ir
         .parameters
         .iter()

@@ -24,6 +24,7 @@
 //! - No file IO: writers take any `std::io::Write`.
 
 pub mod ad;
+mod algebraic;
 pub mod build;
 pub mod exec;
 pub mod functions;
@@ -33,6 +34,7 @@ pub mod jit;
 mod math;
 pub mod result;
 pub mod rk45;
+mod rowmix;
 pub mod simulate;
 pub mod system;
 

@@ -128,7 +128,8 @@ pub fn simulate(
             prefer_dae: config.prefer_dae,
         },
     )?;
-    if config.method == Method::Rk45 && system.form == Form::Dae {
+    let stateless = system.nx == 0;
+    if config.method == Method::Rk45 && system.form == Form::Dae && !stateless {
         return Err(SimError::new(
             "rk45 needs the ODE form; this model has only a residual form",
         ));
@@ -141,6 +142,16 @@ pub fn simulate(
     let rtol = config.tolerance;
     let atol = driver.atol.clone();
     let steps = match config.method {
+        // Nothing to integrate: solve the algebraic equations at each step.
+        _ if stateless => {
+            let h = config
+                .interval
+                .unwrap_or((config.stop - config.start) / 500.0)
+                .min((config.stop - config.start).max(1e-12));
+            let mut st = crate::algebraic::AlgebraicStepper::new(sys.clone(), config.start, &u, h);
+            driver.run(&mut st)?;
+            st.steps()
+        }
         Method::Rk45 => {
             let mut rk = Rk45::new(sys.clone(), rtol, atol, config.start, &u);
             driver.run(&mut rk)?;

@@ -66,8 +66,13 @@ pub struct System {
     pub n_out: usize,
     pub p: Vec<f64>,
     pub d: Vec<f64>,
-    /// Nonzeros `(row, col, value)` of the mass matrix (DAE form).
+    /// Nonzeros `(row, col, value)` of the mass matrix (DAE form), after
+    /// `mix`: `[I 0; 0 0]`.
     pub mass: Vec<(usize, usize, f64)>,
+    /// The row transformation to the semi-explicit form (`rowmix.rs`),
+    /// applied to `f` and `J v`.
+    mix: Option<crate::rowmix::RowMix>,
+    mix_buf: Vec<f64>,
     pub counters: Counters,
     zeros: Vec<f64>,
     y: Vec<f64>,
@@ -157,6 +162,8 @@ impl System {
             p: model.parameters.iter().map(|v| v.start).collect(),
             d: model.discretes.iter().map(|v| v.start).collect(),
             mass: Vec::new(),
+            mix: None,
+            mix_buf: Vec::new(),
             counters: Counters::default(),
             zeros: vec![0.0; n.max(1)],
             y: model.algebraics.iter().map(|v| v.start).collect(),
@@ -165,6 +172,12 @@ impl System {
         };
         if form == Form::Dae {
             system.assemble_mass();
+            let names: Vec<String> = model.states.iter().map(|v| v.name.clone()).collect();
+            system.mix = crate::rowmix::RowMix::new(n, nx, &system.mass, &names)
+                .map_err(|e| e.at(model.span))?;
+            if system.mix.is_some() {
+                system.mass = (0..nx).map(|j| (j, j, 1.0)).collect();
+            }
         }
         Ok(system)
     }
@@ -246,6 +259,9 @@ impl System {
         self.backend.eval(K_MAIN, &inputs, out);
         if self.form == Form::Dae {
             out.iter_mut().for_each(|v| *v = -*v);
+            if let Some(mix) = &self.mix {
+                mix.apply(out, &mut self.mix_buf);
+            }
         }
     }
 
@@ -268,6 +284,9 @@ impl System {
         self.backend.eval(K_JVP, &inputs, out);
         if self.form == Form::Dae {
             out.iter_mut().for_each(|v| *v = -*v);
+            if let Some(mix) = &self.mix {
+                mix.apply(out, &mut self.mix_buf);
+            }
         }
     }
 

@@ -1,0 +1,211 @@
+//! The stepper for models without states: nothing to integrate, so each
+//! step advances time to the next output point (or event limit) and solves
+//! the algebraic equations `f(t, y) = 0` there by damped Newton with the AD
+//! Jacobian, starting from the previous solution. Between two solutions
+//! the dense output is linear. With no unknowns at all (an ODE form whose
+//! signals are all explicit) a step only advances time.
+
+use crate::SimError;
+use crate::simulate::Stepper;
+use crate::system::System;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+pub struct AlgebraicStepper {
+    sys: Rc<RefCell<System>>,
+    t: f64,
+    u: Vec<f64>,
+    t_prev: f64,
+    u_prev: Vec<f64>,
+    h: f64,
+    steps: u64,
+}
+
+impl AlgebraicStepper {
+    pub fn new(sys: Rc<RefCell<System>>, t0: f64, u0: &[f64], h: f64) -> AlgebraicStepper {
+        AlgebraicStepper {
+            sys,
+            t: t0,
+            u: u0.to_vec(),
+            t_prev: t0,
+            u_prev: u0.to_vec(),
+            h: h.max(1e-12),
+            steps: 0,
+        }
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Solves `a x = b` (dense, row-major, partial pivoting); `None` if singular.
+pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    for col in 0..n {
+        let p = (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
+        let scale = (0..n).map(|c| a[p * n + c].abs()).fold(0.0f64, f64::max);
+        if a[p * n + col].abs() <= 1e-14 * scale.max(f64::MIN_POSITIVE) {
+            return None;
+        }
+        if p != col {
+            for c in 0..n {
+                a.swap(p * n + c, col * n + c);
+            }
+            b.swap(p, col);
+        }
+        let pv = a[col * n + col];
+        for r in col + 1..n {
+            let f = a[r * n + col] / pv;
+            if f != 0.0 {
+                for c in col..n {
+                    a[r * n + c] -= f * a[col * n + c];
+                }
+                b[r] -= f * b[col];
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for c in r + 1..n {
+            s -= a[r * n + c] * x[c];
+        }
+        x[r] = s / a[r * n + r];
+    }
+    Some(x)
+}
+
+/// Damped Newton on `f(t, u) = 0` (the system's residual-form `f`).
+pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
+    let n = u.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let mut r = vec![0.0; n];
+    sys.rhs(t, u, &mut r);
+    let mut rn = norm(&r);
+    let mut jac = vec![0.0; n * n];
+    let mut e = vec![0.0; n];
+    let mut col = vec![0.0; n];
+    for _ in 0..50 {
+        if rn <= 1e-10 * (1.0 + norm(u)) {
+            return Ok(());
+        }
+        for k in 0..n {
+            e.iter_mut().for_each(|v| *v = 0.0);
+            e[k] = 1.0;
+            sys.jvp(t, u, &e, &mut col);
+            for i in 0..n {
+                jac[i * n + k] = col[i];
+            }
+        }
+        let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
+        let du = match lu_solve(jac.clone(), rhs.clone(), n) {
+            Some(du) => du,
+            // A singular Jacobian at a poor starting point (a product with
+            // a zero factor): a Levenberg-Marquardt step (JᵀJ + μI) du = -Jᵀr.
+            None => {
+                let mut jtj = vec![0.0; n * n];
+                let mut jtr = vec![0.0; n];
+                for i in 0..n {
+                    for k in 0..n {
+                        let jik = jac[i * n + k];
+                        if jik != 0.0 {
+                            jtr[k] += jik * rhs[i];
+                            for l in 0..n {
+                                jtj[k * n + l] += jik * jac[i * n + l];
+                            }
+                        }
+                    }
+                }
+                let trace: f64 = (0..n).map(|k| jtj[k * n + k]).sum::<f64>() / n as f64;
+                let mu = 1e-6 * trace.max(1e-12);
+                for k in 0..n {
+                    jtj[k * n + k] += mu;
+                }
+                lu_solve(jtj, jtr, n).ok_or_else(|| {
+                    SimError::new(
+                        "the algebraic equations are singular (their Jacobian has no full rank)",
+                    )
+                    .at_time(t)
+                })?
+            }
+        };
+        let mut lambda = 1.0;
+        let mut trial = u.to_vec();
+        loop {
+            for i in 0..n {
+                trial[i] = u[i] + lambda * du[i];
+            }
+            sys.rhs(t, &trial, &mut r);
+            let tn = norm(&r);
+            if tn.is_finite() && (tn < rn || lambda < 1e-4) {
+                rn = tn;
+                break;
+            }
+            lambda *= 0.5;
+        }
+        u.copy_from_slice(&trial);
+        if norm(&du) * lambda <= 1e-12 * (1.0 + norm(u)) && rn.is_finite() {
+            return Ok(());
+        }
+    }
+    if rn <= 1e-8 * (1.0 + norm(u)) {
+        return Ok(());
+    }
+    Err(SimError::new(format!(
+        "the algebraic equations have no solution near the previous one (residual norm {rn:e} after 50 Newton iterations)"
+    ))
+    .at_time(t))
+}
+
+impl Stepper for AlgebraicStepper {
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn u(&self) -> Vec<f64> {
+        self.u.clone()
+    }
+
+    fn step(&mut self, t_stop: f64) -> Result<(), SimError> {
+        let mut t_new = (self.t + self.h).min(t_stop);
+        if t_stop - t_new < 1e-9 * self.h {
+            t_new = t_stop;
+        }
+        let mut u = self.u.clone();
+        newton(&mut self.sys.borrow_mut(), t_new, &mut u)?;
+        self.t_prev = self.t;
+        self.u_prev = std::mem::replace(&mut self.u, u);
+        self.t = t_new;
+        self.steps += 1;
+        Ok(())
+    }
+
+    fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SimError> {
+        let dt = self.t - self.t_prev;
+        let w = if dt > 0.0 {
+            ((t - self.t_prev) / dt).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.u_prev[i] + w * (self.u[i] - self.u_prev[i]);
+        }
+        Ok(())
+    }
+
+    fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError> {
+        let mut u = u.to_vec();
+        newton(&mut self.sys.borrow_mut(), t, &mut u)?;
+        self.t = t;
+        self.t_prev = t;
+        self.u_prev = u.clone();
+        self.u = u;
+        Ok(())
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+}
