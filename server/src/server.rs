@@ -19,6 +19,11 @@ use tower_lsp_server::jsonrpc::Result;
 use tower_lsp_server::ls_types as lsp;
 use tower_lsp_server::{Client, LanguageServer, LspService, Server};
 
+// `modelica/simulate` lives in server/src/simulate.rs, a child of this
+// module so it can use the state.
+#[path = "simulate.rs"]
+mod simulate;
+
 /// Milliseconds between the last edit and the diagnostics run.
 const DEFAULT_DIAGNOSTICS_DELAY_MS: u64 = 20;
 
@@ -36,7 +41,9 @@ pub fn run_stdio() -> std::process::ExitCode {
         }
     };
     runtime.block_on(async {
-        let (service, socket) = LspService::new(Backend::new);
+        let (service, socket) = LspService::build(Backend::new)
+            .custom_method("modelica/simulate", Backend::simulate)
+            .finish();
         // Malformed frames are answered by the guard, never seen by
         // tower-lsp (which would stop reading at the first one).
         crate::transport::serve_guarded(

@@ -32,8 +32,9 @@ mod fs_loader;
 mod host;
 pub mod ide;
 pub mod library;
-pub mod results;
 mod loader;
+pub mod rerun;
+pub mod results;
 pub mod simulate;
 mod source_db;
 
