@@ -3,6 +3,8 @@
 that compiles nothing, errors as a report, and cancellation."""
 
 import asyncio
+import os
+import pathlib
 import time
 
 import pytest
@@ -93,3 +95,35 @@ async def test_a_cancelled_simulation_does_not_block_the_next(client: LanguageCl
     answer = await simulate(client, textDocument={"uri": uri})
     assert value(answer, "ok") is True
     assert time.monotonic() - t < 10, "the next simulation waits for the cancelled one"
+
+
+@pytest.mark.asyncio
+async def test_msl_example_simulate_and_rerun_timings(client: LanguageClient):
+    """The benchmark of the issue: an MSL example of under 100 equations,
+    from the request to the payload, then a parameter re-run."""
+    msl = os.environ.get("CAUSA_MSL")
+    if not msl:
+        pytest.skip("CAUSA_MSL is not set")
+    path = pathlib.Path(msl) / "Modelica/Mechanics/Translational/Examples/Damper.mo"
+    uri = open_file(client, path)
+    model = "Modelica.Mechanics.Translational.Examples.Damper"
+    t = time.monotonic()
+    answer = await simulate(client, textDocument={"uri": uri}, model=model)
+    cold = time.monotonic() - t
+    assert value(answer, "ok") is True, value(answer, "report")
+    sizes = value(value(answer, "report"), "sizes")
+    assert value(sizes, "scalar_equations") < 100
+    t = time.monotonic()
+    warm = await simulate(client, textDocument={"uri": uri}, model=model)
+    warm_s = time.monotonic() - t
+    t = time.monotonic()
+    again = await simulate(client, textDocument={"uri": uri}, model=model, parameters={"damper1.d": 10.0})
+    rerun = time.monotonic() - t
+    assert value(again, "rerun") is True
+    assert value(warm, "ok") is True
+    print(
+        f"Damper ({value(sizes, 'scalar_equations')} equations): first simulate {cold * 1000:.0f} ms, "
+        f"again {warm_s * 1000:.0f} ms, parameter re-run {rerun * 1000:.0f} ms "
+        f"(in the server: {value(answer, 'seconds') * 1000:.0f}, {value(warm, 'seconds') * 1000:.0f}, "
+        f"{value(again, 'seconds') * 1000:.0f} ms)"
+    )
