@@ -43,7 +43,10 @@ export function registerResults(
   client: () => LanguageClient | undefined,
 ): void {
   context.subscriptions.push(
-    vscode.commands.registerCommand("modelica.simulate", async (uri?: vscode.Uri) => {
+    // From the palette (the active editor), the explorer (a Uri) or the
+    // server's "Simulate" code lens (the document URI and the model name).
+    vscode.commands.registerCommand("modelica.simulate", async (target?: vscode.Uri | string, model?: string) => {
+      const uri = typeof target === "string" ? vscode.Uri.parse(target) : target;
       if (!vscode.workspace.isTrusted) {
         void vscode.window.showWarningMessage(RESTRICTED);
         return;
@@ -58,7 +61,7 @@ export function registerResults(
         void vscode.window.showErrorMessage("Causa: the language server is not running.");
         return;
       }
-      await ResultsPanel.show(context, doc.uri, c).run({});
+      await ResultsPanel.show(context, doc.uri, c, typeof model === "string" ? model : undefined).run({});
     }),
     vscode.commands.registerCommand("modelica.exportHtmlReport", (uri?: vscode.Uri) => exportHtmlReport(context, uri)),
     vscode.workspace.onDidSaveTextDocument((doc) => ResultsPanel.sceneSaved(doc)),
@@ -111,17 +114,17 @@ export class ResultsPanel {
   readonly panel: vscode.WebviewPanel;
   private ready = false;
   private queue: unknown[] = [];
-  private model: string | undefined;
 
-  static show(context: vscode.ExtensionContext, doc: vscode.Uri, client: LanguageClient): ResultsPanel {
-    const key = doc.toString();
+  static show(context: vscode.ExtensionContext, doc: vscode.Uri, client: LanguageClient, model?: string): ResultsPanel {
+    const key = `${doc.toString()}#${model ?? ""}`;
     const existing = ResultsPanel.panels.get(key);
     if (existing) {
       existing.client = client;
       existing.panel.reveal(undefined, true);
       return existing;
     }
-    const made = new ResultsPanel(context, doc, client);
+    const made = new ResultsPanel(context, doc, client, model);
+    made.panel.onDidDispose(() => ResultsPanel.panels.delete(key));
     ResultsPanel.panels.set(key, made);
     return made;
   }
@@ -141,6 +144,7 @@ export class ResultsPanel {
     context: vscode.ExtensionContext,
     private readonly doc: vscode.Uri,
     private client: LanguageClient,
+    private model: string | undefined,
   ) {
     const media = vscode.Uri.joinPath(context.extensionUri, "media");
     this.panel = vscode.window.createWebviewPanel(
@@ -158,7 +162,6 @@ export class ResultsPanel {
       title: `Results: ${path.basename(doc.fsPath)}`,
     });
     webview.onDidReceiveMessage((msg: FromView) => this.onMessage(msg));
-    this.panel.onDidDispose(() => ResultsPanel.panels.delete(doc.toString()));
   }
 
   post(message: unknown): void {

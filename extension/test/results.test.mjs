@@ -30,6 +30,7 @@ for (const fn of ["spawn", "spawnSync", "exec", "execSync", "execFile", "execFil
 // --- a stand-in for the vscode API -------------------------------------------
 const Uri = {
   file: (p) => ({ fsPath: p, scheme: "file", toString: () => `file://${p}` }),
+  parse: (s) => Uri.file(s.replace(/^file:\/\//, "")),
   joinPath: (u, ...parts) => Uri.file(path.join(u.fsPath, ...parts)),
 };
 const model = path.join(os.tmpdir(), "causa-ext-test", "BouncingBall.mo");
@@ -208,6 +209,11 @@ test("trusted: results after ready, rerun with parameters, the scene template be
   await panel.send({ type: "createScene", source: "other" });
   assert.deepEqual(world.writes, [scene]);
   assert.equal(spawns.length, 0, "simulation goes through the server, not a process");
+
+  // The server's "Simulate" code lens passes the document URI and the model.
+  await world.commands["modelica.simulate"](`file://${model}`, "BouncingBall");
+  assert.deepEqual(world.requests.at(-1)[1], { textDocument: { uri: `file://${model}` }, model: "BouncingBall", parameters: {} });
+  assert.equal(world.panels.length, 2, "one panel per document and model");
 
   await world.commands["modelica.exportHtmlReport"]();
   assert.equal(spawns.length, 1);
