@@ -77,26 +77,39 @@ pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> 
 
 /// Damped Newton on `f(t, u) = 0` (the system's residual-form `f`).
 pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
-    let n = u.len();
+    newton_from(sys, t, u, 0)
+}
+
+/// Damped Newton on the rows `first..` of `f(t, u) = 0` for the unknowns
+/// `u[first..]` (with `first = nx` in the semi-explicit residual form: the
+/// algebraic equations for the algebraic variables, the states fixed).
+pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Result<(), SimError> {
+    let total = u.len();
+    let n = total - first;
     if n == 0 {
         return Ok(());
     }
+    let mut full = vec![0.0; total];
+    let mut eval = |sys: &mut System, u: &[f64], r: &mut [f64]| {
+        sys.rhs(t, u, &mut full);
+        r.copy_from_slice(&full[first..]);
+    };
     let mut r = vec![0.0; n];
-    sys.rhs(t, u, &mut r);
+    eval(sys, u, &mut r);
     let mut rn = norm(&r);
     let mut jac = vec![0.0; n * n];
-    let mut e = vec![0.0; n];
-    let mut col = vec![0.0; n];
+    let mut e = vec![0.0; total];
+    let mut col = vec![0.0; total];
     for _ in 0..50 {
-        if rn <= 1e-10 * (1.0 + norm(u)) {
+        if rn <= 1e-10 * (1.0 + norm(&u[first..])) {
             return Ok(());
         }
         for k in 0..n {
             e.iter_mut().for_each(|v| *v = 0.0);
-            e[k] = 1.0;
+            e[first + k] = 1.0;
             sys.jvp(t, u, &e, &mut col);
             for i in 0..n {
-                jac[i * n + k] = col[i];
+                jac[i * n + k] = col[first + i];
             }
         }
         let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
@@ -135,9 +148,9 @@ pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
         let mut trial = u.to_vec();
         loop {
             for i in 0..n {
-                trial[i] = u[i] + lambda * du[i];
+                trial[first + i] = u[first + i] + lambda * du[i];
             }
-            sys.rhs(t, &trial, &mut r);
+            eval(sys, &trial, &mut r);
             let tn = norm(&r);
             if tn.is_finite() && (tn < rn || lambda < 1e-4) {
                 rn = tn;
@@ -146,11 +159,11 @@ pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
             lambda *= 0.5;
         }
         u.copy_from_slice(&trial);
-        if norm(&du) * lambda <= 1e-12 * (1.0 + norm(u)) && rn.is_finite() {
+        if norm(&du) * lambda <= 1e-12 * (1.0 + norm(&u[first..])) && rn.is_finite() {
             return Ok(());
         }
     }
-    if rn <= 1e-8 * (1.0 + norm(u)) {
+    if rn <= 1e-8 * (1.0 + norm(&u[first..])) {
         return Ok(());
     }
     Err(SimError::new(format!(

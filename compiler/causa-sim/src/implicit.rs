@@ -12,7 +12,8 @@ use crate::simulate::{Driver, Method, Stepper};
 use crate::system::{Form, System};
 use diffsol::{
     NalgebraLU, NalgebraMat, NalgebraVec, NewtonNonlinearSolver, NoLineSearch, OdeBuilder,
-    OdeEquationsImplicit, OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, Vector,
+    OdeEquationsImplicit, OdeSolverConfig, OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason,
+    Vector,
 };
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -79,6 +80,11 @@ where
         self.sys.borrow_mut().rhs(t, u, &mut dy);
         state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
         if self.has_mass {
+            let nx = self.sys.borrow().nx;
+            let mut y = state.y.clone_as_vec();
+            crate::algebraic::newton_from(&mut self.sys.borrow_mut(), t, &mut y, nx)
+                .map_err(|e| e.at_time(t))?;
+            state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
             let mut newton = NewtonNonlinearSolver::new(LS::default(), NoLineSearch);
             state
                 .set_consistent(self.problem, &mut newton)
@@ -110,8 +116,16 @@ pub fn run(
         (s.form, s.mass.clone())
     };
     let has_mass = form == Form::Dae;
+    let mut init = u0.to_vec();
+    if has_mass {
+        // Consistent algebraic variables from a robust Newton first: the
+        // integrators' own (plain LU) fails on a start where a factor is
+        // zero (a flow of 0 multiplying an enthalpy).
+        let nx = sys.borrow().nx;
+        crate::algebraic::newton_from(&mut sys.borrow_mut(), t0, &mut init, nx)
+            .map_err(|e| e.at_time(t0))?;
+    }
     let (s1, s2) = (sys.clone(), sys.clone());
-    let init = u0.to_vec();
     let builder = OdeBuilder::<M>::new()
         .t0(t0)
         .rtol(rtol)
@@ -162,8 +176,12 @@ where
 {
     macro_rules! go {
         ($solver:expr) => {{
+            let mut solver = $solver.map_err(err)?;
+            // The run is bounded by the wall-time limit and the event
+            // count, not by diffsol's default of 5000 steps in all.
+            *solver.config_mut().as_base_mut().maximum_number_timesteps = 50_000_000;
             let mut stepper = DiffsolStepper {
-                solver: $solver.map_err(err)?,
+                solver,
                 problem,
                 sys: sys.clone(),
                 has_mass,
