@@ -194,6 +194,12 @@ window.addEventListener("message", (event: MessageEvent) => {
   }
 });
 
+// VS Code switches themes by changing the body's class and the CSS
+// variables on <html>: redraw the plots (their axes take colours at draw time).
+const retheme = new MutationObserver(() => state.app?.panes.forEach((p) => p.draw()));
+retheme.observe(document.body, { attributes: true, attributeFilter: ["class"] });
+retheme.observe(document.documentElement, { attributes: true, attributeFilter: ["style"] });
+
 const block = document.getElementById("causa-payload");
 if (block && block.getAttribute("type") === "application/json" && block.textContent) {
   try {

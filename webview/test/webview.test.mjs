@@ -201,6 +201,24 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
     await page.close();
   });
 
+  it("follows the VS Code theme: a theme change redraws the axes in the new colours", async () => {
+    const { page } = await openPage(browser, server.url);
+    await sendResult(page, ball);
+    const before = await page.evaluate(() => window.causa.app.panes[0].uplot.axes[0].stroke);
+    await page.evaluate(() => {
+      document.documentElement.style.setProperty("--vscode-foreground", "#ff00ff");
+      document.body.className = "vscode-dark";
+    });
+    await page.waitForFunction(() => window.causa.app.panes[0].uplot.axes[0].stroke !== undefined);
+    const after = await page.evaluate(() => {
+      const a = window.causa.app.panes[0].uplot.axes[0].stroke;
+      return typeof a === "function" ? a() : a;
+    });
+    assert.notEqual(after, typeof before === "function" ? before() : before);
+    assert.equal(after, "#ff00ff");
+    await page.close();
+  });
+
   it("edits parameters and emits a rerun message; exports CSV", async () => {
     const { page } = await openPage(browser, server.url);
     await sendResult(page, ball);
