@@ -218,9 +218,9 @@ mod tests {
 
     #[test]
     fn right_limit_at_events_and_csv() {
-        let table = parse_csv("\"time\",\"x\"\n0,1\n1,1\n1,2\n2,2\n").unwrap();
-        let t = table.column("time").unwrap();
-        let x = table.column("x").unwrap();
+        let table = parse_csv("\"time\",\"x\"\n0,1\n1,1\n1,2\n2,2\n").expect("a table");
+        let t = table.column("time").expect("time");
+        let x = table.column("x").expect("x");
         assert_eq!(interp(t, x, 1.0), 2.0);
         assert_eq!(interp(t, x, 0.5), 1.0);
         assert!(parse_csv("time,x\n0,a\n").is_err());

@@ -104,7 +104,11 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
         if rn <= 1e-10 * (1.0 + norm(&u[first..])) {
             return Ok(());
         }
+        sys.check_deadline(t)?;
         for k in 0..n {
+            if k % 64 == 63 {
+                sys.check_deadline(t)?;
+            }
             e.iter_mut().for_each(|v| *v = 0.0);
             e[first + k] = 1.0;
             sys.jvp(t, u, &e, &mut col);

@@ -116,12 +116,12 @@ impl RowMix {
         buf.clear();
         buf.extend_from_slice(f);
         let nx = self.nx;
-        for j in 0..nx {
+        for (j, fj) in f.iter_mut().enumerate().take(nx) {
             let mut s = 0.0;
             for (c, &p) in self.pivots.iter().enumerate() {
                 s += self.minv[j * nx + c] * buf[p];
             }
-            f[j] = s;
+            *fj = s;
         }
         for (m, (i, comb)) in self.rest.iter().enumerate() {
             let mut v = buf[*i];

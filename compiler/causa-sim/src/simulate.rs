@@ -134,6 +134,8 @@ pub fn simulate(
             "rk45 needs the ODE form; this model has only a residual form",
         ));
     }
+    let mut system = system;
+    system.deadline = config.wall_limit.map(|d| Instant::now() + d);
     let sys = Rc::new(RefCell::new(system));
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);

@@ -73,6 +73,8 @@ pub struct System {
     /// applied to `f` and `J v`.
     mix: Option<crate::rowmix::RowMix>,
     mix_buf: Vec<f64>,
+    /// When the run's wall-time limit runs out (checked by long loops).
+    pub deadline: Option<std::time::Instant>,
     pub counters: Counters,
     zeros: Vec<f64>,
     y: Vec<f64>,
@@ -164,6 +166,7 @@ impl System {
             mass: Vec::new(),
             mix: None,
             mix_buf: Vec::new(),
+            deadline: None,
             counters: Counters::default(),
             zeros: vec![0.0; n.max(1)],
             y: model.algebraics.iter().map(|v| v.start).collect(),
@@ -180,6 +183,16 @@ impl System {
             }
         }
         Ok(system)
+    }
+
+    /// An error when the wall-time limit has run out.
+    pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
+        match self.deadline {
+            Some(d) if std::time::Instant::now() > d => {
+                Err(SimError::new("the wall-time limit ran out").at_time(t))
+            }
+            _ => Ok(()),
+        }
     }
 
     pub fn backend_name(&self) -> &'static str {
