@@ -160,6 +160,12 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
                 rn = tn;
                 break;
             }
+            if lambda < 1e-4 {
+                return Err(SimError::new(
+                    "the algebraic equations evaluate to a non-finite value near the solution",
+                )
+                .at_time(t));
+            }
             lambda *= 0.5;
         }
         u.copy_from_slice(&trial);
