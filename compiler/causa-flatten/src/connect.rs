@@ -424,7 +424,19 @@ impl Ctx<'_> {
                 // A connection that closes a loop: the equality constraint
                 // replaces the equations (MLS 9.4.1).
                 let f = self.equality_constraint(&oa, span);
-                if let Some(f) = f {
+                // A residue of size zero (the reference angle of the
+                // quasi-static connectors) stands for no equation.
+                let empty = f.as_ref().is_some_and(|f| {
+                    self.functions.get(f).is_some_and(|f| {
+                        f.as_ref().is_some_and(|f| {
+                            f.variables.iter().any(|v| {
+                                v.causality == flat::Causality::Output
+                                    && v.dims.iter().any(|d| matches!(d, flat::Dim::Fixed(0)))
+                            })
+                        })
+                    })
+                });
+                if let Some(f) = f.filter(|_| !empty) {
                     self.equations.push(flat::Equation {
                         kind: flat::EquationKind::Simple {
                             lhs: flat::Expr::Integer(0),

@@ -158,15 +158,16 @@ impl<'a> Ctx<'a> {
                 ast::CallTarget::Builtin(i) => self.builtin_call(&i.name, arguments, sc)?,
                 ast::CallTarget::Ref(r) => self.call(r, arguments, sc, e.span)?,
             },
-            K::Unary { op, operand } => flat::Expr::Unary {
-                op: *op,
-                operand: Box::new(self.expr(operand, sc)?),
-            },
-            K::Binary { op, lhs, rhs } => flat::Expr::Binary {
-                op: *op,
-                lhs: Box::new(self.expr(lhs, sc)?),
-                rhs: Box::new(self.expr(rhs, sc)?),
-            },
+            // Operators on operator records are calls (MLS 14.4, 14.5).
+            K::Unary { op, operand } => {
+                let x = self.expr(operand, sc)?;
+                return self.unary(*op, x, sc, e.span);
+            }
+            K::Binary { op, lhs, rhs } => {
+                let l = self.expr(lhs, sc)?;
+                let r = self.expr(rhs, sc)?;
+                return self.binary(*op, l, r, sc, e.span);
+            }
             K::If {
                 branches,
                 else_value,
@@ -640,6 +641,7 @@ impl<'a> Ctx<'a> {
                     def.kind,
                     ast::ClassKind::Record | ast::ClassKind::OperatorRecord
                 ) {
+                    self.op_record(class);
                     self.register_record(class, span)?;
                     return Ok(flat::Type::Record(class.qname.clone()));
                 }
@@ -1019,7 +1021,22 @@ impl<'a> Ctx<'a> {
                     ast::ClassKind::Function | ast::ClassKind::OperatorFunction => {
                         self.ensure_function(&class, span)?
                     }
-                    ast::ClassKind::Record | ast::ClassKind::OperatorRecord => {
+                    ast::ClassKind::OperatorRecord => {
+                        // MLS 14.2: a `'constructor'` function when the
+                        // record has one, else the record constructor.
+                        let (arguments, named, _) = self.call_arguments(args, sc)?;
+                        self.register_record(&class, span)?;
+                        let function = self
+                            .overloaded_constructor(&class, &arguments, &named, sc, span)?
+                            .unwrap_or_else(|| class.qname.clone());
+                        return Ok(flat::Expr::Call {
+                            function,
+                            builtin: false,
+                            arguments,
+                            named,
+                        });
+                    }
+                    ast::ClassKind::Record => {
                         self.register_record(&class, span)?;
                         class.qname.clone()
                     }
@@ -1121,6 +1138,27 @@ impl<'a> Ctx<'a> {
                     iterators: its,
                 })
             })?;
+            // `sum(c[k] for k in 1:n)` of operator records (MLS 10.3.4.1).
+            if name == "sum" {
+                let array = match &r {
+                    Ok(flat::Expr::Reduction { element: el, .. })
+                        if matches!(self.ety(el, sc).base, crate::operators::Base::Record(_)) =>
+                    {
+                        match self.expand_iterations(element, iters, sc) {
+                            Some(Ok(a)) => Some(a),
+                            Some(Err(())) => return Err(()),
+                            None => None,
+                        }
+                    }
+                    Err(a) => Some(a.clone()),
+                    _ => None,
+                };
+                if let Some(a) = array
+                    && let Some(done) = self.overloaded_sum(&a, sc, element.span)
+                {
+                    return done;
+                }
+            }
             return match r {
                 Ok(e) => Ok(e),
                 // The reduction of the expanded iterations (MLS 10.3.4.1).
@@ -1165,6 +1203,39 @@ impl<'a> Ctx<'a> {
         let mut named = Vec::new();
         for a in &args.named {
             named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
+        }
+        if name == "sum"
+            && let [arg] = arguments.as_slice()
+            && named.is_empty()
+            && matches!(self.ety(arg, sc).base, crate::operators::Base::Record(_))
+        {
+            // The elements of a comprehension of operator records are
+            // added one by one (MLS 10.3.4.1), so its range must evaluate.
+            let mut array = arg.clone();
+            if let Some(a) = args.positional.first()
+                && let ast::ExprKind::Comprehension { element, indices } = &a.kind
+            {
+                match self.expand_iterations(element, indices, sc) {
+                    Some(Ok(x)) => array = x,
+                    Some(Err(())) => return Err(()),
+                    None => {}
+                }
+            }
+            let span = args.positional[0].span;
+            if let Some(done) = self.overloaded_sum(&array, sc, span) {
+                return done;
+            }
+        }
+        if name == "String"
+            && let Some(first) = args.positional.first()
+            && let Some(f) = self.overloaded_string(&arguments, &named, sc, first.span)?
+        {
+            return Ok(flat::Expr::Call {
+                function: f,
+                builtin: false,
+                arguments,
+                named,
+            });
         }
         // `sum(ports.m_flow)` over zero ports: the sum of an empty array
         // is zero and its product one (MLS 10.3.4), and `{}` is not an
@@ -1905,7 +1976,7 @@ impl<'a> Ctx<'a> {
             let mods = crate::modify::Mod::merge(&c.modifier, &class.mods);
             let binding = match &mods.binding {
                 Some(b) if !mods.broken => self.binding_expr(b).ok(),
-                _ => None,
+                _ => self.field_binding(&ty, &mods),
             };
             let mut attributes = Vec::new();
             for (n, m) in &mods.subs {
@@ -1943,6 +2014,48 @@ impl<'a> Ctx<'a> {
         // Protected variables last, so the printer needs one `protected`.
         out.sort_by_key(|v| v.protected);
         Ok(out)
+    }
+}
+
+impl<'a> Ctx<'a> {
+    /// `output Complex result(re = re, im = im)`: a record variable of a
+    /// function whose modifiers bind its fields has the record
+    /// constructor of those fields as its binding (MLS 12.6, 7.2), when
+    /// every field without a default is bound.
+    fn field_binding(
+        &mut self,
+        ty: &flat::Type,
+        mods: &crate::modify::Mod<'a>,
+    ) -> Option<flat::Expr> {
+        let flat::Type::Record(name) = ty else {
+            return None;
+        };
+        let mut named = Vec::new();
+        for (n, m) in &mods.subs {
+            if let Some(b) = &m.binding
+                && !m.broken
+            {
+                named.push((n.clone(), self.binding_expr(b).ok()?));
+            }
+        }
+        if named.is_empty() {
+            return None;
+        }
+        let Some(flat::TypeDef::Record { fields, .. }) = self.types.get(name) else {
+            return None;
+        };
+        let complete = fields
+            .iter()
+            .all(|f| f.binding.is_some() || named.iter().any(|(n, _)| *n == f.name));
+        let known = named
+            .iter()
+            .all(|(n, _)| fields.iter().any(|f| f.name == *n));
+        (complete && known).then(|| flat::Expr::Call {
+            function: name.clone(),
+            builtin: false,
+            arguments: Vec::new(),
+            named,
+        })
     }
 }
 

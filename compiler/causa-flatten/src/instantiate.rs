@@ -99,6 +99,17 @@ pub(crate) struct Ctx<'a> {
     /// Record components with a binding: the path, the binding, the
     /// record's variables and whether it is a parameter or constant.
     pub record_bindings: Vec<(String, Binding<'a>, Range<usize>, bool)>,
+    /// Instances (and arrays of them) of operator records: the path and
+    /// the operator record's qualified name (`operators.rs`, MLS 14).
+    pub op_vars: HashMap<String, String>,
+    /// A class name (an alias included) and the operator record it is.
+    pub op_bases: HashMap<String, Option<String>>,
+    /// Operator records by qualified name.
+    pub op_classes: HashMap<String, ClassRef<'a>>,
+    /// Function signatures for operator matching, by qualified name.
+    pub sigs: HashMap<String, Option<std::rc::Rc<crate::operators::Sig>>>,
+    /// Iterators made for element-wise operator applications.
+    pub op_iters: usize,
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -180,6 +191,11 @@ impl<'a> Ctx<'a> {
             need_unroll: false,
             oc_functions: HashMap::new(),
             record_bindings: Vec::new(),
+            op_vars: HashMap::new(),
+            op_bases: HashMap::new(),
+            op_classes: HashMap::new(),
+            sigs: HashMap::new(),
+            op_iters: 0,
         }
     }
 
@@ -813,6 +829,12 @@ impl<'a> Ctx<'a> {
                     self.nodes
                         .insert(prefix.clone(), Node::Array { dims: dims.clone() });
                 }
+                let op_record = self.op_record(&class);
+                if let Some(r) = &op_record
+                    && !dims.is_empty()
+                {
+                    self.op_vars.insert(prefix.clone(), r.clone());
+                }
                 for idx in index_tuples(&dims) {
                     let path = if idx.is_empty() {
                         prefix.clone()
@@ -859,8 +881,10 @@ impl<'a> Ctx<'a> {
                     }
                     // `R r = f(...)` for a record: the binding gives the
                     // fields their values (MLS 4.4.3, 12.6).
-                    if def.kind == ast::ClassKind::Record
-                        && let Some(b) = cref.mods.binding.clone().filter(|_| !cref.mods.broken)
+                    if matches!(
+                        def.kind,
+                        ast::ClassKind::Record | ast::ClassKind::OperatorRecord
+                    ) && let Some(b) = cref.mods.binding.clone().filter(|_| !cref.mods.broken)
                     {
                         let parameter = matches!(
                             variability,
@@ -868,6 +892,9 @@ impl<'a> Ctx<'a> {
                         );
                         self.record_bindings
                             .push((path.clone(), b, start..end, parameter));
+                    }
+                    if let Some(r) = &op_record {
+                        self.op_vars.insert(path.clone(), r.clone());
                     }
                     self.nodes.insert(
                         path,

@@ -33,6 +33,7 @@ mod instantiate;
 mod interp;
 mod lookup;
 mod modify;
+mod operators;
 
 use causa_base::Diagnostic;
 use causa_ir::{ast, flat};
