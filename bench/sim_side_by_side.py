@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Causa and Rumoca side by side on MSL examples: compile-to-runnable and
+simulation time, each in a fresh process, run alternately so that machine
+load hits both alike. Reports per-model times and the ratios, binned by
+scalar equations (Causa's count).
+
+Measurement only: Rumoca 0.10.2 (pip) is the peer; no code is taken from it.
+
+  causa: `causa simulate --lib MSL --model M --report R.json` in a fresh
+         process; compile = the report's parse + flatten + dae + solve
+         phases, simulate = init + simulate; total = process wall time.
+  rumoca: a fresh `python -c` that creates `rumoca.Session(roots=[MSL])`,
+         `load`s the model's file, then `simulate()` (experiment annotation); compile =
+         up to the loaded model, simulate = the `simulate` call.
+
+Usage:
+    python3 bench/sim_side_by_side.py --coverage COVERAGE.json [--msl DIR]
+        [--causa target/release/causa] [--max N] [--timeout S] [--json OUT]
+The model list is the examples that simulate in COVERAGE.json
+(`causa coverage --simulate --json`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+RUMOCA = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import rumoca
+msl, path, model = sys.argv[1], sys.argv[2], sys.argv[3]
+s = rumoca.Session(roots=[msl])
+m = s.load(path, model=model)
+t1 = time.perf_counter()
+m.simulate()  # the experiment annotation's settings
+t2 = time.perf_counter()
+print(json.dumps({"compile": t1 - t0, "simulate": t2 - t1}))
+"""
+
+BINS = [(1, 9), (10, 24), (25, 49), (50, 99), (100, 249), (250, 10**9)]
+
+
+def file_of(msl: str, model: str) -> str:
+    parts = model.split(".")
+    for k in range(len(parts), 0, -1):
+        base = os.path.join(msl, *parts[:k])
+        if os.path.isfile(base + ".mo"):
+            return base + ".mo"
+        if os.path.isfile(os.path.join(base, "package.mo")) and k < len(parts):
+            cand = os.path.join(base, parts[k] + ".mo")
+            if os.path.isfile(cand):
+                return cand
+            return os.path.join(base, "package.mo")
+    return os.path.join(msl, "Modelica", "package.mo")
+
+
+def run_causa(causa, msl, model, timeout):
+    with tempfile.TemporaryDirectory() as tmp:
+        rep = os.path.join(tmp, "r.json")
+        t = time.perf_counter()
+        p = subprocess.run(
+            [causa, "simulate", "--lib", msl, "--model", model, "-o", os.path.join(tmp, "o.csv"),
+             "--report", rep, "--wall-limit", str(timeout)],
+            capture_output=True, text=True, timeout=timeout + 30,
+        )
+        wall = time.perf_counter() - t
+        if p.returncode != 0 or not os.path.exists(rep):
+            return None
+        r = json.load(open(rep))
+        ph = {x["phase"]: x["seconds"] for x in r.get("phases", [])}
+        stop = (r.get("experiment") or {}).get("stop")
+        return {
+            "compile": sum(ph.get(k, 0) for k in ("parse", "flatten", "dae", "solve")),
+            "simulate": ph.get("init", 0) + ph.get("simulate", 0),
+            "wall": wall,
+            "stop": stop,
+        }
+
+
+def run_rumoca(msl, model, stop, timeout):
+    t = time.perf_counter()
+    try:
+        p = subprocess.run(
+            [sys.executable, "-c", RUMOCA, msl, file_of(msl, model), model],
+            capture_output=True, text=True, timeout=timeout,
+        )
+    except subprocess.TimeoutExpired:
+        return {"error": "timeout"}
+    wall = time.perf_counter() - t
+    if p.returncode != 0:
+        tail = (p.stderr.strip().splitlines() or ["?"])[-1]
+        return {"error": tail[:200]}
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    out["wall"] = wall
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--coverage", required=True)
+    ap.add_argument("--msl", default=os.path.expanduser("~/causa-data/msl"))
+    ap.add_argument("--causa", default="target/release/causa")
+    ap.add_argument("--max", type=int, default=1000)
+    ap.add_argument("--timeout", type=float, default=120)
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    cov = json.load(open(a.coverage))
+    n_phases = len(cov["phases"])
+    models = [m for m in cov["models"] if m["passed"] == n_phases][: a.max]
+    rows = []
+    for m in models:
+        c = run_causa(a.causa, a.msl, m["name"], a.timeout)
+        if c is None:
+            continue
+        stop = c.get("stop") or 1.0
+        r = run_rumoca(a.msl, m["name"], stop, a.timeout)
+        row = {"model": m["name"], "equations": m.get("equations") or 0, "causa": c, "rumoca": r}
+        rows.append(row)
+        ok = "error" not in r
+        print(
+            f"{m['name']:70s} n={row['equations']:5d} causa {c['wall']:7.3f}s "
+            + (f"rumoca {r['wall']:7.3f}s ratio {r['wall'] / c['wall']:6.1f}x" if ok else f"rumoca: {r['error'][:60]}"),
+            flush=True,
+        )
+    both = [r for r in rows if "error" not in r["rumoca"]]
+    print(f"\n{len(rows)} simulated by causa, {len(both)} of them by rumoca too")
+    for lo, hi in BINS:
+        b = [r for r in both if lo <= r["equations"] <= hi]
+        if not b:
+            continue
+        cold = statistics.median(r["rumoca"]["wall"] / r["causa"]["wall"] for r in b)
+        sim = statistics.median(
+            r["rumoca"]["simulate"] / max(r["causa"]["simulate"], 1e-6) for r in b
+        )
+        print(f"  {lo:>4}-{hi if hi < 10**9 else '':<4} n={len(b):3d}  fresh-process ratio (rumoca/causa) median {cold:7.1f}x  simulate-call ratio median {sim:7.1f}x")
+    if a.json:
+        json.dump(rows, open(a.json, "w"), indent=1)
+
+
+if __name__ == "__main__":
+    main()
