@@ -77,6 +77,13 @@ pub(crate) struct Ctx<'a> {
     pub pending_vars: Vec<PendingVar<'a>>,
     pub pending_sections: Vec<(InstRef<'a>, &'a ast::Section)>,
     pub outers: Vec<(String, String, Span)>,
+    /// The top-level instance.
+    pub top: Option<InstRef<'a>>,
+    /// `inner` declarations added at the top level for `outer` ones
+    /// without a match (MLS 5.4), instantiated after the tree.
+    pub auto_inners: Vec<(CompMember<'a>, Span)>,
+    /// The names of the added `inner` elements and their classes.
+    pub added_inners: HashMap<String, String>,
     pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
     pub disabled: HashSet<String>,
     pub stream_flow: HashMap<String, String>,
@@ -175,6 +182,9 @@ impl<'a> Ctx<'a> {
             pending_vars: Vec::new(),
             pending_sections: Vec::new(),
             outers: Vec::new(),
+            top: None,
+            auto_inners: Vec::new(),
+            added_inners: HashMap::new(),
             inners: HashMap::new(),
             disabled: HashSet::new(),
             stream_flow: HashMap::new(),
@@ -320,6 +330,7 @@ impl<'a> Ctx<'a> {
             return None;
         }
         let top = self.new_inst(&class, Some(String::new()), ScopeKind::Instance)?;
+        self.top = Some(top.clone());
         let inherited = Inherited {
             top_level: true,
             ..Inherited::default()
@@ -660,7 +671,13 @@ impl<'a> Ctx<'a> {
     fn instantiate_component(&mut self, parent: &InstRef<'a>, c: &CompMember<'a>, inh: Inherited) {
         let prefix = join(parent.prefix.as_deref().unwrap_or(""), &c.name);
         if c.prefixes.outer && !c.prefixes.inner {
-            self.outers.push((prefix, c.name.clone(), c.decl.span));
+            let reported = match self.find_inner(c, parent) {
+                None => self.add_inner(c, parent),
+                Some((inner, root)) => self.check_added_inner(c, &inner, &root),
+            };
+            if !reported {
+                self.outers.push((prefix, c.name.clone(), c.decl.span));
+            }
             return;
         }
         let owner_scope = Scope::new(&c.owner);
@@ -944,8 +961,102 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// An `outer` element without a matching `inner` in the enclosing
+    /// instances: an `inner` of its class is added at the top of the model
+    /// with a diagnostic, unless the class is partial, another such
+    /// `outer` has a different class, or the top model has a component of
+    /// that name (MLS 5.4). The added element is known to lookup at once
+    /// (`find_inner`) and instantiated by `bind_outers`.
+    /// Whether an error was reported.
+    fn add_inner(&mut self, c: &CompMember<'a>, parent: &InstRef<'a>) -> bool {
+        let Some(top) = self.top.clone() else {
+            return false;
+        };
+        let name = c.name.clone();
+        let top_member = self.members(&top).get(&name).is_some();
+        let in_top = parent.prefix.as_deref() == Some("");
+        if top_member && !in_top {
+            return false;
+        }
+        let Some((class, _)) = self.type_dims(c) else {
+            return false;
+        };
+        if class.def().is_some_and(|d| d.partial) {
+            self.diags.push(Diagnostic::error(
+                codes::EI005,
+                format!(
+                    "`outer {name}` has no matching `inner`, and its class `{}` is partial, so none can be added (MLS 5.4)",
+                    class.qname
+                ),
+                c.decl.span,
+            ));
+            return true;
+        }
+        let mut inner = c.clone();
+        inner.prefixes.outer = false;
+        inner.prefixes.inner = true;
+        self.diags.push(Diagnostic::warning(
+            codes::EI005,
+            format!(
+                "`outer {name}` has no matching `inner`; `inner {} {name}` is added at the top of the model (MLS 5.4)",
+                class.qname
+            ),
+            c.decl.span,
+        ));
+        self.inners.insert(name.clone(), (inner.clone(), top));
+        self.auto_inners.push((inner, c.decl.span));
+        self.added_inners.insert(name, class.qname);
+        false
+    }
+
+    /// Another `outer` of the name of an added `inner` must have the same
+    /// class (MLS 5.4); whether an error was reported.
+    fn check_added_inner(
+        &mut self,
+        c: &CompMember<'a>,
+        inner: &CompMember<'a>,
+        root: &InstRef<'a>,
+    ) -> bool {
+        if root.prefix.as_deref() != Some("") {
+            return false;
+        }
+        let Some(added) = self.added_inners.get(&inner.name).cloned() else {
+            return false;
+        };
+        let Some((class, _)) = self.type_dims(c) else {
+            return false;
+        };
+        if class.qname == added {
+            return false;
+        }
+        self.diags.push(Diagnostic::error(
+            codes::EI005,
+            format!(
+                "`outer {}` of class `{}` has no matching `inner`, and the `inner` added for another `outer` of that name has class `{added}` (MLS 5.4)",
+                c.name, class.qname
+            ),
+            c.decl.span,
+        ));
+        true
+    }
+
     fn bind_outers(&mut self) {
+        // The added `inner` elements, which may hold `outer` ones in turn.
+        while !self.auto_inners.is_empty() {
+            let Some(top) = self.top.clone() else { break };
+            let inherited = Inherited {
+                top_level: true,
+                ..Inherited::default()
+            };
+            for (m, _) in std::mem::take(&mut self.auto_inners) {
+                self.instantiate_component(&top, &m, inherited);
+            }
+        }
         for (prefix, name, span) in std::mem::take(&mut self.outers) {
+            if prefix == name && self.inners.contains_key(&name) {
+                // A top-level `outer` that became the added `inner`.
+                continue;
+            }
             let mut cur = prefix.as_str();
             let mut target = None;
             while let Some(i) = cur.rfind('.') {
