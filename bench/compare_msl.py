@@ -39,6 +39,7 @@ def read_csv(path):
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     header = [h.strip().strip('"') for h in rows[0]]
+    header = ["time" if h.lower() == "time" else h for h in header]
     cols = {h: [] for h in header}
     for row in rows[1:]:
         if not row:

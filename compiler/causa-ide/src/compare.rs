@@ -20,6 +20,14 @@ pub struct Table {
 }
 
 impl Table {
+    /// The time column (`time`, or `Time` as some references write it).
+    pub fn time(&self) -> Option<&[f64]> {
+        self.names
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case("time"))
+            .map(|i| self.columns[i].as_slice())
+    }
+
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         self.names
             .iter()
@@ -54,7 +62,7 @@ pub fn parse_csv(text: &str) -> Result<Table, String> {
 pub fn parse_signals(text: &str) -> Vec<String> {
     text.lines()
         .map(str::trim)
-        .filter(|l| !l.is_empty() && *l != "time")
+        .filter(|l| !l.is_empty() && !l.eq_ignore_ascii_case("time"))
         .map(str::to_owned)
         .collect()
 }
@@ -152,7 +160,7 @@ pub fn channel_error(st: &[f64], sv: &[f64], rt: &[f64], rv: &[f64]) -> (f64, f6
 
 /// Compares `result` with `reference` on `signals`.
 pub fn compare(result: &SimResult, reference: &Table, signals: &[String]) -> Comparison {
-    let rt = reference.column("time").unwrap_or(&[]);
+    let rt = reference.time().unwrap_or(&[]);
     let mut channels = Vec::new();
     for name in signals {
         let sim = result.names.iter().position(|n| n == name);

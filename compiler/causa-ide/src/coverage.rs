@@ -308,7 +308,7 @@ fn simulate_model(
     // On the reference's grid, so interpolation between coarser output
     // points does not count as a deviation.
     let interval = reference.as_ref().and_then(|(table, _)| {
-        let t = table.column("time")?;
+        let t = table.time()?;
         let (first, last) = (*t.first()?, *t.last()?);
         let mut distinct: Vec<f64> = t.to_vec();
         distinct.dedup();
