@@ -178,14 +178,27 @@ impl Ctx<'_> {
         }
         match self.nodes.get(path)? {
             Node::Var(i) => Some(vec![(String::new(), *i, None)]),
-            Node::Struct { vars, .. } => Some(
-                vars.clone()
-                    .filter_map(|i| {
-                        let rest = self.vars[i].name.strip_prefix(path)?;
-                        Some((rest.to_owned(), i, None))
-                    })
-                    .collect(),
-            ),
+            Node::Struct { vars, .. } => {
+                // An expandable connector also holds the members added to
+                // it (MLS 9.1.3); members that are not present are not
+                // connected.
+                let extra = if self.expandable.is_empty() {
+                    &[][..]
+                } else {
+                    &self.bus_extra[..]
+                };
+                Some(
+                    vars.clone()
+                        .chain(extra.iter().copied().filter(|i| !vars.contains(i)))
+                        .filter(|i| !self.dropped.contains(i))
+                        .filter_map(|i| {
+                            let rest = self.vars[i].name.strip_prefix(path)?;
+                            (rest.starts_with('.') || rest.starts_with('['))
+                                .then(|| (rest.to_owned(), i, None))
+                        })
+                        .collect::<Vec<_>>(),
+                )
+            }
             _ => None,
         }
     }
@@ -401,8 +414,10 @@ impl Ctx<'_> {
         }
         // Unconnected flow variables are zero (MLS 9.2).
         let mut zero = Vec::new();
-        for v in &self.vars {
-            if v.connector == Some(flat::ConnectorKind::Flow) && !inside_connected.contains(&v.name)
+        for (i, v) in self.vars.iter().enumerate() {
+            if v.connector == Some(flat::ConnectorKind::Flow)
+                && !inside_connected.contains(&v.name)
+                && !self.dropped.contains(&i)
             {
                 zero.push(flat::Equation {
                     kind: flat::EquationKind::Simple {

@@ -795,13 +795,7 @@ impl<'a> Ctx<'a> {
         // of a field, MLS 7.2.5).
         let sc = Scope::new(&m.owner);
         let mut dims = Vec::new();
-        for s in m
-            .decl
-            .subscripts
-            .iter()
-            .flatten()
-            .chain(m.clause.subscripts.iter().flatten())
-        {
+        for s in m.subscripts() {
             match s {
                 ast::Subscript::Expr(e) => dims.push(self.eval_dim(e, &sc)?),
                 ast::Subscript::Colon { .. } => return None,
@@ -1056,12 +1050,7 @@ impl<'a> Ctx<'a> {
         let sc = Scope::new(&m.owner);
         let mut out = Vec::new();
         let mut colon = false;
-        let subs = m
-            .decl
-            .subscripts
-            .iter()
-            .flatten()
-            .chain(m.clause.subscripts.iter().flatten());
+        let subs = m.subscripts();
         for s in subs {
             match s {
                 ast::Subscript::Expr(e) => out.push(self.eval_dim(e, &sc)?),

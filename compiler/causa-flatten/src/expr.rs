@@ -884,9 +884,10 @@ impl<'a> Ctx<'a> {
         for p in &parts[1..=i] {
             found = match found {
                 Some(Found::Component { member, root }) => {
-                    let idx = match &member.decl.subscripts {
-                        Some(_) => vec![1],
-                        None => Vec::new(),
+                    let idx = if member.subscripts().next().is_some() {
+                        vec![1]
+                    } else {
+                        Vec::new()
                     };
                     self.component_inst(&member, &root, &idx)
                         .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
@@ -1503,17 +1504,37 @@ impl<'a> Ctx<'a> {
             self.diags.push(Diagnostic::error(
                 codes::EF001,
                 format!(
-                    "`connect` of arrays of different sizes ({} and {})",
+                    "`connect` of arrays of different sizes ({} and {}: `{}` and `{}`)",
                     a.len(),
-                    b.len()
+                    b.len(),
+                    a.first().map_or(String::new(), |p| element_name(p)),
+                    b.first().map_or(String::new(), |p| element_name(p))
                 ),
                 span,
             ));
             return;
         }
-        let a_outside = from.parts.len() == 1;
-        let b_outside = to.parts.len() == 1;
+        // A member of an expandable connector of this instance is part of
+        // an outside connector (MLS 9.1.3, 9.2).
+        let prefix = crate::Ctx::root_of(&sc.inst)
+            .prefix
+            .clone()
+            .unwrap_or_default();
+        let bus = |r: &ast::ComponentRef| {
+            let first = &r.parts[0].name.name;
+            let path = if prefix.is_empty() {
+                first.clone()
+            } else {
+                format!("{prefix}.{first}")
+            };
+            r.parts.len() > 1 && self.is_expandable(&path)
+        };
+        let a_outside = from.parts.len() == 1 || bus(from);
+        let b_outside = to.parts.len() == 1 || bus(to);
         for (pa, pb) in a.into_iter().zip(b) {
+            if !self.expandable.is_empty() && !self.expandable_pair(&pa, &pb, span) {
+                continue;
+            }
             self.connections.push(Connection {
                 a: pa,
                 b: pb,
@@ -1648,6 +1669,18 @@ impl<'a> Ctx<'a> {
                         }
                     }
                     Some(_) => next.push(path),
+                    // An undeclared member of an expandable connector: it
+                    // is added by `connect` (MLS 9.1.3).
+                    None if self.is_expandable(p) => {
+                        if part.subscripts.is_some() {
+                            self.unsupported(
+                                "an array element added to an expandable connector (MLS 9.1.3)",
+                                r.span,
+                            );
+                            return None;
+                        }
+                        next.push(path);
+                    }
                     None => {
                         self.diags.push(Diagnostic::error(
                             codes::EF001,
@@ -1954,13 +1987,7 @@ impl<'a> Ctx<'a> {
             };
             let sc = Scope::new(&c.owner);
             let mut dims = Vec::new();
-            for s in c
-                .decl
-                .subscripts
-                .iter()
-                .flatten()
-                .chain(c.clause.subscripts.iter().flatten())
-            {
+            for s in c.subscripts() {
                 dims.push(match s {
                     ast::Subscript::Colon { .. } => flat::Dim::Colon,
                     ast::Subscript::Expr(e) => match self.eval_dim(e, &sc) {
@@ -2084,6 +2111,14 @@ fn field_value(v: Value, name: &str, sel: &[usize]) -> Option<Value> {
 }
 
 /// Whether a loop body has a `break` that leaves this loop.
+/// `x#2` (element 2 of the primitive array connector `x`) as `x[2]`.
+fn element_name(path: &str) -> String {
+    match path.split_once('#') {
+        Some((v, i)) => format!("{v}[{i}]"),
+        None => path.to_owned(),
+    }
+}
+
 fn breaks(stmts: &[ast::Statement]) -> bool {
     stmts.iter().any(|s| match &s.kind {
         ast::StatementKind::Break => true,

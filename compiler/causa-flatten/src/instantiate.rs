@@ -82,6 +82,14 @@ pub(crate) struct Ctx<'a> {
     /// `inner` declarations added at the top level for `outer` ones
     /// without a match (MLS 5.4), instantiated after the tree.
     pub auto_inners: Vec<(CompMember<'a>, Span)>,
+    /// Expandable connector instances (MLS 9.1.3, `expandable.rs`).
+    pub expandable: HashSet<String>,
+    /// Connected pairs of expandable connectors.
+    pub exp_links: Vec<(String, String)>,
+    /// Variables added to expandable connectors by augmentation.
+    pub bus_extra: Vec<usize>,
+    /// Variables of expandable connectors that are not present.
+    pub dropped: HashSet<usize>,
     /// The names of the added `inner` elements and their classes.
     pub added_inners: HashMap<String, String>,
     pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
@@ -185,6 +193,10 @@ impl<'a> Ctx<'a> {
             top: None,
             auto_inners: Vec::new(),
             added_inners: HashMap::new(),
+            expandable: HashSet::new(),
+            exp_links: Vec::new(),
+            bus_extra: Vec::new(),
+            dropped: HashSet::new(),
             inners: HashMap::new(),
             disabled: HashSet::new(),
             stream_flow: HashMap::new(),
@@ -338,7 +350,18 @@ impl<'a> Ctx<'a> {
         self.instantiate_members(&top, inherited);
         self.bind_outers();
         self.translate_pending();
+        self.elaborate_expandable();
         self.finish_connections();
+        if !self.dropped.is_empty() {
+            // Members of expandable connectors that are not present
+            // (MLS 9.1.3).
+            let dropped = std::mem::take(&mut self.dropped);
+            let mut k = 0;
+            self.vars.retain(|_| {
+                k += 1;
+                !dropped.contains(&(k - 1))
+            });
+        }
         let annotation = match &def.body {
             ast::ClassBody::Long(l) => l
                 .composition
@@ -715,13 +738,7 @@ impl<'a> Ctx<'a> {
         };
         let mut dims = Vec::new();
         let mut colon = false;
-        for s in c
-            .decl
-            .subscripts
-            .iter()
-            .flatten()
-            .chain(c.clause.subscripts.iter().flatten())
-        {
+        for s in c.subscripts() {
             match s {
                 ast::Subscript::Expr(e) => match self.eval_dim(e, &owner_scope) {
                     Some(n) => dims.push(n),
@@ -873,14 +890,7 @@ impl<'a> Ctx<'a> {
                     );
                     let expandable = def.kind == ast::ClassKind::ExpandableConnector;
                     if expandable {
-                        self.diags.push(Diagnostic::error(
-                            codes::EI001,
-                            format!(
-                                "not supported yet: expandable connector `{}` (MLS 9.1.3)",
-                                c.name
-                            ),
-                            c.decl.span,
-                        ));
+                        self.expandable.insert(path.clone());
                     }
                     self.instantiate_members(&inst, child_inh);
                     let members = self.members(&inst);

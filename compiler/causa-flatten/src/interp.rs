@@ -209,13 +209,7 @@ impl<'a> Ctx<'a> {
     /// the declared size with undefined elements, or undefined.
     fn unassigned(&mut self, c: &crate::lookup::CompMember<'a>, sc: &Scope<'a>) -> Value {
         let mut dims = Vec::new();
-        for s in c
-            .decl
-            .subscripts
-            .iter()
-            .flatten()
-            .chain(c.clause.subscripts.iter().flatten())
-        {
+        for s in c.subscripts() {
             let ast::Subscript::Expr(e) = s else {
                 return Value::Undef;
             };

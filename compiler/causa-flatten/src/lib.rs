@@ -28,6 +28,7 @@
 
 mod connect;
 mod eval;
+mod expandable;
 mod expr;
 mod instantiate;
 mod interp;

@@ -102,6 +102,20 @@ pub(crate) struct CompMember<'a> {
     pub type_scope: InstRef<'a>,
     pub modifier: Mod<'a>,
     pub protected: bool,
+    /// For a redeclaration without array dimensions: the original
+    /// declaration, whose dimensions the component keeps.
+    pub kept_dims: Option<(&'a ast::ComponentDecl, &'a ast::ComponentClause)>,
+}
+
+impl<'a> CompMember<'a> {
+    /// The array dimensions of the declaration (`a[2]` and `Real[2] a`).
+    pub fn subscripts(&self) -> impl Iterator<Item = &'a ast::Subscript> + use<'a> {
+        let (d, c) = self.kept_dims.unwrap_or((self.decl, self.clause));
+        d.subscripts
+            .iter()
+            .flatten()
+            .chain(c.subscripts.iter().flatten())
+    }
 }
 
 #[derive(Clone)]
@@ -464,6 +478,20 @@ impl<'a> Ctx<'a> {
                             }
                             _ => decl,
                         };
+                        // A redeclaration without dimensions keeps those
+                        // of the declaration it replaces (MLS 7.3.2, as
+                        // `redeclare CellRC cell(...)` of `cell[Ns, Np]`).
+                        let kept_dims = match &outer.redecl {
+                            Some(Redecl::Component { .. })
+                                if decl_ref.subscripts.is_none()
+                                    && clause.subscripts.is_none()
+                                    && (decl.subscripts.is_some()
+                                        || c.clause.subscripts.is_some()) =>
+                            {
+                                Some((decl, &c.clause))
+                            }
+                            _ => None,
+                        };
                         out.insert(
                             name,
                             Member::Component(CompMember {
@@ -475,6 +503,7 @@ impl<'a> Ctx<'a> {
                                 type_scope,
                                 modifier,
                                 protected,
+                                kept_dims,
                             }),
                             true,
                         );

@@ -264,9 +264,7 @@ impl<'a> Ctx<'a> {
     /// class.
     fn member_ety(&mut self, m: &CompMember<'a>) -> Option<(ETy, ClassRef<'a>)> {
         let (class, tdims) = self.type_dims(m)?;
-        let dims = m.decl.subscripts.as_ref().map_or(0, Vec::len)
-            + m.clause.subscripts.as_ref().map_or(0, Vec::len)
-            + tdims.len();
+        let dims = m.subscripts().count() + tdims.len();
         let base = self.class_base(&class);
         Some((ETy { base, dims }, class))
     }
