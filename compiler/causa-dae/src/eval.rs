@@ -24,8 +24,15 @@ const UNDEF: &str = "$undef";
 /// Scalars larger than this are folded to numbers when they can be.
 const FOLD_SIZE: usize = 24;
 
+/// Scalars larger than this that cannot be folded become auxiliary
+/// variables.
+const AUX_SIZE: usize = 48;
+
 /// The most operations inlining may build for one equation.
 const MAX_NODES: usize = 100_000;
+
+/// The most operations inlining may build for a whole model.
+const MAX_TOTAL_NODES: usize = 2_000_000;
 
 /// The largest number of statements one top-level inlining may execute.
 const WORK_LIMIT: usize = 200_000;
@@ -210,7 +217,7 @@ impl<'a> Expander<'a> {
             }
             return Ok(Some(Val::A(dims.clone(), items)));
         }
-        if self.index.contains_key(base) {
+        if self.index.contains_key(base) || base.starts_with("$aux") {
             return Ok(Some(Val::S(sym::var(base))));
         }
         if let Some(v) = self.record_vars.get(base).copied() {
@@ -945,7 +952,7 @@ impl<'a> Expander<'a> {
         for v in &f.variables {
             if v.causality != flat::Causality::Input {
                 let value = match &v.binding {
-                    Some(b) => Some(self.val(b)?),
+                    Some(b) => Some(self.fold(self.val(b)?)?),
                     None => self.unassigned(v)?,
                 };
                 if let Some(value) = value {
@@ -976,6 +983,14 @@ impl<'a> Expander<'a> {
     }
 
     fn tick(&self, function: &str) -> VResult<()> {
+        let mut t = self.work_total.borrow_mut();
+        *t += 1;
+        if *t > 20 * WORK_LIMIT {
+            return Err(format!(
+                "`{function}`: inlining runs more than {} statements for this model",
+                20 * WORK_LIMIT
+            ));
+        }
         let mut w = self.work.borrow_mut();
         *w += 1;
         if *w > WORK_LIMIT {
@@ -1045,6 +1060,22 @@ impl<'a> Expander<'a> {
                 } else {
                     Expr::Real(x)
                 });
+            }
+            // A large value that is only known during simulation becomes an
+            // auxiliary algebraic variable with its own equation, so later
+            // uses share it instead of copying the tree (common
+            // subexpressions of inlined functions, e.g. `from_nxy`).
+            if nodes > AUX_SIZE && !is_undef(&e) && *self.in_value.borrow() == 0 {
+                let name = format!("$aux{}", self.aux.borrow().len());
+                self.aux.borrow_mut().push((name.clone(), e));
+                return Ok(sym::var(&name));
+            }
+            let mut whole = self.inline_total.borrow_mut();
+            *whole += nodes;
+            if *whole > MAX_TOTAL_NODES {
+                return Err(format!(
+                    "inlining builds more than {MAX_TOTAL_NODES} operations for this model (functions whose result is only known during simulation are inlined; calling them at run time is not supported yet)"
+                ));
             }
             let mut total = self.inline_nodes.borrow_mut();
             *total += nodes;

@@ -58,6 +58,13 @@ pub struct Expander<'a> {
     pub(crate) work: RefCell<usize>,
     /// Operations built while inlining one equation (bounded).
     pub(crate) inline_nodes: RefCell<usize>,
+    /// Operations and statements of inlining over the whole model.
+    pub(crate) inline_total: RefCell<usize>,
+    pub(crate) work_total: RefCell<usize>,
+    /// Auxiliary variables (`$auxK`) and their values, from inlining.
+    pub aux: RefCell<Vec<(String, Expr)>>,
+    /// Nesting of parameter evaluations (no auxiliaries there).
+    pub(crate) in_value: RefCell<usize>,
     /// Expanded bindings by flat variable.
     bindings: RefCell<HashMap<String, Result<Vec<Expr>, String>>>,
     /// While a when-statement of an algorithm runs: its reinit, assert and
@@ -138,6 +145,10 @@ impl<'a> Expander<'a> {
             work: RefCell::new(0),
             inline_nodes: RefCell::new(0),
             bindings: RefCell::new(HashMap::new()),
+            aux: RefCell::new(Vec::new()),
+            inline_total: RefCell::new(0),
+            work_total: RefCell::new(0),
+            in_value: RefCell::new(0),
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
             diagnostics: Vec::new(),
@@ -228,7 +239,9 @@ impl<'a> Expander<'a> {
         let frames = std::mem::take(&mut *self.frames.borrow_mut());
         let iters = std::mem::take(&mut *self.iters.borrow_mut());
         let path = std::mem::take(&mut *self.path.borrow_mut());
+        *self.in_value.borrow_mut() += 1;
         let v = expr.and_then(|e| self.element_value(e, s.elem));
+        *self.in_value.borrow_mut() -= 1;
         *self.frames.borrow_mut() = frames;
         *self.iters.borrow_mut() = iters;
         *self.path.borrow_mut() = path;

@@ -171,6 +171,32 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             span: s.flat.span,
         });
     }
+    // Auxiliary variables of inlined functions: algebraics with their
+    // defining equations.
+    let aux = std::mem::take(&mut *ex.aux.borrow_mut());
+    let mut eqs = eqs;
+    for (name, value) in aux {
+        eqs.push(expand::ScalarEq {
+            lhs: sym::var(&name),
+            rhs: value,
+            span: model.span,
+        });
+        variables.push(dae::Variable {
+            name,
+            role: Role::Algebraic,
+            ty: flat::Type::Real,
+            causality: flat::Causality::None,
+            binding: None,
+            value: None,
+            start: None,
+            start_value: None,
+            fixed: None,
+            nominal: None,
+            state_select: None,
+            description: Some("an intermediate value of an inlined function".into()),
+            span: model.span,
+        });
+    }
     let mut diagnostics = std::mem::take(&mut ex.diagnostics);
     let roles: HashMap<String, Role> = variables.iter().map(|v| (v.name.clone(), v.role)).collect();
     // Discrete equations: the left (or right) side is a discrete variable.
