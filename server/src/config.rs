@@ -15,7 +15,8 @@ use std::path::PathBuf;
 pub struct Settings {
     /// Library directories (a root of packages, or one package directory).
     pub libraries: Vec<PathBuf>,
-    /// Milliseconds to wait after an edit before recomputing diagnostics.
+    /// Milliseconds without a newer edit before the semantic diagnostics
+    /// (the flattener) run; syntax diagnostics do not wait.
     pub diagnostics_delay_ms: Option<u64>,
 }
 

@@ -10,9 +10,9 @@
 //!    answered. Files the fork loaded are adopted by the session
 //!    afterwards.
 //!
-//! Each edit bumps the revision: a run waits for the debounce delay, checks
-//! the revision between phases and between models, and drops results that
-//! a newer revision overtook.
+//! Each edit bumps the revision: a run checks it before each phase (the
+//! semantic phase after the debounce delay) and between models, and drops
+//! results that a newer revision overtook.
 
 use crate::convert;
 use crate::dispatch;
@@ -54,18 +54,23 @@ impl Diagnostics {
         self.revision.load(Ordering::SeqCst) != revision
     }
 
-    /// Starts a debounced run for every open document.
+    /// Starts a run for every open document. The syntax phase starts at
+    /// once (the edit was parsed already; it only lowers and converts);
+    /// the semantic phase waits `delay` more without a newer edit, so a
+    /// burst of keystrokes flattens once.
     pub fn schedule(&self, delay: Duration) {
         let revision = self.revision.fetch_add(1, Ordering::SeqCst) + 1;
         let this = self.clone();
         tokio::spawn(async move {
-            tokio::time::sleep(delay).await;
+            // Let the edits already queued behind this one arrive first.
+            tokio::task::yield_now().await;
             if this.stale(revision) {
                 return;
             }
             let Some(syntax) = this.syntax_phase(revision).await else {
                 return;
             };
+            tokio::time::sleep(delay).await;
             this.semantic_phase(revision, syntax).await;
         });
     }

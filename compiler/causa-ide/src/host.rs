@@ -200,14 +200,26 @@ impl AnalysisHost {
     }
 
     fn load(&mut self, path: &Path, place: Option<LibraryPlace>) -> Result<FileId, LoadError> {
-        let file = match self.db.try_file_id(path) {
+        let known = self.db.try_file_id(path);
+        let file = match known {
             Some(file) if self.overlays.contains(&file) => file,
             _ => {
                 let bytes = self
                     .loader
                     .read(path)
                     .map_err(|error| LoadError::io(path, &error))?;
-                Arc::make_mut(&mut self.db).set_file_bytes(path, &bytes)
+                // Unchanged on disk: keep the text, its hash and line index
+                // (rebuilding them was most of a hover's time in big
+                // library files), and share the table with snapshots.
+                match known {
+                    Some(file)
+                        if self.db.file(file).encoding_diagnostic().is_none()
+                            && self.db.text(file).as_bytes() == bytes.as_slice() =>
+                    {
+                        file
+                    }
+                    _ => Arc::make_mut(&mut self.db).set_file_bytes(path, &bytes),
+                }
             }
         };
         if place.is_some() && self.db.file(file).place() != place.as_ref() {

@@ -181,6 +181,7 @@ def test_storm_of_random_edits_with_requests():
             docs[uri] = [text, 1]
         slowest = 0.0
         answered = 0
+        times, slow = [], []
         for k in range(edits):
             uri = rng.choice(list(docs))
             text, version = docs[uri]
@@ -215,21 +216,36 @@ def test_storm_of_random_edits_with_requests():
                 slowest = max(slowest, elapsed)
                 answered += 1
                 assert "error" not in r, (method, r)
-                assert elapsed < 1.0, f"{method} took {elapsed:.3f} s after edit {k}"
+                times.append(elapsed)
+                if elapsed >= 1.0:
+                    off = sum(len(l) + 1 for l in text.split("\n")[: p["line"]]) + p["character"]
+                    context = text[max(0, off - 60): off] + "<|>" + text[off: off + 30]
+                    slow.append(f"{method} took {elapsed:.3f} s after edit {k} in {uri}: {context!r}")
             assert server.alive(), f"the server died at edit {k}"
-        # The server's text matches ours: the diagnostics of the final text
-        # equal those of the same text opened fresh.
+        times.sort()
+        print(f"storm: {edits} edits, {answered} requests, p50 {times[len(times) // 2] * 1e3:.1f} ms, "
+              f"p99 {times[int(len(times) * 0.99)] * 1e3:.1f} ms, slowest {slowest * 1e3:.1f} ms, "
+              f"{len(slow)} over 1 s", flush=True)
+        # The server's text matches ours: once it is idle, the last syntax
+        # diagnostics published equal those of the same text opened fresh.
+        # (Identical diagnostics are not published again, so the last ones
+        # may carry an older version.)
         uri = next(iter(docs))
         text, version = docs[uri]
-        final = server.diagnostics(uri, timeout=10, version=version)
+        still_answers_quickly = server.request("workspace/symbol", {"query": "zz"}, timeout=30)
+        assert "result" in still_answers_quickly
+        time.sleep(2)
+        server.request("workspace/symbol", {"query": "zz"}, timeout=30)
+        published = [m["params"] for m in server.notifications
+                     if m.get("method") == "textDocument/publishDiagnostics" and m["params"]["uri"] == uri]
         server.open("untitled:storm/fresh.mo", text)
-        fresh = server.diagnostics("untitled:storm/fresh.mo", timeout=10)
+        fresh = server.diagnostics("untitled:storm/fresh.mo", timeout=30)
         key = lambda d: (d["range"]["start"]["line"], d["range"]["start"]["character"], d["code"])
         syntax = lambda ds: sorted(key(d) for d in ds if d["code"].startswith("EP"))
-        assert syntax(final["diagnostics"]) == syntax(fresh["diagnostics"])
+        assert published and syntax(published[-1]["diagnostics"]) == syntax(fresh["diagnostics"])
         log = server.log()
         assert "panicked" not in log and "internal error" not in log, log[-2000:]
-        print(f"storm: {edits} edits, {answered} requests, slowest {slowest * 1e3:.1f} ms")
+        assert not slow, "\n".join(slow)
     finally:
         server.close()
 

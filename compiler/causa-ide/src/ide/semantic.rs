@@ -92,9 +92,18 @@ pub fn check_file(
         flattener.add_standalone(file);
     }
     let mut out = Vec::new();
+    let path = host.db().path(file).to_owned();
     for model in models_in_file(host, file).into_iter().take(max) {
         if cancelled() {
             return None;
+        }
+        // A file outside the libraries whose `within` names a library
+        // package: the name leads to the library's class, not this one.
+        if model.name.contains('.')
+            && let Some(source) = host.try_locate_class(&model.name)
+            && source.file.path != path
+        {
+            continue;
         }
         let result = flattener.flatten(host, &model.name);
         if result.model.is_none() && result.diagnostics.iter().all(|d| d.span.is_none()) {
