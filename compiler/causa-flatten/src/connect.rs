@@ -286,6 +286,18 @@ impl Ctx<'_> {
                     break;
                 };
                 let (va, vb) = (&self.vars[*ia], &self.vars[*ib]);
+                // Connected variables have equivalent types (MLS 9.3).
+                if std::mem::discriminant(&va.ty) != std::mem::discriminant(&vb.ty) {
+                    self.diags.push(Diagnostic::error(
+                        codes::EF001,
+                        format!(
+                            "`connect`: `{}` and `{}` have different types (MLS 9.3)",
+                            va.name, vb.name
+                        ),
+                        c.span,
+                    ));
+                    continue;
+                }
                 if va.connector != vb.connector {
                     self.diags.push(Diagnostic::error(
                         codes::EF001,

@@ -725,6 +725,28 @@ impl<'a> Ctx<'a> {
 
     /// The value of a component's binding (or, for a parameter without
     /// one, its `start`), element `idx` of it.
+    /// A field without a binding of a record instance bound as a whole
+    /// (`stackData = stackData`): the field of the binding's value
+    /// (MLS 7.2.3: the record binding gives every field its value).
+    fn field_of_bound_record(
+        &mut self,
+        m: &crate::lookup::CompMember<'a>,
+        root: &InstRef<'a>,
+    ) -> Option<Value> {
+        if root.def.kind != ast::ClassKind::Record || root.mods.broken {
+            return None;
+        }
+        let b = root.mods.binding.clone()?;
+        let v = self.eval(b.expr, &Scope::new(&b.scope))?.index(&b.index)?;
+        match v {
+            Value::Record(fields) => fields
+                .into_iter()
+                .find(|(n, _)| *n == m.name)
+                .map(|(_, v)| v),
+            _ => None,
+        }
+    }
+
     pub(crate) fn member_value(
         &mut self,
         m: &crate::lookup::CompMember<'a>,
@@ -751,12 +773,15 @@ impl<'a> Ctx<'a> {
                 .clone()
                 .filter(|_| !mods.broken)
                 .or_else(|| mods.sub("start").binding);
-            let v = match b {
-                Some(b) => {
+            // A record bound as a whole gives its fields their values,
+            // over the fields' declaration defaults.
+            let v = match (self.field_of_bound_record(m, root), b) {
+                (Some(v), _) => Some(v),
+                (None, Some(b)) => {
                     let sc = Scope::new(&b.scope);
                     self.eval(b.expr, &sc).and_then(|v| v.index(&b.index))
                 }
-                None => self.record_from_modifiers(m, &mods, &key, 0),
+                (None, None) => self.record_from_modifiers(m, &mods, &key, 0),
             };
             self.eval_cache.insert(key, v.clone());
             v

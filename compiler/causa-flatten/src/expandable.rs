@@ -276,5 +276,19 @@ impl<'a> Ctx<'a> {
                 self.dropped.insert(i);
             }
         }
+        // Expressions may only read present members (MLS 9.1.3).
+        for (path, span) in std::mem::take(&mut self.bus_reads) {
+            if let Some(Node::Var(i)) = self.nodes.get(&path)
+                && self.dropped.contains(i)
+            {
+                self.diags.push(Diagnostic::error(
+                    codes::ER001,
+                    format!(
+                        "`{path}` is a member of an expandable connector that no connection makes present (MLS 9.1.3)"
+                    ),
+                    span,
+                ));
+            }
+        }
     }
 }

@@ -227,7 +227,7 @@ impl<'a> Ctx<'a> {
                             iterators: iters,
                         })
                     })
-                    .map(|r| r.unwrap_or_else(|expanded| expanded));
+                    .map(|r| r.unwrap_or_else(empty_array));
             }
             K::Tuple(items) => flat::Expr::Tuple(
                 items
@@ -719,6 +719,11 @@ impl<'a> Ctx<'a> {
                             span,
                         );
                         return Err(());
+                    }
+                    if !self.expandable.is_empty() {
+                        // Checked once the present members are known
+                        // (MLS 9.1.3).
+                        self.bus_reads.push((path.clone(), span));
                     }
                     let e = flat::Expr::var(path);
                     let e = subscript(e, std::mem::take(&mut subs));
@@ -2111,6 +2116,21 @@ fn field_value(v: Value, name: &str, sel: &[usize]) -> Option<Value> {
 }
 
 /// Whether a loop body has a `break` that leaves this loop.
+/// An expanded array constructor; over an empty range it is
+/// `fill(0.0, 0)`, since `{}` is not an expression (MLS 10.4) and the Flat
+/// IR has no typed empty array (the element type is taken as Real).
+fn empty_array(expanded: flat::Expr) -> flat::Expr {
+    match expanded {
+        flat::Expr::Array(items) if items.is_empty() => flat::Expr::Call {
+            function: "fill".into(),
+            builtin: true,
+            arguments: vec![flat::Expr::Real(0.0), flat::Expr::Integer(0)],
+            named: Vec::new(),
+        },
+        e => e,
+    }
+}
+
 /// `x#2` (element 2 of the primitive array connector `x`) as `x[2]`.
 fn element_name(path: &str) -> String {
     match path.split_once('#') {

@@ -90,6 +90,8 @@ pub(crate) struct Ctx<'a> {
     pub bus_extra: Vec<usize>,
     /// Variables of expandable connectors that are not present.
     pub dropped: HashSet<usize>,
+    /// Variables read by expressions while expandable connectors exist.
+    pub bus_reads: Vec<(String, Span)>,
     /// The names of the added `inner` elements and their classes.
     pub added_inners: HashMap<String, String>,
     pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
@@ -197,6 +199,7 @@ impl<'a> Ctx<'a> {
             exp_links: Vec::new(),
             bus_extra: Vec::new(),
             dropped: HashSet::new(),
+            bus_reads: Vec::new(),
             inners: HashMap::new(),
             disabled: HashSet::new(),
             stream_flow: HashMap::new(),
@@ -677,6 +680,10 @@ impl<'a> Ctx<'a> {
         root: &InstRef<'a>,
     ) -> Option<(CompMember<'a>, InstRef<'a>)> {
         let mut prefix = root.prefix.clone()?;
+        if prefix.is_empty() && self.added_inners.contains_key(&m.name) {
+            // An `outer` of the top model is the `inner` added for it.
+            return self.inners.get(&m.name).cloned();
+        }
         loop {
             // The enclosing instances of `prefix`, innermost first.
             let parent = match prefix.rfind('.') {
@@ -891,6 +898,29 @@ impl<'a> Ctx<'a> {
                     let expandable = def.kind == ast::ClassKind::ExpandableConnector;
                     if expandable {
                         self.expandable.insert(path.clone());
+                    }
+                    let flow_in_bus = if !expandable {
+                        None
+                    } else {
+                        self.members(&inst).list.iter().find_map(|m| match m {
+                            Member::Component(f)
+                                if f.clause.prefix.connector
+                                    == Some(ast::ConnectorPrefix::Flow) =>
+                            {
+                                Some(f.decl.span)
+                            }
+                            _ => None,
+                        })
+                    };
+                    if let Some(at) = flow_in_bus {
+                        self.diags.push(Diagnostic::error(
+                            codes::EF001,
+                            format!(
+                                "the expandable connector `{}` declares a `flow` component (MLS 9.1.3)",
+                                class.qname
+                            ),
+                            at,
+                        ));
                     }
                     self.instantiate_members(&inst, child_inh);
                     let members = self.members(&inst);
