@@ -1145,7 +1145,7 @@ impl<'a> Ctx<'a> {
                 })
             })?;
             // `sum(c[k] for k in 1:n)` of operator records (MLS 10.3.4.1).
-            if name == "sum" {
+            if name == "sum" && !self.op_classes.is_empty() {
                 let array = match &r {
                     Ok(flat::Expr::Reduction { element: el, .. })
                         if matches!(self.ety(el, sc).base, crate::operators::Base::Record(_)) =>
@@ -1211,6 +1211,7 @@ impl<'a> Ctx<'a> {
             named.push((a.name.name.clone(), self.expr(&a.value, sc)?));
         }
         if name == "sum"
+            && !self.op_classes.is_empty()
             && let [arg] = arguments.as_slice()
             && named.is_empty()
             && matches!(self.ety(arg, sc).base, crate::operators::Base::Record(_))

@@ -740,6 +740,15 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
         span: Span,
     ) -> R<flat::Expr> {
+        // No operator record met so far: no operand can be one (their
+        // types are registered before any expression uses them).
+        if self.op_classes.is_empty() {
+            return Ok(flat::Expr::Binary {
+                op,
+                lhs: Box::new(a),
+                rhs: Box::new(b),
+            });
+        }
         let ta = self.ety(&a, sc);
         let tb = self.ety(&b, sc);
         if ta.record().is_none() && tb.record().is_none() {
@@ -934,6 +943,12 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
         span: Span,
     ) -> R<flat::Expr> {
+        if self.op_classes.is_empty() {
+            return Ok(flat::Expr::Unary {
+                op,
+                operand: Box::new(a),
+            });
+        }
         let ta = self.ety(&a, sc);
         let Some(record) = ta.record().map(str::to_owned) else {
             return Ok(flat::Expr::Unary {
@@ -1037,6 +1052,9 @@ impl<'a> Ctx<'a> {
         let Some(first) = arguments.first() else {
             return Ok(None);
         };
+        if self.op_classes.is_empty() {
+            return Ok(None);
+        }
         let t = self.ety(first, sc);
         let Some(record) = t.record().map(str::to_owned) else {
             return Ok(None);
@@ -1065,6 +1083,9 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
         span: Span,
     ) -> Option<R<flat::Expr>> {
+        if self.op_classes.is_empty() {
+            return None;
+        }
         let t = self.ety(array, sc);
         let record = t.record()?.to_owned();
         let mut items = Vec::new();
