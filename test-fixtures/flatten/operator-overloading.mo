@@ -4,8 +4,10 @@
 // takes the record there (MLS 14.4 item 3), constructor calls resolve to
 // the matching 'constructor' function (MLS 14.2), arrays of records are
 // operated on element by element (MLS 14.4 item 4, MLS 10.6), `sum` adds
-// with '+' (MLS 10.3.4.1), `String` uses 'String' (MLS 14.3), and an alias
-// by short class definition has its base class's operators.
+// with '+' (MLS 10.3.4.1), `String` uses 'String' (MLS 14.3), an alias
+// by short class definition has its base class's operators, and a scalar
+// function of records called with an array is applied element-wise
+// (MLS 12.4.6).
 operator record Cplx "A complex number"
   Real re;
   Real im;
@@ -89,6 +91,13 @@ end Cplx;
 
 operator record Voltage = Cplx(re(unit = "V"), im(unit = "V"));
 
+function absC "A scalar function of a record, called with an array (MLS 12.4.6)"
+  input Cplx c;
+  output Real a;
+algorithm
+  a := sqrt(c.re ^ 2 + c.im ^ 2);
+end absC;
+
 function scale "Element-wise on arrays of unknown size: a comprehension"
   input Cplx a[:];
   input Real k;
@@ -110,6 +119,7 @@ model Top
   String text = String(i, j = "i");
   Cplx r[2] = scale(p, 3);
   Cplx n[2] = -p;
+  Real mag[2] = absC(p);
 equation
   v = z * i;
   i = Cplx(time);

@@ -1072,6 +1072,9 @@ impl<'a> Ctx<'a> {
                         iterators: iters,
                     });
                 }
+                if let Some(v) = self.vectorized_call(&fname, &arguments, &named, sc) {
+                    return Ok(v);
+                }
                 Ok(flat::Expr::Call {
                     function: fname,
                     builtin: false,

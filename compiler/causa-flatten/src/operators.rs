@@ -1129,6 +1129,114 @@ impl<'a> Ctx<'a> {
     }
 }
 
+impl<'a> Ctx<'a> {
+    /// A call of a function with record inputs or outputs whose positional
+    /// arguments have one dimension more than the inputs: the function
+    /// applied element by element (MLS 12.4.6), as an array constructor
+    /// over literal arrays or a comprehension over `1:size(a, 1)`.
+    /// `None` for other calls, which stay as they are.
+    pub(crate) fn vectorized_call(
+        &mut self,
+        function: &str,
+        arguments: &[flat::Expr],
+        named: &[(String, flat::Expr)],
+        sc: &Scope<'a>,
+    ) -> Option<flat::Expr> {
+        if self.op_classes.is_empty() || arguments.is_empty() {
+            return None;
+        }
+        let Some(Some(f)) = self.functions.get(function) else {
+            return None;
+        };
+        if !f
+            .variables
+            .iter()
+            .any(|v| matches!(v.ty, flat::Type::Record(_)) && v.causality != flat::Causality::None)
+        {
+            return None;
+        }
+        let formal: Vec<usize> = f
+            .variables
+            .iter()
+            .filter(|v| v.causality == flat::Causality::Input)
+            .map(|v| v.dims.len())
+            .collect();
+        if formal.len() < arguments.len() {
+            return None;
+        }
+        let mut vectorized = Vec::with_capacity(arguments.len());
+        for (a, &d) in arguments.iter().zip(&formal) {
+            let t = self.ety(a, sc);
+            if t.base == Base::Unknown {
+                vectorized.push(false);
+                continue;
+            }
+            match t.dims.checked_sub(d) {
+                Some(0) => vectorized.push(false),
+                Some(1) => vectorized.push(true),
+                _ => return None,
+            }
+        }
+        if !vectorized.iter().any(|v| *v) {
+            return None;
+        }
+        let make = |args: Vec<flat::Expr>| flat::Expr::Call {
+            function: function.to_owned(),
+            builtin: false,
+            arguments: args,
+            named: named.to_vec(),
+        };
+        let literal = arguments
+            .iter()
+            .zip(&vectorized)
+            .filter(|(_, v)| **v)
+            .find_map(|(a, _)| match a {
+                flat::Expr::Array(items) => Some(items.len()),
+                _ => None,
+            });
+        if let Some(n) = literal {
+            let mut items = Vec::with_capacity(n);
+            for k in 0..n {
+                let args = arguments
+                    .iter()
+                    .zip(&vectorized)
+                    .map(|(a, v)| {
+                        if *v {
+                            Self::element_of(a, k)
+                        } else {
+                            a.clone()
+                        }
+                    })
+                    .collect();
+                items.push(make(args));
+            }
+            return Some(flat::Expr::Array(items));
+        }
+        let it = self.fresh_iterator();
+        let index = vec![flat::Subscript::Expr(flat::Expr::Iterator(it.clone()))];
+        let sized = arguments
+            .iter()
+            .zip(&vectorized)
+            .find(|(_, v)| **v)
+            .map(|(a, _)| a.clone())?;
+        let args = arguments
+            .iter()
+            .zip(&vectorized)
+            .map(|(a, v)| {
+                if *v {
+                    crate::expr::subscript(a.clone(), index.clone())
+                } else {
+                    a.clone()
+                }
+            })
+            .collect();
+        Some(flat::Expr::Comprehension {
+            element: Box::new(make(args)),
+            iterators: vec![(it, size_range(sized))],
+        })
+    }
+}
+
 /// The elements of a nested array literal, in order; `false` when a part
 /// of it is not a literal.
 fn flatten_literal(e: &flat::Expr, out: &mut Vec<flat::Expr>) -> bool {
