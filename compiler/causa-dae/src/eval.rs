@@ -654,13 +654,9 @@ impl<'a> Expander<'a> {
                         Val::A(vec![n, 1], v.into_elems())
                     }
                     _ => {
-                        let d = v.dims().to_vec();
-                        let n = d[0];
-                        let m = v.scalars().len() / n.max(1);
-                        let Val::A(_, items) = self.val(&arguments[0])? else {
-                            unreachable!()
-                        };
-                        Val::A(vec![n, m], items)
+                        let Val::A(d, items) = v else { unreachable!() };
+                        let m = items.len() / d[0].max(1);
+                        Val::A(vec![d[0], m], items)
                     }
                 }
             }
@@ -1098,14 +1094,6 @@ impl<'a> Expander<'a> {
         let name = &r.parts[0].name;
         let old = self.local(name);
         let Some(old) = old else {
-            if self
-                .frames
-                .borrow()
-                .last()
-                .is_some_and(|f| f.contains_key(name))
-            {
-                unreachable!()
-            }
             // Sized by its first assignment (`output Real y[:]`).
             if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() {
                 let v = if self.known(dead) == Some(false) {

@@ -24,7 +24,7 @@ use crate::system::{Form, System, SystemConfig};
 use causa_ir::solve::Model;
 use std::cell::RefCell;
 use std::rc::Rc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// An integrator as the driver sees it.
 pub trait Stepper {
@@ -186,8 +186,6 @@ pub struct Driver {
     next_grid: u64,
     max_event_iterations: usize,
     max_events: u64,
-    /// When the wall-time limit runs out, and the limit (for the message).
-    deadline: Option<(Instant, Duration)>,
     /// `(start, interval, indicator, next k)` per time event.
     schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
     /// Sign of each zero crossing since the last event; 0 = masked.
@@ -245,7 +243,6 @@ impl Driver {
             next_grid: 1,
             max_event_iterations: config.max_event_iterations,
             max_events: config.max_events,
-            deadline: config.wall_limit.map(|d| (Instant::now() + d, d)),
             schedule: model
                 .time_events
                 .iter()
@@ -496,17 +493,9 @@ impl Driver {
         Ok(())
     }
 
-    /// The wall-time limit (`--wall-limit`): an error naming the time reached.
+    /// The wall-time limit (`--wall-limit`), kept by the system.
     pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
-        match self.deadline {
-            Some((at, limit)) if Instant::now() > at => Err(SimError::new(format!(
-                "the wall-time limit of {} s ran out before the stop time {}",
-                limit.as_secs_f64(),
-                self.stop
-            ))
-            .at_time(t)),
-            _ => Ok(()),
-        }
+        self.sys.borrow().check_deadline(t)
     }
 
     /// Integrate from the stepper's time to the stop time.

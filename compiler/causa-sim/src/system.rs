@@ -189,7 +189,7 @@ impl System {
     pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
         match self.deadline {
             Some(d) if std::time::Instant::now() > d => {
-                Err(SimError::new("the wall-time limit ran out").at_time(t))
+                Err(SimError::new("the wall-time limit ran out before the stop time").at_time(t))
             }
             _ => Ok(()),
         }
