@@ -90,3 +90,22 @@ def max_relative_error(a, b):
     scale = np.maximum(np.abs(a), np.abs(b))
     err = np.where(scale > 0, np.abs(a - b) / np.where(scale > 0, scale, 1), 0.0)
     return float(np.max(err))
+
+
+def model_of(path):
+    """`--model NAME` for a fixture of test-fixtures/sim: the `model` of its
+    .toml when it names one, else the last model of a file that holds
+    several classes (the fixtures declare their parts first), else none."""
+    import re
+
+    toml = path.with_suffix(".toml")
+    for line in toml.read_text().splitlines() if toml.exists() else []:
+        key, _, value = line.partition("=")
+        if key.strip() == "model":
+            return ["--model", value.strip().strip('"')]
+    text = path.read_text()
+    classes = re.findall(r"^\s*(?:partial\s+)?(?:model|connector|block|record|package|function|class)\s+(\w+)", text, re.M)
+    models = re.findall(r"^\s*model\s+(\w+)", text, re.M)
+    if len(classes) > 1 and models:
+        return ["--model", models[-1]]
+    return []

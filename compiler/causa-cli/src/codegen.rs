@@ -112,7 +112,9 @@ pub fn run(args: CodegenArgs) -> Exit {
         if let Err(e) = written {
             return usage_error(format_args!("{}: {e}", dir.join(&package.name).display()));
         }
-        return Exit::Ok;
+        if !codegen::keeps_files(target) {
+            return Exit::Ok;
+        }
     }
     match &args.output {
         Some(dir) =>

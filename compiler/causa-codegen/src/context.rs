@@ -20,7 +20,7 @@ use std::sync::Arc;
 pub const CONTEXT_VERSION: u32 = 1;
 
 /// The minor number (CONTEXT.md): fields added since the major.
-pub const CONTEXT_MINOR: u32 = 1;
+pub const CONTEXT_MINOR: u32 = 2;
 
 /// An expression as the templates see it: a minijinja object printed by
 /// the dialect filters (and as Modelica by default); serialized as a tree
@@ -129,6 +129,26 @@ pub struct Dependency {
     pub name: String,
 }
 
+/// One block of the BLT (block lower triangular) order of the continuous
+/// equations (context 1.2).
+#[derive(Clone, Debug, Serialize)]
+pub struct BlockInfo {
+    pub index: usize,
+    /// `solved` (one equation solved explicitly for its unknown) or
+    /// `implicit` (equations solved together: an algebraic loop, or an
+    /// equation not linear in its unknown).
+    pub kind: &'static str,
+    /// The unknowns (Modelica names; `der(x)` for a state derivative).
+    pub unknowns: Vec<String>,
+    /// The block's equations, as indices into `residuals`.
+    pub equations: Vec<usize>,
+    /// `solved`: the index of its entry in `assignments`.
+    pub assignment: Option<usize>,
+    /// `solved`: the unknown as an expression (`der(x)` or `y`), the
+    /// left-hand side of `unknown = solution`.
+    pub lhs: Option<ExprValue>,
+}
+
 /// `0 = lhs - rhs` of one continuous equation.
 #[derive(Clone, Debug, Serialize)]
 pub struct Residual {
@@ -223,6 +243,8 @@ pub struct Context {
     /// `assignments` (only when `explicit`).
     pub derivatives: Vec<String>,
     pub residuals: Vec<Residual>,
+    /// The BLT blocks in causal order (1.2).
+    pub blocks: Vec<BlockInfo>,
     pub zero_crossings: Vec<ZeroCrossing>,
     pub whens: Vec<When>,
     pub initial_equations: Vec<Residual>,
@@ -560,6 +582,74 @@ fn relation_op(e: &flat::Expr) -> Option<(&'static str, &flat::Expr, &flat::Expr
     }
 }
 
+/// The features `dae` uses, each at the span that uses it, in the order
+/// of the diagnostics a target lacking them gives. Needs no expression
+/// translation, so a target refuses a feature before it meets an
+/// expression of that feature it could not translate (`sample(...)`).
+pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
+    let one = |feature, span| FeatureUse {
+        feature,
+        span,
+        related: Vec::new(),
+    };
+    let is_input = |v: &dae::Variable| {
+        v.causality == flat::Causality::Input
+            && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete)
+    };
+    let mut uses = Vec::new();
+    for v in &dae.variables {
+        if v.role == dae::Role::Discrete && !is_input(v) {
+            uses.push(one(Feature::Discrete, v.span));
+        }
+    }
+    if let Some(a) = dae
+        .variables
+        .iter()
+        .find(|v| v.role == dae::Role::Algebraic && !is_input(v))
+    {
+        uses.push(one(Feature::Algebraics, a.span));
+    }
+    for b in &dae.blocks {
+        if let dae::Block::Implicit { equations, .. } = b {
+            let spans: Vec<Span> = equations.iter().map(|&i| dae.equations[i].span).collect();
+            if let Some((first, rest)) = spans.split_first() {
+                uses.push(FeatureUse {
+                    feature: Feature::ImplicitBlocks,
+                    span: *first,
+                    related: rest.to_vec(),
+                });
+            }
+        }
+    }
+    if let Some(e) = dae.initial_equations.first() {
+        uses.push(FeatureUse {
+            feature: Feature::InitialEquations,
+            span: e.span,
+            related: dae.initial_equations[1..].iter().map(|e| e.span).collect(),
+        });
+    }
+    for z in &dae.zero_crossings {
+        uses.push(one(Feature::ZeroCrossings, z.span));
+    }
+    for s in &dae.samples {
+        uses.push(one(Feature::Sample, s.span));
+    }
+    for w in &dae.whens {
+        uses.push(one(Feature::When, w.span));
+    }
+    uses
+}
+
+/// `x` when `unknown` is `der(x)` of a state. A dummy derivative of index
+/// reduction is a variable of its own named `der(x)`: an algebraic, so
+/// `None`.
+fn derivative_name<'a>(unknown: &'a str, idents: &HashMap<String, String>) -> Option<&'a str> {
+    unknown
+        .strip_prefix("der(")
+        .and_then(|s| s.strip_suffix(')'))
+        .filter(|_| !idents.contains_key(unknown))
+}
+
 /// Builds the context of `dae`. `flat` (optional) supplies attributes the
 /// DAE does not carry (units).
 pub fn build(
@@ -575,7 +665,7 @@ pub fn build(
     let mut constants = Vec::new();
     let mut algebraics = Vec::new();
     let mut discretes = Vec::new();
-    let mut uses = Vec::new();
+    let uses = feature_uses(dae);
     for v in &dae.variables {
         let ident = ident_for(&v.name, &mut used);
         idents.insert(v.name.clone(), ident.clone());
@@ -592,13 +682,6 @@ pub fn build(
                 dae::Role::Constant => (&mut constants, "constant"),
             }
         };
-        if role == "discrete" {
-            uses.push(FeatureUse {
-                feature: Feature::Discrete,
-                span: v.span,
-                related: Vec::new(),
-            });
-        }
         list.push(Var {
             name: v.name.clone(),
             ident,
@@ -630,23 +713,9 @@ pub fn build(
 
     let state_index: HashMap<&str, usize> =
         states.iter().map(|s| (s.name.as_str(), s.index)).collect();
-    let algebraic_ident: HashMap<&str, &str> = algebraics
-        .iter()
-        .map(|a| (a.name.as_str(), a.ident.as_str()))
-        .collect();
-    if let Some(a) = dae
-        .variables
-        .iter()
-        .find(|v| algebraic_ident.contains_key(v.name.as_str()))
-    {
-        uses.push(FeatureUse {
-            feature: Feature::Algebraics,
-            span: a.span,
-            related: Vec::new(),
-        });
-    }
 
     let mut assignments = Vec::new();
+    let mut blocks = Vec::new();
     let mut explicit = true;
     for b in &dae.blocks {
         match b {
@@ -656,11 +725,32 @@ pub fn build(
                 solution,
             } => {
                 let span = dae.equations[*equation].span;
+                let lhs = match derivative_name(unknown, &idents) {
+                    Some(state) => Expr::Der {
+                        name: state.to_owned(),
+                        ident: format!("der_{}", idents.get(state).map_or(state, |s| s.as_str())),
+                    },
+                    None => Expr::Var {
+                        name: unknown.clone(),
+                        ident: idents
+                            .get(unknown.as_str())
+                            .cloned()
+                            .unwrap_or_else(|| unknown.clone()),
+                    },
+                };
+                blocks.push(BlockInfo {
+                    index: blocks.len(),
+                    kind: "solved",
+                    unknowns: vec![unknown.clone()],
+                    equations: vec![*equation],
+                    assignment: Some(assignments.len()),
+                    lhs: Some(ev(lhs)),
+                });
                 let value = ev(conv(solution, span)?);
-                if let Some(state) = unknown
-                    .strip_prefix("der(")
-                    .and_then(|s| s.strip_suffix(')'))
-                {
+                // A dummy derivative of index reduction is a variable of
+                // its own named `der(x)`: an algebraic, not `der(x)` of a
+                // state.
+                if let Some(state) = derivative_name(unknown, &idents) {
                     let index = state_index.get(state).copied();
                     assignments.push(Assignment {
                         kind: "state_derivative",
@@ -686,14 +776,19 @@ pub fn build(
                     });
                 }
             }
-            dae::Block::Implicit { equations, .. } => {
-                explicit = false;
-                let spans: Vec<Span> = equations.iter().map(|&i| dae.equations[i].span).collect();
-                uses.push(FeatureUse {
-                    feature: Feature::ImplicitBlocks,
-                    span: spans[0],
-                    related: spans[1..].to_vec(),
+            dae::Block::Implicit {
+                equations,
+                unknowns,
+            } => {
+                blocks.push(BlockInfo {
+                    index: blocks.len(),
+                    kind: "implicit",
+                    unknowns: unknowns.clone(),
+                    equations: equations.clone(),
+                    assignment: None,
+                    lhs: None,
                 });
+                explicit = false;
             }
         }
     }
@@ -772,20 +867,8 @@ pub fn build(
         .map(|(i, e)| residual(i, e))
         .collect::<Result<Vec<_>, _>>()?;
 
-    if let Some(e) = dae.initial_equations.first() {
-        uses.push(FeatureUse {
-            feature: Feature::InitialEquations,
-            span: e.span,
-            related: dae.initial_equations[1..].iter().map(|e| e.span).collect(),
-        });
-    }
     let mut zero_crossings = Vec::new();
     for (i, z) in dae.zero_crossings.iter().enumerate() {
-        uses.push(FeatureUse {
-            feature: Feature::ZeroCrossings,
-            span: z.span,
-            related: Vec::new(),
-        });
         let Some((op, a, b)) = relation_op(&z.relation) else {
             return Err(Untranslatable {
                 what: format!("the event relation `{}`", z.relation),
@@ -805,21 +888,9 @@ pub fn build(
             span: z.span.into(),
         });
     }
-    for s in &dae.samples {
-        uses.push(FeatureUse {
-            feature: Feature::Sample,
-            span: s.span,
-            related: Vec::new(),
-        });
-    }
 
     let mut whens = Vec::new();
     for (i, w) in dae.whens.iter().enumerate() {
-        uses.push(FeatureUse {
-            feature: Feature::When,
-            span: w.span,
-            related: Vec::new(),
-        });
         let mut branches = Vec::new();
         for b in &w.branches {
             let zero_crossing = dae
@@ -960,6 +1031,7 @@ pub fn build(
         assignments,
         derivatives,
         residuals,
+        blocks,
         zero_crossings,
         whens,
         initial_equations,

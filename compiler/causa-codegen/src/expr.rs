@@ -112,6 +112,10 @@ pub enum Builtin {
     Max,
     Floor,
     Ceil,
+    /// `sample(start, interval)` (MLS 16.5.1): a time event, printed by
+    /// the Modelica dialect only; the targets without the `sample` feature
+    /// refuse the model before printing (context 1.2).
+    Sample,
 }
 
 impl Builtin {
@@ -138,6 +142,7 @@ impl Builtin {
             "max" => (Max, 2),
             "floor" | "integer" => (Floor, 1),
             "ceil" => (Ceil, 1),
+            "sample" => (Sample, 2),
             _ => return None,
         })
     }
@@ -166,6 +171,7 @@ impl Builtin {
             Max => "max",
             Floor => "floor",
             Ceil => "ceil",
+            Sample => "sample",
         }
     }
 }

@@ -20,6 +20,7 @@
 
 pub mod context;
 pub mod expr;
+pub mod onnx;
 
 use causa_base::{Diagnostic, Span, codes};
 use causa_ir::{dae, flat};
@@ -82,6 +83,9 @@ pub struct TargetSet {
     targets: Vec<TargetSpec>,
     /// Template name (`<target>/<file>`) → source.
     sources: BTreeMap<String, String>,
+    /// Other files of the targets' folders (`<target>/<path>`, e.g. a
+    /// vendored script), read by templates through `asset(path)`.
+    assets: BTreeMap<String, String>,
 }
 
 impl TargetSet {
@@ -102,6 +106,7 @@ impl TargetSet {
     ) -> Result<TargetSet, String> {
         let mut targets = Vec::new();
         let mut sources = BTreeMap::new();
+        let mut assets = BTreeMap::new();
         for (path, text) in files {
             if let Some(dir) = path.strip_suffix("/target.toml") {
                 let spec: TargetSpec = toml::from_str(&text).map_err(|e| format!("{path}: {e}"))?;
@@ -119,6 +124,8 @@ impl TargetSet {
                 targets.push(spec);
             } else if path.ends_with(".jinja") {
                 sources.insert(path, text);
+            } else {
+                assets.insert(path, text);
             }
         }
         targets.sort_by(|a, b| a.name.cmp(&b.name));
@@ -130,7 +137,11 @@ impl TargetSet {
                 }
             }
         }
-        Ok(TargetSet { targets, sources })
+        Ok(TargetSet {
+            targets,
+            sources,
+            assets,
+        })
     }
 
     pub fn targets(&self) -> &[TargetSpec] {
@@ -154,6 +165,7 @@ impl TargetSet {
             features: target.features.clone(),
             options: target.options.clone(),
         };
+        refuse_unsupported(target, &context::feature_uses(dae))?;
         let built = context::build(dae, flat, info).map_err(|u| {
             vec![Diagnostic::error(
                 codes::EC003,
@@ -161,7 +173,6 @@ impl TargetSet {
                 u.span,
             )]
         })?;
-        refuse_unsupported(target, &built.uses)?;
         let env = self
             .environment()
             .map_err(|e| vec![template_error(target, &e, dae.span)])?;
@@ -201,6 +212,20 @@ impl TargetSet {
         env.add_filter("pystr", |s: String| py_string(&s));
         env.add_filter("mquote", |s: String| flat::quote(&s));
         env.add_filter("pyfloat", |v: minijinja::Value| py_float(&v));
+        env.add_filter("onnx", |v: minijinja::Value, out: String| {
+            onnx_filter(&v, &out)
+        });
+        env.add_filter("onnxstr", |s: String| onnx::quote(&s));
+        env.add_filter("inline_script", |s: String| inline_in_html(&s));
+        let assets = self.assets.clone();
+        env.add_function("asset", move |path: String| {
+            assets.get(&path).cloned().ok_or_else(|| {
+                minijinja::Error::new(
+                    minijinja::ErrorKind::TemplateNotFound,
+                    format!("no asset `{path}` (a file under templates/)"),
+                )
+            })
+        });
         Ok(env)
     }
 }
@@ -222,6 +247,48 @@ fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, 
         minijinja::ErrorKind::InvalidOperation,
         format!("not an expression: {v}"),
     ))
+}
+
+/// `{{ e | onnx(name) }}`: the ONNX nodes computing `name` from `e`.
+fn onnx_filter(v: &minijinja::Value, out: &str) -> Result<String, minijinja::Error> {
+    let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
+        return Err(minijinja::Error::new(
+            minijinja::ErrorKind::InvalidOperation,
+            format!("not an expression: {v}"),
+        ));
+    };
+    onnx::nodes(&e.0, out).map_err(|what| {
+        minijinja::Error::new(
+            minijinja::ErrorKind::InvalidOperation,
+            format!("no ONNX translation of {what}"),
+        )
+    })
+}
+
+/// Text for the inside of an HTML `<script>` or `<style>` element: the
+/// sequences that would end the element or open a comment there
+/// (`</script`, `</style`, `<!--`) get a backslash, which JavaScript
+/// strings and CSS ignore.
+fn inline_in_html(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut rest = s;
+    while let Some(i) = rest.find('<') {
+        out.push_str(&rest[..i]);
+        let tail = &rest[i..];
+        let lower = tail.as_bytes()[..tail.len().min(8)].to_ascii_lowercase();
+        if lower.starts_with(b"</script") || lower.starts_with(b"</style") {
+            out.push_str("<\\/");
+            rest = &tail[2..];
+        } else if let Some(after) = tail.strip_prefix("<!--") {
+            out.push_str("<\\!--");
+            rest = after;
+        } else {
+            out.push('<');
+            rest = &tail[1..];
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// A Python string literal.
@@ -313,4 +380,18 @@ fn refuse_unsupported(
         out.push(d);
     }
     if out.is_empty() { Ok(()) } else { Err(out) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::inline_in_html;
+
+    #[test]
+    fn inlined_text_cannot_end_its_element() {
+        assert_eq!(
+            inline_in_html("a</script>b</STYLE><!--c<d"),
+            "a<\\/script>b<\\/STYLE><\\!--c<d"
+        );
+        assert_eq!(inline_in_html("é<"), "é<");
+    }
 }

@@ -37,7 +37,11 @@ pub fn package(target: &str, files: &[OutputFile]) -> Option<Result<fmu::Package
             .and_then(|v| v.as_str())
             .map(str::to_owned)
     };
-    if opt("package").as_deref() != Some("fmu") {
+    let kind = opt("package")?;
+    if kind == "onnx" {
+        return Some(onnx_package(spec, files));
+    }
+    if kind != "fmu" {
         return None;
     }
     // The model identifier is the stem of the source file (`sources/{model}.c`).
@@ -56,6 +60,43 @@ pub fn package(target: &str, files: &[OutputFile]) -> Option<Result<fmu::Package
         model_identifier,
     };
     Some(fmu::build(files, &options))
+}
+
+/// `package = "onnx"`: the text in ONNX's textual syntax (option
+/// `source`) encoded as the binary `<model>.onnx`.
+fn onnx_package(
+    spec: &causa_codegen::TargetSpec,
+    files: &[OutputFile],
+) -> Result<fmu::Package, String> {
+    let template = spec
+        .options
+        .get("source")
+        .and_then(|v| v.as_str())
+        .unwrap_or("{model}.onnx.txt");
+    let (prefix, suffix) = template.split_once("{model}").unwrap_or((template, ""));
+    let source = files
+        .iter()
+        .find(|f| f.name.starts_with(prefix) && f.name.ends_with(suffix))
+        .ok_or_else(|| format!("target `{}` rendered no `{template}`", spec.name))?;
+    let model = &source.name[prefix.len()..source.name.len() - suffix.len()];
+    let bytes =
+        causa_codegen::onnx::encode(&source.text).map_err(|e| format!("{}: {e}", source.name))?;
+    Ok(fmu::Package {
+        name: format!("{model}.onnx"),
+        bytes,
+        compiler_output: String::new(),
+    })
+}
+
+/// Whether `target` also writes its rendered files beside the archive
+/// [`package`] builds (`keep_files = true` in its options: the `onnx`
+/// target keeps the text form of the graph).
+pub fn keeps_files(target: &str) -> bool {
+    TargetSet::builtin()
+        .try_target(target)
+        .and_then(|t| t.options.get("keep_files"))
+        .and_then(|v| v.as_bool())
+        .unwrap_or(false)
 }
 
 /// The outcome of [`codegen`]: the files when it succeeded, and every

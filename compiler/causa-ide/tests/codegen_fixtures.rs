@@ -29,6 +29,24 @@ fn verbatim(name: &str) -> bool {
         || name.starts_with("documentation/licenses/")
 }
 
+/// The html target inlines uPlot (`templates/html/vendor/`): its text is
+/// named, not repeated.
+fn elide_vendored(text: &str) -> std::borrow::Cow<'_, str> {
+    let Some(start) = text.find("/*! uPlot") else {
+        return text.into();
+    };
+    let end = text[start..]
+        .find("</script>")
+        .map_or(text.len(), |i| start + i);
+    format!(
+        "{}/*! uPlot (vendored, {} bytes) */\n{}",
+        &text[..start],
+        end - start,
+        &text[end..]
+    )
+    .into()
+}
+
 /// Generates `target` for the fixture: the files, or the diagnostics as
 /// `code line:col-line:col message` lines.
 fn render(path: &Path, target: &str) -> Result<String, (String, Vec<Diagnostic>)> {
@@ -66,7 +84,7 @@ fn render(path: &Path, target: &str) -> Result<String, (String, Vec<Diagnostic>)
                     continue;
                 }
                 let _ = writeln!(out, "──── {} ────", f.name);
-                out.push_str(&f.text);
+                out.push_str(&elide_vendored(&f.text));
             }
             Ok(out)
         }
@@ -119,7 +137,7 @@ fn targets_without_events_refuse_when_equations() {
     // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
     // targets refuse it naming the feature (EC001); the zero crossing is
     // refused too. CasADi and Base Modelica express it.
-    for target in ["jax", "sympy", "embedded-c", "julia-mtk"] {
+    for target in ["jax", "sympy", "embedded-c", "julia-mtk", "onnx"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
@@ -130,6 +148,8 @@ fn targets_without_events_refuse_when_equations() {
         "fmi2",
         "fmi3",
         "js",
+        "html",
+        "dae-modelica",
     ] {
         assert_eq!(
             codes_of("BouncingBall.mo", target),

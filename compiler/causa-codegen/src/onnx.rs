@@ -1,0 +1,913 @@
+//! The `onnx` target's two halves: [`nodes`], the `onnx` filter that
+//! turns an expression into nodes of the ONNX textual syntax (the syntax
+//! `onnx.parser.parse_model` reads), and [`encode`], which turns the text
+//! the template renders into the binary `ModelProto` (protobuf) that
+//! runtimes load.
+//!
+//! Why text first: the graph's structure (its inputs `t`, `x`, `u`, `p`, the
+//! split of each vector into scalars, the concatenation into `xdot`) stays
+//! in `templates/onnx/`, readable and editable like every other target;
+//! the encoder is a small protobuf writer for the handful of messages an
+//! ONNX file needs (`ModelProto`, `GraphProto`, `NodeProto`,
+//! `AttributeProto`, `TensorProto`, `ValueInfoProto`), so no protobuf crate
+//! or Python is needed to get a real `.onnx` file.
+//!
+//! Every value is a `double[1]` tensor (or `bool[1]` for conditions), so
+//! the graph computes in the same precision as the native evaluation.
+//! onnxruntime has no double kernel for `Tan`, `Asin`, `Acos`, `Atan`,
+//! `Sinh` and `Cosh`: those are composed from ops that have one (`tan` =
+//! `sin / cos`; `cosh`, `sinh` from `Exp` and `Tanh`; the inverse
+//! functions as `atan2`, seeded in single precision and refined by two
+//! Newton steps on `x sin(θ) - y cos(θ) = 0` in double precision), so the
+//! file runs in onnxruntime and in any runtime that follows the standard.
+
+use crate::expr::{Bin, Builtin, Expr};
+use std::fmt::Write;
+
+/// The kind of a tensor an expression yields.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Num,
+    Bool,
+}
+
+struct Emitter<'a> {
+    out: &'a str,
+    k: usize,
+    text: String,
+}
+
+const DOUBLE: i64 = 11;
+const FLOAT: i64 = 1;
+const BOOL: i64 = 9;
+
+/// The nodes (one per line, two spaces of indentation) computing the
+/// `double[1]` tensor `out` from `e`. Variables are tensors named by
+/// their identifier (`time` for `time`, `der_<x>` for `der(x)`), which the
+/// template binds; temporaries are `_<out>_<k>` (identifiers never start
+/// with `_`, see CONTEXT.md). `pre(v)` has no meaning in a right-hand side and
+/// is an error.
+pub fn nodes(e: &Expr, out: &str) -> Result<String, String> {
+    let mut em = Emitter {
+        out,
+        k: 0,
+        text: String::new(),
+    };
+    let v = em.num(e)?;
+    // The last node computed `v`: it is renamed `out`, unless `v` is a
+    // name bound elsewhere (a variable), which `out` copies.
+    let last = em.text.rfind("\n  ").map_or(0, |i| i + 1);
+    if v.starts_with('_') && em.text[last..].starts_with(&format!("  {v} = ")) {
+        em.text.replace_range(last + 2..last + 2 + v.len(), out);
+    } else {
+        em.node(out, "Identity", "", &[&v]);
+    }
+    Ok(em.text)
+}
+
+impl Emitter<'_> {
+    fn tmp(&mut self) -> String {
+        self.k += 1;
+        format!("_{}_{}", self.out, self.k)
+    }
+
+    fn node(&mut self, out: &str, op: &str, attrs: &str, ins: &[&str]) {
+        let _ = writeln!(self.text, "  {out} = {op}{attrs} ({})", ins.join(", "));
+    }
+
+    /// A new temporary holding `op(ins)`.
+    fn op(&mut self, op: &str, attrs: &str, ins: &[&str]) -> String {
+        let t = self.tmp();
+        self.node(&t, op, attrs, ins);
+        t
+    }
+
+    fn constant(&mut self, v: f64) -> String {
+        if v.is_finite() {
+            let attrs = format!(" <value = double[1] {{{v:?}}}>");
+            self.op("Constant", &attrs, &[])
+        } else {
+            // The textual syntax has no literal for these: 1/0, -1/0, 0/0.
+            let num = self.constant(if v.is_nan() { 0.0 } else { v.signum() });
+            let zero = self.constant(0.0);
+            self.op("Div", "", &[&num, &zero])
+        }
+    }
+
+    fn cast(&mut self, v: &str, to: i64) -> String {
+        self.op("Cast", &format!(" <to = {to}>"), &[v])
+    }
+
+    fn num(&mut self, e: &Expr) -> Result<String, String> {
+        let (v, kind) = self.emit(e)?;
+        Ok(match kind {
+            Kind::Num => v,
+            Kind::Bool => self.cast(&v, DOUBLE),
+        })
+    }
+
+    fn boolean(&mut self, e: &Expr) -> Result<String, String> {
+        let (v, kind) = self.emit(e)?;
+        Ok(match kind {
+            Kind::Bool => v,
+            Kind::Num => self.cast(&v, BOOL),
+        })
+    }
+
+    fn emit(&mut self, e: &Expr) -> Result<(String, Kind), String> {
+        Ok(match e {
+            Expr::Number { value } => (self.constant(*value), Kind::Num),
+            Expr::Bool { value } => {
+                let attrs = format!(" <value = bool[1] {{{}}}>", u8::from(*value));
+                (self.op("Constant", &attrs, &[]), Kind::Bool)
+            }
+            Expr::Var { ident, .. } => (ident.clone(), Kind::Num),
+            Expr::Time => ("time".to_owned(), Kind::Num),
+            Expr::Der { ident, .. } => (ident.clone(), Kind::Num),
+            Expr::Pre { name, .. } => {
+                return Err(format!("`pre({name})` in a right-hand side"));
+            }
+            Expr::Neg { arg } => {
+                let a = self.num(arg)?;
+                (self.op("Neg", "", &[&a]), Kind::Num)
+            }
+            Expr::Not { arg } => {
+                let a = self.boolean(arg)?;
+                (self.op("Not", "", &[&a]), Kind::Bool)
+            }
+            Expr::Binary { bin, lhs, rhs } => self.binary(*bin, lhs, rhs)?,
+            Expr::If {
+                condition,
+                then,
+                otherwise,
+            } => {
+                let c = self.boolean(condition)?;
+                let (a, ka) = self.emit(then)?;
+                let (b, kb) = self.emit(otherwise)?;
+                if ka == Kind::Bool && kb == Kind::Bool {
+                    (self.op("Where", "", &[&c, &a, &b]), Kind::Bool)
+                } else {
+                    let a = if ka == Kind::Bool {
+                        self.cast(&a, DOUBLE)
+                    } else {
+                        a
+                    };
+                    let b = if kb == Kind::Bool {
+                        self.cast(&b, DOUBLE)
+                    } else {
+                        b
+                    };
+                    (self.op("Where", "", &[&c, &a, &b]), Kind::Num)
+                }
+            }
+            Expr::Call { function, args } => (self.call(*function, args)?, Kind::Num),
+        })
+    }
+
+    fn binary(&mut self, bin: Bin, lhs: &Expr, rhs: &Expr) -> Result<(String, Kind), String> {
+        let arith = |b| match b {
+            Bin::Add => Some("Add"),
+            Bin::Sub => Some("Sub"),
+            Bin::Mul => Some("Mul"),
+            Bin::Div => Some("Div"),
+            Bin::Pow => Some("Pow"),
+            _ => None,
+        };
+        if let Some(op) = arith(bin) {
+            let a = self.num(lhs)?;
+            let b = self.num(rhs)?;
+            return Ok((self.op(op, "", &[&a, &b]), Kind::Num));
+        }
+        if matches!(bin, Bin::And | Bin::Or) {
+            let a = self.boolean(lhs)?;
+            let b = self.boolean(rhs)?;
+            let op = if bin == Bin::And { "And" } else { "Or" };
+            return Ok((self.op(op, "", &[&a, &b]), Kind::Bool));
+        }
+        let a = self.num(lhs)?;
+        let b = self.num(rhs)?;
+        let op = match bin {
+            Bin::Lt => "Less",
+            Bin::Le => "LessOrEqual",
+            Bin::Gt => "Greater",
+            Bin::Ge => "GreaterOrEqual",
+            _ => "Equal",
+        };
+        let r = self.op(op, "", &[&a, &b]);
+        Ok(if bin == Bin::Ne {
+            (self.op("Not", "", &[&r]), Kind::Bool)
+        } else {
+            (r, Kind::Bool)
+        })
+    }
+
+    fn call(&mut self, f: Builtin, args: &[Expr]) -> Result<String, String> {
+        let mut a = Vec::new();
+        for e in args {
+            a.push(self.num(e)?);
+        }
+        let arg = |i: usize| -> Result<&str, String> {
+            a.get(i)
+                .map(String::as_str)
+                .ok_or_else(|| format!("`{}` without argument {}", f.name(), i + 1))
+        };
+        let direct = |f| match f {
+            Builtin::Sin => Some("Sin"),
+            Builtin::Cos => Some("Cos"),
+            Builtin::Tanh => Some("Tanh"),
+            Builtin::Exp => Some("Exp"),
+            Builtin::Log => Some("Log"),
+            Builtin::Sqrt => Some("Sqrt"),
+            Builtin::Abs => Some("Abs"),
+            Builtin::Sign => Some("Sign"),
+            Builtin::Floor => Some("Floor"),
+            Builtin::Ceil => Some("Ceil"),
+            _ => None,
+        };
+        if let Some(op) = direct(f) {
+            let x = arg(0)?.to_owned();
+            return Ok(self.op(op, "", &[&x]));
+        }
+        Ok(match f {
+            Builtin::Min | Builtin::Max => {
+                let (x, y) = (arg(0)?.to_owned(), arg(1)?.to_owned());
+                self.op(if f == Builtin::Min { "Min" } else { "Max" }, "", &[&x, &y])
+            }
+            Builtin::Tan => {
+                let x = arg(0)?.to_owned();
+                let s = self.op("Sin", "", &[&x]);
+                let c = self.op("Cos", "", &[&x]);
+                self.op("Div", "", &[&s, &c])
+            }
+            Builtin::Log10 => {
+                let x = arg(0)?.to_owned();
+                let l = self.op("Log", "", &[&x]);
+                let ln10 = self.constant(std::f64::consts::LN_10);
+                self.op("Div", "", &[&l, &ln10])
+            }
+            Builtin::Cosh => {
+                // (e^x + e^-x) / 2: no cancellation.
+                let x = arg(0)?.to_owned();
+                let (ep, em) = self.exp_pair(&x);
+                let s = self.op("Add", "", &[&ep, &em]);
+                let half = self.constant(0.5);
+                self.op("Mul", "", &[&s, &half])
+            }
+            Builtin::Sinh => {
+                // |x| < 1: 2 t / (1 - t^2) with t = tanh(x/2), which keeps
+                // the relative precision of small x; else (e^x - e^-x) / 2.
+                let x = arg(0)?.to_owned();
+                let half = self.constant(0.5);
+                let hx = self.op("Mul", "", &[&x, &half]);
+                let t = self.op("Tanh", "", &[&hx]);
+                let tt = self.op("Mul", "", &[&t, &t]);
+                let one = self.constant(1.0);
+                let den = self.op("Sub", "", &[&one, &tt]);
+                let two = self.constant(2.0);
+                let num = self.op("Mul", "", &[&two, &t]);
+                let small = self.op("Div", "", &[&num, &den]);
+                let (ep, em) = self.exp_pair(&x);
+                let d = self.op("Sub", "", &[&ep, &em]);
+                let large = self.op("Mul", "", &[&d, &half]);
+                let ax = self.op("Abs", "", &[&x]);
+                let c = self.op("Less", "", &[&ax, &one]);
+                self.op("Where", "", &[&c, &small, &large])
+            }
+            Builtin::Atan => {
+                let x = arg(0)?.to_owned();
+                let one = self.constant(1.0);
+                self.atan2(&x, &one)
+            }
+            Builtin::Atan2 => {
+                let (y, x) = (arg(0)?.to_owned(), arg(1)?.to_owned());
+                self.atan2(&y, &x)
+            }
+            Builtin::Asin | Builtin::Acos => {
+                // sqrt((1 - x)(1 + x)): 1 - x is exact near |x| = 1.
+                let x = arg(0)?.to_owned();
+                let one = self.constant(1.0);
+                let a = self.op("Sub", "", &[&one, &x]);
+                let b = self.op("Add", "", &[&one, &x]);
+                let ab = self.op("Mul", "", &[&a, &b]);
+                let c = self.op("Sqrt", "", &[&ab]);
+                if f == Builtin::Asin {
+                    self.atan2(&x, &c)
+                } else {
+                    self.atan2(&c, &x)
+                }
+            }
+            _ => return Err(format!("`{}`", f.name())),
+        })
+    }
+
+    fn exp_pair(&mut self, x: &str) -> (String, String) {
+        let ep = self.op("Exp", "", &[x]);
+        let nx = self.op("Neg", "", &[x]);
+        let em = self.op("Exp", "", &[&nx]);
+        (ep, em)
+    }
+
+    /// atan2(y, x) in double precision, with C's signed zeros: a
+    /// single-precision seed (`Atan` of `y / x`, moved to the quadrant of
+    /// `(x, y)`; exact on the axes), then Newton steps on
+    /// g(θ) = x sin θ - y cos θ, whose derivative x cos θ + y sin θ is
+    /// hypot(x, y) at the root: each step squares the error, so two take
+    /// the seed's 1e-7 below double rounding.
+    fn atan2(&mut self, y: &str, x: &str) -> String {
+        let q = self.op("Div", "", &[y, x]);
+        let qf = self.cast(&q, FLOAT);
+        let af = self.op("Atan", "", &[&qf]);
+        let a = self.cast(&af, DOUBLE);
+        let zero = self.constant(0.0);
+        // The sign bits: 1/y > 0 for y > 0 and +0, < 0 for y < 0 and -0.
+        let ry = self.op("Reciprocal", "", &[y]);
+        let ypos = self.op("Greater", "", &[&ry, &zero]);
+        let rx = self.op("Reciprocal", "", &[x]);
+        let xneg = self.op("Less", "", &[&rx, &zero]);
+        let xzero = self.op("Equal", "", &[x, &zero]);
+        let yzero = self.op("Equal", "", &[y, &zero]);
+        let pi = self.constant(std::f64::consts::PI);
+        let mpi = self.constant(-std::f64::consts::PI);
+        let pi_y = self.op("Where", "", &[&ypos, &pi, &mpi]);
+        let half = self.constant(std::f64::consts::FRAC_PI_2);
+        let mhalf = self.constant(-std::f64::consts::FRAC_PI_2);
+        let half_y = self.op("Where", "", &[&ypos, &half, &mhalf]);
+        let mzero = self.constant(-0.0);
+        let zero_y = self.op("Where", "", &[&ypos, &zero, &mzero]);
+        let origin = self.op("Where", "", &[&xneg, &pi_y, &zero_y]);
+        let axis = self.op("Where", "", &[&yzero, &origin, &half_y]);
+        let corr = self.op("Where", "", &[&xneg, &pi_y, &zero]);
+        let general = self.op("Add", "", &[&a, &corr]);
+        let mut th = self.op("Where", "", &[&xzero, &axis, &general]);
+        for _ in 0..2 {
+            let s = self.op("Sin", "", &[&th]);
+            let c = self.op("Cos", "", &[&th]);
+            let xs = self.op("Mul", "", &[x, &s]);
+            let yc = self.op("Mul", "", &[y, &c]);
+            let g = self.op("Sub", "", &[&xs, &yc]);
+            let xc = self.op("Mul", "", &[x, &c]);
+            let ys = self.op("Mul", "", &[y, &s]);
+            let gp = self.op("Add", "", &[&xc, &ys]);
+            let step = self.op("Div", "", &[&g, &gp]);
+            // At the origin g = g' = 0: no step.
+            let flat = self.op("Equal", "", &[&gp, &zero]);
+            let step = self.op("Where", "", &[&flat, &zero, &step]);
+            th = self.op("Sub", "", &[&th, &step]);
+        }
+        th
+    }
+}
+
+// ───────────────────────────── the encoder ─────────────────────────────
+
+#[derive(Clone, Debug, PartialEq)]
+enum Tok {
+    Ident(String),
+    Str(String),
+    Num(String),
+    Punct(&'static str),
+}
+
+fn lex(text: &str) -> Result<Vec<(Tok, usize)>, String> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    let mut line = 1;
+    while i < b.len() {
+        let c = b[i];
+        if c == b'\n' {
+            line += 1;
+            i += 1;
+        } else if c.is_ascii_whitespace() {
+            i += 1;
+        } else if c == b'#' {
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+        } else if c == b'=' && b.get(i + 1) == Some(&b'>') {
+            out.push((Tok::Punct("=>"), line));
+            i += 2;
+        } else if let Some(p) = ["<", ">", "(", ")", "{", "}", "[", "]", ",", ":", "="]
+            .iter()
+            .find(|p| p.as_bytes()[0] == c)
+        {
+            out.push((Tok::Punct(p), line));
+            i += 1;
+        } else if c == b'"' {
+            let mut s = String::new();
+            i += 1;
+            let start = i;
+            let mut chars = text[start..].char_indices();
+            loop {
+                let Some((k, ch)) = chars.next() else {
+                    return Err(format!("line {line}: unterminated string"));
+                };
+                match ch {
+                    '"' => {
+                        i = start + k + 1;
+                        break;
+                    }
+                    '\\' => match chars.next() {
+                        Some((_, 'n')) => s.push('\n'),
+                        Some((_, 't')) => s.push('\t'),
+                        Some((_, e)) => s.push(e),
+                        None => return Err(format!("line {line}: unterminated string")),
+                    },
+                    '\n' => return Err(format!("line {line}: newline in a string")),
+                    ch => s.push(ch),
+                }
+            }
+            out.push((Tok::Str(s), line));
+        } else if c.is_ascii_alphabetic() || c == b'_' {
+            let start = i;
+            while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+                i += 1;
+            }
+            out.push((Tok::Ident(text[start..i].to_owned()), line));
+        } else if c.is_ascii_digit() || c == b'-' || c == b'+' || c == b'.' {
+            let start = i;
+            i += 1;
+            while i < b.len()
+                && (b[i].is_ascii_alphanumeric()
+                    || b[i] == b'.'
+                    || ((b[i] == b'-' || b[i] == b'+') && matches!(b[i - 1], b'e' | b'E')))
+            {
+                i += 1;
+            }
+            out.push((Tok::Num(text[start..i].to_owned()), line));
+        } else {
+            return Err(format!("line {line}: unexpected `{}`", c as char));
+        }
+    }
+    Ok(out)
+}
+
+struct Parser {
+    toks: Vec<(Tok, usize)>,
+    pos: usize,
+}
+
+impl Parser {
+    fn line(&self) -> usize {
+        self.toks
+            .get(self.pos)
+            .or(self.toks.last())
+            .map_or(0, |t| t.1)
+    }
+
+    fn err<T>(&self, what: &str) -> Result<T, String> {
+        Err(format!("line {}: expected {what}", self.line()))
+    }
+
+    fn peek(&self) -> Option<&Tok> {
+        self.toks.get(self.pos).map(|t| &t.0)
+    }
+
+    fn at(&self, p: &str) -> bool {
+        matches!(self.peek(), Some(Tok::Punct(q)) if *q == p)
+    }
+
+    fn eat(&mut self, p: &str) -> bool {
+        let yes = self.at(p);
+        if yes {
+            self.pos += 1;
+        }
+        yes
+    }
+
+    fn expect(&mut self, p: &str) -> Result<(), String> {
+        if self.eat(p) {
+            Ok(())
+        } else {
+            self.err(&format!("`{p}`"))
+        }
+    }
+
+    fn ident(&mut self) -> Result<String, String> {
+        match self.peek() {
+            Some(Tok::Ident(s)) => {
+                let s = s.clone();
+                self.pos += 1;
+                Ok(s)
+            }
+            _ => self.err("a name"),
+        }
+    }
+
+    fn string(&mut self) -> Result<String, String> {
+        match self.peek() {
+            Some(Tok::Str(s)) => {
+                let s = s.clone();
+                self.pos += 1;
+                Ok(s)
+            }
+            _ => self.err("a string"),
+        }
+    }
+
+    fn number(&mut self) -> Result<String, String> {
+        match self.peek() {
+            Some(Tok::Num(s)) => {
+                let s = s.clone();
+                self.pos += 1;
+                Ok(s)
+            }
+            _ => self.err("a number"),
+        }
+    }
+
+    fn int(&mut self) -> Result<i64, String> {
+        let s = self.number()?;
+        s.parse()
+            .map_err(|_| format!("line {}: `{s}` is not an integer", self.line()))
+    }
+
+    /// `double[2, 3]`, `bool[1]`: (element type, dims).
+    fn tensor_type(&mut self) -> Result<(i64, Vec<i64>), String> {
+        let ty = self.ident()?;
+        let elem = match ty.as_str() {
+            "float" => FLOAT,
+            "double" => DOUBLE,
+            "bool" => BOOL,
+            "int64" => 7,
+            "int32" => 6,
+            _ => return Err(format!("line {}: unknown element type `{ty}`", self.line())),
+        };
+        let mut dims = Vec::new();
+        if self.eat("[") {
+            if !self.at("]") {
+                loop {
+                    dims.push(self.int()?);
+                    if !self.eat(",") {
+                        break;
+                    }
+                }
+            }
+            self.expect("]")?;
+        }
+        Ok((elem, dims))
+    }
+
+    fn value_infos(&mut self) -> Result<Vec<Vec<u8>>, String> {
+        self.expect("(")?;
+        let mut out = Vec::new();
+        if !self.at(")") {
+            loop {
+                let (elem, dims) = self.tensor_type()?;
+                let name = self.ident()?;
+                out.push(value_info(&name, elem, &dims));
+                if !self.eat(",") {
+                    break;
+                }
+            }
+        }
+        self.expect(")")?;
+        Ok(out)
+    }
+
+    fn attribute(&mut self) -> Result<Vec<u8>, String> {
+        let name = self.ident()?;
+        self.expect("=")?;
+        let mut a = Vec::new();
+        put_str(&mut a, 1, &name);
+        match self.peek() {
+            Some(Tok::Num(s)) => {
+                let s = s.clone();
+                self.pos += 1;
+                if let Ok(i) = s.parse::<i64>() {
+                    put_varint_field(&mut a, 3, i as u64);
+                    put_varint_field(&mut a, 20, 2);
+                } else {
+                    let f: f32 = s
+                        .parse()
+                        .map_err(|_| format!("line {}: bad number `{s}`", self.line()))?;
+                    put_key(&mut a, 2, 5);
+                    a.extend_from_slice(&f.to_le_bytes());
+                    put_varint_field(&mut a, 20, 1);
+                }
+            }
+            Some(Tok::Str(_)) => {
+                let s = self.string()?;
+                put_str(&mut a, 4, &s);
+                put_varint_field(&mut a, 20, 3);
+            }
+            Some(Tok::Ident(_)) => {
+                let t = self.tensor()?;
+                put_bytes(&mut a, 5, &t);
+                put_varint_field(&mut a, 20, 4);
+            }
+            _ => return self.err("an attribute value"),
+        }
+        Ok(a)
+    }
+
+    /// `double[1] {2.5}`.
+    fn tensor(&mut self) -> Result<Vec<u8>, String> {
+        let (elem, dims) = self.tensor_type()?;
+        self.expect("{")?;
+        let mut values = Vec::new();
+        if !self.at("}") {
+            loop {
+                values.push(self.number()?);
+                if !self.eat(",") {
+                    break;
+                }
+            }
+        }
+        self.expect("}")?;
+        let count: i64 = dims.iter().product();
+        if count != values.len() as i64 {
+            return Err(format!(
+                "line {}: {} values for a tensor of {count}",
+                self.line(),
+                values.len()
+            ));
+        }
+        let mut t = Vec::new();
+        for d in &dims {
+            put_varint_field(&mut t, 1, *d as u64);
+        }
+        put_varint_field(&mut t, 2, elem as u64);
+        // An empty name, written out as `onnx.parser` does.
+        put_str(&mut t, 8, "");
+        let bad = |s: &str| format!("line {}: bad tensor value `{s}`", self.line());
+        match elem {
+            DOUBLE => {
+                let mut packed = Vec::new();
+                for s in &values {
+                    let v: f64 = s.parse().map_err(|_| bad(s))?;
+                    packed.extend_from_slice(&v.to_le_bytes());
+                }
+                put_bytes(&mut t, 10, &packed);
+            }
+            FLOAT => {
+                let mut packed = Vec::new();
+                for s in &values {
+                    let v: f32 = s.parse().map_err(|_| bad(s))?;
+                    packed.extend_from_slice(&v.to_le_bytes());
+                }
+                put_bytes(&mut t, 4, &packed);
+            }
+            _ => {
+                // bool, int32 in int32_data; int64 in int64_data.
+                let field = if elem == 7 { 7 } else { 5 };
+                let mut packed = Vec::new();
+                for s in &values {
+                    let v: i64 = s.parse().map_err(|_| bad(s))?;
+                    put_varint(&mut packed, v as u64);
+                }
+                put_bytes(&mut t, field, &packed);
+            }
+        }
+        Ok(t)
+    }
+
+    fn node(&mut self) -> Result<Vec<u8>, String> {
+        let mut outputs = vec![self.ident()?];
+        while self.eat(",") {
+            outputs.push(self.ident()?);
+        }
+        self.expect("=")?;
+        let op = self.ident()?;
+        let mut attrs = Vec::new();
+        if self.eat("<") {
+            loop {
+                attrs.push(self.attribute()?);
+                if !self.eat(",") {
+                    break;
+                }
+            }
+            self.expect(">")?;
+        }
+        self.expect("(")?;
+        let mut inputs = Vec::new();
+        if !self.at(")") {
+            loop {
+                inputs.push(self.ident()?);
+                if !self.eat(",") {
+                    break;
+                }
+            }
+        }
+        self.expect(")")?;
+        let mut n = Vec::new();
+        for i in &inputs {
+            put_str(&mut n, 1, i);
+        }
+        for o in &outputs {
+            put_str(&mut n, 2, o);
+        }
+        put_str(&mut n, 3, &outputs[0]);
+        put_str(&mut n, 4, &op);
+        for a in &attrs {
+            put_bytes(&mut n, 5, a);
+        }
+        // The default domain, written out as `onnx.parser` does.
+        put_str(&mut n, 7, "");
+        Ok(n)
+    }
+}
+
+/// Encodes a model in the ONNX textual syntax into a binary `ModelProto`.
+/// Reads the subset the `onnx` template writes: the header keys
+/// `ir_version`, `opset_import`, `producer_name`, `producer_version`,
+/// `doc_string` and `metadata_props`; one graph with typed inputs and
+/// outputs; nodes with integer, float, string and tensor attributes.
+pub fn encode(text: &str) -> Result<Vec<u8>, String> {
+    let mut p = Parser {
+        toks: lex(text)?,
+        pos: 0,
+    };
+    let mut model = Vec::new();
+    let mut opsets = Vec::new();
+    let mut tail = Vec::new();
+    p.expect("<")?;
+    loop {
+        let key = p.ident()?;
+        p.expect(":")?;
+        match key.as_str() {
+            "ir_version" => {
+                let v = p.int()?;
+                put_varint_field(&mut model, 1, v as u64);
+            }
+            "opset_import" | "metadata_props" => {
+                p.expect("[")?;
+                loop {
+                    let k = p.string()?;
+                    p.expect(":")?;
+                    let mut entry = Vec::new();
+                    if key == "opset_import" {
+                        let v = p.int()?;
+                        put_str(&mut entry, 1, &k);
+                        put_varint_field(&mut entry, 2, v as u64);
+                        opsets.push(entry);
+                    } else {
+                        let v = p.string()?;
+                        put_str(&mut entry, 1, &k);
+                        put_str(&mut entry, 2, &v);
+                        put_bytes(&mut tail, 14, &entry);
+                    }
+                    if !p.eat(",") {
+                        break;
+                    }
+                }
+                p.expect("]")?;
+            }
+            "producer_name" | "producer_version" | "doc_string" => {
+                let s = p.string()?;
+                let field = match key.as_str() {
+                    "producer_name" => 2,
+                    "producer_version" => 3,
+                    _ => 6,
+                };
+                put_str(&mut model, field, &s);
+            }
+            _ => return Err(format!("line {}: unknown header key `{key}`", p.line())),
+        }
+        if !p.eat(",") {
+            break;
+        }
+    }
+    p.expect(">")?;
+    let name = p.ident()?;
+    let inputs = p.value_infos()?;
+    p.expect("=>")?;
+    let outputs = p.value_infos()?;
+    p.expect("{")?;
+    let mut graph = Vec::new();
+    while !p.at("}") {
+        if p.peek().is_none() {
+            return p.err("`}`");
+        }
+        let n = p.node()?;
+        put_bytes(&mut graph, 1, &n);
+    }
+    p.expect("}")?;
+    if p.peek().is_some() {
+        return p.err("the end of the text");
+    }
+    put_str(&mut graph, 2, &name);
+    for i in &inputs {
+        put_bytes(&mut graph, 11, i);
+    }
+    for o in &outputs {
+        put_bytes(&mut graph, 12, o);
+    }
+    put_bytes(&mut model, 7, &graph);
+    for o in &opsets {
+        put_bytes(&mut model, 8, o);
+    }
+    model.extend_from_slice(&tail);
+    Ok(model)
+}
+
+fn value_info(name: &str, elem: i64, dims: &[i64]) -> Vec<u8> {
+    let mut shape = Vec::new();
+    for d in dims {
+        let mut dim = Vec::new();
+        put_varint_field(&mut dim, 1, *d as u64);
+        put_bytes(&mut shape, 1, &dim);
+    }
+    let mut tensor = Vec::new();
+    put_varint_field(&mut tensor, 1, elem as u64);
+    put_bytes(&mut tensor, 2, &shape);
+    let mut ty = Vec::new();
+    put_bytes(&mut ty, 1, &tensor);
+    let mut v = Vec::new();
+    put_str(&mut v, 1, name);
+    put_bytes(&mut v, 2, &ty);
+    v
+}
+
+fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+fn put_key(out: &mut Vec<u8>, field: u32, wire: u32) {
+    put_varint(out, u64::from(field << 3 | wire));
+}
+
+fn put_varint_field(out: &mut Vec<u8>, field: u32, v: u64) {
+    put_key(out, field, 0);
+    put_varint(out, v);
+}
+
+fn put_bytes(out: &mut Vec<u8>, field: u32, bytes: &[u8]) {
+    put_key(out, field, 2);
+    put_varint(out, bytes.len() as u64);
+    out.extend_from_slice(bytes);
+}
+
+fn put_str(out: &mut Vec<u8>, field: u32, s: &str) {
+    put_bytes(out, field, s.as_bytes());
+}
+
+/// A string literal of the ONNX textual syntax.
+pub fn quote(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encodes_a_small_graph() {
+        let text = r#"<ir_version: 8, opset_import: ["" : 17], producer_name: "causa">
+g (double[1] x) => (double[1] y) {
+  c = Constant <value = double[1] {2.5}> ()
+  y = Mul (x, c)
+}"#;
+        let bytes = encode(text).unwrap();
+        // ModelProto: ir_version 8 first, then the producer name.
+        assert_eq!(&bytes[..2], &[0x08, 8]);
+        assert_eq!(&bytes[2..4], &[0x12, 5]);
+        assert_eq!(&bytes[4..9], b"causa");
+        // The double 2.5 appears little-endian in the tensor's double_data.
+        let le = 2.5f64.to_le_bytes();
+        assert!(bytes.windows(8).any(|w| w == le));
+        assert!(bytes.windows(3).any(|w| w == b"Mul"));
+    }
+
+    #[test]
+    fn reports_the_line_of_an_error() {
+        let text = "<ir_version: 8>\ng (double[1] x) => (double[1] y) {\n  y = Mul (x,\n}";
+        let e = encode(text).unwrap_err();
+        assert!(e.starts_with("line 4"), "{e}");
+    }
+
+    #[test]
+    fn nodes_of_an_expression() {
+        let e = Expr::Binary {
+            bin: Bin::Mul,
+            lhs: Box::new(Expr::Number { value: 2.0 }),
+            rhs: Box::new(Expr::Call {
+                function: Builtin::Sin,
+                args: vec![Expr::Var {
+                    name: "x".into(),
+                    ident: "x_".into(),
+                }],
+            }),
+        };
+        let text = nodes(&e, "y").unwrap();
+        assert_eq!(
+            text,
+            "  _y_1 = Constant <value = double[1] {2.0}> ()\n  _y_2 = Sin (x_)\n  y = Mul (_y_1, _y_2)\n"
+        );
+    }
+}

@@ -1,0 +1,73 @@
+"""dae-modelica (issue 7): the DAE after structural analysis, printed as
+Modelica (states, algebraics, BLT blocks in causal order, initial
+equations, when-clauses), is reparsed and re-simulated by causa to the
+same result as the original model, on every simulation fixture of
+test-fixtures/sim that reaches the DAE."""
+
+import csv
+import io
+
+import pytest
+
+from conftest import ROOT, causa, model_of
+
+SIM = ROOT / "test-fixtures" / "sim"
+
+
+def settings(path):
+    toml = path.with_suffix(".toml")
+    out = {}
+    for line in toml.read_text().splitlines() if toml.exists() else []:
+        key, _, value = line.partition("=")
+        if key.strip() in ("stop", "interval", "tolerance"):
+            out[key.strip()] = value.strip()
+    return out
+
+
+def simulate(path, model_args, s):
+    args = ["simulate", str(path), *model_args]
+    for key, flag in [("stop", "--stop"), ("interval", "--interval"), ("tolerance", "--tolerance")]:
+        if key in s:
+            args += [flag, s[key]]
+    r = causa(*args)
+    return r, (list(csv.reader(io.StringIO(r.stdout))) if r.returncode == 0 else None)
+
+
+def columns(rows):
+    """{name: values}; the quoted names of the printed flat model
+    (`'c.v'`, `der('x')`) read as the original's (`c.v`, `der(x)`)."""
+    header = [h.strip().strip('"').replace("'", "") for h in rows[0]]
+    data = [[float(v) for v in row] for row in rows[1:] if row]
+    return {h: [row[i] for row in data] for i, h in enumerate(header)}
+
+
+@pytest.mark.parametrize("path", sorted(SIM.glob("*.mo")), ids=lambda p: p.stem)
+def test_round_trip_resimulates_to_the_same_result(tmp_path, path):
+    model = model_of(path)
+    s = settings(path)
+    r, original = simulate(path, model, s)
+    if original is None:
+        pytest.skip("the original does not simulate: " + r.stderr.strip().splitlines()[-1])
+    out = tmp_path / "dae"
+    g = causa("codegen", str(path), *model, "--target", "dae-modelica", "-o", str(out))
+    assert g.returncode == 0, g.stderr
+    (printed,) = out.glob("*.mo")
+    text = printed.read_text()
+    assert "equation" in text and "// Block 1:" in text
+    # The printed model reparses and flattens without errors ...
+    chk = causa("check", str(printed))
+    assert chk.returncode == 0, chk.stderr + text
+    # ... and simulates to the original's result (every variable both have).
+    r2, again = simulate(printed, [], s)
+    assert again is not None, r2.stderr + text
+    a, b = columns(original), columns(again)
+    assert a["time"] == pytest.approx(b["time"], rel=1e-12, abs=1e-12)
+    common = [n for n in a if n != "time" and n in b]
+    assert len(common) >= 1, (list(a), list(b))
+    worst = 0.0
+    for n in common:
+        scale = max(max(abs(v) for v in a[n]), 1e-12)
+        worst = max(worst, max(abs(x - y) for x, y in zip(a[n], b[n])) / scale)
+    print(f"{path.stem}: {len(common)} variables, max difference {worst:.2e} of each range")
+    tol = float(s.get("tolerance", "1e-6"))
+    assert worst <= max(100 * tol, 1e-9)
