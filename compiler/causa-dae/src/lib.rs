@@ -24,6 +24,7 @@
 //!   involved.
 
 mod algorithm;
+mod clocked;
 mod eval;
 mod expand;
 mod index;
@@ -44,7 +45,10 @@ pub struct Config {}
 /// no DAE to continue with.
 pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec<Diagnostic>) {
     let _ = config;
+    let (prepared, clock_diagnostics) = clocked::prepare(model);
+    let model = prepared.as_ref().map_or(model, |p| &p.model);
     let mut ex = expand::Expander::new(model);
+    ex.diagnostics.extend(clock_diagnostics);
     let mut eqs = Vec::new();
     let mut whens = Vec::new();
     ex.equations(&model.equations, &mut eqs, &mut whens);
@@ -111,7 +115,12 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         }
     }
     binding_eqs.append(&mut eqs);
-    let eqs = binding_eqs;
+    let mut eqs = binding_eqs;
+    // Clocked partitions (MLS 16) become `when`s on their clocks' ticks.
+    let clock_vars = match &prepared {
+        Some(p) => clocked::lower(&mut ex, &p.clocks, &mut eqs, &mut whens),
+        None => Vec::new(),
+    };
 
     let mut variables = Vec::new();
     for s in &ex.scalars {
@@ -171,10 +180,10 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             span: s.flat.span,
         });
     }
+    variables.extend(clock_vars);
     // Auxiliary variables of inlined functions: algebraics with their
     // defining equations.
     let aux = std::mem::take(&mut *ex.aux.borrow_mut());
-    let mut eqs = eqs;
     for (name, value) in aux {
         eqs.push(expand::ScalarEq {
             lhs: sym::var(&name),

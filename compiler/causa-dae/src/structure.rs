@@ -401,7 +401,10 @@ pub fn solve_for(lhs: &Expr, rhs: &Expr, atom: &Expr) -> Option<Expr> {
 }
 
 /// Maximum matching by augmenting paths: `(eq_of[var], var_of[eq])`.
-fn matching(adj: &[Vec<usize>], n_vars: usize) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
+pub(crate) fn matching(
+    adj: &[Vec<usize>],
+    n_vars: usize,
+) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
     let mut eq_of = vec![None; n_vars];
     let mut var_of = vec![None; adj.len()];
     // Cheap greedy pass first.
@@ -465,7 +468,7 @@ fn augment(
 }
 
 /// Tarjan's strongly connected components (iterative), dependencies first.
-fn tarjan(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
+pub(crate) fn tarjan(deps: &[Vec<usize>]) -> Vec<Vec<usize>> {
     let n = deps.len();
     let mut index = vec![usize::MAX; n];
     let mut low = vec![0; n];

@@ -196,6 +196,13 @@ pub struct Driver {
     recorded: Vec<bool>,
 }
 
+/// Time events closer than this to `t` are one instant: schedules computed
+/// as `start + k·interval` with different intervals (a clock and its
+/// sub-clocks, MLS 16.5.2) round differently at the instants they share.
+fn coincidence(t: f64) -> f64 {
+    1e-12 * t.abs().max(1.0)
+}
+
 fn sgn(v: f64) -> f64 {
     if v > 0.0 {
         1.0
@@ -345,10 +352,10 @@ impl Driver {
     pub fn initial_event(&mut self, t0: f64, u: &mut [f64]) -> Result<(), SimError> {
         let mut indicators = Vec::new();
         while let Some((te, i)) = self.next_time_event() {
-            if te > t0 {
+            if te > t0 + coincidence(t0) {
                 break;
             }
-            if te == t0
+            if te >= t0 - coincidence(t0)
                 && let Some(ind) = self.schedule[i].2
             {
                 indicators.push(ind);
@@ -527,7 +534,7 @@ impl Driver {
             {
                 let mut indicators = Vec::new();
                 while let Some((tn, i)) = self.next_time_event() {
-                    if tn > te {
+                    if tn > te + coincidence(te) {
                         break;
                     }
                     if let Some(ind) = self.schedule[i].2 {
