@@ -83,3 +83,22 @@ console.log(JSON.stringify({ events: sim.events, x: sim.x, time: sim.time, ind: 
 def test_js_refuses_algebraic_loops(tmp_path):
     r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", "js", "-o", str(tmp_path))
     assert r.returncode == 1 and "error[EC002]" in r.stderr, r.stderr
+
+
+def test_initial_equations_are_solved(tmp_path):
+    """der(x) = 0 at the start (x not fixed): initialize() finds x0 = a y0 / k
+    by Newton, and simulate() starts there (closed form at t = 1)."""
+    mod = generate(tmp_path, "InitialSteady.mo", "js") / "InitialSteady.js"
+    got = node(mod, """
+const x0 = m.initialize(0, m.start(), m.inputStart(), m.defaultParameters());
+const sim = m.simulate({ t1: 1, interval: 0.5 });
+console.log(JSON.stringify({ free: m.FREE_STATES, x0, x1: sim.x.at(-1),
+  r: m.initialResiduals(0, x0, [], m.defaultParameters()) }));
+""")
+    assert got["free"] == [0]
+    assert got["x0"] == [pytest.approx(0.5, abs=1e-13), 1.0]
+    assert abs(got["r"][0]) <= 1e-12
+    k, a = 2.0, 1.0
+    x1 = a / (k - 1) * math.exp(-1) + (0.5 - a / (k - 1)) * math.exp(-k)
+    assert got["x1"][0] == pytest.approx(x1, rel=1e-8)
+    assert got["x1"][1] == pytest.approx(math.exp(-1), rel=1e-8)

@@ -1,0 +1,479 @@
+#!/usr/bin/env python3
+"""Code generation breadth (issue 7 acceptance): every target on every MSL
+example that Causa simulates. For each (model, target): does it emit or
+refuse (with which diagnostic), and does the emitted code pass its
+consumer's check:
+
+  casadi-mx, casadi-sx, sympy, jax, onnx, js, embedded-c
+      the right-hand side at two points (the start point and a perturbed
+      one) equals `causa codegen --eval-rhs` within --rtol relative
+      (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror);
+  fmi2, fmi3
+      fmpy validates the FMU and simulates it (Model Exchange and
+      Co-Simulation) to the experiment's stop time with finite results;
+  html
+      headless chromium loads the page offline, it runs without error, and
+      its states match `causa simulate` at the output points within
+      --html-tol of each series' range;
+  base-modelica, dae-modelica
+      causa reparses the output and simulates it to the original's result
+      within 1e-6 of each series' range;
+  julia-mtk
+      emitted only: no Julia toolchain here (README).
+
+Run with the Python of the codegen consumers (tests/codegen/run.sh makes
+target/codegen-venv):
+
+  target/codegen-venv/bin/python bench/codegen_breadth.py \
+      --coverage bench/out/coverage.json --json bench/out/codegen_breadth.json
+
+Without --coverage it first runs `causa coverage --simulate` (slow) to
+find the examples that simulate. Prints the per-target table; --json
+writes every (model, target) outcome.
+"""
+
+import argparse
+import collections
+import csv
+import hashlib
+import importlib.util
+import io
+import json
+import math
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+TARGETS = ["casadi-mx", "casadi-sx", "sympy", "jax", "onnx", "js", "embedded-c",
+           "fmi2", "fmi3", "html", "base-modelica", "dae-modelica", "julia-mtk"]
+RHS_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax", "onnx", "js", "embedded-c"}
+
+
+def run(args, timeout=300, **kw):
+    try:
+        return subprocess.run(args, capture_output=True, text=True, timeout=timeout, **kw)
+    except subprocess.TimeoutExpired:
+        return subprocess.CompletedProcess(args, 124, "", f"timed out after {timeout} s")
+
+
+class Causa:
+    def __init__(self, binary, msl):
+        self.binary, self.msl = binary, msl
+
+    def __call__(self, *args, timeout=300):
+        return run([self.binary, *args, "--lib", self.msl], timeout=timeout)
+
+
+def first_error(stderr):
+    for line in stderr.splitlines():
+        if line.startswith("error"):
+            return line
+    lines = stderr.strip().splitlines()
+    return lines[-1] if lines else "no output"
+
+
+def relative_error(a, b):
+    worst = 0.0
+    for x, y in zip(a, b):
+        if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
+            if not (x is None and y is None) and x != y:
+                return math.inf
+            continue
+        scale = max(abs(x), abs(y))
+        if scale > 0:
+            worst = max(worst, abs(x - y) / scale)
+    return worst
+
+
+def load_module(path, name):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+# ── the consumers of the right-hand side ────────────────────────────────
+
+def vectors(meta, pt):
+    return ([pt[n] for n in meta["states"]], [pt[n] for n in meta["inputs"]], [pt[n] for n in meta["parameters"]])
+
+
+def rhs_casadi(out, ident, meta, points):
+    mod = load_module(out / f"{ident}.py", f"b_{ident}_{out.name.replace('-', '_')}")
+    if not hasattr(mod, "f"):
+        return None  # an implicit DAE: F only
+    import numpy as np
+    res = []
+    for pt in points:
+        x, u, p = vectors(meta, pt)
+        args = [x, u, p] + ([pt["time"]] if mod.f.n_in() == 4 else [])
+        res.append(np.array(mod.f(*args)).ravel().tolist())
+    return res
+
+
+def rhs_sympy(out, ident, meta, points):
+    mod = load_module(out / f"{ident}.py", f"b_{ident}_sympy")
+    m = mod.Model()
+    f = m.lambdify()
+    import inspect
+    uses_t = len(inspect.signature(f).parameters) == 4
+    res = []
+    for pt in points:
+        x, u, p = vectors(meta, pt)
+        args = [x, u, p] + ([pt["time"]] if uses_t else [])
+        res.append([float(v) for v in f(*args)])
+    return res
+
+
+def rhs_jax(out, ident, meta, points):
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+    mod = load_module(out / f"{ident}.py", f"b_{ident}_jax")
+    res = []
+    for pt in points:
+        x, u, p = vectors(meta, pt)
+        y = mod.ode_fn(pt["time"], np.array(x, dtype=float), (np.array(p, dtype=float), np.array(u, dtype=float)))
+        res.append(np.asarray(y, dtype=float).ravel().tolist())
+    return res
+
+
+def rhs_onnx(out, ident, meta, points):
+    import numpy as np
+    import onnx
+    import onnxruntime as ort
+    model = onnx.load(str(out / f"{ident}.onnx"))
+    onnx.checker.check_model(model, full_check=True)
+    sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+    res = []
+    for pt in points:
+        x, u, p = vectors(meta, pt)
+        feed = {"t": np.array([pt["time"]]), "x": np.array(x, dtype=float),
+                "u": np.array(u, dtype=float), "p": np.array(p, dtype=float)}
+        res.append(sess.run(["xdot"], feed)[0].tolist())
+    return res
+
+
+def rhs_js(out, ident, meta, points):
+    module = (out / f"{ident}.js").resolve().as_uri()
+    script = f"""import * as m from {json.dumps(module)};
+const pts = {json.dumps(points)};
+console.log(JSON.stringify(pts.map((pt) => m.rhs(pt.time, m.STATES.map((n) => pt[n]),
+  m.INPUTS.map((n) => pt[n]), m.PARAMETERS.map((n) => pt[n])).map((v) => Number.isFinite(v) ? v : null))));"""
+    r = run(["node", "--input-type=module", "-e", script], timeout=120)
+    if r.returncode != 0:
+        raise RuntimeError(first_error(r.stderr) or r.stderr[-300:])
+    return json.loads(r.stdout)
+
+
+C_HARNESS = r"""
+#include <stdio.h>
+#include "{M}.h"
+int main(void)
+{{
+    double t, x[{M}_NX + 1], u[{M}_NU + 1], p[{M}_NP + 1], xdot[{M}_NX + 1];
+    int i;
+    while (scanf("%lf", &t) == 1) {{
+        for (i = 0; i < {M}_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
+        for (i = 0; i < {M}_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
+        for (i = 0; i < {M}_NP; ++i) if (scanf("%lf", &p[i]) != 1) return 2;
+        {M}_rhs(t, x, u, p, xdot);
+        for (i = 0; i < {M}_NX; ++i) printf("%.17g ", xdot[i]);
+        printf("\n");
+    }}
+    return 0;
+}}
+"""
+
+
+def rhs_c(out, ident, meta, points):
+    (out / "harness.c").write_text(C_HARNESS.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
+    exe = out / "harness"
+    r = run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-I", str(out),
+             str(out / f"{ident}.c"), str(out / "harness.c"), "-lm", "-o", str(exe)], timeout=300)
+    if r.returncode != 0:
+        raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    lines = []
+    for pt in points:
+        x, u, p = vectors(meta, pt)
+        lines.append(" ".join(repr(float(v)) for v in [pt["time"], *x, *u, *p]))
+    r = run([str(exe)], input="\n".join(lines) + "\n", timeout=60)
+    if r.returncode != 0:
+        raise RuntimeError(f"harness exit {r.returncode}")
+    return [[float(v) for v in line.split()] for line in r.stdout.strip().splitlines()]
+
+
+RHS = {"casadi-mx": rhs_casadi, "casadi-sx": rhs_casadi, "sympy": rhs_sympy, "jax": rhs_jax,
+       "onnx": rhs_onnx, "js": rhs_js, "embedded-c": rhs_c}
+
+
+def metadata(out, target, ident):
+    """Names and values in vector order from an emitted module."""
+    if target in ("casadi-mx", "casadi-sx", "sympy", "jax"):
+        mod = load_module(out / f"{ident}.py", f"m_{ident}_{target.replace('-', '_')}")
+        return {"states": list(mod.STATES), "inputs": list(mod.INPUTS), "parameters": list(mod.PARAMETERS),
+                "values": {**{n: mod.START.get(n) for n in mod.STATES}, **{n: mod.INPUT_START.get(n) for n in mod.INPUTS},
+                           **dict(mod.PARAMETER_VALUES)}}
+    if target == "onnx":
+        import onnx
+        m = onnx.load(str(out / f"{ident}.onnx"))
+        meta = {p.key: p.value for p in m.metadata_props}
+        names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters"]}
+        values = dict(zip(names["states"], json.loads(meta["causa.start"])))
+        values.update(zip(names["inputs"], json.loads(meta["causa.input_start"])))
+        values.update(zip(names["parameters"], json.loads(meta["causa.parameter_values"])))
+        return {**names, "values": values}
+    return None
+
+
+def points_for(meta, model):
+    """The start point and one perturbed by up to 5 % (+ 0.01), seeded by
+    the model name so reruns are identical."""
+    import random
+    rng = random.Random(int(hashlib.sha256(model.encode()).hexdigest()[:8], 16))
+    base = {"time": 0.0}
+    for n, v in meta["values"].items():
+        base[n] = float(v) if v is not None else 0.0
+    pert = {"time": 0.1}
+    for n in meta["states"] + meta["inputs"]:
+        pert[n] = base[n] * (1 + rng.uniform(-0.05, 0.05)) + rng.uniform(-0.01, 0.01)
+    for n in meta["parameters"]:
+        pert[n] = base[n] * (1 + rng.uniform(-0.02, 0.02))
+    return [base, pert]
+
+
+# ── simulation-based consumers ──────────────────────────────────────────
+
+def read_csv(text):
+    rows = list(csv.reader(io.StringIO(text)))
+    header = [h.strip().strip('"').replace("'", "") for h in rows[0]]
+    data = [[float(v) for v in row] for row in rows[1:] if row]
+    return {h: [row[i] for row in data] for i, h in enumerate(header)}
+
+
+def compare_results(a, b, names, tol):
+    """max over names of max |a - b| / range at the common times."""
+    index = {round(t, 9): k for k, t in enumerate(b["time"])}
+    worst, compared = 0.0, 0
+    for n in names:
+        if n not in a or n not in b:
+            continue
+        scale = max(max((abs(v) for v in b[n]), default=0.0), 1e-12)
+        for t, v in zip(a["time"], a[n]):
+            k = index.get(round(t, 9))
+            if k is None:
+                continue
+            compared += 1
+            w = b[n][k]
+            if not (math.isfinite(v) and math.isfinite(w)):
+                return math.inf, compared
+            worst = max(worst, abs(v - w) / scale)
+    return worst, compared
+
+
+def check_fmu(out, target):
+    (fmu,) = out.glob("*.fmu")
+    code = f"""
+import json, math, numpy as np
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+problems = validate_fmu({str(fmu)!r})
+if problems:
+    print(json.dumps({{"ok": False, "why": "fmpy validation: " + str(problems[0])[:200]}})); raise SystemExit
+for kind in ["ModelExchange", "CoSimulation"]:
+    r = simulate_fmu({str(fmu)!r}, fmi_type=kind)
+    values = np.array([list(row)[1:] for row in r], dtype=float)
+    if values.size and not np.all(np.isfinite(values)):
+        print(json.dumps({{"ok": False, "why": kind + ": non-finite results"}})); raise SystemExit
+print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated"}}))
+"""
+    r = run([sys.executable, "-c", code], timeout=300)
+    if r.returncode != 0 or not r.stdout.strip():
+        return False, "fmpy: " + (r.stderr.strip().splitlines() or ["crashed"])[-1][:200]
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    return d["ok"], d["why"]
+
+
+def check_html(out, ident, native, tol):
+    (page,) = out.glob("*.html")
+    r = run(["node", str(ROOT / "tests" / "codegen" / "html_check.mjs"), str(page)], timeout=240)
+    if r.returncode != 0:
+        return False, "chromium: " + first_error(r.stderr)[:200]
+    d = json.loads(r.stdout)
+    if d["errors"]:
+        return False, "page error: " + d["errors"][0][:200]
+    if d["requests"]:
+        return False, "network request: " + d["requests"][0]
+    res = d["first"]["result"]
+    if res.get("error"):
+        return False, "simulation: " + res["error"][:200]
+    page_cols = {"time": res["time"], **dict(zip(res["names"], res["columns"]))}
+    states = [n for n in res["names"]][: len(res["names"])]
+    worst, compared = compare_results(page_cols, native, states, tol)
+    if compared == 0:
+        return False, "no common output points with causa simulate"
+    return worst <= tol, f"max {worst:.2e} of range over {compared} values ({d['first_run_ms']} ms)"
+
+
+def check_remodel(out, causa_bin, native, model_names):
+    (mo,) = out.glob("*.mo")
+    r = run([causa_bin, "simulate", str(mo), "--wall-limit", "120"], timeout=300)
+    if r.returncode != 0:
+        return False, "re-simulation: " + first_error(r.stderr)[:200]
+    again = read_csv(r.stdout)
+    names = [n for n in native if n != "time"]
+    worst, compared = compare_results(again, native, names, 1e-6)
+    if compared == 0:
+        return False, "no common variables"
+    return worst <= 1e-6, f"max {worst:.2e} of range over {compared} values"
+
+
+# ── the driver ──────────────────────────────────────────────────────────
+
+def simulated_models(args, causa):
+    if args.coverage and pathlib.Path(args.coverage).exists():
+        data = json.loads(pathlib.Path(args.coverage).read_text())
+    else:
+        out = args.coverage or str(pathlib.Path(tempfile.mkdtemp()) / "coverage.json")
+        print(f"running causa coverage --simulate (writes {out}) ...", file=sys.stderr)
+        r = run([args.causa, "coverage", "--msl", args.msl, "--simulate", "--json", out], timeout=7200)
+        if r.returncode not in (0, 1):
+            sys.exit("causa coverage failed: " + r.stderr[-500:])
+        data = json.loads(pathlib.Path(out).read_text())
+    last = len(data["phases"])
+    names = [m["name"] for m in data["models"] if m["passed"] == last]
+    if args.only:
+        names = [n for n in names if n.startswith(args.only)]
+    return names[: args.limit] if args.limit else names
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--msl", default=os.path.expanduser("~/causa-data/msl"))
+    ap.add_argument("--causa", default=os.environ.get("CAUSA_BIN", str(ROOT / "target" / "debug" / "causa")))
+    ap.add_argument("--coverage", help="a `causa coverage --simulate --json` file (made if missing)")
+    ap.add_argument("--only", help="only models whose name starts with this")
+    ap.add_argument("--limit", type=int, default=0)
+    ap.add_argument("--targets", default=",".join(TARGETS))
+    ap.add_argument("--rtol", type=float, default=1e-9, help="right-hand side agreement (relative)")
+    ap.add_argument("--html-tol", type=float, default=1e-4, help="html vs causa simulate (of range)")
+    ap.add_argument("--json", help="write every outcome here")
+    ap.add_argument("--keep", help="keep the generated files under this folder")
+    args = ap.parse_args()
+    targets = args.targets.split(",")
+    causa = Causa(args.causa, args.msl)
+    models = simulated_models(args, causa)
+    work = pathlib.Path(args.keep) if args.keep else pathlib.Path(tempfile.mkdtemp(prefix="codegen_breadth_"))
+    outcomes = []
+    started = time.time()
+    for i, model in enumerate(models):
+        ident = model.replace(".", "_")
+        mdir = work / ident
+        shutil.rmtree(mdir, ignore_errors=True)
+        mdir.mkdir(parents=True)
+        emitted = {}
+        for target in targets:
+            out = mdir / target
+            r = causa("codegen", "--model", model, "--target", target, "-o", str(out))
+            if r.returncode == 0:
+                emitted[target] = out
+            else:
+                line = first_error(r.stderr)
+                code = line.split("[", 1)[1].split("]", 1)[0] if line.startswith("error[") else "error"
+                status = "refused" if code in ("EC001", "EC002") else "failed"
+                outcomes.append({"model": model, "target": target, "status": status, "code": code,
+                                 "detail": line[:300]})
+        # The reference: the native right-hand side and simulation.
+        meta = None
+        for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx"]:
+            if t in emitted:
+                try:
+                    meta = metadata(emitted[t], t, ident)
+                    break
+                except Exception as e:  # noqa: BLE001 - reported below
+                    print(f"  metadata from {t} failed: {e}", file=sys.stderr)
+        native_xdot = None
+        if meta is not None:
+            pts = points_for(meta, model)
+            pfile = mdir / "points.json"
+            pfile.write_text(json.dumps(pts))
+            r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
+            if r.returncode == 0:
+                native_xdot = json.loads(r.stdout)["xdot"]
+        native_sim = None
+        if any(t in emitted for t in ("html", "base-modelica", "dae-modelica")):
+            r = causa("simulate", "--model", model, "--wall-limit", "120", timeout=300)
+            if r.returncode == 0:
+                native_sim = read_csv(r.stdout)
+        for target, out in emitted.items():
+            rec = {"model": model, "target": target, "status": "emitted"}
+            try:
+                if target in RHS_TARGETS:
+                    if native_xdot is None:
+                        rec.update(check="unchecked", detail="no native reference point")
+                    else:
+                        got = RHS[target](out, ident, meta, pts)
+                        if got is None:
+                            rec.update(check="unchecked", detail="implicit DAE: residual F only")
+                        else:
+                            err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
+                            rec.update(check="pass" if err <= args.rtol else "fail", error=err,
+                                       detail=f"max relative error {err:.2e}")
+                elif target in ("fmi2", "fmi3"):
+                    ok, why = check_fmu(out, target)
+                    rec.update(check="pass" if ok else "fail", detail=why)
+                elif target == "html":
+                    if native_sim is None:
+                        rec.update(check="unchecked", detail="no native simulation")
+                    else:
+                        ok, why = check_html(out, ident, native_sim, args.html_tol)
+                        rec.update(check="pass" if ok else "fail", detail=why)
+                elif target in ("base-modelica", "dae-modelica"):
+                    if native_sim is None:
+                        rec.update(check="unchecked", detail="no native simulation")
+                    else:
+                        ok, why = check_remodel(out, args.causa, native_sim, None)
+                        rec.update(check="pass" if ok else "fail", detail=why)
+                else:
+                    rec.update(check="unchecked", detail="no consumer here (julia)")
+            except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
+                rec.update(check="fail", detail=f"{type(e).__name__}: {str(e)[:250]}")
+            outcomes.append(rec)
+        done = [o for o in outcomes if o["model"] == model]
+        summary = " ".join(f"{o['target']}:{o.get('check', o['status'])}" for o in done)
+        print(f"[{i + 1}/{len(models)}] {model} ({time.time() - started:.0f} s) {summary}", file=sys.stderr)
+
+    table = collections.OrderedDict((t, collections.Counter()) for t in targets)
+    for o in outcomes:
+        c = table[o["target"]]
+        if o["status"] == "emitted":
+            c["emitted"] += 1
+            c[o["check"]] += 1
+        else:
+            c[o["status"]] += 1
+    n = len(models)
+    print(f"\n{n} MSL examples that causa simulates; per target:\n")
+    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5}")
+    for t, c in table.items():
+        print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}")
+    reasons = collections.Counter()
+    for o in outcomes:
+        if o["status"] == "refused":
+            reasons[o["detail"].split(": ", 1)[-1].split(" cannot express ")[-1][:70]] += 1
+    print("\nrefusal reasons (all targets):")
+    for why, k in reasons.most_common(12):
+        print(f"  {k:4}  {why}")
+    if args.json:
+        pathlib.Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        pathlib.Path(args.json).write_text(json.dumps({"models": models, "outcomes": outcomes,
+                                                       "seconds": time.time() - started}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
