@@ -26,7 +26,7 @@ def fmus(tmp_path_factory):
     root = tmp_path_factory.mktemp("fmi")
     out = {}
     for target in ["fmi2", "fmi3"]:
-        for fixture in ["PVTOL", "BouncingBall"]:
+        for fixture in ["PVTOL", "BouncingBall", "InitialSteady"]:
             d = generate(root / fixture, f"{fixture}.mo", target)
             assert sorted(p.name for p in d.iterdir()) == [f"{fixture}.fmu"]
             out[target, fixture] = d / f"{fixture}.fmu"
@@ -175,3 +175,23 @@ def test_fmi_targets_refuse_algebraic_loops(tmp_path):
         assert r.returncode == 1 and "error[EC002]" in r.stderr and "AlgebraicLoop.mo:" in r.stderr, r.stderr
         r = causa("codegen", str(FIXTURES / "PVTOL.mo"), "--target", target)
         assert r.returncode == 2 and "-o DIR" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_initial_equations_are_solved(fmus, target, kind):
+    """InitialSteady: der(x) = 0 at the start (x not fixed) is solved in
+    ExitInitializationMode (x0 = a y0 / k = 0.5); the trajectory is the
+    closed form x = e^-t + (x0 - 1) e^-2t."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(fmus[target, "InitialSteady"])
+    assert validate_fmu(path) == []
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    r = simulate_fmu(path, fmi_type=kind, stop_time=1.0, output_interval=0.01, output=["x", "y"], **tol)
+    t = r["time"]
+    assert abs(r["x"][0] - 0.5) <= 1e-12
+    err = float(np.max(np.abs(r["x"] - (np.exp(-t) - 0.5 * np.exp(-2 * t)))))
+    print(f"{target} {kind}: initial equation, max error {err:.2e}")
+    assert err <= 1e-6
