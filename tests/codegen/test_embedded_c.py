@@ -108,3 +108,47 @@ def test_header_compiles_alone_and_refusals(tmp_path):
     for fixture, code in [("BouncingBall.mo", "EC001"), ("AlgebraicLoop.mo", "EC002")]:
         r = causa("codegen", str(FIXTURES / fixture), "--target", "embedded-c", "-o", str(tmp_path / "x"))
         assert r.returncode == 1 and f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr
+
+
+INIT_HARNESS = r"""
+#include <stdio.h>
+#include "InitialSteady.h"
+
+int main(void)
+{
+    double x[InitialSteady_NX], u[1], p[InitialSteady_NP], t = 0.0;
+    const char *message = 0;
+    int k;
+    InitialSteady_start(x);
+    InitialSteady_default_parameters(p);
+    if (InitialSteady_initialize(0.0, x, u, p, &message)) {
+        printf("error %s\n", message);
+        return 1;
+    }
+    printf("%.17g %.17g\n", x[0], x[1]);
+    for (k = 0; k < 1000; ++k) InitialSteady_step_rk4(&t, x, u, p, 0.001);
+    printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
+    return 0;
+}
+"""
+
+
+def test_initial_equations_are_solved(tmp_path):
+    """InitialSteady_initialize solves der(x) = 0 for x (not fixed): x0 =
+    a y0 / k = 0.5; RK4 from there follows the closed form."""
+    import math
+
+    out = generate(tmp_path, "InitialSteady.mo", "embedded-c")
+    (out / "main.c").write_text(INIT_HARNESS)
+    exe = out / "init"
+    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "InitialSteady.c"), str(out / "main.c"),
+                        "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    first, last = [list(map(float, line.split())) for line in r.stdout.strip().splitlines()]
+    assert first == [pytest.approx(0.5, abs=1e-13), 1.0]
+    t, x, y = last
+    assert t == pytest.approx(1.0, abs=1e-12)
+    assert x == pytest.approx(math.exp(-1) - 0.5 * math.exp(-2), rel=1e-10)
+    assert y == pytest.approx(math.exp(-1), rel=1e-10)
