@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The code generation consumers: renders the fixtures with the real `causa`
-# binary and runs CasADi, SymPy and JAX on the generated modules (pytest).
+# binary and runs their consumers on them (pytest): CasADi, SymPy, JAX,
+# onnxruntime, fmpy, gcc, node and headless chromium (the html target).
 # Installs the pinned consumers (requirements.txt) into target/codegen-venv;
 # skips, saying so, when Python or pip cannot provide them.
 set -euo pipefail
@@ -23,6 +24,11 @@ fi
 if ! "$venv/bin/python" -m pip install -q --disable-pip-version-check -r tests/codegen/requirements.txt; then
   echo "codegen consumers: SKIPPED, pip could not install tests/codegen/requirements.txt"
   exit 0
+fi
+# The html target's browser test drives Debian's chromium through the
+# webview's playwright-core (never a downloaded browser).
+if [[ ! -d webview/node_modules/playwright-core ]] && command -v npm >/dev/null; then
+  (cd webview && npm ci --no-audit --no-fund --silent) || echo "codegen consumers: webview npm ci failed, the html test will skip"
 fi
 cargo build -q -p causa-cli
 CAUSA_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/causa" "$venv/bin/python" -m pytest tests/codegen -q -p no:cacheprovider "$@"
