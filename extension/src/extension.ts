@@ -9,6 +9,7 @@ import {
 } from "vscode-languageclient/node";
 import { findServer } from "./serverPath";
 import { registerResults } from "./resultsPanel";
+import { registerCodegen } from "./codegen";
 
 let client: LanguageClient | undefined;
 
@@ -26,6 +27,15 @@ export async function activate(context: vscode.ExtensionContext): Promise<void> 
     }),
   );
   registerResults(context, () => client);
+  registerCodegen(context, () => client);
+  // The server was told the workspace is untrusted; granting trust
+  // restarts it trusted (trust is never read from settings).
+  context.subscriptions.push(
+    vscode.workspace.onDidGrantWorkspaceTrust(async () => {
+      await stop();
+      await start(context);
+    }),
+  );
   await start(context);
 }
 
@@ -47,8 +57,12 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
       { scheme: "file", language: "modelica" },
       { scheme: "untitled", language: "modelica" },
     ],
-    initializationOptions: { libraries: config.get<string[]>("libraries") ?? [] },
-    synchronize: { configurationSection: "causa" },
+    initializationOptions: { libraries: config.get<string[]>("libraries") ?? [], trusted: vscode.workspace.isTrusted },
+    // Files changed outside the editor update the server's session.
+    synchronize: {
+      configurationSection: "causa",
+      fileEvents: vscode.workspace.createFileSystemWatcher("**/{*.mo,package.order}"),
+    },
   };
   client = new LanguageClient("causa", "Causa Modelica", serverOptions, clientOptions);
   await client.start();

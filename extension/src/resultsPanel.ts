@@ -29,6 +29,8 @@ type FromView =
   | { type: "ready" }
   | { type: "rerun"; parameters: Record<string, number> }
   | { type: "exportCsv"; name: string; csv: string }
+  | { type: "exportMat"; name: string; base64: string }
+  | { type: "cancel" }
   | { type: "openScene" }
   | { type: "createScene"; source: string };
 
@@ -114,6 +116,7 @@ export class ResultsPanel {
   readonly panel: vscode.WebviewPanel;
   private ready = false;
   private queue: unknown[] = [];
+  private cancelRun: vscode.CancellationTokenSource | undefined;
 
   static show(context: vscode.ExtensionContext, doc: vscode.Uri, client: LanguageClient, model?: string): ResultsPanel {
     const key = `${doc.toString()}#${model ?? ""}`;
@@ -169,13 +172,21 @@ export class ResultsPanel {
     else this.queue.push(message);
   }
 
-  /** Simulates (or, with parameters, re-runs) and shows the result. */
+  /** Simulates (or, with parameters, re-runs) and shows the result. The
+   * notification's Cancel and the view's "Cancel run" cancel the request
+   * (`$/cancelRequest`), which stops the server's simulation thread. */
   async run(parameters: Record<string, number>): Promise<void> {
     if (!vscode.workspace.isTrusted) return;
+    this.cancelRun?.cancel();
+    const source = new vscode.CancellationTokenSource();
+    this.cancelRun = source;
     await vscode.window.withProgress(
       { location: vscode.ProgressLocation.Notification, title: "Simulating", cancellable: true },
-      async (_progress, token) => {
+      async (_progress, progressToken) => {
+        progressToken.onCancellationRequested(() => source.cancel());
+        const token = source.token;
         let answer: SimulateAnswer;
+        this.post({ type: "running", running: true });
         try {
           answer = await this.client.sendRequest<SimulateAnswer>(
             "modelica/simulate",
@@ -187,6 +198,10 @@ export class ResultsPanel {
             void vscode.window.showErrorMessage(`Causa: simulation failed: ${(error as Error).message}`);
           }
           return;
+        } finally {
+          this.post({ type: "running", running: false });
+          if (this.cancelRun === source) this.cancelRun = undefined;
+          source.dispose();
         }
         this.model = answer.model;
         if (!answer.ok) {
@@ -226,6 +241,18 @@ export class ResultsPanel {
         if (target) await vscode.workspace.fs.writeFile(target, new TextEncoder().encode(msg.csv));
         return;
       }
+      case "exportMat": {
+        if (typeof msg.base64 !== "string") return;
+        const target = await vscode.window.showSaveDialog({
+          defaultUri: vscode.Uri.file(path.join(path.dirname(this.doc.fsPath), path.basename(String(msg.name || "result.mat")))),
+          filters: { "MAT v4 (Dymola/OpenModelica)": ["mat"] },
+        });
+        if (target) await vscode.workspace.fs.writeFile(target, new Uint8Array(Buffer.from(msg.base64, "base64")));
+        return;
+      }
+      case "cancel":
+        this.cancelRun?.cancel();
+        return;
       case "openScene":
         await this.openScene();
         return;

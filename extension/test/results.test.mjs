@@ -45,11 +45,26 @@ function reset(trusted) {
     panels: [],
     files: new Map(),
     writes: [],
+    bytes: new Map(),
     requests: [],
   });
 }
+class CancellationTokenSource {
+  constructor() {
+    const listeners = [];
+    this.listeners = listeners;
+    this.token = { isCancellationRequested: false, onCancellationRequested: (f) => (listeners.push(f), { dispose() {} }) };
+  }
+  cancel() {
+    if (this.token.isCancellationRequested) return;
+    this.token.isCancellationRequested = true;
+    for (const f of this.listeners) f();
+  }
+  dispose() {}
+}
 const vscode = {
   Uri,
+  CancellationTokenSource,
   ViewColumn: { Beside: -2 },
   ProgressLocation: { Notification: 15 },
   env: { openExternal: async () => true },
@@ -69,6 +84,7 @@ const vscode = {
       },
       writeFile: async (u, bytes) => {
         world.writes.push(u.fsPath);
+        world.bytes.set(u.fsPath, Buffer.from(bytes));
         world.files.set(u.fsPath, new TextDecoder().decode(bytes));
       },
       stat: async (u) => {
@@ -119,8 +135,9 @@ const results = require(path.join(root, "out", "resultsPanel.cjs"));
 
 const payload = { schema: "causa-result/1", model: "BouncingBall", time: [0], signals: {}, variables: [], parameters: [] };
 const client = {
-  sendRequest: async (method, params) => {
+  sendRequest: async (method, params, token) => {
     world.requests.push([method, params]);
+    world.tokens = [...(world.tokens ?? []), token];
     return { model: "BouncingBall", ok: true, rerun: Object.keys(params.parameters).length > 0, payload, report: {} };
   },
 };
@@ -193,21 +210,53 @@ test("trusted: results after ready, rerun with parameters, the scene template be
   assert.deepEqual(world.requests[0], ["modelica/simulate", { textDocument: { uri: `file://${model}` }, model: undefined, parameters: {} }]);
   assert.deepEqual(panel.posted, [], "nothing is posted before the view is ready");
   await panel.send({ type: "ready" });
-  assert.deepEqual(panel.posted, [{ type: "result", payload }]);
+  assert.deepEqual(panel.posted, [
+    { type: "running", running: true },
+    { type: "running", running: false },
+    { type: "result", payload },
+  ]);
 
   await panel.send({ type: "rerun", parameters: { e: 0.5, bad: "x" } });
   assert.deepEqual(world.requests[1][1].parameters, { e: 0.5 });
   assert.equal(world.requests[1][1].model, "BouncingBall");
 
+  // The view's "Cancel run" cancels the request in flight (its token).
+  let release;
+  const slow = new Promise((resolve) => (release = resolve));
+  const sendRequest = client.sendRequest;
+  let seen;
+  client.sendRequest = async (method, params, token) => {
+    world.requests.push([method, params]);
+    seen = token;
+    await slow;
+    throw new Error("cancelled");
+  };
+  const running = panel.send({ type: "rerun", parameters: { e: 0.7 } });
+  await new Promise((r) => setImmediate(r));
+  assert.deepEqual(panel.posted.at(-1), { type: "running", running: true });
+  assert.equal(seen.isCancellationRequested, false);
+  await panel.send({ type: "cancel" });
+  assert.equal(seen.isCancellationRequested, true, "the request's token is cancelled");
+  release();
+  await running;
+  client.sendRequest = sendRequest;
+  assert.deepEqual(panel.posted.at(-1), { type: "running", running: false });
+  assert.deepEqual(world.errors, [], "a cancelled run is not reported as an error");
+
+  // MAT export: the view's bytes are written as they are.
+  const mat = Buffer.from([0, 1, 2, 250, 255]);
+  await panel.send({ type: "exportMat", name: "BouncingBall.mat", base64: mat.toString("base64") });
+  assert.deepEqual(world.bytes.get("/tmp/out/report.html"), mat);
+
   await panel.send({ type: "openScene" });
   assert.deepEqual(panel.posted.at(-1), { type: "scene", source: null });
   await panel.send({ type: "createScene", source: "scene.box('h');" });
   const scene = path.join(path.dirname(model), "BouncingBall.scene.js");
-  assert.deepEqual(world.writes, [scene]);
+  assert.deepEqual(world.writes, ["/tmp/out/report.html", scene]);
   assert.deepEqual(panel.posted.at(-1), { type: "scene", source: "scene.box('h');", name: "BouncingBall.scene.js" });
   // An existing script is never overwritten by the template.
   await panel.send({ type: "createScene", source: "other" });
-  assert.deepEqual(world.writes, [scene]);
+  assert.deepEqual(world.writes, ["/tmp/out/report.html", scene]);
   assert.equal(spawns.length, 0, "simulation goes through the server, not a process");
 
   // The server's "Simulate" code lens passes the document URI and the model.

@@ -11,8 +11,11 @@
 //!    afterwards.
 //!
 //! Each edit bumps the revision: a run checks it before each phase (the
-//! semantic phase after the debounce delay) and between models, and drops
-//! results that a newer revision overtook.
+//! semantic phase after the debounce delay), between models and at each
+//! class the flattener loads (so a stale flattening stops midway), and
+//! drops results that a newer revision overtook. While requests are being
+//! answered the semantic phase pauses at those points: on a busy machine
+//! requests never queue behind flattening.
 
 use crate::convert;
 use crate::dispatch;
@@ -22,7 +25,7 @@ use causa_ide::ide::semantic;
 use causa_ide::{AnalysisHost, Flattener};
 use ropey::Rope;
 use std::collections::HashMap;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 use tower_lsp_server::Client;
@@ -40,7 +43,12 @@ pub(crate) struct Diagnostics {
     pub revision: Arc<AtomicU64>,
     /// Only the semantic phase uses it; one run at a time.
     pub flattener: Arc<Mutex<Flattener>>,
+    /// Requests being answered now; the semantic phase pauses for them.
+    pub requests: Arc<AtomicUsize>,
 }
+
+/// The longest the semantic phase pauses for requests at one point.
+const MAX_PAUSE: Duration = Duration::from_secs(2);
 
 struct DocSnapshot {
     uri: lsp::Uri,
@@ -52,6 +60,20 @@ struct DocSnapshot {
 impl Diagnostics {
     fn stale(&self, revision: u64) -> bool {
         self.revision.load(Ordering::SeqCst) != revision
+    }
+
+    /// Asked by the semantic phase between models and at each class the
+    /// flattener loads: waits while requests are being answered (they get
+    /// the CPU first), then says whether a newer edit made the run stale.
+    fn interrupted(&self, revision: u64) -> bool {
+        let started = std::time::Instant::now();
+        while self.requests.load(Ordering::SeqCst) > 0
+            && !self.stale(revision)
+            && started.elapsed() < MAX_PAUSE
+        {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        self.stale(revision)
     }
 
     /// Starts a run for every open document. The syntax phase starts at
@@ -87,35 +109,45 @@ impl Diagnostics {
         &self,
         revision: u64,
     ) -> Option<Vec<(DocSnapshot, Vec<lsp::Diagnostic>, bool)>> {
-        // A snapshot: the lock is released before the compiler runs.
-        let (analysis, docs) = {
-            let state = lock(&self.state);
-            let docs: Vec<DocSnapshot> = state
-                .docs
-                .iter()
-                .map(|(uri, doc)| DocSnapshot {
-                    uri: uri.clone(),
-                    file: doc.file,
-                    version: doc.version,
-                    rope: doc.rope.clone(),
-                })
-                .collect();
-            (state.host.analysis(), docs)
-        };
+        let this = self.clone();
         let computed = dispatch::blocking("diagnostics", move || {
-            docs.into_iter()
-                .map(|doc| {
-                    let diagnostics = analysis.diagnostics(doc.file);
-                    let clean = !diagnostics.iter().any(Diagnostic::is_error);
-                    let converted =
-                        to_lsp(analysis.db(), doc.file, &doc.uri, &doc.rope, &diagnostics);
-                    (doc, converted, clean)
-                })
-                .collect::<Vec<_>>()
+            // Reparse what the edits left (without the lock), then take a
+            // snapshot: the lock is released before the compiler runs. A
+            // document edited since is left to the newer run.
+            crate::server::sync_documents(&this.state);
+            let (analysis, docs) = {
+                let state = lock(&this.state);
+                if this.stale(revision) || state.docs.values().any(|doc| doc.is_dirty()) {
+                    return None;
+                }
+                let docs: Vec<DocSnapshot> = state
+                    .docs
+                    .iter()
+                    .map(|(uri, doc)| DocSnapshot {
+                        uri: uri.clone(),
+                        file: doc.file,
+                        version: doc.version,
+                        rope: doc.rope.clone(),
+                    })
+                    .collect();
+                (state.host.analysis(), docs)
+            };
+            Some(
+                docs.into_iter()
+                    .map(|doc| {
+                        let diagnostics = analysis.diagnostics(doc.file);
+                        let clean = !diagnostics.iter().any(Diagnostic::is_error);
+                        let converted =
+                            to_lsp(analysis.db(), doc.file, &doc.uri, &doc.rope, &diagnostics);
+                        (doc, converted, clean)
+                    })
+                    .collect::<Vec<_>>(),
+            )
         })
         .await;
         let computed = match computed {
-            Ok(computed) => computed,
+            Ok(Some(computed)) => computed,
+            Ok(None) => return None,
             Err(error) => {
                 self.log_error(error.message).await;
                 return None;
@@ -162,7 +194,7 @@ impl Diagnostics {
                 .flattener
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner);
-            let cancelled = || this.stale(revision);
+            let cancelled = || this.interrupted(revision);
             let mut out = Vec::new();
             for (doc, syntax, clean) in syntax {
                 if !clean {

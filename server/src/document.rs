@@ -1,23 +1,41 @@
 //! One open editor buffer: its text as a rope (for incremental sync and
-//! position conversion) and as a string, plus the syntax tree that each edit
-//! updates incrementally (`Parse::edit`, then one `Parse::reparse` per
-//! `didChange`).
+//! position conversion) and as a string, plus the syntax tree.
+//!
+//! Edits are cheap and lazy: a `didChange` only edits the rope and tells
+//! the tree where the text moved (`Tree::edit`, from rope positions, no
+//! scan of the text). The string and the reparse wait for [`Document::sync`],
+//! which the server calls when something reads the document (a request, a
+//! diagnostics run), so a burst of edits costs one copy of the text and one
+//! incremental reparse, and the message loop never parses.
 
 use crate::convert;
 use causa_base::FileId;
-use causa_syntax::{Parse, TextEdit};
+use causa_syntax::Parse;
 use ropey::Rope;
 use std::path::PathBuf;
 use std::sync::Arc;
 use tower_lsp_server::ls_types::TextDocumentContentChangeEvent;
 
+#[derive(Clone)]
 pub struct Document {
     pub path: PathBuf,
     pub file: FileId,
     pub version: i32,
     pub rope: Rope,
+    /// The text and the tree as of the last [`sync`](Self::sync); both
+    /// lag behind `rope` while `dirty`.
     pub text: Arc<str>,
     pub parse: Parse,
+    dirty: Dirty,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Dirty {
+    No,
+    /// Edits were applied to the rope and (as positions) to the tree.
+    Edited,
+    /// The whole text was replaced: parse from scratch.
+    Replaced,
 }
 
 impl Document {
@@ -29,46 +47,89 @@ impl Document {
             rope: Rope::from_str(text),
             text: Arc::from(text),
             parse: causa_syntax::parse(file, text),
+            dirty: Dirty::No,
         }
     }
 
-    /// Applies the changes of one `didChange`, in order, to the rope, the
-    /// text and the tree, then reparses once, reusing the unchanged parts
-    /// of the old tree.
+    /// Whether edits arrived since the last [`sync`](Self::sync).
+    pub fn is_dirty(&self) -> bool {
+        self.dirty != Dirty::No
+    }
+
+    /// Applies the changes of one `didChange`, in order, to the rope, and
+    /// their positions to the old tree (so the next reparse reuses its
+    /// unchanged parts). Out-of-range positions are clamped.
     pub fn apply_changes(&mut self, version: i32, changes: Vec<TextDocumentContentChangeEvent>) {
-        let mut text = self.text.to_string();
-        let mut full = false;
         for change in changes {
             match change.range {
                 None => {
                     self.rope = Rope::from_str(&change.text);
-                    text = change.text;
-                    full = true;
+                    self.dirty = Dirty::Replaced;
                 }
                 Some(range) => {
                     let bytes = convert::range_from_lsp(&self.rope, range);
+                    let start_position = point(&self.rope, bytes.start);
+                    let old_end_position = point(&self.rope, bytes.end);
                     let start_char = self.rope.byte_to_char(bytes.start);
                     let end_char = self.rope.byte_to_char(bytes.end);
                     self.rope.remove(start_char..end_char);
                     self.rope.insert(start_char, &change.text);
-                    let edit = TextEdit {
-                        start: bytes.start,
-                        old_end: bytes.end,
-                        new_text: change.text,
-                    };
-                    text = self.parse.edit(&text, &edit);
+                    let new_end = bytes.start + change.text.len();
+                    if self.dirty != Dirty::Replaced {
+                        self.parse.tree.edit(&tree_sitter::InputEdit {
+                            start_byte: bytes.start,
+                            old_end_byte: bytes.end,
+                            new_end_byte: new_end,
+                            start_position,
+                            old_end_position,
+                            new_end_position: point(&self.rope, new_end),
+                        });
+                        self.dirty = Dirty::Edited;
+                    }
                 }
             }
         }
-        self.parse = if full {
+        self.version = version;
+    }
+
+    /// Brings the text and the tree up to the rope: one copy of the text
+    /// and one reparse for every edit since the last call. Returns whether
+    /// anything changed.
+    pub fn sync(&mut self) -> bool {
+        if self.dirty == Dirty::No {
+            return false;
+        }
+        let text = self.rope.to_string();
+        // Tree positions came from the rope, which (like LSP) also ends
+        // lines at a lone `\r`; tree-sitter counts `\n` only, so such a
+        // text is parsed afresh to keep rows exact.
+        let lone_cr = has_lone_cr(&text);
+        self.parse = if self.dirty == Dirty::Replaced || lone_cr {
             causa_syntax::parse(self.file, &text)
         } else {
             self.parse.reparse(&text)
         };
-        debug_assert_eq!(self.rope.len_bytes(), text.len());
         self.text = Arc::from(text);
-        self.version = version;
+        self.dirty = Dirty::No;
+        true
     }
+}
+
+/// The tree-sitter point (row, byte column) of a byte offset of the rope.
+fn point(rope: &Rope, offset: usize) -> tree_sitter::Point {
+    let row = rope.byte_to_line(offset);
+    tree_sitter::Point {
+        row,
+        column: offset - rope.line_to_byte(row),
+    }
+}
+
+/// Whether `text` has a `\r` not followed by `\n` (std's `match_indices`
+/// searches with memchr, fast in every build profile).
+fn has_lone_cr(text: &str) -> bool {
+    let bytes = text.as_bytes();
+    text.match_indices('\r')
+        .any(|(i, _)| bytes.get(i + 1) != Some(&b'\n'))
 }
 
 #[cfg(test)]
@@ -101,10 +162,22 @@ mod tests {
                 change(Some(((3, 4), (3, 5))), "B"),
             ],
         );
+        assert_eq!(
+            &*doc.text, "model Ä\n  Real x;\nend Ä;\n",
+            "edits wait for sync"
+        );
+        assert!(doc.is_dirty());
+        assert!(doc.sync());
+        assert!(!doc.sync(), "nothing new");
         assert_eq!(&*doc.text, "model B\n  Real x;\n  Real y;\nend B;\n");
         assert_eq!(doc.rope.to_string(), &*doc.text);
         let fresh = causa_syntax::parse(FileId(0), &doc.text);
         assert_eq!(doc.parse.root().to_sexp(), fresh.root().to_sexp());
+        assert_eq!(
+            doc.parse.root().end_position(),
+            fresh.root().end_position(),
+            "rows and columns follow the edits"
+        );
         assert!(
             doc.parse.diagnostics.is_empty(),
             "{:?}",
@@ -112,14 +185,26 @@ mod tests {
         );
 
         doc.apply_changes(3, vec![change(None, "model C end C;")]);
+        doc.sync();
         assert_eq!(doc.rope.to_string(), "model C end C;");
         assert_eq!(doc.version, 3);
+    }
+
+    #[test]
+    fn a_lone_carriage_return_is_parsed_afresh() {
+        let mut doc = Document::new("a.mo".into(), FileId(0), 1, "model A\n  Real x;\nend A;");
+        doc.apply_changes(2, vec![change(Some(((1, 9), (1, 9))), "\r  Real y;")]);
+        doc.sync();
+        let fresh = causa_syntax::parse(FileId(0), &doc.text);
+        assert_eq!(doc.parse.root().to_sexp(), fresh.root().to_sexp());
+        assert_eq!(doc.parse.root().end_position(), fresh.root().end_position());
     }
 
     #[test]
     fn out_of_range_changes_are_clamped() {
         let mut doc = Document::new("a.mo".into(), FileId(0), 1, "model A end A;");
         doc.apply_changes(2, vec![change(Some(((5, 0), (9, 9))), " x")]);
+        doc.sync();
         assert_eq!(&*doc.text, "model A end A; x");
         assert_eq!(doc.rope.to_string(), &*doc.text);
     }

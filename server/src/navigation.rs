@@ -11,7 +11,7 @@ use crate::convert;
 use crate::server::State;
 use causa_base::FileId;
 use causa_ide::AnalysisHost;
-use causa_ide::ide::{actions, references};
+use causa_ide::ide::{actions, imports, references};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use tower_lsp_server::jsonrpc;
@@ -190,10 +190,11 @@ pub fn rename(
 }
 
 pub fn code_actions(
-    state: &State,
+    state: &mut State,
     params: &lsp::CodeActionParams,
 ) -> Option<lsp::CodeActionResponse> {
     let uri = &params.text_document.uri;
+    let imports = import_fixes(state, params);
     let doc = state.doc(uri)?;
     let edit = |edits: Vec<(std::ops::Range<usize>, String)>| {
         let edits = edits
@@ -224,6 +225,16 @@ pub fn code_actions(
             }));
         }
     }
+    for (diagnostic, fix) in imports {
+        out.push(lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
+            title: fix.title,
+            kind: Some(lsp::CodeActionKind::QUICKFIX),
+            diagnostics: Some(vec![diagnostic]),
+            edit: Some(edit(fix.edits)),
+            is_preferred: Some(fix.preferred),
+            ..lsp::CodeAction::default()
+        }));
+    }
     for fix in actions::missing_end_fixes(&doc.parse, &doc.text) {
         out.push(lsp::CodeActionOrCommand::CodeAction(lsp::CodeAction {
             title: fix.title,
@@ -234,6 +245,36 @@ pub fn code_actions(
         }));
     }
     Some(out)
+}
+
+/// "Add import" fixes for the unknown class and function names (`ER001`)
+/// among the request's diagnostics: the classes of that name in the
+/// libraries and workspace packages (`causa_ide::ide::imports`).
+fn import_fixes(
+    state: &mut State,
+    params: &lsp::CodeActionParams,
+) -> Vec<(lsp::Diagnostic, actions::Fix)> {
+    let Some(doc) = state.doc(&params.text_document.uri) else {
+        return Vec::new();
+    };
+    let (file, rope) = (doc.file, doc.rope.clone());
+    let mut out = Vec::new();
+    for diagnostic in &params.context.diagnostics {
+        let is_er001 =
+            matches!(&diagnostic.code, Some(lsp::NumberOrString::String(c)) if c == "ER001");
+        let name = ["unknown class `", "unknown function `"]
+            .iter()
+            .find_map(|p| diagnostic.message.strip_prefix(p))
+            .and_then(|rest| rest.split('`').next());
+        let (true, Some(name)) = (is_er001, name) else {
+            continue;
+        };
+        let range = convert::range_from_lsp(&rope, diagnostic.range);
+        for fix in imports::add_import_fixes(&mut state.host, file, range, name) {
+            out.push((diagnostic.clone(), fix));
+        }
+    }
+    out
 }
 
 pub fn inlay_hints(

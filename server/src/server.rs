@@ -12,7 +12,7 @@ use causa_ide::{AnalysisHost, Change, Flattener, FsLoader, LibraryRoots};
 use ropey::Rope;
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 use tower_lsp_server::jsonrpc::Result;
@@ -21,6 +21,8 @@ use tower_lsp_server::{Client, LanguageServer, LspService, Server};
 
 // `modelica/simulate` lives in server/src/simulate.rs, a child of this
 // module so it can use the state.
+#[path = "codegen.rs"]
+mod codegen;
 #[path = "simulate.rs"]
 mod simulate;
 
@@ -43,6 +45,8 @@ pub fn run_stdio() -> std::process::ExitCode {
     runtime.block_on(async {
         let (service, socket) = LspService::build(Backend::new)
             .custom_method("modelica/simulate", Backend::simulate)
+            .custom_method("modelica/codegen", Backend::codegen)
+            .custom_method("modelica/codegenTargets", Backend::codegen_targets)
             .finish();
         // Malformed frames are answered by the guard, never seen by
         // tower-lsp (which would stop reading at the first one).
@@ -67,9 +71,94 @@ pub(crate) struct State {
     pub published: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
     /// The last semantic diagnostics per document.
     pub semantic: HashMap<lsp::Uri, Vec<lsp::Diagnostic>>,
+    /// False when the client said the workspace is not trusted
+    /// (`initializationOptions.trusted`, VS Code's Restricted Mode): then
+    /// no external code of the workspace is simulated and no native code
+    /// is compiled (DESIGN.md, Trust). Never changed by settings.
+    pub trusted: bool,
+    /// The client registers file watchers dynamically.
+    pub watch_files: bool,
+}
+
+/// Serialises [`sync_documents`] runs, so two readers never reparse the
+/// same edits twice (the second finds them done).
+static SYNC: Mutex<()> = Mutex::new(());
+
+/// Brings the session up to the open buffers: documents edited since the
+/// last call are reparsed (once, however many edits arrived) and handed to
+/// the host. The reparse runs on copies, without the state lock, so
+/// `didChange` (which only edits ropes) never waits for a parse; a copy is
+/// installed only if no newer edit arrived meanwhile (else the next call
+/// parses again, from the edited tree). Runs on the blocking pool.
+pub(crate) fn sync_documents(state: &Mutex<State>) {
+    let _one_at_a_time = SYNC.lock().unwrap_or_else(PoisonError::into_inner);
+    let dirty: Vec<(lsp::Uri, Document)> = lock(state)
+        .docs
+        .iter()
+        .filter(|(_, doc)| doc.is_dirty())
+        .map(|(uri, doc)| (uri.clone(), doc.clone()))
+        .collect();
+    if dirty.is_empty() {
+        return;
+    }
+    let synced: Vec<(lsp::Uri, Document)> = dirty
+        .into_iter()
+        .map(|(uri, mut doc)| {
+            doc.sync();
+            (uri, doc)
+        })
+        .collect();
+    let mut state = lock(state);
+    let mut change = Change::new();
+    for (uri, synced) in synced {
+        if let Some(doc) = state.docs.get_mut(&uri)
+            && doc.version == synced.version
+            && doc.is_dirty()
+        {
+            change.set_file_text_parsed(
+                synced.path.clone(),
+                Arc::clone(&synced.text),
+                synced.parse.clone(),
+            );
+            *doc = synced;
+        }
+    }
+    state.host.apply_change(change);
 }
 
 impl State {
+    /// Brings the session up to the open buffers under the lock (see
+    /// [`sync_documents`], which callers run first so this finds nothing
+    /// to do unless an edit arrived in between).
+    pub fn sync(&mut self) {
+        let mut change = Change::new();
+        for doc in self.docs.values_mut() {
+            if doc.sync() {
+                change.set_file_text_parsed(
+                    doc.path.clone(),
+                    Arc::clone(&doc.text),
+                    doc.parse.clone(),
+                );
+            }
+        }
+        self.host.apply_change(change);
+    }
+
+    /// A copy for one request, which it may change (library files it
+    /// loads) without holding the lock; see [`Backend::with_state`].
+    fn snapshot(&self) -> State {
+        State {
+            host: self.host.fork(),
+            docs: self.docs.clone(),
+            settings: self.settings.clone(),
+            workspace_dirs: self.workspace_dirs.clone(),
+            published: HashMap::new(),
+            semantic: HashMap::new(),
+            trusted: self.trusted,
+            watch_files: self.watch_files,
+        }
+    }
+
     pub fn doc(&self, uri: &lsp::Uri) -> Option<&Document> {
         self.docs.get(uri)
     }
@@ -121,17 +210,66 @@ impl Backend {
             workspace_dirs: Vec::new(),
             published: HashMap::new(),
             semantic: HashMap::new(),
+            trusted: true,
+            watch_files: false,
         }));
         let diagnostics = Diagnostics {
             client: client.clone(),
             state: Arc::clone(&state),
             revision: Arc::new(AtomicU64::new(0)),
             flattener: Arc::new(Mutex::new(Flattener::new())),
+            requests: Arc::new(AtomicUsize::new(0)),
         };
         Backend {
             client,
             state,
             diagnostics,
+        }
+    }
+
+    async fn codegen(&self, params: codegen::CodegenParams) -> Result<serde_json::Value> {
+        let state = Arc::clone(&self.state);
+        let _answering = Answering::new(&self.diagnostics.requests);
+        dispatch::blocking("modelica/codegen", move || codegen::run(&state, params)).await?
+    }
+
+    async fn codegen_targets(&self) -> Result<serde_json::Value> {
+        dispatch::blocking("modelica/codegenTargets", codegen::targets).await
+    }
+
+    /// Asks the client to send `workspace/didChangeWatchedFiles` for
+    /// Modelica files and `package.order` files changed outside the editor.
+    async fn watch_files(&self) {
+        let watchers: Vec<lsp::FileSystemWatcher> = ["**/*.mo", "**/package.order"]
+            .into_iter()
+            .map(|glob| lsp::FileSystemWatcher {
+                glob_pattern: lsp::GlobPattern::String(glob.to_owned()),
+                kind: None,
+            })
+            .collect();
+        let options = lsp::DidChangeWatchedFilesRegistrationOptions { watchers };
+        let registration = lsp::Registration {
+            id: "causa-watched-files".to_owned(),
+            method: "workspace/didChangeWatchedFiles".to_owned(),
+            register_options: serde_json::to_value(options).ok(),
+        };
+        let answer = tokio::time::timeout(
+            Duration::from_secs(2),
+            self.client.register_capability(vec![registration]),
+        );
+        match answer.await {
+            Ok(Ok(())) => {}
+            Ok(Err(error)) => {
+                self.log(lsp::MessageType::LOG, format!("file watching: {error}"))
+                    .await;
+            }
+            Err(_) => {
+                self.log(
+                    lsp::MessageType::LOG,
+                    "file watching: no answer to client/registerCapability within 2 s",
+                )
+                .await;
+            }
         }
     }
 
@@ -210,19 +348,52 @@ impl Backend {
         self.diagnostics.schedule(Duration::from_millis(delay));
     }
 
-    /// Runs a feature on the blocking pool with the state locked there (it
-    /// may load library files into the session).
+    /// Runs a feature on the blocking pool, on a snapshot of the state (a
+    /// fork of the session and copies of the documents), so no lock is
+    /// held while it computes: edits and other requests go on meanwhile.
+    /// Library files the feature loaded are adopted by the session after.
     async fn with_state<T: Send + 'static>(
         &self,
         what: &'static str,
         f: impl FnOnce(&mut State) -> T + Send + 'static,
     ) -> Result<T> {
         let state = Arc::clone(&self.state);
-        let result = dispatch::blocking(what, move || f(&mut lock(&state))).await;
+        let _answering = Answering::new(&self.diagnostics.requests);
+        let result = dispatch::blocking(what, move || {
+            sync_documents(&state);
+            let (mut snapshot, base_len) = {
+                let state = lock(&state);
+                (state.snapshot(), state.host.db().len())
+            };
+            // An edit that arrived after the sync: parsed in the copy.
+            snapshot.sync();
+            let result = f(&mut snapshot);
+            if snapshot.host.db().len() > base_len {
+                lock(&state).host.adopt_files(&snapshot.host, base_len);
+            }
+            result
+        })
+        .await;
         if let Err(error) = &result {
             self.log(lsp::MessageType::ERROR, &error.message).await;
         }
         result
+    }
+}
+
+/// Counts a request as being answered while it lives.
+struct Answering<'a>(&'a AtomicUsize);
+
+impl<'a> Answering<'a> {
+    fn new(count: &'a AtomicUsize) -> Answering<'a> {
+        count.fetch_add(1, Ordering::SeqCst);
+        Answering(count)
+    }
+}
+
+impl Drop for Answering<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
     }
 }
 
@@ -309,7 +480,23 @@ pub(crate) fn server_capabilities() -> lsp::ServerCapabilities {
 impl LanguageServer for Backend {
     async fn initialize(&self, params: lsp::InitializeParams) -> Result<lsp::InitializeResult> {
         let started = std::time::Instant::now();
-        lock(&self.state).workspace_dirs = workspace_dirs(&params);
+        {
+            let mut state = lock(&self.state);
+            state.workspace_dirs = workspace_dirs(&params);
+            state.trusted = params
+                .initialization_options
+                .as_ref()
+                .and_then(|o| o.get("trusted"))
+                .and_then(serde_json::Value::as_bool)
+                != Some(false);
+            state.watch_files = params
+                .capabilities
+                .workspace
+                .as_ref()
+                .and_then(|w| w.did_change_watched_files.as_ref())
+                .and_then(|c| c.dynamic_registration)
+                .unwrap_or(false);
+        }
         let settings = match params
             .initialization_options
             .as_ref()
@@ -343,6 +530,31 @@ impl LanguageServer for Backend {
 
     async fn initialized(&self, _: lsp::InitializedParams) {
         self.pull_configuration().await;
+        if lock(&self.state).watch_files {
+            self.watch_files().await;
+        }
+    }
+
+    async fn did_change_watched_files(&self, params: lsp::DidChangeWatchedFilesParams) {
+        let result = dispatch::catch("didChangeWatchedFiles", || {
+            let mut state = lock(&self.state);
+            let mut changed = 0;
+            for event in &params.changes {
+                let Some(path) = event.uri.to_file_path() else {
+                    continue;
+                };
+                if state.host.refresh_from_disk(&path) {
+                    changed += 1;
+                }
+            }
+            changed
+        });
+        match result {
+            // A created file may hold a class others failed to find, so
+            // every event reruns the diagnostics of the open documents.
+            Ok(_) => self.schedule_diagnostics(),
+            Err(error) => self.log(lsp::MessageType::ERROR, error.message).await,
+        }
     }
 
     async fn shutdown(&self) -> Result<()> {
@@ -390,10 +602,8 @@ impl LanguageServer for Backend {
             let Some(doc) = state.docs.get_mut(&uri) else {
                 return false;
             };
+            // The rope only: the reparse waits for the next reader.
             doc.apply_changes(version, params.content_changes);
-            let mut change = Change::new();
-            change.set_file_text_parsed(doc.path.clone(), Arc::clone(&doc.text), doc.parse.clone());
-            state.host.apply_change(change);
             true
         });
         match result {

@@ -2,8 +2,9 @@
 //! server's session and answers with the result payload the results webview
 //! renders (`causa-result/1`, `webview/README.md`) plus the `--report`
 //! summary. It reports `$/progress` on the client's `workDoneToken`, and a
-//! `$/cancelRequest` answers at once with RequestCancelled (the run itself
-//! is bounded by a wall-time limit).
+//! `$/cancelRequest` answers at once with RequestCancelled and stops the
+//! run: the simulator checks a cancellation flag at every step and Newton
+//! iteration (beside its wall-time limit).
 //!
 //! Re-use: the session's parsed files are shared through a fork of the host,
 //! the flattener keeps each model's flat result while the files it read are
@@ -21,6 +22,7 @@ use causa_ide::{Flattener, rerun, results};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use std::collections::{BTreeMap, HashMap};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, OnceLock, PoisonError};
 use std::time::{Duration, Instant};
 use tower_lsp_server::jsonrpc::{Error, Result};
@@ -79,8 +81,12 @@ impl Backend {
             None => None,
         };
         let state = std::sync::Arc::clone(&self.state);
+        // Dropped when tower-lsp drops this future on `$/cancelRequest`
+        // (or when it finishes): the run stops at its next step.
+        let cancel = CancelOnDrop::default();
+        let flag = std::sync::Arc::clone(&cancel.0);
         let answer =
-            crate::dispatch::blocking("modelica/simulate", move || run(&state, params)).await;
+            crate::dispatch::blocking("modelica/simulate", move || run(&state, params, flag)).await;
         if let Some(progress) = progress {
             let message = match &answer {
                 Ok(Ok(v)) if v["ok"] == json!(true) => "done".to_owned(),
@@ -94,14 +100,80 @@ impl Backend {
     }
 }
 
+/// Sets its flag when dropped.
+#[derive(Default)]
+struct CancelOnDrop(std::sync::Arc<AtomicBool>);
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// The model to work on: `model`, else the document's only model.
+pub(crate) fn model_of(
+    host: &causa_ide::AnalysisHost,
+    file: causa_base::FileId,
+    model: Option<String>,
+) -> Result<String> {
+    if let Some(model) = model {
+        return Ok(model);
+    }
+    let models = causa_ide::ide::semantic::models_in_file(host, file);
+    match models.as_slice() {
+        [one] => Ok(one.name.clone()),
+        [] => Err(invalid("the document defines no model")),
+        many => {
+            let names: Vec<&str> = many.iter().map(|m| m.name.as_str()).collect();
+            Err(invalid(format!(
+                "the document defines several classes ({}): give `model`",
+                names.join(", ")
+            )))
+        }
+    }
+}
+
+/// The first external function (other than `external "builtin"`, MLS
+/// 12.9) the flat model calls that is defined in a file under one of
+/// `workspace` (user code, as opposed to the configured libraries).
+fn workspace_external(
+    host: &mut causa_ide::AnalysisHost,
+    flattener: &mut Flattener,
+    model: &str,
+    workspace: &[std::path::PathBuf],
+) -> Option<String> {
+    let flat = flattener.flatten(host, model);
+    let flat_model = flat.model.as_ref()?;
+    flat_model
+        .functions
+        .iter()
+        .filter(|f| {
+            f.external
+                .as_ref()
+                .is_some_and(|e| e.language.as_deref() != Some("builtin"))
+        })
+        .find(|f| {
+            let path = host.db().path(f.span.file);
+            // Editor buffers without a file (`untitled:`) are user code too.
+            !path.is_absolute() || workspace.iter().any(|dir| path.starts_with(dir))
+        })
+        .map(|f| f.name.clone())
+}
+
 fn invalid(message: impl Into<String>) -> Error {
     Error::invalid_params(message.into())
 }
 
-fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
+fn run(
+    state: &Mutex<super::State>,
+    params: SimulateParams,
+    cancel: std::sync::Arc<AtomicBool>,
+) -> Result<Value> {
     let uri = params.text_document.uri.clone();
-    let (mut fork, base_len, file) = {
+    let (mut fork, base_len, file, trusted, roots) = {
+        super::sync_documents(state);
         let mut state = lock(state);
+        state.sync();
         let file = match state.doc(&uri) {
             Some(doc) => doc.file,
             None => state
@@ -109,7 +181,13 @@ fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
                 .load_file(&path_of(&uri))
                 .map_err(|e| invalid(format!("{}: {e}", uri.as_str())))?,
         };
-        (state.host.fork(), state.host.db().len(), file)
+        (
+            state.host.fork(),
+            state.host.db().len(),
+            file,
+            state.trusted,
+            state.workspace_dirs.clone(),
+        )
     };
     // The session lock is held only to take and return the flattener and
     // the last run, so a long (or cancelled, still finishing) run does not
@@ -122,23 +200,14 @@ fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
     if fork.db().file(file).place().is_none() {
         flattener.add_standalone(file);
     }
-    let model = match params.model.clone() {
-        Some(model) => model,
-        None => {
-            let models = causa_ide::ide::semantic::models_in_file(&fork, file);
-            match models.as_slice() {
-                [one] => one.name.clone(),
-                [] => return Err(invalid("the document defines no model")),
-                many => {
-                    let names: Vec<&str> = many.iter().map(|m| m.name.as_str()).collect();
-                    return Err(invalid(format!(
-                        "the document defines several classes ({}): give `model`",
-                        names.join(", ")
-                    )));
-                }
-            }
-        }
-    };
+    let model = model_of(&fork, file, params.model.clone())?;
+    if !trusted
+        && let Some(function) = workspace_external(&mut fork, &mut flattener, &model, &roots)
+    {
+        return Err(invalid(format!(
+            "`{model}` calls the external function `{function}` of the workspace, which Causa does not compile or load in an untrusted workspace (Restricted Mode); trust the workspace to simulate it"
+        )));
+    }
     let key = (uri.as_str().to_owned(), model.clone());
     let t = Instant::now();
     let changes: Vec<(String, f64)> = params.parameters.into_iter().collect();
@@ -155,7 +224,7 @@ fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
         && let Some(previous) = previous.get(&key)
         && previous.source == flattener.flatten(&mut fork, &model).files
     {
-        match rerun::rerun(&previous.run, &changes) {
+        match rerun::rerun_cancellable(&previous.run, &changes, Some(cancel.clone())) {
             Ok(run) => {
                 outcome = Some(run);
                 rerun_done = true;
@@ -175,6 +244,7 @@ fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
                 interval: params.interval,
                 tolerance: params.tolerance,
                 wall_limit: Some(WALL_LIMIT),
+                cancel: Some(cancel.clone()),
                 ..SimulateOptions::default()
             };
             let first = causa_ide::simulate::simulate(
@@ -188,7 +258,8 @@ fn run(state: &Mutex<super::State>, params: SimulateParams) -> Result<Value> {
                 first
             } else {
                 // Changed parameters on a first run: compile once, then re-run.
-                let again = rerun::rerun(&first, &changes).map_err(invalid)?;
+                let again = rerun::rerun_cancellable(&first, &changes, Some(cancel.clone()))
+                    .map_err(invalid)?;
                 rerun_done = true;
                 again
             }

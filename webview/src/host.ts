@@ -7,8 +7,10 @@ export type Outgoing =
   | { type: "ready" }
   | { type: "rerun"; parameters: Record<string, number> }
   | { type: "exportCsv"; name: string; csv: string }
+  | { type: "exportMat"; name: string; base64: string }
   | { type: "openScene" }
-  | { type: "createScene"; source: string };
+  | { type: "createScene"; source: string }
+  | { type: "cancel" };
 
 interface VsCodeApi {
   postMessage(msg: unknown): void;
@@ -43,8 +45,8 @@ export function post(msg: Outgoing): void {
 }
 
 /** Offers `text` as a download (the standalone page; VS Code saves through the host). */
-export function download(name: string, text: string, mime: string): void {
-  const url = URL.createObjectURL(new Blob([text], { type: mime }));
+export function download(name: string, data: string | Uint8Array, mime: string): void {
+  const url = URL.createObjectURL(new Blob([data as BlobPart], { type: mime }));
   const a = document.createElement("a");
   a.href = url;
   a.download = name;

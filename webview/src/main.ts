@@ -6,7 +6,7 @@
 
 import "uplot/dist/uPlot.min.css";
 import "./style.css";
-import { parsePayload, toCsv, type Payload, type VariableInfo } from "./payload";
+import { parsePayload, toBase64, toCsv, toMat, type Payload, type VariableInfo } from "./payload";
 import { el } from "./dom";
 import { Pane, type Mode } from "./plots";
 import { VariableTree } from "./tree";
@@ -24,6 +24,7 @@ export interface App {
   scene: SceneView;
   addPane(mode: Mode): Pane;
   exportCsv(): string;
+  exportMat(): Uint8Array;
 }
 
 declare global {
@@ -65,19 +66,30 @@ function mount(payload: Payload): App {
       return pane;
     },
     exportCsv(): string {
-      const chosen = new Set<string>();
-      for (const p of app.panes) {
-        if (p.x) chosen.add(p.x);
-        p.ys.forEach((n) => chosen.add(n));
-      }
-      const names = chosen.size > 0 ? [...chosen] : payload.variables.map((v) => v.name);
-      const csv = toCsv(payload, names);
-      const name = `${(payload.model || "result").replace(/[^A-Za-z0-9_.-]+/g, "_")}.csv`;
+      const csv = toCsv(payload, exported());
+      const name = `${fileStem()}.csv`;
       if (inVsCode()) post({ type: "exportCsv", name, csv });
       else download(name, csv, "text/csv");
       return csv;
     },
+    exportMat(): Uint8Array {
+      const mat = toMat(payload, exported());
+      const name = `${fileStem()}.mat`;
+      if (inVsCode()) post({ type: "exportMat", name, base64: toBase64(mat) });
+      else download(name, mat, "application/octet-stream");
+      return mat;
+    },
   };
+  // What an export holds: the plotted variables, or all of them.
+  const exported = () => {
+    const chosen = new Set<string>();
+    for (const p of app.panes) {
+      if (p.x) chosen.add(p.x);
+      p.ys.forEach((n) => chosen.add(n));
+    }
+    return chosen.size > 0 ? [...chosen] : payload.variables.map((v) => v.name);
+  };
+  const fileStem = () => (payload.model || "result").replace(/[^A-Za-z0-9_.-]+/g, "_");
   const activate = (p: Pane | null) => {
     app.active = p;
     for (const q of app.panes) q.setActive(q === p);
@@ -105,6 +117,7 @@ function mount(payload: Payload): App {
     button("+ Time plot", "add-time", () => app.addPane("time")),
     button("+ X/Y plot", "add-xy", () => app.addPane("xy")),
     button("Export CSV", "export-csv", () => app.exportCsv()),
+    button("Export MAT", "export-mat", () => app.exportMat()),
     button("3D view", "toggle-scene", () => {
       sceneBox.hidden = !sceneBox.hidden;
       if (sceneBox.hidden || app.scene.state !== "empty") return;
@@ -170,12 +183,14 @@ interface Incoming {
   name?: string;
   blocked?: boolean;
   reason?: string;
+  running?: boolean;
 }
 
 window.addEventListener("message", (event: MessageEvent) => {
   const msg = event.data as Incoming;
   if (typeof msg !== "object" || msg === null) return;
   if (msg.type === "result") load(msg.payload);
+  else if (msg.type === "running" && state.app) state.app.params.running(msg.running === true, msg.running === true ? "Running…" : "");
   else if (msg.type === "scene" && state.app) {
     const scene = state.app.scene;
     const box = scene.root.parentElement;

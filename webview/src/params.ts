@@ -10,6 +10,7 @@ export class ParameterPanel {
   readonly root: HTMLElement;
   private inputs = new Map<string, HTMLInputElement>();
   private status: HTMLElement;
+  private cancel: HTMLButtonElement;
 
   constructor(private parameters: ParameterInfo[]) {
     const filter = el("input", { type: "search", class: "search", placeholder: "Filter parameters…", "data-role": "param-filter" });
@@ -58,6 +59,12 @@ export class ParameterPanel {
         }
       }
     });
+    // Shown while a re-run is in flight: asks the host to stop it.
+    this.cancel = el("button", { type: "button", "data-role": "cancel-run", hidden: "" }, "Cancel run");
+    this.cancel.addEventListener("click", () => {
+      post({ type: "cancel" });
+      this.running(false, "Cancel requested.");
+    });
     this.status = el("span", { class: "param-status", "aria-live": "polite" });
     const table = el(
       "table",
@@ -71,7 +78,7 @@ export class ParameterPanel {
       el("summary", {}, `Parameters (${parameters.length})`),
       filter,
       el("div", { class: "params-scroll" }, table),
-      el("div", { class: "param-actions" }, rerun, reset, this.status),
+      el("div", { class: "param-actions" }, rerun, reset, this.cancel, this.status),
     );
   }
 
@@ -94,7 +101,13 @@ export class ParameterPanel {
     }
     post({ type: "rerun", parameters: out });
     const n = Object.keys(out).length;
-    this.status.textContent = n === 0 ? "Re-run requested." : `Re-run requested with ${n} changed parameter${n > 1 ? "s" : ""}.`;
+    this.running(true, n === 0 ? "Re-run requested." : `Re-run requested with ${n} changed parameter${n > 1 ? "s" : ""}.`);
     return out;
+  }
+
+  /** Shows or hides "Cancel run" (the host's `running` message, or a click). */
+  running(on: boolean, status?: string): void {
+    this.cancel.hidden = !on;
+    if (status !== undefined) this.status.textContent = status;
   }
 }

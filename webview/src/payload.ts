@@ -177,3 +177,91 @@ export function toCsv(p: Payload, names: string[]): string {
 function fmt(v: number | null): string {
   return v === null ? "NaN" : String(v);
 }
+
+/**
+ * MAT v4 bytes of `names` in the Dymola/OpenModelica layout the CLI writes
+ * (`compiler/causa-sim/src/result.rs`, `write_mat`): `Aclass`, `name`,
+ * `description`, `dataInfo`, `data_1` (time and the parameters at start and
+ * stop), `data_2` (time and the signals, one column per time point).
+ * Little-endian; a missing value is NaN.
+ */
+export function toMat(p: Payload, names: string[]): Uint8Array {
+  const enc = new TextEncoder();
+  const chunks: Uint8Array[] = [];
+  const header = (type: number, rows: number, cols: number, name: string) => {
+    const n = enc.encode(name);
+    const h = new DataView(new ArrayBuffer(20));
+    [type, rows, cols, 0, n.length + 1].forEach((v, i) => h.setInt32(i * 4, v, true));
+    chunks.push(new Uint8Array(h.buffer), n, new Uint8Array([0]));
+  };
+  // Type 51 text; `transposed`: one string per column (binTrans).
+  const text = (name: string, strings: string[], transposed: boolean) => {
+    const bytes = strings.map((s) => enc.encode(s));
+    const len = Math.max(1, ...bytes.map((b) => b.length));
+    const padded = bytes.map((b) => {
+      const out = new Uint8Array(len).fill(0x20);
+      out.set(b);
+      return out;
+    });
+    if (transposed) {
+      header(51, len, strings.length, name);
+      padded.forEach((b) => chunks.push(b));
+    } else {
+      header(51, strings.length, len, name);
+      const out = new Uint8Array(len * strings.length);
+      for (let c = 0; c < len; c++) for (let r = 0; r < strings.length; r++) out[c * strings.length + r] = padded[r][c];
+      chunks.push(out);
+    }
+  };
+  const doubles = (values: number[]) => {
+    const v = new DataView(new ArrayBuffer(values.length * 8));
+    values.forEach((x, i) => v.setFloat64(i * 8, x, true));
+    chunks.push(new Uint8Array(v.buffer));
+  };
+  const params = p.parameters;
+  const signals = names.filter((n) => p.signals[n] !== undefined);
+  const described = new Map(p.variables.map((v) => [v.name, v]));
+  const description = (name: string, unit?: string, desc?: string) =>
+    [desc ?? "", unit ? `[${unit}]` : ""].filter((s) => s !== "").join(" ");
+  text("Aclass", ["Atrajectory", "1.1", "", "binTrans"], false);
+  text("name", ["time", ...params.map((q) => q.name), ...signals], true);
+  text(
+    "description",
+    [
+      "Time in [s]",
+      ...params.map((q) => description(q.name, q.unit, q.description)),
+      ...signals.map((n) => description(n, described.get(n)?.unit, described.get(n)?.description)),
+    ],
+    true,
+  );
+  const info: number[] = [0, 1, 0, -1];
+  params.forEach((_, k) => info.push(1, k + 2, 0, 0));
+  signals.forEach((_, k) => info.push(2, k + 2, 0, -1));
+  header(20, 4, 1 + params.length + signals.length, "dataInfo");
+  const iv = new DataView(new ArrayBuffer(info.length * 4));
+  info.forEach((x, i) => iv.setInt32(i * 4, x, true));
+  chunks.push(new Uint8Array(iv.buffer));
+  const num = (v: number | null | undefined) => (typeof v === "number" ? v : NaN);
+  const t0 = num(p.time[0]);
+  const t1 = num(p.time[p.time.length - 1]);
+  header(0, 1 + params.length, 2, "data_1");
+  for (const t of [t0, t1]) doubles([t, ...params.map((q) => num(q.value))]);
+  header(0, 1 + signals.length, p.time.length, "data_2");
+  const cols = signals.map((n) => p.signals[n]);
+  for (let k = 0; k < p.time.length; k++) doubles([num(p.time[k]), ...cols.map((c) => num(c[k]))]);
+  const total = chunks.reduce((s, c) => s + c.length, 0);
+  const out = new Uint8Array(total);
+  let at = 0;
+  for (const c of chunks) {
+    out.set(c, at);
+    at += c.length;
+  }
+  return out;
+}
+
+/** Base64 of bytes (for messages to the host, which carry JSON only). */
+export function toBase64(bytes: Uint8Array): string {
+  let s = "";
+  for (let i = 0; i < bytes.length; i += 0x8000) s += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(s);
+}

@@ -231,6 +231,15 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
     await page.click("[data-role=rerun]");
     const out = await page.evaluate(() => window.causaOutbox.filter((m) => m.type === "rerun"));
     assert.deepEqual(out, [{ type: "rerun", parameters: { e: 0.5 } }]);
+    // While the re-run is in flight the view offers to cancel it.
+    assert.equal(await page.isVisible("[data-role=cancel-run]"), true);
+    await page.click("[data-role=cancel-run]");
+    assert.equal(await page.evaluate(() => window.causaOutbox.filter((m) => m.type === "cancel").length), 1);
+    assert.equal(await page.isVisible("[data-role=cancel-run]"), false);
+    await page.evaluate(() => window.postMessage({ type: "running", running: true }, "*"));
+    await page.waitForSelector("[data-role=cancel-run]", { state: "visible" });
+    await page.evaluate(() => window.postMessage({ type: "running", running: false }, "*"));
+    await page.waitForSelector("[data-role=cancel-run]", { state: "hidden" });
     await page.fill('input.param-value[data-name="g"]', "abc");
     await page.click("[data-role=rerun]");
     assert.match(await page.textContent(".param-status"), /Invalid value for g/);
@@ -242,6 +251,23 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
     assert.equal(lines[0], "time,h,v");
     assert.equal(lines.length, ball.time.length + 1);
     assert.equal(lines[1], `${ball.time[0]},${ball.signals.h[0]},${ball.signals.v[0]}`);
+
+    const [matDownload] = await Promise.all([page.waitForEvent("download"), page.click("[data-role=export-mat]")]);
+    assert.equal(matDownload.suggestedFilename(), "BouncingBall.mat");
+    const bytes = await page.evaluate(() => Array.from(window.causa.app.exportMat()));
+    const mat = readMat4(Buffer.from(bytes));
+    assert.deepEqual(Object.keys(mat), ["Aclass", "name", "description", "dataInfo", "data_1", "data_2"]);
+    assert.deepEqual(mat.Aclass.text, ["Atrajectory", "1.1", "", "binTrans"]);
+    const names = mat.name.text;
+    assert.deepEqual(names, ["time", ...ball.parameters.map((q) => q.name), "h", "v"]);
+    // dataInfo columns: time, then parameters in data_1, signals in data_2.
+    assert.deepEqual(mat.dataInfo.columns[0], [0, 1, 0, -1]);
+    assert.deepEqual(mat.dataInfo.columns[1], [1, 2, 0, 0]);
+    assert.deepEqual(mat.dataInfo.columns[names.length - 1], [2, 3, 0, -1]);
+    assert.equal(mat.data_1.columns[0][1], ball.parameters[0].value);
+    assert.equal(mat.data_2.columns.length, ball.time.length);
+    const last = ball.time.length - 1;
+    assert.deepEqual(mat.data_2.columns[last], [ball.time[last], ball.signals.h[last], ball.signals.v[last]]);
     await page.close();
   });
 
@@ -314,3 +340,28 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
     await page.close();
   });
 });
+
+/** A MAT v4 reader (little-endian doubles, int32 and text matrices), columns major. */
+function readMat4(buf) {
+  const out = {};
+  let at = 0;
+  while (at < buf.length) {
+    const [type, rows, cols, , nameLen] = [0, 1, 2, 3, 4].map((i) => buf.readInt32LE(at + i * 4));
+    at += 20;
+    const name = buf.subarray(at, at + nameLen - 1).toString("utf8");
+    at += nameLen;
+    const size = type === 0 ? 8 : type === 20 ? 4 : 1;
+    const read = (i) => (type === 0 ? buf.readDoubleLE(at + i * 8) : type === 20 ? buf.readInt32LE(at + i * 4) : buf[at + i]);
+    const columns = [];
+    for (let c = 0; c < cols; c++) columns.push(Array.from({ length: rows }, (_, r) => read(c * rows + r)));
+    const m = { type, rows, cols, columns };
+    if (type === 51) {
+      // name/description are transposed (one string per column); Aclass one per row.
+      const strings = name === "Aclass" ? Array.from({ length: rows }, (_, r) => columns.map((col) => col[r])) : columns;
+      m.text = strings.map((s) => String.fromCharCode(...s).trimEnd());
+    }
+    out[name] = m;
+    at += rows * cols * size;
+  }
+  return out;
+}

@@ -138,6 +138,7 @@ pub fn run(args: SimulateArgs) -> Exit {
             .wall_limit
             .filter(|s| s.is_finite() && *s > 0.0)
             .map(std::time::Duration::from_secs_f64),
+        cancel: None,
     };
     let run = causa_ide::simulate::simulate(&mut host, &mut flattener, file, &model, &options);
     let printer = render::Printer::new(host.db(), args.format);

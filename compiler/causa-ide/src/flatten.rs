@@ -11,7 +11,7 @@ use crate::host::{AnalysisHost, FileAnalysis};
 use causa_base::{Diagnostic, FileId};
 use causa_flatten::{ClassLibrary, Config, SharedFile};
 use causa_ir::{ast, flat};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -73,6 +73,8 @@ impl Flattener {
             host: RefCell::new(host),
             standalone: &self.standalone,
             read: RefCell::new(Vec::new()),
+            interrupt: &|| false,
+            interrupted: Cell::new(false),
         };
         causa_flatten::unbound_inputs(&library, name)
     }
@@ -80,20 +82,39 @@ impl Flattener {
     /// Flattens the model `name` (a qualified class name), or returns the
     /// cached result if none of the files it read has changed.
     pub fn flatten(&mut self, host: &mut AnalysisHost, name: &str) -> Arc<FlatResult> {
+        self.flatten_interruptible(host, name, &|| false)
+            .unwrap_or_else(|| unreachable!("never interrupted"))
+    }
+
+    /// Like [`flatten`](Self::flatten), asking `interrupt` before each
+    /// class it loads: once it says yes, every further load fails, so the
+    /// flattener finishes quickly, and the result is dropped (not cached):
+    /// `None`. An editor interrupts work a newer edit made stale.
+    pub fn flatten_interruptible(
+        &mut self,
+        host: &mut AnalysisHost,
+        name: &str,
+        interrupt: &dyn Fn() -> bool,
+    ) -> Option<Arc<FlatResult>> {
         if let Some(cached) = self.cache.get(name)
             && cached
                 .files
                 .iter()
                 .all(|&(file, hash)| host.db().file(file).text_hash() == hash)
         {
-            return Arc::clone(cached);
+            return Some(Arc::clone(cached));
         }
         let library = SessionLibrary {
             host: RefCell::new(host),
             standalone: &self.standalone,
             read: RefCell::new(Vec::new()),
+            interrupt,
+            interrupted: Cell::new(false),
         };
         let (model, diagnostics) = causa_flatten::flatten(&library, name, &self.config);
+        if library.interrupted.get() {
+            return None;
+        }
         let read = library.read.into_inner();
         let host = library.host.into_inner();
         let files = read
@@ -106,7 +127,7 @@ impl Flattener {
             files,
         });
         self.cache.insert(name.to_owned(), Arc::clone(&result));
-        result
+        Some(result)
     }
 }
 
@@ -114,10 +135,16 @@ struct SessionLibrary<'h> {
     host: RefCell<&'h mut AnalysisHost>,
     standalone: &'h [FileId],
     read: RefCell<Vec<FileId>>,
+    interrupt: &'h dyn Fn() -> bool,
+    interrupted: Cell<bool>,
 }
 
 impl ClassLibrary for SessionLibrary<'_> {
     fn try_load_class(&self, qualified: &str) -> Option<SharedFile> {
+        if self.interrupted.get() || (self.interrupt)() {
+            self.interrupted.set(true);
+            return None;
+        }
         let mut host = self.host.borrow_mut();
         if !qualified.contains('.') {
             for &file in self.standalone {

@@ -21,7 +21,7 @@ use causa_ir::ast;
 use causa_syntax::Parse;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 /// Everything known about one file at one text.
 #[derive(Debug)]
@@ -34,10 +34,14 @@ pub struct FileAnalysis {
     pub diagnostics: Vec<Diagnostic>,
 }
 
+/// One file's result at one text. The cell is filled by the first
+/// snapshot that asks; others asking for the same text meanwhile wait for
+/// it instead of lowering the file a second time (an editor's request and
+/// its diagnostics run usually ask for the just-edited file together).
 struct CacheEntry {
     text_hash: u64,
     place: Option<LibraryPlace>,
-    analysis: Arc<FileAnalysis>,
+    analysis: Arc<OnceLock<Arc<FileAnalysis>>>,
 }
 
 type Cache = HashMap<FileId, CacheEntry>;
@@ -193,6 +197,29 @@ impl AnalysisHost {
         self.load(path, None)
     }
 
+    /// `path` changed on disk (created, changed or deleted outside the
+    /// editor): a registered file that no editor holds takes the disk's
+    /// text again (a deleted or unreadable one becomes empty, so nothing
+    /// resolves to it any more). Results cached for the old text, the
+    /// flattener's included, are recomputed on their next use (they are
+    /// keyed by text hash). Returns whether the session's text changed.
+    pub fn refresh_from_disk(&mut self, path: &Path) -> bool {
+        let Some(file) = self.db.try_file_id(path) else {
+            return false;
+        };
+        if self.overlays.contains(&file) {
+            return false;
+        }
+        let bytes = self.loader.read(path).unwrap_or_default();
+        if self.db.file(file).encoding_diagnostic().is_none()
+            && self.db.text(file).as_bytes() == bytes.as_slice()
+        {
+            return false;
+        }
+        Arc::make_mut(&mut self.db).set_file_bytes(path, &bytes);
+        true
+    }
+
     /// Reads a library file and records the class it must define, so its
     /// `within` clause is checked.
     pub fn load_library_file(&mut self, file: &LibraryFile) -> Result<FileId, LoadError> {
@@ -337,31 +364,44 @@ impl Analysis {
         &self.db
     }
 
-    /// Parses and lowers `file`, or returns the cached result for its text.
+    /// Parses and lowers `file`, or returns the cached result for its text
+    /// (waiting for it when another snapshot is computing it).
     pub fn file(&self, file: FileId) -> Arc<FileAnalysis> {
         let source = self.db.file(file);
-        if let Some(entry) = self.lock().get(&file)
-            && entry.text_hash == source.text_hash()
-            && entry.place.as_ref() == source.place()
-        {
-            return Arc::clone(&entry.analysis);
-        }
-        // Computed without the lock: other files are analysed meanwhile.
-        let parse = self
-            .parses
-            .get(&file)
-            .filter(|(hash, _)| *hash == source.text_hash())
-            .map(|(_, parse)| parse.clone());
-        let analysis = Arc::new(analyze(file, source, parse));
-        self.lock().insert(
-            file,
-            CacheEntry {
-                text_hash: source.text_hash(),
-                place: source.place().cloned(),
-                analysis: Arc::clone(&analysis),
-            },
-        );
-        analysis
+        let cell = {
+            let mut cache = self.lock();
+            match cache.get(&file) {
+                Some(entry)
+                    if entry.text_hash == source.text_hash()
+                        && entry.place.as_ref() == source.place() =>
+                {
+                    Arc::clone(&entry.analysis)
+                }
+                _ => {
+                    let cell = Arc::new(OnceLock::new());
+                    cache.insert(
+                        file,
+                        CacheEntry {
+                            text_hash: source.text_hash(),
+                            place: source.place().cloned(),
+                            analysis: Arc::clone(&cell),
+                        },
+                    );
+                    cell
+                }
+            }
+        };
+        // Computed without the map's lock: other files are analysed
+        // meanwhile. A panic leaves the cell empty for the next caller.
+        let analysis = cell.get_or_init(|| {
+            let parse = self
+                .parses
+                .get(&file)
+                .filter(|(hash, _)| *hash == source.text_hash())
+                .map(|(_, parse)| parse.clone());
+            Arc::new(analyze(file, source, parse))
+        });
+        Arc::clone(analysis)
     }
 
     pub fn diagnostics(&self, file: FileId) -> Vec<Diagnostic> {
@@ -660,6 +700,62 @@ mod tests {
         let base = host.db().len();
         let mut fork = host.fork();
         let file = fork.load_file(&fixtures().join("Solo.mo")).expect("load");
+    #[test]
+    fn snapshots_asking_for_one_text_at_once_share_one_result() {
+        let mut host = host();
+        let body: String = (0..2000).map(|i| format!("  Real x{i} = {i};\n")).collect();
+        let mut change = Change::new();
+        change.set_file_text("big.mo", format!("model Big\n{body}end Big;\n"));
+        host.apply_change(change);
+        let file = host.db().try_file_id(Path::new("big.mo")).expect("file");
+        let results: Vec<Arc<FileAnalysis>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..4)
+                .map(|_| {
+                    let analysis = host.analysis();
+                    scope.spawn(move || analysis.file(file))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("no panic"))
+                .collect()
+        });
+        // Lowered once: every caller got the same result.
+        for r in &results {
+            assert!(Arc::ptr_eq(r, &results[0]));
+        }
+    }
+
+    #[test]
+    #[allow(
+        clippy::disallowed_methods,
+        reason = "the test changes files on disk behind the loader's back"
+    )]
+    fn files_changed_on_disk_are_read_again_unless_an_editor_holds_them() {
+        let dir = std::env::temp_dir().join(format!("causa-refresh-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let path = dir.join("D.mo");
+        std::fs::write(&path, "model D end D;").expect("write");
+        let mut host = host();
+        let file = host.load_file(&path).expect("load");
+        assert!(!host.refresh_from_disk(&path), "unchanged");
+        std::fs::write(&path, "model D Real x; end D;").expect("write");
+        assert!(host.refresh_from_disk(&path));
+        assert_eq!(&**host.db().text(file), "model D Real x; end D;");
+        std::fs::remove_file(&path).expect("delete");
+        assert!(host.refresh_from_disk(&path));
+        assert_eq!(&**host.db().text(file), "");
+        assert!(!host.refresh_from_disk(&dir.join("Unknown.mo")));
+        // An open buffer wins over the disk.
+        let mut change = Change::new();
+        change.set_file_text(&path, "model D Real y; end D;");
+        host.apply_change(change);
+        std::fs::write(&path, "model D end D;").expect("write");
+        assert!(!host.refresh_from_disk(&path));
+        assert_eq!(&**host.db().text(file), "model D Real y; end D;");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
         assert!(host.adopt_files(&fork, base));
         assert_eq!(host.db().path(file), fork.db().path(file));
         assert!(host.analysis().file(file).diagnostics.is_empty());

@@ -13,8 +13,21 @@ use std::time::Instant;
 
 /// Runs `previous`'s model again with `changes` (parameter name → value).
 pub fn rerun(previous: &SimulationRun, changes: &[(String, f64)]) -> Result<SimulationRun, String> {
+    rerun_cancellable(previous, changes, None)
+}
+
+/// Like [`rerun`]; the run stops with an error once `cancel` is set.
+pub fn rerun_cancellable(
+    previous: &SimulationRun,
+    changes: &[(String, f64)],
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Result<SimulationRun, String> {
     let (Some(model), Some(config)) = (&previous.model, &previous.config) else {
         return Err("the previous run did not get as far as simulating".to_owned());
+    };
+    let config = &causa_sim::SimConfig {
+        cancel,
+        ..config.clone()
     };
     let mut model = model.clone();
     for (name, value) in changes {

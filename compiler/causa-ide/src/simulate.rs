@@ -31,6 +31,9 @@ pub struct SimulateOptions {
     pub interpreter: bool,
     /// The wall-time limit of initialization plus integration.
     pub wall_limit: Option<std::time::Duration>,
+    /// Set to stop initialization or integration early (an editor's
+    /// cancellation); the run then fails with "the run was cancelled".
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// One phase of the run.
@@ -210,6 +213,7 @@ pub fn simulate(
     let t = Instant::now();
     let init = SimConfig {
         stop: start,
+        cancel: options.cancel.clone(),
         backend: BackendKind::Interpreter,
         ..config.clone()
     };

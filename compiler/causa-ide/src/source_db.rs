@@ -12,14 +12,16 @@ use causa_base::{Diagnostic, FileId, LineIndex, Span, codes};
 use std::collections::HashMap;
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::{Component, Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// One file's current contents.
 #[derive(Clone, Debug)]
 pub struct SourceFile {
     path: PathBuf,
     text: Arc<str>,
-    line_index: Arc<LineIndex>,
+    /// Built on first use: an editor buffer changes on every keystroke,
+    /// and most of its texts are never rendered by line.
+    line_index: Arc<OnceLock<LineIndex>>,
     text_hash: u64,
     encoding_diagnostic: Option<Diagnostic>,
     place: Option<LibraryPlace>,
@@ -36,7 +38,7 @@ impl SourceFile {
     }
 
     pub fn line_index(&self) -> &LineIndex {
-        &self.line_index
+        self.line_index.get_or_init(|| LineIndex::new(&self.text))
     }
 
     /// A hash of [`text`](Self::text); results cached per file are valid while
@@ -144,7 +146,7 @@ impl SourceDb {
         self.files.push(SourceFile {
             path: key.clone(),
             text: Arc::from(""),
-            line_index: Arc::new(LineIndex::new("")),
+            line_index: Arc::new(OnceLock::new()),
             text_hash: hash_text(""),
             encoding_diagnostic: None,
             place: None,
@@ -156,7 +158,7 @@ impl SourceDb {
     fn insert(&mut self, path: &Path, text: Arc<str>, diagnostic: Option<Diagnostic>) -> FileId {
         let file = self.intern(path);
         let entry = &mut self.files[file.0 as usize];
-        entry.line_index = Arc::new(LineIndex::new(&text));
+        entry.line_index = Arc::new(OnceLock::new());
         entry.text_hash = hash_text(&text);
         entry.text = text;
         entry.encoding_diagnostic = diagnostic;

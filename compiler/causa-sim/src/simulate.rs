@@ -80,6 +80,9 @@ pub struct SimConfig {
     pub max_events: u64,
     /// Stop with an error when the run has taken this long (wall clock).
     pub wall_limit: Option<std::time::Duration>,
+    /// Stop with an error once this is set (checked where the wall-time
+    /// limit is): an editor cancelling a run.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for SimConfig {
@@ -95,6 +98,7 @@ impl Default for SimConfig {
             max_event_iterations: 100,
             max_events: 100_000,
             wall_limit: None,
+            cancel: None,
         }
     }
 }
@@ -136,6 +140,7 @@ pub fn simulate(
     }
     let mut system = system;
     system.deadline = config.wall_limit.map(|d| Instant::now() + d);
+    system.cancel = config.cancel.clone();
     let sys = Rc::new(RefCell::new(system));
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);

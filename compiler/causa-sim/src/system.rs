@@ -75,6 +75,8 @@ pub struct System {
     mix_buf: Vec<f64>,
     /// When the run's wall-time limit runs out (checked by long loops).
     pub deadline: Option<std::time::Instant>,
+    /// Set from outside to stop the run (checked with the deadline).
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub counters: Counters,
     zeros: Vec<f64>,
     y: Vec<f64>,
@@ -172,6 +174,7 @@ impl System {
             y: model.algebraics.iter().map(|v| v.start).collect(),
             xdot: vec![0.0; nx],
             tmp: vec![0.0; n.max(nx + nd).max(1)],
+            cancel: None,
         };
         if form == Form::Dae {
             system.assemble_mass();
@@ -185,7 +188,8 @@ impl System {
         Ok(system)
     }
 
-    /// An error when the wall-time limit has run out.
+    /// An error when the wall-time limit has run out or the run was
+    /// cancelled.
     pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
         match self.deadline {
             Some(d) if std::time::Instant::now() > d => {
@@ -194,6 +198,13 @@ impl System {
             _ => Ok(()),
         }
     }
+        if self
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+        {
+            return Err(SimError::new("the run was cancelled").at_time(t));
+        }
 
     pub fn backend_name(&self) -> &'static str {
         self.backend.name()

@@ -25,6 +25,15 @@ if os.environ.get("CAUSA_MSL"):
     config=ClientServerConfig(server_command=[CAUSA, "lsp"], server_env=ENV),
 )
 async def client(lsp_client: LanguageClient):
+    # The server registers file watchers dynamically, as VS Code lets it;
+    # the registrations are kept to check them.
+    lsp_client.registrations = []
+
+    @lsp_client.feature(types.CLIENT_REGISTER_CAPABILITY)
+    def register(params: types.RegistrationParams):
+        lsp_client.registrations.extend(params.registrations)
+        return None
+
     params = types.InitializeParams(
         capabilities=client_capabilities("visual-studio-code"),
         root_uri=FIXTURES.as_uri(),

@@ -15,6 +15,7 @@ pub mod completion;
 pub mod folding;
 pub mod highlight;
 pub mod hover;
+pub mod imports;
 pub mod links;
 pub mod references;
 pub mod resolve;

@@ -74,7 +74,8 @@ pub struct ModelDiagnostics {
 }
 
 /// Flattens the models of `file` (at most `max`) and returns their
-/// diagnostics; `None` when `cancelled()` turned true between two models.
+/// diagnostics; `None` when `cancelled()` turned true, between two models
+/// or while one was flattened (asked at each class the flattener loads).
 /// Models the flattener cannot find (a `within` clause naming a package
 /// that is on no library path) are left out.
 pub fn check_file(
@@ -105,7 +106,8 @@ pub fn check_file(
         {
             continue;
         }
-        let result = flattener.flatten(host, &model.name);
+        // Interrupted inside the flattener too, at its next class load.
+        let result = flattener.flatten_interruptible(host, &model.name, cancelled)?;
         if result.model.is_none() && result.diagnostics.iter().all(|d| d.span.is_none()) {
             continue;
         }
@@ -149,6 +151,30 @@ mod tests {
         );
         // Cancelled before the first model.
         assert!(check_file(&mut host, &mut flattener, file, 10, &|| true).is_none());
+    }
+
+    #[test]
+    fn flattening_is_interrupted_at_a_class_load_and_not_cached() {
+        let text = "package P\n  model Base\n    Real x;\n  equation\n    der(x) = -x;\n  end Base;\n  model A\n    extends Base;\n  end A;\nend P;";
+        let (mut host, file, _) = fixture::open(text);
+        let mut flattener = Flattener::new();
+        let asked = std::cell::Cell::new(0);
+        // Not cancelled before the first model, but at the flattener's
+        // first class load.
+        let cancel_inside = || {
+            asked.set(asked.get() + 1);
+            asked.get() > 1
+        };
+        assert!(check_file(&mut host, &mut flattener, file, 1, &cancel_inside).is_none());
+        assert_eq!(asked.get(), 2, "asked once between models, once inside");
+        // Nothing half-done was cached: a full run reports the model clean.
+        let results = check_file(&mut host, &mut flattener, file, 10, &|| false).expect("ran");
+        assert!(
+            results
+                .iter()
+                .all(|r| !r.diagnostics.iter().any(Diagnostic::is_error)),
+            "{results:?}"
+        );
     }
 
     #[test]
