@@ -40,8 +40,37 @@ parse = load("causa_parse", "parse_mb_per_s")
 parse_lower = load("causa_parse", "parse_lower_mb_per_s")
 validate = rumoca("rumoca_validate")
 fmt = rumoca("rumoca_format")
+print("wall time (medians of the rounds)")
 print(f"causa parse          {parse:6.1f} MB/s")
 print(f"causa parse + lower  {parse_lower:6.1f} MB/s")
 print(f"rumoca validate      {validate:6.2f} MB/s   ratio (parse + lower) {parse_lower / validate:5.1f}x")
 print(f"rumoca format        {fmt:6.2f} MB/s   ratio (parse + lower) {parse_lower / fmt:5.1f}x")
+# CPU time: what each side spent on a core, without the time other
+# processes held it (the machine is shared; wall time is noisy).
+def rumoca_cpu(kind):
+    vals = []
+    for r in range(1, rounds + 1):
+        d = json.load(open(f"bench/out/{kind}_{r}.json"))
+        if d.get("cpu_seconds"):
+            vals.append(d["mb"] / d["cpu_seconds"])
+    return statistics.median(vals) if vals else float("nan")
+try:
+    parse_cpu = load("causa_parse", "parse_cpu_mb_per_s")
+    parse_lower_cpu = load("causa_parse", "parse_lower_cpu_mb_per_s")
+except KeyError:
+    sys.exit(0)
+validate_cpu = rumoca_cpu("rumoca_validate")
+fmt_cpu = rumoca_cpu("rumoca_format")
+print("CPU time (medians of the rounds)")
+print(f"causa parse          {parse_cpu:6.1f} MB/s")
+print(f"causa parse + lower  {parse_lower_cpu:6.1f} MB/s")
+print(f"rumoca validate      {validate_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / validate_cpu:5.1f}x")
+print(f"rumoca format        {fmt_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / fmt_cpu:5.1f}x")
+inc = {}
+for r in range(1, rounds + 1):
+    d = json.load(open(f"bench/out/causa_parse_{r}.json"))
+    for e in d.get("incremental", []):
+        inc.setdefault(e["kind"], []).append(e["median_ms"])
+for kind, vals in inc.items():
+    print(f"incremental {kind:<13} median {statistics.median(vals):.3f} ms")
 PY

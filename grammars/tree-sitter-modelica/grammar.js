@@ -92,6 +92,8 @@ module.exports = grammar({
     $._equation,
     $._statement,
     $._class_specifier,
+    $._ident,
+    $._element_prefix,
   ],
 
 

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo bench -p causa-lower --bench parse -- [ROOT] [--repeat N] [--json OUT]
-//!     [--incremental FILE] [--incremental-only]
+//!     [--incremental FILE] [--incremental-only] [--digest OUT]
 //! ```
 //!
 //! ROOT defaults to `$CAUSA_MSL`; the file set is every `*.mo` under
@@ -10,6 +10,9 @@
 //! acceptance set of issue 2), or every `*.mo` under ROOT when those are
 //! absent. All texts are read before timing. `--incremental FILE` also times
 //! one-character edits + incremental reparse in FILE (default: the largest).
+//! `--digest OUT` only writes a hash of each file's AST and diagnostics to
+//! OUT, to compare two builds. Times are wall time and, beside it, the
+//! thread's CPU time (the machine may be shared).
 #![allow(
     clippy::disallowed_methods,
     reason = "a benchmark reads its corpus from disk"
@@ -41,8 +44,60 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
 }
 
 fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// CPU seconds this thread has run, from `/proc/thread-self/schedstat`
+/// (nanoseconds; Linux). On a shared machine wall time includes the time
+/// other processes held the cores; CPU time does not. NaN when unknown.
+fn thread_cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or(f64::NAN, |ns| ns as f64 / 1e9)
+}
+
+struct Stopwatch {
+    wall: Instant,
+    cpu: f64,
+}
+
+impl Stopwatch {
+    fn start() -> Stopwatch {
+        Stopwatch {
+            wall: Instant::now(),
+            cpu: thread_cpu_seconds(),
+        }
+    }
+}
+
+/// Wall and CPU seconds of each round of one stage.
+#[derive(Default)]
+struct Times {
+    wall: Vec<f64>,
+    cpu: Vec<f64>,
+}
+
+impl Times {
+    fn push(&mut self, t: Stopwatch) {
+        self.wall.push(t.wall.elapsed().as_secs_f64());
+        self.cpu.push(thread_cpu_seconds() - t.cpu);
+    }
+
+    /// Median wall and median CPU seconds (NaN without rounds).
+    fn medians(&mut self) -> (f64, f64) {
+        (median(&mut self.wall), median(&mut self.cpu))
+    }
 }
 
 fn main() {
@@ -52,12 +107,14 @@ fn main() {
     let mut json: Option<PathBuf> = None;
     let mut incremental: Option<PathBuf> = None;
     let mut skip_full = false;
+    let mut digest: Option<PathBuf> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|s| s.parse().ok()).unwrap_or(5),
             "--json" => json = args.next().map(PathBuf::from),
             "--incremental" => incremental = args.next().map(PathBuf::from),
             "--incremental-only" => skip_full = true,
+            "--digest" => digest = args.next().map(PathBuf::from),
             _ => root = Some(PathBuf::from(a)),
         }
     }
@@ -82,19 +139,57 @@ fn main() {
         .map(|p| String::from_utf8_lossy(&std::fs::read(p).unwrap_or_default()).into_owned())
         .collect();
     let bytes: usize = texts.iter().map(String::len).sum();
+    if let Some(out) = digest {
+        // One line per file: a hash of its AST (spans included) and of every
+        // diagnostic, to check that a change to the parser or the lowering
+        // leaves the result alone (diff two runs).
+        // Every tenth file also truncated at ten points, for the paths
+        // through broken input.
+        let mut lines = String::new();
+        for (i, (path, text)) in files.iter().zip(&texts).enumerate() {
+            let mut cuts = vec![text.len()];
+            if i % 10 == 0 {
+                cuts.extend((1..10).map(|k| text.len() * k / 10));
+            }
+            for cut in cuts {
+                let mut cut = cut;
+                while !text.is_char_boundary(cut) {
+                    cut -= 1;
+                }
+                let text = &text[..cut];
+                let p = causa_syntax::parse(FileId(i as u32), text);
+                let (ast, d) = causa_lower::lower(&p, text);
+                let json = serde_json::to_string(&ast).unwrap_or_default();
+                let diags = format!("{:?}{:?}", p.diagnostics, d);
+                lines.push_str(&format!(
+                    "{:016x} {} {cut}\n",
+                    fnv1a(json.as_bytes()) ^ fnv1a(diags.as_bytes()).rotate_left(1),
+                    path.display()
+                ));
+            }
+        }
+        if let Err(e) = std::fs::write(&out, lines) {
+            eprintln!("parse bench: cannot write {}: {e}", out.display());
+        }
+        return;
+    }
     let mb = bytes as f64 / 1e6;
 
-    let mut parse_only = Vec::new();
-    let mut parse_lower = Vec::new();
-    let mut lower_only = Vec::new();
+    // Each stage: wall seconds and this thread's CPU seconds per round.
+    let mut parse_only = Times::default();
+    let mut parse_lower = Times::default();
+    let mut lower_only = Times::default();
+    let mut parse_kept = Times::default();
+    let mut tree_drop = Times::default();
+    let mut ast_drop = Times::default();
     let mut diagnostics = 0;
     for _ in 0..if skip_full { 0 } else { repeat } {
-        let t = Instant::now();
+        let t = Stopwatch::start();
         for (i, text) in texts.iter().enumerate() {
             std::hint::black_box(causa_syntax::parse(FileId(i as u32), text));
         }
-        parse_only.push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
+        parse_only.push(t);
+        let t = Stopwatch::start();
         diagnostics = 0;
         for (i, text) in texts.iter().enumerate() {
             let p = causa_syntax::parse(FileId(i as u32), text);
@@ -102,36 +197,58 @@ fn main() {
             diagnostics += p.diagnostics.len() + d.len();
             std::hint::black_box(ast);
         }
-        parse_lower.push(t.elapsed().as_secs_f64());
+        parse_lower.push(t);
+        // The stages apart: parsing with the trees kept, lowering with the
+        // ASTs kept, then dropping each.
+        let t = Stopwatch::start();
         let parses: Vec<_> = texts
             .iter()
             .enumerate()
             .map(|(i, text)| causa_syntax::parse(FileId(i as u32), text))
             .collect();
-        let t = Instant::now();
-        for (p, text) in parses.iter().zip(&texts) {
-            std::hint::black_box(causa_lower::lower(p, text));
-        }
-        lower_only.push(t.elapsed().as_secs_f64());
+        parse_kept.push(t);
+        let t = Stopwatch::start();
+        let asts: Vec<_> = parses
+            .iter()
+            .zip(&texts)
+            .map(|(p, text)| causa_lower::lower(p, text))
+            .collect();
+        lower_only.push(t);
+        let t = Stopwatch::start();
+        drop(std::hint::black_box(asts));
+        ast_drop.push(t);
+        let t = Stopwatch::start();
+        drop(std::hint::black_box(parses));
+        tree_drop.push(t);
     }
-    let (p, pl, lo) = if skip_full {
-        (f64::NAN, f64::NAN, f64::NAN)
-    } else {
-        (
-            median(&mut parse_only),
-            median(&mut parse_lower),
-            median(&mut lower_only),
-        )
-    };
+    let [p, pl, lo, pk, td, ad] = [
+        &mut parse_only,
+        &mut parse_lower,
+        &mut lower_only,
+        &mut parse_kept,
+        &mut tree_drop,
+        &mut ast_drop,
+    ]
+    .map(|t| t.medians());
     println!(
         "files {}  MB {:.3}  diagnostics {}",
         files.len(),
         mb,
         diagnostics
     );
-    println!("parse        median {:.3} s  {:.1} MB/s", p, mb / p);
-    println!("parse+lower  median {:.3} s  {:.1} MB/s", pl, mb / pl);
-    println!("lower alone  median {:.3} s  {:.1} MB/s", lo, mb / lo);
+    println!("(wall time; CPU time of the thread in brackets: the machine may be shared)");
+    for (label, (wall, cpu)) in [("parse", p), ("parse+lower", pl), ("lower alone", lo)] {
+        println!(
+            "{label:<12} median {wall:.3} s  {:.1} MB/s  (cpu {cpu:.3} s  {:.1} MB/s)",
+            mb / wall,
+            mb / cpu
+        );
+    }
+    println!(
+        "stages       parse (trees kept) {:.3} s, lower (ASTs kept) {:.3} s, \
+         drop ASTs {:.3} s, drop trees {:.3} s  (cpu {:.3}, {:.3}, {:.3}, {:.3})",
+        pk.0, lo.0, ad.0, td.0, pk.1, lo.1, ad.1, td.1
+    );
 
     // Incremental reparse after a one-character edit.
     let target = incremental.unwrap_or_else(|| {
@@ -201,9 +318,16 @@ fn main() {
     if let Some(out) = json {
         let v = serde_json::json!({
             "files": files.len(), "bytes": bytes, "diagnostics": diagnostics,
-            "parse_seconds": p, "parse_mb_per_s": mb / p,
-            "parse_lower_seconds": pl, "parse_lower_mb_per_s": mb / pl,
-            "lower_seconds": lo,
+            "parse_seconds": p.0, "parse_mb_per_s": mb / p.0,
+            "parse_lower_seconds": pl.0, "parse_lower_mb_per_s": mb / pl.0,
+            "lower_seconds": lo.0,
+            "parse_cpu_seconds": p.1, "parse_cpu_mb_per_s": mb / p.1,
+            "parse_lower_cpu_seconds": pl.1, "parse_lower_cpu_mb_per_s": mb / pl.1,
+            "lower_cpu_seconds": lo.1,
+            "stages_seconds": {"parse_trees_kept": pk.0, "lower_asts_kept": lo.0,
+                "drop_asts": ad.0, "drop_trees": td.0},
+            "stages_cpu_seconds": {"parse_trees_kept": pk.1, "lower_asts_kept": lo.1,
+                "drop_asts": ad.1, "drop_trees": td.1},
             "incremental_file": target.display().to_string(),
             "incremental": results,
         });

@@ -186,6 +186,99 @@ pub(crate) enum F {
     Within,
 }
 
+/// Anonymous tokens the lowering tells apart (keywords and operators),
+/// so it compares integers instead of node kind strings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum T {
+    Partial,
+    Pure,
+    Impure,
+    Operator,
+    Expandable,
+    Class,
+    Model,
+    Record,
+    Block,
+    Connector,
+    Type,
+    Package,
+    Function,
+    Input,
+    Output,
+    Flow,
+    Stream,
+    Discrete,
+    Parameter,
+    Constant,
+    Assign,
+    Comma,
+    Not,
+    Or,
+    And,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+    Plus,
+    Minus,
+    ElemPlus,
+    ElemMinus,
+    Star,
+    Slash,
+    ElemStar,
+    ElemSlash,
+    Caret,
+    ElemCaret,
+    /// Named nodes and every other token.
+    Other,
+}
+
+const TOKENS: &[(&str, T)] = &[
+    ("partial", T::Partial),
+    ("pure", T::Pure),
+    ("impure", T::Impure),
+    ("operator", T::Operator),
+    ("expandable", T::Expandable),
+    ("class", T::Class),
+    ("model", T::Model),
+    ("record", T::Record),
+    ("block", T::Block),
+    ("connector", T::Connector),
+    ("type", T::Type),
+    ("package", T::Package),
+    ("function", T::Function),
+    ("input", T::Input),
+    ("output", T::Output),
+    ("flow", T::Flow),
+    ("stream", T::Stream),
+    ("discrete", T::Discrete),
+    ("parameter", T::Parameter),
+    ("constant", T::Constant),
+    (":=", T::Assign),
+    (",", T::Comma),
+    ("not", T::Not),
+    ("or", T::Or),
+    ("and", T::And),
+    ("<", T::Lt),
+    ("<=", T::Le),
+    (">", T::Gt),
+    (">=", T::Ge),
+    ("==", T::Eq),
+    ("<>", T::Ne),
+    ("+", T::Plus),
+    ("-", T::Minus),
+    (".+", T::ElemPlus),
+    (".-", T::ElemMinus),
+    ("*", T::Star),
+    ("/", T::Slash),
+    (".*", T::ElemStar),
+    ("./", T::ElemSlash),
+    ("^", T::Caret),
+    (".^", T::ElemCaret),
+];
+
 const KINDS: &[(&str, K)] = &[
     ("additive_expression", K::AdditiveExpression),
     ("algorithm_section", K::AlgorithmSection),
@@ -364,6 +457,7 @@ const FIELDS: &[(&str, F)] = &[
 
 struct Tables {
     kinds: Vec<K>,
+    tokens: Vec<T>,
     fields: Vec<Option<F>>,
 }
 
@@ -371,7 +465,8 @@ fn tables() -> &'static Tables {
     static TABLES: OnceLock<Tables> = OnceLock::new();
     TABLES.get_or_init(|| {
         let language = causa_syntax::language();
-        let kinds = (0..language.node_kind_count() as u16)
+        let count = language.node_kind_count() as u16;
+        let kinds = (0..count)
             .map(|id| {
                 if !language.node_kind_is_named(id) {
                     return K::Other;
@@ -383,26 +478,41 @@ fn tables() -> &'static Tables {
                     .map_or(K::Other, |(_, k)| *k)
             })
             .collect();
+        let tokens = (0..count)
+            .map(|id| {
+                if language.node_kind_is_named(id) {
+                    return T::Other;
+                }
+                let name = language.node_kind_for_id(id).unwrap_or("");
+                TOKENS
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map_or(T::Other, |(_, t)| *t)
+            })
+            .collect();
         let fields = (0..=language.field_count() as u16)
             .map(|id| {
                 let name = language.field_name_for_id(id)?;
                 FIELDS.iter().find(|(n, _)| *n == name).map(|(_, f)| *f)
             })
             .collect();
-        Tables { kinds, fields }
+        Tables {
+            kinds,
+            tokens,
+            fields,
+        }
     })
 }
 
 impl K {
+    /// The kind of `n`; ERROR nodes (whose symbol is past the grammar's
+    /// symbols) are `Other`.
     pub(crate) fn of(n: Node) -> K {
-        if n.is_error() {
-            return K::Other;
-        }
-        tables()
-            .kinds
-            .get(n.kind_id() as usize)
-            .copied()
-            .unwrap_or(K::Other)
+        K::of_id(n.kind_id())
+    }
+
+    fn of_id(id: u16) -> K {
+        tables().kinds.get(id as usize).copied().unwrap_or(K::Other)
     }
 
     pub(crate) fn is_ident(self) -> bool {
@@ -444,16 +554,41 @@ impl K {
     }
 }
 
+impl T {
+    /// The token with symbol `id`, `Other` for named nodes and unknown
+    /// tokens.
+    fn of_id(id: u16) -> T {
+        tables()
+            .tokens
+            .get(id as usize)
+            .copied()
+            .unwrap_or(T::Other)
+    }
+}
+
 fn field_of(id: Option<std::num::NonZeroU16>) -> Option<F> {
     let id = id?.get() as usize;
     tables().fields.get(id).copied().flatten()
 }
 
+/// One child of a node, with what the lowering asks of it read once (each
+/// of these is a call into the tree-sitter C library).
+#[derive(Clone, Copy)]
+pub(crate) struct Child<'t> {
+    pub(crate) node: Node<'t>,
+    pub(crate) field: Option<F>,
+    pub(crate) kind: K,
+    pub(crate) tok: T,
+    /// Neither an ERROR nor a MISSING node.
+    pub(crate) usable: bool,
+}
+
 /// The children of one node with their fields, collected once so that
 /// field lookups and repeated iteration are cheap. Most nodes have few
-/// children, which stay inline (no allocation).
+/// children, which stay inline (no allocation). Extras (comments) are left
+/// out.
 pub(crate) struct Children<'t> {
-    items: SmallVec<[(Option<F>, Node<'t>); 8]>,
+    items: SmallVec<[Child<'t>; 8]>,
 }
 
 impl<'t> Children<'t> {
@@ -465,7 +600,16 @@ impl<'t> Children<'t> {
             loop {
                 let node = cursor.node();
                 if !node.is_extra() {
-                    items.push((field_of(cursor.field_id()), node));
+                    let id = node.kind_id();
+                    let kind = K::of_id(id);
+                    items.push(Child {
+                        node,
+                        field: field_of(cursor.field_id()),
+                        kind,
+                        tok: T::of_id(id),
+                        // ERROR nodes have a symbol past the grammar's.
+                        usable: (id as usize) < tables().kinds.len() && !node.is_missing(),
+                    });
                 }
                 if !cursor.goto_next_sibling() {
                     break;
@@ -482,33 +626,38 @@ impl<'t> Children<'t> {
 
     /// The first child in `field`, unless it is an ERROR or MISSING node.
     pub(crate) fn field(&self, f: F) -> Option<Node<'t>> {
+        self.field_child(f).map(|c| c.node)
+    }
+
+    /// Like [`Children::field`], with the child's kind and token.
+    pub(crate) fn field_child(&self, f: F) -> Option<Child<'t>> {
         self.items
             .iter()
-            .find(|(field, _)| *field == Some(f))
-            .map(|(_, n)| *n)
-            .filter(|n| !n.is_error() && !n.is_missing())
+            .find(|c| c.field == Some(f))
+            .filter(|c| c.usable)
+            .copied()
     }
 
     /// Every usable child in `field`, in order.
     pub(crate) fn fields(&self, f: F) -> impl Iterator<Item = Node<'t>> + '_ {
         self.items
             .iter()
-            .filter(move |(field, n)| *field == Some(f) && !n.is_error() && !n.is_missing())
-            .map(|(_, n)| *n)
+            .filter(move |c| c.field == Some(f) && c.usable)
+            .map(|c| c.node)
     }
 
     pub(crate) fn first_of(&self, k: K) -> Option<Node<'t>> {
-        self.items.iter().map(|(_, n)| *n).find(|n| K::of(*n) == k)
+        self.items.iter().find(|c| c.kind == k).map(|c| c.node)
     }
 
-    pub(crate) fn iter(&self) -> impl Iterator<Item = (Option<F>, Node<'t>)> + '_ {
+    pub(crate) fn iter(&self) -> impl Iterator<Item = Child<'t>> + '_ {
         self.items.iter().copied()
     }
 }
 
 impl<'t> IntoIterator for Children<'t> {
-    type Item = (Option<F>, Node<'t>);
-    type IntoIter = smallvec::IntoIter<[(Option<F>, Node<'t>); 8]>;
+    type Item = Child<'t>;
+    type IntoIter = smallvec::IntoIter<[Child<'t>; 8]>;
     fn into_iter(self) -> Self::IntoIter {
         self.items.into_iter()
     }

@@ -21,7 +21,7 @@ mod cst;
 use causa_base::{Diagnostic, FileId, Span, codes};
 use causa_ir::ast;
 use causa_syntax::Parse;
-use cst::{Children, F, K};
+use cst::{Child, Children, F, K, T};
 use tree_sitter::Node;
 
 /// Deepest nesting of expressions / classes lowered before giving up with
@@ -98,8 +98,9 @@ impl<'t> Lowerer<'t> {
         let mut within = None;
         let mut classes = Vec::new();
         let mut pending_final = false;
-        for (field, child) in self.kids(root) {
-            match (field, K::of(child)) {
+        for c in self.kids(root) {
+            let child = c.node;
+            match (c.field, c.kind) {
                 (Some(F::Within), _) => within = Some(self.within(child)),
                 (Some(F::Final), _) => pending_final = true,
                 (Some(F::Class), K::ClassDefinition) => {
@@ -145,11 +146,11 @@ impl<'t> Lowerer<'t> {
         let mut encapsulated = false;
         let mut prefixes = None;
         let mut specifier = None;
-        for (field, child) in self.kids(n) {
-            match field {
+        for c in self.kids(n) {
+            match c.field {
                 Some(F::Encapsulated) => encapsulated = true,
-                Some(F::Prefixes) => prefixes = Some(child),
-                Some(F::Specifier) => specifier = Some(child),
+                Some(F::Prefixes) => prefixes = Some(c.node),
+                Some(F::Specifier) => specifier = Some(c.node),
                 _ => {}
             }
         }
@@ -176,24 +177,24 @@ impl<'t> Lowerer<'t> {
         let mut operator = false;
         let mut expandable = false;
         let mut kind = None;
-        for (_, child) in self.kids(n) {
-            if child.is_missing() {
+        for c in self.kids(n) {
+            if !c.usable {
                 continue;
             }
-            match child.kind() {
-                "partial" => partial = true,
-                "pure" => purity = Some(ast::Purity::Pure),
-                "impure" => purity = Some(ast::Purity::Impure),
-                "operator" => operator = true,
-                "expandable" => expandable = true,
-                "class" => kind = Some(ast::ClassKind::Class),
-                "model" => kind = Some(ast::ClassKind::Model),
-                "record" => kind = Some(ast::ClassKind::Record),
-                "block" => kind = Some(ast::ClassKind::Block),
-                "connector" => kind = Some(ast::ClassKind::Connector),
-                "type" => kind = Some(ast::ClassKind::Type),
-                "package" => kind = Some(ast::ClassKind::Package),
-                "function" => kind = Some(ast::ClassKind::Function),
+            match c.tok {
+                T::Partial => partial = true,
+                T::Pure => purity = Some(ast::Purity::Pure),
+                T::Impure => purity = Some(ast::Purity::Impure),
+                T::Operator => operator = true,
+                T::Expandable => expandable = true,
+                T::Class => kind = Some(ast::ClassKind::Class),
+                T::Model => kind = Some(ast::ClassKind::Model),
+                T::Record => kind = Some(ast::ClassKind::Record),
+                T::Block => kind = Some(ast::ClassKind::Block),
+                T::Connector => kind = Some(ast::ClassKind::Connector),
+                T::Type => kind = Some(ast::ClassKind::Type),
+                T::Package => kind = Some(ast::ClassKind::Package),
+                T::Function => kind = Some(ast::ClassKind::Function),
                 _ => {}
             }
         }
@@ -246,8 +247,8 @@ impl<'t> Lowerer<'t> {
                 }))
             }
             K::ShortClassSpecifier => {
-                let base_prefix = kids.field(F::BasePrefix).map(|p| match p.kind() {
-                    "input" => ast::Causality::Input,
+                let base_prefix = kids.field_child(F::BasePrefix).map(|p| match p.tok {
+                    T::Input => ast::Causality::Input,
                     _ => ast::Causality::Output,
                 });
                 let base = self.type_specifier(kids.field(F::Type)?)?;
@@ -312,11 +313,12 @@ impl<'t> Lowerer<'t> {
             external: None,
             annotation: None,
         };
-        for (field, child) in kids.iter() {
-            if !usable(&child) {
+        for c in kids.iter() {
+            if !c.usable {
                 continue;
             }
-            match (field, K::of(child)) {
+            let child = c.node;
+            match (c.field, c.kind) {
                 (Some(F::External), _) => comp.external = self.external(child),
                 (Some(F::Annotation), _) => comp.annotation = self.annotation(child),
                 (_, K::PublicSection) => comp.sections.push(ast::Section::Public {
@@ -330,7 +332,7 @@ impl<'t> Lowerer<'t> {
                 (_, K::EquationSection) => {
                     let kids = self.kids(child);
                     let initial = kids.field(F::Initial).is_some();
-                    let equations = self.equations(kids.iter().map(|(_, c)| c));
+                    let equations = self.equations(kids.iter());
                     comp.sections.push(ast::Section::Equation {
                         initial,
                         equations,
@@ -340,7 +342,7 @@ impl<'t> Lowerer<'t> {
                 (_, K::AlgorithmSection) => {
                     let kids = self.kids(child);
                     let initial = kids.field(F::Initial).is_some();
-                    let statements = self.statements(kids.iter().map(|(_, c)| c));
+                    let statements = self.statements(kids.iter());
                     comp.sections.push(ast::Section::Algorithm {
                         initial,
                         statements,
@@ -360,10 +362,10 @@ impl<'t> Lowerer<'t> {
 
     fn element_list(&mut self, n: Node<'t>) -> Vec<ast::Element> {
         let mut out = Vec::new();
-        for (_, child) in self.kids(n) {
-            if usable(&child)
-                && K::of(child).is_element()
-                && let Some(e) = self.element(child)
+        for c in self.kids(n) {
+            if c.usable
+                && c.kind.is_element()
+                && let Some(e) = self.element(c.node)
             {
                 out.push(e);
             }
@@ -478,8 +480,8 @@ impl<'t> Lowerer<'t> {
                 let imports = self
                     .kids(list)
                     .iter()
-                    .filter(|(_, c)| usable(c) && K::of(*c).is_ident())
-                    .filter_map(|(_, c)| self.ident(c))
+                    .filter(|c| c.usable && c.kind.is_ident())
+                    .filter_map(|c| self.ident(c.node))
                     .collect();
                 ast::ImportKind::Multiple { name, imports }
             } else {
@@ -556,7 +558,7 @@ impl<'t> Lowerer<'t> {
             .map(|m| self.class_modification(m));
         let value = match kids.field(F::Value) {
             Some(v) => {
-                let assign = kids.iter().any(|(_, c)| c.kind() == ":=");
+                let assign = kids.iter().any(|c| c.tok == T::Assign);
                 let value = if K::of(v) == K::Break {
                     ast::ModificationExpr::Break { span: self.span(v) }
                 } else {
@@ -579,11 +581,11 @@ impl<'t> Lowerer<'t> {
     fn class_modification(&mut self, n: Node<'t>) -> ast::ClassModification {
         let mut arguments = Vec::new();
         if self.enter(n) {
-            for (_, child) in self.kids(n) {
-                if !usable(&child) {
+            for c in self.kids(n) {
+                if !c.usable {
                     continue;
                 }
-                if let Some(a) = self.argument(child) {
+                if let Some(a) = self.argument(c.node) {
                     arguments.push(a);
                 }
             }
@@ -702,8 +704,8 @@ impl<'t> Lowerer<'t> {
     fn description_string(&mut self, n: Node<'t>) -> Vec<ast::StringLit> {
         self.kids(n)
             .iter()
-            .filter(|(_, c)| usable(c) && K::of(*c) == K::String)
-            .map(|(_, c)| self.string(c))
+            .filter(|c| c.usable && c.kind == K::String)
+            .map(|c| self.string(c.node))
             .collect()
     }
 
@@ -717,12 +719,12 @@ impl<'t> Lowerer<'t> {
 
     // ── Equations ────────────────────────────────────────────────────────
 
-    fn equations(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Equation> {
+    fn equations(&mut self, nodes: impl Iterator<Item = Child<'t>>) -> Vec<ast::Equation> {
         let mut out = Vec::new();
-        for n in nodes {
-            if usable(&n)
-                && K::of(n).is_equation()
-                && let Some(eq) = self.equation(n)
+        for c in nodes {
+            if c.usable
+                && c.kind.is_equation()
+                && let Some(eq) = self.equation(c.node)
             {
                 out.push(eq);
             }
@@ -756,23 +758,23 @@ impl<'t> Lowerer<'t> {
             },
             K::ForEquation => ast::EquationKind::For {
                 indices: self.for_indices(kids.field(F::Indices)?),
-                body: self.equations(kids.iter().map(|(_, c)| c)),
+                body: self.equations(kids.iter()),
             },
             K::IfEquation => {
                 let mut branches = vec![ast::EquationBranch {
                     condition: self.expr(kids.field(F::Condition)?)?,
-                    body: self.equations(kids.iter().map(|(_, c)| c)),
+                    body: self.equations(kids.iter()),
                 }];
                 for clause in kids.fields(F::Elseif) {
                     let ck = self.kids(clause);
                     branches.push(ast::EquationBranch {
                         condition: self.expr(ck.field(F::Condition)?)?,
-                        body: self.equations(ck.iter().map(|(_, c)| c)),
+                        body: self.equations(ck.iter()),
                     });
                 }
                 let else_branch = kids.field(F::Else).map(|e| {
                     let ek = self.kids(e);
-                    self.equations(ek.iter().map(|(_, c)| c))
+                    self.equations(ek.iter())
                 });
                 ast::EquationKind::If {
                     branches,
@@ -782,13 +784,13 @@ impl<'t> Lowerer<'t> {
             K::WhenEquation => {
                 let mut branches = vec![ast::EquationBranch {
                     condition: self.expr(kids.field(F::Condition)?)?,
-                    body: self.equations(kids.iter().map(|(_, c)| c)),
+                    body: self.equations(kids.iter()),
                 }];
                 for clause in kids.fields(F::Elsewhen) {
                     let ck = self.kids(clause);
                     branches.push(ast::EquationBranch {
                         condition: self.expr(ck.field(F::Condition)?)?,
-                        body: self.equations(ck.iter().map(|(_, c)| c)),
+                        body: self.equations(ck.iter()),
                     });
                 }
                 ast::EquationKind::When { branches }
@@ -802,12 +804,12 @@ impl<'t> Lowerer<'t> {
         })
     }
 
-    fn statements(&mut self, nodes: impl Iterator<Item = Node<'t>>) -> Vec<ast::Statement> {
+    fn statements(&mut self, nodes: impl Iterator<Item = Child<'t>>) -> Vec<ast::Statement> {
         let mut out = Vec::new();
-        for n in nodes {
-            if usable(&n)
-                && K::of(n).is_statement()
-                && let Some(s) = self.statement(n)
+        for c in nodes {
+            if c.usable
+                && c.kind.is_statement()
+                && let Some(s) = self.statement(c.node)
             {
                 out.push(s);
             }
@@ -844,27 +846,27 @@ impl<'t> Lowerer<'t> {
             K::ReturnStatement => ast::StatementKind::Return,
             K::ForStatement => ast::StatementKind::For {
                 indices: self.for_indices(kids.field(F::Indices)?),
-                body: self.statements(kids.iter().map(|(_, c)| c)),
+                body: self.statements(kids.iter()),
             },
             K::WhileStatement => ast::StatementKind::While {
                 condition: self.expr(kids.field(F::Condition)?)?,
-                body: self.statements(kids.iter().map(|(_, c)| c)),
+                body: self.statements(kids.iter()),
             },
             K::IfStatement => {
                 let mut branches = vec![ast::StatementBranch {
                     condition: self.expr(kids.field(F::Condition)?)?,
-                    body: self.statements(kids.iter().map(|(_, c)| c)),
+                    body: self.statements(kids.iter()),
                 }];
                 for clause in kids.fields(F::Elseif) {
                     let ck = self.kids(clause);
                     branches.push(ast::StatementBranch {
                         condition: self.expr(ck.field(F::Condition)?)?,
-                        body: self.statements(ck.iter().map(|(_, c)| c)),
+                        body: self.statements(ck.iter()),
                     });
                 }
                 let else_branch = kids.field(F::Else).map(|e| {
                     let ek = self.kids(e);
-                    self.statements(ek.iter().map(|(_, c)| c))
+                    self.statements(ek.iter())
                 });
                 ast::StatementKind::If {
                     branches,
@@ -874,13 +876,13 @@ impl<'t> Lowerer<'t> {
             K::WhenStatement => {
                 let mut branches = vec![ast::StatementBranch {
                     condition: self.expr(kids.field(F::Condition)?)?,
-                    body: self.statements(kids.iter().map(|(_, c)| c)),
+                    body: self.statements(kids.iter()),
                 }];
                 for clause in kids.fields(F::Elsewhen) {
                     let ck = self.kids(clause);
                     branches.push(ast::StatementBranch {
                         condition: self.expr(ck.field(F::Condition)?)?,
-                        body: self.statements(ck.iter().map(|(_, c)| c)),
+                        body: self.statements(ck.iter()),
                     });
                 }
                 ast::StatementKind::When { branches }
@@ -896,10 +898,11 @@ impl<'t> Lowerer<'t> {
 
     fn for_indices(&mut self, n: Node<'t>) -> Vec<ast::ForIndex> {
         let mut out = Vec::new();
-        for (_, idx) in self.kids(n) {
-            if !usable(&idx) || K::of(idx) != K::ForIndex {
+        for c in self.kids(n) {
+            if !c.usable || c.kind != K::ForIndex {
                 continue;
             }
+            let idx = c.node;
             let ik = self.kids(idx);
             let Some(name) = ik.field(F::Name).and_then(|i| self.ident(i)) else {
                 continue;
@@ -965,7 +968,7 @@ impl<'t> Lowerer<'t> {
             | K::MultiplicativeExpression
             | K::PowerExpression => {
                 let kids = self.kids(n);
-                let op = binary_op(kids.field(F::Operator)?.kind())?;
+                let op = binary_op(kids.field_child(F::Operator)?.tok)?;
                 ast::ExprKind::Binary {
                     op,
                     lhs: self.boxed(kids.field(F::Left))?,
@@ -974,12 +977,12 @@ impl<'t> Lowerer<'t> {
             }
             K::NotExpression | K::UnaryExpression => {
                 let kids = self.kids(n);
-                let op = match kids.field(F::Operator)?.kind() {
-                    "not" => ast::UnaryOp::Not,
-                    "-" => ast::UnaryOp::Minus,
-                    "+" => ast::UnaryOp::Plus,
-                    ".-" => ast::UnaryOp::ElemMinus,
-                    ".+" => ast::UnaryOp::ElemPlus,
+                let op = match kids.field_child(F::Operator)?.tok {
+                    T::Not => ast::UnaryOp::Not,
+                    T::Minus => ast::UnaryOp::Minus,
+                    T::Plus => ast::UnaryOp::Plus,
+                    T::ElemMinus => ast::UnaryOp::ElemMinus,
+                    T::ElemPlus => ast::UnaryOp::ElemPlus,
                     _ => return None,
                 };
                 ast::ExprKind::Unary {
@@ -1128,13 +1131,13 @@ impl<'t> Lowerer<'t> {
         let mut out = Vec::new();
         let mut current: Option<ast::Expr> = None;
         let mut seen_any = false;
-        for (field, child) in self.kids(n) {
-            match (field, child.kind()) {
+        for c in self.kids(n) {
+            match (c.field, c.tok) {
                 (Some(F::Element), _) => {
-                    current = Some(self.expr(child)?);
+                    current = Some(self.expr(c.node)?);
                     seen_any = true;
                 }
-                (_, ",") => {
+                (_, T::Comma) => {
                     out.push(current.take());
                     seen_any = true;
                 }
@@ -1150,8 +1153,8 @@ impl<'t> Lowerer<'t> {
     fn expression_list(&mut self, n: Node<'t>) -> Vec<ast::Expr> {
         self.kids(n)
             .iter()
-            .filter(|(_, c)| c.is_named() && usable(c))
-            .filter_map(|(_, c)| self.expr(c))
+            .filter(|c| c.usable && c.kind != K::Other)
+            .filter_map(|c| self.expr(c.node))
             .collect()
     }
 
@@ -1185,13 +1188,15 @@ impl<'t> Lowerer<'t> {
 
     fn subscripts(&mut self, n: Node<'t>) -> Vec<ast::Subscript> {
         let mut out = Vec::new();
-        for (_, c) in self.kids(n) {
-            if !usable(&c) || !c.is_named() {
+        for c in self.kids(n) {
+            if !c.usable || c.kind == K::Other {
                 continue;
             }
-            if K::of(c) == K::Colon {
-                out.push(ast::Subscript::Colon { span: self.span(c) });
-            } else if let Some(e) = self.expr(c) {
+            if c.kind == K::Colon {
+                out.push(ast::Subscript::Colon {
+                    span: self.span(c.node),
+                });
+            } else if let Some(e) = self.expr(c.node) {
                 out.push(ast::Subscript::Expr(e));
             }
         }
@@ -1220,8 +1225,8 @@ impl<'t> Lowerer<'t> {
         let parts: Vec<ast::Ident> = self
             .kids(n)
             .iter()
-            .filter(|(_, c)| K::of(*c).is_ident())
-            .map(|(_, c)| self.ident(c))
+            .filter(|c| c.kind.is_ident())
+            .map(|c| self.ident(c.node))
             .collect::<Option<_>>()?;
         if parts.is_empty() {
             return None;
@@ -1247,16 +1252,16 @@ impl<'t> Lowerer<'t> {
         }
         let mut global = false;
         let mut parts: Vec<ast::RefPart> = Vec::new();
-        for (field, c) in self.kids(n) {
-            if field == Some(F::Global) {
+        for c in self.kids(n) {
+            if c.field == Some(F::Global) {
                 global = true;
-            } else if K::of(c).is_ident() {
+            } else if c.kind.is_ident() {
                 parts.push(ast::RefPart {
-                    name: self.ident(c)?,
+                    name: self.ident(c.node)?,
                     subscripts: None,
                 });
-            } else if K::of(c) == K::ArraySubscripts {
-                let subs = self.subscripts(c);
+            } else if c.kind == K::ArraySubscripts {
+                let subs = self.subscripts(c.node);
                 parts.last_mut()?.subscripts = Some(subs);
             }
         }
@@ -1331,42 +1336,42 @@ fn element_prefixes(kids: &Children<'_>) -> ast::ElementPrefixes {
 
 fn type_prefix(n: Node<'_>) -> ast::TypePrefix {
     let mut p = ast::TypePrefix::default();
-    for (_, c) in Children::new(n) {
-        match c.kind() {
-            "flow" => p.connector = Some(ast::ConnectorPrefix::Flow),
-            "stream" => p.connector = Some(ast::ConnectorPrefix::Stream),
-            "discrete" => p.variability = Some(ast::Variability::Discrete),
-            "parameter" => p.variability = Some(ast::Variability::Parameter),
-            "constant" => p.variability = Some(ast::Variability::Constant),
-            "input" => p.causality = Some(ast::Causality::Input),
-            "output" => p.causality = Some(ast::Causality::Output),
+    for c in Children::new(n) {
+        match c.tok {
+            T::Flow => p.connector = Some(ast::ConnectorPrefix::Flow),
+            T::Stream => p.connector = Some(ast::ConnectorPrefix::Stream),
+            T::Discrete => p.variability = Some(ast::Variability::Discrete),
+            T::Parameter => p.variability = Some(ast::Variability::Parameter),
+            T::Constant => p.variability = Some(ast::Variability::Constant),
+            T::Input => p.causality = Some(ast::Causality::Input),
+            T::Output => p.causality = Some(ast::Causality::Output),
             _ => {}
         }
     }
     p
 }
 
-fn binary_op(token: &str) -> Option<ast::BinaryOp> {
+fn binary_op(token: T) -> Option<ast::BinaryOp> {
     use ast::BinaryOp as B;
     Some(match token {
-        "or" => B::Or,
-        "and" => B::And,
-        "<" => B::Lt,
-        "<=" => B::Le,
-        ">" => B::Gt,
-        ">=" => B::Ge,
-        "==" => B::Eq,
-        "<>" => B::Ne,
-        "+" => B::Add,
-        "-" => B::Sub,
-        ".+" => B::ElemAdd,
-        ".-" => B::ElemSub,
-        "*" => B::Mul,
-        "/" => B::Div,
-        ".*" => B::ElemMul,
-        "./" => B::ElemDiv,
-        "^" => B::Pow,
-        ".^" => B::ElemPow,
+        T::Or => B::Or,
+        T::And => B::And,
+        T::Lt => B::Lt,
+        T::Le => B::Le,
+        T::Gt => B::Gt,
+        T::Ge => B::Ge,
+        T::Eq => B::Eq,
+        T::Ne => B::Ne,
+        T::Plus => B::Add,
+        T::Minus => B::Sub,
+        T::ElemPlus => B::ElemAdd,
+        T::ElemMinus => B::ElemSub,
+        T::Star => B::Mul,
+        T::Slash => B::Div,
+        T::ElemStar => B::ElemMul,
+        T::ElemSlash => B::ElemDiv,
+        T::Caret => B::Pow,
+        T::ElemCaret => B::ElemPow,
         _ => return None,
     })
 }

@@ -13,6 +13,20 @@ use tree_sitter::{Node, Tree};
 const MAX_ERRORS: usize = 100;
 
 pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> {
+    collect_in(file, text, tree, None)
+}
+
+/// Like [`collect`], looking for ERROR and MISSING nodes only in `ranges`
+/// (sorted byte ranges, ends inclusive) when given. After an incremental
+/// reparse of a tree without syntax errors, every error is in a range whose
+/// structure changed, and a big file's other thousands of nodes need not be
+/// visited.
+pub(crate) fn collect_in(
+    file: FileId,
+    text: &str,
+    tree: &Tree,
+    ranges: Option<&[std::ops::Range<usize>]>,
+) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     let root = tree.root_node();
     if !root.has_error() {
@@ -37,18 +51,30 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
         );
     }
     let cutoff = unterminated.map_or(usize::MAX, |(at, _)| at);
+    let last_end = ranges.map_or(usize::MAX, |r| r.last().map_or(0, |r| r.end));
+    // Whether `node` touches one of the ranges (zero-width MISSING nodes at
+    // a range's edge count).
+    let in_ranges = |node: Node| {
+        ranges.is_none_or(|rs| {
+            rs.iter()
+                .any(|r| node.start_byte() <= r.end && node.end_byte() >= r.start)
+        })
+    };
     let mut cursor = root.walk();
-    // Pre-order walk that only enters subtrees containing an error.
+    // Pre-order walk that only enters subtrees containing an error (and
+    // touching a range).
     'walk: loop {
         let node = cursor.node();
-        let mut descend = node.has_error();
-        if node.start_byte() >= cutoff {
+        if node.start_byte() >= cutoff || node.start_byte() > last_end {
+            // Pre-order: every node after this one starts later.
             break;
         }
-        if node.is_missing() {
+        let relevant = in_ranges(node);
+        let mut descend = relevant && node.has_error();
+        if relevant && node.is_missing() {
             out.push(missing(file, text, node));
             descend = false;
-        } else if node.is_error() {
+        } else if relevant && node.is_error() {
             let d = unexpected(file, text, node);
             if d.span.is_none_or(|s| (s.start as usize) < cutoff) {
                 out.push(d);
@@ -58,8 +84,28 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
         if out.len() >= MAX_ERRORS {
             break;
         }
-        if descend && cursor.goto_first_child() {
-            continue;
+        if descend {
+            // Start at the first child that can touch a range: the children
+            // before it are skipped without a visit each.
+            let entered = match ranges {
+                Some(rs) => {
+                    let from = rs
+                        .iter()
+                        .find(|r| r.end >= node.start_byte())
+                        .map_or(node.start_byte(), |r| r.start.max(node.start_byte()));
+                    // The first child ending after `from - 1`: one that ends
+                    // exactly at `from` may still touch the range.
+                    if from == 0 {
+                        cursor.goto_first_child()
+                    } else {
+                        cursor.goto_first_child_for_byte(from - 1).is_some()
+                    }
+                }
+                None => cursor.goto_first_child(),
+            };
+            if entered {
+                continue;
+            }
         }
         loop {
             if cursor.goto_next_sibling() {
@@ -74,29 +120,23 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
 }
 
 /// The start of a comment, string or quoted identifier that never ends
-/// (MLS 2.3 and 2.4), found by a small scan of the text.
+/// (MLS 2.3 and 2.4), found by a small scan of the text. The scan jumps
+/// between the bytes that matter with `memchr`: it runs on every parse of a
+/// file with a syntax error, so on every keystroke that breaks a big file.
 fn unterminated_token(text: &str) -> Option<(usize, &'static str)> {
     let b = text.as_bytes();
     let mut i = 0;
-    while i < b.len() {
+    while let Some(off) = memchr::memchr3(b'/', b'"', b'\'', &b[i..]) {
+        i += off;
         match b[i] {
             b'/' if b.get(i + 1) == Some(&b'/') => {
-                while i < b.len() && b[i] != b'\n' {
-                    i += 1;
-                }
+                i = memchr::memchr(b'\n', &b[i..]).map_or(b.len(), |o| i + o);
             }
             b'/' if b.get(i + 1) == Some(&b'*') => {
                 let start = i;
-                i += 2;
-                loop {
-                    if i + 1 >= b.len() {
-                        return Some((start, "block comment"));
-                    }
-                    if b[i] == b'*' && b[i + 1] == b'/' {
-                        i += 2;
-                        break;
-                    }
-                    i += 1;
+                match memchr::memmem::find(&b[i + 2..], b"*/") {
+                    Some(o) => i += 2 + o + 2,
+                    None => return Some((start, "block comment")),
                 }
                 continue;
             }
@@ -104,28 +144,32 @@ fn unterminated_token(text: &str) -> Option<(usize, &'static str)> {
                 let start = i;
                 i += 1;
                 loop {
-                    if i >= b.len() {
+                    // A quoted identifier cannot span lines; a stray `'` is
+                    // a different error, reported by the parser.
+                    let next = if q == b'"' {
+                        b.get(i..).and_then(|rest| memchr::memchr2(b'\\', q, rest))
+                    } else {
+                        b.get(i..)
+                            .and_then(|rest| memchr::memchr3(b'\\', q, b'\n', rest))
+                    };
+                    let Some(o) = next else {
                         let what = if q == b'"' { "string" } else { "quoted name" };
                         return Some((start, what));
-                    }
+                    };
+                    i += o;
                     if b[i] == b'\\' {
                         i += 2;
                         continue;
                     }
-                    if b[i] == q {
-                        break;
-                    }
-                    // A quoted identifier cannot span lines; a stray `'` is
-                    // a different error, reported by the parser.
-                    if q == b'\'' && b[i] == b'\n' {
-                        break;
-                    }
-                    i += 1;
+                    break;
                 }
             }
             _ => {}
         }
         i += 1;
+        if i >= b.len() {
+            break;
+        }
     }
     None
 }
@@ -600,4 +644,31 @@ fn previous_token_text<'t>(text: &'t str, node: Node) -> Option<&'t str> {
     let leaf = previous_leaf(node)?;
     let t = text.get(leaf.start_byte()..leaf.end_byte())?;
     (t.len() <= 40 && !t.contains('\n')).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::unterminated_token;
+
+    #[test]
+    fn unterminated_tokens_are_found_where_they_start() {
+        let cases: &[(&str, Option<(usize, &str)>)] = &[
+            ("model A end A;", None),
+            ("a = \"x\\\"y\"; // \"not a string\n b = 'q\\'n';", None),
+            ("/* a \" ' */ x", None),
+            ("/*/ x", Some((0, "block comment"))),
+            ("x /* never closed *", Some((2, "block comment"))),
+            ("s = \"abc\\\"", Some((4, "string"))),
+            ("s = \"ab\nc", Some((4, "string"))),
+            ("s = \"ends with a backslash\\", Some((4, "string"))),
+            ("'q' + 'open", Some((6, "quoted name"))),
+            // A quoted name stops at the line end; the parser reports it.
+            ("'a\nb' = 1;", Some((4, "quoted name"))),
+            ("x = 1; // \"comment at the end", None),
+            ("x = 1; /", None),
+        ];
+        for (text, want) in cases {
+            assert_eq!(unterminated_token(text), *want, "{text:?}");
+        }
+    }
 }

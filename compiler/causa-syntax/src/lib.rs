@@ -12,6 +12,7 @@
 //! - Edits are incremental: [`Parse::edit`] then [`Parse::reparse`] reuses the
 //!   unchanged parts of the old tree.
 
+mod alloc;
 mod errors;
 
 pub use errors::KEYWORDS;
@@ -24,6 +25,9 @@ pub use tree_sitter::{Node, Tree};
 
 /// The Modelica tree-sitter language.
 pub fn language() -> tree_sitter::Language {
+    // Every tree-sitter object is made with this language (or by this
+    // crate's parser): install the allocator before the first one.
+    alloc::install();
     tree_sitter_modelica::LANGUAGE.into()
 }
 
@@ -32,6 +36,7 @@ thread_local! {
 }
 
 fn new_parser() -> tree_sitter::Parser {
+    alloc::install();
     let mut parser = tree_sitter::Parser::new();
     parser
         .set_language(&language())
@@ -165,7 +170,19 @@ impl Parse {
     /// Parse `new_text` reusing this (edited) tree.
     pub fn reparse(&self, new_text: &str) -> Parse {
         let tree = parse_tree(new_text, Some(&self.tree));
-        let diagnostics = errors::collect(self.file, new_text, &tree);
+        let diagnostics = if self.tree.root_node().has_error() || !tree.root_node().has_error() {
+            errors::collect(self.file, new_text, &tree)
+        } else {
+            // The old tree had no syntax error, so every error of the new
+            // one lies where the structure changed: look only there (a big
+            // file has thousands of nodes elsewhere).
+            let ranges: Vec<_> = self
+                .tree
+                .changed_ranges(&tree)
+                .map(|r| r.start_byte..r.end_byte)
+                .collect();
+            errors::collect_in(self.file, new_text, &tree, Some(&ranges))
+        };
         Parse {
             file: self.file,
             tree,
@@ -205,6 +222,45 @@ mod tests {
         let fresh = parse(FileId(0), &new_text);
         assert_eq!(q.root().to_sexp(), fresh.root().to_sexp());
         assert!(q.diagnostics.is_empty());
+    }
+
+    #[test]
+    fn diagnostics_after_a_reparse_are_those_of_a_full_walk() {
+        // After an edit of a file without errors only the changed ranges
+        // are searched; on the same tree that must find what the full walk
+        // finds, for every kind of one-character edit anywhere.
+        let mut text = String::from("within P;\npackage Q \"doc\"\n");
+        for i in 0..3 {
+            text.push_str(&format!(
+                "  model M{i}\n    parameter Real k{i}(min = 0) = {i}.5e-1 \"gain\";\n    \
+                 Real x[2](each start = 1);\n  equation\n    der(x) = -k{i} * x;\n    \
+                 annotation(Icon(graphics = {{Line(points = {{{{0, 0}}, {{1, 1}}}})}}));\n  \
+                 end M{i};\n"
+            ));
+        }
+        text.push_str("end Q;\n");
+        let base = parse(FileId(0), &text);
+        assert!(base.diagnostics.is_empty(), "{:?}", base.diagnostics);
+        let mut checked_errors = 0;
+        for at in (0..text.len()).step_by(4) {
+            for insert in [" ", "\"", "(", ";", "x", "'", "/*"] {
+                let mut p = base.clone();
+                let edit = TextEdit {
+                    start: at,
+                    old_end: at,
+                    new_text: insert.into(),
+                };
+                let new_text = p.edit(&text, &edit);
+                let q = p.reparse(&new_text);
+                let full = errors::collect(FileId(0), &new_text, &q.tree);
+                assert_eq!(q.diagnostics, full, "inserting {insert:?} at {at}");
+                checked_errors += usize::from(!full.is_empty());
+            }
+        }
+        assert!(
+            checked_errors > 50,
+            "only {checked_errors} edits broke the text"
+        );
     }
 
     #[test]
