@@ -87,6 +87,20 @@ pub mod codes {
     pub const EF002: Code = Code("EF002");
     /// Flatten: the model is not balanced: equation and unknown counts differ (MLS 4.7).
     pub const WF001: Code = Code("WF001");
+    /// Resolve: a lookup or access rule is broken: protected element, non-package, import (MLS 4.1, 5).
+    pub const ER005: Code = Code("ER005");
+    /// Instantiate: a specialized-class rule is broken (MLS 4.6, 7.1.3, 12.2).
+    pub const EI006: Code = Code("EI006");
+    /// Instantiate: a prefix is not allowed where it is written (MLS 4.4.2).
+    pub const EI007: Code = Code("EI007");
+    /// Instantiate: a name is declared twice or is reserved (MLS 4.2, 4.8).
+    pub const EI008: Code = Code("EI008");
+    /// Instantiate: a modification is not allowed: final, duplicate, redeclaration (MLS 7.2, 7.3).
+    pub const EI009: Code = Code("EI009");
+    /// Type: a variability rule is broken (MLS 3.8).
+    pub const ET002: Code = Code("ET002");
+    /// Flatten: an equation or statement is not allowed where it is written (MLS 8, 11).
+    pub const EF003: Code = Code("EF003");
 
     /// DAE: a construct the DAE phase does not support yet.
     pub const ED001: Code = Code("ED001");
@@ -143,6 +157,13 @@ pub mod codes {
         (EF001, "invalid connection"),
         (EF002, "inconsistent connection graph"),
         (WF001, "unbalanced model"),
+        (ER005, "lookup or access rule broken"),
+        (EI006, "specialized-class rule broken"),
+        (EI007, "prefix not allowed here"),
+        (EI008, "duplicate or reserved name"),
+        (EI009, "modification not allowed"),
+        (ET002, "variability rule broken"),
+        (EF003, "equation or statement not allowed here"),
         (ED001, "not supported in simulation yet"),
         (ED002, "over- or under-determined system"),
         (ED003, "structurally singular system"),

@@ -166,6 +166,7 @@ impl<'a> Ctx<'a> {
             K::Binary { op, lhs, rhs } => {
                 let l = self.expr(lhs, sc)?;
                 let r = self.expr(rhs, sc)?;
+                self.check_binary(*op, &l, &r, sc, e.span);
                 return self.binary(*op, l, r, sc, e.span);
             }
             K::If {
@@ -418,6 +419,28 @@ impl<'a> Ctx<'a> {
                 return Ok(subscript(base, subs));
             }
             if name == "time" {
+                // `time` is a variable of models and blocks only
+                // (MLS 3.6.7, 12.2).
+                let kind = crate::Ctx::root_of(&sc.inst).def.kind;
+                if matches!(
+                    kind,
+                    ast::ClassKind::Function
+                        | ast::ClassKind::OperatorFunction
+                        | ast::ClassKind::Record
+                        | ast::ClassKind::OperatorRecord
+                        | ast::ClassKind::Connector
+                        | ast::ClassKind::ExpandableConnector
+                ) {
+                    self.diags.push(Diagnostic::error(
+                        codes::ER001,
+                        format!(
+                            "`time` is not available in a {} (MLS 3.6.7)",
+                            kind.keyword()
+                        ),
+                        first.name.span,
+                    ));
+                    return Err(());
+                }
                 return Ok(flat::Expr::var("time"));
             }
         }
@@ -479,6 +502,7 @@ impl<'a> Ctx<'a> {
                 }
                 return Ok(flat::Expr::EnumLiteral { ty, literal: name });
             }
+            self.check_lookup_into(&class, pname, part.name.span);
             match self.class_member(&class, pname) {
                 Some(Found::Class(c)) => class = c,
                 Some(Found::Component { member, root }) => {
@@ -697,6 +721,17 @@ impl<'a> Ctx<'a> {
             } else {
                 format!("{path}.{}", part.name.name)
             };
+            if i > 0 && self.protected.contains(&path) {
+                self.diags.push(Diagnostic::error(
+                    codes::ER005,
+                    format!(
+                        "`{}` is protected and cannot be accessed with a dot (MLS 4.1)",
+                        part.name.name
+                    ),
+                    part.name.span,
+                ));
+                return Err(());
+            }
             // Follow `outer` aliases.
             let mut guard = 0;
             while let Some(Node::Alias(t)) = self.nodes.get(&path) {
@@ -1021,11 +1056,14 @@ impl<'a> Ctx<'a> {
                     // `Real(x)`, `Integer(e)`, `String(x)`: conversions.
                     return self.builtin_call(&class.qname, args, sc);
                 }
+                // `ensure_function` follows short definitions itself and
+                // needs the name as written (an `outer function`).
+                let written = class.clone();
                 let class = self.resolve_short(class, span).ok_or(())?;
                 let def = class.def().ok_or(())?;
                 let fname = match def.kind {
                     ast::ClassKind::Function | ast::ClassKind::OperatorFunction => {
-                        self.ensure_function(&class, span)?
+                        self.ensure_function(&written, span)?
                     }
                     ast::ClassKind::OperatorRecord => {
                         // MLS 14.2: a `'constructor'` function when the
@@ -1336,6 +1374,7 @@ impl<'a> Ctx<'a> {
                     let Ok(c) = self.expr(&b.condition, sc) else {
                         return;
                     };
+                    self.check_condition(&c, sc, b.condition.span);
                     let mut body = Vec::new();
                     for e in &b.body {
                         self.equation(e, sc, &mut body);
@@ -1397,6 +1436,9 @@ impl<'a> Ctx<'a> {
                     ..
                 }) = self.call(function, arguments, sc, span)
                 {
+                    if function == "assert" {
+                        self.check_assert(&arguments, sc, span);
+                    }
                     out.push(flat::Equation {
                         kind: flat::EquationKind::Call {
                             function,
@@ -1499,6 +1541,9 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
         span: Span,
     ) {
+        if !self.check_connect_argument(from, sc) || !self.check_connect_argument(to, sc) {
+            return;
+        }
         let Some(a) = self.connector_paths(from, sc) else {
             return;
         };
@@ -1814,11 +1859,16 @@ impl<'a> Ctx<'a> {
                     arguments,
                     named,
                     ..
-                } => flat::StatementKind::Call {
-                    function,
-                    arguments,
-                    named,
-                },
+                } => {
+                    if function == "assert" {
+                        self.check_assert(&arguments, sc, s.span);
+                    }
+                    flat::StatementKind::Call {
+                        function,
+                        arguments,
+                        named,
+                    }
+                }
                 _ => return Err(()),
             },
             K::MultiAssignment {
@@ -1847,6 +1897,7 @@ impl<'a> Ctx<'a> {
                 let mut fb = Vec::new();
                 for b in branches {
                     let c = self.expr(&b.condition, sc)?;
+                    self.check_condition(&c, sc, b.condition.span);
                     fb.push((c, self.statements(&b.body, sc)));
                 }
                 flat::StatementKind::If {
@@ -1864,10 +1915,14 @@ impl<'a> Ctx<'a> {
                     body: self.statements(body, &inner),
                 }
             }
-            K::While { condition, body } => flat::StatementKind::While {
-                condition: self.expr(condition, sc)?,
-                body: self.statements(body, sc),
-            },
+            K::While { condition, body } => {
+                let c = self.expr(condition, sc)?;
+                self.check_condition(&c, sc, condition.span);
+                flat::StatementKind::While {
+                    condition: c,
+                    body: self.statements(body, sc),
+                }
+            }
             K::When { branches } => {
                 let mut fb = Vec::new();
                 for b in branches {
@@ -1884,6 +1939,7 @@ impl<'a> Ctx<'a> {
 
     /// Flattens the function `class` once; returns its flat name.
     pub(crate) fn ensure_function(&mut self, class: &ClassRef<'a>, span: Span) -> R<String> {
+        let outer = self.declared_outer(class);
         let class = self.resolve_short(class.clone(), span).ok_or(())?;
         let qname = class.qname.clone();
         if self.functions.contains_key(&qname) {
@@ -1896,6 +1952,7 @@ impl<'a> Ctx<'a> {
             .ok_or(())?;
         let variables = self.function_variables(&inst).unwrap_or_default();
         let members = self.members(&inst);
+        self.check_function(&inst, &members, span, outer);
         let sc = Scope::new(&inst);
         let mut algorithms = Vec::new();
         let mut external = None;
@@ -1913,6 +1970,7 @@ impl<'a> Ctx<'a> {
             if let ast::ClassBody::Long(l) = &part.def.body {
                 for s in &l.composition.sections {
                     if let ast::Section::Algorithm { statements, .. } = s {
+                        self.check_section(part, s, true);
                         algorithms.push(self.statements(statements, &psc));
                     }
                 }

@@ -127,6 +127,13 @@ pub(crate) struct Ctx<'a> {
     pub sigs: HashMap<String, Option<std::rc::Rc<crate::operators::Sig>>>,
     /// Iterators made for element-wise operator applications.
     pub op_iters: usize,
+    /// Class definitions already checked (`check/`).
+    pub checked: crate::check::Checked,
+    /// The paths of protected components (MLS 4.1), for access checks.
+    pub protected: HashSet<String>,
+    /// The variables declared `input` or `output` (also through a short
+    /// class or an enclosing component), for the connector balance.
+    pub causal_vars: HashSet<usize>,
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -221,6 +228,9 @@ impl<'a> Ctx<'a> {
             op_classes: HashMap::new(),
             sigs: HashMap::new(),
             op_iters: 0,
+            checked: crate::check::Checked::default(),
+            protected: HashSet::new(),
+            causal_vars: HashSet::new(),
         }
     }
 
@@ -418,6 +428,7 @@ impl<'a> Ctx<'a> {
         self.depth += 1;
         let members = self.members(inst);
         self.check_modifiers(inst, &members);
+        self.check_instance_class(inst, &members);
         let prefix = inst.prefix.clone().unwrap_or_default();
         for m in &members.list {
             if let Member::Component(c) = m
@@ -451,6 +462,18 @@ impl<'a> Ctx<'a> {
     /// Modifiers must name elements of the class (MLS 7.2).
     fn check_modifiers(&mut self, inst: &InstRef<'a>, members: &crate::lookup::Members<'a>) {
         for (name, m) in &inst.mods.subs {
+            if let Some(Member::Component(c)) = members.get(name)
+                && c.protected
+            {
+                self.diags.push(Diagnostic::error(
+                    codes::ER005,
+                    format!(
+                        "`{name}` is protected in `{}` and cannot be modified from outside (MLS 4.1)",
+                        inst.qname
+                    ),
+                    m.span.unwrap_or(inst.def.name.span),
+                ));
+            }
             if members.get(name).is_none() {
                 let span = m.span.unwrap_or(inst.def.name.span);
                 let mut d = Diagnostic::error(
@@ -629,6 +652,7 @@ impl<'a> Ctx<'a> {
         if self.types.contains_key(qname) {
             return;
         }
+        self.check_enum_literals(e);
         let literals = e
             .literals
             .iter()
@@ -780,6 +804,10 @@ impl<'a> Ctx<'a> {
             dims.extend(type_dims);
         }
         let mods = Mod::merge(&c.modifier, &class.mods);
+        self.check_clash(&c.name, &mods, c.decl.span);
+        if c.protected {
+            self.protected.insert(prefix.clone());
+        }
         let variability = c.clause.prefix.variability.or(inh.variability);
         let causality = c.clause.prefix.causality.or(inh.causality).or_else(|| {
             // `connector RealInput = input Real` (MLS 4.5.1 type prefixes).
@@ -787,6 +815,12 @@ impl<'a> Ctx<'a> {
         });
         match self.classify(&class) {
             TypeClass::Prim(ty) => {
+                self.check_component_prefixes(parent, c, &class, Some(&ty));
+                self.check_binding_variability(
+                    c,
+                    c.variability(),
+                    mods.binding.as_ref().filter(|_| !mods.broken),
+                );
                 let variability = match variability {
                     Some(ast::Variability::Constant) => flat::Variability::Constant,
                     Some(ast::Variability::Parameter) => flat::Variability::Parameter,
@@ -794,6 +828,7 @@ impl<'a> Ctx<'a> {
                     None if ty != flat::Type::Real => flat::Variability::Discrete,
                     None => flat::Variability::Continuous,
                 };
+                let causality_declared = causality.is_some();
                 let causality = match causality {
                     Some(ast::Causality::Input) if inh.top_level => flat::Causality::Input,
                     Some(ast::Causality::Output) if inh.top_level => flat::Causality::Output,
@@ -821,11 +856,15 @@ impl<'a> Ctx<'a> {
                         self.diags.push(d);
                         continue;
                     }
+                    self.check_clash(name, m, c.decl.span);
                     if let Some(b) = &m.binding {
                         attributes.push((name.clone(), b.clone()));
                     }
                 }
                 let index = self.vars.len();
+                if causality_declared {
+                    self.causal_vars.insert(index);
+                }
                 self.vars.push(flat::Variable {
                     name: prefix.clone(),
                     ty,
@@ -849,6 +888,12 @@ impl<'a> Ctx<'a> {
                     .insert(prefix, crate::instantiate::Node::Var(index));
             }
             TypeClass::Struct(class) => {
+                self.check_component_prefixes(parent, c, &class, None);
+                let own_causality = c
+                    .clause
+                    .prefix
+                    .causality
+                    .or_else(|| self.short_causality(c));
                 let def = class.def().expect("structured classes have a definition");
                 if def.partial {
                     self.diags.push(Diagnostic::error(
@@ -890,6 +935,9 @@ impl<'a> Ctx<'a> {
                     else {
                         return;
                     };
+                    if idx.iter().all(|&i| i == 1) {
+                        self.check_struct_prefixes(parent, c, &inst, own_causality);
+                    }
                     let start = self.vars.len();
                     let connector = matches!(
                         def.kind,
@@ -936,6 +984,16 @@ impl<'a> Ctx<'a> {
                     if connector {
                         self.link_streams(&path, start..end);
                     }
+                    // The balance is the class's: a component with a
+                    // prefix of its own is checked for that prefix instead.
+                    if def.kind == ast::ClassKind::Connector
+                        && variability.is_none()
+                        && causality.is_none()
+                        && !overconstrained
+                        && idx.iter().all(|&i| i == 1)
+                    {
+                        self.check_connector_balance(&path, &inst, start..end, c.decl.span);
+                    }
                     // `R r = f(...)` for a record: the binding gives the
                     // fields their values (MLS 4.4.3, 12.6).
                     if matches!(
@@ -965,7 +1023,7 @@ impl<'a> Ctx<'a> {
         }
     }
 
-    fn short_causality(&mut self, c: &CompMember<'a>) -> Option<ast::Causality> {
+    pub(crate) fn short_causality(&mut self, c: &CompMember<'a>) -> Option<ast::Causality> {
         let mut class = self.lookup_class_name_quiet(&c.clause.type_name, &c.type_scope)?;
         for _ in 0..16 {
             let def = class.def()?;
@@ -1157,6 +1215,7 @@ impl<'a> Ctx<'a> {
             if let Some(b) = &p.binding
                 && let Ok(e) = self.binding_expr(b)
             {
+                self.check_binding_type(p.var, &e, &Scope::new(&b.scope), b.expr.span);
                 self.vars[p.var].binding = Some(e);
             }
             for (name, b) in &p.attributes {
@@ -1166,6 +1225,7 @@ impl<'a> Ctx<'a> {
             }
         }
         for (scope, section) in std::mem::take(&mut self.pending_sections) {
+            self.check_section(&scope, section, false);
             let sc = Scope::new(&scope);
             match section {
                 ast::Section::Equation {

@@ -26,6 +26,7 @@
 //! - Values are never invented: an equation whose expression cannot be
 //!   translated is left out, and a diagnostic says why.
 
+mod check;
 mod connect;
 mod eval;
 mod expandable;

@@ -105,9 +105,29 @@ pub(crate) struct CompMember<'a> {
     /// For a redeclaration without array dimensions: the original
     /// declaration, whose dimensions the component keeps.
     pub kept_dims: Option<(&'a ast::ComponentDecl, &'a ast::ComponentClause)>,
+    /// The clause of the declaration a redeclaration replaces (the
+    /// clause itself otherwise): its type prefixes carry over (MLS 7.3).
+    pub original: &'a ast::ComponentClause,
 }
 
 impl<'a> CompMember<'a> {
+    /// The variability prefix, kept from the original declaration by a
+    /// redeclaration that gives none (MLS 7.3).
+    pub fn variability(&self) -> Option<ast::Variability> {
+        self.clause
+            .prefix
+            .variability
+            .or(self.original.prefix.variability)
+    }
+
+    /// The causality prefix, kept like the variability (MLS 7.3).
+    pub fn causality(&self) -> Option<ast::Causality> {
+        self.clause
+            .prefix
+            .causality
+            .or(self.original.prefix.causality)
+    }
+
     /// The array dimensions of the declaration (`a[2]` and `Real[2] a`).
     pub fn subscripts(&self) -> impl Iterator<Item = &'a ast::Subscript> + use<'a> {
         let (d, c) = self.kept_dims.unwrap_or((self.decl, self.clause));
@@ -123,6 +143,10 @@ pub(crate) struct ClassMember<'a> {
     pub def: &'a ast::ClassDef,
     pub scope: InstRef<'a>,
     pub mods: Mod<'a>,
+    /// The prefixes and visibility of the declaration, for the rules on
+    /// redeclaring it (MLS 7.3).
+    pub prefixes: ast::ElementPrefixes,
+    pub protected: bool,
 }
 
 #[derive(Clone)]
@@ -340,7 +364,7 @@ impl<'a> Ctx<'a> {
         let mut out = Members::default();
         self.depth += 1;
         if self.depth < 200 {
-            self.collect(&root, &root, &mut out, 0);
+            self.collect(&root, &root, &mut out, 0, false);
         }
         self.depth -= 1;
         let out = Rc::new(out);
@@ -357,6 +381,7 @@ impl<'a> Ctx<'a> {
         part: &InstRef<'a>,
         out: &mut Members<'a>,
         depth: usize,
+        protected_base: bool,
     ) {
         if depth > 40 {
             self.diags.push(Diagnostic::error(
@@ -369,7 +394,7 @@ impl<'a> Ctx<'a> {
         let def = part.def;
         // Bases: `extends` clauses, a short class's base, and the base of a
         // class extension (`redeclare model extends M`, MLS 7.3.1).
-        let mut bases: Vec<(ClassRef<'a>, Mod<'a>)> = Vec::new();
+        let mut bases: Vec<(ClassRef<'a>, Mod<'a>, causa_base::Span, bool)> = Vec::new();
         match &def.body {
             ast::ClassBody::Short(s) => {
                 if let Some(base) = self.lookup_class_name(&s.base, part, true) {
@@ -378,7 +403,7 @@ impl<'a> Ctx<'a> {
                         .as_ref()
                         .map(|cm| Mod::from_class_mod(cm, part))
                         .unwrap_or_default();
-                    bases.push((base, m));
+                    bases.push((base, m, s.base.span, false));
                 }
             }
             ast::ClassBody::Long(l) => {
@@ -389,7 +414,7 @@ impl<'a> Ctx<'a> {
                         .map(|cm| Mod::from_class_mod(cm, part))
                         .unwrap_or_default();
                     match self.class_extension_base(part) {
-                        Some(base) => bases.push((base, m)),
+                        Some(base) => bases.push((base, m, def.name.span, false)),
                         None => self.diags.push(Diagnostic::error(
                             codes::ER001,
                             format!(
@@ -403,7 +428,7 @@ impl<'a> Ctx<'a> {
             }
             _ => {}
         }
-        for (e, _) in elements(def) {
+        for (e, protected) in elements(def) {
             if let ast::Element::Extends(ext) = e {
                 let Some(base) = self.lookup_class_name(&ext.base, part, true) else {
                     continue;
@@ -413,10 +438,11 @@ impl<'a> Ctx<'a> {
                     .as_ref()
                     .map(|cm| Mod::from_class_mod(cm, part))
                     .unwrap_or_default();
-                bases.push((base, m));
+                bases.push((base, m, ext.base.span, protected));
             }
         }
-        for (base, m) in bases {
+        for (base, m, span, protected) in bases {
+            self.check_base_kind(def, &base, span);
             let base = match self.resolve_short(base, part.def.name.span) {
                 Some(b) => b,
                 None => continue,
@@ -439,7 +465,9 @@ impl<'a> Ctx<'a> {
                 library_path: false,
             });
             out.parts.push(sub.clone());
-            self.collect(root, &sub, out, depth + 1);
+            // Elements inherited in a protected section are protected
+            // (MLS 7.1.2).
+            self.collect(root, &sub, out, depth + 1, protected_base || protected);
         }
         for (e, protected) in elements(def) {
             match e {
@@ -472,6 +500,14 @@ impl<'a> Ctx<'a> {
                         };
                         let mut modifier = Mod::merge(&outer, &Mod::merge(&decl_mod, &base_mod));
                         modifier.redecl = None;
+                        // A final element cannot be given another value
+                        // (MLS 7.2.6).
+                        if c.prefixes.is_final
+                            && outer.binding.is_some()
+                            && modifier.clash.is_none()
+                        {
+                            modifier.clash = Some((outer.span, crate::modify::Clash::Final));
+                        }
                         let decl_ref = match &outer.redecl {
                             Some(Redecl::Component { clause, .. }) => {
                                 clause.components.first().unwrap_or(decl)
@@ -492,6 +528,33 @@ impl<'a> Ctx<'a> {
                             }
                             _ => None,
                         };
+                        if let Some(Redecl::Component { clause, .. }) = &outer.redecl {
+                            self.check_redeclaration(
+                                part.def,
+                                name,
+                                c.prefixes,
+                                c.clause.prefix.variability == Some(ast::Variability::Constant),
+                                false,
+                                clause.span,
+                            );
+                        }
+                        if c.prefixes.redeclare
+                            && let Some(Member::Component(old)) = out.get(name)
+                        {
+                            let (prefixes, constant, moved) = (
+                                old.prefixes,
+                                old.variability() == Some(ast::Variability::Constant),
+                                old.protected != protected,
+                            );
+                            self.check_redeclaration(
+                                part.def,
+                                name,
+                                prefixes,
+                                constant,
+                                moved,
+                                c.clause.span,
+                            );
+                        }
                         out.insert(
                             name,
                             Member::Component(CompMember {
@@ -502,8 +565,9 @@ impl<'a> Ctx<'a> {
                                 owner: part.clone(),
                                 type_scope,
                                 modifier,
-                                protected,
+                                protected: protected || protected_base,
                                 kept_dims,
+                                original: &c.clause,
                             }),
                             true,
                         );
@@ -512,11 +576,45 @@ impl<'a> Ctx<'a> {
                 ast::Element::Class(ce) => {
                     let name = &ce.class.name.name;
                     let outer = part.mods.sub(name);
+                    if let Some(Redecl::Class { def, .. }) = &outer.redecl {
+                        self.check_redeclaration(
+                            part.def,
+                            name,
+                            ce.prefixes,
+                            false,
+                            false,
+                            def.name.span,
+                        );
+                        if protected {
+                            self.diags.push(Diagnostic::error(
+                                codes::ER005,
+                                format!(
+                                    "`{name}` is protected and cannot be redeclared from outside (MLS 4.1)"
+                                ),
+                                def.name.span,
+                            ));
+                        }
+                    }
+                    if ce.prefixes.redeclare
+                        && let Some(Member::Class(old)) = out.get(name)
+                    {
+                        let (prefixes, was_protected) = (old.prefixes, old.protected);
+                        self.check_redeclaration(
+                            part.def,
+                            name,
+                            prefixes,
+                            false,
+                            was_protected != protected,
+                            ce.class.name.span,
+                        );
+                    }
                     let member = match &outer.redecl {
                         Some(Redecl::Class { def, scope }) => ClassMember {
                             def,
                             scope: scope.clone(),
                             mods: Mod::default(),
+                            prefixes: ce.prefixes,
+                            protected,
                         },
                         _ => ClassMember {
                             def: &ce.class,
@@ -525,6 +623,8 @@ impl<'a> Ctx<'a> {
                                 redecl: None,
                                 ..outer
                             },
+                            prefixes: ce.prefixes,
+                            protected,
                         },
                     };
                     out.insert(name, Member::Class(member), true);
@@ -647,6 +747,8 @@ impl<'a> Ctx<'a> {
             }
         };
         for (i, part) in parts.iter().enumerate().skip(1) {
+            self.check_protected_class(&class, part, scope, name.parts[i].span);
+            self.check_lookup_into(&class, part, name.parts[i].span);
             match self.class_member(&class, part) {
                 Some(Found::Class(c)) => class = c,
                 Some(Found::Component { .. }) => {
@@ -675,6 +777,11 @@ impl<'a> Ctx<'a> {
             return Some(i.clone());
         }
         let inst = self.new_inst(&class, None, ScopeKind::Package)?;
+        if let Some(def) = class.def()
+            && def.kind == ast::ClassKind::Package
+        {
+            self.check_class_def(def, def.kind);
+        }
         if cacheable {
             self.packages.insert(class.qname.clone(), inst.clone());
         }

@@ -38,6 +38,17 @@ pub(crate) struct Mod<'a> {
     pub subs: Vec<(String, Mod<'a>)>,
     pub redecl: Option<Redecl<'a>>,
     pub span: Option<Span>,
+    /// Where a modifier overrides a `final` one (MLS 7.2.6) or gives one
+    /// element two values in one modification (MLS 7.2.6), reported when
+    /// the element is instantiated.
+    pub clash: Option<(Option<Span>, Clash)>,
+}
+
+/// Why a modifier is not allowed (`Mod::clash`).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) enum Clash {
+    Final,
+    Duplicate,
 }
 
 impl<'a> Mod<'a> {
@@ -63,6 +74,21 @@ impl<'a> Mod<'a> {
             return inner.clone();
         }
         let mut out = inner.clone();
+        // Overriding a final modifier (not the same one reached twice).
+        let same = |a: &Option<Binding<'a>>, b: &Option<Binding<'a>>| match (a, b) {
+            (Some(a), Some(b)) => std::ptr::eq(a.expr, b.expr),
+            _ => false,
+        };
+        if inner.is_final
+            && ((outer.binding.is_some() && !same(&outer.binding, &inner.binding))
+                || (outer.redecl.is_some() && inner.redecl.is_none()))
+            && out.clash.is_none()
+        {
+            out.clash = Some((outer.span.or(inner.span), Clash::Final));
+        }
+        if outer.clash.is_some() {
+            out.clash = outer.clash;
+        }
         if outer.binding.is_some() || outer.broken {
             out.binding = outer.binding.clone();
             out.broken = outer.broken;
@@ -195,8 +221,14 @@ impl<'a> Mod<'a> {
         };
         if let Some(slot) = self.subs.iter_mut().find(|(n, _)| n == first) {
             // Two modifiers of one element in one modification: MLS 7.2.6
-            // allows `a(x = 1, y = 2)` spread as `a.x = 1, a.y = 2`.
+            // allows `a(x = 1, y = 2)` spread as `a.x = 1, a.y = 2`, but
+            // not two values for one element.
+            let twice = (leaf.binding.is_some() && slot.1.binding.is_some())
+                || (leaf.redecl.is_some() && slot.1.redecl.is_some());
             slot.1 = Mod::merge(&leaf, &slot.1);
+            if twice {
+                slot.1.clash = Some((leaf.span, Clash::Duplicate));
+            }
         } else {
             self.subs.push(((*first).to_owned(), leaf));
         }

@@ -354,7 +354,19 @@ impl<'a> Ctx<'a> {
                     let l = self.ety_depth(lhs, sc, depth + 1);
                     let r = self.ety_depth(rhs, sc, depth + 1);
                     let base = match (&l.base, &r.base) {
-                        (Base::Int, Base::Int) if *op != BinaryOp::Div => Base::Int,
+                        (Base::Str, Base::Str) => Base::Str,
+                        // `/` and `^` of Integers are Real (MLS 10.6.5, 10.6.7).
+                        (Base::Int, Base::Int)
+                            if !matches!(
+                                op,
+                                BinaryOp::Div
+                                    | BinaryOp::ElemDiv
+                                    | BinaryOp::Pow
+                                    | BinaryOp::ElemPow
+                            ) =>
+                        {
+                            Base::Int
+                        }
                         (Base::Unknown, _) | (_, Base::Unknown) => Base::Unknown,
                         _ => Base::Real,
                     };
@@ -449,7 +461,8 @@ impl<'a> Ctx<'a> {
     fn ref_ety(&mut self, r: &flat::ComponentRef, sc: &Scope<'a>) -> Option<ETy> {
         let first = r.parts.first()?;
         let root = Ctx::root_of(&sc.inst);
-        if r.parts.len() == 1 {
+        // In a function, names are its own variables, never the model's.
+        if r.parts.len() == 1 && root.kind != ScopeKind::Function {
             if let Some(rec) = self.op_vars.get(&first.name) {
                 let dims = match self.nodes.get(&first.name) {
                     Some(crate::instantiate::Node::Array { dims }) => dims.len(),

@@ -1,0 +1,168 @@
+//! Restrictions on connector classes (MLS 9.3.1).
+
+use crate::Ctx;
+use crate::lookup::{InstRef, Member};
+use causa_base::{Diagnostic, Span, codes};
+use causa_ir::{ast, flat};
+use std::ops::Range;
+
+impl<'a> Ctx<'a> {
+    /// A connector has as many flow variables as potential variables:
+    /// non-causal, non-flow, non-stream variables that are neither
+    /// parameters nor constants, counted as scalars (MLS 9.3.1). A
+    /// connector with an overconstrained record inside is not counted
+    /// here (its `equalityConstraint` residue stands for the record).
+    pub(crate) fn check_connector_balance(
+        &mut self,
+        path: &str,
+        inst: &InstRef<'a>,
+        vars: Range<usize>,
+        span: Span,
+    ) {
+        let inner = format!("{path}.");
+        if self
+            .oc_functions
+            .keys()
+            .any(|k| k == path || k.starts_with(&inner))
+        {
+            return;
+        }
+        // Structured members with `flow` or `stream`: their variables
+        // have the prefix too (MLS 4.4.2.2).
+        let mut prefixed: Vec<(String, ast::ConnectorPrefix)> = Vec::new();
+        let members = self.members(&Self::root_of(inst));
+        for m in &members.list {
+            let Member::Component(c) = m else { continue };
+            if let Some(cp) = c.clause.prefix.connector {
+                prefixed.push((format!("{path}.{}", c.name), cp));
+            }
+            if self.has_equality_constraint(c, 0) {
+                return;
+            }
+        }
+        let qname = inst.qname.clone();
+        let mut flows = 0u64;
+        let mut potentials = 0u64;
+        for i in vars {
+            let v = &self.vars[i];
+            let via = prefixed
+                .iter()
+                .find(|(p, _)| {
+                    v.name
+                        .strip_prefix(p.as_str())
+                        .is_some_and(|r| r.starts_with('.') || r.starts_with('['))
+                })
+                .map(|(_, cp)| *cp);
+            let size: u64 = v
+                .dims
+                .iter()
+                .map(|d| match d {
+                    flat::Dim::Fixed(n) => *n,
+                    _ => 1,
+                })
+                .product();
+            let kind = match via {
+                Some(ast::ConnectorPrefix::Flow) => Some(flat::ConnectorKind::Flow),
+                Some(ast::ConnectorPrefix::Stream) => Some(flat::ConnectorKind::Stream),
+                None => v.connector,
+            };
+            match kind {
+                Some(flat::ConnectorKind::Flow) => flows += size,
+                Some(flat::ConnectorKind::Stream) => {}
+                None => {
+                    if !self.causal_vars.contains(&i)
+                        && matches!(
+                            v.variability,
+                            flat::Variability::Continuous | flat::Variability::Discrete
+                        )
+                    {
+                        potentials += size;
+                    }
+                }
+            }
+        }
+        if flows != potentials {
+            self.diags.push(Diagnostic::error(
+                codes::EF001,
+                format!(
+                    "the connector `{qname}` has {potentials} potential and {flows} flow variables; \
+                     a connector needs as many of each (MLS 9.3.1)"
+                ),
+                span,
+            ));
+        }
+    }
+
+    /// Whether the type of `c`, or of a component inside it, defines
+    /// `equalityConstraint` (an overconstrained type or record, MLS 9.4).
+    fn has_equality_constraint(&mut self, c: &crate::lookup::CompMember<'a>, depth: usize) -> bool {
+        if depth > 4 {
+            return false;
+        }
+        let Some(class) = self.lookup_class_name_quiet(&c.clause.type_name, &c.type_scope) else {
+            return false;
+        };
+        let Some(def) = class.def() else { return false };
+        let direct = crate::lookup::elements(def).any(|(e, _)| {
+            matches!(e, ast::Element::Class(ce) if ce.class.name.name == "equalityConstraint")
+        });
+        if direct {
+            return true;
+        }
+        if !matches!(
+            def.kind,
+            ast::ClassKind::Record | ast::ClassKind::Connector | ast::ClassKind::Type
+        ) {
+            return false;
+        }
+        let Some(inst) = self.package_inst(&class) else {
+            return false;
+        };
+        let members = self.members(&inst);
+        members.list.iter().any(|m| match m {
+            Member::Component(e) => self.has_equality_constraint(e, depth + 1),
+            Member::Class(ce) => ce.def.name.name == "equalityConstraint",
+        })
+    }
+}
+
+impl<'a> Ctx<'a> {
+    /// A `connect` argument that is a component of the class itself is a
+    /// connector: its type is a connector class (MLS 9.1). False (with a
+    /// diagnostic) when it is not.
+    pub(crate) fn check_connect_argument(
+        &mut self,
+        r: &'a ast::ComponentRef,
+        sc: &crate::eval::Scope<'a>,
+    ) -> bool {
+        if r.global || r.parts.len() != 1 {
+            return true;
+        }
+        let name = &r.parts[0].name.name;
+        let n = self.diags.len();
+        let found = self.lookup_first(&sc.inst, name);
+        self.diags.truncate(n);
+        let Some(crate::lookup::Found::Component { member, .. }) = found else {
+            return true;
+        };
+        let Some(class) =
+            self.lookup_class_name_quiet(&member.clause.type_name, &member.type_scope)
+        else {
+            return true;
+        };
+        let connector = class.def().is_some_and(|d| {
+            matches!(
+                d.kind,
+                ast::ClassKind::Connector | ast::ClassKind::ExpandableConnector
+            )
+        });
+        if !connector {
+            self.diags.push(Diagnostic::error(
+                codes::EF001,
+                format!("`connect` needs connectors, and `{name}` is not one (MLS 9.1)"),
+                r.span,
+            ));
+        }
+        connector
+    }
+}
