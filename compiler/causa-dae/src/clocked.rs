@@ -677,10 +677,27 @@ impl<'m> Preparer<'m> {
                 for (c, body) in branches {
                     bs.push((self.data(c).map_err(fail)?, self.equations(body, tick)));
                 }
+                let else_branch = self.equations(else_branch, tick);
+                // A clocked if-equation with conditions known only at the
+                // ticks, whose branches assign the same variables: one
+                // conditional equation per variable (MLS 8.3.4), so that the
+                // partition is solved branch-independently.
+                let clocked = tick.is_some()
+                    || bs
+                        .iter()
+                        .any(|(c, b)| uses_clocked(c) || b.iter().any(clocked_equation))
+                    || else_branch.iter().any(clocked_equation);
+                if clocked
+                    && branches.iter().any(|(c, _)| self.condition(c).is_err())
+                    && let Some(merged) = merge_branches(&bs, &else_branch, span)
+                {
+                    out.extend(merged);
+                    return Ok(());
+                }
                 out.push(flat::Equation {
                     kind: flat::EquationKind::If {
                         branches: bs,
-                        else_branch: self.equations(else_branch, tick),
+                        else_branch,
                     },
                     span,
                 });
@@ -727,6 +744,89 @@ impl<'m> Preparer<'m> {
         }
         Ok(())
     }
+}
+
+/// Whether `e` uses an operator of clocked partitions.
+fn uses_clocked(e: &Expr) -> bool {
+    let mut found = false;
+    sym::walk(e, &mut |s| {
+        if let Expr::Call {
+            function,
+            builtin: true,
+            ..
+        } = s
+        {
+            found |= matches!(
+                function.as_str(),
+                "previous" | "interval" | "firstTick" | SAMPLE | TICK
+            ) || CROSSING[3..].contains(&function.as_str());
+        }
+    });
+    found
+}
+
+fn clocked_equation(e: &flat::Equation) -> bool {
+    match &e.kind {
+        flat::EquationKind::Simple { lhs, rhs } => uses_clocked(lhs) || uses_clocked(rhs),
+        flat::EquationKind::If {
+            branches,
+            else_branch,
+        } => {
+            branches
+                .iter()
+                .any(|(c, b)| uses_clocked(c) || b.iter().any(clocked_equation))
+                || else_branch.iter().any(clocked_equation)
+        }
+        flat::EquationKind::For { body, .. } => body.iter().any(clocked_equation),
+        _ => false,
+    }
+}
+
+/// `if c1 then v = a1; … else v = b; … end if` as `v = if c1 then a1 else b`
+/// per variable, when every branch is a list of `v = e` over the same `v`s.
+fn merge_branches(
+    branches: &[(Expr, Vec<flat::Equation>)],
+    else_branch: &[flat::Equation],
+    span: Span,
+) -> Option<Vec<flat::Equation>> {
+    let assignments = |body: &[flat::Equation]| -> Option<Vec<(Expr, Expr)>> {
+        body.iter()
+            .map(|e| match &e.kind {
+                flat::EquationKind::Simple { lhs, rhs } if matches!(lhs, Expr::Ref(_)) => {
+                    Some((lhs.clone(), rhs.clone()))
+                }
+                _ => None,
+            })
+            .collect()
+    };
+    let otherwise = assignments(else_branch)?;
+    let mut arms = Vec::new();
+    for (c, body) in branches {
+        let a = assignments(body)?;
+        if a.len() != otherwise.len() {
+            return None;
+        }
+        arms.push((c, a));
+    }
+    let mut out = Vec::new();
+    for (v, e) in &otherwise {
+        let mut conditional = Vec::new();
+        for (c, a) in &arms {
+            let (_, x) = a.iter().find(|(w, _)| w == v)?;
+            conditional.push(((*c).clone(), x.clone()));
+        }
+        out.push(flat::Equation {
+            kind: flat::EquationKind::Simple {
+                lhs: v.clone(),
+                rhs: Expr::If {
+                    branches: conditional,
+                    else_value: Box::new(e.clone()),
+                },
+            },
+            span,
+        });
+    }
+    Some(out)
 }
 
 // ── Partitioning, clock inference and lowering ─────────────────────────
@@ -824,7 +924,16 @@ fn scan(e: &Expr, is_var: &dyn Fn(&str) -> bool, prev: bool, cross: bool, out: &
                     scan(a, is_var, true, cross, out);
                 }
             }
-            "interval" | "firstTick" => out.clocked = true,
+            "interval" | "firstTick" => {
+                // The argument only tells the clock (MLS 16.4): it links the
+                // partitions without being read.
+                out.clocked = true;
+                let mut inner = Scan::default();
+                for a in arguments {
+                    scan(a, is_var, true, cross, &mut inner);
+                }
+                out.own.extend(inner.own);
+            }
             SAMPLE | TICK => {
                 out.clocked = true;
                 if let Some(k) = clock_id(arguments.get(1)) {
@@ -839,9 +948,19 @@ fn scan(e: &Expr, is_var: &dyn Fn(&str) -> bool, prev: bool, cross: bool, out: &
                 if let Some(a) = arguments.first() {
                     let mut inner = Scan::default();
                     scan(a, is_var, prev, true, &mut inner);
-                    out.reads.extend(inner.reads.iter().cloned());
+                    out.reads.extend(inner.reads);
+                    // The sampled partition: every variable of the argument,
+                    // also inside `previous`.
+                    let mut sources = Vec::new();
+                    sym::walk(a, &mut |s| {
+                        if let Some(n) = sym::try_ref_name(s)
+                            && is_var(n)
+                        {
+                            sources.push(n.to_owned());
+                        }
+                    });
                     out.derived
-                        .push((function.clone(), arguments[1..].to_vec(), inner.reads));
+                        .push((function.clone(), arguments[1..].to_vec(), sources));
                 }
             }
             "hold" | "noClock" => {
@@ -1103,12 +1222,114 @@ pub(crate) fn lower(
     clocks: &Clocks,
     eqs: &mut Vec<ScalarEq>,
     whens: &mut Vec<WhenEq>,
+    span: Span,
 ) -> Vec<dae::Variable> {
+    // The auxiliary values of inlined functions are equations too: those
+    // of a clocked partition become its discrete variables.
+    let aux = std::mem::take(&mut *ex.aux.borrow_mut());
+    let n_model = eqs.len();
+    let aux_names: HashSet<String> = aux.iter().map(|(n, _)| n.clone()).collect();
+    eqs.extend(aux.into_iter().map(|(name, value)| ScalarEq {
+        lhs: sym::var(&name),
+        rhs: value,
+        span,
+    }));
+    let mut aux_names = aux_names;
+    hoist_crossing_arguments(eqs, &mut aux_names, span);
+    let (mut extra, gone) = lower_scalar(ex, clocks, eqs, whens, &aux_names);
+    let mut back = Vec::new();
+    let mut kept = Vec::new();
+    for (i, e) in std::mem::take(eqs).into_iter().enumerate() {
+        let aux_name = (i >= n_model)
+            .then(|| sym::try_ref_name(&e.lhs).map(str::to_owned))
+            .flatten();
+        match (gone.contains(&i), aux_name) {
+            (true, Some(name)) => extra.push(dae::Variable {
+                name,
+                role: Role::Discrete,
+                ty: flat::Type::Real,
+                causality: flat::Causality::None,
+                binding: None,
+                value: None,
+                start: None,
+                start_value: None,
+                fixed: None,
+                nominal: None,
+                state_select: None,
+                description: Some(
+                    "an intermediate value of an inlined function in a clocked partition".into(),
+                ),
+                span,
+            }),
+            (true, None) => {}
+            (false, Some(name)) => back.push((name, e.rhs)),
+            (false, None) => kept.push(e),
+        }
+    }
+    *eqs = kept;
+    *ex.aux.borrow_mut() = back;
+    extra
+}
+
+/// The argument of `hold`, `noClock` and the sub-clock conversions is
+/// evaluated in the partition it comes from, at that partition's ticks
+/// (MLS 16.5): an argument that is not a variable becomes an auxiliary
+/// variable `$clockedK` of its own equation, e.g. `shiftSample(previous(u))`
+/// reads `previous(u)` of `u`'s last tick, not of the shifted one.
+fn hoist_crossing_arguments(eqs: &mut Vec<ScalarEq>, aux: &mut HashSet<String>, span: Span) {
+    let mut new = Vec::new();
+    for e in eqs.iter_mut() {
+        for side in [&mut e.lhs, &mut e.rhs] {
+            *side = sym::map(side, &mut |s| match s {
+                Expr::Call {
+                    function,
+                    builtin: true,
+                    arguments,
+                    named,
+                } if CROSSING[1..].contains(&function.as_str())
+                    && arguments
+                        .first()
+                        .is_some_and(|a| sym::try_ref_name(a).is_none() && uses_clocked(a)) =>
+                {
+                    let name = format!("$clocked{}", aux.len());
+                    aux.insert(name.clone());
+                    new.push(ScalarEq {
+                        lhs: sym::var(&name),
+                        rhs: arguments[0].clone(),
+                        span,
+                    });
+                    let mut arguments = arguments.clone();
+                    arguments[0] = sym::var(&name);
+                    Some(Expr::Call {
+                        function: function.clone(),
+                        builtin: true,
+                        arguments,
+                        named: named.clone(),
+                    })
+                }
+                _ => None,
+            });
+        }
+    }
+    eqs.append(&mut new);
+}
+
+/// [`lower`] over the model's and the auxiliary equations: the clocked
+/// equations it turned into `when`s (by index) and the variables it adds.
+fn lower_scalar(
+    ex: &mut Expander<'_>,
+    clocks: &Clocks,
+    eqs: &mut [ScalarEq],
+    whens: &mut Vec<WhenEq>,
+    aux_names: &HashSet<String>,
+) -> (Vec<dae::Variable>, HashSet<usize>) {
     let mut diagnostics = Vec::new();
     let is_var = |n: &str| {
-        ex.index
-            .get(n)
-            .is_some_and(|&i| ex.scalars[i].flat.variability > flat::Variability::Parameter)
+        aux_names.contains(n)
+            || ex
+                .index
+                .get(n)
+                .is_some_and(|&i| ex.scalars[i].flat.variability > flat::Variability::Parameter)
     };
     let scans: Vec<Scan> = eqs
         .iter()
@@ -1148,7 +1369,7 @@ pub(crate) fn lower(
     partitions.sort_by_key(|m| m[0]);
     if partitions.is_empty() && clocks.table.is_empty() && clocks.equalities.is_empty() {
         unwrap_all(eqs, whens);
-        return Vec::new();
+        return (Vec::new(), HashSet::new());
     }
     let partition_of_eq: HashMap<usize, usize> = partitions
         .iter()
@@ -1191,15 +1412,26 @@ pub(crate) fn lower(
                 let Some(q) = sources.iter().find_map(|v| partition_of_var(v)) else {
                     continue;
                 };
-                let base = Box::new(ClockExpr::Node(q));
                 let arg = |k: usize| args.get(k).cloned().unwrap_or(Expr::Integer(0));
-                let c = match op.as_str() {
-                    "subSample" => ClockExpr::Sub(base, arg(0)),
-                    "superSample" => ClockExpr::Super(base, arg(0)),
-                    "shiftSample" => ClockExpr::Shift(base, arg(0), arg(1)),
-                    _ => ClockExpr::Back(base, arg(0), arg(1)),
+                // The clock of the result from the argument's, and the
+                // argument's from the result's (inference runs both ways).
+                let (forward, backward) = {
+                    let (x, y) = (Box::new(ClockExpr::Node(q)), Box::new(ClockExpr::Node(p)));
+                    match op.as_str() {
+                        "subSample" => (ClockExpr::Sub(x, arg(0)), ClockExpr::Super(y, arg(0))),
+                        "superSample" => (ClockExpr::Super(x, arg(0)), ClockExpr::Sub(y, arg(0))),
+                        "shiftSample" => (
+                            ClockExpr::Shift(x, arg(0), arg(1)),
+                            ClockExpr::Back(y, arg(0), arg(1)),
+                        ),
+                        _ => (
+                            ClockExpr::Back(x, arg(0), arg(1)),
+                            ClockExpr::Shift(y, arg(0), arg(1)),
+                        ),
+                    }
                 };
-                inf.defs.push((p, c, eqs[i].span));
+                inf.defs.push((p, forward, eqs[i].span));
+                inf.defs.push((q, backward, eqs[i].span));
             }
         }
     }
@@ -1295,7 +1527,7 @@ pub(crate) fn lower(
     }
     if diagnostics.iter().any(Diagnostic::is_error) {
         ex.diagnostics.append(&mut diagnostics);
-        return Vec::new();
+        return (Vec::new(), HashSet::new());
     }
 
     // One sorted order for all clocked equations, so that sub-clocked
@@ -1457,7 +1689,7 @@ pub(crate) fn lower(
     }
     if diagnostics.iter().any(Diagnostic::is_error) {
         ex.diagnostics.append(&mut diagnostics);
-        return Vec::new();
+        return (Vec::new(), HashSet::new());
     }
     for c in &clocked {
         if let Some(&i) = ex.index.get(&c.var) {
@@ -1465,14 +1697,9 @@ pub(crate) fn lower(
         }
     }
     let gone: HashSet<usize> = clocked.iter().map(|c| c.eq).collect();
-    let mut k = 0;
-    eqs.retain(|_| {
-        k += 1;
-        !gone.contains(&(k - 1))
-    });
     unwrap_all(eqs, whens);
     whens.append(&mut new_whens);
-    extra
+    (extra, gone)
 }
 
 /// `hold(u)` and `noClock(u)` in continuous-time equations and `when`s

@@ -118,7 +118,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     let mut eqs = binding_eqs;
     // Clocked partitions (MLS 16) become `when`s on their clocks' ticks.
     let clock_vars = match &prepared {
-        Some(p) => clocked::lower(&mut ex, &p.clocks, &mut eqs, &mut whens),
+        Some(p) => clocked::lower(&mut ex, &p.clocks, &mut eqs, &mut whens, model.span),
         None => Vec::new(),
     };
 
@@ -280,6 +280,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     structure::assign_states(&mut dae, &mut diagnostics);
     index::reduce_index(&mut dae, &mut diagnostics);
     structure::order(&mut dae, &mut diagnostics);
+    structure::orient_discrete(&mut dae);
     structure::events(&mut dae, &mut diagnostics);
     structure::initialization(&mut dae, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {

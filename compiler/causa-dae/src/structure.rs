@@ -727,3 +727,84 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
         defaulted_states: defaulted,
     };
 }
+
+/// Orients the discrete equations (MLS 8.3.5 b): each is matched to a
+/// discrete variable that no `when` assigns and solved for it (a connection
+/// `a = b` of two discrete signals assigns the one the other equations do
+/// not), then ordered so that an equation follows those whose variables it
+/// reads. Left as written when no complete matching exists.
+pub fn orient_discrete(d: &mut dae::Dae) {
+    let assigned: HashSet<&str> = d
+        .whens
+        .iter()
+        .flat_map(|w| &w.branches)
+        .flat_map(|b| &b.actions)
+        .filter_map(|a| match a {
+            dae::WhenAction::Assign { target, .. } => Some(target.as_str()),
+            _ => None,
+        })
+        .collect();
+    let unknowns: Vec<&str> = d
+        .variables
+        .iter()
+        .filter(|v| v.role == Role::Discrete && !assigned.contains(v.name.as_str()))
+        .map(|v| v.name.as_str())
+        .collect();
+    let index: HashMap<&str, usize> = unknowns.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+    // The unknowns an equation reads, outside `pre`.
+    let reads = |e: &dae::Equation| {
+        let mut out = Vec::new();
+        for side in [&e.lhs, &e.rhs] {
+            let side = sym::map(side, &mut |s| match s {
+                Expr::Call { function, .. } if function == "pre" => Some(Expr::Integer(0)),
+                _ => None,
+            });
+            sym::walk(&side, &mut |s| {
+                if let Some(&k) = sym::try_ref_name(s).and_then(|n| index.get(n)) {
+                    out.push(k);
+                }
+            });
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    };
+    let adj: Vec<Vec<usize>> = d.discrete_equations.iter().map(reads).collect();
+    let (eq_of, var_of) = matching(&adj, unknowns.len());
+    if var_of.iter().any(Option::is_none) {
+        return;
+    }
+    let mut oriented = Vec::with_capacity(adj.len());
+    for (e, v) in d.discrete_equations.iter().zip(&var_of) {
+        let name = unknowns[v.expect("matched")];
+        let atom = sym::var(name);
+        oriented.push(if e.lhs == atom {
+            e.clone()
+        } else {
+            match solve_for(&e.lhs, &e.rhs, &atom) {
+                Some(rhs) => dae::Equation {
+                    lhs: atom,
+                    rhs,
+                    span: e.span,
+                },
+                None => return,
+            }
+        });
+    }
+    let deps: Vec<Vec<usize>> = adj
+        .iter()
+        .zip(&var_of)
+        .map(|(a, v)| {
+            a.iter()
+                .filter(|&&k| Some(k) != *v)
+                .filter_map(|&k| eq_of[k])
+                .collect()
+        })
+        .collect();
+    let mut slots: Vec<Option<dae::Equation>> = oriented.into_iter().map(Some).collect();
+    d.discrete_equations = tarjan(&deps)
+        .into_iter()
+        .flatten()
+        .filter_map(|i| slots[i].take())
+        .collect();
+}
