@@ -16,16 +16,16 @@ pub(crate) fn collect(file: FileId, text: &str, tree: &Tree) -> Vec<Diagnostic> 
     collect_in(file, text, tree, None)
 }
 
-/// Like [`collect`], looking for ERROR and MISSING nodes only in `ranges`
-/// (sorted byte ranges, ends inclusive) when given. After an incremental
-/// reparse of a tree without syntax errors, every error is in a range whose
-/// structure changed, and a big file's other thousands of nodes need not be
-/// visited.
+/// Like [`collect`], looking for ERROR and MISSING nodes only among the
+/// nodes that end at or after byte `from` when given. After an incremental
+/// reparse of a tree without syntax errors, the parse before the first
+/// changed token is the old, error-free one, so every error ends after it;
+/// the thousands of nodes of a big file before the edit are not visited.
 pub(crate) fn collect_in(
     file: FileId,
     text: &str,
     tree: &Tree,
-    ranges: Option<&[std::ops::Range<usize>]>,
+    from: Option<usize>,
 ) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     let root = tree.root_node();
@@ -51,25 +51,16 @@ pub(crate) fn collect_in(
         );
     }
     let cutoff = unterminated.map_or(usize::MAX, |(at, _)| at);
-    let last_end = ranges.map_or(usize::MAX, |r| r.last().map_or(0, |r| r.end));
-    // Whether `node` touches one of the ranges (zero-width MISSING nodes at
-    // a range's edge count).
-    let in_ranges = |node: Node| {
-        ranges.is_none_or(|rs| {
-            rs.iter()
-                .any(|r| node.start_byte() <= r.end && node.end_byte() >= r.start)
-        })
-    };
+    let from = from.unwrap_or(0);
     let mut cursor = root.walk();
-    // Pre-order walk that only enters subtrees containing an error (and
-    // touching a range).
+    // Pre-order walk that only enters subtrees containing an error.
     'walk: loop {
         let node = cursor.node();
-        if node.start_byte() >= cutoff || node.start_byte() > last_end {
-            // Pre-order: every node after this one starts later.
+        if node.start_byte() >= cutoff {
             break;
         }
-        let relevant = in_ranges(node);
+        // Zero-width MISSING nodes at `from` count.
+        let relevant = node.end_byte() >= from;
         let mut descend = relevant && node.has_error();
         if relevant && node.is_missing() {
             out.push(missing(file, text, node));
@@ -85,23 +76,12 @@ pub(crate) fn collect_in(
             break;
         }
         if descend {
-            // Start at the first child that can touch a range: the children
-            // before it are skipped without a visit each.
-            let entered = match ranges {
-                Some(rs) => {
-                    let from = rs
-                        .iter()
-                        .find(|r| r.end >= node.start_byte())
-                        .map_or(node.start_byte(), |r| r.start.max(node.start_byte()));
-                    // The first child ending after `from - 1`: one that ends
-                    // exactly at `from` may still touch the range.
-                    if from == 0 {
-                        cursor.goto_first_child()
-                    } else {
-                        cursor.goto_first_child_for_byte(from - 1).is_some()
-                    }
-                }
-                None => cursor.goto_first_child(),
+            // Start at the first child that ends at or after `from`: the
+            // ones before it are skipped without a visit each.
+            let entered = if from == 0 {
+                cursor.goto_first_child()
+            } else {
+                cursor.goto_first_child_for_byte(from - 1).is_some()
             };
             if entered {
                 continue;

@@ -50,6 +50,9 @@ pub struct Parse {
     pub file: FileId,
     pub tree: Tree,
     pub diagnostics: Vec<Diagnostic>,
+    /// The smallest start of the edits recorded with [`Parse::edit`] since
+    /// the parse (edits made on `tree` directly are not known here).
+    edited_from: Option<usize>,
 }
 
 impl std::fmt::Debug for Parse {
@@ -69,6 +72,7 @@ pub fn parse(file: FileId, text: &str) -> Parse {
         file,
         tree,
         diagnostics,
+        edited_from: None,
     }
 }
 
@@ -145,6 +149,33 @@ fn point_after(start: tree_sitter::Point, text: &[u8]) -> tree_sitter::Point {
     }
 }
 
+/// Where the first token an edit at byte `at` may have changed starts: the
+/// token before the edit, or the one before that (a token is relexed when
+/// the edit is within its lexer lookahead, which can reach past the next
+/// token's first character). Whitespace is skipped back over; 0 (search
+/// the whole tree) when that takes long.
+fn changed_token_start(tree: &Tree, text: &str, at: usize) -> usize {
+    const MAX_BACK: usize = 4096;
+    let root = tree.root_node();
+    let bytes = text.as_bytes();
+    let token_before = |at: usize| -> usize {
+        let mut b = at.min(bytes.len());
+        let stop = at.saturating_sub(MAX_BACK);
+        loop {
+            if b == 0 || b <= stop {
+                return 0;
+            }
+            b -= 1;
+            if !bytes[b].is_ascii_whitespace() {
+                break;
+            }
+        }
+        root.descendant_for_byte_range(b, b)
+            .map_or(0, |n| n.start_byte().min(b))
+    };
+    token_before(token_before(at))
+}
+
 impl Parse {
     /// Record an edit of `old_text` in the tree so that the next
     /// [`Parse::reparse`] reuses the unchanged parts. Returns the new text.
@@ -153,6 +184,7 @@ impl Parse {
         let start = floor_char_boundary(old_text, edit.start);
         let old_end = floor_char_boundary(old_text, edit.old_end.max(edit.start));
         let new_end = start + edit.new_text.len();
+        self.edited_from = Some(self.edited_from.map_or(start, |f| f.min(start)));
         // One scan up to the edit; the other points follow from the
         // (usually tiny) replaced and inserted texts.
         let start_position = point_at(old_text, start);
@@ -170,23 +202,22 @@ impl Parse {
     /// Parse `new_text` reusing this (edited) tree.
     pub fn reparse(&self, new_text: &str) -> Parse {
         let tree = parse_tree(new_text, Some(&self.tree));
-        let diagnostics = if self.tree.root_node().has_error() || !tree.root_node().has_error() {
-            errors::collect(self.file, new_text, &tree)
-        } else {
-            // The old tree had no syntax error, so every error of the new
-            // one lies where the structure changed: look only there (a big
-            // file has thousands of nodes elsewhere).
-            let ranges: Vec<_> = self
-                .tree
-                .changed_ranges(&tree)
-                .map(|r| r.start_byte..r.end_byte)
-                .collect();
-            errors::collect_in(self.file, new_text, &tree, Some(&ranges))
+        let from = match self.edited_from {
+            // The old tree had no syntax error, so the new one parses as
+            // the old did up to the first token the edit changed: errors
+            // end after it, and a big file's nodes before it need not be
+            // visited.
+            Some(at) if !self.tree.root_node().has_error() => {
+                Some(changed_token_start(&tree, new_text, at))
+            }
+            _ => None,
         };
+        let diagnostics = errors::collect_in(self.file, new_text, &tree, from);
         Parse {
             file: self.file,
             tree,
             diagnostics,
+            edited_from: None,
         }
     }
 
@@ -242,18 +273,23 @@ mod tests {
         let base = parse(FileId(0), &text);
         assert!(base.diagnostics.is_empty(), "{:?}", base.diagnostics);
         let mut checked_errors = 0;
-        for at in (0..text.len()).step_by(4) {
-            for insert in [" ", "\"", "(", ";", "x", "'", "/*"] {
+        for at in 0..text.len() {
+            let deletion = (at + 1..=text.len()).find(|&e| text.is_char_boundary(e));
+            let edits = [" ", "\"", "(", ";", "x", "'", "/*", "1e", "."]
+                .into_iter()
+                .map(|insert| (at, insert))
+                .chain(deletion.map(|e| (e, "")));
+            for (old_end, insert) in edits {
                 let mut p = base.clone();
                 let edit = TextEdit {
                     start: at,
-                    old_end: at,
+                    old_end,
                     new_text: insert.into(),
                 };
                 let new_text = p.edit(&text, &edit);
                 let q = p.reparse(&new_text);
                 let full = errors::collect(FileId(0), &new_text, &q.tree);
-                assert_eq!(q.diagnostics, full, "inserting {insert:?} at {at}");
+                assert_eq!(q.diagnostics, full, "{edit:?}");
                 checked_errors += usize::from(!full.is_empty());
             }
         }
