@@ -77,8 +77,9 @@ pub(crate) enum ClockExpr {
     },
     /// `Clock(interval)` with a Real interval.
     Real(Expr),
-    /// `Clock(condition)`: ticks when `condition` becomes true.
-    Event(Expr),
+    /// `Clock(condition, startInterval)`: ticks when `condition` becomes
+    /// true; `interval()` is `startInterval` at the first tick.
+    Event(Expr, Expr),
     /// `Clock(c, solverMethod)`.
     Solver(Box<ClockExpr>, String),
     /// `subSample(c, factor)`, `superSample(c, factor)`; factor 0: inferred.
@@ -392,6 +393,24 @@ impl<'m> Preparer<'m> {
             Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
                 Ok(ClockExpr::Var(r.parts[0].name.clone()))
             }
+            // An element of an array of clocks (`u[2]`), by its scalar name.
+            Expr::Ref(r) if r.parts.len() == 1 => {
+                let mut index = Vec::new();
+                for sub in &r.parts[0].subscripts {
+                    let flat::Subscript::Expr(i) = sub else {
+                        return Err(format!("the clock expression `{e}`"));
+                    };
+                    let model = self.model;
+                    let ev = self.evaluator.get_or_insert_with(|| Expander::new(model));
+                    let v = ev.scalar(i).and_then(|i| ev.eval(&i))?;
+                    index.push(format!("{}", v as i64));
+                }
+                Ok(ClockExpr::Var(format!(
+                    "{}[{}]",
+                    r.parts[0].name,
+                    index.join(",")
+                )))
+            }
             Expr::If {
                 branches,
                 else_value,
@@ -461,15 +480,16 @@ impl<'m> Preparer<'m> {
                                     resolution: args[1].clone(),
                                 },
                                 "interval" => ClockExpr::Real(args[0].clone()),
-                                _ => ClockExpr::Event(args[0].clone()),
+                                _ => ClockExpr::Event(args[0].clone(), args[1].clone()),
                             });
                         }
                         match arguments.as_slice() {
                             [] => Ok(ClockExpr::Inferred),
                             [c] if self.is_clock(c) => self.clock_expr(c),
-                            [a] | [a, _] if self.kind(a) == Kind::Boolean => {
-                                Ok(ClockExpr::Event(a.clone()))
-                            }
+                            [a] | [a, _] if self.kind(a) == Kind::Boolean => Ok(ClockExpr::Event(
+                                a.clone(),
+                                arguments.get(1).cloned().unwrap_or(Expr::Real(0.0)),
+                            )),
                             [a] if self.kind(a) == Kind::Integer => Ok(ClockExpr::Rational {
                                 counter: a.clone(),
                                 resolution: Expr::Integer(1),
@@ -637,6 +657,34 @@ impl<'m> Preparer<'m> {
                 if self.is_clock(lhs) || self.is_clock(rhs) {
                     if tick.is_some() {
                         return Err(fail("a clock equation inside a clocked when".into()));
+                    }
+                    // Arrays of clocks are equal element by element.
+                    let dims = |x: &Expr| {
+                        let n = sym::try_ref_name(x)?;
+                        let v = self.model.variables.iter().find(|v| v.name == n)?;
+                        let d: Option<Vec<usize>> = v
+                            .dims
+                            .iter()
+                            .map(|d| match d {
+                                flat::Dim::Fixed(k) => Some(*k as usize),
+                                _ => None,
+                            })
+                            .collect();
+                        d.filter(|d| !d.is_empty()).map(|d| (n.to_owned(), d))
+                    };
+                    if let (Some((a, da)), Some((b, db))) = (dims(lhs), dims(rhs)) {
+                        if da != db {
+                            return Err(fail(format!("clock arrays of sizes {da:?} and {db:?}")));
+                        }
+                        let names = crate::expand::element_names;
+                        for (x, y) in names(&a, &da).into_iter().zip(names(&b, &db)) {
+                            self.clocks.equalities.push((
+                                ClockExpr::Var(x),
+                                ClockExpr::Var(y),
+                                span,
+                            ));
+                        }
+                        return Ok(());
                     }
                     let a = self.clock_expr(lhs).map_err(fail)?;
                     let b = self.clock_expr(rhs).map_err(fail)?;
@@ -837,8 +885,15 @@ enum Ticks {
     /// At `start + k·interval`, `k = 0, 1, …` (MLS 16.3: periodic clocks
     /// tick first at the start time).
     Periodic { start: f64, interval: f64 },
-    /// When `condition` becomes true (MLS 16.3 event clock).
-    Event { condition: Expr },
+    /// When `condition` becomes true (MLS 16.3 event clock), at the base
+    /// ticks `offset + m·step` (counted from 0; sub-clocks of an event
+    /// clock, MLS 16.5.2).
+    Event {
+        condition: Expr,
+        start_interval: f64,
+        offset: i64,
+        step: i64,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -1131,10 +1186,17 @@ impl Inference<'_, '_> {
             ClockExpr::Real(interval) => self
                 .number(interval)
                 .and_then(|i| periodic(self.start_time, i)),
-            ClockExpr::Event(condition) => self.ex.scalar(condition).map(|condition| Resolved {
-                ticks: Ticks::Event { condition },
-                solver: None,
-            }),
+            ClockExpr::Event(condition, start_interval) => (|| {
+                Ok(Resolved {
+                    ticks: Ticks::Event {
+                        condition: self.ex.scalar(condition)?,
+                        start_interval: self.number(start_interval)?,
+                        offset: 0,
+                        step: 1,
+                    },
+                    solver: None,
+                })
+            })(),
             ClockExpr::Solver(base, method) => {
                 let mut r = self.eval(base)?;
                 if let Ok(r) = &mut r {
@@ -1155,10 +1217,25 @@ impl Inference<'_, '_> {
                     }) => periodic(start, if sub { interval * f } else { interval / f })
                         .map(|r| Resolved { solver, ..r }),
                     Ok(_) if f == 1.0 => self.eval(base)?,
-                    Ok(_) => Err(format!(
-                        "{} of an event clock",
-                        if sub { "subSample" } else { "superSample" }
-                    )),
+                    Ok(Resolved {
+                        ticks:
+                            Ticks::Event {
+                                condition,
+                                start_interval,
+                                offset,
+                                step,
+                            },
+                        solver,
+                    }) if sub => Ok(Resolved {
+                        ticks: Ticks::Event {
+                            condition,
+                            start_interval,
+                            offset,
+                            step: step * f as i64,
+                        },
+                        solver,
+                    }),
+                    Ok(_) => Err("superSample of an event clock".into()),
                     Err(m) => Err(m),
                 }
             }
@@ -1179,9 +1256,33 @@ impl Inference<'_, '_> {
                             .map(|r| Resolved { solver, ..r })
                     }
                     Ok(_) if shift == 0.0 => self.eval(base)?,
+                    // An event clock is shifted by whole ticks (MLS 16.5.2:
+                    // resolution 1).
+                    Ok(Resolved {
+                        ticks:
+                            Ticks::Event {
+                                condition,
+                                start_interval,
+                                offset,
+                                step,
+                            },
+                        solver,
+                    }) if !back && shift.fract() == 0.0 => Ok(Resolved {
+                        ticks: Ticks::Event {
+                            condition,
+                            start_interval,
+                            offset: offset + shift as i64 * step,
+                            step,
+                        },
+                        solver,
+                    }),
                     Ok(_) => Err(format!(
                         "{} of an event clock",
-                        if back { "backSample" } else { "shiftSample" }
+                        if back {
+                            "backSample".to_owned()
+                        } else {
+                            format!("shiftSample by {shift} ticks")
+                        }
                     )),
                     Err(m) => Err(m),
                 }
@@ -1190,8 +1291,10 @@ impl Inference<'_, '_> {
     }
 }
 
-/// The `when` condition of a clock's ticks.
-fn condition(r: &Resolved, start_time: f64) -> Expr {
+/// The `when` condition of a clock's ticks. `counters`: the tick counters
+/// of the event clocks that are sub-sampled or shifted (their condition and
+/// counter variable).
+fn condition(r: &Resolved, start_time: f64, counters: &mut Vec<(Expr, String)>) -> Expr {
     match &r.ticks {
         Ticks::Periodic { start, interval } => {
             // Ticks before the start time are not executed (backSample).
@@ -1202,7 +1305,66 @@ fn condition(r: &Resolved, start_time: f64) -> Expr {
             }
             sym::call("sample", vec![Expr::Real(s), Expr::Real(*interval)])
         }
-        Ticks::Event { condition } => condition.clone(),
+        Ticks::Event {
+            condition,
+            offset: 0,
+            step: 1,
+            ..
+        } => condition.clone(),
+        Ticks::Event {
+            condition,
+            offset,
+            step,
+            ..
+        } => {
+            let name = match counters.iter().find(|(c, _)| c == condition) {
+                Some((_, n)) => n.clone(),
+                None => {
+                    let n = format!("$eventTicks{}", counters.len());
+                    counters.push((condition.clone(), n.clone()));
+                    n
+                }
+            };
+            // The base ticks before this one: `pre` of the counter.
+            let count = sym::call("pre", vec![sym::var(&name)]);
+            let since = sym::sub(count, Expr::Integer(*offset));
+            let mut c = sym::bin(
+                BinaryOp::And,
+                condition.clone(),
+                sym::bin(BinaryOp::Ge, since.clone(), Expr::Integer(0)),
+            );
+            if *step > 1 {
+                c = sym::bin(
+                    BinaryOp::And,
+                    c,
+                    sym::bin(
+                        BinaryOp::Eq,
+                        sym::call("mod", vec![since, Expr::Integer(*step)]),
+                        Expr::Integer(0),
+                    ),
+                );
+            }
+            c
+        }
+    }
+}
+
+/// A discrete variable of the lowering, with its start value.
+fn auxiliary(name: String, ty: flat::Type, start: f64, what: &str, span: Span) -> dae::Variable {
+    dae::Variable {
+        name,
+        role: Role::Discrete,
+        ty,
+        causality: flat::Causality::None,
+        binding: None,
+        value: None,
+        start: Some(Expr::Real(start)),
+        start_value: Some(start),
+        fixed: Some(true),
+        nominal: None,
+        state_select: None,
+        description: Some(what.into()),
+        span,
     }
 }
 
@@ -1236,7 +1398,7 @@ pub(crate) fn lower(
     }));
     let mut aux_names = aux_names;
     hoist_crossing_arguments(eqs, &mut aux_names, span);
-    let (mut extra, gone) = lower_scalar(ex, clocks, eqs, whens, &aux_names);
+    let (mut extra, gone) = lower_scalar(ex, clocks, eqs, whens, &aux_names, span);
     let mut back = Vec::new();
     let mut kept = Vec::new();
     for (i, e) in std::mem::take(eqs).into_iter().enumerate() {
@@ -1322,6 +1484,7 @@ fn lower_scalar(
     eqs: &mut [ScalarEq],
     whens: &mut Vec<WhenEq>,
     aux_names: &HashSet<String>,
+    span: Span,
 ) -> (Vec<dae::Variable>, HashSet<usize>) {
     let mut diagnostics = Vec::new();
     let is_var = |n: &str| {
@@ -1554,6 +1717,8 @@ fn lower_scalar(
         .collect();
     let order = structure::tarjan(&deps);
     let mut first_ticks: HashMap<usize, String> = HashMap::new();
+    let mut last_ticks: HashMap<usize, String> = HashMap::new();
+    let mut counters: Vec<(Expr, String)> = Vec::new();
     let mut extra = Vec::new();
     let mut new_whens: Vec<WhenEq> = Vec::new();
     let mut last_condition: Option<Expr> = None;
@@ -1595,9 +1760,22 @@ fn lower_scalar(
                     },
                     ("interval", _) => match &r.ticks {
                         Ticks::Periodic { interval, .. } => Some(Expr::Real(*interval)),
-                        Ticks::Event { .. } => {
-                            failure.get_or_insert("`interval()` of an event clock".into());
-                            None
+                        // The time since the previous tick; `startInterval`
+                        // at the first one (MLS 16.3).
+                        Ticks::Event { start_interval, .. } => {
+                            let n = first_ticks.len();
+                            let first = first_ticks
+                                .entry(c.partition)
+                                .or_insert_with(|| format!("$firstTick{n}"))
+                                .clone();
+                            let n = last_ticks.len();
+                            let last = last_ticks
+                                .entry(c.partition)
+                                .or_insert_with(|| format!("$lastTick{n}"));
+                            Some(Expr::If {
+                                branches: vec![(sym::var(&first), Expr::Real(*start_interval))],
+                                else_value: Box::new(sym::sub(sym::var("time"), sym::var(last))),
+                            })
                         }
                     },
                     ("firstTick", _) => {
@@ -1631,7 +1809,7 @@ fn lower_scalar(
         let value = sym::map(&value, &mut |s| {
             sym::try_ref_name(s).and_then(|n| previous.get(n).cloned())
         });
-        let cond = condition(r, clocks.start_time);
+        let cond = condition(r, clocks.start_time, &mut counters);
         let action = WhenAction::Assign {
             target: c.var.clone(),
             value,
@@ -1652,40 +1830,70 @@ fn lower_scalar(
             }
         }
     }
-    // `firstTick()` is true at the first tick only (MLS 16.9): reset after
-    // every equation of its partition ran.
-    let mut first_ticks: Vec<(usize, String)> = first_ticks.into_iter().collect();
-    first_ticks.sort();
+    // After every equation of its partition ran: `firstTick()` is false
+    // from the second tick on (MLS 16.4), the last tick time of event
+    // clocks for `interval()`, and the tick counters of event clocks.
+    let mut ticks: Vec<(usize, String, Expr, flat::Type, f64, &str)> = Vec::new();
     for (p, name) in first_ticks {
+        ticks.push((
+            p,
+            name,
+            Expr::Bool(false),
+            flat::Type::Boolean,
+            1.0,
+            "firstTick()",
+        ));
+    }
+    for (p, name) in last_ticks {
+        ticks.push((
+            p,
+            name,
+            sym::var("time"),
+            flat::Type::Real,
+            clocks.start_time,
+            "the last tick of an event clock",
+        ));
+    }
+    ticks.sort_by(|a, b| a.1.cmp(&b.1));
+    let mut tick_whens = Vec::new();
+    for (p, name, value, ty, start, what) in ticks {
         let r = resolved[p].as_ref().expect("resolved partition");
         let span = eqs[partitions[p][0]].span;
-        new_whens.push(WhenEq {
+        tick_whens.push(WhenEq {
             branches: vec![WhenBranch {
-                condition: condition(r, clocks.start_time),
+                condition: condition(r, clocks.start_time, &mut counters),
                 actions: vec![WhenAction::Assign {
                     target: name.clone(),
-                    value: Expr::Bool(false),
+                    value,
                     span,
                 }],
                 span,
             }],
             span,
         });
-        extra.push(dae::Variable {
-            name,
-            role: Role::Discrete,
-            ty: flat::Type::Boolean,
-            causality: flat::Causality::None,
-            binding: None,
-            value: None,
-            start: Some(Expr::Bool(true)),
-            start_value: Some(1.0),
-            fixed: Some(true),
-            nominal: None,
-            state_select: None,
-            description: Some("firstTick() of a clocked partition".into()),
+        extra.push(auxiliary(name, ty, start, what, span));
+    }
+    new_whens.append(&mut tick_whens);
+    for (c, name) in counters {
+        new_whens.push(WhenEq {
+            branches: vec![WhenBranch {
+                condition: c,
+                actions: vec![WhenAction::Assign {
+                    target: name.clone(),
+                    value: sym::add(sym::call("pre", vec![sym::var(&name)]), Expr::Integer(1)),
+                    span,
+                }],
+                span,
+            }],
             span,
         });
+        extra.push(auxiliary(
+            name,
+            flat::Type::Integer,
+            0.0,
+            "the ticks of an event clock",
+            span,
+        ));
     }
     if diagnostics.iter().any(Diagnostic::is_error) {
         ex.diagnostics.append(&mut diagnostics);
@@ -2022,6 +2230,71 @@ mod tests {
             .map(|b| b.condition.to_string())
             .expect("n is assigned");
         assert_eq!(cond, "'b'");
+    }
+
+    #[test]
+    fn sub_clocks_of_an_event_clock_count_its_ticks() {
+        // c = Clock(b); n = sample(1, c) summed; m = subSample(n, 2) shifted
+        // by one tick of the sub-clock: m ticks at the base ticks 2 + 2k
+        // (counted from 0) of one tick counter of c.
+        let mut b = variable("b", flat::Type::Boolean, flat::Variability::Discrete);
+        b.binding = Some(sym::bin(
+            causa_ir::ast::BinaryOp::Gt,
+            call("sin", vec![r("time")]),
+            Expr::Real(0.0),
+        ));
+        let m = model(
+            vec![b, clock("c"), real("n"), real("m")],
+            vec![
+                eq(1, r("c"), call("Clock", vec![r("b")])),
+                eq(
+                    2,
+                    r("n"),
+                    sym::add(
+                        call("previous", vec![r("n")]),
+                        call("sample", vec![Expr::Integer(1), r("c")]),
+                    ),
+                ),
+                eq(
+                    3,
+                    r("m"),
+                    call(
+                        "shiftSample",
+                        vec![
+                            call("subSample", vec![r("n"), Expr::Integer(2)]),
+                            Expr::Integer(1),
+                            Expr::Integer(1),
+                        ],
+                    ),
+                ),
+            ],
+        );
+        let d = build(&m);
+        let condition = |var: &str| {
+            d.whens
+                .iter()
+                .flat_map(|w| &w.branches)
+                .find(|b| {
+                    b.actions
+                        .iter()
+                        .any(|a| matches!(a, WhenAction::Assign { target, .. } if target == var))
+                })
+                .map(|b| b.condition.to_string())
+                .unwrap_or_else(|| panic!("`{var}` is not assigned"))
+        };
+        assert_eq!(condition("n"), "'b'");
+        let cm = condition("m");
+        assert!(
+            cm.contains("pre('$eventTicks0') - 2 >= 0")
+                && cm.contains("mod(pre('$eventTicks0') - 2, 2) == 0"),
+            "{cm}"
+        );
+        let counter = condition("$eventTicks0");
+        assert_eq!(counter, "'b'");
+        assert_eq!(
+            d.try_variable("$eventTicks0").map(|v| v.role),
+            Some(Role::Discrete)
+        );
     }
 
     #[test]

@@ -62,7 +62,7 @@ pub fn parse_csv(text: &str) -> Result<Table, String> {
 pub fn parse_signals(text: &str) -> Vec<String> {
     text.lines()
         .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.eq_ignore_ascii_case("time"))
+        .filter(|l| !l.is_empty() && !l.starts_with("//") && !l.eq_ignore_ascii_case("time"))
         .map(str::to_owned)
         .collect()
 }
