@@ -233,7 +233,7 @@ impl Backend {
         dispatch::blocking("modelica/codegen", move || codegen::run(&state, params)).await?
     }
 
-    async fn codegen_targets(&self) -> Result<serde_json::Value> {
+    async fn codegen_targets(&self, _: serde_json::Value) -> Result<serde_json::Value> {
         dispatch::blocking("modelica/codegenTargets", codegen::targets).await
     }
 

@@ -224,6 +224,7 @@ def test_storm_of_random_edits_with_requests():
             assert server.alive(), f"the server died at edit {k}"
         times.sort()
         print(f"storm: {edits} edits, {answered} requests, p50 {times[len(times) // 2] * 1e3:.1f} ms, "
+              f"p95 {times[int(len(times) * 0.95)] * 1e3:.1f} ms, "
               f"p99 {times[int(len(times) * 0.99)] * 1e3:.1f} ms, slowest {slowest * 1e3:.1f} ms, "
               f"{len(slow)} over 1 s", flush=True)
         # The server's text matches ours: once it is idle, the last syntax
