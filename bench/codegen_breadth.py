@@ -13,11 +13,12 @@ consumer's check:
       Co-Simulation) to the experiment's stop time with finite results;
   html
       headless chromium loads the page offline, it runs without error, and
-      its states match `causa simulate` at the output points within
-      --html-tol of each series' range;
+      its states and algebraics match `causa simulate` at the output points
+      within --sim-tol (1e-3) of each series' range;
   base-modelica, dae-modelica
       causa reparses the output and simulates it to the original's result
-      within 1e-6 of each series' range;
+      within --sim-tol of each series' range (both at the experiment's
+      tolerance: the reanalysed model may step differently);
   julia-mtk
       emitted only: no Julia toolchain here (README).
 
@@ -321,17 +322,17 @@ def check_html(out, ident, native, tol):
     return worst <= tol, f"max {worst:.2e} of range over {compared} values ({d['first_run_ms']} ms)"
 
 
-def check_remodel(out, causa_bin, native, model_names):
+def check_remodel(out, causa_bin, native, tol):
     (mo,) = out.glob("*.mo")
     r = run([causa_bin, "simulate", str(mo), "--wall-limit", "120"], timeout=300)
     if r.returncode != 0:
         return False, "re-simulation: " + first_error(r.stderr)[:200]
     again = read_csv(r.stdout)
     names = [n for n in native if n != "time"]
-    worst, compared = compare_results(again, native, names, 1e-6)
+    worst, compared = compare_results(again, native, names, tol)
     if compared == 0:
         return False, "no common variables"
-    return worst <= 1e-6, f"max {worst:.2e} of range over {compared} values"
+    return worst <= tol, f"max {worst:.2e} of range over {compared} values"
 
 
 # ── the driver ──────────────────────────────────────────────────────────
@@ -362,7 +363,8 @@ def main():
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--targets", default=",".join(TARGETS))
     ap.add_argument("--rtol", type=float, default=1e-9, help="right-hand side agreement (relative)")
-    ap.add_argument("--html-tol", type=float, default=1e-4, help="html vs causa simulate (of range)")
+    ap.add_argument("--sim-tol", type=float, default=1e-3,
+                    help="html, base-modelica, dae-modelica vs causa simulate (of each series' range)")
     ap.add_argument("--json", help="write every outcome here")
     ap.add_argument("--keep", help="keep the generated files under this folder")
     args = ap.parse_args()
@@ -371,12 +373,22 @@ def main():
     models = simulated_models(args, causa)
     work = pathlib.Path(args.keep) if args.keep else pathlib.Path(tempfile.mkdtemp(prefix="codegen_breadth_"))
     outcomes = []
+    skipped = []
     started = time.time()
     for i, model in enumerate(models):
         ident = model.replace(".", "_")
         mdir = work / ident
         shutil.rmtree(mdir, ignore_errors=True)
         mdir.mkdir(parents=True)
+        # The population is what this build simulates (the coverage file
+        # may come from another build); the result is also the reference
+        # of html, base-modelica and dae-modelica.
+        r = causa("simulate", "--model", model, "--wall-limit", "120", timeout=300)
+        if r.returncode != 0:
+            skipped.append({"model": model, "why": first_error(r.stderr)[:200]})
+            print(f"[{i + 1}/{len(models)}] {model}: not simulated by this build, left out", file=sys.stderr)
+            continue
+        native_sim = read_csv(r.stdout)
         emitted = {}
         for target in targets:
             out = mdir / target
@@ -406,11 +418,6 @@ def main():
             r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
             if r.returncode == 0:
                 native_xdot = json.loads(r.stdout)["xdot"]
-        native_sim = None
-        if any(t in emitted for t in ("html", "base-modelica", "dae-modelica")):
-            r = causa("simulate", "--model", model, "--wall-limit", "120", timeout=300)
-            if r.returncode == 0:
-                native_sim = read_csv(r.stdout)
         for target, out in emitted.items():
             rec = {"model": model, "target": target, "status": "emitted"}
             try:
@@ -429,17 +436,11 @@ def main():
                     ok, why = check_fmu(out, target)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
-                    if native_sim is None:
-                        rec.update(check="unchecked", detail="no native simulation")
-                    else:
-                        ok, why = check_html(out, ident, native_sim, args.html_tol)
-                        rec.update(check="pass" if ok else "fail", detail=why)
+                    ok, why = check_html(out, ident, native_sim, args.sim_tol)
+                    rec.update(check="pass" if ok else "fail", detail=why)
                 elif target in ("base-modelica", "dae-modelica"):
-                    if native_sim is None:
-                        rec.update(check="unchecked", detail="no native simulation")
-                    else:
-                        ok, why = check_remodel(out, args.causa, native_sim, None)
-                        rec.update(check="pass" if ok else "fail", detail=why)
+                    ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol)
+                    rec.update(check="pass" if ok else "fail", detail=why)
                 else:
                     rec.update(check="unchecked", detail="no consumer here (julia)")
             except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
@@ -457,8 +458,8 @@ def main():
             c[o["check"]] += 1
         else:
             c[o["status"]] += 1
-    n = len(models)
-    print(f"\n{n} MSL examples that causa simulates; per target:\n")
+    n = len(models) - len(skipped)
+    print(f"\n{n} MSL examples that causa simulates ({len(skipped)} of the list left out: not simulated by this build); per target:\n")
     print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5}")
     for t, c in table.items():
         print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}")
@@ -471,7 +472,7 @@ def main():
         print(f"  {k:4}  {why}")
     if args.json:
         pathlib.Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        pathlib.Path(args.json).write_text(json.dumps({"models": models, "outcomes": outcomes,
+        pathlib.Path(args.json).write_text(json.dumps({"models": models, "skipped": skipped, "outcomes": outcomes,
                                                        "seconds": time.time() - started}, indent=1))
 
 

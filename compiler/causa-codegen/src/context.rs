@@ -248,6 +248,10 @@ pub struct Context {
     pub zero_crossings: Vec<ZeroCrossing>,
     pub whens: Vec<When>,
     pub initial_equations: Vec<Residual>,
+    /// The states the initial equations determine (1.2): indices into
+    /// `states` of those neither fixed nor left at their start value by
+    /// an under-determined initialization (MLS 8.6).
+    pub initial_unknowns: Vec<usize>,
     pub experiment: dae::Experiment,
     /// The features the model uses (names as in `target.toml`).
     pub features: Vec<&'static str>,
@@ -1002,6 +1006,18 @@ pub fn build(
             }
         }
     }
+    let initial_unknowns = if dae.initial_equations.is_empty() {
+        Vec::new()
+    } else {
+        states
+            .iter()
+            .filter(|v| {
+                !dae.initialization.fixed_states.contains(&v.name)
+                    && !dae.initialization.defaulted_states.contains(&v.name)
+            })
+            .map(|v| v.index)
+            .collect()
+    };
     let context = Context {
         uses_time,
         context_version: CONTEXT_VERSION,
@@ -1034,6 +1050,7 @@ pub fn build(
         blocks,
         zero_crossings,
         whens,
+        initial_unknowns,
         initial_equations,
         experiment: dae.experiment.clone(),
         features,
