@@ -441,6 +441,17 @@ impl<'m> Preparer<'m> {
                                 .first()
                                 .or_else(|| named.iter().find(|(n, _)| n == "c").map(|(_, e)| e))
                                 .ok_or("`Clock(solverMethod = …)` without a clock")?;
+                            // A String parameter: its binding (MLS 16.8.2).
+                            let mut s = s;
+                            for _ in 0..8 {
+                                let Some(n) = sym::try_ref_name(s) else { break };
+                                match self.model.variables.iter().find(|v| v.name == n) {
+                                    Some(flat::Variable {
+                                        binding: Some(b), ..
+                                    }) => s = b,
+                                    _ => break,
+                                }
+                            }
                             let Expr::String(method) = s else {
                                 return Err(format!("the solver method `{s}`"));
                             };
@@ -1349,6 +1360,10 @@ fn condition(r: &Resolved, start_time: f64, counters: &mut Vec<(Expr, String)>) 
     }
 }
 
+fn call_previous(name: &str) -> Expr {
+    sym::call("previous", vec![sym::var(name)])
+}
+
 /// A discrete variable of the lowering, with its start value.
 fn auxiliary(name: String, ty: flat::Type, start: f64, what: &str, span: Span) -> dae::Variable {
     dae::Variable {
@@ -1403,8 +1418,9 @@ pub(crate) fn lower(
     let mut kept = Vec::new();
     for (i, e) in std::mem::take(eqs).into_iter().enumerate() {
         let aux_name = (i >= n_model)
-            .then(|| sym::try_ref_name(&e.lhs).map(str::to_owned))
-            .flatten();
+            .then(|| sym::try_ref_name(&e.lhs).filter(|n| aux_names.contains(*n)))
+            .flatten()
+            .map(str::to_owned);
         match (gone.contains(&i), aux_name) {
             (true, Some(name)) => extra.push(dae::Variable {
                 name,
@@ -1481,7 +1497,7 @@ fn hoist_crossing_arguments(eqs: &mut Vec<ScalarEq>, aux: &mut HashSet<String>, 
 fn lower_scalar(
     ex: &mut Expander<'_>,
     clocks: &Clocks,
-    eqs: &mut [ScalarEq],
+    eqs: &mut Vec<ScalarEq>,
     whens: &mut Vec<WhenEq>,
     aux_names: &HashSet<String>,
     span: Span,
@@ -1509,17 +1525,18 @@ fn lower_scalar(
     for _ in 0..eqs.len() {
         uf.add();
     }
-    let mut first_eq: HashMap<&str, usize> = HashMap::new();
+    let mut first_eq: HashMap<String, usize> = HashMap::new();
     for (i, s) in scans.iter().enumerate() {
         for v in &s.own {
             match first_eq.get(v.as_str()) {
                 Some(&j) => uf.union(i, j),
                 None => {
-                    first_eq.insert(v, i);
+                    first_eq.insert(v.clone(), i);
                 }
             }
         }
     }
+    let mut scans = scans;
     let mut members: HashMap<usize, Vec<usize>> = HashMap::new();
     for i in 0..eqs.len() {
         let r = uf.find(i);
@@ -1599,11 +1616,25 @@ fn lower_scalar(
         }
     }
     let mut resolved: Vec<Option<Resolved>> = Vec::new();
+    let mut discretized: Vec<(usize, f64, bool)> = Vec::new();
     for (p, m) in partitions.iter().enumerate() {
         let span = eqs[m[0]].span;
         match inf.resolve(p) {
             Some(Ok(r)) => {
-                if let Some(&i) = m.iter().find(|&&i| scans[i].der) {
+                let euler = match (&r.solver, &r.ticks) {
+                    (Some(method), Ticks::Periodic { interval, .. })
+                        if method == "ExplicitEuler" || method == "ImplicitEuler" =>
+                    {
+                        Some((*interval, method == "ExplicitEuler"))
+                    }
+                    _ => None,
+                };
+                if let Some((h, explicit)) = euler
+                    && m.iter().any(|&i| scans[i].der)
+                {
+                    discretized.push((p, h, explicit));
+                    resolved.push(Some(r));
+                } else if let Some(&i) = m.iter().find(|&&i| scans[i].der) {
                     diagnostics.push(error(
                         format!(
                             "a continuous-time equation in a clocked partition (solverMethod {:?}, MLS 16.8)",
@@ -1630,6 +1661,66 @@ fn lower_scalar(
         }
     }
     drop(inf);
+    // Discretized continuous-time partitions (MLS 16.8): `der(x)` becomes
+    // the clocked variable `$der.x`, and `x` is integrated from the previous
+    // tick, `x = previous(x) + h·previous($der.x)` (ExplicitEuler) or
+    // `+ h·$der.x` (ImplicitEuler); at the first tick `x` keeps its start.
+    let mut ders: Vec<String> = Vec::new();
+    for &(p, h, explicit) in &discretized {
+        let mut states: Vec<String> = Vec::new();
+        for &i in &partitions[p].clone() {
+            if !scans[i].der {
+                continue;
+            }
+            let e = &mut eqs[i];
+            for side in [&mut e.lhs, &mut e.rhs] {
+                *side = sym::map(side, &mut |s| {
+                    let x = sym::try_der_name(s)?;
+                    if !states.iter().any(|y| y == x) {
+                        states.push(x.to_owned());
+                    }
+                    Some(sym::var(&format!("$der.{x}")))
+                });
+            }
+        }
+        for x in states {
+            let d = format!("$der.{x}");
+            let rate = if explicit {
+                call_previous(&d)
+            } else {
+                sym::var(&d)
+            };
+            let span = eqs[partitions[p][0]].span;
+            partitions[p].push(eqs.len());
+            eqs.push(ScalarEq {
+                lhs: sym::var(&x),
+                rhs: Expr::If {
+                    branches: vec![(sym::call("firstTick", vec![]), call_previous(&x))],
+                    else_value: Box::new(sym::add(
+                        call_previous(&x),
+                        sym::mul(Expr::Real(h), rate),
+                    )),
+                },
+                span,
+            });
+            ders.push(d);
+        }
+    }
+    if !ders.is_empty() {
+        let is_var = |n: &str| is_var(n) || ders.iter().any(|d| d == n);
+        for &(p, _, _) in &discretized {
+            for &i in &partitions[p] {
+                let mut s = Scan::default();
+                scan(&eqs[i].lhs, &is_var, false, false, &mut s);
+                scan(&eqs[i].rhs, &is_var, false, false, &mut s);
+                if i < scans.len() {
+                    scans[i] = s;
+                } else {
+                    scans.push(s);
+                }
+            }
+        }
+    }
 
     // Matching inside each partition (MLS 16.7.2: a partition is solved
     // for its own variables).
@@ -1719,7 +1810,18 @@ fn lower_scalar(
     let mut first_ticks: HashMap<usize, String> = HashMap::new();
     let mut last_ticks: HashMap<usize, String> = HashMap::new();
     let mut counters: Vec<(Expr, String)> = Vec::new();
-    let mut extra = Vec::new();
+    let mut extra: Vec<dae::Variable> = ders
+        .iter()
+        .map(|d| {
+            auxiliary(
+                d.clone(),
+                flat::Type::Real,
+                0.0,
+                "the derivative of a discretized state",
+                span,
+            )
+        })
+        .collect();
     let mut new_whens: Vec<WhenEq> = Vec::new();
     let mut last_condition: Option<Expr> = None;
     for scc in &order {
