@@ -1222,6 +1222,17 @@ impl<'t> Lowerer<'t> {
         if !usable(&n) {
             return None;
         }
+        // Most names are one identifier: take it without collecting the
+        // children through the cursor.
+        if let Some(only) = only_child(n)
+            && K::of(only).is_ident()
+        {
+            return Some(ast::Name {
+                global,
+                parts: vec![self.ident(only)?],
+                span: self.span(n),
+            });
+        }
         let parts: Vec<ast::Ident> = self
             .kids(n)
             .iter()
@@ -1239,6 +1250,14 @@ impl<'t> Lowerer<'t> {
     }
 
     fn type_specifier(&mut self, n: Node<'t>) -> Option<ast::Name> {
+        if let Some(only) = only_child(n)
+            && K::of(only) == K::Name
+        {
+            // No leading dot: the one child is the name.
+            let mut name = self.name(only, false)?;
+            name.span = self.span(n);
+            return Some(name);
+        }
         let kids = self.kids(n);
         let global = kids.field(F::Global).is_some();
         let mut name = self.name(kids.field(F::Name)?, global)?;
@@ -1249,6 +1268,18 @@ impl<'t> Lowerer<'t> {
     fn component_ref(&mut self, n: Node<'t>) -> Option<ast::ComponentRef> {
         if !usable(&n) {
             return None;
+        }
+        if let Some(only) = only_child(n)
+            && K::of(only).is_ident()
+        {
+            return Some(ast::ComponentRef {
+                global: false,
+                parts: vec![ast::RefPart {
+                    name: self.ident(only)?,
+                    subscripts: None,
+                }],
+                span: self.span(n),
+            });
         }
         let mut global = false;
         let mut parts: Vec<ast::RefPart> = Vec::new();
@@ -1321,6 +1352,15 @@ impl<'t> Lowerer<'t> {
                 i += 1;
             }
         }
+    }
+}
+
+/// The child of a node with exactly one, found without a cursor walk.
+fn only_child(n: Node<'_>) -> Option<Node<'_>> {
+    if n.child_count() == 1 {
+        n.child(0)
+    } else {
+        None
     }
 }
 
