@@ -340,6 +340,9 @@ impl<'a> Expander<'a> {
             }
             return Ok(v);
         }
+        if let Some(v) = self.try_external_object(&base)? {
+            return self.subscripted(v, subs);
+        }
         if let Some(why) = self.skipped.get(&base) {
             return Err(format!(
                 "`{base}` is {why}, which simulation does not support yet"
@@ -807,7 +810,7 @@ impl<'a> Expander<'a> {
             .get(function)
             .ok_or_else(|| format!("unknown function `{function}`"))?;
         if f.external.is_some() {
-            return Err(format!("the external function `{function}`"));
+            return self.call_external(f, arguments, named);
         }
         if self.frames.borrow().len() > 48 {
             return Err(format!("calls of `{function}` nested too deeply"));

@@ -72,6 +72,8 @@ pub struct Expander<'a> {
     pub(crate) when_actions: RefCell<Option<Vec<WhenAction>>>,
     /// The conditions of the enclosing `if`-statement branches.
     pub(crate) path: RefCell<Vec<Expr>>,
+    /// External objects and the model's variables (`extcall.rs`).
+    pub(crate) ext: crate::extcall::ExtState<'a>,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -151,6 +153,7 @@ impl<'a> Expander<'a> {
             in_value: RefCell::new(0),
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
+            ext: crate::extcall::ExtState::new(model, None),
             diagnostics: Vec::new(),
         };
         for v in model.constants.iter().chain(&model.variables) {

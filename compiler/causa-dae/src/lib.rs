@@ -27,9 +27,11 @@ mod algorithm;
 mod clocked;
 mod eval;
 mod expand;
+mod extcall;
 mod index;
 mod structure;
 pub mod sym;
+pub use extcall::TableFiles;
 mod value;
 
 use causa_base::{Diagnostic, codes};
@@ -39,7 +41,11 @@ use std::collections::{HashMap, HashSet};
 
 /// Options of [`build_dae`].
 #[derive(Clone, Debug, Default)]
-pub struct Config {}
+pub struct Config {
+    /// Reads the table files of external table objects (none: tables must
+    /// be given in the model).
+    pub table_files: Option<TableFiles>,
+}
 
 /// Builds the hybrid DAE of a flat model. Returns `None` when errors leave
 /// no DAE to continue with.
@@ -48,6 +54,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     let (prepared, clock_diagnostics) = clocked::prepare(model);
     let model = prepared.as_ref().map_or(model, |p| &p.model);
     let mut ex = expand::Expander::new(model);
+    ex.ext = extcall::ExtState::new(model, config.table_files.clone());
     ex.diagnostics.extend(clock_diagnostics);
     let mut eqs = Vec::new();
     let mut whens = Vec::new();

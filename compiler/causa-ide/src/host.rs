@@ -112,6 +112,12 @@ impl AnalysisHost {
         &*self.loader
     }
 
+    /// The loader, shared (for readers that outlive a borrow, such as the
+    /// table files of a DAE build).
+    pub fn shared_loader(&self) -> Arc<dyn Loader> {
+        Arc::clone(&self.loader)
+    }
+
     pub fn roots(&self) -> &LibraryRoots {
         &self.roots
     }

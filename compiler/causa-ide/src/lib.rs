@@ -37,6 +37,7 @@ pub mod rerun;
 pub mod results;
 pub mod simulate;
 mod source_db;
+mod table_files;
 
 pub use causa_syntax::format;
 pub use flatten::{FlatResult, Flattener};

@@ -143,7 +143,19 @@ pub fn simulate(
     run.phase("flatten", true, t);
 
     let t = Instant::now();
-    let (dae, diagnostics) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    let model_file = host.db().path(flat_model.span.file).to_path_buf();
+    let table_files = crate::table_files::LoaderFiles::new(
+        host.shared_loader(),
+        Some(&model_file),
+        host.roots()
+            .dirs()
+            .map(std::path::Path::to_path_buf)
+            .collect(),
+    );
+    let config = causa_dae::Config {
+        table_files: Some(causa_dae::TableFiles(std::sync::Arc::new(table_files))),
+    };
+    let (dae, diagnostics) = causa_dae::build_dae(flat_model, &config);
     run.diagnostics.extend(diagnostics);
     let Some(dae) = dae else {
         run.fail("dae", t);

@@ -5,6 +5,7 @@
 //! ```text
 //! causa-base ← causa-syntax ← causa-lower
 //! causa-base ← causa-ir ← causa-lower, causa-flatten, causa-dae, causa-solve, causa-codegen, causa-sim
+//! causa-extfun ← causa-dae, causa-sim (the MSL's external functions, natively)
 //! causa-ide  → every compiler crate      server → causa-ide      causa-cli → causa-ide, server
 //! ```
 //!
@@ -30,10 +31,11 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("causa-ir", &[]),
     ("causa-lower", &["causa-syntax", "causa-ir"]),
     ("causa-flatten", &["causa-ir"]),
-    ("causa-dae", &["causa-ir"]),
+    ("causa-extfun", &[]),
+    ("causa-dae", &["causa-ir", "causa-extfun"]),
     ("causa-solve", &["causa-ir"]),
     ("causa-codegen", &["causa-ir"]),
-    ("causa-sim", &["causa-ir"]),
+    ("causa-sim", &["causa-ir", "causa-extfun"]),
     (
         "causa-ide",
         &[
@@ -48,6 +50,8 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "causa-solve",
             "causa-codegen",
             "causa-sim",
+            // Table files for external table objects (a `Files` reader).
+            "causa-extfun",
         ],
     ),
     ("causa-server", &["causa-ide", "causa-syntax"]),

@@ -28,11 +28,13 @@ fn settings(path: &Path) -> HashMap<String, String> {
 fn session(path: &Path) -> (AnalysisHost, Flattener, causa_base::FileId, String) {
     let text = std::fs::read_to_string(path).expect("fixture is readable");
     let mut host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
-    let name = "fixture.mo";
+    // The fixture's own path, so files it names (table files) resolve
+    // beside it.
+    let name = path;
     let mut change = Change::new();
     change.set_file_text(name, text.as_str());
     host.apply_change(change);
-    let file = host.load_file(name.as_ref()).expect("overlay");
+    let file = host.load_file(name).expect("overlay");
     let model = host
         .analysis()
         .file(file)

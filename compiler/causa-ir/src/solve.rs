@@ -448,6 +448,31 @@ pub struct FunctionRef {
     pub span: Option<Span>,
 }
 
+/// A constant argument of an external-object constructor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ExtValue {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+    String(String),
+    /// A Real or Integer array, row-major.
+    Array {
+        dims: Vec<usize>,
+        data: Vec<f64>,
+    },
+}
+
+/// An external object (MLS 12.9.7) the programs use, e.g. a table: the
+/// external (C) name of its constructor and that call's arguments, with
+/// any file it read already inlined. Programs pass object `k` to
+/// [`Op::Call`] as the constant `k + 1`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExternalObject {
+    pub constructor: String,
+    pub arguments: Vec<ExtValue>,
+    pub span: Option<Span>,
+}
+
 /// A sparsity pattern in compressed-row form: row `i` has nonzero columns
 /// `cols[row_starts[i]..row_starts[i + 1]]`, sorted.
 #[derive(Clone, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -485,6 +510,9 @@ pub struct Model {
     pub outputs: Program,
     pub output_names: Vec<String>,
     pub functions: Vec<FunctionRef>,
+    /// The external objects that calls of [`Model::functions`] receive.
+    #[serde(default)]
+    pub external_objects: Vec<ExternalObject>,
     /// Pattern of `∂F/∂[x, y]` (DAE form) or `∂f/∂x` (ODE form), when the
     /// lowering computed it.
     pub jacobian_sparsity: Option<Sparsity>,
@@ -609,6 +637,17 @@ impl fmt::Display for Model {
         fmt_vars(f, "d", &self.discretes)?;
         for (i, function) in self.functions.iter().enumerate() {
             writeln!(f, "f{i} {}/{}", function.name, function.arity)?;
+        }
+        for (i, object) in self.external_objects.iter().enumerate() {
+            write!(
+                f,
+                "object {} {}({} arguments)",
+                i + 1,
+                object.constructor,
+                object.arguments.len()
+            )?;
+            fmt_span(f, object.span)?;
+            writeln!(f)?;
         }
         for event in &self.time_events {
             match event.interval {

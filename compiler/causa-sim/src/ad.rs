@@ -101,7 +101,7 @@ impl Partials {
             return Ok(i);
         }
         let native = functions.get(f as usize);
-        let Some(&partial) = native.partials.get(k as usize) else {
+        let Some(partial) = native.partials.get(k as usize).cloned() else {
             return Err(SimError::new(format!(
                 "function `{}` has no derivative with respect to argument {}",
                 native.name,

@@ -142,6 +142,7 @@ impl ModelBuilder {
                 outputs: Program::new("outputs", 0),
                 output_names: Vec::new(),
                 functions: Vec::new(),
+                external_objects: Vec::new(),
                 jacobian_sparsity: None,
                 initial: None,
                 span: None,

@@ -1,14 +1,16 @@
 //! Native functions that Solver IR programs call by index
-//! ([`causa_ir::solve::Op::Call`]): builtins and, later, external functions.
+//! ([`causa_ir::solve::Op::Call`]): builtins, and the external functions of
+//! the MSL that `causa-extfun` implements.
 //! A model names them in [`causa_ir::solve::Model::functions`]; a
 //! [`FunctionTable`] resolves those names once, before execution.
 
 use crate::SimError;
-use causa_ir::solve::FunctionRef;
+use causa_ir::solve::{self, FunctionRef};
 use std::sync::Arc;
 
-/// A scalar function of scalar arguments.
-pub type NativeScalarFn = fn(&[f64]) -> f64;
+/// A scalar function of scalar arguments (a closure, so that external
+/// functions can hold their model's external objects).
+pub type NativeScalarFn = Arc<dyn Fn(&[f64]) -> f64 + Send + Sync>;
 
 /// A native function and, for forward-mode AD, its partial derivatives.
 #[derive(Clone)]
@@ -58,6 +60,98 @@ impl Registry {
             table.push(f.clone());
         }
         Ok(FunctionTable(Arc::from(table)))
+    }
+}
+
+impl Registry {
+    /// Resolves a model's function references, in order: registered
+    /// functions first, then the external functions `causa-extfun` runs
+    /// natively, bound to the model's external objects (built here from
+    /// their constructors' inlined arguments). An external function that
+    /// fails (e.g. a table lookup outside a table without extrapolation)
+    /// returns NaN, which the simulator reports as a non-finite value.
+    pub fn resolve_model(&self, model: &solve::Model) -> Result<FunctionTable, SimError> {
+        if model.external_objects.is_empty()
+            && model
+                .functions
+                .iter()
+                .all(|r| self.try_get(&r.name).is_some())
+        {
+            return self.resolve(&model.functions);
+        }
+        let mut objects = causa_extfun::Objects::new();
+        for o in &model.external_objects {
+            let args: Vec<causa_extfun::Value> = o.arguments.iter().map(ext_value).collect();
+            let (object, _) =
+                causa_extfun::construct(&o.constructor, &args, &causa_extfun::NoFiles).map_err(
+                    |e| {
+                        SimError::new(format!("the external object `{}`: {e}", o.constructor))
+                            .at(o.span)
+                    },
+                )?;
+            objects.add(object);
+        }
+        let objects = Arc::new(objects);
+        let mut table = Vec::with_capacity(model.functions.len());
+        for r in &model.functions {
+            if self.try_get(&r.name).is_some() {
+                table.extend(self.resolve(std::slice::from_ref(r))?.0.iter().cloned());
+                continue;
+            }
+            match causa_extfun::scalar_arity(&r.name) {
+                Some(n) if n == r.arity as usize => {
+                    table.push(external_native(&r.name, n, &objects))
+                }
+                Some(n) => {
+                    return Err(SimError::new(format!(
+                        "the external function `{}` takes {n} arguments, the model calls it with {}",
+                        r.name, r.arity
+                    ))
+                    .at(r.span));
+                }
+                None => {
+                    return Err(SimError::new(format!("unknown function `{}`", r.name)).at(r.span));
+                }
+            }
+        }
+        Ok(FunctionTable(Arc::from(table)))
+    }
+}
+
+fn ext_value(v: &solve::ExtValue) -> causa_extfun::Value {
+    match v {
+        solve::ExtValue::Real(x) => causa_extfun::Value::Real(*x),
+        solve::ExtValue::Integer(i) => causa_extfun::Value::Integer(*i),
+        solve::ExtValue::Boolean(b) => causa_extfun::Value::Boolean(*b),
+        solve::ExtValue::String(s) => causa_extfun::Value::String(s.clone()),
+        solve::ExtValue::Array { dims, data } => causa_extfun::Value::Array {
+            dims: dims.clone(),
+            data: data.clone(),
+        },
+    }
+}
+
+/// An external function of `causa-extfun` with its partial derivatives.
+fn external_native(name: &str, arity: usize, objects: &Arc<causa_extfun::Objects>) -> NativeFn {
+    let value = {
+        let (name, objects) = (name.to_owned(), Arc::clone(objects));
+        Arc::new(move |a: &[f64]| causa_extfun::scalar(&name, &objects, a).unwrap_or(f64::NAN))
+    };
+    let partials = (0..arity)
+        .map(|k| {
+            let (name, objects) = (name.to_owned(), Arc::clone(objects));
+            Arc::new(move |a: &[f64]| {
+                causa_extfun::scalar_with_partials(&name, &objects, a)
+                    .map(|(_, g)| g[k])
+                    .unwrap_or(f64::NAN)
+            }) as NativeScalarFn
+        })
+        .collect();
+    NativeFn {
+        name: name.to_owned(),
+        arity: arity as u32,
+        f: value,
+        partials,
     }
 }
 

@@ -95,7 +95,7 @@ impl System {
         registry: &Registry,
         config: SystemConfig,
     ) -> Result<System, SimError> {
-        let functions = registry.resolve(&model.functions)?;
+        let functions = registry.resolve_model(model)?;
         let (nx, ny, nd) = (model.n_states(), model.n_algebraics(), model.n_discretes());
         let form = match (&model.ode, &model.dae) {
             (Some(_), Some(_)) if config.prefer_dae => Form::Dae,

@@ -29,8 +29,11 @@ fn hypot_fn() -> Registry {
     r.register(NativeFn {
         name: "hypot".into(),
         arity: 2,
-        f: |a| a[0].hypot(a[1]),
-        partials: vec![|a| a[0] / a[0].hypot(a[1]), |a| a[1] / a[0].hypot(a[1])],
+        f: std::sync::Arc::new(|a: &[f64]| a[0].hypot(a[1])),
+        partials: vec![
+            std::sync::Arc::new(|a: &[f64]| a[0] / a[0].hypot(a[1])),
+            std::sync::Arc::new(|a: &[f64]| a[1] / a[0].hypot(a[1])),
+        ],
     });
     r
 }

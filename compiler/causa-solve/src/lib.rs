@@ -24,6 +24,7 @@
 //! - No IO; failures are diagnostics with the span of the equation.
 //! - Depends only on `causa-base` and `causa-ir`.
 
+mod external;
 use causa_base::{Diagnostic, Span, codes};
 use causa_ir::ast::{self, BinaryOp as AstOp};
 use causa_ir::dae::{self, Role};
@@ -65,6 +66,8 @@ struct Names {
     zero_crossings: Vec<Expr>,
     samples: Vec<(Expr, u32)>,
     initial: u32,
+    /// External functions and objects the programs call (`external.rs`).
+    externals: external::Externals,
 }
 
 struct Emitter<'n> {
@@ -257,8 +260,33 @@ impl<'n> Emitter<'n> {
                 arguments,
                 ..
             } => self.builtin(e, function, arguments)?,
+            Expr::Call {
+                function,
+                builtin: false,
+                arguments,
+                ..
+            } => self.external_call(function, arguments)?,
             other => return Err(format!("the expression `{other}`")),
         })
+    }
+
+    /// A call of an external function: objects as their handles (MLS 12.9).
+    fn external_call(&mut self, function: &str, args: &[Expr]) -> Result<Reg, String> {
+        let mut regs = Vec::with_capacity(args.len());
+        for a in args {
+            regs.push(match self.names.externals.try_object(a, self.span)? {
+                Some(handle) => self.c(handle),
+                None => self.expr(a)?,
+            });
+        }
+        let function = self
+            .names
+            .externals
+            .function(function, args.len(), self.span);
+        Ok(self.push(Op::Call {
+            function,
+            args: regs,
+        }))
     }
 
     fn builtin(&mut self, call: &Expr, function: &str, args: &[Expr]) -> Result<Reg, String> {
@@ -495,6 +523,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             .collect(),
         samples,
         initial,
+        externals: external::Externals::default(),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
     let explicit = !config.force_dae
@@ -840,6 +869,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
+    let (functions, external_objects) = names.externals.take();
     Ok(solve::Model {
         name: d.name.clone(),
         states,
@@ -853,7 +883,8 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         update: up.program,
         outputs: out.program,
         output_names,
-        functions: Vec::new(),
+        functions,
+        external_objects,
         jacobian_sparsity: None,
         initial,
         span: Some(d.span),
