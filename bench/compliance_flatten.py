@@ -25,6 +25,11 @@ import sys
 import time
 
 
+# Rumoca 0.10.2 on the same suite through its DAE stage (issue 3's
+# measurement): shouldPass accepted, shouldFail rejected, in percent.
+RUMOCA = (67.0, 76.0)
+
+
 def chapter(sections: list[str]) -> str:
     if not sections:
         return "?"
@@ -83,6 +88,9 @@ def main() -> int:
         r = rows[k]
         print(f"{k:>8} {r['true_n']:>7} {pct(r['true_ok'], r['true_n']):>9} {r['false_n']:>7} "
               f"{pct(r['false_ok'], r['false_n']):>9} {r['crash']:>6}")
+    r = rows["total"]
+    print(f"{'rumoca':>8} {r['true_n']:>7} {RUMOCA[0]:>8.1f}% {r['false_n']:>7} {RUMOCA[1]:>8.1f}%"
+          "   (rumoca 0.10.2 through its DAE stage, measured for issue 3; totals only)")
     print(f"{len(tests)} tests in {time.perf_counter() - t0:.1f} s")
     if a.json:
         with open(a.json, "w") as f:

@@ -721,6 +721,17 @@ impl<'a> Ctx<'a> {
             } else {
                 format!("{path}.{}", part.name.name)
             };
+            if self.conditional.contains(&path) {
+                self.diags.push(Diagnostic::error(
+                    codes::EF003,
+                    format!(
+                        "`{}` is a conditional component; it may only be modified or used in `connect` (MLS 4.4.5)",
+                        part.name.name
+                    ),
+                    part.name.span,
+                ));
+                return Err(());
+            }
             if i > 0 && self.protected.contains(&path) {
                 self.diags.push(Diagnostic::error(
                     codes::ER005,
@@ -1169,6 +1180,23 @@ impl<'a> Ctx<'a> {
     }
 
     fn builtin_call(
+        &mut self,
+        name: &str,
+        args: &'a ast::CallArguments,
+        sc: &Scope<'a>,
+    ) -> R<flat::Expr> {
+        if name == "cardinality" {
+            // Counts connections: a conditional connector is allowed here
+            // as in `connect` (MLS 4.4.5, 3.7.4.3).
+            let saved = std::mem::take(&mut self.conditional);
+            let r = self.builtin_call_inner(name, args, sc);
+            self.conditional = saved;
+            return r;
+        }
+        self.builtin_call_inner(name, args, sc)
+    }
+
+    fn builtin_call_inner(
         &mut self,
         name: &str,
         args: &'a ast::CallArguments,

@@ -134,6 +134,9 @@ pub(crate) struct Ctx<'a> {
     /// The variables declared `input` or `output` (also through a short
     /// class or an enclosing component), for the connector balance.
     pub causal_vars: HashSet<usize>,
+    /// Conditional components that are present: they may only be
+    /// modified or connected (MLS 4.4.5).
+    pub conditional: HashSet<String>,
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -231,6 +234,7 @@ impl<'a> Ctx<'a> {
             checked: crate::check::Checked::default(),
             protected: HashSet::new(),
             causal_vars: HashSet::new(),
+            conditional: HashSet::new(),
         }
     }
 
@@ -737,7 +741,9 @@ impl<'a> Ctx<'a> {
         let owner_scope = Scope::new(&c.owner);
         if let Some(cond) = &c.decl.condition {
             match self.eval(cond, &owner_scope).and_then(|v| v.as_bool()) {
-                Some(true) => {}
+                Some(true) => {
+                    self.conditional.insert(prefix.clone());
+                }
                 Some(false) => {
                     self.disabled.insert(prefix);
                     return;

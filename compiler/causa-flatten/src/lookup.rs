@@ -529,10 +529,20 @@ impl<'a> Ctx<'a> {
                             _ => None,
                         };
                         if let Some(Redecl::Component { clause, .. }) = &outer.redecl {
+                            // A non-replaceable array declared with `:` may
+                            // be redeclared with its sizes (MLS 7.3).
+                            let colon = decl
+                                .subscripts
+                                .iter()
+                                .chain(c.clause.subscripts.iter())
+                                .flatten()
+                                .any(|s| matches!(s, ast::Subscript::Colon { .. }));
+                            let mut prefixes = c.prefixes;
+                            prefixes.replaceable |= colon;
                             self.check_redeclaration(
                                 part.def,
                                 name,
-                                c.prefixes,
+                                prefixes,
                                 c.clause.prefix.variability == Some(ast::Variability::Constant),
                                 false,
                                 clause.span,
@@ -585,7 +595,9 @@ impl<'a> Ctx<'a> {
                             false,
                             def.name.span,
                         );
-                        if protected {
+                        // From outside the class: extends modifiers may
+                        // redeclare protected elements (MLS 4.1).
+                        if protected && Rc::ptr_eq(part, root) {
                             self.diags.push(Diagnostic::error(
                                 codes::ER005,
                                 format!(

@@ -275,7 +275,12 @@ impl<'a> Ctx<'a> {
         sc: &Scope<'a>,
         span: Span,
     ) {
-        let t = self.ety(e, sc);
+        // A range has the type of its bounds (`L.'U':L.'-'` is a vector
+        // of enumeration literals, MLS 3.4.4.1).
+        let t = match e {
+            flat::Expr::Range { start, .. } => self.ety(start, sc),
+            _ => self.ety(e, sc),
+        };
         if matches!(t.base, Base::Unknown | Base::Record(_)) {
             return;
         }
