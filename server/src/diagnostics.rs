@@ -62,9 +62,10 @@ impl Diagnostics {
         self.revision.load(Ordering::SeqCst) != revision
     }
 
-    /// Asked by the semantic phase between models and at each class the
-    /// flattener loads: waits while requests are being answered (they get
-    /// the CPU first), then says whether a newer edit made the run stale.
+    /// Asked by the syntax phase before it parses and by the semantic phase
+    /// between models and at each class the flattener loads: waits while
+    /// requests are being answered (they get the CPU first), then says
+    /// whether a newer edit made the run stale.
     fn interrupted(&self, revision: u64) -> bool {
         let started = std::time::Instant::now();
         while self.requests.load(Ordering::SeqCst) > 0
@@ -111,6 +112,12 @@ impl Diagnostics {
     ) -> Option<Vec<(DocSnapshot, Vec<lsp::Diagnostic>, bool)>> {
         let this = self.clone();
         let computed = dispatch::blocking("diagnostics", move || {
+            // Requests first: they reparse and lower what this run would
+            // (and share it), and a burst of edits before them makes this
+            // run stale anyway.
+            if this.interrupted(revision) {
+                return None;
+            }
             // Reparse what the edits left (without the lock), then take a
             // snapshot: the lock is released before the compiler runs. A
             // document edited since is left to the newer run.
