@@ -34,7 +34,12 @@ pub(crate) fn collect_in(
     }
     // An unterminated comment, string or quoted name swallows the rest of
     // the file; say that once instead of reporting the debris after it.
-    let unterminated = unterminated_token(text);
+    // With `from` (a token start, after an error-free prefix) the scan can
+    // start there: every token before it ends before it.
+    let unterminated = match from.and_then(|f| Some((f, text.get(f..)?))) {
+        Some((f, rest)) => unterminated_token(rest).map(|(at, what)| (at + f, what)),
+        None => unterminated_token(text),
+    };
     if let Some((at, what)) = unterminated {
         let len = if what == "block comment" { 2 } else { 1 };
         out.push(
