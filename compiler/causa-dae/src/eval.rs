@@ -200,8 +200,46 @@ impl<'a> Expander<'a> {
             return Ok(v);
         }
         let dims = v.dims().to_vec();
-        let sels = self.sels(subs, &dims)?;
-        v.select(&sels)
+        let error = match self.sels(subs, &dims) {
+            Ok(sels) => return v.select(&sels),
+            Err(m) => m,
+        };
+        // A subscript known only during simulation (an Integer or an
+        // enumeration variable, MLS 10.5): the element is chosen by an
+        // if-chain over the dimension's indices.
+        for (k, s) in subs.iter().enumerate() {
+            let (Subscript::Expr(e), Some(&d)) = (s, dims.get(k)) else {
+                continue;
+            };
+            let Ok(index) = self.val(e).and_then(Val::into_scalar) else {
+                continue;
+            };
+            if self.eval(&index).is_ok() || d == 0 || d > 256 {
+                continue;
+            }
+            let mut branches = Vec::with_capacity(d - 1);
+            let mut last = None;
+            for i in 1..=d {
+                let mut at = subs.to_vec();
+                at[k] = Subscript::Expr(Expr::Integer(i as i64));
+                let vi = self.subscripted(v.clone(), &at)?;
+                if i < d {
+                    let cond = Expr::Binary {
+                        op: BinaryOp::Eq,
+                        lhs: Box::new(index.clone()),
+                        rhs: Box::new(Expr::Integer(i as i64)),
+                    };
+                    branches.push((cond, vi));
+                } else {
+                    last = Some(vi);
+                }
+            }
+            return match last {
+                Some(l) => merge_if(branches, l),
+                None => Err(error),
+            };
+        }
+        Err(error)
     }
 
     /// A whole model variable, array or record, by flat name.

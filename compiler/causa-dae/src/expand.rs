@@ -267,6 +267,14 @@ impl<'a> Expander<'a> {
         sym::eval(e, &mut |n| self.value(n))
     }
 
+    /// Evaluates `e` at time `t` (parameters and constants known, `time`
+    /// = `t`): the right-hand side of an initial equation at the start.
+    pub fn eval_at(&self, e: &Expr, t: f64) -> Result<f64, String> {
+        sym::eval(e, &mut |n| {
+            if n == "time" { Some(t) } else { self.value(n) }
+        })
+    }
+
     pub fn attribute(&self, v: &'a flat::Variable, name: &str) -> Option<&'a Expr> {
         v.attributes.iter().find(|(n, _)| n == name).map(|(_, e)| e)
     }

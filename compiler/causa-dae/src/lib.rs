@@ -45,12 +45,20 @@ pub struct Config {
     /// Reads the table files of external table objects (none: tables must
     /// be given in the model).
     pub table_files: Option<TableFiles>,
+    /// The start time of the run when it overrides the model's
+    /// `experiment(StartTime = …)`: `time` in initial equations has this
+    /// value (MLS 8.6), e.g. for `parameter Real t0(fixed = false)` with
+    /// `initial equation t0 = time`.
+    pub start_time: Option<f64>,
 }
 
 /// Builds the hybrid DAE of a flat model. Returns `None` when errors leave
 /// no DAE to continue with.
 pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec<Diagnostic>) {
-    let _ = config;
+    let start_time = config
+        .start_time
+        .or(experiment(model.annotation.as_deref()).start_time)
+        .unwrap_or(0.0);
     let (prepared, clock_diagnostics) = clocked::prepare(model);
     let model = prepared.as_ref().map_or(model, |p| &p.model);
     let mut ex = expand::Expander::new(model);
@@ -73,13 +81,14 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         }
     }
     // Parameters computed at initialization (`fixed = false`, MLS 8.6)
-    // by an initial equation `p = f(known values)` get that value now.
+    // by an initial equation `p = f(known values)` get that value now;
+    // `time` is the start time there.
     loop {
         let mut progress = false;
         initial.retain(|e| {
             if let Some(name) = sym::try_ref_name(&e.lhs)
                 && ex.is_unknown_parameter(name)
-                && let Ok(v) = ex.eval(&e.rhs)
+                && let Ok(v) = ex.eval_at(&e.rhs, start_time)
             {
                 ex.set_value(name, v);
                 progress = true;
@@ -289,11 +298,85 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     structure::order(&mut dae, &mut diagnostics);
     structure::orient_discrete(&mut dae);
     structure::events(&mut dae, &mut diagnostics);
+    initial_values(&mut dae, start_time);
     structure::initialization(&mut dae, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {
         return (None, diagnostics);
     }
     (Some(dae), diagnostics)
+}
+
+/// Initial equations `v = e` (or `e = v`) of a state or discrete variable
+/// `v` whose `e` is known at the start — parameters, constants, `time` at
+/// `start_time`, and the values set by earlier such equations, in order —
+/// become `v`'s fixed start value (MLS 8.6: for a discrete variable also
+/// `pre(v)`). E.g. `initial algorithm count := integer((time - t0)/T);
+/// T_start := t0 + count*T;`.
+fn initial_values(dae: &mut dae::Dae, start_time: f64) {
+    let index: HashMap<String, usize> = dae
+        .variables
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (v.name.clone(), i))
+        .collect();
+    let mut known: HashMap<String, f64> = HashMap::new();
+    let equations = std::mem::take(&mut dae.initial_equations);
+    for e in equations {
+        let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
+            .into_iter()
+            .find_map(|(a, b)| {
+                let name = sym::try_ref_name(a).or_else(|| try_pre_name(a))?;
+                let &i = index.get(name)?;
+                let v = &dae.variables[i];
+                let pre = sym::try_ref_name(a).is_none();
+                if !matches!(v.role, Role::State | Role::Discrete)
+                    || (pre && v.role != Role::Discrete)
+                    || v.fixed == Some(true)
+                    || known.contains_key(name)
+                {
+                    return None;
+                }
+                let variables = &dae.variables;
+                let value = sym::eval(b, &mut |n| {
+                    if n == "time" {
+                        return Some(start_time);
+                    }
+                    known.get(n).copied().or_else(|| {
+                        let v = &variables[*index.get(n)?];
+                        if v.role >= Role::Parameter {
+                            v.value
+                        } else {
+                            None
+                        }
+                    })
+                })
+                .ok()
+                .filter(|x| x.is_finite())?;
+                Some((i, value))
+            });
+        match solved {
+            Some((i, value)) => {
+                let v = &mut dae.variables[i];
+                known.insert(v.name.clone(), value);
+                v.start_value = Some(value);
+                v.start = Some(Expr::Real(value));
+                v.fixed = Some(true);
+            }
+            None => dae.initial_equations.push(e),
+        }
+    }
+}
+
+/// `v` of `pre(v)`.
+fn try_pre_name(e: &Expr) -> Option<&str> {
+    match e {
+        Expr::Call {
+            function,
+            arguments,
+            ..
+        } if function == "pre" && arguments.len() == 1 => sym::try_ref_name(&arguments[0]),
+        _ => None,
+    }
 }
 
 /// Every parameter or constant that an equation uses must have a value.

@@ -654,10 +654,40 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
         .map(|v| v.name.as_str())
         .collect();
     let findex: HashMap<&str, usize> = free.iter().enumerate().map(|(i, n)| (*n, i)).collect();
+    // An initial equation `v = e` or `e = v` of a discrete variable `v`
+    // determines `v` (and so `pre(v)`, MLS 8.6), once per variable; it takes
+    // no state.
+    let mut discrete_set: HashSet<&str> = HashSet::new();
+    let for_states: Vec<&dae::Equation> = d
+        .initial_equations
+        .iter()
+        .filter(|e| {
+            let discrete = [&e.lhs, &e.rhs].into_iter().find_map(|side| {
+                let n = sym::try_ref_name(side).or_else(|| match side {
+                    Expr::Call {
+                        function,
+                        arguments,
+                        ..
+                    } if function == "pre" && arguments.len() == 1 => {
+                        sym::try_ref_name(&arguments[0])
+                    }
+                    _ => None,
+                })?;
+                let v = d.try_variable(n)?;
+                (v.role == Role::Discrete && !discrete_set.contains(n)).then_some(n)
+            });
+            match discrete {
+                Some(n) => {
+                    discrete_set.insert(n);
+                    false
+                }
+                None => true,
+            }
+        })
+        .collect();
     // Each initial equation determines one free state it mentions (or,
     // failing that, any free state: it may act through algebraics).
-    let adj: Vec<Vec<usize>> = d
-        .initial_equations
+    let adj: Vec<Vec<usize>> = for_states
         .iter()
         .map(|e| {
             let mut set = Vec::new();
@@ -684,11 +714,11 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             codes::ED005,
             format!(
                 "the initialization is over-determined: {} initial equations and {} fixed start values for {} states",
-                d.initial_equations.len(),
+                for_states.len(),
                 fixed.len(),
                 states.len()
             ),
-            d.initial_equations[first].span,
+            for_states[first].span,
         );
         if !fixed.is_empty() {
             diag = diag.with_hint(format!(

@@ -1611,8 +1611,20 @@ impl<'a> Ctx<'a> {
             };
             r.parts.len() > 1 && self.is_expandable(&path)
         };
-        let a_outside = from.parts.len() == 1 || bus(from);
-        let b_outside = to.parts.len() == 1 || bus(to);
+        // A connector of this instance, or a connector inside one (e.g.
+        // `plug_p.pin[j]` of a polyphase plug), is an outside connector
+        // (MLS 9.1.2).
+        let own_connector = |r: &ast::ComponentRef| {
+            let first = &r.parts[0].name.name;
+            let path = if prefix.is_empty() {
+                first.clone()
+            } else {
+                format!("{prefix}.{first}")
+            };
+            self.connector_paths.contains(&path)
+        };
+        let a_outside = from.parts.len() == 1 || bus(from) || own_connector(from);
+        let b_outside = to.parts.len() == 1 || bus(to) || own_connector(to);
         for (pa, pb) in a.into_iter().zip(b) {
             if !self.expandable.is_empty() && !self.expandable_pair(&pa, &pb, span) {
                 continue;

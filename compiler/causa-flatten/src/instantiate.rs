@@ -84,6 +84,9 @@ pub(crate) struct Ctx<'a> {
     pub auto_inners: Vec<(CompMember<'a>, Span)>,
     /// Expandable connector instances (MLS 9.1.3, `expandable.rs`).
     pub expandable: HashSet<String>,
+    /// Flat paths of connector instances (and of arrays of them), to tell
+    /// outside connectors from inside ones (MLS 9.1.2).
+    pub connector_paths: HashSet<String>,
     /// Connected pairs of expandable connectors.
     pub exp_links: Vec<(String, String)>,
     /// Variables added to expandable connectors by augmentation.
@@ -206,6 +209,7 @@ impl<'a> Ctx<'a> {
             auto_inners: Vec::new(),
             added_inners: HashMap::new(),
             expandable: HashSet::new(),
+            connector_paths: HashSet::new(),
             exp_links: Vec::new(),
             bus_extra: Vec::new(),
             dropped: HashSet::new(),
@@ -949,6 +953,10 @@ impl<'a> Ctx<'a> {
                         def.kind,
                         ast::ClassKind::Connector | ast::ClassKind::ExpandableConnector
                     );
+                    if connector {
+                        self.connector_paths.insert(path.clone());
+                        self.connector_paths.insert(prefix.clone());
+                    }
                     let expandable = def.kind == ast::ClassKind::ExpandableConnector;
                     if expandable {
                         self.expandable.insert(path.clone());

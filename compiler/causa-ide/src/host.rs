@@ -197,12 +197,6 @@ impl AnalysisHost {
         true
     }
 
-    /// Reads `path` through the loader (unless an editor holds it) and
-    /// registers it as a file outside any library.
-    pub fn load_file(&mut self, path: &Path) -> Result<FileId, LoadError> {
-        self.load(path, None)
-    }
-
     /// `path` changed on disk (created, changed or deleted outside the
     /// editor): a registered file that no editor holds takes the disk's
     /// text again (a deleted or unreadable one becomes empty, so nothing
@@ -224,6 +218,12 @@ impl AnalysisHost {
         }
         Arc::make_mut(&mut self.db).set_file_bytes(path, &bytes);
         true
+    }
+
+    /// Reads `path` through the loader (unless an editor holds it) and
+    /// registers it as a file outside any library.
+    pub fn load_file(&mut self, path: &Path) -> Result<FileId, LoadError> {
+        self.load(path, None)
     }
 
     /// Reads a library file and records the class it must define, so its
@@ -701,12 +701,6 @@ mod tests {
     }
 
     #[test]
-    fn files_a_fork_loads_are_adopted_when_the_host_did_not_grow() {
-        let mut host = host();
-        let base = host.db().len();
-        let mut fork = host.fork();
-        let file = fork.load_file(&fixtures().join("Solo.mo")).expect("load");
-    #[test]
     fn snapshots_asking_for_one_text_at_once_share_one_result() {
         let mut host = host();
         let body: String = (0..2000).map(|i| format!("  Real x{i} = {i};\n")).collect();
@@ -762,6 +756,12 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
+    #[test]
+    fn files_a_fork_loads_are_adopted_when_the_host_did_not_grow() {
+        let mut host = host();
+        let base = host.db().len();
+        let mut fork = host.fork();
+        let file = fork.load_file(&fixtures().join("Solo.mo")).expect("load");
         assert!(host.adopt_files(&fork, base));
         assert_eq!(host.db().path(file), fork.db().path(file));
         assert!(host.analysis().file(file).diagnostics.is_empty());

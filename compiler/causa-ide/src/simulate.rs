@@ -154,6 +154,7 @@ pub fn simulate(
     );
     let config = causa_dae::Config {
         table_files: Some(causa_dae::TableFiles(std::sync::Arc::new(table_files))),
+        start_time: options.start,
     };
     let (dae, diagnostics) = causa_dae::build_dae(flat_model, &config);
     run.diagnostics.extend(diagnostics);

@@ -402,13 +402,36 @@ pub struct OdeForm {
     pub algebraics: Program,
 }
 
-/// The linear-implicit residual form over `u = [x; y]`.
+/// The linear-implicit residual form over `u = [x; y_r]`.
+///
+/// `y_r` is either every algebraic variable (`solved_algebraics: None`),
+/// or only the first `n_residual_algebraics` of them: the unknowns of the
+/// algebraic loops (implicit BLT blocks). The others are computed inside
+/// the programs from `x`, `y_r` and the derivatives, in BLT order, and
+/// `solved_algebraics` gives all of them for zero crossings, the event
+/// update, the outputs and the results.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DaeForm {
-    /// `F(t, x, xdot, y, p, d)`: `n_out == n_states + n_algebraics`.
+    /// `F(t, x, xdot, y_r, p, d)`: `n_out == n_states + len(y_r)`.
     pub residual: Program,
     /// Per residual row: `true` if the row is differential (reads `xdot`).
     pub differential: Vec<bool>,
+    /// `len(y_r)` when it is not every algebraic: `y_r` is the first
+    /// `n_residual_algebraics` algebraics of the model.
+    #[serde(default)]
+    pub n_residual_algebraics: Option<u32>,
+    /// `y = g(t, x, xdot, y_r, p, d)`, every algebraic (`n_out ==
+    /// n_algebraics`), when `y_r` is not all of them.
+    #[serde(default)]
+    pub solved_algebraics: Option<Program>,
+}
+
+impl DaeForm {
+    /// `len(y_r)` for a model with `n_algebraics` algebraics.
+    pub fn n_residual(&self, n_algebraics: usize) -> usize {
+        self.n_residual_algebraics
+            .map_or(n_algebraics, |n| n as usize)
+    }
 }
 
 /// The part of the initialization (MLS 8.6) that start values and

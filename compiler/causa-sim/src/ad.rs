@@ -64,6 +64,32 @@ impl Emitter {
     fn scale(&mut self, k: Reg, t: Option<Reg>) -> Option<Reg> {
         t.map(|t| self.mul(k, t))
     }
+    /// `t / den`, but `0` when the tangent `t` is `0`: a derivative that is
+    /// infinite where the function is not differentiable (`sqrt` at 0) must
+    /// not turn a zero tangent into NaN (`0 / 0`).
+    fn div_tangent(&mut self, t: Reg, den: Reg) -> Reg {
+        let q = self.bin(BinaryOp::Div, t, den);
+        self.zero_if_zero(t, q)
+    }
+    /// `k * t`, but `0` when `t` is `0` (as `div_tangent`).
+    fn mul_tangent(&mut self, k: Reg, t: Reg) -> Reg {
+        let q = self.mul(k, t);
+        self.zero_if_zero(t, q)
+    }
+    fn zero_if_zero(&mut self, t: Reg, q: Reg) -> Reg {
+        let zero = self.c(0.0);
+        let c = self.push(Op::Compare {
+            op: CmpOp::Eq,
+            a: t,
+            b: zero,
+            relation: Relation::NoEvent,
+        });
+        self.push(Op::Select {
+            cond: c,
+            a: zero,
+            b: q,
+        })
+    }
     fn add_opt(&mut self, a: Option<Reg>, b: Option<Reg>) -> Option<Reg> {
         match (a, b) {
             (Some(a), Some(b)) => Some(self.bin(BinaryOp::Add, a, b)),
@@ -180,7 +206,7 @@ pub fn jvp(
                     (UnaryOp::Sqrt, Some(da)) => {
                         let two = e.c(2.0);
                         let den = e.mul(two, v);
-                        Some(e.bin(BinaryOp::Div, da, den))
+                        Some(e.div_tangent(da, den))
                     }
                     (UnaryOp::Sin, da) => {
                         let k = e.un(UnaryOp::Cos, a);
@@ -202,7 +228,7 @@ pub fn jvp(
                         let sq = e.mul(a, a);
                         let diff = e.bin(BinaryOp::Sub, one, sq);
                         let root = e.un(UnaryOp::Sqrt, diff);
-                        let q = e.bin(BinaryOp::Div, da, root);
+                        let q = e.div_tangent(da, root);
                         Some(if *op == UnaryOp::Acos {
                             e.un(UnaryOp::Neg, q)
                         } else {
@@ -230,11 +256,11 @@ pub fn jvp(
                         e.scale(k, da)
                     }
                     (UnaryOp::Exp, da) => e.scale(v, da),
-                    (UnaryOp::Log, Some(da)) => Some(e.bin(BinaryOp::Div, da, a)),
+                    (UnaryOp::Log, Some(da)) => Some(e.div_tangent(da, a)),
                     (UnaryOp::Log10, Some(da)) => {
                         let ln10 = e.c(std::f64::consts::LN_10);
                         let den = e.mul(a, ln10);
-                        Some(e.bin(BinaryOp::Div, da, den))
+                        Some(e.div_tangent(da, den))
                     }
                 };
                 (v, dv)
@@ -270,7 +296,7 @@ pub fn jvp(
                                     let bm1 = e.bin(BinaryOp::Sub, b, one);
                                     let pw = e.bin(BinaryOp::Pow, a, bm1);
                                     let k = e.mul(b, pw);
-                                    Some(e.mul(k, da))
+                                    Some(e.mul_tangent(k, da))
                                 }
                                 None => None,
                             };
@@ -278,7 +304,7 @@ pub fn jvp(
                                 Some(db) => {
                                     let ln = e.un(UnaryOp::Log, a);
                                     let k = e.mul(ln, v);
-                                    Some(e.mul(k, db))
+                                    Some(e.mul_tangent(k, db))
                                 }
                                 None => None,
                             };

@@ -97,6 +97,14 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
     let mut r = vec![0.0; n];
     eval(sys, u, &mut r);
     let mut rn = norm(&r);
+    if !rn.is_finite() {
+        return Err(nonfinite(
+            sys,
+            t,
+            u,
+            "the algebraic equations evaluate to a non-finite value at the start of their solution",
+        ));
+    }
     let mut jac = vec![0.0; n * n];
     let mut e = vec![0.0; total];
     let mut col = vec![0.0; total];
@@ -112,6 +120,14 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
             e.iter_mut().for_each(|v| *v = 0.0);
             e[first + k] = 1.0;
             sys.jvp(t, u, &e, &mut col);
+            if col[first..].iter().any(|v| !v.is_finite()) {
+                let m = "the Jacobian of the algebraic equations is not finite";
+                return Err(match sys.explain_nonfinite_jvp(t, u, &e) {
+                    Some((what, span)) => SimError::new(format!("{m}: {what}")).at(span),
+                    None => SimError::new(m),
+                }
+                .at_time(t));
+            }
             for i in 0..n {
                 jac[i * n + k] = col[first + i];
             }
@@ -161,10 +177,12 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
                 break;
             }
             if lambda < 1e-4 {
-                return Err(SimError::new(
+                return Err(nonfinite(
+                    sys,
+                    t,
+                    &trial,
                     "the algebraic equations evaluate to a non-finite value near the solution",
-                )
-                .at_time(t));
+                ));
             }
             lambda *= 0.5;
         }
@@ -180,6 +198,17 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
         "the algebraic equations have no solution near the previous one (residual norm {rn:e} after 50 Newton iterations)"
     ))
     .at_time(t))
+}
+
+/// `message`, with the operation that first produced a non-finite value
+/// at `u` and its span when the trace finds one.
+pub fn nonfinite(sys: &System, t: f64, u: &[f64], message: &str) -> SimError {
+    match sys.explain_nonfinite(t, u) {
+        Some((what, span)) => SimError::new(format!("{message}: {what}"))
+            .at(span)
+            .at_time(t),
+        None => SimError::new(message).at_time(t),
+    }
 }
 
 impl Stepper for AlgebraicStepper {

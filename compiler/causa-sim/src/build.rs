@@ -188,6 +188,8 @@ impl ModelBuilder {
         self.model.dae = Some(DaeForm {
             residual,
             differential,
+            n_residual_algebraics: None,
+            solved_algebraics: None,
         });
     }
     pub fn zero_crossings(&mut self, program: Program) {

@@ -4,6 +4,7 @@
 use crate::SimError;
 use crate::functions::FunctionTable;
 use crate::math;
+use causa_base::Span;
 use causa_ir::solve::{Op, Program, Slot};
 
 /// The input vectors of one evaluation. Unused slots may be empty.
@@ -211,4 +212,80 @@ impl Backend for Interpreter {
             regs[i] = value;
         }
     }
+}
+
+/// Where a non-finite value first arises when `program` runs on `inputs`:
+/// the first instruction whose operands are finite but whose result is not
+/// (a division by zero, `log(0)`, `sqrt(-1)`, an overflow), with a short
+/// description of the operation and its span. `None` when every value is
+/// finite or the non-finite value comes from an input. Diagnostics only:
+/// slow, allocates.
+pub fn trace_nonfinite(
+    program: &Program,
+    functions: &FunctionTable,
+    inputs: &Inputs<'_>,
+) -> Option<(String, Option<Span>)> {
+    let mut regs = vec![0.0; program.insts.len()];
+    let mut args = Vec::new();
+    for (i, inst) in program.insts.iter().enumerate() {
+        let r = |reg: causa_ir::solve::Reg| reg.0 as usize;
+        let finite =
+            |regs: &[f64], rs: &[causa_ir::solve::Reg]| rs.iter().all(|&a| regs[r(a)].is_finite());
+        let (value, operands_finite, what) = match &inst.op {
+            Op::Const(v) => (*v, true, "a constant".to_owned()),
+            Op::Load { slot, index } => {
+                let v = match slot {
+                    Slot::Time => inputs.t,
+                    _ => *inputs.slot(*slot).get(*index as usize)?,
+                };
+                // A non-finite input is not this program's doing.
+                (v, false, String::new())
+            }
+            Op::Store { src, .. } => (regs[r(*src)], false, String::new()),
+            Op::Unary(op, a) => (
+                math::unary(*op, regs[r(*a)]),
+                finite(&regs, &[*a]),
+                format!("{op:?} of {}", regs[r(*a)]),
+            ),
+            Op::Binary(op, a, b) => (
+                math::binary(*op, regs[r(*a)], regs[r(*b)]),
+                finite(&regs, &[*a, *b]),
+                format!("{op:?} of {} and {}", regs[r(*a)], regs[r(*b)]),
+            ),
+            Op::PowI(a, n) => (
+                math::causa_powi(regs[r(*a)], *n),
+                finite(&regs, &[*a]),
+                format!("{} to the power {n}", regs[r(*a)]),
+            ),
+            Op::Compare { op, a, b, .. } => (
+                math::compare(*op, regs[r(*a)], regs[r(*b)]),
+                false,
+                String::new(),
+            ),
+            Op::Select { cond, a, b } => (
+                if math::truthy(regs[r(*cond)]) {
+                    regs[r(*a)]
+                } else {
+                    regs[r(*b)]
+                },
+                false,
+                String::new(),
+            ),
+            Op::Call { function, args: a } => {
+                args.clear();
+                args.extend(a.iter().map(|&x| regs[r(x)]));
+                let f = functions.get(*function as usize);
+                (
+                    (f.f)(&args),
+                    args.iter().all(|v| v.is_finite()),
+                    format!("{} of {:?}", f.name, args),
+                )
+            }
+        };
+        if operands_finite && !value.is_finite() {
+            return Some((what, inst.span));
+        }
+        regs[i] = value;
+    }
+    None
 }

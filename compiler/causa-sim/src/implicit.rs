@@ -10,10 +10,11 @@
 use crate::SimError;
 use crate::simulate::{Driver, Method, Stepper};
 use crate::system::{Form, System};
+use diffsol::error::OdeSolverError;
 use diffsol::{
-    NalgebraLU, NalgebraMat, NalgebraVec, NewtonNonlinearSolver, NoLineSearch, OdeBuilder,
-    OdeEquationsImplicit, OdeSolverConfig, OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason,
-    Vector,
+    DiffsolError, NalgebraLU, NalgebraMat, NalgebraVec, NewtonNonlinearSolver, NoLineSearch,
+    OdeBuilder, OdeEquationsImplicit, OdeSolverConfig, OdeSolverMethod, OdeSolverProblem,
+    OdeSolverStopReason, Vector,
 };
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -31,6 +32,11 @@ struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64
     sys: Rc<RefCell<System>>,
     has_mass: bool,
     steps: u64,
+    /// A stop time within diffsol's round-off of the current time counts as
+    /// reached (diffsol refuses to step to it): the stepper stands there.
+    snapped: Option<f64>,
+    /// No step since the last restart: the state is the only point known.
+    restarted: bool,
 }
 
 impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
@@ -40,7 +46,8 @@ where
     S: OdeSolverMethod<'a, Eqn>,
 {
     fn t(&self) -> f64 {
-        self.solver.state().t
+        let t = self.solver.state().t;
+        self.snapped.map_or(t, |s| s.max(t))
     }
 
     fn u(&self) -> Vec<f64> {
@@ -49,8 +56,16 @@ where
 
     fn step(&mut self, t_stop: f64) -> Result<(), SimError> {
         if t_stop > self.t() {
-            self.solver.set_stop_time(t_stop).map_err(err)?;
+            match self.solver.set_stop_time(t_stop) {
+                Ok(()) => {}
+                Err(DiffsolError::OdeSolverError(OdeSolverError::StopTimeAtCurrentTime)) => {
+                    self.snapped = Some(t_stop);
+                    return Ok(());
+                }
+                Err(e) => return Err(err(e)),
+            }
         }
+        self.restarted = false;
         match self.solver.step().map_err(err)? {
             OdeSolverStopReason::InternalTimestep
             | OdeSolverStopReason::TstopReached
@@ -61,7 +76,7 @@ where
     }
 
     fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SimError> {
-        if t >= self.t() {
+        if t >= self.t() || self.restarted {
             out.copy_from_slice(self.solver.state().y.batch_as_slice(0));
             return Ok(());
         }
@@ -71,6 +86,13 @@ where
     }
 
     fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError> {
+        self.snapped = None;
+        self.restarted = true;
+        if t > self.solver.state().t {
+            // Standing at a snapped stop time: restart where the solver is.
+            let t_here = self.solver.state().t;
+            return self.restart(t_here, u);
+        }
         self.solver.state_mut_back(t).map_err(err)?;
         let ctx = *self.problem.context();
         let n = u.len();
@@ -186,6 +208,8 @@ where
                 sys: sys.clone(),
                 has_mass,
                 steps: 0,
+                snapped: None,
+                restarted: false,
             };
             driver.run(&mut stepper)?;
             Ok(stepper.steps)

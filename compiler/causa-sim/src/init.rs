@@ -50,7 +50,7 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
             }
         }
         Form::Dae => {
-            let (nx, ny, nf) = (sys.nx, sys.ny, free.len());
+            let (nx, ny, nf) = (sys.nx, sys.nr, free.len());
             // z = [x_free; y; xdot]
             let mut z: Vec<f64> = free.iter().map(|&i| u[i]).collect();
             z.extend_from_slice(&u[nx..nx + ny]);

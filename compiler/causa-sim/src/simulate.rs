@@ -223,7 +223,7 @@ impl Driver {
         let s = sys.borrow();
         let mut nominal: Vec<f64> = model.states.iter().map(|v| v.nominal.abs()).collect();
         if s.form == Form::Dae {
-            nominal.extend(model.algebraics.iter().map(|v| v.nominal.abs()));
+            nominal.extend(model.algebraics[..s.nr].iter().map(|v| v.nominal.abs()));
         }
         let atol = nominal
             .iter()

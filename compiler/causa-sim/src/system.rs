@@ -60,7 +60,13 @@ pub struct System {
     pub jit_fallback: Option<String>,
     pub form: Form,
     pub nx: usize,
+    /// Every algebraic variable (the `y` buffer, the results).
     pub ny: usize,
+    /// The algebraics among the unknowns `u` of the residual form: the
+    /// first `nr` of `y` (`nr == ny` unless the form computes the others).
+    pub nr: usize,
+    /// The residual form computes the algebraics outside `y_r` (`K_ALG`).
+    mixed: bool,
     pub nd: usize,
     pub nz: usize,
     pub n_out: usize,
@@ -78,6 +84,10 @@ pub struct System {
     /// Set from outside to stop the run (checked with the deadline).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub counters: Counters,
+    /// `f`'s program and the function table, to explain non-finite values.
+    main_program: Program,
+    jvp_program: Program,
+    trace_functions: FunctionTable,
     zeros: Vec<f64>,
     y: Vec<f64>,
     xdot: Vec<f64>,
@@ -125,7 +135,8 @@ impl System {
             }
             Form::Dae => {
                 let dae = model.dae.as_ref().expect("DAE form");
-                check_len(&dae.residual, nx + ny)?;
+                let nr = dae.n_residual(ny);
+                check_len(&dae.residual, nx + nr)?;
                 let jvp = ad::jvp(
                     &dae.residual,
                     &[Slot::X, Slot::Y],
@@ -133,15 +144,20 @@ impl System {
                     &mut partials,
                 )?;
                 let mass = ad::jvp(&dae.residual, &[Slot::Xdot], &functions, &mut partials)?;
-                (
-                    dae.residual.clone(),
-                    jvp,
-                    Program::new("algebraics", 0),
-                    mass,
-                )
+                let alg = match &dae.solved_algebraics {
+                    Some(p) => {
+                        check_len(p, ny)?;
+                        p.clone()
+                    }
+                    None => Program::new("algebraics", 0),
+                };
+                (dae.residual.clone(), jvp, alg, mass)
             }
         };
         let functions: FunctionTable = partials.finish(&functions);
+        let main_program = main.clone();
+        let jvp_program = jvp.clone();
+        let trace_functions = functions.clone();
         let programs = vec![
             main,
             jvp,
@@ -153,13 +169,24 @@ impl System {
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
-        let n = nx + ny;
+        let nr = match (form, &model.dae) {
+            (Form::Dae, Some(dae)) => dae.n_residual(ny),
+            _ => ny,
+        };
+        let mixed = form == Form::Dae
+            && model
+                .dae
+                .as_ref()
+                .is_some_and(|d| d.solved_algebraics.is_some());
+        let n = nx + nr;
         let mut system = System {
             backend,
             jit_fallback,
             form,
             nx,
             ny,
+            nr,
+            mixed,
             nd,
             nz: model.n_zero_crossings(),
             n_out: model.outputs.n_out as usize,
@@ -170,6 +197,9 @@ impl System {
             mix_buf: Vec::new(),
             deadline: None,
             counters: Counters::default(),
+            main_program,
+            jvp_program,
+            trace_functions,
             zeros: vec![0.0; n.max(1)],
             y: model.algebraics.iter().map(|v| v.start).collect(),
             xdot: vec![0.0; nx],
@@ -191,13 +221,6 @@ impl System {
     /// An error when the wall-time limit has run out or the run was
     /// cancelled.
     pub fn check_deadline(&self, t: f64) -> Result<(), SimError> {
-        match self.deadline {
-            Some(d) if std::time::Instant::now() > d => {
-                Err(SimError::new("the wall-time limit ran out before the stop time").at_time(t))
-            }
-            _ => Ok(()),
-        }
-    }
         if self
             .cancel
             .as_ref()
@@ -205,6 +228,13 @@ impl System {
         {
             return Err(SimError::new("the run was cancelled").at_time(t));
         }
+        match self.deadline {
+            Some(d) if std::time::Instant::now() > d => {
+                Err(SimError::new("the wall-time limit ran out before the stop time").at_time(t))
+            }
+            _ => Ok(()),
+        }
+    }
 
     pub fn backend_name(&self) -> &'static str {
         self.backend.name()
@@ -214,7 +244,7 @@ impl System {
     pub fn n_unknowns(&self) -> usize {
         match self.form {
             Form::Ode => self.nx,
-            Form::Dae => self.nx + self.ny,
+            Form::Dae => self.nx + self.nr,
         }
     }
 
@@ -222,13 +252,13 @@ impl System {
     pub fn start(&self, model: &Model) -> Vec<f64> {
         let mut u: Vec<f64> = model.states.iter().map(|v| v.start).collect();
         if self.form == Form::Dae {
-            u.extend(model.algebraics.iter().map(|v| v.start));
+            u.extend(model.algebraics[..self.nr].iter().map(|v| v.start));
         }
         u
     }
 
     fn assemble_mass(&mut self) {
-        let n = self.nx + self.ny;
+        let n = self.nx + self.nr;
         let mut dxdot = vec![0.0; self.nx];
         let mut col = vec![0.0; n];
         let zeros = vec![0.0; n];
@@ -265,6 +295,50 @@ impl System {
             Form::Ode => (u, &[]),
             Form::Dae => u.split_at(self.nx),
         }
+    }
+
+    /// Where `f(t, u)` first computes a non-finite value from finite
+    /// operands: the operation and its source span (see
+    /// [`crate::exec::trace_nonfinite`]).
+    pub fn explain_nonfinite(
+        &self,
+        t: f64,
+        u: &[f64],
+    ) -> Option<(String, Option<causa_base::Span>)> {
+        let (x, y) = self.split(u);
+        let inputs = Inputs {
+            t,
+            x,
+            xdot: &self.zeros[..self.nx],
+            y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        crate::exec::trace_nonfinite(&self.main_program, &self.trace_functions, &inputs)
+    }
+
+    /// Like [`System::explain_nonfinite`] for `∂f/∂u (t, u) · v`.
+    pub fn explain_nonfinite_jvp(
+        &self,
+        t: f64,
+        u: &[f64],
+        v: &[f64],
+    ) -> Option<(String, Option<causa_base::Span>)> {
+        let (x, y) = self.split(u);
+        let (dx, dy) = self.split(v);
+        let inputs = Inputs {
+            t,
+            x,
+            xdot: &self.zeros[..self.nx],
+            y,
+            p: &self.p,
+            d: &self.d,
+            dx,
+            dxdot: &self.zeros[..self.nx],
+            dy,
+        };
+        crate::exec::trace_nonfinite(&self.jvp_program, &self.trace_functions, &inputs)
     }
 
     /// `f(t, u)`.
@@ -327,6 +401,18 @@ impl System {
                     t,
                     x: u,
                     xdot: &self.xdot,
+                    p: &self.p,
+                    d: &self.d,
+                    ..Inputs::default()
+                };
+                self.backend.eval(K_ALG, &inputs, &mut self.y);
+            }
+            Form::Dae if self.mixed => {
+                let inputs = Inputs {
+                    t,
+                    x: &u[..nx],
+                    xdot: &self.xdot,
+                    y: &u[nx..],
                     p: &self.p,
                     d: &self.d,
                     ..Inputs::default()

@@ -57,6 +57,10 @@ enum Mode {
     Causal,
     /// From the `y` and `xdot` slots.
     Loads,
+    /// The residual form over `[x; y_r]`: the first `n` algebraics (the
+    /// unknowns of algebraic loops) and `xdot` from their slots, the other
+    /// algebraics from registers computed earlier in BLT order.
+    Mixed(u32),
 }
 
 struct Names {
@@ -133,13 +137,11 @@ impl<'n> Emitter<'n> {
         }
         match self.names.access.get(name) {
             Some(Access::X(i)) => Ok(self.load(Slot::X, *i)),
-            Some(Access::Y(i)) => {
-                if self.mode == Mode::Causal {
-                    Err(format!("`{name}` is used before it is computed"))
-                } else {
-                    Ok(self.load(Slot::Y, *i))
-                }
-            }
+            Some(Access::Y(i)) => match self.mode {
+                Mode::Causal => Err(format!("`{name}` is used before it is computed")),
+                Mode::Mixed(n) if *i >= n => Err(format!("`{name}` is used before it is computed")),
+                _ => Ok(self.load(Slot::Y, *i)),
+            },
             Some(Access::P(i)) => Ok(self.load(Slot::P, *i)),
             Some(Access::D(i)) => Ok(self.load(Slot::D, *i)),
             Some(Access::Const(v)) => Ok(self.c(*v)),
@@ -441,7 +443,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             .find_map(|(a, b)| {
                 let name = causa_dae_name(a)?;
                 let v = d.try_variable(name)?;
-                if v.role != Role::State
+                if !matches!(v.role, Role::State | Role::Discrete)
                     || v.fixed == Some(true)
                     || initial_starts.contains_key(name)
                 {
@@ -457,7 +459,35 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             None => initial_residuals.push(e),
         }
     }
-    for v in &d.variables {
+    // The residual form keeps as unknowns only the algebraics of algebraic
+    // loops (implicit blocks), numbered first; the others are computed in
+    // BLT order inside the programs (`Mode::Mixed`).
+    let explicit = !config.force_dae
+        && d.blocks
+            .iter()
+            .all(|b| matches!(b, dae::Block::Solved { .. }));
+    let mixed = !explicit && !config.force_dae;
+    let looped: HashSet<&str> = if mixed {
+        d.blocks
+            .iter()
+            .filter_map(|b| match b {
+                dae::Block::Implicit { unknowns, .. } => Some(unknowns),
+                dae::Block::Solved { .. } => None,
+            })
+            .flatten()
+            .map(String::as_str)
+            .filter(|u| !u.starts_with("der("))
+            .collect()
+    } else {
+        HashSet::new()
+    };
+    let in_loop = |v: &dae::Variable| v.role == Role::Algebraic && looped.contains(v.name.as_str());
+    let ordered = d
+        .variables
+        .iter()
+        .filter(|v| in_loop(v))
+        .chain(d.variables.iter().filter(|v| !in_loop(v)));
+    for v in ordered {
         let start = initial_starts
             .get(&v.name)
             .copied()
@@ -526,10 +556,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         externals: external::Externals::default(),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
-    let explicit = !config.force_dae
-        && d.blocks
-            .iter()
-            .all(|b| matches!(b, dae::Block::Solved { .. }));
+    let nr = if mixed { looped.len() } else { ny };
 
     let mut guard = |r: Result<(), String>, span: Span| {
         if let Err(m) = r {
@@ -543,8 +570,9 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let causal = |name: &str,
                   n_out: usize,
                   store_alg: bool,
+                  mode: Mode,
                   guard: &mut dyn FnMut(Result<(), String>, Span)| {
-        let mut em = Emitter::new(name, n_out, &names, Mode::Causal);
+        let mut em = Emitter::new(name, n_out, &names, mode);
         for b in &d.blocks {
             let dae::Block::Solved {
                 unknown,
@@ -572,19 +600,114 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         for (i, k) in keys.iter().enumerate() {
             if let Some(&r) = em.computed.get(k) {
                 em.store(i, r);
+            } else if let (Mode::Mixed(n), true) = (mode, store_alg && i < nr) {
+                // An unknown of the residual form: as given.
+                debug_assert_eq!(n as usize, nr);
+                let r = em.load(Slot::Y, i as u32);
+                em.store(i, r);
             }
         }
         em.program
     };
     let (ode, dae_form) = if explicit {
-        let rhs = causal("rhs", nx, false, &mut guard);
-        let alg = causal("algebraics", ny, true, &mut guard);
+        let rhs = causal("rhs", nx, false, Mode::Causal, &mut guard);
+        let alg = causal("algebraics", ny, true, Mode::Causal, &mut guard);
         (
             Some(OdeForm {
                 rhs,
                 algebraics: alg,
             }),
             None,
+        )
+    } else if mixed {
+        let mode = Mode::Mixed(nr as u32);
+        let mut em = Emitter::new("residual", nx + nr, &names, mode);
+        let mut differential = Vec::new();
+        let mut row = 0;
+        let reads_der = |e: &dae::Equation| {
+            let mut found = false;
+            for side in [&e.lhs, &e.rhs] {
+                walk(side, &mut |s| {
+                    if let Expr::Call { function, .. } = s {
+                        found |= function == "der";
+                    }
+                });
+            }
+            found
+        };
+        for b in &d.blocks {
+            match b {
+                dae::Block::Solved {
+                    unknown,
+                    equation,
+                    solution,
+                } => {
+                    let span = d.equations[*equation].span;
+                    em.span = Some(span);
+                    let r = match em.expr(solution) {
+                        Ok(r) => r,
+                        Err(m) => {
+                            guard(Err(m), span);
+                            continue;
+                        }
+                    };
+                    if let Some(x) = unknown
+                        .strip_prefix("der(")
+                        .and_then(|u| u.strip_suffix(')'))
+                    {
+                        // A differential row: xdot - solution.
+                        match names.states.get(x) {
+                            Some(&i) => {
+                                let xd = em.load(Slot::Xdot, i);
+                                let res = em.bin(BinaryOp::Sub, xd, r);
+                                em.store(row, res);
+                                row += 1;
+                                differential.push(true);
+                            }
+                            None => guard(
+                                Err(format!("`{unknown}` of a variable that is not a state")),
+                                span,
+                            ),
+                        }
+                    }
+                    em.computed.insert(unknown.clone(), r);
+                }
+                dae::Block::Implicit { equations, .. } => {
+                    for &k in equations {
+                        let e = &d.equations[k];
+                        em.span = Some(e.span);
+                        let r = em.expr(&e.lhs).and_then(|a| {
+                            let b = em.expr(&e.rhs)?;
+                            Ok(em.bin(BinaryOp::Sub, a, b))
+                        });
+                        match r {
+                            Ok(r) => em.store(row, r),
+                            Err(m) => guard(Err(m), e.span),
+                        }
+                        row += 1;
+                        differential.push(reads_der(e));
+                    }
+                }
+            }
+        }
+        if row != nx + nr {
+            guard(
+                Err(format!(
+                    "a residual form with {row} rows for {} unknowns",
+                    nx + nr
+                )),
+                d.span,
+            );
+        }
+        let alg = causal("algebraics", ny, true, mode, &mut guard);
+        (
+            None,
+            Some(DaeForm {
+                residual: em.program,
+                differential,
+                n_residual_algebraics: Some(nr as u32),
+                solved_algebraics: Some(alg),
+            }),
         )
     } else {
         let mut em = Emitter::new("residual", nx + ny, &names, Mode::Loads);
@@ -624,6 +747,8 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             Some(DaeForm {
                 residual: em.program,
                 differential,
+                n_residual_algebraics: None,
+                solved_algebraics: None,
             }),
         )
     };
@@ -849,7 +974,32 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 initial_residuals[0].span,
             );
         }
-        let mut em = Emitter::new("initial", initial_residuals.len(), &names, Mode::Loads);
+        let mut em = if mixed {
+            // The explicit algebraics from `[x; y_r]` first, as the
+            // residual computes them.
+            let mut em = Emitter::new(
+                "initial",
+                initial_residuals.len(),
+                &names,
+                Mode::Mixed(nr as u32),
+            );
+            for b in &d.blocks {
+                if let dae::Block::Solved {
+                    unknown,
+                    equation,
+                    solution,
+                } = b
+                {
+                    em.span = Some(d.equations[*equation].span);
+                    if let Ok(r) = em.expr(solution) {
+                        em.computed.insert(unknown.clone(), r);
+                    }
+                }
+            }
+            em
+        } else {
+            Emitter::new("initial", initial_residuals.len(), &names, Mode::Loads)
+        };
         for (i, e) in initial_residuals.iter().enumerate() {
             em.span = Some(e.span);
             let r = em.expr(&e.lhs).and_then(|a| {
