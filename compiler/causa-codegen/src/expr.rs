@@ -116,6 +116,10 @@ pub enum Builtin {
     /// the Modelica dialect only; the targets without the `sample` feature
     /// refuse the model before printing (context 1.2).
     Sample,
+    /// `noEvent(e)` (MLS 3.7.4): printed by the Modelica dialect, so a
+    /// reparsed model keeps its event semantics; every other dialect
+    /// prints `e` (context 1.2; before, `noEvent` was dropped).
+    NoEvent,
 }
 
 impl Builtin {
@@ -143,6 +147,7 @@ impl Builtin {
             "floor" | "integer" => (Floor, 1),
             "ceil" => (Ceil, 1),
             "sample" => (Sample, 2),
+            "noEvent" => (NoEvent, 1),
             _ => return None,
         })
     }
@@ -172,6 +177,7 @@ impl Builtin {
             Floor => "floor",
             Ceil => "ceil",
             Sample => "sample",
+            NoEvent => "noEvent",
         }
     }
 }
@@ -299,7 +305,11 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                 }
                 // Event-free forms and homotopy's actual expression (MLS
                 // 3.7.4, 3.7.5): the value is the argument.
-                "noEvent" | "smooth" | "homotopy" => {
+                "noEvent" => Expr::Call {
+                    function: Builtin::NoEvent,
+                    args: vec![convert(one(0)?, names)?],
+                },
+                "smooth" | "homotopy" => {
                     let k = usize::from(function == "smooth");
                     convert(one(k)?, names)?
                 }
@@ -448,6 +458,11 @@ impl Printer {
                 C | Js => 0,
                 _ => ATOM,
             },
+            // Transparent outside Modelica: its argument's precedence.
+            Expr::Call {
+                function: Builtin::NoEvent,
+                args,
+            } if self.d != Modelica && args.len() == 1 => self.prec(&args[0]),
             _ => ATOM,
         }
     }
@@ -559,6 +574,10 @@ impl Printer {
                 Jax => self.call("jnp.logical_not", &[arg]),
             },
             Expr::Binary { bin, lhs, rhs } => self.binary(*bin, lhs, rhs),
+            Expr::Call {
+                function: Builtin::NoEvent,
+                args,
+            } if self.d != Dialect::Modelica && args.len() == 1 => self.bare(&args[0]),
             Expr::Call { function, args } => self.builtin(*function, args),
             Expr::If {
                 condition,

@@ -160,6 +160,10 @@ impl Emitter<'_> {
                     (self.op("Where", "", &[&c, &a, &b]), Kind::Num)
                 }
             }
+            Expr::Call {
+                function: Builtin::NoEvent,
+                args,
+            } if args.len() == 1 => self.emit(&args[0])?,
             Expr::Call { function, args } => (self.call(*function, args)?, Kind::Num),
         })
     }
