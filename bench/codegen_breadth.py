@@ -351,6 +351,7 @@ def simulated_models(args, causa):
     names = [m["name"] for m in data["models"] if m["passed"] == last]
     if args.only:
         names = [n for n in names if n.startswith(args.only)]
+    names = names[args.skip:]
     return names[: args.limit] if args.limit else names
 
 
@@ -360,6 +361,7 @@ def main():
     ap.add_argument("--causa", default=os.environ.get("CAUSA_BIN", str(ROOT / "target" / "debug" / "causa")))
     ap.add_argument("--coverage", help="a `causa coverage --simulate --json` file (made if missing)")
     ap.add_argument("--only", help="only models whose name starts with this")
+    ap.add_argument("--skip", type=int, default=0, help="leave out the first N models of the list")
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--targets", default=",".join(TARGETS))
     ap.add_argument("--rtol", type=float, default=1e-9, help="right-hand side agreement (relative)")
