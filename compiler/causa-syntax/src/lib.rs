@@ -11,6 +11,9 @@
 //!   (folding, highlighting, formatting) work on broken code.
 //! - Edits are incremental: [`Parse::edit`] then [`Parse::reparse`] reuses the
 //!   unchanged parts of the old tree.
+//! - tree-sitter allocates with mimalloc (`alloc.rs`), installed by
+//!   [`language`] and this crate's parser before any tree-sitter object
+//!   exists: make every tree-sitter object through them.
 
 mod alloc;
 mod errors;
