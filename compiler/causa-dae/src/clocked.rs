@@ -1067,6 +1067,26 @@ fn scan(e: &Expr, is_var: &dyn Fn(&str) -> bool, prev: bool, cross: bool, out: &
     }
 }
 
+/// `sample(u, c)` is the left limit of `u` at the tick (MLS 16.5.1): its
+/// variables read their values from before the event, `pre(v)`.
+fn left_limits(e: &Expr, is_var: &dyn Fn(&str) -> bool) -> Expr {
+    sym::map(e, &mut |s| match s {
+        Expr::Call {
+            function,
+            builtin: true,
+            arguments,
+            ..
+        } if function == SAMPLE => arguments.first().map(|u| {
+            sym::map(u, &mut |v| {
+                sym::try_ref_name(v)
+                    .filter(|n| is_var(n))
+                    .map(|_| sym::call("pre", vec![v.clone()]))
+            })
+        }),
+        _ => None,
+    })
+}
+
 /// Replaces the operators that read another partition's last value
 /// (`hold`, `noClock`, the sampling markers) by their argument.
 fn unwrap_crossing(e: &Expr) -> Expr {
@@ -1842,55 +1862,61 @@ fn lower_scalar(
         let mut previous: HashMap<String, Expr> = HashMap::new();
         let mut failure = None;
         let mut rewrite = |x: &Expr| {
-            sym::map(&unwrap_crossing(x), &mut |s| match s {
-                Expr::Call {
-                    function,
-                    builtin: true,
-                    arguments,
-                    ..
-                } => match (function.as_str(), arguments.as_slice()) {
-                    ("previous", [a]) => match sym::try_ref_name(a) {
-                        Some(n) => {
-                            let key = format!("previous({n})");
-                            previous.insert(key.clone(), sym::call("pre", vec![a.clone()]));
-                            Some(sym::var(&key))
-                        }
-                        None => {
-                            failure.get_or_insert(format!("`previous({a})`"));
-                            None
-                        }
-                    },
-                    ("interval", _) => match &r.ticks {
-                        Ticks::Periodic { interval, .. } => Some(Expr::Real(*interval)),
-                        // The time since the previous tick; `startInterval`
-                        // at the first one (MLS 16.3).
-                        Ticks::Event { start_interval, .. } => {
+            sym::map(
+                &unwrap_crossing(&left_limits(x, &is_var)),
+                &mut |s| match s {
+                    Expr::Call {
+                        function,
+                        builtin: true,
+                        arguments,
+                        ..
+                    } => match (function.as_str(), arguments.as_slice()) {
+                        ("previous", [a]) => match sym::try_ref_name(a) {
+                            Some(n) => {
+                                let key = format!("previous({n})");
+                                previous.insert(key.clone(), sym::call("pre", vec![a.clone()]));
+                                Some(sym::var(&key))
+                            }
+                            None => {
+                                failure.get_or_insert(format!("`previous({a})`"));
+                                None
+                            }
+                        },
+                        ("interval", _) => match &r.ticks {
+                            Ticks::Periodic { interval, .. } => Some(Expr::Real(*interval)),
+                            // The time since the previous tick; `startInterval`
+                            // at the first one (MLS 16.3).
+                            Ticks::Event { start_interval, .. } => {
+                                let n = first_ticks.len();
+                                let first = first_ticks
+                                    .entry(c.partition)
+                                    .or_insert_with(|| format!("$firstTick{n}"))
+                                    .clone();
+                                let n = last_ticks.len();
+                                let last = last_ticks
+                                    .entry(c.partition)
+                                    .or_insert_with(|| format!("$lastTick{n}"));
+                                Some(Expr::If {
+                                    branches: vec![(sym::var(&first), Expr::Real(*start_interval))],
+                                    else_value: Box::new(sym::sub(
+                                        sym::var("time"),
+                                        sym::var(last),
+                                    )),
+                                })
+                            }
+                        },
+                        ("firstTick", _) => {
                             let n = first_ticks.len();
-                            let first = first_ticks
+                            let name = first_ticks
                                 .entry(c.partition)
-                                .or_insert_with(|| format!("$firstTick{n}"))
-                                .clone();
-                            let n = last_ticks.len();
-                            let last = last_ticks
-                                .entry(c.partition)
-                                .or_insert_with(|| format!("$lastTick{n}"));
-                            Some(Expr::If {
-                                branches: vec![(sym::var(&first), Expr::Real(*start_interval))],
-                                else_value: Box::new(sym::sub(sym::var("time"), sym::var(last))),
-                            })
+                                .or_insert_with(|| format!("$firstTick{n}"));
+                            Some(sym::var(name))
                         }
+                        _ => None,
                     },
-                    ("firstTick", _) => {
-                        let n = first_ticks.len();
-                        let name = first_ticks
-                            .entry(c.partition)
-                            .or_insert_with(|| format!("$firstTick{n}"));
-                        Some(sym::var(name))
-                    }
                     _ => None,
                 },
-                _ => None,
-            })
+            )
         };
         let lhs = rewrite(&e.lhs);
         let rhs = rewrite(&e.rhs);

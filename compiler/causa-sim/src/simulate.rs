@@ -510,6 +510,21 @@ impl Driver {
         self.sys.borrow().check_deadline(t)
     }
 
+    /// Consumes the time events at the instant `te`: their indicators.
+    fn due(&mut self, te: f64) -> Vec<usize> {
+        let mut indicators = Vec::new();
+        while let Some((tn, i)) = self.next_time_event() {
+            if tn > te + coincidence(te) {
+                break;
+            }
+            if let Some(ind) = self.schedule[i].2 {
+                indicators.push(ind);
+            }
+            self.schedule[i].3 += 1;
+        }
+        indicators
+    }
+
     /// Integrate from the stepper's time to the stop time.
     pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
         while stepper.t() < self.stop {
@@ -525,7 +540,12 @@ impl Driver {
             }
             self.eval_z(t1, &u1);
             if let Some(te) = self.locate(stepper, t0, t1)? {
-                self.event(stepper, te, &[])?;
+                // A crossing at a time event's instant is one event with it.
+                let indicators = match time_event {
+                    Some((tt, _)) if (te - tt).abs() <= coincidence(tt) => self.due(tt),
+                    _ => Vec::new(),
+                };
+                self.event(stepper, te, &indicators)?;
                 continue;
             }
             // Unmask crossings that have left the band.
@@ -537,16 +557,7 @@ impl Driver {
             if let Some((te, _)) = time_event
                 && t1 >= te
             {
-                let mut indicators = Vec::new();
-                while let Some((tn, i)) = self.next_time_event() {
-                    if tn > te + coincidence(te) {
-                        break;
-                    }
-                    if let Some(ind) = self.schedule[i].2 {
-                        indicators.push(ind);
-                    }
-                    self.schedule[i].3 += 1;
-                }
+                let indicators = self.due(te);
                 self.event(stepper, te, &indicators)?;
                 continue;
             }
