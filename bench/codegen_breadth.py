@@ -14,7 +14,9 @@ consumer's check:
   html
       headless chromium loads the page offline, it runs without error, and
       its states and algebraics match `causa simulate` at the output points
-      within --sim-tol (1e-3) of each series' range;
+      within --sim-tol (1e-3) of each series' range (when they do not at the
+      experiment's tolerance, against `causa simulate --tolerance 1e-10`:
+      the page integrates at rtol 1e-10);
   base-modelica, dae-modelica
       causa reparses the output and simulates it to the original's result
       within --sim-tol of each series' range (both at the experiment's
@@ -301,7 +303,7 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated"}}))
     return d["ok"], d["why"]
 
 
-def check_html(out, ident, native, tol):
+def check_html(out, ident, native, tol, tight=None):
     (page,) = out.glob("*.html")
     r = run(["node", str(ROOT / "tests" / "codegen" / "html_check.mjs"), str(page)], timeout=240)
     if r.returncode != 0:
@@ -319,7 +321,17 @@ def check_html(out, ident, native, tol):
     worst, compared = compare_results(page_cols, native, states, tol)
     if compared == 0:
         return False, "no common output points with causa simulate"
-    return worst <= tol, f"max {worst:.2e} of range over {compared} values ({d['first_run_ms']} ms)"
+    note = ""
+    if worst > tol and tight is not None:
+        # The page integrates at rtol 1e-10; the native run at the model's
+        # tolerance may be the less accurate one: compare with it at 1e-10.
+        ref = tight()
+        if ref is not None:
+            w2, c2 = compare_results(page_cols, ref, states, tol)
+            if c2:
+                note = f"; {worst:.2e} vs the experiment's tolerance"
+                worst, compared = w2, c2
+    return worst <= tol, f"max {worst:.2e} of range over {compared} values{note} ({d['first_run_ms']} ms)"
 
 
 def check_remodel(out, causa_bin, native, tol):
@@ -438,7 +450,11 @@ def main():
                     ok, why = check_fmu(out, target)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
-                    ok, why = check_html(out, ident, native_sim, args.sim_tol)
+                    def tight(model=model):
+                        r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", "120", timeout=300)
+                        return read_csv(r.stdout) if r.returncode == 0 else None
+
+                    ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target in ("base-modelica", "dae-modelica"):
                     ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol)
