@@ -187,11 +187,10 @@ impl Parse {
         let start = floor_char_boundary(old_text, edit.start);
         let old_end = floor_char_boundary(old_text, edit.old_end.max(edit.start));
         let new_end = start + edit.new_text.len();
-        self.edited_from = Some(self.edited_from.map_or(start, |f| f.min(start)));
         // One scan up to the edit; the other points follow from the
         // (usually tiny) replaced and inserted texts.
         let start_position = point_at(old_text, start);
-        self.tree.edit(&tree_sitter::InputEdit {
+        self.edit_tree(&tree_sitter::InputEdit {
             start_byte: start,
             old_end_byte: old_end,
             new_end_byte: new_end,
@@ -200,6 +199,16 @@ impl Parse {
             new_end_position: point_after(start_position, edit.new_text.as_bytes()),
         });
         new_text
+    }
+
+    /// Record an edit given with its positions (an editor that keeps the
+    /// text itself, e.g. in a rope). Prefer this to `tree.edit`: the next
+    /// [`Parse::reparse`] then also knows where the text changed and looks
+    /// for syntax errors only from there.
+    pub fn edit_tree(&mut self, edit: &tree_sitter::InputEdit) {
+        let start = edit.start_byte;
+        self.edited_from = Some(self.edited_from.map_or(start, |f| f.min(start)));
+        self.tree.edit(edit);
     }
 
     /// Parse `new_text` reusing this (edited) tree.
