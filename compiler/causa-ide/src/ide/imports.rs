@@ -37,18 +37,21 @@ const CLASS_KEYWORDS: [&str; 10] = [
 ];
 
 /// The qualified names of the classes named `simple` in the library roots,
-/// in root and load order, at most [`MAX_CANDIDATES`].
+/// library classes before examples, then in root and load order, at most
+/// [`MAX_CANDIDATES`].
 pub fn classes_named(host: &mut AnalysisHost, simple: &str) -> Vec<String> {
     let mut out = Vec::new();
     if !crate::library::is_ident(simple) {
         return out;
     }
     let packages = host.roots().top_level_packages(host.loader());
-    for package in packages {
+    // More than are offered are collected, so ranking can prefer library
+    // classes found late over examples found early.
+    'packages: for package in packages {
         let listing = host.list_library(&package);
         for file in &listing.files {
-            if out.len() >= MAX_CANDIDATES {
-                return out;
+            if out.len() >= 4 * MAX_CANDIDATES {
+                break 'packages;
             }
             let known = host.db().try_file_id(&file.path);
             let defines = match known {
@@ -76,8 +79,22 @@ pub fn classes_named(host: &mut AnalysisHost, simple: &str) -> Vec<String> {
             }
         }
     }
+    rank(&mut out);
     out.truncate(MAX_CANDIDATES);
     out
+}
+
+/// Library classes before examples and test packages (an `Examples.Resistor`
+/// model is rarely the `Resistor` meant), otherwise in load order.
+fn rank(candidates: &mut [String]) {
+    candidates.sort_by_key(|q| {
+        q.split('.').any(|part| {
+            matches!(
+                part,
+                "Examples" | "Test" | "Tests" | "Utilities" | "Internal"
+            )
+        })
+    });
 }
 
 fn collect(class: &ast::ClassDef, prefix: &str, simple: &str, out: &mut Vec<String>) {
@@ -229,6 +246,26 @@ mod tests {
             out.replace_range(range.clone(), new);
         }
         out
+    }
+
+    #[test]
+    fn examples_come_after_library_classes() {
+        let mut found = vec![
+            "Lib.Examples.R".to_owned(),
+            "Lib.Examples.Utilities.R".to_owned(),
+            "Lib.Basic.R".to_owned(),
+            "Other.R".to_owned(),
+        ];
+        rank(&mut found);
+        assert_eq!(
+            found,
+            [
+                "Lib.Basic.R",
+                "Other.R",
+                "Lib.Examples.R",
+                "Lib.Examples.Utilities.R"
+            ]
+        );
     }
 
     #[test]
