@@ -261,22 +261,26 @@ def read_csv(text):
 
 
 def compare_results(a, b, names, tol):
-    """max over names of max |a - b| / range at the common times."""
-    index = {round(t, 9): k for k, t in enumerate(b["time"])}
+    """max over names of max |a - b| / range at the common times. At an
+    event instant a result may hold the values before and after the event
+    (two rows of one time): either matches."""
+    index = collections.defaultdict(list)
+    for k, t in enumerate(b["time"]):
+        index[round(t, 9)].append(k)
     worst, compared = 0.0, 0
     for n in names:
         if n not in a or n not in b:
             continue
         scale = max(max((abs(v) for v in b[n]), default=0.0), 1e-12)
         for t, v in zip(a["time"], a[n]):
-            k = index.get(round(t, 9))
-            if k is None:
+            ks = index.get(round(t, 9))
+            if not ks:
                 continue
             compared += 1
-            w = b[n][k]
-            if not (math.isfinite(v) and math.isfinite(w)):
+            ws = [b[n][k] for k in ks]
+            if not math.isfinite(v) or not all(math.isfinite(w) for w in ws):
                 return math.inf, compared
-            worst = max(worst, abs(v - w) / scale)
+            worst = max(worst, min(abs(v - w) for w in ws) / scale)
     return worst, compared
 
 
