@@ -57,8 +57,9 @@ impl Document {
     }
 
     /// Applies the changes of one `didChange`, in order, to the rope, and
-    /// their positions to the old tree (so the next reparse reuses its
-    /// unchanged parts). Out-of-range positions are clamped.
+    /// their positions to the old tree (`Parse::edit_tree`: the next
+    /// reparse reuses its unchanged parts and looks for syntax errors only
+    /// from the first edit on). Out-of-range positions are clamped.
     pub fn apply_changes(&mut self, version: i32, changes: Vec<TextDocumentContentChangeEvent>) {
         for change in changes {
             match change.range {
@@ -76,7 +77,7 @@ impl Document {
                     self.rope.insert(start_char, &change.text);
                     let new_end = bytes.start + change.text.len();
                     if self.dirty != Dirty::Replaced {
-                        self.parse.tree.edit(&tree_sitter::InputEdit {
+                        self.parse.edit_tree(&tree_sitter::InputEdit {
                             start_byte: bytes.start,
                             old_end_byte: bytes.end,
                             new_end_byte: new_end,

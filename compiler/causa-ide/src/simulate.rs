@@ -216,6 +216,7 @@ pub fn simulate(
             BackendKind::Jit
         },
         wall_limit: options.wall_limit,
+        cancel: options.cancel.clone(),
         ..SimConfig::default()
     };
     run.config = Some(config.clone());
@@ -226,7 +227,6 @@ pub fn simulate(
     let t = Instant::now();
     let init = SimConfig {
         stop: start,
-        cancel: options.cancel.clone(),
         backend: BackendKind::Interpreter,
         ..config.clone()
     };
