@@ -4,7 +4,7 @@
 expandable connector FlowBus
   flow Real i; // error[EF001]
 end FlowBus;
-
+connector RealOutput = output Real;
 expandable connector Bus
   Real x;
   Integer k;
@@ -15,7 +15,7 @@ type Mode = enumeration(off, on);
 model Top
   Bus bus;
   FlowBus fb;
-  Real y = time;
+  RealOutput y = time;
   Mode m = Mode.on;
   Real r = bus.x; // error[ER001]
 equation

@@ -25,29 +25,29 @@ end StackBus;
 block Source
   output Real y = time;
 end Source;
-
+connector IntegerOutput = output Integer;
 model Part
   SubBus sub;
   Source s;
-  Integer k = 3;
+  IntegerOutput k = 3;
 equation
   connect(s.y, sub.signal);
   connect(k, sub.count);
 end Part;
-
+connector RealOutput = output Real;
 model Cell
   CellBus bus;
-  Real x = 2 * time;
+  RealOutput x = 2 * time;
 equation
   connect(x, bus.v);
 end Cell;
-
+connector RealInput = input Real;
 model Top
   Bus bus;
   Bus other;
   Part part;
   Source src;
-  Real reader;
+  RealInput reader;
   Cell cell[2];
   StackBus stack(n = 2);
 equation

@@ -69,11 +69,10 @@ model M
   Real y[size(idx, 1)];
   Real z[integer(sum(rows([1, 2; 3, 4])))] = ones(6);
   Real w[countDown(5)];
-  Real u if nBase() == 1;
+  Real u = 1 if nBase() == 1;
   Real v[impureCount(2)]; // error[EI002]
 equation
   x = ones(base);
   y = ones(size(idx, 1));
   w = ones(4);
-  u = 1;
 end M;
