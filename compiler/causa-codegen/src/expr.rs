@@ -309,6 +309,25 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                     function: Builtin::NoEvent,
                     args: vec![convert(one(0)?, names)?],
                 },
+                // semiLinear(x, k+, k-) = smooth(0, if x >= 0 then k+ * x
+                // else k- * x) (MLS 3.7.4.6).
+                "semiLinear" if arguments.len() == 3 => {
+                    let x = convert(one(0)?, names)?;
+                    let mul = |k: Expr| Expr::Binary {
+                        bin: Bin::Mul,
+                        lhs: Box::new(k),
+                        rhs: Box::new(x.clone()),
+                    };
+                    Expr::If {
+                        condition: Box::new(Expr::Binary {
+                            bin: Bin::Ge,
+                            lhs: Box::new(x.clone()),
+                            rhs: Box::new(Expr::Number { value: 0.0 }),
+                        }),
+                        then: Box::new(mul(convert(one(1)?, names)?)),
+                        otherwise: Box::new(mul(convert(one(2)?, names)?)),
+                    }
+                }
                 "smooth" | "homotopy" => {
                     let k = usize::from(function == "smooth");
                     convert(one(k)?, names)?
