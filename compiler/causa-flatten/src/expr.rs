@@ -1602,27 +1602,19 @@ impl<'a> Ctx<'a> {
             .prefix
             .clone()
             .unwrap_or_default();
-        let bus = |r: &ast::ComponentRef| {
+        let first_path = |r: &ast::ComponentRef| {
             let first = &r.parts[0].name.name;
-            let path = if prefix.is_empty() {
+            if prefix.is_empty() {
                 first.clone()
             } else {
                 format!("{prefix}.{first}")
-            };
-            r.parts.len() > 1 && self.is_expandable(&path)
+            }
         };
+        let bus = |r: &ast::ComponentRef| r.parts.len() > 1 && self.is_expandable(&first_path(r));
         // A connector of this instance, or a connector inside one (e.g.
         // `plug_p.pin[j]` of a polyphase plug), is an outside connector
         // (MLS 9.1.2).
-        let own_connector = |r: &ast::ComponentRef| {
-            let first = &r.parts[0].name.name;
-            let path = if prefix.is_empty() {
-                first.clone()
-            } else {
-                format!("{prefix}.{first}")
-            };
-            self.connector_paths.contains(&path)
-        };
+        let own_connector = |r: &ast::ComponentRef| self.connector_paths.contains(&first_path(r));
         let a_outside = from.parts.len() == 1 || bus(from) || own_connector(from);
         let b_outside = to.parts.len() == 1 || bus(to) || own_connector(to);
         for (pa, pb) in a.into_iter().zip(b) {

@@ -305,16 +305,7 @@ impl System {
         t: f64,
         u: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
-        let (x, y) = self.split(u);
-        let inputs = Inputs {
-            t,
-            x,
-            xdot: &self.zeros[..self.nx],
-            y,
-            p: &self.p,
-            d: &self.d,
-            ..Inputs::default()
-        };
+        let inputs = self.inputs_at(t, u, None);
         crate::exec::trace_nonfinite(&self.main_program, &self.trace_functions, &inputs)
     }
 
@@ -325,9 +316,15 @@ impl System {
         u: &[f64],
         v: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
+        let inputs = self.inputs_at(t, u, Some(v));
+        crate::exec::trace_nonfinite(&self.jvp_program, &self.trace_functions, &inputs)
+    }
+
+    /// The inputs of `f` (and, with a direction `v`, of `J v`) at `(t, u)`.
+    fn inputs_at<'s>(&'s self, t: f64, u: &'s [f64], v: Option<&'s [f64]>) -> Inputs<'s> {
         let (x, y) = self.split(u);
-        let (dx, dy) = self.split(v);
-        let inputs = Inputs {
+        let (dx, dy) = v.map_or((&[][..], &[][..]), |v| self.split(v));
+        Inputs {
             t,
             x,
             xdot: &self.zeros[..self.nx],
@@ -335,10 +332,13 @@ impl System {
             p: &self.p,
             d: &self.d,
             dx,
-            dxdot: &self.zeros[..self.nx],
+            dxdot: if v.is_some() {
+                &self.zeros[..self.nx]
+            } else {
+                &[]
+            },
             dy,
-        };
-        crate::exec::trace_nonfinite(&self.jvp_program, &self.trace_functions, &inputs)
+        }
     }
 
     /// `f(t, u)`.

@@ -415,6 +415,19 @@ fn var(name: &str, start: f64, nominal: Option<f64>, span: Span) -> solve::Varia
     }
 }
 
+/// Whether an equation reads a state derivative (a differential row).
+fn reads_der(e: &dae::Equation) -> bool {
+    let mut found = false;
+    for side in [&e.lhs, &e.rhs] {
+        walk(side, &mut |s| {
+            if let Expr::Call { function, .. } = s {
+                found |= function == "der";
+            }
+        });
+    }
+    found
+}
+
 fn fail(message: String, span: Span) -> Diagnostic {
     Diagnostic::error(codes::ES001, message, span)
 }
@@ -624,17 +637,6 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         let mut em = Emitter::new("residual", nx + nr, &names, mode);
         let mut differential = Vec::new();
         let mut row = 0;
-        let reads_der = |e: &dae::Equation| {
-            let mut found = false;
-            for side in [&e.lhs, &e.rhs] {
-                walk(side, &mut |s| {
-                    if let Expr::Call { function, .. } = s {
-                        found |= function == "der";
-                    }
-                });
-            }
-            found
-        };
         for b in &d.blocks {
             match b {
                 dae::Block::Solved {
@@ -732,15 +734,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Ok(r) => em.store(i, r),
                 Err(m) => guard(Err(m), e.span),
             }
-            let mut reads_der = false;
-            for side in [&e.lhs, &e.rhs] {
-                walk(side, &mut |s| {
-                    if let Expr::Call { function, .. } = s {
-                        reads_der |= function == "der";
-                    }
-                });
-            }
-            differential.push(reads_der);
+            differential.push(reads_der(e));
         }
         (
             None,
