@@ -116,6 +116,9 @@ impl<'a> Expander<'a> {
     ) -> Result<(), Diagnostic> {
         let span = alg.span;
         let err = |m: String| {
+            if m.starts_with(crate::eval::ASSERT_FAILED) {
+                return Diagnostic::error(codes::ED001, m, span);
+            }
             Diagnostic::error(
                 codes::ED001,
                 format!("{m} in an algorithm section is not supported in simulation yet"),

@@ -21,6 +21,10 @@ use std::collections::HashMap;
 /// The placeholder of a variable not assigned yet.
 const UNDEF: &str = "$undef";
 
+/// The start of the error an assert known to fail at DAE time gives; its
+/// message follows.
+pub(crate) const ASSERT_FAILED: &str = "assertion failed: ";
+
 /// Scalars larger than this are folded to numbers when they can be.
 const FOLD_SIZE: usize = 24;
 
@@ -535,6 +539,9 @@ impl<'a> Expander<'a> {
             } => {
                 let items = self.iterate_val(element, iterators)?;
                 let scalars: Vec<Expr> = items.into_iter().flat_map(Val::scalars).collect();
+                if scalars.is_empty() && matches!(function.as_str(), "min" | "max") {
+                    return Ok(Val::S(empty_min_max(function)));
+                }
                 Val::S(crate::expand::fold(function, scalars)?)
             }
             Expr::Comprehension { element, iterators } => self.comprehension(element, iterators)?,
@@ -650,7 +657,7 @@ impl<'a> Expander<'a> {
             ("min" | "max", 1) => {
                 let items = arg(0)?.scalars();
                 if items.is_empty() {
-                    return Err(format!("`{function}` of an empty array"));
+                    return Ok(Val::S(empty_min_max(function)));
                 }
                 Val::S(crate::expand::fold(function, items)?)
             }
@@ -1249,6 +1256,45 @@ impl<'a> Expander<'a> {
         }
     }
 
+    /// `assert(condition, message, …)` as a statement: an error carrying
+    /// the message when the condition is known to be false where the
+    /// statement runs (`dead` is false).
+    fn check_assert(
+        &self,
+        arguments: &[Expr],
+        named: &[(String, Expr)],
+        dead: &Expr,
+    ) -> VResult<()> {
+        let condition = arguments
+            .first()
+            .or_else(|| named.iter().find(|(n, _)| n == "condition").map(|(_, e)| e));
+        let Some(condition) = condition else {
+            return Ok(());
+        };
+        if !matches!(dead, Expr::Bool(false)) {
+            return Ok(());
+        }
+        // Known: a literal, or a value of constants and parameters.
+        let c = self.val(condition)?.into_scalar()?;
+        let known_false = match &c {
+            Expr::Bool(b) => !b,
+            other => self.eval(other).is_ok_and(|v| v == 0.0),
+        };
+        if !known_false {
+            return Ok(());
+        }
+        let message = arguments
+            .get(1)
+            .or_else(|| named.iter().find(|(n, _)| n == "message").map(|(_, e)| e));
+        let text = match message.map(|m| (m, self.val(m).and_then(Val::into_scalar))) {
+            Some((_, Ok(Expr::String(s)))) => s,
+            Some((_, Ok(other))) => other.to_string(),
+            Some((m, Err(_))) => m.to_string(),
+            None => String::new(),
+        };
+        Err(format!("{ASSERT_FAILED}{text}"))
+    }
+
     fn statement(
         &self,
         function: &str,
@@ -1292,14 +1338,22 @@ impl<'a> Expander<'a> {
                 arguments,
                 named,
             } => match g.as_str() {
-                // Checks only: a violated assert in an inlined function is
-                // not detected yet.
-                "assert" => Ok(()),
+                // MLS 8.3.7: an assert whose condition is known here is
+                // checked now; one that depends on the run is dropped (the
+                // DAE keeps run-time asserts only inside `when`).
+                "assert" => self.check_assert(arguments, named, dead),
                 "Modelica.Utilities.Streams.print" => Ok(()),
-                _ => {
-                    let _ = (arguments, named);
-                    Err(format!("the call statement `{g}(…)` in `{function}`"))
+                // MLS 12.4.3: a call statement of a function without
+                // outputs runs for its effects, its asserts; the outputs of
+                // one with outputs are discarded.
+                _ if self
+                    .functions
+                    .get(g.as_str())
+                    .is_some_and(|f| f.external.is_none()) =>
+                {
+                    self.call_val(g, arguments, named).map(drop)
                 }
+                _ => Err(format!("the call statement `{g}(…)` in `{function}`")),
             },
             StatementKind::If {
                 branches,
@@ -1458,4 +1512,15 @@ fn identity(n: usize) -> Val {
         items[i * n + i] = Val::int(1);
     }
     Val::A(vec![n, n], items)
+}
+
+/// `min` or `max` over no elements (MLS 10.3.4.1): the greatest value of
+/// the element type for `min`, the least for `max`. The elements of an
+/// empty array carry no type here, so they are taken to be Real.
+fn empty_min_max(function: &str) -> Expr {
+    Expr::Real(if function == "min" {
+        f64::MAX
+    } else {
+        f64::MIN
+    })
 }
