@@ -532,7 +532,22 @@ impl Driver {
             self.check_deadline(t0)?;
             let time_event = self.next_time_event().filter(|&(te, _)| te <= self.stop);
             let t_limit = time_event.map_or(self.stop, |(te, _)| te.min(self.stop));
-            stepper.step(t_limit).map_err(|e| e.at_time(t0))?;
+            if let Err(e) = stepper.step(t_limit) {
+                // A trial point where `f` was not finite explains the failure.
+                let s = self.sys.borrow();
+                if let Some((t, u)) = &s.first_nonfinite
+                    && let Some((what, span)) = s.explain_nonfinite(*t, u)
+                {
+                    return Err(SimError::new(format!(
+                        "the right-hand side is not finite: {what} ({})",
+                        e.message
+                    ))
+                    .at(span)
+                    .at_time(*t));
+                }
+                return Err(e.at_time(t0));
+            }
+            self.sys.borrow_mut().first_nonfinite = None;
             let t1 = stepper.t();
             let u1 = stepper.u();
             if u1.iter().any(|v| !v.is_finite()) {
@@ -565,6 +580,17 @@ impl Driver {
                 self.emit_grid_until(stepper, t1, true)?;
             } else {
                 self.record(t1, &u1);
+            }
+            let bad = self.sys.borrow_mut().first_nonfinite_algebraic.take();
+            if let Some((t, u)) = bad {
+                let mut s = self.sys.borrow_mut();
+                let why = s.explain_nonfinite_algebraics(t, &u);
+                let (what, span) = why.unwrap_or_else(|| ("an algebraic variable".into(), None));
+                return Err(
+                    SimError::new(format!("an algebraic variable is not finite: {what}"))
+                        .at(span)
+                        .at_time(t),
+                );
             }
         }
         if self.interval.is_none() || self.result.time.last() != Some(&self.stop) {

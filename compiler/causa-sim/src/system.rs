@@ -84,6 +84,13 @@ pub struct System {
     /// Set from outside to stop the run (checked with the deadline).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub counters: Counters,
+    /// The first `(t, u)` since it was last cleared at which `f` computed a
+    /// non-finite value from a finite `u` (an integrator's trial point), to
+    /// explain a failed step.
+    pub first_nonfinite: Option<(f64, Vec<f64>)>,
+    /// Likewise for the algebraics `g` of the ODE form (results, events).
+    pub first_nonfinite_algebraic: Option<(f64, Vec<f64>)>,
+    alg_program: Program,
     /// `f`'s program and the function table, to explain non-finite values.
     main_program: Program,
     jvp_program: Program,
@@ -156,6 +163,7 @@ impl System {
         };
         let functions: FunctionTable = partials.finish(&functions);
         let main_program = main.clone();
+        let alg_program = alg.clone();
         let jvp_program = jvp.clone();
         let trace_functions = functions.clone();
         let programs = vec![
@@ -197,6 +205,9 @@ impl System {
             mix_buf: Vec::new(),
             deadline: None,
             counters: Counters::default(),
+            first_nonfinite: None,
+            first_nonfinite_algebraic: None,
+            alg_program,
             main_program,
             jvp_program,
             trace_functions,
@@ -309,6 +320,26 @@ impl System {
         crate::exec::trace_nonfinite(&self.main_program, &self.trace_functions, &inputs)
     }
 
+    /// Like [`System::explain_nonfinite`] for the algebraics `g(t, x)` of
+    /// the ODE form (the derivatives are recomputed first).
+    pub fn explain_nonfinite_algebraics(
+        &mut self,
+        t: f64,
+        u: &[f64],
+    ) -> Option<(String, Option<causa_base::Span>)> {
+        let mut xdot = vec![0.0; self.n_unknowns()];
+        self.rhs(t, u, &mut xdot);
+        let inputs = Inputs {
+            t,
+            x: u,
+            xdot: &xdot[..self.nx],
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        crate::exec::trace_nonfinite(&self.alg_program, &self.trace_functions, &inputs)
+    }
+
     /// Like [`System::explain_nonfinite`] for `∂f/∂u (t, u) · v`.
     pub fn explain_nonfinite_jvp(
         &self,
@@ -355,6 +386,12 @@ impl System {
             ..Inputs::default()
         };
         self.backend.eval(K_MAIN, &inputs, out);
+        if self.first_nonfinite.is_none()
+            && out.iter().any(|v| !v.is_finite())
+            && u.iter().all(|v| v.is_finite())
+        {
+            self.first_nonfinite = Some((t, u.to_vec()));
+        }
         if self.form == Form::Dae {
             out.iter_mut().for_each(|v| *v = -*v);
             if let Some(mix) = &self.mix {
@@ -406,6 +443,12 @@ impl System {
                     ..Inputs::default()
                 };
                 self.backend.eval(K_ALG, &inputs, &mut self.y);
+                if self.first_nonfinite_algebraic.is_none()
+                    && self.y.iter().any(|v| !v.is_finite())
+                    && u.iter().all(|v| v.is_finite())
+                {
+                    self.first_nonfinite_algebraic = Some((t, u.to_vec()));
+                }
             }
             Form::Dae if self.mixed => {
                 let inputs = Inputs {

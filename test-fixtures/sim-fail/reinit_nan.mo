@@ -1,0 +1,11 @@
+// expect: error EX001 line=8 time=1 tol=1e-3 message=log
+// gap: a NaN from reinit makes the event iteration not converge; the NaN is not traced
+model ReinitNan "a reinit whose new value is log of a negative number"
+  Real x(start = 0, fixed = true);
+equation
+  der(x) = 1;
+  when x >= 1 then
+    reinit(x, log(1 - 2 * pre(x)));
+  end when;
+  annotation(experiment(StopTime = 2));
+end ReinitNan;
