@@ -55,6 +55,12 @@ where
     }
 
     fn step(&mut self, t_stop: f64) -> Result<(), SimError> {
+        // A stop time closer than rounding: reached (diffsol would fail
+        // with a step size that is too small trying to cover it).
+        if t_stop > self.t() && t_stop - self.t() <= 1e-12 * t_stop.abs().max(1.0) {
+            self.snapped = Some(t_stop);
+            return Ok(());
+        }
         if t_stop > self.t() {
             match self.solver.set_stop_time(t_stop) {
                 Ok(()) => {}
@@ -88,15 +94,18 @@ where
     fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError> {
         self.snapped = None;
         self.restarted = true;
-        if t > self.solver.state().t {
-            // Standing at a snapped stop time: restart where the solver is.
-            let t_here = self.solver.state().t;
-            return self.restart(t_here, u);
+        // Standing at a snapped stop time (a rounding ahead of the solver):
+        // the restart moves the state there.
+        let ahead = t > self.solver.state().t;
+        if !ahead {
+            self.solver.state_mut_back(t).map_err(err)?;
         }
-        self.solver.state_mut_back(t).map_err(err)?;
         let ctx = *self.problem.context();
         let n = u.len();
         let mut state = self.solver.state_mut();
+        if ahead {
+            *state.t = t;
+        }
         state.y.copy_from(&NalgebraVec::from_slice(u, ctx));
         let mut dy = vec![0.0; n];
         self.sys.borrow_mut().rhs(t, u, &mut dy);

@@ -489,7 +489,9 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             })
             .flatten()
             .map(String::as_str)
-            .filter(|u| !u.starts_with("der("))
+            // A state's derivative is read from `xdot`; a dummy derivative
+            // (an algebraic named `der(x)`) is an unknown like the others.
+            .filter(|u| d.try_variable(u).is_some_and(|v| v.role == Role::Algebraic))
             .collect()
     } else {
         HashSet::new()
@@ -653,24 +655,19 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                             continue;
                         }
                     };
-                    if let Some(x) = unknown
+                    // A differential row `xdot - solution` for a state's
+                    // derivative; a dummy derivative (index reduction) is an
+                    // algebraic like any other.
+                    let state = unknown
                         .strip_prefix("der(")
                         .and_then(|u| u.strip_suffix(')'))
-                    {
-                        // A differential row: xdot - solution.
-                        match names.states.get(x) {
-                            Some(&i) => {
-                                let xd = em.load(Slot::Xdot, i);
-                                let res = em.bin(BinaryOp::Sub, xd, r);
-                                em.store(row, res);
-                                row += 1;
-                                differential.push(true);
-                            }
-                            None => guard(
-                                Err(format!("`{unknown}` of a variable that is not a state")),
-                                span,
-                            ),
-                        }
+                        .and_then(|x| names.states.get(x));
+                    if let Some(&i) = state {
+                        let xd = em.load(Slot::Xdot, i);
+                        let res = em.bin(BinaryOp::Sub, xd, r);
+                        em.store(row, res);
+                        row += 1;
+                        differential.push(true);
                     }
                     em.computed.insert(unknown.clone(), r);
                 }
