@@ -1,5 +1,4 @@
-// expect: error EX001 line=6 time=1 tol=1e-2 message=x
-// gap: a blow-up is reported as diffsol's "step size is too small" without the state or its equation
+// expect: error EX001 line=3 time=1 tol=1e-2 message=the state `x` grows without bound
 model BlowupExp "der(x) = exp(x), x(0) = 0: x = -log(1 - t) blows up at t = 1"
   Real x(start = 0, fixed = true);
 equation

@@ -1,5 +1,4 @@
-// expect: error EX001 line=6 time=1 tol=1e-2 message=x
-// gap: a blow-up is reported as diffsol's "step size is too small" without the state or its equation
+// expect: error EX001 line=3 time=1 tol=1e-2 message=the state `x` grows without bound
 model BlowupQuadratic "der(x) = x^2, x(0) = 1: x = 1/(1 - t) blows up at t = 1"
   Real x(start = 1, fixed = true);
 equation

@@ -1,5 +1,4 @@
-// expect: error EX001 line=6 time=1 tol=1e-2 message=x solver=rk45
-// gap: a blow-up is reported as RK45's "step size too small" without the state or its equation
+// expect: error EX001 line=3 time=1 tol=1e-2 message=the state `x` grows without bound solver=rk45
 model BlowupQuadraticRk45 "der(x) = x^2 on the explicit RK45 path"
   Real x(start = 1, fixed = true);
 equation

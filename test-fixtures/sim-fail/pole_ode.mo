@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=0.5 tol=1e-2 message=z
-// gap: passing a pole is reported as "step size is too small" without the state or equation
+// expect: error EX001 line=4 time=0.5 tol=1e-2 message=the state `z` grows without bound
 model PoleOde "der(z) = 1/(x - 0.5): z grows without bound as x reaches 0.5"
   Real x(start = 0, fixed = true);
   Real z(start = 0, fixed = true);

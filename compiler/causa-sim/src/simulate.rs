@@ -184,6 +184,8 @@ pub fn simulate(
 /// The per-run state of event handling and recording.
 pub struct Driver {
     sys: Rc<RefCell<System>>,
+    /// Name and span of each state, to name one that blows up.
+    states: Vec<(String, Option<causa_base::Span>)>,
     pub atol: Vec<f64>,
     start: f64,
     stop: f64,
@@ -247,6 +249,11 @@ impl Driver {
         let nz = s.nz;
         drop(s);
         Driver {
+            states: model
+                .states
+                .iter()
+                .map(|v| (v.name.clone(), v.span))
+                .collect(),
             sys,
             atol,
             start: config.start,
@@ -525,6 +532,31 @@ impl Driver {
         indicators
     }
 
+    /// A failed step where a state changes far faster than the run's time
+    /// span allows (a finite-time blow-up, a pole): that state by name.
+    fn blowup(&self, stepper: &dyn Stepper, e: &SimError) -> Option<SimError> {
+        let (t, u) = (stepper.t(), stepper.u());
+        let mut s = self.sys.borrow_mut();
+        let mut f = vec![0.0; s.n_unknowns()];
+        s.rhs(t, &u, &mut f);
+        let rate = |i: usize| f[i].abs() / (self.atol[i] + u[i].abs());
+        let i = (0..s.nx.min(self.states.len()))
+            .filter(|&i| rate(i).is_finite())
+            .max_by(|&a, &b| rate(a).total_cmp(&rate(b)))?;
+        if rate(i) * (self.stop - self.start) <= 1e4 {
+            return None;
+        }
+        let (name, span) = &self.states[i];
+        Some(
+            SimError::new(format!(
+                "the state `{name}` grows without bound ({name} = {:e}, der({name}) = {:e}): {}",
+                u[i], f[i], e.message
+            ))
+            .at(*span)
+            .at_time(t),
+        )
+    }
+
     /// Integrate from the stepper's time to the stop time.
     pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
         while stepper.t() < self.stop {
@@ -545,7 +577,8 @@ impl Driver {
                     .at(span)
                     .at_time(*t));
                 }
-                return Err(e.at_time(t0));
+                drop(s);
+                return Err(self.blowup(&*stepper, &e).unwrap_or(e).at_time(t0));
             }
             self.sys.borrow_mut().first_nonfinite = None;
             let t1 = stepper.t();
