@@ -56,7 +56,7 @@ fn targets(stmts: &[flat::Statement], out: &mut Vec<String>) {
 
 impl<'a> Expander<'a> {
     /// Whether the scalar `name` keeps its value between events.
-    fn is_discrete_scalar(&self, name: &str) -> bool {
+    pub(crate) fn is_discrete_scalar(&self, name: &str) -> bool {
         self.index.get(name).is_some_and(|&i| {
             let s = &self.scalars[i];
             s.flat.variability <= flat::Variability::Discrete || s.flat.ty != flat::Type::Real

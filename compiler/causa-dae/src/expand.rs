@@ -459,6 +459,25 @@ impl<'a> Expander<'a> {
                     return Err(err("a when-equation inside an if-equation".into()));
                 }
                 for (k, e) in else_eqs.into_iter().enumerate() {
+                    // A discrete variable every branch gives a value keeps
+                    // the form `v = if … ` so it stays an equation for `v`
+                    // (a Boolean residual `v - e` determines nothing).
+                    if sym::try_ref_name(&e.lhs).is_some_and(|n| self.is_discrete_scalar(n))
+                        && branch_eqs.iter().all(|(_, eqs)| eqs[k].lhs == e.lhs)
+                    {
+                        out.push(ScalarEq {
+                            rhs: Expr::If {
+                                branches: branch_eqs
+                                    .iter()
+                                    .map(|(c, eqs)| (c.clone(), eqs[k].rhs.clone()))
+                                    .collect(),
+                                else_value: Box::new(e.rhs),
+                            },
+                            lhs: e.lhs,
+                            span: e.span,
+                        });
+                        continue;
+                    }
                     let res = |q: &ScalarEq| sym::sub(q.lhs.clone(), q.rhs.clone());
                     out.push(ScalarEq {
                         lhs: Expr::Integer(0),
