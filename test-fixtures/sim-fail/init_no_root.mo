@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=0 tol=1e-9 message=x
-// gap: the initialization failure has line and time but does not name x
+// expect: error EX001 line=7 time=0 tol=1e-9 message=the free states: `x`
 model InitNoRoot "the initial equation x^2 = -1 has no real solution"
   Real x(start = 1);
 equation

@@ -1,5 +1,4 @@
-// expect: error EX001 line=10 time=1 tol=1e-2 message=y
-// gap: a rootless algebraic loop is reported as a nonlinear solver failure without the loop's variables or line
+// expect: error EX001 line=3 time=1 tol=1e-2 message=solved implicitly: `y1`, `y2`
 model LoopLosesRoot "y1 + y2 = 2, y1*y2 = x: real roots only while x <= 1 (t <= 1)"
   Real y1(start = 2);
   Real y2(start = 0);

@@ -1,5 +1,4 @@
-// expect: error EX001 line=7 time=0 tol=1e-9 message=y
-// gap: a rootless loop fails in the initial LU solve without variable, line or time
+// expect: error EX001 line=3 time=0 tol=1e-9 message=solved implicitly: `y`
 model LoopWithoutRoot "y^2 + 1 = 0 has no real root"
   Real y(start = 1);
   Real x(start = 0, fixed = true);

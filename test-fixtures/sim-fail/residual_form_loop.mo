@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=1 tol=1e-2 message=y
-// gap: the residual form's rootless loop is reported as "step size is too small" without variable or line
+// expect: error EX001 line=4 time=1 tol=1e-2 message=solved implicitly: `y`
 model ResidualFormLoop "an implicit derivative with an algebraic loop that loses its root at t = 1"
   Real x(start = 0, fixed = true);
   Real y(start = 1);

@@ -1,5 +1,4 @@
-// expect: error EX001 line=7 time=0.5 tol=1e-2 message=y
-// gap: a vanishing loop Jacobian is reported as "step size is too small" without variable or line
+// expect: error EX001 line=3 time=0.5 tol=1e-2 message=solved implicitly: `y`
 model SingularJacobianLater "the loop's Jacobian 2y vanishes where the root y = sqrt(0.5 - t) meets zero"
   Real y(start = 1);
   Real x(start = 0, fixed = true);

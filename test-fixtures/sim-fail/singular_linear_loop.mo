@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=0 tol=1e-9 message=singular
-// gap: a singular linear loop fails in the LU solve without variable, line or time
+// expect: error EX001 line=3 time=0 tol=1e-9 message=solved implicitly: `y`, `z`
 model SingularLinearLoop "a linear loop whose matrix is singular (no solution)"
   Real y;
   Real z;

@@ -33,7 +33,16 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
         .first()
         .and_then(|i| i.span)
         .or(model.span);
-    let fail = |m: String| SimError::new(m).at(span).at_time(t0);
+    let names: Vec<String> = free
+        .iter()
+        .filter_map(|&i| model.states.get(i))
+        .map(|v| format!("`{}`", v.name))
+        .collect();
+    let fail = |m: String| {
+        SimError::new(format!("{m}; the free states: {}", names.join(", ")))
+            .at(span)
+            .at_time(t0)
+    };
     match sys.form {
         Form::Ode => {
             let mut z: Vec<f64> = free.iter().map(|&i| u[i]).collect();

@@ -164,7 +164,8 @@ pub fn simulate(
             driver.run(&mut rk)?;
             rk.steps
         }
-        method => implicit::run(&sys, &mut driver, method, rtol, &atol, config.start, &u)?,
+        method => implicit::run(&sys, &mut driver, method, rtol, &atol, config.start, &u)
+            .map_err(|e| implicit_context(model, &sys.borrow(), e).at_time(config.start))?,
     };
     let s = sys.borrow();
     let stats = SimStats {
@@ -179,6 +180,27 @@ pub fn simulate(
     };
     drop(s);
     Ok((driver.result, stats))
+}
+
+/// An integrator failure without a source location in the residual form
+/// names the algebraic unknowns it solves implicitly (its loops), at the
+/// first one's declaration.
+fn implicit_context(model: &Model, sys: &System, e: SimError) -> SimError {
+    if e.span.is_some() || sys.form != Form::Dae || sys.nr == 0 {
+        return e;
+    }
+    let unknowns = &model.algebraics[..sys.nr.min(model.algebraics.len())];
+    let names: Vec<String> = unknowns.iter().map(|v| format!("`{}`", v.name)).collect();
+    let span = unknowns.first().and_then(|v| v.span);
+    SimError {
+        message: format!(
+            "{}; the algebraic unknowns solved implicitly: {}",
+            e.message,
+            names.join(", ")
+        ),
+        ..e
+    }
+    .at(span)
 }
 
 /// The per-run state of event handling and recording.
