@@ -138,6 +138,15 @@ pub fn simulate(
             "rk45 needs the ODE form; this model has only a residual form",
         ));
     }
+    // A parameter that is not a number poisons every value computed from
+    // it; the non-finite trace starts at finite inputs, so name it here.
+    if let Some(p) = model.parameters.iter().find(|p| p.start.is_nan()) {
+        return Err(
+            SimError::new(format!("the parameter `{}` is not a number", p.name))
+                .at(p.span)
+                .at_time(config.start),
+        );
+    }
     let mut system = system;
     system.deadline = config.wall_limit.map(|d| Instant::now() + d);
     system.cancel = config.cancel.clone();
@@ -208,6 +217,8 @@ pub struct Driver {
     sys: Rc<RefCell<System>>,
     /// Name and span of each state, to name one that blows up.
     states: Vec<(String, Option<causa_base::Span>)>,
+    /// The span of the equation each zero crossing comes from.
+    crossing_spans: Vec<Option<causa_base::Span>>,
     pub atol: Vec<f64>,
     start: f64,
     stop: f64,
@@ -276,6 +287,18 @@ impl Driver {
                 .iter()
                 .map(|v| (v.name.clone(), v.span))
                 .collect(),
+            crossing_spans: {
+                let p = &model.zero_crossings;
+                let mut spans = vec![None; p.n_out as usize];
+                for inst in &p.insts {
+                    if let causa_ir::solve::Op::Store { index, .. } = inst.op
+                        && let Some(s) = spans.get_mut(index as usize)
+                    {
+                        *s = inst.span;
+                    }
+                }
+                spans
+            },
             sys,
             atol,
             start: config.start,
@@ -527,7 +550,20 @@ impl Driver {
         self.record(te, &u);
         self.event_times.push(te);
         if self.event_times.len() as u64 > self.max_events {
-            return Err(SimError::new(format!("more than {} events", self.max_events)).at_time(te));
+            // The crossing nearest zero is the one that keeps firing.
+            self.eval_z(te, &u);
+            let near =
+                (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()));
+            return Err(SimError::new(format!(
+                "more than {} events (an event storm or Zeno behaviour){}",
+                self.max_events,
+                near.map_or(String::new(), |i| format!(
+                    "; zero crossing {i} keeps firing (value {:e})",
+                    self.z[i]
+                ))
+            ))
+            .at(near.and_then(|i| self.crossing_spans.get(i).copied().flatten()))
+            .at_time(te));
         }
         stepper.restart(te, &u)?;
         self.reset_signs(te, &u);
