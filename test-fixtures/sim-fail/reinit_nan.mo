@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=1 tol=1e-3 message=log
-// gap: a NaN from reinit makes the event iteration not converge; the NaN is not traced
+// expect: error EX001 line=7 time=1 tol=1e-3 message=the event update is not finite: log of -
 model ReinitNan "a reinit whose new value is log of a negative number"
   Real x(start = 0, fixed = true);
 equation

@@ -377,6 +377,16 @@ impl Driver {
         let mut converged = false;
         for _ in 0..self.max_event_iterations {
             s.update(t, u, &mut out);
+            if out.iter().any(|v| !v.is_finite())
+                && u.iter().chain(&s.d).all(|v| v.is_finite())
+                && let Some((what, span)) = s.explain_nonfinite_update(t, u)
+            {
+                return Err(
+                    SimError::new(format!("the event update is not finite: {what}"))
+                        .at(span)
+                        .at_time(t),
+                );
+            }
             let same_x = out[..nx] == u[..nx];
             let same_d = out[nx..] == s.d[..];
             if same_x && same_d {

@@ -91,6 +91,7 @@ pub struct System {
     /// Likewise for the algebraics `g` of the ODE form (results, events).
     pub first_nonfinite_algebraic: Option<(f64, Vec<f64>)>,
     alg_program: Program,
+    update_program: Program,
     /// `f`'s program and the function table, to explain non-finite values.
     main_program: Program,
     jvp_program: Program,
@@ -208,6 +209,7 @@ impl System {
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
             alg_program,
+            update_program: model.update.clone(),
             main_program,
             jvp_program,
             trace_functions,
@@ -318,6 +320,25 @@ impl System {
     ) -> Option<(String, Option<causa_base::Span>)> {
         let inputs = self.inputs_at(t, u, None);
         crate::exec::trace_nonfinite(&self.main_program, &self.trace_functions, &inputs)
+    }
+
+    /// Like [`System::explain_nonfinite`] for one pass of the event update.
+    pub fn explain_nonfinite_update(
+        &mut self,
+        t: f64,
+        u: &[f64],
+    ) -> Option<(String, Option<causa_base::Span>)> {
+        self.fill_derived(t, u);
+        let inputs = Inputs {
+            t,
+            x: &u[..self.nx],
+            xdot: &self.xdot,
+            y: &self.y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        crate::exec::trace_nonfinite(&self.update_program, &self.trace_functions, &inputs)
     }
 
     /// Like [`System::explain_nonfinite`] for the algebraics `g(t, x)` of
