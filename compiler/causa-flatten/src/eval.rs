@@ -294,7 +294,7 @@ impl<'a> Ctx<'a> {
                     .iter()
                     .map(|r| r.iter().map(|i| self.eval(i, sc)).collect::<Option<_>>())
                     .collect::<Option<_>>()?;
-                Value::Array(rows.into_iter().map(Value::Array).collect())
+                matrix_value(rows)?
             }
             ExprKind::Comprehension { element, indices } => {
                 let mut out = Vec::new();
@@ -1321,4 +1321,54 @@ pub(crate) fn builtin_value(name: &str, vals: &[Value]) -> Option<Value> {
         })),
         _ => None,
     }
+}
+
+/// `[a, b; c, d]` (MLS 10.4.2): each entry promoted to a matrix (a scalar
+/// to 1×1, a vector to a column), the entries of a row concatenated
+/// along the columns, the rows along the rows. Entries of more than two
+/// dimensions or of mismatched sizes give no value.
+fn matrix_value(rows: Vec<Vec<Value>>) -> Option<Value> {
+    let promote = |v: Value| -> Option<Vec<Vec<Value>>> {
+        match v {
+            Value::Array(items) if items.iter().all(|i| matches!(i, Value::Array(_))) => items
+                .into_iter()
+                .map(|r| match r {
+                    Value::Array(r) if !r.iter().any(|x| matches!(x, Value::Array(_))) => Some(r),
+                    _ => None,
+                })
+                .collect(),
+            Value::Array(items) if !items.iter().any(|i| matches!(i, Value::Array(_))) => {
+                Some(items.into_iter().map(|x| vec![x]).collect())
+            }
+            Value::Array(_) => None,
+            x => Some(vec![vec![x]]),
+        }
+    };
+    let mut out: Vec<Vec<Value>> = Vec::new();
+    for row in rows {
+        let mut block: Option<Vec<Vec<Value>>> = None;
+        for entry in row {
+            let m = promote(entry)?;
+            block = Some(match block {
+                None => m,
+                Some(mut b) => {
+                    if b.len() != m.len() {
+                        return None;
+                    }
+                    for (r, extra) in b.iter_mut().zip(m) {
+                        r.extend(extra);
+                    }
+                    b
+                }
+            });
+        }
+        let block = block.unwrap_or_default();
+        if let (Some(first), Some(new)) = (out.first(), block.first())
+            && first.len() != new.len()
+        {
+            return None;
+        }
+        out.extend(block);
+    }
+    Some(Value::Array(out.into_iter().map(Value::Array).collect()))
 }
