@@ -1,4 +1,4 @@
-// expect: error EX001 line=13 time=0.5 tol=1e-3 message=div of 1 and 0
+// expect: error EX001 line=13 time=0.5 tol=1e-3 message=the variable `y` is not finite: div of 1 and 0
 model DivZeroInFunction "the division by zero happens inside a user function"
   function inv
     input Real u;

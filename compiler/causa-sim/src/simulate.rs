@@ -677,18 +677,29 @@ impl Driver {
                 self.event(stepper, te, &indicators)?;
                 continue;
             }
+            let n0 = self.result.len();
             if self.interval.is_some() {
                 self.emit_grid_until(stepper, t1, true)?;
             } else {
                 self.record(t1, &u1);
             }
+            // A recorded value that is not finite (never silently): the
+            // variable, and the operation that first made an algebraic so.
             let bad = self.sys.borrow_mut().first_nonfinite_algebraic.take();
-            if let Some((t, u)) = bad {
-                let mut s = self.sys.borrow_mut();
-                let why = s.explain_nonfinite_algebraics(t, &u);
-                let (what, span) = why.unwrap_or_else(|| ("an algebraic variable".into(), None));
+            let cell = (n0..self.result.len()).find_map(|k| {
+                let row = self.result.row(k);
+                let col = row.iter().position(|v| !v.is_finite())?;
+                Some((self.result.time[k], col))
+            });
+            if let Some((t_row, col)) = cell {
+                let name = self.result.names.get(col).cloned().unwrap_or_default();
+                let (t, why) = match bad {
+                    Some((t, u)) => (t, self.sys.borrow_mut().explain_nonfinite_algebraics(t, &u)),
+                    None => (t_row, None),
+                };
+                let (what, span) = why.unwrap_or_else(|| ("no finite cause found".into(), None));
                 return Err(
-                    SimError::new(format!("an algebraic variable is not finite: {what}"))
+                    SimError::new(format!("the variable `{name}` is not finite: {what}"))
                         .at(span)
                         .at_time(t),
                 );
