@@ -195,11 +195,22 @@ pub fn simulate(
 /// names the algebraic unknowns it solves implicitly (its loops), at the
 /// first one's declaration.
 fn implicit_context(model: &Model, sys: &System, e: SimError) -> SimError {
-    if e.span.is_some() || sys.form != Form::Dae || sys.nr == 0 {
+    if e.span.is_some()
+        || sys.form != Form::Dae
+        || sys.nr == 0
+        || !e.message.starts_with("integrator failed")
+    {
         return e;
     }
     let unknowns = &model.algebraics[..sys.nr.min(model.algebraics.len())];
-    let names: Vec<String> = unknowns.iter().map(|v| format!("`{}`", v.name)).collect();
+    let mut names: Vec<String> = unknowns
+        .iter()
+        .take(6)
+        .map(|v| format!("`{}`", v.name))
+        .collect();
+    if unknowns.len() > names.len() {
+        names.push(format!("… ({} in all)", unknowns.len()));
+    }
     let span = unknowns.first().and_then(|v| v.span);
     SimError {
         message: format!(
