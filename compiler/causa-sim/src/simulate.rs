@@ -228,6 +228,9 @@ pub struct Driver {
     sys: Rc<RefCell<System>>,
     /// Name and span of each state, to name one that blows up.
     states: Vec<(String, Option<causa_base::Span>)>,
+    /// Name and span of each discrete variable, to name one that keeps
+    /// changing in the event iteration.
+    discretes: Vec<(String, Option<causa_base::Span>)>,
     /// The span of the equation each zero crossing comes from.
     crossing_spans: Vec<Option<causa_base::Span>>,
     pub atol: Vec<f64>,
@@ -295,6 +298,11 @@ impl Driver {
         Driver {
             states: model
                 .states
+                .iter()
+                .map(|v| (v.name.clone(), v.span))
+                .collect(),
+            discretes: model
+                .discretes
                 .iter()
                 .map(|v| (v.name.clone(), v.span))
                 .collect(),
@@ -386,6 +394,7 @@ impl Driver {
         let mut out = vec![0.0; nx + nd];
         let mut changed = false;
         let mut converged = false;
+        let mut changing = Vec::new();
         for _ in 0..self.max_event_iterations {
             s.update(t, u, &mut out);
             if out.iter().any(|v| !v.is_finite())
@@ -405,6 +414,7 @@ impl Driver {
                 break;
             }
             changed = true;
+            changing = (0..nd).filter(|&i| out[nx + i] != s.d[i]).collect();
             u[..nx].copy_from_slice(&out[..nx]);
             s.d.copy_from_slice(&out[nx..]);
             // Indicators hold `edge(sample(...))`: true on the first pass only.
@@ -413,10 +423,21 @@ impl Driver {
             }
         }
         if !converged {
+            let named: Vec<&(String, Option<causa_base::Span>)> = changing
+                .iter()
+                .filter_map(|&i| self.discretes.get(i))
+                .collect();
+            let names: Vec<String> = named.iter().map(|(n, _)| format!("`{n}`")).collect();
             return Err(SimError::new(format!(
-                "event iteration did not reach a fixed point in {} iterations",
-                self.max_event_iterations
+                "event iteration did not reach a fixed point in {} iterations{}",
+                self.max_event_iterations,
+                if names.is_empty() {
+                    String::new()
+                } else {
+                    format!("; still changing: {}", names.join(", "))
+                }
             ))
+            .at(named.first().and_then(|(_, s)| *s))
             .at_time(t));
         }
         if u.iter().any(|v| !v.is_finite()) {
@@ -508,6 +529,7 @@ impl Driver {
         let mut buf = vec![0.0; n];
         let mut zbuf = vec![0.0; self.z.len()];
         let mut best = t1;
+        let mut found = false;
         for k in crossed {
             let s0 = self.signs[k];
             let mut g = |t: f64| -> Result<f64, SimError> {
@@ -518,7 +540,11 @@ impl Driver {
             // Illinois: `a` keeps the old sign (g > 0), `b` the new (g <= 0).
             let (mut a, mut ga) = (t0, g(t0)?.max(f64::MIN_POSITIVE));
             let (mut b, mut gb) = (best.min(t1), g(best.min(t1))?);
-            if gb > 0.0 {
+            // `b` must lie strictly past the zero (g < 0), where the
+            // relation has changed: at `time - 0.5 = 0`, `time > 0.5` is
+            // still false (MLS 8.5: the event's relations take their new
+            // values).
+            if gb >= 0.0 {
                 // Not crossed before the best root found so far.
                 continue;
             }
@@ -533,7 +559,7 @@ impl Driver {
                     c = 0.5 * (a + b);
                 }
                 let gc = g(c)?;
-                if gc > 0.0 {
+                if gc >= 0.0 {
                     a = c;
                     ga = gc;
                     if side == 1 {
@@ -550,8 +576,9 @@ impl Driver {
                 }
             }
             best = b;
+            found = true;
         }
-        Ok(Some(best))
+        Ok(found.then_some(best))
     }
 
     fn event(
