@@ -22,7 +22,10 @@
 //! fixtures run; the table of expected and got is printed and the test
 //! fails if any row without a gap fails.
 #![allow(clippy::disallowed_methods, reason = "tests read fixtures from disk")]
-#![allow(clippy::print_stdout, reason = "the table of expected and got is the suite's report")]
+#![allow(
+    clippy::print_stdout,
+    reason = "the table of expected and got is the suite's report"
+)]
 
 use causa_base::{Diagnostic, LineIndex};
 use causa_ide::simulate::{Method, SimulateOptions, simulate};
