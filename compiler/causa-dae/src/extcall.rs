@@ -104,40 +104,13 @@ fn nested(dims: &[usize], data: &[f64]) -> Expr {
 
 /// A constructor call's literal argument back to a value.
 fn expr_to_value(e: &Expr) -> Result<Value, String> {
-    Ok(match e {
-        Expr::Real(x) => Value::Real(*x),
-        Expr::Integer(i) => Value::Integer(*i),
-        Expr::Bool(b) => Value::Boolean(*b),
-        Expr::String(s) => Value::String(s.clone()),
-        Expr::Array(_) => {
-            let mut dims = Vec::new();
-            let mut level = e;
-            while let Expr::Array(items) = level {
-                dims.push(items.len());
-                match items.first() {
-                    Some(first) => level = first,
-                    None => break,
-                }
-            }
-            let mut data = Vec::new();
-            fn flatten(e: &Expr, out: &mut Vec<f64>) -> Result<(), String> {
-                match e {
-                    Expr::Array(items) => items.iter().try_for_each(|i| flatten(i, out)),
-                    Expr::Real(x) => {
-                        out.push(*x);
-                        Ok(())
-                    }
-                    Expr::Integer(i) => {
-                        out.push(*i as f64);
-                        Ok(())
-                    }
-                    other => Err(format!("`{other}` in an external object's array")),
-                }
-            }
-            flatten(e, &mut data)?;
-            Value::Array { dims, data }
-        }
-        other => return Err(format!("`{other}` is not a constant")),
+    use causa_ir::solve::ExtValue;
+    Ok(match ExtValue::from_literal(e)? {
+        ExtValue::Real(x) => Value::Real(x),
+        ExtValue::Integer(i) => Value::Integer(i),
+        ExtValue::Boolean(b) => Value::Boolean(b),
+        ExtValue::String(s) => Value::String(s),
+        ExtValue::Array { dims, data } => Value::Array { dims, data },
     })
 }
 

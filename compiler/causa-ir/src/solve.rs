@@ -485,6 +485,49 @@ pub enum ExtValue {
     },
 }
 
+impl ExtValue {
+    /// The value of a literal argument (a number, Boolean, String, or a
+    /// rectangular array of numbers) of an external-object constructor.
+    pub fn from_literal(e: &crate::flat::Expr) -> Result<ExtValue, String> {
+        use crate::flat::Expr;
+        fn flatten(e: &Expr, out: &mut Vec<f64>) -> Result<(), String> {
+            match e {
+                Expr::Array(items) => items.iter().try_for_each(|i| flatten(i, out)),
+                Expr::Real(x) => {
+                    out.push(*x);
+                    Ok(())
+                }
+                Expr::Integer(i) => {
+                    out.push(*i as f64);
+                    Ok(())
+                }
+                other => Err(format!("`{other}` in an external object's array")),
+            }
+        }
+        Ok(match e {
+            Expr::Real(x) => ExtValue::Real(*x),
+            Expr::Integer(i) => ExtValue::Integer(*i),
+            Expr::Bool(b) => ExtValue::Boolean(*b),
+            Expr::String(s) => ExtValue::String(s.clone()),
+            Expr::Array(_) => {
+                let mut dims = Vec::new();
+                let mut level = e;
+                while let Expr::Array(items) = level {
+                    dims.push(items.len());
+                    match items.first() {
+                        Some(first) => level = first,
+                        None => break,
+                    }
+                }
+                let mut data = Vec::new();
+                flatten(e, &mut data)?;
+                ExtValue::Array { dims, data }
+            }
+            other => return Err(format!("`{other}` is not a constant")),
+        })
+    }
+}
+
 /// An external object (MLS 12.9.7) the programs use, e.g. a table: the
 /// external (C) name of its constructor and that call's arguments, with
 /// any file it read already inlined. Programs pass object `k` to

@@ -52,7 +52,7 @@ impl Externals {
         }
         let arguments = arguments
             .iter()
-            .map(literal)
+            .map(ExtValue::from_literal)
             .collect::<Result<Vec<_>, _>>()?;
         let object = solve::ExternalObject {
             constructor: function.clone(),
@@ -82,43 +82,4 @@ impl Externals {
 /// `ModelicaStandardTables` (the only external objects that exist natively).
 fn is_constructor_name(name: &str) -> bool {
     name.starts_with("ModelicaStandardTables_") && name.contains("_init")
-}
-
-fn literal(e: &Expr) -> Result<ExtValue, String> {
-    Ok(match e {
-        Expr::Real(x) => ExtValue::Real(*x),
-        Expr::Integer(i) => ExtValue::Integer(*i),
-        Expr::Bool(b) => ExtValue::Boolean(*b),
-        Expr::String(s) => ExtValue::String(s.clone()),
-        Expr::Array(_) => {
-            let mut dims = Vec::new();
-            let mut level = e;
-            while let Expr::Array(items) = level {
-                dims.push(items.len());
-                match items.first() {
-                    Some(first) => level = first,
-                    None => break,
-                }
-            }
-            let mut data = Vec::new();
-            flatten(e, &mut data)?;
-            ExtValue::Array { dims, data }
-        }
-        other => return Err(format!("`{other}` as an external object's argument")),
-    })
-}
-
-fn flatten(e: &Expr, out: &mut Vec<f64>) -> Result<(), String> {
-    match e {
-        Expr::Array(items) => items.iter().try_for_each(|i| flatten(i, out)),
-        Expr::Real(x) => {
-            out.push(*x);
-            Ok(())
-        }
-        Expr::Integer(i) => {
-            out.push(*i as f64);
-            Ok(())
-        }
-        other => Err(format!("`{other}` in an external object's array")),
-    }
 }
