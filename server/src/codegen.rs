@@ -13,7 +13,7 @@
 //! workspace (Restricted Mode) a `binary` target is refused: nothing is
 //! compiled.
 
-use super::{lock, path_of};
+use super::lock;
 use causa_base::Diagnostic;
 use causa_ide::Flattener;
 use causa_ide::codegen::{self, TargetSet};
@@ -65,24 +65,13 @@ pub(crate) fn run(state: &Mutex<super::State>, params: CodegenParams) -> Result<
             names.join(", ")
         )));
     }
-    let (mut fork, base_len, file, trusted) = {
-        super::sync_documents(state);
-        let mut state = lock(state);
-        state.sync();
-        let file = match state.doc(&uri) {
-            Some(doc) => doc.file,
-            None => state
-                .host
-                .load_file(&path_of(&uri))
-                .map_err(|e| invalid(format!("{}: {e}", uri.as_str())))?,
-        };
-        (
-            state.host.fork(),
-            state.host.db().len(),
-            file,
-            state.trusted,
-        )
-    };
+    let super::simulate::Forked {
+        host: mut fork,
+        base_len,
+        file,
+        trusted,
+        ..
+    } = super::simulate::fork_with(state, &uri)?;
     if !trusted && is_binary(&set, &params.target) {
         return Err(invalid(format!(
             "target `{}` compiles native code, which Causa does not do in an untrusted workspace (Restricted Mode); trust the workspace to generate it",

@@ -164,31 +164,51 @@ fn invalid(message: impl Into<String>) -> Error {
     Error::invalid_params(message.into())
 }
 
+/// A fork of the session, taken under the lock, with `uri`'s file
+/// registered (its editor buffer, or read from disk).
+pub(crate) struct Forked {
+    pub host: causa_ide::AnalysisHost,
+    /// The number of files before the request (files it loads past this
+    /// are handed back to the session).
+    pub base_len: usize,
+    pub file: causa_base::FileId,
+    pub trusted: bool,
+    pub roots: Vec<std::path::PathBuf>,
+}
+
+pub(crate) fn fork_with(state: &Mutex<super::State>, uri: &lsp::Uri) -> Result<Forked> {
+    super::sync_documents(state);
+    let mut state = lock(state);
+    state.sync();
+    let file = match state.doc(uri) {
+        Some(doc) => doc.file,
+        None => state
+            .host
+            .load_file(&path_of(uri))
+            .map_err(|e| invalid(format!("{}: {e}", uri.as_str())))?,
+    };
+    Ok(Forked {
+        host: state.host.fork(),
+        base_len: state.host.db().len(),
+        file,
+        trusted: state.trusted,
+        roots: state.workspace_dirs.clone(),
+    })
+}
+
 fn run(
     state: &Mutex<super::State>,
     params: SimulateParams,
     cancel: std::sync::Arc<AtomicBool>,
 ) -> Result<Value> {
     let uri = params.text_document.uri.clone();
-    let (mut fork, base_len, file, trusted, roots) = {
-        super::sync_documents(state);
-        let mut state = lock(state);
-        state.sync();
-        let file = match state.doc(&uri) {
-            Some(doc) => doc.file,
-            None => state
-                .host
-                .load_file(&path_of(&uri))
-                .map_err(|e| invalid(format!("{}: {e}", uri.as_str())))?,
-        };
-        (
-            state.host.fork(),
-            state.host.db().len(),
-            file,
-            state.trusted,
-            state.workspace_dirs.clone(),
-        )
-    };
+    let Forked {
+        host: mut fork,
+        base_len,
+        file,
+        trusted,
+        roots,
+    } = fork_with(state, &uri)?;
     // The session lock is held only to take and return the flattener and
     // the last run, so a long (or cancelled, still finishing) run does not
     // block the next request: that one starts with a fresh flattener.
