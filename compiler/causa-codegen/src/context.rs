@@ -248,6 +248,10 @@ pub struct Context {
     pub zero_crossings: Vec<ZeroCrossing>,
     pub whens: Vec<When>,
     pub initial_equations: Vec<Residual>,
+    /// The equations of discrete-time variables outside `when` (1.3):
+    /// `b = if c <= 0 then false else c >= 0.3`, evaluated at events
+    /// (MLS 8.3.4, Appendix B).
+    pub discrete_equations: Vec<Residual>,
     /// The states the initial equations determine (1.2): indices into
     /// `states` of those neither fixed nor left at their start value by
     /// an under-determined initialization (MLS 8.6).
@@ -870,6 +874,12 @@ pub fn build(
         .enumerate()
         .map(|(i, e)| residual(i, e))
         .collect::<Result<Vec<_>, _>>()?;
+    let discrete_equations = dae
+        .discrete_equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| residual(i, e))
+        .collect::<Result<Vec<_>, _>>()?;
 
     let mut zero_crossings = Vec::new();
     for (i, z) in dae.zero_crossings.iter().enumerate() {
@@ -1052,6 +1062,7 @@ pub fn build(
         whens,
         initial_unknowns,
         initial_equations,
+        discrete_equations,
         experiment: dae.experiment.clone(),
         features,
     };
