@@ -23,6 +23,10 @@ export interface App {
   params: ParameterPanel;
   scene: SceneView;
   addPane(mode: Mode): Pane;
+  /** The CSV an export writes (no download). */
+  csvText(): string;
+  /** The MAT-file (v4) an export writes (no download). */
+  matBytes(): Uint8Array;
   exportCsv(): string;
   exportMat(): Uint8Array;
 }
@@ -65,15 +69,21 @@ function mount(payload: Payload): App {
       pane.draw();
       return pane;
     },
+    csvText(): string {
+      return toCsv(payload, exported());
+    },
+    matBytes(): Uint8Array {
+      return toMat(payload, exported());
+    },
     exportCsv(): string {
-      const csv = toCsv(payload, exported());
+      const csv = app.csvText();
       const name = `${fileStem()}.csv`;
       if (inVsCode()) post({ type: "exportCsv", name, csv });
       else download(name, csv, "text/csv");
       return csv;
     },
     exportMat(): Uint8Array {
-      const mat = toMat(payload, exported());
+      const mat = app.matBytes();
       const name = `${fileStem()}.mat`;
       if (inVsCode()) post({ type: "exportMat", name, base64: toBase64(mat) });
       else download(name, mat, "application/octet-stream");

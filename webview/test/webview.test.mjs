@@ -246,7 +246,8 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
 
     const [download] = await Promise.all([page.waitForEvent("download"), page.click("[data-role=export-csv]")]);
     assert.equal(download.suggestedFilename(), "BouncingBall.csv");
-    const csv = await page.evaluate(() => window.causa.app.exportCsv());
+    // The text itself, without a second download racing the MAT one below.
+    const csv = await page.evaluate(() => window.causa.app.csvText());
     const lines = csv.trim().split("\n");
     assert.equal(lines[0], "time,h,v");
     assert.equal(lines.length, ball.time.length + 1);
@@ -254,7 +255,7 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
 
     const [matDownload] = await Promise.all([page.waitForEvent("download"), page.click("[data-role=export-mat]")]);
     assert.equal(matDownload.suggestedFilename(), "BouncingBall.mat");
-    const bytes = await page.evaluate(() => Array.from(window.causa.app.exportMat()));
+    const bytes = await page.evaluate(() => Array.from(window.causa.app.matBytes()));
     const mat = readMat4(Buffer.from(bytes));
     assert.deepEqual(Object.keys(mat), ["Aclass", "name", "description", "dataInfo", "data_1", "data_2"]);
     assert.deepEqual(mat.Aclass.text, ["Atrajectory", "1.1", "", "binTrans"]);
