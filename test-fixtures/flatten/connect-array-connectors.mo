@@ -1,6 +1,7 @@
 // A primitive array connector is an array of scalar connectors: connecting
 // it to an array of structured components pairs element k with element k
-// (MLS 9.1); slices and single elements select elements.
+// (MLS 9.1); slices and single elements select elements. A connector
+// two components down (`sensors.s[3].y`) is no `connect` argument.
 connector RealOutput = output Real;
 connector RealInput = input Real;
 
@@ -33,7 +34,7 @@ model M
 equation
   connect(sensors.y[2:3], sum.u);
   connect(sensors.y[1], first.u[1]);
-  connect(sensors.s[3].y, first.u[2]);
+  connect(sensors.s[3].y, first.u[2]); // error[EF001] (two components down, MLS 9.1)
   connect(sensors.y[{1, 3}], out);
   connect(sensors.y, sum.u); // error[EF001]
 end M;

@@ -285,6 +285,10 @@ impl Ctx<'_> {
                     ));
                     break;
                 };
+                let ends = ((*ia, sa, c.a_outside), (*ib, sb, c.b_outside));
+                if !self.check_connected_pair(ends.0, ends.1, c.span) {
+                    continue;
+                }
                 let (va, vb) = (&self.vars[*ia], &self.vars[*ib]);
                 // Connected variables have equivalent types (MLS 9.3).
                 if std::mem::discriminant(&va.ty) != std::mem::discriminant(&vb.ty) {

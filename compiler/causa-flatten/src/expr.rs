@@ -156,7 +156,13 @@ impl<'a> Ctx<'a> {
                 arguments,
             } => match function {
                 ast::CallTarget::Builtin(i) => self.builtin_call(&i.name, arguments, sc)?,
-                ast::CallTarget::Ref(r) => self.call(r, arguments, sc, e.span)?,
+                ast::CallTarget::Ref(r) => {
+                    let call = self.call(r, arguments, sc, e.span)?;
+                    if !self.check_call_has_result(&call, e.span) {
+                        return Err(());
+                    }
+                    call
+                }
             },
             // Operators on operator records are calls (MLS 14.4, 14.5).
             K::Unary { op, operand } => {
@@ -502,7 +508,9 @@ impl<'a> Ctx<'a> {
                 }
                 return Ok(flat::Expr::EnumLiteral { ty, literal: name });
             }
-            self.check_lookup_into(&class, pname, part.name.span);
+            if !self.lookup_into_protected_or_partial(&class, pname, &sc.inst, part.name.span) {
+                self.check_lookup_into(&class, pname, part.name.span);
+            }
             match self.class_member(&class, pname) {
                 Some(Found::Class(c)) => class = c,
                 Some(Found::Component { member, root }) => {
@@ -1326,6 +1334,9 @@ impl<'a> Ctx<'a> {
                 _ => {}
             }
         }
+        if !self.check_builtin_call(name, args, &arguments, sc) {
+            return Err(());
+        }
         Ok(flat::Expr::Call {
             function: name.to_owned(),
             builtin: true,
@@ -1347,6 +1358,9 @@ impl<'a> Ctx<'a> {
         match &e.kind {
             K::Simple { lhs, rhs } => {
                 if let (Ok(l), Ok(r)) = (self.expr(lhs, sc), self.expr(rhs, sc)) {
+                    if let flat::Expr::Tuple(items) = &l {
+                        self.check_output_count(items.len(), &r, span);
+                    }
                     out.push(flat::Equation {
                         kind: flat::EquationKind::Simple { lhs: l, rhs: r },
                         span,
@@ -1493,6 +1507,9 @@ impl<'a> Ctx<'a> {
         out: &mut Vec<flat::Equation>,
         span: Span,
     ) {
+        if !self.check_for_ranges(indices, sc, true) {
+            return;
+        }
         let outer = std::mem::replace(&mut self.need_unroll, false);
         if !contains_connect(body) {
             // Try to keep the loop.
@@ -1819,6 +1836,9 @@ impl<'a> Ctx<'a> {
         span: Span,
         out: &mut Vec<flat::Statement>,
     ) {
+        if !self.check_for_ranges(indices, sc, false) {
+            return;
+        }
         let outer = std::mem::replace(&mut self.need_unroll, false);
         let mark = self.diags.len();
         if let Ok((iterators, inner)) = self.iterators(indices, sc) {
@@ -1915,10 +1935,9 @@ impl<'a> Ctx<'a> {
                         None => None,
                     });
                 }
-                flat::StatementKind::MultiAssignment {
-                    targets: ts,
-                    value: self.call(function, arguments, sc, s.span)?,
-                }
+                let value = self.call(function, arguments, sc, s.span)?;
+                self.check_output_count(ts.len(), &value, s.span);
+                flat::StatementKind::MultiAssignment { targets: ts, value }
             }
             K::Break => flat::StatementKind::Break,
             K::Return => flat::StatementKind::Return,
@@ -2113,17 +2132,20 @@ impl<'a> Ctx<'a> {
                     attributes.push((n.clone(), e));
                 }
             }
+            let causality = c.causality().or_else(|| self.short_causality(c));
             out.push(flat::Variable {
                 name: c.name.clone(),
                 ty,
                 dims,
-                variability: match c.clause.prefix.variability {
+                variability: match c.variability() {
                     Some(ast::Variability::Constant) => flat::Variability::Constant,
                     Some(ast::Variability::Parameter) => flat::Variability::Parameter,
                     Some(ast::Variability::Discrete) => flat::Variability::Discrete,
                     None => flat::Variability::Continuous,
                 },
-                causality: match c.clause.prefix.causality {
+                // A redeclaration keeps the original's direction (MLS 7.3)
+                // and `type T = output Real` gives one (MLS 4.5.1).
+                causality: match causality {
                     Some(ast::Causality::Input) => flat::Causality::Input,
                     Some(ast::Causality::Output) => flat::Causality::Output,
                     None => flat::Causality::None,

@@ -131,12 +131,12 @@ pub(crate) struct Ctx<'a> {
     /// Iterators made for element-wise operator applications.
     pub op_iters: usize,
     /// Class definitions already checked (`check/`).
-    pub checked: crate::check::Checked,
+    pub checked: crate::check::Checked<'a>,
     /// The paths of protected components (MLS 4.1), for access checks.
     pub protected: HashSet<String>,
     /// The variables declared `input` or `output` (also through a short
     /// class or an enclosing component), for the connector balance.
-    pub causal_vars: HashSet<usize>,
+    pub causal_vars: HashMap<usize, ast::Causality>,
     /// Conditional components that are present: they may only be
     /// modified or connected (MLS 4.4.5).
     pub conditional: HashSet<String>,
@@ -237,7 +237,7 @@ impl<'a> Ctx<'a> {
             op_iters: 0,
             checked: crate::check::Checked::default(),
             protected: HashSet::new(),
-            causal_vars: HashSet::new(),
+            causal_vars: HashMap::new(),
             conditional: HashSet::new(),
         }
     }
@@ -371,8 +371,15 @@ impl<'a> Ctx<'a> {
         self.instantiate_members(&top, inherited);
         self.bind_outers();
         self.translate_pending();
+        self.run_subtype_checks();
+        self.check_binding_cycles();
+        self.check_discrete_bindings();
+        let equations = std::mem::take(&mut self.equations);
+        self.check_if_equation_counts(&equations);
+        self.equations = equations;
         self.elaborate_expandable();
         self.finish_connections();
+        self.check_signal_sources();
         if !self.dropped.is_empty() {
             // Members of expandable connectors that are not present
             // (MLS 9.1.3).
@@ -735,7 +742,9 @@ impl<'a> Ctx<'a> {
         if c.prefixes.outer && !c.prefixes.inner {
             let reported = match self.find_inner(c, parent) {
                 None => self.add_inner(c, parent),
-                Some((inner, root)) => self.check_added_inner(c, &inner, &root),
+                Some((inner, root)) => {
+                    self.check_added_inner(c, &inner, &root) || self.check_outer(c, &inner)
+                }
             };
             if !reported {
                 self.outers.push((prefix, c.name.clone(), c.decl.span));
@@ -838,7 +847,7 @@ impl<'a> Ctx<'a> {
                     None if ty != flat::Type::Real => flat::Variability::Discrete,
                     None => flat::Variability::Continuous,
                 };
-                let causality_declared = causality.is_some();
+                let causality_declared = causality;
                 let causality = match causality {
                     Some(ast::Causality::Input) if inh.top_level => flat::Causality::Input,
                     Some(ast::Causality::Output) if inh.top_level => flat::Causality::Output,
@@ -872,8 +881,8 @@ impl<'a> Ctx<'a> {
                     }
                 }
                 let index = self.vars.len();
-                if causality_declared {
-                    self.causal_vars.insert(index);
+                if let Some(causality) = causality_declared {
+                    self.causal_vars.insert(index, causality);
                 }
                 self.vars.push(flat::Variable {
                     name: prefix.clone(),

@@ -9,6 +9,7 @@
 //! scopes.
 
 use crate::Ctx;
+use crate::check::Tag;
 use crate::modify::{Mod, Redecl};
 use causa_base::{Diagnostic, codes};
 use causa_ir::ast;
@@ -430,6 +431,7 @@ impl<'a> Ctx<'a> {
         }
         for (e, protected) in elements(def) {
             if let ast::Element::Extends(ext) = e {
+                self.check_replaceable_base(def, ext);
                 let Some(base) = self.lookup_class_name(&ext.base, part, true) else {
                     continue;
                 };
@@ -528,6 +530,18 @@ impl<'a> Ctx<'a> {
                             }
                             _ => None,
                         };
+                        match &outer.redecl {
+                            Some(Redecl::Component { clause, scope }) => self
+                                .queue_component_redeclaration(
+                                    part,
+                                    c,
+                                    Some((clause, scope.clone())),
+                                ),
+                            _ if c.prefixes.replaceable => {
+                                self.queue_component_redeclaration(part, c, None);
+                            }
+                            _ => {}
+                        }
                         if let Some(Redecl::Component { clause, .. }) = &outer.redecl {
                             // A non-replaceable array declared with `:` may
                             // be redeclared with its sizes (MLS 7.3).
@@ -546,6 +560,21 @@ impl<'a> Ctx<'a> {
                                 c.clause.prefix.variability == Some(ast::Variability::Constant),
                                 false,
                                 clause.span,
+                            );
+                        }
+                        if !c.prefixes.redeclare
+                            && outer.redecl.is_none()
+                            && let Some(Member::Component(old)) = out.get(name)
+                            && !std::ptr::eq(old.decl, decl)
+                        {
+                            let old_type =
+                                old.clause.type_name.parts.last().map(|p| p.name.clone());
+                            self.check_duplicate_inherited(
+                                part.def,
+                                name,
+                                old_type,
+                                &c.clause.type_name,
+                                decl.name.span,
                             );
                         }
                         if c.prefixes.redeclare
@@ -586,6 +615,15 @@ impl<'a> Ctx<'a> {
                 ast::Element::Class(ce) => {
                     let name = &ce.class.name.name;
                     let outer = part.mods.sub(name);
+                    match &outer.redecl {
+                        Some(Redecl::Class { def, scope }) => {
+                            self.queue_class_redeclaration(part, ce, Some((def, scope.clone())));
+                        }
+                        _ if ce.prefixes.replaceable => {
+                            self.queue_class_redeclaration(part, ce, None);
+                        }
+                        _ => {}
+                    }
                     if let Some(Redecl::Class { def, .. }) = &outer.redecl {
                         self.check_redeclaration(
                             part.def,
@@ -646,6 +684,61 @@ impl<'a> Ctx<'a> {
         }
     }
 
+    /// A local component of the name of an inherited one is identical to
+    /// it (MLS 7.1); told here by the type names.
+    fn check_duplicate_inherited(
+        &mut self,
+        def: &'a ast::ClassDef,
+        name: &str,
+        old_type: Option<String>,
+        new_type: &ast::Name,
+        span: causa_base::Span,
+    ) {
+        let new = new_type.parts.last().map(|p| p.name.as_str());
+        if old_type.as_deref() == new
+            || !self
+                .checked
+                .first_tagged(def, span, Tag::DuplicateInherited)
+        {
+            return;
+        }
+        self.diags.push(Diagnostic::error(
+            codes::EI008,
+            format!(
+                "`{name}` is declared with type `{}` but is also inherited with type `{}`; the two must be identical (MLS 7.1)",
+                new.unwrap_or("?"),
+                old_type.as_deref().unwrap_or("?")
+            ),
+            span,
+        ));
+    }
+
+    /// The class of an `extends` clause is not a replaceable class of the
+    /// same class (MLS 7.1.4).
+    fn check_replaceable_base(&mut self, def: &'a ast::ClassDef, ext: &'a ast::Extends) {
+        let [first] = ext.base.parts.as_slice() else {
+            return;
+        };
+        let replaceable = elements(def).any(|(e, _)| {
+            matches!(e, ast::Element::Class(ce)
+                if ce.class.name.name == first.name && ce.prefixes.replaceable)
+        });
+        if replaceable
+            && self
+                .checked
+                .first_tagged(def, ext.base.span, Tag::ReplaceableBase)
+        {
+            self.diags.push(Diagnostic::error(
+                codes::EI006,
+                format!(
+                    "`extends {}`: a base class cannot be replaceable (MLS 7.1.4)",
+                    first.name
+                ),
+                ext.base.span,
+            ));
+        }
+    }
+
     /// The inherited class that a class extension `model extends M` extends.
     fn class_extension_base(&mut self, part: &InstRef<'a>) -> Option<ClassRef<'a>> {
         let scope = part.parent.clone()?;
@@ -667,6 +760,21 @@ impl<'a> Ctx<'a> {
                     && &ce.class.name.name == name
                     && !std::ptr::eq(&*ce.class, part.def)
                 {
+                    if !ce.prefixes.replaceable
+                        && self.checked.first_tagged(
+                            part.def,
+                            part.def.name.span,
+                            Tag::ClassExtension,
+                        )
+                    {
+                        self.diags.push(Diagnostic::error(
+                            codes::EI009,
+                            format!(
+                                "`{name}` is not replaceable, so a class extension `extends {name}` cannot redeclare it (MLS 7.3.1)"
+                            ),
+                            part.def.name.span,
+                        ));
+                    }
                     return Some(ClassRef {
                         body: ClassBody::Ast(&ce.class),
                         qname: format!("{}.{}", p.qname, name),
@@ -861,11 +969,16 @@ impl<'a> Ctx<'a> {
     /// The first part of a name, looked up from `scope` outwards (MLS 5.3.1).
     pub(crate) fn lookup_first(&mut self, scope: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
         let mut cur = Some(scope.clone());
+        let mut enclosing = false;
         while let Some(s) = cur {
             let members = self.members(&s);
             if let Some(m) = members.get(name) {
+                if enclosing && let Member::Component(c) = m {
+                    self.check_enclosing_component(c, &s);
+                }
                 return Some(self.found(m, &s));
             }
+            enclosing = true;
             if let Some(f) = self.lookup_import(&s, name) {
                 return Some(f);
             }
@@ -878,6 +991,27 @@ impl<'a> Ctx<'a> {
             cur = s.parent.clone();
         }
         self.lookup_global(name)
+    }
+
+    /// A component found in an enclosing class is a constant (MLS 5.3.1).
+    fn check_enclosing_component(&mut self, c: &CompMember<'a>, scope: &InstRef<'a>) {
+        if c.variability() == Some(ast::Variability::Constant) || c.prefixes.outer {
+            return;
+        }
+        if !self
+            .checked
+            .first_tagged(scope.def, c.decl.name.span, Tag::EnclosingComponent)
+        {
+            return;
+        }
+        self.diags.push(Diagnostic::error(
+            codes::ER005,
+            format!(
+                "`{}` is found in the enclosing class `{}` but is not a constant (MLS 5.3.1)",
+                c.name, scope.qname
+            ),
+            c.decl.name.span,
+        ));
     }
 
     /// Lookup of an `extends` base: local classes and imports, then the
@@ -919,39 +1053,196 @@ impl<'a> Ctx<'a> {
     /// The four import forms (MLS 13.2.1); imports are not inherited.
     fn lookup_import(&mut self, scope: &InstRef<'a>, name: &str) -> Option<Found<'a>> {
         let mut unqualified = Vec::new();
+        let mut named: Option<(&'a ast::Import, &'a ast::Name)> = None;
         for (e, _) in elements(scope.def) {
             let ast::Element::Import(imp) = e else {
                 continue;
             };
-            match &imp.kind {
-                ast::ImportKind::Qualified(n) => {
-                    if n.parts.last().is_some_and(|p| p.name == name) {
-                        return self.lookup_global_path(n);
-                    }
+            let path = match &imp.kind {
+                ast::ImportKind::Qualified(n) if n.parts.last().is_some_and(|p| p.name == name) => {
+                    n
                 }
-                ast::ImportKind::Renaming { alias, name: n } => {
-                    if alias.name == name {
-                        return self.lookup_global_path(n);
-                    }
-                }
-                ast::ImportKind::Multiple { name: n, imports } => {
-                    if imports.iter().any(|i| i.name == name)
-                        && let Some(Found::Class(pkg)) = self.lookup_global_path(n)
-                    {
+                ast::ImportKind::Renaming { alias, name: n } if alias.name == name => n,
+                ast::ImportKind::Multiple { name: n, imports }
+                    if imports.iter().any(|i| i.name == name) =>
+                {
+                    if let Some(Found::Class(pkg)) = self.lookup_global_path(n) {
+                        self.check_import_package(scope, imp, n, &pkg);
                         return self.class_member(&pkg, name);
                     }
+                    continue;
                 }
-                ast::ImportKind::Unqualified(n) => unqualified.push(n),
+                ast::ImportKind::Unqualified(n) => {
+                    unqualified.push((imp, n));
+                    continue;
+                }
+                _ => continue,
+            };
+            match named {
+                // Two imports of one name (MLS 13.2.1).
+                Some((first, _)) => {
+                    if self
+                        .checked
+                        .first_tagged(scope.def, imp.span, Tag::ImportTwice)
+                    {
+                        self.diags.push(Diagnostic::error(
+                            codes::ER005,
+                            format!(
+                                "`{name}` is imported twice in `{}` (MLS 13.2.1)",
+                                scope.def.name.name
+                            ),
+                            imp.span,
+                        ));
+                    }
+                    let _ = first;
+                }
+                None => named = Some((imp, path)),
             }
         }
-        for n in unqualified {
-            if let Some(Found::Class(pkg)) = self.lookup_global_path(n)
-                && let Some(f) = self.class_member(&pkg, name)
-            {
-                return Some(f);
-            }
+        if let Some((imp, path)) = named {
+            self.check_import_element(scope, imp, path);
+            return self.lookup_global_path(path);
         }
-        None
+        let mut found = None;
+        for (imp, n) in unqualified {
+            let Some(Found::Class(pkg)) = self.lookup_global_path(n) else {
+                continue;
+            };
+            self.check_import_package(scope, imp, n, &pkg);
+            // Only public members are imported (MLS 13.2.1).
+            let Some(inst) = self.package_inst(&pkg) else {
+                continue;
+            };
+            if let Some(m) = self.members(&inst).get(name) {
+                let protected = match m {
+                    Member::Component(c) => c.protected,
+                    Member::Class(c) => c.protected,
+                };
+                if protected {
+                    continue;
+                }
+            }
+            let Some(f) = self.class_member(&pkg, name) else {
+                continue;
+            };
+            if found.is_some() {
+                // The name is found in two unqualified imports (MLS 13.2.1).
+                if self
+                    .checked
+                    .first_tagged(scope.def, imp.span, Tag::ImportUnqualified)
+                {
+                    self.diags.push(Diagnostic::error(
+                        codes::ER005,
+                        format!(
+                            "`{name}` is found by more than one unqualified import of `{}` (MLS 13.2.1)",
+                            scope.def.name.name
+                        ),
+                        imp.span,
+                    ));
+                }
+                break;
+            }
+            found = Some(f);
+        }
+        found
+    }
+
+    /// An unqualified or multiple import names a package (MLS 13.2.1).
+    fn check_import_package(
+        &mut self,
+        scope: &InstRef<'a>,
+        imp: &ast::Import,
+        path: &ast::Name,
+        pkg: &ClassRef<'a>,
+    ) {
+        let n = self.diags.len();
+        let resolved = self.resolve_short(pkg.clone(), path.span);
+        self.diags.truncate(n);
+        let Some(def) = resolved.as_ref().and_then(ClassRef::def) else {
+            return;
+        };
+        if def.kind != ast::ClassKind::Package
+            && self
+                .checked
+                .first_tagged(scope.def, imp.span, Tag::ImportPackage)
+        {
+            self.diags.push(Diagnostic::error(
+                codes::ER005,
+                format!(
+                    "`{}` is a {}, not a package, and cannot be imported from (MLS 13.2.1)",
+                    pkg.qname,
+                    def.kind.keyword()
+                ),
+                path.span,
+            ));
+        }
+    }
+
+    /// A qualified or renaming import names a package or a public element
+    /// of a package (MLS 13.2.1).
+    fn check_import_element(&mut self, scope: &InstRef<'a>, imp: &ast::Import, path: &ast::Name) {
+        let [prefix @ .., last] = path.parts.as_slice() else {
+            return;
+        };
+        if prefix.is_empty()
+            || !self
+                .checked
+                .first_tagged(scope.def, imp.span, Tag::ImportElement)
+        {
+            return;
+        }
+        let parent_name = ast::Name {
+            global: path.global,
+            parts: prefix.to_vec(),
+            span: path.span,
+        };
+        let text = path
+            .parts
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect::<Vec<_>>()
+            .join(".");
+        let n = self.diags.len();
+        let parent = match self.lookup_global_path(&parent_name) {
+            Some(Found::Class(p)) => self.resolve_short(p, path.span),
+            _ => None,
+        };
+        let target = match self.lookup_global_path(path) {
+            Some(Found::Class(c)) => self.resolve_short(c, path.span),
+            _ => None,
+        };
+        self.diags.truncate(n);
+        let Some(parent) = parent else { return };
+        let Some(pdef) = parent.def() else { return };
+        let target_is_package = target
+            .as_ref()
+            .and_then(ClassRef::def)
+            .is_some_and(|d| d.kind == ast::ClassKind::Package);
+        if !target_is_package && pdef.kind != ast::ClassKind::Package {
+            self.diags.push(Diagnostic::error(
+                codes::ER005,
+                format!(
+                    "`{text}` is not a package or an element of a package and cannot be imported (MLS 13.2.1)"
+                ),
+                path.span,
+            ));
+            return;
+        }
+        let Some(inst) = self.package_inst(&parent) else {
+            return;
+        };
+        let protected = match self.members(&inst).get(&last.name) {
+            Some(Member::Component(c)) => c.protected,
+            Some(Member::Class(c)) => c.protected,
+            None => false,
+        };
+        if protected {
+            self.diags.push(Diagnostic::error(
+                codes::ER005,
+                format!("`{text}` is protected and cannot be imported (MLS 13.2.1, 4.1)"),
+                path.span,
+            ));
+        }
     }
 
     /// A fully qualified name, from the top level.

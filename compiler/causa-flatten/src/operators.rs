@@ -315,6 +315,11 @@ impl<'a> Ctx<'a> {
                 "size" | "ndims" | "integer" | "div" | "mod" | "rem" | "Integer" => {
                     ETy::scalar(Base::Int)
                 }
+                "initial" | "terminal" | "edge" | "change" => ETy::scalar(Base::Bool),
+                "zeros" | "ones" => ETy {
+                    base: Base::Int,
+                    dims: arguments.len(),
+                },
                 "sin" | "cos" | "tan" | "asin" | "acos" | "atan" | "atan2" | "sinh" | "cosh"
                 | "tanh" | "exp" | "log" | "log10" | "sqrt" | "Real" => ETy::scalar(Base::Real),
                 _ => ETy::unknown(),

@@ -601,4 +601,58 @@ impl<'a> Ctx<'a> {
             ));
         }
     }
+
+    /// A value `A.b.c` through classes: a protected element through a dot
+    /// from outside its class (MLS 4.1), or a component looked up inside a
+    /// partial class (MLS 5.3.2); whether one was reported.
+    pub(crate) fn lookup_into_protected_or_partial(
+        &mut self,
+        class: &ClassRef<'a>,
+        name: &str,
+        scope: &InstRef<'a>,
+        span: Span,
+    ) -> bool {
+        let Some(inst) = self.package_inst(class) else {
+            return false;
+        };
+        let members = self.members(&inst);
+        let (protected, component) = match members.get(name) {
+            Some(crate::lookup::Member::Component(c)) => (c.protected, true),
+            Some(crate::lookup::Member::Class(c)) => (c.protected, false),
+            None => return false,
+        };
+        let mut inside = false;
+        let mut cur = Some(scope.clone());
+        while let Some(s) = cur {
+            if Ctx::root_of(&s).qname == class.qname {
+                inside = true;
+                break;
+            }
+            cur = s.parent.clone();
+        }
+        if protected && !inside {
+            self.diags.push(Diagnostic::error(
+                codes::ER005,
+                format!(
+                    "`{name}` is protected in `{}` and cannot be accessed with a dot (MLS 4.1)",
+                    class.qname
+                ),
+                span,
+            ));
+            return true;
+        }
+        let partial = Self::root_of(&inst).def.partial;
+        if component && partial {
+            self.diags.push(Diagnostic::error(
+                codes::ER005,
+                format!(
+                    "`{name}` cannot be looked up in `{}`, which is partial (MLS 5.3.2)",
+                    class.qname
+                ),
+                span,
+            ));
+            return true;
+        }
+        false
+    }
 }

@@ -43,6 +43,7 @@ impl<'a> Ctx<'a> {
         let qname = inst.qname.clone();
         let mut flows = 0u64;
         let mut potentials = 0u64;
+        let mut streams = 0u64;
         for i in vars {
             let v = &self.vars[i];
             let via = prefixed
@@ -68,9 +69,9 @@ impl<'a> Ctx<'a> {
             };
             match kind {
                 Some(flat::ConnectorKind::Flow) => flows += size,
-                Some(flat::ConnectorKind::Stream) => {}
+                Some(flat::ConnectorKind::Stream) => streams += size,
                 None => {
-                    if !self.causal_vars.contains(&i)
+                    if !self.causal_vars.contains_key(&i)
                         && matches!(
                             v.variability,
                             flat::Variability::Continuous | flat::Variability::Discrete
@@ -80,6 +81,16 @@ impl<'a> Ctx<'a> {
                     }
                 }
             }
+        }
+        if streams > 0 && flows != 1 {
+            self.diags.push(Diagnostic::error(
+                codes::EF001,
+                format!(
+                    "the stream connector `{qname}` has {flows} scalar flow variables; a connector with stream variables needs exactly one (MLS 15.1)"
+                ),
+                span,
+            ));
+            return;
         }
         if flows != potentials {
             self.diags.push(Diagnostic::error(
@@ -135,7 +146,13 @@ impl<'a> Ctx<'a> {
         r: &'a ast::ComponentRef,
         sc: &crate::eval::Scope<'a>,
     ) -> bool {
-        if r.global || r.parts.len() != 1 {
+        if r.global {
+            return true;
+        }
+        if r.parts.len() > 2 {
+            return self.check_connect_form(r, sc);
+        }
+        if r.parts.len() != 1 {
             return true;
         }
         let name = &r.parts[0].name.name;
@@ -164,5 +181,61 @@ impl<'a> Ctx<'a> {
             ));
         }
         connector
+    }
+
+    /// A `connect` argument is `c1.c2…cn` (a connector of the class and
+    /// connectors inside it) or `m.c` (a connector of a component `m`,
+    /// MLS 9.1): two components that are not connectors before the first
+    /// connector are an error. False (with a diagnostic) then.
+    fn check_connect_form(
+        &mut self,
+        r: &'a ast::ComponentRef,
+        sc: &crate::eval::Scope<'a>,
+    ) -> bool {
+        let n = self.diags.len();
+        let found = self.lookup_first(&sc.inst, &r.parts[0].name.name);
+        let first = match found {
+            Some(crate::lookup::Found::Component { member, .. }) => Some(member),
+            _ => None,
+        };
+        let first_class = first
+            .as_ref()
+            .and_then(|m| self.lookup_class_name_quiet(&m.clause.type_name, &m.type_scope));
+        let is_connector = |c: &crate::lookup::ClassRef<'a>| {
+            c.def().is_some_and(|d| {
+                matches!(
+                    d.kind,
+                    ast::ClassKind::Connector | ast::ClassKind::ExpandableConnector
+                )
+            })
+        };
+        let mut bad = false;
+        if let Some(class) = first_class
+            && !is_connector(&class)
+            && let Some(inst) = self.package_inst(&class)
+            && let Some(Member::Component(second)) = self.members(&inst).get(&r.parts[1].name.name)
+        {
+            let second = second.clone();
+            if let Some(c2) =
+                self.lookup_class_name_quiet(&second.clause.type_name, &second.type_scope)
+                && c2.def().is_some_and(|d| {
+                    matches!(
+                        d.kind,
+                        ast::ClassKind::Model | ast::ClassKind::Block | ast::ClassKind::Class
+                    )
+                })
+            {
+                bad = true;
+            }
+        }
+        self.diags.truncate(n);
+        if bad {
+            self.diags.push(Diagnostic::error(
+                codes::EF001,
+                "a `connect` argument is `c1.c2…` (a connector of the class) or `m.c` (a connector of one of its components), not a connector two components down (MLS 9.1)",
+                r.span,
+            ));
+        }
+        !bad
     }
 }

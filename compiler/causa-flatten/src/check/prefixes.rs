@@ -52,6 +52,9 @@ impl<'a> Ctx<'a> {
                 ));
             }
         }
+        if prim.is_some() {
+            self.check_primitive_connector(parent, c);
+        }
         let Some(def) = class.def() else { return };
         let kind = def.kind;
         let has_type_prefix = p.connector.is_some() || p.variability.is_some();
@@ -94,6 +97,37 @@ impl<'a> Ctx<'a> {
                 span,
             ));
         }
+    }
+
+    /// A connector of a predefined type (`connector C = Real`) is one
+    /// potential variable; without `input` or `output` it has no flow to
+    /// balance it (MLS 9.3.1).
+    fn check_primitive_connector(&mut self, parent: &InstRef<'a>, c: &CompMember<'a>) {
+        let p = &c.clause.prefix;
+        if p.connector.is_some()
+            || p.variability.is_some()
+            || c.causality().is_some()
+            || [parent.def.kind, c.owner.def.kind].contains(&ClassKind::ExpandableConnector)
+        {
+            return;
+        }
+        let Some(tc) = self.lookup_class_name_quiet(&c.clause.type_name, &c.type_scope) else {
+            return;
+        };
+        if !tc.def().is_some_and(|d| d.kind == ClassKind::Connector) {
+            return;
+        }
+        if self.short_causality(c).is_some() {
+            return;
+        }
+        self.diags.push(Diagnostic::error(
+            codes::EF001,
+            format!(
+                "`{}` of the connector `{}` is one potential variable without a flow; a connector of a predefined type needs `input` or `output` (MLS 9.3.1)",
+                c.name, tc.qname
+            ),
+            c.clause.type_name.span,
+        ));
     }
 
     /// The prefixes of a structured component against those of its

@@ -46,6 +46,30 @@ impl<'a> Ctx<'a> {
                 s.extend(first);
                 Some(s)
             }
+            // `zeros(n, m)`, `ones(n)` and `fill(v, n)` with literal sizes.
+            flat::Expr::Call {
+                function,
+                builtin: true,
+                arguments,
+                ..
+            } if matches!(function.as_str(), "zeros" | "ones" | "fill") => {
+                let (element, sizes) = match function.as_str() {
+                    "fill" => {
+                        let (first, rest) = arguments.split_first()?;
+                        (self.known_shape(first)?, rest)
+                    }
+                    _ => (Vec::new(), arguments.as_slice()),
+                };
+                let mut shape = Vec::new();
+                for a in sizes {
+                    match a {
+                        flat::Expr::Integer(n) if *n >= 0 => shape.push(*n as u64),
+                        _ => return None,
+                    }
+                }
+                shape.extend(element);
+                Some(shape)
+            }
             flat::Expr::Ref(r) => {
                 let [p] = r.parts.as_slice() else { return None };
                 if !p.subscripts.is_empty() {
@@ -285,6 +309,36 @@ impl<'a> Ctx<'a> {
             return;
         }
         let v = &self.vars[var];
+        // A scalar bound to an array (MLS 6.7, 10.6).
+        if v.dims.is_empty() && t.dims > 0 {
+            let name = v.name.clone();
+            self.diags.push(Diagnostic::error(
+                codes::ET001,
+                format!("`{name}` is a scalar but its binding is an array (MLS 6.7)"),
+                span,
+            ));
+            return;
+        }
+        // Enumeration types match by their literals (MLS 4.8.5, 6.4).
+        if let (flat::Type::Enumeration(a), flat::Expr::EnumLiteral { ty: b, .. }) = (&v.ty, e)
+            && a != b
+        {
+            let literals = |n: &str| match self.types.get(n) {
+                Some(flat::TypeDef::Enumeration { literals, .. }) => Some(literals),
+                _ => None,
+            };
+            if let (Some(x), Some(y)) = (literals(a), literals(b))
+                && x != y
+            {
+                let message = format!(
+                    "`{}` is of enumeration `{a}` but its binding is a literal of `{b}` (MLS 4.8.5, 6.7)",
+                    v.name
+                );
+                self.diags
+                    .push(Diagnostic::error(codes::ET001, message, span));
+                return;
+            }
+        }
         let ok = match &v.ty {
             flat::Type::Real => numeric(&t.base),
             flat::Type::Integer => t.base == Base::Int,
