@@ -368,6 +368,11 @@ impl<'a> Expander<'a> {
         if base == "time" && subs.is_empty() {
             return Ok(Val::S(sym::var("time")));
         }
+        if subs.is_empty()
+            && let Some(s) = self.string_parameter(&base)?
+        {
+            return Ok(Val::S(s));
+        }
         if let Some(v) = self.model_value(&base)? {
             return self.subscripted(v, subs);
         }
@@ -397,7 +402,10 @@ impl<'a> Expander<'a> {
     pub fn val(&self, e: &Expr) -> VResult<Val> {
         Ok(match e {
             Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) => Val::S(e.clone()),
-            Expr::String(_) => return Err("a String expression".into()),
+            // A String literal is a scalar value of its own: it folds in
+            // comparisons and concatenations with other Strings, and a
+            // record keeps it in its String fields (`label = "x"`).
+            Expr::String(_) => Val::S(e.clone()),
             Expr::Iterator(name) => Val::int(
                 self.iterator(name)
                     .ok_or_else(|| format!("unknown iterator `{name}`"))?,
@@ -446,6 +454,9 @@ impl<'a> Expander<'a> {
             Expr::Binary { op, lhs, rhs } => {
                 let a = self.val(lhs)?;
                 let b = self.val(rhs)?;
+                if let (Val::S(Expr::String(x)), Val::S(Expr::String(y))) = (&a, &b) {
+                    return crate::extcall::string_binary(*op, x, y).map(Val::S);
+                }
                 match op {
                     BinaryOp::Mul => Val::mul(a, b)?,
                     BinaryOp::Pow if !a.dims().is_empty() => {

@@ -641,6 +641,39 @@ impl<'a> Expander<'a> {
         })
     }
 
+    /// The value of a String parameter or constant (MLS 4.5: known before
+    /// simulation), as a literal: `C1 = substring(VectorGroup, 1, 1)` is
+    /// `"D"`. `None` for variables of other types; an error when the value
+    /// cannot be computed.
+    pub(crate) fn string_parameter(&self, name: &str) -> VResult<Option<Expr>> {
+        let Some(v) = self.ext.vars.get(name).copied() else {
+            return Ok(None);
+        };
+        if v.ty != flat::Type::String || v.variability > flat::Variability::Parameter {
+            return Ok(None);
+        }
+        let b = v.binding.as_ref().or_else(|| {
+            v.attributes
+                .iter()
+                .find(|(n, _)| n == "start")
+                .map(|(_, e)| e)
+        });
+        let Some(b) = b else {
+            // No binding and no start: the default start "" (MLS 4.9.5).
+            return Ok(Some(Expr::String(String::new())));
+        };
+        match self.constant(b, &Env::new(), 1) {
+            Ok(Value::String(s)) => Ok(Some(Expr::String(escape(&s)))),
+            Ok(other) => Err(format!("the String `{name}` has the value {other:?}")),
+            // A binding the String interpreter does not take (a field of a
+            // record constructor): the symbolic evaluator.
+            Err(e) => match self.val(b) {
+                Ok(Val::S(Expr::String(s))) => Ok(Some(Expr::String(s))),
+                _ => Err(format!("the String `{name}` cannot be evaluated: {e}")),
+            },
+        }
+    }
+
     /// A number or array the symbolic evaluator knows.
     fn symbolic_constant(&self, e: &Expr) -> VResult<Value> {
         let v = self.val(e)?;
@@ -856,6 +889,38 @@ fn value_val(v: &Value) -> Val {
         ),
         other => Val::S(value_to_expr(other)),
     }
+}
+
+/// A string as the text of a Modelica string literal (MLS 2.4.6).
+fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\\' => out.push_str("\\\\"),
+            '"' => out.push_str("\\\""),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// `a op b` of two String literals (their escapes as in the source):
+/// comparisons (MLS 3.5: lexicographic) and `+` (concatenation, MLS 3.4).
+pub(crate) fn string_binary(op: BinaryOp, a: &str, b: &str) -> VResult<Expr> {
+    let (x, y) = (unescape(a), unescape(b));
+    Ok(match op {
+        BinaryOp::Add | BinaryOp::ElemAdd => Expr::String(escape(&(x + &y))),
+        BinaryOp::Eq => Expr::Bool(x == y),
+        BinaryOp::Ne => Expr::Bool(x != y),
+        BinaryOp::Lt => Expr::Bool(x < y),
+        BinaryOp::Le => Expr::Bool(x <= y),
+        BinaryOp::Gt => Expr::Bool(x > y),
+        BinaryOp::Ge => Expr::Bool(x >= y),
+        other => return Err(format!("`{other:?}` of two Strings")),
+    })
 }
 
 /// The escapes of a Modelica string literal (MLS 2.4.6) resolved.
