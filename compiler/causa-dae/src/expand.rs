@@ -232,11 +232,16 @@ impl<'a> Expander<'a> {
         if !self.in_progress.borrow_mut().insert(name.to_owned()) {
             return None;
         }
-        let expr = s
-            .flat
-            .binding
-            .as_ref()
-            .or_else(|| self.attribute(s.flat, "start"));
+        // A parameter with `fixed = false` is computed at initialization
+        // (MLS 8.6): its start value is a guess, not its value.
+        let computed = matches!(self.attribute(s.flat, "fixed"), Some(Expr::Bool(false)));
+        let expr = s.flat.binding.as_ref().or_else(|| {
+            if computed {
+                None
+            } else {
+                self.attribute(s.flat, "start")
+            }
+        });
         // A binding is evaluated in the model's scope, not in the function
         // or loop being expanded when the value is asked for.
         let frames = std::mem::take(&mut *self.frames.borrow_mut());
@@ -270,8 +275,23 @@ impl<'a> Expander<'a> {
     /// Evaluates `e` at time `t` (parameters and constants known, `time`
     /// = `t`): the right-hand side of an initial equation at the start.
     pub fn eval_at(&self, e: &Expr, t: f64) -> Result<f64, String> {
+        self.eval_at_depth(e, t, 0)
+    }
+
+    /// [`Self::eval_at`], reading an auxiliary variable of inlining
+    /// (`$auxK`) through its value: a call inlined before the parameters it
+    /// reads were computed by initial equations (`ku = lowPass(cr, ...)`
+    /// after `cr = Bessel(...)`) is known once they are.
+    fn eval_at_depth(&self, e: &Expr, t: f64, depth: usize) -> Result<f64, String> {
         sym::eval(e, &mut |n| {
-            if n == "time" { Some(t) } else { self.value(n) }
+            if n == "time" {
+                Some(t)
+            } else if n.starts_with("$aux") && depth < 64 {
+                let value = self.aux.borrow().iter().find(|(a, _)| a == n)?.1.clone();
+                self.eval_at_depth(&value, t, depth + 1).ok()
+            } else {
+                self.value(n)
+            }
         })
     }
 

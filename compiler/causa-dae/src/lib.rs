@@ -100,6 +100,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             break;
         }
     }
+    let init_params = initialization_parameters(&ex, &mut initial, &mut eqs, &mut whens);
     for w in &initial_whens {
         ex.diagnostics.push(Diagnostic::error(
             codes::ED001,
@@ -110,7 +111,8 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     // Bindings of non-parameter variables are equations (MLS 4.4.3).
     let mut binding_eqs = Vec::new();
     for s in &ex.scalars {
-        if s.flat.variability > flat::Variability::Parameter
+        let computed = init_params.get(&s.name) == Some(&InitParam::Binding);
+        if (s.flat.variability > flat::Variability::Parameter || computed)
             && let Some(b) = ex.element_binding(s)
         {
             match b {
@@ -141,6 +143,8 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     let mut variables = Vec::new();
     for s in &ex.scalars {
         let role = match s.flat.variability {
+            _ if init_params.get(&s.name) == Some(&InitParam::Discrete) => Role::Discrete,
+            _ if init_params.contains_key(&s.name) => Role::Algebraic,
             flat::Variability::Constant => Role::Constant,
             flat::Variability::Parameter => Role::Parameter,
             flat::Variability::Discrete => Role::Discrete,
@@ -294,6 +298,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     check_parameters(&dae, &mut diagnostics);
     structure::eliminate_aliases(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
+    fixed_algebraics(&mut dae);
     index::reduce_index(&mut dae, &mut diagnostics);
     structure::order(&mut dae, &mut diagnostics);
     structure::orient_discrete(&mut dae);
@@ -304,6 +309,25 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         return (None, diagnostics);
     }
     (Some(dae), diagnostics)
+}
+
+/// `fixed = true` on a continuous-time variable that is not a state is
+/// the initial equation `v = start` (MLS 8.6), e.g. a machine's
+/// `wMechanical(fixed = true, start = w0)` where the state is the rotor's
+/// `w`. (States demoted by index reduction get theirs in `index.rs`.)
+fn fixed_algebraics(dae: &mut dae::Dae) {
+    for v in &dae.variables {
+        if v.role == Role::Algebraic
+            && v.fixed == Some(true)
+            && let Some(start) = &v.start
+        {
+            dae.initial_equations.push(dae::Equation {
+                lhs: sym::var(&v.name),
+                rhs: start.clone(),
+                span: v.span,
+            });
+        }
+    }
 }
 
 /// Initial equations `v = e` (or `e = v`) of a state or discrete variable
@@ -420,6 +444,110 @@ fn check_parameters(dae: &dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             ));
         }
     }
+}
+
+/// How a parameter computed at initialization enters the DAE.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum InitParam {
+    /// A Real parameter with `fixed = false` (MLS 8.6) that no initial
+    /// equation of known values gave a value: an unknown of the
+    /// initialization, constant afterwards, so a state with `der(p) = 0`
+    /// whose start is free (`fixed = false`).
+    State,
+    /// A Boolean, Integer or enumeration parameter with `fixed = false`
+    /// and an explicit initial equation `p = e`: a discrete variable set
+    /// by `when initial() then p = e; end when` in the initial event
+    /// iteration (its value is known once the continuous initial values
+    /// are), constant afterwards.
+    Discrete,
+    /// A Real parameter whose binding reads one of the above: an algebraic
+    /// variable with its binding as an equation (constant in time).
+    Binding,
+}
+
+/// The parameters computed at initialization that no initial equation
+/// of known values determined (the loop before gave values to those):
+/// moves them into the DAE as [`InitParam`] says, adding `der(p) = 0`
+/// or the `when initial()` clause.
+fn initialization_parameters(
+    ex: &expand::Expander,
+    initial: &mut Vec<expand::ScalarEq>,
+    eqs: &mut Vec<expand::ScalarEq>,
+    whens: &mut Vec<expand::WhenEq>,
+) -> HashMap<String, InitParam> {
+    let mut out = HashMap::new();
+    for s in &ex.scalars {
+        if s.flat.variability != flat::Variability::Parameter
+            || !ex.is_unknown_parameter(&s.name)
+            || s.flat.binding.is_some()
+        {
+            continue;
+        }
+        let fixed = ex
+            .element_attribute(s, "fixed")
+            .and_then(|e| ex.eval(&e).ok());
+        if fixed != Some(0.0) {
+            continue;
+        }
+        if s.flat.ty == flat::Type::Real {
+            eqs.push(expand::ScalarEq {
+                lhs: sym::der(&s.name),
+                rhs: Expr::Integer(0),
+                span: s.flat.span,
+            });
+            out.insert(s.name.clone(), InitParam::State);
+        } else if let Some(i) = initial
+            .iter()
+            .position(|e| sym::try_ref_name(&e.lhs) == Some(s.name.as_str()))
+        {
+            let e = initial.remove(i);
+            whens.push(expand::WhenEq {
+                branches: vec![dae::WhenBranch {
+                    condition: sym::call("initial", Vec::new()),
+                    actions: vec![dae::WhenAction::Assign {
+                        target: s.name.clone(),
+                        value: e.rhs,
+                        span: e.span,
+                    }],
+                    span: e.span,
+                }],
+                span: e.span,
+            });
+            out.insert(s.name.clone(), InitParam::Discrete);
+        }
+    }
+    if out.is_empty() {
+        return out;
+    }
+    // Real parameters whose bindings read those (directly or through
+    // each other) are known only after initialization too.
+    loop {
+        let mut progress = false;
+        for s in &ex.scalars {
+            if s.flat.variability != flat::Variability::Parameter
+                || s.flat.ty != flat::Type::Real
+                || out.contains_key(&s.name)
+                || !ex.is_unknown_parameter(&s.name)
+            {
+                continue;
+            }
+            let Some(Ok(b)) = ex.element_binding(s) else {
+                continue;
+            };
+            let mut reads = false;
+            sym::walk(&b, &mut |x| {
+                reads |= sym::try_ref_name(x).is_some_and(|n| out.contains_key(n));
+            });
+            if reads {
+                out.insert(s.name.clone(), InitParam::Binding);
+                progress = true;
+            }
+        }
+        if !progress {
+            break;
+        }
+    }
+    out
 }
 
 /// Reads `experiment(StartTime = …, StopTime = …, Interval = …, Tolerance = …)`
