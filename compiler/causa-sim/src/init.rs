@@ -1,8 +1,9 @@
 //! The initialization solve (MLS 8.6): the initial equations that start
 //! values do not settle form `r(x_free) = 0`, read with the algebraics and
-//! state derivatives that the model computes from `x`. Damped Newton
-//! (halving the step until `|r|` decreases, at most 30 halvings) with a
-//! forward-difference Jacobian and a dense LU with partial pivoting.
+//! state derivatives that the model computes from `x`. Newton with a
+//! watchdog (full steps while they pay off within a few iterations, else
+//! back to the last good point and halving the step until `|r|` decreases)
+//! with a forward-difference Jacobian and a dense LU with partial pivoting.
 //!
 //! In the residual form the unknowns also include the algebraics and the
 //! state derivatives, and the rows include the residual equations.
@@ -84,7 +85,13 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
     Ok(())
 }
 
-/// Damped Newton on `f(z) = 0` (`f` has as many rows as `z`).
+/// Newton on `f(z) = 0` (`f` has as many rows as `z`) with a watchdog
+/// (Chamberlain et al.): full steps are taken while `|f|` falls below the
+/// last reference point within [`WATCHDOG`] steps; otherwise the iteration
+/// returns to the reference and damps (halving the step until `|f|`
+/// decreases). Full steps are what bilinear terms need — `v·i` with both
+/// zero at the start, a machine's back EMF `w·ψ` — where `|f|` first grows
+/// along the step: a decrease test alone stalls on tiny steps there.
 fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), String> {
     let n = z.len();
     let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -92,15 +99,24 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
     let mut r = vec![0.0; n];
     f(z, &mut r);
     let mut res = norm(&r);
+    if !res.is_finite() {
+        return Err("the initial equations evaluate to a non-finite value".into());
+    }
     let mut jac = vec![0.0; n * n];
     let mut rp = vec![0.0; n];
     let mut trial = z.to_vec();
+    // The reference point of the watchdog and the full steps since.
+    let (mut z_ref, mut r_ref, mut res_ref) = (z.to_vec(), r.clone(), res);
+    let mut relaxed = 0;
     for _ in 0..100 {
         if res <= tol(z, 1e-10) {
             return Ok(());
         }
-        if !res.is_finite() {
-            return Err("the initial equations evaluate to a non-finite value".into());
+        if relaxed >= WATCHDOG {
+            // The full steps did not pay off: back to the reference, damped.
+            z.copy_from_slice(&z_ref);
+            r.copy_from_slice(&r_ref);
+            res = res_ref;
         }
         for c in 0..n {
             let h = 1e-7 * (1.0 + z[c].abs());
@@ -111,11 +127,30 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
                 jac[k * n + c] = (rp[k] - r[k]) / h;
             }
         }
-        let mut step: Vec<f64> = r.iter().map(|v| -v).collect();
-        if !lu_solve(&mut jac, &mut step, n) {
+        let Some(lu) = Lu::factor(&jac, n) else {
             return Err(
                 "the initialization system is singular: the initial equations do not determine the free states".into(),
             );
+        };
+        let mut step: Vec<f64> = r.iter().map(|v| -v).collect();
+        lu.solve(&mut step);
+        if relaxed < WATCHDOG {
+            for c in 0..n {
+                trial[c] = z[c] + step[c];
+            }
+            f(&trial, &mut rp);
+            let new = norm(&rp);
+            if new.is_finite() {
+                z.copy_from_slice(&trial);
+                r.copy_from_slice(&rp);
+                res = new;
+                relaxed += 1;
+                if res < (1.0 - 1e-4) * res_ref {
+                    (z_ref, r_ref, res_ref) = (z.to_vec(), r.clone(), res);
+                    relaxed = 0;
+                }
+                continue;
+            }
         }
         let mut lambda = 1.0;
         let mut accepted = false;
@@ -137,6 +172,12 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
         if !accepted {
             break;
         }
+        (z_ref, r_ref, res_ref) = (z.to_vec(), r.clone(), res);
+        relaxed = 0;
+    }
+    if res_ref < res {
+        z.copy_from_slice(&z_ref);
+        res = res_ref;
     }
     if res <= tol(z, 1e-8) {
         return Ok(());
@@ -146,39 +187,99 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
     ))
 }
 
-/// Solves `a x = b` in place (`a` row-major `n × n`, overwritten); `false`
-/// when a pivot vanishes.
-fn lu_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-    for k in 0..n {
-        let p = (k..n)
-            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
-            .unwrap_or(k);
-        if a[p * n + k].abs() <= 1e-14 * scale {
-            return false;
-        }
-        if p != k {
-            for c in 0..n {
-                a.swap(k * n + c, p * n + c);
+/// Full Newton steps the watchdog allows without a decrease of `|f|`.
+const WATCHDOG: usize = 4;
+
+/// An LU factorization with partial pivoting of a row-major `n × n`
+/// matrix.
+struct Lu {
+    a: Vec<f64>,
+    perm: Vec<usize>,
+    n: usize,
+}
+
+impl Lu {
+    /// `None` when a pivot vanishes (relative to the largest entry).
+    fn factor(a: &[f64], n: usize) -> Option<Lu> {
+        let mut a = a.to_vec();
+        let mut perm: Vec<usize> = (0..n).collect();
+        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+        for k in 0..n {
+            let p = (k..n)
+                .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+                .unwrap_or(k);
+            if a[p * n + k].abs() <= 1e-14 * scale {
+                return None;
             }
-            b.swap(k, p);
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k] / a[k * n + k];
-            if f != 0.0 {
-                for c in k..n {
-                    a[i * n + c] -= f * a[k * n + c];
+            if p != k {
+                for c in 0..n {
+                    a.swap(k * n + c, p * n + c);
                 }
-                b[i] -= f * b[k];
+                perm.swap(k, p);
+            }
+            for i in k + 1..n {
+                let f = a[i * n + k] / a[k * n + k];
+                a[i * n + k] = f;
+                if f != 0.0 {
+                    for c in k + 1..n {
+                        a[i * n + c] -= f * a[k * n + c];
+                    }
+                }
             }
         }
+        Some(Lu { a, perm, n })
     }
-    for k in (0..n).rev() {
-        let mut s = b[k];
-        for c in k + 1..n {
-            s -= a[k * n + c] * b[c];
+
+    /// Solves `A x = b` in place.
+    fn solve(&self, b: &mut [f64]) {
+        let n = self.n;
+        let pb: Vec<f64> = self.perm.iter().map(|&i| b[i]).collect();
+        b.copy_from_slice(&pb);
+        for i in 0..n {
+            let row = &self.a[i * n..i * n + i];
+            let s: f64 = row.iter().zip(&b[..i]).map(|(l, x)| l * x).sum();
+            b[i] -= s;
         }
-        b[k] = s / a[k * n + k];
+        for k in (0..n).rev() {
+            let row = &self.a[k * n + k + 1..(k + 1) * n];
+            let s: f64 = row.iter().zip(&b[k + 1..]).map(|(u, x)| u * x).sum();
+            b[k] = (b[k] - s) / self.a[k * n + k];
+        }
     }
-    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_with_pivoting() {
+        // [0 2 1; 1 1 0; 2 0 3] x = [7, 3, 11] has x = [1, 2, 3].
+        let a = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 2.0, 0.0, 3.0];
+        let lu = Lu::factor(&a, 3).expect("regular");
+        let mut b = [7.0, 3.0, 11.0];
+        lu.solve(&mut b);
+        for (x, want) in b.iter().zip([1.0, 2.0, 3.0]) {
+            assert!((x - want).abs() < 1e-12, "{b:?}");
+        }
+        assert!(Lu::factor(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
+    }
+
+    #[test]
+    fn newton_takes_the_full_steps_of_a_bilinear_system() {
+        // w = 100 and (w + 1) i = 50 from w = i = 0: the Jacobian at the
+        // start has no w-i coupling and |f| grows along the first full step
+        // (to 5000), which a decrease test alone refuses; Newton's second
+        // step solves it.
+        let mut z = [0.0, 0.0];
+        newton(&mut z, &mut |z, out| {
+            out[0] = z[0] - 100.0;
+            out[1] = z[0] * z[1] + z[1] - 50.0;
+        })
+        .expect("converges");
+        assert!(
+            (z[0] - 100.0).abs() < 1e-8 && (z[1] - 50.0 / 101.0).abs() < 1e-8,
+            "{z:?}"
+        );
+    }
 }
