@@ -260,6 +260,9 @@ fn report(run: &SimulationRun, model: &str, db: &SourceDb) -> Value {
             "jacobian_evals": s.jvp_evals,
             "events": s.events,
         });
+        if let Some((t, why)) = &s.method_switch {
+            v["solver"]["method_switch"] = json!({"time": t, "reason": why});
+        }
     }
     if let Some((phase, d)) = &run.error {
         let mut e = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});

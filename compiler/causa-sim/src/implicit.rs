@@ -37,6 +37,10 @@ struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64
     snapped: Option<f64>,
     /// No step since the last restart: the state is the only point known.
     restarted: bool,
+    /// A step failed inside the method (step size too small, error test
+    /// or Newton failures, a singular iteration matrix): another method may
+    /// continue from the last accepted point.
+    failed: bool,
 }
 
 impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
@@ -72,7 +76,11 @@ where
             }
         }
         self.restarted = false;
-        match self.solver.step().map_err(err)? {
+        let reason = self.solver.step().map_err(|e| {
+            self.failed = true;
+            err(e)
+        })?;
+        match reason {
             OdeSolverStopReason::InternalTimestep
             | OdeSolverStopReason::TstopReached
             | OdeSolverStopReason::RootFound(..) => {}
@@ -205,13 +213,13 @@ fn drive<Eqn>(
 where
     Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>, M = M, C = diffsol::NalgebraContext>,
 {
-    macro_rules! go {
+    macro_rules! stepper {
         ($solver:expr) => {{
             let mut solver = $solver.map_err(err)?;
             // The run is bounded by the wall-time limit and the event
             // count, not by diffsol's default of 5000 steps in all.
             *solver.config_mut().as_base_mut().maximum_number_timesteps = 50_000_000;
-            let mut stepper = DiffsolStepper {
+            DiffsolStepper {
                 solver,
                 problem,
                 sys: sys.clone(),
@@ -219,14 +227,44 @@ where
                 steps: 0,
                 snapped: None,
                 restarted: false,
-            };
-            driver.run(&mut stepper)?;
-            Ok(stepper.steps)
+                failed: false,
+            }
         }};
     }
     match method {
-        Method::Esdirk34 => go!(problem.esdirk34::<LS>()),
-        Method::TrBdf2 => go!(problem.tr_bdf2::<LS>()),
-        _ => go!(problem.bdf::<LS>()),
+        Method::Esdirk34 => {
+            let mut st = stepper!(problem.esdirk34::<LS>());
+            driver.run(&mut st)?;
+            Ok(st.steps)
+        }
+        Method::TrBdf2 => {
+            let mut st = stepper!(problem.tr_bdf2::<LS>());
+            driver.run(&mut st)?;
+            Ok(st.steps)
+        }
+        Method::Auto => {
+            // BDF, and where it fails inside a step (a step size too small
+            // at a stiff switching instant, repeated error test failures)
+            // ESDIRK34 from the last accepted point for the rest of the run:
+            // its stages stay stable where BDF's history extrapolates badly.
+            let mut bdf = stepper!(problem.bdf::<LS>());
+            match driver.run(&mut bdf) {
+                Ok(()) => Ok(bdf.steps),
+                Err(e) if bdf.failed => {
+                    let (t, u) = (bdf.t(), bdf.u());
+                    let mut esdirk = stepper!(problem.esdirk34::<LS>());
+                    esdirk.restart(t, &u).map_err(|_| e.clone())?;
+                    sys.borrow_mut().method_switch = Some((t, e.message.clone()));
+                    driver.run(&mut esdirk)?;
+                    Ok(bdf.steps + esdirk.steps)
+                }
+                Err(e) => Err(e),
+            }
+        }
+        _ => {
+            let mut st = stepper!(problem.bdf::<LS>());
+            driver.run(&mut st)?;
+            Ok(st.steps)
+        }
     }
 }

@@ -109,6 +109,9 @@ pub struct SimStats {
     pub method: &'static str,
     pub backend: &'static str,
     pub jit_fallback: Option<String>,
+    /// `--solver auto` continued with ESDIRK34 after BDF failed: the time
+    /// and BDF's failure (`method` then reads `bdf+esdirk34`).
+    pub method_switch: Option<(f64, String)>,
     pub steps: u64,
     pub rhs_evals: u64,
     pub jvp_evals: u64,
@@ -178,9 +181,14 @@ pub fn simulate(
     };
     let s = sys.borrow();
     let stats = SimStats {
-        method: config.method.name(),
+        method: if s.method_switch.is_some() {
+            "bdf+esdirk34"
+        } else {
+            config.method.name()
+        },
         backend: s.backend_name(),
         jit_fallback: s.jit_fallback.clone(),
+        method_switch: s.method_switch.clone(),
         steps,
         rhs_evals: s.counters.rhs_evals,
         jvp_evals: s.counters.jvp_evals,

@@ -58,6 +58,9 @@ pub struct System {
     backend: Box<dyn Backend>,
     /// Why the JIT was not used, when it was requested and failed.
     pub jit_fallback: Option<String>,
+    /// When `--solver auto` continued with ESDIRK34 after BDF failed: the
+    /// time and BDF's failure.
+    pub method_switch: Option<(f64, String)>,
     pub form: Form,
     pub nx: usize,
     /// Every algebraic variable (the `y` buffer, the results).
@@ -191,6 +194,7 @@ impl System {
         let mut system = System {
             backend,
             jit_fallback,
+            method_switch: None,
             form,
             nx,
             ny,
