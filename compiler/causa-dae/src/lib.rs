@@ -476,17 +476,19 @@ fn initialization_parameters(
     whens: &mut Vec<expand::WhenEq>,
 ) -> HashMap<String, InitParam> {
     let mut out = HashMap::new();
+    // Cheap tests first: asking a parameter's value evaluates it (and
+    // caches the answer), which only the candidates need.
     for s in &ex.scalars {
         if s.flat.variability != flat::Variability::Parameter
-            || !ex.is_unknown_parameter(&s.name)
             || s.flat.binding.is_some()
+            || !s.flat.attributes.iter().any(|(n, _)| n == "fixed")
         {
             continue;
         }
         let fixed = ex
             .element_attribute(s, "fixed")
             .and_then(|e| ex.eval(&e).ok());
-        if fixed != Some(0.0) {
+        if fixed != Some(0.0) || !ex.is_unknown_parameter(&s.name) {
             continue;
         }
         if s.flat.ty == flat::Type::Real {
@@ -521,14 +523,29 @@ fn initialization_parameters(
     }
     // Real parameters whose bindings read those (directly or through
     // each other) are known only after initialization too.
+    let base = |n: &str| n.split('[').next().unwrap_or(n).to_owned();
     loop {
         let mut progress = false;
+        let bases: HashSet<String> = out.keys().map(|n| base(n)).collect();
         for s in &ex.scalars {
             if s.flat.variability != flat::Variability::Parameter
                 || s.flat.ty != flat::Type::Real
                 || out.contains_key(&s.name)
-                || !ex.is_unknown_parameter(&s.name)
             {
+                continue;
+            }
+            // Only bindings that name one of them (before expansion).
+            let Some(flat_binding) = &s.flat.binding else {
+                continue;
+            };
+            let mut names = false;
+            sym::walk(flat_binding, &mut |x| {
+                if let Expr::Ref(r) = x {
+                    let dotted: Vec<&str> = r.parts.iter().map(|p| p.name.as_str()).collect();
+                    names |= bases.contains(&dotted.join("."));
+                }
+            });
+            if !names || !ex.is_unknown_parameter(&s.name) {
                 continue;
             }
             let Some(Ok(b)) = ex.element_binding(s) else {

@@ -157,6 +157,13 @@ pub fn simulate(
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);
     crate::init::solve(model, &mut sys.borrow_mut(), config.start, &mut u)?;
+    if sys.borrow().form == Form::Dae && !stateless {
+        // The algebraic unknowns consistent with the initial states before
+        // the first point is recorded (the integrators start from there).
+        let nx = sys.borrow().nx;
+        crate::algebraic::newton_from(&mut sys.borrow_mut(), config.start, &mut u, nx)
+            .map_err(|e| e.at_time(config.start))?;
+    }
     driver.initial_event(config.start, &mut u)?;
     let rtol = config.tolerance;
     let atol = driver.atol.clone();

@@ -67,6 +67,10 @@ struct Names {
     access: HashMap<String, Access>,
     /// State name → index, for `der(x)`.
     states: HashMap<String, u32>,
+    /// States whose derivative the residual form reads through an
+    /// algebraic unknown `w = der(x)` (index into `y`): their derivatives
+    /// enter an algebraic loop with a coefficient that is not constant.
+    der_unknowns: HashMap<String, u32>,
     zero_crossings: Vec<Expr>,
     samples: Vec<(Expr, u32)>,
     initial: u32,
@@ -173,6 +177,9 @@ impl<'n> Emitter<'n> {
         let Some(&i) = self.names.states.get(name) else {
             return Err(format!("`der({name})` of a variable that is not a state"));
         };
+        if let (Mode::Mixed(_), Some(&w)) = (self.mode, self.names.der_unknowns.get(name)) {
+            return Ok(self.load(Slot::Y, w));
+        }
         if self.mode == Mode::Causal {
             return Err(format!("`{key}` is used before it is computed"));
         }
@@ -415,6 +422,80 @@ fn var(name: &str, start: f64, nominal: Option<f64>, span: Span) -> solve::Varia
     }
 }
 
+/// Whether an equation reads the derivative of a state that `keep` says
+/// is read from `xdot` (a differential row).
+fn reads_der_of(e: &dae::Equation, keep: &dyn Fn(&str) -> bool) -> bool {
+    let mut found = false;
+    for side in [&e.lhs, &e.rhs] {
+        walk(side, &mut |s| {
+            if let Expr::Call {
+                function,
+                arguments,
+                ..
+            } = s
+                && function == "der"
+            {
+                found |= arguments.first().and_then(causa_dae_name).is_none_or(keep);
+            }
+        });
+    }
+    found
+}
+
+/// Whether `e` is affine in the state derivatives with constant
+/// coefficients (`known` names the parameters and constants): sums,
+/// differences and negations of such terms, products and quotients of one
+/// by an expression of known values.
+fn der_affine(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
+    fn has_der(e: &Expr) -> bool {
+        let mut found = false;
+        walk(e, &mut |s| {
+            found |= matches!(s, Expr::Call { function, .. } if function == "der");
+        });
+        found
+    }
+    fn constant(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
+        let mut ok = true;
+        walk(e, &mut |s| match s {
+            Expr::Ref(_) => ok &= causa_dae_name(s).is_some_and(known),
+            Expr::Call { function, .. } => {
+                ok &= !matches!(function.as_str(), "der" | "pre" | "sample" | "initial")
+            }
+            _ => {}
+        });
+        ok
+    }
+    if !has_der(e) {
+        return true;
+    }
+    match e {
+        Expr::Call { function, .. } if function == "der" => true,
+        Expr::Unary {
+            op:
+                ast::UnaryOp::Minus
+                | ast::UnaryOp::Plus
+                | ast::UnaryOp::ElemMinus
+                | ast::UnaryOp::ElemPlus,
+            operand,
+        } => der_affine(operand, known),
+        Expr::Binary { op, lhs, rhs } => match op {
+            ast::BinaryOp::Add
+            | ast::BinaryOp::Sub
+            | ast::BinaryOp::ElemAdd
+            | ast::BinaryOp::ElemSub => der_affine(lhs, known) && der_affine(rhs, known),
+            ast::BinaryOp::Mul | ast::BinaryOp::ElemMul => {
+                (!has_der(lhs) && constant(lhs, known) && der_affine(rhs, known))
+                    || (!has_der(rhs) && constant(rhs, known) && der_affine(lhs, known))
+            }
+            ast::BinaryOp::Div | ast::BinaryOp::ElemDiv => {
+                !has_der(rhs) && constant(rhs, known) && der_affine(lhs, known)
+            }
+            _ => false,
+        },
+        _ => false,
+    }
+}
+
 /// Whether an equation reads a state derivative (a differential row).
 fn reads_der(e: &dae::Equation) -> bool {
     let mut found = false;
@@ -536,6 +617,83 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             }
         }
     }
+    // Derivatives that are unknowns of algebraic loops and enter them with
+    // a coefficient that is not constant (`C(v)·der(v)`, `if on then
+    // der(x) else 0`, `der(x)·der(y)`): read through algebraic unknowns
+    // `w = der(x)` with the rows `xdot - w = 0`, so the mass matrix stays
+    // constant (the integrators take `M = ∂F/∂xdot` once).
+    let mut der_unknowns: HashMap<String, u32> = HashMap::new();
+    if mixed {
+        let is_known = |n: &str| {
+            d.try_variable(n)
+                .is_some_and(|v| matches!(v.role, Role::Parameter | Role::Constant))
+        };
+        let mut chosen: Vec<String> = Vec::new();
+        for b in &d.blocks {
+            let dae::Block::Implicit {
+                unknowns,
+                equations,
+            } = b
+            else {
+                continue;
+            };
+            let ders: HashSet<&str> = unknowns
+                .iter()
+                .filter_map(|u| u.strip_prefix("der(").and_then(|u| u.strip_suffix(')')))
+                .filter(|x| state_index.contains_key(*x))
+                .collect();
+            if ders.is_empty() {
+                continue;
+            }
+            for &k in equations {
+                let e = &d.equations[k];
+                let affine = der_affine(&e.lhs, &is_known) && der_affine(&e.rhs, &is_known);
+                if affine {
+                    continue;
+                }
+                for side in [&e.lhs, &e.rhs] {
+                    walk(side, &mut |x| {
+                        if let Expr::Call {
+                            function,
+                            arguments,
+                            ..
+                        } = x
+                            && function == "der"
+                            && let Some(n) = arguments.first().and_then(causa_dae_name)
+                            && ders.contains(n)
+                            && !chosen.iter().any(|c| c == n)
+                        {
+                            chosen.push(n.to_owned());
+                        }
+                    });
+                }
+            }
+        }
+        if !chosen.is_empty() {
+            // Numbered right after the loops' algebraics, before the
+            // algebraics computed in BLT order.
+            let at = looped.len() as u32;
+            let k = chosen.len() as u32;
+            for a in access.values_mut() {
+                if let Access::Y(i) = a
+                    && *i >= at
+                {
+                    *i += k;
+                }
+            }
+            for (c, x) in chosen.iter().enumerate() {
+                let state = &states[state_index[x.as_str()] as usize];
+                let w = solve::Variable {
+                    name: format!("$der.{x}"),
+                    start: 0.0,
+                    nominal: state.nominal,
+                    span: state.span,
+                };
+                algebraics.insert(at as usize + c, w);
+                der_unknowns.insert(x.clone(), at + c as u32);
+            }
+        }
+    }
     let mut when_conds = Vec::new();
     for (w, when) in d.whens.iter().enumerate() {
         for (k, b) in when.branches.iter().enumerate() {
@@ -561,6 +719,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let names = Names {
         access,
         states: state_index,
+        der_unknowns,
         zero_crossings: d
             .zero_crossings
             .iter()
@@ -571,7 +730,11 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         externals: external::Externals::default(),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
-    let nr = if mixed { looped.len() } else { ny };
+    let nr = if mixed {
+        looped.len() + names.der_unknowns.len()
+    } else {
+        ny
+    };
 
     let mut guard = |r: Result<(), String>, span: Span| {
         if let Err(m) = r {
@@ -684,10 +847,22 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                             Err(m) => guard(Err(m), e.span),
                         }
                         row += 1;
-                        differential.push(reads_der(e));
+                        differential
+                            .push(reads_der_of(e, &|x| !names.der_unknowns.contains_key(x)));
                     }
                 }
             }
+        }
+        // `xdot - w = 0` for the derivatives read through unknowns.
+        let mut ws: Vec<(&String, &u32)> = names.der_unknowns.iter().collect();
+        ws.sort_by_key(|(_, w)| **w);
+        for (x, &w) in ws {
+            let xd = em.load(Slot::Xdot, names.states[x.as_str()]);
+            let wr = em.load(Slot::Y, w);
+            let res = em.bin(BinaryOp::Sub, xd, wr);
+            em.store(row, res);
+            row += 1;
+            differential.push(true);
         }
         if row != nx + nr {
             guard(
