@@ -787,6 +787,7 @@ pub fn build(
             dae::Block::Implicit {
                 equations,
                 unknowns,
+                ..
             } => {
                 blocks.push(BlockInfo {
                     index: blocks.len(),

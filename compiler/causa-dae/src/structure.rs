@@ -367,20 +367,168 @@ pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
                 None => d.blocks.push(Block::Implicit {
                     unknowns: vec![name.clone()],
                     equations: vec![*i],
+                    torn: Vec::new(),
                 }),
             }
         } else {
             let mut eqs = scc.clone();
             eqs.sort_unstable();
+            let block_unknowns: Vec<String> = eqs
+                .iter()
+                .map(|&i| unknowns[var_of[i].unwrap_or(0)].clone())
+                .collect();
+            let torn = tear(d, &eqs, &block_unknowns);
             d.blocks.push(Block::Implicit {
-                unknowns: eqs
-                    .iter()
-                    .map(|&i| unknowns[var_of[i].unwrap_or(0)].clone())
-                    .collect(),
+                unknowns: block_unknowns,
                 equations: eqs,
+                torn,
             });
         }
     }
+}
+
+/// Tearing of an algebraic loop: which of its algebraic unknowns can be
+/// computed one after another from the others. Greedy (in the manner of
+/// Elmqvist and Otter): an equation with one unknown left that it gives
+/// explicitly is assigned to it; when none is left, the unknown occurring in
+/// most of the remaining equations becomes a tearing variable. State
+/// derivatives always stay tearing variables (the residual form reads them
+/// from `xdot`). An equation only gives an unknown whose coefficient is a
+/// nonzero expression of parameters and constants, so computing it cannot
+/// divide by a value that is zero at some point (a start value of 0): the
+/// torn order is as well-defined as the loop.
+fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
+    let index: HashMap<&str, usize> = unknowns
+        .iter()
+        .enumerate()
+        .map(|(k, u)| (u.as_str(), k))
+        .collect();
+    // The unknowns each equation mentions.
+    let occurs: Vec<Vec<usize>> = eqs
+        .iter()
+        .map(|&i| {
+            let e = &d.equations[i];
+            let mut set = Vec::new();
+            for side in [&e.lhs, &e.rhs] {
+                sym::walk(side, &mut |s| {
+                    let key = sym::try_der_name(s)
+                        .map(|n| format!("der({n})"))
+                        .or_else(|| sym::try_ref_name(s).map(str::to_owned));
+                    if let Some(&k) = key.as_deref().and_then(|k| index.get(k))
+                        && !set.contains(&k)
+                    {
+                        set.push(k);
+                    }
+                });
+            }
+            set
+        })
+        .collect();
+    let known_coefficient = |a: &Expr| {
+        let mut ok = true;
+        sym::walk(a, &mut |s| {
+            if sym::try_der_name(s).is_some() {
+                ok = false;
+            } else if let Some(n) = sym::try_ref_name(s) {
+                ok &= d
+                    .try_variable(n)
+                    .is_some_and(|v| matches!(v.role, Role::Parameter | Role::Constant));
+            } else if let Expr::Call { function, .. } = s {
+                ok &= !matches!(function.as_str(), "pre" | "sample" | "initial" | "der");
+            }
+        });
+        ok && !sym::eval(a, &mut |n| d.try_variable(n).and_then(|v| v.value))
+            .is_ok_and(|x| x == 0.0)
+    };
+    let n = unknowns.len();
+    // 0: unknown, 1: tearing variable, 2: computed.
+    let mut state = vec![0u8; n];
+    for (k, u) in unknowns.iter().enumerate() {
+        if u.starts_with("der(") || d.try_variable(u).is_none_or(|v| v.role != Role::Algebraic) {
+            state[k] = 1;
+        }
+    }
+    let mut done = vec![false; eqs.len()];
+    let mut torn = Vec::new();
+    loop {
+        let mut progress = false;
+        for (q, &i) in eqs.iter().enumerate() {
+            if done[q] {
+                continue;
+            }
+            let open: Vec<usize> = occurs[q]
+                .iter()
+                .copied()
+                .filter(|&k| state[k] == 0)
+                .collect();
+            let [k] = open.as_slice() else {
+                continue;
+            };
+            let e = &d.equations[i];
+            // An equation that reads a state derivative stays a residual:
+            // the torn values are computed from `x` and the tearing
+            // variables only, so the mass matrix sees the residuals alone.
+            let mut reads_der = false;
+            for side in [&e.lhs, &e.rhs] {
+                sym::walk(side, &mut |s| reads_der |= sym::try_der_name(s).is_some());
+            }
+            if reads_der {
+                continue;
+            }
+            let atom = sym::var(&unknowns[*k]);
+            let r = sym::sub(e.lhs.clone(), e.rhs.clone());
+            let Some(a) = sym::partial(&r, &atom) else {
+                continue;
+            };
+            if sym::contains(&a, &atom) || !known_coefficient(&a) {
+                continue;
+            }
+            let Some(solution) = solve_for(&e.lhs, &e.rhs, &atom) else {
+                continue;
+            };
+            state[*k] = 2;
+            done[q] = true;
+            torn.push(dae::Torn {
+                unknown: unknowns[*k].clone(),
+                equation: i,
+                solution,
+            });
+            progress = true;
+        }
+        if done.iter().all(|&x| x) {
+            break;
+        }
+        if progress {
+            continue;
+        }
+        // A new tearing variable: the open unknown in most open equations.
+        let mut count = vec![0usize; n];
+        for (q, occ) in occurs.iter().enumerate() {
+            if !done[q] {
+                for &k in occ {
+                    if state[k] == 0 {
+                        count[k] += 1;
+                    }
+                }
+            }
+        }
+        let Some(best) = (0..n)
+            .filter(|&k| state[k] == 0)
+            .max_by_key(|&k| (count[k], n - k))
+        else {
+            break;
+        };
+        state[best] = 1;
+    }
+    // The residuals must match the tearing variables one to one, each
+    // residual equation mentioning some tearing variable: otherwise (a
+    // structurally odd loop) the block is iterated whole.
+    let residuals = done.iter().filter(|&&x| !x).count();
+    let tearing = state.iter().filter(|&&s| s != 2).count();
+    if residuals != tearing {
+        return Vec::new();
+    }
+    torn
 }
 
 /// Solves `lhs = rhs` for `atom` when it is linear in it.

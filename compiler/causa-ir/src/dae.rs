@@ -203,7 +203,21 @@ pub enum Block {
     Implicit {
         unknowns: Vec<String>,
         equations: Vec<usize>,
+        /// Tearing: unknowns of the block computed in this order from the
+        /// others (the tearing variables) by one of its equations each
+        /// (`unknown = solution`); the block's other equations are the
+        /// residuals for the tearing variables. Empty: all unknowns are
+        /// iterated. Consumers that solve the whole block may ignore it.
+        torn: Vec<Torn>,
     },
+}
+
+/// An unknown of an implicit block solved explicitly inside it (tearing).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Torn {
+    pub unknown: String,
+    pub equation: usize,
+    pub solution: Expr,
 }
 
 /// How the initial state is determined (MLS 8.6).
@@ -335,6 +349,7 @@ impl fmt::Display for Dae {
                 Block::Implicit {
                     unknowns,
                     equations,
+                    torn,
                 } => {
                     let _ = writeln!(
                         out,
@@ -342,6 +357,13 @@ impl fmt::Display for Dae {
                         equations,
                         unknowns.join(", ")
                     );
+                    for t in torn {
+                        let _ = writeln!(
+                            out,
+                            "     torn [{}] {} := {}",
+                            t.equation, t.unknown, t.solution
+                        );
+                    }
                 }
             }
         }

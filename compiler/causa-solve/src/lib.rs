@@ -565,7 +565,11 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         d.blocks
             .iter()
             .filter_map(|b| match b {
-                dae::Block::Implicit { unknowns, .. } => Some(unknowns),
+                dae::Block::Implicit { unknowns, torn, .. } => Some(
+                    unknowns
+                        .iter()
+                        .filter(move |u| !torn.iter().any(|t| &t.unknown == *u)),
+                ),
                 dae::Block::Solved { .. } => None,
             })
             .flatten()
@@ -633,6 +637,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             let dae::Block::Implicit {
                 unknowns,
                 equations,
+                torn,
             } = b
             else {
                 continue;
@@ -646,6 +651,9 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 continue;
             }
             for &k in equations {
+                if torn.iter().any(|t| t.equation == k) {
+                    continue;
+                }
                 let e = &d.equations[k];
                 let affine = der_affine(&e.lhs, &is_known) && der_affine(&e.rhs, &is_known);
                 if affine {
@@ -752,21 +760,28 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                   guard: &mut dyn FnMut(Result<(), String>, Span)| {
         let mut em = Emitter::new(name, n_out, &names, mode);
         for b in &d.blocks {
-            let dae::Block::Solved {
-                unknown,
-                equation,
-                solution,
-            } = b
-            else {
-                continue;
+            let steps: Vec<(&String, usize, &Expr)> = match b {
+                dae::Block::Solved {
+                    unknown,
+                    equation,
+                    solution,
+                } => vec![(unknown, *equation, solution)],
+                // The torn unknowns of a loop, from its tearing variables.
+                dae::Block::Implicit { torn, .. } if matches!(mode, Mode::Mixed(_)) => torn
+                    .iter()
+                    .map(|t| (&t.unknown, t.equation, &t.solution))
+                    .collect(),
+                dae::Block::Implicit { .. } => Vec::new(),
             };
-            let span = d.equations[*equation].span;
-            em.span = Some(span);
-            match em.expr(solution) {
-                Ok(r) => {
-                    em.computed.insert(unknown.clone(), r);
+            for (unknown, equation, solution) in steps {
+                let span = d.equations[equation].span;
+                em.span = Some(span);
+                match em.expr(solution) {
+                    Ok(r) => {
+                        em.computed.insert(unknown.clone(), r);
+                    }
+                    Err(m) => guard(Err(m), span),
                 }
-                Err(m) => guard(Err(m), span),
             }
         }
         em.span = None;
@@ -834,8 +849,25 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                     }
                     em.computed.insert(unknown.clone(), r);
                 }
-                dae::Block::Implicit { equations, .. } => {
+                dae::Block::Implicit {
+                    equations, torn, ..
+                } => {
+                    // Torn unknowns first, in order, then one row per
+                    // residual equation.
+                    for t in torn {
+                        let span = d.equations[t.equation].span;
+                        em.span = Some(span);
+                        match em.expr(&t.solution) {
+                            Ok(r) => {
+                                em.computed.insert(t.unknown.clone(), r);
+                            }
+                            Err(m) => guard(Err(m), span),
+                        }
+                    }
                     for &k in equations {
+                        if torn.iter().any(|t| t.equation == k) {
+                            continue;
+                        }
                         let e = &d.equations[k];
                         em.span = Some(e.span);
                         let r = em.expr(&e.lhs).and_then(|a| {
