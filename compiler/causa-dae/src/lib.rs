@@ -304,6 +304,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     structure::orient_discrete(&mut dae);
     structure::events(&mut dae, &mut diagnostics);
     initial_values(&mut dae, start_time);
+    discrete_initial_values(&mut dae);
     structure::initialization(&mut dae, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {
         return (None, diagnostics);
@@ -344,9 +345,155 @@ fn initial_values(dae: &mut dae::Dae, start_time: f64) {
         .map(|(i, v)| (v.name.clone(), i))
         .collect();
     let mut known: HashMap<String, f64> = HashMap::new();
+    let mut pending: Vec<(usize, dae::Equation)> = std::mem::take(&mut dae.initial_equations)
+        .into_iter()
+        .enumerate()
+        .collect();
+    // The variables some initial equation may set: their `pre` is read
+    // only once that equation has given it (the equations are taken in
+    // passes until none is left that can be solved, so their order does
+    // not matter).
+    let targets: HashSet<String> = pending
+        .iter()
+        .flat_map(|(_, e)| [&e.lhs, &e.rhs])
+        .filter_map(|side| sym::try_ref_name(side).or_else(|| try_pre_name(side)))
+        .map(str::to_owned)
+        .collect();
+    let mut left = Vec::new();
+    loop {
+        let mut progress = false;
+        for (k, e) in std::mem::take(&mut pending) {
+            match solve_initial(dae, &index, &known, &targets, &e, start_time) {
+                Some((i, value)) => {
+                    let v = &mut dae.variables[i];
+                    known.insert(v.name.clone(), value);
+                    v.start_value = Some(value);
+                    v.start = Some(Expr::Real(value));
+                    v.fixed = Some(true);
+                    progress = true;
+                }
+                None => left.push((k, e)),
+            }
+        }
+        pending = std::mem::take(&mut left);
+        if !progress {
+            break;
+        }
+    }
+    pending.sort_by_key(|(k, _)| *k);
+    dae.initial_equations = pending.into_iter().map(|(_, e)| e).collect();
+}
+
+/// The discrete part of the initialization (MLS 8.6) where it is a chain
+/// of equalities: discrete equations and initial equations between
+/// discrete variables and their `pre` values (`localActive =
+/// pre(newActive)`, `active = localActive`, `pre(newActive) =
+/// pre(localActive)`) join their terms into classes; a class with a known
+/// value (a fixed start, an initial equation `active = true` that
+/// `initial_values` turned into one) gives it to every `pre(v)` in it, which
+/// becomes `v`'s fixed start, and the initial equations between known terms
+/// are dropped. A class with two different known values is left alone (the
+/// initialization reports it).
+fn discrete_initial_values(dae: &mut dae::Dae) {
+    let index: HashMap<String, usize> = dae
+        .variables
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (v.name.clone(), i))
+        .collect();
+    let n = dae.variables.len();
+    let discrete: Vec<bool> = dae
+        .variables
+        .iter()
+        .map(|v| v.role == Role::Discrete)
+        .collect();
+    // Term 2i: v_i at initialization; 2i + 1: pre(v_i).
+    let term = |e: &Expr| -> Option<usize> {
+        let (name, pre) = match sym::try_ref_name(e) {
+            Some(n) => (n, 0),
+            None => (try_pre_name(e)?, 1),
+        };
+        let &i = index.get(name)?;
+        discrete[i].then_some(2 * i + pre)
+    };
+    let mut parent: Vec<usize> = (0..2 * n).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let mut joined = false;
+    for e in dae.discrete_equations.iter().chain(&dae.initial_equations) {
+        if let (Some(a), Some(b)) = (term(&e.lhs), term(&e.rhs)) {
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            parent[ra] = rb;
+            joined = true;
+        }
+    }
+    if !joined {
+        return;
+    }
+    // Known values: a fixed start is the value of the variable at
+    // initialization and of its `pre`.
+    let mut value: HashMap<usize, Option<f64>> = HashMap::new();
+    for (i, v) in dae.variables.iter().enumerate() {
+        if v.role == Role::Discrete
+            && v.fixed == Some(true)
+            && let Some(x) = v.start_value
+        {
+            for t in [2 * i, 2 * i + 1] {
+                let r = find(&mut parent, t);
+                let slot = value.entry(r).or_insert(Some(x));
+                if *slot != Some(x) {
+                    *slot = None;
+                }
+            }
+        }
+    }
+    let known = |parent: &mut Vec<usize>, t: usize| -> Option<f64> {
+        let r = find(parent, t);
+        value.get(&r).copied().flatten()
+    };
+    for i in 0..n {
+        if dae.variables[i].role != Role::Discrete || dae.variables[i].fixed == Some(true) {
+            continue;
+        }
+        if let Some(x) = known(&mut parent, 2 * i + 1) {
+            let v = &mut dae.variables[i];
+            v.start_value = Some(x);
+            v.start = Some(Expr::Real(x));
+            v.fixed = Some(true);
+        }
+    }
     let equations = std::mem::take(&mut dae.initial_equations);
     for e in equations {
-        let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
+        let settled = match (term(&e.lhs), term(&e.rhs)) {
+            (Some(a), Some(b)) => {
+                let (x, y) = (known(&mut parent, a), known(&mut parent, b));
+                x.is_some() && x == y
+            }
+            _ => false,
+        };
+        if !settled {
+            dae.initial_equations.push(e);
+        }
+    }
+}
+
+/// One initial equation `v = e` (or `pre(v) = e`, either side) solved for
+/// a state or discrete `v` from known values: `(index of v, value)`.
+fn solve_initial(
+    dae: &dae::Dae,
+    index: &HashMap<String, usize>,
+    known: &HashMap<String, f64>,
+    targets: &HashSet<String>,
+    e: &dae::Equation,
+    start_time: f64,
+) -> Option<(usize, f64)> {
+    {
+        [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
             .into_iter()
             .find_map(|(a, b)| {
                 let name = sym::try_ref_name(a).or_else(|| try_pre_name(a))?;
@@ -361,6 +508,29 @@ fn initial_values(dae: &mut dae::Dae, start_time: f64) {
                     return None;
                 }
                 let variables = &dae.variables;
+                // `pre(d)` of a discrete variable at initialization is the
+                // value an earlier initial equation gave it, else its start
+                // (MLS 8.6): `pre(newActive) = pre(localActive)`.
+                let mut blocked = false;
+                let b = &sym::map(b, &mut |s| {
+                    let n = try_pre_name(s)?;
+                    let v = &variables[*index.get(n)?];
+                    if v.role != Role::Discrete {
+                        return None;
+                    }
+                    let value = match known.get(n) {
+                        Some(&x) => x,
+                        None if targets.contains(n) && v.fixed != Some(true) => {
+                            blocked = true;
+                            0.0
+                        }
+                        None => v.start_value.unwrap_or(0.0),
+                    };
+                    Some(Expr::Real(value))
+                });
+                if blocked {
+                    return None;
+                }
                 let value = sym::eval(b, &mut |n| {
                     if n == "time" {
                         return Some(start_time);
@@ -377,17 +547,7 @@ fn initial_values(dae: &mut dae::Dae, start_time: f64) {
                 .ok()
                 .filter(|x| x.is_finite())?;
                 Some((i, value))
-            });
-        match solved {
-            Some((i, value)) => {
-                let v = &mut dae.variables[i];
-                known.insert(v.name.clone(), value);
-                v.start_value = Some(value);
-                v.start = Some(Expr::Real(value));
-                v.fixed = Some(true);
-            }
-            None => dae.initial_equations.push(e),
-        }
+            })
     }
 }
 
