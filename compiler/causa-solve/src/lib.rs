@@ -1182,13 +1182,20 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Mode::Mixed(nr as u32),
             );
             for b in &d.blocks {
-                if let dae::Block::Solved {
-                    unknown,
-                    equation,
-                    solution,
-                } = b
-                {
-                    em.span = Some(d.equations[*equation].span);
+                let steps: Vec<(&String, usize, &Expr)> = match b {
+                    dae::Block::Solved {
+                        unknown,
+                        equation,
+                        solution,
+                    } => vec![(unknown, *equation, solution)],
+                    // The torn unknowns of a loop, from its tearing variables.
+                    dae::Block::Implicit { torn, .. } => torn
+                        .iter()
+                        .map(|t| (&t.unknown, t.equation, &t.solution))
+                        .collect(),
+                };
+                for (unknown, equation, solution) in steps {
+                    em.span = Some(d.equations[equation].span);
                     if let Ok(r) = em.expr(solution) {
                         em.computed.insert(unknown.clone(), r);
                     }
