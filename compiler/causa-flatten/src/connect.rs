@@ -543,85 +543,156 @@ impl Ctx<'_> {
     /// The spanning forest of the overconstrained connection graph
     /// (MLS 9.4.2): the connections left out of it, and for each
     /// `Connections.rooted` argument whether it is closer to the root.
+    ///
+    /// The `Connections.branch` edges cannot be broken, so the forest is
+    /// built over the graph with them contracted: each connection either
+    /// joins two different contracted nodes (a tree edge, whose potential
+    /// equalities are generated) or closes a loop (a broken edge, whose
+    /// equalities are replaced by `equalityConstraint`). The roots are
+    /// the definite roots (`Connections.root`) and, in each connected
+    /// subgraph without one, the potential root with the lowest priority
+    /// number (MLS 9.4.2, steps 1-3).
     #[allow(clippy::type_complexity, reason = "two results of one walk")]
     fn connection_graph(
         &mut self,
         edges: &[(String, String, Span)],
     ) -> (HashSet<(String, String)>, HashMap<String, bool>) {
-        let mut adj: BTreeMap<String, Vec<(String, bool, usize)>> = BTreeMap::new();
-        for (k, (a, b, _)) in edges.iter().enumerate() {
-            adj.entry(a.clone())
-                .or_default()
-                .push((b.clone(), false, k));
-            adj.entry(b.clone())
-                .or_default()
-                .push((a.clone(), false, k));
-        }
-        for (a, b) in &self.graph.branches {
-            adj.entry(a.clone())
-                .or_default()
-                .push((b.clone(), true, usize::MAX));
-            adj.entry(b.clone())
-                .or_default()
-                .push((a.clone(), true, usize::MAX));
-        }
-        let mut order: HashMap<String, usize> = HashMap::new();
-        let mut used_edges: HashSet<usize> = HashSet::new();
-        let mut roots: Vec<String> = self.graph.roots.clone();
-        let mut potential = self.graph.potential_roots.clone();
-        potential.sort_by_key(|(_, p)| *p);
-        roots.extend(potential.into_iter().map(|(n, _)| n));
-        let mut counter = 0usize;
-        for root in roots {
-            if order.contains_key(&root) {
-                continue;
+        let mut ids: HashMap<String, usize> = HashMap::new();
+        let mut names: Vec<String> = Vec::new();
+        let mut id = |n: &str| -> usize {
+            if let Some(&i) = ids.get(n) {
+                return i;
             }
-            let mut queue = VecDeque::new();
-            order.insert(root.clone(), counter);
-            counter += 1;
-            queue.push_back(root);
-            while let Some(n) = queue.pop_front() {
-                // Branches first: they cannot be broken.
-                let mut next = adj.get(&n).cloned().unwrap_or_default();
-                next.sort_by_key(|(_, branch, _)| !*branch);
-                for (m, branch, k) in next {
-                    if order.contains_key(&m) {
-                        continue;
-                    }
-                    order.insert(m.clone(), counter);
-                    counter += 1;
-                    if !branch {
-                        used_edges.insert(k);
-                    }
-                    queue.push_back(m);
+            ids.insert(n.to_owned(), names.len());
+            names.push(n.to_owned());
+            names.len() - 1
+        };
+        let edge_ids: Vec<(usize, usize)> = edges.iter().map(|(a, b, _)| (id(a), id(b))).collect();
+        let branch_ids: Vec<(usize, usize)> = self
+            .graph
+            .branches
+            .iter()
+            .map(|(a, b)| (id(a), id(b)))
+            .collect();
+        let root_ids: Vec<usize> = self.graph.roots.iter().map(|r| id(r)).collect();
+        let mut potential: Vec<(usize, i64)> = self
+            .graph
+            .potential_roots
+            .iter()
+            .map(|(r, p)| (id(r), *p))
+            .collect();
+        // Lowest priority number first; ties keep declaration order.
+        potential.sort_by_key(|(_, p)| *p);
+        let n = names.len();
+        // Contracted nodes (branches) and connected subgraphs (all edges).
+        let mut contracted = UnionFind {
+            parent: (0..n).collect(),
+        };
+        let mut subgraph = UnionFind {
+            parent: (0..n).collect(),
+        };
+        for &(a, b) in &branch_ids {
+            contracted.union(a, b);
+            subgraph.union(a, b);
+        }
+        for &(a, b) in &edge_ids {
+            subgraph.union(a, b);
+        }
+        // The selected roots, at most one per subgraph beyond the definite
+        // ones.
+        let mut selected: Vec<usize> = Vec::new();
+        let mut has_root: HashSet<usize> = HashSet::new();
+        for &r in &root_ids {
+            if !selected.contains(&r) {
+                selected.push(r);
+                has_root.insert(subgraph.find(r));
+            }
+        }
+        for &(r, _) in &potential {
+            if has_root.insert(subgraph.find(r)) {
+                selected.push(r);
+            }
+        }
+        // A subgraph with neither (an ill-posed model): its first node
+        // stands in as root so that its loops are still broken.
+        for i in 0..n {
+            if has_root.insert(subgraph.find(i)) {
+                selected.push(i);
+            }
+        }
+        // Breadth-first over the contracted graph from all roots at once,
+        // so that every tree holds one root.
+        let mut adj: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n];
+        for (k, &(a, b)) in edge_ids.iter().enumerate() {
+            let (ca, cb) = (contracted.find(a), contracted.find(b));
+            if ca != cb {
+                adj[ca].push((cb, k));
+                adj[cb].push((ca, k));
+            }
+        }
+        let mut visited = vec![false; n];
+        let mut used = vec![false; edges.len()];
+        let mut queue = VecDeque::new();
+        for &r in &selected {
+            let c = contracted.find(r);
+            if !visited[c] {
+                visited[c] = true;
+                queue.push_back(c);
+            }
+        }
+        while let Some(c) = queue.pop_front() {
+            for &(d, k) in &adj[c] {
+                if !visited[d] {
+                    visited[d] = true;
+                    used[k] = true;
+                    queue.push_back(d);
                 }
             }
         }
         let broken = edges
             .iter()
-            .enumerate()
-            .filter(|(k, (a, b, _))| {
-                !used_edges.contains(k) && order.contains_key(a) && order.contains_key(b)
-            })
-            .map(|(_, (a, b, _))| (a.clone(), b.clone()))
+            .zip(&used)
+            .filter(|(_, u)| !**u)
+            .map(|((a, b, _), _)| (a.clone(), b.clone()))
             .collect();
-        let mut rooted = HashMap::new();
-        for (a, b) in &self.graph.branches {
-            let (oa, ob) = (order.get(a), order.get(b));
-            if let (Some(x), Some(y)) = (oa, ob) {
-                rooted.insert(a.clone(), x < y);
-                rooted.insert(b.clone(), y < x);
+        // Distances from the roots along the tree (branches and the
+        // connections kept), for `Connections.rooted` (MLS 9.4.1).
+        let mut tree: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (&(a, b), _) in edge_ids
+            .iter()
+            .zip(&used)
+            .filter(|(_, u)| **u)
+            .chain(branch_ids.iter().map(|e| (e, &true)))
+        {
+            tree[a].push(b);
+            tree[b].push(a);
+        }
+        let mut depth = vec![usize::MAX; n];
+        let mut queue = VecDeque::new();
+        for &r in &selected {
+            if depth[r] == usize::MAX {
+                depth[r] = 0;
+                queue.push_back(r);
             }
         }
-        for r in &self.graph.roots {
-            rooted.insert(format!("isRoot:{r}"), true);
+        while let Some(a) = queue.pop_front() {
+            for &b in &tree[a] {
+                if depth[b] == usize::MAX {
+                    depth[b] = depth[a] + 1;
+                    queue.push_back(b);
+                }
+            }
         }
-        for (r, _) in &self.graph.potential_roots {
-            let is_root = order.get(r) == Some(&0) || {
-                // A potential root that started its own tree.
-                adj.get(r).is_none_or(|v| v.is_empty())
-            };
-            rooted.entry(format!("isRoot:{r}")).or_insert(is_root);
+        let mut rooted = HashMap::new();
+        for &(a, b) in &branch_ids {
+            rooted.insert(names[a].clone(), depth[a] < depth[b]);
+            rooted.insert(names[b].clone(), depth[b] < depth[a]);
+        }
+        for &(r, _) in &potential {
+            rooted.insert(format!("isRoot:{}", names[r]), false);
+        }
+        for &r in &selected {
+            rooted.insert(format!("isRoot:{}", names[r]), true);
         }
         (broken, rooted)
     }

@@ -54,6 +54,9 @@ pub(crate) struct PendingVar<'a> {
 pub(crate) struct Inherited {
     variability: Option<ast::Variability>,
     causality: Option<ast::Causality>,
+    /// `flow`/`stream` of an enclosing record component: it applies to
+    /// the record's primitive elements (`flow Complex i`, MLS 9.3).
+    connector: Option<ast::ConnectorPrefix>,
     top_level: bool,
 }
 
@@ -844,7 +847,7 @@ impl<'a> Ctx<'a> {
                     Some(ast::Causality::Output) if inh.top_level => flat::Causality::Output,
                     _ => flat::Causality::None,
                 };
-                let connector = match c.clause.prefix.connector {
+                let connector = match c.clause.prefix.connector.or(inh.connector) {
                     Some(ast::ConnectorPrefix::Flow) => Some(flat::ConnectorKind::Flow),
                     Some(ast::ConnectorPrefix::Stream) => Some(flat::ConnectorKind::Stream),
                     None => None,
@@ -919,6 +922,7 @@ impl<'a> Ctx<'a> {
                 let child_inh = Inherited {
                     variability,
                     causality,
+                    connector: c.clause.prefix.connector.or(inh.connector),
                     top_level: false,
                 };
                 if !dims.is_empty() {
