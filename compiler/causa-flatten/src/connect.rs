@@ -451,22 +451,24 @@ impl Ctx<'_> {
                 // A connection that closes a loop: the equality constraint
                 // replaces the equations (MLS 9.4.1).
                 let f = self.equality_constraint(&oa, span);
-                // A residue of size zero (the reference angle of the
+                // `zeros(n) = equalityConstraint(a, b)` with the residue's
+                // size; a residue of size zero (the reference angle of the
                 // quasi-static connectors) stands for no equation.
-                let empty = f.as_ref().is_some_and(|f| {
-                    self.functions.get(f).is_some_and(|f| {
-                        f.as_ref().is_some_and(|f| {
-                            f.variables.iter().any(|v| {
-                                v.causality == flat::Causality::Output
-                                    && v.dims.iter().any(|d| matches!(d, flat::Dim::Fixed(0)))
-                            })
-                        })
-                    })
+                let residue = f.as_ref().and_then(|f| {
+                    let f = self.functions.get(f)?.as_ref()?;
+                    let out = f
+                        .variables
+                        .iter()
+                        .find(|v| v.causality == flat::Causality::Output)?;
+                    Some(out.dims.clone())
                 });
+                let empty = residue
+                    .as_ref()
+                    .is_some_and(|d| d.iter().any(|d| matches!(d, flat::Dim::Fixed(0))));
                 if let Some(f) = f.filter(|_| !empty) {
                     self.equations.push(flat::Equation {
                         kind: flat::EquationKind::Simple {
-                            lhs: flat::Expr::Integer(0),
+                            lhs: zeros_of(residue.as_deref().unwrap_or_default()),
                             rhs: flat::Expr::Call {
                                 function: f,
                                 builtin: false,
