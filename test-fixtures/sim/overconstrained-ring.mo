@@ -8,8 +8,8 @@
 // and is selected. `Connections.rooted` tells which end of a branch is
 // closer to the root: r2 is connected the other way round.
 //
-// V = 1 over r1 + r2 = 2 Ohm: i = 0.5, r1.n.v = 0.5; gamma = 2 time
-// everywhere in the first subgraph, 0 in the second.
+// I = 0.5 through r1 and r2 (1 Ohm each): r1.p.v = 1, r1.n.v = 0.5;
+// gamma = 2 time everywhere in the first subgraph, 0 in the second.
 type Angle = Real(unit = "rad");
 
 record Reference
@@ -44,13 +44,13 @@ equation
   p.v - n.v = R*p.i;
 end Resistor;
 
-model Source
+model Source "A current source: I leaves at p"
   extends TwoPin;
-  parameter Real V = 1;
+  parameter Real I = 0.5;
 equation
   Connections.root(p.reference);
   p.reference.gamma = 2*time;
-  p.v - n.v = V;
+  p.i = -I;
 end Source;
 
 model Ground
