@@ -880,9 +880,38 @@ impl<'a> Expander<'a> {
         for (n, e) in named {
             named_vals.push((n.as_str(), self.val(e)?));
         }
+        // A pure function has one result for given arguments (MLS 12.3): a
+        // call with literal arguments, or any call while a parameter's
+        // value is evaluated, is run once, not per use (a record array
+        // bound to a function result, `Complex sTM[m, m] = f(m)`, reads it
+        // once per field of every element).
+        let literal = |v: &Val| {
+            !v.any_scalar(&mut |e| {
+                !matches!(
+                    e,
+                    Expr::Real(_) | Expr::Integer(_) | Expr::Bool(_) | Expr::String(_)
+                )
+            })
+        };
+        let in_value = *self.in_value.borrow() > 0;
+        let key = (!f.impure
+            && (in_value
+                || positional.iter().all(literal) && named_vals.iter().all(|(_, v)| literal(v))))
+        .then(|| format!("{in_value}{function}{positional:?}{named_vals:?}"));
+        if let Some(outs) = key
+            .as_ref()
+            .and_then(|k| self.call_cache.borrow().get(k).cloned())
+        {
+            return Ok(outs);
+        }
         self.frames.borrow_mut().push(HashMap::new());
         let r = self.run_function(f, positional, named_vals);
         self.frames.borrow_mut().pop();
+        if let (Some(k), Ok(outs)) = (key, &r)
+            && (in_value || outs.iter().all(literal))
+        {
+            self.call_cache.borrow_mut().insert(k, outs.clone());
+        }
         r
     }
 

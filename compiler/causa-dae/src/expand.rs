@@ -63,6 +63,9 @@ pub struct Expander<'a> {
     pub(crate) work_total: RefCell<usize>,
     /// Auxiliary variables (`$auxK`) and their values, from inlining.
     pub aux: RefCell<Vec<(String, Expr)>>,
+    /// Outputs of calls whose arguments and outputs are literals, by the
+    /// call (`eval::Expander::call_val`).
+    pub call_cache: RefCell<HashMap<String, Vec<Val>>>,
     /// Nesting of parameter evaluations (no auxiliaries there).
     pub(crate) in_value: RefCell<usize>,
     /// Expanded bindings by flat variable.
@@ -148,6 +151,7 @@ impl<'a> Expander<'a> {
             inline_nodes: RefCell::new(0),
             bindings: RefCell::new(HashMap::new()),
             aux: RefCell::new(Vec::new()),
+            call_cache: RefCell::new(HashMap::new()),
             inline_total: RefCell::new(0),
             work_total: RefCell::new(0),
             in_value: RefCell::new(0),
