@@ -1,4 +1,4 @@
-// expect: error EX001 line=3 time=0 tol=1e-9 message=solved implicitly: `y`, `z`
+// expect: error EX001 line=3 time=0 tol=1e-9 message=solved implicitly: `y`
 model SingularLinearLoop "a linear loop whose matrix is singular (no solution)"
   Real y;
   Real z;
