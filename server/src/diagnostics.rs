@@ -121,7 +121,7 @@ impl Diagnostics {
             // Reparse what the edits left (without the lock), then take a
             // snapshot: the lock is released before the compiler runs. A
             // document edited since is left to the newer run.
-            crate::server::sync_documents(&this.state);
+            crate::server::sync_documents(&this.state, crate::server::Sync::AllUnlessSuperseded);
             let (analysis, docs) = {
                 let state = lock(&this.state);
                 if this.stale(revision) || state.docs.values().any(|doc| doc.is_dirty()) {

@@ -14,6 +14,7 @@ use causa_syntax::Parse;
 use ropey::Rope;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicI32, Ordering};
 use tower_lsp_server::ls_types::TextDocumentContentChangeEvent;
 
 #[derive(Clone)]
@@ -26,7 +27,15 @@ pub struct Document {
     /// lag behind `rope` while `dirty`.
     pub text: Arc<str>,
     pub parse: Parse,
+    /// The rope as of the last [`sync`](Self::sync): the text the session
+    /// holds for this document (a request about another document converts
+    /// this one's spans with it).
+    pub synced_rope: Rope,
     dirty: Dirty,
+    /// The newest version edited into any copy of this document (copies
+    /// taken for a reparse share it): a reparse of an older version is
+    /// superseded.
+    latest: Arc<AtomicI32>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,7 +56,9 @@ impl Document {
             rope: Rope::from_str(text),
             text: Arc::from(text),
             parse: causa_syntax::parse(file, text),
+            synced_rope: Rope::from_str(text),
             dirty: Dirty::No,
+            latest: Arc::new(AtomicI32::new(version)),
         }
     }
 
@@ -91,14 +102,30 @@ impl Document {
             }
         }
         self.version = version;
+        self.latest.store(version, Ordering::SeqCst);
+    }
+
+    /// Says whether a newer version was edited into another copy of this
+    /// document since now (for [`sync_until`](Self::sync_until)).
+    pub fn superseded(&self) -> impl Fn() -> bool + use<> {
+        let latest = Arc::clone(&self.latest);
+        let version = self.version;
+        move || latest.load(Ordering::SeqCst) != version
     }
 
     /// Brings the text and the tree up to the rope: one copy of the text
     /// and one reparse for every edit since the last call. Returns whether
     /// anything changed.
     pub fn sync(&mut self) -> bool {
+        self.sync_until(&|| false) == Some(true)
+    }
+
+    /// Like [`sync`](Self::sync), but gives up (`None`, the copy left as it
+    /// was) once `cancelled` says so, for a reader whose result a newer
+    /// edit makes useless.
+    pub fn sync_until(&mut self, cancelled: &dyn Fn() -> bool) -> Option<bool> {
         if self.dirty == Dirty::No {
-            return false;
+            return Some(false);
         }
         let text = self.rope.to_string();
         // Tree positions came from the rope, which (like LSP) also ends
@@ -106,13 +133,14 @@ impl Document {
         // text is parsed afresh to keep rows exact.
         let lone_cr = has_lone_cr(&text);
         self.parse = if self.dirty == Dirty::Replaced || lone_cr {
-            causa_syntax::parse(self.file, &text)
+            causa_syntax::Parse::parse_cancellable(self.file, &text, cancelled)?
         } else {
-            self.parse.reparse(&text)
+            self.parse.reparse_cancellable(&text, cancelled)?
         };
         self.text = Arc::from(text);
+        self.synced_rope = self.rope.clone();
         self.dirty = Dirty::No;
-        true
+        Some(true)
     }
 }
 

@@ -80,9 +80,35 @@ pub(crate) struct State {
     pub watch_files: bool,
 }
 
-/// Serialises [`sync_documents`] runs, so two readers never reparse the
-/// same edits twice (the second finds them done).
-static SYNC: Mutex<()> = Mutex::new(());
+/// One lock per document for [`sync_documents`], so two readers never
+/// reparse the same edits twice (the second finds them done), while a
+/// reader of one document never waits for the reparse of another.
+static SYNCING: Mutex<Option<HashMap<lsp::Uri, Arc<Mutex<()>>>>> = Mutex::new(None);
+
+fn sync_lock(uri: &lsp::Uri) -> Arc<Mutex<()>> {
+    let mut locks = SYNCING.lock().unwrap_or_else(PoisonError::into_inner);
+    let locks = locks.get_or_insert_with(HashMap::new);
+    // Closed documents' locks go when nobody holds them.
+    if locks.len() > 64 {
+        locks.retain(|_, lock| Arc::strong_count(lock) > 1);
+    }
+    Arc::clone(locks.entry(uri.clone()).or_default())
+}
+
+/// Which documents a reader brings up to date.
+#[derive(Clone, Copy)]
+pub(crate) enum Sync<'a> {
+    /// Every edited document (features that read several, such as
+    /// references, rename and workspace symbols).
+    All,
+    /// Only this one: a request about one document does not reparse the
+    /// others (they stay at their last parse in its snapshot).
+    Only(&'a lsp::Uri),
+    /// Every edited document, giving up on one as soon as a newer edit of
+    /// it arrives (the background diagnostics run, whose result would be
+    /// dropped).
+    AllUnlessSuperseded,
+}
 
 /// Brings the session up to the open buffers: documents edited since the
 /// last call are reparsed (once, however many edits arrived) and handed to
@@ -90,49 +116,72 @@ static SYNC: Mutex<()> = Mutex::new(());
 /// `didChange` (which only edits ropes) never waits for a parse; a copy is
 /// installed only if no newer edit arrived meanwhile (else the next call
 /// parses again, from the edited tree). Runs on the blocking pool.
-pub(crate) fn sync_documents(state: &Mutex<State>) {
-    let _one_at_a_time = SYNC.lock().unwrap_or_else(PoisonError::into_inner);
-    let dirty: Vec<(lsp::Uri, Document)> = lock(state)
-        .docs
-        .iter()
-        .filter(|(_, doc)| doc.is_dirty())
-        .map(|(uri, doc)| (uri.clone(), doc.clone()))
-        .collect();
-    if dirty.is_empty() {
-        return;
-    }
-    let synced: Vec<(lsp::Uri, Document)> = dirty
-        .into_iter()
-        .map(|(uri, mut doc)| {
-            doc.sync();
-            (uri, doc)
-        })
-        .collect();
-    let mut state = lock(state);
-    let mut change = Change::new();
-    for (uri, synced) in synced {
+pub(crate) fn sync_documents(state: &Mutex<State>, which: Sync<'_>) {
+    let dirty: Vec<lsp::Uri> = {
+        let state = lock(state);
+        match which {
+            Sync::Only(uri) => state
+                .docs
+                .get(uri)
+                .filter(|doc| doc.is_dirty())
+                .map(|_| uri.clone())
+                .into_iter()
+                .collect(),
+            Sync::All | Sync::AllUnlessSuperseded => state
+                .docs
+                .iter()
+                .filter(|(_, doc)| doc.is_dirty())
+                .map(|(uri, _)| uri.clone())
+                .collect(),
+        }
+    };
+    for uri in dirty {
+        let one = sync_lock(&uri);
+        let _one_at_a_time = one.lock().unwrap_or_else(PoisonError::into_inner);
+        // Taken after the lock: a reader that held it may have synced it.
+        let Some(mut copy) = lock(state).docs.get(&uri).filter(|d| d.is_dirty()).cloned() else {
+            continue;
+        };
+        match which {
+            Sync::AllUnlessSuperseded => {
+                if copy.sync_until(&copy.superseded()).is_none() {
+                    continue;
+                }
+            }
+            Sync::All | Sync::Only(_) => {
+                copy.sync();
+            }
+        }
+        let synced = copy;
+        let mut state = lock(state);
         if let Some(doc) = state.docs.get_mut(&uri)
             && doc.version == synced.version
             && doc.is_dirty()
         {
+            let mut change = Change::new();
             change.set_file_text_parsed(
                 synced.path.clone(),
                 Arc::clone(&synced.text),
                 synced.parse.clone(),
             );
             *doc = synced;
+            state.host.apply_change(change);
         }
     }
-    state.host.apply_change(change);
 }
 
 impl State {
     /// Brings the session up to the open buffers under the lock (see
     /// [`sync_documents`], which callers run first so this finds nothing
     /// to do unless an edit arrived in between).
-    pub fn sync(&mut self) {
+    pub fn sync(&mut self, which: Sync<'_>) {
         let mut change = Change::new();
-        for doc in self.docs.values_mut() {
+        for (uri, doc) in &mut self.docs {
+            if let Sync::Only(only) = which
+                && only != uri
+            {
+                continue;
+            }
             if doc.sync() {
                 change.set_file_text_parsed(
                     doc.path.clone(),
@@ -145,11 +194,27 @@ impl State {
     }
 
     /// A copy for one request, which it may change (library files it
-    /// loads) without holding the lock; see [`Backend::with_state`].
-    fn snapshot(&self) -> State {
+    /// loads) without holding the lock; see [`Backend::with_state`]. For a
+    /// request about one document, the others are seen as the session
+    /// holds them (their last parse, with the rope of that text).
+    fn snapshot(&self, which: Sync<'_>) -> State {
+        let docs = self
+            .docs
+            .iter()
+            .map(|(uri, doc)| {
+                let mut doc = doc.clone();
+                if let Sync::Only(only) = which
+                    && only != uri
+                    && doc.is_dirty()
+                {
+                    doc.rope = doc.synced_rope.clone();
+                }
+                (uri.clone(), doc)
+            })
+            .collect();
         State {
             host: self.host.fork(),
-            docs: self.docs.clone(),
+            docs,
             settings: self.settings.clone(),
             workspace_dirs: self.workspace_dirs.clone(),
             published: HashMap::new(),
@@ -357,16 +422,37 @@ impl Backend {
         what: &'static str,
         f: impl FnOnce(&mut State) -> T + Send + 'static,
     ) -> Result<T> {
+        self.with_state_of(what, None, f).await
+    }
+
+    /// [`with_state`](Self::with_state) for a request about the document
+    /// `uri` only: other documents are not reparsed for it.
+    async fn with_doc<T: Send + 'static>(
+        &self,
+        what: &'static str,
+        uri: lsp::Uri,
+        f: impl FnOnce(&mut State) -> T + Send + 'static,
+    ) -> Result<T> {
+        self.with_state_of(what, Some(uri), f).await
+    }
+
+    async fn with_state_of<T: Send + 'static>(
+        &self,
+        what: &'static str,
+        doc: Option<lsp::Uri>,
+        f: impl FnOnce(&mut State) -> T + Send + 'static,
+    ) -> Result<T> {
         let state = Arc::clone(&self.state);
         let _answering = Answering::new(&self.diagnostics.requests);
         let result = dispatch::blocking(what, move || {
-            sync_documents(&state);
+            let which = doc.as_ref().map_or(Sync::All, Sync::Only);
+            sync_documents(&state, which);
             let (mut snapshot, base_len) = {
                 let state = lock(&state);
-                (state.snapshot(), state.host.db().len())
+                (state.snapshot(which), state.host.db().len())
             };
             // An edit that arrived after the sync: parsed in the copy.
-            snapshot.sync();
+            snapshot.sync(which);
             let result = f(&mut snapshot);
             if snapshot.host.db().len() > base_len {
                 lock(&state).host.adopt_files(&snapshot.host, base_len);
@@ -628,7 +714,7 @@ impl LanguageServer for Backend {
         params: lsp::DocumentSymbolParams,
     ) -> Result<Option<lsp::DocumentSymbolResponse>> {
         let uri = params.text_document.uri;
-        self.with_state("documentSymbol", move |state| {
+        self.with_doc("documentSymbol", uri.clone(), move |state| {
             features::document_symbols(state, &uri).map(lsp::DocumentSymbolResponse::Nested)
         })
         .await
@@ -652,7 +738,7 @@ impl LanguageServer for Backend {
         params: lsp::DocumentFormattingParams,
     ) -> Result<Option<Vec<lsp::TextEdit>>> {
         let uri = params.text_document.uri;
-        self.with_state("formatting", move |state| {
+        self.with_doc("formatting", uri.clone(), move |state| {
             features::format(state, &uri, None)
         })
         .await?
@@ -664,7 +750,7 @@ impl LanguageServer for Backend {
     ) -> Result<Option<Vec<lsp::TextEdit>>> {
         let uri = params.text_document.uri;
         let range = params.range;
-        self.with_state("rangeFormatting", move |state| {
+        self.with_doc("rangeFormatting", uri.clone(), move |state| {
             features::format(state, &uri, Some(range))
         })
         .await?
@@ -672,8 +758,10 @@ impl LanguageServer for Backend {
 
     async fn hover(&self, params: lsp::HoverParams) -> Result<Option<lsp::Hover>> {
         let at = params.text_document_position_params;
-        self.with_state("hover", move |state| features::hover(state, &at))
-            .await
+        self.with_doc("hover", at.text_document.uri.clone(), move |state| {
+            features::hover(state, &at)
+        })
+        .await
     }
 
     async fn goto_definition(
@@ -681,8 +769,10 @@ impl LanguageServer for Backend {
         params: lsp::GotoDefinitionParams,
     ) -> Result<Option<lsp::GotoDefinitionResponse>> {
         let at = params.text_document_position_params;
-        self.with_state("definition", move |state| features::definition(state, &at))
-            .await
+        self.with_doc("definition", at.text_document.uri.clone(), move |state| {
+            features::definition(state, &at)
+        })
+        .await
     }
 
     async fn completion(
@@ -690,8 +780,10 @@ impl LanguageServer for Backend {
         params: lsp::CompletionParams,
     ) -> Result<Option<lsp::CompletionResponse>> {
         let at = params.text_document_position;
-        self.with_state("completion", move |state| features::completion(state, &at))
-            .await
+        self.with_doc("completion", at.text_document.uri.clone(), move |state| {
+            features::completion(state, &at)
+        })
+        .await
     }
 
     async fn signature_help(
@@ -699,9 +791,11 @@ impl LanguageServer for Backend {
         params: lsp::SignatureHelpParams,
     ) -> Result<Option<lsp::SignatureHelp>> {
         let at = params.text_document_position_params;
-        self.with_state("signatureHelp", move |state| {
-            features::signature_help(state, &at)
-        })
+        self.with_doc(
+            "signatureHelp",
+            at.text_document.uri.clone(),
+            move |state| features::signature_help(state, &at),
+        )
         .await
     }
 
@@ -710,7 +804,7 @@ impl LanguageServer for Backend {
         params: lsp::DocumentLinkParams,
     ) -> Result<Option<Vec<lsp::DocumentLink>>> {
         let uri = params.text_document.uri;
-        self.with_state("documentLink", move |state| {
+        self.with_doc("documentLink", uri.clone(), move |state| {
             features::document_links(state, &uri)
         })
         .await
@@ -721,7 +815,7 @@ impl LanguageServer for Backend {
         params: lsp::FoldingRangeParams,
     ) -> Result<Option<Vec<lsp::FoldingRange>>> {
         let uri = params.text_document.uri;
-        self.with_state("foldingRange", move |state| {
+        self.with_doc("foldingRange", uri.clone(), move |state| {
             features::folding_ranges(state, &uri)
         })
         .await
@@ -732,7 +826,7 @@ impl LanguageServer for Backend {
         params: lsp::SemanticTokensParams,
     ) -> Result<Option<lsp::SemanticTokensResult>> {
         let uri = params.text_document.uri;
-        self.with_state("semanticTokens/full", move |state| {
+        self.with_doc("semanticTokens/full", uri.clone(), move |state| {
             features::semantic_tokens(state, &uri, None).map(lsp::SemanticTokensResult::Tokens)
         })
         .await
@@ -744,7 +838,7 @@ impl LanguageServer for Backend {
     ) -> Result<Option<lsp::SemanticTokensRangeResult>> {
         let uri = params.text_document.uri;
         let range = params.range;
-        self.with_state("semanticTokens/range", move |state| {
+        self.with_doc("semanticTokens/range", uri.clone(), move |state| {
             features::semantic_tokens(state, &uri, Some(range))
                 .map(lsp::SemanticTokensRangeResult::Tokens)
         })
@@ -763,9 +857,11 @@ impl LanguageServer for Backend {
         params: lsp::DocumentHighlightParams,
     ) -> Result<Option<Vec<lsp::DocumentHighlight>>> {
         let at = params.text_document_position_params;
-        self.with_state("documentHighlight", move |state| {
-            navigation::document_highlight(state, &at)
-        })
+        self.with_doc(
+            "documentHighlight",
+            at.text_document.uri.clone(),
+            move |state| navigation::document_highlight(state, &at),
+        )
         .await
     }
 
@@ -788,9 +884,11 @@ impl LanguageServer for Backend {
         &self,
         params: lsp::CodeActionParams,
     ) -> Result<Option<lsp::CodeActionResponse>> {
-        self.with_state("codeAction", move |state| {
-            navigation::code_actions(state, &params)
-        })
+        self.with_doc(
+            "codeAction",
+            params.text_document.uri.clone(),
+            move |state| navigation::code_actions(state, &params),
+        )
         .await
     }
 
@@ -798,15 +896,17 @@ impl LanguageServer for Backend {
         &self,
         params: lsp::InlayHintParams,
     ) -> Result<Option<Vec<lsp::InlayHint>>> {
-        self.with_state("inlayHint", move |state| {
-            navigation::inlay_hints(state, &params)
-        })
+        self.with_doc(
+            "inlayHint",
+            params.text_document.uri.clone(),
+            move |state| navigation::inlay_hints(state, &params),
+        )
         .await
     }
 
     async fn code_lens(&self, params: lsp::CodeLensParams) -> Result<Option<Vec<lsp::CodeLens>>> {
         let uri = params.text_document.uri;
-        self.with_state("codeLens", move |state| {
+        self.with_doc("codeLens", uri.clone(), move |state| {
             navigation::code_lenses(state, &uri)
         })
         .await

@@ -177,9 +177,9 @@ pub(crate) struct Forked {
 }
 
 pub(crate) fn fork_with(state: &Mutex<super::State>, uri: &lsp::Uri) -> Result<Forked> {
-    super::sync_documents(state);
+    super::sync_documents(state, super::Sync::All);
     let mut state = lock(state);
-    state.sync();
+    state.sync(super::Sync::All);
     let file = match state.doc(uri) {
         Some(doc) => doc.file,
         None => state

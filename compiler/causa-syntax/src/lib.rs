@@ -79,6 +79,37 @@ pub fn parse(file: FileId, text: &str) -> Parse {
     }
 }
 
+/// Parses `text` (reusing `old`), giving up with `None` as soon as
+/// `cancelled` says so; tree-sitter asks it every few hundred operations.
+fn parse_tree_cancellable(
+    text: &str,
+    old: Option<&Tree>,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<Tree> {
+    PARSER.with(|p| {
+        let mut parser = p.borrow_mut();
+        let bytes = text.as_bytes();
+        let mut progress = |_: &tree_sitter::ParseState| {
+            if cancelled() {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        };
+        let options = tree_sitter::ParseOptions::new().progress_callback(&mut progress);
+        let tree = parser.parse_with_options(
+            &mut |at, _| bytes.get(at..).unwrap_or_default(),
+            old,
+            Some(options),
+        );
+        if tree.is_none() {
+            // A cancelled parse would resume on the next call: start over.
+            parser.reset();
+        }
+        tree
+    })
+}
+
 fn parse_tree(text: &str, old: Option<&Tree>) -> Tree {
     PARSER.with(|p| {
         let mut parser = p.borrow_mut();
@@ -214,6 +245,12 @@ impl Parse {
     /// Parse `new_text` reusing this (edited) tree.
     pub fn reparse(&self, new_text: &str) -> Parse {
         let tree = parse_tree(new_text, Some(&self.tree));
+        self.finish_reparse(new_text, tree)
+    }
+
+    /// The reparse's diagnostics, searched from the first edit when the
+    /// old tree had no syntax error.
+    fn finish_reparse(&self, new_text: &str, tree: Tree) -> Parse {
         let from = match self.edited_from {
             // The old tree had no syntax error, so the new one parses as
             // the old did up to the first token the edit changed: errors
@@ -231,6 +268,36 @@ impl Parse {
             diagnostics,
             edited_from: None,
         }
+    }
+
+    /// Like [`Parse::reparse`], but stops and returns `None` once
+    /// `cancelled` says so (a newer edit made the result useless): a
+    /// reparse of a big file full of syntax errors costs tens of
+    /// milliseconds of error recovery, which a superseded reader should not
+    /// spend.
+    pub fn reparse_cancellable(
+        &self,
+        new_text: &str,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Option<Parse> {
+        let tree = parse_tree_cancellable(new_text, Some(&self.tree), cancelled)?;
+        Some(self.finish_reparse(new_text, tree))
+    }
+
+    /// Like [`parse`], stopping with `None` once `cancelled` says so.
+    pub fn parse_cancellable(
+        file: FileId,
+        text: &str,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Option<Parse> {
+        let tree = parse_tree_cancellable(text, None, cancelled)?;
+        let diagnostics = errors::collect(file, text, &tree);
+        Some(Parse {
+            file,
+            tree,
+            diagnostics,
+            edited_from: None,
+        })
     }
 
     pub fn root(&self) -> Node<'_> {
@@ -265,6 +332,47 @@ mod tests {
         let fresh = parse(FileId(0), &new_text);
         assert_eq!(q.root().to_sexp(), fresh.root().to_sexp());
         assert!(q.diagnostics.is_empty());
+    }
+
+    #[test]
+    fn a_cancelled_reparse_gives_nothing_and_the_next_parse_starts_afresh() {
+        let mut text = String::from("model A\n");
+        for i in 0..2000 {
+            text.push_str(&format!("  Real x{i} = ;\n"));
+        }
+        text.push_str("end A;\n");
+        let mut p = parse(FileId(0), &text);
+        let edit = TextEdit {
+            start: 8,
+            old_end: 8,
+            new_text: "  Real y;\n".into(),
+        };
+        let new_text = p.edit(&text, &edit);
+        let asked = std::cell::Cell::new(0);
+        let stop_at_once = || {
+            asked.set(asked.get() + 1);
+            true
+        };
+        assert!(p.reparse_cancellable(&new_text, &stop_at_once).is_none());
+        assert!(asked.get() > 0, "the parser asked");
+        assert!(Parse::parse_cancellable(FileId(0), &new_text, &stop_at_once).is_none());
+        // The parser does not resume the abandoned parse on another text.
+        let other = "model B end B;\n";
+        let fresh_other = parse(FileId(0), other);
+        assert!(
+            fresh_other.diagnostics.is_empty(),
+            "{:?}",
+            fresh_other.diagnostics
+        );
+        assert_eq!(fresh_other.root().end_byte(), other.len());
+        let never = || false;
+        let q = p
+            .reparse_cancellable(&new_text, &never)
+            .expect("not cancelled");
+        let fresh = parse(FileId(0), &new_text);
+        assert_eq!(q.root().to_sexp(), fresh.root().to_sexp());
+        assert_eq!(q.diagnostics, fresh.diagnostics);
+        assert!(!q.diagnostics.is_empty());
     }
 
     #[test]
