@@ -10,7 +10,9 @@
 //! the flattener keeps each model's flat result while the files it read are
 //! unchanged, and a request with `parameters` re-runs the last lowered model
 //! of that document and model with the new values, compiling nothing
-//! (`causa_ide::rerun`).
+//! (`causa_ide::rerun`). A request without, while the files are unchanged,
+//! re-runs that model too, with the parameter values of its compile (no
+//! DAE, Solver IR or code is built again).
 //!
 //! Request: `{textDocument: {uri}, model?, start?, stop?, interval?,
 //! tolerance?, parameters?: {name: value}, workDoneToken?}`.
@@ -56,6 +58,27 @@ struct Session {
 struct LastRun {
     run: SimulationRun,
     source: Vec<(causa_base::FileId, u64)>,
+    /// The parameter values of the compile this run descends from (a
+    /// parameter re-run changes `run`'s): a plain "Simulate" of an
+    /// unchanged model re-runs the compiled model with these.
+    compiled_values: Vec<(String, f64)>,
+    /// Whether the compile used the experiment's settings (none given in
+    /// the request); only then can a plain "Simulate" reuse it.
+    experiment_settings: bool,
+}
+
+/// The changes that bring `run`'s parameters back to `compiled` values.
+fn back_to_compiled(run: &SimulationRun, compiled: &[(String, f64)]) -> Vec<(String, f64)> {
+    compiled
+        .iter()
+        .filter(|(name, value)| {
+            run.parameters
+                .iter()
+                .find(|(n, _)| n == name)
+                .is_none_or(|(_, now)| now.to_bits() != value.to_bits())
+        })
+        .cloned()
+        .collect()
 }
 
 fn session() -> &'static Mutex<Session> {
@@ -239,19 +262,34 @@ fn run(
         && params.tolerance.is_none();
     let mut rerun_done = false;
     let mut outcome = None;
-    if !changes.is_empty()
-        && same_settings
+    let mut compiled_values = None;
+    let mut experiment_settings = same_settings;
+    // Without changes, an unchanged model is not compiled again either: the
+    // last compile's model runs with its own parameter values (when that
+    // compile used the experiment's settings, as a plain run asks).
+    let plain = changes.is_empty();
+    if same_settings
         && let Some(previous) = previous.get(&key)
+        && (!plain || previous.experiment_settings)
         && previous.source == flattener.flatten(&mut fork, &model).files
     {
-        match rerun::rerun_cancellable(&previous.run, &changes, Some(cancel.clone())) {
+        let applied = if plain {
+            back_to_compiled(&previous.run, &previous.compiled_values)
+        } else {
+            changes.clone()
+        };
+        match rerun::rerun_cancellable(&previous.run, &applied, Some(cancel.clone())) {
             Ok(run) => {
                 outcome = Some(run);
                 rerun_done = true;
+                compiled_values = Some(previous.compiled_values.clone());
+                experiment_settings = previous.experiment_settings;
             }
-            Err(message) if message.contains("simulate the model again") => {
+            Err(message) if !plain && message.contains("simulate the model again") => {
                 return Err(invalid(message));
             }
+            // A plain run whose values cannot be restored this way (or a
+            // re-run that failed) compiles again.
             Err(_) => {}
         }
     }
@@ -274,6 +312,7 @@ fn run(
                 &model,
                 &options,
             );
+            compiled_values = Some(first.parameters.clone());
             if changes.is_empty() || !first.ok() {
                 first
             } else {
@@ -316,9 +355,15 @@ fn run(
     session.flattener = flattener;
     if run.ok() {
         let source = flat.files.clone();
-        session
-            .last
-            .insert(key, std::sync::Arc::new(LastRun { run, source }));
+        session.last.insert(
+            key,
+            std::sync::Arc::new(LastRun {
+                run,
+                source,
+                compiled_values: compiled_values.unwrap_or_default(),
+                experiment_settings,
+            }),
+        );
     }
     Ok(answer)
 }

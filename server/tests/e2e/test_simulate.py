@@ -62,6 +62,10 @@ async def test_simulate_returns_the_payload_with_progress(client: LanguageClient
     assert value(again, "ok") is True and value(again, "rerun") is True
     params = {value(p, "name"): value(p, "value") for p in value(value(again, "payload"), "parameters")}
     assert params["e"] == 0.5
+    # The first run had its own stop time: a plain Simulate compiles for
+    # the experiment's settings instead of re-running that one.
+    plain = await simulate(client, textDocument={"uri": uri})
+    assert value(plain, "ok") is True and value(plain, "rerun") is False
     phases = [value(p, "phase") for p in value(value(again, "report"), "phases")]
     assert phases == ["simulate"]
     # The ball bounces lower: the peak after the first bounce drops.
@@ -121,6 +125,20 @@ async def test_msl_example_simulate_and_rerun_timings(client: LanguageClient):
     rerun = time.monotonic() - t
     assert value(again, "rerun") is True
     assert value(warm, "ok") is True
+    # Nothing changed: the second run reuses the compiled model.
+    assert value(warm, "rerun") is True
+    assert [value(p, "phase") for p in value(value(warm, "report"), "phases")] == ["simulate"]
+
+    def parameter(answer, name):
+        return next(value(p, "value") for p in value(value(answer, "payload"), "parameters")
+                    if value(p, "name") == name)
+
+    # A plain Simulate after the parameter change runs the compiled values.
+    compiled_d = parameter(answer, "damper1.d")
+    assert parameter(again, "damper1.d") == 10.0 != compiled_d
+    plain = await simulate(client, textDocument={"uri": uri}, model=model)
+    assert value(plain, "rerun") is True and parameter(plain, "damper1.d") == compiled_d
+    assert value(value(plain, "payload"), "signals") == value(value(answer, "payload"), "signals")
     print(
         f"Damper ({value(sizes, 'scalar_equations')} equations): first simulate {cold * 1000:.0f} ms, "
         f"again {warm_s * 1000:.0f} ms, parameter re-run {rerun * 1000:.0f} ms "
