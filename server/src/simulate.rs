@@ -327,8 +327,11 @@ fn run(
     let flat = flattener.flatten(&mut fork, &model);
     let report = report(&run);
     let payload = run.result.as_ref().map(|result| {
-        serde_json::to_value(results::payload(&run, result, &model, flat.model.as_ref()))
-            .unwrap_or(Value::Null)
+        let mut payload =
+            serde_json::to_value(results::payload(&run, result, &model, flat.model.as_ref()))
+                .unwrap_or(Value::Null);
+        omit_alias_series(&mut payload);
+        payload
     });
     let diagnostics: Vec<Value> = run
         .diagnostics
@@ -368,6 +371,40 @@ fn run(
     Ok(answer)
 }
 
+/// Leaves out of the payload's `signals` the series of each `alias`
+/// variable whose `alias_of` series is there: the view rebuilds it (negated
+/// when `negated`; `webview/README.md`). An MSL example's aliases are about
+/// a third of its series, and the client decodes the whole answer before
+/// the first plot.
+fn omit_alias_series(payload: &mut Value) {
+    let aliases: HashMap<String, String> = payload["variables"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|v| {
+            Some((
+                v["name"].as_str()?.to_owned(),
+                v["alias_of"].as_str()?.to_owned(),
+            ))
+        })
+        .collect();
+    // Only an alias of a series that stays (not of another alias).
+    let omitted: Vec<String> = aliases
+        .iter()
+        .filter(|(name, of)| {
+            name != of
+                && !aliases.contains_key(*of)
+                && payload["signals"].get(of.as_str()).is_some()
+        })
+        .map(|(name, _)| name.clone())
+        .collect();
+    if let Some(signals) = payload["signals"].as_object_mut() {
+        for name in omitted {
+            signals.remove(&name);
+        }
+    }
+}
+
 /// The `causa simulate --report` summary (DESIGN.md), without file
 /// positions (the diagnostics carry those to the editor).
 fn report(run: &SimulationRun) -> Value {
@@ -401,4 +438,30 @@ fn report(run: &SimulationRun) -> Value {
         v["error"] = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn alias_series_are_left_out_when_their_target_stays() {
+        let mut payload = json!({
+            "signals": {"c.i": [1.0, 2.0], "c.n.i": [-1.0, -2.0], "c.p.i": [1.0, 2.0], "a.b": [1.0, 2.0], "x": [3.0, 4.0]},
+            "variables": [
+                {"name": "c.i", "kind": "algebraic"},
+                {"name": "c.n.i", "kind": "alias", "alias_of": "c.i", "negated": true},
+                {"name": "c.p.i", "kind": "alias", "alias_of": "c.i"},
+                {"name": "a.b", "kind": "alias", "alias_of": "c.p.i"},
+                {"name": "x", "kind": "alias", "alias_of": "gone"},
+            ],
+        });
+        omit_alias_series(&mut payload);
+        let kept: Vec<&String> = payload["signals"]
+            .as_object()
+            .map(|s| s.keys().collect())
+            .unwrap_or_default();
+        // An alias of an alias, and one whose target has no series, stay.
+        assert_eq!(kept, ["a.b", "c.i", "x"]);
+    }
 }

@@ -70,11 +70,32 @@ export function parsePayload(raw: unknown): Payload {
   const time = nums(o.time, "time");
   const signalsRaw = o.signals;
   if (typeof signalsRaw !== "object" || signalsRaw === null) throw new Error("signals: not an object");
-  const signals: Record<string, (number | null)[]> = Object.create(null);
+  const given: Record<string, (number | null)[]> = Object.create(null);
   for (const [name, col] of Object.entries(signalsRaw as Record<string, unknown>)) {
     const values = nums(col, `signals[${name}]`);
     if (values.length !== time.length) throw new Error(`signals[${name}]: ${values.length} values for ${time.length} times`);
-    signals[name] = values;
+    given[name] = values;
+  }
+  // An alias's series may be left out (the editor's server does, to send
+  // less): it is its `alias_of`'s, negated when `negated`. Rebuilt in the
+  // variables' (column) order, then the signals no variable describes.
+  const signals: Record<string, (number | null)[]> = Object.create(null);
+  for (const v of Array.isArray(o.variables) ? o.variables : []) {
+    if (typeof v !== "object" || v === null) continue;
+    const r = v as Record<string, unknown>;
+    const name = str(r.name);
+    if (name === undefined || name in signals) continue;
+    if (name in given) {
+      signals[name] = given[name];
+      continue;
+    }
+    const of = str(r.alias_of);
+    const target = of !== undefined ? given[of] : undefined;
+    if (target === undefined) continue;
+    signals[name] = r.negated === true ? target.map((x) => (x === null ? null : -x)) : target;
+  }
+  for (const [name, values] of Object.entries(given)) {
+    if (!(name in signals)) signals[name] = values;
   }
   const described = new Map<string, VariableInfo>();
   for (const v of Array.isArray(o.variables) ? o.variables : []) {

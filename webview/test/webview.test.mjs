@@ -219,6 +219,25 @@ describe("results view in headless Chromium", { skip: !haveChromium && "no /usr/
     await page.close();
   });
 
+  it("rebuilds the series of aliases left out of the payload, in column order", async () => {
+    const { page } = await openPage(browser, server.url);
+    const aliases = rc.variables.filter((v) => v.alias_of !== undefined && rc.signals[v.alias_of] !== undefined);
+    assert.ok(aliases.some((v) => v.negated) && aliases.some((v) => !v.negated), "the fixture has both kinds");
+    const signals = { ...rc.signals };
+    for (const v of aliases) delete signals[v.name];
+    await sendResult(page, { ...rc, signals });
+    const got = await page.evaluate(() => {
+      const p = window.causa.app.payload;
+      return { names: Object.keys(p.signals), signals: p.signals };
+    });
+    assert.deepEqual(got.names, Object.keys(rc.signals));
+    for (const v of aliases) {
+      const want = rc.signals[v.alias_of].map((x) => (v.negated ? -x : x));
+      assert.deepEqual(got.signals[v.name].map((x) => x + 0), want.map((x) => x + 0), v.name);
+    }
+    await page.close();
+  });
+
   it("edits parameters and emits a rerun message; exports CSV", async () => {
     const { page } = await openPage(browser, server.url);
     await sendResult(page, ball);
