@@ -298,8 +298,8 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     check_parameters(&dae, &mut diagnostics);
     structure::eliminate_aliases(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
-    fixed_algebraics(&mut dae);
     index::reduce_index(&mut dae, &mut diagnostics);
+    fixed_algebraics(&mut dae);
     structure::order(&mut dae, &mut diagnostics);
     structure::orient_discrete(&mut dae);
     structure::events(&mut dae, &mut diagnostics);
@@ -315,11 +315,19 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
 /// `fixed = true` on a continuous-time variable that is not a state is
 /// the initial equation `v = start` (MLS 8.6), e.g. a machine's
 /// `wMechanical(fixed = true, start = w0)` where the state is the rotor's
-/// `w`. (States demoted by index reduction get theirs in `index.rs`.)
+/// `w`. After index reduction, which may make a variable a state (its
+/// `fixed` is then a fixed start) and gives the states it demotes their
+/// equation in `index.rs`.
 fn fixed_algebraics(dae: &mut dae::Dae) {
+    let given: HashSet<String> = dae
+        .initial_equations
+        .iter()
+        .filter_map(|e| sym::try_ref_name(&e.lhs).map(str::to_owned))
+        .collect();
     for v in &dae.variables {
         if v.role == Role::Algebraic
             && v.fixed == Some(true)
+            && !given.contains(&v.name)
             && let Some(start) = &v.start
         {
             dae.initial_equations.push(dae::Equation {
