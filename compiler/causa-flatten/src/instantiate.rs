@@ -1012,10 +1012,12 @@ impl<'a> Ctx<'a> {
                         self.link_streams(&path, start..end);
                     }
                     // The balance is the class's: a component with a
-                    // prefix of its own is checked for that prefix instead.
+                    // prefix of its own is checked for that prefix instead
+                    // (`flow C c` makes every variable of `c` a flow).
                     if def.kind == ast::ClassKind::Connector
                         && variability.is_none()
                         && causality.is_none()
+                        && child_inh.connector.is_none()
                         && !overconstrained
                         && idx.iter().all(|&i| i == 1)
                     {
