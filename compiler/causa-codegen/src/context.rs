@@ -280,6 +280,9 @@ pub enum Feature {
     Algebraics,
     /// `initial equation`s (MLS 8.6) that a target must solve itself.
     InitialEquations,
+    /// Calls of Modelica functions compiled for simulation because their
+    /// control flow depends on run-time values (`dae::Dae::functions`).
+    CompiledFunctions,
 }
 
 impl Feature {
@@ -291,6 +294,7 @@ impl Feature {
         Feature::ImplicitBlocks,
         Feature::Algebraics,
         Feature::InitialEquations,
+        Feature::CompiledFunctions,
     ];
 
     /// The name used in `target.toml` (`features = [...]`).
@@ -303,6 +307,7 @@ impl Feature {
             Feature::ImplicitBlocks => "implicit",
             Feature::Algebraics => "algebraics",
             Feature::InitialEquations => "initial_equations",
+            Feature::CompiledFunctions => "compiled_functions",
         }
     }
 
@@ -316,6 +321,9 @@ impl Feature {
             Feature::ImplicitBlocks => "an algebraic loop (equations not solved explicitly)",
             Feature::Algebraics => "algebraic variables",
             Feature::InitialEquations => "initial equations",
+            Feature::CompiledFunctions => {
+                "a function whose control flow depends on values known only during simulation"
+            }
         }
     }
 }
@@ -326,6 +334,8 @@ pub struct FeatureUse {
     pub feature: Feature,
     pub span: Span,
     pub related: Vec<Span>,
+    /// What uses it, when the diagnostic names it (a compiled function).
+    pub name: Option<String>,
 }
 
 /// An expression without a translation, with the span of its equation.
@@ -599,6 +609,7 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
         feature,
         span,
         related: Vec::new(),
+        name: None,
     };
     let is_input = |v: &dae::Variable| {
         v.causality == flat::Causality::Input
@@ -625,6 +636,7 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
                     feature: Feature::ImplicitBlocks,
                     span: *first,
                     related: rest.to_vec(),
+                    name: None,
                 });
             }
         }
@@ -634,6 +646,15 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
             feature: Feature::InitialEquations,
             span: e.span,
             related: dae.initial_equations[1..].iter().map(|e| e.span).collect(),
+            name: None,
+        });
+    }
+    for f in &dae.functions {
+        uses.push(FeatureUse {
+            feature: Feature::CompiledFunctions,
+            span: f.span.unwrap_or(dae.span),
+            related: Vec::new(),
+            name: Some(f.name.clone()),
         });
     }
     for z in &dae.zero_crossings {

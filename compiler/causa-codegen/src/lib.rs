@@ -350,7 +350,10 @@ fn refuse_unsupported(
         }
         // One diagnostic per feature (at its first use), except algebraic
         // loops: each loop is its own problem.
-        if u.feature != Feature::ImplicitBlocks {
+        if !matches!(
+            u.feature,
+            Feature::ImplicitBlocks | Feature::CompiledFunctions
+        ) {
             seen.push(u.feature);
         }
         let d = if u.feature == Feature::ImplicitBlocks {
@@ -366,6 +369,16 @@ fn refuse_unsupported(
                 d = d.with_label(*s, "also in the loop");
             }
             d.with_hint("use a target that accepts the DAE residual form (casadi-mx, casadi-sx, base-modelica)")
+        } else if let (Feature::CompiledFunctions, Some(name)) = (u.feature, &u.name) {
+            Diagnostic::error(
+                codes::EC001,
+                format!(
+                    "target `{}` cannot express the function `{name}`, {} (it is called as a compiled function, not inlined)",
+                    target.name,
+                    u.feature.describe()
+                ),
+                u.span,
+            )
         } else {
             Diagnostic::error(
                 codes::EC001,

@@ -19,7 +19,12 @@ use causa_ir::flat::{self, ComponentRef, Expr, StatementKind, Subscript};
 use std::collections::HashMap;
 
 /// The placeholder of a variable not assigned yet.
-const UNDEF: &str = "$undef";
+pub(crate) const UNDEF: &str = "$undef";
+
+/// In the errors of a function whose control flow needs values known only
+/// during simulation (such a call is compiled instead, `compile_fn.rs`).
+pub(crate) const RUN_TIME_CONDITION: &str = "only known during simulation,";
+pub(crate) const MAY_LEAVE_UNASSIGNED: &str = "may leave (part of) its output";
 
 /// The start of the error an assert known to fail at DAE time gives; its
 /// message follows.
@@ -43,6 +48,10 @@ const WORK_LIMIT: usize = 200_000;
 
 fn undef() -> Val {
     Val::S(sym::var(UNDEF))
+}
+
+pub(crate) fn is_undef_expr(e: &Expr) -> bool {
+    is_undef(e)
 }
 
 fn is_undef(e: &Expr) -> bool {
@@ -137,7 +146,7 @@ impl<'a> Expander<'a> {
         }
     }
 
-    fn local(&self, name: &str) -> Option<Val> {
+    pub(crate) fn local(&self, name: &str) -> Option<Val> {
         self.frames.borrow().last()?.get(name).cloned()
     }
 
@@ -164,7 +173,7 @@ impl<'a> Expander<'a> {
     }
 
     /// The subscripts of a reference, evaluated against `dims`.
-    fn sels(&self, subs: &[Subscript], dims: &[usize]) -> VResult<Vec<Sel>> {
+    pub(crate) fn sels(&self, subs: &[Subscript], dims: &[usize]) -> VResult<Vec<Sel>> {
         let mut out = Vec::with_capacity(subs.len());
         for (k, s) in subs.iter().enumerate() {
             let d = dims.get(k).copied().unwrap_or(1);
@@ -208,6 +217,12 @@ impl<'a> Expander<'a> {
             Ok(sels) => return v.select(&sels),
             Err(m) => m,
         };
+        // In a compiled function: the element at a run-time position.
+        if self.compiling()
+            && let Some(e) = self.pick(&v, subs)?
+        {
+            return Ok(e);
+        }
         // A subscript known only during simulation (an Integer or an
         // enumeration variable, MLS 10.5): the element is chosen by an
         // if-chain over the dimension's indices.
@@ -398,10 +413,14 @@ impl<'a> Expander<'a> {
         Ok(match e {
             Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) => Val::S(e.clone()),
             Expr::String(_) => return Err("a String expression".into()),
-            Expr::Iterator(name) => Val::int(
-                self.iterator(name)
-                    .ok_or_else(|| format!("unknown iterator `{name}`"))?,
-            ),
+            Expr::Iterator(name) => match self.iterator(name) {
+                Some(v) => Val::int(v),
+                // A run-time loop's iterator in a compiled function.
+                None => match self.local(name).filter(|_| self.compiling()) {
+                    Some(v) => v,
+                    None => return Err(format!("unknown iterator `{name}`")),
+                },
+            },
             Expr::EnumLiteral { ty, literal } => {
                 let v = if ty == "StateSelect" {
                     sym::state_select_index(literal)
@@ -872,7 +891,24 @@ impl<'a> Expander<'a> {
         self.frames.borrow_mut().push(HashMap::new());
         let r = self.run_function(f, positional, named_vals);
         self.frames.borrow_mut().pop();
-        r
+        match r {
+            // Control flow that needs values known only during simulation:
+            // the call stays a call of the compiled function.
+            Err(e) if crate::compile_fn::needs_run_time_flow(&e) => {
+                let positional = arguments
+                    .iter()
+                    .map(|a| self.val(a).and_then(|v| self.fold(v)))
+                    .collect::<VResult<Vec<_>>>()?;
+                let mut named_vals = Vec::with_capacity(named.len());
+                for (n, e) in named {
+                    named_vals.push((n.as_str(), self.fold(self.val(e)?)?));
+                }
+                self.compile_call(f, positional, named_vals).map_err(|c| {
+                    format!("`{function}` (compiled for calls during simulation: {c})")
+                })
+            }
+            r => r,
+        }
     }
 
     fn construct_record(
@@ -929,7 +965,7 @@ impl<'a> Expander<'a> {
 
     /// The value of a declared but unassigned variable: its shape filled
     /// with placeholders (`None` when its size comes from an assignment).
-    fn unassigned(&self, v: &flat::Variable) -> VResult<Option<Val>> {
+    pub(crate) fn unassigned(&self, v: &flat::Variable) -> VResult<Option<Val>> {
         let mut dims = Vec::with_capacity(v.dims.len());
         for d in &v.dims {
             match d {
@@ -963,7 +999,7 @@ impl<'a> Expander<'a> {
         Ok(Some(Val::A(dims, vec![elem; n])))
     }
 
-    fn set_local(&self, name: &str, v: Val) {
+    pub(crate) fn set_local(&self, name: &str, v: Val) {
         if let Some(frame) = self.frames.borrow_mut().last_mut() {
             frame.insert(name.to_owned(), v);
         }
@@ -1016,7 +1052,7 @@ impl<'a> Expander<'a> {
                 })?;
                 if value.any_scalar(&mut is_undef) {
                     return Err(format!(
-                        "`{}` may leave (part of) its output `{}` unassigned",
+                        "`{}` {MAY_LEAVE_UNASSIGNED} `{}` unassigned",
                         f.name, v.name
                     ));
                 }
@@ -1043,6 +1079,18 @@ impl<'a> Expander<'a> {
             ));
         }
         Ok(())
+    }
+
+    /// Whether `e` evaluates symbolically (a range: its bounds do).
+    fn evaluates(&self, e: &Expr) -> bool {
+        match e {
+            Expr::Range { start, step, stop } => {
+                self.val(start).is_ok()
+                    && step.as_ref().is_none_or(|s| self.val(s).is_ok())
+                    && self.val(stop).is_ok()
+            }
+            other => self.val(other).is_ok(),
+        }
     }
 
     /// Whether `c` is known to be true (`Some(true)`), false, or unknown.
@@ -1084,7 +1132,7 @@ impl<'a> Expander<'a> {
     /// either refers to nothing or is large: function bodies run on
     /// parameters (filter coefficients, table sizes) would otherwise build
     /// ever larger trees. Small parameter expressions stay symbolic.
-    fn fold(&self, v: Val) -> VResult<Val> {
+    pub(crate) fn fold(&self, v: Val) -> VResult<Val> {
         v.map(&mut |e| {
             if matches!(e, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_)) {
                 return Ok(e);
@@ -1109,7 +1157,11 @@ impl<'a> Expander<'a> {
             // auxiliary algebraic variable with its own equation, so later
             // uses share it instead of copying the tree (common
             // subexpressions of inlined functions, e.g. `from_nxy`).
-            if nodes > AUX_SIZE && !is_undef(&e) && *self.in_value.borrow() == 0 {
+            if nodes > AUX_SIZE
+                && !is_undef(&e)
+                && *self.in_value.borrow() == 0
+                && !self.compiling()
+            {
                 let name = format!("$aux{}", self.aux.borrow().len());
                 self.aux.borrow_mut().push((name.clone(), e));
                 return Ok(sym::var(&name));
@@ -1302,6 +1354,9 @@ impl<'a> Expander<'a> {
         ctl: &mut Ctl,
         dead: &Expr,
     ) -> VResult<()> {
+        if self.compiling_here() {
+            return self.compile_statement(function, s);
+        }
         match &s.kind {
             StatementKind::Assignment { target, value } => {
                 let v = self.val(value)?;
@@ -1439,7 +1494,17 @@ impl<'a> Expander<'a> {
                 if !rest.is_empty() {
                     return Err("a for-statement with several iterators".into());
                 }
-                let values = self.range_values(range)?;
+                let values = match self.range_values(range) {
+                    Ok(values) => values,
+                    // A range that evaluates, but only to values known
+                    // during simulation (`1:n` with `n` from an input).
+                    Err(_) if self.in_function() && self.evaluates(range) => {
+                        return Err(format!(
+                            "`{function}`, whose for-loop range `{range}` is {RUN_TIME_CONDITION}"
+                        ));
+                    }
+                    Err(e) => return Err(e),
+                };
                 let saved_brk = std::mem::replace(&mut ctl.brk, Expr::Bool(false));
                 for v in values {
                     self.iters.borrow_mut().push((name.clone(), v));
@@ -1464,7 +1529,7 @@ impl<'a> Expander<'a> {
                         Some(true) => {}
                         None => {
                             return Err(format!(
-                                "`{function}`, whose while-loop condition `{condition}` is only known during simulation,"
+                                "`{function}`, whose while-loop condition `{condition}` is {RUN_TIME_CONDITION}"
                             ));
                         }
                     }
@@ -1475,7 +1540,7 @@ impl<'a> Expander<'a> {
                     }
                     if self.known(&dead) != Some(false) {
                         return Err(format!(
-                            "`{function}`, whose while-loop ends at a condition only known during simulation,"
+                            "`{function}`, whose while-loop ends at a condition {RUN_TIME_CONDITION}"
                         ));
                     }
                     n += 1;

@@ -74,6 +74,8 @@ pub struct Expander<'a> {
     pub(crate) path: RefCell<Vec<Expr>>,
     /// External objects and the model's variables (`extcall.rs`).
     pub(crate) ext: crate::extcall::ExtState<'a>,
+    /// Functions compiled for calls during simulation (`compile_fn.rs`).
+    pub(crate) compile: RefCell<crate::compile_fn::CompileState>,
     pub diagnostics: Vec<Diagnostic>,
 }
 
@@ -154,6 +156,7 @@ impl<'a> Expander<'a> {
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
             ext: crate::extcall::ExtState::new(model, None),
+            compile: RefCell::new(Default::default()),
             diagnostics: Vec::new(),
         };
         for v in model.constants.iter().chain(&model.variables) {

@@ -25,6 +25,7 @@
 
 mod algorithm;
 mod clocked;
+mod compile_fn;
 mod eval;
 mod expand;
 mod extcall;
@@ -276,6 +277,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     if diagnostics.iter().any(Diagnostic::is_error) {
         return (None, diagnostics);
     }
+    let functions = std::mem::take(&mut ex.compile.borrow_mut().functions);
     let mut dae = dae::Dae {
         name: model.name.clone(),
         variables,
@@ -289,6 +291,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         blocks: Vec::new(),
         initialization: dae::Initialization::default(),
         experiment: experiment(model.annotation.as_deref()),
+        functions,
         span: model.span,
     };
     check_parameters(&dae, &mut diagnostics);

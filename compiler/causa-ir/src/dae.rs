@@ -56,6 +56,10 @@ pub struct Dae {
     pub initialization: Initialization,
     /// The `experiment` annotation (StartTime, StopTime, Interval, Tolerance).
     pub experiment: Experiment,
+    /// Functions kept as calls because their control flow is known only
+    /// during simulation; expressions call their outputs by
+    /// [`crate::solve::Function::callable`] names.
+    pub functions: Vec<crate::solve::Function>,
     pub span: Span,
 }
 

@@ -539,6 +539,118 @@ pub struct ExternalObject {
     pub span: Option<Span>,
 }
 
+/// An expression of a compiled function's body: a tree over the
+/// function's variables (`Var(k)`, f64; Booleans are `0.0`/`1.0`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FnExpr {
+    Const(f64),
+    Var(u32),
+    Unary(UnaryOp, Box<FnExpr>),
+    Binary(BinaryOp, Box<FnExpr>, Box<FnExpr>),
+    PowI(Box<FnExpr>, i32),
+    /// A relation; relations in functions generate no events.
+    Compare(CmpOp, Box<FnExpr>, Box<FnExpr>),
+    /// `if c <> 0 then a else b`.
+    Select(Box<FnExpr>, Box<FnExpr>, Box<FnExpr>),
+    /// A call of a scalar function by the name the simulator resolves: a
+    /// builtin, an external function, or a callable of another compiled
+    /// function ([`Function::callable`]).
+    Call {
+        function: String,
+        args: Vec<FnExpr>,
+    },
+    /// `items[index]` for a 1-based `index` known only during simulation
+    /// (an array element, row-major); out of range is an error.
+    Index {
+        index: Box<FnExpr>,
+        items: Vec<FnExpr>,
+    },
+}
+
+/// A statement of a compiled function's body (MLS 11.2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FnStmt {
+    /// `var := value`.
+    Assign { var: u32, value: FnExpr },
+    /// `vars[index] := value` for a 1-based `index` known only during
+    /// simulation; out of range is an error.
+    AssignIndex {
+        index: FnExpr,
+        vars: Vec<u32>,
+        value: FnExpr,
+    },
+    /// The first branch whose condition is non-zero runs, else `else_body`.
+    If {
+        branches: Vec<(FnExpr, Vec<FnStmt>)>,
+        else_body: Vec<FnStmt>,
+    },
+    /// Runs `body` while `condition` is non-zero (re-evaluated each time).
+    While {
+        condition: FnExpr,
+        body: Vec<FnStmt>,
+    },
+    /// `for var in start:step:stop loop body end for`, the range evaluated
+    /// once before the first iteration (MLS 11.2.2.1).
+    For {
+        var: u32,
+        start: FnExpr,
+        step: FnExpr,
+        stop: FnExpr,
+        body: Vec<FnStmt>,
+    },
+    /// Leaves the innermost `While`/`For`.
+    Break,
+    /// Leaves the function; its outputs are the variables' current values.
+    Return,
+    /// An error with `message` when `condition` is zero (MLS 8.3.7).
+    Assert {
+        condition: FnExpr,
+        message: String,
+        span: Option<Span>,
+    },
+}
+
+/// A Modelica function compiled to an imperative body because its control
+/// flow depends on values known only during simulation (a `while` loop on
+/// a state, a `return` that leaves an output unassigned on some paths).
+/// It is specialised to the shapes (and the known Integer/Boolean values)
+/// of its arguments at the call site: every input and output is a scalar
+/// (arrays row-major, records field by field). Variables `0..n_inputs` are
+/// the inputs; the others start as NaN (unassigned). Programs call output
+/// `k` as the scalar function [`Function::callable`]`(k)` through
+/// [`Op::Call`] (the function is pure, MLS 12.3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Function {
+    /// Unique in the model: the Modelica name, `#n` for the n-th other
+    /// specialisation.
+    pub name: String,
+    pub n_inputs: u32,
+    /// Number of variables (inputs, outputs, locals, temporaries).
+    pub n_vars: u32,
+    /// The variable of each scalar output, in order.
+    pub outputs: Vec<u32>,
+    pub body: Vec<FnStmt>,
+    pub span: Option<Span>,
+}
+
+impl Function {
+    /// The name programs call output `k` by.
+    pub fn callable(&self, k: usize) -> String {
+        callable_name(&self.name, k)
+    }
+}
+
+/// `name@k`: output `k` of the compiled function `name`.
+pub fn callable_name(function: &str, k: usize) -> String {
+    format!("{function}@{k}")
+}
+
+/// The compiled function and output of a callable name (`name@k`).
+pub fn split_callable(name: &str) -> Option<(&str, usize)> {
+    let (f, k) = name.rsplit_once('@')?;
+    Some((f, k.parse().ok()?))
+}
+
 /// A sparsity pattern in compressed-row form: row `i` has nonzero columns
 /// `cols[row_starts[i]..row_starts[i + 1]]`, sorted.
 #[derive(Clone, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -579,6 +691,10 @@ pub struct Model {
     /// The external objects that calls of [`Model::functions`] receive.
     #[serde(default)]
     pub external_objects: Vec<ExternalObject>,
+    /// The compiled functions that calls of [`Model::functions`] name by
+    /// their callables (`name@k`).
+    #[serde(default)]
+    pub compiled_functions: Vec<Function>,
     /// Pattern of `∂F/∂[x, y]` (DAE form) or `∂f/∂x` (ODE form), when the
     /// lowering computed it.
     pub jacobian_sparsity: Option<Sparsity>,
@@ -681,6 +797,99 @@ impl fmt::Display for Program {
     }
 }
 
+impl fmt::Display for FnExpr {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FnExpr::Const(v) => write!(f, "{v:?}"),
+            FnExpr::Var(k) => write!(f, "v{k}"),
+            FnExpr::Unary(op, a) => write!(f, "{}({a})", op.name()),
+            FnExpr::Binary(op, a, b) => write!(f, "{}({a}, {b})", op.name()),
+            FnExpr::PowI(a, n) => write!(f, "powi({a}, {n})"),
+            FnExpr::Compare(op, a, b) => write!(f, "{}({a}, {b})", op.name()),
+            FnExpr::Select(c, a, b) => write!(f, "select({c}, {a}, {b})"),
+            FnExpr::Index { index, items } => write!(f, "pick({index}, {} items)", items.len()),
+            FnExpr::Call { function, args } => {
+                write!(f, "{function}(")?;
+                for (i, a) in args.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    write!(f, "{a}")?;
+                }
+                write!(f, ")")
+            }
+        }
+    }
+}
+
+fn fmt_body(f: &mut fmt::Formatter<'_>, body: &[FnStmt], depth: usize) -> fmt::Result {
+    let pad = "  ".repeat(depth);
+    for s in body {
+        match s {
+            FnStmt::Assign { var, value } => writeln!(f, "{pad}v{var} := {value}")?,
+            FnStmt::AssignIndex { index, vars, value } => writeln!(
+                f,
+                "{pad}v{}..v{}[{index}] := {value}",
+                vars.first().copied().unwrap_or(0),
+                vars.last().copied().unwrap_or(0)
+            )?,
+            FnStmt::If {
+                branches,
+                else_body,
+            } => {
+                for (i, (c, b)) in branches.iter().enumerate() {
+                    writeln!(f, "{pad}{} {c}", if i == 0 { "if" } else { "elseif" })?;
+                    fmt_body(f, b, depth + 1)?;
+                }
+                if !else_body.is_empty() {
+                    writeln!(f, "{pad}else")?;
+                    fmt_body(f, else_body, depth + 1)?;
+                }
+                writeln!(f, "{pad}end if")?;
+            }
+            FnStmt::While { condition, body } => {
+                writeln!(f, "{pad}while {condition}")?;
+                fmt_body(f, body, depth + 1)?;
+                writeln!(f, "{pad}end while")?;
+            }
+            FnStmt::For {
+                var,
+                start,
+                step,
+                stop,
+                body,
+            } => {
+                writeln!(f, "{pad}for v{var} in {start}:{step}:{stop}")?;
+                fmt_body(f, body, depth + 1)?;
+                writeln!(f, "{pad}end for")?;
+            }
+            FnStmt::Break => writeln!(f, "{pad}break")?,
+            FnStmt::Return => writeln!(f, "{pad}return")?,
+            FnStmt::Assert {
+                condition, message, ..
+            } => writeln!(f, "{pad}assert {condition}, {message:?}")?,
+        }
+    }
+    Ok(())
+}
+
+impl fmt::Display for Function {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "function {} (inputs v0..v{}, {} variables, outputs",
+            self.name, self.n_inputs, self.n_vars
+        )?;
+        for o in &self.outputs {
+            write!(f, " v{o}")?;
+        }
+        write!(f, ")")?;
+        fmt_span(f, self.span)?;
+        writeln!(f)?;
+        fmt_body(f, &self.body, 1)
+    }
+}
+
 fn fmt_vars(f: &mut fmt::Formatter<'_>, kind: &str, vars: &[Variable]) -> fmt::Result {
     for (i, var) in vars.iter().enumerate() {
         write!(
@@ -714,6 +923,9 @@ impl fmt::Display for Model {
             )?;
             fmt_span(f, object.span)?;
             writeln!(f)?;
+        }
+        for function in &self.compiled_functions {
+            write!(f, "{function}")?;
         }
         for event in &self.time_events {
             match event.interval {

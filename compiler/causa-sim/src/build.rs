@@ -143,6 +143,7 @@ impl ModelBuilder {
                 output_names: Vec::new(),
                 functions: Vec::new(),
                 external_objects: Vec::new(),
+                compiled_functions: Vec::new(),
                 jacobian_sparsity: None,
                 initial: None,
                 span: None,

@@ -275,10 +275,17 @@ pub fn trace_nonfinite(
                 args.clear();
                 args.extend(a.iter().map(|&x| regs[r(x)]));
                 let f = functions.get(*function as usize);
+                crate::fninterp::take_error();
+                let v = (f.f)(&args);
+                // Why a compiled Modelica function failed (an assert, its
+                // loop limit).
+                let why = crate::fninterp::take_error()
+                    .map(|m| format!(": {m}"))
+                    .unwrap_or_default();
                 (
-                    (f.f)(&args),
+                    v,
                     args.iter().all(|v| v.is_finite()),
-                    format!("{} of {:?}", f.name, args),
+                    format!("{} of {:?}{why}", f.name, args),
                 )
             }
         };

@@ -1,6 +1,7 @@
 //! Native functions that Solver IR programs call by index
-//! ([`causa_ir::solve::Op::Call`]): builtins, and the external functions of
-//! the MSL that `causa-extfun` implements.
+//! ([`causa_ir::solve::Op::Call`]): builtins, the external functions of
+//! the MSL that `causa-extfun` implements, and the model's compiled
+//! Modelica functions (`fninterp.rs`).
 //! A model names them in [`causa_ir::solve::Model::functions`]; a
 //! [`FunctionTable`] resolves those names once, before execution.
 
@@ -93,9 +94,35 @@ impl Registry {
         }
         let objects = Arc::new(objects);
         let mut table = Vec::with_capacity(model.functions.len());
+        // What a compiled function's body calls besides other compiled
+        // functions: registered functions and external functions (without
+        // external objects).
+        let no_objects = Arc::new(causa_extfun::Objects::new());
+        let other = |name: &str, arity: usize| -> Result<NativeFn, String> {
+            if let Some(f) = self.try_get(name) {
+                return Ok(f.clone());
+            }
+            match causa_extfun::scalar_arity(name) {
+                Some(n) if n == arity => Ok(external_native(name, n, &no_objects)),
+                _ => Err(format!("unknown function `{name}`")),
+            }
+        };
+        let mut linker = crate::fninterp::Linker::new(&model.compiled_functions);
         for r in &model.functions {
             if self.try_get(&r.name).is_some() {
                 table.extend(self.resolve(std::slice::from_ref(r))?.0.iter().cloned());
+                continue;
+            }
+            if let Some(f) = linker.callable(&r.name, &other) {
+                let f = f.map_err(|e| SimError::new(e).at(r.span))?;
+                if f.arity != r.arity {
+                    return Err(SimError::new(format!(
+                        "the compiled function `{}` takes {} arguments, the model calls it with {}",
+                        r.name, f.arity, r.arity
+                    ))
+                    .at(r.span));
+                }
+                table.push(f);
                 continue;
             }
             match causa_extfun::scalar_arity(&r.name) {

@@ -27,6 +27,7 @@ pub mod ad;
 mod algebraic;
 pub mod build;
 pub mod exec;
+pub mod fninterp;
 pub mod functions;
 pub mod implicit;
 pub mod init;

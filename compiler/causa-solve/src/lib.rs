@@ -1026,6 +1026,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         output_names,
         functions,
         external_objects,
+        compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
         span: Some(d.span),
