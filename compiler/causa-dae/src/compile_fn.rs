@@ -273,7 +273,10 @@ impl<'a> Expander<'a> {
             };
             // Literals specialise the body; other inputs are arguments.
             let run_time = value.any_scalar(&mut |e| {
-                !matches!(e, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_))
+                !matches!(
+                    e,
+                    Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) | Expr::String(_)
+                )
             });
             let bound = if !run_time {
                 key.push_str(&format!("|{}={value:?}", v.name));
