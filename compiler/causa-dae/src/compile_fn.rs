@@ -137,6 +137,16 @@ impl<'a> Expander<'a> {
         })
     }
 
+    /// A large scalar of the function being compiled as a temporary
+    /// variable assigned where it is evaluated (what an auxiliary variable
+    /// is for inlining: later uses share it instead of copying the tree).
+    pub(crate) fn temporary(&self, e: &Expr) -> Option<Expr> {
+        let value = self.lower(e).ok()?;
+        let k = self.new_var().ok()?;
+        self.emit(FnStmt::Assign { var: k, value });
+        Some(sym::var(&var_name(k)))
+    }
+
     /// Compiles a call of `f` (its inputs already evaluated in the caller)
     /// and returns its outputs as calls of the compiled function.
     pub(crate) fn compile_call(
@@ -249,8 +259,9 @@ impl<'a> Expander<'a> {
             } else {
                 positional.next()
             };
+            // The arguments were folded in the caller's body.
             let value = match given {
-                Some(g) => self.fold(g)?,
+                Some(g) => g,
                 None => {
                     // A default computed from earlier inputs is computed
                     // in the body.
@@ -451,13 +462,36 @@ impl<'a> Expander<'a> {
                 }
             }
             StatementKind::While { condition, body } => {
-                let c = self.val(condition)?.into_scalar()?;
-                if self.known_bool(&c) == Some(false) {
+                // The condition is evaluated before every iteration, with
+                // the temporaries it needs.
+                let mut c = None;
+                let prelude = self.emitted(|| {
+                    c = Some(self.val(condition)?.into_scalar()?);
+                    Ok(())
+                })?;
+                let c = c.ok_or("a while-loop without a condition")?;
+                if prelude.is_empty() && self.known_bool(&c) == Some(false) {
                     return Ok(());
                 }
                 let condition = self.lower(&c)?;
                 let body = self.emitted(|| self.exec_statements(function, body))?;
-                self.emit(FnStmt::While { condition, body });
+                if prelude.is_empty() {
+                    self.emit(FnStmt::While { condition, body });
+                } else {
+                    let mut stmts = prelude;
+                    stmts.push(FnStmt::If {
+                        branches: vec![(
+                            FnExpr::Unary(UnaryOp::Not, Box::new(condition)),
+                            vec![FnStmt::Break],
+                        )],
+                        else_body: Vec::new(),
+                    });
+                    stmts.extend(body);
+                    self.emit(FnStmt::While {
+                        condition: FnExpr::Const(1.0),
+                        body: stmts,
+                    });
+                }
                 Ok(())
             }
             StatementKind::Return => {

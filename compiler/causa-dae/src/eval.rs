@@ -233,7 +233,17 @@ impl<'a> Expander<'a> {
             let Ok(index) = self.val(e).and_then(Val::into_scalar) else {
                 continue;
             };
-            if self.eval(&index).is_ok() || d == 0 || d > 256 {
+            if self.eval(&index).is_ok() || d == 0 {
+                continue;
+            }
+            if d > 256 {
+                // Too many elements for an if-chain: a function indexing
+                // this way is compiled instead (its `$pick`).
+                if self.in_function() && !self.compiling() {
+                    return Err(format!(
+                        "an index into {d} elements (`{index}`) {RUN_TIME_CONDITION}"
+                    ));
+                }
                 continue;
             }
             let mut branches = Vec::with_capacity(d - 1);
@@ -1168,6 +1178,15 @@ impl<'a> Expander<'a> {
             // auxiliary algebraic variable with its own equation, so later
             // uses share it instead of copying the tree (common
             // subexpressions of inlined functions, e.g. `from_nxy`).
+            // In a compiled function: a temporary variable of its body.
+            if nodes > AUX_SIZE
+                && !is_undef(&e)
+                && *self.in_value.borrow() == 0
+                && self.compiling()
+                && let Some(t) = self.temporary(&e)
+            {
+                return Ok(t);
+            }
             if nodes > AUX_SIZE
                 && !is_undef(&e)
                 && *self.in_value.borrow() == 0

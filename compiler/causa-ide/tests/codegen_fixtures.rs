@@ -176,3 +176,24 @@ fn ode_only_targets_refuse_algebraic_loops() {
         );
     }
 }
+
+#[test]
+fn every_target_refuses_a_compiled_function_naming_it() {
+    // `cbrtNewton`'s while loop runs on a state, so the DAE keeps it as a
+    // compiled function, which no template context can express: every
+    // target refuses the model (EC001) naming the function, and writes
+    // nothing.
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../test-fixtures/sim/function-while-newton.mo");
+    for (target, _) in targets() {
+        let Err((text, diagnostics)) = render(&p, &target) else {
+            panic!("{target} generated code for a model with a compiled function");
+        };
+        assert!(
+            diagnostics
+                .iter()
+                .any(|d| d.code.as_str() == "EC001" && d.message.contains("cbrtNewton")),
+            "{target}: {text}"
+        );
+    }
+}

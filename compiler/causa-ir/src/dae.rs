@@ -367,6 +367,9 @@ impl fmt::Display for Dae {
             opt_f64(&mut out, "Tolerance", e.tolerance);
             out.push('\n');
         }
+        for function in &self.functions {
+            let _ = write!(out, "{function}");
+        }
         f.write_str(&out)
     }
 }
