@@ -749,10 +749,11 @@ impl<'a> Expander<'a> {
         Ok(Some((self.lower(index)?, vars)))
     }
 
-    /// The element of `v` at scalar subscripts known only during
-    /// simulation, as `$pick(position, elements…)` (row-major, 1-based),
-    /// which lowers to [`FnExpr::Index`]; `None` when `v` is not an array
-    /// of scalars indexed by one scalar per dimension.
+    /// The elements of `v` at subscripts of which some are scalars known
+    /// only during simulation, each as `$pick(position, elements…)`
+    /// (row-major, 1-based), which lowers to [`FnExpr::Index`]; the other
+    /// subscripts (known indices, slices, `:`) select as usual. `None`
+    /// when `v` is not an array of scalars or no subscript is dynamic.
     pub(crate) fn pick(&self, v: &Val, subs: &[Subscript]) -> VResult<Option<Val>> {
         let Val::A(dims, items) = v else {
             return Ok(None);
@@ -760,48 +761,90 @@ impl<'a> Expander<'a> {
         if subs.len() != dims.len() || !items.iter().all(Val::is_scalar) {
             return Ok(None);
         }
-        let mut position: Option<Expr> = None;
-        let mut known = 0i64;
-        let mut stride = 1i64;
-        for (s, &d) in subs.iter().zip(dims).rev() {
-            let Subscript::Expr(e) = s else {
-                return Ok(None);
+        let mut strides = vec![1i64; dims.len()];
+        for k in (0..dims.len().saturating_sub(1)).rev() {
+            strides[k] = strides[k + 1] * dims[k + 1] as i64;
+        }
+        // The dynamic part of the position, and the known index lists.
+        let mut dynamic: Option<Expr> = None;
+        let mut known: Vec<(Vec<i64>, bool, i64)> = Vec::new();
+        for ((s, &d), &stride) in subs.iter().zip(dims).zip(&strides) {
+            let e = match s {
+                Subscript::Colon => {
+                    known.push(((1..=d as i64).collect(), true, stride));
+                    continue;
+                }
+                Subscript::Expr(e) => sym::map(e, &mut |x| {
+                    matches!(x, Expr::End).then_some(Expr::Integer(d as i64))
+                }),
             };
-            let e = sym::map(e, &mut |x| {
-                matches!(x, Expr::End).then_some(Expr::Integer(d as i64))
-            });
             let i = self.val(&e)?;
             if !i.is_scalar() {
-                return Ok(None);
+                let list = i
+                    .scalars()
+                    .iter()
+                    .map(|x| self.eval(x).map(|v| v as i64))
+                    .collect::<Result<Vec<_>, _>>();
+                match list {
+                    Ok(list) => known.push((list, true, stride)),
+                    Err(_) => return Ok(None),
+                }
+                continue;
             }
             let i = i.into_scalar()?;
             match self.eval(&i) {
-                Ok(k) => known += (k as i64 - 1) * stride,
+                Ok(k) => known.push((vec![k as i64], false, stride)),
                 Err(_) => {
                     let term = sym::bin(
                         AstOp::Mul,
                         sym::bin(AstOp::Sub, i, Expr::Integer(1)),
                         Expr::Integer(stride),
                     );
-                    position = Some(match position {
+                    dynamic = Some(match dynamic {
                         Some(p) => sym::bin(AstOp::Add, p, term),
                         None => term,
                     });
                 }
             }
-            stride *= d as i64;
         }
-        let Some(position) = position else {
+        let Some(dynamic) = dynamic else {
             return Ok(None);
         };
-        let mut arguments = vec![sym::bin(AstOp::Add, position, Expr::Integer(known + 1))];
-        arguments.extend(items.iter().cloned().flat_map(Val::scalars));
-        Ok(Some(Val::S(Expr::Call {
-            function: PICK.into(),
-            builtin: true,
-            arguments,
-            named: Vec::new(),
-        })))
+        let scalars: Vec<Expr> = items.iter().cloned().flat_map(Val::scalars).collect();
+        // Every combination of the known indices, row-major.
+        let mut offsets = vec![0i64];
+        for (list, _, stride) in &known {
+            offsets = offsets
+                .iter()
+                .flat_map(|o| list.iter().map(move |i| o + (i - 1) * stride))
+                .collect();
+        }
+        let elems: Vec<Val> = offsets
+            .into_iter()
+            .map(|off| {
+                let mut arguments = vec![sym::bin(
+                    AstOp::Add,
+                    dynamic.clone(),
+                    Expr::Integer(off + 1),
+                )];
+                arguments.extend(scalars.iter().cloned());
+                Val::S(Expr::Call {
+                    function: PICK.into(),
+                    builtin: true,
+                    arguments,
+                    named: Vec::new(),
+                })
+            })
+            .collect();
+        let out_dims: Vec<usize> = known
+            .iter()
+            .filter(|(_, keeps, _)| *keeps)
+            .map(|(list, _, _)| list.len())
+            .collect();
+        if out_dims.is_empty() {
+            return Ok(elems.into_iter().next());
+        }
+        Ok(Some(Val::A(out_dims, elems)))
     }
 
     fn known_bool(&self, c: &Expr) -> Option<bool> {
