@@ -808,6 +808,7 @@ pub fn build(
             dae::Block::Implicit {
                 equations,
                 unknowns,
+                ..
             } => {
                 blocks.push(BlockInfo {
                     index: blocks.len(),

@@ -109,6 +109,9 @@ pub struct SimStats {
     pub method: &'static str,
     pub backend: &'static str,
     pub jit_fallback: Option<String>,
+    /// `--solver auto` continued with ESDIRK34 after BDF failed: the time
+    /// and BDF's failure (`method` then reads `bdf+esdirk34`).
+    pub method_switch: Option<(f64, String)>,
     pub steps: u64,
     pub rhs_evals: u64,
     pub jvp_evals: u64,
@@ -154,6 +157,13 @@ pub fn simulate(
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);
     crate::init::solve(model, &mut sys.borrow_mut(), config.start, &mut u)?;
+    if sys.borrow().form == Form::Dae && !stateless {
+        // The algebraic unknowns consistent with the initial states before
+        // the first point is recorded (the integrators start from there).
+        let nx = sys.borrow().nx;
+        crate::algebraic::newton_from(&mut sys.borrow_mut(), config.start, &mut u, nx)
+            .map_err(|e| e.at_time(config.start))?;
+    }
     driver.initial_event(config.start, &mut u)?;
     let rtol = config.tolerance;
     let atol = driver.atol.clone();
@@ -178,9 +188,14 @@ pub fn simulate(
     };
     let s = sys.borrow();
     let stats = SimStats {
-        method: config.method.name(),
+        method: if s.method_switch.is_some() {
+            "bdf+esdirk34"
+        } else {
+            config.method.name()
+        },
         backend: s.backend_name(),
         jit_fallback: s.jit_fallback.clone(),
+        method_switch: s.method_switch.clone(),
         steps,
         rhs_evals: s.counters.rhs_evals,
         jvp_evals: s.counters.jvp_evals,
