@@ -877,7 +877,7 @@ impl fmt::Display for Function {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "function {} (inputs v0..v{}, {} variables, outputs",
+            "function {} ({} inputs, {} variables, outputs",
             self.name, self.n_inputs, self.n_vars
         )?;
         for o in &self.outputs {
