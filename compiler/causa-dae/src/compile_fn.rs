@@ -315,8 +315,24 @@ impl<'a> Expander<'a> {
         }
         // Outputs and protected variables: their shapes, then bindings in
         // declaration order (MLS 12.4.4).
+        // Constants with literal values (coefficient tables) stay literals.
+        let mut literal = std::collections::HashSet::new();
         for v in &f.variables {
             if v.causality == flat::Causality::Input {
+                continue;
+            }
+            if v.variability <= flat::Variability::Constant
+                && let Some(b) = &v.binding
+                && let Ok(value) = self.val(b).and_then(|x| self.fold(x))
+                && !value.any_scalar(&mut |e| {
+                    !matches!(
+                        e,
+                        Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) | Expr::String(_)
+                    )
+                })
+            {
+                self.set_local(&v.name, value);
+                literal.insert(v.name.as_str());
                 continue;
             }
             if let Some(shape) = self.unassigned(v)? {
@@ -326,6 +342,7 @@ impl<'a> Expander<'a> {
         }
         for v in &f.variables {
             if v.causality != flat::Causality::Input
+                && !literal.contains(v.name.as_str())
                 && let Some(b) = &v.binding
             {
                 let value = self.val(b)?;

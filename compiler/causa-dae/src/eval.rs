@@ -1353,7 +1353,10 @@ impl<'a> Expander<'a> {
         let Some(condition) = condition else {
             return Ok(());
         };
-        if !matches!(dead, Expr::Bool(false)) {
+        // Not reached on every path: inside a branch whose condition is
+        // known only during simulation (`else assert(false, …)` of a region
+        // test), or after a run-time `return`/`break`.
+        if !matches!(dead, Expr::Bool(false)) || !self.path.borrow().is_empty() {
             return Ok(());
         }
         // Known: a literal, or a value of constants and parameters.
