@@ -10,7 +10,9 @@
 //! the flattener keeps each model's flat result while the files it read are
 //! unchanged, and a request with `parameters` re-runs the last lowered model
 //! of that document and model with the new values, compiling nothing
-//! (`causa_ide::rerun`).
+//! (`causa_ide::rerun`). A request without, while the files are unchanged,
+//! re-runs that model too, with the parameter values of its compile (no
+//! DAE, Solver IR or code is built again).
 //!
 //! Request: `{textDocument: {uri}, model?, start?, stop?, interval?,
 //! tolerance?, parameters?: {name: value}, workDoneToken?}`.
@@ -56,6 +58,27 @@ struct Session {
 struct LastRun {
     run: SimulationRun,
     source: Vec<(causa_base::FileId, u64)>,
+    /// The parameter values of the compile this run descends from (a
+    /// parameter re-run changes `run`'s): a plain "Simulate" of an
+    /// unchanged model re-runs the compiled model with these.
+    compiled_values: Vec<(String, f64)>,
+    /// Whether the compile used the experiment's settings (none given in
+    /// the request); only then can a plain "Simulate" reuse it.
+    experiment_settings: bool,
+}
+
+/// The changes that bring `run`'s parameters back to `compiled` values.
+fn back_to_compiled(run: &SimulationRun, compiled: &[(String, f64)]) -> Vec<(String, f64)> {
+    compiled
+        .iter()
+        .filter(|(name, value)| {
+            run.parameters
+                .iter()
+                .find(|(n, _)| n == name)
+                .is_none_or(|(_, now)| now.to_bits() != value.to_bits())
+        })
+        .cloned()
+        .collect()
 }
 
 fn session() -> &'static Mutex<Session> {
@@ -177,9 +200,9 @@ pub(crate) struct Forked {
 }
 
 pub(crate) fn fork_with(state: &Mutex<super::State>, uri: &lsp::Uri) -> Result<Forked> {
-    super::sync_documents(state);
+    super::sync_documents(state, super::Sync::All);
     let mut state = lock(state);
-    state.sync();
+    state.sync(super::Sync::All);
     let file = match state.doc(uri) {
         Some(doc) => doc.file,
         None => state
@@ -239,19 +262,34 @@ fn run(
         && params.tolerance.is_none();
     let mut rerun_done = false;
     let mut outcome = None;
-    if !changes.is_empty()
-        && same_settings
+    let mut compiled_values = None;
+    let mut experiment_settings = same_settings;
+    // Without changes, an unchanged model is not compiled again either: the
+    // last compile's model runs with its own parameter values (when that
+    // compile used the experiment's settings, as a plain run asks).
+    let plain = changes.is_empty();
+    if same_settings
         && let Some(previous) = previous.get(&key)
+        && (!plain || previous.experiment_settings)
         && previous.source == flattener.flatten(&mut fork, &model).files
     {
-        match rerun::rerun_cancellable(&previous.run, &changes, Some(cancel.clone())) {
+        let applied = if plain {
+            back_to_compiled(&previous.run, &previous.compiled_values)
+        } else {
+            changes.clone()
+        };
+        match rerun::rerun_cancellable(&previous.run, &applied, Some(cancel.clone())) {
             Ok(run) => {
                 outcome = Some(run);
                 rerun_done = true;
+                compiled_values = Some(previous.compiled_values.clone());
+                experiment_settings = previous.experiment_settings;
             }
-            Err(message) if message.contains("simulate the model again") => {
+            Err(message) if !plain && message.contains("simulate the model again") => {
                 return Err(invalid(message));
             }
+            // A plain run whose values cannot be restored this way (or a
+            // re-run that failed) compiles again.
             Err(_) => {}
         }
     }
@@ -274,6 +312,7 @@ fn run(
                 &model,
                 &options,
             );
+            compiled_values = Some(first.parameters.clone());
             if changes.is_empty() || !first.ok() {
                 first
             } else {
@@ -288,8 +327,11 @@ fn run(
     let flat = flattener.flatten(&mut fork, &model);
     let report = report(&run);
     let payload = run.result.as_ref().map(|result| {
-        serde_json::to_value(results::payload(&run, result, &model, flat.model.as_ref()))
-            .unwrap_or(Value::Null)
+        let mut payload =
+            serde_json::to_value(results::payload(&run, result, &model, flat.model.as_ref()))
+                .unwrap_or(Value::Null);
+        omit_alias_series(&mut payload);
+        payload
     });
     let diagnostics: Vec<Value> = run
         .diagnostics
@@ -316,11 +358,51 @@ fn run(
     session.flattener = flattener;
     if run.ok() {
         let source = flat.files.clone();
-        session
-            .last
-            .insert(key, std::sync::Arc::new(LastRun { run, source }));
+        session.last.insert(
+            key,
+            std::sync::Arc::new(LastRun {
+                run,
+                source,
+                compiled_values: compiled_values.unwrap_or_default(),
+                experiment_settings,
+            }),
+        );
     }
     Ok(answer)
+}
+
+/// Leaves out of the payload's `signals` the series of each `alias`
+/// variable whose `alias_of` series is there: the view rebuilds it (negated
+/// when `negated`; `webview/README.md`). An MSL example's aliases are about
+/// a third of its series, and the client decodes the whole answer before
+/// the first plot.
+fn omit_alias_series(payload: &mut Value) {
+    let aliases: HashMap<String, String> = payload["variables"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|v| {
+            Some((
+                v["name"].as_str()?.to_owned(),
+                v["alias_of"].as_str()?.to_owned(),
+            ))
+        })
+        .collect();
+    // Only an alias of a series that stays (not of another alias).
+    let omitted: Vec<String> = aliases
+        .iter()
+        .filter(|(name, of)| {
+            name != of
+                && !aliases.contains_key(*of)
+                && payload["signals"].get(of.as_str()).is_some()
+        })
+        .map(|(name, _)| name.clone())
+        .collect();
+    if let Some(signals) = payload["signals"].as_object_mut() {
+        for name in omitted {
+            signals.remove(&name);
+        }
+    }
 }
 
 /// The `causa simulate --report` summary (DESIGN.md), without file
@@ -356,4 +438,30 @@ fn report(run: &SimulationRun) -> Value {
         v["error"] = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn alias_series_are_left_out_when_their_target_stays() {
+        let mut payload = json!({
+            "signals": {"c.i": [1.0, 2.0], "c.n.i": [-1.0, -2.0], "c.p.i": [1.0, 2.0], "a.b": [1.0, 2.0], "x": [3.0, 4.0]},
+            "variables": [
+                {"name": "c.i", "kind": "algebraic"},
+                {"name": "c.n.i", "kind": "alias", "alias_of": "c.i", "negated": true},
+                {"name": "c.p.i", "kind": "alias", "alias_of": "c.i"},
+                {"name": "a.b", "kind": "alias", "alias_of": "c.p.i"},
+                {"name": "x", "kind": "alias", "alias_of": "gone"},
+            ],
+        });
+        omit_alias_series(&mut payload);
+        let kept: Vec<&String> = payload["signals"]
+            .as_object()
+            .map(|s| s.keys().collect())
+            .unwrap_or_default();
+        // An alias of an alias, and one whose target has no series, stay.
+        assert_eq!(kept, ["a.b", "c.i", "x"]);
+    }
 }
