@@ -15,7 +15,7 @@ Measurement only: Rumoca 0.10.2 (pip) is the peer; no code is taken from it.
 
 Usage:
     python3 bench/sim_side_by_side.py --coverage COVERAGE.json [--msl DIR]
-        [--causa target/release/causa] [--max N] [--timeout S] [--json OUT]
+        [--causa target/release/causa] [--max N] [--per-bin K] [--timeout S] [--json OUT]
 The model list is the examples that simulate in COVERAGE.json
 (`causa coverage --simulate --json`).
 """
@@ -108,12 +108,25 @@ def main():
     ap.add_argument("--msl", default=os.path.expanduser("~/causa-data/msl"))
     ap.add_argument("--causa", default="target/release/causa")
     ap.add_argument("--max", type=int, default=1000)
+    ap.add_argument(
+        "--per-bin",
+        type=int,
+        help="take at most this many simulating examples from each equation bin (spread over the list) instead of the first --max",
+    )
     ap.add_argument("--timeout", type=float, default=120)
     ap.add_argument("--json")
     a = ap.parse_args()
     cov = json.load(open(a.coverage))
     n_phases = len(cov["phases"])
-    models = [m for m in cov["models"] if m["passed"] == n_phases][: a.max]
+    models = [m for m in cov["models"] if m["passed"] == n_phases]
+    if a.per_bin:
+        picked = []
+        for lo, hi in BINS:
+            b = [m for m in models if lo <= (m.get("equations") or 0) <= hi]
+            step = max(1, len(b) // a.per_bin)
+            picked += b[::step][: a.per_bin]
+        models = picked
+    models = models[: a.max]
     rows = []
     for m in models:
         c = run_causa(a.causa, a.msl, m["name"], a.timeout)
