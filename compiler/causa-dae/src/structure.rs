@@ -247,26 +247,7 @@ pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     let adj: Vec<Vec<usize>> = d
         .equations
         .iter()
-        .map(|e| {
-            let mut set = Vec::new();
-            for side in [&e.lhs, &e.rhs] {
-                sym::walk(side, &mut |s| {
-                    let key = if let Some(n) = sym::try_der_name(s) {
-                        format!("der({n})")
-                    } else if let Some(n) = sym::try_ref_name(s) {
-                        n.to_owned()
-                    } else {
-                        return;
-                    };
-                    if let Some(&u) = uindex.get(&key)
-                        && !set.contains(&u)
-                    {
-                        set.push(u);
-                    }
-                });
-            }
-            set
-        })
+        .map(|e| incidence(e, &|k| uindex.get(k).copied()))
         .collect();
     let (eq_of, var_of) = matching(&adj, unknowns.len());
     let unmatched_eqs: Vec<usize> = (0..adj.len()).filter(|&i| var_of[i].is_none()).collect();
@@ -387,6 +368,29 @@ pub fn order(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     }
 }
 
+/// The unknowns an equation mentions, once each in order of appearance:
+/// `lookup` maps a variable name or `der(x)` to its index.
+fn incidence(e: &dae::Equation, lookup: &dyn Fn(&str) -> Option<usize>) -> Vec<usize> {
+    let mut set = Vec::new();
+    for side in [&e.lhs, &e.rhs] {
+        sym::walk(side, &mut |s| {
+            let key = if let Some(n) = sym::try_der_name(s) {
+                format!("der({n})")
+            } else if let Some(n) = sym::try_ref_name(s) {
+                n.to_owned()
+            } else {
+                return;
+            };
+            if let Some(u) = lookup(&key)
+                && !set.contains(&u)
+            {
+                set.push(u);
+            }
+        });
+    }
+    set
+}
+
 /// Tearing of an algebraic loop: which of its algebraic unknowns can be
 /// computed one after another from the others. Greedy (in the manner of
 /// Elmqvist and Otter): an equation with one unknown left that it gives
@@ -406,23 +410,7 @@ fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
     // The unknowns each equation mentions.
     let occurs: Vec<Vec<usize>> = eqs
         .iter()
-        .map(|&i| {
-            let e = &d.equations[i];
-            let mut set = Vec::new();
-            for side in [&e.lhs, &e.rhs] {
-                sym::walk(side, &mut |s| {
-                    let key = sym::try_der_name(s)
-                        .map(|n| format!("der({n})"))
-                        .or_else(|| sym::try_ref_name(s).map(str::to_owned));
-                    if let Some(&k) = key.as_deref().and_then(|k| index.get(k))
-                        && !set.contains(&k)
-                    {
-                        set.push(k);
-                    }
-                });
-            }
-            set
-        })
+        .map(|&i| incidence(&d.equations[i], &|k| index.get(k).copied()))
         .collect();
     let known_coefficient = |a: &Expr| {
         let mut ok = true;

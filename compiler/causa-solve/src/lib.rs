@@ -496,17 +496,22 @@ fn der_affine(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
     }
 }
 
-/// Whether an equation reads a state derivative (a differential row).
-fn reads_der(e: &dae::Equation) -> bool {
-    let mut found = false;
-    for side in [&e.lhs, &e.rhs] {
-        walk(side, &mut |s| {
-            if let Expr::Call { function, .. } = s {
-                found |= function == "der";
-            }
-        });
+/// The explicit assignments `(unknown, equation, solution)` of a BLT
+/// block in evaluation order: a solved block's one, or the torn unknowns
+/// of a loop (computed from its tearing variables; none in the ODE form,
+/// which has no loops).
+fn assignments(b: &dae::Block) -> Vec<(&String, usize, &Expr)> {
+    match b {
+        dae::Block::Solved {
+            unknown,
+            equation,
+            solution,
+        } => vec![(unknown, *equation, solution)],
+        dae::Block::Implicit { torn, .. } => torn
+            .iter()
+            .map(|t| (&t.unknown, t.equation, &t.solution))
+            .collect(),
     }
-    found
 }
 
 fn fail(message: String, span: Span) -> Diagnostic {
@@ -760,20 +765,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                   guard: &mut dyn FnMut(Result<(), String>, Span)| {
         let mut em = Emitter::new(name, n_out, &names, mode);
         for b in &d.blocks {
-            let steps: Vec<(&String, usize, &Expr)> = match b {
-                dae::Block::Solved {
-                    unknown,
-                    equation,
-                    solution,
-                } => vec![(unknown, *equation, solution)],
-                // The torn unknowns of a loop, from its tearing variables.
-                dae::Block::Implicit { torn, .. } if matches!(mode, Mode::Mixed(_)) => torn
-                    .iter()
-                    .map(|t| (&t.unknown, t.equation, &t.solution))
-                    .collect(),
-                dae::Block::Implicit { .. } => Vec::new(),
-            };
-            for (unknown, equation, solution) in steps {
+            for (unknown, equation, solution) in assignments(b) {
                 let span = d.equations[equation].span;
                 em.span = Some(span);
                 match em.expr(solution) {
@@ -938,7 +930,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Ok(r) => em.store(i, r),
                 Err(m) => guard(Err(m), e.span),
             }
-            differential.push(reads_der(e));
+            differential.push(reads_der_of(e, &|_| true));
         }
         (
             None,
@@ -1182,19 +1174,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Mode::Mixed(nr as u32),
             );
             for b in &d.blocks {
-                let steps: Vec<(&String, usize, &Expr)> = match b {
-                    dae::Block::Solved {
-                        unknown,
-                        equation,
-                        solution,
-                    } => vec![(unknown, *equation, solution)],
-                    // The torn unknowns of a loop, from its tearing variables.
-                    dae::Block::Implicit { torn, .. } => torn
-                        .iter()
-                        .map(|t| (&t.unknown, t.equation, &t.solution))
-                        .collect(),
-                };
-                for (unknown, equation, solution) in steps {
+                for (unknown, equation, solution) in assignments(b) {
                     em.span = Some(d.equations[equation].span);
                     if let Ok(r) = em.expr(solution) {
                         em.computed.insert(unknown.clone(), r);
