@@ -963,38 +963,11 @@ impl<'a> Expander<'a> {
     }
 
     fn lower_builtin(&self, function: &str, args: &[Expr]) -> VResult<FnExpr> {
-        let unary = match function {
-            "abs" => Some(UnaryOp::Abs),
-            "sign" => Some(UnaryOp::Sign),
-            "sqrt" => Some(UnaryOp::Sqrt),
-            "floor" | "integer" => Some(UnaryOp::Floor),
-            "ceil" => Some(UnaryOp::Ceil),
-            "sin" => Some(UnaryOp::Sin),
-            "cos" => Some(UnaryOp::Cos),
-            "tan" => Some(UnaryOp::Tan),
-            "asin" => Some(UnaryOp::Asin),
-            "acos" => Some(UnaryOp::Acos),
-            "atan" => Some(UnaryOp::Atan),
-            "sinh" => Some(UnaryOp::Sinh),
-            "cosh" => Some(UnaryOp::Cosh),
-            "tanh" => Some(UnaryOp::Tanh),
-            "exp" => Some(UnaryOp::Exp),
-            "log" => Some(UnaryOp::Log),
-            "log10" => Some(UnaryOp::Log10),
-            _ => None,
-        };
+        let unary = UnaryOp::of_builtin(function);
         if let (Some(op), [a]) = (unary, args) {
             return Ok(FnExpr::Unary(op, Box::new(self.lower(a)?)));
         }
-        let binary = match function {
-            "atan2" => Some(BinaryOp::Atan2),
-            "min" => Some(BinaryOp::Min),
-            "max" => Some(BinaryOp::Max),
-            "div" => Some(BinaryOp::DivTrunc),
-            "mod" => Some(BinaryOp::Mod),
-            "rem" => Some(BinaryOp::Rem),
-            _ => None,
-        };
+        let binary = BinaryOp::of_builtin(function);
         if let (Some(op), [a, b]) = (binary, args) {
             return Ok(FnExpr::Binary(
                 op,

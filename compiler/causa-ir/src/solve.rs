@@ -153,6 +153,30 @@ pub enum UnaryOp {
 }
 
 impl UnaryOp {
+    /// The operation of a one-argument builtin function (MLS 3.7), by name.
+    pub fn of_builtin(function: &str) -> Option<UnaryOp> {
+        Some(match function {
+            "abs" => UnaryOp::Abs,
+            "sign" => UnaryOp::Sign,
+            "sqrt" => UnaryOp::Sqrt,
+            "floor" | "integer" => UnaryOp::Floor,
+            "ceil" => UnaryOp::Ceil,
+            "sin" => UnaryOp::Sin,
+            "cos" => UnaryOp::Cos,
+            "tan" => UnaryOp::Tan,
+            "asin" => UnaryOp::Asin,
+            "acos" => UnaryOp::Acos,
+            "atan" => UnaryOp::Atan,
+            "sinh" => UnaryOp::Sinh,
+            "cosh" => UnaryOp::Cosh,
+            "tanh" => UnaryOp::Tanh,
+            "exp" => UnaryOp::Exp,
+            "log" => UnaryOp::Log,
+            "log10" => UnaryOp::Log10,
+            _ => return None,
+        })
+    }
+
     pub const ALL: [UnaryOp; 19] = [
         UnaryOp::Neg,
         UnaryOp::Not,
@@ -228,6 +252,19 @@ pub enum BinaryOp {
 }
 
 impl BinaryOp {
+    /// The operation of a two-argument builtin function (MLS 3.7), by name.
+    pub fn of_builtin(function: &str) -> Option<BinaryOp> {
+        Some(match function {
+            "atan2" => BinaryOp::Atan2,
+            "min" => BinaryOp::Min,
+            "max" => BinaryOp::Max,
+            "div" => BinaryOp::DivTrunc,
+            "mod" => BinaryOp::Mod,
+            "rem" => BinaryOp::Rem,
+            _ => return None,
+        })
+    }
+
     pub const ALL: [BinaryOp; 13] = [
         BinaryOp::Add,
         BinaryOp::Sub,

@@ -299,39 +299,12 @@ impl<'n> Emitter<'n> {
     }
 
     fn builtin(&mut self, call: &Expr, function: &str, args: &[Expr]) -> Result<Reg, String> {
-        let unary = match function {
-            "abs" => Some(UnaryOp::Abs),
-            "sign" => Some(UnaryOp::Sign),
-            "sqrt" => Some(UnaryOp::Sqrt),
-            "floor" | "integer" => Some(UnaryOp::Floor),
-            "ceil" => Some(UnaryOp::Ceil),
-            "sin" => Some(UnaryOp::Sin),
-            "cos" => Some(UnaryOp::Cos),
-            "tan" => Some(UnaryOp::Tan),
-            "asin" => Some(UnaryOp::Asin),
-            "acos" => Some(UnaryOp::Acos),
-            "atan" => Some(UnaryOp::Atan),
-            "sinh" => Some(UnaryOp::Sinh),
-            "cosh" => Some(UnaryOp::Cosh),
-            "tanh" => Some(UnaryOp::Tanh),
-            "exp" => Some(UnaryOp::Exp),
-            "log" => Some(UnaryOp::Log),
-            "log10" => Some(UnaryOp::Log10),
-            _ => None,
-        };
+        let unary = UnaryOp::of_builtin(function);
         if let (Some(op), [a]) = (unary, args) {
             let a = self.expr(a)?;
             return Ok(self.un(op, a));
         }
-        let binary = match function {
-            "atan2" => Some(BinaryOp::Atan2),
-            "min" => Some(BinaryOp::Min),
-            "max" => Some(BinaryOp::Max),
-            "div" => Some(BinaryOp::DivTrunc),
-            "mod" => Some(BinaryOp::Mod),
-            "rem" => Some(BinaryOp::Rem),
-            _ => None,
-        };
+        let binary = BinaryOp::of_builtin(function);
         if let (Some(op), [a, b]) = (binary, args) {
             let a = self.expr(a)?;
             let b = self.expr(b)?;
