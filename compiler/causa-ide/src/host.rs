@@ -32,6 +32,10 @@ pub struct FileAnalysis {
     /// All of the file's diagnostics, in source order: encoding (`EP005`),
     /// syntax (`EP…`), lowering, and library placement (`EL002`).
     pub diagnostics: Vec<Diagnostic>,
+    /// For an editor buffer: the text and what its lowering recorded, so
+    /// the lowering of the next version reuses the items an edit left
+    /// alone (`causa_lower::lower_incremental`).
+    incremental: Option<(Arc<str>, causa_lower::Reuse)>,
 }
 
 /// One file's result at one text. The cell is filled by the first
@@ -374,6 +378,9 @@ impl Analysis {
     /// (waiting for it when another snapshot is computing it).
     pub fn file(&self, file: FileId) -> Arc<FileAnalysis> {
         let source = self.db.file(file);
+        // The result for the file's previous text, when it is replaced
+        // (an edited buffer): its lowering is reused.
+        let mut previous = None;
         let cell = {
             let mut cache = self.lock();
             match cache.get(&file) {
@@ -385,7 +392,7 @@ impl Analysis {
                 }
                 _ => {
                     let cell = Arc::new(OnceLock::new());
-                    cache.insert(
+                    let old = cache.insert(
                         file,
                         CacheEntry {
                             text_hash: source.text_hash(),
@@ -393,10 +400,19 @@ impl Analysis {
                             analysis: Arc::clone(&cell),
                         },
                     );
+                    previous = old.map(|entry| entry.analysis);
                     cell
                 }
             }
         };
+        // The previous result, owned when no snapshot holds it any more
+        // (usual: its items are then moved into the new AST, not cloned).
+        let previous = previous.and_then(|cell| match Arc::try_unwrap(cell) {
+            Ok(cell) => cell.into_inner().map(|analysis| {
+                Arc::try_unwrap(analysis).map_or_else(Prior::Shared, |a| Prior::Owned(Box::new(a)))
+            }),
+            Err(cell) => cell.get().cloned().map(Prior::Shared),
+        });
         // Computed without the map's lock: other files are analysed
         // meanwhile. A panic leaves the cell empty for the next caller.
         let analysis = cell.get_or_init(|| {
@@ -405,7 +421,7 @@ impl Analysis {
                 .get(&file)
                 .filter(|(hash, _)| *hash == source.text_hash())
                 .map(|(_, parse)| parse.clone());
-            Arc::new(analyze(file, source, parse))
+            Arc::new(analyze(file, source, parse, previous))
         });
         Arc::clone(analysis)
     }
@@ -420,10 +436,57 @@ impl Analysis {
     }
 }
 
-fn analyze(file: FileId, source: &SourceFile, parse: Option<Parse>) -> FileAnalysis {
+/// A file's result for its previous text.
+enum Prior {
+    Owned(Box<FileAnalysis>),
+    Shared(Arc<FileAnalysis>),
+}
+
+/// Parses (unless `parse` is given) and lowers `source`. A file whose
+/// parse came from an editor (`parse` given) is lowered incrementally from
+/// `previous`, its result for the text before the edit.
+fn analyze(
+    file: FileId,
+    source: &SourceFile,
+    parse: Option<Parse>,
+    previous: Option<Prior>,
+) -> FileAnalysis {
     let text = source.text();
+    let edited = parse.is_some();
     let parse = parse.unwrap_or_else(|| causa_syntax::parse(file, text));
-    let (ast, lower_diagnostics) = causa_lower::lower(&parse, text);
+    let (ast, lower_diagnostics, incremental) = if edited {
+        let (owned_ast, owned_record, shared) = match previous {
+            Some(Prior::Owned(owned)) => {
+                let FileAnalysis {
+                    ast, incremental, ..
+                } = *owned;
+                (Some(ast), incremental, None)
+            }
+            Some(Prior::Shared(p)) => (None, None, Some(p)),
+            None => (None, None, None),
+        };
+        let previous = if let (Some(ast), Some((text, reuse))) = (owned_ast, &owned_record) {
+            Some(causa_lower::Previous {
+                text,
+                ast: std::borrow::Cow::Owned(ast),
+                reuse,
+            })
+        } else {
+            shared.as_ref().and_then(|p| {
+                let (text, reuse) = p.incremental.as_ref()?;
+                Some(causa_lower::Previous {
+                    text,
+                    ast: std::borrow::Cow::Borrowed(&p.ast),
+                    reuse,
+                })
+            })
+        };
+        let (ast, diagnostics, reuse) = causa_lower::lower_incremental(&parse, text, previous);
+        (ast, diagnostics, Some((Arc::clone(text), reuse)))
+    } else {
+        let (ast, diagnostics) = causa_lower::lower(&parse, text);
+        (ast, diagnostics, None)
+    };
     let mut diagnostics: Vec<Diagnostic> =
         source.encoding_diagnostic().cloned().into_iter().collect();
     diagnostics.extend(parse.diagnostics.iter().cloned());
@@ -438,6 +501,7 @@ fn analyze(file: FileId, source: &SourceFile, parse: Option<Parse>) -> FileAnaly
         parse,
         ast,
         diagnostics,
+        incremental,
     }
 }
 
@@ -698,6 +762,50 @@ mod tests {
         host.apply_change(change);
         let third = host.analysis().file(file);
         assert!(Arc::ptr_eq(&third, &host.analysis().file(file)));
+    }
+
+    #[test]
+    fn an_edited_buffer_is_lowered_incrementally_to_the_full_result() {
+        let mut host = host();
+        let body: String = (0..200)
+            .map(|i| format!("  Real x{i}(start = {i}) \"state {i}\";\n"))
+            .collect();
+        let mut text = format!("model Big\n{body}equation\n  der(x0) = -x0;\nend Big;\n");
+        let mut parse = causa_syntax::parse(FileId(0), &text);
+        let mut change = Change::new();
+        change.set_file_text_parsed("big.mo", text.as_str(), parse.clone());
+        host.apply_change(change);
+        let file = host.db().try_file_id(Path::new("big.mo")).expect("file");
+        let mut held = None;
+        for (k, (at, insert)) in [(30, "q"), (400, " "), (12, ";"), (900, "x")]
+            .into_iter()
+            .enumerate()
+        {
+            let first = host.analysis().file(file);
+            // Every other edit, a snapshot still holds the old result (its
+            // items are cloned, not moved).
+            held = (k % 2 == 1).then_some(first);
+            let edit = causa_syntax::TextEdit {
+                start: at,
+                old_end: at,
+                new_text: insert.into(),
+            };
+            text = parse.edit(&text, &edit);
+            parse = parse.reparse(&text);
+            let mut change = Change::new();
+            change.set_file_text_parsed("big.mo", text.as_str(), parse.clone());
+            host.apply_change(change);
+            let analysis = host.analysis().file(file);
+            let (ast, diagnostics) = causa_lower::lower(&parse, &text);
+            assert_eq!(analysis.ast, ast, "edit {k}");
+            let mut want: Vec<Diagnostic> = parse.diagnostics.clone();
+            want.extend(diagnostics);
+            want.sort_by_key(|d| d.span.map(|s| (s.start, s.end)));
+            assert_eq!(analysis.diagnostics, want, "edit {k}");
+            let (_, reuse) = analysis.incremental.as_ref().expect("recorded");
+            assert!(reuse.reused() > 150, "edit {k}: {} reused", reuse.reused());
+        }
+        drop(held);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo bench -p causa-lower --bench parse -- [ROOT] [--repeat N] [--json OUT]
-//!     [--incremental FILE] [--incremental-only] [--digest OUT]
+//!     [--incremental FILE] [--incremental-only] [--digest OUT] [--loop STAGE]
 //! ```
 //!
 //! ROOT defaults to `$CAUSA_MSL`; the file set is every `*.mo` under
@@ -12,7 +12,9 @@
 //! one-character edits + incremental reparse in FILE (default: the largest).
 //! `--digest OUT` only writes a hash of each file's AST and diagnostics to
 //! OUT, to compare two builds. Times are wall time and, beside it, the
-//! thread's CPU time (the machine may be shared).
+//! thread's CPU time (the machine may be shared). `--loop parse` or `--loop
+//! parse+lower` only runs that stage over every file, `--repeat` times, and
+//! prints its times: a clean run to profile (`perf record`).
 #![allow(
     clippy::disallowed_methods,
     reason = "a benchmark reads its corpus from disk"
@@ -108,6 +110,7 @@ fn main() {
     let mut incremental: Option<PathBuf> = None;
     let mut skip_full = false;
     let mut digest: Option<PathBuf> = None;
+    let mut only_loop: Option<String> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|s| s.parse().ok()).unwrap_or(5),
@@ -115,6 +118,7 @@ fn main() {
             "--incremental" => incremental = args.next().map(PathBuf::from),
             "--incremental-only" => skip_full = true,
             "--digest" => digest = args.next().map(PathBuf::from),
+            "--loop" => only_loop = args.next(),
             _ => root = Some(PathBuf::from(a)),
         }
     }
@@ -174,6 +178,35 @@ fn main() {
         return;
     }
     let mb = bytes as f64 / 1e6;
+    if let Some(stage) = only_loop {
+        let lower = match stage.as_str() {
+            "parse" => false,
+            "parse+lower" => true,
+            _ => {
+                eprintln!("parse bench: --loop takes `parse` or `parse+lower`, not `{stage}`");
+                return;
+            }
+        };
+        let mut times = Times::default();
+        for _ in 0..repeat {
+            let t = Stopwatch::start();
+            for (i, text) in texts.iter().enumerate() {
+                let p = causa_syntax::parse(FileId(i as u32), text);
+                if lower {
+                    std::hint::black_box(causa_lower::lower(&p, text));
+                }
+                std::hint::black_box(p);
+            }
+            times.push(t);
+        }
+        let (wall, cpu) = times.medians();
+        println!(
+            "{stage:<12} median {wall:.3} s  {:.1} MB/s  (cpu {cpu:.3} s  {:.1} MB/s)",
+            mb / wall,
+            mb / cpu
+        );
+        return;
+    }
 
     // Each stage: wall seconds and this thread's CPU seconds per round.
     let mut parse_only = Times::default();
@@ -261,6 +294,7 @@ fn main() {
     });
     let text = String::from_utf8_lossy(&std::fs::read(&target).unwrap_or_default()).into_owned();
     let base = causa_syntax::parse(FileId(0), &text);
+    let (base_ast, _, base_reuse) = causa_lower::lower_incremental(&base, &text, None);
     // Two kinds of one-character edit at 200 evenly spaced offsets: typing
     // over a character with one of the same class (digit for digit, letter
     // for letter: the file stays valid), and inserting a space (which often
@@ -269,6 +303,8 @@ fn main() {
     let mut results = Vec::new();
     for kind in ["retype", "insert-space"] {
         let mut times = Vec::new();
+        let mut full_lower = Vec::new();
+        let mut incremental_lower = Vec::new();
         for k in 0..n_edits {
             let mut at = text.len() * (k + 1) / (n_edits + 1);
             while !text.is_char_boundary(at) {
@@ -300,6 +336,25 @@ fn main() {
             let new_text = tree.edit(&text, &edit);
             let reparsed = tree.reparse(&new_text);
             times.push(t.elapsed().as_secs_f64());
+            // The editor's next step: lowering the new tree, in full and
+            // reusing the previous lowering.
+            let t = Instant::now();
+            std::hint::black_box(causa_lower::lower(&reparsed, &new_text));
+            full_lower.push(t.elapsed().as_secs_f64());
+            // Owned, as the editor's session usually has it.
+            let owned = base_ast.clone();
+            let t = Instant::now();
+            let previous = causa_lower::Previous {
+                text: &text,
+                ast: std::borrow::Cow::Owned(owned),
+                reuse: &base_reuse,
+            };
+            std::hint::black_box(causa_lower::lower_incremental(
+                &reparsed,
+                &new_text,
+                Some(previous),
+            ));
+            incremental_lower.push(t.elapsed().as_secs_f64());
             std::hint::black_box(reparsed);
         }
         let med = median(&mut times);
@@ -312,8 +367,17 @@ fn main() {
             max * 1e3,
             n_edits
         );
-        results
-            .push(serde_json::json!({"kind": kind, "median_ms": med * 1e3, "max_ms": max * 1e3}));
+        let (full_med, inc_med) = (median(&mut full_lower), median(&mut incremental_lower));
+        println!(
+            "             then lowering: full median {:.3} ms, incremental median {:.3} ms",
+            full_med * 1e3,
+            inc_med * 1e3
+        );
+        results.push(
+            serde_json::json!({"kind": kind, "median_ms": med * 1e3, "max_ms": max * 1e3,
+            "lower_full_median_ms": full_med * 1e3,
+            "lower_incremental_median_ms": inc_med * 1e3}),
+        );
     }
     if let Some(out) = json {
         let v = serde_json::json!({

@@ -17,11 +17,15 @@
 //! this module is its syntax-facing entry.
 
 mod cst;
+mod reuse;
+mod shift;
 
 use causa_base::{Diagnostic, FileId, Span, codes};
 use causa_ir::ast;
 use causa_syntax::Parse;
 use cst::{Child, Children, F, K, T};
+use reuse::{Cat, Entry, Item, Prev};
+pub use reuse::{Previous, Reuse};
 use tree_sitter::Node;
 
 /// Deepest nesting of expressions / classes lowered before giving up with
@@ -32,25 +36,59 @@ pub const MAX_DEPTH: u32 = 400;
 /// diagnostics stay in `parse.diagnostics`).
 pub fn lower<'t>(parse: &'t Parse, text: &'t str) -> (ast::StoredDefinition, Vec<Diagnostic>) {
     let root = parse.tree.root_node();
-    let mut l = Lowerer {
-        cursor: root.walk(),
-        text,
-        file: parse.file,
-        diags: Vec::new(),
-        depth: 0,
-        too_deep: false,
-    };
+    let mut l = Lowerer::new(parse, text, None, false);
     let def = l.stored_definition(root);
     (def, l.diags)
 }
 
-struct Lowerer<'t> {
+/// Like [`lower`], for a file that is edited again and again (an editor
+/// buffer): also returns a [`Reuse`] record, and given the `previous`
+/// lowering of the same file (its text, AST and record), takes every
+/// element, equation and statement the edit left alone from it instead of
+/// lowering it again (see `reuse.rs` for when that is the same). The result
+/// is exactly what [`lower`] gives.
+pub fn lower_incremental<'t>(
+    parse: &'t Parse,
+    text: &'t str,
+    previous: Option<Previous<'_>>,
+) -> (ast::StoredDefinition, Vec<Diagnostic>, Reuse) {
+    let prev = previous
+        .filter(|p| p.ast.span.file == parse.file)
+        .and_then(|p| Prev::new(p, text));
+    let root = parse.tree.root_node();
+    let mut l = Lowerer::new(parse, text, prev, true);
+    let def = l.stored_definition(root);
+    let reuse = Reuse::finish(
+        l.record.take().unwrap_or_default(),
+        l.diags.clone(),
+        l.too_deep,
+        l.reused,
+    );
+    (def, l.diags, reuse)
+}
+
+struct Lowerer<'t, 'p> {
     cursor: tree_sitter::TreeCursor<'t>,
     text: &'t str,
     file: FileId,
     diags: Vec<Diagnostic>,
     depth: u32,
     too_deep: bool,
+    /// The deepest `depth` since the item being recorded began.
+    max_depth: u32,
+    /// Entries for the next incremental lowering, when recording.
+    record: Option<Vec<Entry>>,
+    prev: Option<Prev<'p>>,
+    /// Items taken from `prev`.
+    reused: usize,
+}
+
+/// An item being recorded: see [`Lowerer::begin`].
+struct Mark {
+    index: usize,
+    depth: u32,
+    saved_max: u32,
+    diags: u32,
 }
 
 /// A node is usable when it is neither an ERROR nor a MISSING placeholder.
@@ -58,7 +96,125 @@ fn usable(n: &Node) -> bool {
     !n.is_error() && !n.is_missing()
 }
 
-impl<'t> Lowerer<'t> {
+impl<'t, 'p> Lowerer<'t, 'p> {
+    fn new(
+        parse: &'t Parse,
+        text: &'t str,
+        prev: Option<Prev<'p>>,
+        record: bool,
+    ) -> Lowerer<'t, 'p> {
+        Lowerer {
+            cursor: parse.tree.root_node().walk(),
+            text,
+            file: parse.file,
+            diags: Vec::new(),
+            depth: 0,
+            too_deep: false,
+            max_depth: 0,
+            record: record.then(Vec::new),
+            prev,
+            reused: 0,
+        }
+    }
+
+    /// Starts recording the item `n` (when recording, and when it has no
+    /// error: only error-free items are ever reused).
+    fn begin(&mut self, n: Node<'t>, cat: Cat) -> Option<Mark> {
+        let record = self.record.as_mut()?;
+        if n.has_error() {
+            return None;
+        }
+        let index = record.len();
+        record.push(Entry {
+            start: n.start_byte() as u32,
+            end: n.end_byte() as u32,
+            cat,
+            kind: n.kind_id(),
+            descendants: n.descendant_count() as u32,
+            produced: false,
+            rel_depth: 0,
+            diags: (0, 0),
+            end_index: 0,
+        });
+        let mark = Mark {
+            index,
+            depth: self.depth,
+            saved_max: self.max_depth,
+            diags: self.diags.len() as u32,
+        };
+        self.max_depth = self.depth;
+        Some(mark)
+    }
+
+    /// Finishes the record that [`Lowerer::begin`] started.
+    fn finish(&mut self, mark: Option<Mark>, produced: bool) {
+        let (Some(mark), Some(record)) = (mark, self.record.as_mut()) else {
+            return;
+        };
+        let end_index = record.len() as u32;
+        let entry = &mut record[mark.index];
+        entry.produced = produced;
+        entry.rel_depth = self.max_depth - mark.depth;
+        entry.diags = (mark.diags, self.diags.len() as u32);
+        entry.end_index = end_index;
+        self.max_depth = self.max_depth.max(mark.saved_max);
+    }
+
+    /// The item `n` taken from the previous lowering, when it may be (see
+    /// `reuse.rs`): `Some(None)` when its lowering gave nothing.
+    fn reused<T: shift::Shift>(
+        &mut self,
+        n: Node<'t>,
+        cat: Cat,
+        pick: fn(Item) -> Option<T>,
+    ) -> Option<Option<T>> {
+        let prev = self.prev.as_mut()?;
+        if n.has_error() {
+            return None;
+        }
+        let start = n.start_byte();
+        let (old_start, old_end) = prev.old_range(start, n.end_byte())?;
+        let &i = prev.reuse.by_range.get(&(old_start, old_end, cat))?;
+        let entry = prev.reuse.entries[i as usize];
+        if entry.kind != n.kind_id()
+            || entry.descendants as usize != n.descendant_count()
+            || self.depth + entry.rel_depth > MAX_DEPTH
+        {
+            return None;
+        }
+        let delta = start as i64 - i64::from(old_start);
+        let item = if entry.produced {
+            Some(reuse::moved(pick(prev.take(&entry)?)?, delta))
+        } else {
+            None
+        };
+        let reuse: &'p Reuse = prev.reuse;
+        let diag_base = self.diags.len() as u32;
+        let (d0, d1) = entry.diags;
+        self.diags.extend(
+            reuse.diagnostics[d0 as usize..d1 as usize]
+                .iter()
+                .map(|d| reuse::moved(d.clone(), delta)),
+        );
+        if let Some(record) = self.record.as_mut() {
+            let base = record.len() as u32;
+            record.extend(
+                reuse.entries[i as usize..entry.end_index as usize]
+                    .iter()
+                    .map(|e| Entry {
+                        start: (i64::from(e.start) + delta) as u32,
+                        end: (i64::from(e.end) + delta) as u32,
+                        diags: (e.diags.0 - d0 + diag_base, e.diags.1 - d0 + diag_base),
+                        end_index: e.end_index - i + base,
+                        ..*e
+                    }),
+            );
+        }
+        self.max_depth = self.max_depth.max(self.depth + entry.rel_depth);
+        self.reused += 1;
+        Some(item)
+    }
+
     fn kids(&mut self, n: Node<'t>) -> Children<'t> {
         Children::collect(&mut self.cursor, n)
     }
@@ -85,6 +241,7 @@ impl<'t> Lowerer<'t> {
             return false;
         }
         self.depth += 1;
+        self.max_depth = self.max_depth.max(self.depth);
         true
     }
 
@@ -402,6 +559,20 @@ impl<'t> Lowerer<'t> {
     // ── Elements ─────────────────────────────────────────────────────────
 
     fn element(&mut self, n: Node<'t>) -> Option<ast::Element> {
+        let pick = |item| match item {
+            Item::Element(e) => Some(e),
+            _ => None,
+        };
+        if let Some(reused) = self.reused(n, Cat::Element, pick) {
+            return reused;
+        }
+        let mark = self.begin(n, Cat::Element);
+        let r = self.element_inner(n);
+        self.finish(mark, r.is_some());
+        r
+    }
+
+    fn element_inner(&mut self, n: Node<'t>) -> Option<ast::Element> {
         match K::of(n) {
             K::ImportClause => self.import(n).map(ast::Element::Import),
             K::ExtendsClause => self.extends(n).map(ast::Element::Extends),
@@ -733,11 +904,22 @@ impl<'t> Lowerer<'t> {
     }
 
     fn equation(&mut self, n: Node<'t>) -> Option<ast::Equation> {
-        if !self.enter(n) {
-            return None;
+        let pick = |item| match item {
+            Item::Equation(e) => Some(e),
+            _ => None,
+        };
+        if let Some(reused) = self.reused(n, Cat::Equation, pick) {
+            return reused;
         }
-        let r = self.equation_inner(n);
-        self.leave();
+        let mark = self.begin(n, Cat::Equation);
+        let r = if self.enter(n) {
+            let r = self.equation_inner(n);
+            self.leave();
+            r
+        } else {
+            None
+        };
+        self.finish(mark, r.is_some());
         r
     }
 
@@ -818,11 +1000,22 @@ impl<'t> Lowerer<'t> {
     }
 
     fn statement(&mut self, n: Node<'t>) -> Option<ast::Statement> {
-        if !self.enter(n) {
-            return None;
+        let pick = |item| match item {
+            Item::Statement(s) => Some(s),
+            _ => None,
+        };
+        if let Some(reused) = self.reused(n, Cat::Statement, pick) {
+            return reused;
         }
-        let r = self.statement_inner(n);
-        self.leave();
+        let mark = self.begin(n, Cat::Statement);
+        let r = if self.enter(n) {
+            let r = self.statement_inner(n);
+            self.leave();
+            r
+        } else {
+            None
+        };
+        self.finish(mark, r.is_some());
         r
     }
 

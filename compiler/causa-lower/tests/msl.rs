@@ -189,3 +189,55 @@ fn ends_in_trailing_comment(prefix: &str, complete_ends: &[usize]) -> bool {
         }
     })
 }
+
+/// Incremental lowering (the editor's path) gives what a full lowering
+/// gives, spans and diagnostics included: every 10th MSL file, 12 chained
+/// edits each at spread-out points (inserting a space, a letter or a `;`,
+/// deleting a few bytes), each lowered from the previous result.
+#[test]
+fn incremental_lowering_of_edited_msl_files_matches_full_lowering() {
+    let Some(files) = msl_files() else { return };
+    let mut reused = 0;
+    for (i, (path, text)) in files.iter().enumerate().step_by(10) {
+        let mut text = text.clone();
+        let mut parse = causa_syntax::parse(FileId(i as u32), &text);
+        let (mut ast, _, mut reuse) = causa_lower::lower_incremental(&parse, &text, None);
+        for k in 0..12usize {
+            let mut at = text.len() * (2 * k + 1) / 24;
+            while !text.is_char_boundary(at) {
+                at -= 1;
+            }
+            let (old_end, insert) = match k % 4 {
+                0 => (at, " "),
+                1 => (at, "q"),
+                2 => (at, ";"),
+                _ => ((at + 3).min(text.len()), ""),
+            };
+            let mut old_end = old_end;
+            while !text.is_char_boundary(old_end) {
+                old_end -= 1;
+            }
+            let edit = causa_syntax::TextEdit {
+                start: at,
+                old_end,
+                new_text: insert.into(),
+            };
+            let mut edited = parse.clone();
+            let new_text = edited.edit(&text, &edit);
+            let new_parse = edited.reparse(&new_text);
+            let previous = causa_lower::Previous {
+                text: &text,
+                ast: std::borrow::Cow::Owned(ast),
+                reuse: &reuse,
+            };
+            let (new_ast, diags, new_reuse) =
+                causa_lower::lower_incremental(&new_parse, &new_text, Some(previous));
+            let (want_ast, want_diags) = causa_lower::lower(&new_parse, &new_text);
+            assert!(new_ast == want_ast, "{}: {edit:?}", path.display());
+            assert_eq!(diags, want_diags, "{}: {edit:?}", path.display());
+            reused += new_reuse.reused();
+            (text, parse, ast, reuse) = (new_text, new_parse, new_ast, new_reuse);
+        }
+    }
+    assert!(reused > 10_000, "only {reused} items were reused");
+}
