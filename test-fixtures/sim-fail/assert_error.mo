@@ -1,5 +1,4 @@
-// expect: error EX001 line=7 time=0.5 tol=1e-6 message=x too large
-// gap: assert() in an equation section is not checked during simulation (no error)
+// expect: error EX001 line=6 time=0.5 tol=1e-6 message=x too large
 model AssertError "assert(x < 0.5) fails when x reaches 0.5"
   Real x(start = 0, fixed = true);
 equation

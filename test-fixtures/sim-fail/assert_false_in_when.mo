@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=0.25 tol=1e-6 message=stop here
-// gap: assert() inside a when-equation is not checked during simulation (no error)
+// expect: error EX001 line=7 time=0.25 tol=1e-6 message=stop here
 model AssertFalseInWhen "assert(false) inside a when-equation at t = 0.25"
   Real x(start = 0, fixed = true);
 equation

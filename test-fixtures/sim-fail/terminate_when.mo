@@ -1,5 +1,4 @@
-// expect: ok line=8 time=0.4 tol=1e-6 message=reached 0.4
-// gap: terminate() is not supported by the solver lowering yet (ES001)
+// expect: ok line=7 time=0.4 tol=1e-6 message=reached 0.4
 model TerminateWhen "terminate() ends the run normally when x reaches 0.4"
   Real x(start = 0, fixed = true);
 equation

@@ -1,5 +1,4 @@
-// expect: error EX001 line=11 time=4.06 tol=0.05 message=event
-// gap: the Zeno ball passes t = 4.06 with h < 0 and no error (fewer than 100000 events)
+// expect: error EX001 line=10 time=4.06 tol=0.05 message=event
 model ZenoBouncingBall "a bouncing ball with restitution 0.8 accumulates events at t = 4.06"
   parameter Real e = 0.8;
   parameter Real g = 9.81;

@@ -114,12 +114,20 @@ pub mod codes {
     pub const ED005: Code = Code("ED005");
     /// DAE: the initialization is under-determined; states start at their start values.
     pub const WD001: Code = Code("WD001");
+    /// DAE: an `assert` whose condition the parameters decide is false (MLS 8.3.7).
+    pub const ED006: Code = Code("ED006");
+    /// DAE: an `assert` of level warning whose condition the parameters decide is false.
+    pub const WD002: Code = Code("WD002");
     /// Solve: a construct the Solver IR lowering does not support yet.
     pub const ES001: Code = Code("ES001");
     /// Solve: an initial equation cannot be used to compute the initial state.
     pub const ES002: Code = Code("ES002");
     /// Simulation: the simulation failed (integrator, event iteration, non-finite values).
     pub const EX001: Code = Code("EX001");
+    /// Simulation: an `assert` of level warning became false during the run (MLS 8.3.7).
+    pub const WX001: Code = Code("WX001");
+    /// Simulation: `terminate()` ended the run (MLS 8.3.8).
+    pub const IX001: Code = Code("IX001");
     /// Codegen: the target cannot express a feature the model uses (events, discrete variables, …).
     pub const EC001: Code = Code("EC001");
     /// Codegen: the target needs an explicit ODE, but an algebraic loop is not solved explicitly.
@@ -170,9 +178,13 @@ pub mod codes {
         (ED004, "parameter without a value"),
         (ED005, "over-determined initialization"),
         (WD001, "under-determined initialization"),
+        (ED006, "assertion failed"),
+        (WD002, "assertion warning"),
         (ES001, "not supported by the solver lowering yet"),
         (ES002, "unusable initial equation"),
         (EX001, "simulation failed"),
+        (WX001, "assertion warning during simulation"),
+        (IX001, "terminated by the model"),
         (EC001, "feature not supported by the target"),
         (EC002, "algebraic loop in an ODE-only target"),
         (EC003, "expression without a translation in the target"),

@@ -971,6 +971,7 @@ pub fn build(
                         condition,
                         message,
                         span,
+                        ..
                     } => WhenAction {
                         kind: "assert",
                         target: None,

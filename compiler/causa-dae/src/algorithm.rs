@@ -243,7 +243,8 @@ impl<'a> Expander<'a> {
                 };
                 WhenAction::Reinit { state, value, span }
             }
-            ("assert", [c, rest @ ..]) => {
+            ("assert", [c, ..]) => {
+                let (message, level) = self.assert_parts(arguments, &[]);
                 let c = self.val(c)?.into_scalar()?;
                 WhenAction::Assert {
                     condition: match &cond {
@@ -253,10 +254,8 @@ impl<'a> Expander<'a> {
                             else_value: Box::new(Expr::Bool(true)),
                         },
                     },
-                    message: match rest.first() {
-                        Some(Expr::String(s)) => s.clone(),
-                        _ => String::new(),
-                    },
+                    message,
+                    level,
                     span,
                 }
             }

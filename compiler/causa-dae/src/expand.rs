@@ -8,10 +8,11 @@ use crate::sym;
 use crate::value::Val;
 use causa_base::{Diagnostic, Span, codes};
 use causa_ir::ast::BinaryOp;
-use causa_ir::dae::{WhenAction, WhenBranch};
+use causa_ir::dae::{Assertion, AssertionLevel, WhenAction, WhenBranch};
 use causa_ir::flat::{self, Expr};
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
+use std::fmt::Write;
 
 /// A scalar variable before roles are assigned.
 pub struct Scalar<'a> {
@@ -75,11 +76,24 @@ pub struct Expander<'a> {
     pub(crate) when_actions: RefCell<Option<Vec<WhenAction>>>,
     /// The conditions of the enclosing `if`-statement branches.
     pub(crate) path: RefCell<Vec<Expr>>,
+    /// The guards of the enclosing `if`-equation branches whose conditions
+    /// are known only during simulation, innermost last (each the
+    /// conjunction of the outer ones).
+    pub(crate) eq_guards: Vec<Expr>,
+    /// Run-time `assert` equations (MLS 8.3.7).
+    pub assertions: Vec<Assertion>,
     /// External objects and the model's variables (`extcall.rs`).
     pub(crate) ext: crate::extcall::ExtState<'a>,
     /// Functions compiled for calls during simulation (`compile_fn.rs`).
     pub(crate) compile: RefCell<crate::compile_fn::CompileState>,
     pub diagnostics: Vec<Diagnostic>,
+}
+
+fn not(e: Expr) -> Expr {
+    Expr::Unary {
+        op: causa_ir::ast::UnaryOp::Not,
+        operand: Box::new(e),
+    }
 }
 
 fn unsupported(what: impl Into<String>, span: Span) -> Diagnostic {
@@ -159,6 +173,8 @@ impl<'a> Expander<'a> {
             in_value: RefCell::new(0),
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
+            eq_guards: Vec::new(),
+            assertions: Vec::new(),
             ext: crate::extcall::ExtState::new(model, None),
             compile: RefCell::new(Default::default()),
             diagnostics: Vec::new(),
@@ -466,13 +482,38 @@ impl<'a> Expander<'a> {
                 }
                 // MLS 8.3.4: each branch has the same number of equations;
                 // equation k of the branches becomes one residual.
+                // The guard of each branch, for the asserts inside.
+                let guard = |this: &Self, g: Expr| match this.eq_guards.last() {
+                    Some(outer) => sym::bin(BinaryOp::And, outer.clone(), g),
+                    None => g,
+                };
+                let mut earlier: Option<Expr> = None;
+                let mut guards = Vec::new();
+                for (c, _) in &dynamic {
+                    guards.push(guard(
+                        self,
+                        match &earlier {
+                            None => c.clone(),
+                            Some(e) => sym::bin(BinaryOp::And, not(e.clone()), c.clone()),
+                        },
+                    ));
+                    earlier = Some(match earlier {
+                        None => c.clone(),
+                        Some(e) => sym::bin(BinaryOp::Or, e, c.clone()),
+                    });
+                }
+                let else_guard = guard(self, not(earlier.unwrap_or(Expr::Bool(false))));
                 let mut else_eqs = Vec::new();
                 let mut no_whens = Vec::new();
+                self.eq_guards.push(else_guard);
                 self.equations(else_branch, &mut else_eqs, &mut no_whens);
+                self.eq_guards.pop();
                 let mut branch_eqs = Vec::new();
-                for (c, body) in dynamic {
+                for ((c, body), g) in dynamic.into_iter().zip(guards) {
                     let mut eqs = Vec::new();
+                    self.eq_guards.push(g);
                     self.equations(body, &mut eqs, &mut no_whens);
+                    self.eq_guards.pop();
                     if eqs.len() != else_eqs.len() {
                         return Err(Diagnostic::error(
                             codes::ED002,
@@ -546,12 +587,118 @@ impl<'a> Expander<'a> {
                     span,
                 });
             }
-            flat::EquationKind::Call { function, .. } => match function.as_str() {
-                "assert" => {}
+            flat::EquationKind::Call {
+                function,
+                arguments,
+                named,
+            } => match function.as_str() {
+                "assert" => self.assert_equation(arguments, named, span)?,
                 other => return Err(err(format!("the equation `{other}(…)` outside when"))),
             },
         }
         Ok(())
+    }
+
+    /// An `assert(condition, message, level)` equation (MLS 8.3.7): a
+    /// condition known here is checked now (an error, or a warning at
+    /// `AssertionLevel.warning`); one known only during simulation becomes
+    /// a run-time assertion, guarded by the enclosing `if` branches.
+    fn assert_equation(
+        &mut self,
+        arguments: &[Expr],
+        named: &[(String, Expr)],
+        span: Span,
+    ) -> Result<(), Diagnostic> {
+        let condition = arguments
+            .first()
+            .or_else(|| named.iter().find(|(n, _)| n == "condition").map(|(_, e)| e))
+            .ok_or_else(|| unsupported("`assert` without a condition", span))?;
+        let (message, level) = self.assert_parts(arguments, named);
+        let items = self
+            .expand(condition)
+            .map_err(|m| unsupported(format!("{m} is not supported in simulation yet"), span))?;
+        for c in items {
+            let known = match &c {
+                Expr::Bool(b) => Some(*b),
+                other => self.eval(other).ok().map(|v| v != 0.0),
+            };
+            let guarded = match self.eq_guards.last() {
+                Some(g) => sym::bin(BinaryOp::Or, not(g.clone()), c),
+                None => c,
+            };
+            match known {
+                Some(true) => {}
+                Some(false) if self.eq_guards.is_empty() => {
+                    let text = format!("assertion failed: {message}");
+                    let d = match level {
+                        AssertionLevel::Error => Diagnostic::error(codes::ED006, text, span),
+                        AssertionLevel::Warning => Diagnostic::warning(codes::WD002, text, span),
+                    };
+                    if level == AssertionLevel::Error {
+                        return Err(d);
+                    }
+                    self.diagnostics.push(d);
+                }
+                _ => self.assertions.push(Assertion {
+                    condition: guarded,
+                    message: message.clone(),
+                    level,
+                    span,
+                }),
+            }
+        }
+        Ok(())
+    }
+
+    /// The message and level of `assert(condition, message, level)`; the
+    /// message's parts known only during simulation read `{expression}`.
+    pub(crate) fn assert_parts(
+        &self,
+        arguments: &[Expr],
+        named: &[(String, Expr)],
+    ) -> (String, AssertionLevel) {
+        let arg = |k: usize, name: &str| {
+            arguments
+                .get(k)
+                .or_else(|| named.iter().find(|(n, _)| n == name).map(|(_, e)| e))
+        };
+        let mut message = String::new();
+        if let Some(m) = arg(1, "message") {
+            self.message_text(m, &mut message);
+        }
+        let level = match arg(2, "level").map(|l| self.scalar(l).and_then(|e| self.eval(&e))) {
+            Some(Ok(2.0)) => AssertionLevel::Warning,
+            _ => AssertionLevel::Error,
+        };
+        (message, level)
+    }
+
+    fn message_text(&self, e: &Expr, out: &mut String) {
+        match e {
+            Expr::String(s) => out.push_str(s),
+            Expr::Binary {
+                op: causa_ir::ast::BinaryOp::Add,
+                lhs,
+                rhs,
+            } => {
+                self.message_text(lhs, out);
+                self.message_text(rhs, out);
+            }
+            other => match self.val(other).and_then(Val::into_scalar) {
+                Ok(Expr::String(s)) => out.push_str(&s),
+                Ok(x) => match self.eval(&x) {
+                    Ok(v) => {
+                        let _ = write!(out, "{v}");
+                    }
+                    Err(_) => {
+                        let _ = write!(out, "{{{x}}}");
+                    }
+                },
+                Err(_) => {
+                    let _ = write!(out, "{{{other}}}");
+                }
+            },
+        }
     }
 
     fn for_loop(
@@ -615,7 +762,7 @@ impl<'a> Expander<'a> {
             flat::EquationKind::Call {
                 function,
                 arguments,
-                ..
+                named,
             } => match (function.as_str(), arguments.as_slice()) {
                 ("reinit", [x, v]) => {
                     let x = self.scalar(x).map_err(err)?;
@@ -636,14 +783,15 @@ impl<'a> Expander<'a> {
                     },
                     span,
                 }),
-                ("assert", [c, rest @ ..]) => actions.push(WhenAction::Assert {
-                    condition: self.scalar(c).map_err(err)?,
-                    message: match rest.first() {
-                        Some(Expr::String(s)) => s.clone(),
-                        _ => String::new(),
-                    },
-                    span,
-                }),
+                ("assert", [c, ..]) => {
+                    let (message, level) = self.assert_parts(arguments, named);
+                    actions.push(WhenAction::Assert {
+                        condition: self.scalar(c).map_err(err)?,
+                        message,
+                        level,
+                        span,
+                    })
+                }
                 (other, _) => return Err(err(format!("`{other}(…)`"))),
             },
             flat::EquationKind::If {

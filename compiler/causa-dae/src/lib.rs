@@ -296,6 +296,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         initialization: dae::Initialization::default(),
         experiment: experiment(model.annotation.as_deref()),
         functions,
+        assertions: std::mem::take(&mut ex.assertions),
         span: model.span,
     };
     check_parameters(&dae, &mut diagnostics);
@@ -592,6 +593,9 @@ fn check_parameters(dae: &dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     {
         collect(&e.lhs);
         collect(&e.rhs);
+    }
+    for a in &dae.assertions {
+        collect(&a.condition);
     }
     for w in &dae.whens {
         for b in &w.branches {

@@ -18,6 +18,9 @@ fn map_all(d: &mut dae::Dae, f: &mut dyn FnMut(&Expr) -> Expr) {
         e.lhs = f(&e.lhs);
         e.rhs = f(&e.rhs);
     }
+    for a in &mut d.assertions {
+        a.condition = f(&a.condition);
+    }
     for w in &mut d.whens {
         for b in &mut w.branches {
             b.condition = f(&b.condition);

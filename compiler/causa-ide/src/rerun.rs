@@ -62,6 +62,8 @@ pub fn rerun_cancellable(
     let ok = outcome.is_ok();
     match outcome {
         Ok((result, stats)) => {
+            run.diagnostics
+                .extend(crate::simulate::note_diagnostics(&stats));
             run.result = Some(result);
             run.stats = Some(stats);
         }

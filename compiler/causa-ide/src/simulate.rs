@@ -112,6 +112,50 @@ fn sim_error(e: causa_sim::SimError, fallback: Option<Span>) -> Diagnostic {
     )
 }
 
+/// The run's notes as diagnostics: assertion warnings (`WX001`) and the
+/// `terminate` that ended it (`IX001`, MLS 8.3.7/8.3.8).
+pub fn note_diagnostics(stats: &causa_sim::SimStats) -> Vec<Diagnostic> {
+    stats
+        .notes
+        .iter()
+        .map(|n| match n.kind {
+            causa_sim::NoteKind::Warning => Diagnostic::new(
+                codes::WX001,
+                causa_base::Severity::Warning,
+                format!("assertion warning: {} at time {}", n.message, n.time),
+                n.span,
+            ),
+            causa_sim::NoteKind::Terminated => Diagnostic::new(
+                codes::IX001,
+                causa_base::Severity::Info,
+                format!("terminated: {} at time {}", n.message, n.time),
+                n.span,
+            ),
+        })
+        .collect()
+}
+
+/// The assertions of `model` that have no Solver IR translation: they are
+/// not checked during the run (a warning, never a silent pass).
+fn unchecked_assertions(model: &causa_ir::solve::Model) -> Vec<Diagnostic> {
+    model
+        .assertions
+        .iter()
+        .filter(|a| !a.checked)
+        .map(|a| {
+            Diagnostic::new(
+                codes::WX001,
+                causa_base::Severity::Warning,
+                format!(
+                    "this assertion is not checked during simulation (its condition has no solver translation): {}",
+                    a.message
+                ),
+                a.span,
+            )
+        })
+        .collect()
+}
+
 /// Flattens, builds the DAE, lowers and simulates `model`. `file` is a
 /// standalone file already added to `flattener` (its parse is timed).
 pub fn simulate(
@@ -187,6 +231,7 @@ pub fn simulate(
         }
     };
     run.phase("solve", true, t);
+    run.diagnostics.extend(unchecked_assertions(&model_ir));
     if std::env::var("CAUSA_DUMP").is_ok_and(|v| v.split(',').any(|s| s == "solve")) {
         eprintln!("{model_ir}");
     }
@@ -242,6 +287,7 @@ pub fn simulate(
     let t = Instant::now();
     match causa_sim::simulate(&model_ir, &registry, &config) {
         Ok((result, stats)) => {
+            run.diagnostics.extend(note_diagnostics(&stats));
             run.result = Some(result);
             run.stats = Some(stats);
             run.phase("simulate", true, t);

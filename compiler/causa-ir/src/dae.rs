@@ -24,7 +24,7 @@
 
 use crate::flat::{self, Expr};
 use causa_base::Span;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::{self, Write};
 
 /// A model as a hybrid DAE (MLS Appendix B).
@@ -60,7 +60,31 @@ pub struct Dae {
     /// during simulation; expressions call their outputs by
     /// [`crate::solve::Function::callable`] names.
     pub functions: Vec<crate::solve::Function>,
+    /// `assert(…)` equations whose condition is known only during
+    /// simulation (MLS 8.3.7), checked at every accepted step and event.
+    pub assertions: Vec<Assertion>,
     pub span: Span,
+}
+
+/// A run-time `assert(condition, message, level)` of an equation section
+/// (MLS 8.3.7); the condition includes the guards of enclosing `if`
+/// branches (`not guard or condition`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Assertion {
+    pub condition: Expr,
+    /// The message with its run-time parts as `{expression}`.
+    pub message: String,
+    pub level: AssertionLevel,
+    pub span: Span,
+}
+
+/// `AssertionLevel` (MLS 8.3.7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AssertionLevel {
+    /// The run fails where the condition becomes false.
+    Error,
+    /// A warning once, and the run goes on.
+    Warning,
 }
 
 /// The role of a scalar variable (MLS B.1).
@@ -166,10 +190,11 @@ pub enum WhenAction {
     },
     /// `terminate("...")` (MLS 8.3.8).
     Terminate { message: String, span: Span },
-    /// `assert(condition, "...")` inside a `when` (MLS 8.3.7).
+    /// `assert(condition, "...", level)` inside a `when` (MLS 8.3.7).
     Assert {
         condition: Expr,
         message: String,
+        level: AssertionLevel,
         span: Span,
     },
 }
@@ -331,6 +356,13 @@ impl fmt::Display for Dae {
                     }
                 }
             }
+        }
+        for a in &self.assertions {
+            let level = match a.level {
+                AssertionLevel::Error => "",
+                AssertionLevel::Warning => ", AssertionLevel.warning",
+            };
+            let _ = writeln!(out, "assert({}, \"{}\"{level})", a.condition, a.message);
         }
         for (i, z) in self.zero_crossings.iter().enumerate() {
             let _ = writeln!(out, "zero crossing z{i}: {}", z.relation);

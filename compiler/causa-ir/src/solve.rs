@@ -708,6 +708,37 @@ impl Sparsity {
     }
 }
 
+/// What a run-time check does when it stops holding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AssertionKind {
+    /// `assert(…)` (level error, MLS 8.3.7): the run fails there.
+    Error,
+    /// `assert(…, AssertionLevel.warning)`: a warning, once; the run goes on.
+    Warning,
+    /// `terminate(…)` (MLS 8.3.8): the run ends there, successfully.
+    Terminate,
+}
+
+/// A run-time check: output `k` of [`Model::assertion_checks`] is nonzero
+/// while check `k` holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Assertion {
+    pub kind: AssertionKind,
+    pub message: String,
+    pub span: Option<Span>,
+    /// The condition reads continuous values (it can stop holding between
+    /// events; the simulator locates where). A check of a `when` (its flag
+    /// is a discrete variable) changes only at events.
+    pub continuous: bool,
+    /// `false`: the condition has no Solver IR translation; its output is
+    /// constant 1 and the check is reported as not made.
+    pub checked: bool,
+}
+
+fn no_checks() -> Program {
+    Program::new("assertions", 0)
+}
+
 /// A solver-ready hybrid model (see the module documentation).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Model {
@@ -738,6 +769,12 @@ pub struct Model {
     /// The initialization system, when initial equations need solving.
     #[serde(default)]
     pub initial: Option<InitSystem>,
+    /// Run-time `assert` and `terminate` checks, evaluated by
+    /// [`Model::assertion_checks`] (inputs as the zero crossings).
+    #[serde(default)]
+    pub assertions: Vec<Assertion>,
+    #[serde(default = "no_checks")]
+    pub assertion_checks: Program,
     pub span: Option<Span>,
 }
 

@@ -144,6 +144,8 @@ impl ModelBuilder {
                 functions: Vec::new(),
                 external_objects: Vec::new(),
                 compiled_functions: Vec::new(),
+                assertions: Vec::new(),
+                assertion_checks: Program::new("assertions", 0),
                 jacobian_sparsity: None,
                 initial: None,
                 span: None,

@@ -45,6 +45,22 @@ pub use simulate::{Method, SimConfig, SimStats, simulate};
 use causa_base::Span;
 use std::fmt;
 
+/// What a run reports besides its result: an `assert` of level warning
+/// that stopped holding, or the `terminate` that ended it (MLS 8.3.7/8.3.8).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimNote {
+    pub kind: NoteKind,
+    pub message: String,
+    pub span: Option<Span>,
+    pub time: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoteKind {
+    Warning,
+    Terminated,
+}
+
 /// A simulation failure: what went wrong, where in the source, and when.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimError {

@@ -14,14 +14,14 @@
 //! crosses `h = 0` upwards at once): that event resets the relation
 //! `h < 0`, which the next bounce's edge needs (MLS 8.5).
 
-use crate::SimError;
 use crate::exec::BackendKind;
 use crate::functions::Registry;
 use crate::implicit;
 use crate::result::SimResult;
 use crate::rk45::Rk45;
 use crate::system::{Form, System, SystemConfig};
-use causa_ir::solve::Model;
+use crate::{NoteKind, SimError, SimNote};
+use causa_ir::solve::{AssertionKind, Model};
 use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Instant;
@@ -118,6 +118,8 @@ pub struct SimStats {
     pub events: u64,
     /// Times of the events, in order (state and time events).
     pub event_times: Vec<f64>,
+    /// Assertion warnings and the `terminate` that ended the run.
+    pub notes: Vec<SimNote>,
 }
 
 /// Simulate `model` and return the result on the output grid plus both
@@ -201,6 +203,7 @@ pub fn simulate(
         jvp_evals: s.counters.jvp_evals,
         events: driver.event_times.len() as u64,
         event_times: std::mem::take(&mut driver.event_times),
+        notes: std::mem::take(&mut driver.notes),
     };
     drop(s);
     Ok((driver.result, stats))
@@ -263,6 +266,17 @@ pub struct Driver {
     pub result: SimResult,
     pub event_times: Vec<f64>,
     recorded: Vec<bool>,
+    /// The run-time checks (`assert`, `terminate`) and their values.
+    checks: Vec<causa_ir::solve::Assertion>,
+    check_values: Vec<f64>,
+    /// Warnings given (once per assertion, MLS 8.3.7).
+    warned: Vec<bool>,
+    pub notes: Vec<SimNote>,
+    /// A `terminate` ended the run.
+    terminated: bool,
+    /// The last event left a crossing in progress: the next step ends
+    /// just after it ([`Driver::crossing_in_progress`]).
+    probe_after: Option<f64>,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -270,6 +284,18 @@ pub struct Driver {
 /// sub-clocks, MLS 16.5.2) round differently at the instants they share.
 fn coincidence(t: f64) -> f64 {
     1e-12 * t.abs().max(1.0)
+}
+
+/// Zeno detection: this many state events within `ZENO_WINDOW` of the
+/// run's time span is an accumulation point, not a resolvable sequence
+/// (a run would need more than 1e7 such events to reach its stop time).
+const ZENO_EVENTS: usize = 20;
+const ZENO_WINDOW: f64 = 1e-6;
+
+/// The look-ahead after an event whose crossing is in progress: far
+/// below the run's resolution, far above round-off at `t`.
+fn probe_step(t: f64, span: f64) -> f64 {
+    (1e-10 * span).max(1e-9 * t.abs()).max(1e-14)
 }
 
 fn sgn(v: f64) -> f64 {
@@ -351,7 +377,118 @@ impl Driver {
             result: SimResult::new(names),
             event_times: Vec::new(),
             recorded,
+            check_values: vec![1.0; model.assertions.len()],
+            warned: vec![false; model.assertions.len()],
+            checks: model.assertions.clone(),
+            notes: Vec::new(),
+            terminated: false,
+            probe_after: None,
         }
+    }
+
+    /// Indices of the checks that do not hold at `(t, u)` (continuous ones
+    /// only with `continuous_only`), leaving out warnings already given.
+    fn failing_checks(&mut self, t: f64, u: &[f64], continuous_only: bool) -> Vec<usize> {
+        if self.checks.is_empty() {
+            return Vec::new();
+        }
+        let mut v = std::mem::take(&mut self.check_values);
+        self.sys.borrow_mut().assertion_checks(t, u, &mut v);
+        let failing = (0..self.checks.len())
+            .filter(|&k| {
+                let c = &self.checks[k];
+                v[k] == 0.0
+                    && c.checked
+                    && (c.continuous || !continuous_only)
+                    && !(c.kind == AssertionKind::Warning && self.warned[k])
+            })
+            .collect();
+        self.check_values = v;
+        failing
+    }
+
+    /// Act on the checks that fail at `t`: an error ends the run with the
+    /// assertion's message, a warning is noted once, a `terminate` ends
+    /// the run successfully at `t` (MLS 8.3.7, 8.3.8).
+    fn act_on_checks(&mut self, t: f64, failing: &[usize]) -> Result<(), SimError> {
+        for &k in failing {
+            let c = &self.checks[k];
+            match c.kind {
+                AssertionKind::Error => {
+                    return Err(SimError::new(format!("assertion failed: {}", c.message))
+                        .at(c.span)
+                        .at_time(t));
+                }
+                AssertionKind::Warning => {
+                    self.warned[k] = true;
+                    self.notes.push(SimNote {
+                        kind: NoteKind::Warning,
+                        message: c.message.clone(),
+                        span: c.span,
+                        time: t,
+                    });
+                }
+                AssertionKind::Terminate => {
+                    if !self.terminated {
+                        self.terminated = true;
+                        self.notes.push(SimNote {
+                            kind: NoteKind::Terminated,
+                            message: c.message.clone(),
+                            span: c.span,
+                            time: t,
+                        });
+                    }
+                }
+            }
+        }
+        if self.terminated {
+            self.stop = t;
+        }
+        Ok(())
+    }
+
+    /// The earliest time in `(t0, t1]` where one of the continuous checks
+    /// that fail at `t1` stops holding, by bisection on the step's dense
+    /// output, with the checks failing there.
+    fn locate_check(
+        &mut self,
+        stepper: &dyn Stepper,
+        t0: f64,
+        t1: f64,
+        failing: &[usize],
+    ) -> Result<(f64, Vec<usize>), SimError> {
+        let n = stepper.u().len();
+        let mut buf = vec![0.0; n];
+        let mut vals = vec![0.0; self.checks.len()];
+        let mut fails_at = |t: f64, this: &mut Self| -> Result<bool, SimError> {
+            stepper.interpolate(t, &mut buf)?;
+            this.sys.borrow_mut().assertion_checks(t, &buf, &mut vals);
+            Ok(failing.iter().any(|&k| vals[k] == 0.0))
+        };
+        let (mut a, mut b) = (t0, t1);
+        let tol = 1e-13 * t1.abs().max(1.0);
+        while b - a > tol {
+            let c = 0.5 * (a + b);
+            if c <= a || c >= b {
+                break;
+            }
+            if fails_at(c, self)? {
+                b = c;
+            } else {
+                a = c;
+            }
+        }
+        stepper.interpolate(b, &mut buf)?;
+        let at_b = self.failing_checks(b, &buf, true);
+        let at_b: Vec<usize> = at_b.into_iter().filter(|k| failing.contains(k)).collect();
+        Ok((
+            b,
+            if at_b.is_empty() {
+                failing.to_vec()
+            } else {
+                at_b
+            },
+        ))
     }
 
     fn record(&mut self, t: f64, u: &[f64]) {
@@ -479,6 +616,8 @@ impl Driver {
         self.iterate(t0, u, &indicators)?;
         self.clear_indicators(&indicators);
         self.record(t0, u);
+        let failing = self.failing_checks(t0, u, false);
+        self.act_on_checks(t0, &failing)?;
         self.reset_signs(t0, u);
         Ok(())
     }
@@ -612,14 +751,34 @@ impl Driver {
         self.clear_indicators(indicators);
         self.record(te, &u);
         self.event_times.push(te);
-        if self.event_times.len() as u64 > self.max_events {
+        let failing = self.failing_checks(te, &u, false);
+        self.act_on_checks(te, &failing)?;
+        // Events that accumulate: ZENO_EVENTS state events in a window far
+        // shorter than the run resolves (a Zeno point, a sliding mode).
+        let n = self.event_times.len();
+        let window = |this: &Self| te - this.event_times[n - 1 - ZENO_EVENTS];
+        let accumulate = indicators.is_empty()
+            && n > ZENO_EVENTS
+            && window(self) < ZENO_WINDOW * (self.stop - self.start);
+        if accumulate || n as u64 > self.max_events {
             // The crossing nearest zero is the one that keeps firing.
             self.eval_z(te, &u);
             let near =
                 (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()));
+            let what = if accumulate {
+                format!(
+                    "events accumulate (Zeno behaviour or chattering): {} events within {:e} s",
+                    ZENO_EVENTS,
+                    window(self)
+                )
+            } else {
+                format!(
+                    "more than {} events (an event storm or Zeno behaviour)",
+                    self.max_events
+                )
+            };
             return Err(SimError::new(format!(
-                "more than {} events (an event storm or Zeno behaviour){}",
-                self.max_events,
+                "{what}{}",
                 near.map_or(String::new(), |i| format!(
                     "; zero crossing {i} keeps firing (value {:e})",
                     self.z[i]
@@ -630,7 +789,37 @@ impl Driver {
         }
         stepper.restart(te, &u)?;
         self.reset_signs(te, &u);
+        self.probe_after = self.crossing_in_progress(te, &u).then_some(te);
         Ok(())
+    }
+
+    /// Whether a zero crossing sits at zero (to round-off) at the event
+    /// instant `t` and moves across it at once (a ball that bounced at
+    /// `h = -1e-18` rising): the next step must then be short, or it may
+    /// cross zero and come back unseen (two sign changes in one step).
+    fn crossing_in_progress(&mut self, t: f64, u: &[f64]) -> bool {
+        if self.z.is_empty() {
+            return false;
+        }
+        let mut s = self.sys.borrow_mut();
+        let nx = s.nx;
+        if nx == 0 {
+            return false;
+        }
+        let mut xdot = vec![0.0; nx];
+        s.state_derivatives(t, u, &mut xdot);
+        let dt = probe_step(t, self.stop - self.start);
+        let mut ahead = u.to_vec();
+        for (a, d) in ahead.iter_mut().zip(&xdot) {
+            *a += dt * d;
+        }
+        let mut z1 = vec![0.0; self.z.len()];
+        s.zero_crossings(t + dt, &ahead, &mut z1);
+        drop(s);
+        self.z
+            .iter()
+            .zip(&z1)
+            .any(|(&z0, &z1)| z1.is_finite() && sgn(z1) != sgn(z0) && sgn(z1) != 0.0)
     }
 
     /// The wall-time limit (`--wall-limit`), kept by the system.
@@ -680,11 +869,14 @@ impl Driver {
 
     /// Integrate from the stepper's time to the stop time.
     pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
-        while stepper.t() < self.stop {
+        while stepper.t() < self.stop && !self.terminated {
             let t0 = stepper.t();
             self.check_deadline(t0)?;
             let time_event = self.next_time_event().filter(|&(te, _)| te <= self.stop);
-            let t_limit = time_event.map_or(self.stop, |(te, _)| te.min(self.stop));
+            let mut t_limit = time_event.map_or(self.stop, |(te, _)| te.min(self.stop));
+            if let Some(te) = self.probe_after.take() {
+                t_limit = t_limit.min(te + probe_step(te, self.stop - self.start));
+            }
             if let Err(e) = stepper.step(t_limit) {
                 // A trial point where `f` was not finite explains the failure.
                 let s = self.sys.borrow();
@@ -707,14 +899,39 @@ impl Driver {
             if u1.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::new("the state became non-finite").at_time(t1));
             }
+            // A check that stops holding inside the step: where, first.
+            let failing = self.failing_checks(t1, &u1, true);
+            let failed_at = if failing.is_empty() {
+                None
+            } else {
+                Some(self.locate_check(&*stepper, t0, t1, &failing)?)
+            };
             self.eval_z(t1, &u1);
-            if let Some(te) = self.locate(stepper, t0, t1)? {
+            let crossing = self.locate(stepper, t0, t1)?;
+            if let Some((tf, failing)) = failed_at
+                && crossing.is_none_or(|te| tf < te)
+            {
+                let errors = failing
+                    .iter()
+                    .any(|&k| self.checks[k].kind == AssertionKind::Error);
+                if errors {
+                    self.emit_grid_until(stepper, tf, false)?;
+                    let mut u = vec![0.0; u1.len()];
+                    stepper.interpolate(tf, &mut u)?;
+                    self.record(tf, &u);
+                }
+                self.act_on_checks(tf, &failing)?;
+            }
+            if let Some(te) = crossing {
                 // A crossing at a time event's instant is one event with it.
                 let indicators = match time_event {
                     Some((tt, _)) if (te - tt).abs() <= coincidence(tt) => self.due(tt),
                     _ => Vec::new(),
                 };
                 self.event(stepper, te, &indicators)?;
+                if self.terminated {
+                    break;
+                }
                 continue;
             }
             // Unmask crossings that have left the band.
@@ -728,6 +945,9 @@ impl Driver {
             {
                 let indicators = self.due(te);
                 self.event(stepper, te, &indicators)?;
+                if self.terminated {
+                    break;
+                }
                 continue;
             }
             let n0 = self.result.len();

@@ -53,6 +53,7 @@ const K_UPDATE: usize = 4;
 const K_OUT: usize = 5;
 const K_MASS: usize = 6;
 const K_INIT: usize = 7;
+const K_CHECKS: usize = 8;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -179,6 +180,7 @@ impl System {
             program_or_empty(Some(&model.outputs), "outputs", 0),
             mass,
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
+            model.assertion_checks.clone(),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -519,6 +521,12 @@ impl System {
 
     pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_ZC, t, u, out);
+    }
+
+    /// The run-time checks at `(t, u)`: nonzero while each holds
+    /// ([`causa_ir::solve::Model::assertions`]).
+    pub fn assertion_checks(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_CHECKS, t, u, out);
     }
 
     /// One pass of the event update: `out = [x_new; d_new]`, reading `pre`

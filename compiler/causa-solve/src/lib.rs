@@ -687,6 +687,41 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             discretes.push(var(&format!("$when{w}.{k}"), 0.0, None, b.span));
         }
     }
+    // Run-time checks (MLS 8.3.7, 8.3.8): each `assert`/`terminate` of a
+    // `when` sets a flag (a discrete variable) in the event update; the
+    // `assert` equations are checked from the continuous values.
+    let mut assertions: Vec<solve::Assertion> = Vec::new();
+    let mut check_flags: HashMap<(usize, usize), u32> = HashMap::new();
+    for (k, b) in d.whens.iter().flat_map(|w| &w.branches).enumerate() {
+        for (i, a) in b.actions.iter().enumerate() {
+            let (kind, message, span) = match a {
+                dae::WhenAction::Assert {
+                    level,
+                    message,
+                    span,
+                    ..
+                } => (assertion_kind(*level), message, span),
+                dae::WhenAction::Terminate { message, span } => {
+                    (solve::AssertionKind::Terminate, message, span)
+                }
+                _ => continue,
+            };
+            check_flags.insert((k, i), discretes.len() as u32);
+            discretes.push(var(
+                &format!("$check{}", assertions.len()),
+                0.0,
+                None,
+                *span,
+            ));
+            assertions.push(solve::Assertion {
+                kind,
+                message: message.clone(),
+                span: Some(*span),
+                continuous: false,
+                checked: true,
+            });
+        }
+    }
     let mut samples = Vec::new();
     let mut time_events = Vec::new();
     for (k, s) in d.samples.iter().enumerate() {
@@ -938,6 +973,43 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         }
     }
 
+    // The run-time checks: 1 while each holds. Relations are evaluated as
+    // written (no event semantics): the simulator locates where a
+    // condition stops holding between events.
+    for a in &d.assertions {
+        assertions.push(solve::Assertion {
+            kind: assertion_kind(a.level),
+            message: a.message.clone(),
+            span: Some(a.span),
+            continuous: true,
+            checked: true,
+        });
+    }
+    let mut ck = Emitter::new("assertions", assertions.len(), &names, Mode::Loads);
+    ck.no_event = 1;
+    let n_flags = assertions.len() - d.assertions.len();
+    let mut flag_slots: Vec<u32> = check_flags.values().copied().collect();
+    flag_slots.sort_unstable();
+    for (i, slot) in flag_slots.into_iter().enumerate() {
+        ck.span = assertions[i].span;
+        let flag = ck.load(Slot::D, slot);
+        let holds = ck.un(UnaryOp::Not, flag);
+        ck.store(i, holds);
+    }
+    for (j, a) in d.assertions.iter().enumerate() {
+        let i = n_flags + j;
+        ck.span = Some(a.span);
+        match ck.expr(&a.condition) {
+            Ok(r) => ck.store(i, r),
+            Err(_) => {
+                // Reported as not checked, never as holding silently.
+                assertions[i].checked = false;
+                let one = ck.c(1.0);
+                ck.store(i, one);
+            }
+        }
+    }
+
     // The event update: [x_new; d_new].
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
@@ -1006,7 +1078,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Some(e) => up.bin(BinaryOp::Or, e, edge),
                 None => edge,
             });
-            for a in &b.actions {
+            for (ai, a) in b.actions.iter().enumerate() {
                 match a {
                     dae::WhenAction::Assign {
                         target,
@@ -1055,9 +1127,35 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                             Err(m) => guard(Err(m), *span),
                         }
                     }
-                    dae::WhenAction::Assert { .. } => {}
+                    dae::WhenAction::Assert {
+                        condition, span, ..
+                    } => {
+                        // The flag: the assertion failed where the branch fired.
+                        up.span = Some(*span);
+                        let slot = check_flags[&(k - 1, ai)] as usize;
+                        match up.expr(condition) {
+                            Ok(holds) => {
+                                let failed = up.un(UnaryOp::Not, holds);
+                                let cur = d_new[slot];
+                                d_new[slot] = up.push(Op::Select {
+                                    cond: active,
+                                    a: failed,
+                                    b: cur,
+                                });
+                            }
+                            Err(m) => guard(Err(m), *span),
+                        }
+                    }
                     dae::WhenAction::Terminate { span, .. } => {
-                        guard(Err("terminate()".into()), *span);
+                        up.span = Some(*span);
+                        let slot = check_flags[&(k - 1, ai)] as usize;
+                        let one = up.c(1.0);
+                        let cur = d_new[slot];
+                        d_new[slot] = up.push(Op::Select {
+                            cond: active,
+                            a: one,
+                            b: cur,
+                        });
                     }
                 }
             }
@@ -1196,8 +1294,17 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        assertions,
+        assertion_checks: ck.program,
         span: Some(d.span),
     })
+}
+
+fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
+    match level {
+        dae::AssertionLevel::Error => solve::AssertionKind::Error,
+        dae::AssertionLevel::Warning => solve::AssertionKind::Warning,
+    }
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
