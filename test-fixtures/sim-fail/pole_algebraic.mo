@@ -1,5 +1,4 @@
-// expect: error EX001 line=8 time=0.5 tol=1e-3 message=pole
-// gap: the integrator steps over the pole of 1/(x - 0.5): finite but wrong values, no error
+// expect: error EX001 line=7 time=0.5 tol=1e-3 message=pole
 model PoleAlgebraic "y = 1/(x - 0.5) while x passes 0.5: the integrator must not step over the pole"
   Real x(start = 0, fixed = true);
   Real y;

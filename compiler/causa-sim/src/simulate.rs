@@ -277,6 +277,10 @@ pub struct Driver {
     /// The last event left a crossing in progress: the next step ends
     /// just after it ([`Driver::crossing_in_progress`]).
     probe_after: Option<f64>,
+    /// The algebraic variables' names, and the denominators of their
+    /// divisions at the last accepted point (pole monitoring).
+    algebraic_names: Vec<String>,
+    poles_prev: Vec<f64>,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -383,7 +387,98 @@ impl Driver {
             notes: Vec::new(),
             terminated: false,
             probe_after: None,
+            algebraic_names: model.algebraics.iter().map(|v| v.name.clone()).collect(),
+            poles_prev: Vec::new(),
         }
+    }
+
+    /// The algebraic variables' program outputs and the denominators of
+    /// its divisions at `(t, u)`: `(head, denominators)` in one vector split
+    /// at `ny`. Empty when nothing is monitored.
+    fn pole_values(&mut self, t: f64, u: &[f64]) -> (Vec<f64>, usize) {
+        let mut s = self.sys.borrow_mut();
+        if s.pole_spans.is_empty() {
+            return (Vec::new(), 0);
+        }
+        let n_head = s.ny;
+        let mut out = vec![0.0; n_head + s.pole_spans.len()];
+        s.pole_denominators(t, u, &mut out);
+        (out, n_head)
+    }
+
+    /// A denominator of an algebraic variable's division that changed sign
+    /// in the step `(t0, t1]` where the variable's value grows without
+    /// bound (a pole, not a removable or guarded division): an error naming
+    /// the variable, the division's span and the time.
+    fn check_poles(
+        &mut self,
+        stepper: &dyn Stepper,
+        t0: f64,
+        t1: f64,
+        u1: &[f64],
+        before: Option<f64>,
+    ) -> Result<(), SimError> {
+        let (v1, n_head) = self.pole_values(t1, u1);
+        if v1.is_empty() {
+            return Ok(());
+        }
+        let prev = std::mem::replace(&mut self.poles_prev, v1[n_head..].to_vec());
+        if prev.len() != v1.len() - n_head {
+            return Ok(());
+        }
+        let changed: Vec<usize> = (0..prev.len())
+            .filter(|&k| sgn(prev[k]) * sgn(v1[n_head + k]) < 0.0)
+            .collect();
+        if changed.is_empty() {
+            return Ok(());
+        }
+        let n = u1.len();
+        let mut buf = vec![0.0; n];
+        let mut at = |this: &mut Self, t: f64| -> Result<Vec<f64>, SimError> {
+            stepper.interpolate(t, &mut buf)?;
+            Ok(this.pole_values(t, &buf).0)
+        };
+        let head0 = at(self, t0)?;
+        for k in changed {
+            let s0 = sgn(prev[k]);
+            let (mut a, mut b) = (t0, t1);
+            let tol = 1e-13 * t1.abs().max(1.0);
+            while b - a > tol {
+                let c = 0.5 * (a + b);
+                if c <= a || c >= b {
+                    break;
+                }
+                if sgn(at(self, c)?[n_head + k]) == s0 {
+                    a = c;
+                } else {
+                    b = c;
+                }
+            }
+            let tp = 0.5 * (a + b);
+            if before.is_some_and(|te| tp >= te) {
+                continue;
+            }
+            let delta = probe_step(tp, self.stop - self.start).max(4.0 * tol);
+            let left = at(self, tp - delta)?;
+            let right = at(self, tp + delta)?;
+            let blown = (0..n_head).find(|&j| {
+                let scale = 1.0 + head0[j].abs() + v1[j].abs();
+                [left[j], right[j]]
+                    .iter()
+                    .any(|y| !y.is_finite() || y.abs() > 1e6 * scale)
+            });
+            if let Some(j) = blown {
+                let name = self.algebraic_names.get(j).cloned().unwrap_or_default();
+                let span = self.sys.borrow().pole_spans[k];
+                return Err(SimError::new(format!(
+                    "the variable `{name}` passes through a pole: a division by a value that changes sign ({name} = {:e} just before, {:e} just after)",
+                    left[j], right[j]
+                ))
+                .at(span)
+                .at_time(tp));
+            }
+        }
+        Ok(())
     }
 
     /// Indices of the checks that do not hold at `(t, u)` (continuous ones
@@ -619,6 +714,8 @@ impl Driver {
         let failing = self.failing_checks(t0, u, false);
         self.act_on_checks(t0, &failing)?;
         self.reset_signs(t0, u);
+        let (v, n_head) = self.pole_values(t0, u);
+        self.poles_prev = v.get(n_head..).map(<[f64]>::to_vec).unwrap_or_default();
         Ok(())
     }
 
@@ -789,6 +886,8 @@ impl Driver {
         }
         stepper.restart(te, &u)?;
         self.reset_signs(te, &u);
+        let (v, n_head) = self.pole_values(te, &u);
+        self.poles_prev = v.get(n_head..).map(<[f64]>::to_vec).unwrap_or_default();
         self.probe_after = self.crossing_in_progress(te, &u).then_some(te);
         Ok(())
     }
@@ -923,6 +1022,7 @@ impl Driver {
                 self.act_on_checks(tf, &failing)?;
             }
             if let Some(te) = crossing {
+                self.check_poles(&*stepper, t0, t1, &u1, Some(te))?;
                 // A crossing at a time event's instant is one event with it.
                 let indicators = match time_event {
                     Some((tt, _)) if (te - tt).abs() <= coincidence(tt) => self.due(tt),
@@ -943,6 +1043,7 @@ impl Driver {
             if let Some((te, _)) = time_event
                 && t1 >= te
             {
+                self.check_poles(&*stepper, t0, t1, &u1, Some(te))?;
                 let indicators = self.due(te);
                 self.event(stepper, te, &indicators)?;
                 if self.terminated {
@@ -977,6 +1078,8 @@ impl Driver {
                         .at_time(t),
                 );
             }
+            // A pole stepped over between the recorded points.
+            self.check_poles(&*stepper, t0, t1, &u1, None)?;
         }
         if self.interval.is_none() || self.result.time.last() != Some(&self.stop) {
             let u = stepper.u();

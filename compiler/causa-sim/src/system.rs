@@ -54,6 +54,7 @@ const K_OUT: usize = 5;
 const K_MASS: usize = 6;
 const K_INIT: usize = 7;
 const K_CHECKS: usize = 8;
+const K_POLES: usize = 9;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -73,6 +74,8 @@ pub struct System {
     mixed: bool,
     pub nd: usize,
     pub nz: usize,
+    /// The spans of the divisions whose denominators [`System::pole_denominators`] gives.
+    pub pole_spans: Vec<Option<causa_base::Span>>,
     pub n_out: usize,
     pub p: Vec<f64>,
     pub d: Vec<f64>,
@@ -166,6 +169,7 @@ impl System {
                 (dae.residual.clone(), jvp, alg, mass)
             }
         };
+        let (poles, pole_spans) = pole_monitor(&alg);
         let functions: FunctionTable = partials.finish(&functions);
         let main_program = main.clone();
         let alg_program = alg.clone();
@@ -181,6 +185,7 @@ impl System {
             mass,
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
             model.assertion_checks.clone(),
+            poles.clone(),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -204,6 +209,7 @@ impl System {
             mixed,
             nd,
             nz: model.n_zero_crossings(),
+            pole_spans,
             n_out: model.outputs.n_out as usize,
             p: model.parameters.iter().map(|v| v.start).collect(),
             d: model.discretes.iter().map(|v| v.start).collect(),
@@ -519,6 +525,34 @@ impl System {
         out.copy_from_slice(&self.xdot);
     }
 
+    /// The algebraic variables' program at `(t, u)` followed by the
+    /// denominators of its divisions by time-varying values
+    /// ([`System::pole_spans`]); `out` has `ny + pole_spans.len()` entries.
+    pub fn pole_denominators(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.fill_derived(t, u);
+        let nx = self.nx;
+        let inputs = match self.form {
+            Form::Ode => Inputs {
+                t,
+                x: u,
+                xdot: &self.xdot,
+                p: &self.p,
+                d: &self.d,
+                ..Inputs::default()
+            },
+            Form::Dae => Inputs {
+                t,
+                x: &u[..nx],
+                xdot: &self.xdot,
+                y: &u[nx..],
+                p: &self.p,
+                d: &self.d,
+                ..Inputs::default()
+            },
+        };
+        self.backend.eval(K_POLES, &inputs, out);
+    }
+
     pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_ZC, t, u, out);
     }
@@ -578,6 +612,57 @@ impl System {
     pub fn initial_residuals(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_INIT, t, u, out);
     }
+}
+
+/// The program of the denominators of `alg`'s divisions (and negative
+/// integer powers) by values that vary during the run, with their spans: a
+/// sign change between two accepted steps is a pole the integrator does
+/// not see (an algebraic variable is not integrated).
+fn pole_monitor(alg: &Program) -> (Program, Vec<Option<causa_base::Span>>) {
+    use causa_ir::solve::{BinaryOp, Op, Reg};
+    const MAX_MONITORS: usize = 4096;
+    let mut varying = vec![false; alg.insts.len()];
+    let mut insts = Vec::with_capacity(alg.insts.len());
+    let mut denominators = Vec::new();
+    for (i, inst) in alg.insts.iter().enumerate() {
+        let v = |r: &Reg| varying[r.0 as usize];
+        let this = match &inst.op {
+            Op::Const(_) | Op::Store { .. } => false,
+            Op::Load { slot, .. } => !matches!(slot, Slot::P),
+            Op::Unary(_, a) | Op::PowI(a, _) => v(a),
+            Op::Binary(_, a, b) | Op::Compare { a, b, .. } => v(a) || v(b),
+            Op::Select { cond, a, b } => v(cond) || v(a) || v(b),
+            Op::Call { args, .. } => args.iter().any(v),
+        };
+        match &inst.op {
+            Op::Binary(BinaryOp::Div, _, b) | Op::PowI(b, ..)
+                if varying[b.0 as usize]
+                    && denominators.len() < MAX_MONITORS
+                    && !matches!(inst.op, Op::PowI(_, n) if n >= 0) =>
+            {
+                denominators.push((*b, inst.span));
+                insts.push(inst.clone());
+            }
+            _ => insts.push(inst.clone()),
+        }
+        varying[i] = this;
+    }
+    // Outputs: the algebraics as in `alg`, then the denominators.
+    let n_alg = alg.n_out;
+    let mut p = Program::new("poles", n_alg + denominators.len() as u32);
+    p.insts = insts;
+    let mut spans = Vec::with_capacity(denominators.len());
+    for (k, (r, span)) in denominators.into_iter().enumerate() {
+        p.insts.push(causa_ir::solve::Inst {
+            op: Op::Store {
+                index: n_alg + k as u32,
+                src: r,
+            },
+            span,
+        });
+        spans.push(span);
+    }
+    (p, spans)
 }
 
 fn check_len(program: &Program, n: usize) -> Result<(), SimError> {
