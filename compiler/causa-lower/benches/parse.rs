@@ -305,6 +305,7 @@ fn main() {
         let mut times = Vec::new();
         let mut full_lower = Vec::new();
         let mut incremental_lower = Vec::new();
+        let mut reparses = Vec::new();
         for k in 0..n_edits {
             let mut at = text.len() * (k + 1) / (n_edits + 1);
             while !text.is_char_boundary(at) {
@@ -336,12 +337,15 @@ fn main() {
             let new_text = tree.edit(&text, &edit);
             let reparsed = tree.reparse(&new_text);
             times.push(t.elapsed().as_secs_f64());
-            // The editor's next step: lowering the new tree, in full and
-            // reusing the previous lowering.
+            reparses.push((new_text, reparsed));
+        }
+        // The editor's next step, timed apart so the reparses above run
+        // as before: lowering each new tree, in full and reusing the
+        // previous lowering (owned, as the editor's session usually has it).
+        for (new_text, reparsed) in &reparses {
             let t = Instant::now();
-            std::hint::black_box(causa_lower::lower(&reparsed, &new_text));
+            std::hint::black_box(causa_lower::lower(reparsed, new_text));
             full_lower.push(t.elapsed().as_secs_f64());
-            // Owned, as the editor's session usually has it.
             let owned = base_ast.clone();
             let t = Instant::now();
             let previous = causa_lower::Previous {
@@ -350,12 +354,11 @@ fn main() {
                 reuse: &base_reuse,
             };
             std::hint::black_box(causa_lower::lower_incremental(
-                &reparsed,
-                &new_text,
+                reparsed,
+                new_text,
                 Some(previous),
             ));
             incremental_lower.push(t.elapsed().as_secs_f64());
-            std::hint::black_box(reparsed);
         }
         let med = median(&mut times);
         let max = times.iter().copied().fold(0.0, f64::max);
