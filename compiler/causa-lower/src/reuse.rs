@@ -156,14 +156,8 @@ impl<'a> Prev<'a> {
         }
         let (old, new) = (previous.text.as_bytes(), new_text.as_bytes());
         let prefix = common_prefix(old, new);
-        let room = old.len().min(new.len()) - prefix;
-        let suffix_len = old
-            .iter()
-            .rev()
-            .zip(new.iter().rev())
-            .take(room)
-            .take_while(|(a, b)| a == b)
-            .count();
+        // The suffix may not reach into the prefix of the shorter text.
+        let suffix_len = common_suffix(&old[prefix..], &new[prefix..]);
         let mut prev = Prev {
             reuse: previous.reuse,
             pool: BTreeMap::new(),
@@ -319,10 +313,45 @@ fn common_prefix(a: &[u8], b: &[u8]) -> usize {
     i
 }
 
+/// The length of the common suffix of `a` and `b`, like [`common_prefix`].
+fn common_suffix(a: &[u8], b: &[u8]) -> usize {
+    const W: usize = 32;
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[a.len() - n..], &b[b.len() - n..]);
+    let mut i = 0;
+    while i + W <= n && a[n - i - W..n - i] == b[n - i - W..n - i] {
+        i += W;
+    }
+    while i < n && a[n - i - 1] == b[n - i - 1] {
+        i += 1;
+    }
+    i
+}
+
 /// `item` moved by `delta` bytes.
 pub(crate) fn moved<T: Shift>(mut item: T, delta: i64) -> T {
     if delta != 0 {
         item.shift(delta);
     }
     item
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn common_prefix_and_suffix_at_every_length() {
+        for len in 0..100 {
+            let a: Vec<u8> = (0..len).map(|i| b'a' + (i % 7) as u8).collect();
+            for at in 0..=len {
+                let mut b = a.clone();
+                b.insert(at, b'#');
+                assert_eq!(common_prefix(&a, &b), at);
+                assert_eq!(common_suffix(&a, &b), len - at);
+                assert_eq!(common_prefix(&a, &a), len);
+                assert_eq!(common_suffix(&a, &a), len);
+            }
+        }
+    }
 }
