@@ -594,7 +594,7 @@ impl<'a> Ctx<'a> {
                         Some(s) => self.eval_indices(s, sc)?,
                         None => Vec::new(),
                     };
-                    let var = member.clause.prefix.variability;
+                    let var = member.variability();
                     let is_const = matches!(
                         var,
                         Some(ast::Variability::Constant | ast::Variability::Parameter)
@@ -1083,6 +1083,12 @@ impl<'a> Ctx<'a> {
             }
         }
         if colon || out.is_empty() {
+            // A field of a record bound as a whole takes its size from the
+            // bound value's field, not from its own default (MLS 7.2.3:
+            // `cellData = cellData` with a longer `OCV_SOC[:, 2]` table).
+            if colon && let Some(v) = self.field_of_bound_record(m, root) {
+                return Some(dims_of(&v));
+            }
             // Sizes from the binding (`Real x[:] = {1, 2}`) or the type.
             // `fill(0.0, 0, 2)` has size {0, 2}, which its (empty) value
             // cannot tell (MLS 10.3.3).

@@ -618,7 +618,7 @@ impl<'a> Ctx<'a> {
             name: qname.to_owned(),
             ty,
             dims,
-            variability: if member.clause.prefix.variability == Some(ast::Variability::Parameter) {
+            variability: if member.variability() == Some(ast::Variability::Parameter) {
                 flat::Variability::Parameter
             } else {
                 flat::Variability::Constant
@@ -969,7 +969,7 @@ impl<'a> Ctx<'a> {
                 // A constant whose value has no literal form (an empty
                 // array): its binding, translated where it was written.
                 let mods = self.effective_mod(&member);
-                if member.clause.prefix.variability == Some(ast::Variability::Constant)
+                if member.variability() == Some(ast::Variability::Constant)
                     && let Some(b) = mods.binding.filter(|_| !mods.broken)
                 {
                     let e = self.binding_expr(&b)?;

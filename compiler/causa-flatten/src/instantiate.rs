@@ -830,7 +830,7 @@ impl<'a> Ctx<'a> {
         if c.protected {
             self.protected.insert(prefix.clone());
         }
-        let variability = c.clause.prefix.variability.or(inh.variability);
+        let variability = c.variability().or(inh.variability);
         let causality = c.clause.prefix.causality.or(inh.causality).or_else(|| {
             // `connector RealInput = input Real` (MLS 4.5.1 type prefixes).
             self.short_causality(c)
