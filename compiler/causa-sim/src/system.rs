@@ -107,6 +107,10 @@ pub struct System {
     y: Vec<f64>,
     xdot: Vec<f64>,
     tmp: Vec<f64>,
+    /// The `(t, u, d)` that `y` and `xdot` were last derived for: the
+    /// programs evaluated after a step (zero crossings, checks, pole
+    /// monitors, outputs) share one derivation.
+    derived_at: Option<(f64, Vec<f64>, Vec<f64>)>,
 }
 
 fn program_or_empty(p: Option<&Program>, name: &str, n_out: usize) -> Program {
@@ -229,6 +233,7 @@ impl System {
             y: model.algebraics.iter().map(|v| v.start).collect(),
             xdot: vec![0.0; nx],
             tmp: vec![0.0; n.max(nx + nd).max(1)],
+            derived_at: None,
             cancel: None,
         };
         if form == Form::Dae {
@@ -460,6 +465,27 @@ impl System {
 
     /// Fill the internal `y` and `xdot` buffers for `u`.
     fn fill_derived(&mut self, t: f64, u: &[f64]) {
+        if let Some((t0, u0, d0)) = &self.derived_at
+            && *t0 == t
+            && u0.as_slice() == u
+            && *d0 == self.d
+        {
+            return;
+        }
+        self.fill_derived_now(t, u);
+        match &mut self.derived_at {
+            Some((t0, u0, d0)) => {
+                *t0 = t;
+                u0.clear();
+                u0.extend_from_slice(u);
+                d0.clear();
+                d0.extend_from_slice(&self.d);
+            }
+            None => self.derived_at = Some((t, u.to_vec(), self.d.clone())),
+        }
+    }
+
+    fn fill_derived_now(&mut self, t: f64, u: &[f64]) {
         let nx = self.nx;
         let mut tmp = std::mem::take(&mut self.tmp);
         self.rhs(t, u, &mut tmp[..self.n_unknowns()]);
