@@ -281,6 +281,10 @@ pub struct Driver {
     /// divisions at the last accepted point (pole monitoring).
     algebraic_names: Vec<String>,
     poles_prev: Vec<f64>,
+    /// The crossing the last `locate` found, and per event the crossing
+    /// that caused it (`None`: a time event).
+    located: Option<usize>,
+    event_sources: Vec<Option<usize>>,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -290,10 +294,12 @@ fn coincidence(t: f64) -> f64 {
     1e-12 * t.abs().max(1.0)
 }
 
-/// Zeno detection: this many state events within `ZENO_WINDOW` of the
-/// run's time span is an accumulation point, not a resolvable sequence
-/// (a run would need more than 1e7 such events to reach its stop time).
-const ZENO_EVENTS: usize = 20;
+/// Zeno detection: this many state events of one crossing within
+/// `ZENO_WINDOW` of the run's time span is an accumulation point, not a
+/// resolvable sequence (a run would need more than 1e7 such events to
+/// reach its stop time); friction that sticks and slips settles within
+/// fewer.
+const ZENO_EVENTS: usize = 200;
 const ZENO_WINDOW: f64 = 1e-6;
 
 /// The look-ahead after an event whose crossing is in progress: far
@@ -389,6 +395,8 @@ impl Driver {
             probe_after: None,
             algebraic_names: model.algebraics.iter().map(|v| v.name.clone()).collect(),
             poles_prev: Vec::new(),
+            located: None,
+            event_sources: Vec::new(),
         }
     }
 
@@ -828,6 +836,7 @@ impl Driver {
             }
             best = b;
             found = true;
+            self.located = Some(k);
         }
         Ok(found.then_some(best))
     }
@@ -848,14 +857,25 @@ impl Driver {
         self.clear_indicators(indicators);
         self.record(te, &u);
         self.event_times.push(te);
+        let source = if indicators.is_empty() {
+            self.located.take()
+        } else {
+            None
+        };
+        self.event_sources.push(source);
         let failing = self.failing_checks(te, &u, false);
         self.act_on_checks(te, &failing)?;
-        // Events that accumulate: ZENO_EVENTS state events in a window far
-        // shorter than the run resolves (a Zeno point, a sliding mode).
+        // Events that accumulate: ZENO_EVENTS state events of one crossing
+        // in a window far shorter than the run resolves (a Zeno point, a
+        // sliding mode; mode changes of friction that settle involve
+        // several crossings).
         let n = self.event_times.len();
         let window = |this: &Self| te - this.event_times[n - 1 - ZENO_EVENTS];
-        let accumulate = indicators.is_empty()
+        let accumulate = source.is_some()
             && n > ZENO_EVENTS
+            && self.event_sources[n - 1 - ZENO_EVENTS..]
+                .iter()
+                .all(|s| *s == source)
             && window(self) < ZENO_WINDOW * (self.stop - self.start);
         if accumulate || n as u64 > self.max_events {
             // The crossing nearest zero is the one that keeps firing.
@@ -918,7 +938,16 @@ impl Driver {
         self.z
             .iter()
             .zip(&z1)
-            .any(|(&z0, &z1)| z1.is_finite() && sgn(z1) != sgn(z0) && sgn(z1) != 0.0)
+            // It moves across zero by more than round-off (a relation
+            // between two values that are both zero, `v = 1e-67`, does
+            // not move).
+            .any(|(&z0, &z1)| {
+                z1.is_finite()
+                    && sgn(z1) != sgn(z0)
+                    && sgn(z1) != 0.0
+                    && (z1 - z0).abs() > z0.abs()
+                    && z1.abs() > 1e-30
+            })
     }
 
     /// The wall-time limit (`--wall-limit`), kept by the system.
