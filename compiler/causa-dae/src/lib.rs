@@ -308,6 +308,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     structure::events(&mut dae, &mut diagnostics);
     initial_values(&mut dae, start_time);
     discrete_initial_values(&mut dae);
+    structure::differentiate_initial(&mut dae, &mut diagnostics);
     structure::initialization(&mut dae, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {
         return (None, diagnostics);

@@ -1,7 +1,7 @@
 //! Structural analysis: alias elimination, states, matching, BLT, zero
 //! crossings and samples, and the initialization plan.
 
-use crate::sym;
+use crate::{index, sym};
 use causa_base::{Diagnostic, Severity, codes};
 use causa_ir::ast::BinaryOp;
 use causa_ir::dae::{self, Block, Role};
@@ -770,6 +770,189 @@ fn relations(e: &Expr, f: &mut dyn FnMut(&Expr)) {
     }
 }
 
+/// `der(v)` of an algebraic `v` in the initial equations (a steady state
+/// `der(i) = 0` of a current that index reduction did not keep as a state):
+/// the time derivative of the expression its BLT block computes `v` from,
+/// repeated until only derivatives of states (and dummy derivatives) are
+/// left (MLS 8.6: the initialization problem includes the derivatives).
+/// A derivative that cannot be expressed so (an unknown of an algebraic
+/// loop, a second derivative of a state) stays and the lowering reports it.
+pub fn differentiate_initial(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
+    let solutions: HashMap<&str, &Expr> = d
+        .blocks
+        .iter()
+        .flat_map(|b| -> Vec<(&str, &Expr)> {
+            match b {
+                Block::Solved {
+                    unknown, solution, ..
+                } => vec![(unknown.as_str(), solution)],
+                Block::Implicit { torn, .. } => torn
+                    .iter()
+                    .map(|t| (t.unknown.as_str(), &t.solution))
+                    .collect(),
+            }
+        })
+        .collect();
+    let role = |n: &str| d.try_variable(n).map(|v| v.role);
+    let continuous = |n: &str| matches!(role(n), Some(Role::State | Role::Algebraic));
+    // The unknowns an algebraic loop computes without tearing: their
+    // derivatives come from the loop's differentiated equations.
+    let loops: HashMap<&str, usize> = d
+        .blocks
+        .iter()
+        .enumerate()
+        .flat_map(|(k, b)| match b {
+            Block::Implicit { unknowns, .. } => {
+                unknowns.iter().map(|u| (u.as_str(), k)).collect::<Vec<_>>()
+            }
+            Block::Solved { .. } => Vec::new(),
+        })
+        .collect();
+    let mut loop_ders: HashMap<usize, Result<Vec<Expr>, String>> = HashMap::new();
+    // Bounds the work: each round replaces every derivative of an
+    // algebraic once.
+    const ROUNDS: usize = 64;
+    let mut changed_any = Vec::new();
+    for (q, e) in d.initial_equations.iter().enumerate() {
+        let mut sides = [e.lhs.clone(), e.rhs.clone()];
+        let mut error = None;
+        let mut changed = false;
+        for _ in 0..ROUNDS {
+            let mut again = false;
+            for side in &mut sides {
+                *side = sym::map(side, &mut |s| {
+                    let v = sym::try_der_name(s)?;
+                    if role(v) != Some(Role::Algebraic) {
+                        return None;
+                    }
+                    let dummy = format!("der({v})");
+                    if d.try_variable(&dummy).is_some() {
+                        return Some(sym::var(&dummy));
+                    }
+                    let derivative = match solutions.get(v) {
+                        Some(solution) => index::time_derivative(solution, &continuous),
+                        None => {
+                            let k = *loops.get(v)?;
+                            let Block::Implicit {
+                                unknowns,
+                                equations,
+                                ..
+                            } = &d.blocks[k]
+                            else {
+                                return None;
+                            };
+                            let ders = loop_ders.entry(k).or_insert_with(|| {
+                                loop_derivatives(d, unknowns, equations, &continuous)
+                            });
+                            let j = unknowns.iter().position(|u| u == v)?;
+                            ders.as_ref().map(|x| x[j].clone()).map_err(Clone::clone)
+                        }
+                    };
+                    match derivative {
+                        Ok(r) => {
+                            again = true;
+                            Some(r)
+                        }
+                        Err(m) => {
+                            error.get_or_insert(m);
+                            None
+                        }
+                    }
+                });
+            }
+            changed |= again;
+            if !again {
+                break;
+            }
+        }
+        if let Some(m) = error {
+            diagnostics.push(Diagnostic::error(
+                codes::ED001,
+                format!("{m} in an initial equation is not supported in simulation yet"),
+                e.span,
+            ));
+        }
+        if changed {
+            let [lhs, rhs] = sides;
+            changed_any.push((q, lhs, rhs));
+        }
+    }
+    for (q, lhs, rhs) in changed_any {
+        d.initial_equations[q].lhs = lhs;
+        d.initial_equations[q].rhs = rhs;
+    }
+}
+
+/// The time derivatives of the unknowns of an algebraic loop (up to three):
+/// its equations differentiated are linear in them, `A·der(u) + b = 0`,
+/// solved by Cramer's rule.
+fn loop_derivatives(
+    d: &dae::Dae,
+    unknowns: &[String],
+    equations: &[usize],
+    continuous: &dyn Fn(&str) -> bool,
+) -> Result<Vec<Expr>, String> {
+    let n = unknowns.len();
+    if n > 3 || equations.len() != n {
+        return Err(format!(
+            "the derivatives of an algebraic loop of {n} unknowns (`{}`)",
+            unknowns.join("`, `")
+        ));
+    }
+    let ders: Vec<Expr> = unknowns.iter().map(|u| sym::der(u)).collect();
+    let zero = Expr::Integer(0);
+    let mut a = vec![vec![zero.clone(); n]; n];
+    let mut b = vec![zero.clone(); n];
+    for (i, &q) in equations.iter().enumerate() {
+        let e = &d.equations[q];
+        let r = index::time_derivative(&sym::sub(e.lhs.clone(), e.rhs.clone()), continuous)?;
+        let mut rest = r.clone();
+        for (j, x) in ders.iter().enumerate() {
+            a[i][j] = sym::simplify(
+                &sym::partial(&r, x).ok_or_else(|| format!("the derivative of `{r}`"))?,
+            );
+            rest = sym::substitute(&rest, x, &zero);
+        }
+        b[i] = sym::simplify(&sym::neg(rest));
+    }
+    let det = |m: &[Vec<Expr>]| -> Expr {
+        match m.len() {
+            1 => m[0][0].clone(),
+            2 => sym::sub(
+                sym::mul(m[0][0].clone(), m[1][1].clone()),
+                sym::mul(m[0][1].clone(), m[1][0].clone()),
+            ),
+            _ => {
+                let minor = |r: usize, c: usize| -> Expr {
+                    let rows: Vec<usize> = (0..3).filter(|&k| k != r).collect();
+                    let cols: Vec<usize> = (0..3).filter(|&k| k != c).collect();
+                    sym::sub(
+                        sym::mul(m[rows[0]][cols[0]].clone(), m[rows[1]][cols[1]].clone()),
+                        sym::mul(m[rows[0]][cols[1]].clone(), m[rows[1]][cols[0]].clone()),
+                    )
+                };
+                sym::add(
+                    sym::sub(
+                        sym::mul(m[0][0].clone(), minor(0, 0)),
+                        sym::mul(m[0][1].clone(), minor(0, 1)),
+                    ),
+                    sym::mul(m[0][2].clone(), minor(0, 2)),
+                )
+            }
+        }
+    };
+    let den = det(&a);
+    Ok((0..n)
+        .map(|j| {
+            let mut m = a.clone();
+            for (row, bi) in m.iter_mut().zip(&b) {
+                row[j] = bi.clone();
+            }
+            sym::simplify(&sym::div(det(&m), den.clone()))
+        })
+        .collect())
+}
+
 /// The initialization plan (MLS 8.6): fixed start values and initial
 /// equations must determine the states; states left free start at their
 /// `start` value (a warning names them); too many conditions is an error.
@@ -821,21 +1004,26 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             }
         })
         .collect();
-    // Each initial equation determines one free state it mentions (or,
-    // failing that, any free state: it may act through algebraics).
+    // Each initial equation determines one free state it depends on:
+    // one it mentions, or one that an algebraic or a state derivative it
+    // mentions is computed from (through the BLT blocks); failing that, any
+    // free state.
+    let deps = state_dependence(d, &findex);
     let adj: Vec<Vec<usize>> = for_states
         .iter()
         .map(|e| {
             let mut set = Vec::new();
-            for side in [&e.lhs, &e.rhs] {
-                sym::walk(side, &mut |s| {
-                    let n = sym::try_der_name(s).or_else(|| sym::try_ref_name(s));
-                    if let Some(&k) = n.and_then(|n| findex.get(n))
-                        && !set.contains(&k)
-                    {
-                        set.push(k);
+            for n in mentions(e) {
+                let ks = findex
+                    .get(n.as_str())
+                    .map(std::slice::from_ref)
+                    .or_else(|| deps.get(&n).map(Vec::as_slice))
+                    .unwrap_or_default();
+                for k in ks {
+                    if !set.contains(k) {
+                        set.push(*k);
                     }
-                });
+                }
             }
             if set.is_empty() {
                 set = (0..free.len()).collect();
@@ -892,6 +1080,71 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
         fixed_states: fixed,
         defaulted_states: defaulted,
     };
+}
+
+/// The variables and state derivatives (`der(x)`) an equation mentions,
+/// once each; a state read only inside `der(x)` is not mentioned by itself.
+fn mentions(e: &dae::Equation) -> Vec<String> {
+    let mut ders: HashMap<&str, usize> = HashMap::new();
+    let mut refs: Vec<(&str, usize)> = Vec::new();
+    for side in [&e.lhs, &e.rhs] {
+        sym::walk(side, &mut |s| {
+            if let Some(n) = sym::try_der_name(s) {
+                *ders.entry(n).or_default() += 1;
+            } else if let Some(n) = sym::try_ref_name(s) {
+                match refs.iter_mut().find(|(m, _)| *m == n) {
+                    Some((_, c)) => *c += 1,
+                    None => refs.push((n, 1)),
+                }
+            }
+        });
+    }
+    let mut out: Vec<String> = ders.keys().map(|n| format!("der({n})")).collect();
+    out.sort_unstable();
+    out.extend(
+        refs.into_iter()
+            .filter(|(n, c)| *c > ders.get(n).copied().unwrap_or(0))
+            .map(|(n, _)| n.to_owned()),
+    );
+    out
+}
+
+/// For each unknown of the BLT blocks (an algebraic or `der(x)`), the free
+/// states (indices of `free`) it is computed from: the free states its
+/// block's equations mention, and those of the unknowns of earlier blocks
+/// they read. Blocks are in evaluation order, so one pass suffices.
+fn state_dependence(d: &dae::Dae, free: &HashMap<&str, usize>) -> HashMap<String, Vec<usize>> {
+    let mut deps: HashMap<String, Vec<usize>> = HashMap::new();
+    for b in &d.blocks {
+        let (unknowns, equations): (Vec<&String>, Vec<usize>) = match b {
+            Block::Solved {
+                unknown, equation, ..
+            } => (vec![unknown], vec![*equation]),
+            Block::Implicit {
+                unknowns,
+                equations,
+                ..
+            } => (unknowns.iter().collect(), equations.clone()),
+        };
+        let mut set: Vec<usize> = Vec::new();
+        for &q in &equations {
+            let Some(e) = d.equations.get(q) else {
+                continue;
+            };
+            for n in mentions(e) {
+                match free.get(n.as_str()) {
+                    Some(&k) => set.push(k),
+                    None => set.extend(deps.get(&n).into_iter().flatten()),
+                }
+            }
+        }
+        set.sort_unstable();
+        set.dedup();
+        for u in unknowns {
+            deps.insert(u.clone(), set.clone());
+        }
+    }
+    deps
 }
 
 /// Orients the discrete equations (MLS 8.3.5 b): each is matched to a

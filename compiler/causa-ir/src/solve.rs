@@ -738,8 +738,40 @@ pub struct Model {
     /// The initialization system, when initial equations need solving.
     #[serde(default)]
     pub initial: Option<InitSystem>,
+    /// The delayed expressions of `delay` (MLS 3.7.4.1), when there are any.
+    #[serde(default)]
+    pub delays: Option<Delays>,
     pub span: Option<Span>,
 }
+
+/// The expressions that `delay(expr, delayTime, delayMax)` delays (MLS
+/// 3.7.4.1). The programs read a delayed value by calling the function
+/// [`DELAY_FUNCTION`] with the arguments `(k, time, delayTime, delayMax,
+/// expr)`: `k` is the index of `expr` here, `delayMax` is infinite when the
+/// call gives none, and `expr` is its current value (the result while
+/// there is no history yet, and for `delayTime = 0`). The
+/// simulator records `expr` at every accepted step and both sides of every
+/// event (the program `inputs`, evaluated like the outputs) and
+/// interpolates that history at `time - delayTime`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Delays {
+    /// Output `k`: the current value of delayed expression `k`.
+    pub inputs: Program,
+    /// Per delayed expression, the largest delay the model asks for (the
+    /// evaluated `delayMax`, or a parameter `delayTime`), when known: the
+    /// history older than that is dropped, and a larger `delayTime` is an
+    /// error.
+    pub max: Vec<Option<f64>>,
+    /// Per delayed expression that changes only at events (reads discrete
+    /// values alone), the delay times known before simulation: a change at
+    /// an event `te` is a time event at `te + delayTime`, where the delayed
+    /// value changes. Empty for other expressions.
+    pub events: Vec<Vec<f64>>,
+    pub spans: Vec<Option<Span>>,
+}
+
+/// The name of the function the programs call for `delay` (see [`Delays`]).
+pub const DELAY_FUNCTION: &str = "$delay";
 
 impl Model {
     pub fn n_states(&self) -> usize {

@@ -146,6 +146,7 @@ impl ModelBuilder {
                 compiled_functions: Vec::new(),
                 jacobian_sparsity: None,
                 initial: None,
+                delays: None,
                 span: None,
             },
         }

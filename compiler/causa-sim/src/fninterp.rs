@@ -27,7 +27,7 @@ thread_local! {
     static LAST_ERROR: RefCell<Option<String>> = const { RefCell::new(None) };
 }
 
-fn set_error(message: String) {
+pub(crate) fn set_error(message: String) {
     LAST_ERROR.with(|e| *e.borrow_mut() = Some(message));
 }
 

@@ -102,6 +102,16 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
     if !res.is_finite() {
         return Err("the initial equations evaluate to a non-finite value".into());
     }
+    let typical: Vec<f64> = z
+        .iter()
+        .map(|v| {
+            if *v != 0.0 && v.is_finite() {
+                v.abs().max(1e-6)
+            } else {
+                1.0
+            }
+        })
+        .collect();
     let mut jac = vec![0.0; n * n];
     let mut rp = vec![0.0; n];
     let mut trial = z.to_vec();
@@ -119,7 +129,9 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
             res = res_ref;
         }
         for c in 0..n {
-            let h = 1e-7 * (1.0 + z[c].abs());
+            // Relative to the unknown's scale (its magnitude, or that of its
+            // start value: times of 1e-5 s), absolute 1e-7 at zero.
+            let h = 1e-7 * z[c].abs().max(typical[c]);
             trial.copy_from_slice(z);
             trial[c] += h;
             f(&trial, &mut rp);
@@ -191,24 +203,37 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
 const WATCHDOG: usize = 4;
 
 /// An LU factorization with partial pivoting of a row-major `n × n`
-/// matrix.
+/// matrix, after scaling each row to a largest entry of 1 (equations in
+/// different units: a conductance of 1e-5 beside an inductance's 1e3).
 struct Lu {
     a: Vec<f64>,
     perm: Vec<usize>,
+    row_scale: Vec<f64>,
     n: usize,
 }
 
 impl Lu {
-    /// `None` when a pivot vanishes (relative to the largest entry).
+    /// `None` when a row is zero or a pivot vanishes (relative to the
+    /// largest entry of the scaled matrix).
     fn factor(a: &[f64], n: usize) -> Option<Lu> {
         let mut a = a.to_vec();
+        let mut row_scale = vec![1.0; n];
+        for (i, s) in row_scale.iter_mut().enumerate() {
+            let m = a[i * n..(i + 1) * n]
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            if !(m > 0.0 && m.is_finite()) {
+                return None;
+            }
+            *s = 1.0 / m;
+            a[i * n..(i + 1) * n].iter_mut().for_each(|v| *v *= *s);
+        }
         let mut perm: Vec<usize> = (0..n).collect();
-        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
         for k in 0..n {
             let p = (k..n)
                 .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
                 .unwrap_or(k);
-            if a[p * n + k].abs() <= 1e-14 * scale {
+            if a[p * n + k].abs() <= 1e-14 {
                 return None;
             }
             if p != k {
@@ -227,13 +252,22 @@ impl Lu {
                 }
             }
         }
-        Some(Lu { a, perm, n })
+        Some(Lu {
+            a,
+            perm,
+            row_scale,
+            n,
+        })
     }
 
     /// Solves `A x = b` in place.
     fn solve(&self, b: &mut [f64]) {
         let n = self.n;
-        let pb: Vec<f64> = self.perm.iter().map(|&i| b[i]).collect();
+        let pb: Vec<f64> = self
+            .perm
+            .iter()
+            .map(|&i| b[i] * self.row_scale[i])
+            .collect();
         b.copy_from_slice(&pb);
         for i in 0..n {
             let row = &self.a[i * n..i * n + i];

@@ -26,6 +26,7 @@
 pub mod ad;
 mod algebraic;
 pub mod build;
+pub mod delay;
 pub mod exec;
 pub mod fninterp;
 pub mod functions;

@@ -263,6 +263,9 @@ pub struct Driver {
     pub result: SimResult,
     pub event_times: Vec<f64>,
     recorded: Vec<bool>,
+    /// Per delayed expression, the delay times after which its changes at
+    /// events are time events (`solve::Delays::events`).
+    delay_events: Vec<Vec<f64>>,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -351,6 +354,11 @@ impl Driver {
             result: SimResult::new(names),
             event_times: Vec::new(),
             recorded,
+            delay_events: model
+                .delays
+                .as_ref()
+                .map(|d| d.events.clone())
+                .unwrap_or_default(),
         }
     }
 
@@ -479,6 +487,7 @@ impl Driver {
         self.iterate(t0, u, &indicators)?;
         self.clear_indicators(&indicators);
         self.record(t0, u);
+        self.sys.borrow_mut().record_delays(t0, u);
         self.reset_signs(t0, u);
         Ok(())
     }
@@ -608,9 +617,12 @@ impl Driver {
         self.emit_grid_until(stepper, te, false)?;
         self.skip_grid_at(te);
         self.record(te, &u);
+        let before = self.sys.borrow_mut().record_delays(te, &u);
         self.iterate(te, &mut u, indicators)?;
         self.clear_indicators(indicators);
         self.record(te, &u);
+        let after = self.sys.borrow_mut().record_delays(te, &u);
+        self.schedule_delayed_changes(te, &before, &after);
         self.event_times.push(te);
         if self.event_times.len() as u64 > self.max_events {
             // The crossing nearest zero is the one that keeps firing.
@@ -631,6 +643,28 @@ impl Driver {
         stepper.restart(te, &u)?;
         self.reset_signs(te, &u);
         Ok(())
+    }
+
+    /// A delayed expression that changes only at events and changed at
+    /// `te`: its delayed values change at `te + delayTime`, time events
+    /// (MLS 3.7.4.1 with 8.5). Fired one-time events are dropped first.
+    fn schedule_delayed_changes(&mut self, te: f64, before: &[f64], after: &[f64]) {
+        let mut new = Vec::new();
+        for (k, times) in self.delay_events.iter().enumerate() {
+            if before.get(k) != after.get(k) {
+                new.extend(times.iter().map(|dt| te + dt));
+            }
+        }
+        if new.is_empty() {
+            return;
+        }
+        self.schedule
+            .retain(|&(_, interval, _, k)| interval.is_some() || k == 0);
+        for t in new {
+            if t <= self.stop && !self.schedule.iter().any(|e| e.1.is_none() && e.0 == t) {
+                self.schedule.push((t, None, None, 0));
+            }
+        }
     }
 
     /// The wall-time limit (`--wall-limit`), kept by the system.
@@ -730,6 +764,7 @@ impl Driver {
                 self.event(stepper, te, &indicators)?;
                 continue;
             }
+            self.sys.borrow_mut().record_delays(t1, &u1);
             let n0 = self.result.len();
             if self.interval.is_some() {
                 self.emit_grid_until(stepper, t1, true)?;

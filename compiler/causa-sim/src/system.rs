@@ -53,6 +53,7 @@ const K_UPDATE: usize = 4;
 const K_OUT: usize = 5;
 const K_MASS: usize = 6;
 const K_INIT: usize = 7;
+const K_DELAYS: usize = 8;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -93,6 +94,9 @@ pub struct System {
     pub first_nonfinite: Option<(f64, Vec<f64>)>,
     /// Likewise for the algebraics `g` of the ODE form (results, events).
     pub first_nonfinite_algebraic: Option<(f64, Vec<f64>)>,
+    /// The history of the delayed expressions (`delay.rs`), when the model
+    /// has any, and their number.
+    delays: Option<(std::sync::Arc<crate::delay::DelayHistory>, usize)>,
     alg_program: Program,
     update_program: Program,
     /// `f`'s program and the function table, to explain non-finite values.
@@ -116,7 +120,21 @@ impl System {
         registry: &Registry,
         config: SystemConfig,
     ) -> Result<System, SimError> {
-        let functions = registry.resolve_model(model)?;
+        // `delay` reads the run's own history (MLS 3.7.4.1).
+        let delays = model.delays.as_ref().map(|d| {
+            (
+                std::sync::Arc::new(crate::delay::DelayHistory::new(d.max.clone())),
+                d.inputs.n_out as usize,
+            )
+        });
+        let functions = match &delays {
+            Some((history, _)) => {
+                let mut registry = registry.clone();
+                registry.register(history.native());
+                registry.resolve_model(model)?
+            }
+            None => registry.resolve_model(model)?,
+        };
         let (nx, ny, nd) = (model.n_states(), model.n_algebraics(), model.n_discretes());
         let form = match (&model.ode, &model.dae) {
             (Some(_), Some(_)) if config.prefer_dae => Form::Dae,
@@ -179,6 +197,7 @@ impl System {
             program_or_empty(Some(&model.outputs), "outputs", 0),
             mass,
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
+            program_or_empty(model.delays.as_ref().map(|d| &d.inputs), "delays", 0),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -212,6 +231,7 @@ impl System {
             counters: Counters::default(),
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
+            delays,
             alg_program,
             update_program: model.update.clone(),
             main_program,
@@ -529,6 +549,19 @@ impl System {
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_OUT, t, u, out);
+    }
+
+    /// Records the delayed expressions at `(t, u)` in the history `delay`
+    /// reads (an accepted point: a step, a side of an event) and returns
+    /// their values (empty without `delay`).
+    pub fn record_delays(&mut self, t: f64, u: &[f64]) -> Vec<f64> {
+        let Some((history, n)) = self.delays.clone() else {
+            return Vec::new();
+        };
+        let mut values = vec![0.0; n];
+        self.eval_with_derived(K_DELAYS, t, u, &mut values);
+        history.record(t, &values);
+        values
     }
 
     /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.

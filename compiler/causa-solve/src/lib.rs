@@ -32,6 +32,7 @@ use causa_ir::flat::Expr;
 use causa_ir::solve::{
     self, BinaryOp, CmpOp, DaeForm, Inst, OdeForm, Op, Program, Reg, Relation, Slot, UnaryOp,
 };
+use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 
 /// Options of [`lower`].
@@ -76,6 +77,40 @@ struct Names {
     initial: u32,
     /// External functions and objects the programs call (`external.rs`).
     externals: external::Externals,
+    /// The expressions `delay` delays, each with the `delayMax` (or the
+    /// `delayTime`) of every call (see [`solve::Delays`]).
+    delays: RefCell<Vec<DelayEntry>>,
+}
+
+struct DelayEntry {
+    expr: Expr,
+    limits: Vec<Expr>,
+    /// The `delayTime` of every call.
+    times: Vec<Expr>,
+    span: Option<Span>,
+}
+
+impl Names {
+    /// The index of the delayed expression `x` (MLS 3.7.4.1), recording
+    /// the largest delay `limit` a call of it asks for.
+    fn delay_index(&self, x: &Expr, time: &Expr, limit: &Expr, span: Option<Span>) -> usize {
+        let mut delays = self.delays.borrow_mut();
+        let k = match delays.iter().position(|e| &e.expr == x) {
+            Some(k) => k,
+            None => {
+                delays.push(DelayEntry {
+                    expr: x.clone(),
+                    limits: Vec::new(),
+                    times: Vec::new(),
+                    span,
+                });
+                delays.len() - 1
+            }
+        };
+        delays[k].limits.push(limit.clone());
+        delays[k].times.push(time.clone());
+        k
+    }
 }
 
 struct Emitter<'n> {
@@ -362,6 +397,28 @@ impl<'n> Emitter<'n> {
                     cond: c,
                     a: xa,
                     b: xb,
+                }))
+            }
+            // MLS 3.7.4.1: `expr(time - delayTime)` from the simulator's
+            // history of `expr` (see `solve::Delays`).
+            ("delay", [x, dt, rest @ ..]) if rest.len() <= 1 => {
+                let limit = rest.first().unwrap_or(dt);
+                let k = self.names.delay_index(x, dt, limit, self.span);
+                let k = self.c(k as f64);
+                let t = self.load(Slot::Time, 0);
+                let dt = self.expr(dt)?;
+                let max = match rest.first() {
+                    Some(m) => self.expr(m)?,
+                    None => self.c(f64::INFINITY),
+                };
+                let x = self.expr(x)?;
+                let function = self
+                    .names
+                    .externals
+                    .function(solve::DELAY_FUNCTION, 5, self.span);
+                Ok(self.push(Op::Call {
+                    function,
+                    args: vec![k, t, dt, max, x],
                 }))
             }
             ("initial", []) => Ok(self.load(Slot::D, self.names.initial)),
@@ -714,6 +771,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         samples,
         initial,
         externals: external::Externals::default(),
+        delays: RefCell::new(Vec::new()),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
     let nr = if mixed {
@@ -1174,6 +1232,63 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             free,
         });
     }
+    // The delayed expressions, as the outputs read them; a delayed
+    // expression may contain `delay` itself, adding expressions.
+    let mut delays = None;
+    loop {
+        let n = names.delays.borrow().len();
+        if n == delays.as_ref().map_or(0, |p: &Program| p.n_out as usize) {
+            break;
+        }
+        let entries: Vec<(Expr, Option<Span>)> = names
+            .delays
+            .borrow()
+            .iter()
+            .map(|e| (e.expr.clone(), e.span))
+            .collect();
+        let mut em = Emitter::new("delays", n, &names, Mode::Loads);
+        for (i, (e, span)) in entries.iter().enumerate() {
+            em.span = *span;
+            match em.expr(e) {
+                Ok(r) => em.store(i, r),
+                Err(m) => guard(Err(m), span.unwrap_or(d.span)),
+            }
+        }
+        delays = Some(em.program);
+    }
+    let delays = delays.map(|inputs| {
+        let entries = names.delays.borrow();
+        solve::Delays {
+            inputs,
+            max: entries
+                .iter()
+                .map(|e| {
+                    e.limits
+                        .iter()
+                        .map(|l| eval(l, &values).ok())
+                        .try_fold(0.0f64, |m, v| Some(m.max(v?)))
+                })
+                .collect(),
+            events: entries
+                .iter()
+                .map(|e| {
+                    if !piecewise_constant(&e.expr, d, &mut HashMap::new()) {
+                        return Vec::new();
+                    }
+                    let mut times: Vec<f64> = e
+                        .times
+                        .iter()
+                        .filter_map(|t| eval(t, &values).ok())
+                        .filter(|t| *t > 0.0)
+                        .collect();
+                    times.sort_by(f64::total_cmp);
+                    times.dedup();
+                    times
+                })
+                .collect(),
+            spans: entries.iter().map(|e| e.span).collect(),
+        }
+    });
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
@@ -1196,8 +1311,54 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        delays,
         span: Some(d.span),
     })
+}
+
+/// Whether `e` changes only at events: it reads no `time`, state or
+/// derivative, only discrete variables, parameters, `pre` values and
+/// algebraics computed from those alone (through their BLT blocks).
+fn piecewise_constant<'d>(e: &Expr, d: &'d dae::Dae, memo: &mut HashMap<&'d str, bool>) -> bool {
+    let mut ok = true;
+    let mut algebraics: Vec<String> = Vec::new();
+    walk(e, &mut |s| match s {
+        Expr::Ref(_) => match causa_dae_name(s) {
+            Some("time") | None => ok = false,
+            Some(n) => match d.try_variable(n).map(|v| v.role) {
+                Some(Role::Discrete | Role::Parameter | Role::Constant) => {}
+                Some(Role::Algebraic) => algebraics.push(n.to_owned()),
+                _ => ok = false,
+            },
+        },
+        Expr::Call { function, .. } if function == "der" || function == "delay" => ok = false,
+        _ => {}
+    });
+    // `pre(v)` reads a discrete value; its argument is visited as a
+    // reference too, which is discrete or an algebraic checked below.
+    for n in algebraics {
+        if !ok {
+            break;
+        }
+        let Some((name, solution)) = d.blocks.iter().find_map(|b| match b {
+            dae::Block::Solved {
+                unknown, solution, ..
+            } if *unknown == n => Some((unknown.as_str(), solution)),
+            _ => None,
+        }) else {
+            return false;
+        };
+        ok &= match memo.get(name) {
+            Some(&known) => known,
+            None => {
+                memo.insert(name, false);
+                let r = piecewise_constant(solution, d, memo);
+                memo.insert(name, r);
+                r
+            }
+        };
+    }
+    ok
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
