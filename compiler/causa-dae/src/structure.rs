@@ -886,9 +886,13 @@ pub fn differentiate_initial(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>
     }
 }
 
-/// The time derivatives of the unknowns of an algebraic loop (up to three):
-/// its equations differentiated are linear in them, `A·der(u) + b = 0`,
-/// solved by Cramer's rule.
+/// The time derivatives of the unknowns of an algebraic loop: its
+/// equations differentiated are linear in them, `A·der(u) = b`. Unknowns
+/// are eliminated one at a time where an equation has one of them left (or
+/// an unknown is in one equation only), else by Gaussian elimination, each
+/// on a coefficient that is a nonzero number or parameter expression (a
+/// pivot that cannot vanish); what is left, up to three unknowns with
+/// coefficients that depend on the states, is solved by Cramer's rule.
 fn loop_derivatives(
     d: &dae::Dae,
     unknowns: &[String],
@@ -896,14 +900,19 @@ fn loop_derivatives(
     continuous: &dyn Fn(&str) -> bool,
 ) -> Result<Vec<Expr>, String> {
     let n = unknowns.len();
-    if n > 3 || equations.len() != n {
-        return Err(format!(
-            "the derivatives of an algebraic loop of {n} unknowns (`{}`)",
+    let too_large = |m: usize| {
+        Err(format!(
+            "the derivatives of an algebraic loop with a coupled core of {m} unknowns (`{}`)",
             unknowns.join("`, `")
-        ));
+        ))
+    };
+    if equations.len() != n || n > 200 {
+        return too_large(n);
     }
     let ders: Vec<Expr> = unknowns.iter().map(|u| sym::der(u)).collect();
     let zero = Expr::Integer(0);
+    let is_zero =
+        |e: &Expr| matches!(e, Expr::Integer(0)) || matches!(e, Expr::Real(r) if *r == 0.0);
     let mut a = vec![vec![zero.clone(); n]; n];
     let mut b = vec![zero.clone(); n];
     for (i, &q) in equations.iter().enumerate() {
@@ -911,6 +920,9 @@ fn loop_derivatives(
         let r = index::time_derivative(&sym::sub(e.lhs.clone(), e.rhs.clone()), continuous)?;
         let mut rest = r.clone();
         for (j, x) in ders.iter().enumerate() {
+            if !sym::contains(&r, x) {
+                continue;
+            }
             a[i][j] = sym::simplify(
                 &sym::partial(&r, x).ok_or_else(|| format!("the derivative of `{r}`"))?,
             );
@@ -918,42 +930,161 @@ fn loop_derivatives(
         }
         b[i] = sym::simplify(&sym::neg(rest));
     }
-    let det = |m: &[Vec<Expr>]| -> Expr {
-        match m.len() {
-            1 => m[0][0].clone(),
-            2 => sym::sub(
-                sym::mul(m[0][0].clone(), m[1][1].clone()),
-                sym::mul(m[0][1].clone(), m[1][0].clone()),
-            ),
-            _ => {
-                let minor = |r: usize, c: usize| -> Expr {
-                    let rows: Vec<usize> = (0..3).filter(|&k| k != r).collect();
-                    let cols: Vec<usize> = (0..3).filter(|&k| k != c).collect();
-                    sym::sub(
-                        sym::mul(m[rows[0]][cols[0]].clone(), m[rows[1]][cols[1]].clone()),
-                        sym::mul(m[rows[0]][cols[1]].clone(), m[rows[1]][cols[0]].clone()),
-                    )
-                };
-                sym::add(
-                    sym::sub(
-                        sym::mul(m[0][0].clone(), minor(0, 0)),
-                        sym::mul(m[0][1].clone(), minor(0, 1)),
-                    ),
-                    sym::mul(m[0][2].clone(), minor(0, 2)),
-                )
+    // A coefficient that is nonzero whatever the states: a number or a
+    // parameter expression with a nonzero value.
+    let safe = |e: &Expr| {
+        !is_zero(e)
+            && sym::eval(e, &mut |name| {
+                d.try_variable(name)
+                    .filter(|v| matches!(v.role, Role::Parameter | Role::Constant))
+                    .and_then(|v| v.value)
+            })
+            .is_ok_and(|v| v != 0.0 && v.is_finite())
+    };
+    let mut rows: Vec<usize> = (0..n).collect();
+    let mut cols: Vec<usize> = (0..n).collect();
+    let mut solved: Vec<Option<Expr>> = vec![None; n];
+    // Column singletons, solved from their row after the others.
+    let mut deferred: Vec<(usize, usize)> = Vec::new();
+    loop {
+        let active = |i: usize, a: &[Vec<Expr>], cols: &[usize]| -> Vec<usize> {
+            cols.iter()
+                .copied()
+                .filter(|&j| !is_zero(&a[i][j]))
+                .collect()
+        };
+        let row_single = rows
+            .iter()
+            .copied()
+            .find_map(|i| match active(i, &a, &cols)[..] {
+                [j] if safe(&a[i][j]) => Some((i, j)),
+                _ => None,
+            });
+        if let Some((i, j)) = row_single {
+            let x = sym::simplify(&sym::div(b[i].clone(), a[i][j].clone()));
+            for &k in &rows {
+                if k != i && !is_zero(&a[k][j]) {
+                    b[k] = sym::sub(b[k].clone(), sym::mul(a[k][j].clone(), x.clone()));
+                    a[k][j] = zero.clone();
+                }
+            }
+            solved[j] = Some(x);
+            rows.retain(|&k| k != i);
+            cols.retain(|&c| c != j);
+            continue;
+        }
+        let col_single = cols.iter().copied().find_map(|j| {
+            let mut it = rows.iter().copied().filter(|&i| !is_zero(&a[i][j]));
+            match (it.next(), it.next()) {
+                (Some(i), None) if safe(&a[i][j]) => Some((i, j)),
+                _ => None,
+            }
+        });
+        if let Some((i, j)) = col_single {
+            deferred.push((i, j));
+            rows.retain(|&k| k != i);
+            cols.retain(|&c| c != j);
+            continue;
+        }
+        // Gaussian elimination on a safe pivot of least fill-in (Markowitz
+        // cost), the pivot row solved for its unknown after the others.
+        let count_row = |i: usize| cols.iter().filter(|&&c| !is_zero(&a[i][c])).count();
+        let count_col = |j: usize| rows.iter().filter(|&&r| !is_zero(&a[r][j])).count();
+        let pivot = rows
+            .iter()
+            .flat_map(|&i| cols.iter().map(move |&j| (i, j)))
+            .filter(|&(i, j)| !is_zero(&a[i][j]) && safe(&a[i][j]))
+            .min_by_key(|&(i, j)| (count_row(i) - 1) * (count_col(j) - 1));
+        let Some((i, j)) = pivot else {
+            break;
+        };
+        if cols.len() <= 3 && rows.len() == cols.len() {
+            break;
+        }
+        for &k in &rows {
+            if k == i || is_zero(&a[k][j]) {
+                continue;
+            }
+            let f = sym::div(a[k][j].clone(), a[i][j].clone());
+            for &c in &cols {
+                if c != j && !is_zero(&a[i][c]) {
+                    a[k][c] = sym::simplify(&sym::sub(
+                        a[k][c].clone(),
+                        sym::mul(f.clone(), a[i][c].clone()),
+                    ));
+                }
+            }
+            b[k] = sym::simplify(&sym::sub(b[k].clone(), sym::mul(f, b[i].clone())));
+            a[k][j] = zero.clone();
+        }
+        deferred.push((i, j));
+        rows.retain(|&k| k != i);
+        cols.retain(|&c| c != j);
+    }
+    let m = cols.len();
+    if m > 3 || rows.len() != m {
+        return too_large(m);
+    }
+    if m > 0 {
+        let sub: Vec<Vec<Expr>> = rows
+            .iter()
+            .map(|&i| cols.iter().map(|&j| a[i][j].clone()).collect())
+            .collect();
+        let rhs: Vec<Expr> = rows.iter().map(|&i| b[i].clone()).collect();
+        let den = det(&sub);
+        for (c, &j) in cols.iter().enumerate() {
+            let mut mj = sub.clone();
+            for (row, bi) in mj.iter_mut().zip(&rhs) {
+                row[c] = bi.clone();
+            }
+            solved[j] = Some(sym::simplify(&sym::div(det(&mj), den.clone())));
+        }
+    }
+    for &(i, j) in deferred.iter().rev() {
+        let mut rhs = b[i].clone();
+        for (k, x) in solved.iter().enumerate() {
+            if k != j
+                && !is_zero(&a[i][k])
+                && let Some(x) = x
+            {
+                rhs = sym::sub(rhs, sym::mul(a[i][k].clone(), x.clone()));
             }
         }
-    };
-    let den = det(&a);
-    Ok((0..n)
-        .map(|j| {
-            let mut m = a.clone();
-            for (row, bi) in m.iter_mut().zip(&b) {
-                row[j] = bi.clone();
-            }
-            sym::simplify(&sym::div(det(&m), den.clone()))
-        })
-        .collect())
+        solved[j] = Some(sym::simplify(&sym::div(rhs, a[i][j].clone())));
+    }
+    solved
+        .into_iter()
+        .enumerate()
+        .map(|(j, x)| x.ok_or_else(|| format!("the derivative of `{}`", unknowns[j])))
+        .collect()
+}
+
+/// The determinant of a symbolic matrix of up to three rows.
+fn det(m: &[Vec<Expr>]) -> Expr {
+    match m.len() {
+        1 => m[0][0].clone(),
+        2 => sym::sub(
+            sym::mul(m[0][0].clone(), m[1][1].clone()),
+            sym::mul(m[0][1].clone(), m[1][0].clone()),
+        ),
+        _ => {
+            let minor = |r: usize, c: usize| -> Expr {
+                let rows: Vec<usize> = (0..3).filter(|&k| k != r).collect();
+                let cols: Vec<usize> = (0..3).filter(|&k| k != c).collect();
+                sym::sub(
+                    sym::mul(m[rows[0]][cols[0]].clone(), m[rows[1]][cols[1]].clone()),
+                    sym::mul(m[rows[0]][cols[1]].clone(), m[rows[1]][cols[0]].clone()),
+                )
+            };
+            sym::add(
+                sym::sub(
+                    sym::mul(m[0][0].clone(), minor(0, 0)),
+                    sym::mul(m[0][1].clone(), minor(0, 1)),
+                ),
+                sym::mul(m[0][2].clone(), minor(0, 2)),
+            )
+        }
+    }
 }
 
 /// The initialization plan (MLS 8.6): fixed start values and initial
