@@ -266,6 +266,9 @@ pub struct Driver {
     pub result: SimResult,
     pub event_times: Vec<f64>,
     recorded: Vec<bool>,
+    /// Per delayed expression, the delay times after which its changes at
+    /// events are time events (`solve::Delays::events`).
+    delay_events: Vec<Vec<f64>>,
     /// The run-time checks (`assert`, `terminate`) and their values.
     checks: Vec<causa_ir::solve::Assertion>,
     check_values: Vec<f64>,
@@ -387,6 +390,11 @@ impl Driver {
             result: SimResult::new(names),
             event_times: Vec::new(),
             recorded,
+            delay_events: model
+                .delays
+                .as_ref()
+                .map(|d| d.events.clone())
+                .unwrap_or_default(),
             check_values: vec![1.0; model.assertions.len()],
             warned: vec![false; model.assertions.len()],
             checks: model.assertions.clone(),
@@ -719,6 +727,7 @@ impl Driver {
         self.iterate(t0, u, &indicators)?;
         self.clear_indicators(&indicators);
         self.record(t0, u);
+        self.sys.borrow_mut().record_delays(t0, u);
         let failing = self.failing_checks(t0, u, false);
         self.act_on_checks(t0, &failing)?;
         self.reset_signs(t0, u);
@@ -853,9 +862,12 @@ impl Driver {
         self.emit_grid_until(stepper, te, false)?;
         self.skip_grid_at(te);
         self.record(te, &u);
+        let before = self.sys.borrow_mut().record_delays(te, &u);
         self.iterate(te, &mut u, indicators)?;
         self.clear_indicators(indicators);
         self.record(te, &u);
+        let after = self.sys.borrow_mut().record_delays(te, &u);
+        self.schedule_delayed_changes(te, &before, &after);
         self.event_times.push(te);
         let source = if indicators.is_empty() {
             self.located.take()
@@ -910,6 +922,28 @@ impl Driver {
         self.poles_prev = v.get(n_head..).map(<[f64]>::to_vec).unwrap_or_default();
         self.probe_after = self.crossing_in_progress(te, &u).then_some(te);
         Ok(())
+    }
+
+    /// A delayed expression that changes only at events and changed at
+    /// `te`: its delayed values change at `te + delayTime`, time events
+    /// (MLS 3.7.4.1 with 8.5). Fired one-time events are dropped first.
+    fn schedule_delayed_changes(&mut self, te: f64, before: &[f64], after: &[f64]) {
+        let mut new = Vec::new();
+        for (k, times) in self.delay_events.iter().enumerate() {
+            if before.get(k) != after.get(k) {
+                new.extend(times.iter().map(|dt| te + dt));
+            }
+        }
+        if new.is_empty() {
+            return;
+        }
+        self.schedule
+            .retain(|&(_, interval, _, k)| interval.is_some() || k == 0);
+        for t in new {
+            if t <= self.stop && !self.schedule.iter().any(|e| e.1.is_none() && e.0 == t) {
+                self.schedule.push((t, None, None, 0));
+            }
+        }
     }
 
     /// Whether a zero crossing sits at zero (to round-off) at the event
@@ -1080,6 +1114,7 @@ impl Driver {
                 }
                 continue;
             }
+            self.sys.borrow_mut().record_delays(t1, &u1);
             let n0 = self.result.len();
             if self.interval.is_some() {
                 self.emit_grid_until(stepper, t1, true)?;
