@@ -16,11 +16,13 @@
 //! - MLS 4.9.6 (`stateSelect`): `never` and `avoid` derivatives become
 //!   dummies first, `prefer` and `always` last.
 //!
-//! The selection is structural: the columns are chosen by a matching that
-//! tries the preferred dummies first (a greedy basis of the transversal
-//! matroid), not by the numerical rank of the Jacobian. A choice that is
-//! structurally but not numerically regular (dynamic state selection) is
-//! not handled.
+//! The columns are a greedy basis that tries the preferred dummies first:
+//! of the Jacobian's columns at the start point (parameter and start
+//! values), so a dummy is one its equations can be solved for there (the
+//! nonzero component of a unit quaternion), else, when that Jacobian has
+//! no full-rank choice, of the transversal matroid (a structural
+//! matching). The choice is made once: a choice that becomes singular
+//! during the simulation (dynamic state selection) is not handled.
 //!
 //! Representation: derivatives of order `k` are nested `der` calls while
 //! the algorithm runs. In the result, a dummy derivative is the algebraic
@@ -393,6 +395,85 @@ fn select_columns(rows: &[Vec<usize>], cols: &[usize]) -> Option<Vec<usize>> {
     (chosen.len() == rows.len()).then_some(chosen)
 }
 
+/// The columns of a greedy basis of the Jacobian `∂rows/∂cols` at the
+/// start point (`start`), trying the columns in order: the dummies whose
+/// equations can be solved for them there, e.g. the component of a unit
+/// quaternion that is not zero (Mattsson–Söderlind, section 3, ask for a
+/// nonsingular submatrix; a structurally regular one can be singular at
+/// the point the simulation starts from). An entry that cannot be
+/// evaluated there (it reads a derivative, or a function without a known
+/// partial) counts as a generic nonzero. `None` when the Jacobian there
+/// has no full-rank choice (the structural choice is used then).
+fn select_columns_at_start(
+    g: &Graph,
+    rows: &[usize],
+    cols: &[usize],
+    start: &HashMap<&str, f64>,
+) -> Option<Vec<usize>> {
+    let n = rows.len();
+    let allowed: HashSet<usize> = cols.iter().copied().collect();
+    // Column vectors, sparse by row position.
+    let mut entries: HashMap<usize, Vec<(usize, f64)>> = HashMap::new();
+    for (r, &l) in rows.iter().enumerate() {
+        let e = &g.eqs[l];
+        let residual = sym::sub(e.lhs.clone(), e.rhs.clone());
+        for &j in &e.vars {
+            if !allowed.contains(&j) {
+                continue;
+            }
+            let atom = nth_der(&g.vars[j].base, g.vars[j].order);
+            let value = sym::partial(&residual, &atom)
+                .and_then(|p| {
+                    sym::eval(&sym::simplify(&p), &mut |name| start.get(name).copied()).ok()
+                })
+                .filter(|x| x.is_finite())
+                .unwrap_or_else(|| generic_value(l, j));
+            if value != 0.0 {
+                entries.entry(j).or_default().push((r, value));
+            }
+        }
+    }
+    // Gram–Schmidt (twice) against the accepted columns.
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let mut chosen = Vec::new();
+    for &c in cols {
+        if chosen.len() == n {
+            break;
+        }
+        let Some(col) = entries.get(&c) else { continue };
+        let mut v = vec![0.0; n];
+        for &(r, x) in col {
+            v[r] = x;
+        }
+        let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for _ in 0..2 {
+            for b in &basis {
+                let dot: f64 = b.iter().zip(&v).map(|(a, x)| a * x).sum();
+                if dot != 0.0 {
+                    v.iter_mut().zip(b).for_each(|(x, a)| *x -= dot * a);
+                }
+            }
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm > 1e-9 * norm0 && norm > 0.0 {
+            v.iter_mut().for_each(|x| *x /= norm);
+            basis.push(v);
+            chosen.push(c);
+        }
+    }
+    (chosen.len() == n).then_some(chosen)
+}
+
+/// A deterministic value in [1, 2) standing for an entry whose value is
+/// not known before simulation (a structural nonzero).
+fn generic_value(row: usize, col: usize) -> f64 {
+    let mut h = (row as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (col as u64);
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
+    h ^= h >> 33;
+    1.0 + (h >> 11) as f64 / (1u64 << 53) as f64
+}
+
 /// Reduces the index of `d` when its continuous equations are as many as
 /// its unknowns but structurally singular because of constraints between
 /// states. Does nothing when no equation needs differentiating; leaves
@@ -522,6 +603,20 @@ pub fn reduce_index(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             (v.name.clone(), (ss, v.role == Role::State))
         })
         .collect();
+    // The point the numeric choice of dummies is made at: parameter
+    // values and start values (a Real without `start` starts at 0, MLS
+    // 4.9.4).
+    let start: HashMap<&str, f64> = d
+        .variables
+        .iter()
+        .filter_map(|v| {
+            let x = match v.role {
+                Role::Parameter | Role::Constant => v.value?,
+                _ => v.start_value.unwrap_or(0.0),
+            };
+            Some((v.name.as_str(), x))
+        })
+        .collect();
     let mut dummies: HashSet<usize> = HashSet::new();
     // h: the highest derivative of every differentiated equation.
     let mut h: Vec<usize> = (0..g.eqs.len())
@@ -538,7 +633,8 @@ pub fn reduce_index(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             .filter(|&j| g.vars[j].order > 0 && rows.iter().any(|r| r.contains(&j)))
             .collect();
         cols.sort_by_key(|&j| dummy_key(&g.vars[j], &state_select));
-        let Some(chosen) = select_columns(&rows, &cols) else {
+        let numeric = select_columns_at_start(&g, &h, &cols, &start);
+        let Some(chosen) = numeric.or_else(|| select_columns(&rows, &cols)) else {
             diagnostics.push(Diagnostic::error(
                 codes::ED003,
                 "index reduction found no regular choice of dummy derivatives for these equations",

@@ -1055,7 +1055,13 @@ impl<'a> Ctx<'a> {
                     }
                 },
                 Found::Component { member, root } => {
-                    // `medium.f(...)`: a function of a component's class.
+                    // `medium.f(...)`: a function of a component's class;
+                    // through an `outer` component, of its `inner` (MLS 5.4).
+                    let (member, root) = if member.prefixes.outer && !member.prefixes.inner {
+                        self.find_inner(&member, &root).unwrap_or((member, root))
+                    } else {
+                        (member, root)
+                    };
                     match self
                         .component_inst(&member, &root, &[])
                         .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
@@ -1121,7 +1127,10 @@ impl<'a> Ctx<'a> {
                         }
                     }
                 };
-                let (arguments, named, red) = self.call_arguments(args, sc)?;
+                let (arguments, mut named, red) = self.call_arguments(args, sc)?;
+                if red.is_none() {
+                    self.instance_defaults(&class, &fname, arguments.len(), &mut named)?;
+                }
                 if let Some((iters, element)) = red {
                     return Ok(flat::Expr::Reduction {
                         function: flat::quote(&fname),
@@ -1158,6 +1167,52 @@ impl<'a> Ctx<'a> {
                 Err(())
             }
         }
+    }
+
+    /// The inputs of a function whose (short) class definition modifies
+    /// them with values of a component's instance, such as MultiBody's
+    /// `world.gravityAcceleration(r)` with `gravityType = gravityType`,
+    /// `mu = mu` of that `world`: those values are the inputs' defaults
+    /// for calls through that instance (MLS 12.4.1, 7.2), so a call that
+    /// does not give the input gets them as named arguments, translated
+    /// in the instance (the flat function is shared by every instance).
+    fn instance_defaults(
+        &mut self,
+        class: &ClassRef<'a>,
+        fname: &str,
+        n_positional: usize,
+        named: &mut Vec<(String, flat::Expr)>,
+    ) -> R<()> {
+        let bound: Vec<(&String, &crate::modify::Binding<'a>)> = class
+            .mods
+            .subs
+            .iter()
+            .filter_map(|(n, m)| Some((n, m.binding.as_ref()?)))
+            .filter(|(_, b)| b.scope.prefix.is_some() && b.index.is_empty())
+            .collect();
+        if bound.is_empty() {
+            return Ok(());
+        }
+        let Some(Some(f)) = self.functions.get(fname) else {
+            return Ok(());
+        };
+        let inputs: Vec<String> = f
+            .variables
+            .iter()
+            .filter(|v| v.causality == flat::Causality::Input)
+            .map(|v| v.name.clone())
+            .collect();
+        for (name, b) in bound {
+            let Some(pos) = inputs.iter().position(|i| i == name) else {
+                continue;
+            };
+            if pos < n_positional || named.iter().any(|(n, _)| n == name) {
+                continue;
+            }
+            let value = self.expr(b.expr, &Scope::new(&b.scope))?;
+            named.push((name.clone(), value));
+        }
+        Ok(())
     }
 
     #[allow(clippy::type_complexity, reason = "a private helper's tuple")]

@@ -147,10 +147,13 @@ pub fn channel_error(st: &[f64], sv: &[f64], rt: &[f64], rv: &[f64]) -> (f64, f6
     let mut sorted: Vec<f64> = rv.to_vec();
     sorted.sort_by(f64::total_cmp);
     let span = percentile(&sorted, 0.95) - percentile(&sorted, 0.05);
-    let e = if span > 0.0 {
-        mean_dev / span
-    } else if mean_dev <= 1e-12 * (1.0 + peak) {
+    // A deviation at the level of rounding (a reference channel that is
+    // zero up to noise such as 1e-38, and a result that is exactly zero)
+    // is none, whatever the span of that noise.
+    let e = if mean_dev <= 1e-12 * (1.0 + peak) {
         0.0
+    } else if span > 0.0 {
+        mean_dev / span
     } else {
         mean_dev / (peak + 1e-12)
     };
@@ -222,6 +225,17 @@ mod tests {
         let shifted: Vec<f64> = v.iter().map(|x| x + 0.25 * (hi - lo)).collect();
         let (e, _) = channel_error(&t, &shifted, &t, &v);
         assert!((e - 0.25 / 1.25).abs() < 1e-9, "{e}");
+    }
+
+    #[test]
+    fn rounding_noise_in_a_zero_channel_is_no_deviation() {
+        let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.01).collect();
+        let noise: Vec<f64> = t.iter().map(|x| 1e-38 * (37.0 * x).sin()).collect();
+        let zero = vec![0.0; t.len()];
+        assert_eq!(channel_error(&t, &zero, &t, &noise).0, 0.0);
+        // A small channel that is not noise still counts its deviation.
+        let small: Vec<f64> = t.iter().map(|x| 1e-6 * x).collect();
+        assert!(channel_error(&t, &zero, &t, &small).0 > 0.2);
     }
 
     #[test]
