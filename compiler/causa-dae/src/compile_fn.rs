@@ -293,12 +293,22 @@ impl<'a> Expander<'a> {
                 key.push_str(&format!("|{}={value:?}", v.name));
                 value
             } else {
+                // Strings (a functional argument's function name) stay
+                // literals of the specialisation.
                 let shaped = value.map(&mut |e| {
+                    if matches!(e, Expr::String(_)) {
+                        return Ok(e);
+                    }
                     args.push(e);
                     Ok(Expr::Integer(0))
                 })?;
                 key.push_str(&format!("|{}:{shaped:?}", v.name));
-                self.fresh_like(shaped.map(&mut |_| Ok(sym::var(crate::eval::UNDEF)))?)?
+                shaped.map(&mut |e| {
+                    if matches!(e, Expr::String(_)) {
+                        return Ok(e);
+                    }
+                    Ok(sym::var(&var_name(self.new_var()?)))
+                })?
             };
             self.set_local(&v.name, bound);
         }

@@ -30,6 +30,38 @@ pub(crate) const MAY_LEAVE_UNASSIGNED: &str = "may leave (part of) its output";
 /// message follows.
 pub(crate) const ASSERT_FAILED: &str = "assertion failed: ";
 
+/// The field of a functional argument's value that names its function.
+pub(crate) const FUNCTION_FIELD: &str = "$function";
+
+/// The function a functional argument's value names and the arguments it
+/// binds.
+fn functional(v: Val) -> Option<(String, Vec<(String, Val)>)> {
+    let Val::R(mut fields) = v else { return None };
+    match fields.first() {
+        Some((n, Val::S(Expr::String(name)))) if n == FUNCTION_FIELD => {
+            let name = name.clone();
+            fields.remove(0);
+            Some((name, fields))
+        }
+        _ => None,
+    }
+}
+
+/// The start of the errors of an inlining that outgrew its limits.
+pub(crate) const TOO_BIG: &str = "inlining builds more than";
+
+/// Whether an inlining failed only by outgrowing its limits (operations
+/// built, statements run), so that compiling the function may succeed.
+fn is_too_big(message: &str) -> bool {
+    message.contains(TOO_BIG)
+        || message.contains("statements when inlined")
+        || message.contains("inlining runs more than")
+}
+
+/// A call of a function whose inlined copy builds more operations than
+/// this (with its auxiliaries) calls the compiled function instead.
+const COMPILE_SIZE: usize = 4_000;
+
 /// Scalars larger than this are folded to numbers when they can be.
 const FOLD_SIZE: usize = 24;
 
@@ -449,6 +481,19 @@ impl<'a> Expander<'a> {
                 Val::int(v as i64)
             }
             Expr::Ref(r) => self.ref_val(r)?,
+            // MLS 12.4.2.1: a functional argument `function f(a = e)` is a
+            // record of the function's name and its bound arguments, which
+            // a call of the functional input (`call_val`) passes on.
+            Expr::PartialApplication { function, named } => {
+                let mut fields = vec![(
+                    FUNCTION_FIELD.to_string(),
+                    Val::S(Expr::String(function.clone())),
+                )];
+                for (n, e) in named {
+                    fields.push((n.clone(), self.val(e)?));
+                }
+                Val::R(fields)
+            }
             Expr::Call {
                 function,
                 builtin: true,
@@ -890,6 +935,11 @@ impl<'a> Expander<'a> {
                 self.construct_record(function, fields, arguments, named)?,
             ]);
         }
+        if !self.functions.contains_key(function)
+            && let Some((target, bound)) = self.local(function).and_then(functional)
+        {
+            return self.call_functional(&target, bound, arguments, named);
+        }
         let f = *self
             .functions
             .get(function)
@@ -909,6 +959,125 @@ impl<'a> Expander<'a> {
         for (n, e) in named {
             named_vals.push((n.as_str(), self.val(e)?));
         }
+        if let Some(dims) = vectorized(f, &positional, &named_vals) {
+            return self.call_vectorized(f, dims, positional, named_vals);
+        }
+        self.call_vals(f, positional, named_vals)
+    }
+
+    /// A call of a functional input (MLS 12.4.2.1): the function it names,
+    /// with the arguments it binds after the call's own.
+    fn call_functional(
+        &self,
+        target: &str,
+        bound: Vec<(String, Val)>,
+        arguments: &[Expr],
+        named: &[(String, Expr)],
+    ) -> VResult<Vec<Val>> {
+        let f = *self
+            .functions
+            .get(target)
+            .ok_or_else(|| format!("unknown function `{target}`"))?;
+        if f.external.is_some() {
+            return Err(format!(
+                "the external function `{target}` as a functional argument"
+            ));
+        }
+        let positional = arguments
+            .iter()
+            .map(|a| self.val(a))
+            .collect::<VResult<Vec<_>>>()?;
+        let mut named_vals = Vec::with_capacity(named.len() + bound.len());
+        for (n, e) in named {
+            named_vals.push((n.as_str(), self.val(e)?));
+        }
+        let bound: Vec<(&str, Val)> = bound
+            .iter()
+            .filter(|(n, _)| !named.iter().any(|(m, _)| m == n))
+            .map(|(n, v)| {
+                f.variables
+                    .iter()
+                    .find(|x| x.name == *n)
+                    .map(|x| (x.name.as_str(), v.clone()))
+                    .ok_or_else(|| format!("`{target}` has no input `{n}`"))
+            })
+            .collect::<VResult<_>>()?;
+        named_vals.extend(bound);
+        if let Some(dims) = vectorized(f, &positional, &named_vals) {
+            return self.call_vectorized(f, dims, positional, named_vals);
+        }
+        self.call_vals(f, positional, named_vals)
+    }
+
+    /// MLS 12.4.6: a function with one output called with arrays where it
+    /// declares scalars (`Medium.dynamicViscosity(states)` with
+    /// `states[n]`) is applied element by element; the arguments of higher
+    /// rank than their inputs have the same dimensions `dims`, the others
+    /// are passed whole to every call.
+    fn call_vectorized(
+        &self,
+        f: &'a flat::Function,
+        dims: Vec<usize>,
+        positional: Vec<Val>,
+        named_vals: Vec<(&str, Val)>,
+    ) -> VResult<Vec<Val>> {
+        let n_out = f
+            .variables
+            .iter()
+            .filter(|v| v.causality == flat::Causality::Output)
+            .count();
+        if n_out != 1 {
+            return Err(format!(
+                "`{}` with {n_out} outputs called element-wise (MLS 12.4.6)",
+                f.name
+            ));
+        }
+        let ranks = input_ranks(f, positional.len(), &named_vals);
+        let pick = |v: &Val, rank: usize, k: usize| -> Val {
+            match v {
+                Val::A(d, items) if d.len() > rank => {
+                    // Element `k` of the leading `dims` (row-major), keeping
+                    // the trailing dimensions the input declares.
+                    let inner: usize = d[dims.len()..].iter().product();
+                    if d.len() == dims.len() {
+                        items[k].clone()
+                    } else {
+                        Val::A(
+                            d[dims.len()..].to_vec(),
+                            items[k * inner..(k + 1) * inner].to_vec(),
+                        )
+                    }
+                }
+                other => other.clone(),
+            }
+        };
+        let n: usize = dims.iter().product();
+        let mut items = Vec::with_capacity(n);
+        for k in 0..n {
+            let pos: Vec<Val> = positional
+                .iter()
+                .zip(&ranks.0)
+                .map(|(v, &r)| pick(v, r, k))
+                .collect();
+            let nam: Vec<(&str, Val)> = named_vals
+                .iter()
+                .zip(&ranks.1)
+                .map(|((name, v), &r)| (*name, pick(v, r, k)))
+                .collect();
+            let mut outs = self.call_vals(f, pos, nam)?;
+            items.push(outs.swap_remove(0));
+        }
+        Ok(vec![Val::A(dims, items)])
+    }
+
+    /// Runs (or compiles) a Modelica function on evaluated arguments.
+    fn call_vals(
+        &self,
+        f: &'a flat::Function,
+        positional: Vec<Val>,
+        named_vals: Vec<(&str, Val)>,
+    ) -> VResult<Vec<Val>> {
+        let function = f.name.as_str();
         // A pure function has one result for given arguments (MLS 12.3): a
         // call with literal arguments, or any call while a parameter's
         // value is evaluated, is run once, not per use (a record array
@@ -933,28 +1102,73 @@ impl<'a> Expander<'a> {
         {
             return Ok(outs);
         }
-        self.frames.borrow_mut().push(HashMap::new());
-        let r = self.run_function(f, positional, named_vals);
-        self.frames.borrow_mut().pop();
+        // A function too large to inline (IF97 water's table functions)
+        // is compiled instead, for this call and the later ones with
+        // run-time arguments; values known before simulation still run it.
+        let may_compile = key.is_none() && !in_value;
+        let counters = (
+            *self.inline_nodes.borrow(),
+            *self.inline_total.borrow(),
+            *self.work.borrow(),
+            *self.work_total.borrow(),
+        );
+        let n_aux = self.aux.borrow().len();
+        let r = if may_compile && self.compile_preferred.borrow().contains(function) {
+            Err(format!("{TOO_BIG} (`{function}` once)"))
+        } else {
+            self.frames.borrow_mut().push(HashMap::new());
+            let r = self.run_function(f, positional.clone(), named_vals.clone());
+            self.frames.borrow_mut().pop();
+            // What this one call inlined: the operations it built and its
+            // auxiliaries. Beyond `COMPILE_SIZE` the function is compiled
+            // (its inlined copies would grow the programs per call).
+            let built = *self.inline_nodes.borrow() - counters.0;
+            let aux_nodes: usize = self.aux.borrow()[n_aux..]
+                .iter()
+                .map(|(_, e)| sym::size(e))
+                .sum();
+            match r {
+                Ok(_) if may_compile && built + aux_nodes > COMPILE_SIZE => {
+                    self.aux.borrow_mut().truncate(n_aux);
+                    Err(format!("{TOO_BIG} {COMPILE_SIZE} operations in one call"))
+                }
+                r => r,
+            }
+        };
         if let (Some(k), Ok(outs)) = (key, &r)
             && (in_value || outs.iter().all(literal))
         {
             self.call_cache.borrow_mut().insert(k, outs.clone());
         }
+        let too_big = matches!(&r, Err(e) if may_compile && is_too_big(e));
+        if too_big {
+            *self.inline_nodes.borrow_mut() = counters.0;
+            *self.inline_total.borrow_mut() = counters.1;
+            *self.work.borrow_mut() = counters.2;
+            *self.work_total.borrow_mut() = counters.3;
+            self.compile_preferred
+                .borrow_mut()
+                .insert(function.to_string());
+        }
         match r {
-            // Control flow that needs values known only during simulation:
-            // the call stays a call of the compiled function.
-            Err(e) if crate::compile_fn::needs_run_time_flow(&e) => {
-                let positional = arguments
-                    .iter()
-                    .map(|a| self.val(a).and_then(|v| self.fold(v)))
+            // Control flow that needs values known only during simulation
+            // (or a body too large to inline): the call stays a call of
+            // the compiled function.
+            Err(e) if too_big || crate::compile_fn::needs_run_time_flow(&e) => {
+                let positional = positional
+                    .into_iter()
+                    .map(|v| self.fold(v))
                     .collect::<VResult<Vec<_>>>()?;
-                let mut named_vals = Vec::with_capacity(named.len());
-                for (n, e) in named {
-                    named_vals.push((n.as_str(), self.fold(self.val(e)?)?));
+                let mut named = Vec::with_capacity(named_vals.len());
+                for (n, v) in named_vals {
+                    named.push((n, self.fold(v)?));
                 }
-                self.compile_call(f, positional, named_vals).map_err(|c| {
-                    format!("`{function}` (compiled for calls during simulation: {c})")
+                self.compile_call(f, positional, named).map_err(|c| {
+                    if too_big {
+                        format!("{e}; compiling `{function}` instead failed: {c}")
+                    } else {
+                        format!("`{function}` (compiled for calls during simulation: {c})")
+                    }
                 })
             }
             r => r,
@@ -1229,14 +1443,14 @@ impl<'a> Expander<'a> {
             *whole += nodes;
             if *whole > MAX_TOTAL_NODES {
                 return Err(format!(
-                    "inlining builds more than {MAX_TOTAL_NODES} operations for this model (functions whose result is only known during simulation are inlined; calling them at run time is not supported yet)"
+                    "inlining builds more than {MAX_TOTAL_NODES} operations for this model (functions whose result is only known during simulation are inlined)"
                 ));
             }
             let mut total = self.inline_nodes.borrow_mut();
             *total += nodes;
             if *total > MAX_NODES {
                 return Err(format!(
-                    "inlining builds more than {MAX_NODES} operations (functions whose result is only known during simulation are inlined; calling them at run time is not supported yet)"
+                    "inlining builds more than {MAX_NODES} operations for one equation (functions whose result is only known during simulation are inlined)"
                 ));
             }
             Ok(e)
@@ -1650,4 +1864,59 @@ fn empty_min_max(function: &str) -> Expr {
     } else {
         f64::MIN
     })
+}
+
+/// The declared ranks of the inputs that the positional and the named
+/// arguments of a call of `f` bind (positional arguments fill the inputs
+/// not given by name, in declaration order, as `run_function` binds them).
+fn input_ranks(
+    f: &flat::Function,
+    n_positional: usize,
+    named: &[(&str, Val)],
+) -> (Vec<usize>, Vec<usize>) {
+    let inputs = || {
+        f.variables
+            .iter()
+            .filter(|v| v.causality == flat::Causality::Input)
+    };
+    let positional = inputs()
+        .filter(|v| !named.iter().any(|(n, _)| *n == v.name))
+        .take(n_positional)
+        .map(|v| v.dims.len())
+        .collect();
+    let named = named
+        .iter()
+        .map(|(n, _)| {
+            inputs()
+                .find(|v| v.name == *n)
+                .map_or(usize::MAX, |v| v.dims.len())
+        })
+        .collect();
+    (positional, named)
+}
+
+/// The dimensions a call is vectorized over (MLS 12.4.6): the leading
+/// dimensions of the arguments whose rank exceeds their input's, when they
+/// agree; `None` when no argument does (or they disagree, which the call
+/// then reports as a size mismatch).
+fn vectorized(f: &flat::Function, positional: &[Val], named: &[(&str, Val)]) -> Option<Vec<usize>> {
+    let (pr, nr) = input_ranks(f, positional.len(), named);
+    let mut dims: Option<Vec<usize>> = None;
+    let args = positional
+        .iter()
+        .zip(pr)
+        .chain(named.iter().map(|(_, v)| v).zip(nr));
+    for (v, rank) in args {
+        let Val::A(d, _) = v else { continue };
+        if rank == usize::MAX || d.len() <= rank {
+            continue;
+        }
+        let lead = d[..d.len() - rank].to_vec();
+        match &dims {
+            None => dims = Some(lead),
+            Some(x) if *x == lead => {}
+            Some(_) => return None,
+        }
+    }
+    dims
 }

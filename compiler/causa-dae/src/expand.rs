@@ -66,6 +66,9 @@ pub struct Expander<'a> {
     /// Outputs of calls whose arguments and outputs are literals, by the
     /// call (`eval::Expander::call_val`).
     pub call_cache: RefCell<HashMap<String, Vec<Val>>>,
+    /// Functions whose inlining outgrew the limits once: their calls with
+    /// run-time arguments are compiled (`compile_fn.rs`) from then on.
+    pub(crate) compile_preferred: RefCell<std::collections::HashSet<String>>,
     /// Nesting of parameter evaluations (no auxiliaries there).
     pub(crate) in_value: RefCell<usize>,
     /// Expanded bindings by flat variable.
@@ -154,6 +157,7 @@ impl<'a> Expander<'a> {
             bindings: RefCell::new(HashMap::new()),
             aux: RefCell::new(Vec::new()),
             call_cache: RefCell::new(HashMap::new()),
+            compile_preferred: RefCell::new(std::collections::HashSet::new()),
             inline_total: RefCell::new(0),
             work_total: RefCell::new(0),
             in_value: RefCell::new(0),
@@ -546,8 +550,32 @@ impl<'a> Expander<'a> {
                     span,
                 });
             }
-            flat::EquationKind::Call { function, .. } => match function.as_str() {
+            flat::EquationKind::Call {
+                function,
+                arguments,
+                named,
+            } => match function.as_str() {
                 "assert" => {}
+                // MLS 12.4.3: a function called as an equation (no outputs,
+                // MSL's `Fluid.Utilities.checkBoundary`) runs for its
+                // asserts; one known to fail is a diagnostic, the others are
+                // dropped as run-time asserts outside `when` are.
+                other
+                    if self
+                        .functions
+                        .get(other)
+                        .is_some_and(|f| f.external.is_none()) =>
+                {
+                    *self.work.borrow_mut() = 0;
+                    *self.inline_nodes.borrow_mut() = 0;
+                    self.call_val(function, arguments, named).map_err(|m| {
+                        if m.starts_with(crate::eval::ASSERT_FAILED) {
+                            Diagnostic::error(codes::ED001, m, span)
+                        } else {
+                            err(format!("the equation `{other}(…)`: {m}"))
+                        }
+                    })?;
+                }
                 other => return Err(err(format!("the equation `{other}(…)` outside when"))),
             },
         }

@@ -132,6 +132,13 @@ pub fn div(a: Expr, b: Expr) -> Expr {
     }
 }
 
+/// The number of nodes of `e`.
+pub fn size(e: &Expr) -> usize {
+    let mut n = 0;
+    walk(e, &mut |_| n += 1);
+    n
+}
+
 /// Calls `f` on every sub-expression, parents first.
 pub fn walk<'e>(e: &'e Expr, f: &mut dyn FnMut(&'e Expr)) {
     f(e);

@@ -612,7 +612,15 @@ impl<'a> Ctx<'a> {
         let mods = self.effective_mod(member);
         let binding = match &mods.binding {
             Some(b) => Some(self.binding_expr(b)?),
-            None => None,
+            // A record constant given by modifiers only (MSL's
+            // `SingleGasesData.H2O(name = "H2O", MM = …)`): the record
+            // constructor call of the value they build (MLS 12.6, 4.5).
+            None => match (&ty, self.member_value(member, root, &[])) {
+                (flat::Type::Record(record), Some(Value::Record(fields))) => {
+                    record_constructor(record, &fields)
+                }
+                _ => None,
+            },
         };
         Ok(flat::Variable {
             name: qname.to_owned(),
@@ -2281,4 +2289,19 @@ fn cartesian(sets: &[Vec<usize>]) -> Vec<Vec<usize>> {
         out = next;
     }
     out
+}
+
+/// `R(field = value, …)` for a record value whose fields are all literals
+/// (arrays of literals included); `None` when one is not (a nested record).
+fn record_constructor(record: &str, fields: &[(String, Value)]) -> Option<flat::Expr> {
+    let named = fields
+        .iter()
+        .map(|(n, v)| Some((n.clone(), v.to_expr()?)))
+        .collect::<Option<Vec<_>>>()?;
+    Some(flat::Expr::Call {
+        function: record.to_owned(),
+        builtin: false,
+        arguments: Vec::new(),
+        named,
+    })
 }

@@ -4,9 +4,9 @@
 //! argument, seeded with that argument's unit tangent). Each output of a
 //! function becomes a [`NativeFn`] (its callable name `name@k`), so the
 //! interpreter, the JIT (through its trampoline) and AD call it like an
-//! external function. The function is pure (MLS 12.3), so the outputs and
-//! the Jacobian of the last arguments are cached and shared by its
-//! callables.
+//! external function. The function is pure (MLS 12.3), so its outputs and
+//! Jacobians are cached by their arguments (up to [`CACHE_ENTRIES`]
+//! argument vectors) and shared by its callables.
 //!
 //! A failure (a failed `assert`, a loop that runs more than
 //! [`MAX_ITERATIONS`] times, an index out of range) makes the call return
@@ -375,13 +375,22 @@ impl Compiled {
     }
 }
 
-/// Caches of the last evaluation of one function, shared by its callables.
+/// The most argument vectors a function's cache keeps (it is emptied when
+/// full): a model calls one function from many places at different
+/// arguments in each evaluation, and its right-hand side, Jacobian and
+/// algebraics programs call them again at the same arguments.
+const CACHE_ENTRIES: usize = 1024;
+
+/// The evaluations of one function by their arguments (bit patterns),
+/// shared by its callables.
 #[derive(Default)]
 struct Cache {
-    args: Vec<f64>,
-    values: Option<Result<Vec<f64>, String>>,
-    jac_args: Vec<f64>,
-    jac: Option<Result<Vec<Vec<f64>>, String>>,
+    values: HashMap<Vec<u64>, Result<Vec<f64>, String>>,
+    jac: HashMap<Vec<u64>, Result<Vec<Vec<f64>>, String>>,
+}
+
+fn key(args: &[f64]) -> Vec<u64> {
+    args.iter().map(|v| v.to_bits()).collect()
 }
 
 struct Shared {
@@ -392,33 +401,39 @@ struct Shared {
 impl Shared {
     fn value(&self, k: usize, args: &[f64]) -> f64 {
         let mut c = self.cache.lock().unwrap_or_else(|p| p.into_inner());
-        if c.values.is_none() || c.args != args {
-            c.values = Some(self.compiled.values(args));
-            c.args = args.to_vec();
+        let key = key(args);
+        if !c.values.contains_key(&key) {
+            if c.values.len() >= CACHE_ENTRIES {
+                c.values.clear();
+            }
+            let v = self.compiled.values(args);
+            c.values.insert(key.clone(), v);
         }
-        match &c.values {
-            Some(Ok(v)) => v[k],
-            Some(Err(m)) => {
+        match &c.values[&key] {
+            Ok(v) => v[k],
+            Err(m) => {
                 set_error(m.clone());
                 f64::NAN
             }
-            None => f64::NAN,
         }
     }
 
     fn partial(&self, k: usize, j: usize, args: &[f64]) -> f64 {
         let mut c = self.cache.lock().unwrap_or_else(|p| p.into_inner());
-        if c.jac.is_none() || c.jac_args != args {
-            c.jac = Some(self.compiled.jacobian(args));
-            c.jac_args = args.to_vec();
+        let key = key(args);
+        if !c.jac.contains_key(&key) {
+            if c.jac.len() >= CACHE_ENTRIES {
+                c.jac.clear();
+            }
+            let jac = self.compiled.jacobian(args);
+            c.jac.insert(key.clone(), jac);
         }
-        match &c.jac {
-            Some(Ok(jac)) => jac[k][j],
-            Some(Err(m)) => {
+        match &c.jac[&key] {
+            Ok(jac) => jac[k][j],
+            Err(m) => {
                 set_error(m.clone());
                 f64::NAN
             }
-            None => f64::NAN,
         }
     }
 }

@@ -44,11 +44,20 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
             .at(span)
             .at_time(t0)
     };
+    // A free state that starts at 0 where the initial equations do not
+    // evaluate there (a tank's `h = U/m` with `m = U = 0`) is guessed at
+    // its nominal value instead; its start is only a guess (MLS 8.6).
+    let guesses: Vec<(usize, f64)> = free
+        .iter()
+        .enumerate()
+        .filter(|&(_, &i)| u[i] == 0.0)
+        .map(|(c, &i)| (c, model.states.get(i).map_or(1.0, |v| v.nominal)))
+        .collect();
     match sys.form {
         Form::Ode => {
             let mut z: Vec<f64> = free.iter().map(|&i| u[i]).collect();
             let mut work = u.to_vec();
-            newton(&mut z, &mut |z: &[f64], out: &mut [f64]| {
+            newton(&mut z, &guesses, &mut |z: &[f64], out: &mut [f64]| {
                 for (c, &i) in free.iter().enumerate() {
                     work[i] = z[c];
                 }
@@ -66,7 +75,7 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
             z.extend_from_slice(&u[nx..nx + ny]);
             z.extend(std::iter::repeat_n(0.0, nx));
             let mut x = u[..nx].to_vec();
-            newton(&mut z, &mut |z: &[f64], out: &mut [f64]| {
+            newton(&mut z, &guesses, &mut |z: &[f64], out: &mut [f64]| {
                 for (c, &i) in free.iter().enumerate() {
                     x[i] = z[c];
                 }
@@ -92,13 +101,31 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
 /// decreases). Full steps are what bilinear terms need — `v·i` with both
 /// zero at the start, a machine's back EMF `w·ψ` — where `|f|` first grows
 /// along the step: a decrease test alone stalls on tiny steps there.
-fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), String> {
+///
+/// Where `f` is not finite at `z`, the `guesses` (positions and values)
+/// replace those entries once before giving up.
+fn newton(
+    z: &mut [f64],
+    guesses: &[(usize, f64)],
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+) -> Result<(), String> {
     let n = z.len();
     let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
     let tol = |z: &[f64], k: f64| k * (1.0 + z.iter().map(|v| v.abs()).fold(0.0, f64::max));
     let mut r = vec![0.0; n];
     f(z, &mut r);
     let mut res = norm(&r);
+    if !res.is_finite() && !guesses.is_empty() {
+        let before = z.to_vec();
+        for &(c, v) in guesses {
+            z[c] = v;
+        }
+        f(z, &mut r);
+        res = norm(&r);
+        if !res.is_finite() {
+            z.copy_from_slice(&before);
+        }
+    }
     if !res.is_finite() {
         return Err("the initial equations evaluate to a non-finite value".into());
     }
@@ -272,13 +299,31 @@ mod tests {
         // (to 5000), which a decrease test alone refuses; Newton's second
         // step solves it.
         let mut z = [0.0, 0.0];
-        newton(&mut z, &mut |z, out| {
+        newton(&mut z, &[], &mut |z, out| {
             out[0] = z[0] - 100.0;
             out[1] = z[0] * z[1] + z[1] - 50.0;
         })
         .expect("converges");
         assert!(
             (z[0] - 100.0).abs() < 1e-8 && (z[1] - 50.0 / 101.0).abs() < 1e-8,
+            "{z:?}"
+        );
+    }
+
+    #[test]
+    fn newton_retries_a_zero_start_where_the_residual_is_not_finite() {
+        // A tank: m = 2 (from the level) and U/m = 3 (from the
+        // temperature), with m = U = 0 at the start, where U/m is 0/0.
+        let mut z = [0.0, 0.0];
+        let mut f = |z: &[f64], out: &mut [f64]| {
+            out[0] = z[0] - 2.0;
+            out[1] = z[1] / z[0] - 3.0;
+        };
+        assert!(newton(&mut z, &[], &mut f).is_err());
+        let mut z = [0.0, 0.0];
+        newton(&mut z, &[(0, 1.0), (1, 1.0)], &mut f).expect("converges");
+        assert!(
+            (z[0] - 2.0).abs() < 1e-8 && (z[1] - 6.0).abs() < 1e-8,
             "{z:?}"
         );
     }
