@@ -1,6 +1,6 @@
 model TankZeroStart "A tank whose mass and energy are states with start 0 where h = H/m is 0/0: the level and the temperature fix them (MLS 8.6), the initialization starts from their nominal values"
-  parameter Real A = 2 "Cross area";
-  parameter Real cp = 4000;
+  parameter Real A = 0.002 "Cross area";
+  parameter Real cp = 2;
   parameter Real k = 0.5 "Outflow per mass";
   Real m "Mass";
   Real H "Enthalpy";

@@ -65,6 +65,9 @@ struct Ctx {
     n_vars: u32,
     /// The statement lists being filled, innermost last.
     bodies: Vec<Vec<FnStmt>>,
+    /// `path.len()` when the compilation began: the branch conditions of
+    /// inlined callees inside it come after.
+    path_len: usize,
 }
 
 /// Whether an inlining error says that `f`'s control flow needs values
@@ -82,6 +85,16 @@ impl<'a> Expander<'a> {
         c.stack
             .last()
             .is_some_and(|x| x.depth == self.frames.borrow().len())
+    }
+
+    /// The branch conditions of the callees inlined into the function
+    /// being compiled (empty when none is).
+    pub(crate) fn compile_path(&self) -> Vec<Expr> {
+        let start = self.compile.borrow().stack.last().map(|c| c.path_len);
+        match start {
+            Some(k) => self.path.borrow().get(k..).unwrap_or_default().to_vec(),
+            None => Vec::new(),
+        }
     }
 
     /// Whether a compilation is in progress (values hold its variables).
@@ -157,10 +170,12 @@ impl<'a> Expander<'a> {
     ) -> VResult<Vec<Val>> {
         let depth = self.frames.borrow().len() + 1;
         self.frames.borrow_mut().push(HashMap::new());
+        let path_len = self.path.borrow().len();
         self.compile.borrow_mut().stack.push(Ctx {
             depth,
             n_vars: 0,
             bodies: vec![Vec::new()],
+            path_len,
         });
         let r = self.compile_inner(f, positional, &mut named);
         let ctx = self.compile.borrow_mut().stack.pop();
@@ -412,7 +427,7 @@ impl<'a> Expander<'a> {
                 arguments,
                 named,
             } => match g.as_str() {
-                "assert" => self.compile_assert(arguments, named, s),
+                "assert" => self.compile_assert(arguments, named, s, None),
                 "Modelica.Utilities.Streams.print" => Ok(()),
                 _ if self
                     .functions
@@ -576,11 +591,14 @@ impl<'a> Expander<'a> {
         Ok(())
     }
 
-    fn compile_assert(
+    /// `assert` in the function being compiled; `guard` (evaluated) holds
+    /// where it is not reached (a branch or `return` of an inlined callee).
+    pub(crate) fn compile_assert(
         &self,
         arguments: &[Expr],
         named: &[(String, Expr)],
         s: &flat::Statement,
+        guard: Option<Expr>,
     ) -> VResult<()> {
         let arg = |k: usize, name: &str| {
             arguments
@@ -597,7 +615,10 @@ impl<'a> Expander<'a> {
             // AssertionLevel.warning: no error (MLS 8.3.7).
             return Ok(());
         }
-        let c = self.val(condition)?.into_scalar()?;
+        let mut c = self.val(condition)?.into_scalar()?;
+        if let Some(g) = guard {
+            c = sym::bin(AstOp::Or, c, g);
+        }
         if self.known_bool(&c) == Some(true) {
             return Ok(());
         }

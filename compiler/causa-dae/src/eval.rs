@@ -1672,6 +1672,20 @@ impl<'a> Expander<'a> {
                 // MLS 8.3.7: an assert whose condition is known here is
                 // checked now; one that depends on the run is dropped (the
                 // DAE keeps run-time asserts only inside `when`).
+                // Inside a function being compiled (its own body, or a
+                // callee inlined into it, `Modelica.Utilities.Streams.error`
+                // in a run-time branch), an assert is checked when the
+                // compiled body runs.
+                "assert" if self.compiling() => {
+                    let mut guard: Vec<Expr> = self.compile_path().into_iter().map(not).collect();
+                    if !matches!(dead, Expr::Bool(false)) {
+                        guard.push(dead.clone());
+                    }
+                    let guard = guard
+                        .into_iter()
+                        .reduce(|a, b| sym::bin(BinaryOp::Or, a, b));
+                    self.compile_assert(arguments, named, s, guard)
+                }
                 "assert" => self.check_assert(arguments, named, dead),
                 "Modelica.Utilities.Streams.print" => Ok(()),
                 // MLS 12.4.3: a call statement of a function without

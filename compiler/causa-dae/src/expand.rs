@@ -597,6 +597,8 @@ impl<'a> Expander<'a> {
                 named,
             } => match function.as_str() {
                 "assert" => self.assert_equation(arguments, named, span)?,
+                // Printing has no effect on the solution (as in algorithms).
+                "Modelica.Utilities.Streams.print" => {}
                 // MLS 12.4.3: a function called as an equation (no outputs,
                 // MSL's `Fluid.Utilities.checkBoundary`) runs for its
                 // asserts; one known to fail is a diagnostic, one known only

@@ -30,6 +30,7 @@ mod eval;
 mod expand;
 mod extcall;
 mod index;
+mod semilinear;
 mod structure;
 pub mod sym;
 pub use extcall::TableFiles;
@@ -301,6 +302,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     };
     check_parameters(&dae, &mut diagnostics);
     structure::eliminate_aliases(&mut dae);
+    semilinear::chains(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
     index::reduce_index(&mut dae, &mut diagnostics);
     fixed_algebraics(&mut dae);
