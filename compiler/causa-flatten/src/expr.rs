@@ -612,13 +612,21 @@ impl<'a> Ctx<'a> {
         let mods = self.effective_mod(member);
         let binding = match &mods.binding {
             Some(b) => Some(self.binding_expr(b)?),
-            None => None,
+            // A record constant given by modifiers only (MSL's
+            // `SingleGasesData.H2O(name = "H2O", MM = …)`): the record
+            // constructor call of the value they build (MLS 12.6, 4.5).
+            None => match (&ty, self.member_value(member, root, &[])) {
+                (flat::Type::Record(record), Some(Value::Record(fields))) => {
+                    record_constructor(record, &fields)
+                }
+                _ => None,
+            },
         };
         Ok(flat::Variable {
             name: qname.to_owned(),
             ty,
             dims,
-            variability: if member.clause.prefix.variability == Some(ast::Variability::Parameter) {
+            variability: if member.variability() == Some(ast::Variability::Parameter) {
                 flat::Variability::Parameter
             } else {
                 flat::Variability::Constant
@@ -969,7 +977,7 @@ impl<'a> Ctx<'a> {
                 // A constant whose value has no literal form (an empty
                 // array): its binding, translated where it was written.
                 let mods = self.effective_mod(&member);
-                if member.clause.prefix.variability == Some(ast::Variability::Constant)
+                if member.variability() == Some(ast::Variability::Constant)
                     && let Some(b) = mods.binding.filter(|_| !mods.broken)
                 {
                     let e = self.binding_expr(&b)?;
@@ -1055,7 +1063,13 @@ impl<'a> Ctx<'a> {
                     }
                 },
                 Found::Component { member, root } => {
-                    // `medium.f(...)`: a function of a component's class.
+                    // `medium.f(...)`: a function of a component's class;
+                    // through an `outer` component, of its `inner` (MLS 5.4).
+                    let (member, root) = if member.prefixes.outer && !member.prefixes.inner {
+                        self.find_inner(&member, &root).unwrap_or((member, root))
+                    } else {
+                        (member, root)
+                    };
                     match self
                         .component_inst(&member, &root, &[])
                         .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
@@ -1121,7 +1135,10 @@ impl<'a> Ctx<'a> {
                         }
                     }
                 };
-                let (arguments, named, red) = self.call_arguments(args, sc)?;
+                let (arguments, mut named, red) = self.call_arguments(args, sc)?;
+                if red.is_none() {
+                    self.instance_defaults(&class, &fname, arguments.len(), &mut named)?;
+                }
                 if let Some((iters, element)) = red {
                     return Ok(flat::Expr::Reduction {
                         function: flat::quote(&fname),
@@ -1158,6 +1175,52 @@ impl<'a> Ctx<'a> {
                 Err(())
             }
         }
+    }
+
+    /// The inputs of a function whose (short) class definition modifies
+    /// them with values of a component's instance, such as MultiBody's
+    /// `world.gravityAcceleration(r)` with `gravityType = gravityType`,
+    /// `mu = mu` of that `world`: those values are the inputs' defaults
+    /// for calls through that instance (MLS 12.4.1, 7.2), so a call that
+    /// does not give the input gets them as named arguments, translated
+    /// in the instance (the flat function is shared by every instance).
+    fn instance_defaults(
+        &mut self,
+        class: &ClassRef<'a>,
+        fname: &str,
+        n_positional: usize,
+        named: &mut Vec<(String, flat::Expr)>,
+    ) -> R<()> {
+        let bound: Vec<(&String, &crate::modify::Binding<'a>)> = class
+            .mods
+            .subs
+            .iter()
+            .filter_map(|(n, m)| Some((n, m.binding.as_ref()?)))
+            .filter(|(_, b)| b.scope.prefix.is_some() && b.index.is_empty())
+            .collect();
+        if bound.is_empty() {
+            return Ok(());
+        }
+        let Some(Some(f)) = self.functions.get(fname) else {
+            return Ok(());
+        };
+        let inputs: Vec<String> = f
+            .variables
+            .iter()
+            .filter(|v| v.causality == flat::Causality::Input)
+            .map(|v| v.name.clone())
+            .collect();
+        for (name, b) in bound {
+            let Some(pos) = inputs.iter().position(|i| i == name) else {
+                continue;
+            };
+            if pos < n_positional || named.iter().any(|(n, _)| n == name) {
+                continue;
+            }
+            let value = self.expr(b.expr, &Scope::new(&b.scope))?;
+            named.push((name.clone(), value));
+        }
+        Ok(())
     }
 
     #[allow(clippy::type_complexity, reason = "a private helper's tuple")]
@@ -2281,4 +2344,19 @@ fn cartesian(sets: &[Vec<usize>]) -> Vec<Vec<usize>> {
         out = next;
     }
     out
+}
+
+/// `R(field = value, …)` for a record value whose fields are all literals
+/// (arrays of literals included); `None` when one is not (a nested record).
+fn record_constructor(record: &str, fields: &[(String, Value)]) -> Option<flat::Expr> {
+    let named = fields
+        .iter()
+        .map(|(n, v)| Some((n.clone(), v.to_expr()?)))
+        .collect::<Option<Vec<_>>>()?;
+    Some(flat::Expr::Call {
+        function: record.to_owned(),
+        builtin: false,
+        arguments: Vec::new(),
+        named,
+    })
 }

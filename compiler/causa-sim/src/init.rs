@@ -44,11 +44,20 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
             .at(span)
             .at_time(t0)
     };
+    // A free state that starts at 0 where the initial equations do not
+    // evaluate there (a tank's `h = U/m` with `m = U = 0`) is guessed at
+    // its nominal value instead; its start is only a guess (MLS 8.6).
+    let guesses: Vec<(usize, f64)> = free
+        .iter()
+        .enumerate()
+        .filter(|&(_, &i)| u[i] == 0.0)
+        .map(|(c, &i)| (c, model.states.get(i).map_or(1.0, |v| v.nominal)))
+        .collect();
     match sys.form {
         Form::Ode => {
             let mut z: Vec<f64> = free.iter().map(|&i| u[i]).collect();
             let mut work = u.to_vec();
-            newton(&mut z, &mut |z: &[f64], out: &mut [f64]| {
+            newton(&mut z, &guesses, &mut |z: &[f64], out: &mut [f64]| {
                 for (c, &i) in free.iter().enumerate() {
                     work[i] = z[c];
                 }
@@ -66,7 +75,7 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
             z.extend_from_slice(&u[nx..nx + ny]);
             z.extend(std::iter::repeat_n(0.0, nx));
             let mut x = u[..nx].to_vec();
-            newton(&mut z, &mut |z: &[f64], out: &mut [f64]| {
+            newton(&mut z, &guesses, &mut |z: &[f64], out: &mut [f64]| {
                 for (c, &i) in free.iter().enumerate() {
                     x[i] = z[c];
                 }
@@ -92,16 +101,44 @@ pub fn solve(model: &Model, sys: &mut System, t0: f64, u: &mut [f64]) -> Result<
 /// decreases). Full steps are what bilinear terms need — `v·i` with both
 /// zero at the start, a machine's back EMF `w·ψ` — where `|f|` first grows
 /// along the step: a decrease test alone stalls on tiny steps there.
-fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), String> {
+///
+/// Where `f` is not finite at `z`, the `guesses` (positions and values)
+/// replace those entries once before giving up.
+fn newton(
+    z: &mut [f64],
+    guesses: &[(usize, f64)],
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+) -> Result<(), String> {
     let n = z.len();
     let norm = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>().sqrt();
     let tol = |z: &[f64], k: f64| k * (1.0 + z.iter().map(|v| v.abs()).fold(0.0, f64::max));
     let mut r = vec![0.0; n];
     f(z, &mut r);
     let mut res = norm(&r);
+    if !res.is_finite() && !guesses.is_empty() {
+        let before = z.to_vec();
+        for &(c, v) in guesses {
+            z[c] = v;
+        }
+        f(z, &mut r);
+        res = norm(&r);
+        if !res.is_finite() {
+            z.copy_from_slice(&before);
+        }
+    }
     if !res.is_finite() {
         return Err("the initial equations evaluate to a non-finite value".into());
     }
+    let typical: Vec<f64> = z
+        .iter()
+        .map(|v| {
+            if *v != 0.0 && v.is_finite() {
+                v.abs().max(1e-6)
+            } else {
+                1.0
+            }
+        })
+        .collect();
     let mut jac = vec![0.0; n * n];
     let mut rp = vec![0.0; n];
     let mut trial = z.to_vec();
@@ -119,7 +156,9 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
             res = res_ref;
         }
         for c in 0..n {
-            let h = 1e-7 * (1.0 + z[c].abs());
+            // Relative to the unknown's scale (its magnitude, or that of its
+            // start value: times of 1e-5 s), absolute 1e-7 at zero.
+            let h = 1e-7 * z[c].abs().max(typical[c]);
             trial.copy_from_slice(z);
             trial[c] += h;
             f(&trial, &mut rp);
@@ -191,24 +230,37 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
 const WATCHDOG: usize = 4;
 
 /// An LU factorization with partial pivoting of a row-major `n × n`
-/// matrix.
+/// matrix, after scaling each row to a largest entry of 1 (equations in
+/// different units: a conductance of 1e-5 beside an inductance's 1e3).
 struct Lu {
     a: Vec<f64>,
     perm: Vec<usize>,
+    row_scale: Vec<f64>,
     n: usize,
 }
 
 impl Lu {
-    /// `None` when a pivot vanishes (relative to the largest entry).
+    /// `None` when a row is zero or a pivot vanishes (relative to the
+    /// largest entry of the scaled matrix).
     fn factor(a: &[f64], n: usize) -> Option<Lu> {
         let mut a = a.to_vec();
+        let mut row_scale = vec![1.0; n];
+        for (i, s) in row_scale.iter_mut().enumerate() {
+            let m = a[i * n..(i + 1) * n]
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            if !(m > 0.0 && m.is_finite()) {
+                return None;
+            }
+            *s = 1.0 / m;
+            a[i * n..(i + 1) * n].iter_mut().for_each(|v| *v *= *s);
+        }
         let mut perm: Vec<usize> = (0..n).collect();
-        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
         for k in 0..n {
             let p = (k..n)
                 .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
                 .unwrap_or(k);
-            if a[p * n + k].abs() <= 1e-14 * scale {
+            if a[p * n + k].abs() <= 1e-14 {
                 return None;
             }
             if p != k {
@@ -227,13 +279,22 @@ impl Lu {
                 }
             }
         }
-        Some(Lu { a, perm, n })
+        Some(Lu {
+            a,
+            perm,
+            row_scale,
+            n,
+        })
     }
 
     /// Solves `A x = b` in place.
     fn solve(&self, b: &mut [f64]) {
         let n = self.n;
-        let pb: Vec<f64> = self.perm.iter().map(|&i| b[i]).collect();
+        let pb: Vec<f64> = self
+            .perm
+            .iter()
+            .map(|&i| b[i] * self.row_scale[i])
+            .collect();
         b.copy_from_slice(&pb);
         for i in 0..n {
             let row = &self.a[i * n..i * n + i];
@@ -272,13 +333,31 @@ mod tests {
         // (to 5000), which a decrease test alone refuses; Newton's second
         // step solves it.
         let mut z = [0.0, 0.0];
-        newton(&mut z, &mut |z, out| {
+        newton(&mut z, &[], &mut |z, out| {
             out[0] = z[0] - 100.0;
             out[1] = z[0] * z[1] + z[1] - 50.0;
         })
         .expect("converges");
         assert!(
             (z[0] - 100.0).abs() < 1e-8 && (z[1] - 50.0 / 101.0).abs() < 1e-8,
+            "{z:?}"
+        );
+    }
+
+    #[test]
+    fn newton_retries_a_zero_start_where_the_residual_is_not_finite() {
+        // A tank: m = 2 (from the level) and U/m = 3 (from the
+        // temperature), with m = U = 0 at the start, where U/m is 0/0.
+        let mut z = [0.0, 0.0];
+        let mut f = |z: &[f64], out: &mut [f64]| {
+            out[0] = z[0] - 2.0;
+            out[1] = z[1] / z[0] - 3.0;
+        };
+        assert!(newton(&mut z, &[], &mut f).is_err());
+        let mut z = [0.0, 0.0];
+        newton(&mut z, &[(0, 1.0), (1, 1.0)], &mut f).expect("converges");
+        assert!(
+            (z[0] - 2.0).abs() < 1e-8 && (z[1] - 6.0).abs() < 1e-8,
             "{z:?}"
         );
     }

@@ -266,6 +266,9 @@ pub struct Driver {
     pub result: SimResult,
     pub event_times: Vec<f64>,
     recorded: Vec<bool>,
+    /// Per delayed expression, the delay times after which its changes at
+    /// events are time events (`solve::Delays::events`).
+    delay_events: Vec<Vec<f64>>,
     /// The run-time checks (`assert`, `terminate`) and their values.
     checks: Vec<causa_ir::solve::Assertion>,
     check_values: Vec<f64>,
@@ -281,6 +284,10 @@ pub struct Driver {
     /// divisions at the last accepted point (pole monitoring).
     algebraic_names: Vec<String>,
     poles_prev: Vec<f64>,
+    /// The crossing the last `locate` found, and per event the crossing
+    /// that caused it (`None`: a time event).
+    located: Option<usize>,
+    event_sources: Vec<Option<usize>>,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -290,10 +297,12 @@ fn coincidence(t: f64) -> f64 {
     1e-12 * t.abs().max(1.0)
 }
 
-/// Zeno detection: this many state events within `ZENO_WINDOW` of the
-/// run's time span is an accumulation point, not a resolvable sequence
-/// (a run would need more than 1e7 such events to reach its stop time).
-const ZENO_EVENTS: usize = 20;
+/// Zeno detection: this many state events of one crossing within
+/// `ZENO_WINDOW` of the run's time span is an accumulation point, not a
+/// resolvable sequence (a run would need more than 1e7 such events to
+/// reach its stop time); friction that sticks and slips settles within
+/// fewer.
+const ZENO_EVENTS: usize = 200;
 const ZENO_WINDOW: f64 = 1e-6;
 
 /// The look-ahead after an event whose crossing is in progress: far
@@ -381,6 +390,11 @@ impl Driver {
             result: SimResult::new(names),
             event_times: Vec::new(),
             recorded,
+            delay_events: model
+                .delays
+                .as_ref()
+                .map(|d| d.events.clone())
+                .unwrap_or_default(),
             check_values: vec![1.0; model.assertions.len()],
             warned: vec![false; model.assertions.len()],
             checks: model.assertions.clone(),
@@ -389,6 +403,8 @@ impl Driver {
             probe_after: None,
             algebraic_names: model.algebraics.iter().map(|v| v.name.clone()).collect(),
             poles_prev: Vec::new(),
+            located: None,
+            event_sources: Vec::new(),
         }
     }
 
@@ -711,6 +727,7 @@ impl Driver {
         self.iterate(t0, u, &indicators)?;
         self.clear_indicators(&indicators);
         self.record(t0, u);
+        self.sys.borrow_mut().record_delays(t0, u);
         let failing = self.failing_checks(t0, u, false);
         self.act_on_checks(t0, &failing)?;
         self.reset_signs(t0, u);
@@ -828,6 +845,7 @@ impl Driver {
             }
             best = b;
             found = true;
+            self.located = Some(k);
         }
         Ok(found.then_some(best))
     }
@@ -844,18 +862,32 @@ impl Driver {
         self.emit_grid_until(stepper, te, false)?;
         self.skip_grid_at(te);
         self.record(te, &u);
+        let before = self.sys.borrow_mut().record_delays(te, &u);
         self.iterate(te, &mut u, indicators)?;
         self.clear_indicators(indicators);
         self.record(te, &u);
+        let after = self.sys.borrow_mut().record_delays(te, &u);
+        self.schedule_delayed_changes(te, &before, &after);
         self.event_times.push(te);
+        let source = if indicators.is_empty() {
+            self.located.take()
+        } else {
+            None
+        };
+        self.event_sources.push(source);
         let failing = self.failing_checks(te, &u, false);
         self.act_on_checks(te, &failing)?;
-        // Events that accumulate: ZENO_EVENTS state events in a window far
-        // shorter than the run resolves (a Zeno point, a sliding mode).
+        // Events that accumulate: ZENO_EVENTS state events of one crossing
+        // in a window far shorter than the run resolves (a Zeno point, a
+        // sliding mode; mode changes of friction that settle involve
+        // several crossings).
         let n = self.event_times.len();
         let window = |this: &Self| te - this.event_times[n - 1 - ZENO_EVENTS];
-        let accumulate = indicators.is_empty()
+        let accumulate = source.is_some()
             && n > ZENO_EVENTS
+            && self.event_sources[n - 1 - ZENO_EVENTS..]
+                .iter()
+                .all(|s| *s == source)
             && window(self) < ZENO_WINDOW * (self.stop - self.start);
         if accumulate || n as u64 > self.max_events {
             // The crossing nearest zero is the one that keeps firing.
@@ -892,6 +924,28 @@ impl Driver {
         Ok(())
     }
 
+    /// A delayed expression that changes only at events and changed at
+    /// `te`: its delayed values change at `te + delayTime`, time events
+    /// (MLS 3.7.4.1 with 8.5). Fired one-time events are dropped first.
+    fn schedule_delayed_changes(&mut self, te: f64, before: &[f64], after: &[f64]) {
+        let mut new = Vec::new();
+        for (k, times) in self.delay_events.iter().enumerate() {
+            if before.get(k) != after.get(k) {
+                new.extend(times.iter().map(|dt| te + dt));
+            }
+        }
+        if new.is_empty() {
+            return;
+        }
+        self.schedule
+            .retain(|&(_, interval, _, k)| interval.is_some() || k == 0);
+        for t in new {
+            if t <= self.stop && !self.schedule.iter().any(|e| e.1.is_none() && e.0 == t) {
+                self.schedule.push((t, None, None, 0));
+            }
+        }
+    }
+
     /// Whether a zero crossing sits at zero (to round-off) at the event
     /// instant `t` and moves across it at once (a ball that bounced at
     /// `h = -1e-18` rising): the next step must then be short, or it may
@@ -918,7 +972,16 @@ impl Driver {
         self.z
             .iter()
             .zip(&z1)
-            .any(|(&z0, &z1)| z1.is_finite() && sgn(z1) != sgn(z0) && sgn(z1) != 0.0)
+            // It moves across zero by more than round-off (a relation
+            // between two values that are both zero, `v = 1e-67`, does
+            // not move).
+            .any(|(&z0, &z1)| {
+                z1.is_finite()
+                    && sgn(z1) != sgn(z0)
+                    && sgn(z1) != 0.0
+                    && (z1 - z0).abs() > z0.abs()
+                    && z1.abs() > 1e-30
+            })
     }
 
     /// The wall-time limit (`--wall-limit`), kept by the system.
@@ -1051,6 +1114,7 @@ impl Driver {
                 }
                 continue;
             }
+            self.sys.borrow_mut().record_delays(t1, &u1);
             let n0 = self.result.len();
             if self.interval.is_some() {
                 self.emit_grid_until(stepper, t1, true)?;

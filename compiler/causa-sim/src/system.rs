@@ -55,6 +55,7 @@ const K_MASS: usize = 6;
 const K_INIT: usize = 7;
 const K_CHECKS: usize = 8;
 const K_POLES: usize = 9;
+const K_DELAYS: usize = 10;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -97,6 +98,9 @@ pub struct System {
     pub first_nonfinite: Option<(f64, Vec<f64>)>,
     /// Likewise for the algebraics `g` of the ODE form (results, events).
     pub first_nonfinite_algebraic: Option<(f64, Vec<f64>)>,
+    /// The history of the delayed expressions (`delay.rs`), when the model
+    /// has any, and their number.
+    delays: Option<(std::sync::Arc<crate::delay::DelayHistory>, usize)>,
     alg_program: Program,
     update_program: Program,
     /// `f`'s program and the function table, to explain non-finite values.
@@ -107,6 +111,10 @@ pub struct System {
     y: Vec<f64>,
     xdot: Vec<f64>,
     tmp: Vec<f64>,
+    /// The `(t, u, d)` that `y` and `xdot` were last derived for: the
+    /// programs evaluated after a step (zero crossings, checks, pole
+    /// monitors, outputs) share one derivation.
+    derived_at: Option<(f64, Vec<f64>, Vec<f64>)>,
 }
 
 fn program_or_empty(p: Option<&Program>, name: &str, n_out: usize) -> Program {
@@ -120,7 +128,21 @@ impl System {
         registry: &Registry,
         config: SystemConfig,
     ) -> Result<System, SimError> {
-        let functions = registry.resolve_model(model)?;
+        // `delay` reads the run's own history (MLS 3.7.4.1).
+        let delays = model.delays.as_ref().map(|d| {
+            (
+                std::sync::Arc::new(crate::delay::DelayHistory::new(d.max.clone())),
+                d.inputs.n_out as usize,
+            )
+        });
+        let functions = match &delays {
+            Some((history, _)) => {
+                let mut registry = registry.clone();
+                registry.register(history.native());
+                registry.resolve_model(model)?
+            }
+            None => registry.resolve_model(model)?,
+        };
         let (nx, ny, nd) = (model.n_states(), model.n_algebraics(), model.n_discretes());
         let form = match (&model.ode, &model.dae) {
             (Some(_), Some(_)) if config.prefer_dae => Form::Dae,
@@ -186,6 +208,7 @@ impl System {
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
             model.assertion_checks.clone(),
             poles.clone(),
+            program_or_empty(model.delays.as_ref().map(|d| &d.inputs), "delays", 0),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -220,6 +243,7 @@ impl System {
             counters: Counters::default(),
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
+            delays,
             alg_program,
             update_program: model.update.clone(),
             main_program,
@@ -229,6 +253,7 @@ impl System {
             y: model.algebraics.iter().map(|v| v.start).collect(),
             xdot: vec![0.0; nx],
             tmp: vec![0.0; n.max(nx + nd).max(1)],
+            derived_at: None,
             cancel: None,
         };
         if form == Form::Dae {
@@ -460,6 +485,27 @@ impl System {
 
     /// Fill the internal `y` and `xdot` buffers for `u`.
     fn fill_derived(&mut self, t: f64, u: &[f64]) {
+        if let Some((t0, u0, d0)) = &self.derived_at
+            && *t0 == t
+            && u0.as_slice() == u
+            && *d0 == self.d
+        {
+            return;
+        }
+        self.fill_derived_now(t, u);
+        match &mut self.derived_at {
+            Some((t0, u0, d0)) => {
+                *t0 = t;
+                u0.clear();
+                u0.extend_from_slice(u);
+                d0.clear();
+                d0.extend_from_slice(&self.d);
+            }
+            None => self.derived_at = Some((t, u.to_vec(), self.d.clone())),
+        }
+    }
+
+    fn fill_derived_now(&mut self, t: f64, u: &[f64]) {
         let nx = self.nx;
         let mut tmp = std::mem::take(&mut self.tmp);
         self.rhs(t, u, &mut tmp[..self.n_unknowns()]);
@@ -571,6 +617,19 @@ impl System {
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_OUT, t, u, out);
+    }
+
+    /// Records the delayed expressions at `(t, u)` in the history `delay`
+    /// reads (an accepted point: a step, a side of an event) and returns
+    /// their values (empty without `delay`).
+    pub fn record_delays(&mut self, t: f64, u: &[f64]) -> Vec<f64> {
+        let Some((history, n)) = self.delays.clone() else {
+            return Vec::new();
+        };
+        let mut values = vec![0.0; n];
+        self.eval_with_derived(K_DELAYS, t, u, &mut values);
+        history.record(t, &values);
+        values
     }
 
     /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.
