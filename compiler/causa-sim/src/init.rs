@@ -191,19 +191,34 @@ fn newton(z: &mut [f64], f: &mut dyn FnMut(&[f64], &mut [f64])) -> Result<(), St
 const WATCHDOG: usize = 4;
 
 /// An LU factorization with partial pivoting of a row-major `n × n`
-/// matrix.
+/// matrix, its rows first scaled to a largest entry of 1 (equilibrated),
+/// so a row of large coefficients (a stiff contact's `c·s`) does not make
+/// the pivots of the others look vanishing.
 struct Lu {
     a: Vec<f64>,
     perm: Vec<usize>,
+    row_scale: Vec<f64>,
     n: usize,
 }
 
 impl Lu {
-    /// `None` when a pivot vanishes (relative to the largest entry).
+    /// `None` when a pivot vanishes (relative to the largest entry of the
+    /// equilibrated matrix) or a row is zero.
     fn factor(a: &[f64], n: usize) -> Option<Lu> {
         let mut a = a.to_vec();
         let mut perm: Vec<usize> = (0..n).collect();
-        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+        let mut row_scale = vec![1.0; n];
+        for (k, s) in row_scale.iter_mut().enumerate() {
+            let m = a[k * n..(k + 1) * n]
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            if m == 0.0 || !m.is_finite() {
+                return None;
+            }
+            *s = 1.0 / m;
+            a[k * n..(k + 1) * n].iter_mut().for_each(|v| *v /= m);
+        }
+        let scale = 1.0;
         for k in 0..n {
             let p = (k..n)
                 .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
@@ -227,13 +242,22 @@ impl Lu {
                 }
             }
         }
-        Some(Lu { a, perm, n })
+        Some(Lu {
+            a,
+            perm,
+            row_scale,
+            n,
+        })
     }
 
     /// Solves `A x = b` in place.
     fn solve(&self, b: &mut [f64]) {
         let n = self.n;
-        let pb: Vec<f64> = self.perm.iter().map(|&i| b[i]).collect();
+        let pb: Vec<f64> = self
+            .perm
+            .iter()
+            .map(|&i| b[i] * self.row_scale[i])
+            .collect();
         b.copy_from_slice(&pb);
         for i in 0..n {
             let row = &self.a[i * n..i * n + i];
@@ -263,6 +287,15 @@ mod tests {
             assert!((x - want).abs() < 1e-12, "{b:?}");
         }
         assert!(Lu::factor(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
+        // Rows of very different magnitudes (a stiff contact beside a
+        // small coefficient) are regular.
+        let lu = Lu::factor(&[1e9, 0.0, 0.0, 1e-6], 2).expect("regular");
+        let mut b = [1e9, 2e-6];
+        lu.solve(&mut b);
+        assert!(
+            (b[0] - 1.0).abs() < 1e-12 && (b[1] - 2.0).abs() < 1e-12,
+            "{b:?}"
+        );
     }
 
     #[test]
