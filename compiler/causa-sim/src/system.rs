@@ -53,6 +53,9 @@ const K_UPDATE: usize = 4;
 const K_OUT: usize = 5;
 const K_MASS: usize = 6;
 const K_INIT: usize = 7;
+const K_CHECKS: usize = 8;
+const K_POLES: usize = 9;
+const K_DELAYS: usize = 10;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -72,6 +75,8 @@ pub struct System {
     mixed: bool,
     pub nd: usize,
     pub nz: usize,
+    /// The spans of the divisions whose denominators [`System::pole_denominators`] gives.
+    pub pole_spans: Vec<Option<causa_base::Span>>,
     pub n_out: usize,
     pub p: Vec<f64>,
     pub d: Vec<f64>,
@@ -93,6 +98,9 @@ pub struct System {
     pub first_nonfinite: Option<(f64, Vec<f64>)>,
     /// Likewise for the algebraics `g` of the ODE form (results, events).
     pub first_nonfinite_algebraic: Option<(f64, Vec<f64>)>,
+    /// The history of the delayed expressions (`delay.rs`), when the model
+    /// has any, and their number.
+    delays: Option<(std::sync::Arc<crate::delay::DelayHistory>, usize)>,
     alg_program: Program,
     update_program: Program,
     /// `f`'s program and the function table, to explain non-finite values.
@@ -103,6 +111,10 @@ pub struct System {
     y: Vec<f64>,
     xdot: Vec<f64>,
     tmp: Vec<f64>,
+    /// The `(t, u, d)` that `y` and `xdot` were last derived for: the
+    /// programs evaluated after a step (zero crossings, checks, pole
+    /// monitors, outputs) share one derivation.
+    derived_at: Option<(f64, Vec<f64>, Vec<f64>)>,
 }
 
 fn program_or_empty(p: Option<&Program>, name: &str, n_out: usize) -> Program {
@@ -116,7 +128,21 @@ impl System {
         registry: &Registry,
         config: SystemConfig,
     ) -> Result<System, SimError> {
-        let functions = registry.resolve_model(model)?;
+        // `delay` reads the run's own history (MLS 3.7.4.1).
+        let delays = model.delays.as_ref().map(|d| {
+            (
+                std::sync::Arc::new(crate::delay::DelayHistory::new(d.max.clone())),
+                d.inputs.n_out as usize,
+            )
+        });
+        let functions = match &delays {
+            Some((history, _)) => {
+                let mut registry = registry.clone();
+                registry.register(history.native());
+                registry.resolve_model(model)?
+            }
+            None => registry.resolve_model(model)?,
+        };
         let (nx, ny, nd) = (model.n_states(), model.n_algebraics(), model.n_discretes());
         let form = match (&model.ode, &model.dae) {
             (Some(_), Some(_)) if config.prefer_dae => Form::Dae,
@@ -165,6 +191,7 @@ impl System {
                 (dae.residual.clone(), jvp, alg, mass)
             }
         };
+        let (poles, pole_spans) = pole_monitor(&alg);
         let functions: FunctionTable = partials.finish(&functions);
         let main_program = main.clone();
         let alg_program = alg.clone();
@@ -179,6 +206,9 @@ impl System {
             program_or_empty(Some(&model.outputs), "outputs", 0),
             mass,
             program_or_empty(model.initial.as_ref().map(|i| &i.residual), "initial", 0),
+            model.assertion_checks.clone(),
+            poles.clone(),
+            program_or_empty(model.delays.as_ref().map(|d| &d.inputs), "delays", 0),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -202,6 +232,7 @@ impl System {
             mixed,
             nd,
             nz: model.n_zero_crossings(),
+            pole_spans,
             n_out: model.outputs.n_out as usize,
             p: model.parameters.iter().map(|v| v.start).collect(),
             d: model.discretes.iter().map(|v| v.start).collect(),
@@ -212,6 +243,7 @@ impl System {
             counters: Counters::default(),
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
+            delays,
             alg_program,
             update_program: model.update.clone(),
             main_program,
@@ -221,6 +253,7 @@ impl System {
             y: model.algebraics.iter().map(|v| v.start).collect(),
             xdot: vec![0.0; nx],
             tmp: vec![0.0; n.max(nx + nd).max(1)],
+            derived_at: None,
             cancel: None,
         };
         if form == Form::Dae {
@@ -452,6 +485,27 @@ impl System {
 
     /// Fill the internal `y` and `xdot` buffers for `u`.
     fn fill_derived(&mut self, t: f64, u: &[f64]) {
+        if let Some((t0, u0, d0)) = &self.derived_at
+            && *t0 == t
+            && u0.as_slice() == u
+            && *d0 == self.d
+        {
+            return;
+        }
+        self.fill_derived_now(t, u);
+        match &mut self.derived_at {
+            Some((t0, u0, d0)) => {
+                *t0 = t;
+                u0.clear();
+                u0.extend_from_slice(u);
+                d0.clear();
+                d0.extend_from_slice(&self.d);
+            }
+            None => self.derived_at = Some((t, u.to_vec(), self.d.clone())),
+        }
+    }
+
+    fn fill_derived_now(&mut self, t: f64, u: &[f64]) {
         let nx = self.nx;
         let mut tmp = std::mem::take(&mut self.tmp);
         self.rhs(t, u, &mut tmp[..self.n_unknowns()]);
@@ -517,8 +571,42 @@ impl System {
         out.copy_from_slice(&self.xdot);
     }
 
+    /// The algebraic variables' program at `(t, u)` followed by the
+    /// denominators of its divisions by time-varying values
+    /// ([`System::pole_spans`]); `out` has `ny + pole_spans.len()` entries.
+    pub fn pole_denominators(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.fill_derived(t, u);
+        let nx = self.nx;
+        let inputs = match self.form {
+            Form::Ode => Inputs {
+                t,
+                x: u,
+                xdot: &self.xdot,
+                p: &self.p,
+                d: &self.d,
+                ..Inputs::default()
+            },
+            Form::Dae => Inputs {
+                t,
+                x: &u[..nx],
+                xdot: &self.xdot,
+                y: &u[nx..],
+                p: &self.p,
+                d: &self.d,
+                ..Inputs::default()
+            },
+        };
+        self.backend.eval(K_POLES, &inputs, out);
+    }
+
     pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_ZC, t, u, out);
+    }
+
+    /// The run-time checks at `(t, u)`: nonzero while each holds
+    /// ([`causa_ir::solve::Model::assertions`]).
+    pub fn assertion_checks(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_CHECKS, t, u, out);
     }
 
     /// One pass of the event update: `out = [x_new; d_new]`, reading `pre`
@@ -529,6 +617,19 @@ impl System {
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_OUT, t, u, out);
+    }
+
+    /// Records the delayed expressions at `(t, u)` in the history `delay`
+    /// reads (an accepted point: a step, a side of an event) and returns
+    /// their values (empty without `delay`).
+    pub fn record_delays(&mut self, t: f64, u: &[f64]) -> Vec<f64> {
+        let Some((history, n)) = self.delays.clone() else {
+            return Vec::new();
+        };
+        let mut values = vec![0.0; n];
+        self.eval_with_derived(K_DELAYS, t, u, &mut values);
+        history.record(t, &values);
+        values
     }
 
     /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.
@@ -570,6 +671,57 @@ impl System {
     pub fn initial_residuals(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_INIT, t, u, out);
     }
+}
+
+/// The program of the denominators of `alg`'s divisions (and negative
+/// integer powers) by values that vary during the run, with their spans: a
+/// sign change between two accepted steps is a pole the integrator does
+/// not see (an algebraic variable is not integrated).
+fn pole_monitor(alg: &Program) -> (Program, Vec<Option<causa_base::Span>>) {
+    use causa_ir::solve::{BinaryOp, Op, Reg};
+    const MAX_MONITORS: usize = 4096;
+    let mut varying = vec![false; alg.insts.len()];
+    let mut insts = Vec::with_capacity(alg.insts.len());
+    let mut denominators = Vec::new();
+    for (i, inst) in alg.insts.iter().enumerate() {
+        let v = |r: &Reg| varying[r.0 as usize];
+        let this = match &inst.op {
+            Op::Const(_) | Op::Store { .. } => false,
+            Op::Load { slot, .. } => !matches!(slot, Slot::P),
+            Op::Unary(_, a) | Op::PowI(a, _) => v(a),
+            Op::Binary(_, a, b) | Op::Compare { a, b, .. } => v(a) || v(b),
+            Op::Select { cond, a, b } => v(cond) || v(a) || v(b),
+            Op::Call { args, .. } => args.iter().any(v),
+        };
+        match &inst.op {
+            Op::Binary(BinaryOp::Div, _, b) | Op::PowI(b, ..)
+                if varying[b.0 as usize]
+                    && denominators.len() < MAX_MONITORS
+                    && !matches!(inst.op, Op::PowI(_, n) if n >= 0) =>
+            {
+                denominators.push((*b, inst.span));
+                insts.push(inst.clone());
+            }
+            _ => insts.push(inst.clone()),
+        }
+        varying[i] = this;
+    }
+    // Outputs: the algebraics as in `alg`, then the denominators.
+    let n_alg = alg.n_out;
+    let mut p = Program::new("poles", n_alg + denominators.len() as u32);
+    p.insts = insts;
+    let mut spans = Vec::with_capacity(denominators.len());
+    for (k, (r, span)) in denominators.into_iter().enumerate() {
+        p.insts.push(causa_ir::solve::Inst {
+            op: Op::Store {
+                index: n_alg + k as u32,
+                src: r,
+            },
+            span,
+        });
+        spans.push(span);
+    }
+    (p, spans)
 }
 
 fn check_len(program: &Program, n: usize) -> Result<(), SimError> {

@@ -32,6 +32,7 @@ use causa_ir::flat::Expr;
 use causa_ir::solve::{
     self, BinaryOp, CmpOp, DaeForm, Inst, OdeForm, Op, Program, Reg, Relation, Slot, UnaryOp,
 };
+use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 
 /// Options of [`lower`].
@@ -76,6 +77,40 @@ struct Names {
     initial: u32,
     /// External functions and objects the programs call (`external.rs`).
     externals: external::Externals,
+    /// The expressions `delay` delays, each with the `delayMax` (or the
+    /// `delayTime`) of every call (see [`solve::Delays`]).
+    delays: RefCell<Vec<DelayEntry>>,
+}
+
+struct DelayEntry {
+    expr: Expr,
+    limits: Vec<Expr>,
+    /// The `delayTime` of every call.
+    times: Vec<Expr>,
+    span: Option<Span>,
+}
+
+impl Names {
+    /// The index of the delayed expression `x` (MLS 3.7.4.1), recording
+    /// the largest delay `limit` a call of it asks for.
+    fn delay_index(&self, x: &Expr, time: &Expr, limit: &Expr, span: Option<Span>) -> usize {
+        let mut delays = self.delays.borrow_mut();
+        let k = match delays.iter().position(|e| &e.expr == x) {
+            Some(k) => k,
+            None => {
+                delays.push(DelayEntry {
+                    expr: x.clone(),
+                    limits: Vec::new(),
+                    times: Vec::new(),
+                    span,
+                });
+                delays.len() - 1
+            }
+        };
+        delays[k].limits.push(limit.clone());
+        delays[k].times.push(time.clone());
+        k
+    }
 }
 
 struct Emitter<'n> {
@@ -362,6 +397,28 @@ impl<'n> Emitter<'n> {
                     cond: c,
                     a: xa,
                     b: xb,
+                }))
+            }
+            // MLS 3.7.4.1: `expr(time - delayTime)` from the simulator's
+            // history of `expr` (see `solve::Delays`).
+            ("delay", [x, dt, rest @ ..]) if rest.len() <= 1 => {
+                let limit = rest.first().unwrap_or(dt);
+                let k = self.names.delay_index(x, dt, limit, self.span);
+                let k = self.c(k as f64);
+                let t = self.load(Slot::Time, 0);
+                let dt = self.expr(dt)?;
+                let max = match rest.first() {
+                    Some(m) => self.expr(m)?,
+                    None => self.c(f64::INFINITY),
+                };
+                let x = self.expr(x)?;
+                let function = self
+                    .names
+                    .externals
+                    .function(solve::DELAY_FUNCTION, 5, self.span);
+                Ok(self.push(Op::Call {
+                    function,
+                    args: vec![k, t, dt, max, x],
                 }))
             }
             ("initial", []) => Ok(self.load(Slot::D, self.names.initial)),
@@ -687,6 +744,41 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             discretes.push(var(&format!("$when{w}.{k}"), 0.0, None, b.span));
         }
     }
+    // Run-time checks (MLS 8.3.7, 8.3.8): each `assert`/`terminate` of a
+    // `when` sets a flag (a discrete variable) in the event update; the
+    // `assert` equations are checked from the continuous values.
+    let mut assertions: Vec<solve::Assertion> = Vec::new();
+    let mut check_flags: HashMap<(usize, usize), u32> = HashMap::new();
+    for (k, b) in d.whens.iter().flat_map(|w| &w.branches).enumerate() {
+        for (i, a) in b.actions.iter().enumerate() {
+            let (kind, message, span) = match a {
+                dae::WhenAction::Assert {
+                    level,
+                    message,
+                    span,
+                    ..
+                } => (assertion_kind(*level), message, span),
+                dae::WhenAction::Terminate { message, span } => {
+                    (solve::AssertionKind::Terminate, message, span)
+                }
+                _ => continue,
+            };
+            check_flags.insert((k, i), discretes.len() as u32);
+            discretes.push(var(
+                &format!("$check{}", assertions.len()),
+                0.0,
+                None,
+                *span,
+            ));
+            assertions.push(solve::Assertion {
+                kind,
+                message: message.clone(),
+                span: Some(*span),
+                continuous: false,
+                checked: true,
+            });
+        }
+    }
     let mut samples = Vec::new();
     let mut time_events = Vec::new();
     for (k, s) in d.samples.iter().enumerate() {
@@ -714,6 +806,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         samples,
         initial,
         externals: external::Externals::default(),
+        delays: RefCell::new(Vec::new()),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
     let nr = if mixed {
@@ -938,6 +1031,43 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         }
     }
 
+    // The run-time checks: 1 while each holds. Relations are evaluated as
+    // written (no event semantics): the simulator locates where a
+    // condition stops holding between events.
+    for a in &d.assertions {
+        assertions.push(solve::Assertion {
+            kind: assertion_kind(a.level),
+            message: a.message.clone(),
+            span: Some(a.span),
+            continuous: true,
+            checked: true,
+        });
+    }
+    let mut ck = Emitter::new("assertions", assertions.len(), &names, Mode::Loads);
+    ck.no_event = 1;
+    let n_flags = assertions.len() - d.assertions.len();
+    let mut flag_slots: Vec<u32> = check_flags.values().copied().collect();
+    flag_slots.sort_unstable();
+    for (i, slot) in flag_slots.into_iter().enumerate() {
+        ck.span = assertions[i].span;
+        let flag = ck.load(Slot::D, slot);
+        let holds = ck.un(UnaryOp::Not, flag);
+        ck.store(i, holds);
+    }
+    for (j, a) in d.assertions.iter().enumerate() {
+        let i = n_flags + j;
+        ck.span = Some(a.span);
+        match ck.expr(&a.condition) {
+            Ok(r) => ck.store(i, r),
+            Err(_) => {
+                // Reported as not checked, never as holding silently.
+                assertions[i].checked = false;
+                let one = ck.c(1.0);
+                ck.store(i, one);
+            }
+        }
+    }
+
     // The event update: [x_new; d_new].
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
@@ -1006,7 +1136,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 Some(e) => up.bin(BinaryOp::Or, e, edge),
                 None => edge,
             });
-            for a in &b.actions {
+            for (ai, a) in b.actions.iter().enumerate() {
                 match a {
                     dae::WhenAction::Assign {
                         target,
@@ -1055,9 +1185,35 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                             Err(m) => guard(Err(m), *span),
                         }
                     }
-                    dae::WhenAction::Assert { .. } => {}
+                    dae::WhenAction::Assert {
+                        condition, span, ..
+                    } => {
+                        // The flag: the assertion failed where the branch fired.
+                        up.span = Some(*span);
+                        let slot = check_flags[&(k - 1, ai)] as usize;
+                        match up.expr(condition) {
+                            Ok(holds) => {
+                                let failed = up.un(UnaryOp::Not, holds);
+                                let cur = d_new[slot];
+                                d_new[slot] = up.push(Op::Select {
+                                    cond: active,
+                                    a: failed,
+                                    b: cur,
+                                });
+                            }
+                            Err(m) => guard(Err(m), *span),
+                        }
+                    }
                     dae::WhenAction::Terminate { span, .. } => {
-                        guard(Err("terminate()".into()), *span);
+                        up.span = Some(*span);
+                        let slot = check_flags[&(k - 1, ai)] as usize;
+                        let one = up.c(1.0);
+                        let cur = d_new[slot];
+                        d_new[slot] = up.push(Op::Select {
+                            cond: active,
+                            a: one,
+                            b: cur,
+                        });
                     }
                 }
             }
@@ -1174,6 +1330,63 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             free,
         });
     }
+    // The delayed expressions, as the outputs read them; a delayed
+    // expression may contain `delay` itself, adding expressions.
+    let mut delays = None;
+    loop {
+        let n = names.delays.borrow().len();
+        if n == delays.as_ref().map_or(0, |p: &Program| p.n_out as usize) {
+            break;
+        }
+        let entries: Vec<(Expr, Option<Span>)> = names
+            .delays
+            .borrow()
+            .iter()
+            .map(|e| (e.expr.clone(), e.span))
+            .collect();
+        let mut em = Emitter::new("delays", n, &names, Mode::Loads);
+        for (i, (e, span)) in entries.iter().enumerate() {
+            em.span = *span;
+            match em.expr(e) {
+                Ok(r) => em.store(i, r),
+                Err(m) => guard(Err(m), span.unwrap_or(d.span)),
+            }
+        }
+        delays = Some(em.program);
+    }
+    let delays = delays.map(|inputs| {
+        let entries = names.delays.borrow();
+        solve::Delays {
+            inputs,
+            max: entries
+                .iter()
+                .map(|e| {
+                    e.limits
+                        .iter()
+                        .map(|l| eval(l, &values).ok())
+                        .try_fold(0.0f64, |m, v| Some(m.max(v?)))
+                })
+                .collect(),
+            events: entries
+                .iter()
+                .map(|e| {
+                    if !piecewise_constant(&e.expr, d, &mut HashMap::new()) {
+                        return Vec::new();
+                    }
+                    let mut times: Vec<f64> = e
+                        .times
+                        .iter()
+                        .filter_map(|t| eval(t, &values).ok())
+                        .filter(|t| *t > 0.0)
+                        .collect();
+                    times.sort_by(f64::total_cmp);
+                    times.dedup();
+                    times
+                })
+                .collect(),
+            spans: entries.iter().map(|e| e.span).collect(),
+        }
+    });
     if !diagnostics.is_empty() {
         return Err(diagnostics);
     }
@@ -1196,8 +1409,63 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        delays,
+        assertions,
+        assertion_checks: ck.program,
         span: Some(d.span),
     })
+}
+
+/// Whether `e` changes only at events: it reads no `time`, state or
+/// derivative, only discrete variables, parameters, `pre` values and
+/// algebraics computed from those alone (through their BLT blocks).
+fn piecewise_constant<'d>(e: &Expr, d: &'d dae::Dae, memo: &mut HashMap<&'d str, bool>) -> bool {
+    let mut ok = true;
+    let mut algebraics: Vec<String> = Vec::new();
+    walk(e, &mut |s| match s {
+        Expr::Ref(_) => match causa_dae_name(s) {
+            Some("time") | None => ok = false,
+            Some(n) => match d.try_variable(n).map(|v| v.role) {
+                Some(Role::Discrete | Role::Parameter | Role::Constant) => {}
+                Some(Role::Algebraic) => algebraics.push(n.to_owned()),
+                _ => ok = false,
+            },
+        },
+        Expr::Call { function, .. } if function == "der" || function == "delay" => ok = false,
+        _ => {}
+    });
+    // `pre(v)` reads a discrete value; its argument is visited as a
+    // reference too, which is discrete or an algebraic checked below.
+    for n in algebraics {
+        if !ok {
+            break;
+        }
+        let Some((name, solution)) = d.blocks.iter().find_map(|b| match b {
+            dae::Block::Solved {
+                unknown, solution, ..
+            } if *unknown == n => Some((unknown.as_str(), solution)),
+            _ => None,
+        }) else {
+            return false;
+        };
+        ok &= match memo.get(name) {
+            Some(&known) => known,
+            None => {
+                memo.insert(name, false);
+                let r = piecewise_constant(solution, d, memo);
+                memo.insert(name, r);
+                r
+            }
+        };
+    }
+    ok
+}
+
+fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
+    match level {
+        dae::AssertionLevel::Error => solve::AssertionKind::Error,
+        dae::AssertionLevel::Warning => solve::AssertionKind::Warning,
+    }
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
