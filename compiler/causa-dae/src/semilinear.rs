@@ -74,16 +74,69 @@ fn signed_ref(e: &Expr) -> Option<(bool, &str)> {
 /// Applies rule 1 to every chain of `semiLinear` equations with the same
 /// `y` and `x` whose inner arguments are variables shared by consecutive
 /// links.
+///
+/// A balance of two such `y` (`0 = -H_a - H_b + Q` of a component without
+/// storage, with `Q = 0` an equation) makes them one `y` up to the sign,
+/// so the chains through the component join (a pump with `m = 0`).
 pub fn chains(d: &mut dae::Dae) {
+    let mut found = Vec::new();
+    for (k, e) in d.equations.iter().enumerate() {
+        if let Some(l) = link(k, e) {
+            found.push(l);
+        }
+    }
+    let ys: std::collections::HashSet<String> =
+        found.iter().map(|((_, y, _), _)| y.clone()).collect();
+    // Variables an equation sets to 0.
+    let zero: std::collections::HashSet<&str> = d
+        .equations
+        .iter()
+        .filter(|e| matches!(e.rhs, Expr::Integer(0)) || e.rhs == Expr::Real(0.0))
+        .filter_map(|e| sym::try_ref_name(&e.lhs))
+        .collect();
+    // y1 = sign · y2 from the two-term balances, as a union-find with the
+    // sign relative to the root.
+    let mut parent: HashMap<String, (String, bool)> = HashMap::new();
+    fn root(p: &HashMap<String, (String, bool)>, y: &str) -> (String, bool) {
+        let mut cur = (y.to_owned(), false);
+        let mut guard = 0;
+        while let Some((q, neg)) = p.get(&cur.0) {
+            cur = (q.clone(), cur.1 ^ neg);
+            guard += 1;
+            if guard > 10_000 {
+                break;
+            }
+        }
+        cur
+    }
+    for e in &d.equations {
+        let mut terms = Vec::new();
+        if !signed_terms(&e.lhs, false, &mut terms) || !signed_terms(&e.rhs, true, &mut terms) {
+            continue;
+        }
+        terms.retain(|(_, n)| !zero.contains(n.as_str()));
+        let [(n1, a), (n2, b)] = terms.as_slice() else {
+            continue;
+        };
+        if a == b || !ys.contains(a) || !ys.contains(b) {
+            continue;
+        }
+        // s1·a + s2·b = 0: a = -(s1·s2)·b, so a is negated b when s1 == s2.
+        let (ra, sa) = root(&parent, a);
+        let (rb, sb) = root(&parent, b);
+        if ra != rb {
+            parent.insert(ra, (rb, sa ^ sb ^ (n1 == n2)));
+        }
+    }
     let mut groups: HashMap<(bool, String, String), Vec<Link>> = HashMap::new();
     let mut order = Vec::new();
-    for (k, e) in d.equations.iter().enumerate() {
-        if let Some((key, l)) = link(k, e) {
-            if !groups.contains_key(&key) {
-                order.push(key.clone());
-            }
-            groups.entry(key).or_default().push(l);
+    for ((neg, y, x), l) in found {
+        let (r, s) = root(&parent, &y);
+        let key = (neg ^ s, r, x);
+        if !groups.contains_key(&key) {
+            order.push(key.clone());
         }
+        groups.entry(key).or_default().push(l);
     }
     for key in order {
         let links = &groups[&key];
@@ -174,4 +227,34 @@ fn chain_order(links: &[Link]) -> Option<Vec<usize>> {
         chain.push(j);
     }
     Some(chain)
+}
+
+/// The terms of a sum of (negated) variables and zeros, with `neg` for
+/// each; `false` for anything else.
+fn signed_terms(e: &Expr, neg: bool, out: &mut Vec<(bool, String)>) -> bool {
+    match e {
+        Expr::Integer(0) => true,
+        Expr::Real(r) if *r == 0.0 => true,
+        Expr::Binary {
+            op: BinaryOp::Add,
+            lhs,
+            rhs,
+        } => signed_terms(lhs, neg, out) && signed_terms(rhs, neg, out),
+        Expr::Binary {
+            op: BinaryOp::Sub,
+            lhs,
+            rhs,
+        } => signed_terms(lhs, neg, out) && signed_terms(rhs, !neg, out),
+        Expr::Unary {
+            op: UnaryOp::Minus,
+            operand,
+        } => signed_terms(operand, !neg, out),
+        _ => match sym::try_ref_name(e) {
+            Some(n) => {
+                out.push((neg, n.to_owned()));
+                true
+            }
+            None => false,
+        },
+    }
 }
