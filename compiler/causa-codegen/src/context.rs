@@ -283,6 +283,8 @@ pub enum Feature {
     /// Calls of Modelica functions compiled for simulation because their
     /// control flow depends on run-time values (`dae::Dae::functions`).
     CompiledFunctions,
+    /// `delay(expr, delayTime)` (MLS 3.7.4.1): a history of past values.
+    Delay,
 }
 
 impl Feature {
@@ -295,6 +297,7 @@ impl Feature {
         Feature::Algebraics,
         Feature::InitialEquations,
         Feature::CompiledFunctions,
+        Feature::Delay,
     ];
 
     /// The name used in `target.toml` (`features = [...]`).
@@ -308,6 +311,7 @@ impl Feature {
             Feature::Algebraics => "algebraics",
             Feature::InitialEquations => "initial_equations",
             Feature::CompiledFunctions => "compiled_functions",
+            Feature::Delay => "delay",
         }
     }
 
@@ -324,6 +328,7 @@ impl Feature {
             Feature::CompiledFunctions => {
                 "a function whose control flow depends on values known only during simulation"
             }
+            Feature::Delay => "`delay` (a history of past values, MLS 3.7.4.1)",
         }
     }
 }
@@ -657,6 +662,21 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
             name: Some(f.name.clone()),
         });
     }
+    // `delay(…)` anywhere in the equations: one use, at the first.
+    let mut delay = None;
+    for e in dae
+        .equations
+        .iter()
+        .chain(&dae.discrete_equations)
+        .chain(&dae.initial_equations)
+    {
+        if calls(&e.lhs, "delay") || calls(&e.rhs, "delay") {
+            delay.get_or_insert(e.span);
+        }
+    }
+    if let Some(span) = delay {
+        uses.push(one(Feature::Delay, span));
+    }
     for z in &dae.zero_crossings {
         uses.push(one(Feature::ZeroCrossings, z.span));
     }
@@ -667,6 +687,40 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
         uses.push(one(Feature::When, w.span));
     }
     uses
+}
+
+/// Whether `e` calls the builtin `name`.
+fn calls(e: &flat::Expr, name: &str) -> bool {
+    use flat::Expr as E;
+    match e {
+        E::Call {
+            function,
+            arguments,
+            named,
+            ..
+        } => {
+            function == name
+                || arguments.iter().any(|a| calls(a, name))
+                || named.iter().any(|(_, a)| calls(a, name))
+        }
+        E::Unary { operand, .. } => calls(operand, name),
+        E::Binary { lhs, rhs, .. } => calls(lhs, name) || calls(rhs, name),
+        E::If {
+            branches,
+            else_value,
+        } => {
+            branches
+                .iter()
+                .any(|(c, v)| calls(c, name) || calls(v, name))
+                || calls(else_value, name)
+        }
+        E::Array(items) => items.iter().any(|a| calls(a, name)),
+        E::Matrix(rows) => rows.iter().flatten().any(|a| calls(a, name)),
+        E::Tuple(items) => items.iter().flatten().any(|a| calls(a, name)),
+        E::Index { base, .. } | E::Member { base, .. } => calls(base, name),
+        E::Reduction { element, .. } | E::Comprehension { element, .. } => calls(element, name),
+        _ => false,
+    }
 }
 
 /// `x` when `unknown` is `der(x)` of a state. A dummy derivative of index
