@@ -116,6 +116,10 @@ pub enum Builtin {
     /// the Modelica dialect only; the targets without the `sample` feature
     /// refuse the model before printing (context 1.2).
     Sample,
+    /// `delay(e, delayTime[, delayMax])` (MLS 3.7.4.1): printed by the
+    /// Modelica dialect only; the targets without the `delay` feature
+    /// refuse the model before printing.
+    Delay,
     /// `noEvent(e)` (MLS 3.7.4): printed by the Modelica dialect, so a
     /// reparsed model keeps its event semantics; every other dialect
     /// prints `e` (context 1.2; before, `noEvent` was dropped).
@@ -147,6 +151,7 @@ impl Builtin {
             "floor" | "integer" => (Floor, 1),
             "ceil" => (Ceil, 1),
             "sample" => (Sample, 2),
+            "delay" => (Delay, 2),
             "noEvent" => (NoEvent, 1),
             _ => return None,
         })
@@ -177,6 +182,7 @@ impl Builtin {
             Floor => "floor",
             Ceil => "ceil",
             Sample => "sample",
+            Delay => "delay",
             NoEvent => "noEvent",
         }
     }
@@ -336,7 +342,9 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                     let Some((function_kind, arity)) = Builtin::try_from_name(function) else {
                         return Err(format!("the builtin `{function}`"));
                     };
-                    if arguments.len() != arity {
+                    // `delay` also takes its optional `delayMax`.
+                    let optional = usize::from(function_kind == Builtin::Delay);
+                    if arguments.len() < arity || arguments.len() > arity + optional {
                         return Err(format!("`{function}` with {} arguments", arguments.len()));
                     }
                     Expr::Call {
