@@ -749,6 +749,8 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     // `assert` equations are checked from the continuous values.
     let mut assertions: Vec<solve::Assertion> = Vec::new();
     let mut check_flags: HashMap<(usize, usize), u32> = HashMap::new();
+    // The flags' slots, in the order of their checks.
+    let mut flag_slots: Vec<u32> = Vec::new();
     for (k, b) in d.whens.iter().flat_map(|w| &w.branches).enumerate() {
         for (i, a) in b.actions.iter().enumerate() {
             let (kind, message, span) = match a {
@@ -764,6 +766,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 _ => continue,
             };
             check_flags.insert((k, i), discretes.len() as u32);
+            flag_slots.push(discretes.len() as u32);
             discretes.push(var(
                 &format!("$check{}", assertions.len()),
                 0.0,
@@ -1045,9 +1048,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     }
     let mut ck = Emitter::new("assertions", assertions.len(), &names, Mode::Loads);
     ck.no_event = 1;
-    let n_flags = assertions.len() - d.assertions.len();
-    let mut flag_slots: Vec<u32> = check_flags.values().copied().collect();
-    flag_slots.sort_unstable();
+    let n_flags = flag_slots.len();
     for (i, slot) in flag_slots.into_iter().enumerate() {
         ck.span = assertions[i].span;
         let flag = ck.load(Slot::D, slot);
