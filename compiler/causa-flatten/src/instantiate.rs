@@ -831,7 +831,7 @@ impl<'a> Ctx<'a> {
             self.protected.insert(prefix.clone());
         }
         let variability = c.variability().or(inh.variability);
-        let causality = c.clause.prefix.causality.or(inh.causality).or_else(|| {
+        let causality = c.causality().or(inh.causality).or_else(|| {
             // `connector RealInput = input Real` (MLS 4.5.1 type prefixes).
             self.short_causality(c)
         });
@@ -911,11 +911,7 @@ impl<'a> Ctx<'a> {
             }
             TypeClass::Struct(class) => {
                 self.check_component_prefixes(parent, c, &class, None);
-                let own_causality = c
-                    .clause
-                    .prefix
-                    .causality
-                    .or_else(|| self.short_causality(c));
+                let own_causality = c.causality().or_else(|| self.short_causality(c));
                 let def = class.def().expect("structured classes have a definition");
                 if def.partial {
                     self.diags.push(Diagnostic::error(
