@@ -91,6 +91,15 @@ impl<'a> Expander<'a> {
     fn run_section(&self, stmts: &[flat::Statement], in_when: bool) -> VResult<Vec<(String, Val)>> {
         let mut assigned = Vec::new();
         targets(stmts, &mut assigned);
+        // A field of a record assigned as a whole (`vp := f(); vp.a := e`)
+        // is part of that record's local, not a variable of its own: one
+        // equation per scalar (MLS 11.1.2).
+        let whole = assigned.clone();
+        assigned.retain(|b| {
+            !whole.iter().any(|a| {
+                b.len() > a.len() && b.starts_with(a.as_str()) && b[a.len()..].starts_with('.')
+            })
+        });
         let mut frame = HashMap::new();
         for base in &assigned {
             frame.insert(base.clone(), self.initial_value(base, in_when)?);

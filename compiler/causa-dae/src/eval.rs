@@ -182,6 +182,24 @@ impl<'a> Expander<'a> {
         self.frames.borrow().last()?.get(name).cloned()
     }
 
+    /// A flat name `r.a.b` whose prefix `r` is a local (a record variable
+    /// a model algorithm assigns): the local's value and the field names
+    /// after it (`a`, `b`). Only plain fields (no subscripts).
+    fn local_field<'n>(&self, name: &'n str) -> Option<(Val, Vec<&'n str>)> {
+        if !name.contains('.') {
+            return None;
+        }
+        let segs = segments(name);
+        (1..segs.len()).rev().find_map(|k| {
+            let fields = &segs[k..];
+            if fields.iter().any(|f| f.contains('[')) {
+                return None;
+            }
+            let v = self.local(&segs[..k].join("."))?;
+            Some((v, fields.to_vec()))
+        })
+    }
+
     fn in_function(&self) -> bool {
         !self.frames.borrow().is_empty()
     }
@@ -393,6 +411,21 @@ impl<'a> Expander<'a> {
         if self.in_function()
             && let Some(v) = self.local(&first.name)
         {
+            let mut v = self.subscripted(v, &first.subscripts)?;
+            for p in &r.parts[1..] {
+                v = v.field(&p.name)?;
+                v = self.subscripted(v, &p.subscripts)?;
+            }
+            return Ok(v);
+        }
+        // A field of a record a model algorithm assigns as a whole
+        // (`vp.m_dConduct` after `vp := f(...)`): the field of its local.
+        if self.in_function()
+            && let Some((mut v, fields)) = self.local_field(&first.name)
+        {
+            for f in fields {
+                v = v.field(f)?;
+            }
             let mut v = self.subscripted(v, &first.subscripts)?;
             for p in &r.parts[1..] {
                 v = v.field(&p.name)?;
@@ -634,7 +667,32 @@ impl<'a> Expander<'a> {
                 let v = self.val(base)?;
                 self.subscripted(v, subscripts)?
             }
-            Expr::Member { base, member } => self.val(base)?.field(member)?,
+            Expr::Member { base, member } => {
+                // A field of a call's record output: only this field must
+                // have been assigned (MLS 12.4.4 leaves an unassigned
+                // output undefined; a read of it is the error, as for a
+                // variable).
+                let call = match &**base {
+                    Expr::Call {
+                        function,
+                        builtin: false,
+                        ..
+                    } => {
+                        *self.partial_outputs.borrow_mut() = true;
+                        Some(function)
+                    }
+                    _ => None,
+                };
+                let v = self.val(base)?.field(member)?;
+                if let Some(function) = call
+                    && v.any_scalar(&mut is_undef)
+                {
+                    return Err(format!(
+                        "`{function}` {MAY_LEAVE_UNASSIGNED} field `{member}` unassigned"
+                    ));
+                }
+                v
+            }
             other => return Err(format!("the expression `{other}`")),
         })
     }
@@ -930,6 +988,9 @@ impl<'a> Expander<'a> {
         arguments: &[Expr],
         named: &[(String, Expr)],
     ) -> VResult<Vec<Val>> {
+        // Taken before the arguments are evaluated: it is for this call,
+        // not for the calls in its arguments.
+        let partial = self.partial_outputs.replace(false);
         if let Some(fields) = self.record_types.get(function) {
             return Ok(vec![
                 self.construct_record(function, fields, arguments, named)?,
@@ -962,7 +1023,7 @@ impl<'a> Expander<'a> {
         if let Some(dims) = vectorized(f, &positional, &named_vals) {
             return self.call_vectorized(f, dims, positional, named_vals);
         }
-        self.call_vals(f, positional, named_vals)
+        self.call_vals(f, positional, named_vals, partial)
     }
 
     /// A call of a functional input (MLS 12.4.2.1): the function it names,
@@ -1006,7 +1067,7 @@ impl<'a> Expander<'a> {
         if let Some(dims) = vectorized(f, &positional, &named_vals) {
             return self.call_vectorized(f, dims, positional, named_vals);
         }
-        self.call_vals(f, positional, named_vals)
+        self.call_vals(f, positional, named_vals, false)
     }
 
     /// MLS 12.4.6: a function with one output called with arrays where it
@@ -1064,7 +1125,7 @@ impl<'a> Expander<'a> {
                 .zip(&ranks.1)
                 .map(|((name, v), &r)| (*name, pick(v, r, k)))
                 .collect();
-            let mut outs = self.call_vals(f, pos, nam)?;
+            let mut outs = self.call_vals(f, pos, nam, false)?;
             items.push(outs.swap_remove(0));
         }
         Ok(vec![Val::A(dims, items)])
@@ -1076,6 +1137,7 @@ impl<'a> Expander<'a> {
         f: &'a flat::Function,
         positional: Vec<Val>,
         named_vals: Vec<(&str, Val)>,
+        partial: bool,
     ) -> VResult<Vec<Val>> {
         let function = f.name.as_str();
         // A pure function has one result for given arguments (MLS 12.3): a
@@ -1095,7 +1157,7 @@ impl<'a> Expander<'a> {
         let key = (!f.impure
             && (in_value
                 || positional.iter().all(literal) && named_vals.iter().all(|(_, v)| literal(v))))
-        .then(|| format!("{in_value}{function}{positional:?}{named_vals:?}"));
+        .then(|| format!("{in_value}{partial}{function}{positional:?}{named_vals:?}"));
         if let Some(outs) = key
             .as_ref()
             .and_then(|k| self.call_cache.borrow().get(k).cloned())
@@ -1117,7 +1179,7 @@ impl<'a> Expander<'a> {
             Err(format!("{TOO_BIG} (`{function}` once)"))
         } else {
             self.frames.borrow_mut().push(HashMap::new());
-            let r = self.run_function(f, positional.clone(), named_vals.clone());
+            let r = self.run_function(f, positional.clone(), named_vals.clone(), partial);
             self.frames.borrow_mut().pop();
             // What this one call inlined: the operations it built and its
             // auxiliaries. Beyond `COMPILE_SIZE` the function is compiled
@@ -1274,6 +1336,7 @@ impl<'a> Expander<'a> {
         f: &'a flat::Function,
         positional: Vec<Val>,
         mut named: Vec<(&str, Val)>,
+        partial: bool,
     ) -> VResult<Vec<Val>> {
         let mut positional = positional.into_iter();
         for v in &f.variables {
@@ -1314,7 +1377,8 @@ impl<'a> Expander<'a> {
                 let value = self.local(&v.name).ok_or_else(|| {
                     format!("`{}` does not assign its output `{}`", f.name, v.name)
                 })?;
-                if value.any_scalar(&mut is_undef) {
+                // `partial`: the caller reads one field and checks it.
+                if !partial && value.any_scalar(&mut is_undef) {
                     return Err(format!(
                         "`{}` {MAY_LEAVE_UNASSIGNED} `{}` unassigned",
                         f.name, v.name
@@ -1466,6 +1530,33 @@ impl<'a> Expander<'a> {
         };
         let name = &r.parts[0].name;
         let old = self.local(name);
+        if old.is_none()
+            && let Some((old, fields)) = self.local_field(name)
+        {
+            // A field of a local record (`vp.m_dConduct := e`).
+            let base = &name[..name.len() - fields.iter().map(|f| f.len() + 1).sum::<usize>()];
+            let mut path: Vec<(&str, &[Subscript])> = vec![("", &[])];
+            let last = fields.len() - 1;
+            for (i, f) in fields.iter().enumerate() {
+                let subs: &[Subscript] = if i == last {
+                    &r.parts[0].subscripts
+                } else {
+                    &[]
+                };
+                path.push((f, subs));
+            }
+            for p in &r.parts[1..] {
+                path.push((p.name.as_str(), &p.subscripts[..]));
+            }
+            let new = self.update(old.clone(), &path, v)?;
+            let new = if self.known(dead) == Some(false) {
+                new
+            } else {
+                merge_if(vec![(dead.clone(), old)], new)?
+            };
+            self.set_local(base, new);
+            return Ok(());
+        }
         let Some(old) = old else {
             // Sized by its first assignment (`output Real y[:]`).
             if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() {

@@ -72,6 +72,10 @@ pub struct Expander<'a> {
     pub(crate) compile_preferred: RefCell<std::collections::HashSet<String>>,
     /// Nesting of parameter evaluations (no auxiliaries there).
     pub(crate) in_value: RefCell<usize>,
+    /// Set by a field access of a call (`f(x).a`) for that call: its
+    /// record output may leave fields other than the one read unassigned
+    /// (`eval::Expander::call_val`).
+    pub(crate) partial_outputs: RefCell<bool>,
     /// Expanded bindings by flat variable.
     bindings: RefCell<HashMap<String, Result<Vec<Expr>, String>>>,
     /// While a when-statement of an algorithm runs: its reinit, assert and
@@ -175,6 +179,7 @@ impl<'a> Expander<'a> {
             inline_total: RefCell::new(0),
             work_total: RefCell::new(0),
             in_value: RefCell::new(0),
+            partial_outputs: RefCell::new(false),
             when_actions: RefCell::new(None),
             path: RefCell::new(Vec::new()),
             eq_guards: Vec::new(),

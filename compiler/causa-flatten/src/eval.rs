@@ -713,6 +713,11 @@ impl<'a> Ctx<'a> {
                     .iter()
                     .position(|l| l.name.name == name)?
                     + 1;
+                // The literal may reach the flat model inside a package
+                // constant's value (`T.UX01Conv[x]` of an enumeration no
+                // component is declared with): its type goes with it, so
+                // later phases know the literal's value (MLS 4.9.5).
+                self.register_enum(&class.qname, e, def.span);
                 Some(Value::Enum {
                     ty: class.qname.clone(),
                     name: name.into(),

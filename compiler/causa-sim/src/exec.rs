@@ -215,17 +215,21 @@ impl Backend for Interpreter {
 }
 
 /// Where a non-finite value first arises when `program` runs on `inputs`:
-/// the first instruction whose operands are finite but whose result is not
-/// (a division by zero, `log(0)`, `sqrt(-1)`, an overflow), with a short
-/// description of the operation and its span. `None` when every value is
-/// finite or the non-finite value comes from an input. Diagnostics only:
-/// slow, allocates.
+/// the instruction whose operands are finite but whose result is not (a
+/// division by zero, `log(0)`, `sqrt(-1)`, an overflow) and whose value
+/// reaches a non-finite output, followed back through the operands that
+/// are not finite and the taken side of each `if` (MLS 3.3: the branch not
+/// taken is not evaluated, so its value is no error); with a short
+/// description of the operation and its span. Without such an output, the
+/// first one in program order. `None` when every value is finite or the
+/// non-finite value comes from an input. Diagnostics only: slow, allocates.
 pub fn trace_nonfinite(
     program: &Program,
     functions: &FunctionTable,
     inputs: &Inputs<'_>,
 ) -> Option<(String, Option<Span>)> {
     let mut regs = vec![0.0; program.insts.len()];
+    let mut origins: Vec<Option<String>> = vec![None; program.insts.len()];
     let mut args = Vec::new();
     for (i, inst) in program.insts.iter().enumerate() {
         let r = |reg: causa_ir::solve::Reg| reg.0 as usize;
@@ -290,9 +294,37 @@ pub fn trace_nonfinite(
             }
         };
         if operands_finite && !value.is_finite() {
-            return Some((what, inst.span));
+            origins[i] = Some(what);
         }
         regs[i] = value;
     }
-    None
+    let r = |reg: causa_ir::solve::Reg| reg.0 as usize;
+    let outputs = program.insts.iter().filter_map(|inst| match inst.op {
+        Op::Store { src, .. } if !regs[r(src)].is_finite() => Some(r(src)),
+        _ => None,
+    });
+    for mut k in outputs {
+        // Back along the non-finite operands to where it began.
+        loop {
+            if let Some(what) = origins[k].take() {
+                return Some((what, program.insts[k].span));
+            }
+            let bad = |a: &causa_ir::solve::Reg| !regs[r(*a)].is_finite();
+            let next = match &program.insts[k].op {
+                Op::Unary(_, a) | Op::PowI(a, _) => Some(*a).filter(bad),
+                Op::Binary(_, a, b) => [*a, *b].into_iter().find(bad),
+                Op::Select { cond, a, b } => {
+                    Some(if math::truthy(regs[r(*cond)]) { *a } else { *b }).filter(bad)
+                }
+                Op::Call { args, .. } => args.iter().copied().find(bad),
+                _ => None,
+            };
+            match next {
+                Some(a) if r(a) < k => k = r(a),
+                _ => break,
+            }
+        }
+    }
+    let first = origins.iter().position(Option::is_some)?;
+    Some((origins[first].take()?, program.insts[first].span))
 }
