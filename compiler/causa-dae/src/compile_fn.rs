@@ -75,6 +75,7 @@ struct Ctx {
 pub(crate) fn needs_run_time_flow(message: &str) -> bool {
     message.contains(crate::eval::RUN_TIME_CONDITION)
         || message.contains(crate::eval::MAY_LEAVE_UNASSIGNED)
+        || message.contains(crate::eval::RUN_TIME_EFFECTS)
 }
 
 impl<'a> Expander<'a> {
@@ -209,6 +210,7 @@ impl<'a> Expander<'a> {
                         outputs,
                         body,
                         span: Some(f.span),
+                        impure: self.has_effects(f),
                     });
                     let index = state.functions.len() - 1;
                     let mut k = 0usize;
@@ -374,6 +376,9 @@ impl<'a> Expander<'a> {
                 self.compile_assign(&sym::var(&v.name), value)?;
             }
         }
+        if f.external.is_some() {
+            self.compile_external(f)?;
+        }
         for alg in &f.algorithms {
             self.exec_statements(&f.name, alg)?;
         }
@@ -386,6 +391,194 @@ impl<'a> Expander<'a> {
             }
         }
         Ok((key, args, Some((outputs, n_inputs))))
+    }
+
+    /// Whether calling `f` has effects: it is impure (MLS 12.3), or its
+    /// algorithm calls, as a statement, an external function that is or a
+    /// function that has effects (`initializeImpureRandom` storing the
+    /// hidden state of a random generator).
+    pub(crate) fn has_effects(&self, f: &flat::Function) -> bool {
+        fn walk<'a>(x: &Expander<'a>, f: &flat::Function, depth: usize) -> bool {
+            if f.impure
+                || f.external.is_some()
+                    && crate::extcall::external_name(f).is_some_and(causa_extfun::is_impure)
+            {
+                return true;
+            }
+            if depth > 16 {
+                return false;
+            }
+            fn stmts<'a>(x: &Expander<'a>, body: &[flat::Statement], depth: usize) -> bool {
+                body.iter().any(|s| match &s.kind {
+                    StatementKind::Call { function, .. } => x
+                        .functions
+                        .get(function.as_str())
+                        .is_some_and(|g| walk(x, g, depth + 1)),
+                    StatementKind::If {
+                        branches,
+                        else_branch,
+                    } => {
+                        branches.iter().any(|(_, b)| stmts(x, b, depth))
+                            || stmts(x, else_branch, depth)
+                    }
+                    StatementKind::For { body, .. } | StatementKind::While { body, .. } => {
+                        stmts(x, body, depth)
+                    }
+                    _ => false,
+                })
+            }
+            f.algorithms.iter().any(|a| stmts(x, a, depth))
+        }
+        walk(self, f, 0)
+    }
+
+    /// A call statement of an external function inside the function being
+    /// compiled (MLS 12.4.3: it runs for its effects): its inputs bound to
+    /// the arguments, the call emitted into the body.
+    pub(crate) fn compile_external_statement(
+        &self,
+        function: &str,
+        arguments: &[Expr],
+        named: &[(String, Expr)],
+    ) -> VResult<()> {
+        if !self.compile_path().is_empty() {
+            return Err(format!(
+                "the call statement `{function}(…)` in a branch known only during simulation"
+            ));
+        }
+        let f = *self
+            .functions
+            .get(function)
+            .ok_or_else(|| format!("unknown function `{function}`"))?;
+        let mut positional = arguments
+            .iter()
+            .map(|a| self.val(a).and_then(|v| self.fold(v)))
+            .collect::<VResult<Vec<_>>>()?
+            .into_iter();
+        let mut given = Vec::with_capacity(named.len());
+        for (n, e) in named {
+            given.push((n.as_str(), self.fold(self.val(e)?)?));
+        }
+        self.frames.borrow_mut().push(HashMap::new());
+        let r = (|| {
+            for v in &f.variables {
+                if v.causality != flat::Causality::Input {
+                    continue;
+                }
+                let value = match given.iter().position(|(n, _)| *n == v.name) {
+                    Some(k) => given.swap_remove(k).1,
+                    None => match positional.next() {
+                        Some(p) => p,
+                        None => {
+                            let b = v.binding.as_ref().ok_or_else(|| {
+                                format!("`{function}` needs the argument `{}`", v.name)
+                            })?;
+                            self.fold(self.val(b)?)?
+                        }
+                    },
+                };
+                self.set_local(&v.name, value);
+            }
+            for v in &f.variables {
+                if v.causality != flat::Causality::Input
+                    && let Some(shape) = self.unassigned(v)?
+                {
+                    let bound = self.fresh_like(shape)?;
+                    self.set_local(&v.name, bound);
+                }
+            }
+            self.compile_external(f)
+        })();
+        self.frames.borrow_mut().pop();
+        r
+    }
+
+    /// The body of an external function (MLS 12.9): one call of its C
+    /// function with the external clause's arguments in order (MLS
+    /// 12.9.1.1), its outputs bound to fresh variables the call sets.
+    fn compile_external(&self, f: &'a flat::Function) -> VResult<()> {
+        let clause = f.external.as_ref().ok_or("not an external function")?;
+        let function = crate::extcall::external_name(f)
+            .ok_or("not an external function")?
+            .to_owned();
+        let kind_of = |ty: &flat::Type| match ty {
+            flat::Type::Integer | flat::Type::Enumeration(_) => solve::FnExtKind::Integer,
+            flat::Type::Boolean => solve::FnExtKind::Boolean,
+            _ => solve::FnExtKind::Real,
+        };
+        let dims_of = |v: &Val| v.dims().iter().map(|&n| n as u32).collect::<Vec<_>>();
+        let mut args = Vec::with_capacity(clause.arguments.len());
+        for a in &clause.arguments {
+            let var = crate::extcall::simple_name(a)
+                .and_then(|n| f.variables.iter().find(|v| v.name == n));
+            match var {
+                Some(v) if v.causality == flat::Causality::Output => {
+                    let value = self.local(&v.name).ok_or_else(|| {
+                        format!("`{}`: the output `{}` has no size", f.name, v.name)
+                    })?;
+                    let dims = dims_of(&value);
+                    let vars = value
+                        .scalars()
+                        .iter()
+                        .map(|e| {
+                            var_of(e).ok_or_else(|| {
+                                format!("`{}`: the output `{}` is not a variable", f.name, v.name)
+                            })
+                        })
+                        .collect::<VResult<Vec<_>>>()?;
+                    args.push(solve::FnExtArg::Out {
+                        kind: kind_of(&v.ty),
+                        dims,
+                        vars,
+                    });
+                }
+                _ => {
+                    let value = self.fold(self.val(a)?)?;
+                    if let Val::S(Expr::String(s)) = &value {
+                        args.push(solve::FnExtArg::Str(crate::extcall::unescape(s)));
+                        continue;
+                    }
+                    let kind = match var {
+                        Some(v) => kind_of(&v.ty),
+                        None if value.any_scalar(&mut |e| matches!(e, Expr::Real(_))) => {
+                            solve::FnExtKind::Real
+                        }
+                        // `size(x, 1)` and other Integer expressions.
+                        None => solve::FnExtKind::Integer,
+                    };
+                    let dims = dims_of(&value);
+                    let items = value
+                        .scalars()
+                        .iter()
+                        .map(|e| self.lower(e))
+                        .collect::<VResult<Vec<_>>>()?;
+                    args.push(solve::FnExtArg::In { kind, dims, items });
+                }
+            }
+        }
+        let result = match &clause.output {
+            None => None,
+            Some(e) => {
+                let name = crate::extcall::simple_name(e).ok_or_else(|| {
+                    format!("`{}`: the external result `{e}` is not an output", f.name)
+                })?;
+                let value = self
+                    .local(name)
+                    .ok_or_else(|| format!("`{}`: unknown external result `{name}`", f.name))?;
+                Some(var_of(&value.into_scalar()?).ok_or_else(|| {
+                    format!(
+                        "`{}`: the external result `{name}` is not a scalar variable",
+                        f.name
+                    )
+                })?)
+            }
+        };
+        self.emit(FnStmt::External {
+            function,
+            args,
+            result,
+        });
+        Ok(())
     }
 
     /// One statement of the function being compiled. The bound on the
@@ -429,6 +622,13 @@ impl<'a> Expander<'a> {
             } => match g.as_str() {
                 "assert" => self.compile_assert(arguments, named, s, None),
                 "Modelica.Utilities.Streams.print" => Ok(()),
+                _ if self
+                    .functions
+                    .get(g.as_str())
+                    .is_some_and(|f| f.external.is_some()) =>
+                {
+                    self.compile_external_statement(g, arguments, named)
+                }
                 _ if self
                     .functions
                     .get(g.as_str())

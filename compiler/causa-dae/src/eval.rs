@@ -25,6 +25,9 @@ pub(crate) const UNDEF: &str = "$undef";
 /// during simulation (such a call is compiled instead, `compile_fn.rs`).
 pub(crate) const RUN_TIME_CONDITION: &str = "only known during simulation,";
 pub(crate) const MAY_LEAVE_UNASSIGNED: &str = "may leave (part of) its output";
+/// The message part of a function that calls an external function for its
+/// effects (MLS 12.4.3), which only runs during simulation.
+pub(crate) const RUN_TIME_EFFECTS: &str = "calls an external function for its effects";
 
 /// The start of the error an assert known to fail at DAE time gives; its
 /// message follows.
@@ -1093,6 +1096,7 @@ impl<'a> Expander<'a> {
         };
         let in_value = *self.in_value.borrow() > 0;
         let key = (!f.impure
+            && !self.has_effects(f)
             && (in_value
                 || positional.iter().all(literal) && named_vals.iter().all(|(_, v)| literal(v))))
         .then(|| format!("{in_value}{function}{positional:?}{named_vals:?}"));
@@ -1688,6 +1692,20 @@ impl<'a> Expander<'a> {
                 }
                 "assert" => self.check_assert(arguments, named, dead),
                 "Modelica.Utilities.Streams.print" => Ok(()),
+                // An external function called for its effects runs during
+                // simulation: inside a compiled body it is emitted there,
+                // elsewhere the function calling it is compiled.
+                _ if self
+                    .functions
+                    .get(g.as_str())
+                    .is_some_and(|f| f.external.is_some()) =>
+                {
+                    if self.compiling() && matches!(dead, Expr::Bool(false)) {
+                        self.compile_external_statement(g, arguments, named)
+                    } else {
+                        Err(format!("`{function}` {RUN_TIME_EFFECTS} (`{g}`)"))
+                    }
+                }
                 // MLS 12.4.3: a call statement of a function without
                 // outputs runs for its effects, its asserts; the outputs of
                 // one with outputs are discarded.

@@ -769,9 +769,38 @@ impl<'a> Expander<'a> {
         };
         match &eq.kind {
             flat::EquationKind::Simple { lhs, rhs } => {
-                let targets = self.val(lhs).map_err(err)?;
-                let values = self.val(rhs).map_err(err)?;
-                for (t, v) in Val::pairs(targets, values).map_err(err)? {
+                let pairs = if let Expr::Tuple(targets) = lhs {
+                    // `(a, b) = f(x)` (MLS 8.3.1) inside when.
+                    let Expr::Call {
+                        function,
+                        builtin: false,
+                        arguments,
+                        named,
+                    } = rhs
+                    else {
+                        return Err(err(format!("the equation `{lhs} = {rhs}`")));
+                    };
+                    let outs = self.call_val(function, arguments, named).map_err(err)?;
+                    if outs.len() < targets.len() {
+                        return Err(err(format!(
+                            "`{function}` has {} outputs, the equation takes {}",
+                            outs.len(),
+                            targets.len()
+                        )));
+                    }
+                    let mut pairs = Vec::new();
+                    for (t, v) in targets.iter().zip(outs) {
+                        let Some(t) = t else { continue };
+                        let a = self.val(t).map_err(err)?;
+                        pairs.extend(Val::pairs(a, v).map_err(err)?);
+                    }
+                    pairs
+                } else {
+                    let targets = self.val(lhs).map_err(err)?;
+                    let values = self.val(rhs).map_err(err)?;
+                    Val::pairs(targets, values).map_err(err)?
+                };
+                for (t, v) in pairs {
                     let Some(name) = sym::try_ref_name(&t) else {
                         return Err(err(format!("the equation `{t} = {v}`")));
                     };

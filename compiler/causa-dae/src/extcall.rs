@@ -115,7 +115,7 @@ fn expr_to_value(e: &Expr) -> Result<Value, String> {
 }
 
 /// The external name of a function (its C name, or its own name).
-fn external_name(f: &flat::Function) -> Option<&str> {
+pub(crate) fn external_name(f: &flat::Function) -> Option<&str> {
     let ext = f.external.as_ref()?;
     Some(
         ext.function
@@ -257,6 +257,24 @@ impl<'a> Expander<'a> {
             .filter(|v| v.causality == flat::Causality::Output)
             .collect();
         let arity = ext::scalar_arity(&cname);
+        if arity.is_none() && !ext::is_constructor(&cname) {
+            // Any other function `causa-extfun` runs: a compiled function
+            // whose body is the external call (arrays, several outputs).
+            let positional = arguments
+                .iter()
+                .map(|a| self.val(a).and_then(|v| self.fold(v)))
+                .collect::<VResult<Vec<_>>>()?;
+            let mut named_vals = Vec::with_capacity(named.len());
+            for (n, e) in named {
+                named_vals.push((n.as_str(), self.fold(self.val(e)?)?));
+            }
+            return self.compile_call(f, positional, named_vals).map_err(|e| {
+                format!(
+                    "the external function `{}` with arguments only known during simulation: {e}",
+                    f.name
+                )
+            });
+        }
         if arity != Some(ext_clause.arguments.len())
             || outputs.len() != 1
             || ext_clause.output.is_none()
@@ -861,7 +879,7 @@ enum Flow {
     Return,
 }
 
-fn simple_name(e: &Expr) -> Option<&str> {
+pub(crate) fn simple_name(e: &Expr) -> Option<&str> {
     match e {
         Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
             Some(&r.parts[0].name)
@@ -924,7 +942,7 @@ pub(crate) fn string_binary(op: BinaryOp, a: &str, b: &str) -> VResult<Expr> {
 }
 
 /// The escapes of a Modelica string literal (MLS 2.4.6) resolved.
-fn unescape(s: &str) -> String {
+pub(crate) fn unescape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     let mut chars = s.chars();
     while let Some(c) = chars.next() {

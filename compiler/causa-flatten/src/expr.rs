@@ -1256,6 +1256,9 @@ impl<'a> Ctx<'a> {
         args: &'a ast::CallArguments,
         sc: &Scope<'a>,
     ) -> R<flat::Expr> {
+        if name == "getInstanceName" && args.positional.is_empty() && args.named.is_empty() {
+            return Ok(flat::Expr::String(self.instance_name(sc)));
+        }
         if name == "cardinality" {
             // Counts connections: a conditional connector is allowed here
             // as in `connect` (MLS 4.4.5, 3.7.4.3).
@@ -1265,6 +1268,22 @@ impl<'a> Ctx<'a> {
             return r;
         }
         self.builtin_call_inner(name, args, sc)
+    }
+
+    /// `getInstanceName()` (MLS 3.7.4.7): the name of the simulated model
+    /// (its last identifier, as in the specification's example
+    /// `Vehicle.engine.controller`) followed by the instance path of the
+    /// component the call is in.
+    fn instance_name(&self, sc: &Scope<'a>) -> String {
+        let top = self
+            .top
+            .as_ref()
+            .map(|t| t.qname.rsplit('.').next().unwrap_or(&t.qname).to_owned())
+            .unwrap_or_default();
+        match crate::Ctx::root_of(&sc.inst).prefix.as_deref() {
+            Some(p) if !p.is_empty() => format!("{top}.{p}"),
+            _ => top,
+        }
     }
 
     fn builtin_call_inner(

@@ -645,6 +645,45 @@ pub enum FnStmt {
         message: String,
         span: Option<Span>,
     },
+    /// A call of the external (C) function `function` that `causa-extfun`
+    /// runs (MLS 12.9), with the external clause's arguments in order
+    /// (MLS 12.9.1.1): input values, Strings, and output variables it
+    /// sets; `result` receives its return value. External functions have
+    /// no derivatives: a call whose Real inputs vary makes forward-mode AD
+    /// through the body fail with a message naming it.
+    External {
+        function: String,
+        args: Vec<FnExtArg>,
+        result: Option<u32>,
+    },
+}
+
+/// The element type of an external call's argument (what its C type is).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FnExtKind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// One argument of [`FnStmt::External`]; `dims` is empty for a scalar,
+/// arrays are row-major.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FnExtArg {
+    /// A value passed in.
+    In {
+        kind: FnExtKind,
+        dims: Vec<u32>,
+        items: Vec<FnExpr>,
+    },
+    /// A String literal of the specialisation.
+    Str(String),
+    /// An output the function sets: its values go to `vars`.
+    Out {
+        kind: FnExtKind,
+        dims: Vec<u32>,
+        vars: Vec<u32>,
+    },
 }
 
 /// A Modelica function compiled to an imperative body because its control
@@ -668,6 +707,10 @@ pub struct Function {
     pub outputs: Vec<u32>,
     pub body: Vec<FnStmt>,
     pub span: Option<Span>,
+    /// The body has effects (it calls an impure external function, MLS
+    /// 12.3): every call runs it, none is answered from a cache.
+    #[serde(default)]
+    pub impure: bool,
 }
 
 impl Function {
@@ -974,6 +1017,46 @@ fn fmt_body(f: &mut fmt::Formatter<'_>, body: &[FnStmt], depth: usize) -> fmt::R
             FnStmt::Assert {
                 condition, message, ..
             } => writeln!(f, "{pad}assert {condition}, {message:?}")?,
+            FnStmt::External {
+                function,
+                args,
+                result,
+            } => {
+                write!(f, "{pad}")?;
+                if let Some(r) = result {
+                    write!(f, "v{r} := ")?;
+                }
+                write!(f, "external {function}(")?;
+                for (i, a) in args.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    match a {
+                        FnExtArg::In { items, .. } => {
+                            write!(f, "{{")?;
+                            for (j, x) in items.iter().enumerate() {
+                                if j > 0 {
+                                    write!(f, ", ")?;
+                                }
+                                write!(f, "{x}")?;
+                            }
+                            write!(f, "}}")?;
+                        }
+                        FnExtArg::Str(s) => write!(f, "{s:?}")?,
+                        FnExtArg::Out { vars, .. } => {
+                            write!(f, "out {{")?;
+                            for (j, v) in vars.iter().enumerate() {
+                                if j > 0 {
+                                    write!(f, ", ")?;
+                                }
+                                write!(f, "v{v}")?;
+                            }
+                            write!(f, "}}")?;
+                        }
+                    }
+                }
+                writeln!(f, ")")?;
+            }
         }
     }
     Ok(())

@@ -15,7 +15,7 @@
 
 use crate::functions::{NativeFn, NativeScalarFn};
 use crate::math;
-use causa_ir::solve::{self, BinaryOp, CmpOp, FnExpr, FnStmt, UnaryOp};
+use causa_ir::solve::{self, BinaryOp, CmpOp, FnExpr, FnExtArg, FnExtKind, FnStmt, UnaryOp};
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex};
@@ -61,6 +61,16 @@ enum S {
     Break,
     Return,
     Assert(E, String),
+    /// An external function: its name, arguments and return variable.
+    External(String, Vec<XArg>, Option<usize>),
+}
+
+/// An argument of an external call ([`FnExtArg`] resolved).
+#[derive(Clone, Debug)]
+enum XArg {
+    In(FnExtKind, Vec<usize>, Vec<E>),
+    Str(String),
+    Out(FnExtKind, Vec<usize>, Vec<usize>),
 }
 
 /// A function ready to run: its body with resolved callees.
@@ -71,6 +81,11 @@ pub struct Compiled {
     outputs: Vec<usize>,
     body: Vec<S>,
     callees: Vec<NativeFn>,
+    /// Calls no cache answers (the body has effects).
+    impure: bool,
+    /// The simulation's external objects and hidden states (the state an
+    /// impure random generator keeps), shared by every call.
+    objects: Arc<causa_extfun::Objects>,
 }
 
 /// The numbers a body runs on: f64, or a value with one tangent.
@@ -81,6 +96,8 @@ trait Num: Copy {
     fn binary(op: BinaryOp, a: Self, b: Self) -> Self;
     fn powi(a: Self, n: i32) -> Self;
     fn call(f: &NativeFn, args: &[Self]) -> Self;
+    /// The tangent (zero for plain values).
+    fn tangent(self) -> f64;
 }
 
 impl Num for f64 {
@@ -102,6 +119,9 @@ impl Num for f64 {
     fn call(f: &NativeFn, args: &[f64]) -> f64 {
         (f.f)(args)
     }
+    fn tangent(self) -> f64 {
+        0.0
+    }
 }
 
 /// A dual number `v + d ε`.
@@ -114,6 +134,9 @@ pub struct Dual {
 impl Num for Dual {
     fn c(v: f64) -> Dual {
         Dual { v, d: 0.0 }
+    }
+    fn tangent(self) -> f64 {
+        self.d
     }
     fn val(self) -> f64 {
         self.v
@@ -321,9 +344,99 @@ impl Compiled {
                         return Err(format!("assertion failed in `{}`: {message}", self.name));
                     }
                 }
+                S::External(function, args, result) => {
+                    self.external(function, args, *result, vars)?;
+                }
             }
         }
         Ok(Flow::Normal)
+    }
+
+    /// Runs an external function on the values of its arguments. Its
+    /// outputs have zero tangents: exact where the Real inputs do not vary
+    /// (Integer states of random generators), and an error otherwise, since
+    /// external functions have no derivatives here.
+    fn external<N: Num>(
+        &self,
+        function: &str,
+        args: &[XArg],
+        result: Option<usize>,
+        vars: &mut [N],
+    ) -> Result<(), String> {
+        let value = |kind: FnExtKind, x: f64| match kind {
+            FnExtKind::Real => causa_extfun::Value::Real(x),
+            FnExtKind::Integer => causa_extfun::Value::Integer(x as i64),
+            FnExtKind::Boolean => causa_extfun::Value::Boolean(math::truthy(x)),
+        };
+        let mut values = Vec::with_capacity(args.len());
+        for a in args {
+            values.push(match a {
+                XArg::In(kind, dims, items) => {
+                    let mut data = Vec::with_capacity(items.len());
+                    for e in items {
+                        let x = self.eval(e, vars)?;
+                        if x.tangent() != 0.0 {
+                            return Err(format!(
+                                "`{}`: the external function `{function}` has no derivative",
+                                self.name
+                            ));
+                        }
+                        data.push(x.val());
+                    }
+                    if dims.is_empty() {
+                        value(*kind, data.first().copied().unwrap_or(f64::NAN))
+                    } else {
+                        causa_extfun::Value::Array {
+                            dims: dims.clone(),
+                            data,
+                        }
+                    }
+                }
+                XArg::Str(s) => causa_extfun::Value::String(s.clone()),
+                XArg::Out(kind, dims, out) => {
+                    let data: Vec<f64> = out
+                        .iter()
+                        .map(|&k| {
+                            let x = vars[k].val();
+                            if x.is_nan() { 0.0 } else { x }
+                        })
+                        .collect();
+                    if dims.is_empty() {
+                        value(*kind, data.first().copied().unwrap_or(0.0))
+                    } else {
+                        causa_extfun::Value::Array {
+                            dims: dims.clone(),
+                            data,
+                        }
+                    }
+                }
+            });
+        }
+        let ret = causa_extfun::call(function, &mut values, &self.objects)
+            .map_err(|e| format!("`{}`: `{function}`: {e}", self.name))?;
+        for (a, v) in args.iter().zip(&values) {
+            if let XArg::Out(_, _, out) = a {
+                let data = match v {
+                    causa_extfun::Value::Array { data, .. } => data.clone(),
+                    other => vec![other.num()?],
+                };
+                if data.len() != out.len() {
+                    return Err(format!(
+                        "`{function}` returned {} values for an output of {}",
+                        data.len(),
+                        out.len()
+                    ));
+                }
+                for (&k, x) in out.iter().zip(data) {
+                    vars[k] = N::c(x);
+                }
+            }
+        }
+        if let Some(k) = result {
+            let v = ret.ok_or_else(|| format!("`{function}` returned no value"))?;
+            vars[k] = N::c(v.num()?);
+        }
+        Ok(())
     }
 
     fn count(&self, budget: &mut u64) -> Result<(), String> {
@@ -400,6 +513,15 @@ struct Shared {
 
 impl Shared {
     fn value(&self, k: usize, args: &[f64]) -> f64 {
+        if self.compiled.impure {
+            return match self.compiled.values(args) {
+                Ok(v) => v[k],
+                Err(m) => {
+                    set_error(m);
+                    f64::NAN
+                }
+            };
+        }
         let mut c = self.cache.lock().unwrap_or_else(|p| p.into_inner());
         let key = key(args);
         if !c.values.contains_key(&key) {
@@ -419,6 +541,15 @@ impl Shared {
     }
 
     fn partial(&self, k: usize, j: usize, args: &[f64]) -> f64 {
+        if self.compiled.impure {
+            return match self.compiled.jacobian(args) {
+                Ok(jac) => jac[k][j],
+                Err(m) => {
+                    set_error(m);
+                    f64::NAN
+                }
+            };
+        }
         let mut c = self.cache.lock().unwrap_or_else(|p| p.into_inner());
         let key = key(args);
         if !c.jac.contains_key(&key) {
@@ -445,14 +576,19 @@ pub(crate) struct Linker<'m> {
     functions: HashMap<&'m str, &'m solve::Function>,
     done: HashMap<String, Arc<Shared>>,
     busy: HashSet<String>,
+    objects: Arc<causa_extfun::Objects>,
 }
 
 impl<'m> Linker<'m> {
-    pub(crate) fn new(functions: &'m [solve::Function]) -> Linker<'m> {
+    pub(crate) fn new(
+        functions: &'m [solve::Function],
+        objects: Arc<causa_extfun::Objects>,
+    ) -> Linker<'m> {
         Linker {
             functions: functions.iter().map(|f| (f.name.as_str(), f)).collect(),
             done: HashMap::new(),
             busy: HashSet::new(),
+            objects,
         }
     }
 
@@ -516,6 +652,8 @@ impl<'m> Linker<'m> {
                 .collect::<Result<_, _>>()?,
             body: body?,
             callees,
+            impure: f.impure,
+            objects: Arc::clone(&self.objects),
         };
         validate(&compiled.body, n_vars, &compiled.name)?;
         let shared = Arc::new(Shared {
@@ -579,6 +717,44 @@ impl<'m> Linker<'m> {
                 FnStmt::Assert {
                     condition, message, ..
                 } => S::Assert(ex(condition)?, message.clone()),
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => {
+                    if !causa_extfun::is_known(function) {
+                        return Err(format!("the external function `{function}` cannot be run"));
+                    }
+                    let mut xs = Vec::with_capacity(args.len());
+                    for a in args {
+                        let dims = |d: &[u32]| d.iter().map(|&n| n as usize).collect();
+                        xs.push(match a {
+                            FnExtArg::In {
+                                kind,
+                                dims: d,
+                                items,
+                            } => XArg::In(
+                                *kind,
+                                dims(d),
+                                items
+                                    .iter()
+                                    .map(|e| self.expr(e, callees, index, other))
+                                    .collect::<Result<_, _>>()?,
+                            ),
+                            FnExtArg::Str(s) => XArg::Str(s.clone()),
+                            FnExtArg::Out {
+                                kind,
+                                dims: d,
+                                vars,
+                            } => XArg::Out(
+                                *kind,
+                                dims(d),
+                                vars.iter().map(|&k| k as usize).collect(),
+                            ),
+                        });
+                    }
+                    S::External(function.clone(), xs, result.map(|k| k as usize))
+                }
             });
         }
         Ok(out)
@@ -663,6 +839,14 @@ fn validate(body: &[S], n_vars: usize, name: &str) -> Result<(), String> {
             }
             S::Break | S::Return => true,
             S::Assert(c, _) => expr(c, n),
+            S::External(_, args, result) => {
+                result.is_none_or(|k| k < n)
+                    && args.iter().all(|a| match a {
+                        XArg::In(_, _, items) => items.iter().all(|e| expr(e, n)),
+                        XArg::Str(_) => true,
+                        XArg::Out(_, _, vars) => vars.iter().all(|k| *k < n),
+                    })
+            }
         })
     }
     if stmts(body, n_vars) {
@@ -674,6 +858,26 @@ fn validate(body: &[S], n_vars: usize, name: &str) -> Result<(), String> {
 
 fn native(name: &str, k: usize, shared: &Arc<Shared>) -> NativeFn {
     let n = shared.compiled.n_inputs;
+    if shared.compiled.impure {
+        // A function with effects takes its call's guard first and runs
+        // only where the guard holds (programs evaluate both sides of a
+        // `select`); it has no partials.
+        let s = Arc::clone(shared);
+        let f: NativeScalarFn = Arc::new(move |a: &[f64]| {
+            if a.first().is_some_and(|&g| math::truthy(g)) {
+                s.value(k, &a[1..])
+            } else {
+                0.0
+            }
+        });
+        let zero: NativeScalarFn = Arc::new(|_: &[f64]| 0.0);
+        return NativeFn {
+            name: name.to_owned(),
+            arity: n as u32 + 1,
+            f,
+            partials: vec![zero; n + 1],
+        };
+    }
     let f: NativeScalarFn = {
         let s = Arc::clone(shared);
         Arc::new(move |a: &[f64]| s.value(k, a))
@@ -699,7 +903,7 @@ pub fn compile(
     name: &str,
     other: &dyn Fn(&str, usize) -> Result<NativeFn, String>,
 ) -> Result<Arc<Compiled>, String> {
-    let mut linker = Linker::new(functions);
+    let mut linker = Linker::new(functions, Arc::new(causa_extfun::Objects::new()));
     let shared = linker.shared(name, other)?;
     // `Shared` holds the cache; a standalone handle needs only the body.
     Ok(Arc::new(Compiled {
@@ -709,5 +913,7 @@ pub fn compile(
         outputs: shared.compiled.outputs.clone(),
         body: shared.compiled.body.clone(),
         callees: shared.compiled.callees.clone(),
+        impure: shared.compiled.impure,
+        objects: Arc::clone(&shared.compiled.objects),
     }))
 }

@@ -107,7 +107,8 @@ impl Registry {
                 _ => Err(format!("unknown function `{name}`")),
             }
         };
-        let mut linker = crate::fninterp::Linker::new(&model.compiled_functions);
+        let mut linker =
+            crate::fninterp::Linker::new(&model.compiled_functions, Arc::clone(&objects));
         for r in &model.functions {
             if self.try_get(&r.name).is_some() {
                 table.extend(self.resolve(std::slice::from_ref(r))?.0.iter().cloned());

@@ -59,6 +59,7 @@ fn cbrt() -> Function {
             set(2, bin(BinaryOp::Mul, v(1), v(1))),
         ],
         span: None,
+        impure: false,
     }
 }
 
@@ -95,6 +96,7 @@ fn power_sum() -> Function {
             },
         ],
         span: None,
+        impure: false,
     }
 }
 
@@ -162,6 +164,7 @@ fn an_unassigned_output_is_nan_and_asserts_fail_with_their_message() {
             },
         ],
         span: None,
+        impure: false,
     });
     assert_eq!(f.values(&[2.0]).unwrap(), vec![2.0]);
     assert!(f.values(&[0.5]).unwrap()[0].is_nan());
@@ -181,6 +184,7 @@ fn an_endless_loop_is_an_error_naming_the_function() {
             body: vec![set(0, bin(BinaryOp::Add, v(0), c(1.0)))],
         }],
         span: None,
+        impure: false,
     });
     let e = f.values(&[0.0]).unwrap_err();
     assert!(
@@ -199,6 +203,7 @@ fn break_leaves_the_innermost_loop_and_calls_reach_other_compiled_functions() {
         outputs: vec![1],
         body: vec![set(1, bin(BinaryOp::Mul, v(0), v(0)))],
         span: None,
+        impure: false,
     };
     let first = Function {
         name: "first".into(),
@@ -229,6 +234,7 @@ fn break_leaves_the_innermost_loop_and_calls_reach_other_compiled_functions() {
             ],
         }],
         span: None,
+        impure: false,
     };
     let f = fninterp::compile(&[sq, first], "first", &no_callees).unwrap();
     assert_eq!(f.values(&[10.0]).unwrap(), vec![4.0]);

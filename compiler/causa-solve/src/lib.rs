@@ -80,6 +80,10 @@ struct Names {
     /// The expressions `delay` delays, each with the `delayMax` (or the
     /// `delayTime`) of every call (see [`solve::Delays`]).
     delays: RefCell<Vec<DelayEntry>>,
+    /// The compiled functions with effects (MLS 12.3): their callables
+    /// take the guard of the call as a leading argument
+    /// ([`solve::Function::impure`]).
+    impure: HashSet<String>,
 }
 
 struct DelayEntry {
@@ -121,6 +125,13 @@ struct Emitter<'n> {
     computed: HashMap<String, Reg>,
     span: Option<Span>,
     no_event: usize,
+    /// Whether the value being emitted is used (the `when` branch that
+    /// assigns it is active); the guard calls of functions with effects
+    /// get, since programs evaluate both sides of a `select`.
+    guard: Option<Reg>,
+    /// Loads of these discrete slots read the register instead (the
+    /// values initial equations give discretes at the initial event).
+    d_override: HashMap<u32, Reg>,
 }
 
 impl<'n> Emitter<'n> {
@@ -132,6 +143,8 @@ impl<'n> Emitter<'n> {
             computed: HashMap::new(),
             span: None,
             no_event: 0,
+            guard: None,
+            d_override: HashMap::new(),
         }
     }
 
@@ -149,6 +162,11 @@ impl<'n> Emitter<'n> {
     }
 
     fn load(&mut self, slot: Slot, index: u32) -> Reg {
+        if slot == Slot::D
+            && let Some(&r) = self.d_override.get(&index)
+        {
+            return r;
+        }
         self.push(Op::Load { slot, index })
     }
 
@@ -316,7 +334,14 @@ impl<'n> Emitter<'n> {
 
     /// A call of an external function: objects as their handles (MLS 12.9).
     fn external_call(&mut self, function: &str, args: &[Expr]) -> Result<Reg, String> {
-        let mut regs = Vec::with_capacity(args.len());
+        let mut regs = Vec::with_capacity(args.len() + 1);
+        if solve::split_callable(function).is_some_and(|(f, _)| self.names.impure.contains(f)) {
+            let g = match self.guard {
+                Some(g) => g,
+                None => self.c(1.0),
+            };
+            regs.push(g);
+        }
         for a in args {
             regs.push(match self.names.externals.try_object(a, self.span)? {
                 Some(handle) => self.c(handle),
@@ -326,7 +351,7 @@ impl<'n> Emitter<'n> {
         let function = self
             .names
             .externals
-            .function(function, args.len(), self.span);
+            .function(function, regs.len(), self.span);
         Ok(self.push(Op::Call {
             function,
             args: regs,
@@ -566,6 +591,11 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     // the others form the initialization system the simulator solves.
     let mut initial_starts: HashMap<String, f64> = HashMap::new();
     let mut initial_residuals: Vec<&dae::Equation> = Vec::new();
+    // Initial equations `v = e` or `pre(v) = e` of a discrete variable `v`
+    // whose `e` is only known at initialization: `v` (and its `pre`, since
+    // no when-equation is active before the initial event, MLS 8.6) takes
+    // the value at the initial event.
+    let mut initial_discretes: Vec<(String, &Expr, Span)> = Vec::new();
     for e in &d.initial_equations {
         let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
             .into_iter()
@@ -581,11 +611,36 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 let value = eval(b, &values).ok()?;
                 Some((name.to_owned(), value))
             });
+        let discrete = || {
+            [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
+                .into_iter()
+                .find_map(|(a, b)| {
+                    let name = causa_dae_name(a).or_else(|| match a {
+                        Expr::Call {
+                            function,
+                            arguments,
+                            ..
+                        } if function == "pre" && arguments.len() == 1 => {
+                            causa_dae_name(&arguments[0])
+                        }
+                        _ => None,
+                    })?;
+                    let v = d.try_variable(name)?;
+                    (v.role == Role::Discrete
+                        && v.fixed != Some(true)
+                        && !initial_starts.contains_key(name)
+                        && !initial_discretes.iter().any(|(n, _, _)| n == name))
+                    .then(|| (name.to_owned(), b))
+                })
+        };
         match solved {
             Some((n, v)) => {
                 initial_starts.insert(n, v);
             }
-            None => initial_residuals.push(e),
+            None => match discrete() {
+                Some((n, b)) => initial_discretes.push((n, b, e.span)),
+                None => initial_residuals.push(e),
+            },
         }
     }
     // The residual form keeps as unknowns only the algebraics of algebraic
@@ -810,6 +865,12 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         initial,
         externals: external::Externals::default(),
         delays: RefCell::new(Vec::new()),
+        impure: d
+            .functions
+            .iter()
+            .filter(|f| f.impure)
+            .map(|f| f.name.clone())
+            .collect(),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
     let nr = if mixed {
@@ -1073,6 +1134,64 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    if !initial_discretes.is_empty() {
+        let is_initial = up.load(Slot::D, initial);
+        // In data-flow order: each after the targets it reads.
+        let targets: HashSet<&str> = initial_discretes
+            .iter()
+            .map(|(n, _, _)| n.as_str())
+            .collect();
+        let mut done: HashSet<&str> = HashSet::new();
+        let mut left: Vec<&(String, &Expr, Span)> = initial_discretes.iter().collect();
+        while !left.is_empty() {
+            let before = left.len();
+            left.retain(|(name, e, span)| {
+                let mut ready = true;
+                walk(e, &mut |s| {
+                    if let Some(n) = causa_dae_name(s)
+                        && n != name
+                        && targets.contains(n)
+                        && !done.contains(n)
+                    {
+                        ready = false;
+                    }
+                });
+                if !ready {
+                    return true;
+                }
+                up.span = Some(*span);
+                let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                    guard(Err(format!("the initial equation of `{name}`")), *span);
+                    return false;
+                };
+                match up.expr(e) {
+                    Ok(v) => {
+                        let cur = d_new[*i as usize];
+                        let sel = up.push(Op::Select {
+                            cond: is_initial,
+                            a: v,
+                            b: cur,
+                        });
+                        d_new[*i as usize] = sel;
+                        up.d_override.insert(*i, sel);
+                    }
+                    Err(m) => guard(Err(m), *span),
+                }
+                done.insert(name.as_str());
+                false
+            });
+            if left.len() == before {
+                for (name, _, span) in left.drain(..) {
+                    guard(
+                        Err(format!(
+                            "the initial equations of the discrete `{name}` depend on each other"
+                        )),
+                        *span,
+                    );
+                }
+            }
+        }
+    }
     for e in &d.discrete_equations {
         up.span = Some(e.span);
         let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n)) else {
@@ -1095,8 +1214,15 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         let i = up.load(Slot::D, initial);
         up.un(UnaryOp::Not, i)
     };
+    let mut offsets = Vec::with_capacity(d.whens.len());
     let mut k = 0;
     for when in &d.whens {
+        offsets.push(k);
+        k += when.branches.len();
+    }
+    for wi in when_order(&d.whens) {
+        let when = &d.whens[wi];
+        k = offsets[wi];
         let mut earlier: Option<Reg> = None;
         for b in &when.branches {
             let cond_d = when_conds[k];
@@ -1152,7 +1278,10 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                                 continue;
                             }
                         };
-                        match up.expr(value) {
+                        up.guard = Some(active);
+                        let r = up.expr(value);
+                        up.guard = None;
+                        match r {
                             Ok(v) => {
                                 let cur = d_new[slot];
                                 d_new[slot] = up.push(Op::Select {
@@ -1467,6 +1596,90 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
         dae::AssertionLevel::Error => solve::AssertionKind::Error,
         dae::AssertionLevel::Warning => solve::AssertionKind::Warning,
     }
+}
+
+/// The order in which the event update evaluates the when-equations: a
+/// when-equation that reads (outside `pre`) a variable another one assigns
+/// comes after it, since both hold at the same event instant and are
+/// solved together by data flow (MLS 8.4, Appendix B: the discrete
+/// equations are sorted like the continuous ones). Otherwise, and inside a
+/// dependency cycle, the source order is kept.
+fn when_order(whens: &[dae::When]) -> Vec<usize> {
+    fn reads(e: &Expr, out: &mut HashSet<String>) {
+        match e {
+            Expr::Call { function, .. } if function == "pre" => {}
+            Expr::Ref(_) => {
+                if let Some(n) = causa_dae_name(e) {
+                    out.insert(n.to_owned());
+                }
+            }
+            Expr::Call { arguments, .. } => arguments.iter().for_each(|a| reads(a, out)),
+            Expr::Unary { operand, .. } => reads(operand, out),
+            Expr::Binary { lhs, rhs, .. } => {
+                reads(lhs, out);
+                reads(rhs, out);
+            }
+            Expr::If {
+                branches,
+                else_value,
+            } => {
+                for (c, v) in branches {
+                    reads(c, out);
+                    reads(v, out);
+                }
+                reads(else_value, out);
+            }
+            _ => {}
+        }
+    }
+    let n = whens.len();
+    let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
+    let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
+    for (i, w) in whens.iter().enumerate() {
+        for b in &w.branches {
+            reads(&b.condition, &mut read[i]);
+            for a in &b.actions {
+                match a {
+                    dae::WhenAction::Assign { target, value, .. } => {
+                        assigned.entry(target.as_str()).or_default().push(i);
+                        reads(value, &mut read[i]);
+                    }
+                    dae::WhenAction::Reinit { value, .. } => reads(value, &mut read[i]),
+                    dae::WhenAction::Assert { condition, .. } => reads(condition, &mut read[i]),
+                    dae::WhenAction::Terminate { .. } => {}
+                }
+            }
+        }
+    }
+    // before[i]: the when-equations that must come before `i`.
+    let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, r) in read.iter().enumerate() {
+        for name in r {
+            if let Some(ws) = assigned.get(name.as_str()) {
+                before[i].extend(ws.iter().copied().filter(|&j| j != i));
+            }
+        }
+        before[i].sort_unstable();
+        before[i].dedup();
+    }
+    // Depth-first, in source order: each when after what it reads.
+    let mut state = vec![0u8; n]; // 0 new, 1 on the stack, 2 placed
+    let mut order = Vec::with_capacity(n);
+    fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
+        if state[i] != 0 {
+            return; // placed, or a cycle: keep the source order
+        }
+        state[i] = 1;
+        for &j in &before[i] {
+            visit(j, before, state, order);
+        }
+        state[i] = 2;
+        order.push(i);
+    }
+    for i in 0..n {
+        visit(i, &before, &mut state, &mut order);
+    }
+    order
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
