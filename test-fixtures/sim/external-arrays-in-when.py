@@ -32,6 +32,6 @@ for i in range(12):
     rows.append((t, v))
 with open(__file__.replace(".py", ".csv"), "w", newline="") as f:
     w = csv.writer(f)
-    w.writerow(["time", "r", "twice"])
+    w.writerow(["time", "r", "twice", "m"])
     for t, v in rows:
-        w.writerow([repr(t), repr(v), repr(2 * v)])
+        w.writerow([repr(t), repr(v), repr(2 * v), repr(10 * r)])

@@ -484,6 +484,19 @@ pub struct InitSystem {
     pub free: Vec<u32>,
 }
 
+/// The values initial equations give discrete variables (`v = e`,
+/// `pre(v) = e`, MLS 8.6) where `e` is known only at initialization:
+/// evaluated once before the initialization system is solved, so the
+/// continuous initial equations see them; the event update gives them again
+/// at the initial event, from the initialized states.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitialDiscretes {
+    /// `n_out == slots.len()`; reads `x`, `p`, `d`, `t`.
+    pub program: Program,
+    /// The discrete slot each output sets.
+    pub slots: Vec<u32>,
+}
+
 /// `sample(start, interval)`: events at `start + k * interval`, `k ≥ 0`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeEvent {
@@ -812,6 +825,10 @@ pub struct Model {
     /// The initialization system, when initial equations need solving.
     #[serde(default)]
     pub initial: Option<InitSystem>,
+    /// Discrete values given by initial equations, set before the
+    /// initialization system is solved.
+    #[serde(default)]
+    pub initial_discretes: Option<InitialDiscretes>,
     /// The delayed expressions of `delay` (MLS 3.7.4.1), when there are any.
     #[serde(default)]
     pub delays: Option<Delays>,

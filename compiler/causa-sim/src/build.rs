@@ -148,6 +148,7 @@ impl ModelBuilder {
                 assertion_checks: Program::new("assertions", 0),
                 jacobian_sparsity: None,
                 initial: None,
+                initial_discretes: None,
                 delays: None,
                 span: None,
             },

@@ -158,6 +158,8 @@ pub fn simulate(
     let sys = Rc::new(RefCell::new(system));
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);
+    sys.borrow_mut()
+        .set_initial_discretes(model, config.start, &u);
     crate::init::solve(model, &mut sys.borrow_mut(), config.start, &mut u)?;
     if sys.borrow().form == Form::Dae && !stateless {
         // The algebraic unknowns consistent with the initial states before

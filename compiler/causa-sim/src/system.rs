@@ -56,6 +56,7 @@ const K_INIT: usize = 7;
 const K_CHECKS: usize = 8;
 const K_POLES: usize = 9;
 const K_DELAYS: usize = 10;
+const K_INITD: usize = 11;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -209,6 +210,11 @@ impl System {
             model.assertion_checks.clone(),
             poles.clone(),
             program_or_empty(model.delays.as_ref().map(|d| &d.inputs), "delays", 0),
+            program_or_empty(
+                model.initial_discretes.as_ref().map(|i| &i.program),
+                "initial_discretes",
+                0,
+            ),
         ];
         let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
         let nr = match (form, &model.dae) {
@@ -613,6 +619,34 @@ impl System {
     /// values from `self.d`.
     pub fn update(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_UPDATE, t, u, out);
+    }
+
+    /// Sets the discrete values that initial equations give
+    /// ([`causa_ir::solve::Model::initial_discretes`]), from the start
+    /// values `u` (algebraics at their start values), before the
+    /// initialization system is solved.
+    pub fn set_initial_discretes(&mut self, model: &Model, t: f64, u: &[f64]) {
+        let Some(init) = &model.initial_discretes else {
+            return;
+        };
+        let mut out = vec![0.0; init.slots.len()];
+        // The algebraics and derivatives as they start (not evaluated: the
+        // start point need not be consistent yet).
+        let inputs = Inputs {
+            t,
+            x: &u[..self.nx],
+            xdot: &self.xdot,
+            y: &self.y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        self.backend.eval(K_INITD, &inputs, &mut out);
+        for (&slot, v) in init.slots.iter().zip(out) {
+            if let Some(d) = self.d.get_mut(slot as usize) {
+                *d = v;
+            }
+        }
     }
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {

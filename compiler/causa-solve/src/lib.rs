@@ -1134,61 +1134,58 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    let mut initial_discretes_program = None;
     if !initial_discretes.is_empty() {
+        let order = initial_discrete_order(&initial_discretes, &mut |name, span| {
+            guard(
+                Err(format!(
+                    "the initial equations of the discrete `{name}` depend on each other"
+                )),
+                span,
+            )
+        });
+        // Before the initialization system: the values from the start
+        // values of the states.
+        let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
+        let mut slots = Vec::with_capacity(order.len());
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            pre.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                guard(Err(format!("the initial equation of `{name}`")), *span);
+                continue;
+            };
+            match pre.expr(e) {
+                Ok(v) => {
+                    pre.d_override.insert(*i, v);
+                    pre.store(slots.len(), v);
+                    slots.push(*i);
+                }
+                Err(m) => guard(Err(m), *span),
+            }
+        }
+        pre.program.n_out = slots.len() as u32;
+        initial_discretes_program = Some(solve::InitialDiscretes {
+            program: pre.program,
+            slots,
+        });
+        // At the initial event: again, from the initialized states.
         let is_initial = up.load(Slot::D, initial);
-        // In data-flow order: each after the targets it reads.
-        let targets: HashSet<&str> = initial_discretes
-            .iter()
-            .map(|(n, _, _)| n.as_str())
-            .collect();
-        let mut done: HashSet<&str> = HashSet::new();
-        let mut left: Vec<&(String, &Expr, Span)> = initial_discretes.iter().collect();
-        while !left.is_empty() {
-            let before = left.len();
-            left.retain(|(name, e, span)| {
-                let mut ready = true;
-                walk(e, &mut |s| {
-                    if let Some(n) = causa_dae_name(s)
-                        && n != name
-                        && targets.contains(n)
-                        && !done.contains(n)
-                    {
-                        ready = false;
-                    }
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            up.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                continue;
+            };
+            if let Ok(v) = up.expr(e) {
+                let cur = d_new[*i as usize];
+                let sel = up.push(Op::Select {
+                    cond: is_initial,
+                    a: v,
+                    b: cur,
                 });
-                if !ready {
-                    return true;
-                }
-                up.span = Some(*span);
-                let Some(Access::D(i)) = names.access.get(name.as_str()) else {
-                    guard(Err(format!("the initial equation of `{name}`")), *span);
-                    return false;
-                };
-                match up.expr(e) {
-                    Ok(v) => {
-                        let cur = d_new[*i as usize];
-                        let sel = up.push(Op::Select {
-                            cond: is_initial,
-                            a: v,
-                            b: cur,
-                        });
-                        d_new[*i as usize] = sel;
-                        up.d_override.insert(*i, sel);
-                    }
-                    Err(m) => guard(Err(m), *span),
-                }
-                done.insert(name.as_str());
-                false
-            });
-            if left.len() == before {
-                for (name, _, span) in left.drain(..) {
-                    guard(
-                        Err(format!(
-                            "the initial equations of the discrete `{name}` depend on each other"
-                        )),
-                        *span,
-                    );
-                }
+                d_new[*i as usize] = sel;
+                up.d_override.insert(*i, sel);
             }
         }
     }
@@ -1539,6 +1536,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        initial_discretes: initial_discretes_program,
         delays,
         assertions,
         assertion_checks: ck.program,
@@ -1596,6 +1594,47 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
         dae::AssertionLevel::Error => solve::AssertionKind::Error,
         dae::AssertionLevel::Warning => solve::AssertionKind::Warning,
     }
+}
+
+/// The order in which the initial equations of discretes are evaluated:
+/// each after the targets it reads (also through `pre`); `cycle` reports
+/// those that depend on each other, which are left out.
+fn initial_discrete_order(
+    list: &[(String, &Expr, Span)],
+    cycle: &mut dyn FnMut(&str, Span),
+) -> Vec<usize> {
+    let targets: HashSet<&str> = list.iter().map(|(n, _, _)| n.as_str()).collect();
+    let mut done: HashSet<&str> = HashSet::new();
+    let mut order = Vec::with_capacity(list.len());
+    let mut left: Vec<usize> = (0..list.len()).collect();
+    while !left.is_empty() {
+        let before = left.len();
+        left.retain(|&k| {
+            let (name, e, _) = &list[k];
+            let mut ready = true;
+            walk(e, &mut |s| {
+                if let Some(n) = causa_dae_name(s)
+                    && n != name
+                    && targets.contains(n)
+                    && !done.contains(n)
+                {
+                    ready = false;
+                }
+            });
+            if ready {
+                done.insert(name.as_str());
+                order.push(k);
+            }
+            !ready
+        });
+        if left.len() == before {
+            for &k in &left {
+                cycle(&list[k].0, list[k].2);
+            }
+            break;
+        }
+    }
+    order
 }
 
 /// The order in which the event update evaluates the when-equations: a
