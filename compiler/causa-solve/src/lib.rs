@@ -132,6 +132,13 @@ struct Emitter<'n> {
     /// Loads of these discrete slots read the register instead (the
     /// values initial equations give discretes at the initial event).
     d_override: HashMap<u32, Reg>,
+    /// The event update computes these algebraics from their explicit
+    /// solutions where it reads them (they depend on discrete variables the
+    /// update may just have changed), instead of loading the values from
+    /// before the event; `inline_memo` holds those computed since the last
+    /// change of a discrete value.
+    inline_alg: Option<&'n HashMap<String, &'n Expr>>,
+    inline_memo: HashMap<String, Reg>,
 }
 
 impl<'n> Emitter<'n> {
@@ -145,6 +152,8 @@ impl<'n> Emitter<'n> {
             no_event: 0,
             guard: None,
             d_override: HashMap::new(),
+            inline_alg: None,
+            inline_memo: HashMap::new(),
         }
     }
 
@@ -190,6 +199,14 @@ impl<'n> Emitter<'n> {
             return Ok(self.load(Slot::Time, 0));
         }
         if let Some(&r) = self.computed.get(name) {
+            return Ok(r);
+        }
+        if let Some(&r) = self.inline_memo.get(name) {
+            return Ok(r);
+        }
+        if let Some(solution) = self.inline_alg.and_then(|m| m.get(name)) {
+            let r = self.expr(solution)?;
+            self.inline_memo.insert(name.to_owned(), r);
             return Ok(r);
         }
         match self.names.access.get(name) {
@@ -1130,8 +1147,35 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         }
     }
 
-    // The event update: [x_new; d_new].
+    // The algebraics the event update computes where it reads them: the
+    // explicitly solved ones that depend (through others) on a discrete
+    // variable, which the same event may change (MLS 8.6: at an event all
+    // equations hold at once; a when-equation reading `y = f(r)` must see
+    // `r`'s new value, not `y` from before the event).
+    let discrete_dependent: HashMap<String, &Expr> = {
+        let mut dep: HashMap<String, &Expr> = HashMap::new();
+        for b in &d.blocks {
+            if let dae::Block::Solved {
+                unknown, solution, ..
+            } = b
+                && matches!(names.access.get(unknown.as_str()), Some(Access::Y(_)))
+            {
+                let mut reads_discrete = false;
+                walk(solution, &mut |s| {
+                    if let Some(n) = causa_dae_name(s) {
+                        reads_discrete |= matches!(names.access.get(n), Some(Access::D(_)))
+                            || dep.contains_key(n);
+                    }
+                });
+                if reads_discrete {
+                    dep.insert(unknown.clone(), solution);
+                }
+            }
+        }
+        dep
+    };
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
+    up.inline_alg = Some(&discrete_dependent);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
     let mut initial_discretes_program = None;
@@ -1147,6 +1191,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         // Before the initialization system: the values from the start
         // values of the states.
         let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
+        pre.inline_alg = Some(&discrete_dependent);
         let mut slots = Vec::with_capacity(order.len());
         for &k in &order {
             let (name, e, span) = &initial_discretes[k];
@@ -1158,6 +1203,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             match pre.expr(e) {
                 Ok(v) => {
                     pre.d_override.insert(*i, v);
+                    pre.inline_memo.clear();
                     pre.store(slots.len(), v);
                     slots.push(*i);
                 }
@@ -1186,6 +1232,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 });
                 d_new[*i as usize] = sel;
                 up.d_override.insert(*i, sel);
+                up.inline_memo.clear();
             }
         }
     }
@@ -1203,6 +1250,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 d_new[*i as usize] = r;
                 up.computed
                     .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+                up.inline_memo.clear();
             }
             Err(m) => guard(Err(m), e.span),
         }
@@ -1217,7 +1265,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         offsets.push(k);
         k += when.branches.len();
     }
-    for wi in when_order(&d.whens) {
+    for wi in when_order(&d.whens, &discrete_dependent) {
         let when = &d.whens[wi];
         k = offsets[wi];
         let mut earlier: Option<Reg> = None;
@@ -1287,6 +1335,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                                     b: cur,
                                 });
                                 up.computed.insert(target.clone(), d_new[slot]);
+                                up.inline_memo.clear();
                             }
                             Err(m) => guard(Err(m), *span),
                         }
@@ -1643,34 +1692,42 @@ fn initial_discrete_order(
 /// solved together by data flow (MLS 8.4, Appendix B: the discrete
 /// equations are sorted like the continuous ones). Otherwise, and inside a
 /// dependency cycle, the source order is kept.
-fn when_order(whens: &[dae::When]) -> Vec<usize> {
-    fn reads(e: &Expr, out: &mut HashSet<String>) {
-        match e {
-            Expr::Call { function, .. } if function == "pre" => {}
-            Expr::Ref(_) => {
-                if let Some(n) = causa_dae_name(e) {
-                    out.insert(n.to_owned());
+fn when_order(whens: &[dae::When], inlined: &HashMap<String, &Expr>) -> Vec<usize> {
+    // The names `e` reads, also through the algebraics the update computes
+    // in place (`inlined`).
+    let reads = |e: &Expr, out: &mut HashSet<String>| {
+        fn go(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
+            match e {
+                Expr::Call { function, .. } if function == "pre" => {}
+                Expr::Ref(_) => {
+                    if let Some(n) = causa_dae_name(e)
+                        && out.insert(n.to_owned())
+                        && let Some(solution) = inlined.get(n)
+                    {
+                        go(solution, inlined, out);
+                    }
                 }
-            }
-            Expr::Call { arguments, .. } => arguments.iter().for_each(|a| reads(a, out)),
-            Expr::Unary { operand, .. } => reads(operand, out),
-            Expr::Binary { lhs, rhs, .. } => {
-                reads(lhs, out);
-                reads(rhs, out);
-            }
-            Expr::If {
-                branches,
-                else_value,
-            } => {
-                for (c, v) in branches {
-                    reads(c, out);
-                    reads(v, out);
+                Expr::Call { arguments, .. } => arguments.iter().for_each(|a| go(a, inlined, out)),
+                Expr::Unary { operand, .. } => go(operand, inlined, out),
+                Expr::Binary { lhs, rhs, .. } => {
+                    go(lhs, inlined, out);
+                    go(rhs, inlined, out);
                 }
-                reads(else_value, out);
+                Expr::If {
+                    branches,
+                    else_value,
+                } => {
+                    for (c, v) in branches {
+                        go(c, inlined, out);
+                        go(v, inlined, out);
+                    }
+                    go(else_value, inlined, out);
+                }
+                _ => {}
             }
-            _ => {}
         }
-    }
+        go(e, inlined, out)
+    };
     let n = whens.len();
     let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
     let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
