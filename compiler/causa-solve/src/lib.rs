@@ -80,6 +80,10 @@ struct Names {
     /// The expressions `delay` delays, each with the `delayMax` (or the
     /// `delayTime`) of every call (see [`solve::Delays`]).
     delays: RefCell<Vec<DelayEntry>>,
+    /// The compiled functions with effects (MLS 12.3): their callables
+    /// take the guard of the call as a leading argument
+    /// ([`solve::Function::impure`]).
+    impure: HashSet<String>,
 }
 
 struct DelayEntry {
@@ -121,6 +125,20 @@ struct Emitter<'n> {
     computed: HashMap<String, Reg>,
     span: Option<Span>,
     no_event: usize,
+    /// Whether the value being emitted is used (the `when` branch that
+    /// assigns it is active); the guard calls of functions with effects
+    /// get, since programs evaluate both sides of a `select`.
+    guard: Option<Reg>,
+    /// Loads of these discrete slots read the register instead (the
+    /// values initial equations give discretes at the initial event).
+    d_override: HashMap<u32, Reg>,
+    /// The event update computes these algebraics from their explicit
+    /// solutions where it reads them (they depend on discrete variables the
+    /// update may just have changed), instead of loading the values from
+    /// before the event; `inline_memo` holds those computed since the last
+    /// change of a discrete value.
+    inline_alg: Option<&'n HashMap<String, &'n Expr>>,
+    inline_memo: HashMap<String, Reg>,
 }
 
 impl<'n> Emitter<'n> {
@@ -132,6 +150,10 @@ impl<'n> Emitter<'n> {
             computed: HashMap::new(),
             span: None,
             no_event: 0,
+            guard: None,
+            d_override: HashMap::new(),
+            inline_alg: None,
+            inline_memo: HashMap::new(),
         }
     }
 
@@ -149,6 +171,11 @@ impl<'n> Emitter<'n> {
     }
 
     fn load(&mut self, slot: Slot, index: u32) -> Reg {
+        if slot == Slot::D
+            && let Some(&r) = self.d_override.get(&index)
+        {
+            return r;
+        }
         self.push(Op::Load { slot, index })
     }
 
@@ -172,6 +199,14 @@ impl<'n> Emitter<'n> {
             return Ok(self.load(Slot::Time, 0));
         }
         if let Some(&r) = self.computed.get(name) {
+            return Ok(r);
+        }
+        if let Some(&r) = self.inline_memo.get(name) {
+            return Ok(r);
+        }
+        if let Some(solution) = self.inline_alg.and_then(|m| m.get(name)) {
+            let r = self.expr(solution)?;
+            self.inline_memo.insert(name.to_owned(), r);
             return Ok(r);
         }
         match self.names.access.get(name) {
@@ -316,7 +351,14 @@ impl<'n> Emitter<'n> {
 
     /// A call of an external function: objects as their handles (MLS 12.9).
     fn external_call(&mut self, function: &str, args: &[Expr]) -> Result<Reg, String> {
-        let mut regs = Vec::with_capacity(args.len());
+        let mut regs = Vec::with_capacity(args.len() + 1);
+        if solve::split_callable(function).is_some_and(|(f, _)| self.names.impure.contains(f)) {
+            let g = match self.guard {
+                Some(g) => g,
+                None => self.c(1.0),
+            };
+            regs.push(g);
+        }
         for a in args {
             regs.push(match self.names.externals.try_object(a, self.span)? {
                 Some(handle) => self.c(handle),
@@ -326,7 +368,7 @@ impl<'n> Emitter<'n> {
         let function = self
             .names
             .externals
-            .function(function, args.len(), self.span);
+            .function(function, regs.len(), self.span);
         Ok(self.push(Op::Call {
             function,
             args: regs,
@@ -566,6 +608,11 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     // the others form the initialization system the simulator solves.
     let mut initial_starts: HashMap<String, f64> = HashMap::new();
     let mut initial_residuals: Vec<&dae::Equation> = Vec::new();
+    // Initial equations `v = e` or `pre(v) = e` of a discrete variable `v`
+    // whose `e` is only known at initialization: `v` (and its `pre`, since
+    // no when-equation is active before the initial event, MLS 8.6) takes
+    // the value at the initial event.
+    let mut initial_discretes: Vec<(String, &Expr, Span)> = Vec::new();
     for e in &d.initial_equations {
         let solved = [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
             .into_iter()
@@ -581,11 +628,36 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 let value = eval(b, &values).ok()?;
                 Some((name.to_owned(), value))
             });
+        let discrete = || {
+            [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)]
+                .into_iter()
+                .find_map(|(a, b)| {
+                    let name = causa_dae_name(a).or_else(|| match a {
+                        Expr::Call {
+                            function,
+                            arguments,
+                            ..
+                        } if function == "pre" && arguments.len() == 1 => {
+                            causa_dae_name(&arguments[0])
+                        }
+                        _ => None,
+                    })?;
+                    let v = d.try_variable(name)?;
+                    (v.role == Role::Discrete
+                        && v.fixed != Some(true)
+                        && !initial_starts.contains_key(name)
+                        && !initial_discretes.iter().any(|(n, _, _)| n == name))
+                    .then(|| (name.to_owned(), b))
+                })
+        };
         match solved {
             Some((n, v)) => {
                 initial_starts.insert(n, v);
             }
-            None => initial_residuals.push(e),
+            None => match discrete() {
+                Some((n, b)) => initial_discretes.push((n, b, e.span)),
+                None => initial_residuals.push(e),
+            },
         }
     }
     // The residual form keeps as unknowns only the algebraics of algebraic
@@ -810,6 +882,12 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         initial,
         externals: external::Externals::default(),
         delays: RefCell::new(Vec::new()),
+        impure: d
+            .functions
+            .iter()
+            .filter(|f| f.impure)
+            .map(|f| f.name.clone())
+            .collect(),
     };
     let (nx, ny, nd) = (states.len(), algebraics.len(), discretes.len());
     let nr = if mixed {
@@ -1069,10 +1147,95 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         }
     }
 
-    // The event update: [x_new; d_new].
+    // The algebraics the event update computes where it reads them: the
+    // explicitly solved ones that depend (through others) on a discrete
+    // variable, which the same event may change (MLS 8.6: at an event all
+    // equations hold at once; a when-equation reading `y = f(r)` must see
+    // `r`'s new value, not `y` from before the event).
+    let discrete_dependent: HashMap<String, &Expr> = {
+        let mut dep: HashMap<String, &Expr> = HashMap::new();
+        for b in &d.blocks {
+            if let dae::Block::Solved {
+                unknown, solution, ..
+            } = b
+                && matches!(names.access.get(unknown.as_str()), Some(Access::Y(_)))
+            {
+                let mut reads_discrete = false;
+                walk(solution, &mut |s| {
+                    if let Some(n) = causa_dae_name(s) {
+                        reads_discrete |= matches!(names.access.get(n), Some(Access::D(_)))
+                            || dep.contains_key(n);
+                    }
+                });
+                if reads_discrete {
+                    dep.insert(unknown.clone(), solution);
+                }
+            }
+        }
+        dep
+    };
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
+    up.inline_alg = Some(&discrete_dependent);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    let mut initial_discretes_program = None;
+    if !initial_discretes.is_empty() {
+        let order = initial_discrete_order(&initial_discretes, &mut |name, span| {
+            guard(
+                Err(format!(
+                    "the initial equations of the discrete `{name}` depend on each other"
+                )),
+                span,
+            )
+        });
+        // Before the initialization system: the values from the start
+        // values of the states.
+        let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
+        pre.inline_alg = Some(&discrete_dependent);
+        let mut slots = Vec::with_capacity(order.len());
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            pre.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                guard(Err(format!("the initial equation of `{name}`")), *span);
+                continue;
+            };
+            match pre.expr(e) {
+                Ok(v) => {
+                    pre.d_override.insert(*i, v);
+                    pre.inline_memo.clear();
+                    pre.store(slots.len(), v);
+                    slots.push(*i);
+                }
+                Err(m) => guard(Err(m), *span),
+            }
+        }
+        pre.program.n_out = slots.len() as u32;
+        initial_discretes_program = Some(solve::InitialDiscretes {
+            program: pre.program,
+            slots,
+        });
+        // At the initial event: again, from the initialized states.
+        let is_initial = up.load(Slot::D, initial);
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            up.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                continue;
+            };
+            if let Ok(v) = up.expr(e) {
+                let cur = d_new[*i as usize];
+                let sel = up.push(Op::Select {
+                    cond: is_initial,
+                    a: v,
+                    b: cur,
+                });
+                d_new[*i as usize] = sel;
+                up.d_override.insert(*i, sel);
+                up.inline_memo.clear();
+            }
+        }
+    }
     for e in &d.discrete_equations {
         up.span = Some(e.span);
         let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n)) else {
@@ -1087,6 +1250,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 d_new[*i as usize] = r;
                 up.computed
                     .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+                up.inline_memo.clear();
             }
             Err(m) => guard(Err(m), e.span),
         }
@@ -1095,8 +1259,15 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         let i = up.load(Slot::D, initial);
         up.un(UnaryOp::Not, i)
     };
+    let mut offsets = Vec::with_capacity(d.whens.len());
     let mut k = 0;
     for when in &d.whens {
+        offsets.push(k);
+        k += when.branches.len();
+    }
+    for wi in when_order(&d.whens, &discrete_dependent) {
+        let when = &d.whens[wi];
+        k = offsets[wi];
         let mut earlier: Option<Reg> = None;
         for b in &when.branches {
             let cond_d = when_conds[k];
@@ -1152,7 +1323,10 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                                 continue;
                             }
                         };
-                        match up.expr(value) {
+                        up.guard = Some(active);
+                        let r = up.expr(value);
+                        up.guard = None;
+                        match r {
                             Ok(v) => {
                                 let cur = d_new[slot];
                                 d_new[slot] = up.push(Op::Select {
@@ -1161,6 +1335,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                                     b: cur,
                                 });
                                 up.computed.insert(target.clone(), d_new[slot]);
+                                up.inline_memo.clear();
                             }
                             Err(m) => guard(Err(m), *span),
                         }
@@ -1410,6 +1585,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        initial_discretes: initial_discretes_program,
         delays,
         assertions,
         assertion_checks: ck.program,
@@ -1467,6 +1643,139 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
         dae::AssertionLevel::Error => solve::AssertionKind::Error,
         dae::AssertionLevel::Warning => solve::AssertionKind::Warning,
     }
+}
+
+/// The order in which the initial equations of discretes are evaluated:
+/// each after the targets it reads (also through `pre`); `cycle` reports
+/// those that depend on each other, which are left out.
+fn initial_discrete_order(
+    list: &[(String, &Expr, Span)],
+    cycle: &mut dyn FnMut(&str, Span),
+) -> Vec<usize> {
+    let targets: HashSet<&str> = list.iter().map(|(n, _, _)| n.as_str()).collect();
+    let mut done: HashSet<&str> = HashSet::new();
+    let mut order = Vec::with_capacity(list.len());
+    let mut left: Vec<usize> = (0..list.len()).collect();
+    while !left.is_empty() {
+        let before = left.len();
+        left.retain(|&k| {
+            let (name, e, _) = &list[k];
+            let mut ready = true;
+            walk(e, &mut |s| {
+                if let Some(n) = causa_dae_name(s)
+                    && n != name
+                    && targets.contains(n)
+                    && !done.contains(n)
+                {
+                    ready = false;
+                }
+            });
+            if ready {
+                done.insert(name.as_str());
+                order.push(k);
+            }
+            !ready
+        });
+        if left.len() == before {
+            for &k in &left {
+                cycle(&list[k].0, list[k].2);
+            }
+            break;
+        }
+    }
+    order
+}
+
+/// The order in which the event update evaluates the when-equations: a
+/// when-equation that reads (outside `pre`) a variable another one assigns
+/// comes after it, since both hold at the same event instant and are
+/// solved together by data flow (MLS 8.4, Appendix B: the discrete
+/// equations are sorted like the continuous ones). Otherwise, and inside a
+/// dependency cycle, the source order is kept.
+fn when_order(whens: &[dae::When], inlined: &HashMap<String, &Expr>) -> Vec<usize> {
+    // The names `e` reads, also through the algebraics the update computes
+    // in place (`inlined`).
+    let reads = |e: &Expr, out: &mut HashSet<String>| {
+        fn go(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
+            match e {
+                Expr::Call { function, .. } if function == "pre" => {}
+                Expr::Ref(_) => {
+                    if let Some(n) = causa_dae_name(e)
+                        && out.insert(n.to_owned())
+                        && let Some(solution) = inlined.get(n)
+                    {
+                        go(solution, inlined, out);
+                    }
+                }
+                Expr::Call { arguments, .. } => arguments.iter().for_each(|a| go(a, inlined, out)),
+                Expr::Unary { operand, .. } => go(operand, inlined, out),
+                Expr::Binary { lhs, rhs, .. } => {
+                    go(lhs, inlined, out);
+                    go(rhs, inlined, out);
+                }
+                Expr::If {
+                    branches,
+                    else_value,
+                } => {
+                    for (c, v) in branches {
+                        go(c, inlined, out);
+                        go(v, inlined, out);
+                    }
+                    go(else_value, inlined, out);
+                }
+                _ => {}
+            }
+        }
+        go(e, inlined, out)
+    };
+    let n = whens.len();
+    let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
+    let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
+    for (i, w) in whens.iter().enumerate() {
+        for b in &w.branches {
+            reads(&b.condition, &mut read[i]);
+            for a in &b.actions {
+                match a {
+                    dae::WhenAction::Assign { target, value, .. } => {
+                        assigned.entry(target.as_str()).or_default().push(i);
+                        reads(value, &mut read[i]);
+                    }
+                    dae::WhenAction::Reinit { value, .. } => reads(value, &mut read[i]),
+                    dae::WhenAction::Assert { condition, .. } => reads(condition, &mut read[i]),
+                    dae::WhenAction::Terminate { .. } => {}
+                }
+            }
+        }
+    }
+    // before[i]: the when-equations that must come before `i`.
+    let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, r) in read.iter().enumerate() {
+        for name in r {
+            if let Some(ws) = assigned.get(name.as_str()) {
+                before[i].extend(ws.iter().copied().filter(|&j| j != i));
+            }
+        }
+        before[i].sort_unstable();
+        before[i].dedup();
+    }
+    // Depth-first, in source order: each when after what it reads.
+    let mut state = vec![0u8; n]; // 0 new, 1 on the stack, 2 placed
+    let mut order = Vec::with_capacity(n);
+    fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
+        if state[i] != 0 {
+            return; // placed, or a cycle: keep the source order
+        }
+        state[i] = 1;
+        for &j in &before[i] {
+            visit(j, before, state, order);
+        }
+        state[i] = 2;
+        order.push(i);
+    }
+    for i in 0..n {
+        visit(i, &before, &mut state, &mut order);
+    }
+    order
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
