@@ -299,6 +299,24 @@ impl<'a> Expander<'a> {
                     d
                 }
             };
+            // An Integer or Boolean input whose value is known before the
+            // simulation (a parameter: `realFFT(buf, nfi)`) specialises
+            // the body too, since it may size the function's arrays.
+            let value = match v.ty {
+                flat::Type::Integer | flat::Type::Enumeration(_) => value.map(&mut |e| {
+                    Ok(match self.eval(&e) {
+                        Ok(x) if x.fract() == 0.0 && x.abs() < 1e15 => Expr::Integer(x as i64),
+                        _ => e,
+                    })
+                })?,
+                flat::Type::Boolean => value.map(&mut |e| {
+                    Ok(match self.eval(&e) {
+                        Ok(x) => Expr::Bool(x != 0.0),
+                        _ => e,
+                    })
+                })?,
+                _ => value,
+            };
             // Literals specialise the body; other inputs are arguments.
             let run_time = value.any_scalar(&mut |e| {
                 !matches!(
@@ -343,12 +361,19 @@ impl<'a> Expander<'a> {
         // Outputs and protected variables: their shapes, then bindings in
         // declaration order (MLS 12.4.4).
         // Constants with literal values (coefficient tables) stay literals.
+        // So do protected variables bound to literals that the algorithm
+        // never assigns (`Integer nu = size(u, 1)`, used as a size later).
+        let mut assigned = std::collections::HashSet::new();
+        for alg in &f.algorithms {
+            assigned_names(alg, &mut assigned);
+        }
         let mut literal = std::collections::HashSet::new();
         for v in &f.variables {
             if v.causality == flat::Causality::Input {
                 continue;
             }
-            if v.variability <= flat::Variability::Constant
+            if (v.variability <= flat::Variability::Constant
+                || v.causality != flat::Causality::Output && !assigned.contains(v.name.as_str()))
                 && let Some(b) = &v.binding
                 && let Ok(value) = self.val(b).and_then(|x| self.fold(x))
                 && !value.any_scalar(&mut |e| {
@@ -1282,6 +1307,43 @@ fn has_break(body: &[flat::Statement]) -> bool {
         } => branches.iter().any(|(_, b)| has_break(b)) || has_break(else_branch),
         _ => false,
     })
+}
+
+/// The variables (first name part) the statements assign.
+fn assigned_names<'s>(body: &'s [flat::Statement], out: &mut std::collections::HashSet<&'s str>) {
+    let add = |t: &'s Expr, out: &mut std::collections::HashSet<&'s str>| {
+        if let Expr::Ref(r) = t {
+            out.insert(r.parts[0].name.as_str());
+        }
+    };
+    for s in body {
+        match &s.kind {
+            StatementKind::Assignment { target, .. } => add(target, out),
+            StatementKind::MultiAssignment { targets, .. } => {
+                for t in targets.iter().flatten() {
+                    add(t, out);
+                }
+            }
+            StatementKind::If {
+                branches,
+                else_branch,
+            } => {
+                for (_, b) in branches {
+                    assigned_names(b, out);
+                }
+                assigned_names(else_branch, out);
+            }
+            StatementKind::For { body, .. } | StatementKind::While { body, .. } => {
+                assigned_names(body, out)
+            }
+            StatementKind::When { branches } => {
+                for (_, b) in branches {
+                    assigned_names(b, out);
+                }
+            }
+            _ => {}
+        }
+    }
 }
 
 /// Calls `f` on every variable `e` reads.

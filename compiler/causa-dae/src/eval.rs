@@ -27,6 +27,9 @@ pub(crate) const RUN_TIME_CONDITION: &str = "only known during simulation,";
 pub(crate) const MAY_LEAVE_UNASSIGNED: &str = "may leave (part of) its output";
 /// The message part of a function that calls an external function for its
 /// effects (MLS 12.4.3), which only runs during simulation.
+/// The most elements an array assigned at a run-time index may have (each
+/// element becomes an `if`-expression).
+const MAX_RUN_TIME_INDEXED: usize = 4096;
 pub(crate) const RUN_TIME_EFFECTS: &str = "calls an external function for its effects";
 
 /// The start of the error an assert known to fail at DAE time gives; its
@@ -1542,7 +1545,14 @@ impl<'a> Expander<'a> {
         let Val::A(dims, mut items) = cur else {
             return Err("a subscripted assignment to a non-array".into());
         };
-        let sels = self.sels(subs, &dims)?;
+        let sels = match self.sels(subs, &dims) {
+            Ok(sels) => sels,
+            Err(e) => {
+                return self
+                    .update_at_run_time_index(dims, items, subs, rest, v)
+                    .map_err(|_| e);
+            }
+        };
         let (offsets, sel_dims) = Val::offsets(&dims, &sels)?;
         if sel_dims.is_empty() {
             let k = offsets[0];
@@ -1573,6 +1583,57 @@ impl<'a> Expander<'a> {
             }
         }
         Ok(Val::A(dims, items))
+    }
+
+    /// `a[i, j] := v` where the indices are known only during simulation
+    /// (`buf[iTick] := u` in a `when`, MLS 11.2.1): every element becomes
+    /// `if i == k1 and j == k2 then v else a[k1, k2]`. Only one scalar
+    /// index per dimension, and arrays up to [`MAX_RUN_TIME_INDEXED`]
+    /// elements. (An index outside the array changes no element.)
+    fn update_at_run_time_index(
+        &self,
+        dims: Vec<usize>,
+        items: Vec<Val>,
+        subs: &[Subscript],
+        rest: &[(&str, &[Subscript])],
+        v: Val,
+    ) -> VResult<Val> {
+        if subs.len() != dims.len() || items.len() > MAX_RUN_TIME_INDEXED {
+            return Err("a run-time index".into());
+        }
+        let mut index = Vec::with_capacity(subs.len());
+        for (s, &d) in subs.iter().zip(&dims) {
+            let Subscript::Expr(e) = s else {
+                return Err("a run-time index".into());
+            };
+            let e = sym::map(e, &mut |x| {
+                matches!(x, Expr::End).then_some(Expr::Integer(d as i64))
+            });
+            index.push(self.val(&e)?.into_scalar()?);
+        }
+        let mut out = Vec::with_capacity(items.len());
+        for (k, item) in items.into_iter().enumerate() {
+            // The 1-based position of element k in each dimension.
+            let mut rem = k;
+            let mut cond: Option<Expr> = None;
+            for (j, &d) in dims.iter().enumerate().rev() {
+                let pos = (rem % d) as i64 + 1;
+                rem /= d;
+                let c = sym::bin(BinaryOp::Eq, index[j].clone(), Expr::Integer(pos));
+                cond = Some(match cond {
+                    None => c,
+                    Some(o) => sym::bin(BinaryOp::And, c, o),
+                });
+            }
+            let cond = cond.unwrap_or(Expr::Bool(true));
+            let new = if rest.is_empty() {
+                v.clone()
+            } else {
+                self.update(item.clone(), rest, v.clone())?
+            };
+            out.push(merge_if(vec![(cond, new)], item)?);
+        }
+        Ok(Val::A(dims, out))
     }
 
     fn snapshot(&self) -> HashMap<String, Val> {

@@ -17,6 +17,7 @@
 //! matrix in place of the file name, so a table object can be rebuilt
 //! without the file. Bad input is an `Err` with a message, never a panic.
 
+pub mod fft;
 pub mod interp;
 pub mod lapack;
 pub mod random;
@@ -478,6 +479,7 @@ pub fn is_known(name: &str) -> bool {
                 | "ModelicaRandom_setInternalState_xorshift1024star"
                 | "ModelicaRandom_impureRandom_xorshift1024star"
                 | "dgesv"
+                | "ModelicaFFT_kiss_fftr"
         )
 }
 
@@ -576,6 +578,33 @@ pub fn call(name: &str, args: &mut [Value], objects: &Objects) -> Result<Option<
             set(args, 1, Value::int_array(&out))?;
             set(args, 2, Value::Real(y))?;
             None
+        }
+        "ModelicaFFT_kiss_fftr" => {
+            // (u, nu, work, nwork, amplitudes, phases) → info
+            let u = match arg(args, 0, name)? {
+                Value::Array { data, .. } => data.clone(),
+                other => vec![other.num()?],
+            };
+            let (info, a, p) = fft::real_fft(&u);
+            if info == 0 {
+                set(
+                    args,
+                    4,
+                    Value::Array {
+                        dims: vec![a.len()],
+                        data: a,
+                    },
+                )?;
+                set(
+                    args,
+                    5,
+                    Value::Array {
+                        dims: vec![p.len()],
+                        data: p,
+                    },
+                )?;
+            }
+            Some(Value::Integer(info))
         }
         "ModelicaRandom_automaticGlobalSeed" => {
             Some(Value::Integer(random::automatic_global_seed()))

@@ -229,8 +229,14 @@ impl<'n> Emitter<'n> {
         match self.names.access.get(name) {
             Some(Access::D(i)) => Ok(self.load(Slot::D, *i)),
             _ => {
+                // The value before the event: neither computed here nor
+                // from this event's discrete values (`inline_alg`).
                 let saved = self.computed.remove(name);
+                let inline = self.inline_alg.take();
+                let memo = std::mem::take(&mut self.inline_memo);
                 let r = self.name(name);
+                self.inline_memo = memo;
+                self.inline_alg = inline;
                 if let Some(s) = saved {
                     self.computed.insert(name.to_owned(), s);
                 }
