@@ -418,6 +418,16 @@ impl<'a> Expander<'a> {
         Ok((key, args, Some((outputs, n_inputs))))
     }
 
+    /// The callables (`F@k`) of the compiled functions with effects.
+    pub fn impure_callables(&self) -> std::collections::HashSet<String> {
+        let c = self.compile.borrow();
+        c.functions
+            .iter()
+            .filter(|f| f.impure)
+            .flat_map(|f| (0..f.outputs.len()).map(|k| f.callable(k)))
+            .collect()
+    }
+
     /// Whether calling `f` has effects: it is impure (MLS 12.3), or its
     /// algorithm calls, as a statement, an external function that is or a
     /// function that has effects (`initializeImpureRandom` storing the

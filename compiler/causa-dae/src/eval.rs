@@ -885,6 +885,15 @@ impl<'a> Expander<'a> {
                 Val::array(vec![n], elems)?
             }
             ("Integer", 1) => arg(0)?,
+            // `pre(v)` (also `edge`, `change`) in an algorithm is the model
+            // variable's value before the event, whatever the statements
+            // assigned to `v` so far (MLS 3.7.5): not `pre` of its local.
+            ("pre" | "edge" | "change", 1) if matches!(arguments[0], Expr::Ref(_)) => {
+                let saved = std::mem::take(&mut *self.frames.borrow_mut());
+                let r = self.val(&arguments[0]);
+                *self.frames.borrow_mut() = saved;
+                r?.map(&mut |a| Ok(sym::call(function, vec![a])))?
+            }
             ("der", 1) => arg(0)?.map(&mut |a| match sym::try_ref_name(&a) {
                 Some(_) => Ok(sym::call("der", vec![a])),
                 None if self.eval(&a).is_ok() => Ok(Expr::Integer(0)),

@@ -654,6 +654,45 @@ fn initialization_parameters(
     whens: &mut Vec<expand::WhenEq>,
 ) -> HashMap<String, InitParam> {
     let mut out = HashMap::new();
+    // An Integer, Boolean or enumeration parameter bound to a call of a
+    // function with effects (`id = initializeImpureRandom(seed)`, MLS
+    // 12.3) is computed once, at the initial event.
+    let impure: HashSet<String> = ex.impure_callables();
+    if !impure.is_empty() {
+        for s in &ex.scalars {
+            if s.flat.variability != flat::Variability::Parameter
+                || s.flat.ty == flat::Type::Real
+                || s.flat.binding.is_none()
+                || !ex.is_unknown_parameter(&s.name)
+            {
+                continue;
+            }
+            let Some(Ok(b)) = ex.element_binding(s) else {
+                continue;
+            };
+            let mut calls = false;
+            sym::walk(&b, &mut |x| {
+                if let Expr::Call { function, .. } = x {
+                    calls |= impure.contains(function);
+                }
+            });
+            if calls {
+                whens.push(expand::WhenEq {
+                    branches: vec![dae::WhenBranch {
+                        condition: sym::call("initial", Vec::new()),
+                        actions: vec![dae::WhenAction::Assign {
+                            target: s.name.clone(),
+                            value: b,
+                            span: s.flat.span,
+                        }],
+                        span: s.flat.span,
+                    }],
+                    span: s.flat.span,
+                });
+                out.insert(s.name.clone(), InitParam::Discrete);
+            }
+        }
+    }
     // Cheap tests first: asking a parameter's value evaluates it (and
     // caches the answer), which only the candidates need.
     for s in &ex.scalars {
