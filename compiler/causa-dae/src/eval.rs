@@ -882,7 +882,11 @@ impl<'a> Expander<'a> {
             ("der", 1) => arg(0)?.map(&mut |a| match sym::try_ref_name(&a) {
                 Some(_) => Ok(sym::call("der", vec![a])),
                 None if self.eval(&a).is_ok() => Ok(Expr::Integer(0)),
-                None => Err(format!("`der` of the expression `{a}`")),
+                // MLS 3.7.4: `der(expr)` is the time derivative of the
+                // expression; it is expanded by the chain rule once the
+                // variables' roles are known (`lib.rs`
+                // `expand_der_of_expressions`).
+                None => Ok(sym::call("der", vec![a])),
             })?,
             _ => {
                 // Elementwise over the arguments; scalars are broadcast.

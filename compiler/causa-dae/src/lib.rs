@@ -230,6 +230,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     }
     let mut diagnostics = std::mem::take(&mut ex.diagnostics);
     let roles: HashMap<String, Role> = variables.iter().map(|v| (v.name.clone(), v.role)).collect();
+    expand_der_of_expressions(&roles, &mut eqs, &mut initial, &mut whens, &mut diagnostics);
     // Discrete equations: the left (or right) side is a discrete variable.
     let mut continuous = Vec::new();
     let mut discrete_equations = Vec::new();
@@ -782,4 +783,78 @@ fn experiment(annotation: Option<&str>) -> dae::Experiment {
     e.interval = value("Interval");
     e.tolerance = value("Tolerance");
     e
+}
+
+/// `der(expr)` of an expression (MLS 3.7.4) is its time derivative: the
+/// chain rule (`index::time_derivative`) turns it into `der` of the
+/// continuous-time variables it reads; parameters, constants and discrete
+/// variables are constant between events. The roles are known here, so a
+/// `when`-assigned variable counts as discrete wherever its `when` is.
+fn expand_der_of_expressions(
+    roles: &HashMap<String, Role>,
+    eqs: &mut [expand::ScalarEq],
+    initial: &mut [expand::ScalarEq],
+    whens: &mut [expand::WhenEq],
+    diagnostics: &mut Vec<Diagnostic>,
+) {
+    let continuous = |n: &str| {
+        roles
+            .get(n)
+            .is_none_or(|r| matches!(r, Role::State | Role::Algebraic))
+    };
+    let expand = |e: &mut Expr, span: causa_base::Span, diagnostics: &mut Vec<Diagnostic>| {
+        let mut failed = None;
+        let out = sym::map(e, &mut |x| match x {
+            Expr::Call {
+                function,
+                builtin: true,
+                arguments,
+                ..
+            } if function == "der"
+                && arguments.len() == 1
+                && sym::try_ref_name(&arguments[0]).is_none()
+                && sym::try_der_name(&arguments[0]).is_none() =>
+            {
+                match index::time_derivative(&arguments[0], &continuous) {
+                    Ok(d) => Some(sym::simplify(&d)),
+                    Err(m) => {
+                        failed.get_or_insert(format!(
+                            "`der` of the expression `{}` ({m})",
+                            arguments[0]
+                        ));
+                        Some(x.clone())
+                    }
+                }
+            }
+            _ => None,
+        });
+        match failed {
+            Some(m) => diagnostics.push(Diagnostic::error(
+                codes::ED001,
+                format!("{m} is not supported in simulation yet"),
+                span,
+            )),
+            None => *e = out,
+        }
+    };
+    for eq in eqs.iter_mut().chain(initial.iter_mut()) {
+        expand(&mut eq.lhs, eq.span, diagnostics);
+        expand(&mut eq.rhs, eq.span, diagnostics);
+    }
+    for w in whens {
+        for b in &mut w.branches {
+            for a in &mut b.actions {
+                match a {
+                    dae::WhenAction::Assign { value, span, .. }
+                    | dae::WhenAction::Reinit { value, span, .. } => {
+                        expand(value, *span, diagnostics)
+                    }
+                    dae::WhenAction::Assert {
+                        condition, span, ..
+                    } => expand(condition, *span, diagnostics),
+                    dae::WhenAction::Terminate { .. } => {}
+                }
+            }
+        }
+    }
 }
