@@ -1073,148 +1073,170 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
-    for e in &d.discrete_equations {
-        up.span = Some(e.span);
-        let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n)) else {
-            guard(
-                Err(format!("the discrete equation `{} = {}`", e.lhs, e.rhs)),
-                e.span,
-            );
-            continue;
-        };
-        match up.expr(&e.rhs) {
-            Ok(r) => {
-                d_new[*i as usize] = r;
-                up.computed
-                    .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
-            }
-            Err(m) => guard(Err(m), e.span),
-        }
-    }
     let not_initial = {
         let i = up.load(Slot::D, initial);
         up.un(UnaryOp::Not, i)
     };
-    let mut k = 0;
+    // Discrete equations and when-equations in one dependency order
+    // (MLS 8.6: at an event they all hold together): a discrete equation
+    // that reads a variable a `when` assigns sees its new value in the same
+    // pass (a transition's `fire` reads the `t_start` its own enabling
+    // just set), and a `when` whose condition a discrete equation computes
+    // comes after it. Inside a cycle the order stays (equations first).
+    let mut when_offsets = Vec::with_capacity(d.whens.len());
+    let mut n_branches = 0;
     for when in &d.whens {
-        let mut earlier: Option<Reg> = None;
-        for b in &when.branches {
-            let cond_d = when_conds[k];
-            k += 1;
-            up.span = Some(b.span);
-            let c = match up.expr(&b.condition) {
-                Ok(c) => c,
-                Err(m) => {
-                    guard(Err(m), b.span);
+        when_offsets.push(n_branches);
+        n_branches += when.branches.len();
+    }
+    for unit in update_order(&d.discrete_equations, &d.whens) {
+        match unit {
+            UpdateUnit::Equation(i) => {
+                let e = &d.discrete_equations[i];
+                up.span = Some(e.span);
+                let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n))
+                else {
+                    guard(
+                        Err(format!("the discrete equation `{} = {}`", e.lhs, e.rhs)),
+                        e.span,
+                    );
                     continue;
+                };
+                match up.expr(&e.rhs) {
+                    Ok(r) => {
+                        d_new[*i as usize] = r;
+                        up.computed
+                            .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+                    }
+                    Err(m) => guard(Err(m), e.span),
                 }
-            };
-            d_new[cond_d as usize] = c;
-            let pre = up.load(Slot::D, cond_d);
-            let not_pre = up.un(UnaryOp::Not, pre);
-            let mut edge = up.bin(BinaryOp::And, c, not_pre);
-            let mut uses_initial = false;
-            let mut uses_sample = false;
-            walk(&b.condition, &mut |s| {
-                if let Expr::Call { function, .. } = s {
-                    uses_initial |= function == "initial";
-                    uses_sample |= function == "sample";
-                }
-            });
-            // MLS 8.6: when-clauses are not active at initialization unless
-            // their condition uses initial().
-            if !uses_initial && !uses_sample {
-                edge = up.bin(BinaryOp::And, edge, not_initial);
             }
-            let active = match earlier {
-                Some(e) => {
-                    let ne = up.un(UnaryOp::Not, e);
-                    up.bin(BinaryOp::And, edge, ne)
-                }
-                None => edge,
-            };
-            earlier = Some(match earlier {
-                Some(e) => up.bin(BinaryOp::Or, e, edge),
-                None => edge,
-            });
-            for (ai, a) in b.actions.iter().enumerate() {
-                match a {
-                    dae::WhenAction::Assign {
-                        target,
-                        value,
-                        span,
-                    } => {
-                        up.span = Some(*span);
-                        let slot = match names.access.get(target) {
-                            Some(Access::D(i)) => *i as usize,
-                            _ => {
-                                guard(Err(format!("assigning `{target}` in a when")), *span);
-                                continue;
-                            }
-                        };
-                        match up.expr(value) {
-                            Ok(v) => {
-                                let cur = d_new[slot];
-                                d_new[slot] = up.push(Op::Select {
-                                    cond: active,
-                                    a: v,
-                                    b: cur,
-                                });
-                                up.computed.insert(target.clone(), d_new[slot]);
-                            }
-                            Err(m) => guard(Err(m), *span),
-                        }
-                    }
-                    dae::WhenAction::Reinit { state, value, span } => {
-                        up.span = Some(*span);
-                        let Some(&i) = names.states.get(state) else {
-                            guard(
-                                Err(format!("reinit of `{state}`, which is not a state")),
-                                *span,
-                            );
+            UpdateUnit::When(w) => {
+                let when = &d.whens[w];
+                let mut k = when_offsets[w];
+                let mut earlier: Option<Reg> = None;
+                for b in &when.branches {
+                    let cond_d = when_conds[k];
+                    k += 1;
+                    up.span = Some(b.span);
+                    let c = match up.expr(&b.condition) {
+                        Ok(c) => c,
+                        Err(m) => {
+                            guard(Err(m), b.span);
                             continue;
-                        };
-                        match up.expr(value) {
-                            Ok(v) => {
-                                let cur = x_new[i as usize];
-                                x_new[i as usize] = up.push(Op::Select {
-                                    cond: active,
-                                    a: v,
-                                    b: cur,
-                                });
-                            }
-                            Err(m) => guard(Err(m), *span),
                         }
+                    };
+                    d_new[cond_d as usize] = c;
+                    let pre = up.load(Slot::D, cond_d);
+                    let not_pre = up.un(UnaryOp::Not, pre);
+                    let mut edge = up.bin(BinaryOp::And, c, not_pre);
+                    let mut uses_initial = false;
+                    let mut uses_sample = false;
+                    walk(&b.condition, &mut |s| {
+                        if let Expr::Call { function, .. } = s {
+                            uses_initial |= function == "initial";
+                            uses_sample |= function == "sample";
+                        }
+                    });
+                    // MLS 8.6: when-clauses are not active at initialization unless
+                    // their condition uses initial().
+                    if !uses_initial && !uses_sample {
+                        edge = up.bin(BinaryOp::And, edge, not_initial);
                     }
-                    dae::WhenAction::Assert {
-                        condition, span, ..
-                    } => {
-                        // The flag: the assertion failed where the branch fired.
-                        up.span = Some(*span);
-                        let slot = check_flags[&(k - 1, ai)] as usize;
-                        match up.expr(condition) {
-                            Ok(holds) => {
-                                let failed = up.un(UnaryOp::Not, holds);
+                    let active = match earlier {
+                        Some(e) => {
+                            let ne = up.un(UnaryOp::Not, e);
+                            up.bin(BinaryOp::And, edge, ne)
+                        }
+                        None => edge,
+                    };
+                    earlier = Some(match earlier {
+                        Some(e) => up.bin(BinaryOp::Or, e, edge),
+                        None => edge,
+                    });
+                    for (ai, a) in b.actions.iter().enumerate() {
+                        match a {
+                            dae::WhenAction::Assign {
+                                target,
+                                value,
+                                span,
+                            } => {
+                                up.span = Some(*span);
+                                let slot = match names.access.get(target) {
+                                    Some(Access::D(i)) => *i as usize,
+                                    _ => {
+                                        guard(
+                                            Err(format!("assigning `{target}` in a when")),
+                                            *span,
+                                        );
+                                        continue;
+                                    }
+                                };
+                                match up.expr(value) {
+                                    Ok(v) => {
+                                        let cur = d_new[slot];
+                                        d_new[slot] = up.push(Op::Select {
+                                            cond: active,
+                                            a: v,
+                                            b: cur,
+                                        });
+                                        up.computed.insert(target.clone(), d_new[slot]);
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Reinit { state, value, span } => {
+                                up.span = Some(*span);
+                                let Some(&i) = names.states.get(state) else {
+                                    guard(
+                                        Err(format!("reinit of `{state}`, which is not a state")),
+                                        *span,
+                                    );
+                                    continue;
+                                };
+                                match up.expr(value) {
+                                    Ok(v) => {
+                                        let cur = x_new[i as usize];
+                                        x_new[i as usize] = up.push(Op::Select {
+                                            cond: active,
+                                            a: v,
+                                            b: cur,
+                                        });
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Assert {
+                                condition, span, ..
+                            } => {
+                                // The flag: the assertion failed where the branch fired.
+                                up.span = Some(*span);
+                                let slot = check_flags[&(k - 1, ai)] as usize;
+                                match up.expr(condition) {
+                                    Ok(holds) => {
+                                        let failed = up.un(UnaryOp::Not, holds);
+                                        let cur = d_new[slot];
+                                        d_new[slot] = up.push(Op::Select {
+                                            cond: active,
+                                            a: failed,
+                                            b: cur,
+                                        });
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Terminate { span, .. } => {
+                                up.span = Some(*span);
+                                let slot = check_flags[&(k - 1, ai)] as usize;
+                                let one = up.c(1.0);
                                 let cur = d_new[slot];
                                 d_new[slot] = up.push(Op::Select {
                                     cond: active,
-                                    a: failed,
+                                    a: one,
                                     b: cur,
                                 });
                             }
-                            Err(m) => guard(Err(m), *span),
                         }
-                    }
-                    dae::WhenAction::Terminate { span, .. } => {
-                        up.span = Some(*span);
-                        let slot = check_flags[&(k - 1, ai)] as usize;
-                        let one = up.c(1.0);
-                        let cur = d_new[slot];
-                        d_new[slot] = up.push(Op::Select {
-                            cond: active,
-                            a: one,
-                            b: cur,
-                        });
                     }
                 }
             }
@@ -1515,4 +1537,121 @@ fn eval(e: &Expr, values: &HashMap<&str, f64>) -> Result<f64, ()> {
         }
         _ => return Err(()),
     })
+}
+
+/// One piece of the event update: a discrete equation or a when-equation
+/// (by index).
+#[derive(Clone, Copy)]
+enum UpdateUnit {
+    Equation(usize),
+    When(usize),
+}
+
+/// The names `e` reads outside `pre(…)` (the values of the current pass).
+fn current_reads<'e>(e: &'e Expr, out: &mut Vec<&'e str>) {
+    match e {
+        Expr::Call { function, .. } if function == "pre" => {}
+        Expr::Call { arguments, .. } => arguments.iter().for_each(|a| current_reads(a, out)),
+        Expr::Unary { operand, .. } => current_reads(operand, out),
+        Expr::Binary { lhs, rhs, .. } => {
+            current_reads(lhs, out);
+            current_reads(rhs, out);
+        }
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                current_reads(c, out);
+                current_reads(v, out);
+            }
+            current_reads(else_value, out);
+        }
+        _ => {
+            if let Some(n) = causa_dae_name(e) {
+                out.push(n);
+            }
+        }
+    }
+}
+
+/// The discrete equations (already in their own dependency order) and the
+/// when-equations in an order where each comes after the pieces that
+/// define what it reads; where none is ready (a cycle through `when`
+/// conditions) the first remaining piece in the original order (equations,
+/// then whens) goes next.
+fn update_order(eqs: &[dae::Equation], whens: &[dae::When]) -> Vec<UpdateUnit> {
+    let mut units: Vec<UpdateUnit> = (0..eqs.len()).map(UpdateUnit::Equation).collect();
+    units.extend((0..whens.len()).map(UpdateUnit::When));
+    let mut definer: HashMap<&str, usize> = HashMap::new();
+    let mut reads: Vec<Vec<&str>> = vec![Vec::new(); units.len()];
+    for (u, unit) in units.iter().enumerate() {
+        match *unit {
+            UpdateUnit::Equation(i) => {
+                if let Some(n) = causa_dae_name(&eqs[i].lhs) {
+                    definer.entry(n).or_insert(u);
+                }
+                current_reads(&eqs[i].rhs, &mut reads[u]);
+            }
+            UpdateUnit::When(w) => {
+                for b in &whens[w].branches {
+                    current_reads(&b.condition, &mut reads[u]);
+                    for a in &b.actions {
+                        match a {
+                            dae::WhenAction::Assign { target, value, .. } => {
+                                definer.entry(target.as_str()).or_insert(u);
+                                current_reads(value, &mut reads[u]);
+                            }
+                            dae::WhenAction::Reinit { value, .. } => {
+                                current_reads(value, &mut reads[u])
+                            }
+                            dae::WhenAction::Assert { condition, .. } => {
+                                current_reads(condition, &mut reads[u])
+                            }
+                            dae::WhenAction::Terminate { .. } => {}
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let deps: Vec<Vec<usize>> = reads
+        .iter()
+        .enumerate()
+        .map(|(u, r)| {
+            let mut d: Vec<usize> = r
+                .iter()
+                .filter_map(|n| definer.get(n).copied())
+                .filter(|&v| v != u)
+                .collect();
+            d.sort_unstable();
+            d.dedup();
+            d
+        })
+        .collect();
+    // Kahn's algorithm, taking the first ready piece in the original order.
+    let mut missing: Vec<usize> = deps.iter().map(Vec::len).collect();
+    let mut users: Vec<Vec<usize>> = vec![Vec::new(); units.len()];
+    for (u, d) in deps.iter().enumerate() {
+        for &v in d {
+            users[v].push(u);
+        }
+    }
+    let mut ready: std::collections::BTreeSet<usize> =
+        (0..units.len()).filter(|&u| missing[u] == 0).collect();
+    let mut left: std::collections::BTreeSet<usize> = (0..units.len()).collect();
+    let mut order = Vec::with_capacity(units.len());
+    while let Some(next) = ready.pop_first().or_else(|| left.first().copied()) {
+        if !left.remove(&next) {
+            continue;
+        }
+        order.push(units[next]);
+        for &u in &users[next] {
+            missing[u] -= 1;
+            if missing[u] == 0 && left.contains(&u) {
+                ready.insert(u);
+            }
+        }
+    }
+    order
 }
