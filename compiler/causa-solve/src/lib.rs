@@ -132,6 +132,13 @@ struct Emitter<'n> {
     /// Loads of these discrete slots read the register instead (the
     /// values initial equations give discretes at the initial event).
     d_override: HashMap<u32, Reg>,
+    /// The event update computes these algebraics from their explicit
+    /// solutions where it reads them (they depend on discrete variables the
+    /// update may just have changed), instead of loading the values from
+    /// before the event; `inline_memo` holds those computed since the last
+    /// change of a discrete value.
+    inline_alg: Option<&'n HashMap<String, &'n Expr>>,
+    inline_memo: HashMap<String, Reg>,
 }
 
 impl<'n> Emitter<'n> {
@@ -145,6 +152,8 @@ impl<'n> Emitter<'n> {
             no_event: 0,
             guard: None,
             d_override: HashMap::new(),
+            inline_alg: None,
+            inline_memo: HashMap::new(),
         }
     }
 
@@ -190,6 +199,14 @@ impl<'n> Emitter<'n> {
             return Ok(self.load(Slot::Time, 0));
         }
         if let Some(&r) = self.computed.get(name) {
+            return Ok(r);
+        }
+        if let Some(&r) = self.inline_memo.get(name) {
+            return Ok(r);
+        }
+        if let Some(solution) = self.inline_alg.and_then(|m| m.get(name)) {
+            let r = self.expr(solution)?;
+            self.inline_memo.insert(name.to_owned(), r);
             return Ok(r);
         }
         match self.names.access.get(name) {
@@ -1130,65 +1147,92 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         }
     }
 
-    // The event update: [x_new; d_new].
-    let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
-    let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
-    let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
-    if !initial_discretes.is_empty() {
-        let is_initial = up.load(Slot::D, initial);
-        // In data-flow order: each after the targets it reads.
-        let targets: HashSet<&str> = initial_discretes
-            .iter()
-            .map(|(n, _, _)| n.as_str())
-            .collect();
-        let mut done: HashSet<&str> = HashSet::new();
-        let mut left: Vec<&(String, &Expr, Span)> = initial_discretes.iter().collect();
-        while !left.is_empty() {
-            let before = left.len();
-            left.retain(|(name, e, span)| {
-                let mut ready = true;
-                walk(e, &mut |s| {
-                    if let Some(n) = causa_dae_name(s)
-                        && n != name
-                        && targets.contains(n)
-                        && !done.contains(n)
-                    {
-                        ready = false;
+    // The algebraics the event update computes where it reads them: the
+    // explicitly solved ones that depend (through others) on a discrete
+    // variable, which the same event may change (MLS 8.6: at an event all
+    // equations hold at once; a when-equation reading `y = f(r)` must see
+    // `r`'s new value, not `y` from before the event).
+    let discrete_dependent: HashMap<String, &Expr> = {
+        let mut dep: HashMap<String, &Expr> = HashMap::new();
+        for b in &d.blocks {
+            if let dae::Block::Solved {
+                unknown, solution, ..
+            } = b
+                && matches!(names.access.get(unknown.as_str()), Some(Access::Y(_)))
+            {
+                let mut reads_discrete = false;
+                walk(solution, &mut |s| {
+                    if let Some(n) = causa_dae_name(s) {
+                        reads_discrete |= matches!(names.access.get(n), Some(Access::D(_)))
+                            || dep.contains_key(n);
                     }
                 });
-                if !ready {
-                    return true;
+                if reads_discrete {
+                    dep.insert(unknown.clone(), solution);
                 }
-                up.span = Some(*span);
-                let Some(Access::D(i)) = names.access.get(name.as_str()) else {
-                    guard(Err(format!("the initial equation of `{name}`")), *span);
-                    return false;
-                };
-                match up.expr(e) {
-                    Ok(v) => {
-                        let cur = d_new[*i as usize];
-                        let sel = up.push(Op::Select {
-                            cond: is_initial,
-                            a: v,
-                            b: cur,
-                        });
-                        d_new[*i as usize] = sel;
-                        up.d_override.insert(*i, sel);
-                    }
-                    Err(m) => guard(Err(m), *span),
+            }
+        }
+        dep
+    };
+    let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
+    up.inline_alg = Some(&discrete_dependent);
+    let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
+    let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    let mut initial_discretes_program = None;
+    if !initial_discretes.is_empty() {
+        let order = initial_discrete_order(&initial_discretes, &mut |name, span| {
+            guard(
+                Err(format!(
+                    "the initial equations of the discrete `{name}` depend on each other"
+                )),
+                span,
+            )
+        });
+        // Before the initialization system: the values from the start
+        // values of the states.
+        let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
+        pre.inline_alg = Some(&discrete_dependent);
+        let mut slots = Vec::with_capacity(order.len());
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            pre.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                guard(Err(format!("the initial equation of `{name}`")), *span);
+                continue;
+            };
+            match pre.expr(e) {
+                Ok(v) => {
+                    pre.d_override.insert(*i, v);
+                    pre.inline_memo.clear();
+                    pre.store(slots.len(), v);
+                    slots.push(*i);
                 }
-                done.insert(name.as_str());
-                false
-            });
-            if left.len() == before {
-                for (name, _, span) in left.drain(..) {
-                    guard(
-                        Err(format!(
-                            "the initial equations of the discrete `{name}` depend on each other"
-                        )),
-                        *span,
-                    );
-                }
+                Err(m) => guard(Err(m), *span),
+            }
+        }
+        pre.program.n_out = slots.len() as u32;
+        initial_discretes_program = Some(solve::InitialDiscretes {
+            program: pre.program,
+            slots,
+        });
+        // At the initial event: again, from the initialized states.
+        let is_initial = up.load(Slot::D, initial);
+        for &k in &order {
+            let (name, e, span) = &initial_discretes[k];
+            up.span = Some(*span);
+            let Some(Access::D(i)) = names.access.get(name.as_str()) else {
+                continue;
+            };
+            if let Ok(v) = up.expr(e) {
+                let cur = d_new[*i as usize];
+                let sel = up.push(Op::Select {
+                    cond: is_initial,
+                    a: v,
+                    b: cur,
+                });
+                d_new[*i as usize] = sel;
+                up.d_override.insert(*i, sel);
+                up.inline_memo.clear();
             }
         }
     }
@@ -1209,7 +1253,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         offsets.push(n_branches);
         n_branches += when.branches.len();
     }
-    for unit in update_order(&d.discrete_equations, &d.whens) {
+    for unit in update_order(&d.discrete_equations, &d.whens, &discrete_dependent) {
         match unit {
             UpdateUnit::Equation(ei) => {
                 let e = &d.discrete_equations[ei];
@@ -1227,6 +1271,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                         d_new[*i as usize] = r;
                         up.computed
                             .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+                        up.inline_memo.clear();
                     }
                     Err(m) => guard(Err(m), e.span),
                 }
@@ -1304,6 +1349,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                                             b: cur,
                                         });
                                         up.computed.insert(target.clone(), d_new[slot]);
+                                        up.inline_memo.clear();
                                     }
                                     Err(m) => guard(Err(m), *span),
                                 }
@@ -1555,6 +1601,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         compiled_functions: d.functions.clone(),
         jacobian_sparsity: None,
         initial,
+        initial_discretes: initial_discretes_program,
         delays,
         assertions,
         assertion_checks: ck.program,
@@ -1614,6 +1661,47 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
     }
 }
 
+/// The order in which the initial equations of discretes are evaluated:
+/// each after the targets it reads (also through `pre`); `cycle` reports
+/// those that depend on each other, which are left out.
+fn initial_discrete_order(
+    list: &[(String, &Expr, Span)],
+    cycle: &mut dyn FnMut(&str, Span),
+) -> Vec<usize> {
+    let targets: HashSet<&str> = list.iter().map(|(n, _, _)| n.as_str()).collect();
+    let mut done: HashSet<&str> = HashSet::new();
+    let mut order = Vec::with_capacity(list.len());
+    let mut left: Vec<usize> = (0..list.len()).collect();
+    while !left.is_empty() {
+        let before = left.len();
+        left.retain(|&k| {
+            let (name, e, _) = &list[k];
+            let mut ready = true;
+            walk(e, &mut |s| {
+                if let Some(n) = causa_dae_name(s)
+                    && n != name
+                    && targets.contains(n)
+                    && !done.contains(n)
+                {
+                    ready = false;
+                }
+            });
+            if ready {
+                done.insert(name.as_str());
+                order.push(k);
+            }
+            !ready
+        });
+        if left.len() == before {
+            for &k in &left {
+                cycle(&list[k].0, list[k].2);
+            }
+            break;
+        }
+    }
+    order
+}
+
 /// One piece of the event update: a discrete equation or a when-equation
 /// (by index).
 #[derive(Clone, Copy)]
@@ -1625,39 +1713,52 @@ enum UpdateUnit {
 /// The order in which the event update evaluates the discrete equations
 /// and the when-equations: each after the pieces that define what it reads
 /// outside `pre` (a variable a when-equation assigns, one a discrete
-/// equation defines), since they all hold at the same event instant and are
-/// solved together by data flow (MLS 8.4, 8.6, Appendix B: the discrete
-/// equations are sorted like the continuous ones). Otherwise, and inside a
+/// equation defines, also through the algebraics the update computes in
+/// place), since they all hold at the same event instant and are solved
+/// together by data flow (MLS 8.4, 8.6, Appendix B: the discrete equations
+/// are sorted like the continuous ones). Otherwise, and inside a
 /// dependency cycle, the source order is kept (the discrete equations,
 /// already sorted among themselves, then the when-equations).
-fn update_order(eqs: &[dae::Equation], whens: &[dae::When]) -> Vec<UpdateUnit> {
-    fn reads(e: &Expr, out: &mut HashSet<String>) {
-        match e {
-            Expr::Call { function, .. } if function == "pre" => {}
-            Expr::Ref(_) => {
-                if let Some(n) = causa_dae_name(e) {
-                    out.insert(n.to_owned());
+fn update_order(
+    eqs: &[dae::Equation],
+    whens: &[dae::When],
+    inlined: &HashMap<String, &Expr>,
+) -> Vec<UpdateUnit> {
+    // The names `e` reads, also through the algebraics the update computes
+    // in place (`inlined`).
+    let reads = |e: &Expr, out: &mut HashSet<String>| {
+        fn go(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
+            match e {
+                Expr::Call { function, .. } if function == "pre" => {}
+                Expr::Ref(_) => {
+                    if let Some(n) = causa_dae_name(e)
+                        && out.insert(n.to_owned())
+                        && let Some(solution) = inlined.get(n)
+                    {
+                        go(solution, inlined, out);
+                    }
                 }
-            }
-            Expr::Call { arguments, .. } => arguments.iter().for_each(|a| reads(a, out)),
-            Expr::Unary { operand, .. } => reads(operand, out),
-            Expr::Binary { lhs, rhs, .. } => {
-                reads(lhs, out);
-                reads(rhs, out);
-            }
-            Expr::If {
-                branches,
-                else_value,
-            } => {
-                for (c, v) in branches {
-                    reads(c, out);
-                    reads(v, out);
+                Expr::Call { arguments, .. } => arguments.iter().for_each(|a| go(a, inlined, out)),
+                Expr::Unary { operand, .. } => go(operand, inlined, out),
+                Expr::Binary { lhs, rhs, .. } => {
+                    go(lhs, inlined, out);
+                    go(rhs, inlined, out);
                 }
-                reads(else_value, out);
+                Expr::If {
+                    branches,
+                    else_value,
+                } => {
+                    for (c, v) in branches {
+                        go(c, inlined, out);
+                        go(v, inlined, out);
+                    }
+                    go(else_value, inlined, out);
+                }
+                _ => {}
             }
-            _ => {}
         }
-    }
+        go(e, inlined, out)
+    };
     let mut units: Vec<UpdateUnit> = (0..eqs.len()).map(UpdateUnit::Equation).collect();
     units.extend((0..whens.len()).map(UpdateUnit::When));
     let n = units.len();
