@@ -173,6 +173,17 @@ pub fn time_derivative(e: &Expr, continuous: &dyn Fn(&str) -> bool) -> Result<Ex
                 .collect();
             builtin_derivative(function, &args, continuous)?
         }
+        // A compiled function's output: its derivative function (MLS 12.7.1).
+        Expr::Call {
+            function,
+            builtin: false,
+            arguments,
+            named,
+        } if named.is_empty() && causa_ir::solve::split_callable(function).is_some() => {
+            let dargs = arguments.iter().map(d).collect::<Result<Vec<_>, _>>()?;
+            crate::fnderiv::time_derivative_call(function, arguments, dargs)
+                .ok_or_else(|| format!("the derivative of `{function}`"))?
+        }
         other => return Err(format!("the derivative of `{other}`")),
     })
 }

@@ -29,6 +29,7 @@ mod compile_fn;
 mod eval;
 mod expand;
 mod extcall;
+mod fnderiv;
 mod index;
 mod semilinear;
 mod structure;
@@ -305,6 +306,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     semilinear::chains(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
     index::reduce_index(&mut dae, &mut diagnostics);
+    fnderiv::complete(&mut dae, &mut diagnostics);
     fixed_algebraics(&mut dae);
     structure::order(&mut dae, &mut diagnostics);
     structure::orient_discrete(&mut dae);
@@ -312,6 +314,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     initial_values(&mut dae, start_time);
     discrete_initial_values(&mut dae);
     structure::differentiate_initial(&mut dae, &mut diagnostics);
+    fnderiv::complete(&mut dae, &mut diagnostics);
     structure::initialization(&mut dae, &mut diagnostics);
     if diagnostics.iter().any(Diagnostic::is_error) {
         return (None, diagnostics);
