@@ -1242,160 +1242,176 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             }
         }
     }
-    for e in &d.discrete_equations {
-        up.span = Some(e.span);
-        let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n)) else {
-            guard(
-                Err(format!("the discrete equation `{} = {}`", e.lhs, e.rhs)),
-                e.span,
-            );
-            continue;
-        };
-        match up.expr(&e.rhs) {
-            Ok(r) => {
-                d_new[*i as usize] = r;
-                up.computed
-                    .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
-                up.inline_memo.clear();
-            }
-            Err(m) => guard(Err(m), e.span),
-        }
-    }
     let not_initial = {
         let i = up.load(Slot::D, initial);
         up.un(UnaryOp::Not, i)
     };
+    // Discrete equations and when-equations in one data-flow order (MLS 8.6,
+    // Appendix B: at an event they all hold together): a discrete equation
+    // that reads a variable a `when` assigns sees its new value in the same
+    // pass (a transition's `fire` reads the `t_start` its own enabling just
+    // set), a `when` whose condition a discrete equation computes comes
+    // after it, and a when-equation after the when-equations whose targets
+    // it reads.
     let mut offsets = Vec::with_capacity(d.whens.len());
-    let mut k = 0;
+    let mut n_branches = 0;
     for when in &d.whens {
-        offsets.push(k);
-        k += when.branches.len();
+        offsets.push(n_branches);
+        n_branches += when.branches.len();
     }
-    for wi in when_order(&d.whens, &discrete_dependent) {
-        let when = &d.whens[wi];
-        k = offsets[wi];
-        let mut earlier: Option<Reg> = None;
-        for b in &when.branches {
-            let cond_d = when_conds[k];
-            k += 1;
-            up.span = Some(b.span);
-            let c = match up.expr(&b.condition) {
-                Ok(c) => c,
-                Err(m) => {
-                    guard(Err(m), b.span);
+    for unit in update_order(&d.discrete_equations, &d.whens, &discrete_dependent) {
+        match unit {
+            UpdateUnit::Equation(ei) => {
+                let e = &d.discrete_equations[ei];
+                up.span = Some(e.span);
+                let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n))
+                else {
+                    guard(
+                        Err(format!("the discrete equation `{} = {}`", e.lhs, e.rhs)),
+                        e.span,
+                    );
                     continue;
+                };
+                match up.expr(&e.rhs) {
+                    Ok(r) => {
+                        d_new[*i as usize] = r;
+                        up.computed
+                            .insert(causa_dae_name(&e.lhs).unwrap_or_default().to_owned(), r);
+                        up.inline_memo.clear();
+                    }
+                    Err(m) => guard(Err(m), e.span),
                 }
-            };
-            d_new[cond_d as usize] = c;
-            let pre = up.load(Slot::D, cond_d);
-            let not_pre = up.un(UnaryOp::Not, pre);
-            let mut edge = up.bin(BinaryOp::And, c, not_pre);
-            let mut uses_initial = false;
-            let mut uses_sample = false;
-            walk(&b.condition, &mut |s| {
-                if let Expr::Call { function, .. } = s {
-                    uses_initial |= function == "initial";
-                    uses_sample |= function == "sample";
-                }
-            });
-            // MLS 8.6: when-clauses are not active at initialization unless
-            // their condition uses initial().
-            if !uses_initial && !uses_sample {
-                edge = up.bin(BinaryOp::And, edge, not_initial);
             }
-            let active = match earlier {
-                Some(e) => {
-                    let ne = up.un(UnaryOp::Not, e);
-                    up.bin(BinaryOp::And, edge, ne)
-                }
-                None => edge,
-            };
-            earlier = Some(match earlier {
-                Some(e) => up.bin(BinaryOp::Or, e, edge),
-                None => edge,
-            });
-            for (ai, a) in b.actions.iter().enumerate() {
-                match a {
-                    dae::WhenAction::Assign {
-                        target,
-                        value,
-                        span,
-                    } => {
-                        up.span = Some(*span);
-                        let slot = match names.access.get(target) {
-                            Some(Access::D(i)) => *i as usize,
-                            _ => {
-                                guard(Err(format!("assigning `{target}` in a when")), *span);
-                                continue;
-                            }
-                        };
-                        up.guard = Some(active);
-                        let r = up.expr(value);
-                        up.guard = None;
-                        match r {
-                            Ok(v) => {
-                                let cur = d_new[slot];
-                                d_new[slot] = up.push(Op::Select {
-                                    cond: active,
-                                    a: v,
-                                    b: cur,
-                                });
-                                up.computed.insert(target.clone(), d_new[slot]);
-                                up.inline_memo.clear();
-                            }
-                            Err(m) => guard(Err(m), *span),
-                        }
-                    }
-                    dae::WhenAction::Reinit { state, value, span } => {
-                        up.span = Some(*span);
-                        let Some(&i) = names.states.get(state) else {
-                            guard(
-                                Err(format!("reinit of `{state}`, which is not a state")),
-                                *span,
-                            );
+            UpdateUnit::When(wi) => {
+                let when = &d.whens[wi];
+                let mut k = offsets[wi];
+                let mut earlier: Option<Reg> = None;
+                for b in &when.branches {
+                    let cond_d = when_conds[k];
+                    k += 1;
+                    up.span = Some(b.span);
+                    let c = match up.expr(&b.condition) {
+                        Ok(c) => c,
+                        Err(m) => {
+                            guard(Err(m), b.span);
                             continue;
-                        };
-                        match up.expr(value) {
-                            Ok(v) => {
-                                let cur = x_new[i as usize];
-                                x_new[i as usize] = up.push(Op::Select {
-                                    cond: active,
-                                    a: v,
-                                    b: cur,
-                                });
-                            }
-                            Err(m) => guard(Err(m), *span),
                         }
+                    };
+                    d_new[cond_d as usize] = c;
+                    let pre = up.load(Slot::D, cond_d);
+                    let not_pre = up.un(UnaryOp::Not, pre);
+                    let mut edge = up.bin(BinaryOp::And, c, not_pre);
+                    let mut uses_initial = false;
+                    let mut uses_sample = false;
+                    walk(&b.condition, &mut |s| {
+                        if let Expr::Call { function, .. } = s {
+                            uses_initial |= function == "initial";
+                            uses_sample |= function == "sample";
+                        }
+                    });
+                    // MLS 8.6: when-clauses are not active at initialization unless
+                    // their condition uses initial().
+                    if !uses_initial && !uses_sample {
+                        edge = up.bin(BinaryOp::And, edge, not_initial);
                     }
-                    dae::WhenAction::Assert {
-                        condition, span, ..
-                    } => {
-                        // The flag: the assertion failed where the branch fired.
-                        up.span = Some(*span);
-                        let slot = check_flags[&(k - 1, ai)] as usize;
-                        match up.expr(condition) {
-                            Ok(holds) => {
-                                let failed = up.un(UnaryOp::Not, holds);
+                    let active = match earlier {
+                        Some(e) => {
+                            let ne = up.un(UnaryOp::Not, e);
+                            up.bin(BinaryOp::And, edge, ne)
+                        }
+                        None => edge,
+                    };
+                    earlier = Some(match earlier {
+                        Some(e) => up.bin(BinaryOp::Or, e, edge),
+                        None => edge,
+                    });
+                    for (ai, a) in b.actions.iter().enumerate() {
+                        match a {
+                            dae::WhenAction::Assign {
+                                target,
+                                value,
+                                span,
+                            } => {
+                                up.span = Some(*span);
+                                let slot = match names.access.get(target) {
+                                    Some(Access::D(i)) => *i as usize,
+                                    _ => {
+                                        guard(
+                                            Err(format!("assigning `{target}` in a when")),
+                                            *span,
+                                        );
+                                        continue;
+                                    }
+                                };
+                                up.guard = Some(active);
+                                let r = up.expr(value);
+                                up.guard = None;
+                                match r {
+                                    Ok(v) => {
+                                        let cur = d_new[slot];
+                                        d_new[slot] = up.push(Op::Select {
+                                            cond: active,
+                                            a: v,
+                                            b: cur,
+                                        });
+                                        up.computed.insert(target.clone(), d_new[slot]);
+                                        up.inline_memo.clear();
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Reinit { state, value, span } => {
+                                up.span = Some(*span);
+                                let Some(&i) = names.states.get(state) else {
+                                    guard(
+                                        Err(format!("reinit of `{state}`, which is not a state")),
+                                        *span,
+                                    );
+                                    continue;
+                                };
+                                match up.expr(value) {
+                                    Ok(v) => {
+                                        let cur = x_new[i as usize];
+                                        x_new[i as usize] = up.push(Op::Select {
+                                            cond: active,
+                                            a: v,
+                                            b: cur,
+                                        });
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Assert {
+                                condition, span, ..
+                            } => {
+                                // The flag: the assertion failed where the branch fired.
+                                up.span = Some(*span);
+                                let slot = check_flags[&(k - 1, ai)] as usize;
+                                match up.expr(condition) {
+                                    Ok(holds) => {
+                                        let failed = up.un(UnaryOp::Not, holds);
+                                        let cur = d_new[slot];
+                                        d_new[slot] = up.push(Op::Select {
+                                            cond: active,
+                                            a: failed,
+                                            b: cur,
+                                        });
+                                    }
+                                    Err(m) => guard(Err(m), *span),
+                                }
+                            }
+                            dae::WhenAction::Terminate { span, .. } => {
+                                up.span = Some(*span);
+                                let slot = check_flags[&(k - 1, ai)] as usize;
+                                let one = up.c(1.0);
                                 let cur = d_new[slot];
                                 d_new[slot] = up.push(Op::Select {
                                     cond: active,
-                                    a: failed,
+                                    a: one,
                                     b: cur,
                                 });
                             }
-                            Err(m) => guard(Err(m), *span),
                         }
-                    }
-                    dae::WhenAction::Terminate { span, .. } => {
-                        up.span = Some(*span);
-                        let slot = check_flags[&(k - 1, ai)] as usize;
-                        let one = up.c(1.0);
-                        let cur = d_new[slot];
-                        d_new[slot] = up.push(Op::Select {
-                            cond: active,
-                            a: one,
-                            b: cur,
-                        });
                     }
                 }
             }
@@ -1692,13 +1708,28 @@ fn initial_discrete_order(
     order
 }
 
-/// The order in which the event update evaluates the when-equations: a
-/// when-equation that reads (outside `pre`) a variable another one assigns
-/// comes after it, since both hold at the same event instant and are
-/// solved together by data flow (MLS 8.4, Appendix B: the discrete
-/// equations are sorted like the continuous ones). Otherwise, and inside a
-/// dependency cycle, the source order is kept.
-fn when_order(whens: &[dae::When], inlined: &HashMap<String, &Expr>) -> Vec<usize> {
+/// One piece of the event update: a discrete equation or a when-equation
+/// (by index).
+#[derive(Clone, Copy)]
+enum UpdateUnit {
+    Equation(usize),
+    When(usize),
+}
+
+/// The order in which the event update evaluates the discrete equations
+/// and the when-equations: each after the pieces that define what it reads
+/// outside `pre` (a variable a when-equation assigns, one a discrete
+/// equation defines, also through the algebraics the update computes in
+/// place), since they all hold at the same event instant and are solved
+/// together by data flow (MLS 8.4, 8.6, Appendix B: the discrete equations
+/// are sorted like the continuous ones). Otherwise, and inside a
+/// dependency cycle, the source order is kept (the discrete equations,
+/// already sorted among themselves, then the when-equations).
+fn update_order(
+    eqs: &[dae::Equation],
+    whens: &[dae::When],
+    inlined: &HashMap<String, &Expr>,
+) -> Vec<UpdateUnit> {
     // The names `e` reads, also through the algebraics the update computes
     // in place (`inlined`).
     let reads = |e: &Expr, out: &mut HashSet<String>| {
@@ -1734,37 +1765,51 @@ fn when_order(whens: &[dae::When], inlined: &HashMap<String, &Expr>) -> Vec<usiz
         }
         go(e, inlined, out)
     };
-    let n = whens.len();
+    let mut units: Vec<UpdateUnit> = (0..eqs.len()).map(UpdateUnit::Equation).collect();
+    units.extend((0..whens.len()).map(UpdateUnit::When));
+    let n = units.len();
     let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
     let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
-    for (i, w) in whens.iter().enumerate() {
-        for b in &w.branches {
-            reads(&b.condition, &mut read[i]);
-            for a in &b.actions {
-                match a {
-                    dae::WhenAction::Assign { target, value, .. } => {
-                        assigned.entry(target.as_str()).or_default().push(i);
-                        reads(value, &mut read[i]);
+    for (u, unit) in units.iter().enumerate() {
+        match *unit {
+            UpdateUnit::Equation(i) => {
+                if let Some(name) = causa_dae_name(&eqs[i].lhs) {
+                    assigned.entry(name).or_default().push(u);
+                }
+                reads(&eqs[i].rhs, &mut read[u]);
+            }
+            UpdateUnit::When(w) => {
+                for b in &whens[w].branches {
+                    reads(&b.condition, &mut read[u]);
+                    for a in &b.actions {
+                        match a {
+                            dae::WhenAction::Assign { target, value, .. } => {
+                                assigned.entry(target.as_str()).or_default().push(u);
+                                reads(value, &mut read[u]);
+                            }
+                            dae::WhenAction::Reinit { value, .. } => reads(value, &mut read[u]),
+                            dae::WhenAction::Assert { condition, .. } => {
+                                reads(condition, &mut read[u])
+                            }
+                            dae::WhenAction::Terminate { .. } => {}
+                        }
                     }
-                    dae::WhenAction::Reinit { value, .. } => reads(value, &mut read[i]),
-                    dae::WhenAction::Assert { condition, .. } => reads(condition, &mut read[i]),
-                    dae::WhenAction::Terminate { .. } => {}
                 }
             }
         }
     }
-    // before[i]: the when-equations that must come before `i`.
+    // before[u]: the pieces that must come before `u`.
     let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (i, r) in read.iter().enumerate() {
+    for (u, r) in read.iter().enumerate() {
         for name in r {
             if let Some(ws) = assigned.get(name.as_str()) {
-                before[i].extend(ws.iter().copied().filter(|&j| j != i));
+                before[u].extend(ws.iter().copied().filter(|&j| j != u));
             }
         }
-        before[i].sort_unstable();
-        before[i].dedup();
+        before[u].sort_unstable();
+        before[u].dedup();
     }
-    // Depth-first, in source order: each when after what it reads.
+    // Depth-first, in source order: each piece after what it reads.
     let mut state = vec![0u8; n]; // 0 new, 1 on the stack, 2 placed
     let mut order = Vec::with_capacity(n);
     fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
@@ -1781,7 +1826,7 @@ fn when_order(whens: &[dae::When], inlined: &HashMap<String, &Expr>) -> Vec<usiz
     for i in 0..n {
         visit(i, &before, &mut state, &mut order);
     }
-    order
+    order.into_iter().map(|u| units[u]).collect()
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
