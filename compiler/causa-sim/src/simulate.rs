@@ -726,6 +726,13 @@ impl Driver {
             }
             self.schedule[i].3 += 1;
         }
+        // The initialization (`initial()` holds) comes first; the samples
+        // at the start time are the first event after it, at the same
+        // instant (MLS 8.6: `when initial() ... elsewhen sample(0, T)`
+        // fires both branches at t = 0, one after the other).
+        if !indicators.is_empty() {
+            self.iterate(t0, u, &[])?;
+        }
         self.iterate(t0, u, &indicators)?;
         self.clear_indicators(&indicators);
         self.record(t0, u);
