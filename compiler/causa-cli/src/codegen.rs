@@ -22,7 +22,7 @@ pub struct CodegenArgs {
     model: Option<String>,
 
     /// The target (see --list).
-    #[arg(long, value_name = "TARGET", required_unless_present_any = ["list", "eval_rhs"])]
+    #[arg(long, value_name = "TARGET", required_unless_present_any = ["list", "eval_rhs", "time_rhs"])]
     target: Option<String>,
 
     /// Write the files into this directory (created if missing) instead of stdout.
@@ -40,6 +40,13 @@ pub struct CodegenArgs {
     /// consumer tests compare generated code with.
     #[arg(long, value_name = "POINTS.json", conflicts_with_all = ["target", "list"])]
     eval_rhs: Option<PathBuf>,
+
+    /// Instead of generating code, time N native evaluations of the
+    /// right-hand side at the start point (the JIT, then the interpreter)
+    /// and print `{"states": n, "instructions": k, "ns_per_call": {...}}`:
+    /// what `bench/jit_vs_gcc.py` compares with the embedded-C target.
+    #[arg(long, value_name = "N", conflicts_with_all = ["target", "list", "eval_rhs"])]
+    time_rhs: Option<usize>,
 
     /// How to print diagnostics on stderr.
     #[arg(long, value_enum, default_value_t = Format::Human)]
@@ -59,7 +66,7 @@ pub fn run(args: CodegenArgs) -> Exit {
         let _ = std::io::stdout().write_all(out.as_bytes());
         return Exit::Ok;
     }
-    if args.target.is_none() && args.eval_rhs.is_none() {
+    if args.target.is_none() && args.eval_rhs.is_none() && args.time_rhs.is_none() {
         return usage_error("give --target TARGET (see --list)");
     }
     let mut host = match session(&args.libs) {
@@ -79,6 +86,31 @@ pub fn run(args: CodegenArgs) -> Exit {
     };
     if let Some(points) = &args.eval_rhs {
         return eval_rhs(&mut host, &mut flattener, file, &model, points, args.format);
+    }
+    if let Some(n) = args.time_rhs {
+        return match codegen::time_native_rhs(&mut host, &mut flattener, file, &model, n) {
+            Ok(t) => {
+                let per: serde_json::Map<String, serde_json::Value> = t
+                    .backends
+                    .iter()
+                    .map(|(name, ns)| (name.clone(), serde_json::json!(ns)))
+                    .collect();
+                let json = serde_json::json!({
+                    "states": t.states,
+                    "instructions": t.instructions,
+                    "ns_per_call": per,
+                });
+                let _ = writeln!(std::io::stdout(), "{json}");
+                Exit::Ok
+            }
+            Err(diagnostics) => {
+                let printer = render::Printer::new(host.db(), args.format);
+                for d in &diagnostics {
+                    printer.print(d);
+                }
+                Exit::ModelErrors
+            }
+        };
     }
     let target = args.target.as_deref().unwrap_or_default();
     let Some(run) = codegen::codegen(&mut host, &mut flattener, file, &model, target) else {

@@ -165,6 +165,110 @@ pub struct NativeRhs {
 /// and not through any template: the reference the generated code of
 /// every target is compared with. `Err` carries the diagnostics (a model
 /// error, or a model without an explicit ODE form).
+/// What [`time_native_rhs`] measured: nanoseconds per evaluation of the
+/// right-hand side at the start point, on each backend.
+#[derive(Clone, Debug)]
+pub struct RhsTiming {
+    pub states: usize,
+    pub instructions: usize,
+    /// `(backend name, ns per call)`: the JIT (or what it fell back to)
+    /// and the interpreter.
+    pub backends: Vec<(String, f64)>,
+}
+
+/// Times `n` evaluations of the model's ODE right-hand side at its start
+/// point on the JIT and on the interpreter (the functions it calls bound as
+/// for simulation). The benchmark `bench/jit_vs_gcc.py` compares them with
+/// the embedded-C target compiled by `gcc -O2`.
+pub fn time_native_rhs(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<FileId>,
+    model: &str,
+    n: usize,
+) -> Result<RhsTiming, Vec<Diagnostic>> {
+    use causa_sim::exec::{BackendKind, Inputs};
+    let m = lowered(host, flattener, file, model)?;
+    let fail = |message: String| {
+        vec![Diagnostic::new(
+            causa_base::codes::EX001,
+            causa_base::Severity::Error,
+            message,
+            m.span,
+        )]
+    };
+    let Some(ode) = &m.ode else {
+        return Err(fail(
+            "the model has no explicit ODE form to evaluate".to_owned(),
+        ));
+    };
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| fail(e.to_string()))?;
+    let x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
+    let p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
+    let d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
+    let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+    let mut xdot = vec![0.0; m.states.len()];
+    let mut backends = Vec::new();
+    for kind in [BackendKind::Jit, BackendKind::Interpreter] {
+        let (mut backend, _) =
+            causa_sim::jit::compile(std::slice::from_ref(&ode.rhs), functions.clone(), kind)
+                .map_err(|e| fail(e.to_string()))?;
+        let inputs = Inputs {
+            t: 0.0,
+            x: &x,
+            y: &y,
+            p: &p,
+            d: &d,
+            ..Inputs::default()
+        };
+        for _ in 0..(n / 10).max(1) {
+            backend.eval(0, &inputs, &mut xdot);
+        }
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            backend.eval(0, std::hint::black_box(&inputs), &mut xdot);
+            std::hint::black_box(&xdot);
+        }
+        let ns = start.elapsed().as_nanos() as f64 / n.max(1) as f64;
+        backends.push((backend.name().to_owned(), ns));
+    }
+    Ok(RhsTiming {
+        states: m.states.len(),
+        instructions: ode.rhs.insts.len(),
+        backends,
+    })
+}
+
+/// The Solver IR of `model` (front end, DAE, lowering), or the diagnostics.
+fn lowered(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<FileId>,
+    model: &str,
+) -> Result<causa_ir::solve::Model, Vec<Diagnostic>> {
+    let mut diagnostics = Vec::new();
+    if let Some(file) = file {
+        let analysis = host.analysis().file(file);
+        diagnostics.extend(analysis.diagnostics.iter().cloned());
+        if analysis.diagnostics.iter().any(Diagnostic::is_error) {
+            return Err(diagnostics);
+        }
+    }
+    let flat = flattener.flatten(host, model);
+    diagnostics.extend(flat.diagnostics.iter().cloned());
+    let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
+        return Err(diagnostics);
+    };
+    let (dae, ds) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    diagnostics.extend(ds);
+    let Some(dae) = dae.filter(|_| !diagnostics.iter().any(Diagnostic::is_error)) else {
+        return Err(diagnostics);
+    };
+    causa_solve::lower(&dae, &causa_solve::Config::default())
+}
+
 pub fn native_rhs(
     host: &mut AnalysisHost,
     flattener: &mut Flattener,
