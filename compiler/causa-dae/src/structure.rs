@@ -431,6 +431,33 @@ fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
         ok && !sym::eval(a, &mut |n| d.try_variable(n).and_then(|v| v.value))
             .is_ok_and(|x| x == 0.0)
     };
+    let value = |a: &Expr| {
+        sym::eval(a, &mut |n| d.try_variable(n).and_then(|v| v.value))
+            .ok()
+            .filter(|x| x.is_finite())
+    };
+    // A coefficient that is zero to rounding beside the equation's other
+    // coefficients (`N.re = N·cos(π/2)` of a winding in quadrature, 6e-17·N
+    // beside the 1 of `V_m.re`) is no pivot: dividing by it turns rounding
+    // noise into the unknown's value.
+    let negligible = |r: &Expr, atom: &Expr, a: f64| {
+        let mut scale = 0.0f64;
+        let mut seen: Vec<&Expr> = Vec::new();
+        sym::walk(r, &mut |s| {
+            let unknown = sym::try_der_name(s).is_some()
+                || sym::try_ref_name(s).is_some_and(|n| {
+                    d.try_variable(n)
+                        .is_some_and(|v| !matches!(v.role, Role::Parameter | Role::Constant))
+                });
+            if unknown && s != atom && !seen.contains(&s) {
+                seen.push(s);
+                if let Some(c) = sym::partial(r, s).as_ref().and_then(value) {
+                    scale = scale.max(c.abs());
+                }
+            }
+        });
+        a.abs() <= NEGLIGIBLE_PIVOT * scale
+    };
     let n = unknowns.len();
     // 0: unknown, 1: tearing variable, 2: computed.
     let mut state = vec![0u8; n];
@@ -472,6 +499,9 @@ fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
                 continue;
             };
             if sym::contains(&a, &atom) || !known_coefficient(&a) {
+                continue;
+            }
+            if value(&a).is_some_and(|c| negligible(&r, &atom, c)) {
                 continue;
             }
             let Some(solution) = solve_for(&e.lhs, &e.rhs, &atom) else {
@@ -521,6 +551,11 @@ fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
     }
     torn
 }
+
+/// The ratio below which a torn unknown's coefficient counts as zero
+/// beside the largest coefficient of its equation: a pivot that small only
+/// amplifies the rounding of the other terms.
+const NEGLIGIBLE_PIVOT: f64 = 1e-10;
 
 /// Solves `lhs = rhs` for `atom` when it is linear in it.
 pub fn solve_for(lhs: &Expr, rhs: &Expr, atom: &Expr) -> Option<Expr> {
