@@ -15,7 +15,7 @@ use causa_ir::flat::{self, Expr, StatementKind};
 use std::collections::HashMap;
 
 /// The variables (base names) a statement list assigns, in order.
-fn targets(stmts: &[flat::Statement], out: &mut Vec<String>) {
+pub(crate) fn targets(stmts: &[flat::Statement], out: &mut Vec<String>) {
     let add = |t: &Expr, out: &mut Vec<String>| {
         if let Expr::Ref(r) = t {
             let name = r.parts[0].name.clone();

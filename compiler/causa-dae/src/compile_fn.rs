@@ -363,9 +363,9 @@ impl<'a> Expander<'a> {
         // Constants with literal values (coefficient tables) stay literals.
         // So do protected variables bound to literals that the algorithm
         // never assigns (`Integer nu = size(u, 1)`, used as a size later).
-        let mut assigned = std::collections::HashSet::new();
+        let mut assigned = Vec::new();
         for alg in &f.algorithms {
-            assigned_names(alg, &mut assigned);
+            crate::algorithm::targets(alg, &mut assigned);
         }
         let mut literal = std::collections::HashSet::new();
         for v in &f.variables {
@@ -373,7 +373,7 @@ impl<'a> Expander<'a> {
                 continue;
             }
             if (v.variability <= flat::Variability::Constant
-                || v.causality != flat::Causality::Output && !assigned.contains(v.name.as_str()))
+                || v.causality != flat::Causality::Output && !assigned.contains(&v.name))
                 && let Some(b) = &v.binding
                 && let Ok(value) = self.val(b).and_then(|x| self.fold(x))
                 && !value.any_scalar(&mut |e| {
@@ -1317,43 +1317,6 @@ fn has_break(body: &[flat::Statement]) -> bool {
         } => branches.iter().any(|(_, b)| has_break(b)) || has_break(else_branch),
         _ => false,
     })
-}
-
-/// The variables (first name part) the statements assign.
-fn assigned_names<'s>(body: &'s [flat::Statement], out: &mut std::collections::HashSet<&'s str>) {
-    let add = |t: &'s Expr, out: &mut std::collections::HashSet<&'s str>| {
-        if let Expr::Ref(r) = t {
-            out.insert(r.parts[0].name.as_str());
-        }
-    };
-    for s in body {
-        match &s.kind {
-            StatementKind::Assignment { target, .. } => add(target, out),
-            StatementKind::MultiAssignment { targets, .. } => {
-                for t in targets.iter().flatten() {
-                    add(t, out);
-                }
-            }
-            StatementKind::If {
-                branches,
-                else_branch,
-            } => {
-                for (_, b) in branches {
-                    assigned_names(b, out);
-                }
-                assigned_names(else_branch, out);
-            }
-            StatementKind::For { body, .. } | StatementKind::While { body, .. } => {
-                assigned_names(body, out)
-            }
-            StatementKind::When { branches } => {
-                for (_, b) in branches {
-                    assigned_names(b, out);
-                }
-            }
-            _ => {}
-        }
-    }
 }
 
 /// Calls `f` on every variable `e` reads.

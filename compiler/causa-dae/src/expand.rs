@@ -417,39 +417,20 @@ impl<'a> Expander<'a> {
                 *self.inline_nodes.borrow_mut() = 0;
                 if let Expr::Tuple(targets) = lhs {
                     // `(a, b) = f(x)` (MLS 8.3.1).
-                    let Expr::Call {
-                        function,
-                        builtin: false,
-                        arguments,
-                        named,
-                    } = rhs
-                    else {
-                        return Err(err(format!("the equation `{lhs} = {rhs}`")));
-                    };
-                    let outs = self.call_val(function, arguments, named).map_err(err)?;
-                    if outs.len() < targets.len() {
-                        return Err(err(format!(
-                            "`{function}` has {} outputs, the equation takes {}",
-                            outs.len(),
-                            targets.len()
-                        )));
-                    }
-                    for (t, v) in targets.iter().zip(outs) {
-                        let Some(t) = t else { continue };
-                        let a = self.val(t).map_err(err)?;
-                        for (l, r) in Val::pairs(a, v).map_err(|m| {
-                            Diagnostic::error(
-                                codes::ED001,
-                                format!("array sizes differ: {m}"),
-                                span,
-                            )
-                        })? {
-                            out.push(ScalarEq {
-                                lhs: l,
-                                rhs: r,
-                                span,
-                            });
-                        }
+                    let pairs = self.tuple_pairs(targets, lhs, rhs).map_err(|e| match e {
+                        TupleError::Unsupported(m) => err(m),
+                        TupleError::Sizes(m) => Diagnostic::error(
+                            codes::ED001,
+                            format!("array sizes differ: {m}"),
+                            span,
+                        ),
+                    })?;
+                    for (l, r) in pairs {
+                        out.push(ScalarEq {
+                            lhs: l,
+                            rhs: r,
+                            span,
+                        });
                     }
                     return Ok(());
                 }
@@ -760,6 +741,43 @@ impl<'a> Expander<'a> {
         Ok(())
     }
 
+    /// The scalar pairs `target = value` of `(a, b) = f(x)` (MLS 8.3.1).
+    fn tuple_pairs(
+        &self,
+        targets: &[Option<Expr>],
+        lhs: &Expr,
+        rhs: &Expr,
+    ) -> Result<Vec<(Expr, Expr)>, TupleError> {
+        let Expr::Call {
+            function,
+            builtin: false,
+            arguments,
+            named,
+        } = rhs
+        else {
+            return Err(TupleError::Unsupported(format!(
+                "the equation `{lhs} = {rhs}`"
+            )));
+        };
+        let outs = self
+            .call_val(function, arguments, named)
+            .map_err(TupleError::Unsupported)?;
+        if outs.len() < targets.len() {
+            return Err(TupleError::Unsupported(format!(
+                "`{function}` has {} outputs, the equation takes {}",
+                outs.len(),
+                targets.len()
+            )));
+        }
+        let mut pairs = Vec::new();
+        for (t, v) in targets.iter().zip(outs) {
+            let Some(t) = t else { continue };
+            let a = self.val(t).map_err(TupleError::Unsupported)?;
+            pairs.extend(Val::pairs(a, v).map_err(TupleError::Sizes)?);
+        }
+        Ok(pairs)
+    }
+
     fn when_body(
         &mut self,
         eq: &'a flat::Equation,
@@ -776,30 +794,9 @@ impl<'a> Expander<'a> {
             flat::EquationKind::Simple { lhs, rhs } => {
                 let pairs = if let Expr::Tuple(targets) = lhs {
                     // `(a, b) = f(x)` (MLS 8.3.1) inside when.
-                    let Expr::Call {
-                        function,
-                        builtin: false,
-                        arguments,
-                        named,
-                    } = rhs
-                    else {
-                        return Err(err(format!("the equation `{lhs} = {rhs}`")));
-                    };
-                    let outs = self.call_val(function, arguments, named).map_err(err)?;
-                    if outs.len() < targets.len() {
-                        return Err(err(format!(
-                            "`{function}` has {} outputs, the equation takes {}",
-                            outs.len(),
-                            targets.len()
-                        )));
-                    }
-                    let mut pairs = Vec::new();
-                    for (t, v) in targets.iter().zip(outs) {
-                        let Some(t) = t else { continue };
-                        let a = self.val(t).map_err(err)?;
-                        pairs.extend(Val::pairs(a, v).map_err(err)?);
-                    }
-                    pairs
+                    self.tuple_pairs(targets, lhs, rhs).map_err(|e| match e {
+                        TupleError::Unsupported(m) | TupleError::Sizes(m) => err(m),
+                    })?
                 } else {
                     let targets = self.val(lhs).map_err(err)?;
                     let values = self.val(rhs).map_err(err)?;
@@ -922,4 +919,11 @@ pub(crate) fn fold(function: &str, items: Vec<Expr>) -> Result<Expr, String> {
         "product" => sym::mul(acc, e),
         f => sym::call(f, vec![acc, e]),
     }))
+}
+
+/// Why `(a, b) = f(x)` could not be expanded.
+enum TupleError {
+    Unsupported(String),
+    /// A target and its output differ in size.
+    Sizes(String),
 }

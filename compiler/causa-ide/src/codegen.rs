@@ -277,30 +277,13 @@ pub fn native_rhs(
     points: &[Point],
 ) -> Result<NativeRhs, Vec<Diagnostic>> {
     use causa_sim::exec::{Backend, Inputs, Interpreter};
-    let mut diagnostics = Vec::new();
-    if let Some(file) = file {
-        let analysis = host.analysis().file(file);
-        diagnostics.extend(analysis.diagnostics.iter().cloned());
-        if analysis.diagnostics.iter().any(Diagnostic::is_error) {
-            return Err(diagnostics);
-        }
-    }
-    let flat = flattener.flatten(host, model);
-    diagnostics.extend(flat.diagnostics.iter().cloned());
-    let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
-        return Err(diagnostics);
-    };
-    let (dae, ds) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
-    diagnostics.extend(ds);
-    let Some(dae) = dae.filter(|_| !diagnostics.iter().any(Diagnostic::is_error)) else {
-        return Err(diagnostics);
-    };
-    let m = causa_solve::lower(&dae, &causa_solve::Config::default())?;
+    let m = lowered(host, flattener, file, model)?;
     let fail = |message: String| {
-        vec![Diagnostic::error(
+        vec![Diagnostic::new(
             causa_base::codes::EX001,
+            causa_base::Severity::Error,
             message,
-            dae.span,
+            m.span,
         )]
     };
     let Some(ode) = &m.ode else {
