@@ -6,6 +6,7 @@ test-fixtures/sim that reaches the DAE."""
 
 import csv
 import io
+import re
 
 import pytest
 
@@ -65,7 +66,13 @@ def test_round_trip_resimulates_to_the_same_result(tmp_path, path):
     assert g.returncode == 0, g.stderr
     (printed,) = out.glob("*.mo")
     text = printed.read_text()
-    assert "equation" in text and "// Block 1:" in text
+    assert "equation" in text
+    # Each BLT block the header counts is printed as a commented block (a
+    # model of only discrete equations and when-clauses has none).
+    blocks = re.search(r"(\d+) BLT blocks", text)
+    assert blocks is not None, text
+    if int(blocks.group(1)) > 0:
+        assert "// Block 1:" in text
     # The printed model reparses and flattens without errors ...
     chk = causa("check", str(printed))
     assert chk.returncode == 0, chk.stderr + text

@@ -754,6 +754,14 @@ pub fn build(
         idents.insert(v.name.clone(), ident.clone());
         let is_input = v.causality == flat::Causality::Input
             && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete);
+        // A parameter or constant without a value is used nowhere (the DAE
+        // phase reports any use, ED004); the Solver IR leaves it out too.
+        if !is_input
+            && matches!(v.role, dae::Role::Parameter | dae::Role::Constant)
+            && v.value.is_none()
+        {
+            continue;
+        }
         let (list, role): (&mut Vec<Var>, &'static str) = if is_input {
             (&mut inputs, "input")
         } else {
