@@ -1186,14 +1186,18 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
     let mut initial_discretes_program = None;
     if !initial_discretes.is_empty() {
-        let order = initial_discrete_order(&initial_discretes, &mut |name, span| {
-            guard(
-                Err(format!(
-                    "the initial equations of the discrete `{name}` depend on each other"
-                )),
-                span,
-            )
-        });
+        let order = initial_discrete_order(
+            &initial_discretes,
+            &discrete_dependent,
+            &mut |name, span| {
+                guard(
+                    Err(format!(
+                        "the initial equations of the discrete `{name}` depend on each other"
+                    )),
+                    span,
+                )
+            },
+        );
         // Before the initialization system: the values from the start
         // values of the states.
         let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
@@ -1672,26 +1676,39 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
 /// those that depend on each other, which are left out.
 fn initial_discrete_order(
     list: &[(String, &Expr, Span)],
+    inlined: &HashMap<String, &Expr>,
     cycle: &mut dyn FnMut(&str, Span),
 ) -> Vec<usize> {
+    // The names `e` reads, also through the algebraics computed in place.
+    fn reads(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
+        walk(e, &mut |s| {
+            if let Some(n) = causa_dae_name(s)
+                && out.insert(n.to_owned())
+                && let Some(solution) = inlined.get(n)
+            {
+                reads(solution, inlined, out);
+            }
+        });
+    }
     let targets: HashSet<&str> = list.iter().map(|(n, _, _)| n.as_str()).collect();
+    let read: Vec<HashSet<String>> = list
+        .iter()
+        .map(|(_, e, _)| {
+            let mut out = HashSet::new();
+            reads(e, inlined, &mut out);
+            out
+        })
+        .collect();
     let mut done: HashSet<&str> = HashSet::new();
     let mut order = Vec::with_capacity(list.len());
     let mut left: Vec<usize> = (0..list.len()).collect();
     while !left.is_empty() {
         let before = left.len();
         left.retain(|&k| {
-            let (name, e, _) = &list[k];
-            let mut ready = true;
-            walk(e, &mut |s| {
-                if let Some(n) = causa_dae_name(s)
-                    && n != name
-                    && targets.contains(n)
-                    && !done.contains(n)
-                {
-                    ready = false;
-                }
-            });
+            let (name, _, _) = &list[k];
+            let ready = read[k]
+                .iter()
+                .all(|n| n == name || !targets.contains(n.as_str()) || done.contains(n.as_str()));
             if ready {
                 done.insert(name.as_str());
                 order.push(k);
