@@ -188,23 +188,8 @@ pub fn time_native_rhs(
     n: usize,
 ) -> Result<RhsTiming, Vec<Diagnostic>> {
     use causa_sim::exec::{BackendKind, Inputs};
-    let m = lowered(host, flattener, file, model)?;
-    let fail = |message: String| {
-        vec![Diagnostic::new(
-            causa_base::codes::EX001,
-            causa_base::Severity::Error,
-            message,
-            m.span,
-        )]
-    };
-    let Some(ode) = &m.ode else {
-        return Err(fail(
-            "the model has no explicit ODE form to evaluate".to_owned(),
-        ));
-    };
-    let functions = causa_sim::functions::Registry::new()
-        .resolve_model(&m)
-        .map_err(|e| fail(e.to_string()))?;
+    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
+    let fail = |message: String| run_error(&m, message);
     let x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
     let p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
     let d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
@@ -239,6 +224,45 @@ pub fn time_native_rhs(
         instructions: ode.rhs.insts.len(),
         backends,
     })
+}
+
+/// An `EX001` error at the model.
+fn run_error(m: &causa_ir::solve::Model, message: String) -> Vec<Diagnostic> {
+    vec![Diagnostic::new(
+        causa_base::codes::EX001,
+        causa_base::Severity::Error,
+        message,
+        m.span,
+    )]
+}
+
+/// The Solver IR of `model`, its explicit ODE form (taken out of it) and the
+/// functions its programs call, bound as for simulation (compiled functions, external
+/// objects), or the diagnostics.
+fn native_ode(
+    host: &mut AnalysisHost,
+    flattener: &mut Flattener,
+    file: Option<FileId>,
+    model: &str,
+) -> Result<
+    (
+        causa_ir::solve::Model,
+        causa_ir::solve::OdeForm,
+        causa_sim::functions::FunctionTable,
+    ),
+    Vec<Diagnostic>,
+> {
+    let mut m = lowered(host, flattener, file, model)?;
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| run_error(&m, e.to_string()))?;
+    let Some(ode) = m.ode.take() else {
+        return Err(run_error(
+            &m,
+            "the model has no explicit ODE form to evaluate".to_owned(),
+        ));
+    };
+    Ok((m, ode, functions))
 }
 
 /// The Solver IR of `model` (front end, DAE, lowering), or the diagnostics.
@@ -277,23 +301,8 @@ pub fn native_rhs(
     points: &[Point],
 ) -> Result<NativeRhs, Vec<Diagnostic>> {
     use causa_sim::exec::{Backend, Inputs, Interpreter};
-    let m = lowered(host, flattener, file, model)?;
-    let fail = |message: String| {
-        vec![Diagnostic::new(
-            causa_base::codes::EX001,
-            causa_base::Severity::Error,
-            message,
-            m.span,
-        )]
-    };
-    let Some(ode) = &m.ode else {
-        return Err(fail(
-            "the model has no explicit ODE form to evaluate".to_owned(),
-        ));
-    };
-    let functions = causa_sim::functions::Registry::new()
-        .resolve(&m.functions)
-        .map_err(|e| fail(e.to_string()))?;
+    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
+    let fail = |message: String| run_error(&m, message);
     let mut backend = Interpreter::new(std::slice::from_ref(&ode.rhs), functions)
         .map_err(|e| fail(e.to_string()))?;
     let mut out = NativeRhs {

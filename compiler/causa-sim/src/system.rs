@@ -553,6 +553,12 @@ impl System {
 
     fn eval_with_derived(&mut self, kernel: usize, t: f64, u: &[f64], out: &mut [f64]) {
         self.fill_derived(t, u);
+        self.eval_held(kernel, t, u, out);
+    }
+
+    /// Evaluates program `kernel` at `(t, u)` with the derivatives and
+    /// algebraics as this system holds them (not derived again).
+    fn eval_held(&mut self, kernel: usize, t: f64, u: &[f64], out: &mut [f64]) {
         let inputs = Inputs {
             t,
             x: &u[..self.nx],
@@ -632,16 +638,7 @@ impl System {
         let mut out = vec![0.0; init.slots.len()];
         // The algebraics and derivatives as they start (not evaluated: the
         // start point need not be consistent yet).
-        let inputs = Inputs {
-            t,
-            x: &u[..self.nx],
-            xdot: &self.xdot,
-            y: &self.y,
-            p: &self.p,
-            d: &self.d,
-            ..Inputs::default()
-        };
-        self.backend.eval(K_INITD, &inputs, &mut out);
+        self.eval_held(K_INITD, t, u, &mut out);
         for (&slot, v) in init.slots.iter().zip(out) {
             if let Some(d) = self.d.get_mut(slot as usize) {
                 *d = v;

@@ -1671,6 +1671,47 @@ fn assertion_kind(level: dae::AssertionLevel) -> solve::AssertionKind {
     }
 }
 
+/// Adds to `out` the variables `e` reads, also through the algebraics the
+/// programs compute in place (`inlined`, recursively); inside `pre(…)` only
+/// when `through_pre`.
+fn reads_through(
+    e: &Expr,
+    inlined: &HashMap<String, &Expr>,
+    through_pre: bool,
+    out: &mut HashSet<String>,
+) {
+    match e {
+        Expr::Call { function, .. } if function == "pre" && !through_pre => {}
+        Expr::Ref(_) => {
+            if let Some(n) = causa_dae_name(e)
+                && out.insert(n.to_owned())
+                && let Some(solution) = inlined.get(n)
+            {
+                reads_through(solution, inlined, through_pre, out);
+            }
+        }
+        Expr::Call { arguments, .. } => arguments
+            .iter()
+            .for_each(|a| reads_through(a, inlined, through_pre, out)),
+        Expr::Unary { operand, .. } => reads_through(operand, inlined, through_pre, out),
+        Expr::Binary { lhs, rhs, .. } => {
+            reads_through(lhs, inlined, through_pre, out);
+            reads_through(rhs, inlined, through_pre, out);
+        }
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                reads_through(c, inlined, through_pre, out);
+                reads_through(v, inlined, through_pre, out);
+            }
+            reads_through(else_value, inlined, through_pre, out);
+        }
+        _ => {}
+    }
+}
+
 /// The order in which the initial equations of discretes are evaluated:
 /// each after the targets it reads (also through `pre`); `cycle` reports
 /// those that depend on each other, which are left out.
@@ -1679,23 +1720,13 @@ fn initial_discrete_order(
     inlined: &HashMap<String, &Expr>,
     cycle: &mut dyn FnMut(&str, Span),
 ) -> Vec<usize> {
-    // The names `e` reads, also through the algebraics computed in place.
-    fn reads(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
-        walk(e, &mut |s| {
-            if let Some(n) = causa_dae_name(s)
-                && out.insert(n.to_owned())
-                && let Some(solution) = inlined.get(n)
-            {
-                reads(solution, inlined, out);
-            }
-        });
-    }
     let targets: HashSet<&str> = list.iter().map(|(n, _, _)| n.as_str()).collect();
     let read: Vec<HashSet<String>> = list
         .iter()
         .map(|(_, e, _)| {
+            // `pre(v)` of another target reads its initial value too.
             let mut out = HashSet::new();
-            reads(e, inlined, &mut out);
+            reads_through(e, inlined, true, &mut out);
             out
         })
         .collect();
@@ -1747,41 +1778,8 @@ fn update_order(
     whens: &[dae::When],
     inlined: &HashMap<String, &Expr>,
 ) -> Vec<UpdateUnit> {
-    // The names `e` reads, also through the algebraics the update computes
-    // in place (`inlined`).
-    let reads = |e: &Expr, out: &mut HashSet<String>| {
-        fn go(e: &Expr, inlined: &HashMap<String, &Expr>, out: &mut HashSet<String>) {
-            match e {
-                Expr::Call { function, .. } if function == "pre" => {}
-                Expr::Ref(_) => {
-                    if let Some(n) = causa_dae_name(e)
-                        && out.insert(n.to_owned())
-                        && let Some(solution) = inlined.get(n)
-                    {
-                        go(solution, inlined, out);
-                    }
-                }
-                Expr::Call { arguments, .. } => arguments.iter().for_each(|a| go(a, inlined, out)),
-                Expr::Unary { operand, .. } => go(operand, inlined, out),
-                Expr::Binary { lhs, rhs, .. } => {
-                    go(lhs, inlined, out);
-                    go(rhs, inlined, out);
-                }
-                Expr::If {
-                    branches,
-                    else_value,
-                } => {
-                    for (c, v) in branches {
-                        go(c, inlined, out);
-                        go(v, inlined, out);
-                    }
-                    go(else_value, inlined, out);
-                }
-                _ => {}
-            }
-        }
-        go(e, inlined, out)
-    };
+    // What each unit reads outside `pre`, also through in-place algebraics.
+    let reads = |e: &Expr, out: &mut HashSet<String>| reads_through(e, inlined, false, out);
     let mut units: Vec<UpdateUnit> = (0..eqs.len()).map(UpdateUnit::Equation).collect();
     units.extend((0..whens.len()).map(UpdateUnit::When));
     let n = units.len();
