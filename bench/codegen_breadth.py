@@ -31,7 +31,9 @@ target/codegen-venv):
       --coverage bench/out/coverage.json --json bench/out/codegen_breadth.json
 
 Without --coverage it first runs `causa coverage --simulate` (slow) to
-find the examples that simulate. Prints the per-target table; --json
+find the examples that simulate. `--every N` takes a deterministic sample:
+every N-th of those models in the coverage file's order (the MSL's),
+starting with the first (after --only and --skip). Prints the per-target table; --json
 writes every (model, target) outcome.
 """
 
@@ -368,6 +370,10 @@ def simulated_models(args, causa):
     if args.only:
         names = [n for n in names if n.startswith(args.only)]
     names = names[args.skip:]
+    if args.every > 1:
+        # A deterministic sample: every N-th model of the coverage file's
+        # order (the MSL's order), starting with the first.
+        names = names[:: args.every]
     return names[: args.limit] if args.limit else names
 
 
@@ -378,6 +384,8 @@ def main():
     ap.add_argument("--coverage", help="a `causa coverage --simulate --json` file (made if missing)")
     ap.add_argument("--only", help="only models whose name starts with this")
     ap.add_argument("--skip", type=int, default=0, help="leave out the first N models of the list")
+    ap.add_argument("--every", type=int, default=1,
+                    help="a deterministic sample: every N-th model of the list (after --only and --skip)")
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--targets", default=",".join(TARGETS))
     ap.add_argument("--rtol", type=float, default=1e-9, help="right-hand side agreement (relative)")
@@ -416,7 +424,10 @@ def main():
             else:
                 line = first_error(r.stderr)
                 code = line.split("[", 1)[1].split("]", 1)[0] if line.startswith("error[") else "error"
-                status = "refused" if code in ("EC001", "EC002") else "failed"
+                # EC001/EC002: a feature the target cannot express; EC003:
+                # an expression without a translation (both name it, at its
+                # span); anything else is a failure.
+                status = "refused" if code in ("EC001", "EC002", "EC003") else "failed"
                 outcomes.append({"model": model, "target": target, "status": status, "code": code,
                                  "detail": line[:300]})
         # The reference: the native right-hand side and simulation.
@@ -488,7 +499,8 @@ def main():
     reasons = collections.Counter()
     for o in outcomes:
         if o["status"] == "refused":
-            reasons[o["detail"].split(": ", 1)[-1].split(" cannot express ")[-1][:70]] += 1
+            why = o["detail"].split(": ", 1)[-1]
+            reasons[why.split(" cannot express ")[-1].split(" cannot translate ")[-1][:70]] += 1
     print("\nrefusal reasons (all targets):")
     for why, k in reasons.most_common(12):
         print(f"  {k:4}  {why}")

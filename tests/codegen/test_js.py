@@ -80,9 +80,35 @@ console.log(JSON.stringify({ events: sim.events, x: sim.x, time: sim.time, ind: 
             assert abs(h - (e * v1 * (t - t1) - 0.5 * g * (t - t1) ** 2)) <= 1e-7
 
 
-def test_js_refuses_algebraic_loops(tmp_path):
-    r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", "js", "-o", str(tmp_path))
-    assert r.returncode == 1 and "error[EC002]" in r.stderr, r.stderr
+def test_algebraic_loop_is_solved_by_newton(tmp_path):
+    """y + y^3 = x is an implicit BLT block: rhs solves it by Newton (from
+    the previous solution) to rounding (`causa codegen --eval-rhs` has no
+    explicit form to evaluate here: the check is the loop's equation and
+    der(x) = -k y); the simulation keeps the loop's equation and matches
+    x(t) of `causa simulate`."""
+    mod = generate(tmp_path, "AlgebraicLoop.mo", "js") / "AlgebraicLoop.js"
+    points = [{"time": 0.0, "x": 1.0, "k": 1.0}, {"time": 0.3, "x": -2.5, "k": 0.7}, {"time": 1.0, "x": 7.0, "k": 2.0}]
+    got = node(mod, f"""
+const pts = {json.dumps(points)};
+const xdot = pts.map((pt) => m.rhs(pt.time, [pt.x], [], [pt.k]));
+const ys = pts.map((pt) => m.algebraics(pt.time, [pt.x], [], [pt.k]));
+const sim = m.simulate({{ t1: 2, interval: 0.1 }});
+const z = sim.time.map((t, k) => m.algebraics(t, sim.x[k], [], m.defaultParameters()));
+console.log(JSON.stringify({{ xdot, ys, time: sim.time, x: sim.x.map((s) => s[0]), y: z.map((v) => v[0]), alg: m.ALGEBRAICS }}));
+""")
+    assert got["alg"] == ["y"]
+    for pt, (y,), (xdot,) in zip(points, got["ys"], got["xdot"]):
+        assert abs(y + y**3 - pt["x"]) <= 1e-12 * max(1.0, abs(pt["x"]))
+        assert xdot == -pt["k"] * y
+    for x, y in zip(got["x"], got["y"]):
+        assert abs(y + y**3 - x) <= 1e-12
+    r = causa("simulate", str(FIXTURES / "AlgebraicLoop.mo"), "--stop", "2", "--interval", "0.1", "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    col = [h.strip().strip('"') for h in rows[0]].index("x")
+    ref = [float(row[col]) for row in rows[1:]]
+    assert len(ref) == len(got["x"])
+    assert max(abs(a - b) for a, b in zip(got["x"], ref)) <= 1e-7
 
 
 def test_initial_equations_are_solved(tmp_path):
@@ -102,3 +128,74 @@ console.log(JSON.stringify({ free: m.FREE_STATES, x0, x1: sim.x.at(-1),
     x1 = a / (k - 1) * math.exp(-1) + (0.5 - a / (k - 1)) * math.exp(-k)
     assert got["x1"][0] == pytest.approx(x1, rel=1e-8)
     assert got["x1"][1] == pytest.approx(math.exp(-1), rel=1e-8)
+
+
+def test_discretes_follow_the_event_iteration(tmp_path):
+    """Thermostat: `heating` (a discrete equation with hysteresis through
+    pre) switches where T crosses Ton and Toff, `starts` counts the
+    switch-ons in a `when`, and T(t) matches `causa simulate`."""
+    mod = generate(tmp_path, "Thermostat.mo", "js") / "Thermostat.js"
+    got = node(mod, """
+const sim = m.simulate({ t1: 10, interval: 0.05, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, x: sim.x.map((s) => s[0]),
+  d: sim.d.map((d) => d.map(Number)), events: sim.events }));
+""")
+    assert got["discretes"] == ["heating", "starts"]
+    Tenv, a, q, Ton, Toff = 10.0, 0.5, 8.0, 18.0, 22.0
+    # Closed form: cooling from T = 19 towards Tenv until Ton (heating on:
+    # starts = 1), heating towards Tenv + q/a = 26 until Toff, cooling ...
+    t_on = math.log((19 - Tenv) / (Ton - Tenv)) / a
+    t_off = t_on + math.log((Ton - 26) / (Toff - 26)) / a
+    t_on2 = t_off + math.log((Toff - Tenv) / (Ton - Tenv)) / a
+    # Each switch is an event (a relation may also cross back just after
+    # one, an event that changes nothing).
+    for te in [t_on, t_off, t_on2]:
+        assert min(abs(e - te) for e in got["events"]) <= 1e-8, (te, got["events"])
+    for t, T, (heating, starts) in zip(got["time"], got["x"], got["d"]):
+        if t < t_on - 1e-9:
+            assert (heating, starts) == (0, 0) and abs(T - (Tenv + 9 * math.exp(-a * t))) <= 1e-7
+        elif t_on + 1e-9 < t < t_off - 1e-9:
+            assert (heating, starts) == (1, 1) and abs(T - (26 + (Ton - 26) * math.exp(-a * (t - t_on)))) <= 1e-7
+        elif t_off + 1e-9 < t < t_on2 - 1e-9:
+            assert (heating, starts) == (0, 1)
+    switches = sum(1 for a, b in zip(got["d"], got["d"][1:]) if a[0] != b[0])
+    ons = sum(1 for a, b in zip(got["d"], got["d"][1:]) if (a[0], b[0]) == (0, 1))
+    assert switches >= 5 and got["d"][-1][1] == ons
+    r = causa("simulate", str(FIXTURES / "Thermostat.mo"), "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append(float(row[header.index("T")]))
+    worst = max(min(abs(T - v) for v in ref[round(t, 9)]) for t, T in zip(got["time"], got["x"]))
+    assert worst <= 1e-6
+
+
+def test_sample_is_a_time_event(tmp_path):
+    """SampledHold: sample(0, Ts) fires at t = k Ts (k = 0 first), the
+    `when` holds x in xs and counts n; y integrates the held xs, so
+    y(k Ts) = Ts^2 k (k - 1) / 2; the same as `causa simulate`."""
+    mod = generate(tmp_path, "SampledHold.mo", "js") / "SampledHold.js"
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.025, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, x: sim.x, d: sim.d, events: sim.events }));
+""")
+    assert got["discretes"] == ["xs", "n"]
+    Ts = 0.1
+    assert [round(e, 12) for e in got["events"]] == [round(k * Ts, 12) for k in range(11)]
+    for t, (x, y), (xs, n) in zip(got["time"], got["x"], got["d"]):
+        k = math.floor(t / Ts + 1e-9)
+        assert n == k + 1, (t, n)
+        assert abs(xs - k * Ts) <= 1e-9, (t, xs)
+        assert abs(x - t) <= 1e-9
+        assert abs(y - (Ts * Ts * k * (k - 1) / 2 + k * Ts * (t - k * Ts))) <= 1e-9, (t, y)
+    r = causa("simulate", str(FIXTURES / "SampledHold.mo"), "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in ["y", "xs", "n"]])
+    for t, (_, y), (xs, n) in zip(got["time"], got["x"], got["d"]):
+        assert any(abs(a - y) <= 1e-7 and abs(b - xs) <= 1e-9 and c == n for a, b, c in ref[round(t, 9)]), (t, ref[round(t, 9)])

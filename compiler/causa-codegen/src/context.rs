@@ -147,6 +147,12 @@ pub struct BlockInfo {
     /// `solved`: the unknown as an expression (`der(x)` or `y`), the
     /// left-hand side of `unknown = solution`.
     pub lhs: Option<ExprValue>,
+    /// The identifiers of `unknowns` in generated code (`der_<x>` for a
+    /// state derivative; context 1.4).
+    pub unknown_idents: Vec<String>,
+    /// A first guess per unknown for an iterative solver (1.4): the
+    /// variable's `start`, 0 where it has none and for a state derivative.
+    pub guesses: Vec<f64>,
 }
 
 /// `0 = lhs - rhs` of one continuous equation.
@@ -157,6 +163,9 @@ pub struct Residual {
     pub rhs: ExprValue,
     /// `lhs - rhs`.
     pub residual: ExprValue,
+    /// For a discrete equation whose left side is a discrete variable:
+    /// its index in `discretes` (context 1.4), else none.
+    pub discrete_index: Option<usize>,
     pub span: SpanInfo,
 }
 
@@ -179,6 +188,8 @@ pub struct WhenAction {
     pub target_ident: Option<String>,
     /// `reinit`: the state's index in `x`.
     pub state_index: Option<usize>,
+    /// `assign` to a discrete variable: its index in `discretes` (1.4).
+    pub discrete_index: Option<usize>,
     pub value: Option<ExprValue>,
     pub message: Option<String>,
     pub span: SpanInfo,
@@ -202,6 +213,19 @@ pub struct WhenBranch {
 pub struct When {
     pub index: usize,
     pub branches: Vec<WhenBranch>,
+    pub span: SpanInfo,
+}
+
+/// A `sample(start, interval)` schedule (context 1.4).
+#[derive(Clone, Debug, Serialize)]
+pub struct SampleInfo {
+    pub index: usize,
+    /// The call's arguments as expressions (parameters stay symbols).
+    pub start: ExprValue,
+    pub interval: ExprValue,
+    /// Their values in the DAE.
+    pub start_value: f64,
+    pub interval_value: f64,
     pub span: SpanInfo,
 }
 
@@ -247,6 +271,8 @@ pub struct Context {
     pub blocks: Vec<BlockInfo>,
     pub zero_crossings: Vec<ZeroCrossing>,
     pub whens: Vec<When>,
+    /// `sample(start, interval)` schedules (1.4).
+    pub samples: Vec<SampleInfo>,
     pub initial_equations: Vec<Residual>,
     /// The equations of discrete-time variables outside `when` (1.3):
     /// `b = if c <= 0 then false else c >= 0.3`, evaluated at events
@@ -414,6 +440,9 @@ const RESERVED: &[&str] = &[
     "u",
     "p",
     "z",
+    // The discretes and their pre values in the js target (1.4).
+    "d",
+    "dp",
     "alg",
     "zero_crossings",
     "EVENTS",
@@ -804,7 +833,32 @@ pub fn build(
 
     let state_index: HashMap<&str, usize> =
         states.iter().map(|s| (s.name.as_str(), s.index)).collect();
+    let discrete_index: HashMap<&str, usize> = discretes
+        .iter()
+        .map(|s| (s.name.as_str(), s.index))
+        .collect();
 
+    // A block unknown's identifier and first guess (context 1.4).
+    let starts: HashMap<&str, f64> = dae
+        .variables
+        .iter()
+        .filter_map(|v| v.start_value.map(|s| (v.name.as_str(), s)))
+        .collect();
+    let unknown_ident = |unknown: &str| -> (String, f64) {
+        match derivative_name(unknown, &idents) {
+            Some(state) => (
+                format!("der_{}", idents.get(state).map_or(state, |s| s.as_str())),
+                0.0,
+            ),
+            None => (
+                idents
+                    .get(unknown)
+                    .cloned()
+                    .unwrap_or_else(|| unknown.to_owned()),
+                starts.get(unknown).copied().unwrap_or(0.0),
+            ),
+        }
+    };
     let mut assignments = Vec::new();
     let mut blocks = Vec::new();
     let mut explicit = true;
@@ -829,6 +883,7 @@ pub fn build(
                             .unwrap_or_else(|| unknown.clone()),
                     },
                 };
+                let (ident, guess) = unknown_ident(unknown);
                 blocks.push(BlockInfo {
                     index: blocks.len(),
                     kind: "solved",
@@ -836,6 +891,8 @@ pub fn build(
                     equations: vec![*equation],
                     assignment: Some(assignments.len()),
                     lhs: Some(ev(lhs)),
+                    unknown_idents: vec![ident],
+                    guesses: vec![guess],
                 });
                 let value = ev(conv(solution, span)?);
                 // A dummy derivative of index reduction is a variable of
@@ -872,6 +929,7 @@ pub fn build(
                 unknowns,
                 ..
             } => {
+                let (unknown_idents, guesses) = unknowns.iter().map(|u| unknown_ident(u)).unzip();
                 blocks.push(BlockInfo {
                     index: blocks.len(),
                     kind: "implicit",
@@ -879,6 +937,8 @@ pub fn build(
                     equations: equations.clone(),
                     assignment: None,
                     lhs: None,
+                    unknown_idents,
+                    guesses,
                 });
                 explicit = false;
             }
@@ -938,11 +998,16 @@ pub fn build(
                 rhs: Box::new(rhs.clone()),
             },
         };
+        let discrete_index = match &lhs {
+            Expr::Var { name, .. } => discrete_index.get(name.as_str()).copied(),
+            _ => None,
+        };
         Ok(Residual {
             index: i,
             lhs: ev(lhs),
             rhs: ev(rhs),
             residual: ev(residual),
+            discrete_index,
             span: e.span.into(),
         })
     };
@@ -1007,6 +1072,7 @@ pub fn build(
                         target: Some(target.clone()),
                         target_ident: idents.get(target).cloned(),
                         state_index: None,
+                        discrete_index: discrete_index.get(target.as_str()).copied(),
                         value: Some(ev(conv(value, *span)?)),
                         message: None,
                         span: (*span).into(),
@@ -1016,6 +1082,7 @@ pub fn build(
                         target: Some(state.clone()),
                         target_ident: idents.get(state).cloned(),
                         state_index: state_index.get(state.as_str()).copied(),
+                        discrete_index: None,
                         value: Some(ev(conv(value, *span)?)),
                         message: None,
                         span: (*span).into(),
@@ -1025,6 +1092,7 @@ pub fn build(
                         target: None,
                         target_ident: None,
                         state_index: None,
+                        discrete_index: None,
                         value: None,
                         message: Some(message.clone()),
                         span: (*span).into(),
@@ -1039,6 +1107,7 @@ pub fn build(
                         target: None,
                         target_ident: None,
                         state_index: None,
+                        discrete_index: None,
                         value: Some(ev(conv(condition, *span)?)),
                         message: Some(message.clone()),
                         span: (*span).into(),
@@ -1076,6 +1145,31 @@ pub fn build(
             index: i,
             branches,
             span: w.span.into(),
+        });
+    }
+
+    let mut samples = Vec::new();
+    for (i, smp) in dae.samples.iter().enumerate() {
+        let args = match &smp.call {
+            flat::Expr::Call { arguments, .. } if arguments.len() == 2 => Some((
+                conv(&arguments[0], smp.span)?,
+                conv(&arguments[1], smp.span)?,
+            )),
+            _ => None,
+        };
+        let (start, interval) = args.unwrap_or((
+            Expr::Number { value: smp.start },
+            Expr::Number {
+                value: smp.interval,
+            },
+        ));
+        samples.push(SampleInfo {
+            index: i,
+            start: ev(start),
+            interval: ev(interval),
+            start_value: smp.start,
+            interval_value: smp.interval,
+            span: smp.span.into(),
         });
     }
 
@@ -1145,6 +1239,7 @@ pub fn build(
         blocks,
         zero_crossings,
         whens,
+        samples,
         initial_unknowns,
         initial_equations,
         discrete_equations,

@@ -786,7 +786,15 @@ impl Printer {
                 }
                 _ => f.name().into(),
             },
-            Js => format!("Math.{}", f.name()),
+            Js => match f {
+                // A time event: the module's `_sample` is true at the
+                // event instants start + k interval (MLS 16.5.1, 3.7.5).
+                Sample => {
+                    self.call("_sample", &refs);
+                    return;
+                }
+                _ => format!("Math.{}", f.name()),
+            },
             Julia | Modelica => f.name().into(),
         };
         self.call(&name, &refs);

@@ -161,14 +161,15 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3", "js"] {
+    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],
             "{target}"
         );
     }
-    for target in ["casadi-mx", "base-modelica", "julia-mtk"] {
+    // js and html solve the loop by Newton's method.
+    for target in ["casadi-mx", "base-modelica", "julia-mtk", "js", "html"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             Vec::<&str>::new(),
