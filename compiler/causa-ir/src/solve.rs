@@ -461,6 +461,16 @@ pub struct DaeForm {
     /// n_algebraics`), when `y_r` is not all of them.
     #[serde(default)]
     pub solved_algebraics: Option<Program>,
+    /// Per unknown of `y_r` (empty: none): `true` where it is a time
+    /// derivative, a dummy derivative `der(x)` of index reduction or
+    /// `$der.x`, a state's derivative solved inside an algebraic loop. An
+    /// integrator's local error estimate does not control such an unknown:
+    /// it is the derivative of values the method only knows to the
+    /// tolerance, so its error is theirs divided by the step size and does
+    /// not shrink with the step. It is left out of the error test, as the
+    /// derivatives of the states are (IDA's `suppressalg` for these).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub derivative_unknowns: Vec<bool>,
 }
 
 impl DaeForm {
@@ -1152,6 +1162,15 @@ impl fmt::Display for Model {
                 }
             }
             writeln!(f)?;
+            if dae.derivative_unknowns.contains(&true) {
+                write!(f, "derivative unknowns (no error test):")?;
+                for (k, &d) in dae.derivative_unknowns.iter().enumerate() {
+                    if d {
+                        write!(f, " y[{k}]")?;
+                    }
+                }
+                writeln!(f)?;
+            }
         }
         for program in self.programs() {
             write!(f, "{program}")?;

@@ -195,6 +195,7 @@ impl ModelBuilder {
             differential,
             n_residual_algebraics: None,
             solved_algebraics: None,
+            derivative_unknowns: Vec::new(),
         });
     }
     pub fn zero_crossings(&mut self, program: Program) {

@@ -41,6 +41,8 @@ struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64
     /// or Newton failures, a singular iteration matrix): another method may
     /// continue from the last accepted point.
     failed: bool,
+    /// `CAUSA_TRACE=steps`: print every accepted step's time and size.
+    trace: bool,
 }
 
 impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
@@ -86,6 +88,19 @@ where
             | OdeSolverStopReason::RootFound(..) => {}
         }
         self.steps += 1;
+        if self.trace {
+            let (st, stats) = (self.solver.state(), self.solver.get_statistics());
+            eprintln!(
+                "step {} t={:.12e} h={:.3e} order={} error_test_failures={} newton_failures={} newton_iterations={}",
+                self.steps,
+                st.t,
+                st.h,
+                self.solver.order(),
+                stats.number_of_error_test_failures,
+                stats.number_of_nonlinear_solver_fails,
+                stats.number_of_nonlinear_solver_iterations
+            );
+        }
         Ok(())
     }
 
@@ -228,6 +243,8 @@ where
                 snapped: None,
                 restarted: false,
                 failed: false,
+                trace: std::env::var("CAUSA_TRACE")
+                    .is_ok_and(|v| v.split(',').any(|s| s == "steps")),
             }
         }};
     }

@@ -22,6 +22,20 @@ impl SimResult {
         }
     }
 
+    /// Room for `rows` rows up front: a long run's result then grows in
+    /// place instead of being copied at every doubling (a 3,000-signal
+    /// result on a 20,000-point grid is 0.5 GB).
+    pub fn with_capacity(names: Vec<String>, rows: usize) -> SimResult {
+        // At most 2^27 values (1 GiB) reserved; a larger result grows.
+        let n = names.len().max(1);
+        let rows = rows.min((1 << 27) / n);
+        SimResult {
+            time: Vec::with_capacity(rows),
+            values: Vec::with_capacity(rows * names.len()),
+            names,
+        }
+    }
+
     pub fn push(&mut self, t: f64, row: &[f64]) {
         debug_assert_eq!(row.len(), self.names.len());
         self.time.push(t);

@@ -323,6 +323,9 @@ fn sgn(v: f64) -> f64 {
     }
 }
 
+/// The absolute tolerance of an unknown the error test leaves out.
+const UNCHECKED_ATOL: f64 = 1e100;
+
 impl Driver {
     pub fn new(model: &Model, sys: Rc<RefCell<System>>, config: &SimConfig) -> Driver {
         let s = sys.borrow();
@@ -330,10 +333,24 @@ impl Driver {
         if s.form == Form::Dae {
             nominal.extend(model.algebraics[..s.nr].iter().map(|v| v.nominal.abs()));
         }
-        let atol = nominal
+        let mut atol: Vec<f64> = nominal
             .iter()
             .map(|n| config.tolerance * n.max(1e-12))
             .collect();
+        // Time derivatives among the residual form's unknowns are left out
+        // of the local error test (`DaeForm::derivative_unknowns`): an
+        // absolute tolerance no error reaches. They are still solved for in
+        // every step; the Newton iteration's convergence is judged on the
+        // values they are derived from.
+        if s.form == Form::Dae
+            && let Some(dae) = &model.dae
+        {
+            for (k, &is_derivative) in dae.derivative_unknowns.iter().enumerate() {
+                if is_derivative && s.nx + k < atol.len() {
+                    atol[s.nx + k] = UNCHECKED_ATOL;
+                }
+            }
+        }
         let mut names: Vec<String> = Vec::new();
         let mut recorded = Vec::new();
         for v in model
@@ -389,7 +406,18 @@ impl Driver {
                 .collect(),
             signs: vec![0.0; nz],
             z: vec![0.0; nz],
-            result: SimResult::new(names),
+            result: {
+                // The output grid's points (both sides of events add rows
+                // later), bounded so a tiny interval does not reserve more
+                // than the run could fill.
+                let rows = config
+                    .interval
+                    .filter(|&dt| dt > 0.0)
+                    .map(|dt| ((config.stop - config.start) / dt).ceil() + 2.0)
+                    .filter(|r| r.is_finite() && *r > 0.0)
+                    .map_or(0, |r| r.min(1e6) as usize);
+                SimResult::with_capacity(names, rows)
+            },
             event_times: Vec::new(),
             recorded,
             delay_events: model

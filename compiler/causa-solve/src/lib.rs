@@ -502,6 +502,22 @@ fn var(name: &str, start: f64, nominal: Option<f64>, span: Span) -> solve::Varia
 
 /// Whether an equation reads the derivative of a state that `keep` says
 /// is read from `xdot` (a differential row).
+/// Per algebraic of the residual form: is it a time derivative (see
+/// [`DaeForm::derivative_unknowns`]): a dummy derivative, which the DAE
+/// names `der(x)` (`der(der(x))` for order 2), or `$der.x`. Empty when
+/// there is none.
+fn derivative_unknowns(algebraics: &[solve::Variable]) -> Vec<bool> {
+    let marks: Vec<bool> = algebraics
+        .iter()
+        .map(|v| v.name.starts_with("der(") || v.name.starts_with("$der."))
+        .collect();
+    if marks.contains(&true) {
+        marks
+    } else {
+        Vec::new()
+    }
+}
+
 fn reads_der_of(e: &dae::Equation, keep: &dyn Fn(&str) -> bool) -> bool {
     let mut found = false;
     for side in [&e.lhs, &e.rhs] {
@@ -1058,6 +1074,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 differential,
                 n_residual_algebraics: Some(nr as u32),
                 solved_algebraics: Some(alg),
+                derivative_unknowns: derivative_unknowns(&algebraics[..nr]),
             }),
         )
     } else {
@@ -1092,6 +1109,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 differential,
                 n_residual_algebraics: None,
                 solved_algebraics: None,
+                derivative_unknowns: derivative_unknowns(&algebraics),
             }),
         )
     };
@@ -1890,4 +1908,35 @@ fn eval(e: &Expr, values: &HashMap<&str, f64>) -> Result<f64, ()> {
         }
         _ => return Err(()),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn var(name: &str) -> solve::Variable {
+        solve::Variable {
+            name: name.to_owned(),
+            start: 0.0,
+            nominal: 1.0,
+            span: None,
+        }
+    }
+
+    #[test]
+    fn dummy_derivatives_and_loop_derivatives_are_marked_for_the_error_test() {
+        let y = [
+            var("i"),
+            var("der(is[1])"),
+            var("der(der(phi))"),
+            var("$der.w"),
+            var("derivative"),
+        ];
+        assert_eq!(
+            derivative_unknowns(&y),
+            vec![false, true, true, true, false]
+        );
+        // No derivative among them: nothing to mark.
+        assert!(derivative_unknowns(&[var("v"), var("i")]).is_empty());
+    }
 }
