@@ -369,6 +369,9 @@ def simulated_models(args, causa):
     names = [m["name"] for m in data["models"] if m["passed"] == last]
     if args.only:
         names = [n for n in names if n.startswith(args.only)]
+    if args.models:
+        wanted = set(args.models.split(","))
+        names = [n for n in names if n in wanted]
     names = names[args.skip:]
     if args.every > 1:
         # A deterministic sample: every N-th model of the coverage file's
@@ -383,6 +386,7 @@ def main():
     ap.add_argument("--causa", default=os.environ.get("CAUSA_BIN", str(ROOT / "target" / "debug" / "causa")))
     ap.add_argument("--coverage", help="a `causa coverage --simulate --json` file (made if missing)")
     ap.add_argument("--only", help="only models whose name starts with this")
+    ap.add_argument("--models", help="only these models (comma-separated; of those that simulate)")
     ap.add_argument("--skip", type=int, default=0, help="leave out the first N models of the list")
     ap.add_argument("--every", type=int, default=1,
                     help="a deterministic sample: every N-th model of the list (after --only and --skip)")

@@ -181,12 +181,13 @@ def test_sample_is_a_time_event(tmp_path):
 const sim = m.simulate({ t1: 1, interval: 0.025, rtol: 1e-10, atol: 1e-12 });
 console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, x: sim.x, d: sim.d, events: sim.events }));
 """)
-    assert got["discretes"] == ["xs", "n"]
+    assert got["discretes"] == ["xs", "n", "vs"]
     Ts = 0.1
     assert [round(e, 12) for e in got["events"]] == [round(k * Ts, 12) for k in range(11)]
-    for t, (x, y), (xs, n) in zip(got["time"], got["x"], got["d"]):
+    for t, (x, y), (xs, n, vs) in zip(got["time"], got["x"], got["d"]):
         k = math.floor(t / Ts + 1e-9)
         assert n == k + 1, (t, n)
+        assert abs(vs - 2 * k * Ts) <= 1e-9, (t, vs)
         assert abs(xs - k * Ts) <= 1e-9, (t, xs)
         assert abs(x - t) <= 1e-9
         assert abs(y - (Ts * Ts * k * (k - 1) / 2 + k * Ts * (t - k * Ts))) <= 1e-9, (t, y)
@@ -197,5 +198,5 @@ console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, x: sim.x, d
     ref = {}
     for row in rows[1:]:
         ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in ["y", "xs", "n"]])
-    for t, (_, y), (xs, n) in zip(got["time"], got["x"], got["d"]):
+    for t, (_, y), (xs, n, _vs) in zip(got["time"], got["x"], got["d"]):
         assert any(abs(a - y) <= 1e-7 and abs(b - xs) <= 1e-9 and c == n for a, b, c in ref[round(t, 9)]), (t, ref[round(t, 9)])

@@ -287,6 +287,10 @@ pub struct Context {
     pub features: Vec<&'static str>,
     /// Whether any expression reads `time`.
     pub uses_time: bool,
+    /// Indices into `algebraics` of those read through `pre(...)` in any
+    /// expression (1.4): at an event their pre value is the value before
+    /// the event iteration step (MLS 3.7.5), which a template computes.
+    pub pre_algebraics: Vec<usize>,
 }
 
 /// A model feature that a target may not support.
@@ -1195,6 +1199,35 @@ pub fn build(
             }
         }
     }
+    let pre_algebraics = {
+        let mut read: HashSet<String> = HashSet::new();
+        let mut see = |e: &ExprValue| {
+            e.0.walk(&mut |x| {
+                if let Expr::Pre { name, .. } = x {
+                    read.insert(name.clone());
+                }
+            })
+        };
+        assignments.iter().for_each(|a| see(&a.value));
+        residuals.iter().for_each(|r| see(&r.residual));
+        discrete_equations.iter().for_each(|r| see(&r.residual));
+        initial_equations.iter().for_each(|r| see(&r.residual));
+        zero_crossings.iter().for_each(|z| see(&z.indicator));
+        for w in &whens {
+            for b in &w.branches {
+                see(&b.condition);
+                b.actions
+                    .iter()
+                    .filter_map(|a| a.value.as_ref())
+                    .for_each(&mut see);
+            }
+        }
+        algebraics
+            .iter()
+            .filter(|v| read.contains(&v.name))
+            .map(|v| v.index)
+            .collect()
+    };
     let initial_unknowns = if dae.initial_equations.is_empty() {
         Vec::new()
     } else {
@@ -1209,6 +1242,7 @@ pub fn build(
     };
     let context = Context {
         uses_time,
+        pre_algebraics,
         context_version: CONTEXT_VERSION,
         causa_version: env!("CARGO_PKG_VERSION"),
         model: ModelInfo {
