@@ -12,7 +12,8 @@
 //! arguments and gives their partial derivatives (the run-time path of
 //! the simulator's call instruction).
 //!
-//! Invariants: no IO; a table file arrives as text through [`Files`], and
+//! Invariants: no IO; a file arrives as text or bytes through [`Files`]
+//! (and a written one leaves through it), and
 //! [`construct`] returns the constructor's arguments with the file's
 //! matrix in place of the file name, so a table object can be rebuilt
 //! without the file. Bad input is an `Err` with a message, never a panic.
@@ -20,6 +21,7 @@
 pub mod fft;
 pub mod interp;
 pub mod lapack;
+pub mod mat;
 pub mod random;
 pub mod strings;
 pub mod tablefile;
@@ -96,10 +98,24 @@ impl Value {
     }
 }
 
-/// Reads the files that tables name (the caller resolves the name, e.g.
-/// a `modelica://` URI, and enforces what may be read).
+/// Reads the files that tables and `ModelicaIO` name, and writes the ones
+/// `ModelicaIO_writeRealMatrix` writes (the caller resolves the name, e.g.
+/// a `modelica://` URI, and enforces what may be read or written,
+/// DESIGN.md "Trust").
 pub trait Files {
     fn read_text(&self, name: &str) -> Result<String, String>;
+
+    /// A binary file (a MAT file).
+    fn read_bytes(&self, name: &str) -> Result<Vec<u8>, String> {
+        self.read_text(name).map(String::into_bytes)
+    }
+
+    /// Creates or replaces a file; refused unless the caller allows it.
+    fn write_bytes(&self, name: &str, _bytes: &[u8]) -> Result<(), String> {
+        Err(format!(
+            "the file `{name}` cannot be written here (files are written only in a trusted simulation run)"
+        ))
+    }
 }
 
 /// No files: every table must be given inline.
@@ -266,7 +282,6 @@ pub fn construct(
     let file = arg(&args, c.file, name)?.str()?.to_owned();
     if !is_no_name(&file) {
         let table_name = arg(&args, c.table_name, name)?.str()?.to_owned();
-        let text = files.read_text(&file)?;
         let m = if file.to_ascii_lowercase().ends_with(".csv") {
             let delim = match c.delimiter {
                 Some(k) => arg(&args, k, name)?.str()?.to_owned(),
@@ -276,11 +291,22 @@ pub fn construct(
                 Some(k) => arg(&args, k, name)?.int()?.max(0) as usize,
                 None => 0,
             };
-            tablefile::read_csv_matrix(&text, &delim, header)
+            files
+                .read_text(&file)
+                .and_then(|text| tablefile::read_csv_matrix(&text, &delim, header))
         } else if file.to_ascii_lowercase().ends_with(".mat") {
-            Err("MATLAB MAT-files are not supported yet (use the text format)".into())
+            files.read_bytes(&file).and_then(|b| {
+                let m = mat::read_matrix(&b, &table_name)?;
+                Ok(tablefile::Matrix {
+                    rows: m.rows,
+                    cols: m.cols,
+                    data: m.data,
+                })
+            })
         } else {
-            tablefile::read_text_matrix(&text, &table_name)
+            files
+                .read_text(&file)
+                .and_then(|text| tablefile::read_text_matrix(&text, &table_name))
         }
         .map_err(|e| format!("{e} (file `{file}`)"))?;
         args[c.table] = Value::Array {
@@ -494,6 +520,99 @@ pub fn is_impure(name: &str) -> bool {
     )
 }
 
+/// Whether `name` reads or writes files (the `ModelicaIO` matrix
+/// functions): [`call_with_files`] runs them.
+pub fn uses_files(name: &str) -> bool {
+    matches!(
+        name,
+        "ModelicaIO_readMatrixSizes" | "ModelicaIO_readRealMatrix" | "ModelicaIO_writeRealMatrix"
+    )
+}
+
+/// Whether `name` writes files (so it runs only where an effect may
+/// happen, never while a model is only translated).
+pub fn writes_files(name: &str) -> bool {
+    name == "ModelicaIO_writeRealMatrix"
+}
+
+fn matrix_arg(v: &Value, rows: usize, cols: usize) -> Result<mat::Matrix, String> {
+    let data = v.elements()?;
+    if data.len() != rows * cols {
+        return Err(format!(
+            "the matrix has {} elements, not {rows}×{cols}",
+            data.len()
+        ));
+    }
+    Ok(mat::Matrix { rows, cols, data })
+}
+
+/// [`call`], with `files` for the functions that read or write them.
+pub fn call_with_files(
+    name: &str,
+    args: &mut [Value],
+    objects: &Objects,
+    files: &dyn Files,
+) -> Result<Option<Value>, String> {
+    if !uses_files(name) {
+        return call(name, args, objects);
+    }
+    let s = |args: &[Value], k: usize| -> Result<String, String> {
+        Ok(arg(args, k, name)?.str()?.to_owned())
+    };
+    let file = s(args, 0)?;
+    let matrix = s(args, 1)?;
+    let in_file = |e: String| format!("{e} (matrix `{matrix}`, file `{file}`)");
+    let size = |args: &[Value], k: usize| -> Result<usize, String> {
+        usize::try_from(arg(args, k, name)?.int()?).map_err(|_| "a negative size".to_owned())
+    };
+    match name {
+        "ModelicaIO_readMatrixSizes" => {
+            // (fileName, matrixName, dim[2])
+            let (r, c) = mat::matrix_size(&files.read_bytes(&file)?, &matrix).map_err(in_file)?;
+            *args
+                .get_mut(2)
+                .ok_or("`ModelicaIO_readMatrixSizes` needs 3 arguments")? =
+                Value::int_array(&[r as i64, c as i64]);
+            Ok(None)
+        }
+        "ModelicaIO_readRealMatrix" => {
+            // (fileName, matrixName, matrix, nrow, ncol, verboseRead)
+            let (rows, cols) = (size(args, 3)?, size(args, 4)?);
+            let m = mat::read_matrix(&files.read_bytes(&file)?, &matrix).map_err(in_file)?;
+            if (m.rows, m.cols) != (rows, cols) {
+                return Err(in_file(format!(
+                    "the matrix is {}×{}, not {rows}×{cols} as asked",
+                    m.rows, m.cols
+                )));
+            }
+            *args
+                .get_mut(2)
+                .ok_or("`ModelicaIO_readRealMatrix` needs 6 arguments")? = Value::Array {
+                dims: vec![rows, cols],
+                data: m.data,
+            };
+            Ok(None)
+        }
+        _ => {
+            // (fileName, matrixName, matrix, nrow, ncol, append, format)
+            let (rows, cols) = (size(args, 3)?, size(args, 4)?);
+            let m = matrix_arg(&arg(args, 2, name)?, rows, cols).map_err(in_file)?;
+            let append = arg(args, 5, name)?.num()? != 0.0;
+            let version = mat::Version::from_format(&s(args, 6)?).map_err(in_file)?;
+            // Appending to a file that does not exist creates it (MSL).
+            let existing = if append {
+                files.read_bytes(&file).ok()
+            } else {
+                None
+            };
+            let bytes =
+                mat::write_matrix(existing.as_deref(), &matrix, &m, version).map_err(in_file)?;
+            files.write_bytes(&file, &bytes)?;
+            Ok(Some(Value::Boolean(true)))
+        }
+    }
+}
+
 /// Runs an external function on its external arguments. `args` are updated
 /// in place for arguments the function writes (output arguments, as C
 /// passes them by pointer; the caller gives them their current value);
@@ -665,7 +784,12 @@ pub fn call(name: &str, args: &mut [Value], objects: &Objects) -> Result<Option<
             set(args, 7, Value::Integer(info))?;
             None
         }
-        "ModelicaIO_writeRealMatrix" | "ModelicaInternal_print" => {
+        "ModelicaIO_readMatrixSizes"
+        | "ModelicaIO_readRealMatrix"
+        | "ModelicaIO_writeRealMatrix" => {
+            return call_with_files(name, args, objects, &NoFiles);
+        }
+        "ModelicaInternal_print" => {
             return Err(format!(
                 "`{name}` writes files, which Causa does not do yet"
             ));
@@ -703,6 +827,96 @@ mod tests {
             Value::String(",".into()),
             Value::Integer(0),
         ]
+    }
+
+    /// Files in memory that may be written.
+    #[derive(Default)]
+    struct MemFiles(std::cell::RefCell<std::collections::HashMap<String, Vec<u8>>>);
+    impl Files for MemFiles {
+        fn read_text(&self, name: &str) -> Result<String, String> {
+            Err(format!("no text file {name}"))
+        }
+        fn read_bytes(&self, name: &str) -> Result<Vec<u8>, String> {
+            self.0
+                .borrow()
+                .get(name)
+                .cloned()
+                .ok_or_else(|| format!("no file {name}"))
+        }
+        fn write_bytes(&self, name: &str, bytes: &[u8]) -> Result<(), String> {
+            self.0.borrow_mut().insert(name.into(), bytes.to_vec());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn modelica_io_writes_appends_and_reads_a_matrix() {
+        let files = MemFiles::default();
+        let objects = Objects::new();
+        let a = Value::Array {
+            dims: vec![2, 2],
+            data: vec![1.0, 2.0, 3.0, 4.0],
+        };
+        let write = |name: &str, append: bool, format: &str| {
+            let mut args = vec![
+                Value::String("m.mat".into()),
+                Value::String(name.into()),
+                a.clone(),
+                Value::Integer(2),
+                Value::Integer(2),
+                Value::Boolean(append),
+                Value::String(format.into()),
+            ];
+            call_with_files("ModelicaIO_writeRealMatrix", &mut args, &objects, &files)
+        };
+        assert_eq!(write("A", false, "6").unwrap(), Some(Value::Boolean(true)));
+        assert_eq!(write("B", true, "4").unwrap(), Some(Value::Boolean(true)));
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("B".into()),
+            Value::Array {
+                dims: vec![0],
+                data: vec![],
+            },
+        ];
+        call_with_files("ModelicaIO_readMatrixSizes", &mut args, &objects, &files).unwrap();
+        assert_eq!(args[2], Value::int_array(&[2, 2]));
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("A".into()),
+            Value::Array {
+                dims: vec![2, 2],
+                data: vec![0.0; 4],
+            },
+            Value::Integer(2),
+            Value::Integer(2),
+            Value::Boolean(false),
+        ];
+        call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap();
+        assert_eq!(args[2], a);
+        // The wrong size, a missing matrix and a missing file are errors
+        // naming the file and the matrix.
+        args[3] = Value::Integer(3);
+        let e =
+            call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap_err();
+        assert!(e.contains("`A`") && e.contains("m.mat"), "{e}");
+        args[1] = Value::String("C".into());
+        let e =
+            call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap_err();
+        assert!(e.contains("`C`") && e.contains("m.mat"), "{e}");
+        args[0] = Value::String("n.mat".into());
+        assert!(call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).is_err());
+        // Without files nothing is written.
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("A".into()),
+            a.clone(),
+            Value::Integer(2),
+            Value::Integer(2),
+            Value::Boolean(false),
+            Value::String("4".into()),
+        ];
+        assert!(call("ModelicaIO_writeRealMatrix", &mut args, &objects).is_err());
     }
 
     struct OneFile;
