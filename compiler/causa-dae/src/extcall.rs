@@ -204,7 +204,7 @@ impl<'a> Expander<'a> {
         let cname = external_name(f)
             .ok_or_else(|| format!("`{}` is not an external function", f.name))?
             .to_owned();
-        if !ext::is_known(&cname) {
+        if !ext::is_known(&cname) && !ext::uses_files(&cname) {
             return Err(format!(
                 "the external function `{}` (`{cname}`), which is not implemented natively yet,",
                 f.name
@@ -237,7 +237,8 @@ impl<'a> Expander<'a> {
             Arg::Const(_) => true,
             Arg::Sym(v) => self.known_val(v).is_some(),
         });
-        if known && !ext::is_impure(&cname) && !f.impure {
+        // MLS 12.3: an impure file reader runs once, before simulation.
+        if known && !ext::is_impure(&cname) && (!f.impure || ext::only_reads_files(&cname)) {
             let env: Env = inputs
                 .iter()
                 .map(|(n, a)| Ok(((*n).to_owned(), self.arg_constant(a)?)))
@@ -330,6 +331,7 @@ impl<'a> Expander<'a> {
     fn known_val(&self, v: &Val) -> Option<Value> {
         match v {
             Val::S(e) if is_object(e) => Some(Value::Real(0.0)),
+            Val::S(Expr::String(s)) => Some(Value::String(unescape(s))),
             Val::S(e) => self.eval(e).ok().map(Value::Real),
             Val::A(dims, items) => {
                 let mut data = Vec::with_capacity(items.len());
@@ -481,7 +483,13 @@ impl<'a> Expander<'a> {
     ) -> VResult<Vec<Value>> {
         let ext_clause = f.external.as_ref().ok_or("not an external function")?;
         let mut args = self.external_constants(f, env, depth)?;
-        let ret = ext::call(cname, &mut args, objects).map_err(|e| format!("`{}`: {e}", f.name))?;
+        let no_files = ext::NoFiles;
+        let files: &dyn ext::Files = match &self.ext.files {
+            Some(TableFiles(f)) => f.as_ref(),
+            None => &no_files,
+        };
+        let ret = ext::call_with_files(cname, &mut args, objects, files)
+            .map_err(|e| format!("`{}`: {e}", f.name))?;
         let mut outs = Vec::new();
         for v in f
             .variables
@@ -714,8 +722,20 @@ impl<'a> Expander<'a> {
             .get(function)
             .ok_or_else(|| format!("unknown function `{function}`"))?;
         let env = self.bind_constants(f, arguments, named, caller, depth)?;
+        if ext::is_load_resource(function) {
+            let uri = match env.values().next() {
+                Some(Value::String(u)) if env.len() == 1 => u.clone(),
+                _ => return Err(format!("`{function}` takes one String")),
+            };
+            let files = self
+                .ext
+                .files
+                .as_ref()
+                .ok_or_else(|| format!("the URI `{uri}` cannot be resolved here"))?;
+            return Ok(vec![Value::String(files.0.resolve_uri(&uri)?)]);
+        }
         if let Some(cname) = external_name(f) {
-            if ext::is_impure(cname) || f.impure {
+            if ext::is_impure(cname) || f.impure && !ext::only_reads_files(cname) {
                 return Err(format!(
                     "the impure function `{function}` before simulation"
                 ));

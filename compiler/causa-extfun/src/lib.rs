@@ -110,6 +110,12 @@ pub trait Files {
         self.read_text(name).map(String::into_bytes)
     }
 
+    /// The file name a `modelica://` URI (or a plain file name) stands
+    /// for (MLS 13.5; what `Modelica.Utilities.Files.loadResource` returns).
+    fn resolve_uri(&self, uri: &str) -> Result<String, String> {
+        Err(format!("the URI `{uri}` cannot be resolved here"))
+    }
+
     /// Creates or replaces a file; refused unless the caller allows it.
     fn write_bytes(&self, name: &str, _bytes: &[u8]) -> Result<(), String> {
         Err(format!(
@@ -282,33 +288,33 @@ pub fn construct(
     let file = arg(&args, c.file, name)?.str()?.to_owned();
     if !is_no_name(&file) {
         let table_name = arg(&args, c.table_name, name)?.str()?.to_owned();
-        let m = if file.to_ascii_lowercase().ends_with(".csv") {
-            let delim = match c.delimiter {
-                Some(k) => arg(&args, k, name)?.str()?.to_owned(),
-                None => ",".into(),
-            };
-            let header = match c.header_lines {
-                Some(k) => arg(&args, k, name)?.int()?.max(0) as usize,
-                None => 0,
-            };
-            files
-                .read_text(&file)
-                .and_then(|text| tablefile::read_csv_matrix(&text, &delim, header))
-        } else if file.to_ascii_lowercase().ends_with(".mat") {
-            files.read_bytes(&file).and_then(|b| {
-                let m = mat::read_matrix(&b, &table_name)?;
-                Ok(tablefile::Matrix {
-                    rows: m.rows,
-                    cols: m.cols,
-                    data: m.data,
-                })
-            })
+        let lower = file.to_ascii_lowercase();
+        let in_file = |e: String| format!("{e} (file `{file}`)");
+        let m = if lower.ends_with(".mat") {
+            let bytes = files.read_bytes(&file)?;
+            let m = mat::read_matrix(&bytes, &table_name).map_err(in_file)?;
+            tablefile::Matrix {
+                rows: m.rows,
+                cols: m.cols,
+                data: m.data,
+            }
         } else {
-            files
-                .read_text(&file)
-                .and_then(|text| tablefile::read_text_matrix(&text, &table_name))
-        }
-        .map_err(|e| format!("{e} (file `{file}`)"))?;
+            let text = files.read_text(&file)?;
+            if lower.ends_with(".csv") {
+                let delim = match c.delimiter {
+                    Some(k) => arg(&args, k, name)?.str()?.to_owned(),
+                    None => ",".into(),
+                };
+                let header = match c.header_lines {
+                    Some(k) => arg(&args, k, name)?.int()?.max(0) as usize,
+                    None => 0,
+                };
+                tablefile::read_csv_matrix(&text, &delim, header)
+            } else {
+                tablefile::read_text_matrix(&text, &table_name)
+            }
+            .map_err(in_file)?
+        };
         args[c.table] = Value::Array {
             dims: vec![m.rows, m.cols],
             data: m.data,
@@ -527,6 +533,24 @@ pub fn uses_files(name: &str) -> bool {
         name,
         "ModelicaIO_readMatrixSizes" | "ModelicaIO_readRealMatrix" | "ModelicaIO_writeRealMatrix"
     )
+}
+
+/// Whether `function` (a Modelica function's qualified name) is
+/// `loadResource`, whose implementation is tool specific: it is
+/// [`Files::resolve_uri`].
+pub fn is_load_resource(function: &str) -> bool {
+    matches!(
+        function,
+        "Modelica.Utilities.Files.loadResource"
+            | "ModelicaServices.ExternalReferences.loadResource"
+    )
+}
+
+/// Whether `name` reads files and writes none: MLS 12.3 lets a
+/// parameter's binding call such an impure function (it runs once,
+/// before simulation).
+pub fn only_reads_files(name: &str) -> bool {
+    uses_files(name) && !writes_files(name)
 }
 
 /// Whether `name` writes files (so it runs only where an effect may
@@ -917,6 +941,36 @@ mod tests {
             Value::String("4".into()),
         ];
         assert!(call("ModelicaIO_writeRealMatrix", &mut args, &objects).is_err());
+    }
+
+    #[test]
+    fn a_time_table_from_a_mat_file_is_inlined() {
+        let files = MemFiles::default();
+        let m = mat::Matrix {
+            rows: 3,
+            cols: 2,
+            data: vec![0.0, 0.0, 1.0, 2.0, 2.0, 3.0],
+        };
+        let bytes = mat::write_matrix(None, "tab1", &m, mat::Version::V7).unwrap();
+        files.write_bytes("/data/t.mat", &bytes).unwrap();
+        let empty = Value::Array {
+            dims: vec![0, 2],
+            data: vec![],
+        };
+        let (_, args) = construct(
+            "ModelicaStandardTables_CombiTimeTable_init3",
+            &time_table_args("/data/t.mat", empty),
+            &files,
+        )
+        .unwrap();
+        assert_eq!(
+            args[2],
+            Value::Array {
+                dims: vec![3, 2],
+                data: m.data
+            }
+        );
+        assert_eq!(args[3], Value::Integer(3));
     }
 
     struct OneFile;

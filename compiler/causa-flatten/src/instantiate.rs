@@ -75,6 +75,11 @@ pub(crate) struct Ctx<'a> {
     /// by the outermost one (`interp.rs`).
     pub fn_depth: usize,
     pub fn_steps: usize,
+    /// Why the last compile-time external call failed (a missing MAT
+    /// file or matrix), for the diagnostic of what needed its value.
+    pub ext_error: Option<String>,
+    /// The external failures behind cached failed calls, by cache key.
+    pub fn_errors: HashMap<String, String>,
     pub nodes: HashMap<String, Node>,
     pub vars: Vec<flat::Variable>,
     pub pending_vars: Vec<PendingVar<'a>>,
@@ -202,6 +207,8 @@ impl<'a> Ctx<'a> {
             eval_cache: HashMap::new(),
             fn_cache: HashMap::new(),
             fn_depth: 0,
+            ext_error: None,
+            fn_errors: HashMap::new(),
             fn_steps: 0,
             nodes: HashMap::new(),
             vars: Vec::new(),
@@ -811,12 +818,21 @@ impl<'a> Ctx<'a> {
             }
         }
         if colon {
+            self.ext_error = None;
             match self.member_dims(c, parent) {
                 Some(d) => dims = d,
                 None => {
+                    let why = self
+                        .ext_error
+                        .take()
+                        .map(|e| format!(": {e}"))
+                        .unwrap_or_default();
                     self.diags.push(Diagnostic::error(
                         codes::EI002,
-                        format!("cannot deduce the size of `{}` from its binding", c.name),
+                        format!(
+                            "cannot deduce the size of `{}` from its binding{why}",
+                            c.name
+                        ),
                         c.decl.span,
                     ));
                     return;

@@ -5,9 +5,14 @@
 //!
 //! Input: a function class, constant arguments. Output: the values of its
 //! outputs, or `None` when the call cannot be evaluated here (an external
-//! or impure function, a `when` statement, a failed `assert`, a read of an
+//! function the session does not run, an impure function with an
+//! algorithm, a `when` statement, a failed `assert`, a read of an
 //! unassigned variable, or too many steps). The caller decides whether that
 //! is an error; nothing here reports one.
+//!
+//! External "C" functions run through [`crate::ClassLibrary::call_external`]
+//! (the session runs them natively); `loadResource` (tool specific, MLS
+//! 13.5) asks the library to resolve its URI.
 //!
 //! Local variables (inputs, outputs, protected) live in the scope's
 //! iterator list, so the expression evaluator sees them before any
@@ -53,7 +58,7 @@ impl<'a> Ctx<'a> {
         if !matches!(
             def.kind,
             ast::ClassKind::Function | ast::ClassKind::OperatorFunction
-        ) || def.purity == Some(ast::Purity::Impure)
+        ) || def.purity == Some(ast::Purity::Impure) && !is_external(def)
         {
             return None;
         }
@@ -78,6 +83,9 @@ impl<'a> Ctx<'a> {
     ) -> Option<Vec<Value>> {
         let key = format!("{}{positional:?}{named:?}", class.qname);
         if let Some(v) = self.fn_cache.get(&key) {
+            if let Some(e) = self.fn_errors.get(&key) {
+                self.ext_error = Some(e.clone());
+            }
             return v.clone();
         }
         if self.fn_depth == 0 {
@@ -87,8 +95,18 @@ impl<'a> Ctx<'a> {
             return None;
         }
         self.fn_depth += 1;
+        // Only a failure inside this call explains its `None`.
+        let outer = self.ext_error.take();
         let r = self.call_function_inner(class, positional, named);
         self.fn_depth -= 1;
+        if r.is_none()
+            && let Some(e) = &self.ext_error
+        {
+            self.fn_errors.insert(key.clone(), e.clone());
+        }
+        if self.ext_error.is_none() {
+            self.ext_error = outer;
+        }
         self.fn_cache.insert(key, r.clone());
         r
     }
@@ -110,8 +128,15 @@ impl<'a> Ctx<'a> {
             .collect();
         // An external function cannot run here, except the `builtin` ones
         // of `Modelica.Math` (MLS 12.9), which name a builtin function.
+        if LOAD_RESOURCE.contains(&class.qname.as_str()) {
+            let [Value::Str(uri)] = positional.as_slice() else {
+                return None;
+            };
+            return Some(vec![Value::Str(self.library.resolve_uri(uri)?)]);
+        }
         let mut body: Vec<(crate::lookup::InstRef<'a>, &'a [ast::Statement])> = Vec::new();
         let mut builtin = None;
+        let mut native = None;
         for p in &parts {
             if let ast::ClassBody::Long(l) = &p.def.body {
                 if let Some(ext) = &l.composition.external {
@@ -123,7 +148,7 @@ impl<'a> Ctx<'a> {
                                 .unwrap_or_else(|| p.def.name.name.clone()),
                         );
                     } else {
-                        return None;
+                        native = Some(ext.call.as_ref()?);
                     }
                 }
                 for s in &l.composition.sections {
@@ -187,6 +212,9 @@ impl<'a> Ctx<'a> {
             };
             set_local(&mut sc, &c.name, v);
         }
+        if let Some(call) = native {
+            return self.call_native(call, &members, &outputs, sc);
+        }
         for (part, statements) in body {
             let mut psc = Scope {
                 inst: part,
@@ -197,6 +225,57 @@ impl<'a> Ctx<'a> {
             match flow? {
                 Flow::Return => break,
                 Flow::Normal | Flow::Break => {}
+            }
+        }
+        outputs
+            .iter()
+            .map(|o| sc.iter(o).cloned().flatten())
+            .collect()
+    }
+
+    /// Runs an external "C" function natively (MLS 12.9.1.1): its
+    /// arguments in the external clause's order, the results read back
+    /// from the clause's output and the arguments it writes.
+    fn call_native(
+        &mut self,
+        call: &'a ast::ExternalCall,
+        members: &crate::lookup::Members<'a>,
+        outputs: &[String],
+        sc: Scope<'a>,
+    ) -> Option<Vec<Value>> {
+        let mut args = Vec::new();
+        for a in &call.arguments {
+            args.push(to_ext(&self.eval(a, &sc)?)?);
+        }
+        let result = match self.library.call_external(&call.function.name, &mut args)? {
+            Ok(r) => r,
+            Err(e) => {
+                self.ext_error = Some(format!("`{}`: {e}", call.function.name));
+                return None;
+            }
+        };
+        let integer = |name: &str| {
+            members.list.iter().any(|m| {
+                matches!(m, Member::Component(c) if c.name == name
+                    && c.clause.type_name.parts.last().is_some_and(|p| p.name == "Integer"))
+            })
+        };
+        let mut sc = sc;
+        if let (Some(out), Some(r)) = (&call.output, result) {
+            let [part] = out.parts.as_slice() else {
+                return None;
+            };
+            let v = from_ext(&r, integer(&part.name.name));
+            set_local(&mut sc, &part.name.name, v);
+        }
+        for (a, v) in call.arguments.iter().zip(&args) {
+            if let ast::ExprKind::Ref(r) = &a.kind
+                && let [part] = r.parts.as_slice()
+                && part.subscripts.is_none()
+                && outputs.contains(&part.name.name)
+            {
+                let n = part.name.name.as_str();
+                set_local(&mut sc, n, from_ext(v, integer(n)));
             }
         }
         outputs
@@ -397,6 +476,106 @@ impl<'a> Ctx<'a> {
                 ast::Subscript::Colon { .. } => Some(Sel::Many(Vec::new())),
             })
             .collect()
+    }
+}
+
+/// The functions whose implementation is tool specific (MSL's
+/// `ModelicaServices`): [`crate::ClassLibrary::resolve_uri`].
+const LOAD_RESOURCE: [&str; 2] = [
+    "Modelica.Utilities.Files.loadResource",
+    "ModelicaServices.ExternalReferences.loadResource",
+];
+
+/// Whether a function's body is an external call: an impure one may
+/// still run here if the session allows it (a file reader, MLS 12.3).
+fn is_external(def: &ast::ClassDef) -> bool {
+    let ast::ClassBody::Long(l) = &def.body else {
+        return false;
+    };
+    l.composition
+        .external
+        .as_ref()
+        .is_some_and(|e| e.call.is_some())
+}
+
+/// A compile-time value as an external function's argument; an
+/// unassigned output buffer is zeros (C gets storage, not values).
+fn to_ext(v: &Value) -> Option<causa_ir::solve::ExtValue> {
+    use causa_ir::solve::ExtValue as E;
+    Some(match v {
+        Value::Bool(b) => E::Boolean(*b),
+        Value::Int(i) => E::Integer(*i),
+        Value::Real(r) => E::Real(*r),
+        Value::Str(s) => E::String(s.clone()),
+        Value::Enum { index, .. } => E::Integer(*index as i64),
+        Value::Undef => E::Real(0.0),
+        Value::Array(_) => {
+            let mut dims = Vec::new();
+            let mut cur = v;
+            while let Value::Array(items) = cur {
+                dims.push(items.len());
+                match items.first() {
+                    Some(first) => cur = first,
+                    None => break,
+                }
+            }
+            let mut data = Vec::new();
+            flatten_numbers(v, &mut data)?;
+            if data.len() != dims.iter().product::<usize>() {
+                return None;
+            }
+            E::Array { dims, data }
+        }
+        Value::Record(_) => return None,
+    })
+}
+
+fn flatten_numbers(v: &Value, out: &mut Vec<f64>) -> Option<()> {
+    match v {
+        Value::Array(items) => items.iter().try_for_each(|i| flatten_numbers(i, out)),
+        Value::Undef => {
+            out.push(0.0);
+            Some(())
+        }
+        other => {
+            out.push(other.as_f64().or_else(|| other.as_bool().map(f64::from))?);
+            Some(())
+        }
+    }
+}
+
+/// An external function's result as a compile-time value (Integer
+/// elements where the Modelica variable is an Integer).
+fn from_ext(v: &causa_ir::solve::ExtValue, integer: bool) -> Value {
+    use causa_ir::solve::ExtValue as E;
+    let num = |x: f64| {
+        if integer {
+            Value::Int(x as i64)
+        } else {
+            Value::Real(x)
+        }
+    };
+    match v {
+        E::Real(x) => num(*x),
+        E::Integer(i) => Value::Int(*i),
+        E::Boolean(b) => Value::Bool(*b),
+        E::String(s) => Value::Str(s.clone()),
+        E::Array { dims, data } => nest(dims, data, &num),
+    }
+}
+
+fn nest(dims: &[usize], data: &[f64], num: &dyn Fn(f64) -> Value) -> Value {
+    match dims.split_first() {
+        None => data.first().map_or(Value::Undef, |&x| num(x)),
+        Some((_, [])) => Value::Array(data.iter().map(|&x| num(x)).collect()),
+        Some((&n, rest)) => {
+            let inner: usize = rest.iter().product();
+            Value::Array(
+                (0..n)
+                    .map(|i| nest(rest, &data[i * inner..(i + 1) * inner], num))
+                    .collect(),
+            )
+        }
     }
 }
 

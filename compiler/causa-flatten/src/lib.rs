@@ -20,7 +20,8 @@
 //!    connection graph (MLS 9.4).
 //!
 //! Invariants:
-//! - No IO: every class arrives through [`ClassLibrary`].
+//! - No IO: every class arrives through [`ClassLibrary`], and so does
+//!   every compile-time external call (the session runs it).
 //! - Never panics on user input: every failure is a diagnostic naming the
 //!   construct with a span; unsupported constructs say "not supported yet".
 //! - Values are never invented: an equation whose expression cannot be
@@ -56,6 +57,29 @@ pub trait ClassLibrary {
     /// `None` if no such file exists; classes nested inside a file are
     /// found by the flattener itself.
     fn try_load_class(&self, qualified: &str) -> Option<SharedFile>;
+
+    /// Runs the external "C" function `name` (MLS 12.9) at compile time
+    /// on its external arguments, in the external clause's order; writes
+    /// its output arguments in place and returns its return value. The
+    /// session runs it natively and decides what may run here (a
+    /// structural parameter's `Streams.readMatrixSize` of a MAT file: MLS
+    /// 12.3 lets a parameter's binding call an impure function, which
+    /// runs once, before simulation). `None`: the function cannot run
+    /// here; `Some(Err)`: it ran and failed (a missing file or matrix).
+    fn call_external(
+        &self,
+        _name: &str,
+        _args: &mut [causa_ir::solve::ExtValue],
+    ) -> Option<Result<Option<causa_ir::solve::ExtValue>, String>> {
+        None
+    }
+
+    /// The file name a `modelica://` URI or a local file name stands for
+    /// (MLS 13.5; `Modelica.Utilities.Files.loadResource`, whose
+    /// implementation is tool specific). `None`: cannot be resolved.
+    fn resolve_uri(&self, _uri: &str) -> Option<String> {
+        None
+    }
 }
 
 /// Options for [`flatten`].

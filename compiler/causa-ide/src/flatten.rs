@@ -10,6 +10,7 @@
 use crate::host::{AnalysisHost, FileAnalysis};
 use causa_base::{Diagnostic, FileId};
 use causa_flatten::{ClassLibrary, Config, SharedFile};
+use causa_ir::solve::ExtValue;
 use causa_ir::{ast, flat};
 use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
@@ -69,7 +70,19 @@ impl Flattener {
     /// The unbound top-level inputs of the class `name`, inherited ones
     /// included (see `causa_flatten::unbound_inputs`).
     pub fn unbound_inputs(&mut self, host: &mut AnalysisHost, name: &str) -> Option<Vec<String>> {
+        // Structural parameters may read files (MAT matrix sizes): inside
+        // the library roots only, and never written (DESIGN.md, Trust).
+        let files = crate::table_files::LoaderFiles::new(
+            host.shared_loader(),
+            None,
+            host.roots()
+                .dirs()
+                .map(std::path::Path::to_path_buf)
+                .collect(),
+        )
+        .with_uris(host.roots().clone());
         let library = SessionLibrary {
+            files,
             host: RefCell::new(host),
             standalone: &self.standalone,
             read: RefCell::new(Vec::new()),
@@ -104,7 +117,19 @@ impl Flattener {
         {
             return Some(Arc::clone(cached));
         }
+        // Structural parameters may read files (MAT matrix sizes): inside
+        // the library roots only, and never written (DESIGN.md, Trust).
+        let files = crate::table_files::LoaderFiles::new(
+            host.shared_loader(),
+            None,
+            host.roots()
+                .dirs()
+                .map(std::path::Path::to_path_buf)
+                .collect(),
+        )
+        .with_uris(host.roots().clone());
         let library = SessionLibrary {
+            files,
             host: RefCell::new(host),
             standalone: &self.standalone,
             read: RefCell::new(Vec::new()),
@@ -132,6 +157,7 @@ impl Flattener {
 }
 
 struct SessionLibrary<'h> {
+    files: crate::table_files::LoaderFiles,
     host: RefCell<&'h mut AnalysisHost>,
     standalone: &'h [FileId],
     read: RefCell<Vec<FileId>>,
@@ -163,5 +189,56 @@ impl ClassLibrary for SessionLibrary<'_> {
         self.read.borrow_mut().push(file);
         let analysis = host.analysis().file(file);
         Some(analysis)
+    }
+
+    fn call_external(
+        &self,
+        name: &str,
+        args: &mut [ExtValue],
+    ) -> Option<Result<Option<ExtValue>, String>> {
+        use causa_extfun as ext;
+        // Pure functions, and the impure ones that only read files (MLS
+        // 12.3: in a parameter's binding they run once, before simulation).
+        let runs = (ext::is_known(name) || ext::only_reads_files(name))
+            && !ext::is_impure(name)
+            && !ext::is_constructor(name);
+        if !runs {
+            return None;
+        }
+        let mut values: Vec<ext::Value> = args.iter().map(to_ext).collect();
+        let r = ext::call_with_files(name, &mut values, &ext::Objects::new(), &self.files);
+        for (a, v) in args.iter_mut().zip(values) {
+            *a = from_ext(v);
+        }
+        Some(r.map(|o| o.map(from_ext)))
+    }
+
+    fn resolve_uri(&self, uri: &str) -> Option<String> {
+        causa_extfun::Files::resolve_uri(&self.files, uri).ok()
+    }
+}
+
+fn to_ext(v: &ExtValue) -> causa_extfun::Value {
+    use causa_extfun::Value as V;
+    match v {
+        ExtValue::Real(x) => V::Real(*x),
+        ExtValue::Integer(i) => V::Integer(*i),
+        ExtValue::Boolean(b) => V::Boolean(*b),
+        ExtValue::String(s) => V::String(s.clone()),
+        ExtValue::Array { dims, data } => V::Array {
+            dims: dims.clone(),
+            data: data.clone(),
+        },
+    }
+}
+
+fn from_ext(v: causa_extfun::Value) -> ExtValue {
+    use causa_extfun::Value as V;
+    match v {
+        V::Real(x) => ExtValue::Real(x),
+        V::Integer(i) => ExtValue::Integer(i),
+        V::Boolean(b) => ExtValue::Boolean(b),
+        V::String(s) => ExtValue::String(s),
+        V::Array { dims, data } => ExtValue::Array { dims, data },
     }
 }

@@ -195,7 +195,8 @@ pub fn simulate(
             .dirs()
             .map(std::path::Path::to_path_buf)
             .collect(),
-    );
+    )
+    .with_uris(host.roots().clone());
     let config = causa_dae::Config {
         table_files: Some(causa_dae::TableFiles(std::sync::Arc::new(table_files))),
         start_time: options.start,
