@@ -134,6 +134,9 @@ pub fn run(args: SimulateArgs) -> Exit {
             Solver::Rk45 => causa_ide::simulate::Method::Rk45,
         },
         interpreter: args.no_jit,
+        // A command-line run is trusted: files a model writes
+        // (`Streams.writeRealMatrix`) go to the working directory.
+        write_dir: Some(std::path::PathBuf::from(".")),
         wall_limit: args
             .wall_limit
             .filter(|s| s.is_finite() && *s > 0.0)

@@ -116,6 +116,12 @@ pub trait Files {
         Err(format!("the URI `{uri}` cannot be resolved here"))
     }
 
+    /// A file [`Files::write_bytes`] may have written, to append to it
+    /// (`None`: there is none).
+    fn read_written(&self, name: &str) -> Option<Vec<u8>> {
+        self.read_bytes(name).ok()
+    }
+
     /// Creates or replaces a file; refused unless the caller allows it.
     fn write_bytes(&self, name: &str, _bytes: &[u8]) -> Result<(), String> {
         Err(format!(
@@ -147,6 +153,19 @@ pub struct Objects {
     objects: Vec<Object>,
     /// The impure random generator's state.
     pub impure: random::Impure,
+    /// The files a simulation's `ModelicaIO` calls read and write (none:
+    /// they fail; the caller decides what a run may touch).
+    pub files: Option<SharedFiles>,
+}
+
+/// [`Files`] shared by a simulation's function calls.
+#[derive(Clone)]
+pub struct SharedFiles(pub std::sync::Arc<dyn Files + Send + Sync>);
+
+impl std::fmt::Debug for SharedFiles {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SharedFiles")
+    }
 }
 
 impl Objects {
@@ -625,7 +644,7 @@ pub fn call_with_files(
             let version = mat::Version::from_format(&s(args, 6)?).map_err(in_file)?;
             // Appending to a file that does not exist creates it (MSL).
             let existing = if append {
-                files.read_bytes(&file).ok()
+                files.read_written(&file)
             } else {
                 None
             };
@@ -811,7 +830,10 @@ pub fn call(name: &str, args: &mut [Value], objects: &Objects) -> Result<Option<
         "ModelicaIO_readMatrixSizes"
         | "ModelicaIO_readRealMatrix"
         | "ModelicaIO_writeRealMatrix" => {
-            return call_with_files(name, args, objects, &NoFiles);
+            return match &objects.files {
+                Some(SharedFiles(f)) => call_with_files(name, args, objects, f.as_ref()),
+                None => call_with_files(name, args, objects, &NoFiles),
+            };
         }
         "ModelicaInternal_print" => {
             return Err(format!(

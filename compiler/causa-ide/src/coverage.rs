@@ -317,6 +317,7 @@ fn simulate_model(
     let sim_options = crate::simulate::SimulateOptions {
         interval,
         wall_limit: options.wall_limit,
+        write_dir: scratch_dir(),
         ..Default::default()
     };
     let run = crate::simulate::simulate(host, flattener, None, name, &sim_options);
@@ -353,4 +354,19 @@ fn simulate_model(
             worst_e_hat: worst.and_then(|w| w.e_hat),
         });
     }
+}
+
+/// Where the measured examples may write their files
+/// (`Streams.writeRealMatrix`, as a simulation executable writes to its
+/// working directory): a scratch directory, so a measurement leaves the
+/// caller's directory alone. `None` when it cannot be made (those
+/// examples then fail to write).
+#[allow(
+    clippy::disallowed_methods,
+    reason = "the examples' own output files, not model sources"
+)]
+fn scratch_dir() -> Option<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("causa-coverage-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).ok()?;
+    Some(dir)
 }

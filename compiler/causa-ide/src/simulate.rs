@@ -34,6 +34,11 @@ pub struct SimulateOptions {
     /// Set to stop initialization or integration early (an editor's
     /// cancellation); the run then fails with "the run was cancelled".
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Where the run may write files (`Streams.writeRealMatrix`; relative
+    /// names are relative to it, as to a simulation executable's working
+    /// directory). `None`: no writes (DESIGN.md, Trust: only a trusted run
+    /// writes).
+    pub write_dir: Option<std::path::PathBuf>,
 }
 
 /// One phase of the run.
@@ -266,7 +271,20 @@ pub fn simulate(
         ..SimConfig::default()
     };
     run.config = Some(config.clone());
-    let registry = Registry::new();
+    let mut registry = Registry::new();
+    if let Some(dir) = &options.write_dir {
+        let files = crate::table_files::LoaderFiles::new(
+            host.shared_loader(),
+            Some(&model_file),
+            host.roots()
+                .dirs()
+                .map(std::path::Path::to_path_buf)
+                .collect(),
+        )
+        .with_uris(host.roots().clone())
+        .writing_to(dir);
+        registry = registry.with_files(causa_extfun::SharedFiles(std::sync::Arc::new(files)));
+    }
 
     // Initialization: the initial event iteration and consistent
     // algebraics, on the interpreter, without integrating.

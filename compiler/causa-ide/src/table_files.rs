@@ -4,8 +4,9 @@
 //! file that holds the model; a file may only be read inside that
 //! directory or a library root (DESIGN.md, Trust: no reads outside the
 //! workspace and the library roots). The same files serve `ModelicaIO`'s
-//! MAT-file readers and resolve `modelica://` URIs (`loadResource`); they
-//! are never written here.
+//! MAT-file readers and resolve `modelica://` URIs (`loadResource`); a
+//! run given a write directory (a trusted run) writes `ModelicaIO`'s
+//! files there.
 
 use crate::library::{LibraryRoots, Storage};
 use crate::loader::Loader;
@@ -20,6 +21,9 @@ pub struct LoaderFiles {
     allowed: Vec<PathBuf>,
     /// The roots `modelica://` URIs are resolved in.
     uris: Option<LibraryRoots>,
+    /// Where files may be written (relative names are relative to it);
+    /// `None`: nowhere.
+    write_dir: Option<PathBuf>,
 }
 
 /// The file a `modelica://Class.Name/path` URI names (MLS 13.5): `path`
@@ -101,7 +105,24 @@ impl LoaderFiles {
             base,
             allowed,
             uris: None,
+            write_dir: None,
         }
+    }
+
+    /// Lets `ModelicaIO_writeRealMatrix` write files, relative names in
+    /// `dir` (a trusted run only).
+    pub fn writing_to(mut self, dir: &Path) -> LoaderFiles {
+        self.write_dir = Some(dir.to_path_buf());
+        self
+    }
+
+    fn write_path(&self, name: &str) -> Result<PathBuf, String> {
+        let dir = self.write_dir.as_ref().ok_or_else(|| {
+            format!(
+                "the file `{name}` cannot be written here (files are written only in a trusted simulation run)"
+            )
+        })?;
+        Ok(normalize(&dir.join(name)))
     }
 
     /// Resolves `modelica://` URIs in `roots` (`loadResource`).
@@ -168,6 +189,24 @@ impl causa_extfun::Files for LoaderFiles {
         let path = resolve_uri(roots, &*self.loader, uri)
             .ok_or_else(|| format!("the URI `{uri}` names no library on the library path"))?;
         Ok(path.to_string_lossy().into_owned())
+    }
+
+    #[allow(
+        clippy::disallowed_methods,
+        reason = "a trusted run's own output files, not model sources"
+    )]
+    fn read_written(&self, name: &str) -> Option<Vec<u8>> {
+        std::fs::read(self.write_path(name).ok()?).ok()
+    }
+
+    #[allow(
+        clippy::disallowed_methods,
+        reason = "a trusted run's own output files, not model sources"
+    )]
+    fn write_bytes(&self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let path = self.write_path(name)?;
+        std::fs::write(&path, bytes)
+            .map_err(|e| format!("the file `{}` cannot be written: {e}", path.display()))
     }
 }
 

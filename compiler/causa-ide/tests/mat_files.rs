@@ -43,6 +43,26 @@ const LIB: &str = r#"package MatLib
   model Missing
     extends M(name = "B");
   end Missing;
+  impure function writeRealMatrix
+    input String fileName;
+    input String matrixName;
+    input Real matrix[:, :];
+    input Boolean append = false;
+    input String format = "4";
+    output Boolean success;
+  external "C" success = ModelicaIO_writeRealMatrix(fileName, matrixName, matrix, size(matrix, 1), size(matrix, 2), append, format);
+  end writeRealMatrix;
+  model Write
+    parameter Real B[2, 2] = [1, 2; 3, 4];
+    output Boolean ok1;
+    output Boolean ok2;
+  algorithm
+    when initial() then
+      ok1 := writeRealMatrix("out.mat", "B", B, format = "7");
+      ok2 := writeRealMatrix("out.mat", "C", 2 * B, append = true);
+    end when;
+    annotation(experiment(StopTime = 0.1));
+  end Write;
 end MatLib;
 "#;
 
@@ -127,5 +147,39 @@ fn a_missing_matrix_is_a_diagnostic_naming_the_file_and_the_matrix() {
         d.message
     );
     assert!(d.span.is_some());
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn a_trusted_run_writes_and_appends_a_mat_file_in_its_write_directory() {
+    let (root, _) = library("write", Version::V4);
+    let out = root.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let run_with = |write_dir: Option<PathBuf>| {
+        let mut host = host(&root);
+        let mut flattener = Flattener::new();
+        let options = SimulateOptions {
+            write_dir,
+            ..SimulateOptions::default()
+        };
+        simulate(&mut host, &mut flattener, None, "MatLib.Write", &options)
+    };
+    let run = run_with(Some(out.clone()));
+    assert!(run.ok(), "{:?}", run.error);
+    let r = run.result.as_ref().unwrap();
+    assert_eq!(r.try_column("ok1").unwrap()[0], 1.0);
+    assert_eq!(r.try_column("ok2").unwrap()[0], 1.0);
+    let bytes = std::fs::read(out.join("out.mat")).unwrap();
+    // Appended in the file's own (compressed level-5) format.
+    assert_eq!(&bytes[126..128], b"IM");
+    let b = causa_extfun::mat::read_matrix(&bytes, "B").unwrap();
+    assert_eq!(b.data, vec![1.0, 2.0, 3.0, 4.0]);
+    let c = causa_extfun::mat::read_matrix(&bytes, "C").unwrap();
+    assert_eq!(c.data, vec![2.0, 4.0, 6.0, 8.0]);
+    // Without a write directory (an untrusted run) nothing is written.
+    std::fs::remove_file(out.join("out.mat")).unwrap();
+    let run = run_with(None);
+    assert!(!run.ok());
+    assert!(!out.join("out.mat").exists());
     std::fs::remove_dir_all(&root).ok();
 }

@@ -722,7 +722,7 @@ impl<'m> Linker<'m> {
                     args,
                     result,
                 } => {
-                    if !causa_extfun::is_known(function) {
+                    if !causa_extfun::is_known(function) && !causa_extfun::uses_files(function) {
                         return Err(format!("the external function `{function}` cannot be run"));
                     }
                     let mut xs = Vec::with_capacity(args.len());

@@ -28,11 +28,20 @@ pub struct NativeFn {
 #[derive(Clone, Default)]
 pub struct Registry {
     functions: Vec<NativeFn>,
+    /// The files `ModelicaIO` calls may read and write during the run.
+    files: Option<causa_extfun::SharedFiles>,
 }
 
 impl Registry {
     pub fn new() -> Registry {
         Registry::default()
+    }
+
+    /// Lets the run's external calls use `files` (`Streams.writeRealMatrix`
+    /// in a trusted run; DESIGN.md, Trust).
+    pub fn with_files(mut self, files: causa_extfun::SharedFiles) -> Registry {
+        self.files = Some(files);
+        self
     }
 
     pub fn register(&mut self, function: NativeFn) {
@@ -81,6 +90,7 @@ impl Registry {
             return self.resolve(&model.functions);
         }
         let mut objects = causa_extfun::Objects::new();
+        objects.files = self.files.clone();
         for o in &model.external_objects {
             let args: Vec<causa_extfun::Value> = o.arguments.iter().map(ext_value).collect();
             let (object, _) =
