@@ -116,6 +116,17 @@ pub trait Files {
         Err(format!("the URI `{uri}` cannot be resolved here"))
     }
 
+    /// The kind of the file `name`, MSL's `Types.FileType`: 1 no file,
+    /// 2 regular file, 3 directory, 4 special file (`ModelicaInternal_stat`).
+    fn file_type(&self, name: &str) -> Result<i64, String> {
+        Err(format!("the file `{name}` cannot be inspected here"))
+    }
+
+    /// Removes a file [`Files::write_bytes`] may write.
+    fn remove_file(&self, name: &str) -> Result<(), String> {
+        Err(format!("the file `{name}` cannot be removed here"))
+    }
+
     /// A file [`Files::write_bytes`] may have written, to append to it
     /// (`None`: there is none).
     fn read_written(&self, name: &str) -> Option<Vec<u8>> {
@@ -550,7 +561,12 @@ pub fn is_impure(name: &str) -> bool {
 pub fn uses_files(name: &str) -> bool {
     matches!(
         name,
-        "ModelicaIO_readMatrixSizes" | "ModelicaIO_readRealMatrix" | "ModelicaIO_writeRealMatrix"
+        "ModelicaIO_readMatrixSizes"
+            | "ModelicaIO_readRealMatrix"
+            | "ModelicaIO_writeRealMatrix"
+            | "ModelicaInternal_stat"
+            | "ModelicaInternal_removeFile"
+            | "ModelicaStreams_closeFile"
     )
 }
 
@@ -569,13 +585,19 @@ pub fn is_load_resource(function: &str) -> bool {
 /// parameter's binding call such an impure function (it runs once,
 /// before simulation).
 pub fn only_reads_files(name: &str) -> bool {
-    uses_files(name) && !writes_files(name)
+    matches!(
+        name,
+        "ModelicaIO_readMatrixSizes" | "ModelicaIO_readRealMatrix"
+    )
 }
 
 /// Whether `name` writes files (so it runs only where an effect may
 /// happen, never while a model is only translated).
 pub fn writes_files(name: &str) -> bool {
-    name == "ModelicaIO_writeRealMatrix"
+    matches!(
+        name,
+        "ModelicaIO_writeRealMatrix" | "ModelicaInternal_removeFile"
+    )
 }
 
 fn matrix_arg(v: &Value, rows: usize, cols: usize) -> Result<mat::Matrix, String> {
@@ -603,6 +625,16 @@ pub fn call_with_files(
         Ok(arg(args, k, name)?.str()?.to_owned())
     };
     let file = s(args, 0)?;
+    match name {
+        "ModelicaInternal_stat" => return Ok(Some(Value::Integer(files.file_type(&file)?))),
+        "ModelicaInternal_removeFile" => {
+            files.remove_file(&file)?;
+            return Ok(None);
+        }
+        // Files are read whole, never kept open: nothing to close.
+        "ModelicaStreams_closeFile" => return Ok(None),
+        _ => {}
+    }
     let matrix = s(args, 1)?;
     let in_file = |e: String| format!("{e} (matrix `{matrix}`, file `{file}`)");
     let size = |args: &[Value], k: usize| -> Result<usize, String> {
@@ -829,7 +861,10 @@ pub fn call(name: &str, args: &mut [Value], objects: &Objects) -> Result<Option<
         }
         "ModelicaIO_readMatrixSizes"
         | "ModelicaIO_readRealMatrix"
-        | "ModelicaIO_writeRealMatrix" => {
+        | "ModelicaIO_writeRealMatrix"
+        | "ModelicaInternal_stat"
+        | "ModelicaInternal_removeFile"
+        | "ModelicaStreams_closeFile" => {
             return match &objects.files {
                 Some(SharedFiles(f)) => call_with_files(name, args, objects, f.as_ref()),
                 None => call_with_files(name, args, objects, &NoFiles),
@@ -893,6 +928,39 @@ mod tests {
             self.0.borrow_mut().insert(name.into(), bytes.to_vec());
             Ok(())
         }
+        fn file_type(&self, name: &str) -> Result<i64, String> {
+            Ok(if self.0.borrow().contains_key(name) {
+                2
+            } else {
+                1
+            })
+        }
+        fn remove_file(&self, name: &str) -> Result<(), String> {
+            self.0.borrow_mut().remove(name);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn stat_and_remove_file_go_through_files() {
+        let files = MemFiles::default();
+        let objects = Objects::new();
+        let mut stat = |files: &MemFiles| {
+            call_with_files(
+                "ModelicaInternal_stat",
+                &mut [Value::String("a.mat".into())],
+                &objects,
+                files,
+            )
+            .unwrap()
+        };
+        assert_eq!(stat(&files), Some(Value::Integer(1)));
+        files.write_bytes("a.mat", b"x").unwrap();
+        assert_eq!(stat(&files), Some(Value::Integer(2)));
+        let mut args = [Value::String("a.mat".into())];
+        call_with_files("ModelicaInternal_removeFile", &mut args, &objects, &files).unwrap();
+        assert_eq!(stat(&files), Some(Value::Integer(1)));
+        assert!(call("ModelicaInternal_removeFile", &mut args, &objects).is_err());
     }
 
     #[test]

@@ -2175,6 +2175,23 @@ impl<'a> Ctx<'a> {
     /// their simple names.
     pub(crate) fn function_variables(&mut self, inst: &InstRef<'a>) -> R<Vec<flat::Variable>> {
         let members = self.members(inst);
+        // An input's binding is a default for a missing argument (MLS
+        // 12.4.1), not its value: a size that reads an input with a
+        // default (`fA[n, if size(phases, 1) == 0 then 2 else 3]` with
+        // `phases[:] = fill(0.0, 0)`) depends on the call.
+        let defaults: Vec<String> = members
+            .list
+            .iter()
+            .filter_map(|m| match m {
+                Member::Component(c)
+                    if c.causality() == Some(ast::Causality::Input)
+                        && c.modifier.binding.is_some() =>
+                {
+                    Some(c.name.clone())
+                }
+                _ => None,
+            })
+            .collect();
         let mut out = Vec::new();
         for m in &members.list {
             let Member::Component(c) = m else { continue };
@@ -2186,11 +2203,17 @@ impl<'a> Ctx<'a> {
                 continue;
             };
             let sc = Scope::new(&c.owner);
+            let mut masked = Scope::new(&c.owner);
+            for d in &defaults {
+                masked
+                    .iters
+                    .push((d.clone(), Some(crate::eval::Value::Undef)));
+            }
             let mut dims = Vec::new();
             for s in c.subscripts() {
                 dims.push(match s {
                     ast::Subscript::Colon { .. } => flat::Dim::Colon,
-                    ast::Subscript::Expr(e) => match self.eval_dim(e, &sc) {
+                    ast::Subscript::Expr(e) => match self.eval_dim(e, &masked) {
                         Some(n) => flat::Dim::Fixed(n as u64),
                         None => match self.expr(e, &sc) {
                             Ok(x) => flat::Dim::Expr(x),

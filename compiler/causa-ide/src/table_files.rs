@@ -191,6 +191,23 @@ impl causa_extfun::Files for LoaderFiles {
         Ok(path.to_string_lossy().into_owned())
     }
 
+    fn file_type(&self, name: &str) -> Result<i64, String> {
+        let path = self.write_path(name)?;
+        Ok(match std::fs::symlink_metadata(&path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => 1,
+            Err(e) => return Err(format!("the file `{}`: {e}", path.display())),
+            Ok(m) if m.is_file() => 2,
+            Ok(m) if m.is_dir() => 3,
+            Ok(_) => 4,
+        })
+    }
+
+    fn remove_file(&self, name: &str) -> Result<(), String> {
+        let path = self.write_path(name)?;
+        std::fs::remove_file(&path)
+            .map_err(|e| format!("the file `{}` cannot be removed: {e}", path.display()))
+    }
+
     #[allow(
         clippy::disallowed_methods,
         reason = "a trusted run's own output files, not model sources"
