@@ -945,7 +945,7 @@ mod tests {
     fn stat_and_remove_file_go_through_files() {
         let files = MemFiles::default();
         let objects = Objects::new();
-        let mut stat = |files: &MemFiles| {
+        let stat = |files: &MemFiles| {
             call_with_files(
                 "ModelicaInternal_stat",
                 &mut [Value::String("a.mat".into())],
