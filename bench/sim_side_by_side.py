@@ -13,9 +13,16 @@ Measurement only: Rumoca 0.10.2 (pip) is the peer; no code is taken from it.
          `load`s the model's file, then `simulate()` (experiment annotation); compile =
          up to the loaded model, simulate = the `simulate` call.
 
+  --warm: compile in a warm session as well. rumoca: one process, one
+         Session, Blocks.Examples.PID_Controller loaded first untimed (the
+         library is then loaded), then each model's `load` timed; causa: the same models'
+         flatten + dae + solve seconds from COVERAGE.json, which `causa
+         coverage` measures in one session.
+
 Usage:
     python3 bench/sim_side_by_side.py --coverage COVERAGE.json [--msl DIR]
-        [--causa target/release/causa] [--max N] [--per-bin K] [--timeout S] [--json OUT]
+        [--causa target/release/causa] [--max N] [--per-bin K] [--timeout S]
+        [--warm] [--json OUT]
 The model list is the examples that simulate in COVERAGE.json
 (`causa coverage --simulate --json`).
 """
@@ -42,6 +49,27 @@ t1 = time.perf_counter()
 m.simulate()  # the experiment annotation's settings
 t2 = time.perf_counter()
 print(json.dumps({"compile": t1 - t0, "simulate": t2 - t1}))
+"""
+
+RUMOCA_WARM = r"""
+import json, sys, time
+import rumoca
+msl, items = sys.argv[1], json.loads(sys.argv[2])
+s = rumoca.Session(roots=[msl])
+out = {}
+# The library is loaded by a first model that is not timed.
+try:
+    s.load(sys.argv[3], model=sys.argv[4])
+except Exception:
+    pass
+for path, model in items:
+    t = time.perf_counter()
+    try:
+        s.load(path, model=model)
+        out[model] = time.perf_counter() - t
+    except Exception as e:
+        out[model] = None
+print(json.dumps(out))
 """
 
 BINS = [(1, 9), (10, 24), (25, 49), (50, 99), (100, 249), (250, 10**9)]
@@ -114,6 +142,7 @@ def main():
         help="take at most this many simulating examples from each equation bin (spread over the list) instead of the first --max",
     )
     ap.add_argument("--timeout", type=float, default=120)
+    ap.add_argument("--warm", action="store_true", help="also compare compile times in a warm session")
     ap.add_argument("--json")
     a = ap.parse_args()
     cov = json.load(open(a.coverage))
@@ -153,6 +182,27 @@ def main():
             r["rumoca"]["simulate"] / max(r["causa"]["simulate"], 1e-6) for r in b
         )
         print(f"  {lo:>4}-{hi if hi < 10**9 else '':<4} n={len(b):3d}  fresh-process ratio (rumoca/causa) median {cold:7.1f}x  simulate-call ratio median {sim:7.1f}x")
+    if a.warm and both:
+        items = [[file_of(a.msl, r["model"]), r["model"]] for r in both]
+        warmup = "Modelica.Blocks.Examples.PID_Controller"
+        p = subprocess.run([sys.executable, "-c", RUMOCA_WARM, a.msl, json.dumps(items),
+                            file_of(a.msl, warmup), warmup],
+                           capture_output=True, text=True, timeout=a.timeout * len(items))
+        warm = json.loads(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 else {}
+        by_name = {m["name"]: m for m in cov["models"]}
+        print("\nwarm session compile (rumoca Session.load vs causa coverage flatten + dae + solve):")
+        for r in both:
+            m = by_name[r["model"]]
+            ph = dict((k, v) for k, v in m.get("phase_seconds", []))
+            c = (m.get("flatten_seconds") or 0) + ph.get("dae", 0) + ph.get("solve", 0)
+            r["warm"] = {"causa": c, "rumoca": warm.get(r["model"])}
+            print(f"  {r['model']:70s} causa {c:8.4f}s rumoca {warm.get(r['model']) or float('nan'):8.3f}s")
+        for lo, hi in BINS:
+            b = [r for r in both if lo <= r["equations"] <= hi and r["warm"]["rumoca"] and r["warm"]["causa"] > 0]
+            if not b:
+                continue
+            ratio = statistics.median(r["warm"]["rumoca"] / r["warm"]["causa"] for r in b)
+            print(f"  {lo:>4}-{hi if hi < 10**9 else '':<4} n={len(b):3d}  warm compile ratio (rumoca/causa) median {ratio:7.1f}x")
     if a.json:
         json.dump(rows, open(a.json, "w"), indent=1)
 
