@@ -599,8 +599,17 @@ impl<'a> Ctx<'a> {
                         var,
                         Some(ast::Variability::Constant | ast::Variability::Parameter)
                     ) || root.kind == ScopeKind::Package;
-                    if member.prefixes.outer && !member.prefixes.inner {
-                        let (m, rt) = self.find_inner(member, root)?;
+                    // Through an `outer` element to its `inner`; a local
+                    // reference to an `inner outer` one is to its outer
+                    // part (MLS 5.4).
+                    let through = member.prefixes.outer && (!member.prefixes.inner || i == 0);
+                    let enclosing = if through {
+                        self.find_inner(member, root)
+                    } else {
+                        None
+                    };
+                    if through && (enclosing.is_some() || !member.prefixes.inner) {
+                        let (m, rt) = enclosing?;
                         found = Found::Component {
                             member: m,
                             root: rt,

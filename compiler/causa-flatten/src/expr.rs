@@ -759,6 +759,13 @@ impl<'a> Ctx<'a> {
                 ));
                 return Err(());
             }
+            // A local reference to an `inner outer` element is to its
+            // outer part (MLS 5.4).
+            if i == 0
+                && let Some(t) = self.outer_parts.get(&path)
+            {
+                path = t.clone();
+            }
             // Follow `outer` aliases.
             let mut guard = 0;
             while let Some(Node::Alias(t)) = self.nodes.get(&path) {
@@ -1053,7 +1060,7 @@ impl<'a> Ctx<'a> {
             return Err(());
         };
         let mut found = found;
-        for p in &r.parts[1..] {
+        for (i, p) in r.parts[1..].iter().enumerate() {
             found = match found {
                 Found::Class(c) => match self.class_member(&c, &p.name.name) {
                     Some(f) => f,
@@ -1064,12 +1071,14 @@ impl<'a> Ctx<'a> {
                 },
                 Found::Component { member, root } => {
                     // `medium.f(...)`: a function of a component's class;
-                    // through an `outer` component, of its `inner` (MLS 5.4).
-                    let (member, root) = if member.prefixes.outer && !member.prefixes.inner {
-                        self.find_inner(&member, &root).unwrap_or((member, root))
-                    } else {
-                        (member, root)
-                    };
+                    // through an `outer` component, of its `inner`, also
+                    // for a local `inner outer` one (MLS 5.4).
+                    let (member, root) =
+                        if member.prefixes.outer && (!member.prefixes.inner || i == 0) {
+                            self.find_inner(&member, &root).unwrap_or((member, root))
+                        } else {
+                            (member, root)
+                        };
                     match self
                         .component_inst(&member, &root, &[])
                         .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
@@ -1738,7 +1747,7 @@ impl<'a> Ctx<'a> {
             .clone()
             .unwrap_or_default();
         let mut paths = vec![prefix];
-        for part in &r.parts {
+        for (i, part) in r.parts.iter().enumerate() {
             let mut next = Vec::new();
             for p in &paths {
                 let mut path = if p.is_empty() {
@@ -1746,6 +1755,12 @@ impl<'a> Ctx<'a> {
                 } else {
                     format!("{p}.{}", part.name.name)
                 };
+                // A local `inner outer` element: its outer part (MLS 5.4).
+                if i == 0
+                    && let Some(t) = self.outer_parts.get(&path)
+                {
+                    path = t.clone();
+                }
                 let mut guard = 0;
                 while let Some(Node::Alias(t)) = self.nodes.get(&path) {
                     path = t.clone();

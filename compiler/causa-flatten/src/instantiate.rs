@@ -101,6 +101,10 @@ pub(crate) struct Ctx<'a> {
     /// The names of the added `inner` elements and their classes.
     pub added_inners: HashMap<String, String>,
     pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
+    /// The path of each `inner outer` element and the path of the enclosing
+    /// `inner` its outer part stands for: local references to the element
+    /// go there, while the elements below it see its inner part (MLS 5.4).
+    pub outer_parts: HashMap<String, String>,
     pub disabled: HashSet<String>,
     pub stream_flow: HashMap<String, String>,
     pub equations: Vec<flat::Equation>,
@@ -218,6 +222,7 @@ impl<'a> Ctx<'a> {
             dropped: HashSet::new(),
             bus_reads: Vec::new(),
             inners: HashMap::new(),
+            outer_parts: HashMap::new(),
             disabled: HashSet::new(),
             stream_flow: HashMap::new(),
             equations: Vec::new(),
@@ -753,6 +758,13 @@ impl<'a> Ctx<'a> {
                 self.outers.push((prefix, c.name.clone(), c.decl.span));
             }
             return;
+        }
+        if c.prefixes.outer
+            && let Some((inner, root)) = self.find_inner(c, parent)
+            && let Some(root_prefix) = &root.prefix
+        {
+            self.outer_parts
+                .insert(prefix.clone(), join(root_prefix, &inner.name));
         }
         let owner_scope = Scope::new(&c.owner);
         if let Some(cond) = &c.decl.condition {
