@@ -855,8 +855,8 @@ impl<'a> Expander<'a> {
                 branches,
                 else_branch,
             } => {
-                // Each branch assigns the same variables: one conditional
-                // assignment per variable.
+                // Each branch assigns the same variables, in any order
+                // (MLS 8.3.5.1): one conditional assignment per variable.
                 let mut else_actions = Vec::new();
                 for e in else_branch {
                     self.when_body(e, &mut else_actions)?;
@@ -870,19 +870,29 @@ impl<'a> Expander<'a> {
                     }
                     conds.push((c, acts));
                 }
-                for (k, a) in else_actions.iter().enumerate() {
+                let unmatched = || err("an if-equation with unmatched branches".into());
+                for (_, acts) in &conds {
+                    if acts.len() != else_actions.len() {
+                        return Err(unmatched());
+                    }
+                }
+                for a in &else_actions {
                     let WhenAction::Assign { target, value, .. } = a else {
                         return Err(err("a conditional reinit".into()));
                     };
                     let mut bs = Vec::new();
                     for (c, acts) in &conds {
-                        match acts.get(k) {
-                            Some(WhenAction::Assign {
+                        let mut assigned = acts.iter().filter_map(|b| match b {
+                            WhenAction::Assign {
                                 target: t,
                                 value: v,
                                 ..
-                            }) if t == target => bs.push((c.clone(), v.clone())),
-                            _ => return Err(err("an if-equation with unmatched branches".into())),
+                            } if t == target => Some(v),
+                            _ => None,
+                        });
+                        match (assigned.next(), assigned.next()) {
+                            (Some(v), None) => bs.push((c.clone(), v.clone())),
+                            _ => return Err(unmatched()),
                         }
                     }
                     actions.push(WhenAction::Assign {
