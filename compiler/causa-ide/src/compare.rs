@@ -4,11 +4,13 @@
 //! The metric is the simulation issue's: per channel, the time-averaged
 //! absolute deviation (trapezoidal over the reference times, the result
 //! interpolated linearly; at an event, where a series has two rows at one
-//! time, the right limit) divided by the reference's 5–95 % span, `e`,
-//! mapped to `ê = e / (1 + e)`. A channel is *high* at `ê ≤ 0.05`, *near* at
-//! `ê ≤ 0.20`, otherwise *deviating*; a channel missing from the result is
-//! deviating. A model agrees with ≥ 80 % high and ≤ 1 % deviating channels,
-//! or ≥ 90 % high-or-near and ≤ 10 % deviating.
+//! time, the right limit) divided by the reference's 5–95 % span (by its
+//! peak magnitude when that span is zero up to rounding, below 1e-9 of the
+//! peak: a constant channel), `e`, mapped to `ê = e / (1 + e)`. A channel
+//! is *high* at `ê ≤ 0.05`, *near* at `ê ≤ 0.20`, otherwise *deviating*;
+//! a channel missing from the result is deviating. A model agrees with
+//! ≥ 80 % high and ≤ 1 % deviating channels, or ≥ 90 % high-or-near and
+//! ≤ 10 % deviating.
 
 use crate::simulate::SimResult;
 
@@ -150,9 +152,13 @@ pub fn channel_error(st: &[f64], sv: &[f64], rt: &[f64], rv: &[f64]) -> (f64, f6
     // A deviation at the level of rounding (a reference channel that is
     // zero up to noise such as 1e-38, and a result that is exactly zero)
     // is none, whatever the span of that noise.
+    // A channel whose 5-95 % span is at the level of rounding (a mean
+    // that stays at one value after its first sample, varying in its
+    // twelfth digit) has no span to normalise by: like a constant
+    // channel, its deviation is relative to its magnitude.
     let e = if mean_dev <= 1e-12 * (1.0 + peak) {
         0.0
-    } else if span > 0.0 {
+    } else if span > 1e-9 * peak {
         mean_dev / span
     } else {
         mean_dev / (peak + 1e-12)
@@ -236,6 +242,33 @@ mod tests {
         // A small channel that is not noise still counts its deviation.
         let small: Vec<f64> = t.iter().map(|x| 1e-6 * x).collect();
         assert!(channel_error(&t, &zero, &t, &small).0 > 0.2);
+    }
+
+    #[test]
+    fn a_span_at_rounding_level_is_no_span() {
+        // Zero until the first sample, then one value up to rounding.
+        let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.01).collect();
+        let r: Vec<f64> = t
+            .iter()
+            .map(|&x| {
+                if x < 0.03 {
+                    0.0
+                } else {
+                    257.3 + 1e-12 * (37.0 * x).sin()
+                }
+            })
+            .collect();
+        // A result 1e-7 off relatively is high agreement ...
+        let close: Vec<f64> = r.iter().map(|v| v * (1.0 - 1e-7)).collect();
+        assert!(channel_error(&t, &close, &t, &r).0 < 1e-6);
+        // ... one 10 % off deviates.
+        let far: Vec<f64> = r.iter().map(|v| v * 0.9).collect();
+        let e = channel_error(&t, &far, &t, &r).0;
+        assert!(e > 0.05 && e < 0.2, "{e}");
+        // A span well above rounding still normalises.
+        let ramp: Vec<f64> = t.iter().map(|&x| 257.3 + 1e-3 * x).collect();
+        let shifted: Vec<f64> = ramp.iter().map(|v| v + 1e-3).collect();
+        assert!(channel_error(&t, &shifted, &t, &ramp).0 > 0.5);
     }
 
     #[test]

@@ -686,6 +686,21 @@ impl Driver {
             for &i in indicators {
                 s.d[i] = 0.0;
             }
+            // MLS 8.6: at an event the whole system is solved with the new
+            // discrete values before the next pass reads it, so the
+            // residual form's algebraic unknowns (an ideal switch's `s`)
+            // follow a changed mode within the same instant: the next
+            // pass sees their new values (a diode that turns off when a
+            // transistor turns on), and the right limit recorded is
+            // consistent. A mode on the way to the fixed point may have no
+            // solution: the old values stay, and the restart solves the
+            // final one (reporting a failure there).
+            if s.form == Form::Dae && s.nr > 0 {
+                let saved = u.to_vec();
+                if crate::algebraic::newton_from(&mut s, t, u, nx).is_err() {
+                    u.copy_from_slice(&saved);
+                }
+            }
         }
         if !converged {
             let named: Vec<&(String, Option<causa_base::Span>)> = changing
