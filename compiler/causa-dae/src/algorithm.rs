@@ -168,10 +168,9 @@ impl<'a> Expander<'a> {
             let mut out_branches = Vec::new();
             for (c, body) in branches {
                 let items = self.expand(c).map_err(&err)?;
-                let condition = items
-                    .into_iter()
-                    .reduce(|a, b| sym::bin(causa_ir::ast::BinaryOp::Or, a, b))
-                    .ok_or_else(|| err("an empty when condition".into()))?;
+                if items.is_empty() {
+                    return Err(err("an empty when condition".into()));
+                }
                 *self.when_actions.borrow_mut() = Some(Vec::new());
                 let values = self.run_section(body, true);
                 let mut actions = self.when_actions.borrow_mut().take().unwrap_or_default();
@@ -196,11 +195,15 @@ impl<'a> Expander<'a> {
                         });
                     }
                 }
-                out_branches.push(WhenBranch {
-                    condition,
-                    actions,
-                    span: s.span,
-                });
+                // MLS 8.3.5.1: one branch per element of a vector
+                // condition, each with its own edge (as for when-equations).
+                for condition in items {
+                    out_branches.push(WhenBranch {
+                        condition,
+                        actions: actions.clone(),
+                        span: s.span,
+                    });
+                }
             }
             whens.push(WhenEq {
                 branches: out_branches,

@@ -554,23 +554,27 @@ impl<'a> Expander<'a> {
                 let mut out_branches = Vec::new();
                 for (c, body) in branches {
                     let items = self.expand(c).map_err(err)?;
-                    let mut cond = None;
-                    for i in items {
-                        cond = Some(match cond {
-                            None => i,
-                            Some(prev) => sym::bin(BinaryOp::Or, prev, i),
-                        });
+                    if items.is_empty() {
+                        return Err(err("an empty when condition".into()));
                     }
-                    let condition = cond.ok_or_else(|| err("an empty when condition".into()))?;
                     let mut actions = Vec::new();
                     for e in body {
                         self.when_body(e, &mut actions)?;
                     }
-                    out_branches.push(WhenBranch {
-                        condition,
-                        actions,
-                        span,
-                    });
+                    // MLS 8.3.5.1: a vector condition activates the clause
+                    // when any of its elements becomes true, each element
+                    // with its own edge. One branch per element with the
+                    // same body is exactly that: a later element's branch
+                    // runs on its own edge unless an earlier one's fired.
+                    // (`{c1, c2}` as `c1 or c2` missed the edge of `c2`
+                    // while `c1` was still true.)
+                    for condition in items {
+                        out_branches.push(WhenBranch {
+                            condition,
+                            actions: actions.clone(),
+                            span,
+                        });
+                    }
                 }
                 whens.push(WhenEq {
                     branches: out_branches,
