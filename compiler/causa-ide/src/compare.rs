@@ -5,8 +5,9 @@
 //! absolute deviation (trapezoidal over the reference times, the result
 //! interpolated linearly; at an event, where a series has two rows at one
 //! time, the right limit) divided by the reference's 5–95 % span (by its
-//! peak magnitude when that span is zero up to rounding, below 1e-9 of the
-//! peak: a constant channel), `e`, mapped to `ê = e / (1 + e)`. A channel
+//! peak magnitude when that span is zero up to the single-precision
+//! rounding of many references, below 1e-6 of the peak: a constant
+//! channel), `e`, mapped to `ê = e / (1 + e)`. A channel
 //! is *high* at `ê ≤ 0.05`, *near* at `ê ≤ 0.20`, otherwise *deviating*;
 //! a channel missing from the result is deviating. A model agrees with
 //! ≥ 80 % high and ≤ 1 % deviating channels, or ≥ 90 % high-or-near and
@@ -154,11 +155,13 @@ pub fn channel_error(st: &[f64], sv: &[f64], rt: &[f64], rv: &[f64]) -> (f64, f6
     // is none, whatever the span of that noise.
     // A channel whose 5-95 % span is at the level of rounding (a mean
     // that stays at one value after its first sample, varying in its
-    // twelfth digit) has no span to normalise by: like a constant
-    // channel, its deviation is relative to its magnitude.
+    // last printed digits) has no span to normalise by: like a constant
+    // channel, its deviation is relative to its magnitude. MAP-LIB writes
+    // many references in single precision (`19.999996`, `9.9999997e-05`),
+    // so rounding is up to about 1e-6 of the peak (16 float32 ulps).
     let e = if mean_dev <= 1e-12 * (1.0 + peak) {
         0.0
-    } else if span > 1e-9 * peak {
+    } else if span > 1e-6 * peak {
         mean_dev / span
     } else {
         mean_dev / (peak + 1e-12)
@@ -246,7 +249,8 @@ mod tests {
 
     #[test]
     fn a_span_at_rounding_level_is_no_span() {
-        // Zero until the first sample, then one value up to rounding.
+        // Zero until the first sample, then one value up to the rounding
+        // of a single-precision reference (19.999996 … 19.999998).
         let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.01).collect();
         let r: Vec<f64> = t
             .iter()
@@ -254,7 +258,7 @@ mod tests {
                 if x < 0.03 {
                     0.0
                 } else {
-                    257.3 + 1e-12 * (37.0 * x).sin()
+                    20.0 - 2e-6 * (37.0 * x).sin().abs()
                 }
             })
             .collect();
@@ -266,7 +270,7 @@ mod tests {
         let e = channel_error(&t, &far, &t, &r).0;
         assert!(e > 0.05 && e < 0.2, "{e}");
         // A span well above rounding still normalises.
-        let ramp: Vec<f64> = t.iter().map(|&x| 257.3 + 1e-3 * x).collect();
+        let ramp: Vec<f64> = t.iter().map(|&x| 20.0 + 1e-3 * x).collect();
         let shifted: Vec<f64> = ramp.iter().map(|v| v + 1e-3).collect();
         assert!(channel_error(&t, &shifted, &t, &ramp).0 > 0.5);
     }
