@@ -554,23 +554,27 @@ impl<'a> Expander<'a> {
                 let mut out_branches = Vec::new();
                 for (c, body) in branches {
                     let items = self.expand(c).map_err(err)?;
-                    let mut cond = None;
-                    for i in items {
-                        cond = Some(match cond {
-                            None => i,
-                            Some(prev) => sym::bin(BinaryOp::Or, prev, i),
-                        });
+                    if items.is_empty() {
+                        return Err(err("an empty when condition".into()));
                     }
-                    let condition = cond.ok_or_else(|| err("an empty when condition".into()))?;
                     let mut actions = Vec::new();
                     for e in body {
                         self.when_body(e, &mut actions)?;
                     }
-                    out_branches.push(WhenBranch {
-                        condition,
-                        actions,
-                        span,
-                    });
+                    // MLS 8.3.5.1: a vector condition activates the clause
+                    // when any of its elements becomes true, each element
+                    // with its own edge. One branch per element with the
+                    // same body is exactly that: a later element's branch
+                    // runs on its own edge unless an earlier one's fired.
+                    // (`{c1, c2}` as `c1 or c2` missed the edge of `c2`
+                    // while `c1` was still true.)
+                    for condition in items {
+                        out_branches.push(WhenBranch {
+                            condition,
+                            actions: actions.clone(),
+                            span,
+                        });
+                    }
                 }
                 whens.push(WhenEq {
                     branches: out_branches,
@@ -855,8 +859,8 @@ impl<'a> Expander<'a> {
                 branches,
                 else_branch,
             } => {
-                // Each branch assigns the same variables: one conditional
-                // assignment per variable.
+                // Each branch assigns the same variables, in any order
+                // (MLS 8.3.5.1): one conditional assignment per variable.
                 let mut else_actions = Vec::new();
                 for e in else_branch {
                     self.when_body(e, &mut else_actions)?;
@@ -870,19 +874,29 @@ impl<'a> Expander<'a> {
                     }
                     conds.push((c, acts));
                 }
-                for (k, a) in else_actions.iter().enumerate() {
+                let unmatched = || err("an if-equation with unmatched branches".into());
+                for (_, acts) in &conds {
+                    if acts.len() != else_actions.len() {
+                        return Err(unmatched());
+                    }
+                }
+                for a in &else_actions {
                     let WhenAction::Assign { target, value, .. } = a else {
                         return Err(err("a conditional reinit".into()));
                     };
                     let mut bs = Vec::new();
                     for (c, acts) in &conds {
-                        match acts.get(k) {
-                            Some(WhenAction::Assign {
+                        let mut assigned = acts.iter().filter_map(|b| match b {
+                            WhenAction::Assign {
                                 target: t,
                                 value: v,
                                 ..
-                            }) if t == target => bs.push((c.clone(), v.clone())),
-                            _ => return Err(err("an if-equation with unmatched branches".into())),
+                            } if t == target => Some(v),
+                            _ => None,
+                        });
+                        match (assigned.next(), assigned.next()) {
+                            (Some(v), None) => bs.push((c.clone(), v.clone())),
+                            _ => return Err(unmatched()),
                         }
                     }
                     actions.push(WhenAction::Assign {

@@ -12,7 +12,8 @@
 //! arguments and gives their partial derivatives (the run-time path of
 //! the simulator's call instruction).
 //!
-//! Invariants: no IO; a table file arrives as text through [`Files`], and
+//! Invariants: no IO; a file arrives as text or bytes through [`Files`]
+//! (and a written one leaves through it), and
 //! [`construct`] returns the constructor's arguments with the file's
 //! matrix in place of the file name, so a table object can be rebuilt
 //! without the file. Bad input is an `Err` with a message, never a panic.
@@ -20,6 +21,7 @@
 pub mod fft;
 pub mod interp;
 pub mod lapack;
+pub mod mat;
 pub mod random;
 pub mod strings;
 pub mod tablefile;
@@ -96,10 +98,47 @@ impl Value {
     }
 }
 
-/// Reads the files that tables name (the caller resolves the name, e.g.
-/// a `modelica://` URI, and enforces what may be read).
+/// Reads the files that tables and `ModelicaIO` name, and writes the ones
+/// `ModelicaIO_writeRealMatrix` writes (the caller resolves the name, e.g.
+/// a `modelica://` URI, and enforces what may be read or written,
+/// DESIGN.md "Trust").
 pub trait Files {
     fn read_text(&self, name: &str) -> Result<String, String>;
+
+    /// A binary file (a MAT file).
+    fn read_bytes(&self, name: &str) -> Result<Vec<u8>, String> {
+        self.read_text(name).map(String::into_bytes)
+    }
+
+    /// The file name a `modelica://` URI (or a plain file name) stands
+    /// for (MLS 13.5; what `Modelica.Utilities.Files.loadResource` returns).
+    fn resolve_uri(&self, uri: &str) -> Result<String, String> {
+        Err(format!("the URI `{uri}` cannot be resolved here"))
+    }
+
+    /// The kind of the file `name`, MSL's `Types.FileType`: 1 no file,
+    /// 2 regular file, 3 directory, 4 special file (`ModelicaInternal_stat`).
+    fn file_type(&self, name: &str) -> Result<i64, String> {
+        Err(format!("the file `{name}` cannot be inspected here"))
+    }
+
+    /// Removes a file [`Files::write_bytes`] may write.
+    fn remove_file(&self, name: &str) -> Result<(), String> {
+        Err(format!("the file `{name}` cannot be removed here"))
+    }
+
+    /// A file [`Files::write_bytes`] may have written, to append to it
+    /// (`None`: there is none).
+    fn read_written(&self, name: &str) -> Option<Vec<u8>> {
+        self.read_bytes(name).ok()
+    }
+
+    /// Creates or replaces a file; refused unless the caller allows it.
+    fn write_bytes(&self, name: &str, _bytes: &[u8]) -> Result<(), String> {
+        Err(format!(
+            "the file `{name}` cannot be written here (files are written only in a trusted simulation run)"
+        ))
+    }
 }
 
 /// No files: every table must be given inline.
@@ -125,6 +164,19 @@ pub struct Objects {
     objects: Vec<Object>,
     /// The impure random generator's state.
     pub impure: random::Impure,
+    /// The files a simulation's `ModelicaIO` calls read and write (none:
+    /// they fail; the caller decides what a run may touch).
+    pub files: Option<SharedFiles>,
+}
+
+/// [`Files`] shared by a simulation's function calls.
+#[derive(Clone)]
+pub struct SharedFiles(pub std::sync::Arc<dyn Files + Send + Sync>);
+
+impl std::fmt::Debug for SharedFiles {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SharedFiles")
+    }
 }
 
 impl Objects {
@@ -266,23 +318,33 @@ pub fn construct(
     let file = arg(&args, c.file, name)?.str()?.to_owned();
     if !is_no_name(&file) {
         let table_name = arg(&args, c.table_name, name)?.str()?.to_owned();
-        let text = files.read_text(&file)?;
-        let m = if file.to_ascii_lowercase().ends_with(".csv") {
-            let delim = match c.delimiter {
-                Some(k) => arg(&args, k, name)?.str()?.to_owned(),
-                None => ",".into(),
-            };
-            let header = match c.header_lines {
-                Some(k) => arg(&args, k, name)?.int()?.max(0) as usize,
-                None => 0,
-            };
-            tablefile::read_csv_matrix(&text, &delim, header)
-        } else if file.to_ascii_lowercase().ends_with(".mat") {
-            Err("MATLAB MAT-files are not supported yet (use the text format)".into())
+        let lower = file.to_ascii_lowercase();
+        let in_file = |e: String| format!("{e} (file `{file}`)");
+        let m = if lower.ends_with(".mat") {
+            let bytes = files.read_bytes(&file)?;
+            let m = mat::read_matrix(&bytes, &table_name).map_err(in_file)?;
+            tablefile::Matrix {
+                rows: m.rows,
+                cols: m.cols,
+                data: m.data,
+            }
         } else {
-            tablefile::read_text_matrix(&text, &table_name)
-        }
-        .map_err(|e| format!("{e} (file `{file}`)"))?;
+            let text = files.read_text(&file)?;
+            if lower.ends_with(".csv") {
+                let delim = match c.delimiter {
+                    Some(k) => arg(&args, k, name)?.str()?.to_owned(),
+                    None => ",".into(),
+                };
+                let header = match c.header_lines {
+                    Some(k) => arg(&args, k, name)?.int()?.max(0) as usize,
+                    None => 0,
+                };
+                tablefile::read_csv_matrix(&text, &delim, header)
+            } else {
+                tablefile::read_text_matrix(&text, &table_name)
+            }
+            .map_err(in_file)?
+        };
         args[c.table] = Value::Array {
             dims: vec![m.rows, m.cols],
             data: m.data,
@@ -494,6 +556,138 @@ pub fn is_impure(name: &str) -> bool {
     )
 }
 
+/// Whether `name` reads or writes files (the `ModelicaIO` matrix
+/// functions): [`call_with_files`] runs them.
+pub fn uses_files(name: &str) -> bool {
+    matches!(
+        name,
+        "ModelicaIO_readMatrixSizes"
+            | "ModelicaIO_readRealMatrix"
+            | "ModelicaIO_writeRealMatrix"
+            | "ModelicaInternal_stat"
+            | "ModelicaInternal_removeFile"
+            | "ModelicaStreams_closeFile"
+    )
+}
+
+/// Whether `function` (a Modelica function's qualified name) is
+/// `loadResource`, whose implementation is tool specific: it is
+/// [`Files::resolve_uri`].
+pub fn is_load_resource(function: &str) -> bool {
+    matches!(
+        function,
+        "Modelica.Utilities.Files.loadResource"
+            | "ModelicaServices.ExternalReferences.loadResource"
+    )
+}
+
+/// Whether `name` reads files and writes none: MLS 12.3 lets a
+/// parameter's binding call such an impure function (it runs once,
+/// before simulation).
+pub fn only_reads_files(name: &str) -> bool {
+    matches!(
+        name,
+        "ModelicaIO_readMatrixSizes" | "ModelicaIO_readRealMatrix"
+    )
+}
+
+/// Whether `name` writes files (so it runs only where an effect may
+/// happen, never while a model is only translated).
+pub fn writes_files(name: &str) -> bool {
+    matches!(
+        name,
+        "ModelicaIO_writeRealMatrix" | "ModelicaInternal_removeFile"
+    )
+}
+
+fn matrix_arg(v: &Value, rows: usize, cols: usize) -> Result<mat::Matrix, String> {
+    let data = v.elements()?;
+    if data.len() != rows * cols {
+        return Err(format!(
+            "the matrix has {} elements, not {rows}×{cols}",
+            data.len()
+        ));
+    }
+    Ok(mat::Matrix { rows, cols, data })
+}
+
+/// [`call`], with `files` for the functions that read or write them.
+pub fn call_with_files(
+    name: &str,
+    args: &mut [Value],
+    objects: &Objects,
+    files: &dyn Files,
+) -> Result<Option<Value>, String> {
+    if !uses_files(name) {
+        return call(name, args, objects);
+    }
+    let s = |args: &[Value], k: usize| -> Result<String, String> {
+        Ok(arg(args, k, name)?.str()?.to_owned())
+    };
+    let file = s(args, 0)?;
+    match name {
+        "ModelicaInternal_stat" => return Ok(Some(Value::Integer(files.file_type(&file)?))),
+        "ModelicaInternal_removeFile" => {
+            files.remove_file(&file)?;
+            return Ok(None);
+        }
+        // Files are read whole, never kept open: nothing to close.
+        "ModelicaStreams_closeFile" => return Ok(None),
+        _ => {}
+    }
+    let matrix = s(args, 1)?;
+    let in_file = |e: String| format!("{e} (matrix `{matrix}`, file `{file}`)");
+    let size = |args: &[Value], k: usize| -> Result<usize, String> {
+        usize::try_from(arg(args, k, name)?.int()?).map_err(|_| "a negative size".to_owned())
+    };
+    match name {
+        "ModelicaIO_readMatrixSizes" => {
+            // (fileName, matrixName, dim[2])
+            let (r, c) = mat::matrix_size(&files.read_bytes(&file)?, &matrix).map_err(in_file)?;
+            *args
+                .get_mut(2)
+                .ok_or("`ModelicaIO_readMatrixSizes` needs 3 arguments")? =
+                Value::int_array(&[r as i64, c as i64]);
+            Ok(None)
+        }
+        "ModelicaIO_readRealMatrix" => {
+            // (fileName, matrixName, matrix, nrow, ncol, verboseRead)
+            let (rows, cols) = (size(args, 3)?, size(args, 4)?);
+            let m = mat::read_matrix(&files.read_bytes(&file)?, &matrix).map_err(in_file)?;
+            if (m.rows, m.cols) != (rows, cols) {
+                return Err(in_file(format!(
+                    "the matrix is {}×{}, not {rows}×{cols} as asked",
+                    m.rows, m.cols
+                )));
+            }
+            *args
+                .get_mut(2)
+                .ok_or("`ModelicaIO_readRealMatrix` needs 6 arguments")? = Value::Array {
+                dims: vec![rows, cols],
+                data: m.data,
+            };
+            Ok(None)
+        }
+        _ => {
+            // (fileName, matrixName, matrix, nrow, ncol, append, format)
+            let (rows, cols) = (size(args, 3)?, size(args, 4)?);
+            let m = matrix_arg(&arg(args, 2, name)?, rows, cols).map_err(in_file)?;
+            let append = arg(args, 5, name)?.num()? != 0.0;
+            let version = mat::Version::from_format(&s(args, 6)?).map_err(in_file)?;
+            // Appending to a file that does not exist creates it (MSL).
+            let existing = if append {
+                files.read_written(&file)
+            } else {
+                None
+            };
+            let bytes =
+                mat::write_matrix(existing.as_deref(), &matrix, &m, version).map_err(in_file)?;
+            files.write_bytes(&file, &bytes)?;
+            Ok(Some(Value::Boolean(true)))
+        }
+    }
+}
+
 /// Runs an external function on its external arguments. `args` are updated
 /// in place for arguments the function writes (output arguments, as C
 /// passes them by pointer; the caller gives them their current value);
@@ -665,7 +859,18 @@ pub fn call(name: &str, args: &mut [Value], objects: &Objects) -> Result<Option<
             set(args, 7, Value::Integer(info))?;
             None
         }
-        "ModelicaIO_writeRealMatrix" | "ModelicaInternal_print" => {
+        "ModelicaIO_readMatrixSizes"
+        | "ModelicaIO_readRealMatrix"
+        | "ModelicaIO_writeRealMatrix"
+        | "ModelicaInternal_stat"
+        | "ModelicaInternal_removeFile"
+        | "ModelicaStreams_closeFile" => {
+            return match &objects.files {
+                Some(SharedFiles(f)) => call_with_files(name, args, objects, f.as_ref()),
+                None => call_with_files(name, args, objects, &NoFiles),
+            };
+        }
+        "ModelicaInternal_print" => {
             return Err(format!(
                 "`{name}` writes files, which Causa does not do yet"
             ));
@@ -703,6 +908,159 @@ mod tests {
             Value::String(",".into()),
             Value::Integer(0),
         ]
+    }
+
+    /// Files in memory that may be written.
+    #[derive(Default)]
+    struct MemFiles(std::cell::RefCell<std::collections::HashMap<String, Vec<u8>>>);
+    impl Files for MemFiles {
+        fn read_text(&self, name: &str) -> Result<String, String> {
+            Err(format!("no text file {name}"))
+        }
+        fn read_bytes(&self, name: &str) -> Result<Vec<u8>, String> {
+            self.0
+                .borrow()
+                .get(name)
+                .cloned()
+                .ok_or_else(|| format!("no file {name}"))
+        }
+        fn write_bytes(&self, name: &str, bytes: &[u8]) -> Result<(), String> {
+            self.0.borrow_mut().insert(name.into(), bytes.to_vec());
+            Ok(())
+        }
+        fn file_type(&self, name: &str) -> Result<i64, String> {
+            Ok(if self.0.borrow().contains_key(name) {
+                2
+            } else {
+                1
+            })
+        }
+        fn remove_file(&self, name: &str) -> Result<(), String> {
+            self.0.borrow_mut().remove(name);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn stat_and_remove_file_go_through_files() {
+        let files = MemFiles::default();
+        let objects = Objects::new();
+        let stat = |files: &MemFiles| {
+            call_with_files(
+                "ModelicaInternal_stat",
+                &mut [Value::String("a.mat".into())],
+                &objects,
+                files,
+            )
+            .unwrap()
+        };
+        assert_eq!(stat(&files), Some(Value::Integer(1)));
+        files.write_bytes("a.mat", b"x").unwrap();
+        assert_eq!(stat(&files), Some(Value::Integer(2)));
+        let mut args = [Value::String("a.mat".into())];
+        call_with_files("ModelicaInternal_removeFile", &mut args, &objects, &files).unwrap();
+        assert_eq!(stat(&files), Some(Value::Integer(1)));
+        assert!(call("ModelicaInternal_removeFile", &mut args, &objects).is_err());
+    }
+
+    #[test]
+    fn modelica_io_writes_appends_and_reads_a_matrix() {
+        let files = MemFiles::default();
+        let objects = Objects::new();
+        let a = Value::Array {
+            dims: vec![2, 2],
+            data: vec![1.0, 2.0, 3.0, 4.0],
+        };
+        let write = |name: &str, append: bool, format: &str| {
+            let mut args = vec![
+                Value::String("m.mat".into()),
+                Value::String(name.into()),
+                a.clone(),
+                Value::Integer(2),
+                Value::Integer(2),
+                Value::Boolean(append),
+                Value::String(format.into()),
+            ];
+            call_with_files("ModelicaIO_writeRealMatrix", &mut args, &objects, &files)
+        };
+        assert_eq!(write("A", false, "6").unwrap(), Some(Value::Boolean(true)));
+        assert_eq!(write("B", true, "4").unwrap(), Some(Value::Boolean(true)));
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("B".into()),
+            Value::Array {
+                dims: vec![0],
+                data: vec![],
+            },
+        ];
+        call_with_files("ModelicaIO_readMatrixSizes", &mut args, &objects, &files).unwrap();
+        assert_eq!(args[2], Value::int_array(&[2, 2]));
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("A".into()),
+            Value::Array {
+                dims: vec![2, 2],
+                data: vec![0.0; 4],
+            },
+            Value::Integer(2),
+            Value::Integer(2),
+            Value::Boolean(false),
+        ];
+        call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap();
+        assert_eq!(args[2], a);
+        // The wrong size, a missing matrix and a missing file are errors
+        // naming the file and the matrix.
+        args[3] = Value::Integer(3);
+        let e =
+            call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap_err();
+        assert!(e.contains("`A`") && e.contains("m.mat"), "{e}");
+        args[1] = Value::String("C".into());
+        let e =
+            call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).unwrap_err();
+        assert!(e.contains("`C`") && e.contains("m.mat"), "{e}");
+        args[0] = Value::String("n.mat".into());
+        assert!(call_with_files("ModelicaIO_readRealMatrix", &mut args, &objects, &files).is_err());
+        // Without files nothing is written.
+        let mut args = vec![
+            Value::String("m.mat".into()),
+            Value::String("A".into()),
+            a.clone(),
+            Value::Integer(2),
+            Value::Integer(2),
+            Value::Boolean(false),
+            Value::String("4".into()),
+        ];
+        assert!(call("ModelicaIO_writeRealMatrix", &mut args, &objects).is_err());
+    }
+
+    #[test]
+    fn a_time_table_from_a_mat_file_is_inlined() {
+        let files = MemFiles::default();
+        let m = mat::Matrix {
+            rows: 3,
+            cols: 2,
+            data: vec![0.0, 0.0, 1.0, 2.0, 2.0, 3.0],
+        };
+        let bytes = mat::write_matrix(None, "tab1", &m, mat::Version::V7).unwrap();
+        files.write_bytes("/data/t.mat", &bytes).unwrap();
+        let empty = Value::Array {
+            dims: vec![0, 2],
+            data: vec![],
+        };
+        let (_, args) = construct(
+            "ModelicaStandardTables_CombiTimeTable_init3",
+            &time_table_args("/data/t.mat", empty),
+            &files,
+        )
+        .unwrap();
+        assert_eq!(
+            args[2],
+            Value::Array {
+                dims: vec![3, 2],
+                data: m.data
+            }
+        );
+        assert_eq!(args[3], Value::Integer(3));
     }
 
     struct OneFile;

@@ -759,6 +759,13 @@ impl<'a> Ctx<'a> {
                 ));
                 return Err(());
             }
+            // A local reference to an `inner outer` element is to its
+            // outer part (MLS 5.4).
+            if i == 0
+                && let Some(t) = self.outer_parts.get(&path)
+            {
+                path = t.clone();
+            }
             // Follow `outer` aliases.
             let mut guard = 0;
             while let Some(Node::Alias(t)) = self.nodes.get(&path) {
@@ -1053,7 +1060,7 @@ impl<'a> Ctx<'a> {
             return Err(());
         };
         let mut found = found;
-        for p in &r.parts[1..] {
+        for (i, p) in r.parts[1..].iter().enumerate() {
             found = match found {
                 Found::Class(c) => match self.class_member(&c, &p.name.name) {
                     Some(f) => f,
@@ -1064,12 +1071,14 @@ impl<'a> Ctx<'a> {
                 },
                 Found::Component { member, root } => {
                     // `medium.f(...)`: a function of a component's class;
-                    // through an `outer` component, of its `inner` (MLS 5.4).
-                    let (member, root) = if member.prefixes.outer && !member.prefixes.inner {
-                        self.find_inner(&member, &root).unwrap_or((member, root))
-                    } else {
-                        (member, root)
-                    };
+                    // through an `outer` component, of its `inner`, also
+                    // for a local `inner outer` one (MLS 5.4).
+                    let (member, root) =
+                        if member.prefixes.outer && (!member.prefixes.inner || i == 0) {
+                            self.find_inner(&member, &root).unwrap_or((member, root))
+                        } else {
+                            (member, root)
+                        };
                     match self
                         .component_inst(&member, &root, &[])
                         .and_then(|(inst, _)| self.inst_member(&inst, &p.name.name))
@@ -1738,7 +1747,7 @@ impl<'a> Ctx<'a> {
             .clone()
             .unwrap_or_default();
         let mut paths = vec![prefix];
-        for part in &r.parts {
+        for (i, part) in r.parts.iter().enumerate() {
             let mut next = Vec::new();
             for p in &paths {
                 let mut path = if p.is_empty() {
@@ -1746,6 +1755,12 @@ impl<'a> Ctx<'a> {
                 } else {
                     format!("{p}.{}", part.name.name)
                 };
+                // A local `inner outer` element: its outer part (MLS 5.4).
+                if i == 0
+                    && let Some(t) = self.outer_parts.get(&path)
+                {
+                    path = t.clone();
+                }
                 let mut guard = 0;
                 while let Some(Node::Alias(t)) = self.nodes.get(&path) {
                     path = t.clone();
@@ -2175,6 +2190,23 @@ impl<'a> Ctx<'a> {
     /// their simple names.
     pub(crate) fn function_variables(&mut self, inst: &InstRef<'a>) -> R<Vec<flat::Variable>> {
         let members = self.members(inst);
+        // An input's binding is a default for a missing argument (MLS
+        // 12.4.1), not its value: a size that reads an input with a
+        // default (`fA[n, if size(phases, 1) == 0 then 2 else 3]` with
+        // `phases[:] = fill(0.0, 0)`) depends on the call.
+        let defaults: Vec<String> = members
+            .list
+            .iter()
+            .filter_map(|m| match m {
+                Member::Component(c)
+                    if c.causality() == Some(ast::Causality::Input)
+                        && c.modifier.binding.is_some() =>
+                {
+                    Some(c.name.clone())
+                }
+                _ => None,
+            })
+            .collect();
         let mut out = Vec::new();
         for m in &members.list {
             let Member::Component(c) = m else { continue };
@@ -2186,11 +2218,17 @@ impl<'a> Ctx<'a> {
                 continue;
             };
             let sc = Scope::new(&c.owner);
+            let mut masked = Scope::new(&c.owner);
+            for d in &defaults {
+                masked
+                    .iters
+                    .push((d.clone(), Some(crate::eval::Value::Undef)));
+            }
             let mut dims = Vec::new();
             for s in c.subscripts() {
                 dims.push(match s {
                     ast::Subscript::Colon { .. } => flat::Dim::Colon,
-                    ast::Subscript::Expr(e) => match self.eval_dim(e, &sc) {
+                    ast::Subscript::Expr(e) => match self.eval_dim(e, &masked) {
                         Some(n) => flat::Dim::Fixed(n as u64),
                         None => match self.expr(e, &sc) {
                             Ok(x) => flat::Dim::Expr(x),

@@ -75,6 +75,11 @@ pub(crate) struct Ctx<'a> {
     /// by the outermost one (`interp.rs`).
     pub fn_depth: usize,
     pub fn_steps: usize,
+    /// Why the last compile-time external call failed (a missing MAT
+    /// file or matrix), for the diagnostic of what needed its value.
+    pub ext_error: Option<String>,
+    /// The external failures behind cached failed calls, by cache key.
+    pub fn_errors: HashMap<String, String>,
     pub nodes: HashMap<String, Node>,
     pub vars: Vec<flat::Variable>,
     pub pending_vars: Vec<PendingVar<'a>>,
@@ -101,6 +106,10 @@ pub(crate) struct Ctx<'a> {
     /// The names of the added `inner` elements and their classes.
     pub added_inners: HashMap<String, String>,
     pub inners: HashMap<String, (CompMember<'a>, InstRef<'a>)>,
+    /// The path of each `inner outer` element and the path of the enclosing
+    /// `inner` its outer part stands for: local references to the element
+    /// go there, while the elements below it see its inner part (MLS 5.4).
+    pub outer_parts: HashMap<String, String>,
     pub disabled: HashSet<String>,
     pub stream_flow: HashMap<String, String>,
     pub equations: Vec<flat::Equation>,
@@ -202,6 +211,8 @@ impl<'a> Ctx<'a> {
             eval_cache: HashMap::new(),
             fn_cache: HashMap::new(),
             fn_depth: 0,
+            ext_error: None,
+            fn_errors: HashMap::new(),
             fn_steps: 0,
             nodes: HashMap::new(),
             vars: Vec::new(),
@@ -218,6 +229,7 @@ impl<'a> Ctx<'a> {
             dropped: HashSet::new(),
             bus_reads: Vec::new(),
             inners: HashMap::new(),
+            outer_parts: HashMap::new(),
             disabled: HashSet::new(),
             stream_flow: HashMap::new(),
             equations: Vec::new(),
@@ -754,6 +766,13 @@ impl<'a> Ctx<'a> {
             }
             return;
         }
+        if c.prefixes.outer
+            && let Some((inner, root)) = self.find_inner(c, parent)
+            && let Some(root_prefix) = &root.prefix
+        {
+            self.outer_parts
+                .insert(prefix.clone(), join(root_prefix, &inner.name));
+        }
         let owner_scope = Scope::new(&c.owner);
         if let Some(cond) = &c.decl.condition {
             match self.eval(cond, &owner_scope).and_then(|v| v.as_bool()) {
@@ -811,12 +830,21 @@ impl<'a> Ctx<'a> {
             }
         }
         if colon {
+            self.ext_error = None;
             match self.member_dims(c, parent) {
                 Some(d) => dims = d,
                 None => {
+                    let why = self
+                        .ext_error
+                        .take()
+                        .map(|e| format!(": {e}"))
+                        .unwrap_or_default();
                     self.diags.push(Diagnostic::error(
                         codes::EI002,
-                        format!("cannot deduce the size of `{}` from its binding", c.name),
+                        format!(
+                            "cannot deduce the size of `{}` from its binding{why}",
+                            c.name
+                        ),
                         c.decl.span,
                     ));
                     return;
