@@ -141,13 +141,14 @@ def main():
         type=int,
         help="take at most this many simulating examples from each equation bin (spread over the list) instead of the first --max",
     )
+    ap.add_argument("--min-equations", type=int, default=0, help="only examples with at least this many scalar equations")
     ap.add_argument("--timeout", type=float, default=120)
     ap.add_argument("--warm", action="store_true", help="also compare compile times in a warm session")
     ap.add_argument("--json")
     a = ap.parse_args()
     cov = json.load(open(a.coverage))
     n_phases = len(cov["phases"])
-    models = [m for m in cov["models"] if m["passed"] == n_phases]
+    models = [m for m in cov["models"] if m["passed"] == n_phases and (m.get("equations") or 0) >= a.min_equations]
     if a.per_bin:
         picked = []
         for lo, hi in BINS:
