@@ -1183,9 +1183,8 @@ pub fn build(
             features.push(f.key());
         }
     }
-    let mut uses_time = false;
-    {
-        let mut see = |e: &ExprValue| e.0.walk(&mut |x| uses_time |= *x == Expr::Time);
+    // Every expression the continuous and event parts evaluate.
+    let visit_model = |see: &mut dyn FnMut(&ExprValue)| {
         assignments.iter().for_each(|a| see(&a.value));
         residuals.iter().for_each(|r| see(&r.residual));
         zero_crossings.iter().for_each(|z| see(&z.indicator));
@@ -1195,10 +1194,12 @@ pub fn build(
                 b.actions
                     .iter()
                     .filter_map(|a| a.value.as_ref())
-                    .for_each(&mut see);
+                    .for_each(&mut *see);
             }
         }
-    }
+    };
+    let mut uses_time = false;
+    visit_model(&mut |e| e.0.walk(&mut |x| uses_time |= *x == Expr::Time));
     let pre_algebraics = {
         let mut read: HashSet<String> = HashSet::new();
         let mut see = |e: &ExprValue| {
@@ -1208,20 +1209,9 @@ pub fn build(
                 }
             })
         };
-        assignments.iter().for_each(|a| see(&a.value));
-        residuals.iter().for_each(|r| see(&r.residual));
+        visit_model(&mut see);
         discrete_equations.iter().for_each(|r| see(&r.residual));
         initial_equations.iter().for_each(|r| see(&r.residual));
-        zero_crossings.iter().for_each(|z| see(&z.indicator));
-        for w in &whens {
-            for b in &w.branches {
-                see(&b.condition);
-                b.actions
-                    .iter()
-                    .filter_map(|a| a.value.as_ref())
-                    .for_each(&mut see);
-            }
-        }
         algebraics
             .iter()
             .filter(|v| read.contains(&v.name))

@@ -72,15 +72,7 @@ impl Flattener {
     pub fn unbound_inputs(&mut self, host: &mut AnalysisHost, name: &str) -> Option<Vec<String>> {
         // Structural parameters may read files (MAT matrix sizes): inside
         // the library roots only, and never written (DESIGN.md, Trust).
-        let files = crate::table_files::LoaderFiles::new(
-            host.shared_loader(),
-            None,
-            host.roots()
-                .dirs()
-                .map(std::path::Path::to_path_buf)
-                .collect(),
-        )
-        .with_uris(host.roots().clone());
+        let files = crate::table_files::LoaderFiles::for_session(host, None);
         let library = SessionLibrary {
             files,
             host: RefCell::new(host),
@@ -119,15 +111,7 @@ impl Flattener {
         }
         // Structural parameters may read files (MAT matrix sizes): inside
         // the library roots only, and never written (DESIGN.md, Trust).
-        let files = crate::table_files::LoaderFiles::new(
-            host.shared_loader(),
-            None,
-            host.roots()
-                .dirs()
-                .map(std::path::Path::to_path_buf)
-                .collect(),
-        )
-        .with_uris(host.roots().clone());
+        let files = crate::table_files::LoaderFiles::for_session(host, None);
         let library = SessionLibrary {
             files,
             host: RefCell::new(host),

@@ -193,15 +193,7 @@ pub fn simulate(
 
     let t = Instant::now();
     let model_file = host.db().path(flat_model.span.file).to_path_buf();
-    let table_files = crate::table_files::LoaderFiles::new(
-        host.shared_loader(),
-        Some(&model_file),
-        host.roots()
-            .dirs()
-            .map(std::path::Path::to_path_buf)
-            .collect(),
-    )
-    .with_uris(host.roots().clone());
+    let table_files = crate::table_files::LoaderFiles::for_session(host, Some(&model_file));
     let config = causa_dae::Config {
         table_files: Some(causa_dae::TableFiles(std::sync::Arc::new(table_files))),
         start_time: options.start,
@@ -273,16 +265,8 @@ pub fn simulate(
     run.config = Some(config.clone());
     let mut registry = Registry::new();
     if let Some(dir) = &options.write_dir {
-        let files = crate::table_files::LoaderFiles::new(
-            host.shared_loader(),
-            Some(&model_file),
-            host.roots()
-                .dirs()
-                .map(std::path::Path::to_path_buf)
-                .collect(),
-        )
-        .with_uris(host.roots().clone())
-        .writing_to(dir);
+        let files =
+            crate::table_files::LoaderFiles::for_session(host, Some(&model_file)).writing_to(dir);
         registry = registry.with_files(causa_extfun::SharedFiles(std::sync::Arc::new(files)));
     }
 

@@ -109,6 +109,18 @@ impl LoaderFiles {
         }
     }
 
+    /// The files a session's compilation and runs may read: inside the
+    /// library roots and the model file's directory (when given), with
+    /// `modelica://` URIs resolved in the roots.
+    pub fn for_session(host: &crate::AnalysisHost, model_file: Option<&Path>) -> LoaderFiles {
+        LoaderFiles::new(
+            host.shared_loader(),
+            model_file,
+            host.roots().dirs().map(Path::to_path_buf).collect(),
+        )
+        .with_uris(host.roots().clone())
+    }
+
     /// Lets `ModelicaIO_writeRealMatrix` write files, relative names in
     /// `dir` (a trusted run only).
     pub fn writing_to(mut self, dir: &Path) -> LoaderFiles {
