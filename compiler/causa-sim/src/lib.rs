@@ -38,6 +38,7 @@ pub mod result;
 pub mod rk45;
 mod rowmix;
 pub mod simulate;
+pub mod sparse_lu;
 pub mod system;
 
 pub use result::SimResult;
