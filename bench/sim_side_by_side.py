@@ -10,7 +10,9 @@ Measurement only: Rumoca 0.10.2 (pip) is the peer; no code is taken from it.
          process; compile = the report's parse + flatten + dae + solve
          phases, simulate = init + simulate; total = process wall time.
   rumoca: a fresh `python -c` that creates `rumoca.Session(roots=[MSL])`,
-         `load`s the model's file, then `simulate()` (experiment annotation); compile =
+         `load`s the model's file, then `simulate(t=stop, dt=interval)` with the
+         span, output interval and relative tolerance causa's report says it used
+         (Rumoca 0.10.2's own default is 0..1 s whatever the annotation); compile =
          up to the loaded model, simulate = the `simulate` call.
 
   --warm: compile in a warm session as well. rumoca: one process, one
@@ -46,7 +48,12 @@ msl, path, model = sys.argv[1], sys.argv[2], sys.argv[3]
 s = rumoca.Session(roots=[msl])
 m = s.load(path, model=model)
 t1 = time.perf_counter()
-m.simulate()  # the experiment annotation's settings
+stop = float(sys.argv[4]) if len(sys.argv) > 4 and sys.argv[4] != "-" else None
+dt = float(sys.argv[5]) if len(sys.argv) > 5 and sys.argv[5] != "-" else None
+# Rumoca 0.10.2's simulate() runs 0..1 s whatever the experiment annotation
+# says: pass the span and output interval causa used, so both do the same work.
+tol = float(sys.argv[6]) if len(sys.argv) > 6 and sys.argv[6] != "-" else None
+m.simulate(t=stop, dt=dt, config=rumoca.SimConfig(rtol=tol) if tol else None)
 t2 = time.perf_counter()
 print(json.dumps({"compile": t1 - t0, "simulate": t2 - t1}))
 """
@@ -103,20 +110,24 @@ def run_causa(causa, msl, model, timeout):
             return None
         r = json.load(open(rep))
         ph = {x["phase"]: x["seconds"] for x in r.get("phases", [])}
-        stop = (r.get("experiment") or {}).get("stop")
+        exp = r.get("experiment") or {}
+        stop, interval, tol = exp.get("stop"), exp.get("interval"), exp.get("tolerance")
         return {
             "compile": sum(ph.get(k, 0) for k in ("parse", "flatten", "dae", "solve")),
             "simulate": ph.get("init", 0) + ph.get("simulate", 0),
             "wall": wall,
             "stop": stop,
+            "interval": interval,
+            "tolerance": tol,
         }
 
 
-def run_rumoca(msl, model, stop, timeout):
+def run_rumoca(msl, model, stop, interval, tol, timeout):
     t = time.perf_counter()
     try:
         p = subprocess.run(
-            [sys.executable, "-c", RUMOCA, msl, file_of(msl, model), model],
+            [sys.executable, "-c", RUMOCA, msl, file_of(msl, model), model,
+             *("-" if v is None else repr(v) for v in (stop, interval, tol))],
             capture_output=True, text=True, timeout=timeout,
         )
     except subprocess.TimeoutExpired:
@@ -162,8 +173,9 @@ def main():
         c = run_causa(a.causa, a.msl, m["name"], a.timeout)
         if c is None:
             continue
-        stop = c.get("stop") or 1.0
-        r = run_rumoca(a.msl, m["name"], stop, a.timeout)
+        if c.get("stop") is None:
+            sys.exit("the causa report has no `experiment` (an older causa): the span to give rumoca is unknown")
+        r = run_rumoca(a.msl, m["name"], c["stop"], c.get("interval"), c.get("tolerance"), a.timeout)
         row = {"model": m["name"], "equations": m.get("equations") or 0, "causa": c, "rumoca": r}
         rows.append(row)
         ok = "error" not in r

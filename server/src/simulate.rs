@@ -325,7 +325,7 @@ fn run(
         }
     };
     let flat = flattener.flatten(&mut fork, &model);
-    let report = report(&run);
+    let report = run.summary_json();
     let payload = run.result.as_ref().map(|result| {
         let mut payload =
             serde_json::to_value(results::payload(&run, result, &model, flat.model.as_ref()))
@@ -403,41 +403,6 @@ fn omit_alias_series(payload: &mut Value) {
             signals.remove(&name);
         }
     }
-}
-
-/// The `causa simulate --report` summary (DESIGN.md), without file
-/// positions (the diagnostics carry those to the editor).
-fn report(run: &SimulationRun) -> Value {
-    let phases: Vec<Value> = run
-        .phases
-        .iter()
-        .map(|p| json!({"phase": p.phase, "ok": p.ok, "seconds": p.seconds}))
-        .collect();
-    let mut v = json!({ "ok": run.ok(), "phases": phases });
-    if let Some(s) = &run.sizes {
-        v["sizes"] = json!({
-            "scalar_equations": s.scalar_equations,
-            "states": s.states,
-            "algebraics": s.algebraics,
-            "discrete": s.discrete,
-            "parameters": s.parameters,
-            "zero_crossings": s.zero_crossings,
-        });
-    }
-    if let Some(s) = &run.stats {
-        v["solver"] = json!({
-            "method": s.method,
-            "backend": s.backend,
-            "steps": s.steps,
-            "rhs_evals": s.rhs_evals,
-            "jacobian_evals": s.jvp_evals,
-            "events": s.events,
-        });
-    }
-    if let Some((phase, d)) = &run.error {
-        v["error"] = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
-    }
-    v
 }
 
 #[cfg(test)]

@@ -231,44 +231,18 @@ pub fn run(args: SimulateArgs) -> Exit {
     Exit::Ok
 }
 
-/// The DESIGN.md report.
+/// The DESIGN.md report: the run's summary with the invocation and the
+/// error's file position.
 fn report(run: &SimulationRun, model: &str, db: &SourceDb) -> Value {
-    let phases: Vec<Value> = run
-        .phases
-        .iter()
-        .map(|p| json!({"phase": p.phase, "ok": p.ok, "seconds": p.seconds}))
-        .collect();
     let mut v = json!({
         "causa_version": env!("CARGO_PKG_VERSION"),
         "model": model,
-        "ok": run.ok(),
-        "phases": phases,
     });
-    if let Some(s) = &run.sizes {
-        v["sizes"] = json!({
-            "scalar_equations": s.scalar_equations,
-            "states": s.states,
-            "algebraics": s.algebraics,
-            "discrete": s.discrete,
-            "parameters": s.parameters,
-            "zero_crossings": s.zero_crossings,
-        });
+    if let (Value::Object(head), Value::Object(summary)) = (&mut v, run.summary_json()) {
+        head.extend(summary);
     }
-    if let Some(s) = &run.stats {
-        v["solver"] = json!({
-            "method": s.method,
-            "backend": s.backend,
-            "steps": s.steps,
-            "rhs_evals": s.rhs_evals,
-            "jacobian_evals": s.jvp_evals,
-            "events": s.events,
-        });
-        if let Some((t, why)) = &s.method_switch {
-            v["solver"]["method_switch"] = json!({"time": t, "reason": why});
-        }
-    }
-    if let Some((phase, d)) = &run.error {
-        let mut e = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
+    if let Some((_, d)) = &run.error {
+        let e = &mut v["error"];
         if let Some(span) = d.span {
             let text: &str = db.text(span.file);
             let offset = (span.start as usize).min(text.len());
@@ -282,7 +256,6 @@ fn report(run: &SimulationRun, model: &str, db: &SourceDb) -> Value {
             e["line"] = json!(lc.line + 1);
             e["column"] = json!(column);
         }
-        v["error"] = e;
     }
     v
 }

@@ -359,3 +359,33 @@ fn msl_example_report_screenshot_in_headless_chromium() {
     assert!(bytes.len() > 100_000, "screenshot of {} bytes", bytes.len());
     eprintln!("screenshot: {} ({} plots, {w}x{h})", png.display(), plots);
 }
+
+#[test]
+fn the_json_report_names_the_span_and_tolerance_used() {
+    let dir = out_dir();
+    let path = dir.join("bouncing-ball-report.json");
+    let out = causa(&[
+        "simulate",
+        "test-fixtures/sim/bouncing-ball.mo",
+        "--stop",
+        "2.5",
+        "--interval",
+        "0.01",
+        "--tolerance",
+        "1e-7",
+        "-o",
+        dir.join("bouncing-ball-report.csv").to_str().unwrap(),
+        "--report",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(report["model"], "BouncingBall");
+    assert_eq!(report["ok"], true);
+    let e = &report["experiment"];
+    assert_eq!(e["start"], 0.0);
+    assert_eq!(e["stop"], 2.5);
+    assert_eq!(e["interval"], 0.01);
+    assert_eq!(e["tolerance"], 1e-7);
+    assert!(report["solver"]["events"].as_u64().unwrap() > 0);
+}

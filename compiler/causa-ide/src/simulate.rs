@@ -83,6 +83,57 @@ impl SimulationRun {
         self.error.is_none() && self.result.is_some()
     }
 
+    /// The `causa simulate --report` summary (DESIGN.md) without the
+    /// invocation's fields (`causa_version`, `model`) and without file
+    /// positions in `error`, which the caller adds where it has them:
+    /// `phases`, `sizes`, `solver`, `experiment` (the span and tolerance
+    /// used) and `error`.
+    pub fn summary_json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let phases: Vec<serde_json::Value> = self
+            .phases
+            .iter()
+            .map(|p| json!({"phase": p.phase, "ok": p.ok, "seconds": p.seconds}))
+            .collect();
+        let mut v = json!({ "ok": self.ok(), "phases": phases });
+        if let Some(s) = &self.sizes {
+            v["sizes"] = json!({
+                "scalar_equations": s.scalar_equations,
+                "states": s.states,
+                "algebraics": s.algebraics,
+                "discrete": s.discrete,
+                "parameters": s.parameters,
+                "zero_crossings": s.zero_crossings,
+            });
+        }
+        if let Some(c) = &self.config {
+            // What a side-by-side run must repeat to do the same work.
+            v["experiment"] = json!({
+                "start": c.start,
+                "stop": c.stop,
+                "interval": c.interval,
+                "tolerance": c.tolerance,
+            });
+        }
+        if let Some(s) = &self.stats {
+            v["solver"] = json!({
+                "method": s.method,
+                "backend": s.backend,
+                "steps": s.steps,
+                "rhs_evals": s.rhs_evals,
+                "jacobian_evals": s.jvp_evals,
+                "events": s.events,
+            });
+            if let Some((t, why)) = &s.method_switch {
+                v["solver"]["method_switch"] = json!({"time": t, "reason": why});
+            }
+        }
+        if let Some((phase, d)) = &self.error {
+            v["error"] = json!({"phase": phase, "code": d.code.as_str(), "message": d.message});
+        }
+        v
+    }
+
     fn phase(&mut self, phase: &'static str, ok: bool, since: Instant) {
         self.phases.push(PhaseTime {
             phase,
