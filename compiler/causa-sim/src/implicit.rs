@@ -43,17 +43,6 @@ struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64
     failed: bool,
     /// `CAUSA_TRACE=steps`: print every accepted step's time and size.
     trace: bool,
-    /// The step size the error controller last chose on its own, before a
-    /// stop time (an event, the end) cut a step short: the scale a
-    /// restart starts from. A step cut to land on a time event is often
-    /// orders of magnitude smaller than the dynamics need, and restarting
-    /// from it costs dozens of steps of doubling per event.
-    h_natural: Option<f64>,
-    /// The first step after a restart was cut short by a stop time (the
-    /// driver's probe just after an event, a time event right behind
-    /// another): the next step starts again from [`Self::h_natural`]
-    /// instead of growing back from the cut step two-fold per step.
-    cut_after_restart: bool,
 }
 
 impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
@@ -88,30 +77,7 @@ where
                 Err(e) => return Err(err(e)),
             }
         }
-        if std::mem::take(&mut self.cut_after_restart)
-            && let Some(hn) = self.h_natural
-        {
-            // One step of history (order one or two): re-initialising the
-            // method at first order from the current y and y' loses
-            // nothing.
-            let t = self.t();
-            let target = hn.min(1e-3 * t.abs().max(1.0));
-            // (`state_mut` itself marks the state modified: only when
-            // the step size changes.)
-            if self.solver.state().h.abs() < 0.1 * target {
-                *self.solver.state_mut().h = target;
-            }
-        }
-        let first_after_restart = std::mem::replace(&mut self.restarted, false);
-        {
-            let st = self.solver.state();
-            let h = st.h.abs();
-            if h > 0.0 && st.t + h < t_stop {
-                self.h_natural = Some(h);
-            } else if first_after_restart {
-                self.cut_after_restart = true;
-            }
-        }
+        self.restarted = false;
         let reason = self.solver.step().map_err(|e| {
             self.failed = true;
             err(e)
@@ -151,7 +117,6 @@ where
     fn restart(&mut self, t: f64, u: &[f64]) -> Result<(), SimError> {
         self.snapped = None;
         self.restarted = true;
-        self.cut_after_restart = false;
         // Standing at a snapped stop time (a rounding ahead of the solver):
         // the restart moves the state there.
         let ahead = t > self.solver.state().t;
@@ -179,12 +144,9 @@ where
                 .set_consistent(self.problem, &mut newton)
                 .map_err(|e| err(e).at_time(t))?;
         }
-        // Start the restarted method with a modest step: the controller's
-        // own last choice (not a step cut short to reach the event), at
-        // most 1e-3 of the time scale; order one and the error test shrink
-        // it where the event changed the dynamics.
-        let h = self.h_natural.unwrap_or(*state.h).abs().max(state.h.abs());
-        *state.h = h.min(1e-3 * t.abs().max(1.0)).max(1e-10);
+        // Start the restarted method with a modest step.
+        let h = *state.h;
+        *state.h = h.abs().min(1e-3 * t.abs().max(1.0)).max(1e-10);
         Ok(())
     }
 
@@ -249,28 +211,11 @@ pub fn run(
             )
             .build()
             .map_err(err)?;
-        let problem = tune(problem);
         drive(&problem, sys, driver, method, has_mass)
     } else {
-        let problem = tune(builder.build().map_err(err)?);
+        let problem = builder.build().map_err(err)?;
         drive(&problem, sys, driver, method, has_mass)
     }
-}
-
-/// Step-size control beyond diffsol's defaults.
-///
-/// diffsol keeps the step size unless the controller asks for at least
-/// twice (or at most 0.9 times) the current one. After an event in a
-/// switched circuit the solution is a decaying fast transient: at order
-/// five the error allows a two-fold step only after the transient has
-/// decayed 2⁶ = 64-fold, so the step stays flat for about 4.2 time constants
-/// (a hundred steps on `CauerLowPassSC`). CVODE's threshold of 1.5 halves
-/// that; the refactorizations it costs are cheap with the sparse LU.
-fn tune<Eqn: diffsol::OdeEquations<T = f64>>(
-    mut problem: OdeSolverProblem<Eqn>,
-) -> OdeSolverProblem<Eqn> {
-    problem.ode_options.min_timestep_growth = Some(1.5);
-    problem
 }
 
 fn drive<Eqn>(
@@ -300,8 +245,6 @@ where
                 failed: false,
                 trace: std::env::var("CAUSA_TRACE")
                     .is_ok_and(|v| v.split(',').any(|s| s == "steps")),
-                h_natural: None,
-                cut_after_restart: false,
             }
         }};
     }
