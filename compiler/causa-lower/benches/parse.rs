@@ -14,7 +14,11 @@
 //! OUT, to compare two builds. Times are wall time and, beside it, the
 //! thread's CPU time (the machine may be shared). `--loop parse` or `--loop
 //! parse+lower` only runs that stage over every file, `--repeat` times, and
-//! prints its times: a clean run to profile (`perf record`).
+//! prints its times: a clean run to profile (`perf record`); `--loop
+//! reparse` only runs the incremental edits, each `--repeat` times, without
+//! lowering after them. Each incremental median is split into the text and
+//! tree edit, tree-sitter's reparse alone (timed again on the same edited
+//! tree) and, the rest, the syntax-error search.
 #![allow(
     clippy::disallowed_methods,
     reason = "a benchmark reads its corpus from disk"
@@ -178,12 +182,23 @@ fn main() {
         return;
     }
     let mb = bytes as f64 / 1e6;
+    // `--loop reparse`: only the incremental edits, `repeat` times each,
+    // without the lowering after them.
+    let reparse_rounds = if only_loop.as_deref() == Some("reparse") {
+        only_loop = None;
+        skip_full = true;
+        Some(repeat)
+    } else {
+        None
+    };
     if let Some(stage) = only_loop {
         let lower = match stage.as_str() {
             "parse" => false,
             "parse+lower" => true,
             _ => {
-                eprintln!("parse bench: --loop takes `parse` or `parse+lower`, not `{stage}`");
+                eprintln!(
+                    "parse bench: --loop takes `parse`, `parse+lower` or `reparse`, not `{stage}`"
+                );
                 return;
             }
         };
@@ -300,13 +315,18 @@ fn main() {
     // for letter: the file stays valid), and inserting a space (which often
     // splits a token and makes the file invalid, so error recovery runs).
     let n_edits = 200;
+    let mut raw = tree_sitter::Parser::new();
+    raw.set_language(&causa_syntax::language())
+        .expect("the grammar's ABI matches the tree-sitter crate");
     let mut results = Vec::new();
     for kind in ["retype", "insert-space"] {
         let mut times = Vec::new();
         let mut full_lower = Vec::new();
         let mut incremental_lower = Vec::new();
         let mut reparses = Vec::new();
-        for k in 0..n_edits {
+        let (mut edit_times, mut parse_times) = (Vec::new(), Vec::new());
+        for k in 0..n_edits * reparse_rounds.unwrap_or(1) {
+            let k = k % n_edits;
             let mut at = text.len() * (k + 1) / (n_edits + 1);
             while !text.is_char_boundary(at) {
                 at += 1;
@@ -335,9 +355,18 @@ fn main() {
             let mut tree = base.clone();
             let t = Instant::now();
             let new_text = tree.edit(&text, &edit);
+            let edited = t.elapsed().as_secs_f64();
             let reparsed = tree.reparse(&new_text);
             times.push(t.elapsed().as_secs_f64());
-            reparses.push((new_text, reparsed));
+            edit_times.push(edited);
+            // The tree-sitter parse alone, on the same edited tree: the
+            // rest of the reparse is the syntax-error search.
+            let t = Instant::now();
+            std::hint::black_box(raw.parse(&new_text, Some(&tree.tree)));
+            parse_times.push(t.elapsed().as_secs_f64());
+            if reparse_rounds.is_none() {
+                reparses.push((new_text, reparsed));
+            }
         }
         // The editor's next step, timed apart so the reparses above run
         // as before: lowering each new tree, in full and reusing the
@@ -369,6 +398,11 @@ fn main() {
             med * 1e3,
             max * 1e3,
             n_edits
+        );
+        println!(
+            "             of it: text + tree edit median {:.3} ms; tree-sitter reparse alone median {:.3} ms",
+            median(&mut edit_times) * 1e3,
+            median(&mut parse_times) * 1e3
         );
         let (full_med, inc_med) = (median(&mut full_lower), median(&mut incremental_lower));
         println!(

@@ -190,7 +190,7 @@ fn unexpected(file: FileId, text: &str, node: Node) -> Diagnostic {
                 .and_then(|_| block_keyword_in_state(&language, leaf.parse_state()));
             let expected = match closes {
                 Some(kw) => Some(format!("`{kw}` (this `end` closes an `{kw}` block)")),
-                None => expected_in_state(&language, leaf.parse_state()),
+                None => expected_in_state(leaf.parse_state()),
             };
             (Some(leaf), expected)
         }
@@ -491,12 +491,16 @@ const NAMED_TOKENS: &[&str] = &[
 /// state after the last good token.
 fn expected_before(error: Node) -> Option<String> {
     let prev = previous_leaf(error)?;
-    expected_in_state(&error.language(), prev.next_parse_state())
+    expected_in_state(prev.next_parse_state())
 }
 
 /// The tokens valid in `state`, in words: punctuation first (the usual fix),
 /// then keywords, then "a name"/"an expression", then "an operator".
-fn expected_in_state(language: &tree_sitter::LanguageRef<'_>, state: u16) -> Option<String> {
+/// The symbols come in the generated tables' order (which decides the
+/// words kept when there are many), from the generated language: the
+/// parser's dense copy of it lists them in id order.
+fn expected_in_state(state: u16) -> Option<String> {
+    let language = crate::generated_language();
     let lookahead = language.lookahead_iterator(state)?;
     let mut tokens: Vec<(&'static str, bool)> = Vec::new();
     for sym in lookahead {

@@ -34,6 +34,18 @@ pub fn language() -> tree_sitter::Language {
     tree_sitter_modelica::LANGUAGE.into()
 }
 
+/// The language exactly as generated (`tree_sitter_modelica::GENERATED_LANGUAGE`),
+/// for the syntax-error messages: its lookahead iterator lists a state's
+/// symbols in the generated tables' order. It parses the same trees as
+/// [`language`], which has a dense copy of the parse table.
+pub(crate) fn generated_language() -> &'static tree_sitter::Language {
+    static GENERATED: std::sync::OnceLock<tree_sitter::Language> = std::sync::OnceLock::new();
+    GENERATED.get_or_init(|| {
+        alloc::install();
+        tree_sitter_modelica::GENERATED_LANGUAGE.into()
+    })
+}
+
 thread_local! {
     static PARSER: RefCell<tree_sitter::Parser> = RefCell::new(new_parser());
 }

@@ -14,7 +14,9 @@ fn main() {
         .flag_if_supported("-Wno-unused-but-set-variable")
         .flag_if_supported("-Wno-trigraphs");
     let parser = src_dir.join("parser.c");
-    build.file(&parser);
+    let dense = std::path::Path::new("bindings/rust/dense.c");
+    build.file(&parser).file(dense);
     println!("cargo:rerun-if-changed={}", parser.display());
+    println!("cargo:rerun-if-changed={}", dense.display());
     build.compile("tree-sitter-modelica");
 }
