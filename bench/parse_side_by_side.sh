@@ -66,11 +66,15 @@ print(f"causa parse          {parse_cpu:6.1f} MB/s")
 print(f"causa parse + lower  {parse_lower_cpu:6.1f} MB/s")
 print(f"rumoca validate      {validate_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / validate_cpu:5.1f}x")
 print(f"rumoca format        {fmt_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / fmt_cpu:5.1f}x")
-inc = {}
+inc, inc_cpu = {}, {}
 for r in range(1, rounds + 1):
     d = json.load(open(f"bench/out/causa_parse_{r}.json"))
     for e in d.get("incremental", []):
         inc.setdefault(e["kind"], []).append(e["median_ms"])
+        if "cpu_median_ms" in e:
+            inc_cpu.setdefault(e["kind"], []).append(e["cpu_median_ms"])
 for kind, vals in inc.items():
-    print(f"incremental {kind:<13} median {statistics.median(vals):.3f} ms")
+    cpu = inc_cpu.get(kind)
+    cpu = f"  (cpu {statistics.median(cpu):.3f} ms)" if cpu else ""
+    print(f"incremental {kind:<13} median {statistics.median(vals):.3f} ms{cpu}")
 PY

@@ -63,14 +63,36 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-/// CPU seconds this thread has run, from `/proc/thread-self/schedstat`
-/// (nanoseconds; Linux). On a shared machine wall time includes the time
-/// other processes held the cores; CPU time does not. NaN when unknown.
+/// CPU seconds this thread has run (`clock_gettime` of the thread's CPU
+/// clock, Linux; nanoseconds, cheap enough to read around one edit). On a
+/// shared machine wall time includes the time other processes held the
+/// cores; CPU time does not. NaN when unknown.
+#[cfg(target_os = "linux")]
 fn thread_cpu_seconds() -> f64 {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
-        .map_or(f64::NAN, |ns| ns as f64 / 1e9)
+    #[repr(C)]
+    struct Timespec {
+        tv_sec: i64,
+        tv_nsec: i64,
+    }
+    unsafe extern "C" {
+        fn clock_gettime(clock: i32, ts: *mut Timespec) -> i32;
+    }
+    const CLOCK_THREAD_CPUTIME_ID: i32 = 3;
+    let mut ts = Timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid `struct timespec` (two 64-bit fields on
+    // 64-bit Linux) for the call to write.
+    if unsafe { clock_gettime(CLOCK_THREAD_CPUTIME_ID, &mut ts) } != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 / 1e9
+}
+
+#[cfg(not(target_os = "linux"))]
+fn thread_cpu_seconds() -> f64 {
+    f64::NAN
 }
 
 struct Stopwatch {
@@ -324,7 +346,7 @@ fn main() {
         let mut full_lower = Vec::new();
         let mut incremental_lower = Vec::new();
         let mut reparses = Vec::new();
-        let (mut edit_times, mut parse_times) = (Vec::new(), Vec::new());
+        let (mut edit_times, mut parse_times, mut cpu_times) = (Vec::new(), Vec::new(), Vec::new());
         for k in 0..n_edits * reparse_rounds.unwrap_or(1) {
             let k = k % n_edits;
             let mut at = text.len() * (k + 1) / (n_edits + 1);
@@ -353,11 +375,13 @@ fn main() {
                 }
             };
             let mut tree = base.clone();
+            let cpu = thread_cpu_seconds();
             let t = Instant::now();
             let new_text = tree.edit(&text, &edit);
             let edited = t.elapsed().as_secs_f64();
             let reparsed = tree.reparse(&new_text);
             times.push(t.elapsed().as_secs_f64());
+            cpu_times.push(thread_cpu_seconds() - cpu);
             edit_times.push(edited);
             // The tree-sitter parse alone, on the same edited tree: the
             // rest of the reparse is the syntax-error search.
@@ -390,12 +414,14 @@ fn main() {
             incremental_lower.push(t.elapsed().as_secs_f64());
         }
         let med = median(&mut times);
+        let cpu_med = median(&mut cpu_times);
         let max = times.iter().copied().fold(0.0, f64::max);
         println!(
-            "incremental  {kind:<12} {} ({:.0} KB): median {:.3} ms, max {:.3} ms over {} edits",
+            "incremental  {kind:<12} {} ({:.0} KB): median {:.3} ms (cpu {:.3} ms), max {:.3} ms over {} edits",
             target.display(),
             text.len() as f64 / 1e3,
             med * 1e3,
+            cpu_med * 1e3,
             max * 1e3,
             n_edits
         );
@@ -412,6 +438,7 @@ fn main() {
         );
         results.push(
             serde_json::json!({"kind": kind, "median_ms": med * 1e3, "max_ms": max * 1e3,
+            "cpu_median_ms": cpu_med * 1e3,
             "lower_full_median_ms": full_med * 1e3,
             "lower_incremental_median_ms": inc_med * 1e3}),
         );
