@@ -85,6 +85,49 @@ mod tests {
         }
     }
 
+    /// Every query finds the same captures with either language (a query
+    /// is analysed against the parse table when it is compiled).
+    #[test]
+    fn the_queries_capture_the_same_nodes_with_both_languages() {
+        use tree_sitter::StreamingIterator;
+        let texts = [
+            include_str!("../../test/highlight/classes.mo"),
+            include_str!("../../test/highlight/components.mo"),
+            include_str!("../../test/highlight/equations.mo"),
+            include_str!("../../test/highlight/functions.mo"),
+        ];
+        let captures = |l: tree_sitter::Language, query: &str, text: &str| {
+            let mut parser = tree_sitter::Parser::new();
+            parser.set_language(&l).expect("ABI compatible");
+            let tree = parser.parse(text, None).expect("a tree");
+            let query = tree_sitter::Query::new(&l, query).expect("the query compiles");
+            let mut cursor = tree_sitter::QueryCursor::new();
+            let mut out = Vec::new();
+            let mut matches = cursor.matches(&query, tree.root_node(), text.as_bytes());
+            while let Some(m) = matches.next() {
+                for c in m.captures() {
+                    out.push((m.pattern_index, c.index, c.node.byte_range()));
+                }
+            }
+            out
+        };
+        for query in [
+            super::HIGHLIGHTS_QUERY,
+            super::LOCALS_QUERY,
+            super::FOLDS_QUERY,
+            super::INDENTS_QUERY,
+        ] {
+            for text in texts {
+                let dense = captures(super::LANGUAGE.into(), query, text);
+                assert!(!dense.is_empty());
+                assert_eq!(
+                    dense,
+                    captures(super::GENERATED_LANGUAGE.into(), query, text)
+                );
+            }
+        }
+    }
+
     #[test]
     fn both_languages_parse_the_same_tree() {
         let text = "within A; model M \"d\" parameter Real k(start = 1) = 2 annotation(x = {1, -2});\n\
