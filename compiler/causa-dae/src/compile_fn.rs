@@ -59,7 +59,19 @@ pub(crate) struct CompileState {
     stack: Vec<Ctx>,
 }
 
-struct Ctx {
+impl CompileState {
+    /// The compilations in progress, set aside while a parameter's value
+    /// is evaluated in the model's scope.
+    pub(crate) fn take_stack(&mut self) -> Vec<Ctx> {
+        std::mem::take(&mut self.stack)
+    }
+
+    pub(crate) fn restore_stack(&mut self, stack: Vec<Ctx>) {
+        self.stack = stack;
+    }
+}
+
+pub(crate) struct Ctx {
     /// `frames.len()` of the compiled function's frame.
     depth: usize,
     n_vars: u32,

@@ -275,13 +275,17 @@ impl<'a> Expander<'a> {
             }
         });
         // A binding is evaluated in the model's scope, not in the function
-        // or loop being expanded when the value is asked for.
+        // or loop being expanded when the value is asked for, nor in the
+        // compilation in progress (a parameter first read while a function
+        // is compiled runs the functions of its binding, not compiles them).
         let frames = std::mem::take(&mut *self.frames.borrow_mut());
         let iters = std::mem::take(&mut *self.iters.borrow_mut());
         let path = std::mem::take(&mut *self.path.borrow_mut());
+        let compiling = self.compile.borrow_mut().take_stack();
         *self.in_value.borrow_mut() += 1;
         let v = expr.and_then(|e| self.element_value(e, s.elem));
         *self.in_value.borrow_mut() -= 1;
+        self.compile.borrow_mut().restore_stack(compiling);
         *self.frames.borrow_mut() = frames;
         *self.iters.borrow_mut() = iters;
         *self.path.borrow_mut() = path;

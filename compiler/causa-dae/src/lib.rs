@@ -303,6 +303,7 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         span: model.span,
     };
     check_parameters(&dae, &mut diagnostics);
+    drop_zero_terms(&mut dae);
     structure::eliminate_aliases(&mut dae);
     semilinear::chains(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
@@ -321,6 +322,62 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
         return (None, diagnostics);
     }
     (Some(dae), diagnostics)
+}
+
+/// Terms multiplied by a calculated parameter or a constant whose value is
+/// 0 are dropped from the continuous and initial equations before the
+/// structural analysis: a SPICE MOSFET's
+/// `ird * c1.m_drainResistance = D.v - Dinternal` with `RD = 0` is
+/// `0 = D.v - Dinternal` (the inner node is the pin), and `ird` is left to
+/// the node's current balance instead of
+/// being solved from a division by zero. Parameters are structural here,
+/// as for the `if`-equations their values select (MLS 8.3.4); a parameter
+/// whose binding is a literal (or that has none) is set by the user and
+/// keeps its terms, so a tuned value still enters the equations.
+fn drop_zero_terms(dae: &mut dae::Dae) {
+    let zero: HashSet<String> = dae
+        .variables
+        .iter()
+        .filter(|v| {
+            v.value == Some(0.0)
+                && (v.role == Role::Constant
+                    || v.role == Role::Parameter
+                        && v.binding.as_ref().is_some_and(|b| {
+                            !matches!(b, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_))
+                        }))
+        })
+        .map(|v| v.name.clone())
+        .collect();
+    if zero.is_empty() {
+        return;
+    }
+    let fold = |e: &Expr| -> Option<Expr> {
+        let mut found = false;
+        sym::walk(e, &mut |s| {
+            found |= sym::try_ref_name(s).is_some_and(|n| zero.contains(n));
+        });
+        if !found {
+            return None;
+        }
+        let replaced = sym::map(e, &mut |s| {
+            sym::try_ref_name(s)
+                .filter(|n| zero.contains(*n))
+                .map(|_| Expr::Real(0.0))
+        });
+        Some(sym::simplify(&replaced))
+    };
+    for e in dae
+        .equations
+        .iter_mut()
+        .chain(dae.initial_equations.iter_mut())
+    {
+        if let Some(l) = fold(&e.lhs) {
+            e.lhs = l;
+        }
+        if let Some(r) = fold(&e.rhs) {
+            e.rhs = r;
+        }
+    }
 }
 
 /// `fixed = true` on a continuous-time variable that is not a state is

@@ -816,6 +816,14 @@ pub struct Model {
     pub ode: Option<OdeForm>,
     pub dae: Option<DaeForm>,
     pub zero_crossings: Program,
+    /// Per zero crossing `z = a - b`, the side that `z = 0` belongs to: the
+    /// sign of `z` with the relation's value at `a = b` (`a > b`, `a <= b`:
+    /// -1; `a >= b`, `a < b`: +1). A relation sitting at `a = b` after an
+    /// event (a clutch stuck at `w = 0`, `w > 0` false) changes its value
+    /// when `z` leaves zero to the other side: that is an event (MLS 8.5).
+    /// 0 or missing: unknown (the crossing is masked until it leaves zero).
+    #[serde(default)]
+    pub zero_crossing_sides: Vec<f64>,
     pub time_events: Vec<TimeEvent>,
     /// Outputs: `[x_new; d_new]` (see the module documentation).
     pub update: Program,

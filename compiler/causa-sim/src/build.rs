@@ -137,6 +137,7 @@ impl ModelBuilder {
                 ode: None,
                 dae: None,
                 zero_crossings: Program::new("zero_crossings", 0),
+                zero_crossing_sides: Vec::new(),
                 time_events: Vec::new(),
                 update: Program::new("update", 0),
                 outputs: Program::new("outputs", 0),

@@ -8,8 +8,10 @@
 //! iterated to a fixed point (`pre` values in `d`), the right limit is
 //! recorded, and the integrator restarts from the new state.
 //!
-//! A zero crossing that is exactly zero right after an event is masked
-//! until it leaves zero. Otherwise every sign change is an event, also one
+//! A zero crossing that is exactly zero right after an event counts as the
+//! side its relation's value has at zero (`w > 0` at `w = 0`: negative), so
+//! leaving zero to the other side is an event; one whose relation is not
+//! known is masked until it leaves zero. Otherwise every sign change is an event, also one
 //! right after the previous event (a ball that bounced at `h ≈ -1e-13`
 //! crosses `h = 0` upwards at once): that event resets the relation
 //! `h < 0`, which the next bounce's edge needs (MLS 8.5).
@@ -264,6 +266,9 @@ pub struct Driver {
     schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
     /// Sign of each zero crossing since the last event; 0 = masked.
     signs: Vec<f64>,
+    /// The sign a crossing at exactly zero counts as (its relation's value
+    /// there, `Model::zero_crossing_sides`); 0: unknown, masked.
+    zero_sides: Vec<f64>,
     z: Vec<f64>,
     pub result: SimResult,
     pub event_times: Vec<f64>,
@@ -405,6 +410,9 @@ impl Driver {
                 .map(|e| (e.start, e.interval, e.indicator.map(|d| d as usize), 0))
                 .collect(),
             signs: vec![0.0; nz],
+            zero_sides: (0..nz)
+                .map(|k| model.zero_crossing_sides.get(k).copied().unwrap_or(0.0))
+                .collect(),
             z: vec![0.0; nz],
             result: {
                 // The output grid's points (both sides of events add rows
@@ -669,11 +677,15 @@ impl Driver {
         self.z = z;
     }
 
-    /// Reset the zero-crossing signs after an event, masking those in the band.
+    /// Reset the zero-crossing signs after an event. A crossing at exactly
+    /// zero takes the side its relation's value has there (`w > 0` at `w =
+    /// 0` is false, the negative side), so leaving zero to the other side
+    /// is an event (MLS 8.5: the relation changes); one whose side is
+    /// unknown is masked until it leaves zero.
     fn reset_signs(&mut self, t: f64, u: &[f64]) {
         self.eval_z(t, u);
-        for (s, &z) in self.signs.iter_mut().zip(&self.z) {
-            *s = sgn(z);
+        for ((s, &z), &side) in self.signs.iter_mut().zip(&self.z).zip(&self.zero_sides) {
+            *s = if z == 0.0 { side } else { sgn(z) };
         }
     }
 

@@ -1620,6 +1620,11 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         ode,
         dae: dae_form,
         zero_crossings: zc.program,
+        zero_crossing_sides: d
+            .zero_crossings
+            .iter()
+            .map(|z| zero_side(&z.relation))
+            .collect(),
         time_events,
         update: up.program,
         outputs: out.program,
@@ -1635,6 +1640,19 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         assertion_checks: ck.program,
         span: Some(d.span),
     })
+}
+
+/// The side of the zero crossing `a - b` that `a = b` belongs to for the
+/// relation `a op b` (see `solve::Model::zero_crossing_sides`).
+fn zero_side(relation: &Expr) -> f64 {
+    match relation {
+        Expr::Binary { op, .. } => match op {
+            AstOp::Gt | AstOp::Le => -1.0,
+            AstOp::Ge | AstOp::Lt => 1.0,
+            _ => 0.0,
+        },
+        _ => 0.0,
+    }
 }
 
 /// Whether `e` changes only at events: it reads no `time`, state or
