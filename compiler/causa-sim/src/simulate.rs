@@ -295,6 +295,9 @@ pub struct Driver {
     /// that caused it (`None`: a time event).
     located: Option<usize>,
     event_sources: Vec<Option<usize>>,
+    /// `CAUSA_TRACE=events`: print every event's time, cause and the
+    /// discrete values it changed.
+    trace_events: bool,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -443,6 +446,8 @@ impl Driver {
             poles_prev: Vec::new(),
             located: None,
             event_sources: Vec::new(),
+            trace_events: std::env::var("CAUSA_TRACE")
+                .is_ok_and(|v| v.split(',').any(|t| t == "events")),
         }
     }
 
@@ -720,6 +725,16 @@ impl Driver {
             }
             changed = true;
             changing = (0..nd).filter(|&i| out[nx + i] != s.d[i]).collect();
+            if self.trace_events {
+                let what: Vec<String> = changing
+                    .iter()
+                    .map(|&i| {
+                        let name = self.discretes.get(i).map_or("?", |(n, _)| n.as_str());
+                        format!("{name} {} -> {}", s.d[i], out[nx + i])
+                    })
+                    .collect();
+                eprintln!("  pass: {}", what.join(", "));
+            }
             u[..nx].copy_from_slice(&out[..nx]);
             s.d.copy_from_slice(&out[nx..]);
             // Indicators hold `edge(sample(...))`: true on the first pass only.
@@ -737,7 +752,13 @@ impl Driver {
             // final one (reporting a failure there).
             if s.form == Form::Dae && s.nr > 0 {
                 let saved = u.to_vec();
-                if crate::algebraic::newton_from(&mut s, t, u, nx).is_err() {
+                if let Err(e) = crate::algebraic::newton_from(&mut s, t, u, nx) {
+                    if self.trace_events {
+                        eprintln!(
+                            "  pass at t={t:e}: the algebraics keep their values: {}",
+                            e.message
+                        );
+                    }
                     u.copy_from_slice(&saved);
                 }
             }
@@ -927,8 +948,27 @@ impl Driver {
         self.skip_grid_at(te);
         self.record(te, &u);
         let before = self.sys.borrow_mut().record_delays(te, &u);
+        let trace = self.trace_events.then(|| self.sys.borrow().d.clone());
         self.iterate(te, &mut u, indicators)?;
         self.clear_indicators(indicators);
+        if let Some(before) = trace {
+            let s = self.sys.borrow();
+            let changed: Vec<String> = before
+                .iter()
+                .zip(&s.d)
+                .enumerate()
+                .filter(|(_, (a, b))| a != b)
+                .map(|(i, (a, b))| {
+                    let name = self.discretes.get(i).map_or("?", |(n, _)| n.as_str());
+                    format!("{name} {a} -> {b}")
+                })
+                .collect();
+            eprintln!(
+                "event t={te:e} crossing={:?} time-events={indicators:?}: {}",
+                self.located,
+                changed.join(", ")
+            );
+        }
         self.record(te, &u);
         let after = self.sys.borrow_mut().record_delays(te, &u);
         self.schedule_delayed_changes(te, &before, &after);
@@ -954,10 +994,14 @@ impl Driver {
                 .all(|s| *s == source)
             && window(self) < ZENO_WINDOW * (self.stop - self.start);
         if accumulate || n as u64 > self.max_events {
-            // The crossing nearest zero is the one that keeps firing.
+            // Accumulating events all come from one crossing; in a storm
+            // the crossing nearest zero is the one that keeps firing.
             self.eval_z(te, &u);
-            let near =
-                (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()));
+            let near = if accumulate {
+                source
+            } else {
+                (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()))
+            };
             let what = if accumulate {
                 format!(
                     "events accumulate (Zeno behaviour or chattering): {} events within {:e} s",
