@@ -335,7 +335,9 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
 /// whose binding is a literal (or that has none) is set by the user and
 /// keeps its terms, so a tuned value still enters the equations.
 fn drop_zero_terms(dae: &mut dae::Dae) {
-    let zero: HashSet<String> = dae
+    // The literal of each one's type (`false` for a Boolean, so printed
+    // equations stay well typed).
+    let zero: HashMap<String, Expr> = dae
         .variables
         .iter()
         .filter(|v| {
@@ -346,7 +348,15 @@ fn drop_zero_terms(dae: &mut dae::Dae) {
                             !matches!(b, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_))
                         }))
         })
-        .map(|v| v.name.clone())
+        .filter_map(|v| {
+            let literal = match v.ty {
+                flat::Type::Real => Expr::Real(0.0),
+                flat::Type::Integer => Expr::Integer(0),
+                flat::Type::Boolean => Expr::Bool(false),
+                _ => return None,
+            };
+            Some((v.name.clone(), literal))
+        })
         .collect();
     if zero.is_empty() {
         return;
@@ -354,15 +364,13 @@ fn drop_zero_terms(dae: &mut dae::Dae) {
     let fold = |e: &Expr| -> Option<Expr> {
         let mut found = false;
         sym::walk(e, &mut |s| {
-            found |= sym::try_ref_name(s).is_some_and(|n| zero.contains(n));
+            found |= sym::try_ref_name(s).is_some_and(|n| zero.contains_key(n));
         });
         if !found {
             return None;
         }
         let replaced = sym::map(e, &mut |s| {
-            sym::try_ref_name(s)
-                .filter(|n| zero.contains(*n))
-                .map(|_| Expr::Real(0.0))
+            sym::try_ref_name(s).and_then(|n| zero.get(n).cloned())
         });
         Some(sym::simplify(&replaced))
     };
