@@ -324,9 +324,9 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     (Some(dae), diagnostics)
 }
 
-/// Terms multiplied by a calculated parameter or a constant whose value is
-/// 0 are dropped from the continuous and initial equations before the
-/// structural analysis: a SPICE MOSFET's
+/// Products of a variable (or its derivative) and a calculated parameter or
+/// a constant whose value is 0 are dropped from the continuous and initial
+/// equations before the structural analysis: a SPICE MOSFET's
 /// `ird * c1.m_drainResistance = D.v - Dinternal` with `RD = 0` is
 /// `0 = D.v - Dinternal` (the inner node is the pin), and `ird` is left to
 /// the node's current balance instead of
@@ -335,44 +335,55 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
 /// whose binding is a literal (or that has none) is set by the user and
 /// keeps its terms, so a tuned value still enters the equations.
 fn drop_zero_terms(dae: &mut dae::Dae) {
-    // The literal of each one's type (`false` for a Boolean, so printed
-    // equations stay well typed).
-    let zero: HashMap<String, Expr> = dae
+    let zero: HashSet<String> = dae
         .variables
         .iter()
         .filter(|v| {
             v.value == Some(0.0)
+                && matches!(v.ty, flat::Type::Real | flat::Type::Integer)
                 && (v.role == Role::Constant
                     || v.role == Role::Parameter
                         && v.binding.as_ref().is_some_and(|b| {
                             !matches!(b, Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_))
                         }))
         })
-        .filter_map(|v| {
-            let literal = match v.ty {
-                flat::Type::Real => Expr::Real(0.0),
-                flat::Type::Integer => Expr::Integer(0),
-                flat::Type::Boolean => Expr::Bool(false),
-                _ => return None,
-            };
-            Some((v.name.clone(), literal))
-        })
+        .map(|v| v.name.clone())
         .collect();
     if zero.is_empty() {
         return;
     }
+    let unsigned = |x: &Expr| -> Expr {
+        match x {
+            Expr::Unary {
+                op: causa_ir::ast::UnaryOp::Minus,
+                operand,
+            } => (**operand).clone(),
+            x => x.clone(),
+        }
+    };
+    let is_zero = |x: &Expr| sym::try_ref_name(&unsigned(x)).is_some_and(|n| zero.contains(n));
+    let is_variable = |x: &Expr| {
+        let x = unsigned(x);
+        sym::try_der_name(&x).is_some() || sym::try_ref_name(&x).is_some_and(|n| !zero.contains(n))
+    };
+    // Only `p * v` and `v * p` (also negated) of a zero `p` and a variable
+    // or derivative `v`: the coefficient that makes `v` incident. Other
+    // uses of `p` stay (a joint's rotation `e[1]*e[2]*(1 - cos(phi))`
+    // keeps its structure for index reduction).
     let fold = |e: &Expr| -> Option<Expr> {
         let mut found = false;
-        sym::walk(e, &mut |s| {
-            found |= sym::try_ref_name(s).is_some_and(|n| zero.contains_key(n));
+        let replaced = sym::map(e, &mut |s| match s {
+            Expr::Binary {
+                op: causa_ir::ast::BinaryOp::Mul,
+                lhs,
+                rhs,
+            } if is_zero(lhs) && is_variable(rhs) || is_variable(lhs) && is_zero(rhs) => {
+                found = true;
+                Some(Expr::Integer(0))
+            }
+            _ => None,
         });
-        if !found {
-            return None;
-        }
-        let replaced = sym::map(e, &mut |s| {
-            sym::try_ref_name(s).and_then(|n| zero.get(n).cloned())
-        });
-        Some(sym::simplify(&replaced))
+        found.then(|| sym::simplify(&replaced))
     };
     for e in dae
         .equations
