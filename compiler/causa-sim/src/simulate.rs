@@ -8,8 +8,10 @@
 //! iterated to a fixed point (`pre` values in `d`), the right limit is
 //! recorded, and the integrator restarts from the new state.
 //!
-//! A zero crossing that is exactly zero right after an event is masked
-//! until it leaves zero. Otherwise every sign change is an event, also one
+//! A zero crossing that is exactly zero right after an event counts as the
+//! side its relation's value has at zero (`w > 0` at `w = 0`: negative), so
+//! leaving zero to the other side is an event; one whose relation is not
+//! known is masked until it leaves zero. Otherwise every sign change is an event, also one
 //! right after the previous event (a ball that bounced at `h ≈ -1e-13`
 //! crosses `h = 0` upwards at once): that event resets the relation
 //! `h < 0`, which the next bounce's edge needs (MLS 8.5).
@@ -264,6 +266,9 @@ pub struct Driver {
     schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
     /// Sign of each zero crossing since the last event; 0 = masked.
     signs: Vec<f64>,
+    /// The sign a crossing at exactly zero counts as (its relation's value
+    /// there, `Model::zero_crossing_sides`); 0: unknown, masked.
+    zero_sides: Vec<f64>,
     z: Vec<f64>,
     pub result: SimResult,
     pub event_times: Vec<f64>,
@@ -290,6 +295,9 @@ pub struct Driver {
     /// that caused it (`None`: a time event).
     located: Option<usize>,
     event_sources: Vec<Option<usize>>,
+    /// `CAUSA_TRACE=events`: print every event's time, cause and the
+    /// discrete values it changed.
+    trace_events: bool,
 }
 
 /// Time events closer than this to `t` are one instant: schedules computed
@@ -405,6 +413,9 @@ impl Driver {
                 .map(|e| (e.start, e.interval, e.indicator.map(|d| d as usize), 0))
                 .collect(),
             signs: vec![0.0; nz],
+            zero_sides: (0..nz)
+                .map(|k| model.zero_crossing_sides.get(k).copied().unwrap_or(0.0))
+                .collect(),
             z: vec![0.0; nz],
             result: {
                 // The output grid's points (both sides of events add rows
@@ -435,6 +446,8 @@ impl Driver {
             poles_prev: Vec::new(),
             located: None,
             event_sources: Vec::new(),
+            trace_events: std::env::var("CAUSA_TRACE")
+                .is_ok_and(|v| v.split(',').any(|t| t == "events")),
         }
     }
 
@@ -669,11 +682,15 @@ impl Driver {
         self.z = z;
     }
 
-    /// Reset the zero-crossing signs after an event, masking those in the band.
+    /// Reset the zero-crossing signs after an event. A crossing at exactly
+    /// zero takes the side its relation's value has there (`w > 0` at `w =
+    /// 0` is false, the negative side), so leaving zero to the other side
+    /// is an event (MLS 8.5: the relation changes); one whose side is
+    /// unknown is masked until it leaves zero.
     fn reset_signs(&mut self, t: f64, u: &[f64]) {
         self.eval_z(t, u);
-        for (s, &z) in self.signs.iter_mut().zip(&self.z) {
-            *s = sgn(z);
+        for ((s, &z), &side) in self.signs.iter_mut().zip(&self.z).zip(&self.zero_sides) {
+            *s = if z == 0.0 { side } else { sgn(z) };
         }
     }
 
@@ -708,6 +725,16 @@ impl Driver {
             }
             changed = true;
             changing = (0..nd).filter(|&i| out[nx + i] != s.d[i]).collect();
+            if self.trace_events {
+                let what: Vec<String> = changing
+                    .iter()
+                    .map(|&i| {
+                        let name = self.discretes.get(i).map_or("?", |(n, _)| n.as_str());
+                        format!("{name} {} -> {}", s.d[i], out[nx + i])
+                    })
+                    .collect();
+                eprintln!("  pass: {}", what.join(", "));
+            }
             u[..nx].copy_from_slice(&out[..nx]);
             s.d.copy_from_slice(&out[nx..]);
             // Indicators hold `edge(sample(...))`: true on the first pass only.
@@ -725,7 +752,13 @@ impl Driver {
             // final one (reporting a failure there).
             if s.form == Form::Dae && s.nr > 0 {
                 let saved = u.to_vec();
-                if crate::algebraic::newton_from(&mut s, t, u, nx).is_err() {
+                if let Err(e) = crate::algebraic::newton_from(&mut s, t, u, nx) {
+                    if self.trace_events {
+                        eprintln!(
+                            "  pass at t={t:e}: the algebraics keep their values: {}",
+                            e.message
+                        );
+                    }
                     u.copy_from_slice(&saved);
                 }
             }
@@ -915,8 +948,27 @@ impl Driver {
         self.skip_grid_at(te);
         self.record(te, &u);
         let before = self.sys.borrow_mut().record_delays(te, &u);
+        let trace = self.trace_events.then(|| self.sys.borrow().d.clone());
         self.iterate(te, &mut u, indicators)?;
         self.clear_indicators(indicators);
+        if let Some(before) = trace {
+            let s = self.sys.borrow();
+            let changed: Vec<String> = before
+                .iter()
+                .zip(&s.d)
+                .enumerate()
+                .filter(|(_, (a, b))| a != b)
+                .map(|(i, (a, b))| {
+                    let name = self.discretes.get(i).map_or("?", |(n, _)| n.as_str());
+                    format!("{name} {a} -> {b}")
+                })
+                .collect();
+            eprintln!(
+                "event t={te:e} crossing={:?} time-events={indicators:?}: {}",
+                self.located,
+                changed.join(", ")
+            );
+        }
         self.record(te, &u);
         let after = self.sys.borrow_mut().record_delays(te, &u);
         self.schedule_delayed_changes(te, &before, &after);
@@ -942,10 +994,14 @@ impl Driver {
                 .all(|s| *s == source)
             && window(self) < ZENO_WINDOW * (self.stop - self.start);
         if accumulate || n as u64 > self.max_events {
-            // The crossing nearest zero is the one that keeps firing.
+            // Accumulating events all come from one crossing; in a storm
+            // the crossing nearest zero is the one that keeps firing.
             self.eval_z(te, &u);
-            let near =
-                (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()));
+            let near = if accumulate {
+                source
+            } else {
+                (0..self.z.len()).min_by(|&a, &b| self.z[a].abs().total_cmp(&self.z[b].abs()))
+            };
             let what = if accumulate {
                 format!(
                     "events accumulate (Zeno behaviour or chattering): {} events within {:e} s",
