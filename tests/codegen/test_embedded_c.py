@@ -105,7 +105,7 @@ def test_header_compiles_alone_and_refusals(tmp_path):
     r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), "-o", str(tmp_path / "only"), str(tmp_path / "only.c")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    for fixture, code in [("BouncingBall.mo", "EC001"), ("AlgebraicLoop.mo", "EC002")]:
+    for fixture, code in [("Thermostat.mo", "EC001"), ("SampledHold.mo", "EC001")]:
         r = causa("codegen", str(FIXTURES / fixture), "--target", "embedded-c", "-o", str(tmp_path / "x"))
         assert r.returncode == 1 and f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr
 
@@ -152,3 +152,103 @@ def test_initial_equations_are_solved(tmp_path):
     assert t == pytest.approx(1.0, abs=1e-12)
     assert x == pytest.approx(math.exp(-1) - 0.5 * math.exp(-2), rel=1e-10)
     assert y == pytest.approx(math.exp(-1), rel=1e-10)
+
+
+EVENTS_HARNESS = r"""
+#include <stdio.h>
+#include "BouncingBall.h"
+
+/* RK4 steps of 1 ms with event location to t = 1.5; prints each event
+   (time, h, v), then the final (t, h, v). */
+int main(void)
+{
+    double x[BouncingBall_NX], u[1], p[BouncingBall_NP], t = 0.0;
+    int cond[BouncingBall_NB];
+    const char *message = 0;
+    int s;
+    BouncingBall_start(x);
+    BouncingBall_default_parameters(p);
+    if (BouncingBall_initialize(0.0, x, u, p, &message)) return 1;
+    BouncingBall_conditions(t, x, u, p, cond);
+    while (t < 1.5 - 1e-12) {
+        const double h = t + 0.001 > 1.5 ? 1.5 - t : 0.001;
+        s = BouncingBall_step_rk4_events(&t, x, u, p, h, cond, &message);
+        if (s & (BouncingBall_TERMINATE | BouncingBall_ASSERT)) return 3;
+        if (s & BouncingBall_FIRED) printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
+    }
+    printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
+    return 0;
+}
+"""
+
+
+def test_bouncing_ball_events_are_located(tmp_path):
+    """Zero crossings in fixed-step C (issue 7): the bounces of h < 0 are
+    located by bisection to the closed-form times (1e-9), and reinit sets
+    v = -e pre(v) there."""
+    import math
+
+    out = generate(tmp_path, "BouncingBall.mo", "embedded-c")
+    (out / "main.c").write_text(EVENTS_HARNESS)
+    exe = out / "events"
+    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "BouncingBall.c"), str(out / "main.c"),
+                        "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = [list(map(float, line.split())) for line in r.stdout.strip().splitlines()]
+    *events, last = rows
+    g, e = 9.81, 0.8
+    t1 = math.sqrt(2 / g)
+    v1 = e * g * t1
+    t2 = t1 + 2 * v1 / g
+    assert [ev[0] for ev in events] == [pytest.approx(t1, abs=1e-9), pytest.approx(t2, abs=1e-9)]
+    for (t, h, v), v_expect in zip(events, [v1, e * v1]):
+        assert abs(h) <= 1e-9 and v == pytest.approx(v_expect, rel=1e-9)
+    t, h, v = last
+    assert t == pytest.approx(1.5, abs=1e-12)
+    assert h == pytest.approx(e * v1 * (1.5 - t2) - 0.5 * g * (1.5 - t2) ** 2, rel=1e-9)
+
+
+LOOP_HARNESS = r"""
+#include <stdio.h>
+#include "AlgebraicLoop.h"
+
+/* Reads (t, x, k) lines; prints the status of M_rhs and M_algebraics,
+   der(x) and y. */
+int main(void)
+{
+    double t, x[AlgebraicLoop_NX], u[1], p[AlgebraicLoop_NP], xdot[AlgebraicLoop_NX], z[AlgebraicLoop_NZ];
+    while (scanf("%lf %lf %lf", &t, &x[0], &p[0]) == 3) {
+        const int s = AlgebraicLoop_rhs(t, x, u, p, xdot);
+        const int s2 = AlgebraicLoop_algebraics(t, x, u, p, z);
+        printf("%d %d %.17g %.17g\n", s, s2, xdot[0], z[0]);
+    }
+    return 0;
+}
+"""
+
+
+def test_algebraic_loop_is_solved_by_newton(tmp_path):
+    """An algebraic loop in C (issue 4/7): y + y^3 = x is solved by
+    Newton's method on stack arrays: at x = y + y^3 for random y the C code
+    gives y and der(x) = -k y to 1e-12; where the loop has no finite
+    solution (x = NaN) M_rhs and M_algebraics return 1."""
+    out = generate(tmp_path, "AlgebraicLoop.mo", "embedded-c")
+    (out / "main.c").write_text(LOOP_HARNESS)
+    exe = out / "loop"
+    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "AlgebraicLoop.c"), str(out / "main.c"),
+                        "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rng = np.random.default_rng(7)
+    ys = rng.uniform(-5.0, 5.0, 5)
+    ks = rng.uniform(0.5, 2.0, 5)
+    text = "".join(f"0 {float(y + y**3)!r} {float(k)!r}\n" for y, k in zip(ys, ks)) + "0 nan 1\n"
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.strip().splitlines()]
+    assert len(rows) == 6
+    for (s, s2, xdot, y), y_true, k in zip(rows, ys, ks):
+        assert (s, s2) == ("0", "0")
+        assert float(y) == pytest.approx(y_true, rel=1e-12, abs=1e-12)
+        assert float(xdot) == pytest.approx(-k * y_true, rel=1e-12, abs=1e-12)
+    assert rows[5][:2] == ["1", "1"]

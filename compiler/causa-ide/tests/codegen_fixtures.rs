@@ -137,7 +137,7 @@ fn targets_without_events_refuse_when_equations() {
     // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
     // targets refuse it naming the feature (EC001); the zero crossing is
     // refused too. CasADi and Base Modelica express it.
-    for target in ["jax", "sympy", "embedded-c", "julia-mtk", "onnx"] {
+    for target in ["jax", "sympy", "julia-mtk", "onnx"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
@@ -147,6 +147,7 @@ fn targets_without_events_refuse_when_equations() {
         "base-modelica",
         "fmi2",
         "fmi3",
+        "embedded-c",
         "js",
         "html",
         "dae-modelica",
@@ -161,15 +162,22 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy", "embedded-c", "fmi2", "fmi3"] {
+    for target in ["jax", "sympy", "fmi2", "fmi3"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],
             "{target}"
         );
     }
-    // js and html solve the loop by Newton's method.
-    for target in ["casadi-mx", "base-modelica", "julia-mtk", "js", "html"] {
+    // js, html and embedded-c solve the loop by Newton's method.
+    for target in [
+        "casadi-mx",
+        "base-modelica",
+        "julia-mtk",
+        "js",
+        "html",
+        "embedded-c",
+    ] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             Vec::<&str>::new(),
