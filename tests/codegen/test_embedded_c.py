@@ -252,3 +252,49 @@ def test_algebraic_loop_is_solved_by_newton(tmp_path):
         assert float(y) == pytest.approx(y_true, rel=1e-12, abs=1e-12)
         assert float(xdot) == pytest.approx(-k * y_true, rel=1e-12, abs=1e-12)
     assert rows[5][:2] == ["1", "1"]
+
+
+RESIDUAL_HARNESS = r"""
+#include <stdio.h>
+#include "AlgebraicLoop.h"
+
+/* Reads x, xdot, y; prints F(0, x, xdot, y) (M_NX + M_NR rows). */
+int main(void)
+{
+    double x[AlgebraicLoop_NX], xdot[AlgebraicLoop_NX], y[AlgebraicLoop_NR], u[1], p[AlgebraicLoop_NP];
+    double r[AlgebraicLoop_NX + AlgebraicLoop_NR];
+    int i;
+    AlgebraicLoop_default_parameters(p);
+    if (scanf("%lf %lf %lf", &x[0], &xdot[0], &y[0]) != 3) return 2;
+    if (AlgebraicLoop_residual(0.0, x, xdot, y, u, p, r)) return 3;
+    for (i = 0; i < AlgebraicLoop_NX + AlgebraicLoop_NR; ++i) printf("%.17g ", r[i]);
+    printf("\n");
+    return 0;
+}
+"""
+
+
+def test_residual_form_equals_the_solver_ir(tmp_path):
+    """M_residual is the Solver IR's residual form F(t, x, xdot, y_r) (the
+    function `causa codegen --time-rhs` times for a model with algebraic
+    loops): the same rows and unknowns, equal values at its point."""
+    import json
+
+    r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--time-rhs", "10")
+    assert r.returncode == 0, r.stderr
+    native = json.loads(r.stdout)
+    assert native["form"] == "residual" and native["unknown_names"] == ["y"]
+    assert native["ns_per_call"]["interpreter"] > 0
+    out = generate(tmp_path, "AlgebraicLoop.mo", "embedded-c")
+    assert '"y",' in (out / "AlgebraicLoop.c").read_text()
+    (out / "main.c").write_text(RESIDUAL_HARNESS)
+    exe = out / "residual"
+    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "AlgebraicLoop.c"), str(out / "main.c"),
+                        "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    pt = native["point"]
+    text = f"{pt['x'][0]!r} {pt['xdot'][0]!r} {pt['y'][0]!r}"
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    c = [float(v) for v in r.stdout.split()]
+    assert len(c) == len(native["values"]) == 2
+    assert max_relative_error([c], [native["values"]]) <= 1e-15

@@ -42,8 +42,10 @@ pub struct CodegenArgs {
     eval_rhs: Option<PathBuf>,
 
     /// Instead of generating code, time N native evaluations of the
-    /// right-hand side at the start point (the JIT, then the interpreter)
-    /// and print `{"states": n, "instructions": k, "ns_per_call": {...}}`:
+    /// right-hand side at the start point (the JIT, then the interpreter),
+    /// or of the residual form F(t, x, xdot, y) for a model with algebraic
+    /// loops, and print `{"states": n, "instructions": k, "ns_per_call":
+    /// {...}, "form": "ode"|"residual", "point": {...}, "values": [...]}`:
     /// what `bench/jit_vs_gcc.py` compares with the embedded-C target.
     #[arg(long, value_name = "N", conflicts_with_all = ["target", "list", "eval_rhs"])]
     time_rhs: Option<usize>,
@@ -99,6 +101,11 @@ pub fn run(args: CodegenArgs) -> Exit {
                     "states": t.states,
                     "instructions": t.instructions,
                     "ns_per_call": per,
+                    "form": t.form,
+                    "state_names": t.state_names,
+                    "unknown_names": t.unknown_names,
+                    "point": {"x": t.x, "xdot": t.xdot, "y": t.y},
+                    "values": t.values,
                 });
                 let _ = writeln!(std::io::stdout(), "{json}");
                 Exit::Ok

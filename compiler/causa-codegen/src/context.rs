@@ -153,6 +153,21 @@ pub struct BlockInfo {
     /// A first guess per unknown for an iterative solver (1.4): the
     /// variable's `start`, 0 where it has none and for a state derivative.
     pub guesses: Vec<f64>,
+    /// `implicit` (1.5): the tearing of the block, the unknowns computed in
+    /// this order from the others by one equation each; empty when every
+    /// unknown is iterated.
+    pub torn: Vec<TornInfo>,
+    /// `implicit` (1.5): the equations (indices into `residuals`) that are
+    /// not used by `torn`, the residuals of the tearing variables.
+    pub residual_equations: Vec<usize>,
+}
+
+/// One torn unknown of an implicit block (1.5): `ident = value`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TornInfo {
+    pub name: String,
+    pub ident: String,
+    pub value: ExprValue,
 }
 
 /// `0 = lhs - rhs` of one continuous equation.
@@ -291,6 +306,14 @@ pub struct Context {
     /// expression (1.4): at an event their pre value is the value before
     /// the event iteration step (MLS 3.7.5), which a template computes.
     pub pre_algebraics: Vec<usize>,
+    /// The residual form (1.5), `F(t, x, xdot, y_r) = 0`: indices into
+    /// `algebraics` of the iterated unknowns of the implicit blocks (not
+    /// torn), in the order of `algebraics` (the `y_r` of the Solver IR's
+    /// residual form).
+    pub residual_unknowns: Vec<usize>,
+    /// The residual form (1.5): indices into `states` of those whose
+    /// `der(x)` is neither solved by a block nor torn, read from `xdot`.
+    pub xdot_states: Vec<usize>,
 }
 
 /// A model feature that a target may not support.
@@ -897,6 +920,8 @@ pub fn build(
                     lhs: Some(ev(lhs)),
                     unknown_idents: vec![ident],
                     guesses: vec![guess],
+                    torn: Vec::new(),
+                    residual_equations: Vec::new(),
                 });
                 let value = ev(conv(solution, span)?);
                 // A dummy derivative of index reduction is a variable of
@@ -931,9 +956,18 @@ pub fn build(
             dae::Block::Implicit {
                 equations,
                 unknowns,
-                ..
+                torn,
             } => {
                 let (unknown_idents, guesses) = unknowns.iter().map(|u| unknown_ident(u)).unzip();
+                let mut torn_info = Vec::new();
+                for t in torn {
+                    let span = dae.equations[t.equation].span;
+                    torn_info.push(TornInfo {
+                        name: t.unknown.clone(),
+                        ident: unknown_ident(&t.unknown).0,
+                        value: ev(conv(&t.solution, span)?),
+                    });
+                }
                 blocks.push(BlockInfo {
                     index: blocks.len(),
                     kind: "implicit",
@@ -943,6 +977,12 @@ pub fn build(
                     lhs: None,
                     unknown_idents,
                     guesses,
+                    torn: torn_info,
+                    residual_equations: equations
+                        .iter()
+                        .copied()
+                        .filter(|k| !torn.iter().any(|t| t.equation == *k))
+                        .collect(),
                 });
                 explicit = false;
             }
@@ -1230,9 +1270,44 @@ pub fn build(
             .map(|v| v.index)
             .collect()
     };
+    // The residual form (1.5): the iterated unknowns of the implicit
+    // blocks that are algebraics (a state's derivative is read from
+    // `xdot`), in the order of `algebraics`; and the states whose
+    // derivative no block solves or tears.
+    let (residual_unknowns, xdot_states) = {
+        let mut iterated: HashSet<&str> = HashSet::new();
+        let mut computed: HashSet<&str> = HashSet::new();
+        for b in &blocks {
+            match b.kind {
+                "solved" => computed.extend(b.unknowns.iter().map(String::as_str)),
+                _ => {
+                    computed.extend(b.torn.iter().map(|t| t.name.as_str()));
+                    iterated.extend(
+                        b.unknowns
+                            .iter()
+                            .filter(|u| !b.torn.iter().any(|t| &t.name == *u))
+                            .map(String::as_str),
+                    );
+                }
+            }
+        }
+        let unknowns: Vec<usize> = algebraics
+            .iter()
+            .filter(|v| iterated.contains(v.name.as_str()))
+            .map(|v| v.index)
+            .collect();
+        let xdot: Vec<usize> = states
+            .iter()
+            .filter(|v| !computed.contains(format!("der({})", v.name).as_str()))
+            .map(|v| v.index)
+            .collect();
+        (unknowns, xdot)
+    };
     let context = Context {
         uses_time,
         pre_algebraics,
+        residual_unknowns,
+        xdot_states,
         context_version: CONTEXT_VERSION,
         causa_version: env!("CARGO_PKG_VERSION"),
         model: ModelInfo {

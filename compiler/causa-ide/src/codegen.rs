@@ -166,7 +166,7 @@ pub struct NativeRhs {
 /// every target is compared with. `Err` carries the diagnostics (a model
 /// error, or a model without an explicit ODE form).
 /// What [`time_native_rhs`] measured: nanoseconds per evaluation of the
-/// right-hand side at the start point, on each backend.
+/// right-hand side (or residual) at one point, on each backend.
 #[derive(Clone, Debug)]
 pub struct RhsTiming {
     pub states: usize,
@@ -174,12 +174,27 @@ pub struct RhsTiming {
     /// `(backend name, ns per call)`: the JIT (or what it fell back to)
     /// and the interpreter.
     pub backends: Vec<(String, f64)>,
+    /// `ode`: the explicit right-hand side `xdot = f(t, x, p, d)`;
+    /// `residual`: the Solver IR's residual form `F(t, x, xdot, y_r, p,
+    /// d)` of a model with algebraic loops (no explicit ODE form).
+    pub form: &'static str,
+    /// The state names, and the names of `y_r` (`residual`; empty for `ode`).
+    pub state_names: Vec<String>,
+    pub unknown_names: Vec<String>,
+    /// The point evaluated: `x` (the states' start values), `xdot`
+    /// (`residual`: `1e-3 (i + 1)` for state i), `y` (`residual`: the
+    /// start values of `y_r`), and the values computed there.
+    pub x: Vec<f64>,
+    pub xdot: Vec<f64>,
+    pub y: Vec<f64>,
+    pub values: Vec<f64>,
 }
 
-/// Times `n` evaluations of the model's ODE right-hand side at its start
-/// point on the JIT and on the interpreter (the functions it calls bound as
-/// for simulation). The benchmark `bench/jit_vs_gcc.py` compares them with
-/// the embedded-C target compiled by `gcc -O2`.
+/// Times `n` evaluations of the model's ODE right-hand side, or of its
+/// residual form when it has algebraic loops (no explicit ODE form), at one
+/// point on the JIT and on the interpreter (the functions it calls bound
+/// as for simulation). The benchmark `bench/jit_vs_gcc.py` compares them
+/// with the embedded-C target (`M_rhs`, `M_residual`) compiled by `gcc -O2`.
 pub fn time_native_rhs(
     host: &mut AnalysisHost,
     flattener: &mut Flattener,
@@ -188,41 +203,69 @@ pub fn time_native_rhs(
     n: usize,
 ) -> Result<RhsTiming, Vec<Diagnostic>> {
     use causa_sim::exec::{BackendKind, Inputs};
-    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
-    let fail = |message: String| run_error(&m, message);
+    let mut m = lowered(host, flattener, file, model)?;
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| run_error(&m, e.to_string()))?;
     let x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
     let p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
     let d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
-    let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
-    let mut xdot = vec![0.0; m.states.len()];
+    let (form, program, xdot, y, unknown_names) = if let Some(ode) = m.ode.take() {
+        let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+        ("ode", ode.rhs, Vec::new(), y, Vec::new())
+    } else if let Some(dae) = m.dae.take() {
+        let nr = dae
+            .n_residual_algebraics
+            .map_or(m.algebraics.len(), |k| k as usize);
+        let y: Vec<f64> = m.algebraics[..nr].iter().map(|v| v.start).collect();
+        let names = m.algebraics[..nr].iter().map(|v| v.name.clone()).collect();
+        let xdot = (0..m.states.len()).map(|i| 1e-3 * (i + 1) as f64).collect();
+        ("residual", dae.residual, xdot, y, names)
+    } else {
+        return Err(run_error(
+            &m,
+            "the model has neither an explicit ODE nor a residual form to evaluate".to_owned(),
+        ));
+    };
+    let fail = |message: String| run_error(&m, message);
+    let n_out = program.n_out as usize;
+    let mut out = vec![0.0; n_out];
     let mut backends = Vec::new();
+    let inputs = Inputs {
+        t: 0.0,
+        x: &x,
+        xdot: &xdot,
+        y: &y,
+        p: &p,
+        d: &d,
+        ..Inputs::default()
+    };
     for kind in [BackendKind::Jit, BackendKind::Interpreter] {
         let (mut backend, _) =
-            causa_sim::jit::compile(std::slice::from_ref(&ode.rhs), functions.clone(), kind)
+            causa_sim::jit::compile(std::slice::from_ref(&program), functions.clone(), kind)
                 .map_err(|e| fail(e.to_string()))?;
-        let inputs = Inputs {
-            t: 0.0,
-            x: &x,
-            y: &y,
-            p: &p,
-            d: &d,
-            ..Inputs::default()
-        };
         for _ in 0..(n / 10).max(1) {
-            backend.eval(0, &inputs, &mut xdot);
+            backend.eval(0, &inputs, &mut out);
         }
         let start = std::time::Instant::now();
         for _ in 0..n {
-            backend.eval(0, std::hint::black_box(&inputs), &mut xdot);
-            std::hint::black_box(&xdot);
+            backend.eval(0, std::hint::black_box(&inputs), &mut out);
+            std::hint::black_box(&out);
         }
         let ns = start.elapsed().as_nanos() as f64 / n.max(1) as f64;
         backends.push((backend.name().to_owned(), ns));
     }
     Ok(RhsTiming {
         states: m.states.len(),
-        instructions: ode.rhs.insts.len(),
+        instructions: program.insts.len(),
         backends,
+        form,
+        state_names: m.states.iter().map(|v| v.name.clone()).collect(),
+        unknown_names,
+        x,
+        xdot,
+        y,
+        values: out,
     })
 }
 
