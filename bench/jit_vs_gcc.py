@@ -116,15 +116,15 @@ def run(cmd: list[str], timeout: float = 600) -> subprocess.CompletedProcess:
 
 
 def measure(causa: str, msl: str, model: str, calls: int, work: str) -> dict | None:
+    out = os.path.join(work, model.replace(".", "_"))
+    r = run([causa, "codegen", "--lib", msl, "--model", model, "--target", "embedded-c", "-o", out])
+    if r.returncode != 0:
+        return None
     r = run([causa, "codegen", "--lib", msl, "--model", model, "--time-rhs", str(calls)])
     if r.returncode != 0:
         return None
     t = json.loads(r.stdout)
     residual = t.get("form") == "residual"
-    out = os.path.join(work, model.replace(".", "_"))
-    r = run([causa, "codegen", "--lib", msl, "--model", model, "--target", "embedded-c", "-o", out])
-    if r.returncode != 0:
-        return None
     headers = glob.glob(os.path.join(out, "*.h"))
     sources = glob.glob(os.path.join(out, "*.c"))
     if not headers or not sources:

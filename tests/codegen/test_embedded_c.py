@@ -252,6 +252,12 @@ def test_algebraic_loop_is_solved_by_newton(tmp_path):
         assert float(y) == pytest.approx(y_true, rel=1e-12, abs=1e-12)
         assert float(xdot) == pytest.approx(-k * y_true, rel=1e-12, abs=1e-12)
     assert rows[5][:2] == ["1", "1"]
+    # The native reference (`--eval-rhs`) solves the Solver IR's residual
+    # form for der(x): the same values.
+    points = [{"time": 0.0, "x": float(y + y**3), "k": float(k)} for y, k in zip(ys, ks)]
+    states, native = native_rhs(tmp_path, "AlgebraicLoop.mo", points)
+    assert states == ["x"]
+    assert max_relative_error([[float(row[2])] for row in rows[:5]], native) <= 1e-12
 
 
 RESIDUAL_HARNESS = r"""

@@ -160,11 +160,6 @@ pub struct NativeRhs {
     pub xdot: Vec<Vec<f64>>,
 }
 
-/// Evaluates the model's ODE right-hand side natively, through the
-/// simulator's path (`causa_solve::lower` and the `causa_sim` interpreter)
-/// and not through any template: the reference the generated code of
-/// every target is compared with. `Err` carries the diagnostics (a model
-/// error, or a model without an explicit ODE form).
 /// What [`time_native_rhs`] measured: nanoseconds per evaluation of the
 /// right-hand side (or residual) at one point, on each backend.
 #[derive(Clone, Debug)]
@@ -279,35 +274,6 @@ fn run_error(m: &causa_ir::solve::Model, message: String) -> Vec<Diagnostic> {
     )]
 }
 
-/// The Solver IR of `model`, its explicit ODE form (taken out of it) and the
-/// functions its programs call, bound as for simulation (compiled functions, external
-/// objects), or the diagnostics.
-fn native_ode(
-    host: &mut AnalysisHost,
-    flattener: &mut Flattener,
-    file: Option<FileId>,
-    model: &str,
-) -> Result<
-    (
-        causa_ir::solve::Model,
-        causa_ir::solve::OdeForm,
-        causa_sim::functions::FunctionTable,
-    ),
-    Vec<Diagnostic>,
-> {
-    let mut m = lowered(host, flattener, file, model)?;
-    let functions = causa_sim::functions::Registry::new()
-        .resolve_model(&m)
-        .map_err(|e| run_error(&m, e.to_string()))?;
-    let Some(ode) = m.ode.take() else {
-        return Err(run_error(
-            &m,
-            "the model has no explicit ODE form to evaluate".to_owned(),
-        ));
-    };
-    Ok((m, ode, functions))
-}
-
 /// The Solver IR of `model` (front end, DAE, lowering), or the diagnostics.
 fn lowered(
     host: &mut AnalysisHost,
@@ -336,6 +302,14 @@ fn lowered(
     causa_solve::lower(&dae, &causa_solve::Config::default())
 }
 
+/// Evaluates the model's right-hand side `der(x)` natively, through the
+/// simulator's path (`causa_solve::lower` and the `causa_sim` interpreter)
+/// and not through any template: the reference the generated code of
+/// every target is compared with. A model with algebraic loops has no
+/// explicit ODE form: its residual form `F(t, x, xdot, y_r) = 0` is solved
+/// for `xdot` and `y_r` by Newton's method (from `xdot = 0` and the start
+/// values of `y_r`). `Err` carries the diagnostics (a model error, or a
+/// residual form without a solution at a point).
 pub fn native_rhs(
     host: &mut AnalysisHost,
     flattener: &mut Flattener,
@@ -344,9 +318,29 @@ pub fn native_rhs(
     points: &[Point],
 ) -> Result<NativeRhs, Vec<Diagnostic>> {
     use causa_sim::exec::{Backend, Inputs, Interpreter};
-    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
+    let mut m = lowered(host, flattener, file, model)?;
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| run_error(&m, e.to_string()))?;
+    // The explicit right-hand side, or the residual form F(t, x, xdot, y_r)
+    // of a model with algebraic loops, solved for (xdot, y_r) below.
+    let (program, nr) = match (m.ode.take(), m.dae.take()) {
+        (Some(ode), _) => (ode.rhs, None),
+        (None, Some(dae)) => {
+            let nr = dae
+                .n_residual_algebraics
+                .map_or(m.algebraics.len(), |k| k as usize);
+            (dae.residual, Some(nr))
+        }
+        (None, None) => {
+            return Err(run_error(
+                &m,
+                "the model has neither an explicit ODE nor a residual form to evaluate".to_owned(),
+            ));
+        }
+    };
     let fail = |message: String| run_error(&m, message);
-    let mut backend = Interpreter::new(std::slice::from_ref(&ode.rhs), functions)
+    let mut backend = Interpreter::new(std::slice::from_ref(&program), functions)
         .map_err(|e| fail(e.to_string()))?;
     let mut out = NativeRhs {
         states: m.states.iter().map(|s| s.name.clone()).collect(),
@@ -370,16 +364,153 @@ pub fn native_rhs(
             }
         }
         let mut xdot = vec![0.0; m.states.len()];
-        let inputs = Inputs {
-            t: point.time,
-            x: &x,
-            y: &y,
-            p: &p,
-            d: &d,
-            ..Inputs::default()
-        };
-        backend.eval(0, &inputs, &mut xdot);
+        match nr {
+            None => {
+                let inputs = Inputs {
+                    t: point.time,
+                    x: &x,
+                    y: &y,
+                    p: &p,
+                    d: &d,
+                    ..Inputs::default()
+                };
+                backend.eval(0, &inputs, &mut xdot);
+            }
+            Some(nr) => {
+                let mut w: Vec<f64> = vec![0.0; m.states.len()];
+                w.extend_from_slice(&y[..nr]);
+                let mut f = |w: &[f64], r: &mut [f64]| {
+                    let (xd, yr) = w.split_at(m.states.len());
+                    let inputs = Inputs {
+                        t: point.time,
+                        x: &x,
+                        xdot: xd,
+                        y: yr,
+                        p: &p,
+                        d: &d,
+                        ..Inputs::default()
+                    };
+                    backend.eval(0, &inputs, r);
+                };
+                solve_residual(&mut f, &mut w).map_err(|why| {
+                    fail(format!(
+                        "the residual form has no solution for der(x) at t = {}: {why}",
+                        point.time
+                    ))
+                })?;
+                xdot.copy_from_slice(&w[..m.states.len()]);
+            }
+        }
         out.xdot.push(xdot);
     }
     Ok(out)
+}
+
+/// Solves `f(w) = 0` in place (a residual form for `w = [xdot; y_r]`):
+/// Newton's method with a forward-difference Jacobian, partial pivoting and
+/// halved steps, to a step of 1e-14 relative or a zero residual.
+fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Result<(), String> {
+    let n = w.len();
+    let norm = |r: &[f64]| {
+        r.iter().try_fold(0.0f64, |a, v| {
+            if v.is_finite() {
+                Some(a.max(v.abs()))
+            } else {
+                None
+            }
+        })
+    };
+    let mut r = vec![0.0; n];
+    let mut rp = vec![0.0; n];
+    f(w, &mut r);
+    let mut rn = norm(&r).ok_or("a non-finite residual at the first guess")?;
+    for _ in 0..100 {
+        if rn == 0.0 {
+            return Ok(());
+        }
+        let mut jac = vec![0.0; n * n];
+        for j in 0..n {
+            let wj = w[j];
+            let h = 1e-7 * wj.abs().max(1e-5);
+            w[j] = wj + h;
+            f(w, &mut rp);
+            w[j] = wj;
+            for i in 0..n {
+                jac[i * n + j] = (rp[i] - r[i]) / h;
+            }
+        }
+        let step =
+            dense_solve(jac, r.iter().map(|v| -v).collect(), n).ok_or("a singular Jacobian")?;
+        let mut lambda = 1.0;
+        let mut trial = vec![0.0; n];
+        loop {
+            for i in 0..n {
+                trial[i] = w[i] + lambda * step[i];
+            }
+            f(&trial, &mut rp);
+            match norm(&rp) {
+                Some(tn) if tn < rn => {
+                    rn = tn;
+                    break;
+                }
+                _ if lambda < 1e-4 => {
+                    let tiny = step
+                        .iter()
+                        .zip(w.iter())
+                        .all(|(s, v)| s.abs() <= 1e-9 * v.abs().max(1e-10));
+                    return if tiny {
+                        Ok(())
+                    } else {
+                        Err(format!("Newton's method stalled at a residual of {rn:e}"))
+                    };
+                }
+                _ => lambda *= 0.5,
+            }
+        }
+        let small = step
+            .iter()
+            .zip(trial.iter())
+            .all(|(s, v)| (lambda * s).abs() <= 1e-14 * v.abs().max(1e-10));
+        w.copy_from_slice(&trial);
+        r.copy_from_slice(&rp);
+        if small {
+            return Ok(());
+        }
+    }
+    Err(format!(
+        "Newton's method did not converge (residual {rn:e})"
+    ))
+}
+
+/// Solves `a d = b` (dense, row-major) by Gaussian elimination with partial
+/// pivoting; `None` when `a` is singular.
+fn dense_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    for k in 0..n {
+        let piv = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))?;
+        let pivot = a[piv * n + k].abs();
+        if pivot == 0.0 || pivot.is_nan() {
+            return None;
+        }
+        if piv != k {
+            for j in 0..n {
+                a.swap(piv * n + j, k * n + j);
+            }
+            b.swap(piv, k);
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k] / a[k * n + k];
+            if f != 0.0 {
+                for j in k..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    let mut d = vec![0.0; n];
+    for i in (0..n).rev() {
+        let s: f64 = b[i] - (i + 1..n).map(|j| a[i * n + j] * d[j]).sum::<f64>();
+        d[i] = s / a[i * n + i];
+    }
+    Some(d)
 }
