@@ -188,7 +188,8 @@ int main(void)
         for (i = 0; i < {M}_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
         for (i = 0; i < {M}_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
         for (i = 0; i < {M}_NP; ++i) if (scanf("%lf", &p[i]) != 1) return 2;
-        {M}_rhs(t, x, u, p, xdot);
+        /* 1: an algebraic loop did not converge, no values. */
+        if ({M}_rhs(t, x, u, p, xdot)) for (i = 0; i < {M}_NX; ++i) xdot[i] = 0.0 / 0.0;
         for (i = 0; i < {M}_NX; ++i) printf("%.17g ", xdot[i]);
         printf("\n");
     }}
@@ -234,7 +235,41 @@ def metadata(out, target, ident):
         values.update(zip(names["inputs"], json.loads(meta["causa.input_start"])))
         values.update(zip(names["parameters"], json.loads(meta["causa.parameter_values"])))
         return {**names, "values": values}
+    if target == "embedded-c":
+        # The C arrays of names, start and parameter values, printed by a
+        # small program (the breadth's own metadata for models that only
+        # the C target of these emits).
+        (out / "meta.c").write_text(C_META.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
+        exe = out / "meta"
+        r = run(["gcc", "-std=c99", "-O0", "-I", str(out), str(out / f"{ident}.c"), str(out / "meta.c"), "-lm",
+                 "-o", str(exe)], timeout=300)
+        if r.returncode != 0:
+            raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+        meta = {"states": [], "inputs": [], "parameters": [], "values": {}}
+        for line in run([str(exe)], timeout=60).stdout.splitlines():
+            kind, value, name = line.split(" ", 2)
+            meta[kind].append(name)
+            meta["values"][name] = float(value)
+        return meta
     return None
+
+
+C_META = r"""
+#include <stdio.h>
+#include "{M}.h"
+int main(void)
+{{
+    double x[{M}_NX + 1], u[{M}_NU + 1], p[{M}_NP + 1];
+    int i;
+    {M}_start(x);
+    {M}_input_start(u);
+    {M}_default_parameters(p);
+    for (i = 0; i < {M}_NX; ++i) printf("states %.17g %s\n", x[i], {M}_STATE_NAMES[i]);
+    for (i = 0; i < {M}_NU; ++i) printf("inputs %.17g %s\n", u[i], {M}_INPUT_NAMES[i]);
+    for (i = 0; i < {M}_NP; ++i) printf("parameters %.17g %s\n", p[i], {M}_PARAMETER_NAMES[i]);
+    return 0;
+}}
+"""
 
 
 def points_for(meta, model):
@@ -436,7 +471,7 @@ def main():
                                  "detail": line[:300]})
         # The reference: the native right-hand side and simulation.
         meta = None
-        for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx"]:
+        for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx", "embedded-c"]:
             if t in emitted:
                 try:
                     meta = metadata(emitted[t], t, ident)
@@ -457,6 +492,8 @@ def main():
                 if target in RHS_TARGETS:
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
+                    elif not meta["states"]:
+                        rec.update(check="unchecked", detail="no states: no right-hand side")
                     else:
                         got = RHS[target](out, ident, meta, pts)
                         if got is None:
