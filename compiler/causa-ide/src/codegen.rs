@@ -160,13 +160,8 @@ pub struct NativeRhs {
     pub xdot: Vec<Vec<f64>>,
 }
 
-/// Evaluates the model's ODE right-hand side natively, through the
-/// simulator's path (`causa_solve::lower` and the `causa_sim` interpreter)
-/// and not through any template: the reference the generated code of
-/// every target is compared with. `Err` carries the diagnostics (a model
-/// error, or a model without an explicit ODE form).
 /// What [`time_native_rhs`] measured: nanoseconds per evaluation of the
-/// right-hand side at the start point, on each backend.
+/// right-hand side (or residual) at one point, on each backend.
 #[derive(Clone, Debug)]
 pub struct RhsTiming {
     pub states: usize,
@@ -174,12 +169,27 @@ pub struct RhsTiming {
     /// `(backend name, ns per call)`: the JIT (or what it fell back to)
     /// and the interpreter.
     pub backends: Vec<(String, f64)>,
+    /// `ode`: the explicit right-hand side `xdot = f(t, x, p, d)`;
+    /// `residual`: the Solver IR's residual form `F(t, x, xdot, y_r, p,
+    /// d)` of a model with algebraic loops (no explicit ODE form).
+    pub form: &'static str,
+    /// The state names, and the names of `y_r` (`residual`; empty for `ode`).
+    pub state_names: Vec<String>,
+    pub unknown_names: Vec<String>,
+    /// The point evaluated: `x` (the states' start values), `xdot`
+    /// (`residual`: `1e-3 (i + 1)` for state i), `y` (`residual`: the
+    /// start values of `y_r`), and the values computed there.
+    pub x: Vec<f64>,
+    pub xdot: Vec<f64>,
+    pub y: Vec<f64>,
+    pub values: Vec<f64>,
 }
 
-/// Times `n` evaluations of the model's ODE right-hand side at its start
-/// point on the JIT and on the interpreter (the functions it calls bound as
-/// for simulation). The benchmark `bench/jit_vs_gcc.py` compares them with
-/// the embedded-C target compiled by `gcc -O2`.
+/// Times `n` evaluations of the model's ODE right-hand side, or of its
+/// residual form when it has algebraic loops (no explicit ODE form), at one
+/// point on the JIT and on the interpreter (the functions it calls bound
+/// as for simulation). The benchmark `bench/jit_vs_gcc.py` compares them
+/// with the embedded-C target (`M_rhs`, `M_residual`) compiled by `gcc -O2`.
 pub fn time_native_rhs(
     host: &mut AnalysisHost,
     flattener: &mut Flattener,
@@ -188,41 +198,69 @@ pub fn time_native_rhs(
     n: usize,
 ) -> Result<RhsTiming, Vec<Diagnostic>> {
     use causa_sim::exec::{BackendKind, Inputs};
-    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
-    let fail = |message: String| run_error(&m, message);
+    let mut m = lowered(host, flattener, file, model)?;
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| run_error(&m, e.to_string()))?;
     let x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
     let p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
     let d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
-    let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
-    let mut xdot = vec![0.0; m.states.len()];
+    let (form, program, xdot, y, unknown_names) = if let Some(ode) = m.ode.take() {
+        let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+        ("ode", ode.rhs, Vec::new(), y, Vec::new())
+    } else if let Some(dae) = m.dae.take() {
+        let nr = dae
+            .n_residual_algebraics
+            .map_or(m.algebraics.len(), |k| k as usize);
+        let y: Vec<f64> = m.algebraics[..nr].iter().map(|v| v.start).collect();
+        let names = m.algebraics[..nr].iter().map(|v| v.name.clone()).collect();
+        let xdot = (0..m.states.len()).map(|i| 1e-3 * (i + 1) as f64).collect();
+        ("residual", dae.residual, xdot, y, names)
+    } else {
+        return Err(run_error(
+            &m,
+            "the model has neither an explicit ODE nor a residual form to evaluate".to_owned(),
+        ));
+    };
+    let fail = |message: String| run_error(&m, message);
+    let n_out = program.n_out as usize;
+    let mut out = vec![0.0; n_out];
     let mut backends = Vec::new();
+    let inputs = Inputs {
+        t: 0.0,
+        x: &x,
+        xdot: &xdot,
+        y: &y,
+        p: &p,
+        d: &d,
+        ..Inputs::default()
+    };
     for kind in [BackendKind::Jit, BackendKind::Interpreter] {
         let (mut backend, _) =
-            causa_sim::jit::compile(std::slice::from_ref(&ode.rhs), functions.clone(), kind)
+            causa_sim::jit::compile(std::slice::from_ref(&program), functions.clone(), kind)
                 .map_err(|e| fail(e.to_string()))?;
-        let inputs = Inputs {
-            t: 0.0,
-            x: &x,
-            y: &y,
-            p: &p,
-            d: &d,
-            ..Inputs::default()
-        };
         for _ in 0..(n / 10).max(1) {
-            backend.eval(0, &inputs, &mut xdot);
+            backend.eval(0, &inputs, &mut out);
         }
         let start = std::time::Instant::now();
         for _ in 0..n {
-            backend.eval(0, std::hint::black_box(&inputs), &mut xdot);
-            std::hint::black_box(&xdot);
+            backend.eval(0, std::hint::black_box(&inputs), &mut out);
+            std::hint::black_box(&out);
         }
         let ns = start.elapsed().as_nanos() as f64 / n.max(1) as f64;
         backends.push((backend.name().to_owned(), ns));
     }
     Ok(RhsTiming {
         states: m.states.len(),
-        instructions: ode.rhs.insts.len(),
+        instructions: program.insts.len(),
         backends,
+        form,
+        state_names: m.states.iter().map(|v| v.name.clone()).collect(),
+        unknown_names,
+        x,
+        xdot,
+        y,
+        values: out,
     })
 }
 
@@ -234,35 +272,6 @@ fn run_error(m: &causa_ir::solve::Model, message: String) -> Vec<Diagnostic> {
         message,
         m.span,
     )]
-}
-
-/// The Solver IR of `model`, its explicit ODE form (taken out of it) and the
-/// functions its programs call, bound as for simulation (compiled functions, external
-/// objects), or the diagnostics.
-fn native_ode(
-    host: &mut AnalysisHost,
-    flattener: &mut Flattener,
-    file: Option<FileId>,
-    model: &str,
-) -> Result<
-    (
-        causa_ir::solve::Model,
-        causa_ir::solve::OdeForm,
-        causa_sim::functions::FunctionTable,
-    ),
-    Vec<Diagnostic>,
-> {
-    let mut m = lowered(host, flattener, file, model)?;
-    let functions = causa_sim::functions::Registry::new()
-        .resolve_model(&m)
-        .map_err(|e| run_error(&m, e.to_string()))?;
-    let Some(ode) = m.ode.take() else {
-        return Err(run_error(
-            &m,
-            "the model has no explicit ODE form to evaluate".to_owned(),
-        ));
-    };
-    Ok((m, ode, functions))
 }
 
 /// The Solver IR of `model` (front end, DAE, lowering), or the diagnostics.
@@ -293,6 +302,14 @@ fn lowered(
     causa_solve::lower(&dae, &causa_solve::Config::default())
 }
 
+/// Evaluates the model's right-hand side `der(x)` natively, through the
+/// simulator's path (`causa_solve::lower` and the `causa_sim` interpreter)
+/// and not through any template: the reference the generated code of
+/// every target is compared with. A model with algebraic loops has no
+/// explicit ODE form: its residual form `F(t, x, xdot, y_r) = 0` is solved
+/// for `xdot` and `y_r` by Newton's method (from `xdot = 0` and the start
+/// values of `y_r`). `Err` carries the diagnostics (a model error, or a
+/// residual form without a solution at a point).
 pub fn native_rhs(
     host: &mut AnalysisHost,
     flattener: &mut Flattener,
@@ -301,9 +318,29 @@ pub fn native_rhs(
     points: &[Point],
 ) -> Result<NativeRhs, Vec<Diagnostic>> {
     use causa_sim::exec::{Backend, Inputs, Interpreter};
-    let (m, ode, functions) = native_ode(host, flattener, file, model)?;
+    let mut m = lowered(host, flattener, file, model)?;
+    let functions = causa_sim::functions::Registry::new()
+        .resolve_model(&m)
+        .map_err(|e| run_error(&m, e.to_string()))?;
+    // The explicit right-hand side, or the residual form F(t, x, xdot, y_r)
+    // of a model with algebraic loops, solved for (xdot, y_r) below.
+    let (program, nr) = match (m.ode.take(), m.dae.take()) {
+        (Some(ode), _) => (ode.rhs, None),
+        (None, Some(dae)) => {
+            let nr = dae
+                .n_residual_algebraics
+                .map_or(m.algebraics.len(), |k| k as usize);
+            (dae.residual, Some(nr))
+        }
+        (None, None) => {
+            return Err(run_error(
+                &m,
+                "the model has neither an explicit ODE nor a residual form to evaluate".to_owned(),
+            ));
+        }
+    };
     let fail = |message: String| run_error(&m, message);
-    let mut backend = Interpreter::new(std::slice::from_ref(&ode.rhs), functions)
+    let mut backend = Interpreter::new(std::slice::from_ref(&program), functions)
         .map_err(|e| fail(e.to_string()))?;
     let mut out = NativeRhs {
         states: m.states.iter().map(|s| s.name.clone()).collect(),
@@ -327,16 +364,153 @@ pub fn native_rhs(
             }
         }
         let mut xdot = vec![0.0; m.states.len()];
-        let inputs = Inputs {
-            t: point.time,
-            x: &x,
-            y: &y,
-            p: &p,
-            d: &d,
-            ..Inputs::default()
-        };
-        backend.eval(0, &inputs, &mut xdot);
+        match nr {
+            None => {
+                let inputs = Inputs {
+                    t: point.time,
+                    x: &x,
+                    y: &y,
+                    p: &p,
+                    d: &d,
+                    ..Inputs::default()
+                };
+                backend.eval(0, &inputs, &mut xdot);
+            }
+            Some(nr) => {
+                let mut w: Vec<f64> = vec![0.0; m.states.len()];
+                w.extend_from_slice(&y[..nr]);
+                let mut f = |w: &[f64], r: &mut [f64]| {
+                    let (xd, yr) = w.split_at(m.states.len());
+                    let inputs = Inputs {
+                        t: point.time,
+                        x: &x,
+                        xdot: xd,
+                        y: yr,
+                        p: &p,
+                        d: &d,
+                        ..Inputs::default()
+                    };
+                    backend.eval(0, &inputs, r);
+                };
+                solve_residual(&mut f, &mut w).map_err(|why| {
+                    fail(format!(
+                        "the residual form has no solution for der(x) at t = {}: {why}",
+                        point.time
+                    ))
+                })?;
+                xdot.copy_from_slice(&w[..m.states.len()]);
+            }
+        }
         out.xdot.push(xdot);
     }
     Ok(out)
+}
+
+/// Solves `f(w) = 0` in place (a residual form for `w = [xdot; y_r]`):
+/// Newton's method with a forward-difference Jacobian, partial pivoting and
+/// halved steps, to a step of 1e-14 relative or a zero residual.
+fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Result<(), String> {
+    let n = w.len();
+    let norm = |r: &[f64]| {
+        r.iter().try_fold(0.0f64, |a, v| {
+            if v.is_finite() {
+                Some(a.max(v.abs()))
+            } else {
+                None
+            }
+        })
+    };
+    let mut r = vec![0.0; n];
+    let mut rp = vec![0.0; n];
+    f(w, &mut r);
+    let mut rn = norm(&r).ok_or("a non-finite residual at the first guess")?;
+    for _ in 0..100 {
+        if rn == 0.0 {
+            return Ok(());
+        }
+        let mut jac = vec![0.0; n * n];
+        for j in 0..n {
+            let wj = w[j];
+            let h = 1e-7 * wj.abs().max(1e-5);
+            w[j] = wj + h;
+            f(w, &mut rp);
+            w[j] = wj;
+            for i in 0..n {
+                jac[i * n + j] = (rp[i] - r[i]) / h;
+            }
+        }
+        let step =
+            dense_solve(jac, r.iter().map(|v| -v).collect(), n).ok_or("a singular Jacobian")?;
+        let mut lambda = 1.0;
+        let mut trial = vec![0.0; n];
+        loop {
+            for i in 0..n {
+                trial[i] = w[i] + lambda * step[i];
+            }
+            f(&trial, &mut rp);
+            match norm(&rp) {
+                Some(tn) if tn < rn => {
+                    rn = tn;
+                    break;
+                }
+                _ if lambda < 1e-4 => {
+                    let tiny = step
+                        .iter()
+                        .zip(w.iter())
+                        .all(|(s, v)| s.abs() <= 1e-9 * v.abs().max(1e-10));
+                    return if tiny {
+                        Ok(())
+                    } else {
+                        Err(format!("Newton's method stalled at a residual of {rn:e}"))
+                    };
+                }
+                _ => lambda *= 0.5,
+            }
+        }
+        let small = step
+            .iter()
+            .zip(trial.iter())
+            .all(|(s, v)| (lambda * s).abs() <= 1e-14 * v.abs().max(1e-10));
+        w.copy_from_slice(&trial);
+        r.copy_from_slice(&rp);
+        if small {
+            return Ok(());
+        }
+    }
+    Err(format!(
+        "Newton's method did not converge (residual {rn:e})"
+    ))
+}
+
+/// Solves `a d = b` (dense, row-major) by Gaussian elimination with partial
+/// pivoting; `None` when `a` is singular.
+fn dense_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    for k in 0..n {
+        let piv = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))?;
+        let pivot = a[piv * n + k].abs();
+        if pivot == 0.0 || pivot.is_nan() {
+            return None;
+        }
+        if piv != k {
+            for j in 0..n {
+                a.swap(piv * n + j, k * n + j);
+            }
+            b.swap(piv, k);
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k] / a[k * n + k];
+            if f != 0.0 {
+                for j in k..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+    }
+    let mut d = vec![0.0; n];
+    for i in (0..n).rev() {
+        let s: f64 = b[i] - (i + 1..n).map(|j| a[i * n + j] * d[j]).sum::<f64>();
+        d[i] = s / a[i * n + i];
+    }
+    Some(d)
 }
