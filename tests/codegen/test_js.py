@@ -99,7 +99,9 @@ console.log(JSON.stringify({{ xdot, ys, time: sim.time, x: sim.x.map((s) => s[0]
     assert got["alg"] == ["y"]
     for pt, (y,), (xdot,) in zip(points, got["ys"], got["xdot"]):
         assert abs(y + y**3 - pt["x"]) <= 1e-12 * max(1.0, abs(pt["x"]))
-        assert xdot == -pt["k"] * y
+        # rhs and algebraics solve the loop separately, each from its own
+        # previous solution: the same y to rounding (one ulp).
+        assert abs(xdot + pt["k"] * y) <= 2.3e-16 * abs(pt["k"] * y)
     for x, y in zip(got["x"], got["y"]):
         assert abs(y + y**3 - x) <= 1e-12
     r = causa("simulate", str(FIXTURES / "AlgebraicLoop.mo"), "--stop", "2", "--interval", "0.1", "--tolerance", "1e-10")
@@ -200,3 +202,181 @@ console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, x: sim.x, d
         ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in ["y", "xs", "n"]])
     for t, (_, y), (xs, n, _vs) in zip(got["time"], got["x"], got["d"]):
         assert any(abs(a - y) <= 1e-7 and abs(b - xs) <= 1e-9 and c == n for a, b, c in ref[round(t, 9)]), (t, ref[round(t, 9)])
+
+
+def generate_text(tmp_path, name, text, target="js"):
+    """The `target` module of the model `name` written to a scratch file."""
+    src = tmp_path / f"{name}.mo"
+    src.write_text(text)
+    out = tmp_path / target
+    r = causa("codegen", str(src), "--target", target, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    return src, out / f"{name}.js"
+
+
+def native_rows(src, *extra):
+    """`causa simulate` of `src`: {rounded time: [row dicts]} (both sides of an event)."""
+    r = causa("simulate", str(src), *extra)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
+    return ref
+
+
+BRIDGE = """
+model IdealBridge "A diode bridge of ideal diodes (the MSL's IdealDiode) feeding R || C"
+  parameter Real Ron = 1e-5;
+  parameter Real Goff = 1e-5;
+  parameter Real R = 100;
+  parameter Real C = 1e-4;
+  Real vs "source";
+  Real vc(start = 0, fixed = true) "capacitor";
+  Real s1(start = 0), s2(start = 0), s3(start = 0), s4(start = 0);
+  Real v1, v2, v3, v4, i1, i2, i3, i4, vp, vn;
+  Boolean off1(start = true), off2(start = true), off3(start = true), off4(start = true);
+equation
+  vs = 100 * sin(2 * 3.141592653589793 * 50 * time);
+  // diodes: 1 from vs to p, 2 from -vs... the bridge nodes a = vs, b = 0, p, n
+  v1 = vs - vp; v2 = 0 - vp; v3 = vn - vs; v4 = vn - 0;
+  off1 = s1 < 0; off2 = s2 < 0; off3 = s3 < 0; off4 = s4 < 0;
+  v1 = s1 * (if off1 then 1 else Ron); i1 = s1 * (if off1 then Goff else 1);
+  v2 = s2 * (if off2 then 1 else Ron); i2 = s2 * (if off2 then Goff else 1);
+  v3 = s3 * (if off3 then 1 else Ron); i3 = s3 * (if off3 then Goff else 1);
+  v4 = s4 * (if off4 then 1 else Ron); i4 = s4 * (if off4 then Goff else 1);
+  vp - vn = vc;
+  i1 + i2 = C * der(vc) + vc / R;
+  i3 + i4 = i1 + i2;
+  annotation(experiment(StopTime = 0.04, Interval = 1e-4));
+end IdealBridge;
+"""
+
+
+def test_ideal_diode_bridge_loops_converge_and_stay_consistent(tmp_path):
+    """A bridge of ideal diodes: each mode's algebraic loop is linear with
+    conductances of 1e-5 beside 1, so Newton ends at a rounding residual
+    (not 0) and must stop there (it reported "did not converge"); the
+    stiff conducting mode (Ron C = 1e-9 s) runs on SDIRK4. At every output
+    point each diode's mode agrees with its relation (off = s < 0, MLS
+    8.5: the hybrid state is consistent after every event), the capacitor
+    charges to the source's peak through two closed diodes (drop 2 Ron i)
+    and decays through R between the peaks, and the diodes switch twice
+    per half period. (`causa simulate` ends this circuit's first event
+    with all four diodes closed and `s2 = -5e6`, inconsistent with off2 =
+    s2 < 0, so it is no reference here.)"""
+    src, mod = generate_text(tmp_path, "IdealBridge", BRIDGE)
+    got = node(mod, """
+const sim = m.simulate({ t1: 0.04, interval: 1e-4, rtol: 1e-10, atol: 1e-12 });
+const p = m.defaultParameters();
+const z = sim.time.map((t, k) => m.algebraics(t, sim.x[k], [], p, sim.d[k]));
+console.log(JSON.stringify({ time: sim.time, vc: sim.x.map((s) => s[0]), events: sim.events,
+  d: sim.d.map((d) => d.map(Number)), discretes: m.DISCRETES, z, algebraics: m.ALGEBRAICS, method: sim.method }));
+""")
+    assert got["method"] == "dp45+sdirk4"
+    alg = {n: i for i, n in enumerate(got["algebraics"])}
+    dis = {n: i for i, n in enumerate(got["discretes"])}
+    for t, z, d in zip(got["time"], got["z"], got["d"]):
+        for k in "1234":
+            sk = z[alg[f"s{k}"]]
+            # (s at rounding zero, at the start, has no sign to check)
+            assert abs(sk) < 1e-12 or d[dis[f"off{k}"]] == (sk < 0), (t, k, sk)
+    vc = dict(zip((round(t, 9) for t in got["time"]), got["vc"]))
+    for peak in [0.005, 0.015, 0.025, 0.035]:
+        assert 100 - 1e-3 <= vc[peak] <= 100, (peak, vc[peak])
+        # The diodes open after the peak (at the event where their current
+        # ends), at vc = |vs|; then vc decays with R C = 0.01 s (the open
+        # diodes leak Goff |v|, 1e-3 A beside the load's 1 A).
+        te = min(e for e in got["events"] if e > peak)
+        v0 = 100 * abs(math.sin(2 * math.pi * 50 * te))
+        for t in got["time"]:
+            if te + 1e-4 <= t <= te + 2e-3:
+                assert vc[round(t, 9)] == pytest.approx(v0 * math.exp(-(t - te) / 0.01), rel=2e-3), (t, te)
+    # Each half period: the diodes open after the peak and close again.
+    assert len(got["events"]) >= 7
+
+
+STIFF = """
+model Stiff "x follows cos(time) with the time constant 1/lam"
+  parameter Real lam = 1e4;
+  Real x(start = 0, fixed = true);
+  Real y(start = 1, fixed = true);
+equation
+  der(x) = -lam * (x - cos(time));
+  der(y) = -y;
+end Stiff;
+"""
+
+
+def test_stiff_models_continue_with_sdirk4(tmp_path):
+    """lam = 1e4: Dormand-Prince sits on its stability boundary, the
+    stiffness test switches to SDIRK4, which steps at the accuracy of the
+    slow solution (few steps) and meets the closed form."""
+    _, mod = generate_text(tmp_path, "Stiff", STIFF)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.1, rtol: 1e-8, atol: 1e-10 });
+const stiff = m.stepDP45(0.5, [Math.cos(0.5), Math.exp(-0.5)], [], m.defaultParameters(), 1e-3).stiff;
+console.log(JSON.stringify({ time: sim.time, x: sim.x, method: sim.method, stiff }));
+""")
+    lam = 1e4
+    assert got["method"] == "dp45+sdirk4"
+    assert got["stiff"] == pytest.approx(lam * 1e-3, rel=1e-6)
+    for t, (x, y) in zip(got["time"], got["x"]):
+        exact = (lam * lam * math.cos(t) + lam * math.sin(t)) / (lam * lam + 1) - lam * lam / (lam * lam + 1) * math.exp(-lam * t)
+        assert abs(x - exact) <= 1e-7, (t, x, exact)
+        assert abs(y - math.exp(-t)) <= 1e-7
+
+
+INTEGER_OPS = """
+model IntegerOps
+  discrete Integer n(start = 0);
+  Integer m;
+  Integer q;
+  Integer r;
+  discrete Integer changes(start = 0);
+  discrete Integer rises(start = 0);
+  Boolean odd;
+  Real x(start = 0, fixed = true);
+equation
+  when sample(0, 0.1) then
+    n = pre(n) + 1;
+  end when;
+  m = mod(n, 3);
+  q = div(-n, 4);
+  r = rem(-n, 3);
+  odd = mod(n, 2) == 1;
+  when change(m) then
+    changes = pre(changes) + 1;
+  end when;
+  when edge(odd) then
+    rises = pre(rises) + 1;
+  end when;
+  der(x) = m + q + r;
+end IntegerOps;
+"""
+
+
+def test_mod_div_rem_change_and_edge(tmp_path):
+    """mod floors, div and rem truncate towards zero (MLS 3.7.2);
+    change(m) and edge(odd) fire `when`s (MLS 3.7.5): the discretes and x
+    as closed forms and as `causa simulate`."""
+    src, mod = generate_text(tmp_path, "IntegerOps", INTEGER_OPS)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.05, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)),
+  discretes: m.DISCRETES }));
+""")
+    names = got["discretes"]
+    for t, d in zip(got["time"], got["d"]):
+        v = dict(zip(names, d))
+        n = math.floor(t / 0.1 + 1e-9) + 1
+        assert v["n"] == n, (t, v)
+        assert v["m"] == n % 3
+        assert v["q"] == -(n // 4)
+        assert v["r"] == -(n % 3)
+        assert v["odd"] == n % 2
+    ref = native_rows(src, "--stop", "1", "--interval", "0.05", "--tolerance", "1e-10")
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        rows = ref[round(t, 9)]
+        assert any(abs(r["x"] - x) <= 1e-8 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)

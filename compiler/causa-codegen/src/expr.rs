@@ -214,6 +214,14 @@ fn ref_name(e: &flat::Expr) -> Option<&str> {
     }
 }
 
+fn binary(bin: Bin, lhs: Expr, rhs: Expr) -> Expr {
+    Expr::Binary {
+        bin,
+        lhs: Box::new(lhs),
+        rhs: Box::new(rhs),
+    }
+}
+
 /// Converts a scalar DAE expression; the error names what has no
 /// translation.
 pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
@@ -332,6 +340,57 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                         }),
                         then: Box::new(mul(convert(one(1)?, names)?)),
                         otherwise: Box::new(mul(convert(one(2)?, names)?)),
+                    }
+                }
+                // change(v) = v <> pre(v), edge(b) = b and not pre(b)
+                // (MLS 3.7.5), of a variable.
+                "change" | "edge" if arguments.len() == 1 => {
+                    let Some(name) = ref_name(&arguments[0]) else {
+                        return Err(format!("`{e}`"));
+                    };
+                    let ident = names.ident(name)?;
+                    let now = Expr::Var {
+                        name: name.to_owned(),
+                        ident: ident.clone(),
+                    };
+                    let pre = Expr::Pre {
+                        name: name.to_owned(),
+                        ident: format!("pre_{ident}"),
+                    };
+                    if function == "change" {
+                        binary(Bin::Ne, now, pre)
+                    } else {
+                        binary(Bin::And, now, Expr::Not { arg: Box::new(pre) })
+                    }
+                }
+                // div(x, y): x / y with its fractional part discarded;
+                // mod(x, y) = x - floor(x / y) * y; rem(x, y) = x - div(x,
+                // y) * y (MLS 3.7.2).
+                "div" | "mod" | "rem" if arguments.len() == 2 => {
+                    let x = convert(&arguments[0], names)?;
+                    let y = convert(&arguments[1], names)?;
+                    let q = binary(Bin::Div, x.clone(), y.clone());
+                    let call = |function, arg| Expr::Call {
+                        function,
+                        args: vec![arg],
+                    };
+                    let truncated = || Expr::If {
+                        condition: Box::new(binary(
+                            Bin::Ge,
+                            q.clone(),
+                            Expr::Number { value: 0.0 },
+                        )),
+                        then: Box::new(call(Builtin::Floor, q.clone())),
+                        otherwise: Box::new(call(Builtin::Ceil, q.clone())),
+                    };
+                    match function.as_str() {
+                        "div" => truncated(),
+                        "mod" => binary(
+                            Bin::Sub,
+                            x,
+                            binary(Bin::Mul, call(Builtin::Floor, q.clone()), y),
+                        ),
+                        _ => binary(Bin::Sub, x, binary(Bin::Mul, truncated(), y)),
                     }
                 }
                 "smooth" | "homotopy" => {
@@ -880,6 +939,44 @@ mod tests {
             "a / (b * c)",
             "symbols print by identifier"
         );
+    }
+
+    #[test]
+    fn integer_division_and_change_desugar_per_mls() {
+        let idents: HashMap<String, String> = [("x", "x"), ("b", "b")]
+            .into_iter()
+            .map(|(a, b)| (a.to_owned(), b.to_owned()))
+            .collect();
+        let inline = HashMap::new();
+        let names = Names {
+            idents: &idents,
+            inline: &inline,
+        };
+        let call = |f: &str, args: Vec<flat::Expr>| flat::Expr::Call {
+            function: f.into(),
+            builtin: true,
+            arguments: args,
+            named: Vec::new(),
+        };
+        let two = flat::Expr::Real(2.0);
+        let js = |e: &flat::Expr| print(&convert(e, &names).expect("translates"), Dialect::Js);
+        assert_eq!(
+            js(&call("mod", vec![flat::Expr::var("x"), two.clone()])),
+            "x - Math.floor(x / 2.0) * 2.0"
+        );
+        assert_eq!(
+            js(&call("div", vec![flat::Expr::var("x"), two.clone()])),
+            "x / 2.0 >= 0.0 ? Math.floor(x / 2.0) : Math.ceil(x / 2.0)"
+        );
+        assert_eq!(
+            js(&call("rem", vec![flat::Expr::var("x"), two])),
+            "x - (x / 2.0 >= 0.0 ? Math.floor(x / 2.0) : Math.ceil(x / 2.0)) * 2.0"
+        );
+        assert_eq!(
+            js(&call("change", vec![flat::Expr::var("b")])),
+            "b !== pre_b"
+        );
+        assert_eq!(js(&call("edge", vec![flat::Expr::var("b")])), "b && !pre_b");
     }
 
     #[test]
