@@ -158,6 +158,24 @@ pub fn simulate(
     system.deadline = config.wall_limit.map(|d| Instant::now() + d);
     system.cancel = config.cancel.clone();
     let sys = Rc::new(RefCell::new(system));
+    run_system(model, config, &sys, stateless).map_err(|e| {
+        // Whatever failed after the deadline (a step, a Newton iteration,
+        // an event iteration fed NaN), the run ran out of wall time.
+        match sys.borrow().timed_out {
+            Some(t) if !e.message.starts_with("the wall-time limit") => {
+                SimError::new("the wall-time limit ran out before the stop time").at_time(t)
+            }
+            _ => e,
+        }
+    })
+}
+
+fn run_system(
+    model: &Model,
+    config: &SimConfig,
+    sys: &Rc<RefCell<System>>,
+    stateless: bool,
+) -> Result<(SimResult, SimStats), SimError> {
     let mut driver = Driver::new(model, sys.clone(), config);
     let mut u = sys.borrow().start(model);
     sys.borrow_mut()
@@ -189,7 +207,7 @@ pub fn simulate(
             driver.run(&mut rk)?;
             rk.steps
         }
-        method => implicit::run(&sys, &mut driver, method, rtol, &atol, config.start, &u)
+        method => implicit::run(sys, &mut driver, method, rtol, &atol, config.start, &u)
             .map_err(|e| implicit_context(model, &sys.borrow(), e).at_time(config.start))?,
     };
     let s = sys.borrow();

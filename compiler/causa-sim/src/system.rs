@@ -90,6 +90,12 @@ pub struct System {
     mix_buf: Vec<f64>,
     /// When the run's wall-time limit runs out (checked by long loops).
     pub deadline: Option<std::time::Instant>,
+    /// The model time of the first evaluation after the deadline: from
+    /// then on [`System::rhs`] and [`System::jvp`] return NaN at once, so
+    /// the step, Newton iteration or event iteration under way ends
+    /// quickly instead of running past the limit, and `simulate` reports
+    /// the wall-time limit at this time.
+    pub timed_out: Option<f64>,
     /// Set from outside to stop the run (checked with the deadline).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub counters: Counters,
@@ -246,6 +252,7 @@ impl System {
             mix: None,
             mix_buf: Vec::new(),
             deadline: None,
+            timed_out: None,
             counters: Counters::default(),
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
@@ -437,8 +444,28 @@ impl System {
     }
 
     /// `f(t, u)`.
+    /// Past the wall-time deadline (looked up every 16th evaluation).
+    fn past_deadline(&mut self, t: f64) -> bool {
+        if self.timed_out.is_some() {
+            return true;
+        }
+        let n = self.counters.rhs_evals + self.counters.jvp_evals;
+        if n.is_multiple_of(16)
+            && let Some(d) = self.deadline
+            && std::time::Instant::now() > d
+        {
+            self.timed_out = Some(t);
+            return true;
+        }
+        false
+    }
+
     pub fn rhs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.counters.rhs_evals += 1;
+        if self.past_deadline(t) {
+            out.iter_mut().for_each(|v| *v = f64::NAN);
+            return;
+        }
         let (x, y) = self.split(u);
         let inputs = Inputs {
             t,
@@ -467,6 +494,10 @@ impl System {
     /// `∂f/∂u (t, u) · v`.
     pub fn jvp(&mut self, t: f64, u: &[f64], v: &[f64], out: &mut [f64]) {
         self.counters.jvp_evals += 1;
+        if self.past_deadline(t) {
+            out.iter_mut().for_each(|v| *v = f64::NAN);
+            return;
+        }
         let (x, y) = self.split(u);
         let (dx, dy) = self.split(v);
         let inputs = Inputs {
