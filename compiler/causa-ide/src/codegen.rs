@@ -439,8 +439,8 @@ fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Resul
                 jac[i * n + j] = (rp[i] - r[i]) / h;
             }
         }
-        let step =
-            dense_solve(jac, r.iter().map(|v| -v).collect(), n).ok_or("a singular Jacobian")?;
+        let step = causa_sim::lu_solve(jac, r.iter().map(|v| -v).collect(), n)
+            .ok_or("a singular Jacobian")?;
         let mut lambda = 1.0;
         let mut trial = vec![0.0; n];
         loop {
@@ -480,37 +480,4 @@ fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Resul
     Err(format!(
         "Newton's method did not converge (residual {rn:e})"
     ))
-}
-
-/// Solves `a d = b` (dense, row-major) by Gaussian elimination with partial
-/// pivoting; `None` when `a` is singular.
-fn dense_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for k in 0..n {
-        let piv = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))?;
-        let pivot = a[piv * n + k].abs();
-        if pivot == 0.0 || pivot.is_nan() {
-            return None;
-        }
-        if piv != k {
-            for j in 0..n {
-                a.swap(piv * n + j, k * n + j);
-            }
-            b.swap(piv, k);
-        }
-        for i in k + 1..n {
-            let f = a[i * n + k] / a[k * n + k];
-            if f != 0.0 {
-                for j in k..n {
-                    a[i * n + j] -= f * a[k * n + j];
-                }
-                b[i] -= f * b[k];
-            }
-        }
-    }
-    let mut d = vec![0.0; n];
-    for i in (0..n).rev() {
-        let s: f64 = b[i] - (i + 1..n).map(|j| a[i * n + j] * d[j]).sum::<f64>();
-        d[i] = s / a[i * n + i];
-    }
-    Some(d)
 }

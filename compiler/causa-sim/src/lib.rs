@@ -25,6 +25,9 @@
 
 pub mod ad;
 mod algebraic;
+/// The simulator's dense LU (row-major, partial pivoting), for callers that
+/// solve small systems the way the simulator does.
+pub use algebraic::lu_solve;
 pub mod build;
 pub mod delay;
 pub mod exec;
