@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Code generation breadth (issue 7 acceptance): every target on every MSL
-example that Causa simulates. For each (model, target): does it emit or
+example that reaches the DAE (the coverage file's `dae` phase passed,
+whether or not it simulates). For each (model, target): does it emit or
 refuse (with which diagnostic), and does the emitted code pass its
 consumer's check:
 
@@ -31,7 +32,10 @@ target/codegen-venv):
       --coverage bench/out/coverage.json --json bench/out/codegen_breadth.json
 
 Without --coverage it first runs `causa coverage --simulate` (slow) to
-find the examples that simulate. `--every N` takes a deterministic sample:
+find the examples that reach the DAE. A model this build does not simulate
+(`--wall-limit`, 60 s) stays in: the right-hand side targets are checked
+against `--eval-rhs`, the simulation-based checks (html, base-modelica,
+dae-modelica) are unchecked. `--every N` takes a deterministic sample:
 every N-th of those models in the coverage file's order (the MSL's),
 starting with the first (after --only and --skip). Prints the per-target table; --json
 writes every (model, target) outcome.
@@ -375,9 +379,9 @@ def check_html(out, ident, native, tol, tight=None):
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note} ({d['first_run_ms']} ms)"
 
 
-def check_remodel(out, causa_bin, native, tol):
+def check_remodel(out, causa_bin, native, tol, wall_limit):
     (mo,) = out.glob("*.mo")
-    r = run([causa_bin, "simulate", str(mo), "--wall-limit", "120"], timeout=300)
+    r = run([causa_bin, "simulate", str(mo), "--wall-limit", str(wall_limit)], timeout=300)
     if r.returncode != 0:
         return False, "re-simulation: " + first_error(r.stderr)[:200]
     again = read_csv(r.stdout)
@@ -400,8 +404,10 @@ def simulated_models(args, causa):
         if r.returncode not in (0, 1):
             sys.exit("causa coverage failed: " + r.stderr[-500:])
         data = json.loads(pathlib.Path(out).read_text())
-    last = len(data["phases"])
-    names = [m["name"] for m in data["models"] if m["passed"] == last]
+    # The acceptance set: every example that reaches the DAE (its `dae`
+    # phase passed), whether or not it initializes and simulates.
+    reach = data["phases"].index("dae") + 1
+    names = [m["name"] for m in data["models"] if m["passed"] >= reach]
     if args.only:
         names = [n for n in names if n.startswith(args.only)]
     if args.models:
@@ -426,6 +432,7 @@ def main():
     ap.add_argument("--every", type=int, default=1,
                     help="a deterministic sample: every N-th model of the list (after --only and --skip)")
     ap.add_argument("--limit", type=int, default=0)
+    ap.add_argument("--wall-limit", type=int, default=60, help="causa simulate's wall-time limit (s)")
     ap.add_argument("--targets", default=",".join(TARGETS))
     ap.add_argument("--rtol", type=float, default=1e-9, help="right-hand side agreement (relative)")
     ap.add_argument("--sim-tol", type=float, default=1e-3,
@@ -448,12 +455,14 @@ def main():
         # The population is what this build simulates (the coverage file
         # may come from another build); the result is also the reference
         # of html, base-modelica and dae-modelica.
-        r = causa("simulate", "--model", model, "--wall-limit", "120", timeout=300)
+        r = causa("simulate", "--model", model, "--wall-limit", str(args.wall_limit), timeout=300)
+        native_sim = None
         if r.returncode != 0:
+            # Kept: the right-hand side targets are checked against
+            # --eval-rhs; the simulation-based checks have no reference.
             skipped.append({"model": model, "why": first_error(r.stderr)[:200]})
-            print(f"[{i + 1}/{len(models)}] {model}: not simulated by this build, left out", file=sys.stderr)
-            continue
-        native_sim = read_csv(r.stdout)
+        else:
+            native_sim = read_csv(r.stdout)
         emitted = {}
         for target in targets:
             out = mdir / target
@@ -502,24 +511,30 @@ def main():
                             err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
+                elif target in ("html", "base-modelica", "dae-modelica") and native_sim is None:
+                    rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
                     ok, why = check_fmu(out, target)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
                     def tight(model=model):
-                        r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", "120", timeout=300)
+                        r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", str(args.wall_limit), timeout=300)
                         return read_csv(r.stdout) if r.returncode == 0 else None
 
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target in ("base-modelica", "dae-modelica"):
-                    ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol)
+                    ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol, args.wall_limit)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 else:
                     rec.update(check="unchecked", detail="no consumer here (julia)")
             except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
                 rec.update(check="fail", detail=f"{type(e).__name__}: {str(e)[:250]}")
             outcomes.append(rec)
+        if args.json:
+            # Written after every model, so a long run can be read (or
+            # stopped) part way.
+            write_json(args.json, models[: i + 1], skipped, outcomes, started)
         done = [o for o in outcomes if o["model"] == model]
         summary = " ".join(f"{o['target']}:{o.get('check', o['status'])}" for o in done)
         print(f"[{i + 1}/{len(models)}] {model} ({time.time() - started:.0f} s) {summary}", file=sys.stderr)
@@ -532,8 +547,8 @@ def main():
             c[o["check"]] += 1
         else:
             c[o["status"]] += 1
-    n = len(models) - len(skipped)
-    print(f"\n{n} MSL examples that causa simulates ({len(skipped)} of the list left out: not simulated by this build); per target:\n")
+    print(f"\n{len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
+          "their simulation-based checks are unchecked); per target:\n")
     print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5}")
     for t, c in table.items():
         print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}")
@@ -546,9 +561,15 @@ def main():
     for why, k in reasons.most_common(12):
         print(f"  {k:4}  {why}")
     if args.json:
-        pathlib.Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        pathlib.Path(args.json).write_text(json.dumps({"models": models, "skipped": skipped, "outcomes": outcomes,
-                                                       "seconds": time.time() - started}, indent=1))
+        write_json(args.json, models, skipped, outcomes, started)
+
+
+def write_json(path, models, skipped, outcomes, started):
+    pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
+    tmp = pathlib.Path(str(path) + ".tmp")
+    tmp.write_text(json.dumps({"models": models, "skipped": skipped, "outcomes": outcomes,
+                               "seconds": time.time() - started}, indent=1))
+    tmp.replace(path)
 
 
 if __name__ == "__main__":

@@ -42,20 +42,33 @@ def test_casadi_bouncing_ball_events(tmp_path):
 
 
 def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
-    """y + y^3 = x is not solved by the BLT: casadi-mx emits F (no f), and
-    a rootfinder on F gives xdot = -k y with y the real root."""
+    """y + y^3 = x is not solved by the BLT: casadi-sx emits F (no f), and
+    a rootfinder on F gives xdot = -k y with y the real root; casadi-mx's
+    f and alg solve the loop themselves (ca.rootfinder in the graph) to the
+    same values, and its derivative is the implicit function's."""
     import casadi as ca
 
-    mod = load(generate(tmp_path, "AlgebraicLoop.mo", "casadi-mx") / "AlgebraicLoop.py", "AL_casadi")
-    assert not hasattr(mod, "f")
-    assert mod.ALGEBRAICS == ["y"]
-    w = ca.MX.sym("w", 2)  # (der(x), y)
-    x = 2.0
-    res = mod.F(w[0], x, w[1], [], [mod.PARAMETER_VALUES["k"]])
-    solve = ca.rootfinder("solve", "newton", ca.Function("r", [w], [res]))
-    xdot, y = np.array(solve([0.0, 1.0])).ravel()
-    assert abs(y + y**3 - x) < 1e-12 and abs(y - 1.0) < 1e-12
-    assert abs(xdot + y) < 1e-12
+    sx = load(generate(tmp_path / "sx", "AlgebraicLoop.mo", "casadi-sx") / "AlgebraicLoop.py", "AL_casadi_sx")
+    assert not hasattr(sx, "f")
+    mx = load(generate(tmp_path / "mx", "AlgebraicLoop.mo", "casadi-mx") / "AlgebraicLoop.py", "AL_casadi_mx")
+    k = mx.PARAMETER_VALUES["k"]
+    for mod in [sx, mx]:
+        assert mod.ALGEBRAICS == ["y"]
+        w = ca.MX.sym("w", 2)  # (der(x), y)
+        x = 2.0
+        res = mod.F(w[0], x, w[1], [], [k])
+        solve = ca.rootfinder("solve", "newton", ca.Function("r", [w], [res]))
+        xdot, y = np.array(solve([0.0, 1.0])).ravel()
+        assert abs(y + y**3 - x) < 1e-12 and abs(y - 1.0) < 1e-12
+        assert abs(xdot + y) < 1e-12
+    for x in [2.0, 10.0, -3.0]:
+        y = float(mx.alg([x], [], [k]))
+        assert abs(y + y**3 - x) < 1e-12
+        assert abs(float(mx.f([x], [], [k])) + k * y) < 1e-12
+        # d xdot / dx = -k dy/dx = -k / (1 + 3 y^2)
+        X = ca.MX.sym("X")
+        dfdx = ca.Function("d", [X], [ca.jacobian(mx.f(X, [], [k]), X)])
+        assert abs(float(dfdx(x)) + k / (1 + 3 * y * y)) < 1e-9
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):

@@ -169,6 +169,86 @@ def test_cost_per_step(fmus, target):
     assert abs(z - 0.5 * 0.1 * G_ * 4.0) <= 1e-9
 
 
+def _me_instance(path, target):
+    """A Model Exchange instance of the FMU at `path`, initialized, in
+    continuous-time mode; and the value references by name."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    md = read_model_description(path)
+    cls = FMU2Model if target == "fmi2" else FMU3Model
+    me = cls(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.modelExchange.modelIdentifier,
+             instanceName="dd")
+    me.instantiate()
+    if target == "fmi2":
+        me.setupExperiment(startTime=0.0)
+    me.enterInitializationMode()
+    me.exitInitializationMode()
+    me.enterContinuousTimeMode()
+    return me, md, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_directional_derivatives(fmus, target):
+    """fmi2GetDirectionalDerivative / fmi3GetDirectionalDerivative (forward
+    mode, context 1.6): at hover trim (theta = 0, T = m g, M = 0) the
+    columns along each state and input are the textbook A and B exactly;
+    at a random point they equal central finite differences of the
+    derivatives (1e-6 relative)."""
+    path = str(fmus[target, "PVTOL"])
+    me, md, vr = _me_instance(path, target)
+    flag = "providesDirectionalDerivative" if target == "fmi2" else "providesDirectionalDerivatives"
+    xml = zipfile.ZipFile(path).read("modelDescription.xml").decode()
+    assert xml.count(f'{flag}="true"') == 2  # Model Exchange and Co-Simulation
+    states = ["x", "z", "theta", "vx", "vz", "omega"]
+    inputs = ["T", "M"]
+    set_real = me.setReal if target == "fmi2" else me.setFloat64
+    get_real = me.getReal if target == "fmi2" else me.getFloat64
+    der = [vr[f"der({s})"] for s in states]
+
+    def set_point(x, u):
+        me.setContinuousStates((ctypes.c_double * 6)(*x), 6)
+        set_real([vr[k] for k in inputs], list(u))
+
+    def f(x, u):
+        set_point(x, u)
+        return np.array(get_real(der))
+
+    def columns(knowns):
+        return np.array([me.getDirectionalDerivative(der, [vr[k]], [1.0]) for k in knowns]).T
+
+    set_point([0.0] * 6, [M_ * G_, 0.0])
+    A, B = columns(states), columns(inputs)
+    A_ref = np.zeros((6, 6))
+    A_ref[0:3, 3:6] = np.eye(3)
+    A_ref[3, 2] = -G_
+    B_ref = np.zeros((6, 2))
+    B_ref[4, 0] = 1.0 / M_
+    B_ref[5, 1] = 1.0 / 0.0344
+    # Exact to rounding (T / m = g within an ulp); every zero is exactly 0.
+    assert np.allclose(A, A_ref, rtol=1e-15, atol=0.0), A
+    assert np.allclose(B, B_ref, rtol=1e-15, atol=0.0), B
+
+    rng = np.random.default_rng(7)
+    x0 = rng.uniform(-1.0, 1.0, 6)
+    u0 = np.array([M_ * G_ * rng.uniform(0.8, 1.2), rng.uniform(-0.5, 0.5)])
+    fd = np.zeros((6, 8))
+    for j in range(8):
+        h = 1e-6 * max(1.0, abs(np.r_[x0, u0][j]))
+        e = np.zeros(8)
+        e[j] = h
+        fd[:, j] = (f(x0 + e[:6], u0 + e[6:]) - f(x0 - e[:6], u0 - e[6:])) / (2 * h)
+    set_point(x0, u0)
+    J = columns(states + inputs)
+    assert np.allclose(J, fd, rtol=1e-6, atol=1e-8), np.abs(J - fd).max()
+    # A seed on several knowns is the sum of their columns.
+    both = me.getDirectionalDerivative(der, [vr["theta"], vr["T"]], [0.5, 2.0])
+    assert np.allclose(both, 0.5 * J[:, 2] + 2.0 * J[:, 6], rtol=1e-14, atol=1e-14)
+    me.terminate()
+    me.freeInstance()
+
+
 def test_fmi_targets_refuse_algebraic_loops(tmp_path):
     for target in ["fmi2", "fmi3"]:
         r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", target, "-o", str(tmp_path / target))

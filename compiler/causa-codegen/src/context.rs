@@ -116,6 +116,11 @@ pub struct Assignment {
     /// The states and inputs the value depends on, directly or through
     /// earlier assignments, in vector order (states first).
     pub depends: Vec<Dependency>,
+    /// Forward mode (1.6; only when `directional_derivatives`): the
+    /// directional derivative of `value`, reading the tangents `_d_<ident>`
+    /// of the states, inputs and earlier assignments (`expr::tangent`);
+    /// none for a zero tangent.
+    pub tangent: Option<ExprValue>,
     pub span: SpanInfo,
 }
 
@@ -314,6 +319,10 @@ pub struct Context {
     /// The residual form (1.5): indices into `states` of those whose
     /// `der(x)` is neither solved by a block nor torn, read from `xdot`.
     pub xdot_states: Vec<usize>,
+    /// Forward mode (1.6): every assignment has its `tangent`, so the
+    /// directional derivatives of `der(x)` and the algebraics along the
+    /// states and inputs are computable (explicit models only).
+    pub directional_derivatives: bool,
 }
 
 /// A model feature that a target may not support.
@@ -936,6 +945,7 @@ pub fn build(
                         state_index: index,
                         value,
                         depends: Vec::new(),
+                        tangent: None,
                         span: span.into(),
                     });
                 } else {
@@ -949,6 +959,7 @@ pub fn build(
                         state_index: None,
                         value,
                         depends: Vec::new(),
+                        tangent: None,
                         span: span.into(),
                     });
                 }
@@ -1025,6 +1036,34 @@ pub fn build(
             }
         }
     }
+    // Forward mode (1.6): each assignment's tangent along the states and
+    // inputs, through the earlier assignments; none of them when one has
+    // no derivative here or the model is not explicit.
+    let directional_derivatives = explicit && {
+        let mut with: HashSet<String> = states
+            .iter()
+            .chain(inputs.iter())
+            .map(|v| v.ident.clone())
+            .collect();
+        let mut tangents = Vec::new();
+        let mut ok = true;
+        for a in &assignments {
+            match expr::tangent(&a.value.0, &|i| with.contains(i)) {
+                Ok(t) => tangents.push(t.map(ev)),
+                Err(_) => {
+                    ok = false;
+                    break;
+                }
+            }
+            with.insert(a.ident.clone());
+        }
+        if ok {
+            for (a, t) in assignments.iter_mut().zip(tangents) {
+                a.tangent = t;
+            }
+        }
+        ok
+    };
     let derivatives = if explicit {
         states.iter().map(|s| format!("der_{}", s.ident)).collect()
     } else {
@@ -1332,6 +1371,7 @@ pub fn build(
             })
             .collect(),
         explicit,
+        directional_derivatives,
         assignments,
         derivatives,
         residuals,

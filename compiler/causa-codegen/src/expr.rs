@@ -885,6 +885,198 @@ impl Expr {
     }
 }
 
+/// Forward-mode differentiation (context 1.6): the directional derivative
+/// of `e` along tangents of its variables. `has(ident)` says whether the
+/// variable (or `der(x)`) `ident` has a tangent, named `_d_<ident>` (a
+/// `Var` named `d(<name>)`); parameters, constants, discretes, `pre(v)` and
+/// `time` have none. `Ok(None)` is a zero tangent. Relations keep their
+/// value (piecewise differentiation: an `if` differentiates its branches,
+/// `min`/`max` the chosen argument, `abs` as `sign(u) * du`); `sign`,
+/// `floor`, `ceil` are locally constant. `Err` names a construct without
+/// a derivative here (`sample`, `delay`).
+pub fn tangent(e: &Expr, has: &dyn Fn(&str) -> bool) -> Result<Option<Expr>, String> {
+    fn num(v: f64) -> Expr {
+        Expr::Number { value: v }
+    }
+    fn call(function: Builtin, args: Vec<Expr>) -> Expr {
+        Expr::Call { function, args }
+    }
+    fn b(bin: Bin, l: Expr, r: Expr) -> Expr {
+        binary(bin, l, r)
+    }
+    fn mul(a: Expr, t: Expr) -> Expr {
+        match (&a, &t) {
+            (Expr::Number { value }, _) if *value == 1.0 => t,
+            (_, Expr::Number { value }) if *value == 1.0 => a,
+            _ => b(Bin::Mul, a, t),
+        }
+    }
+    fn add(a: Option<Expr>, c: Option<Expr>) -> Option<Expr> {
+        match (a, c) {
+            (None, c) => c,
+            (a, None) => a,
+            (Some(a), Some(c)) => Some(b(Bin::Add, a, c)),
+        }
+    }
+    fn neg(a: Option<Expr>) -> Option<Expr> {
+        a.map(|a| Expr::Neg { arg: Box::new(a) })
+    }
+    fn zero(t: Option<Expr>) -> Expr {
+        t.unwrap_or(num(0.0))
+    }
+    let tan = |e: &Expr| tangent(e, has);
+    Ok(match e {
+        Expr::Number { .. }
+        | Expr::Bool { .. }
+        | Expr::Time
+        | Expr::Pre { .. }
+        | Expr::Not { .. } => None,
+        Expr::Var { name, ident } | Expr::Der { name, ident } => has(ident).then(|| Expr::Var {
+            name: format!("d({name})"),
+            ident: format!("_d_{ident}"),
+        }),
+        Expr::Neg { arg } => neg(tan(arg)?),
+        Expr::Binary { bin, lhs, rhs } => {
+            let (a, c) = (lhs.as_ref(), rhs.as_ref());
+            match bin {
+                Bin::Add => add(tan(a)?, tan(c)?),
+                Bin::Sub => add(tan(a)?, neg(tan(c)?)),
+                Bin::Mul => add(
+                    tan(a)?.map(|ta| mul(ta, c.clone())),
+                    tan(c)?.map(|tc| mul(a.clone(), tc)),
+                ),
+                Bin::Div => match (tan(a)?, tan(c)?) {
+                    (None, None) => None,
+                    (Some(ta), None) => Some(b(Bin::Div, ta, c.clone())),
+                    // (ta c - a tc) / c^2
+                    (ta, Some(tc)) => Some(b(
+                        Bin::Div,
+                        zero(add(
+                            ta.map(|ta| mul(ta, c.clone())),
+                            neg(Some(mul(a.clone(), tc))),
+                        )),
+                        b(Bin::Mul, c.clone(), c.clone()),
+                    )),
+                },
+                Bin::Pow => {
+                    let (ta, tc) = (tan(a)?, tan(c)?);
+                    // a^c: c a^(c-1) ta + a^c log(a) tc
+                    add(
+                        ta.map(|ta| {
+                            mul(
+                                b(
+                                    Bin::Mul,
+                                    c.clone(),
+                                    b(Bin::Pow, a.clone(), b(Bin::Sub, c.clone(), num(1.0))),
+                                ),
+                                ta,
+                            )
+                        }),
+                        tc.map(|tc| {
+                            mul(
+                                b(Bin::Mul, e.clone(), call(Builtin::Log, vec![a.clone()])),
+                                tc,
+                            )
+                        }),
+                    )
+                }
+                // Boolean-valued.
+                _ => None,
+            }
+        }
+        Expr::Call { function, args } => {
+            use Builtin::*;
+            let u = || args[0].clone();
+            let chain = |outer: Expr| -> Result<Option<Expr>, String> {
+                Ok(tan(&args[0])?.map(|t| mul(outer, t)))
+            };
+            match function {
+                Sin => chain(call(Cos, vec![u()]))?,
+                Cos => chain(Expr::Neg {
+                    arg: Box::new(call(Sin, vec![u()])),
+                })?,
+                Tan => chain(b(
+                    Bin::Div,
+                    num(1.0),
+                    b(Bin::Pow, call(Cos, vec![u()]), num(2.0)),
+                ))?,
+                Asin | Acos => {
+                    let d = b(
+                        Bin::Div,
+                        num(if *function == Asin { 1.0 } else { -1.0 }),
+                        call(Sqrt, vec![b(Bin::Sub, num(1.0), b(Bin::Mul, u(), u()))]),
+                    );
+                    chain(d)?
+                }
+                Atan => chain(b(
+                    Bin::Div,
+                    num(1.0),
+                    b(Bin::Add, num(1.0), b(Bin::Mul, u(), u())),
+                ))?,
+                Atan2 => {
+                    // atan2(y, x): (x dy - y dx) / (x^2 + y^2)
+                    let (y, x) = (&args[0], &args[1]);
+                    let den = b(
+                        Bin::Add,
+                        b(Bin::Mul, x.clone(), x.clone()),
+                        b(Bin::Mul, y.clone(), y.clone()),
+                    );
+                    add(
+                        tan(y)?.map(|ty| mul(b(Bin::Div, x.clone(), den.clone()), ty)),
+                        neg(tan(x)?.map(|tx| mul(b(Bin::Div, y.clone(), den.clone()), tx))),
+                    )
+                }
+                Sinh => chain(call(Cosh, vec![u()]))?,
+                Cosh => chain(call(Sinh, vec![u()]))?,
+                Tanh => chain(b(
+                    Bin::Sub,
+                    num(1.0),
+                    b(Bin::Pow, call(Tanh, vec![u()]), num(2.0)),
+                ))?,
+                Exp => chain(call(Exp, vec![u()]))?,
+                Log => chain(b(Bin::Div, num(1.0), u()))?,
+                Log10 => chain(b(
+                    Bin::Div,
+                    num(1.0),
+                    b(Bin::Mul, u(), num(std::f64::consts::LN_10)),
+                ))?,
+                Sqrt => chain(b(Bin::Div, num(0.5), call(Sqrt, vec![u()])))?,
+                Abs => chain(call(Sign, vec![u()]))?,
+                Sign | Floor | Ceil => None,
+                Min | Max => {
+                    let (ta, tc) = (tan(&args[0])?, tan(&args[1])?);
+                    if ta.is_none() && tc.is_none() {
+                        None
+                    } else {
+                        let bin = if *function == Min { Bin::Lt } else { Bin::Gt };
+                        Some(Expr::If {
+                            condition: Box::new(b(bin, args[0].clone(), args[1].clone())),
+                            then: Box::new(zero(ta)),
+                            otherwise: Box::new(zero(tc)),
+                        })
+                    }
+                }
+                NoEvent => tan(&args[0])?.map(|t| call(NoEvent, vec![t])),
+                Sample | Delay => {
+                    return Err(format!("the derivative of {}(...)", function.name()));
+                }
+            }
+        }
+        Expr::If {
+            condition,
+            then,
+            otherwise,
+        } => match (tan(then)?, tan(otherwise)?) {
+            (None, None) => None,
+            (t, o) => Some(Expr::If {
+                condition: condition.clone(),
+                then: Box::new(zero(t)),
+                otherwise: Box::new(zero(o)),
+            }),
+        },
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -901,6 +1093,151 @@ mod tests {
             lhs: Box::new(l),
             rhs: Box::new(r),
         }
+    }
+
+    /// A numeric evaluator of the trees `tangent` builds (tests only).
+    fn eval(e: &Expr, env: &HashMap<&str, f64>) -> f64 {
+        let r = |e: &Expr| eval(e, env);
+        match e {
+            Expr::Number { value } => *value,
+            Expr::Var { ident, .. } => env[ident.as_str()],
+            Expr::Neg { arg } => -r(arg),
+            Expr::Binary { bin, lhs, rhs } => {
+                let (a, c) = (r(lhs), r(rhs));
+                let t = |q: bool| if q { 1.0 } else { 0.0 };
+                match bin {
+                    Bin::Add => a + c,
+                    Bin::Sub => a - c,
+                    Bin::Mul => a * c,
+                    Bin::Div => a / c,
+                    Bin::Pow => a.powf(c),
+                    Bin::Lt => t(a < c),
+                    Bin::Gt => t(a > c),
+                    _ => unreachable!("not built here"),
+                }
+            }
+            Expr::Call { function, args } => {
+                let a: Vec<f64> = args.iter().map(r).collect();
+                match function {
+                    Builtin::Sin => a[0].sin(),
+                    Builtin::Cos => a[0].cos(),
+                    Builtin::Tan => a[0].tan(),
+                    Builtin::Asin => a[0].asin(),
+                    Builtin::Acos => a[0].acos(),
+                    Builtin::Atan => a[0].atan(),
+                    Builtin::Atan2 => a[0].atan2(a[1]),
+                    Builtin::Sinh => a[0].sinh(),
+                    Builtin::Cosh => a[0].cosh(),
+                    Builtin::Tanh => a[0].tanh(),
+                    Builtin::Exp => a[0].exp(),
+                    Builtin::Log => a[0].ln(),
+                    Builtin::Log10 => a[0].log10(),
+                    Builtin::Sqrt => a[0].sqrt(),
+                    Builtin::Abs => a[0].abs(),
+                    Builtin::Sign => a[0].signum(),
+                    Builtin::Min => a[0].min(a[1]),
+                    Builtin::Max => a[0].max(a[1]),
+                    Builtin::NoEvent => a[0],
+                    _ => unreachable!("not built here"),
+                }
+            }
+            Expr::If {
+                condition,
+                then,
+                otherwise,
+            } => {
+                if r(condition) != 0.0 {
+                    r(then)
+                } else {
+                    r(otherwise)
+                }
+            }
+            _ => unreachable!("not built here"),
+        }
+    }
+
+    #[test]
+    fn tangent_equals_central_differences() {
+        // Along the direction (dx, dy) = (0.3, -0.7); p has no tangent.
+        let call = |f: Builtin, args: Vec<Expr>| Expr::Call { function: f, args };
+        let n = |value: f64| Expr::Number { value };
+        let (x, y, p) = (v("x"), v("y"), v("p"));
+        let cases = vec![
+            b(Bin::Mul, x.clone(), call(Builtin::Sin, vec![y.clone()])),
+            b(
+                Bin::Div,
+                b(Bin::Pow, y.clone(), n(2.0)),
+                b(Bin::Add, x.clone(), p.clone()),
+            ),
+            b(Bin::Pow, x.clone(), y.clone()),
+            call(Builtin::Atan2, vec![y.clone(), x.clone()]),
+            call(
+                Builtin::Max,
+                vec![x.clone(), b(Bin::Mul, p.clone(), y.clone())],
+            ),
+            call(Builtin::Min, vec![x.clone(), y.clone()]),
+            call(Builtin::Abs, vec![b(Bin::Sub, y.clone(), x.clone())]),
+            call(Builtin::Sqrt, vec![b(Bin::Mul, x.clone(), x.clone())]),
+            call(Builtin::Log10, vec![call(Builtin::Exp, vec![y.clone()])]),
+            call(
+                Builtin::Tanh,
+                vec![call(Builtin::Asin, vec![b(Bin::Div, y.clone(), n(4.0))])],
+            ),
+            call(Builtin::Acos, vec![b(Bin::Div, x.clone(), n(3.0))]),
+            call(Builtin::Atan, vec![call(Builtin::Tan, vec![y.clone()])]),
+            b(
+                Bin::Add,
+                call(Builtin::Sinh, vec![x.clone()]),
+                call(Builtin::Cosh, vec![y.clone()]),
+            ),
+            Expr::If {
+                condition: Box::new(b(Bin::Gt, x.clone(), p.clone())),
+                then: Box::new(b(Bin::Mul, x.clone(), y.clone())),
+                otherwise: Box::new(call(Builtin::Log, vec![x.clone()])),
+            },
+            call(
+                Builtin::NoEvent,
+                vec![Expr::Neg {
+                    arg: Box::new(b(Bin::Mul, p.clone(), x.clone())),
+                }],
+            ),
+        ];
+        let has = |i: &str| i == "x" || i == "y";
+        for e in &cases {
+            let t = tangent(e, &has).unwrap().expect("a nonzero tangent");
+            let at = |h: f64| {
+                let env: HashMap<&str, f64> =
+                    [("x", 1.3 + 0.3 * h), ("y", 0.6 - 0.7 * h), ("p", 0.9)]
+                        .into_iter()
+                        .collect();
+                eval(e, &env)
+            };
+            let env: HashMap<&str, f64> = [
+                ("x", 1.3),
+                ("y", 0.6),
+                ("p", 0.9),
+                ("_d_x", 0.3),
+                ("_d_y", -0.7),
+            ]
+            .into_iter()
+            .collect();
+            let h = 1e-6;
+            let fd = (at(h) - at(-h)) / (2.0 * h);
+            let exact = eval(&t, &env);
+            assert!(
+                (exact - fd).abs() <= 1e-7 * (1.0 + fd.abs()),
+                "{}: {exact} vs {fd}",
+                print(e, Dialect::Modelica)
+            );
+        }
+        // Parameters and locally constant functions have a zero tangent;
+        // sample has none.
+        assert_eq!(tangent(&b(Bin::Mul, p.clone(), n(2.0)), &has), Ok(None));
+        assert_eq!(
+            tangent(&call(Builtin::Floor, vec![x.clone()]), &has),
+            Ok(None)
+        );
+        assert!(tangent(&call(Builtin::Sample, vec![n(0.0), n(1.0)]), &has).is_err());
     }
 
     #[test]
