@@ -21,7 +21,8 @@ consumer's check:
   base-modelica, dae-modelica
       causa reparses the output and simulates it to the original's result
       within --sim-tol of each series' range (both at the experiment's
-      tolerance: the reanalysed model may step differently);
+      tolerance; when they do not, both at rtol 1e-10: the reanalysed
+      model may step differently, e.g. near events);
   julia-mtk
       emitted only: no Julia toolchain here (README).
 
@@ -255,6 +256,17 @@ def metadata(out, target, ident):
             meta[kind].append(name)
             meta["values"][name] = float(value)
         return meta
+    if target == "js":
+        # The module's own name lists and values (models with discrete
+        # variables, which only the js target of these emits).
+        module = (out / f"{ident}.js").resolve().as_uri()
+        script = f"""import * as m from {json.dumps(module)};
+console.log(JSON.stringify({{states: m.STATES, inputs: m.INPUTS, parameters: m.PARAMETERS,
+  values: {{...m.START, ...m.INPUT_START, ...m.PARAMETER_VALUES}}}}));"""
+        r = run(["node", "--input-type=module", "-e", script], timeout=120)
+        if r.returncode != 0:
+            raise RuntimeError(first_error(r.stderr) or r.stderr[-300:])
+        return json.loads(r.stdout)
     return None
 
 
@@ -379,7 +391,7 @@ def check_html(out, ident, native, tol, tight=None):
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note} ({d['first_run_ms']} ms)"
 
 
-def check_remodel(out, causa_bin, native, tol, wall_limit):
+def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
     (mo,) = out.glob("*.mo")
     r = run([causa_bin, "simulate", str(mo), "--wall-limit", str(wall_limit)], timeout=300)
     if r.returncode != 0:
@@ -389,7 +401,19 @@ def check_remodel(out, causa_bin, native, tol, wall_limit):
     worst, compared = compare_results(again, native, names, tol)
     if compared == 0:
         return False, "no common variables"
-    return worst <= tol, f"max {worst:.2e} of range over {compared} values"
+    note = ""
+    if worst > tol and tight is not None:
+        # The reanalysed model steps differently: at the experiment's
+        # tolerance the two integrations may differ by more than tol (near
+        # events); compare both at rtol 1e-10.
+        ref = tight()
+        r = run([causa_bin, "simulate", str(mo), "--tolerance", "1e-10", "--wall-limit", str(wall_limit)], timeout=300)
+        if ref is not None and r.returncode == 0:
+            w2, c2 = compare_results(read_csv(r.stdout), ref, names, tol)
+            if c2:
+                note = f"; {worst:.2e} at the experiment's tolerance"
+                worst, compared = w2, c2
+    return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
 
 
 # ── the driver ──────────────────────────────────────────────────────────
@@ -480,7 +504,7 @@ def main():
                                  "detail": line[:300]})
         # The reference: the native right-hand side and simulation.
         meta = None
-        for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx", "embedded-c"]:
+        for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx", "embedded-c", "js"]:
             if t in emitted:
                 try:
                     meta = metadata(emitted[t], t, ident)
@@ -495,6 +519,16 @@ def main():
             r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
             if r.returncode == 0:
                 native_xdot = json.loads(r.stdout)["xdot"]
+        tight_ref = []
+
+        def tight(model=model, tight_ref=tight_ref):
+            """causa simulate at rtol 1e-10 (once per model)."""
+            if not tight_ref:
+                r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", str(args.wall_limit),
+                          timeout=300)
+                tight_ref.append(read_csv(r.stdout) if r.returncode == 0 else None)
+            return tight_ref[0]
+
         for target, out in emitted.items():
             rec = {"model": model, "target": target, "status": "emitted"}
             try:
@@ -517,14 +551,10 @@ def main():
                     ok, why = check_fmu(out, target)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
-                    def tight(model=model):
-                        r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", str(args.wall_limit), timeout=300)
-                        return read_csv(r.stdout) if r.returncode == 0 else None
-
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target in ("base-modelica", "dae-modelica"):
-                    ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol, args.wall_limit)
+                    ok, why = check_remodel(out, args.causa, native_sim, args.sim_tol, args.wall_limit, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 else:
                     rec.update(check="unchecked", detail="no consumer here (julia)")
