@@ -11,7 +11,9 @@ consumer's check:
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror);
   fmi2, fmi3
       fmpy validates the FMU and simulates it (Model Exchange and
-      Co-Simulation) to the experiment's stop time with finite results;
+      Co-Simulation) to the experiment's stop time with finite results,
+      and der(x) through fmpy's low-level API at the two points equals
+      `--eval-rhs` within --rtol;
   html
       headless chromium loads the page offline, it runs without error, and
       its states and algebraics match `causa simulate` at the output points
@@ -337,11 +339,19 @@ def compare_results(a, b, names, tol):
     return worst, compared
 
 
-def check_fmu(out, target):
+def check_fmu(out, target, meta=None, points=None, native_xdot=None):
+    """fmpy validates the FMU and simulates it (ME and CS) to finite
+    results; with a native reference, der(x) through fmpy's low-level API
+    at the points (parameters set before initialization, then the states,
+    inputs and time) equals it within --rtol."""
     (fmu,) = out.glob("*.fmu")
+    ref = None
+    if meta is not None and native_xdot is not None and meta["states"]:
+        ref = out / "fmu_points.json"
+        ref.write_text(json.dumps({"meta": meta, "points": points}))
     code = f"""
 import json, math, numpy as np
-from fmpy import simulate_fmu
+from fmpy import simulate_fmu, extract, read_model_description
 from fmpy.validation import validate_fmu
 problems = validate_fmu({str(fmu)!r})
 if problems:
@@ -351,13 +361,54 @@ for kind in ["ModelExchange", "CoSimulation"]:
     values = np.array([list(row)[1:] for row in r], dtype=float)
     if values.size and not np.all(np.isfinite(values)):
         print(json.dumps({{"ok": False, "why": kind + ": non-finite results"}})); raise SystemExit
-print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated"}}))
+ref = {str(ref) if ref else None!r}
+xdot = None
+if ref:
+    import ctypes
+    d = json.load(open(ref))
+    meta = d["meta"]
+    md = read_model_description({str(fmu)!r})
+    vr = {{v.name: v.valueReference for v in md.modelVariables}}
+    unzipped = extract({str(fmu)!r})
+    xdot = []
+    for pt in d["points"]:
+        if {target!r} == "fmi2":
+            from fmpy.fmi2 import FMU2Model as Model
+        else:
+            from fmpy.fmi3 import FMU3Model as Model
+        me = Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier,
+                   instanceName="breadth")
+        me.instantiate()
+        set_real = me.setReal if {target!r} == "fmi2" else me.setFloat64
+        get_real = me.getReal if {target!r} == "fmi2" else me.getFloat64
+        if {target!r} == "fmi2":
+            me.setupExperiment(startTime=0.0)
+        if meta["parameters"]:
+            set_real([vr[n] for n in meta["parameters"]], [pt[n] for n in meta["parameters"]])
+        me.enterInitializationMode()
+        me.exitInitializationMode()
+        me.enterContinuousTimeMode()
+        me.setTime(pt["time"])
+        n = len(meta["states"])
+        me.setContinuousStates((ctypes.c_double * n)(*[pt[s] for s in meta["states"]]), n)
+        if meta["inputs"]:
+            set_real([vr[k] for k in meta["inputs"]], [pt[k] for k in meta["inputs"]])
+        xdot.append([float(v) for v in get_real([vr["der(" + s + ")"] for s in meta["states"]])])
+        me.terminate()
+        me.freeInstance()
+print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": xdot}}))
 """
     r = run([sys.executable, "-c", code], timeout=300)
     if r.returncode != 0 or not r.stdout.strip():
         return False, "fmpy: " + (r.stderr.strip().splitlines() or ["crashed"])[-1][:200]
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    return d["ok"], d["why"]
+    if not d["ok"] or d.get("xdot") is None:
+        return d["ok"], d["why"] + ("" if not d["ok"] else "; no native reference point")
+    err = max(relative_error(a, b) for a, b in zip(d["xdot"], native_xdot))
+    return err <= RTOL[0], d["why"] + f"; der(x) at the points: max relative error {err:.2e}"
+
+
+RTOL = [1e-9]
 
 
 def check_html(out, ident, native, tol, tight=None):
@@ -465,6 +516,7 @@ def main():
     ap.add_argument("--keep", help="keep the generated files under this folder")
     args = ap.parse_args()
     targets = args.targets.split(",")
+    RTOL[0] = args.rtol
     causa = Causa(args.causa, args.msl)
     models = simulated_models(args, causa)
     work = pathlib.Path(args.keep) if args.keep else pathlib.Path(tempfile.mkdtemp(prefix="codegen_breadth_"))
@@ -548,7 +600,7 @@ def main():
                 elif target in ("html", "base-modelica", "dae-modelica") and native_sim is None:
                     rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
-                    ok, why = check_fmu(out, target)
+                    ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
