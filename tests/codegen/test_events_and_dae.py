@@ -42,17 +42,18 @@ def test_casadi_bouncing_ball_events(tmp_path):
 
 
 def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
-    """y + y^3 = x is not solved by the BLT: casadi-sx emits F (no f), and
-    a rootfinder on F gives xdot = -k y with y the real root; casadi-mx's
-    f and alg solve the loop themselves (ca.rootfinder in the graph) to the
-    same values, and its derivative is the implicit function's."""
+    """y + y^3 = x is not solved by the BLT: a rootfinder on the emitted F
+    gives xdot = -k y with y the real root; f and alg solve the loop
+    themselves (casadi-mx: ca.rootfinder in the MX graph; casadi-sx: the
+    tearing variable a symbol of the SX expressions, the rootfinder chained
+    in an MX Function) to the same values, and their derivative is the
+    implicit function's."""
     import casadi as ca
 
-    sx = load(generate(tmp_path / "sx", "AlgebraicLoop.mo", "casadi-sx") / "AlgebraicLoop.py", "AL_casadi_sx")
-    assert not hasattr(sx, "f")
-    mx = load(generate(tmp_path / "mx", "AlgebraicLoop.mo", "casadi-mx") / "AlgebraicLoop.py", "AL_casadi_mx")
-    k = mx.PARAMETER_VALUES["k"]
-    for mod in [sx, mx]:
+    for target in ["casadi-mx", "casadi-sx"]:
+        mod = load(generate(tmp_path / target, "AlgebraicLoop.mo", target) / "AlgebraicLoop.py",
+                   "AL_" + target.replace("-", "_"))
+        k = mod.PARAMETER_VALUES["k"]
         assert mod.ALGEBRAICS == ["y"]
         w = ca.MX.sym("w", 2)  # (der(x), y)
         x = 2.0
@@ -61,14 +62,14 @@ def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
         xdot, y = np.array(solve([0.0, 1.0])).ravel()
         assert abs(y + y**3 - x) < 1e-12 and abs(y - 1.0) < 1e-12
         assert abs(xdot + y) < 1e-12
-    for x in [2.0, 10.0, -3.0]:
-        y = float(mx.alg([x], [], [k]))
-        assert abs(y + y**3 - x) < 1e-12
-        assert abs(float(mx.f([x], [], [k])) + k * y) < 1e-12
-        # d xdot / dx = -k dy/dx = -k / (1 + 3 y^2)
-        X = ca.MX.sym("X")
-        dfdx = ca.Function("d", [X], [ca.jacobian(mx.f(X, [], [k]), X)])
-        assert abs(float(dfdx(x)) + k / (1 + 3 * y * y)) < 1e-9
+        for x in [2.0, 10.0, -3.0]:
+            y = float(mod.alg([x], [], [k]))
+            assert abs(y + y**3 - x) < 1e-12, target
+            assert abs(float(mod.f([x], [], [k])) + k * y) < 1e-12, target
+            # d xdot / dx = -k dy/dx = -k / (1 + 3 y^2)
+            X = ca.MX.sym("X")
+            dfdx = ca.Function("d", [X], [ca.jacobian(mod.f(X, [], [k]), X)])
+            assert abs(float(dfdx(x)) + k / (1 + 3 * y * y)) < 1e-9, target
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):
