@@ -64,7 +64,9 @@ def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
         assert abs(xdot + y) < 1e-12
         for x in [2.0, 10.0, -3.0]:
             y = float(mod.alg([x], [], [k]))
-            assert abs(y + y**3 - x) < 1e-12, target
+            # Newton stops at a step below 1e-9 (the template): y is within
+            # about that of the root, |residual| / |d residual / dy| <= 1e-9.
+            assert abs(y + y**3 - x) / (1 + 3 * y * y) < 1e-9, target
             assert abs(float(mod.f([x], [], [k])) + k * y) < 1e-12, target
             # d xdot / dx = -k dy/dx = -k / (1 + 3 y^2)
             X = ca.MX.sym("X")
