@@ -172,6 +172,7 @@ impl<'a> Expander<'a> {
                     return Err(err("an empty when condition".into()));
                 }
                 *self.when_actions.borrow_mut() = Some(Vec::new());
+                let n_aux = self.aux.borrow().len();
                 let values = self.run_section(body, true);
                 let mut actions = self.when_actions.borrow_mut().take().unwrap_or_default();
                 let values = values.map_err(&err)?;
@@ -195,6 +196,7 @@ impl<'a> Expander<'a> {
                         });
                     }
                 }
+                self.when_aux(n_aux, &mut actions, s.span);
                 // MLS 8.3.5.1: one branch per element of a vector
                 // condition, each with its own edge (as for when-equations).
                 for condition in items {
@@ -227,7 +229,11 @@ impl<'a> Expander<'a> {
         span: Span,
         dead: &Expr,
     ) -> VResult<bool> {
-        if self.when_actions.borrow().is_none() {
+        // A statement of a function being compiled (its own body or a
+        // callee inlined into it, `Modelica.Utilities.Streams.error` in a
+        // run-time branch of `Files.removeFile`) belongs to the compiled
+        // body: its assert runs there, under that body's branches.
+        if self.when_actions.borrow().is_none() || self.compiling() {
             return Ok(false);
         }
         // Where the statement happens: the enclosing `if` branches, and

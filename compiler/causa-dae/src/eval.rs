@@ -68,6 +68,11 @@ fn is_too_big(message: &str) -> bool {
 /// this (with its auxiliaries) calls the compiled function instead.
 const COMPILE_SIZE: usize = 4_000;
 
+/// The error of a call whose inlining outgrew `COMPILE_SIZE`.
+fn too_big_in_one_call() -> String {
+    format!("{TOO_BIG} {COMPILE_SIZE} operations in one call")
+}
+
 /// Scalars larger than this are folded to numbers when they can be.
 const FOLD_SIZE: usize = 24;
 
@@ -1195,28 +1200,39 @@ impl<'a> Expander<'a> {
             *self.work_total.borrow(),
         );
         let n_aux = self.aux.borrow().len();
+        let built_before = *self.built.borrow();
         let r = if may_compile && self.compile_preferred.borrow().contains(function) {
             Err(format!("{TOO_BIG} (`{function}` once)"))
         } else {
+            // What this one call inlines (the operations it builds and its
+            // auxiliaries) is bounded by `COMPILE_SIZE`: beyond it the
+            // function is compiled (its inlined copies would grow the
+            // programs per call). The bound is checked as the operations
+            // are built, so a large body (an FFT over a few thousand
+            // points) stops at once instead of running to its end first.
+            let saved_limit = *self.built_limit.borrow();
+            if may_compile {
+                let own = built_before + COMPILE_SIZE;
+                *self.built_limit.borrow_mut() = Some(saved_limit.map_or(own, |l| l.min(own)));
+            }
             self.frames.borrow_mut().push(HashMap::new());
             let r = self.run_function(f, positional.clone(), named_vals.clone(), partial);
             self.frames.borrow_mut().pop();
-            // What this one call inlined: the operations it built and its
-            // auxiliaries. Beyond `COMPILE_SIZE` the function is compiled
-            // (its inlined copies would grow the programs per call).
-            let built = *self.inline_nodes.borrow() - counters.0;
-            let aux_nodes: usize = self.aux.borrow()[n_aux..]
-                .iter()
-                .map(|(_, e)| sym::size(e))
-                .sum();
+            *self.built_limit.borrow_mut() = saved_limit;
+            let own_too_big = may_compile && *self.built.borrow() - built_before > COMPILE_SIZE;
             match r {
-                Ok(_) if may_compile && built + aux_nodes > COMPILE_SIZE => {
-                    self.aux.borrow_mut().truncate(n_aux);
-                    Err(format!("{TOO_BIG} {COMPILE_SIZE} operations in one call"))
+                Ok(_) if own_too_big => Err(too_big_in_one_call()),
+                // An enclosing call's bound ran out, not this call's: the
+                // enclosing call is the one to compile.
+                Err(e) if e == too_big_in_one_call() && !own_too_big => {
+                    return Err(e);
                 }
                 r => r,
             }
         };
+        if matches!(&r, Err(e) if may_compile && is_too_big(e)) {
+            self.aux.borrow_mut().truncate(n_aux);
+        }
         if let (Some(k), Ok(outs)) = (key, &r)
             && (in_value || outs.iter().all(literal))
         {
@@ -1506,6 +1522,14 @@ impl<'a> Expander<'a> {
             // uses share it instead of copying the tree (common
             // subexpressions of inlined functions, e.g. `from_nxy`).
             // In a compiled function: a temporary variable of its body.
+            let built = {
+                let mut b = self.built.borrow_mut();
+                *b += nodes;
+                *b
+            };
+            if self.built_limit.borrow().is_some_and(|l| built > l) {
+                return Err(too_big_in_one_call());
+            }
             if nodes > AUX_SIZE
                 && !is_undef(&e)
                 && *self.in_value.borrow() == 0

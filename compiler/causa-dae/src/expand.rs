@@ -59,11 +59,20 @@ pub struct Expander<'a> {
     pub(crate) work: RefCell<usize>,
     /// Operations built while inlining one equation (bounded).
     pub(crate) inline_nodes: RefCell<usize>,
+    /// Operations built by inlining (expressions kept and auxiliaries),
+    /// never reset: what one call built is the difference across it.
+    pub(crate) built: RefCell<usize>,
+    /// The value of `built` past which the innermost call that could be
+    /// compiled instead gives up inlining (`eval::COMPILE_SIZE`).
+    pub(crate) built_limit: RefCell<Option<usize>>,
     /// Operations and statements of inlining over the whole model.
     pub(crate) inline_total: RefCell<usize>,
     pub(crate) work_total: RefCell<usize>,
     /// Auxiliary variables (`$auxK`) and their values, from inlining.
     pub aux: RefCell<Vec<(String, Expr)>>,
+    /// Auxiliary variables made while a `when` body was inlined: discrete
+    /// variables the `when` assigns (see [`Expander::when_aux`]).
+    pub when_aux: RefCell<Vec<String>>,
     /// Outputs of calls whose arguments and outputs are literals, by the
     /// call (`eval::Expander::call_val`).
     pub call_cache: RefCell<HashMap<String, Vec<Val>>>,
@@ -172,8 +181,11 @@ impl<'a> Expander<'a> {
             frames: RefCell::new(Vec::new()),
             work: RefCell::new(0),
             inline_nodes: RefCell::new(0),
+            built: RefCell::new(0),
+            built_limit: RefCell::new(None),
             bindings: RefCell::new(HashMap::new()),
             aux: RefCell::new(Vec::new()),
+            when_aux: RefCell::new(Vec::new()),
             call_cache: RefCell::new(HashMap::new()),
             compile_preferred: RefCell::new(std::collections::HashSet::new()),
             inline_total: RefCell::new(0),
@@ -562,9 +574,11 @@ impl<'a> Expander<'a> {
                         return Err(err("an empty when condition".into()));
                     }
                     let mut actions = Vec::new();
+                    let n_aux = self.aux.borrow().len();
                     for e in body {
                         self.when_body(e, &mut actions)?;
                     }
+                    self.when_aux(n_aux, &mut actions, span);
                     // MLS 8.3.5.1: a vector condition activates the clause
                     // when any of its elements becomes true, each element
                     // with its own edge. One branch per element with the
@@ -784,6 +798,30 @@ impl<'a> Expander<'a> {
             pairs.extend(Val::pairs(a, v).map_err(TupleError::Sizes)?);
         }
         Ok(pairs)
+    }
+
+    /// The auxiliary values made since `n_aux` while a `when` body was
+    /// expanded are computed by the `when`, at its events, before its other
+    /// actions (MLS 8.3.5: the body is evaluated only when the clause
+    /// activates): as continuous algebraics they would run the inlined
+    /// function — an FFT, a file write of an impure callee — at every
+    /// evaluation of the model.
+    pub(crate) fn when_aux(&self, n_aux: usize, actions: &mut Vec<WhenAction>, span: Span) {
+        let made: Vec<(String, Expr)> = self.aux.borrow_mut().drain(n_aux..).collect();
+        if made.is_empty() {
+            return;
+        }
+        let mut front = Vec::with_capacity(made.len() + actions.len());
+        for (name, value) in made {
+            self.when_aux.borrow_mut().push(name.clone());
+            front.push(WhenAction::Assign {
+                target: name,
+                value,
+                span,
+            });
+        }
+        front.append(actions);
+        *actions = front;
     }
 
     fn when_body(

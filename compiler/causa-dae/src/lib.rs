@@ -229,6 +229,24 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             span: model.span,
         });
     }
+    // Those of `when` bodies: discrete variables their `when` assigns.
+    for name in std::mem::take(&mut *ex.when_aux.borrow_mut()) {
+        variables.push(dae::Variable {
+            name,
+            role: Role::Discrete,
+            ty: flat::Type::Real,
+            causality: flat::Causality::None,
+            binding: None,
+            value: None,
+            start: None,
+            start_value: None,
+            fixed: None,
+            nominal: None,
+            state_select: None,
+            description: Some("an intermediate value of a function inlined in a when".into()),
+            span: model.span,
+        });
+    }
     let mut diagnostics = std::mem::take(&mut ex.diagnostics);
     let roles: HashMap<String, Role> = variables.iter().map(|v| (v.name.clone(), v.role)).collect();
     expand_der_of_expressions(&roles, &mut eqs, &mut initial, &mut whens, &mut diagnostics);

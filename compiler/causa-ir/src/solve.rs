@@ -380,6 +380,21 @@ pub struct Inst {
     pub span: Option<Span>,
 }
 
+/// Whether a call of `functions[f]` must run even when its result is
+/// unused (see [`Model::call_has_effects`]).
+pub fn call_has_effects(functions: &[FunctionRef], compiled: &[Function], f: u32) -> bool {
+    let Some(r) = functions.get(f as usize) else {
+        return true;
+    };
+    match split_callable(&r.name) {
+        Some((name, _)) => compiled
+            .iter()
+            .find(|c| c.name == name)
+            .is_none_or(|c| c.impure),
+        None => true,
+    }
+}
+
 /// A straight-line SSA program (see the module documentation).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Program {
@@ -415,6 +430,180 @@ impl Program {
     /// Whether any instruction reads `slot`.
     pub fn reads(&self, slot: Slot) -> bool {
         self.slot_extents()[slot.index()] > 0
+    }
+
+    /// Shares equal values and removes dead code: an instruction that
+    /// computes what an earlier one computed (the same operation on the
+    /// same registers; a call of a function without effects with the same
+    /// arguments) is replaced by it, a `select` on a constant condition by
+    /// its branch, `not`/`and`/`or` of constants by their value (a `when
+    /// terminal()` body never runs during the integration), then
+    /// [`Program::eliminate_dead_code`]. Returns how many instructions
+    /// went.
+    pub fn optimize(&mut self, keep_call: &dyn Fn(u32) -> bool) -> usize {
+        #[derive(PartialEq, Eq, Hash)]
+        enum Key {
+            Const(u64),
+            Load(Slot, u32),
+            Unary(UnaryOp, u32),
+            Binary(BinaryOp, u32, u32),
+            PowI(u32, i32),
+            Compare(CmpOp, u32, u32, Relation),
+            Select(u32, u32, u32),
+            Call(u32, Vec<u32>),
+        }
+        let n = self.insts.len();
+        let mut seen: std::collections::HashMap<Key, u32> = std::collections::HashMap::new();
+        // Old register -> new register.
+        let mut map: Vec<u32> = Vec::with_capacity(n);
+        let mut out: Vec<Inst> = Vec::with_capacity(n);
+        let mut constant: Vec<Option<f64>> = Vec::with_capacity(n);
+        for inst in std::mem::take(&mut self.insts) {
+            let mut op = inst.op;
+            op.map_operands(&mut |r| Reg(map[r.0 as usize]));
+            let c = |r: &Reg| constant[r.0 as usize];
+            let truth = |v: f64| v != 0.0;
+            // Folds to an existing register or a constant.
+            let folded: Option<Result<u32, f64>> = match &op {
+                Op::Select { cond, a, b } => c(cond).map(|v| Ok(if truth(v) { a.0 } else { b.0 })),
+                Op::Unary(UnaryOp::Not, a) => c(a).map(|v| Err(if truth(v) { 0.0 } else { 1.0 })),
+                Op::Binary(BinaryOp::And, a, b) => match (c(a), c(b)) {
+                    (Some(x), Some(y)) => Some(Err(f64::from(u8::from(truth(x) && truth(y))))),
+                    (Some(x), None) | (None, Some(x)) if !truth(x) => Some(Err(0.0)),
+                    _ => None,
+                },
+                Op::Binary(BinaryOp::Or, a, b) => match (c(a), c(b)) {
+                    (Some(x), Some(y)) => Some(Err(f64::from(u8::from(truth(x) || truth(y))))),
+                    (Some(x), None) | (None, Some(x)) if truth(x) => Some(Err(1.0)),
+                    _ => None,
+                },
+                _ => None,
+            };
+            let op = match folded {
+                Some(Ok(r)) => {
+                    map.push(r);
+                    continue;
+                }
+                Some(Err(v)) => Op::Const(v),
+                None => op,
+            };
+            let key = match &op {
+                Op::Const(v) => Some(Key::Const(v.to_bits())),
+                Op::Load { slot, index } => Some(Key::Load(*slot, *index)),
+                Op::Store { .. } => None,
+                Op::Unary(u, a) => Some(Key::Unary(*u, a.0)),
+                Op::Binary(b, x, y) => Some(Key::Binary(*b, x.0, y.0)),
+                Op::PowI(a, k) => Some(Key::PowI(a.0, *k)),
+                Op::Compare { op, a, b, relation } => Some(Key::Compare(*op, a.0, b.0, *relation)),
+                Op::Select { cond, a, b } => Some(Key::Select(cond.0, a.0, b.0)),
+                Op::Call { function, args } => (!keep_call(*function))
+                    .then(|| Key::Call(*function, args.iter().map(|r| r.0).collect())),
+            };
+            if let Some(key) = key {
+                if let Some(&r) = seen.get(&key) {
+                    map.push(r);
+                    continue;
+                }
+                seen.insert(key, out.len() as u32);
+            }
+            let value = match op {
+                Op::Const(v) => Some(v),
+                _ => None,
+            };
+            map.push(out.len() as u32);
+            constant.push(value);
+            out.push(Inst {
+                op,
+                span: inst.span,
+            });
+        }
+        let shared = n - out.len();
+        self.insts = out;
+        shared + self.eliminate_dead_code(keep_call)
+    }
+
+    /// Removes the instructions whose values reach no `Store` (dead code:
+    /// an unused solved algebraic of a residual program, the primal part a
+    /// tangent program does not need, a buffer no output reads), and
+    /// renumbers the registers. A `Call` of a function with effects
+    /// (`keep_call(function)`) stays even when its result is unused.
+    /// Returns how many instructions went.
+    pub fn eliminate_dead_code(&mut self, keep_call: &dyn Fn(u32) -> bool) -> usize {
+        let n = self.insts.len();
+        let mut live = vec![false; n];
+        for i in (0..n).rev() {
+            let op = &self.insts[i].op;
+            if !live[i] {
+                live[i] = match op {
+                    Op::Store { .. } => true,
+                    Op::Call { function, .. } => keep_call(*function),
+                    _ => false,
+                };
+            }
+            if live[i] {
+                op.for_each_operand(&mut |r| {
+                    if let Some(l) = live.get_mut(r.0 as usize) {
+                        *l = true;
+                    }
+                });
+            }
+        }
+        let removed = live.iter().filter(|l| !**l).count();
+        if removed == 0 {
+            return 0;
+        }
+        let mut new_index = vec![u32::MAX; n];
+        let mut kept = Vec::with_capacity(n - removed);
+        for (i, mut inst) in std::mem::take(&mut self.insts).into_iter().enumerate() {
+            if !live[i] {
+                continue;
+            }
+            inst.op.map_operands(&mut |r| Reg(new_index[r.0 as usize]));
+            new_index[i] = kept.len() as u32;
+            kept.push(inst);
+        }
+        self.insts = kept;
+        removed
+    }
+}
+
+impl Op {
+    /// Calls `f` on every register the operation reads.
+    pub fn for_each_operand(&self, f: &mut dyn FnMut(Reg)) {
+        match self {
+            Op::Const(_) | Op::Load { .. } => {}
+            Op::Store { src, .. } => f(*src),
+            Op::Unary(_, a) | Op::PowI(a, _) => f(*a),
+            Op::Binary(_, a, b) | Op::Compare { a, b, .. } => {
+                f(*a);
+                f(*b);
+            }
+            Op::Select { cond, a, b } => {
+                f(*cond);
+                f(*a);
+                f(*b);
+            }
+            Op::Call { args, .. } => args.iter().for_each(|a| f(*a)),
+        }
+    }
+
+    /// Replaces every register the operation reads by `f` of it.
+    pub fn map_operands(&mut self, f: &mut dyn FnMut(Reg) -> Reg) {
+        match self {
+            Op::Const(_) | Op::Load { .. } => {}
+            Op::Store { src, .. } => *src = f(*src),
+            Op::Unary(_, a) | Op::PowI(a, _) => *a = f(*a),
+            Op::Binary(_, a, b) | Op::Compare { a, b, .. } => {
+                *a = f(*a);
+                *b = f(*b);
+            }
+            Op::Select { cond, a, b } => {
+                *cond = f(*cond);
+                *a = f(*a);
+                *b = f(*b);
+            }
+            Op::Call { args, .. } => args.iter_mut().for_each(|a| *a = f(*a)),
+        }
     }
 }
 
@@ -905,6 +1094,53 @@ impl Model {
         self.zero_crossings.n_out as usize
     }
 
+    /// Whether a call of [`Model::functions`]`[f]` must run even when its
+    /// result is unused: every function except a compiled function
+    /// without effects (MLS 12.3: a pure function's call with an unused
+    /// result may be left out) keeps its calls.
+    pub fn call_has_effects(&self, f: u32) -> bool {
+        call_has_effects(&self.functions, &self.compiled_functions, f)
+    }
+
+    /// Optimizes every program (see [`Program::optimize`]); returns how
+    /// many instructions went.
+    pub fn optimize(&mut self) -> usize {
+        let effects: Vec<bool> = (0..self.functions.len() as u32)
+            .map(|f| self.call_has_effects(f))
+            .collect();
+        let keep = |f: u32| effects.get(f as usize).copied().unwrap_or(true);
+        let mut removed = 0;
+        let mut programs: Vec<&mut Program> = vec![
+            &mut self.zero_crossings,
+            &mut self.update,
+            &mut self.outputs,
+            &mut self.assertion_checks,
+        ];
+        if let Some(ode) = &mut self.ode {
+            programs.push(&mut ode.rhs);
+            programs.push(&mut ode.algebraics);
+        }
+        if let Some(dae) = &mut self.dae {
+            programs.push(&mut dae.residual);
+            if let Some(p) = &mut dae.solved_algebraics {
+                programs.push(p);
+            }
+        }
+        if let Some(init) = &mut self.initial {
+            programs.push(&mut init.residual);
+        }
+        if let Some(i) = &mut self.initial_discretes {
+            programs.push(&mut i.program);
+        }
+        if let Some(d) = &mut self.delays {
+            programs.push(&mut d.inputs);
+        }
+        for p in programs {
+            removed += p.optimize(&keep);
+        }
+        removed
+    }
+
     /// Every program of the model with a label, in a fixed order.
     pub fn programs(&self) -> Vec<&Program> {
         let mut all = Vec::new();
@@ -1199,5 +1435,169 @@ impl fmt::Display for Model {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inst(op: Op) -> Inst {
+        Inst { op, span: None }
+    }
+
+    #[test]
+    fn dead_code_goes_and_registers_are_renumbered() {
+        let mut p = Program::new("rhs", 1);
+        p.insts = vec![
+            inst(Op::Load {
+                slot: Slot::X,
+                index: 0,
+            }), // r0: live
+            inst(Op::Const(2.0)),                            // r1: dead
+            inst(Op::Binary(BinaryOp::Mul, Reg(0), Reg(1))), // r2: dead
+            inst(Op::Call {
+                function: 0,
+                args: vec![Reg(2)],
+            }), // r3: dead, pure
+            inst(Op::Call {
+                function: 1,
+                args: vec![Reg(0)],
+            }), // r4: effects
+            inst(Op::Unary(UnaryOp::Neg, Reg(0))),           // r5: live
+            inst(Op::Store {
+                index: 0,
+                src: Reg(5),
+            }),
+        ];
+        let removed = p.eliminate_dead_code(&|f| f == 1);
+        assert_eq!(removed, 3);
+        let ops: Vec<Op> = p.insts.iter().map(|i| i.op.clone()).collect();
+        assert_eq!(
+            ops,
+            vec![
+                Op::Load {
+                    slot: Slot::X,
+                    index: 0
+                },
+                Op::Call {
+                    function: 1,
+                    args: vec![Reg(0)]
+                },
+                Op::Unary(UnaryOp::Neg, Reg(0)),
+                Op::Store {
+                    index: 0,
+                    src: Reg(2)
+                },
+            ]
+        );
+        // Nothing more to remove.
+        assert_eq!(p.eliminate_dead_code(&|f| f == 1), 0);
+    }
+
+    #[test]
+    fn equal_values_are_shared_and_constant_conditions_folded() {
+        let mut p = Program::new("update", 2);
+        p.insts = vec![
+            inst(Op::Load {
+                slot: Slot::D,
+                index: 3,
+            }), // r0
+            inst(Op::Load {
+                slot: Slot::D,
+                index: 3,
+            }), // r1 = r0
+            inst(Op::Binary(BinaryOp::Add, Reg(0), Reg(1))), // r2
+            inst(Op::Binary(BinaryOp::Add, Reg(1), Reg(0))), // r3 = r2
+            inst(Op::Call {
+                function: 0,
+                args: vec![Reg(0)],
+            }), // r4 pure
+            inst(Op::Call {
+                function: 0,
+                args: vec![Reg(1)],
+            }), // r5 = r4
+            inst(Op::Call {
+                function: 1,
+                args: vec![Reg(1)],
+            }), // r6 effects
+            inst(Op::Call {
+                function: 1,
+                args: vec![Reg(1)],
+            }), // r7 effects: kept
+            inst(Op::Const(0.0)),                            // r8
+            inst(Op::Binary(BinaryOp::And, Reg(8), Reg(3))), // r9 = 0
+            inst(Op::Select {
+                cond: Reg(9),
+                a: Reg(5),
+                b: Reg(3),
+            }), // r10 = r3
+            inst(Op::Binary(BinaryOp::Mul, Reg(10), Reg(4))), // r11
+            inst(Op::Store {
+                index: 0,
+                src: Reg(11),
+            }),
+            inst(Op::Store {
+                index: 1,
+                src: Reg(7),
+            }),
+        ];
+        p.optimize(&|f| f == 1);
+        let ops: Vec<Op> = p.insts.iter().map(|i| i.op.clone()).collect();
+        assert_eq!(
+            ops,
+            vec![
+                Op::Load {
+                    slot: Slot::D,
+                    index: 3
+                },
+                Op::Binary(BinaryOp::Add, Reg(0), Reg(0)),
+                Op::Call {
+                    function: 0,
+                    args: vec![Reg(0)]
+                },
+                Op::Call {
+                    function: 1,
+                    args: vec![Reg(0)]
+                },
+                Op::Call {
+                    function: 1,
+                    args: vec![Reg(0)]
+                },
+                Op::Binary(BinaryOp::Mul, Reg(1), Reg(2)),
+                Op::Store {
+                    index: 0,
+                    src: Reg(5)
+                },
+                Op::Store {
+                    index: 1,
+                    src: Reg(4)
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn compiled_functions_without_effects_lose_unused_calls() {
+        let function = |name: &str, impure| Function {
+            name: name.into(),
+            n_inputs: 1,
+            n_vars: 1,
+            outputs: vec![0],
+            body: Vec::new(),
+            span: None,
+            impure,
+        };
+        let fref = |name: &str| FunctionRef {
+            name: name.into(),
+            arity: 1,
+            span: None,
+        };
+        let functions = vec![fref("f@0"), fref("g@0"), fref("ModelicaRandom_x")];
+        let compiled = vec![function("f", false), function("g", true)];
+        assert!(!call_has_effects(&functions, &compiled, 0));
+        assert!(call_has_effects(&functions, &compiled, 1));
+        assert!(call_has_effects(&functions, &compiled, 2));
+        assert!(call_has_effects(&functions, &compiled, 7));
     }
 }

@@ -58,6 +58,18 @@ impl Jit {
         }
         let mut flags = settings::builder();
         flags.set("opt_level", "speed").map_err(jit_error)?;
+        // Cranelift's IR verifier costs about a quarter of the compile
+        // time of a large program; the debug builds (every test) keep it.
+        flags
+            .set(
+                "enable_verifier",
+                if cfg!(debug_assertions) {
+                    "true"
+                } else {
+                    "false"
+                },
+            )
+            .map_err(jit_error)?;
         flags
             .set("use_colocated_libcalls", "false")
             .map_err(jit_error)?;

@@ -198,6 +198,12 @@ impl System {
                 (dae.residual.clone(), jvp, alg, mass)
             }
         };
+        // The tangent programs keep only what their outputs read (the
+        // primal values a derivative needs, not every primal value).
+        let keep_call = |f: u32| model.call_has_effects(f);
+        let (mut jvp, mut mass) = (jvp, mass);
+        jvp.optimize(&keep_call);
+        mass.optimize(&keep_call);
         let (poles, pole_spans) = pole_monitor(&alg);
         let functions: FunctionTable = partials.finish(&functions);
         let main_program = main.clone();

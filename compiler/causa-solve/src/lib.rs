@@ -1611,7 +1611,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         return Err(diagnostics);
     }
     let (functions, external_objects) = names.externals.take();
-    Ok(solve::Model {
+    let mut model = solve::Model {
         name: d.name.clone(),
         states,
         algebraics,
@@ -1639,7 +1639,12 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         assertions,
         assertion_checks: ck.program,
         span: Some(d.span),
-    })
+    };
+    // Equal values are computed once and what no output reads is not
+    // computed: the unused solved algebraics of a residual program, the
+    // body of a `when` that never fires during the integration.
+    model.optimize();
+    Ok(model)
 }
 
 /// The side of the zero crossing `a - b` that `a = b` belongs to for the
