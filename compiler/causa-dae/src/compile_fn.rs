@@ -33,6 +33,10 @@ const MAX_UNROLL: usize = 4096;
 /// simulation (`pick`).
 const PICK: &str = "$pick";
 
+/// Arguments of at most this many operations (`pre(b[k])`, `2 * x`) are
+/// copied into every output's call rather than shared.
+const SHARED_ARGUMENT_SIZE: usize = 4;
+
 /// Variables larger than this (scalar count) are refused.
 const MAX_VARS: u32 = 200_000;
 
@@ -173,6 +177,26 @@ impl<'a> Expander<'a> {
         Some(sym::var(&var_name(k)))
     }
 
+    /// `a`, or a variable holding it when it is a larger expression (see
+    /// [`Expander::compile_call`]).
+    fn shared_argument(&self, a: Expr) -> Expr {
+        if matches!(
+            a,
+            Expr::Ref(_) | Expr::Integer(_) | Expr::Real(_) | Expr::Bool(_) | Expr::String(_)
+        ) || sym::size(&a) <= SHARED_ARGUMENT_SIZE
+            || crate::eval::is_undef_expr(&a)
+            || *self.in_value.borrow() > 0
+        {
+            return a;
+        }
+        if self.compiling() {
+            return self.temporary(&a).unwrap_or(a);
+        }
+        let name = self.aux_name();
+        self.aux.borrow_mut().push((name.clone(), a));
+        sym::var(&name)
+    }
+
     /// Compiles a call of `f` (its inputs already evaluated in the caller)
     /// and returns its outputs as calls of the compiled function.
     pub(crate) fn compile_call(
@@ -247,6 +271,18 @@ impl<'a> Expander<'a> {
                     .ok_or("the compiled function was lost")?,
             };
         let name = self.compile.borrow().functions[index].name.clone();
+        // Every output is a call with all the arguments: with several
+        // outputs, an argument that is an expression (a buffer element
+        // `if i == k then u else pre(b[k])`) is computed once, into a
+        // temporary of the compiled caller or an auxiliary variable, not
+        // copied into every output's call (an FFT's n outputs of n inputs,
+        // nested three deep, built gigabytes).
+        let n_out: usize = shapes.iter().map(|v| v.clone().scalars().len()).sum();
+        let args = if n_out > 1 {
+            args.into_iter().map(|a| self.shared_argument(a)).collect()
+        } else {
+            args
+        };
         shapes
             .into_iter()
             .map(|v| {

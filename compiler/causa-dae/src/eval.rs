@@ -1543,7 +1543,7 @@ impl<'a> Expander<'a> {
                 && *self.in_value.borrow() == 0
                 && !self.compiling()
             {
-                let name = format!("$aux{}", self.aux.borrow().len());
+                let name = self.aux_name();
                 self.aux.borrow_mut().push((name.clone(), e));
                 return Ok(sym::var(&name));
             }

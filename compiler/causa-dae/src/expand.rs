@@ -73,6 +73,9 @@ pub struct Expander<'a> {
     /// Auxiliary variables made while a `when` body was inlined: discrete
     /// variables the `when` assigns (see [`Expander::when_aux`]).
     pub when_aux: RefCell<Vec<String>>,
+    /// Auxiliary variables named so far (names stay unique when some move
+    /// to [`Expander::when_aux`]).
+    pub(crate) aux_named: std::cell::Cell<usize>,
     /// Outputs of calls whose arguments and outputs are literals, by the
     /// call (`eval::Expander::call_val`).
     pub call_cache: RefCell<HashMap<String, Vec<Val>>>,
@@ -186,6 +189,7 @@ impl<'a> Expander<'a> {
             bindings: RefCell::new(HashMap::new()),
             aux: RefCell::new(Vec::new()),
             when_aux: RefCell::new(Vec::new()),
+            aux_named: std::cell::Cell::new(0),
             call_cache: RefCell::new(HashMap::new()),
             compile_preferred: RefCell::new(std::collections::HashSet::new()),
             inline_total: RefCell::new(0),
@@ -798,6 +802,13 @@ impl<'a> Expander<'a> {
             pairs.extend(Val::pairs(a, v).map_err(TupleError::Sizes)?);
         }
         Ok(pairs)
+    }
+
+    /// A new auxiliary variable's name (`$auxK`).
+    pub(crate) fn aux_name(&self) -> String {
+        let k = self.aux_named.get();
+        self.aux_named.set(k + 1);
+        format!("$aux{k}")
     }
 
     /// The auxiliary values made since `n_aux` while a `when` body was
