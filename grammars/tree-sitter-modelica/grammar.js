@@ -15,6 +15,21 @@ function sep1(rule, sep) {
   return seq(rule, repeat(seq(sep, rule)));
 }
 
+/**
+ * `sep1(rule, sep)` with its first `n` items written out: a list of up to
+ * `n` items needs no `repeat` helper node, only item `n + 1` starts one.
+ * The language and the visible tree are the same as `sep1`'s; the parser
+ * does fewer reductions and a tree cursor steps over fewer hidden nodes
+ * (parse speed, issue 2: most arrays, names and modifications are short).
+ */
+function sep1Short(rule, sep, n) {
+  let tail = repeat(seq(sep, rule));
+  for (let i = 1; i < n; i++) {
+    tail = optional(seq(sep, rule, tail));
+  }
+  return seq(rule, tail);
+}
+
 /** Zero or more `rule` separated by commas. */
 function commaSep1(rule) {
   return sep1(rule, ',');
@@ -356,7 +371,7 @@ module.exports = grammar({
 
     class_modification: $ => seq(
       '(',
-      optional(commaSep1($._argument)),
+      optional(sep1Short($._argument, ',', 3)),
       ')',
     ),
 
@@ -712,7 +727,7 @@ module.exports = grammar({
       ']',
     ),
 
-    array_expression: $ => seq('{', commaSep1(field('element', $._expression)), '}'),
+    array_expression: $ => seq('{', sep1Short(field('element', $._expression), ',', 4), '}'),
 
     array_comprehension: $ => seq(
       '{',
@@ -724,11 +739,11 @@ module.exports = grammar({
 
     type_specifier: $ => seq(optional(field('global', '.')), field('name', $.name)),
 
-    name: $ => sep1($._ident, '.'),
+    name: $ => sep1Short($._ident, '.', 4),
 
     component_reference: $ => seq(
       optional(field('global', '.')),
-      sep1(seq($._ident, optional($.array_subscripts)), '.'),
+      sep1Short(seq($._ident, optional($.array_subscripts)), '.', 2),
     ),
 
     function_call_args: $ => seq(

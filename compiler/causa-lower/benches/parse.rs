@@ -3,6 +3,7 @@
 //! ```text
 //! cargo bench -p causa-lower --bench parse -- [ROOT] [--repeat N] [--json OUT]
 //!     [--incremental FILE] [--incremental-only] [--digest OUT] [--loop STAGE]
+//!     [--count-nodes]
 //! ```
 //!
 //! ROOT defaults to `$CAUSA_MSL`; the file set is every `*.mo` under
@@ -16,7 +17,10 @@
 //! parse+lower` only runs that stage over every file, `--repeat` times, and
 //! prints its times: a clean run to profile (`perf record`); `--loop
 //! reparse` only runs the incremental edits, each `--repeat` times, without
-//! lowering after them. Each incremental median is split into the text and
+//! lowering after them. `--count-nodes` only counts, per MB, the tokens the
+//! parser shifted and the nodes its reductions built (visible, hidden and
+//! `repeat` helpers, read from tree-sitter's log), the nodes a tree cursor
+//! visits, and the symbols that most reductions build. Each incremental median is split into the text and
 //! tree edit, tree-sitter's reparse alone (timed again on the same edited
 //! tree) and, the rest, the syntax-error search.
 #![allow(
@@ -137,6 +141,7 @@ fn main() {
     let mut skip_full = false;
     let mut digest: Option<PathBuf> = None;
     let mut only_loop: Option<String> = None;
+    let mut count_nodes = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|s| s.parse().ok()).unwrap_or(5),
@@ -145,6 +150,7 @@ fn main() {
             "--incremental-only" => skip_full = true,
             "--digest" => digest = args.next().map(PathBuf::from),
             "--loop" => only_loop = args.next(),
+            "--count-nodes" => count_nodes = true,
             _ => root = Some(PathBuf::from(a)),
         }
     }
@@ -204,6 +210,10 @@ fn main() {
         return;
     }
     let mb = bytes as f64 / 1e6;
+    if count_nodes {
+        count_nodes_per_mb(&texts, mb);
+        return;
+    }
     // `--loop reparse`: only the incremental edits, `repeat` times each,
     // without the lowering after them.
     let reparse_rounds = if only_loop.as_deref() == Some("reparse") {
@@ -462,5 +472,76 @@ fn main() {
         if let Err(e) = std::fs::write(&out, serde_json::to_string_pretty(&v).unwrap_or_default()) {
             eprintln!("parse bench: cannot write {}: {e}", out.display());
         }
+    }
+}
+
+/// `--count-nodes`: what the parser builds per MB of text. Every shift is a
+/// token (extras such as comments included) and every reduction a node
+/// (visible, hidden or a `repeat` helper): tree-sitter's log names each.
+/// The cursor count is what a walk of the visible tree (the lowering's)
+/// steps over.
+fn count_nodes_per_mb(texts: &[String], mb: f64) {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex};
+    #[derive(Default)]
+    struct Counts {
+        shifts: u64,
+        reductions: HashMap<String, u64>,
+    }
+    let counts = Arc::new(Mutex::new(Counts::default()));
+    let mut parser = tree_sitter::Parser::new();
+    parser
+        .set_language(&causa_syntax::language())
+        .expect("the grammar's ABI matches the tree-sitter crate");
+    let sink = Arc::clone(&counts);
+    parser.set_logger(Some(Box::new(move |kind, message: &str| {
+        if kind != tree_sitter::LogType::Parse {
+            return;
+        }
+        let Ok(mut c) = sink.lock() else {
+            return;
+        };
+        if message.starts_with("shift") {
+            c.shifts += 1;
+        } else if let Some(rest) = message.strip_prefix("reduce sym:") {
+            let sym = rest.split(',').next().unwrap_or(rest);
+            *c.reductions.entry(sym.to_string()).or_default() += 1;
+        }
+    })));
+    let mut visible = 0u64;
+    for text in texts {
+        let Some(tree) = parser.parse(text, None) else {
+            continue;
+        };
+        let mut cursor = tree.walk();
+        'walk: loop {
+            visible += 1;
+            if cursor.goto_first_child() {
+                continue;
+            }
+            while !cursor.goto_next_sibling() {
+                if !cursor.goto_parent() {
+                    break 'walk;
+                }
+            }
+        }
+    }
+    let Ok(c) = counts.lock() else {
+        return;
+    };
+    let reduced: u64 = c.reductions.values().sum();
+    println!(
+        "MB {mb:.3}  per MB: tokens (shifts) {:.0}, nodes built by reductions {:.0}, \
+         total {:.0}; visible nodes (cursor) {:.0}",
+        c.shifts as f64 / mb,
+        reduced as f64 / mb,
+        (c.shifts + reduced) as f64 / mb,
+        visible as f64 / mb
+    );
+    let mut by_symbol: Vec<_> = c.reductions.iter().collect();
+    by_symbol.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+    println!("reductions per MB by symbol:");
+    for (sym, n) in by_symbol.iter().take(40) {
+        println!("  {:>9.0}  {sym}", **n as f64 / mb);
     }
 }
