@@ -489,9 +489,12 @@ fn count_nodes_per_mb(texts: &[String], mb: f64) {
         reductions: HashMap<String, u64>,
     }
     let counts = Arc::new(Mutex::new(Counts::default()));
+    // The language first: it installs tree-sitter's allocator, which must
+    // happen before the parser exists (causa_syntax's invariant).
+    let language = causa_syntax::language();
     let mut parser = tree_sitter::Parser::new();
     parser
-        .set_language(&causa_syntax::language())
+        .set_language(&language)
         .expect("the grammar's ABI matches the tree-sitter crate");
     let sink = Arc::clone(&counts);
     parser.set_logger(Some(Box::new(move |kind, message: &str| {
