@@ -38,11 +38,11 @@ writes every (model, target) outcome.
 """
 
 import argparse
+import array
 import collections
 import csv
 import hashlib
 import importlib.util
-import io
 import json
 import math
 import os
@@ -290,11 +290,45 @@ def points_for(meta, model):
 
 # ── simulation-based consumers ──────────────────────────────────────────
 
-def read_csv(text):
-    rows = list(csv.reader(io.StringIO(text)))
-    header = [h.strip().strip('"').replace("'", "") for h in rows[0]]
-    data = [[float(v) for v in row] for row in rows[1:] if row]
-    return {h: [row[i] for row in data] for i, h in enumerate(header)}
+class CsvResult:
+    """A `causa simulate -o FILE.csv` result, read as a stream: only the
+    columns asked for are kept, as arrays of doubles (a large example's
+    result, e.g. thousands of signals, never sits in memory as text or as
+    Python float lists)."""
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+        with open(self.path, newline="") as f:
+            first = next(csv.reader(f), [])
+        self.header = [h.strip().strip('"').replace("'", "") for h in first]
+        self.index = {h: i for i, h in enumerate(self.header)}
+
+    def __contains__(self, name):
+        return name in self.index
+
+    def names(self):
+        return [h for h in self.header if h != "time"]
+
+    def columns(self, names):
+        """{"time": ..., name: ...} for those of `names` the result has."""
+        keep = ["time"] + [n for n in dict.fromkeys(names) if n in self.index and n != "time"]
+        cols = {n: array.array("d") for n in keep if n in self.index}
+        pick = [(self.index[n], cols[n]) for n in cols]
+        with open(self.path, newline="") as f:
+            rows = csv.reader(f)
+            next(rows, None)
+            for row in rows:
+                if row:
+                    for i, col in pick:
+                        col.append(float(row[i]))
+        return cols
+
+
+def simulate_to(causa, model, path, *extra):
+    """`causa simulate` of `model` into `path` (CSV): the CsvResult, or the
+    failed process."""
+    r = causa("simulate", "--model", model, *extra, "--wall-limit", "120", "-o", str(path), timeout=300)
+    return CsvResult(path) if r.returncode == 0 else r
 
 
 def compare_results(a, b, names, tol):
@@ -358,8 +392,8 @@ def check_html(out, ident, native, tol, tight=None):
     if res.get("error"):
         return False, "simulation: " + res["error"][:200]
     page_cols = {"time": res["time"], **dict(zip(res["names"], res["columns"]))}
-    states = [n for n in res["names"]][: len(res["names"])]
-    worst, compared = compare_results(page_cols, native, states, tol)
+    states = list(res["names"])
+    worst, compared = compare_results(page_cols, native.columns(states), states, tol)
     if compared == 0:
         return False, "no common output points with causa simulate"
     note = ""
@@ -368,7 +402,7 @@ def check_html(out, ident, native, tol, tight=None):
         # tolerance may be the less accurate one: compare with it at 1e-10.
         ref = tight()
         if ref is not None:
-            w2, c2 = compare_results(page_cols, ref, states, tol)
+            w2, c2 = compare_results(page_cols, ref.columns(states), states, tol)
             if c2:
                 note = f"; {worst:.2e} vs the experiment's tolerance"
                 worst, compared = w2, c2
@@ -377,12 +411,14 @@ def check_html(out, ident, native, tol, tight=None):
 
 def check_remodel(out, causa_bin, native, tol):
     (mo,) = out.glob("*.mo")
-    r = run([causa_bin, "simulate", str(mo), "--wall-limit", "120"], timeout=300)
+    path = out / "again.csv"
+    r = run([causa_bin, "simulate", str(mo), "--wall-limit", "120", "-o", str(path)], timeout=300)
     if r.returncode != 0:
         return False, "re-simulation: " + first_error(r.stderr)[:200]
-    again = read_csv(r.stdout)
-    names = [n for n in native if n != "time"]
-    worst, compared = compare_results(again, native, names, tol)
+    again = CsvResult(path)
+    names = [n for n in native.names() if n in again]
+    worst, compared = compare_results(again.columns(names), native.columns(names), names, tol)
+    path.unlink()
     if compared == 0:
         return False, "no common variables"
     return worst <= tol, f"max {worst:.2e} of range over {compared} values"
@@ -448,12 +484,11 @@ def main():
         # The population is what this build simulates (the coverage file
         # may come from another build); the result is also the reference
         # of html, base-modelica and dae-modelica.
-        r = causa("simulate", "--model", model, "--wall-limit", "120", timeout=300)
-        if r.returncode != 0:
-            skipped.append({"model": model, "why": first_error(r.stderr)[:200]})
+        native_sim = simulate_to(causa, model, mdir / "native.csv")
+        if not isinstance(native_sim, CsvResult):
+            skipped.append({"model": model, "why": first_error(native_sim.stderr)[:200]})
             print(f"[{i + 1}/{len(models)}] {model}: not simulated by this build, left out", file=sys.stderr)
             continue
-        native_sim = read_csv(r.stdout)
         emitted = {}
         for target in targets:
             out = mdir / target
@@ -506,9 +541,9 @@ def main():
                     ok, why = check_fmu(out, target)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
-                    def tight(model=model):
-                        r = causa("simulate", "--model", model, "--tolerance", "1e-10", "--wall-limit", "120", timeout=300)
-                        return read_csv(r.stdout) if r.returncode == 0 else None
+                    def tight(model=model, path=mdir / "tight.csv"):
+                        ref = simulate_to(causa, model, path, "--tolerance", "1e-10")
+                        return ref if isinstance(ref, CsvResult) else None
 
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
@@ -520,6 +555,8 @@ def main():
             except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
                 rec.update(check="fail", detail=f"{type(e).__name__}: {str(e)[:250]}")
             outcomes.append(rec)
+        if not args.keep:
+            shutil.rmtree(mdir, ignore_errors=True)
         done = [o for o in outcomes if o["model"] == model]
         summary = " ".join(f"{o['target']}:{o.get('check', o['status'])}" for o in done)
         print(f"[{i + 1}/{len(models)}] {model} ({time.time() - started:.0f} s) {summary}", file=sys.stderr)
