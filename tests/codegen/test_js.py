@@ -380,3 +380,103 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
     for t, x, d in zip(got["time"], got["x"], got["d"]):
         rows = ref[round(t, 9)]
         assert any(abs(r["x"] - x) <= 1e-8 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)
+
+
+INITIAL_EVENT = """
+model InitialEvent "initial() in when conditions, a discrete equation and a continuous one"
+  parameter Real a = 2;
+  Real x(start = 1, fixed = true);
+  discrete Real k(start = 0);
+  Integer n(start = 0);
+  Boolean first;
+  Real y;
+equation
+  der(x) = -k * x;
+  when initial() then
+    k = a;
+  end when;
+  when {initial(), sample(0.25, 0.25)} then
+    n = pre(n) + 1;
+  end when;
+  first = initial();
+  y = if initial() then 10 else x;
+  annotation(experiment(StopTime = 1, Interval = 0.05));
+end InitialEvent;
+"""
+
+
+def test_initial_fires_at_the_initialization_only(tmp_path):
+    """`when initial()` fires at the initialization (MLS 8.6), initial()
+    is false after the initial event (MLS 3.7.5): k = a from the start, n
+    counts the initial event and the samples, `first` and the algebraic y
+    read initial() as false during the run; as closed forms and as
+    `causa simulate`."""
+    src, mod = generate_text(tmp_path, "InitialEvent", INITIAL_EVENT)
+    got = node(mod, """
+const p = m.defaultParameters();
+const sim = m.simulate({ t1: 1, interval: 0.05, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)),
+  y: sim.time.map((t, i) => m.algebraics(t, sim.x[i], [], p, sim.d[i])[0]), discretes: m.DISCRETES }));
+""")
+    names = got["discretes"]
+    for t, x, y, d in zip(got["time"], got["x"], got["y"], got["d"]):
+        v = dict(zip(names, d))
+        assert v["k"] == 2 and v["first"] == 0, (t, v)
+        assert v["n"] == 1 + math.floor(t / 0.25 + 1e-9), (t, v)
+        assert abs(x - math.exp(-2 * t)) <= 1e-9 and y == x, (t, x, y)
+    ref = native_rows(src, "--tolerance", "1e-10")
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        rows = ref[round(t, 9)]
+        assert any(abs(r["x"] - x) <= 1e-8 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)
+
+
+DELAYS = """
+model Delays "delay of a continuous signal and of a discrete one"
+  parameter Real T = 0.3;
+  Real y "sin(time) delayed";
+  Real x(start = 0, fixed = true);
+  Integer n(start = 0);
+  Integer m "n delayed";
+equation
+  y = delay(sin(10 * time), T);
+  der(x) = y;
+  when sample(0.1, 0.25) then
+    n = pre(n) + 1;
+  end when;
+  m = integer(delay(n, 0.05));
+  annotation(experiment(StopTime = 1, Interval = 0.01));
+end Delays;
+"""
+
+
+def test_delay_reads_the_history(tmp_path):
+    """delay(e, T) (MLS 3.7.4.1) is e at time - T (its start value
+    before T), so x = ∫ sin(10 (t - T)); a delayed discrete changes at
+    the event instant + T (a time event); as closed forms and as `causa
+    simulate`."""
+    src, mod = generate_text(tmp_path, "Delays", DELAYS)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.01, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)),
+  events: sim.events, discretes: m.DISCRETES }));
+""")
+    names = got["discretes"]
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        v = dict(zip(names, d))
+        want = 0.0 if t <= 0.3 else (1 - math.cos(10 * (t - 0.3))) / 10
+        # The history is interpolated between accepted steps (cubic, as
+        # causa-sim's): ~1e-5 here.
+        assert abs(x - want) <= 1e-4, (t, x, want)
+        n = 0 if t < 0.1 - 1e-9 else 1 + math.floor((t - 0.1) / 0.25 + 1e-9)
+        k = 0 if t < 0.15 - 1e-9 else 1 + math.floor((t - 0.15) / 0.25 + 1e-9)
+        # At the delayed instants (0.1 + 0.05 rounds above the output time
+        # 0.15) either side; causa simulate's row decides below.
+        at_change = abs((t - 0.15) / 0.25 - round((t - 0.15) / 0.25)) < 1e-9
+        assert v["n"] == n and (v["m"] == k or at_change and v["m"] == k - 1), (t, v)
+    assert any(abs(e - 0.4) <= 1e-9 for e in got["events"]), got["events"]
+    # causa simulate's x is as far from the closed form (its history is
+    # interpolated between BDF steps): x within 1e-4, the discretes equal.
+    ref = native_rows(src, "--tolerance", "1e-10")
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        rows = ref[round(t, 9)]
+        assert any(abs(r["x"] - x) <= 1e-4 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)

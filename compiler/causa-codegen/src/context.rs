@@ -221,6 +221,9 @@ pub struct WhenBranch {
     /// in state order (the reinit value, or the state itself); `pre(v)`
     /// reads the value before the event.
     pub reset: Option<Vec<ExprValue>>,
+    /// Whether the condition calls `initial()` (context 1.6): such a
+    /// branch is active at the initialization (MLS 8.6), the others not.
+    pub uses_initial: bool,
     pub span: SpanInfo,
 }
 
@@ -314,6 +317,42 @@ pub struct Context {
     /// The residual form (1.5): indices into `states` of those whose
     /// `der(x)` is neither solved by a block nor torn, read from `xdot`.
     pub xdot_states: Vec<usize>,
+    /// The expressions `delay(e, …)` delays (1.6), each once: a target
+    /// keeps a history of each `value` (MLS 3.7.4.1); `key` is its
+    /// Modelica text, which the `js` dialect's `_delay(key, e, T)` names.
+    pub delays: Vec<DelayInfo>,
+}
+
+/// A delayed expression (context 1.6).
+#[derive(Clone, Debug, Serialize)]
+pub struct DelayInfo {
+    pub index: usize,
+    pub key: String,
+    pub value: ExprValue,
+    /// When `value` changes only at events (it reads discretes,
+    /// parameters, constants, `pre` values and algebraics assigned from
+    /// those alone): the `delayTime`s of its calls that read parameters
+    /// and constants alone. A change of `value` at an event `te` is a
+    /// time event at `te + delayTime`, where the delayed value changes
+    /// (MLS 3.7.4.1 with 8.5; causa-solve `Delays::events`). Else empty.
+    pub event_times: Vec<ExprValue>,
+}
+
+/// Whether `e` reads only the names `known` accepts, and neither `time`
+/// nor a derivative nor `delay`.
+fn reads_only(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
+    let mut ok = true;
+    e.walk(&mut |x| match x {
+        Expr::Var { name, .. } => ok &= known(name),
+        Expr::Time
+        | Expr::Der { .. }
+        | Expr::Call {
+            function: expr::Builtin::Delay,
+            ..
+        } => ok = false,
+        _ => {}
+    });
+    ok
 }
 
 /// A model feature that a target may not support.
@@ -338,6 +377,8 @@ pub enum Feature {
     CompiledFunctions,
     /// `delay(expr, delayTime)` (MLS 3.7.4.1): a history of past values.
     Delay,
+    /// `initial()` (MLS 3.7.5): true during the initialization (context 1.6).
+    Initial,
 }
 
 impl Feature {
@@ -351,6 +392,7 @@ impl Feature {
         Feature::InitialEquations,
         Feature::CompiledFunctions,
         Feature::Delay,
+        Feature::Initial,
     ];
 
     /// The name used in `target.toml` (`features = [...]`).
@@ -365,6 +407,7 @@ impl Feature {
             Feature::InitialEquations => "initial_equations",
             Feature::CompiledFunctions => "compiled_functions",
             Feature::Delay => "delay",
+            Feature::Initial => "initial",
         }
     }
 
@@ -382,6 +425,7 @@ impl Feature {
                 "a function whose control flow depends on values known only during simulation"
             }
             Feature::Delay => "`delay` (a history of past values, MLS 3.7.4.1)",
+            Feature::Initial => "`initial()` (true during the initialization, MLS 3.7.5)",
         }
     }
 }
@@ -733,6 +777,25 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
     if let Some(span) = delay {
         uses.push(one(Feature::Delay, span));
     }
+    // `initial()` in an equation or a `when` (condition or action): one
+    // use, at the first.
+    let mut initial = dae
+        .equations
+        .iter()
+        .chain(&dae.discrete_equations)
+        .chain(&dae.initial_equations)
+        .find(|e| calls(&e.lhs, "initial") || calls(&e.rhs, "initial"))
+        .map(|e| e.span);
+    for w in &dae.whens {
+        for b in &w.branches {
+            if initial.is_none() && branch_calls(b, "initial") {
+                initial = Some(b.span);
+            }
+        }
+    }
+    if let Some(span) = initial {
+        uses.push(one(Feature::Initial, span));
+    }
     for z in &dae.zero_crossings {
         uses.push(one(Feature::ZeroCrossings, z.span));
     }
@@ -743,6 +806,18 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
         uses.push(one(Feature::When, w.span));
     }
     uses
+}
+
+/// Whether the condition or an action of `b` calls the builtin `name`.
+fn branch_calls(b: &dae::WhenBranch, name: &str) -> bool {
+    calls(&b.condition, name)
+        || b.actions.iter().any(|a| match a {
+            dae::WhenAction::Assign { value, .. } | dae::WhenAction::Reinit { value, .. } => {
+                calls(value, name)
+            }
+            dae::WhenAction::Assert { condition, .. } => calls(condition, name),
+            dae::WhenAction::Terminate { .. } => false,
+        })
 }
 
 /// Whether `e` calls the builtin `name`.
@@ -1182,6 +1257,7 @@ pub fn build(
                 zero_crossing,
                 actions,
                 reset,
+                uses_initial: calls(&b.condition, "initial"),
                 span: b.span.into(),
             });
         }
@@ -1303,7 +1379,59 @@ pub fn build(
             .collect();
         (unknowns, xdot)
     };
+    let delays = {
+        let fixed: HashSet<&str> = parameters
+            .iter()
+            .chain(&constants)
+            .map(|v| v.name.as_str())
+            .collect();
+        // Discretes, parameters, constants, and the algebraics assigned
+        // (in causal order) from those alone.
+        let mut piecewise: HashSet<&str> = fixed.clone();
+        piecewise.extend(discretes.iter().map(|v| v.name.as_str()));
+        for a in &assignments {
+            if a.kind == "algebraic" && reads_only(&a.value.0, &|n| piecewise.contains(n)) {
+                piecewise.insert(a.name.as_str());
+            }
+        }
+        let mut out: Vec<DelayInfo> = Vec::new();
+        let mut see = |e: &ExprValue| {
+            e.0.walk(&mut |x| {
+                if let Expr::Call {
+                    function: expr::Builtin::Delay,
+                    args,
+                } = x
+                    && let [v, time, ..] = args.as_slice()
+                {
+                    let key = expr::print(v, expr::Dialect::Modelica);
+                    let k = match out.iter().position(|d| d.key == key) {
+                        Some(k) => k,
+                        None => {
+                            out.push(DelayInfo {
+                                index: out.len(),
+                                key,
+                                value: ExprValue(Arc::new(v.clone())),
+                                event_times: Vec::new(),
+                            });
+                            out.len() - 1
+                        }
+                    };
+                    if reads_only(v, &|n| piecewise.contains(n))
+                        && reads_only(time, &|n| fixed.contains(n))
+                        && !out[k].event_times.iter().any(|t| *t.0 == *time)
+                    {
+                        out[k].event_times.push(ExprValue(Arc::new(time.clone())));
+                    }
+                }
+            })
+        };
+        visit_model(&mut see);
+        discrete_equations.iter().for_each(|r| see(&r.residual));
+        initial_equations.iter().for_each(|r| see(&r.residual));
+        out
+    };
     let context = Context {
+        delays,
         uses_time,
         pre_algebraics,
         residual_unknowns,

@@ -124,6 +124,11 @@ pub enum Builtin {
     /// reparsed model keeps its event semantics; every other dialect
     /// prints `e` (context 1.2; before, `noEvent` was dropped).
     NoEvent,
+    /// `initial()` (MLS 3.7.5): true during the initialization only.
+    /// Printed by the Modelica and JavaScript dialects (the module's
+    /// `_initialPhase`); the targets without the `initial` feature refuse
+    /// the model before printing (context 1.6).
+    Initial,
 }
 
 impl Builtin {
@@ -153,6 +158,7 @@ impl Builtin {
             "sample" => (Sample, 2),
             "delay" => (Delay, 2),
             "noEvent" => (NoEvent, 1),
+            "initial" => (Initial, 0),
             _ => return None,
         })
     }
@@ -184,6 +190,7 @@ impl Builtin {
             Sample => "sample",
             Delay => "delay",
             NoEvent => "noEvent",
+            Initial => "initial",
         }
     }
 }
@@ -850,6 +857,32 @@ impl Printer {
                 // event instants start + k interval (MLS 16.5.1, 3.7.5).
                 Sample => {
                     self.call("_sample", &refs);
+                    return;
+                }
+                // delay(e, T[, max]) (MLS 3.7.4.1): `_delay(key, time, e, T[,
+                // max])`, the module's history of `e` (keyed by its
+                // Modelica text, context `delays`) at time - T.
+                Delay => {
+                    let key = print(&args[0], Dialect::Modelica);
+                    self.out.push_str("_delay(");
+                    self.out.push_str(&crate::py_string(&key));
+                    self.out.push_str(", ");
+                    self.bare(&Expr::Time);
+                    self.out.push_str(", ");
+                    for (i, a) in refs.iter().enumerate() {
+                        if i > 0 {
+                            self.out.push_str(", ");
+                        }
+                        self.expr(a, 0);
+                    }
+                    self.out.push(')');
+                    return;
+                }
+                // True from the initialization to the end of the first
+                // pass of the initial event iteration (causa-sim's
+                // `$initial`).
+                Initial => {
+                    self.out.push_str("_initialPhase");
                     return;
                 }
                 _ => format!("Math.{}", f.name()),

@@ -292,7 +292,7 @@ fn inline_in_html(s: &str) -> String {
 }
 
 /// A Python string literal.
-fn py_string(s: &str) -> String {
+pub(crate) fn py_string(s: &str) -> String {
     let mut out = String::from("'");
     for c in s.chars() {
         match c {
