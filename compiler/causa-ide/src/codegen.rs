@@ -236,9 +236,13 @@ pub fn time_native_rhs(
         ..Inputs::default()
     };
     for kind in [BackendKind::Jit, BackendKind::Interpreter] {
-        let (mut backend, _) =
-            causa_sim::jit::compile(std::slice::from_ref(&program), functions.clone(), kind)
-                .map_err(|e| fail(e.to_string()))?;
+        let (mut backend, _) = causa_sim::jit::compile(
+            std::slice::from_ref(&program),
+            functions.clone(),
+            kind,
+            None,
+        )
+        .map_err(|e| fail(e.to_string()))?;
         for _ in 0..(n / 10).max(1) {
             backend.eval(0, &inputs, &mut out);
         }

@@ -263,3 +263,28 @@ fn solver_failures_are_typed_located_and_timed() {
     println!("{table}\n{passed}/{} pass, {gaps} known gaps", rows.len());
     assert!(rows.iter().all(|r| r.pass != r.gap.is_some()), "\n{table}");
 }
+
+/// The wall-time limit covers compiling the programs too: a limit that has
+/// already run out stops the run before it integrates, with the wall-time
+/// error at the start time (not an interpreter fallback, not a result).
+#[test]
+fn a_spent_wall_time_limit_stops_the_compilation() {
+    let text = "model Decay\n  Real x(start = 1, fixed = true);\nequation\n  der(x) = -x;\nend Decay;\n";
+    let path = Path::new("/virtual/Decay.mo");
+    let mut host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
+    let mut change = Change::new();
+    change.set_file_text(path, text);
+    host.apply_change(change);
+    let file = host.load_file(path).expect("overlay");
+    let mut flattener = Flattener::new();
+    flattener.add_standalone(file);
+    let options = SimulateOptions {
+        wall_limit: Some(Duration::ZERO),
+        ..SimulateOptions::default()
+    };
+    let run = simulate(&mut host, &mut flattener, Some(file), "Decay", &options);
+    let (phase, d) = run.error.expect("the run stops");
+    assert!(d.message.contains("wall-time limit"), "{phase}: {}", d.message);
+    assert!(d.message.contains("at time 0"), "{phase}: {}", d.message);
+    assert!(run.result.is_none());
+}

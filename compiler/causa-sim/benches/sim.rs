@@ -18,6 +18,7 @@ fn rhs_ns(model: &causa_ir::solve::Model, backend: BackendKind) -> (f64, &'stati
         SystemConfig {
             backend,
             prefer_dae: false,
+            deadline: None,
         },
     )
     .expect("system");

@@ -46,12 +46,30 @@ impl Drop for Jit {
     }
 }
 
+fn past(deadline: Option<std::time::Instant>) -> bool {
+    deadline.is_some_and(|d| std::time::Instant::now() >= d)
+}
+
+fn compile_timed_out() -> SimError {
+    SimError::new("the wall-time limit ran out while the model's programs were compiled")
+}
+
 fn jit_error(what: impl std::fmt::Display) -> SimError {
     SimError::new(format!("JIT compilation failed: {what}"))
 }
 
 impl Jit {
     pub fn new(programs: &[Program], functions: FunctionTable) -> Result<Jit, SimError> {
+        Jit::new_until(programs, functions, None)
+    }
+
+    /// [`Jit::new`], giving up with the wall-time error once `deadline` has
+    /// passed (looked at before each program).
+    pub fn new_until(
+        programs: &[Program],
+        functions: FunctionTable,
+        deadline: Option<std::time::Instant>,
+    ) -> Result<Jit, SimError> {
         let mut extents = Vec::with_capacity(programs.len());
         for p in programs {
             extents.push(validate(p, &functions)?);
@@ -96,6 +114,9 @@ impl Jit {
         let mut ctx = module.make_context();
         let mut fctx = FunctionBuilderContext::new();
         for (n, program) in programs.iter().enumerate() {
+            if past(deadline) {
+                return Err(compile_timed_out());
+            }
             let mut sig = module.make_signature();
             sig.params.push(AbiParam::new(types::F64));
             sig.params.push(AbiParam::new(ptr));
@@ -404,10 +425,13 @@ pub fn compile(
     programs: &[Program],
     functions: FunctionTable,
     kind: crate::exec::BackendKind,
+    deadline: Option<std::time::Instant>,
 ) -> Result<(Box<dyn Backend>, Option<String>), SimError> {
     if kind == crate::exec::BackendKind::Jit {
-        match Jit::new(programs, functions.clone()) {
+        match Jit::new_until(programs, functions.clone(), deadline) {
             Ok(jit) => return Ok((Box::new(jit), None)),
+            // Out of time: no interpreter fallback either.
+            Err(e) if past(deadline) => return Err(e),
             Err(e) => {
                 let interp = crate::exec::Interpreter::new(programs, functions)?;
                 return Ok((Box::new(interp), Some(e.message)));

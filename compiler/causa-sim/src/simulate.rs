@@ -131,14 +131,22 @@ pub fn simulate(
     registry: &Registry,
     config: &SimConfig,
 ) -> Result<(SimResult, SimStats), SimError> {
+    // The wall-time limit covers compiling the programs, the
+    // initialization and the integration.
+    let deadline = config.wall_limit.map(|d| Instant::now() + d);
     let system = System::new(
         model,
         registry,
         SystemConfig {
             backend: config.backend,
             prefer_dae: config.prefer_dae,
+            deadline,
         },
-    )?;
+    )
+    .map_err(|e| match e.time {
+        None if deadline.is_some_and(|d| Instant::now() >= d) => e.at_time(config.start),
+        _ => e,
+    })?;
     let stateless = system.nx == 0;
     if config.method == Method::Rk45 && system.form == Form::Dae && !stateless {
         return Err(SimError::new(
@@ -155,7 +163,7 @@ pub fn simulate(
         );
     }
     let mut system = system;
-    system.deadline = config.wall_limit.map(|d| Instant::now() + d);
+    system.deadline = deadline;
     system.cancel = config.cancel.clone();
     let sys = Rc::new(RefCell::new(system));
     run_system(model, config, &sys, stateless).map_err(|e| {

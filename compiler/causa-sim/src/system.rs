@@ -34,6 +34,9 @@ pub struct SystemConfig {
     pub backend: BackendKind,
     /// Use the residual form even when the model has an ODE form.
     pub prefer_dae: bool,
+    /// The run's wall-time deadline: compiling the programs stops there
+    /// too (see [`crate::jit::compile`]).
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for SystemConfig {
@@ -41,6 +44,7 @@ impl Default for SystemConfig {
         SystemConfig {
             backend: BackendKind::Jit,
             prefer_dae: false,
+            deadline: None,
         }
     }
 }
@@ -228,7 +232,8 @@ impl System {
                 0,
             ),
         ];
-        let (backend, jit_fallback) = jit::compile(&programs, functions, config.backend)?;
+        let (backend, jit_fallback) =
+            jit::compile(&programs, functions, config.backend, config.deadline)?;
         let nr = match (form, &model.dae) {
             (Form::Dae, Some(dae)) => dae.n_residual(ny),
             _ => ny,
