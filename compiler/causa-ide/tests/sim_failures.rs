@@ -269,7 +269,8 @@ fn solver_failures_are_typed_located_and_timed() {
 /// error at the start time (not an interpreter fallback, not a result).
 #[test]
 fn a_spent_wall_time_limit_stops_the_compilation() {
-    let text = "model Decay\n  Real x(start = 1, fixed = true);\nequation\n  der(x) = -x;\nend Decay;\n";
+    let text =
+        "model Decay\n  Real x(start = 1, fixed = true);\nequation\n  der(x) = -x;\nend Decay;\n";
     let path = Path::new("/virtual/Decay.mo");
     let mut host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
     let mut change = Change::new();
@@ -284,7 +285,11 @@ fn a_spent_wall_time_limit_stops_the_compilation() {
     };
     let run = simulate(&mut host, &mut flattener, Some(file), "Decay", &options);
     let (phase, d) = run.error.expect("the run stops");
-    assert!(d.message.contains("wall-time limit"), "{phase}: {}", d.message);
+    assert!(
+        d.message.contains("wall-time limit"),
+        "{phase}: {}",
+        d.message
+    );
     assert!(d.message.contains("at time 0"), "{phase}: {}", d.message);
     assert!(run.result.is_none());
 }
