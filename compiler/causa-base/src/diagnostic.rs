@@ -118,9 +118,6 @@ pub mod codes {
     pub const ED006: Code = Code("ED006");
     /// DAE: an `assert` of level warning whose condition the parameters decide is false.
     pub const WD002: Code = Code("WD002");
-    /// DAE: a `when terminal()` clause, which does not run (`terminal()` is
-    /// false throughout; the end-of-simulation event is not supported yet).
-    pub const WD003: Code = Code("WD003");
     /// Solve: a construct the Solver IR lowering does not support yet.
     pub const ES001: Code = Code("ES001");
     /// Solve: an initial equation cannot be used to compute the initial state.
@@ -183,7 +180,6 @@ pub mod codes {
         (WD001, "under-determined initialization"),
         (ED006, "assertion failed"),
         (WD002, "assertion warning"),
-        (WD003, "when terminal() does not run"),
         (ES001, "not supported by the solver lowering yet"),
         (ES002, "unusable initial equation"),
         (EX001, "simulation failed"),

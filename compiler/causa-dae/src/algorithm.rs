@@ -171,7 +171,6 @@ impl<'a> Expander<'a> {
                 if items.is_empty() {
                     return Err(err("an empty when condition".into()));
                 }
-                self.warn_terminal(&items, s.span);
                 *self.when_actions.borrow_mut() = Some(Vec::new());
                 let n_aux = self.aux.borrow().len();
                 let values = self.run_section(body, true);

@@ -577,7 +577,6 @@ impl<'a> Expander<'a> {
                     if items.is_empty() {
                         return Err(err("an empty when condition".into()));
                     }
-                    self.warn_terminal(&items, span);
                     let mut actions = Vec::new();
                     let n_aux = self.aux.borrow().len();
                     for e in body {
@@ -803,27 +802,6 @@ impl<'a> Expander<'a> {
             pairs.extend(Val::pairs(a, v).map_err(TupleError::Sizes)?);
         }
         Ok(pairs)
-    }
-
-    /// MLS 3.7.5: `terminal()` is true at the end of a successful
-    /// analysis. The simulator has no end-of-simulation event yet, so a
-    /// `when` whose condition reads it never runs: say so at the clause,
-    /// rather than leave its body silently unexecuted.
-    pub(crate) fn warn_terminal(&mut self, conditions: &[Expr], span: Span) {
-        let mut reads = false;
-        for c in conditions {
-            sym::walk(c, &mut |e| {
-                reads |= matches!(e, Expr::Call { function, arguments, .. }
-                    if function == "terminal" && arguments.is_empty());
-            });
-        }
-        if reads {
-            self.diagnostics.push(Diagnostic::warning(
-                codes::WD003,
-                "this `when terminal()` does not run: `terminal()` is false throughout the simulation (the end-of-simulation event is not supported yet)",
-                span,
-            ));
-        }
     }
 
     /// A new auxiliary variable's name (`$auxK`).

@@ -1045,6 +1045,13 @@ pub struct Model {
     pub assertions: Vec<Assertion>,
     #[serde(default = "no_checks")]
     pub assertion_checks: Program,
+    /// The discrete that `terminal()` reads (MLS 3.7.5), when the model
+    /// uses it: 0 during the simulation; the simulator sets it to 1 for the
+    /// first pass of one last event iteration at the end of a successful
+    /// run (the stop time, or a `terminate`), so `when terminal()` bodies
+    /// run there.
+    #[serde(default)]
+    pub terminal: Option<u32>,
     pub span: Option<Span>,
 }
 

@@ -310,6 +310,8 @@ pub struct Driver {
     pub notes: Vec<SimNote>,
     /// A `terminate` ended the run.
     terminated: bool,
+    /// The discrete `terminal()` reads (`Model::terminal`).
+    terminal: Option<usize>,
     /// The last event left a crossing in progress: the next step ends
     /// just after it ([`Driver::crossing_in_progress`]).
     probe_after: Option<f64>,
@@ -467,6 +469,7 @@ impl Driver {
             checks: model.assertions.clone(),
             notes: Vec::new(),
             terminated: false,
+            terminal: model.terminal.map(|d| d as usize),
             probe_after: None,
             algebraic_names: model.algebraics.iter().map(|v| v.name.clone()).collect(),
             poles_prev: Vec::new(),
@@ -1285,6 +1288,25 @@ impl Driver {
                 self.record(stepper.t(), &u);
             }
         }
-        Ok(())
+        self.terminal_event(stepper)
+    }
+
+    /// MLS 3.7.5: `terminal()` is true at the end of a successful analysis
+    /// (the stop time, or a `terminate`): one last event iteration with it
+    /// raised, so `when terminal()` bodies run; their values are the last
+    /// row (the right limit at the end time, as after any event).
+    fn terminal_event(&mut self, stepper: &dyn Stepper) -> Result<(), SimError> {
+        let Some(ind) = self.terminal else {
+            return Ok(());
+        };
+        let t = stepper.t();
+        let mut u = stepper.u();
+        let changed = self.iterate(t, &mut u, &[ind])?;
+        self.clear_indicators(&[ind]);
+        if changed {
+            self.record(t, &u);
+        }
+        let failing = self.failing_checks(t, &u, false);
+        self.act_on_checks(t, &failing)
     }
 }

@@ -75,6 +75,8 @@ struct Names {
     zero_crossings: Vec<Expr>,
     samples: Vec<(Expr, u32)>,
     initial: u32,
+    /// The discrete `terminal()` reads, when the model uses it.
+    terminal: Option<u32>,
     /// External functions and objects the programs call (`external.rs`).
     externals: external::Externals,
     /// The expressions `delay` delays, each with the `delayMax` (or the
@@ -470,7 +472,10 @@ impl<'n> Emitter<'n> {
                 }))
             }
             ("initial", []) => Ok(self.load(Slot::D, self.names.initial)),
-            ("terminal", []) => Ok(self.c(0.0)),
+            ("terminal", []) => match self.names.terminal {
+                Some(d) => Ok(self.load(Slot::D, d)),
+                None => Ok(self.c(0.0)),
+            },
             ("sample", _) => match self.names.samples.iter().find(|(s, _)| s == call) {
                 Some(&(_, d)) => Ok(self.load(Slot::D, d)),
                 None => Err("a `sample` outside a when condition".into()),
@@ -891,6 +896,12 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     }
     let initial = discretes.len() as u32;
     discretes.push(var("$initial", 1.0, None, d.span));
+    // `terminal()` (MLS 3.7.5): a discrete the simulator raises for one last
+    // event iteration at the end of the run; kept by the update program.
+    let terminal = uses_terminal(d).then(|| {
+        discretes.push(var("$terminal", 0.0, None, d.span));
+        (discretes.len() - 1) as u32
+    });
     let names = Names {
         access,
         states: state_index,
@@ -901,6 +912,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             .map(|z| z.relation.clone())
             .collect(),
         samples,
+        terminal,
         initial,
         externals: external::Externals::default(),
         delays: RefCell::new(Vec::new()),
@@ -1638,6 +1650,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         delays,
         assertions,
         assertion_checks: ck.program,
+        terminal,
         span: Some(d.span),
     };
     // Equal values are computed once and what no output reads is not
@@ -1645,6 +1658,36 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     // body of a `when` that never fires during the integration.
     model.optimize();
     Ok(model)
+}
+
+/// Whether some equation, `when` condition or action of `d` reads
+/// `terminal()`.
+fn uses_terminal(d: &dae::Dae) -> bool {
+    let mut found = false;
+    let mut look = |e: &Expr| {
+        walk(e, &mut |x| {
+            found |= matches!(x, Expr::Call { function, arguments, .. }
+                if function == "terminal" && arguments.is_empty());
+        })
+    };
+    for e in d.equations.iter().chain(&d.discrete_equations) {
+        look(&e.lhs);
+        look(&e.rhs);
+    }
+    for w in &d.whens {
+        for b in &w.branches {
+            look(&b.condition);
+            for a in &b.actions {
+                match a {
+                    dae::WhenAction::Assign { value, .. }
+                    | dae::WhenAction::Reinit { value, .. } => look(value),
+                    dae::WhenAction::Assert { condition, .. } => look(condition),
+                    _ => {}
+                }
+            }
+        }
+    }
+    found
 }
 
 /// The side of the zero crossing `a - b` that `a = b` belongs to for the
