@@ -436,8 +436,8 @@ impl Program {
     /// computes what an earlier one computed (the same operation on the
     /// same registers; a call of a function without effects with the same
     /// arguments) is replaced by it, a `select` on a constant condition by
-    /// its branch, `not`/`and`/`or` of constants by their value (a `when
-    /// terminal()` body never runs during the integration), then
+    /// its branch, `not`/`and`/`or` of constants by their value (a branch
+    /// on a condition the parameters decide drops out), then
     /// [`Program::eliminate_dead_code`]. Returns how many instructions
     /// went.
     pub fn optimize(&mut self, keep_call: &dyn Fn(u32) -> bool) -> usize {
