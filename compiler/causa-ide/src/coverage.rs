@@ -79,6 +79,7 @@ impl ModelOutcome {
                 phase: "panic".into(),
                 code: "panic".into(),
                 message,
+                span: None,
             }),
         }
     }
@@ -89,6 +90,10 @@ pub struct OutcomeError {
     pub phase: String,
     pub code: String,
     pub message: String,
+    /// Where the diagnostic points: `[file id, start, end]` (byte offsets),
+    /// when it has a source span.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub span: Option<[u32; 3]>,
 }
 
 /// The library column of the table: `Blocks`, `Electrical.Analog`, ...
@@ -235,6 +240,7 @@ pub fn run_model(
             outcome.error = Some(OutcomeError {
                 phase: "parse".into(),
                 code: d.code.to_string(),
+                span: d.span.map(|s| [s.file.0, s.start, s.end]),
                 message: d.message,
             });
             return outcome;
@@ -244,6 +250,7 @@ pub fn run_model(
             phase: "parse".into(),
             code: "ER004".into(),
             message: format!("cannot locate `{name}`"),
+            span: None,
         });
         return outcome;
     }
@@ -256,6 +263,7 @@ pub fn run_model(
             phase: "flatten".into(),
             code: d.code.to_string(),
             message: d.message.clone(),
+            span: d.span.map(|s| [s.file.0, s.start, s.end]),
         });
         return outcome;
     }
@@ -335,6 +343,7 @@ fn simulate_model(
             phase: (*phase).into(),
             code: d.code.to_string(),
             message: d.message.clone(),
+            span: d.span.map(|s| [s.file.0, s.start, s.end]),
         });
     }
     if let (Some(result), Some((table, signals))) = (&run.result, &reference) {
