@@ -1442,23 +1442,12 @@ pub(crate) fn lower(
             .flatten()
             .map(str::to_owned);
         match (gone.contains(&i), aux_name) {
-            (true, Some(name)) => extra.push(dae::Variable {
+            (true, Some(name)) => extra.push(dae::Variable::introduced(
                 name,
-                role: Role::Discrete,
-                ty: flat::Type::Real,
-                causality: flat::Causality::None,
-                binding: None,
-                value: None,
-                start: None,
-                start_value: None,
-                fixed: None,
-                nominal: None,
-                state_select: None,
-                description: Some(
-                    "an intermediate value of an inlined function in a clocked partition".into(),
-                ),
+                Role::Discrete,
+                Some("an intermediate value of an inlined function in a clocked partition"),
                 span,
-            }),
+            )),
             (true, None) => {}
             (false, Some(name)) => back.push((name, e.rhs)),
             (false, None) => kept.push(e),

@@ -34,7 +34,7 @@ use crate::sym;
 use causa_base::{Diagnostic, codes};
 use causa_ir::ast::{BinaryOp, UnaryOp};
 use causa_ir::dae::{self, Role};
-use causa_ir::flat::{self, Expr};
+use causa_ir::flat::Expr;
 use std::collections::{HashMap, HashSet};
 
 /// The highest differentiation order index reduction may reach.
@@ -710,21 +710,7 @@ fn apply(d: &mut dae::Dae, g: &Graph, dummies: &HashSet<usize>) {
         for k in 1..=m {
             let name = nth_der_name(base, k);
             let prev = rep[&(base.to_owned(), k - 1)].clone();
-            let make = |role: Role| dae::Variable {
-                name: name.clone(),
-                role,
-                ty: flat::Type::Real,
-                causality: flat::Causality::None,
-                binding: None,
-                value: None,
-                start: None,
-                start_value: None,
-                fixed: None,
-                nominal: None,
-                state_select: None,
-                description: None,
-                span: var.span,
-            };
+            let make = |role: Role| dae::Variable::introduced(name.clone(), role, None, var.span);
             let e = if is_dummy(base, k) {
                 new_vars.push(make(Role::Algebraic));
                 sym::var(&name)

@@ -213,39 +213,21 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
             rhs: value,
             span: model.span,
         });
-        variables.push(dae::Variable {
+        variables.push(dae::Variable::introduced(
             name,
-            role: Role::Algebraic,
-            ty: flat::Type::Real,
-            causality: flat::Causality::None,
-            binding: None,
-            value: None,
-            start: None,
-            start_value: None,
-            fixed: None,
-            nominal: None,
-            state_select: None,
-            description: Some("an intermediate value of an inlined function".into()),
-            span: model.span,
-        });
+            Role::Algebraic,
+            Some("an intermediate value of an inlined function"),
+            model.span,
+        ));
     }
     // Those of `when` bodies: discrete variables their `when` assigns.
     for name in std::mem::take(&mut *ex.when_aux.borrow_mut()) {
-        variables.push(dae::Variable {
+        variables.push(dae::Variable::introduced(
             name,
-            role: Role::Discrete,
-            ty: flat::Type::Real,
-            causality: flat::Causality::None,
-            binding: None,
-            value: None,
-            start: None,
-            start_value: None,
-            fixed: None,
-            nominal: None,
-            state_select: None,
-            description: Some("an intermediate value of a function inlined in a when".into()),
-            span: model.span,
-        });
+            Role::Discrete,
+            Some("an intermediate value of a function inlined in a when"),
+            model.span,
+        ));
     }
     let mut diagnostics = std::mem::take(&mut ex.diagnostics);
     let roles: HashMap<String, Role> = variables.iter().map(|v| (v.name.clone(), v.role)).collect();
@@ -679,38 +661,13 @@ fn try_pre_name(e: &Expr) -> Option<&str> {
 /// Every parameter or constant that an equation uses must have a value.
 fn check_parameters(dae: &dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     let mut used = HashSet::new();
-    let mut collect = |e: &Expr| {
+    dae.for_each_expr(&mut |e| {
         sym::walk(e, &mut |s| {
             if let Some(n) = sym::try_ref_name(s) {
                 used.insert(n.to_owned());
             }
         })
-    };
-    for e in dae
-        .equations
-        .iter()
-        .chain(&dae.discrete_equations)
-        .chain(&dae.initial_equations)
-    {
-        collect(&e.lhs);
-        collect(&e.rhs);
-    }
-    for a in &dae.assertions {
-        collect(&a.condition);
-    }
-    for w in &dae.whens {
-        for b in &w.branches {
-            collect(&b.condition);
-            for a in &b.actions {
-                match a {
-                    dae::WhenAction::Assign { value, .. }
-                    | dae::WhenAction::Reinit { value, .. } => collect(value),
-                    dae::WhenAction::Assert { condition, .. } => collect(condition),
-                    dae::WhenAction::Terminate { .. } => {}
-                }
-            }
-        }
-    }
+    });
     for v in &dae.variables {
         if v.role >= Role::Parameter && v.value.is_none() && used.contains(&v.name) {
             diagnostics.push(Diagnostic::error(

@@ -141,6 +141,29 @@ pub struct Variable {
     pub span: Span,
 }
 
+impl Variable {
+    /// A Real variable the compiler introduces, without a binding, start
+    /// value or other attributes: an auxiliary value of inlining, a
+    /// derivative of index reduction.
+    pub fn introduced(name: String, role: Role, description: Option<&str>, span: Span) -> Variable {
+        Variable {
+            name,
+            role,
+            ty: flat::Type::Real,
+            causality: flat::Causality::None,
+            binding: None,
+            value: None,
+            start: None,
+            start_value: None,
+            fixed: None,
+            nominal: None,
+            state_select: None,
+            description: description.map(str::to_owned),
+            span,
+        }
+    }
+}
+
 /// `name = sign * target`, removed from the unknowns.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Alias {
@@ -269,6 +292,38 @@ pub struct Experiment {
 }
 
 impl Dae {
+    /// Calls `f` on every top-level expression of the equations (also the
+    /// discrete and initial ones), the run-time assertions, and the `when`
+    /// conditions and actions.
+    pub fn for_each_expr(&self, f: &mut dyn FnMut(&Expr)) {
+        for e in self
+            .equations
+            .iter()
+            .chain(&self.discrete_equations)
+            .chain(&self.initial_equations)
+        {
+            f(&e.lhs);
+            f(&e.rhs);
+        }
+        for a in &self.assertions {
+            f(&a.condition);
+        }
+        for w in &self.whens {
+            for b in &w.branches {
+                f(&b.condition);
+                for a in &b.actions {
+                    match a {
+                        WhenAction::Assign { value, .. } | WhenAction::Reinit { value, .. } => {
+                            f(value)
+                        }
+                        WhenAction::Assert { condition, .. } => f(condition),
+                        WhenAction::Terminate { .. } => {}
+                    }
+                }
+            }
+        }
+    }
+
     pub fn try_variable(&self, name: &str) -> Option<&Variable> {
         self.variables.iter().find(|v| v.name == name)
     }

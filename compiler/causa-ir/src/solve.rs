@@ -1109,12 +1109,19 @@ impl Model {
         call_has_effects(&self.functions, &self.compiled_functions, f)
     }
 
+    /// [`Model::call_has_effects`] of every function, by index, computed
+    /// once (a call past the end, of a derivative the simulator adds, is to
+    /// be kept too).
+    pub fn calls_with_effects(&self) -> Vec<bool> {
+        (0..self.functions.len() as u32)
+            .map(|f| self.call_has_effects(f))
+            .collect()
+    }
+
     /// Optimizes every program (see [`Program::optimize`]); returns how
     /// many instructions went.
     pub fn optimize(&mut self) -> usize {
-        let effects: Vec<bool> = (0..self.functions.len() as u32)
-            .map(|f| self.call_has_effects(f))
-            .collect();
+        let effects = self.calls_with_effects();
         let keep = |f: u32| effects.get(f as usize).copied().unwrap_or(true);
         let mut removed = 0;
         let mut programs: Vec<&mut Program> = vec![

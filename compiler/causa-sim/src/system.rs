@@ -204,7 +204,8 @@ impl System {
         };
         // The tangent programs keep only what their outputs read (the
         // primal values a derivative needs, not every primal value).
-        let keep_call = |f: u32| model.call_has_effects(f);
+        let effects = model.calls_with_effects();
+        let keep_call = |f: u32| effects.get(f as usize).copied().unwrap_or(true);
         let (mut jvp, mut mass) = (jvp, mass);
         jvp.optimize(&keep_call);
         mass.optimize(&keep_call);

@@ -1660,33 +1660,16 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     Ok(model)
 }
 
-/// Whether some equation, `when` condition or action of `d` reads
-/// `terminal()`.
+/// Whether some equation, assertion, `when` condition or action of `d`
+/// reads `terminal()`.
 fn uses_terminal(d: &dae::Dae) -> bool {
     let mut found = false;
-    let mut look = |e: &Expr| {
+    d.for_each_expr(&mut |e| {
         walk(e, &mut |x| {
             found |= matches!(x, Expr::Call { function, arguments, .. }
                 if function == "terminal" && arguments.is_empty());
         })
-    };
-    for e in d.equations.iter().chain(&d.discrete_equations) {
-        look(&e.lhs);
-        look(&e.rhs);
-    }
-    for w in &d.whens {
-        for b in &w.branches {
-            look(&b.condition);
-            for a in &b.actions {
-                match a {
-                    dae::WhenAction::Assign { value, .. }
-                    | dae::WhenAction::Reinit { value, .. } => look(value),
-                    dae::WhenAction::Assert { condition, .. } => look(condition),
-                    _ => {}
-                }
-            }
-        }
-    }
+    });
     found
 }
 
