@@ -346,9 +346,8 @@ fn svg_plot(
     unit: Option<&str>,
     color: RGBColor,
 ) -> Result<String, String> {
-    let n = result.names.len();
     let points: Vec<(f64, f64)> = (0..result.len())
-        .map(|k| (result.time[k], result.values[k * n + j]))
+        .map(|k| (result.time[k], result.value(k, j)))
         .collect();
     let points = thin(&points, MAX_POINTS);
     let (t0, t1) = range(points.iter().map(|p| p.0), false);

@@ -198,7 +198,6 @@ pub fn run(args: SimulateArgs) -> Exit {
         }
         narrowed
     };
-    let mut bytes = Vec::new();
     let ext = args
         .output
         .as_ref()
@@ -206,26 +205,33 @@ pub fn run(args: SimulateArgs) -> Exit {
         .and_then(|e| e.to_str())
         .unwrap_or("csv")
         .to_ascii_lowercase();
-    let written = match ext.as_str() {
-        "csv" => result.write_csv(&mut bytes),
-        "mat" => result.write_mat(&run.parameters, &mut bytes),
-        "json" => {
-            let payload = causa_ide::results::payload(&run, &result, &model, flat.model.as_ref());
-            serde_json::to_writer(&mut bytes, &payload).map_err(std::io::Error::other)
-        }
-        other => return usage_error(format_args!("-o: unknown result format `.{other}`")),
-    };
-    if let Err(e) = written {
-        return usage_error(e);
+    if !matches!(ext.as_str(), "csv" | "mat" | "json") {
+        return usage_error(format_args!("-o: unknown result format `.{ext}`"));
     }
+    // Streamed through a buffer: a 1,700-signal result on a 15,001-point
+    // grid is a 1.3 GB CSV, which is not built in memory first.
+    let write = |w: &mut dyn Write| -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, w);
+        match ext.as_str() {
+            "csv" => result.write_csv(&mut w)?,
+            "mat" => result.write_mat(&run.parameters, &mut w)?,
+            _ => {
+                let payload =
+                    causa_ide::results::payload(&run, &result, &model, flat.model.as_ref());
+                serde_json::to_writer(&mut w, &payload).map_err(std::io::Error::other)?;
+            }
+        }
+        w.flush()
+    };
     match &args.output {
         Some(path) => {
-            if let Err(e) = write_file(path, &bytes) {
-                return e;
+            let written = std::fs::File::create(path).and_then(|mut f| write(&mut f));
+            if let Err(e) = written {
+                return usage_error(format_args!("{}: {e}", path.display()));
             }
         }
         None => {
-            let _ = std::io::stdout().write_all(&bytes);
+            let _ = write(&mut std::io::stdout().lock());
         }
     }
     Exit::Ok

@@ -179,10 +179,7 @@ pub fn compare(result: &SimResult, reference: &Table, signals: &[String]) -> Com
         let refc = reference.column(name);
         let (e_hat, max_rel) = match (sim, refc) {
             (Some(i), Some(rv)) if !rt.is_empty() => {
-                let w = result.names.len();
-                let sv: Vec<f64> = (0..result.time.len())
-                    .map(|k| result.values[k * w + i])
-                    .collect();
+                let sv: Vec<f64> = (0..result.len()).map(|k| result.value(k, i)).collect();
                 let (e, m) = channel_error(&result.time, &sv, rt, rv);
                 (Some(e), Some(m))
             }

@@ -265,8 +265,7 @@ struct Column<'a> {
 
 impl Serialize for Column<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let n = self.result.names.len();
-        s.collect_seq((0..self.result.len()).map(|k| finite(self.result.values[k * n + self.j])))
+        s.collect_seq((0..self.result.len()).map(|k| finite(self.result.value(k, self.j))))
     }
 }
 

@@ -4,42 +4,71 @@
 
 use std::io::{self, Write};
 
+/// Values per chunk of rows: 2^20 (8 MiB). A chunk is allocated once at its
+/// full size and never grows, so a long run's result is never copied (a
+/// 1,400-signal result on a 100,001-point grid is 1.1 GB: growing one
+/// vector past such a size copied it in one piece, seconds the wall-time
+/// limit did not cover).
+const CHUNK_VALUES: usize = 1 << 20;
+
 /// Names, the time vector and one row of values per time point.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct SimResult {
     pub names: Vec<String>,
     pub time: Vec<f64>,
-    /// Row-major: `values[k * names.len() + j]` is signal `j` at `time[k]`.
-    pub values: Vec<f64>,
+    /// Row-major in chunks of `rows_per_chunk` rows: row `k` is
+    /// `chunks[k / rows_per_chunk]` at `(k % rows_per_chunk) * names.len()`.
+    chunks: Vec<Vec<f64>>,
+    rows_per_chunk: usize,
+}
+
+impl PartialEq for SimResult {
+    fn eq(&self, other: &SimResult) -> bool {
+        self.names == other.names
+            && self.time == other.time
+            && (0..self.len()).all(|k| self.row(k) == other.row(k))
+    }
 }
 
 impl SimResult {
     pub fn new(names: Vec<String>) -> SimResult {
+        let rows_per_chunk = (CHUNK_VALUES / names.len().max(1)).max(1);
         SimResult {
             names,
             time: Vec::new(),
-            values: Vec::new(),
+            chunks: Vec::new(),
+            rows_per_chunk,
         }
     }
 
-    /// Room for `rows` rows up front: a long run's result then grows in
-    /// place instead of being copied at every doubling (a 3,000-signal
-    /// result on a 20,000-point grid is 0.5 GB).
+    /// Room for `rows` time points up front (the values grow by chunks
+    /// whatever the estimate: none is ever copied).
     pub fn with_capacity(names: Vec<String>, rows: usize) -> SimResult {
-        // At most 2^27 values (1 GiB) reserved; a larger result grows.
-        let n = names.len().max(1);
-        let rows = rows.min((1 << 27) / n);
-        SimResult {
-            time: Vec::with_capacity(rows),
-            values: Vec::with_capacity(rows * names.len()),
-            names,
-        }
+        let mut result = SimResult::new(names);
+        result.time.reserve(rows);
+        result
     }
 
     pub fn push(&mut self, t: f64, row: &[f64]) {
-        debug_assert_eq!(row.len(), self.names.len());
+        assert_eq!(
+            row.len(),
+            self.names.len(),
+            "a result row has one value per signal"
+        );
+        let n = self.names.len();
+        let full = self
+            .chunks
+            .last()
+            .is_none_or(|c| c.len() + n > self.rows_per_chunk * n);
+        if full {
+            self.chunks
+                .push(Vec::with_capacity(self.rows_per_chunk * n));
+        }
         self.time.push(t);
-        self.values.extend_from_slice(row);
+        self.chunks
+            .last_mut()
+            .expect("a chunk was just made")
+            .extend_from_slice(row);
     }
 
     pub fn len(&self) -> usize {
@@ -50,9 +79,26 @@ impl SimResult {
         self.time.is_empty()
     }
 
+    /// The values of every signal at `time[k]`, in `names` order.
     pub fn row(&self, k: usize) -> &[f64] {
+        assert!(k < self.len(), "row {k} of a {}-row result", self.len());
         let n = self.names.len();
-        &self.values[k * n..(k + 1) * n]
+        let at = (k % self.rows_per_chunk) * n;
+        match self.chunks.get(k / self.rows_per_chunk) {
+            Some(chunk) => &chunk[at..at + n],
+            // No signals: every row is empty and no chunk holds it.
+            None => &[],
+        }
+    }
+
+    /// Signal `j` at `time[k]`.
+    pub fn value(&self, k: usize, j: usize) -> f64 {
+        self.row(k)[j]
+    }
+
+    /// The rows in time order.
+    pub fn rows(&self) -> impl Iterator<Item = &[f64]> + '_ {
+        (0..self.len()).map(|k| self.row(k))
     }
 
     pub fn try_column(&self, name: &str) -> Option<Vec<f64>> {
@@ -60,7 +106,8 @@ impl SimResult {
         Some((0..self.len()).map(|k| self.row(k)[j]).collect())
     }
 
-    /// CSV: header `time,<names>`; floats in Rust's shortest round-trip form.
+    /// CSV: header `time,<names>`; floats in their shortest round-trip form
+    /// (`1e-7`, `0.00001`, `1e+16`; `NaN`, `inf`).
     pub fn write_csv<W: Write>(&self, w: &mut W) -> io::Result<()> {
         write!(w, "time")?;
         for name in &self.names {
@@ -71,12 +118,16 @@ impl SimResult {
             }
         }
         writeln!(w)?;
+        // Shortest round-trip digits (zmij: 5x faster than `{:?}`, which
+        // dominated writing a million-value result).
+        let mut buf = zmij::Buffer::new();
         for k in 0..self.len() {
-            write!(w, "{:?}", self.time[k])?;
-            for v in self.row(k) {
-                write!(w, ",{v:?}")?;
+            w.write_all(buf.format(self.time[k]).as_bytes())?;
+            for &v in self.row(k) {
+                w.write_all(b",")?;
+                w.write_all(buf.format(v).as_bytes())?;
             }
-            writeln!(w)?;
+            w.write_all(b"\n")?;
         }
         Ok(())
     }
@@ -167,4 +218,43 @@ fn write_text<W: Write>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows across chunk boundaries read back as pushed, and equality
+    /// compares rows, not how they are chunked.
+    #[test]
+    fn rows_span_chunks() {
+        for n in [0, 1, 3, CHUNK_VALUES / 2 + 1] {
+            let names: Vec<String> = (0..n).map(|j| format!("s{j}")).collect();
+            let mut r = SimResult::with_capacity(names.clone(), 2);
+            let rows = (2 * r.rows_per_chunk + 1).min(5000);
+            for k in 0..rows {
+                let row: Vec<f64> = (0..n).map(|j| (k * 7 + j) as f64).collect();
+                r.push(k as f64, &row);
+            }
+            assert_eq!(r.len(), rows);
+            for k in [0, rows / 2, rows - 1] {
+                assert_eq!(r.row(k).len(), n);
+                if n > 0 {
+                    assert_eq!(r.value(k, n - 1), (k * 7 + n - 1) as f64);
+                }
+            }
+            assert_eq!(r.rows().count(), rows);
+            if n == CHUNK_VALUES / 2 + 1 {
+                assert_eq!(r.rows_per_chunk, 1);
+                assert_eq!(r.chunks.len(), rows);
+                assert!(r.chunks.iter().all(|c| c.capacity() == n));
+            }
+            let mut copy = SimResult::new(names);
+            copy.rows_per_chunk = 2;
+            for k in 0..rows {
+                copy.push(r.time[k], r.row(k));
+            }
+            assert_eq!(copy, r);
+        }
+    }
 }

@@ -257,9 +257,9 @@ fn interpreter_and_jit_give_the_same_trajectory() {
     assert_eq!(sb.backend, "cranelift");
     assert_eq!(a.time, b.time);
     assert!(
-        a.values
-            .iter()
-            .zip(&b.values)
+        a.rows()
+            .flatten()
+            .zip(b.rows().flatten())
             .all(|(p, q)| p.to_bits() == q.to_bits())
     );
 }
@@ -281,6 +281,14 @@ fn csv_and_mat_writers() {
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("time,x,der(x)"));
     assert_eq!(lines.count(), 3);
+    // Every field reads back as the value it was written from.
+    for (k, line) in text.lines().skip(1).enumerate() {
+        let fields: Vec<f64> = line.split(',').map(|f| f.parse().unwrap()).collect();
+        assert_eq!(fields[0].to_bits(), result.time[k].to_bits());
+        let row: Vec<u64> = result.row(k).iter().map(|v| v.to_bits()).collect();
+        let read: Vec<u64> = fields[1..].iter().map(|v| v.to_bits()).collect();
+        assert_eq!(read, row);
+    }
     let mut mat = Vec::new();
     result.write_mat(&[("k".into(), 1.0)], &mut mat).unwrap();
     // Walk the MAT v4 matrices: name and shape of each.
