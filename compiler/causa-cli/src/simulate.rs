@@ -225,6 +225,10 @@ pub fn run(args: SimulateArgs) -> Exit {
     };
     match &args.output {
         Some(path) => {
+            #[allow(
+                clippy::disallowed_methods,
+                reason = "the CLI writes the result file it was asked to"
+            )]
             let written = std::fs::File::create(path).and_then(|mut f| write(&mut f));
             if let Err(e) = written {
                 return usage_error(format_args!("{}: {e}", path.display()));
