@@ -42,7 +42,8 @@ pub struct CoverageArgs {
     #[arg(long, value_name = "DIR")]
     refs: Option<PathBuf>,
 
-    /// Wall-time limit of each model's initialization and integration.
+    /// Wall-time limit of each model's run, from flattening to the end of
+    /// its integration (see `causa simulate --wall-limit`).
     #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
     wall_limit: f64,
 }

@@ -59,8 +59,10 @@ pub struct SimulateArgs {
     #[arg(long)]
     no_jit: bool,
 
-    /// Stop with an error when initialization and integration take longer
-    /// than this many seconds of wall time.
+    /// Stop with an error when the run takes longer than this many seconds
+    /// of wall time from flattening on (compiling, initialization and
+    /// integration stop at it; flattening and the DAE phase count but are
+    /// not interrupted).
     #[arg(long, value_name = "SECONDS")]
     wall_limit: Option<f64>,
 

@@ -29,7 +29,10 @@ pub struct SimulateOptions {
     pub tolerance: Option<f64>,
     pub method: Method,
     pub interpreter: bool,
-    /// The wall-time limit of initialization plus integration.
+    /// The wall-time limit of the whole run, from flattening to the end of
+    /// the integration: compiling the programs, the initialization and the
+    /// integration stop at it; flattening and the DAE phase are not
+    /// interrupted, and what they spent is taken from the later phases.
     pub wall_limit: Option<std::time::Duration>,
     /// Set to stop initialization or integration early (an editor's
     /// cancellation); the run then fails with "the run was cancelled".
@@ -223,6 +226,9 @@ pub fn simulate(
 ) -> SimulationRun {
     let mut run = SimulationRun::default();
     let t = Instant::now();
+    let deadline = options.wall_limit.map(|l| t + l);
+    // The part of the limit left to a phase that can stop at it.
+    let remaining = || deadline.map(|d| d.saturating_duration_since(Instant::now()));
     if let Some(file) = file {
         let analysis = host.analysis().file(file);
         run.diagnostics.extend(analysis.diagnostics.iter().cloned());
@@ -327,6 +333,7 @@ pub fn simulate(
     let init = SimConfig {
         stop: start,
         backend: BackendKind::Interpreter,
+        wall_limit: remaining(),
         ..config.clone()
     };
     if let Err(err) = causa_sim::simulate(&model_ir, &registry, &init) {
@@ -339,6 +346,10 @@ pub fn simulate(
     run.phase("init", true, t);
 
     let t = Instant::now();
+    let config = SimConfig {
+        wall_limit: remaining(),
+        ..config
+    };
     match causa_sim::simulate(&model_ir, &registry, &config) {
         Ok((result, stats)) => {
             run.diagnostics.extend(note_diagnostics(&stats));
