@@ -3,7 +3,8 @@
 #
 #   bench/parse_side_by_side.sh [MSL_ROOT] [ROUNDS]
 #
-# Runs Causa's parse benchmark (parse and parse + lower, one thread) and
+# Runs Causa's parse benchmark (parse, parse + lower, and the batch path
+# `direct`: the direct parser with its tree-sitter fallback; one thread) and
 # rumoca.validate_source / rumoca.format alternately for ROUNDS rounds (the
 # machine is shared and noisy: alternating keeps both under the same load),
 # then prints each side's median MB/s and the ratios. JSON of every run goes
@@ -38,13 +39,15 @@ def rumoca(kind):
     return statistics.median(vals)
 parse = load("causa_parse", "parse_mb_per_s")
 parse_lower = load("causa_parse", "parse_lower_mb_per_s")
+direct = load("causa_parse", "direct_mb_per_s")
 validate = rumoca("rumoca_validate")
 fmt = rumoca("rumoca_format")
 print("wall time (medians of the rounds)")
 print(f"causa parse          {parse:6.1f} MB/s")
 print(f"causa parse + lower  {parse_lower:6.1f} MB/s")
-print(f"rumoca validate      {validate:6.2f} MB/s   ratio (parse + lower) {parse_lower / validate:5.1f}x")
-print(f"rumoca format        {fmt:6.2f} MB/s   ratio (parse + lower) {parse_lower / fmt:5.1f}x")
+print(f"causa direct         {direct:6.1f} MB/s   (parse + lower, batch path)")
+print(f"rumoca validate      {validate:6.2f} MB/s   ratio (parse + lower) {parse_lower / validate:5.1f}x   (direct) {direct / validate:5.1f}x")
+print(f"rumoca format        {fmt:6.2f} MB/s   ratio (parse + lower) {parse_lower / fmt:5.1f}x   (direct) {direct / fmt:5.1f}x")
 # CPU time: what each side spent on a core, without the time other
 # processes held it (the machine is shared; wall time is noisy).
 def rumoca_cpu(kind):
@@ -57,6 +60,7 @@ def rumoca_cpu(kind):
 try:
     parse_cpu = load("causa_parse", "parse_cpu_mb_per_s")
     parse_lower_cpu = load("causa_parse", "parse_lower_cpu_mb_per_s")
+    direct_cpu = load("causa_parse", "direct_cpu_mb_per_s")
 except KeyError:
     sys.exit(0)
 validate_cpu = rumoca_cpu("rumoca_validate")
@@ -64,8 +68,9 @@ fmt_cpu = rumoca_cpu("rumoca_format")
 print("CPU time (medians of the rounds)")
 print(f"causa parse          {parse_cpu:6.1f} MB/s")
 print(f"causa parse + lower  {parse_lower_cpu:6.1f} MB/s")
-print(f"rumoca validate      {validate_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / validate_cpu:5.1f}x")
-print(f"rumoca format        {fmt_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / fmt_cpu:5.1f}x")
+print(f"causa direct         {direct_cpu:6.1f} MB/s   (parse + lower, batch path)")
+print(f"rumoca validate      {validate_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / validate_cpu:5.1f}x   (direct) {direct_cpu / validate_cpu:5.1f}x")
+print(f"rumoca format        {fmt_cpu:6.2f} MB/s   ratio (parse + lower) {parse_lower_cpu / fmt_cpu:5.1f}x   (direct) {direct_cpu / fmt_cpu:5.1f}x")
 inc, inc_cpu = {}, {}
 for r in range(1, rounds + 1):
     d = json.load(open(f"bench/out/causa_parse_{r}.json"))

@@ -6,7 +6,10 @@
 //! - nothing panics (parse, lower, print, reparse);
 //! - every diagnostic span, primary and label, lies inside the text it
 //!   reports on, with `start <= end`, on char boundaries;
-//! - lowering terminates (libFuzzer's `-timeout` turns a hang into a crash).
+//! - lowering terminates (libFuzzer's `-timeout` turns a hang into a crash);
+//! - the batch path, `causa_lower::parse_and_lower` (the direct parser,
+//!   falling back to tree-sitter where it gives up), gives exactly the AST
+//!   and diagnostics of `causa_syntax::parse` + `causa_lower::lower`.
 #![no_main]
 
 use causa_base::{Diagnostic, FileId};
@@ -28,6 +31,10 @@ fn check(text: &str) -> causa_ir::ast::StoredDefinition {
     for d in parse.diagnostics.iter().chain(&lowered) {
         check_spans(text, d);
     }
+    let batch = causa_lower::parse_and_lower(FileId(0), text);
+    assert!(batch.ast == ast, "parse_and_lower gives another AST");
+    assert_eq!(batch.syntax_diagnostics(), parse.diagnostics.as_slice());
+    assert_eq!(batch.diagnostics, lowered);
     ast
 }
 

@@ -3,7 +3,7 @@
 //! ```text
 //! cargo bench -p causa-lower --bench parse -- [ROOT] [--repeat N] [--json OUT]
 //!     [--incremental FILE] [--incremental-only] [--digest OUT] [--loop STAGE]
-//!     [--count-nodes]
+//!     [--count-nodes] [--direct]
 //! ```
 //!
 //! ROOT defaults to `$CAUSA_MSL`; the file set is every `*.mo` under
@@ -23,6 +23,13 @@
 //! visits, and the symbols that most reductions build. Each incremental median is split into the text and
 //! tree edit, tree-sitter's reparse alone (timed again on the same edited
 //! tree) and, the rest, the syntax-error search.
+//!
+//! The full run also times `direct`: `causa_lower::parse_and_lower`, the
+//! batch path (the direct parser, falling back to tree-sitter + lowering on
+//! a file it does not read), and counts the files that fell back.
+//! `--direct` makes `--digest` hash what `parse_and_lower` gives instead
+//! (the two digests of one build must be identical), and `--loop direct`
+//! runs that path alone.
 #![allow(
     clippy::disallowed_methods,
     reason = "a benchmark reads its corpus from disk"
@@ -142,6 +149,7 @@ fn main() {
     let mut digest: Option<PathBuf> = None;
     let mut only_loop: Option<String> = None;
     let mut count_nodes = false;
+    let mut direct = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--repeat" => repeat = args.next().and_then(|s| s.parse().ok()).unwrap_or(5),
@@ -151,6 +159,7 @@ fn main() {
             "--digest" => digest = args.next().map(PathBuf::from),
             "--loop" => only_loop = args.next(),
             "--count-nodes" => count_nodes = true,
+            "--direct" => direct = true,
             _ => root = Some(PathBuf::from(a)),
         }
     }
@@ -193,10 +202,20 @@ fn main() {
                     cut -= 1;
                 }
                 let text = &text[..cut];
-                let p = causa_syntax::parse(FileId(i as u32), text);
-                let (ast, d) = causa_lower::lower(&p, text);
-                let json = serde_json::to_string(&ast).unwrap_or_default();
-                let diags = format!("{:?}{:?}", p.diagnostics, d);
+                let (json, diags) = if direct {
+                    let l = causa_lower::parse_and_lower(FileId(i as u32), text);
+                    (
+                        serde_json::to_string(&l.ast).unwrap_or_default(),
+                        format!("{:?}{:?}", l.syntax_diagnostics(), l.diagnostics),
+                    )
+                } else {
+                    let p = causa_syntax::parse(FileId(i as u32), text);
+                    let (ast, d) = causa_lower::lower(&p, text);
+                    (
+                        serde_json::to_string(&ast).unwrap_or_default(),
+                        format!("{:?}{:?}", p.diagnostics, d),
+                    )
+                };
                 lines.push_str(&format!(
                     "{:016x} {} {cut}\n",
                     fnv1a(json.as_bytes()) ^ fnv1a(diags.as_bytes()).rotate_left(1),
@@ -224,12 +243,13 @@ fn main() {
         None
     };
     if let Some(stage) = only_loop {
-        let lower = match stage.as_str() {
-            "parse" => false,
-            "parse+lower" => true,
+        let (lower, via_direct) = match stage.as_str() {
+            "parse" => (false, false),
+            "parse+lower" => (true, false),
+            "direct" => (true, true),
             _ => {
                 eprintln!(
-                    "parse bench: --loop takes `parse`, `parse+lower` or `reparse`, not `{stage}`"
+                    "parse bench: --loop takes `parse`, `parse+lower`, `direct` or `reparse`, not `{stage}`"
                 );
                 return;
             }
@@ -238,6 +258,10 @@ fn main() {
         for _ in 0..repeat {
             let t = Stopwatch::start();
             for (i, text) in texts.iter().enumerate() {
+                if via_direct {
+                    std::hint::black_box(causa_lower::parse_and_lower(FileId(i as u32), text));
+                    continue;
+                }
                 let p = causa_syntax::parse(FileId(i as u32), text);
                 if lower {
                     std::hint::black_box(causa_lower::lower(&p, text));
@@ -262,8 +286,19 @@ fn main() {
     let mut parse_kept = Times::default();
     let mut tree_drop = Times::default();
     let mut ast_drop = Times::default();
+    let mut direct_times = Times::default();
     let mut diagnostics = 0;
+    let mut fallbacks = 0;
     for _ in 0..if skip_full { 0 } else { repeat } {
+        // The batch path: the direct parser, tree-sitter where it gives up.
+        let t = Stopwatch::start();
+        fallbacks = 0;
+        for (i, text) in texts.iter().enumerate() {
+            let l = causa_lower::parse_and_lower(FileId(i as u32), text);
+            fallbacks += usize::from(l.parse.is_some());
+            std::hint::black_box(l);
+        }
+        direct_times.push(t);
         let t = Stopwatch::start();
         for (i, text) in texts.iter().enumerate() {
             std::hint::black_box(causa_syntax::parse(FileId(i as u32), text));
@@ -301,13 +336,14 @@ fn main() {
         drop(std::hint::black_box(parses));
         tree_drop.push(t);
     }
-    let [p, pl, lo, pk, td, ad] = [
+    let [p, pl, lo, pk, td, ad, dp] = [
         &mut parse_only,
         &mut parse_lower,
         &mut lower_only,
         &mut parse_kept,
         &mut tree_drop,
         &mut ast_drop,
+        &mut direct_times,
     ]
     .map(|t| t.medians());
     println!(
@@ -317,13 +353,23 @@ fn main() {
         diagnostics
     );
     println!("(wall time; CPU time of the thread in brackets: the machine may be shared)");
-    for (label, (wall, cpu)) in [("parse", p), ("parse+lower", pl), ("lower alone", lo)] {
+    for (label, (wall, cpu)) in [
+        ("parse", p),
+        ("parse+lower", pl),
+        ("lower alone", lo),
+        ("direct", dp),
+    ] {
         println!(
             "{label:<12} median {wall:.3} s  {:.1} MB/s  (cpu {cpu:.3} s  {:.1} MB/s)",
             mb / wall,
             mb / cpu
         );
     }
+    println!(
+        "direct       = causa_lower::parse_and_lower; {} of {} files fell back to tree-sitter",
+        fallbacks,
+        files.len()
+    );
     println!(
         "stages       parse (trees kept) {:.3} s, lower (ASTs kept) {:.3} s, \
          drop ASTs {:.3} s, drop trees {:.3} s  (cpu {:.3}, {:.3}, {:.3}, {:.3})",
@@ -462,6 +508,9 @@ fn main() {
             "parse_cpu_seconds": p.1, "parse_cpu_mb_per_s": mb / p.1,
             "parse_lower_cpu_seconds": pl.1, "parse_lower_cpu_mb_per_s": mb / pl.1,
             "lower_cpu_seconds": lo.1,
+            "direct_seconds": dp.0, "direct_mb_per_s": mb / dp.0,
+            "direct_cpu_seconds": dp.1, "direct_cpu_mb_per_s": mb / dp.1,
+            "direct_fallbacks": fallbacks,
             "stages_seconds": {"parse_trees_kept": pk.0, "lower_asts_kept": lo.0,
                 "drop_asts": ad.0, "drop_trees": td.0},
             "stages_cpu_seconds": {"parse_trees_kept": pk.1, "lower_asts_kept": lo.1,

@@ -17,6 +17,7 @@
 //! this module is its syntax-facing entry.
 
 mod cst;
+pub mod direct;
 mod reuse;
 mod shift;
 
@@ -39,6 +40,47 @@ pub fn lower<'t>(parse: &'t Parse, text: &'t str) -> (ast::StoredDefinition, Vec
     let mut l = Lowerer::new(parse, text, None, false);
     let def = l.stored_definition(root);
     (def, l.diags)
+}
+
+/// One file parsed and lowered by [`parse_and_lower`].
+#[derive(Debug)]
+pub struct Lowered {
+    pub ast: ast::StoredDefinition,
+    /// The lowering's diagnostics (the syntax ones are in `parse`).
+    pub diagnostics: Vec<Diagnostic>,
+    /// The tree-sitter parse, when the file went through it: the direct
+    /// parser gave up (a syntax error, or something the lowering reports).
+    /// `None` means the direct parser read the file, which then has no
+    /// diagnostic at all.
+    pub parse: Option<Parse>,
+}
+
+impl Lowered {
+    /// The syntax diagnostics (`causa_syntax::parse`'s).
+    pub fn syntax_diagnostics(&self) -> &[Diagnostic] {
+        self.parse.as_ref().map_or(&[], |p| &p.diagnostics)
+    }
+}
+
+/// Parses and lowers a whole file for batch use (a library load, `causa
+/// check`): the direct parser ([`direct`]) when it reads the file, else
+/// `causa_syntax::parse` and [`lower`]. Either way the AST and the
+/// diagnostics are exactly those of `causa_syntax::parse` + [`lower`].
+pub fn parse_and_lower(file: FileId, text: &str) -> Lowered {
+    if let Some(ast) = direct::parse(file, text) {
+        return Lowered {
+            ast,
+            diagnostics: Vec::new(),
+            parse: None,
+        };
+    }
+    let parse = causa_syntax::parse(file, text);
+    let (ast, diagnostics) = lower(&parse, text);
+    Lowered {
+        ast,
+        diagnostics,
+        parse: Some(parse),
+    }
 }
 
 /// Like [`lower`], for a file that is edited again and again (an editor
