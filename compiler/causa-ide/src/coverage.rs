@@ -205,10 +205,9 @@ fn has_unbound_inputs(def: &ast::ClassDef) -> bool {
 
 /// Whether Base Modelica text parses and lowers with no diagnostics.
 pub fn reparses_cleanly(text: &str) -> Result<(), Vec<Diagnostic>> {
-    let parse = causa_syntax::parse(causa_base::FileId(u32::MAX), text);
-    let (_, lowered) = causa_lower::lower(&parse, text);
-    let mut all: Vec<Diagnostic> = parse.diagnostics.clone();
-    all.extend(lowered);
+    let lowered = causa_lower::parse_and_lower(causa_base::FileId(u32::MAX), text);
+    let mut all: Vec<Diagnostic> = lowered.syntax_diagnostics().to_vec();
+    all.extend(lowered.diagnostics);
     if all.is_empty() { Ok(()) } else { Err(all) }
 }
 

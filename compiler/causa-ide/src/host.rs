@@ -27,7 +27,11 @@ use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 #[derive(Debug)]
 pub struct FileAnalysis {
     pub file: FileId,
-    pub parse: Parse,
+    /// The tree-sitter parse of `text`: the one the analysis used when it
+    /// went through tree-sitter (an editor buffer's, or a file the direct
+    /// parser gave up on), else made on the first [`parse`](Self::parse).
+    parse: OnceLock<Parse>,
+    text: Arc<str>,
     pub ast: ast::StoredDefinition,
     /// All of the file's diagnostics, in source order: encoding (`EP005`),
     /// syntax (`EP…`), lowering, and library placement (`EL002`).
@@ -36,6 +40,24 @@ pub struct FileAnalysis {
     /// the lowering of the next version reuses the items an edit left
     /// alone (`causa_lower::lower_incremental`).
     incremental: Option<(Arc<str>, causa_lower::Reuse)>,
+}
+
+impl FileAnalysis {
+    /// The file's tree-sitter parse (for the editor features that walk the
+    /// syntax tree). A file read by the direct parser is parsed with
+    /// tree-sitter here, once, on the first call.
+    pub fn parse(&self) -> &Parse {
+        self.parse
+            .get_or_init(|| causa_syntax::parse(self.file, &self.text))
+    }
+
+    /// Whether the file has a syntax error. Cheap: a file read by the
+    /// direct parser has none, and is not parsed again to say so.
+    pub fn has_syntax_errors(&self) -> bool {
+        self.parse
+            .get()
+            .is_some_and(|p| p.diagnostics.iter().any(Diagnostic::is_error))
+    }
 }
 
 /// One file's result at one text. The cell is filled by the first
@@ -351,8 +373,8 @@ impl AnalysisHost {
             && !source.nested.is_empty()
         {
             let analysis = self.analysis().file(id);
-            let declared = analysis.parse.diagnostics.iter().any(Diagnostic::is_error)
-                || declares_nested(&analysis.ast, &source.nested);
+            let declared =
+                analysis.has_syntax_errors() || declares_nested(&analysis.ast, &source.nested);
             if !declared {
                 return None;
             }
@@ -444,7 +466,9 @@ enum Prior {
 
 /// Parses (unless `parse` is given) and lowers `source`. A file whose
 /// parse came from an editor (`parse` given) is lowered incrementally from
-/// `previous`, its result for the text before the edit.
+/// `previous`, its result for the text before the edit; any other goes
+/// through `causa_lower::parse_and_lower` (the direct parser, tree-sitter
+/// only where it gives up), which gives the same AST and diagnostics.
 fn analyze(
     file: FileId,
     source: &SourceFile,
@@ -452,9 +476,7 @@ fn analyze(
     previous: Option<Prior>,
 ) -> FileAnalysis {
     let text = source.text();
-    let edited = parse.is_some();
-    let parse = parse.unwrap_or_else(|| causa_syntax::parse(file, text));
-    let (ast, lower_diagnostics, incremental) = if edited {
+    let (parse, ast, lower_diagnostics, incremental) = if let Some(parse) = parse {
         let (owned_ast, owned_record, shared) = match previous {
             Some(Prior::Owned(owned)) => {
                 let FileAnalysis {
@@ -482,23 +504,35 @@ fn analyze(
             })
         };
         let (ast, diagnostics, reuse) = causa_lower::lower_incremental(&parse, text, previous);
-        (ast, diagnostics, Some((Arc::clone(text), reuse)))
+        (
+            Some(parse),
+            ast,
+            diagnostics,
+            Some((Arc::clone(text), reuse)),
+        )
     } else {
-        let (ast, diagnostics) = causa_lower::lower(&parse, text);
-        (ast, diagnostics, None)
+        let lowered = causa_lower::parse_and_lower(file, text);
+        (lowered.parse, lowered.ast, lowered.diagnostics, None)
     };
     let mut diagnostics: Vec<Diagnostic> =
         source.encoding_diagnostic().cloned().into_iter().collect();
-    diagnostics.extend(parse.diagnostics.iter().cloned());
+    if let Some(parse) = &parse {
+        diagnostics.extend(parse.diagnostics.iter().cloned());
+    }
     diagnostics.extend(lower_diagnostics);
     if let Some(place) = source.place() {
         diagnostics.extend(placement_diagnostics(file, place, &ast));
     }
     // Stable: diagnostics at one position keep the order phases gave them.
     diagnostics.sort_by_key(|d| d.span.map(|s| (s.start, s.end)));
+    let cell = OnceLock::new();
+    if let Some(parse) = parse {
+        let _ = cell.set(parse);
+    }
     FileAnalysis {
         file,
-        parse,
+        parse: cell,
+        text: Arc::clone(text),
         ast,
         diagnostics,
         incremental,

@@ -15,7 +15,7 @@
 //! exactly the AST and diagnostics of `causa_syntax::parse` +
 //! `causa_lower::lower`. A panic or a difference is written to OUT_DIR
 //! (default `/tmp/direct_fuzz`) and counted; the run prints executions,
-//! how many took the direct path, failures and the slowest input.
+//! how many took the direct path, failures and the slowest direct parse.
 #![allow(
     clippy::disallowed_methods,
     reason = "a fuzzer reads its seeds from disk and writes failing inputs"
@@ -280,24 +280,24 @@ fn main() {
             input.extend_from_slice(&seeds[rng.below(seeds.len())]);
             mutate(&mut rng, &seeds, &mut input);
             let text = String::from_utf8_lossy(&input).into_owned();
-            let t = Instant::now();
             let result = std::panic::catch_unwind(|| {
-                (
-                    difference(&text),
-                    causa_lower::direct::parse(FileId(0), &text).is_some(),
-                )
+                let t = Instant::now();
+                let took_direct = causa_lower::direct::parse(FileId(0), &text).is_some();
+                let took = t.elapsed();
+                (difference(&text), took_direct, took)
             });
-            let took = t.elapsed();
-            if took > slowest.0 {
-                slowest = (took, text.len());
+            if let Ok((_, _, took)) = &result
+                && *took > slowest.0
+            {
+                slowest = (*took, text.len());
             }
             execs += 1;
             let failure = match result {
-                Ok((None, took_direct)) => {
+                Ok((None, took_direct, _)) => {
                     direct += u64::from(took_direct);
                     None
                 }
-                Ok((Some(why), _)) => Some(why),
+                Ok((Some(why), _, _)) => Some(why),
                 Err(_) => Some("panic".into()),
             };
             if let Some(why) = failure {
@@ -311,7 +311,7 @@ fn main() {
     }
     println!(
         "executions {execs}, direct path {direct}, failures {failures}, \
-         slowest {:.1} ms ({} bytes)",
+         slowest direct parse {:.1} ms ({} bytes)",
         slowest.0.as_secs_f64() * 1e3,
         slowest.1
     );

@@ -244,7 +244,7 @@ pub fn inlay_hints(host: &mut AnalysisHost, file: FileId, range: Range<usize>) -
     let analysis = host.analysis().file(file);
     let text = host.db().text(file).clone();
     let mut sites = Vec::new();
-    let mut cursor = analysis.parse.root().walk();
+    let mut cursor = analysis.parse().root().walk();
     'walk: loop {
         let node = cursor.node();
         let overlaps = node.start_byte() <= range.end && node.end_byte() >= range.start;

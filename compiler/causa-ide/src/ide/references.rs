@@ -89,7 +89,7 @@ fn references_in(
 ) {
     let text = host.db().text(file).clone();
     let analysis = host.analysis().file(file);
-    let root = analysis.parse.root();
+    let root = analysis.parse().root();
     let bytes = text.as_bytes();
     let is_word = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
     let quoted = word.starts_with('\'');

@@ -177,7 +177,7 @@ fn is_ident(node: &Node<'_>) -> bool {
 /// The identifier at `offset` (or just before it) and the dotted name it
 /// ends, from the syntax tree.
 pub fn name_at(analysis: &FileAnalysis, text: &str, offset: usize) -> Option<NameAtCursor> {
-    let root = analysis.parse.root();
+    let root = analysis.parse().root();
     let mut node = root.descendant_for_byte_range(offset, offset)?;
     if !is_ident(&node) && offset > 0 {
         node = root.descendant_for_byte_range(offset - 1, offset - 1)?;
@@ -687,7 +687,7 @@ fn ident_parts(text: &str, name: Node<'_>) -> Vec<String> {
 fn ident_node(analysis: &FileAnalysis, span: Span) -> Option<Node<'_>> {
     let range = span.range();
     let node = analysis
-        .parse
+        .parse()
         .root()
         .descendant_for_byte_range(range.start, range.end)?;
     (is_ident(&node) && node.byte_range() == range).then_some(node)

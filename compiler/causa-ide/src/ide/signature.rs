@@ -31,7 +31,7 @@ pub fn signature_help(
     let analysis = host.analysis().file(file);
     let text = host.db().text(file).clone();
     // The innermost call whose argument list holds the cursor.
-    let root = analysis.parse.root();
+    let root = analysis.parse().root();
     let mut node = root.descendant_for_byte_range(offset, offset)?;
     let (function, args) = loop {
         if node.kind() == "function_call_args" && node.start_byte() < offset {
