@@ -274,6 +274,7 @@ fn main() {
     let (mut execs, mut direct, mut failures) = (0u64, 0u64, 0u64);
     let mut slowest = (Duration::ZERO, 0usize);
     let mut input = Vec::new();
+    let mut slowest_text = String::new();
     while Instant::now() < deadline {
         for _ in 0..64 {
             input.clear();
@@ -290,6 +291,7 @@ fn main() {
                 && *took > slowest.0
             {
                 slowest = (*took, text.len());
+                slowest_text.clone_from(&text);
             }
             execs += 1;
             let failure = match result {
@@ -315,6 +317,15 @@ fn main() {
         slowest.0.as_secs_f64() * 1e3,
         slowest.1
     );
+    // Timed again, to tell a slow input from a preempted thread.
+    let t = Instant::now();
+    std::hint::black_box(causa_lower::direct::parse(FileId(0), &slowest_text));
+    println!(
+        "the slowest input parsed again: {:.3} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    let _ = std::fs::create_dir_all(&out);
+    let _ = std::fs::write(out.join("slowest.mo"), &slowest_text);
     if failures > 0 {
         std::process::exit(1);
     }
