@@ -1516,10 +1516,15 @@ impl<'t> Parser<'t> {
                 }
             }
             let operand = self.factor(first.take())?;
-            vals.push(operand);
             let Some(op) = binary_op(self.tok()) else {
+                if ops.is_empty() && vals.is_empty() {
+                    // A lone factor, the usual case: no stack traffic.
+                    return Ok(operand);
+                }
+                vals.push(operand);
                 break;
             };
+            vals.push(operand);
             let level = op.precedence();
             while let Some(top) = ops.last() {
                 if top.level < level {
