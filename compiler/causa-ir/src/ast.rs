@@ -1,6 +1,7 @@
 //! The abstract syntax tree of one Modelica file (MLS 3.6 Appendix A).
 //!
-//! Input: produced by `causa_lower::lower` from the tree-sitter syntax tree.
+//! Input: produced by `causa_lower::lower` from the tree-sitter syntax tree,
+//! or, identically, by the direct parser of `causa_lower::parse_and_lower`.
 //! Output: read by the front end (lookup, instantiation), the editor and the
 //! pretty-printer in [`crate::print`].
 //!

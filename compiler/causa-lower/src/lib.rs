@@ -3,7 +3,10 @@
 //! Input: a [`causa_syntax::Parse`] and its text. Output: an
 //! [`ast::StoredDefinition`] plus lowering diagnostics (mismatched `end`
 //! names, malformed literals, nesting limits). Syntax errors themselves are
-//! already in `Parse::diagnostics`.
+//! already in `Parse::diagnostics`. [`parse_and_lower`] is the batch
+//! entry from text: the direct parser ([`direct`]) where it reads the file,
+//! `causa_syntax::parse` + [`lower`] where it gives up, the same result
+//! either way.
 //!
 //! Invariants:
 //! - Lowering never fails and never panics: ERROR nodes and constructs with

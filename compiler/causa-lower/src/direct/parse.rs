@@ -22,8 +22,10 @@
 //! non-expression nodes around the current place, and every expression
 //! carries its height (the most levels on a path down from it, itself
 //! included), so `depth + height > MAX_DEPTH` is exactly where the lowering
-//! would report EP006: this parser gives up there. `nest` bounds this
-//! parser's own recursion (the stack), far below that.
+//! would report EP006: this parser gives up there. `nest` (its own
+//! recursion, [`NEST_LIMIT`]) and a stack budget ([`STACK_BUDGET`]) bound
+//! the stack far below that; expressions go by operator precedence in one
+//! frame per parenthesis, call or array level, not one per grammar level.
 
 use super::lex::{Tok, Token};
 use crate::MAX_DEPTH;
