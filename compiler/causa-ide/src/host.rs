@@ -525,13 +525,9 @@ fn analyze(
     }
     // Stable: diagnostics at one position keep the order phases gave them.
     diagnostics.sort_by_key(|d| d.span.map(|s| (s.start, s.end)));
-    let cell = OnceLock::new();
-    if let Some(parse) = parse {
-        let _ = cell.set(parse);
-    }
     FileAnalysis {
         file,
-        parse: cell,
+        parse: parse.map_or_else(OnceLock::new, OnceLock::from),
         text: Arc::clone(text),
         ast,
         diagnostics,
@@ -765,6 +761,40 @@ mod tests {
         let mut roots = LibraryRoots::new();
         roots.add_dir(&FsLoader, &fixtures()).expect("fixture root");
         AnalysisHost::new(Arc::new(FsLoader), roots)
+    }
+
+    #[test]
+    fn a_file_without_an_editor_parse_gets_its_tree_on_first_use() {
+        let mut host = host();
+        let mut change = Change::new();
+        change.set_file_text("clean.mo", "model M Real x; end M;");
+        change.set_file_text("broken.mo", "model M Real x end M;");
+        host.apply_change(change);
+        let analysis = host.analysis();
+        let id = |p: &str| host.db().try_file_id(Path::new(p)).expect("file");
+        // Read by the direct parser: no tree yet, and none needed to say
+        // there is no syntax error.
+        let clean = analysis.file(id("clean.mo"));
+        assert!(clean.parse.get().is_none());
+        assert!(!clean.has_syntax_errors());
+        let text = "model M Real x; end M;";
+        let fresh = causa_syntax::parse(clean.file, text);
+        assert_eq!(
+            clean.parse().tree.root_node().to_sexp(),
+            fresh.tree.root_node().to_sexp()
+        );
+        assert!(clean.parse.get().is_some());
+        assert_eq!(clean.ast, causa_lower::lower(&fresh, text).0);
+        // A syntax error: the fallback's tree is kept.
+        let broken = analysis.file(id("broken.mo"));
+        assert!(broken.parse.get().is_some());
+        assert!(broken.has_syntax_errors());
+        assert!(
+            broken
+                .diagnostics
+                .iter()
+                .any(|d| d.code == codes::EP002 || d.code == codes::EP001)
+        );
     }
 
     #[test]
