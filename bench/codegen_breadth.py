@@ -373,11 +373,14 @@ def compare_results(a, b, names, tol):
     return worst, compared
 
 
-def check_fmu(out, target, meta=None, points=None, native_xdot=None):
+def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=None):
     """fmpy validates the FMU and simulates it (ME and CS) to finite
     results; with a native reference, der(x) through fmpy's low-level API
     at the points (parameters set before initialization, then the states,
-    inputs and time) equals it within --rtol."""
+    inputs and time) equals it within --rtol. With discrete variables the
+    FMU's values after the initialization (its discrete equations at the
+    start) are part of the point: `native_at(points)` evaluates the native
+    right-hand side at the points with them."""
     (fmu,) = out.glob("*.fmu")
     ref = None
     if meta is not None and native_xdot is not None and meta["states"]:
@@ -405,6 +408,7 @@ if ref:
     vr = {{v.name: v.valueReference for v in md.modelVariables}}
     unzipped = extract({str(fmu)!r})
     xdot = []
+    discretes = []
     for pt in d["points"]:
         if {target!r} == "fmi2":
             from fmpy.fmi2 import FMU2Model as Model
@@ -428,9 +432,21 @@ if ref:
         if meta["inputs"]:
             set_real([vr[k] for k in meta["inputs"]], [pt[k] for k in meta["inputs"]])
         xdot.append([float(v) for v in get_real([vr["der(" + s + ")"] for s in meta["states"]])])
+        values = {{}}
+        for v in md.modelVariables:
+            if v.variability != "discrete" or v.causality not in ("local", "output"):
+                continue
+            if v.type in ("Real", "Float64"):
+                values[v.name] = float(get_real([v.valueReference])[0])
+            elif v.type == "Boolean":
+                values[v.name] = float(bool(me.getBoolean([v.valueReference])[0]))
+            else:
+                get_int = me.getInteger if {target!r} == "fmi2" else me.getInt32
+                values[v.name] = float(get_int([v.valueReference])[0])
+        discretes.append(values)
         me.terminate()
         me.freeInstance()
-print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": xdot}}))
+print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": xdot, "discretes": discretes}}))
 """
     r = run([sys.executable, "-c", code], timeout=300)
     if r.returncode != 0 or not r.stdout.strip():
@@ -438,6 +454,10 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
     d = json.loads(r.stdout.strip().splitlines()[-1])
     if not d["ok"] or d.get("xdot") is None:
         return d["ok"], d["why"] + ("" if not d["ok"] else "; no native reference point")
+    if any(d.get("discretes") or []) and native_at is not None:
+        native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])])
+        if native_xdot is None:
+            return False, d["why"] + "; --eval-rhs failed at the points with the FMU's discretes"
     err = max(relative_error(a, b) for a, b in zip(d["xdot"], native_xdot))
     return err <= RTOL[0], d["why"] + f"; der(x) at the points: max relative error {err:.2e}"
 
@@ -600,14 +620,16 @@ def main():
                     break
                 except Exception as e:  # noqa: BLE001 - reported below
                     print(f"  metadata from {t} failed: {e}", file=sys.stderr)
+        def native_at(points, pfile, model=model):
+            """`causa codegen --eval-rhs` at the points: [xdot], or None."""
+            pfile.write_text(json.dumps(points))
+            r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
+            return json.loads(r.stdout)["xdot"] if r.returncode == 0 else None
+
         native_xdot = None
         if meta is not None:
             pts = points_for(meta, model)
-            pfile = mdir / "points.json"
-            pfile.write_text(json.dumps(pts))
-            r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
-            if r.returncode == 0:
-                native_xdot = json.loads(r.stdout)["xdot"]
+            native_xdot = native_at(pts, mdir / "points.json")
         tight_ref = []
 
         def tight(model=model, tight_ref=tight_ref, path=mdir / "tight.csv"):
@@ -636,7 +658,8 @@ def main():
                 elif target in ("html", "base-modelica", "dae-modelica") and native_sim is None:
                     rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
-                    ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot)
+                    ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot,
+                                        lambda points: native_at(points, mdir / f"points-{target}.json"))
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)

@@ -4,6 +4,7 @@ compiler; fmpy validates them and simulates PVTOL (hover trim, the 10 %
 over-thrust climb against its closed form) and the bouncing ball (events)."""
 
 import ctypes
+import math
 import shutil
 import time
 import zipfile
@@ -275,3 +276,169 @@ def test_initial_equations_are_solved(fmus, target, kind):
     err = float(np.max(np.abs(r["x"] - (np.exp(-t) - 0.5 * np.exp(-2 * t)))))
     print(f"{target} {kind}: initial equation, max error {err:.2e}")
     assert err <= 1e-6
+
+
+# ── discrete-time variables and sample (issue 7, session 10) ───────────
+
+DISCRETE_FIXTURES = ["SampledPI", "Thermostat", "SampledHold"]
+
+
+@pytest.fixture(scope="module")
+def discrete_fmus(tmp_path_factory):
+    """{(target, fixture): path of the .fmu} of the models with discretes."""
+    root = tmp_path_factory.mktemp("fmi-discrete")
+    out = {}
+    for target in ["fmi2", "fmi3"]:
+        for fixture in DISCRETE_FIXTURES:
+            d = generate(root / fixture, f"{fixture}.mo", target)
+            out[target, fixture] = d / f"{fixture}.fmu"
+    return out
+
+
+def native_series(fixture, names):
+    """`causa simulate` of the fixture at rtol 1e-10: {time: [rows]} with
+    the values of `names` per row (an event instant has the rows before
+    and after it)."""
+    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
+    return ref
+
+
+def worst_against(ref, result, names, scale):
+    """max over the result's points of the smallest (over the native rows
+    at that time) max |value - native| / scale[name]; and how many points
+    were compared."""
+    worst, compared = 0.0, 0
+    for k, t in enumerate(result["time"]):
+        rows = ref.get(round(float(t), 9))
+        if not rows:
+            continue
+        compared += 1
+        got = [float(result[n][k]) for n in names]
+        worst = max(worst, min(max(abs(g - w) / scale[n] for g, w, n in zip(got, row, names)) for row in rows))
+    return worst, compared
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_discrete_variables_in_the_model_description(discrete_fmus, target):
+    """Discretes are declared with their FMI type and variability
+    "discrete": Real as Float64/Real, Integer as Int32/Integer, Boolean as
+    Boolean; the ones the `when` assigns start at their start value
+    (initial exact), the ones a discrete equation computes are
+    calculated; fmpy validates every FMU."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    for fixture in DISCRETE_FIXTURES:
+        assert validate_fmu(str(discrete_fmus[target, fixture])) == [], (target, fixture)
+    md = read_model_description(str(discrete_fmus[target, "SampledPI"]))
+    by_name = {v.name: v for v in md.modelVariables}
+    integer = "Integer" if target == "fmi2" else "Int32"
+    real = "Real" if target == "fmi2" else "Float64"
+    for name, ty in [("e", real), ("I", real), ("u", real), ("saturated", "Boolean"), ("n", integer)]:
+        v = by_name[name]
+        assert (v.type, v.variability, v.initial) == (ty, "discrete", "exact"), (name, v.type, v.variability)
+    assert by_name["n"].causality == "output" and by_name["u"].causality == "local"
+    assert [o.variable.name for o in md.outputs] == ["n"]
+    th = {v.name: v for v in read_model_description(str(discrete_fmus[target, "Thermostat"])).modelVariables}
+    assert (th["heating"].type, th["heating"].variability, th["heating"].initial) == ("Boolean", "discrete", "calculated")
+    assert th["heating"].start is None and th["starts"].type == integer
+
+
+def sampled_pi_closed_form(times, Ts=0.1, Kp=2.0, Ki=1.5, r=1.0, umax=1.5):
+    """SampledPI exactly: at t_k = k Ts the controller samples y, between
+    instants der(y) = u - y with u held, so y(t) = u + (y_k - u) e^-(t - t_k).
+    Returns (y, u, I, n, saturated) at `times` (right limits at instants)."""
+    out = []
+    y_k, I, u, n, sat = 0.0, 0.0, 0.0, 0, False
+    k = 0
+    for t in times:
+        while k * Ts <= t + 1e-12:
+            y_at = u + (y_k - u) * math.exp(-(k * Ts - (k - 1) * Ts)) if k > 0 else y_k
+            e = r - y_at
+            I = I + Ts * e
+            v = Kp * e + Ki * I
+            u, sat, n = min(umax, v), v > umax, n + 1
+            y_k = y_at
+            k += 1
+        tk = (k - 1) * Ts
+        out.append((u + (y_k - u) * math.exp(-(t - tk)), u, I, n, sat))
+    return out
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_sampled_controller(discrete_fmus, target, kind):
+    """SampledPI: sample(0, Ts) is a time event (Model Exchange: the
+    FMU's nextEventTime; Co-Simulation: its steps end at the instants), the
+    `when` updates the Real, Integer and Boolean discretes once per
+    instant (k = 0 included), and y follows the closed form of the
+    sampled-data loop and `causa simulate`."""
+    from fmpy import simulate_fmu
+
+    names = ["y", "e", "I", "u", "n", "saturated"]
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(str(discrete_fmus[target, "SampledPI"]), fmi_type=kind, stop_time=3.0, output_interval=0.01,
+                       output=names, **tol)
+    t = res["time"]
+    assert t[-1] == pytest.approx(3.0, abs=1e-12)
+    closed = sampled_pi_closed_form([float(v) for v in t])
+    # Away from the instants (where a result may hold either side).
+    away = [k for k, v in enumerate(t) if abs(v / 0.1 - round(v / 0.1)) > 1e-6]
+    err = max(abs(float(res["y"][k]) - closed[k][0]) for k in away)
+    for k in away:
+        y, u, I, n, sat = closed[k]
+        # u and I read y at the instants (integrated to about 1e-9 in ME).
+        assert abs(float(res["u"][k]) - u) <= 1e-8 and abs(float(res["I"][k]) - I) <= 1e-8, (t[k], res["u"][k], u)
+        assert int(res["n"][k]) == n and bool(res["saturated"][k]) == sat, (t[k], res["n"][k], n)
+    print(f"{target} {kind}: SampledPI max |y - closed form| {err:.2e}, n(3 s) = {int(res['n'][-1])}")
+    assert err <= 1e-8
+    assert any(c[4] for c in closed) and not closed[-1][4]  # the limit is hit, then left
+    ref = native_series("SampledPI", names)
+    worst, compared = worst_against(ref, res, names, {n: 1.0 for n in names})
+    assert compared >= 250 and worst <= 1e-7, (worst, compared)
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_discrete_equation_and_when_counter(discrete_fmus, target, kind):
+    """Thermostat: `heating` is a discrete equation with hysteresis through
+    pre(heating) (settled by the event iteration at each crossing of Ton
+    and Toff), `starts` = pre(starts) + 1 in `when heating`; the FMUs
+    reproduce `causa simulate` (T within 1e-6, the discretes exactly)."""
+    from fmpy import simulate_fmu
+
+    names = ["T", "heating", "starts"]
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(str(discrete_fmus[target, "Thermostat"]), fmi_type=kind, stop_time=10.0,
+                       output_interval=0.05, output=names, **tol)
+    ref = native_series("Thermostat", names)
+    worst, compared = worst_against(ref, res, names, {"T": 1.0, "heating": 1.0, "starts": 1.0})
+    ons = int(res["starts"][-1])
+    print(f"{target} {kind}: Thermostat max difference {worst:.2e} over {compared} points, {ons} switch-ons")
+    assert compared >= 150 and worst <= 1e-6
+    assert ons >= 3 and int(res["starts"][0]) == 0 and not bool(res["heating"][0])
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_pre_of_an_algebraic(discrete_fmus, target, kind):
+    """SampledHold: vs = pre(v) of the algebraic v = 2 x is its value
+    before the event (MLS 3.7.5), n counts the instants from k = 0."""
+    from fmpy import simulate_fmu
+
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(str(discrete_fmus[target, "SampledHold"]), fmi_type=kind, stop_time=1.0,
+                       output_interval=0.025, output=["x", "y", "xs", "n", "vs"], **tol)
+    Ts = 0.1
+    for t, x, y, xs, n, vs in zip(res["time"], res["x"], res["y"], res["xs"], res["n"], res["vs"]):
+        if abs(t / Ts - round(t / Ts)) < 1e-6:
+            continue
+        k = math.floor(t / Ts + 1e-9)
+        assert int(n) == k + 1 and abs(xs - k * Ts) <= 1e-9 and abs(vs - 2 * k * Ts) <= 1e-9, (t, n, xs, vs)
+        assert abs(y - (Ts * Ts * k * (k - 1) / 2 + k * Ts * (t - k * Ts))) <= 1e-9, (t, y)

@@ -195,6 +195,10 @@ pub struct ZeroCrossing {
     pub index: usize,
     pub relation: ExprValue,
     pub indicator: ExprValue,
+    /// The relation's sides `a` and `b` of `a op b` (1.7): the FMUs scale
+    /// their indicators' hysteresis by `1 + |a| + |b|`.
+    pub lhs: ExprValue,
+    pub rhs: ExprValue,
     /// `<`, `<=`, `>`, `>=`.
     pub op: &'static str,
     pub span: SpanInfo,
@@ -1196,15 +1200,18 @@ pub fn build(
                 span: z.span,
             });
         };
+        let (lhs, rhs) = (conv(a, z.span)?, conv(b, z.span)?);
         let indicator = Expr::Binary {
             bin: expr::Bin::Sub,
-            lhs: Box::new(conv(a, z.span)?),
-            rhs: Box::new(conv(b, z.span)?),
+            lhs: Box::new(lhs.clone()),
+            rhs: Box::new(rhs.clone()),
         };
         zero_crossings.push(ZeroCrossing {
             index: i,
             relation: ev(conv(&z.relation, z.span)?),
             indicator: ev(indicator),
+            lhs: ev(lhs),
+            rhs: ev(rhs),
             op,
             span: z.span.into(),
         });

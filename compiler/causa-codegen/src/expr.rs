@@ -850,6 +850,25 @@ impl Printer {
                     self.out.push_str(" < 0))");
                     return;
                 }
+                // A time event (MLS 16.5.1): the FMU core's `causa_sample`
+                // is true in the event iteration at an instant start + k
+                // interval; `_te` is the time event being iterated (NaN
+                // outside one), bound by the core's functions.
+                Sample => {
+                    self.out.push_str("causa_sample(_te, ");
+                    self.expr(&args[0], 0);
+                    self.out.push_str(", ");
+                    self.expr(&args[1], 0);
+                    self.out.push(')');
+                    return;
+                }
+                // initial() (MLS 3.7.5): the FMU core's `_initial`, true
+                // from the initialization to the end of the first pass of
+                // the initial event iteration.
+                Initial => {
+                    self.out.push_str("_initial");
+                    return;
+                }
                 _ => f.name().into(),
             },
             Js => match f {
