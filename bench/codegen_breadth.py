@@ -400,6 +400,7 @@ for kind in ["ModelExchange", "CoSimulation"]:
         print(json.dumps({{"ok": False, "why": kind + ": non-finite results"}})); raise SystemExit
 ref = {str(ref) if ref else None!r}
 xdot = None
+discretes = None
 if ref:
     import ctypes
     d = json.load(open(ref))

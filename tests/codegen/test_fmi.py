@@ -12,7 +12,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, causa, generate
+from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs
 
 M_, G_ = 2.496, 9.80665
 KINDS = ["ModelExchange", "CoSimulation"]
@@ -250,12 +250,39 @@ def test_directional_derivatives(fmus, target):
     me.freeInstance()
 
 
-def test_fmi_targets_refuse_algebraic_loops(tmp_path):
-    for target in ["fmi2", "fmi3"]:
-        r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", target, "-o", str(tmp_path / target))
-        assert r.returncode == 1 and "error[EC002]" in r.stderr and "AlgebraicLoop.mo:" in r.stderr, r.stderr
-        r = causa("codegen", str(FIXTURES / "PVTOL.mo"), "--target", target)
-        assert r.returncode == 2 and "-o DIR" in r.stderr, r.stderr
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_algebraic_loops_are_solved(tmp_path, target):
+    """AlgebraicLoop (y + y^3 = x, implicit in y): the FMU solves the loop
+    by Newton's method; der(x) = -k y at random points equals `causa
+    codegen --eval-rhs` (1e-12), fmpy validates it and both interfaces
+    simulate it to `causa simulate` (1e-6). Without -o DIR the FMU targets
+    are a usage error."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(generate(tmp_path, "AlgebraicLoop.mo", target) / "AlgebraicLoop.fmu")
+    assert validate_fmu(path) == []
+    me, md, vr = _me_instance(path, target)
+    get_real = me.getReal if target == "fmi2" else me.getFloat64
+    rng = np.random.default_rng(3)
+    points = [{"time": 0.0, "x": float(v), "k": 1.0} for v in rng.uniform(-5.0, 5.0, 6)]
+    states, native = native_rhs(tmp_path, "AlgebraicLoop.mo", points)
+    got = []
+    for pt in points:
+        me.setContinuousStates((ctypes.c_double * 1)(pt["x"]), 1)
+        got.append(get_real([vr["der(x)"]]))
+    me.terminate()
+    me.freeInstance()
+    assert states == ["x"] and max_relative_error(got, native) <= 1e-12, (got, native)
+    ref = native_series("AlgebraicLoop", ["x", "y"])
+    for kind in KINDS:
+        tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+        res = simulate_fmu(path, fmi_type=kind, stop_time=1.0, output_interval=0.01, output=["x", "y"], **tol)
+        worst, compared = worst_against(ref, res, ["x", "y"], {"x": 1.0, "y": 1.0})
+        print(f"{target} {kind}: AlgebraicLoop max difference {worst:.2e} over {compared} points")
+        assert compared >= 50 and worst <= 1e-6
+    r = causa("codegen", str(FIXTURES / "PVTOL.mo"), "--target", target)
+    assert r.returncode == 2 and "-o DIR" in r.stderr, r.stderr
 
 
 @pytest.mark.parametrize("target", ["fmi2", "fmi3"])

@@ -162,14 +162,14 @@ fn targets_without_events_refuse_when_equations() {
 
 #[test]
 fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy", "fmi2", "fmi3"] {
+    for target in ["jax", "sympy"] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
             vec!["EC002"],
             "{target}"
         );
     }
-    // js, html and embedded-c solve the loop by Newton's method.
+    // js, html, embedded-c and the FMUs solve the loop by Newton's method.
     for target in [
         "casadi-mx",
         "base-modelica",
@@ -177,6 +177,8 @@ fn ode_only_targets_refuse_algebraic_loops() {
         "js",
         "html",
         "embedded-c",
+        "fmi2",
+        "fmi3",
     ] {
         assert_eq!(
             codes_of("AlgebraicLoop.mo", target),
