@@ -373,15 +373,27 @@ def compare_results(a, b, names, tol):
     return worst, compared
 
 
-def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=None):
+def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=None, native_sim=None, tol=1e-3,
+              tight=None):
     """fmpy validates the FMU and simulates it (ME and CS) to finite
-    results; with a native reference, der(x) through fmpy's low-level API
+    results; with a native simulation, both results match it at the common
+    output points within `tol` of each series' range (the variables both
+    have: states, algebraics, discretes; when they do not at the
+    experiment's tolerance, against `causa simulate --tolerance 1e-10`,
+    Model Exchange then at rtol 1e-10 too); with a native reference, der(x) through fmpy's low-level API
     at the points (parameters set before initialization, then the states,
     inputs and time) equals it within --rtol. With discrete variables the
     FMU's values after the initialization (its discrete equations at the
     start) are part of the point: `native_at(points)` evaluates the native
     right-hand side at the points with them."""
     (fmu,) = out.glob("*.fmu")
+    sim = None
+    if native_sim is not None:
+        times = native_sim.columns([])["time"]
+        stop = float(times[-1]) if len(times) else None
+        steps = sorted({round(b - a, 12) for a, b in zip(times[:50], times[1:51]) if b > a})
+        sim = out / "fmu_sim.json"
+        sim.write_text(json.dumps({"names": native_sim.names(), "stop": stop, "interval": steps[0] if steps else None}))
     ref = None
     if meta is not None and native_xdot is not None and meta["states"]:
         ref = out / "fmu_points.json"
@@ -393,11 +405,31 @@ from fmpy.validation import validate_fmu
 problems = validate_fmu({str(fmu)!r})
 if problems:
     print(json.dumps({{"ok": False, "why": "fmpy validation: " + str(problems[0])[:200]}})); raise SystemExit
+sim = {str(sim) if sim else None!r}
+md0 = read_model_description({str(fmu)!r})
+kw, names = {{}}, None
+if sim:
+    spec = json.load(open(sim))
+    # The states and the discretes (what the event iteration changes).
+    states = {{v.derivative.name for v in md0.modelVariables if v.derivative is not None}}
+    have = {{v.name for v in md0.modelVariables if v.causality in ("local", "output")
+             and (v.variability == "discrete" or v.name in states)}}
+    names = [n for n in spec["names"] if n in have]
+    kw = {{"stop_time": spec["stop"], "output": names}}
+    if spec["interval"]:
+        kw["output_interval"] = spec["interval"]
+tight = {bool(tight)!r} and len(__import__("sys").argv) > 1
 for kind in ["ModelExchange", "CoSimulation"]:
-    r = simulate_fmu({str(fmu)!r}, fmi_type=kind)
+    extra = {{"relative_tolerance": 1e-10}} if tight and kind == "ModelExchange" else {{}}
+    r = simulate_fmu({str(fmu)!r}, fmi_type=kind, **kw, **extra)
     values = np.array([list(row)[1:] for row in r], dtype=float)
     if values.size and not np.all(np.isfinite(values)):
         print(json.dumps({{"ok": False, "why": kind + ": non-finite results"}})); raise SystemExit
+    if names:
+        cols = {{"time": [float(v) for v in r["time"]]}}
+        for n in names:
+            cols[n] = [float(v) for v in r[n]]
+        json.dump(cols, open({str(out)!r} + "/fmu-" + kind + ".json", "w"))
 ref = {str(ref) if ref else None!r}
 xdot = None
 discretes = None
@@ -447,20 +479,53 @@ if ref:
         discretes.append(values)
         me.terminate()
         me.freeInstance()
-print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": xdot, "discretes": discretes}}))
+has_discretes = any(v.variability == "discrete" and v.causality in ("local", "output") for v in md0.modelVariables)
+print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": xdot, "discretes": discretes,
+                  "has_discretes": has_discretes}}))
 """
-    r = run([sys.executable, "-c", code], timeout=300)
+    r = run([sys.executable, "-c", code], timeout=600)
     if r.returncode != 0 or not r.stdout.strip():
         return False, "fmpy: " + (r.stderr.strip().splitlines() or ["crashed"])[-1][:200]
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    if not d["ok"] or d.get("xdot") is None:
-        return d["ok"], d["why"] + ("" if not d["ok"] else "; no native reference point")
+    if not d["ok"]:
+        return False, d["why"]
+    note = ""
+    if sim is not None:
+        for kind in ["ModelExchange", "CoSimulation"]:
+            path = out / f"fmu-{kind}.json"
+            if not path.exists():
+                continue
+            got = json.loads(path.read_text())
+            names = [n for n in got if n != "time"]
+            worst, compared = compare_results(got, native_sim.columns(names), names, tol)
+            if worst > tol and tight is not None and tight() is not None:
+                ref_t = tight()
+                if kind == "ModelExchange":
+                    # Both at rtol 1e-10: the ME run again (argv flag).
+                    rt = run([sys.executable, "-c", code, "tight"], timeout=600)
+                    if rt.returncode == 0 and path.exists():
+                        got = json.loads(path.read_text())
+                w2, c2 = compare_results(got, ref_t.columns(names), names, tol)
+                if c2:
+                    worst, compared = min(worst, w2), c2
+            if compared == 0:
+                return False, f"{kind}: no common output points with causa simulate"
+            note += f"; {kind[:2]} vs causa simulate max {worst:.2e} of range ({compared} values)"
+            # Decisive for models with discretes, whose event iteration the
+            # points do not exercise; else informative (a chaotic model's
+            # trajectories part whatever the integrator).
+            if worst > tol and d.get("has_discretes"):
+                return False, d["why"] + note
+    if d.get("xdot") is None:
+        if d.get("has_discretes") and sim is not None:
+            return True, d["why"] + note
+        return True, d["why"] + note + "; no native reference point"
     if any(d.get("discretes") or []) and native_at is not None:
         native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])])
         if native_xdot is None:
             return False, d["why"] + "; --eval-rhs failed at the points with the FMU's discretes"
     err = max(relative_error(a, b) for a, b in zip(d["xdot"], native_xdot))
-    return err <= RTOL[0], d["why"] + f"; der(x) at the points: max relative error {err:.2e}"
+    return err <= RTOL[0], d["why"] + note + f"; der(x) at the points: max relative error {err:.2e}"
 
 
 RTOL = [1e-9]
@@ -660,7 +725,8 @@ def main():
                     rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
                     ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot,
-                                        lambda points: native_at(points, mdir / f"points-{target}.json"))
+                                        lambda points: native_at(points, mdir / f"points-{target}.json"),
+                                        native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
