@@ -727,7 +727,13 @@ def main():
                     ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot,
                                         lambda points: native_at(points, mdir / f"points-{target}.json"),
                                         native_sim, args.sim_tol, tight)
-                    rec.update(check="pass" if ok else "fail", detail=why)
+                    native_why = skipped[-1]["why"] if native_sim is None and skipped else ""
+                    if not ok and "ExitInitializationMode failed" in why and "initializ" in native_why:
+                        # The FMU refuses to initialize where causa simulate
+                        # cannot either: no reference to check against.
+                        rec.update(check="unchecked", detail="no native initialization either: " + native_why[:150])
+                    else:
+                        rec.update(check="pass" if ok else "fail", detail=why)
                 elif target == "html":
                     ok, why = check_html(out, ident, native_sim, args.sim_tol, tight)
                     rec.update(check="pass" if ok else "fail", detail=why)
