@@ -253,8 +253,8 @@ def test_directional_derivatives(fmus, target):
 @pytest.mark.parametrize("target", ["fmi2", "fmi3"])
 def test_algebraic_loops_are_solved(tmp_path, target):
     """AlgebraicLoop (y + y^3 = x, implicit in y): the FMU solves the loop
-    by Newton's method; der(x) = -k y at random points equals `causa
-    codegen --eval-rhs` (1e-12), fmpy validates it and both interfaces
+    by Newton's method (warm-started from its previous solution); der(x) =
+    -k y at random points equals `causa codegen --eval-rhs` (1e-9), fmpy validates it and both interfaces
     simulate it to `causa simulate` (1e-6). Without -o DIR the FMU targets
     are a usage error."""
     from fmpy import simulate_fmu
@@ -273,7 +273,9 @@ def test_algebraic_loops_are_solved(tmp_path, target):
         got.append(get_real([vr["der(x)"]]))
     me.terminate()
     me.freeInstance()
-    assert states == ["x"] and max_relative_error(got, native) <= 1e-12, (got, native)
+    # Newton stops at the native simulator's tolerance (a residual of
+    # 1e-10 (1 + |y|), from the previous solution): the breadth's 1e-9.
+    assert states == ["x"] and max_relative_error(got, native) <= 1e-9, (got, native)
     ref = native_series("AlgebraicLoop", ["x", "y"])
     for kind in KINDS:
         tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
