@@ -480,3 +480,127 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
     for t, x, d in zip(got["time"], got["x"], got["d"]):
         rows = ref[round(t, 9)]
         assert any(abs(r["x"] - x) <= 1e-4 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)
+
+
+def test_tables_match_causa_simulate(tmp_path):
+    """The table objects of ModelicaStandardTables (MLS 12.9.7) run in the
+    module (template context 1.7 `tables`): CombiTimeTable with linear,
+    Akima, constant and Fritsch-Butland segments, periodic, shifted,
+    started late and with each `timeEvents` option; CombiTable1D with Steffen, modified Akima and
+    periodic linear interpolation; CombiTable2D bilinear and by constant
+    segments, each extrapolating. Every table output equals `causa
+    simulate`'s at every output point (both are causa-extfun's formulas)
+    and the integrals agree; the time events at the table points fire."""
+    mod = generate(tmp_path, "Tables.mo", "js", model="Tables") / "Tables.js"
+    got = node(mod, """
+const p = m.defaultParameters();
+const u = m.inputStart();
+const sim = m.simulate({ t1: 4, interval: 0.01, rtol: 1e-10, atol: 1e-12 });
+const z = sim.time.map((t, k) => m.algebraics(t, sim.x[k], u, p, sim.d[k]));
+console.log(JSON.stringify({ time: sim.time, x: sim.x, z, events: sim.events,
+  states: m.STATES, algebraics: m.ALGEBRAICS }));
+""")
+    outputs = [n for n in got["algebraics"] if ".y" in n]
+    assert len(outputs) == 2 * 4 + 2 * 3 + 2, outputs
+    r = causa("simulate", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
+    compared = 0
+    for t, x, z in zip(got["time"], got["x"], got["z"]):
+        rows_t = ref.get(round(t, 9))
+        assert rows_t, t
+        mine = dict(zip(got["algebraics"], z))
+        states = dict(zip(got["states"], x))
+
+        def agrees(row):
+            return all(abs(row[n] - mine[n]) <= 1e-12 * (1 + abs(mine[n])) for n in outputs) and all(
+                abs(row[n] - v) <= 1e-7 * (1 + abs(v)) for n, v in states.items())
+        # At an event instant causa simulate has both sides: either.
+        assert any(agrees(row) for row in rows_t), (t, mine, states, rows_t)
+        compared += 1
+    assert compared == 401
+    # The time events of the tables: linear's points (Always), the jump
+    # at 1 of stairs (AtDiscontinuities, after its start 0.5), akima's
+    # shifted periodic points.
+    for te in [0.2, 0.5, 0.7, 1.0, 1.4, 2.0, 2.2, 3.0, 3.2, 3.7]:
+        assert any(abs(e - te) <= 1e-9 for e in got["events"]), (te, got["events"])
+
+
+def js_against_native(tmp_path, src, model, t1, interval, atol_states=1e-6):
+    """Generates `src`'s js module, simulates it in node at rtol 1e-10 and
+    compares every state and algebraic with `causa simulate --tolerance
+    1e-10` at the output points (either side of an event); returns the
+    number of compared points."""
+    out = tmp_path / "js"
+    r = causa("codegen", str(src), "--model", model, "--target", "js", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    got = node(out / (model.replace(".", "_") + ".js"), f"""
+const p = m.defaultParameters();
+const u = m.inputStart();
+const sim = m.simulate({{ t1: {t1}, interval: {interval}, rtol: 1e-10, atol: 1e-12 }});
+const z = sim.time.map((t, k) => m.algebraics(t, sim.x[k], u, p, sim.d[k]));
+console.log(JSON.stringify({{ time: sim.time, x: sim.x, z, states: m.STATES, algebraics: m.ALGEBRAICS,
+  error: m.lastFunctionError ?? null }}));
+""")
+    # A failed call (NaN outputs, as native) may happen at a trial point of
+    # an iteration and be harmless: its message only explains a mismatch.
+    ref = native_rows(src, "--model", model, "--tolerance", "1e-10", "--stop", str(t1), "--interval", str(interval))
+    for t, x, z in zip(got["time"], got["x"], got["z"]):
+        mine = {**dict(zip(got["states"], x)), **dict(zip(got["algebraics"], z))}
+        rows = ref[round(t, 9)]
+        assert any(all(abs(row[n] - v) <= atol_states * (1 + abs(v)) for n, v in mine.items() if n in row)
+                   for row in rows), (t, mine, rows, got["error"])
+    return len(got["time"])
+
+
+def test_table_read_from_a_file(tmp_path):
+    """A CombiTimeTable whose data is the matrix `tab1` of a file in the
+    MSL text format, relative to the model's file: read at code generation
+    as `causa simulate` reads it (the DAE phase), periodic."""
+    text = (FIXTURES / "Tables.mo").read_text()
+    model = """
+model TableFile "A periodic CombiTimeTable read from TableFile.txt"
+  TablesFixture.TimeTable tab(tableName = "tab1", fileName = "TableFile.txt", table = fill(0.0, 0, 3),
+    extrapolation = TablesFixture.Extrapolation.Periodic);
+  Real x(start = 0, fixed = true);
+equation
+  der(x) = tab.y[1] - tab.y[2];
+end TableFile;
+"""
+    (tmp_path / "TableFile.txt").write_text("""#1
+double other(1,1)   # a matrix the model does not use
+  5
+double tab1(5,3)    # time, two columns
+0    1    0
+0.7  2   -1
+1.5  0.5  1
+2.2  1    3
+3    1    0.5
+""")
+    src = tmp_path / "TableFile.mo"
+    src.write_text(text + model)
+    assert js_against_native(tmp_path, src, "TableFile", 7, 0.01) == 701
+
+
+@pytest.mark.parametrize("fixture", ["function-while-newton", "function-bisection-return", "function-for-runtime-bound",
+                                     "compiled-function-record-parameter", "function-derivative-index"])
+def test_compiled_functions_run_as_javascript(tmp_path, fixture):
+    """Modelica functions whose control flow depends on run-time values
+    (a while loop on a state, a return on some paths, a for loop to a
+    run-time bound, records, a derivative function of index reduction)
+    are compiled by the DAE phase and run in the module as JavaScript
+    functions (template context 1.7 `functions`): every state and
+    algebraic equals `causa simulate`'s."""
+    import tomllib
+
+    src = FIXTURES.parent / "sim" / f"{fixture}.mo"
+    spec = tomllib.loads(src.with_suffix(".toml").read_text())
+    model = spec.get("model") or [line.split()[1] for line in src.read_text().splitlines()
+                                  if line.startswith("model ")][-1]
+    stop = spec.get("stop", 1.0)
+    interval = spec.get("interval", stop / 100)
+    assert js_against_native(tmp_path, src, model, stop, interval) == round(stop / interval) + 1

@@ -8,6 +8,7 @@
 //! refuses with a diagnostic instead of emitting wrong code.
 
 use crate::expr::{self, Expr, Names};
+use crate::function;
 use causa_base::Span;
 use causa_ir::{dae, flat};
 use serde::{Serialize, Serializer};
@@ -20,7 +21,7 @@ use std::sync::Arc;
 pub const CONTEXT_VERSION: u32 = 1;
 
 /// The minor number (CONTEXT.md): fields added since the major.
-pub const CONTEXT_MINOR: u32 = 2;
+pub const CONTEXT_MINOR: u32 = 7;
 
 /// An expression as the templates see it: a minijinja object printed by
 /// the dialect filters (and as Modelica by default); serialized as a tree
@@ -330,6 +331,12 @@ pub struct Context {
     /// keeps a history of each `value` (MLS 3.7.4.1); `key` is its
     /// Modelica text, which the `js` dialect's `_delay(key, e, T)` names.
     pub delays: Vec<DelayInfo>,
+    /// The table objects the lookups (`Expr::Table`) read (1.7), in the
+    /// order of their indices.
+    pub tables: Vec<TableInfo>,
+    /// The compiled functions the expressions call (1.7; `Expr::Function`),
+    /// in the order of their indices.
+    pub functions: Vec<function::FunctionInfo>,
 }
 
 /// A delayed expression (context 1.6).
@@ -345,6 +352,112 @@ pub struct DelayInfo {
     /// time event at `te + delayTime`, where the delayed value changes
     /// (MLS 3.7.4.1 with 8.5; causa-solve `Delays::events`). Else empty.
     pub event_times: Vec<ExprValue>,
+}
+
+/// A table object of `ModelicaStandardTables` (context 1.7), as
+/// `causa-extfun` builds it from the constructor's arguments (the DAE has
+/// inlined a table file's matrix): the grid, the output columns with
+/// the slopes of the cubic options computed, the options by their
+/// literal names (`Modelica.Blocks.Types.Smoothness`, `Extrapolation`).
+#[derive(Clone, Debug, Serialize)]
+pub struct TableInfo {
+    pub index: usize,
+    /// `time` (CombiTimeTable), `1d` (CombiTable1D) or `2d` (CombiTable2D).
+    pub kind: &'static str,
+    /// The constructor's external (C) name.
+    pub constructor: String,
+    /// `LinearSegments`, `ContinuousDerivative`, `ConstantSegments`,
+    /// `MonotoneContinuousDerivative1`, `MonotoneContinuousDerivative2`,
+    /// `ModifiedContinuousDerivative`.
+    pub smoothness: String,
+    /// `HoldLastPoint`, `LastTwoPoints`, `Periodic`, `NoExtrapolation`.
+    pub extrapolation: String,
+    /// `time` and `1d`: the abscissa (non-decreasing; a repeated value is
+    /// a jump).
+    pub x: Vec<f64>,
+    /// `time` and `1d`: the selected columns in the order of the
+    /// constructor's `columns` (output column `i` is `columns[i - 1]`).
+    pub columns: Vec<TableColumn>,
+    /// `time`: `startTime` (the output is 0 before it), `shiftTime`, and
+    /// the time events in table time (sorted, distinct: every abscissa
+    /// value, only the repeated ones, or none, by `timeEvents`).
+    pub start_time: f64,
+    pub shift_time: f64,
+    pub events: Vec<f64>,
+    /// `2d`: the grids of `u1` (rows) and `u2` (columns) and the values,
+    /// row-major `u1.len() × u2.len()`.
+    pub u1: Vec<f64>,
+    pub u2: Vec<f64>,
+    pub z: Vec<f64>,
+}
+
+/// One output column of a table: the values at the grid and, for the
+/// cubic smoothness options, the slopes there (else empty).
+#[derive(Clone, Debug, Serialize)]
+pub struct TableColumn {
+    pub y: Vec<f64>,
+    pub slopes: Vec<f64>,
+}
+
+impl TableInfo {
+    fn new(index: usize, constructor: &flat::Expr, object: &causa_extfun::Object) -> TableInfo {
+        use causa_extfun::Object;
+        let constructor = match constructor {
+            flat::Expr::Call { function, .. } => function.clone(),
+            other => other.to_string(),
+        };
+        let columns = |curves: &[causa_extfun::interp::Curve]| {
+            curves
+                .iter()
+                .map(|c| TableColumn {
+                    y: c.y.clone(),
+                    slopes: c.slopes.clone(),
+                })
+                .collect()
+        };
+        let mut info = TableInfo {
+            index,
+            kind: "time",
+            constructor,
+            smoothness: String::new(),
+            extrapolation: String::new(),
+            x: Vec::new(),
+            columns: Vec::new(),
+            start_time: 0.0,
+            shift_time: 0.0,
+            events: Vec::new(),
+            u1: Vec::new(),
+            u2: Vec::new(),
+            z: Vec::new(),
+        };
+        match object {
+            Object::TimeTable(t) => {
+                info.smoothness = format!("{:?}", t.smoothness);
+                info.extrapolation = format!("{:?}", t.extrapolation);
+                info.x = t.x.clone();
+                info.columns = columns(&t.curves);
+                info.start_time = t.start_time;
+                info.shift_time = t.shift_time;
+                info.events = t.events.clone();
+            }
+            Object::Table1D(t) => {
+                info.kind = "1d";
+                info.smoothness = format!("{:?}", t.smoothness);
+                info.extrapolation = format!("{:?}", t.extrapolation);
+                info.x = t.x.clone();
+                info.columns = columns(&t.curves);
+            }
+            Object::Table2D(t) => {
+                info.kind = "2d";
+                info.smoothness = format!("{:?}", t.smoothness);
+                info.extrapolation = format!("{:?}", t.extrapolation);
+                info.u1 = t.u1.clone();
+                info.u2 = t.u2.clone();
+                info.z = t.z.clone();
+            }
+        }
+        info
+    }
 }
 
 /// Whether `e` reads only the names `known` accepts, and neither `time`
@@ -388,6 +501,9 @@ pub enum Feature {
     Delay,
     /// `initial()` (MLS 3.7.5): true during the initialization (context 1.6).
     Initial,
+    /// Lookups in the table objects of `ModelicaStandardTables`
+    /// (CombiTimeTable, CombiTable1D, CombiTable2D; MLS 12.9.7; context 1.7).
+    Tables,
 }
 
 impl Feature {
@@ -402,6 +518,7 @@ impl Feature {
         Feature::CompiledFunctions,
         Feature::Delay,
         Feature::Initial,
+        Feature::Tables,
     ];
 
     /// The name used in `target.toml` (`features = [...]`).
@@ -417,6 +534,7 @@ impl Feature {
             Feature::CompiledFunctions => "compiled_functions",
             Feature::Delay => "delay",
             Feature::Initial => "initial",
+            Feature::Tables => "tables",
         }
     }
 
@@ -435,6 +553,9 @@ impl Feature {
             }
             Feature::Delay => "`delay` (a history of past values, MLS 3.7.4.1)",
             Feature::Initial => "`initial()` (true during the initialization, MLS 3.7.5)",
+            Feature::Tables => {
+                "the table objects of `ModelicaStandardTables` (CombiTimeTable, CombiTable1D, CombiTable2D lookups, MLS 12.9.7)"
+            }
         }
     }
 }
@@ -805,6 +926,34 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
     if let Some(span) = initial {
         uses.push(one(Feature::Initial, span));
     }
+    // Table lookups anywhere in the equations, `when` clauses and event
+    // relations: one use, at the first.
+    let is_table =
+        |e: &flat::Expr| calls_with(e, &|f, builtin| !builtin && expr::is_table_function(f));
+    let mut table = dae
+        .equations
+        .iter()
+        .chain(&dae.discrete_equations)
+        .chain(&dae.initial_equations)
+        .find(|e| is_table(&e.lhs) || is_table(&e.rhs))
+        .map(|e| e.span);
+    for w in &dae.whens {
+        for b in &w.branches {
+            if table.is_none() && branch_calls_with(b, &is_table) {
+                table = Some(b.span);
+            }
+        }
+    }
+    if table.is_none() {
+        table = dae
+            .zero_crossings
+            .iter()
+            .find(|z| is_table(&z.relation))
+            .map(|z| z.span);
+    }
+    if let Some(span) = table {
+        uses.push(one(Feature::Tables, span));
+    }
     for z in &dae.zero_crossings {
         uses.push(one(Feature::ZeroCrossings, z.span));
     }
@@ -819,46 +968,52 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
 
 /// Whether the condition or an action of `b` calls the builtin `name`.
 fn branch_calls(b: &dae::WhenBranch, name: &str) -> bool {
-    calls(&b.condition, name)
+    branch_calls_with(b, &|e| calls(e, name))
+}
+
+/// Whether `test` holds for the condition or an action's expression of `b`.
+fn branch_calls_with(b: &dae::WhenBranch, test: &dyn Fn(&flat::Expr) -> bool) -> bool {
+    test(&b.condition)
         || b.actions.iter().any(|a| match a {
             dae::WhenAction::Assign { value, .. } | dae::WhenAction::Reinit { value, .. } => {
-                calls(value, name)
+                test(value)
             }
-            dae::WhenAction::Assert { condition, .. } => calls(condition, name),
+            dae::WhenAction::Assert { condition, .. } => test(condition),
             dae::WhenAction::Terminate { .. } => false,
         })
 }
 
-/// Whether `e` calls the builtin `name`.
+/// Whether `e` calls the function `name`.
 fn calls(e: &flat::Expr, name: &str) -> bool {
+    calls_with(e, &|f, _| f == name)
+}
+
+/// Whether `e` calls a function for which `test(name, builtin)` holds.
+fn calls_with(e: &flat::Expr, test: &dyn Fn(&str, bool) -> bool) -> bool {
     use flat::Expr as E;
+    let rec = |a: &flat::Expr| calls_with(a, test);
     match e {
         E::Call {
             function,
+            builtin,
             arguments,
             named,
-            ..
         } => {
-            function == name
-                || arguments.iter().any(|a| calls(a, name))
-                || named.iter().any(|(_, a)| calls(a, name))
+            test(function, *builtin)
+                || arguments.iter().any(rec)
+                || named.iter().any(|(_, a)| rec(a))
         }
-        E::Unary { operand, .. } => calls(operand, name),
-        E::Binary { lhs, rhs, .. } => calls(lhs, name) || calls(rhs, name),
+        E::Unary { operand, .. } => rec(operand),
+        E::Binary { lhs, rhs, .. } => rec(lhs) || rec(rhs),
         E::If {
             branches,
             else_value,
-        } => {
-            branches
-                .iter()
-                .any(|(c, v)| calls(c, name) || calls(v, name))
-                || calls(else_value, name)
-        }
-        E::Array(items) => items.iter().any(|a| calls(a, name)),
-        E::Matrix(rows) => rows.iter().flatten().any(|a| calls(a, name)),
-        E::Tuple(items) => items.iter().flatten().any(|a| calls(a, name)),
-        E::Index { base, .. } | E::Member { base, .. } => calls(base, name),
-        E::Reduction { element, .. } | E::Comprehension { element, .. } => calls(element, name),
+        } => branches.iter().any(|(c, v)| rec(c) || rec(v)) || rec(else_value),
+        E::Array(items) => items.iter().any(rec),
+        E::Matrix(rows) => rows.iter().flatten().any(rec),
+        E::Tuple(items) => items.iter().flatten().any(rec),
+        E::Index { base, .. } | E::Member { base, .. } => rec(base),
+        E::Reduction { element, .. } | E::Comprehension { element, .. } => rec(element),
         _ => false,
     }
 }
@@ -934,9 +1089,39 @@ pub fn build(
         });
     }
     let inline = HashMap::new();
+    let tables = expr::Tables::default();
+    // The compiled functions (1.7): each body checked before any
+    // expression calls it.
+    let function_index: HashMap<String, usize> = dae
+        .functions
+        .iter()
+        .enumerate()
+        .map(|(k, f)| (f.name.clone(), k))
+        .collect();
+    let function_index = std::sync::Arc::new(function_index);
+    let mut functions = Vec::new();
+    for (k, f) in dae.functions.iter().enumerate() {
+        let span = f.span.unwrap_or(dae.span);
+        function::check(f, &function_index).map_err(|what| Untranslatable { what, span })?;
+        functions.push(function::FunctionInfo {
+            index: k,
+            name: f.name.clone(),
+            n_inputs: f.n_inputs,
+            n_vars: f.n_vars,
+            outputs: f.outputs.clone(),
+            body: function::FunctionBody {
+                name: f.name.clone(),
+                body: std::sync::Arc::new(f.body.clone()),
+                callees: std::sync::Arc::clone(&function_index),
+            },
+            span: f.span.map(SpanInfo::from),
+        });
+    }
     let names = Names {
         idents: &idents,
         inline: &inline,
+        tables: &tables,
+        functions: &function_index,
     };
     let conv = |e: &flat::Expr, span: Span| {
         expr::convert(e, &names).map_err(|what| Untranslatable { what, span })
@@ -1469,7 +1654,16 @@ pub fn build(
         initial_equations.iter().for_each(|r| see(&r.residual));
         out
     };
+    let tables: Vec<TableInfo> = tables
+        .objects
+        .borrow()
+        .iter()
+        .enumerate()
+        .map(|(k, (c, o))| TableInfo::new(k, c, o))
+        .collect();
     let context = Context {
+        functions,
+        tables,
         delays,
         uses_time,
         pre_algebraics,

@@ -17,6 +17,7 @@
 use causa_ir::ast::{BinaryOp, UnaryOp};
 use causa_ir::flat;
 use serde::Serialize;
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt::Write;
 
@@ -68,6 +69,92 @@ pub enum Expr {
         then: Box<Expr>,
         otherwise: Box<Expr>,
     },
+    /// A lookup in a table object of `ModelicaStandardTables` (the
+    /// external objects of CombiTimeTable, CombiTable1D and CombiTable2D,
+    /// MLS 12.9.7; context 1.7): `function` is the external (C) function
+    /// without its `ModelicaStandardTables_` prefix
+    /// (`CombiTimeTable_getValue`, `CombiTable1D_getDerValue`, …), `table`
+    /// the index of the object in the context's `tables`, `args` the
+    /// call's arguments after the object, in the external clause's order
+    /// (MLS 12.9.1.1). Printed as a working call by the `js` dialect only;
+    /// the targets without the `tables` feature refuse the model first.
+    Table {
+        function: String,
+        table: usize,
+        args: Vec<Expr>,
+    },
+    /// Output `output` of a compiled Modelica function (context 1.7, the
+    /// DAE's callable `name@output`): `function` is its index in the
+    /// context's `functions`, `args` its scalar inputs. Printed as a
+    /// working call by the `js` dialect only; the targets without the
+    /// `compiled_functions` feature refuse the model first.
+    Function {
+        name: String,
+        function: usize,
+        output: usize,
+        args: Vec<Expr>,
+    },
+}
+
+/// The table objects met while converting expressions (context 1.7
+/// `tables`): each distinct constructor call once, with the object
+/// `causa-extfun` builds from its literal arguments (the DAE has already
+/// read a table file and inlined its matrix, `causa-dae` `extcall.rs`).
+#[derive(Debug, Default)]
+pub struct Tables {
+    pub objects: RefCell<Vec<(flat::Expr, causa_extfun::Object)>>,
+}
+
+impl Tables {
+    /// The index of the object `constructor` (a call of a table
+    /// constructor with literal arguments) builds, adding it when new.
+    fn index(&self, constructor: &flat::Expr) -> Result<usize, String> {
+        if let Some(k) = self
+            .objects
+            .borrow()
+            .iter()
+            .position(|(c, _)| c == constructor)
+        {
+            return Ok(k);
+        }
+        let flat::Expr::Call {
+            function,
+            arguments,
+            ..
+        } = constructor
+        else {
+            return Err(format!("the table object `{constructor}`"));
+        };
+        let args = arguments
+            .iter()
+            .map(|a| {
+                use causa_extfun::Value;
+                use causa_ir::solve::ExtValue;
+                Ok(match ExtValue::from_literal(a)? {
+                    ExtValue::Real(x) => Value::Real(x),
+                    ExtValue::Integer(i) => Value::Integer(i),
+                    ExtValue::Boolean(b) => Value::Boolean(b),
+                    ExtValue::String(s) => Value::String(s),
+                    ExtValue::Array { dims, data } => Value::Array { dims, data },
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(|e| format!("the table object `{function}` ({e})"))?;
+        let (object, _) = causa_extfun::construct(function, &args, &causa_extfun::NoFiles)
+            .map_err(|e| format!("the table object `{function}` ({e})"))?;
+        let mut objects = self.objects.borrow_mut();
+        objects.push((constructor.clone(), object));
+        Ok(objects.len() - 1)
+    }
+}
+
+/// The prefix of the external functions of `ModelicaStandardTables`.
+pub const TABLE_PREFIX: &str = "ModelicaStandardTables_";
+
+/// Whether `function` (an external C name) is a lookup in a table object
+/// that [`Expr::Table`] translates.
+pub fn is_table_function(function: &str) -> bool {
+    function.starts_with(TABLE_PREFIX) && causa_extfun::scalar_arity(function).is_some()
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -201,6 +288,11 @@ pub struct Names<'a> {
     /// Parameters and constants that are inlined as numbers (none by
     /// default: they stay symbols).
     pub inline: &'a HashMap<String, f64>,
+    /// The table objects the lookups read (context 1.7).
+    pub tables: &'a Tables,
+    /// The compiled functions by name, with their index in the context's
+    /// `functions` (1.7).
+    pub functions: &'a HashMap<String, usize>,
 }
 
 impl Names<'_> {
@@ -421,6 +513,63 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                             .collect::<Result<_, _>>()?,
                     }
                 }
+            }
+        }
+        // A lookup in a table object (MLS 12.9.7): the object is the
+        // constructor's call with literal arguments (the DAE's value of an
+        // external object), the other arguments are numbers.
+        flat::Expr::Call {
+            function,
+            builtin: false,
+            arguments,
+            named,
+        } if named.is_empty() && is_table_function(function) => {
+            let arity = causa_extfun::scalar_arity(function).unwrap_or(0);
+            let Some((object, rest)) = arguments.split_first() else {
+                return Err(format!("`{function}` without its table object"));
+            };
+            if arguments.len() != arity {
+                return Err(format!(
+                    "`{function}` with {} arguments (it takes {arity})",
+                    arguments.len()
+                ));
+            }
+            let is_constructor = matches!(object, flat::Expr::Call { function: c, builtin: false, .. } if causa_extfun::is_constructor(c));
+            if !is_constructor {
+                return Err(format!(
+                    "the function call `{function}` on `{object}`, which is not a table object"
+                ));
+            }
+            Expr::Table {
+                function: function[TABLE_PREFIX.len()..].to_owned(),
+                table: names.tables.index(object)?,
+                args: rest
+                    .iter()
+                    .map(|a| convert(a, names))
+                    .collect::<Result<_, _>>()?,
+            }
+        }
+        // An output of a compiled function (`name@k`, MLS 12.4).
+        flat::Expr::Call {
+            function,
+            builtin: false,
+            arguments,
+            named,
+        } if named.is_empty()
+            && causa_ir::solve::split_callable(function)
+                .is_some_and(|(f, _)| names.functions.contains_key(f)) =>
+        {
+            let Some((f, k)) = causa_ir::solve::split_callable(function) else {
+                return Err(format!("the function call `{function}`"));
+            };
+            Expr::Function {
+                name: f.to_owned(),
+                function: names.functions[f],
+                output: k,
+                args: arguments
+                    .iter()
+                    .map(|a| convert(a, names))
+                    .collect::<Result<_, _>>()?,
             }
         }
         flat::Expr::Call { function, .. } => return Err(format!("the function call `{function}`")),
@@ -672,6 +821,61 @@ impl Printer {
                 args,
             } if self.d != Dialect::Modelica && args.len() == 1 => self.bare(&args[0]),
             Expr::Call { function, args } => self.builtin(*function, args),
+            Expr::Table {
+                function,
+                table,
+                args,
+            } => {
+                // js: the module's `_table` lookups (templates/js); the
+                // other dialects name the external function (their
+                // targets refuse `tables` before printing).
+                let name = if self.d == Js {
+                    format!("_table.{function}")
+                } else {
+                    format!("{TABLE_PREFIX}{function}")
+                };
+                self.out.push_str(&name);
+                self.out.push('(');
+                if self.d == Js {
+                    let _ = write!(self.out, "{table}");
+                } else {
+                    let _ = write!(self.out, "table{table}");
+                }
+                for a in args {
+                    self.out.push_str(", ");
+                    self.expr(a, 0);
+                }
+                self.out.push(')');
+            }
+            Expr::Function {
+                name,
+                function,
+                output,
+                args,
+            } => {
+                // js: the module's `_f<k>` (templates/js); the other
+                // dialects name the callable (their targets refuse
+                // `compiled_functions` before printing).
+                if self.d == Js {
+                    let _ = write!(self.out, "_f{function}(");
+                } else {
+                    let _ = write!(
+                        self.out,
+                        "{}(",
+                        causa_ir::solve::callable_name(name, *output)
+                    );
+                }
+                for (i, a) in args.iter().enumerate() {
+                    if i > 0 {
+                        self.out.push_str(", ");
+                    }
+                    self.expr(a, 0);
+                }
+                self.out.push(')');
+                if self.d == Js {
+                    let _ = write!(self.out, "[{output}]");
+                }
+            }
             Expr::If {
                 condition,
                 then,
@@ -903,7 +1107,9 @@ impl Expr {
                 lhs.walk(f);
                 rhs.walk(f);
             }
-            Expr::Call { args, .. } => args.iter().for_each(|a| a.walk(f)),
+            Expr::Call { args, .. } | Expr::Table { args, .. } | Expr::Function { args, .. } => {
+                args.iter().for_each(|a| a.walk(f))
+            }
             Expr::If {
                 condition,
                 then,
@@ -1108,6 +1314,12 @@ pub fn tangent(e: &Expr, has: &dyn Fn(&str) -> bool) -> Result<Option<Expr>, Str
                 otherwise: Box::new(zero(o)),
             }),
         },
+        Expr::Table { function, .. } => {
+            return Err(format!("the derivative of the table lookup `{function}`"));
+        }
+        Expr::Function { name, .. } => {
+            return Err(format!("the derivative of the compiled function `{name}`"));
+        }
     })
 }
 
@@ -1319,9 +1531,13 @@ mod tests {
             .map(|(a, b)| (a.to_owned(), b.to_owned()))
             .collect();
         let inline = HashMap::new();
+        let tables = Tables::default();
+        let functions = HashMap::new();
         let names = Names {
             idents: &idents,
             inline: &inline,
+            tables: &tables,
+            functions: &functions,
         };
         let call = |f: &str, args: Vec<flat::Expr>| flat::Expr::Call {
             function: f.into(),

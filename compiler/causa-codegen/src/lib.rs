@@ -20,6 +20,7 @@
 
 pub mod context;
 pub mod expr;
+pub mod function;
 pub mod onnx;
 
 use causa_base::{Diagnostic, Span, codes};
@@ -233,6 +234,17 @@ impl TargetSet {
 fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, minijinja::Error> {
     if let Some(e) = v.downcast_object_ref::<context::ExprObject>() {
         return Ok(expr::print(&e.0, dialect));
+    }
+    if let Some(b) = v.downcast_object_ref::<function::FunctionBody>() {
+        // A compiled function's body (1.7): JavaScript only.
+        if dialect != expr::Dialect::Js {
+            return Err(minijinja::Error::new(
+                minijinja::ErrorKind::InvalidOperation,
+                format!("the body of `{}` prints in the js dialect only", b.name),
+            ));
+        }
+        return function::js(b)
+            .map_err(|what| minijinja::Error::new(minijinja::ErrorKind::InvalidOperation, what));
     }
     if let Some(n) = v.as_i64() {
         return Ok(expr::print(

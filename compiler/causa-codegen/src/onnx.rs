@@ -165,6 +165,12 @@ impl Emitter<'_> {
                 args,
             } if args.len() == 1 => self.emit(&args[0])?,
             Expr::Call { function, args } => (self.call(*function, args)?, Kind::Num),
+            Expr::Table { function, .. } => {
+                return Err(format!("the table lookup `{function}`"));
+            }
+            Expr::Function { name, .. } => {
+                return Err(format!("the compiled function `{name}`"));
+            }
         })
     }
 

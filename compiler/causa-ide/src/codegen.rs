@@ -132,7 +132,7 @@ pub fn codegen(
     let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
         return Some(run);
     };
-    let (dae, diagnostics) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    let (dae, diagnostics) = causa_dae::build_dae(flat_model, &dae_config(host, flat_model));
     run.diagnostics.extend(diagnostics);
     let Some(dae) = dae.filter(|_| !run.diagnostics.iter().any(Diagnostic::is_error)) else {
         return Some(run);
@@ -142,6 +142,19 @@ pub fn codegen(
         Err(diagnostics) => run.diagnostics.extend(diagnostics),
     }
     Some(run)
+}
+
+/// The DAE phase's configuration as `causa simulate` has it: the table
+/// files of external table objects are read through the session's loader
+/// (relative to the model's file, inside it or a library root), so the
+/// generated code embeds the same table data as the simulation uses.
+fn dae_config(host: &AnalysisHost, flat_model: &causa_ir::flat::Model) -> causa_dae::Config {
+    let model_file = host.db().path(flat_model.span.file).to_path_buf();
+    let table_files = crate::table_files::LoaderFiles::for_session(host, Some(&model_file));
+    causa_dae::Config {
+        table_files: Some(causa_dae::TableFiles(std::sync::Arc::new(table_files))),
+        start_time: None,
+    }
 }
 
 /// One point of [`native_rhs`]: values by Modelica name (states, inputs,
@@ -298,7 +311,7 @@ fn lowered(
     let Some(flat_model) = flat.model.as_ref().filter(|_| !flat.has_errors()) else {
         return Err(diagnostics);
     };
-    let (dae, ds) = causa_dae::build_dae(flat_model, &causa_dae::Config::default());
+    let (dae, ds) = causa_dae::build_dae(flat_model, &dae_config(host, flat_model));
     diagnostics.extend(ds);
     let Some(dae) = dae.filter(|_| !diagnostics.iter().any(Diagnostic::is_error)) else {
         return Err(diagnostics);

@@ -187,15 +187,21 @@ fn ode_only_targets_refuse_algebraic_loops() {
 }
 
 #[test]
-fn every_target_refuses_a_compiled_function_naming_it() {
+fn targets_without_compiled_functions_refuse_one_naming_it() {
     // `cbrtNewton`'s while loop runs on a state, so the DAE keeps it as a
-    // compiled function, which no template context can express: every
-    // target refuses the model (EC001) naming the function, and writes
-    // nothing.
+    // compiled function: js and html run its body (template context 1.7
+    // `functions`); every other target refuses the model (EC001) naming
+    // the function, and writes nothing.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../test-fixtures/sim/function-while-newton.mo");
     for (target, _) in targets() {
-        let Err((text, diagnostics)) = render(&p, &target) else {
+        let rendered = render(&p, &target);
+        if target == "js" || target == "html" {
+            let text = rendered.unwrap_or_else(|(d, _)| panic!("{target}: {d}"));
+            assert!(text.contains("function _f0("), "{target}");
+            continue;
+        }
+        let Err((text, diagnostics)) = rendered else {
             panic!("{target} generated code for a model with a compiled function");
         };
         assert!(
@@ -204,5 +210,21 @@ fn every_target_refuses_a_compiled_function_naming_it() {
                 .any(|d| d.code.as_str() == "EC001" && d.message.contains("cbrtNewton")),
             "{target}: {text}"
         );
+    }
+}
+
+#[test]
+fn targets_without_tables_refuse_them() {
+    // Tables.mo reads CombiTimeTable, CombiTable1D and CombiTable2D
+    // objects: js and html run the lookups (context 1.7 `tables`); the
+    // others refuse the feature (EC001), not an expression (EC003).
+    for (target, _) in targets() {
+        let codes = codes_of("Tables.mo", &target);
+        if target == "js" || target == "html" {
+            assert_eq!(codes, Vec::<&str>::new(), "{target}");
+        } else {
+            assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
+            assert!(!codes.contains(&"EC003"), "{target}: {codes:?}");
+        }
     }
 }

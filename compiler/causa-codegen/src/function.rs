@@ -1,0 +1,504 @@
+//! Compiled Modelica functions (`dae::Dae::functions`, MLS 12.4) in the
+//! template context (1.7): a function whose control flow depends on values
+//! known only during simulation is kept by the DAE as an imperative body
+//! over scalar variables ([`solve::Function`]: `for`, `while`, `if`,
+//! `break`, `return`, `assert`, indexing by run-time integers; arrays
+//! row-major and records field by field). The `js` dialect prints the body
+//! as a JavaScript function with the semantics of causa-sim's
+//! `fninterp.rs`, which runs it natively: Booleans are `0`/`1`, a value is
+//! true when it is not 0, `for` takes `floor((stop - start) / step + 1e-10)
+//! + 1` iterations, a failure (an `assert`, an index out of range, more
+//! than 10⁷ loop iterations) makes the call's outputs NaN.
+//!
+//! Invariant: a body this printer cannot run faithfully (a call of an
+//! external function, an impure function) is refused when the context is
+//! built ([`check`]), never printed as a guess.
+
+use causa_ir::solve::{self, BinaryOp, CmpOp, FnExpr, FnStmt, UnaryOp};
+use serde::Serialize;
+use std::collections::HashMap;
+use std::fmt::Write;
+
+/// A compiled function of the context (1.7).
+#[derive(Clone, Debug, Serialize)]
+pub struct FunctionInfo {
+    pub index: usize,
+    /// The specialisation's name (the Modelica name, `#n` for others).
+    pub name: String,
+    pub n_inputs: u32,
+    pub n_vars: u32,
+    /// The variable of each scalar output, in order.
+    pub outputs: Vec<u32>,
+    /// The body, printed by the `js` filter as JavaScript statements over
+    /// `v` (the variables, inputs first) that `return _out()` where the
+    /// body returns; `_out`, `_powi`, `_pos`, `_loop` and the other callees
+    /// `_f<k>` are the template's.
+    pub body: FunctionBody,
+    pub span: Option<crate::context::SpanInfo>,
+}
+
+/// A compiled function's body as the templates see it.
+#[derive(Clone, Debug)]
+pub struct FunctionBody {
+    pub name: String,
+    pub body: std::sync::Arc<Vec<FnStmt>>,
+    /// The index in the context's `functions` of each callee by name.
+    pub callees: std::sync::Arc<HashMap<String, usize>>,
+}
+
+impl Serialize for FunctionBody {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        if minijinja::value::serializing_for_value() {
+            minijinja::Value::from_object(self.clone()).serialize(s)
+        } else {
+            s.serialize_str(&self.name)
+        }
+    }
+}
+
+impl minijinja::value::Object for FunctionBody {
+    fn render(self: &std::sync::Arc<Self>, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "<the body of `{}`>", self.name)
+    }
+}
+
+/// Whether `f` can be printed: pure, and calling only the callables of
+/// the compiled functions `index` names (not external functions). The
+/// error names what cannot.
+pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), String> {
+    if f.impure {
+        return Err(format!(
+            "the function `{}`, which has effects (it calls an impure external function)",
+            f.name
+        ));
+    }
+    let bad = std::cell::RefCell::new(None::<String>);
+    let note = |what: String| {
+        bad.borrow_mut().get_or_insert(what);
+    };
+    walk_stmts(
+        &f.body,
+        &mut |s| {
+            if let FnStmt::External { function, .. } = s {
+                note(format!(
+                    "the external function `{function}` called by the function `{}`",
+                    f.name
+                ));
+            }
+        },
+        &mut |e| {
+            if let FnExpr::Call { function, .. } = e {
+                let known =
+                    solve::split_callable(function).is_some_and(|(g, _)| index.contains_key(g));
+                if !known {
+                    note(format!(
+                        "the function `{function}` called by the function `{}`",
+                        f.name
+                    ));
+                }
+            }
+        },
+    );
+    let bad = bad.into_inner();
+    match bad {
+        Some(what) => Err(what),
+        None => Ok(()),
+    }
+}
+
+fn walk_stmts(body: &[FnStmt], s: &mut dyn FnMut(&FnStmt), e: &mut dyn FnMut(&FnExpr)) {
+    for st in body {
+        s(st);
+        match st {
+            FnStmt::Assign { value, .. } => walk_expr(value, e),
+            FnStmt::AssignIndex { index, value, .. } => {
+                walk_expr(index, e);
+                walk_expr(value, e);
+            }
+            FnStmt::If {
+                branches,
+                else_body,
+            } => {
+                for (c, b) in branches {
+                    walk_expr(c, e);
+                    walk_stmts(b, s, e);
+                }
+                walk_stmts(else_body, s, e);
+            }
+            FnStmt::While { condition, body } => {
+                walk_expr(condition, e);
+                walk_stmts(body, s, e);
+            }
+            FnStmt::For {
+                start,
+                step,
+                stop,
+                body,
+                ..
+            } => {
+                walk_expr(start, e);
+                walk_expr(step, e);
+                walk_expr(stop, e);
+                walk_stmts(body, s, e);
+            }
+            FnStmt::Assert { condition, .. } => walk_expr(condition, e),
+            FnStmt::External { args, .. } => {
+                for a in args {
+                    if let solve::FnExtArg::In { items, .. } = a {
+                        items.iter().for_each(|x| walk_expr(x, e));
+                    }
+                }
+            }
+            FnStmt::Break | FnStmt::Return => {}
+        }
+    }
+}
+
+fn walk_expr(x: &FnExpr, e: &mut dyn FnMut(&FnExpr)) {
+    e(x);
+    match x {
+        FnExpr::Const(_) | FnExpr::Var(_) => {}
+        FnExpr::Unary(_, a) | FnExpr::PowI(a, _) => walk_expr(a, e),
+        FnExpr::Binary(_, a, b) | FnExpr::Compare(_, a, b) => {
+            walk_expr(a, e);
+            walk_expr(b, e);
+        }
+        FnExpr::Select(c, a, b) => {
+            walk_expr(c, e);
+            walk_expr(a, e);
+            walk_expr(b, e);
+        }
+        FnExpr::Call { args, .. } => args.iter().for_each(|a| walk_expr(a, e)),
+        FnExpr::Index { index, items } => {
+            walk_expr(index, e);
+            items.iter().for_each(|a| walk_expr(a, e));
+        }
+    }
+}
+
+/// The body as JavaScript statements (see [`FunctionInfo::body`]).
+pub fn js(body: &FunctionBody) -> Result<String, String> {
+    let mut p = Js {
+        out: String::new(),
+        callees: &body.callees,
+        name: &body.name,
+        depth: 1,
+    };
+    p.stmts(&body.body)?;
+    Ok(p.out)
+}
+
+struct Js<'a> {
+    out: String,
+    callees: &'a HashMap<String, usize>,
+    name: &'a str,
+    depth: usize,
+}
+
+impl Js<'_> {
+    fn line(&mut self, s: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("  ");
+        }
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        self.depth += 1;
+        let r = self.stmts(body);
+        self.depth -= 1;
+        r
+    }
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.expr(value)?;
+                    self.line(&format!("v[{var}] = {v};"));
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    let i = self.expr(index)?;
+                    let v = self.expr(value)?;
+                    let targets: Vec<String> = vars.iter().map(u32::to_string).collect();
+                    self.line(&format!(
+                        "v[[{}][_pos({i}, {})]] = {v};",
+                        targets.join(", "),
+                        vars.len()
+                    ));
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    for (k, (c, b)) in branches.iter().enumerate() {
+                        let c = self.expr(c)?;
+                        let head = if k == 0 { "if" } else { "} else if" };
+                        self.line(&format!("{head} ({c} !== 0) {{"));
+                        self.block(b)?;
+                    }
+                    if branches.is_empty() {
+                        self.line("{");
+                    } else if !else_body.is_empty() {
+                        self.line("} else {");
+                    }
+                    self.block(else_body)?;
+                    self.line("}");
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("while ({c} !== 0) {{"));
+                    self.depth += 1;
+                    self.line("_loop();");
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // The range once, then floor((z - a) / s + 1e-10) + 1
+                    // iterations of a + i s (causa-sim, MLS 10.4.2.2).
+                    let (a, st, z) = (self.expr(start)?, self.expr(step)?, self.expr(stop)?);
+                    let d = self.depth;
+                    self.line(&format!(
+                        "for (let _i{d} = 0, [_a{d}, _s{d}, _n{d}] = _range({a}, {st}, {z}); _i{d} < _n{d}; _i{d}++) {{"
+                    ));
+                    self.depth += 1;
+                    self.line("_loop();");
+                    self.line(&format!("v[{var}] = _a{d} + _i{d} * _s{d};"));
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                }
+                FnStmt::Break => self.line("break;"),
+                FnStmt::Return => self.line("return _out();"),
+                FnStmt::Assert {
+                    condition, message, ..
+                } => {
+                    let c = self.expr(condition)?;
+                    let msg = format!("assertion failed in `{}`: {message}", self.name);
+                    self.line(&format!(
+                        "if ({c} === 0) throw new Error({});",
+                        crate::py_string(&msg)
+                    ));
+                }
+                FnStmt::External { function, .. } => {
+                    return Err(format!("the external function `{function}`"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn expr(&self, e: &FnExpr) -> Result<String, String> {
+        Ok(match e {
+            FnExpr::Const(v) => number(*v),
+            FnExpr::Var(k) => format!("v[{k}]"),
+            FnExpr::Unary(op, a) => {
+                let a = self.expr(a)?;
+                match op {
+                    UnaryOp::Neg => format!("(-{a})"),
+                    UnaryOp::Not => format!("({a} !== 0 ? 0 : 1)"),
+                    UnaryOp::Abs => format!("Math.abs({a})"),
+                    UnaryOp::Sign => format!("_sgn({a})"),
+                    UnaryOp::Sqrt => format!("Math.sqrt({a})"),
+                    UnaryOp::Floor => format!("Math.floor({a})"),
+                    UnaryOp::Ceil => format!("Math.ceil({a})"),
+                    UnaryOp::Sin => format!("Math.sin({a})"),
+                    UnaryOp::Cos => format!("Math.cos({a})"),
+                    UnaryOp::Tan => format!("Math.tan({a})"),
+                    UnaryOp::Asin => format!("Math.asin({a})"),
+                    UnaryOp::Acos => format!("Math.acos({a})"),
+                    UnaryOp::Atan => format!("Math.atan({a})"),
+                    UnaryOp::Sinh => format!("Math.sinh({a})"),
+                    UnaryOp::Cosh => format!("Math.cosh({a})"),
+                    UnaryOp::Tanh => format!("Math.tanh({a})"),
+                    UnaryOp::Exp => format!("Math.exp({a})"),
+                    UnaryOp::Log => format!("Math.log({a})"),
+                    UnaryOp::Log10 => format!("Math.log10({a})"),
+                }
+            }
+            FnExpr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                match op {
+                    BinaryOp::Add => format!("({a} + {b})"),
+                    BinaryOp::Sub => format!("({a} - {b})"),
+                    BinaryOp::Mul => format!("({a} * {b})"),
+                    BinaryOp::Div => format!("({a} / {b})"),
+                    BinaryOp::Pow => format!("Math.pow({a}, {b})"),
+                    BinaryOp::Atan2 => format!("Math.atan2({a}, {b})"),
+                    BinaryOp::Min => format!("_min({a}, {b})"),
+                    BinaryOp::Max => format!("_max({a}, {b})"),
+                    BinaryOp::DivTrunc => format!("Math.trunc({a} / {b})"),
+                    BinaryOp::Mod => format!("_mod({a}, {b})"),
+                    BinaryOp::Rem => format!("_rem({a}, {b})"),
+                    BinaryOp::And => format!("({a} !== 0 && {b} !== 0 ? 1 : 0)"),
+                    BinaryOp::Or => format!("({a} !== 0 || {b} !== 0 ? 1 : 0)"),
+                }
+            }
+            FnExpr::PowI(a, n) => format!("_powi({}, {n})", self.expr(a)?),
+            FnExpr::Compare(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                let sym = match op {
+                    CmpOp::Lt => "<",
+                    CmpOp::Le => "<=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Ge => ">=",
+                    CmpOp::Eq => "===",
+                    CmpOp::Ne => "!==",
+                };
+                format!("({a} {sym} {b} ? 1 : 0)")
+            }
+            FnExpr::Select(c, a, b) => {
+                format!(
+                    "({} !== 0 ? {} : {})",
+                    self.expr(c)?,
+                    self.expr(a)?,
+                    self.expr(b)?
+                )
+            }
+            FnExpr::Call { function, args } => {
+                let Some((g, k)) = solve::split_callable(function) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let Some(j) = self.callees.get(g) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let args = args
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("_f{j}({})[{k}]", args.join(", "))
+            }
+            FnExpr::Index { index, items } => {
+                let i = self.expr(index)?;
+                let items = items
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("[{}][_pos({i}, {})]", items.join(", "), items.len())
+            }
+        })
+    }
+}
+
+/// A JavaScript number literal (parenthesised when negative).
+fn number(v: f64) -> String {
+    if v.is_nan() {
+        "NaN".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "Infinity" } else { "(-Infinity)" }.into()
+    } else if v.is_sign_negative() {
+        format!("({v:?})")
+    } else {
+        let mut s = String::new();
+        let _ = write!(s, "{v:?}");
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    #[test]
+    fn loops_branches_and_indexing_print_as_javascript() {
+        // v2 := 0; for v3 in 1:1:v0 loop v2 := v2 + v3 ^ 2; if v2 > v1
+        // then break; end for; v4 := {v2, v3}[v0 - 1]
+        let body = vec![
+            FnStmt::Assign {
+                var: 2,
+                value: FnExpr::Const(0.0),
+            },
+            FnStmt::For {
+                var: 3,
+                start: FnExpr::Const(1.0),
+                step: FnExpr::Const(1.0),
+                stop: FnExpr::Var(0),
+                body: vec![
+                    FnStmt::Assign {
+                        var: 2,
+                        value: FnExpr::Binary(
+                            BinaryOp::Add,
+                            Box::new(FnExpr::Var(2)),
+                            Box::new(FnExpr::PowI(Box::new(FnExpr::Var(3)), 2)),
+                        ),
+                    },
+                    FnStmt::If {
+                        branches: vec![(
+                            FnExpr::Compare(
+                                CmpOp::Gt,
+                                Box::new(FnExpr::Var(2)),
+                                Box::new(FnExpr::Var(1)),
+                            ),
+                            vec![FnStmt::Break],
+                        )],
+                        else_body: vec![],
+                    },
+                ],
+            },
+            FnStmt::Assign {
+                var: 4,
+                value: FnExpr::Index {
+                    index: Box::new(FnExpr::Binary(
+                        BinaryOp::Sub,
+                        Box::new(FnExpr::Var(0)),
+                        Box::new(FnExpr::Const(1.0)),
+                    )),
+                    items: vec![FnExpr::Var(2), FnExpr::Const(-2.5)],
+                },
+            },
+        ];
+        let fb = FunctionBody {
+            name: "F".into(),
+            body: Arc::new(body),
+            callees: Arc::new(HashMap::new()),
+        };
+        let js = js(&fb).unwrap();
+        assert_eq!(
+            js,
+            "  v[2] = 0.0;\n\
+             \x20 for (let _i1 = 0, [_a1, _s1, _n1] = _range(1.0, 1.0, v[0]); _i1 < _n1; _i1++) {\n\
+             \x20   _loop();\n\
+             \x20   v[3] = _a1 + _i1 * _s1;\n\
+             \x20   v[2] = (v[2] + _powi(v[3], 2));\n\
+             \x20   if ((v[2] > v[1] ? 1 : 0) !== 0) {\n\
+             \x20     break;\n\
+             \x20   }\n\
+             \x20 }\n\
+             \x20 v[4] = [v[2], (-2.5)][_pos((v[0] - 1.0), 2)];\n"
+        );
+    }
+
+    #[test]
+    fn external_calls_and_unknown_functions_are_refused() {
+        let f = solve::Function {
+            name: "G".into(),
+            n_inputs: 1,
+            n_vars: 2,
+            outputs: vec![1],
+            body: vec![FnStmt::Assign {
+                var: 1,
+                value: FnExpr::Call {
+                    function: "H@0".into(),
+                    args: vec![FnExpr::Var(0)],
+                },
+            }],
+            span: None,
+            impure: false,
+        };
+        let mut index = HashMap::new();
+        assert!(check(&f, &index).unwrap_err().contains("`H@0`"));
+        index.insert("H".to_owned(), 0);
+        assert_eq!(check(&f, &index), Ok(()));
+        let impure = solve::Function { impure: true, ..f };
+        assert!(check(&impure, &index).unwrap_err().contains("effects"));
+    }
+}
