@@ -6,9 +6,10 @@
 //! row-major and records field by field). The `js` dialect prints the body
 //! as a JavaScript function with the semantics of causa-sim's
 //! `fninterp.rs`, which runs it natively: Booleans are `0`/`1`, a value is
-//! true when it is not 0, `for` takes `floor((stop - start) / step + 1e-10)
-//! + 1` iterations, a failure (an `assert`, an index out of range, more
-//! than 10⁷ loop iterations) makes the call's outputs NaN.
+//! true when it is not 0, `for` takes one iteration more than
+//! `floor((stop - start) / step + 1e-10)`, a failure (an `assert`, an index
+//! out of range, more than 10⁷ loop iterations) makes the call's outputs
+//! NaN.
 //!
 //! Invariant: a body this printer cannot run faithfully (a call of an
 //! external function, an impure function) is refused when the context is
