@@ -604,3 +604,43 @@ def test_compiled_functions_run_as_javascript(tmp_path, fixture):
     stop = spec.get("stop", 1.0)
     interval = spec.get("interval", stop / 100)
     assert js_against_native(tmp_path, src, model, stop, interval) == round(stop / interval) + 1
+
+
+INITIAL_DISCRETE = """
+model InitialDiscrete "Initial equations that give discretes their values (MLS 8.6)"
+  parameter Real x0 = 2;
+  Real x(start = x0, fixed = true);
+  discrete Real m "the sampled running minimum of x";
+  discrete Real n;
+initial equation
+  m = x;
+  pre(n) = 3 * x;
+equation
+  der(x) = cos(3 * time);
+  when sample(0.1, 0.1) then
+    m = min(pre(m), x);
+    n = pre(n) + 1;
+  end when;
+end InitialDiscrete;
+"""
+
+
+def test_initial_equations_of_discretes(tmp_path):
+    """`m = x` and `pre(n) = 3 x` in the initial equations give the
+    discretes their values at the initialization (MLS 8.6, as causa-solve's
+    initial discretes): not unknowns of the states' Newton iteration (the
+    page refused the model before: 2 initial equations for 0 free states);
+    the run equals `causa simulate`."""
+    src, mod = generate_text(tmp_path, "InitialDiscrete", INITIAL_DISCRETE)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.05, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d, discretes: m.DISCRETES }));
+""")
+    names = got["discretes"]
+    first = dict(zip(names, got["d"][0]))
+    assert first["m"] == 2.0 and first["n"] == 6.0, first
+    ref = native_rows(src, "--tolerance", "1e-10", "--interval", "0.05")
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        v = dict(zip(names, d))
+        rows = ref[round(t, 9)]
+        assert any(abs(r["x"] - x) <= 1e-8 and all(abs(r[n] - v[n]) <= 1e-8 for n in names) for r in rows), (t, x, v, rows)

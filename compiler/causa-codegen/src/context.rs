@@ -337,6 +337,23 @@ pub struct Context {
     /// The compiled functions the expressions call (1.7; `Expr::Function`),
     /// in the order of their indices.
     pub functions: Vec<function::FunctionInfo>,
+    /// The initial equations that give a discrete variable its value at
+    /// the initialization (1.7), in the order of `initial_equations`.
+    pub initial_discretes: Vec<InitialDiscrete>,
+}
+
+/// An initial equation `v = e` (or `pre(v) = e`) of a discrete variable `v`
+/// that is not fixed (context 1.7): `v` and its pre value take `e` at the
+/// initialization (MLS 8.6), from the states' start values before the
+/// initial equations are solved and again from the solved states, as
+/// causa-solve's `initial_discretes`.
+#[derive(Clone, Debug, Serialize)]
+pub struct InitialDiscrete {
+    /// Its index in `initial_equations`.
+    pub equation: usize,
+    /// The discrete's index in `discretes`.
+    pub discrete_index: usize,
+    pub value: ExprValue,
 }
 
 /// A delayed expression (context 1.6).
@@ -1558,6 +1575,52 @@ pub fn build(
             .map(|v| v.index)
             .collect()
     };
+    // Initial equations `v = e` or `pre(v) = e` of a discrete `v` that is
+    // not fixed (1.7): `v` (and its pre value) takes `e`'s value at the
+    // initialization, as causa-solve's `initial_discretes` (MLS 8.6);
+    // each discrete by its first such equation, tried left side first.
+    let initial_discretes = {
+        let mut out: Vec<InitialDiscrete> = Vec::new();
+        fn discrete_of<'e>(dae: &dae::Dae, e: &'e flat::Expr) -> Option<&'e str> {
+            let e = match e {
+                flat::Expr::Call {
+                    function,
+                    arguments,
+                    ..
+                } if function == "pre" && arguments.len() == 1 => &arguments[0],
+                other => other,
+            };
+            let flat::Expr::Ref(r) = e else { return None };
+            let [part] = r.parts.as_slice() else {
+                return None;
+            };
+            if !part.subscripts.is_empty() {
+                return None;
+            }
+            let v = dae.try_variable(&part.name)?;
+            (v.role == dae::Role::Discrete && v.fixed != Some(true)).then_some(part.name.as_str())
+        }
+        for (k, e) in dae.initial_equations.iter().enumerate() {
+            for (a, b) in [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)] {
+                let Some(name) = discrete_of(dae, a) else {
+                    continue;
+                };
+                let Some(&index) = discrete_index.get(name) else {
+                    continue;
+                };
+                if out.iter().any(|d| d.discrete_index == index) {
+                    continue;
+                }
+                out.push(InitialDiscrete {
+                    equation: k,
+                    discrete_index: index,
+                    value: ev(conv(b, e.span)?),
+                });
+                break;
+            }
+        }
+        out
+    };
     let initial_unknowns = if dae.initial_equations.is_empty() {
         Vec::new()
     } else {
@@ -1662,6 +1725,7 @@ pub fn build(
         .map(|(k, (c, o))| TableInfo::new(k, c, o))
         .collect();
     let context = Context {
+        initial_discretes,
         functions,
         tables,
         delays,
