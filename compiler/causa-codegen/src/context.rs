@@ -159,6 +159,10 @@ pub struct BlockInfo {
     /// A first guess per unknown for an iterative solver (1.4): the
     /// variable's `start`, 0 where it has none and for a state derivative.
     pub guesses: Vec<f64>,
+    /// A scale per unknown (1.7): the variable's `nominal`, 1 where it has
+    /// none (and for a state derivative); the `js` target's
+    /// finite-difference Jacobian steps by `1e-7 max(|v|, nominal)`.
+    pub nominals: Vec<f64>,
     /// `implicit` (1.5): the tearing of the block, the unknowns computed in
     /// this order from the others by one equation each; empty when every
     /// unknown is iterated.
@@ -1157,6 +1161,16 @@ pub fn build(
         .iter()
         .filter_map(|v| v.start_value.map(|s| (v.name.as_str(), s)))
         .collect();
+    let nominals: HashMap<&str, f64> = dae
+        .variables
+        .iter()
+        .filter_map(|v| {
+            v.nominal
+                .filter(|n| n.is_finite() && *n != 0.0)
+                .map(|n| (v.name.as_str(), n.abs()))
+        })
+        .collect();
+    let nominal_of = |unknown: &str| -> f64 { nominals.get(unknown).copied().unwrap_or(1.0) };
     let unknown_ident = |unknown: &str| -> (String, f64) {
         match derivative_name(unknown, &idents) {
             Some(state) => (
@@ -1206,6 +1220,7 @@ pub fn build(
                     lhs: Some(ev(lhs)),
                     unknown_idents: vec![ident],
                     guesses: vec![guess],
+                    nominals: vec![nominal_of(unknown)],
                     torn: Vec::new(),
                     residual_equations: Vec::new(),
                 });
@@ -1265,6 +1280,7 @@ pub fn build(
                     lhs: None,
                     unknown_idents,
                     guesses,
+                    nominals: unknowns.iter().map(|u| nominal_of(u)).collect(),
                     torn: torn_info,
                     residual_equations: equations
                         .iter()
