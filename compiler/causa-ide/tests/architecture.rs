@@ -5,7 +5,8 @@
 //! ```text
 //! causa-base ← causa-syntax ← causa-lower
 //! causa-base ← causa-ir ← causa-lower, causa-flatten, causa-dae, causa-solve, causa-codegen, causa-sim
-//! causa-extfun ← causa-dae, causa-sim (the MSL's external functions, natively)
+//! causa-extfun ← causa-dae, causa-sim, causa-codegen (the MSL's external functions, natively;
+//!                codegen builds the table objects it embeds with them)
 //! causa-ide  → every compiler crate      server → causa-ide      causa-cli → causa-ide, server
 //! ```
 //!
@@ -34,7 +35,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("causa-extfun", &[]),
     ("causa-dae", &["causa-ir", "causa-extfun"]),
     ("causa-solve", &["causa-ir"]),
-    ("causa-codegen", &["causa-ir"]),
+    ("causa-codegen", &["causa-ir", "causa-extfun"]),
     ("causa-sim", &["causa-ir", "causa-extfun"]),
     (
         "causa-ide",

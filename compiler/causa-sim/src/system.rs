@@ -100,6 +100,9 @@ pub struct System {
     /// quickly instead of running past the limit, and `simulate` reports
     /// the wall-time limit at this time.
     pub timed_out: Option<f64>,
+    /// When the deadline is next looked at (in evaluations) and when it was
+    /// last: [`System::past_deadline`] adapts the stride between looks.
+    deadline_check: (u64, u64, Option<std::time::Instant>),
     /// Set from outside to stop the run (checked with the deadline).
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     pub counters: Counters,
@@ -265,6 +268,7 @@ impl System {
             mix_buf: Vec::new(),
             deadline: None,
             timed_out: None,
+            deadline_check: (0, 1, None),
             counters: Counters::default(),
             first_nonfinite: None,
             first_nonfinite_algebraic: None,
@@ -380,6 +384,12 @@ impl System {
         t: f64,
         u: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
+        // Past the deadline every evaluation is NaN by design: nothing to
+        // explain, and a trace through the interpreter would run on past
+        // the limit (a medium model's property functions: 0.6 s).
+        if self.timed_out.is_some() {
+            return None;
+        }
         let inputs = self.inputs_at(t, u, None);
         crate::exec::trace_nonfinite(&self.main_program, &self.trace_functions, &inputs)
     }
@@ -390,6 +400,12 @@ impl System {
         t: f64,
         u: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
+        // Past the deadline every evaluation is NaN by design: nothing to
+        // explain, and a trace through the interpreter would run on past
+        // the limit (a medium model's property functions: 0.6 s).
+        if self.timed_out.is_some() {
+            return None;
+        }
         self.fill_derived(t, u);
         let inputs = Inputs {
             t,
@@ -410,6 +426,12 @@ impl System {
         t: f64,
         u: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
+        // Past the deadline every evaluation is NaN by design: nothing to
+        // explain, and a trace through the interpreter would run on past
+        // the limit (a medium model's property functions: 0.6 s).
+        if self.timed_out.is_some() {
+            return None;
+        }
         let mut xdot = vec![0.0; self.n_unknowns()];
         self.rhs(t, u, &mut xdot);
         let inputs = Inputs {
@@ -430,6 +452,12 @@ impl System {
         u: &[f64],
         v: &[f64],
     ) -> Option<(String, Option<causa_base::Span>)> {
+        // Past the deadline every evaluation is NaN by design: nothing to
+        // explain, and a trace through the interpreter would run on past
+        // the limit (a medium model's property functions: 0.6 s).
+        if self.timed_out.is_some() {
+            return None;
+        }
         let inputs = self.inputs_at(t, u, Some(v));
         crate::exec::trace_nonfinite(&self.jvp_program, &self.trace_functions, &inputs)
     }
@@ -456,19 +484,38 @@ impl System {
     }
 
     /// `f(t, u)`.
-    /// Past the wall-time deadline (looked up every 16th evaluation).
+    /// Past the wall-time deadline. The clock is looked at about once a
+    /// millisecond: the stride between looks (in evaluations, 1 to 1024)
+    /// doubles while looks come sooner and halves when they come later
+    /// than that, so an evaluation that takes milliseconds (a medium
+    /// model's property functions iterating inside) is followed by a look,
+    /// and a cheap one costs a clock read per thousand.
     fn past_deadline(&mut self, t: f64) -> bool {
         if self.timed_out.is_some() {
             return true;
         }
+        let Some(d) = self.deadline else {
+            return false;
+        };
         let n = self.counters.rhs_evals + self.counters.jvp_evals;
-        if n.is_multiple_of(16)
-            && let Some(d) = self.deadline
-            && std::time::Instant::now() > d
-        {
+        let (next, stride, last) = self.deadline_check;
+        if n < next {
+            return false;
+        }
+        let now = std::time::Instant::now();
+        if now > d {
             self.timed_out = Some(t);
             return true;
         }
+        let since = last.map_or(std::time::Duration::ZERO, |l| now - l);
+        let stride = if since < std::time::Duration::from_millis(1) {
+            (stride * 2).min(1024)
+        } else if since > std::time::Duration::from_millis(4) {
+            (stride / 2).max(1)
+        } else {
+            stride
+        };
+        self.deadline_check = (n + stride, stride, Some(now));
         false
     }
 
