@@ -10,7 +10,10 @@
     reason = "tests read fixtures and corpora from disk"
 )]
 
+mod common;
+
 use causa_base::FileId;
+use common::{collect, msl_files};
 use std::path::{Path, PathBuf};
 
 /// Which path a text took.
@@ -59,21 +62,6 @@ fn compare(text: &str) -> Result<Route, String> {
         (Some(_), None) => Ok(Route::Direct),
         (None, Some(_)) => Ok(Route::Fallback),
         _ => Err("parse_and_lower and direct::parse disagree on the path".into()),
-    }
-}
-
-fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let mut entries: Vec<_> = entries.filter_map(Result::ok).map(|e| e.path()).collect();
-    entries.sort();
-    for p in entries {
-        if p.is_dir() {
-            collect(&p, out);
-        } else if p.extension().is_some_and(|e| e == "mo") {
-            out.push(p);
-        }
     }
 }
 
@@ -338,24 +326,6 @@ fn fixtures_give_the_same_result_through_both_paths() {
         failures.len(),
         failures[..failures.len().min(10)].join("\n\n")
     );
-}
-
-fn msl_files() -> Option<Vec<(PathBuf, String)>> {
-    let Some(root) = std::env::var_os("CAUSA_MSL").map(PathBuf::from) else {
-        eprintln!("skipped: set CAUSA_MSL to an MSL 4.1.0 checkout to run the MSL tests");
-        return None;
-    };
-    let mut files = Vec::new();
-    for part in ["Modelica", "ModelicaServices"] {
-        collect(&root.join(part), &mut files);
-    }
-    files.push(root.join("Complex.mo"));
-    assert!(
-        files.len() > 2500,
-        "CAUSA_MSL holds only {} files",
-        files.len()
-    );
-    Some(files.into_iter().map(|p| (p.clone(), read(&p))).collect())
 }
 
 #[test]

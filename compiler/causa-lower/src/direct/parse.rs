@@ -1131,16 +1131,7 @@ impl<'t> Parser<'t> {
         let kind = match self.tok() {
             Tok::If => {
                 self.bump();
-                let mut branches = Vec::new();
-                loop {
-                    let condition = self.expression()?.e;
-                    self.expect(Tok::Then)?;
-                    let body = self.equation_list()?;
-                    branches.push(ast::EquationBranch { condition, body });
-                    if !self.eat(Tok::Elseif) {
-                        break;
-                    }
-                }
+                let branches = self.equation_branches(Tok::Elseif)?;
                 let else_branch = if self.eat(Tok::Else) {
                     Some(self.equation_list()?)
                 } else {
@@ -1168,16 +1159,7 @@ impl<'t> Parser<'t> {
             }
             Tok::When => {
                 self.bump();
-                let mut branches = Vec::new();
-                loop {
-                    let condition = self.expression()?.e;
-                    self.expect(Tok::Then)?;
-                    let body = self.equation_list()?;
-                    branches.push(ast::EquationBranch { condition, body });
-                    if !self.eat(Tok::Elsewhen) {
-                        break;
-                    }
-                }
+                let branches = self.equation_branches(Tok::Elsewhen)?;
                 self.expect(Tok::End)?;
                 self.expect(Tok::When)?;
                 ast::EquationKind::When { branches }
@@ -1239,6 +1221,22 @@ impl<'t> Parser<'t> {
             self.expect(Tok::Semi)?;
         }
         Ok(out)
+    }
+
+    /// `cond then equations` once, then again after each `more`
+    /// (`elseif`, `elsewhen`).
+    fn equation_branches(&mut self, more: Tok) -> R<Vec<ast::EquationBranch>> {
+        let mut branches = Vec::new();
+        loop {
+            let condition = self.expression()?.e;
+            self.expect(Tok::Then)?;
+            let body = self.equation_list()?;
+            branches.push(ast::EquationBranch { condition, body });
+            if !self.eat(more) {
+                break;
+            }
+        }
+        Ok(branches)
     }
 
     fn statement_branches(&mut self, more: Tok) -> R<Vec<ast::StatementBranch>> {
