@@ -110,10 +110,10 @@ pub mod codes {
     pub const ED003: Code = Code("ED003");
     /// DAE: a parameter or constant that the equations use has no value.
     pub const ED004: Code = Code("ED004");
-    /// DAE: the initialization is over-determined (MLS 8.6).
-    pub const ED005: Code = Code("ED005");
     /// DAE: the initialization is under-determined; states start at their start values.
     pub const WD001: Code = Code("WD001");
+    /// DAE: the initialization is over-determined; a redundant initial equation is left out and checked after it.
+    pub const WD003: Code = Code("WD003");
     /// DAE: an `assert` whose condition the parameters decide is false (MLS 8.3.7).
     pub const ED006: Code = Code("ED006");
     /// DAE: an `assert` of level warning whose condition the parameters decide is false.
@@ -176,8 +176,8 @@ pub mod codes {
         (ED002, "over- or under-determined system"),
         (ED003, "structurally singular system"),
         (ED004, "parameter without a value"),
-        (ED005, "over-determined initialization"),
         (WD001, "under-determined initialization"),
+        (WD003, "redundant initial equation"),
         (ED006, "assertion failed"),
         (WD002, "assertion warning"),
         (ES001, "not supported by the solver lowering yet"),

@@ -1132,10 +1132,13 @@ fn det(m: &[Vec<Expr>]) -> Expr {
 /// equations, so an initial equation may determine an algebraic or a
 /// derivative (`der(x) = 0`, a volume's `medium.p = p_start`) through a
 /// path that passes a state on. An initial equation left unmatched makes the
-/// initialization over-determined (an error naming it, the equations and
-/// unknowns its alternating paths reach); a state left unmatched starts at
-/// its `start` value (under-determined: a warning names them). Augmenting
-/// paths keep every matched unknown matched, so only states are left over.
+/// initialization over-determined: a warning names it with the equations
+/// and unknowns its alternating paths reach, and it moves to
+/// `redundant_equations`, which the simulator checks after the
+/// initialization (a consistent redundant equation is allowed; index
+/// reduction makes them). A state left unmatched starts at its `start`
+/// value (under-determined: a warning names them). Augmenting paths keep
+/// every matched unknown matched, so only states are left over.
 ///
 /// The initial equations that set a discrete variable are decided here,
 /// once, for every consumer ([`dae::Initialization::discrete_equations`]).
@@ -1243,8 +1246,14 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             extra.push(i);
         }
     }
-    if let Some(&first) = extra.first() {
-        // The part of the system the first extra equation competes in: the
+    // An initial equation left over: the initialization is over-determined
+    // (MLS 8.6). Index reduction makes consistent redundant sets (an initial
+    // equation on a state beside one on the derivative that its constraint
+    // fixes), so each is a warning, left out of the system and checked
+    // after the initialization by the simulator (an inconsistent one fails
+    // there, at its span).
+    for &first in &extra {
+        // The part of the system the extra equation competes in: the
         // equations and unknowns its alternating paths reach.
         let (eqs, vars) = alternating_reach(first, &adj, &eq_of);
         let initial: Vec<usize> = eqs.iter().copied().filter(|&i| i >= n_model).collect();
@@ -1260,17 +1269,17 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             out.join(", ")
         };
         let message = if adj[first].is_empty() {
-            "the initialization is over-determined: an initial equation has no unknown to determine (it mentions only parameters, constants, discretes or fixed states)".to_owned()
+            "the initialization is over-determined: this initial equation has no unknown to determine (it mentions only parameters, constants, discretes or fixed states); it is left out and checked after the initialization".to_owned()
         } else {
             format!(
-                "the initialization is over-determined: {} equations (of them {} initial) for the {} unknowns {}",
+                "the initialization is over-determined: {} equations (of them {} initial) for the {} unknowns {}; this one is left out and checked after the initialization",
                 eqs.len(),
                 initial.len(),
                 vars.len(),
                 list(&vars)
             )
         };
-        let mut diag = Diagnostic::error(codes::ED005, message, rows[first].1);
+        let mut diag = Diagnostic::warning(codes::WD003, message, rows[first].1);
         for &i in eqs.iter().filter(|&&i| i != first).take(10) {
             diag = diag.with_label(
                 rows[i].1,
@@ -1280,9 +1289,6 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
                     "an equation of the same unknowns"
                 },
             );
-        }
-        if extra.len() > 1 {
-            diag = diag.with_hint(format!("{} initial equations are extra", extra.len()));
         }
         if !fixed.is_empty() {
             diag = diag.with_hint(format!(
@@ -1318,44 +1324,69 @@ pub fn initialization(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
     }
     // The BLT of the initialization system: each equation after those
     // computing the other unknowns it reads.
-    let blocks = if extra.is_empty() {
-        let deps: Vec<Vec<usize>> = adj
-            .iter()
-            .zip(&var_of)
-            .map(|(a, v)| {
-                a.iter()
-                    .filter(|&&u| Some(u) != *v)
-                    .filter_map(|&u| eq_of[u])
-                    .collect()
-            })
-            .collect();
-        tarjan(&deps)
-            .into_iter()
-            .map(|scc| dae::InitBlock {
-                equations: scc
-                    .iter()
-                    .map(|&i| {
-                        if i < n_model {
-                            dae::InitEquation::Model(model_rows[i])
-                        } else {
-                            dae::InitEquation::Initial(for_states[i - n_model])
-                        }
-                    })
-                    .collect(),
-                unknowns: scc
-                    .iter()
-                    .filter_map(|&i| var_of[i].map(|u| names[u].clone()))
-                    .collect(),
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
+    // (An extra equation has no unknown: a block of its own without one,
+    // left out.)
+    let deps: Vec<Vec<usize>> = adj
+        .iter()
+        .zip(&var_of)
+        .map(|(a, v)| {
+            a.iter()
+                .filter(|&&u| Some(u) != *v)
+                .filter_map(|&u| eq_of[u])
+                .collect()
+        })
+        .collect();
+    // The redundant equations leave `initial_equations`: indices past each
+    // move down.
+    let removed: Vec<usize> = extra.iter().map(|&i| for_states[i - n_model]).collect();
+    let renumber = |k: usize| k - removed.iter().filter(|&&r| r < k).count();
+    let blocks: Vec<dae::InitBlock> = tarjan(&deps)
+        .into_iter()
+        .filter(|scc| !scc.iter().all(|i| extra.contains(i)))
+        .map(|scc| dae::InitBlock {
+            equations: scc
+                .iter()
+                .filter(|i| !extra.contains(i))
+                .map(|&i| {
+                    if i < n_model {
+                        dae::InitEquation::Model(model_rows[i])
+                    } else {
+                        dae::InitEquation::Initial(renumber(for_states[i - n_model]))
+                    }
+                })
+                .collect(),
+            unknowns: scc
+                .iter()
+                .filter_map(|&i| var_of[i].map(|u| names[u].clone()))
+                .collect(),
+        })
+        .collect();
+    let mut redundant_equations = Vec::new();
+    let mut kept = Vec::new();
+    for (k, e) in std::mem::take(&mut d.initial_equations)
+        .into_iter()
+        .enumerate()
+    {
+        if removed.contains(&k) {
+            redundant_equations.push(e);
+        } else {
+            kept.push(e);
+        }
+    }
+    d.initial_equations = kept;
+    let discrete_equations = discrete_equations
+        .into_iter()
+        .map(|mut i| {
+            i.equation = renumber(i.equation);
+            i
+        })
+        .collect();
     d.initialization = dae::Initialization {
         fixed_states: fixed,
         defaulted_states: defaulted,
         discrete_equations,
         blocks,
+        redundant_equations,
     };
 }
 

@@ -289,8 +289,16 @@ pub struct Initialization {
     /// The BLT blocks of the initialization system (its matching ordered
     /// by Tarjan's algorithm, dependencies first): the equations of each
     /// and the unknowns they are solved for together (free states,
-    /// `der(x)`, algebraics). Empty when the system is over-determined.
+    /// `der(x)`, algebraics).
     pub blocks: Vec<InitBlock>,
+    /// Initial equations that the matching left over (the initialization
+    /// is over-determined, MLS 8.6), taken out of `initial_equations`. A
+    /// redundant equation consistent with the others holds at their
+    /// solution; index reduction makes such sets (an initial equation on a
+    /// state beside one on the derivative its constraint fixes, as in the
+    /// MSL's `ModelicaTestOverdetermined`). The simulator checks each after
+    /// the initialization and fails there when one does not hold.
+    pub redundant_equations: Vec<Equation>,
 }
 
 /// One block of the initialization system's BLT.
@@ -507,6 +515,9 @@ impl fmt::Display for Dae {
                 init.fixed_states.join(", "),
                 init.defaulted_states.join(", ")
             );
+        }
+        for e in &init.redundant_equations {
+            let _ = writeln!(out, "initialization redundant: {} = {}", e.lhs, e.rhs);
         }
         let e = &self.experiment;
         if *e != Experiment::default() {

@@ -720,6 +720,17 @@ pub struct InitialDiscretes {
     pub slots: Vec<u32>,
 }
 
+/// Initial equations left out of an over-determined initialization: each
+/// must hold at its solution.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitialChecks {
+    /// Outputs `2k` and `2k + 1`: the two sides of check `k`; reads `x`,
+    /// `xdot`, `y`, `p`, `d`, `t` as [`InitSystem::residual`].
+    pub program: Program,
+    /// Per check, the equation's span.
+    pub spans: Vec<Option<Span>>,
+}
+
 /// `sample(start, interval)`: events at `start + k * interval`, `k ≥ 0`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeEvent {
@@ -1060,6 +1071,11 @@ pub struct Model {
     /// initialization system is solved.
     #[serde(default)]
     pub initial_discretes: Option<InitialDiscretes>,
+    /// The redundant initial equations of an over-determined
+    /// initialization (MLS 8.6, `dae::Initialization::redundant_equations`),
+    /// checked once the initialization is solved.
+    #[serde(default)]
+    pub initial_checks: Option<InitialChecks>,
     /// The delayed expressions of `delay` (MLS 3.7.4.1), when there are any.
     #[serde(default)]
     pub delays: Option<Delays>,

@@ -150,6 +150,7 @@ impl ModelBuilder {
                 jacobian_sparsity: None,
                 initial: None,
                 initial_discretes: None,
+                initial_checks: None,
                 delays: None,
                 terminal: None,
                 span: None,

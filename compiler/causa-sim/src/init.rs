@@ -17,6 +17,42 @@ use crate::system::{Form, System};
 use causa_base::Span;
 use causa_ir::solve::Model;
 
+/// Checks the redundant initial equations of an over-determined
+/// initialization (MLS 8.6) at the initialized point `u`: each must hold
+/// within `1e-6` of the larger side's magnitude plus `1e-8` (the
+/// initialization's Newton converges far tighter; the floor is for sides
+/// that are zero up to rounding, like a derivative fixed at rest). A
+/// violated one fails the run at its span: the initial equations are
+/// inconsistent, or the matching left out another equation than the
+/// redundant one (it leaves out the first initial equation it cannot
+/// match).
+pub fn check_redundant(
+    model: &Model,
+    sys: &mut System,
+    t0: f64,
+    u: &[f64],
+) -> Result<(), SimError> {
+    let Some(checks) = &model.initial_checks else {
+        return Ok(());
+    };
+    let mut out = vec![0.0; checks.program.n_out as usize];
+    sys.initial_checks(t0, u, &mut out);
+    for (k, span) in checks.spans.iter().enumerate() {
+        let (a, b) = (out[2 * k], out[2 * k + 1]);
+        let bound = 1e-6 * a.abs().max(b.abs()) + 1e-8;
+        // NaN sides fail too.
+        let holds = (a - b).abs() <= bound;
+        if !holds {
+            return Err(SimError::new(format!(
+                "the initialization is over-determined and this redundant initial equation, left out, does not hold at the solution of the others (its sides are {a} and {b}): the initial equations are inconsistent, or another one is the redundant one"
+            ))
+            .at(*span)
+            .at_time(t0));
+        }
+    }
+    Ok(())
+}
+
 /// Solves the initialization system of `model` in place in `u`. In the
 /// ODE form the unknowns are the free states; in the residual form they
 /// are the free states, the algebraics and the state derivatives, and the

@@ -197,6 +197,7 @@ fn run_system(
             .map_err(|e| e.at_time(config.start))?;
     }
     driver.initial_event(config.start, &mut u)?;
+    crate::init::check_redundant(model, &mut sys.borrow_mut(), config.start, &u)?;
     let rtol = config.tolerance;
     let atol = driver.atol.clone();
     let steps = match config.method {

@@ -61,6 +61,7 @@ const K_CHECKS: usize = 8;
 const K_POLES: usize = 9;
 const K_DELAYS: usize = 10;
 const K_INITD: usize = 11;
+const K_INITCHK: usize = 12;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -242,6 +243,11 @@ impl System {
             program_or_empty(
                 model.initial_discretes.as_ref().map(|i| &i.program),
                 "initial_discretes",
+                0,
+            ),
+            program_or_empty(
+                model.initial_checks.as_ref().map(|c| &c.program),
+                "initial_checks",
                 0,
             ),
         ];
@@ -903,6 +909,12 @@ impl System {
         if let Some(backend) = &mut self.whole_backend {
             backend.eval(0, &inputs, out);
         }
+    }
+
+    /// Both sides of each redundant initial equation at `(t, u)`
+    /// ([`causa_ir::solve::Model::initial_checks`]).
+    pub fn initial_checks(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
+        self.eval_with_derived(K_INITCHK, t, u, out);
     }
 
     /// The residuals of the initialization system at `(t, u)`.

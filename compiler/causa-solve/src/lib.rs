@@ -258,6 +258,11 @@ impl<'n> Emitter<'n> {
             return Ok(r);
         }
         let Some(&i) = self.names.states.get(name) else {
+            // The derivative of a dummy state is an algebraic of that name
+            // (index reduction, `der(der(phi))` of an initial equation).
+            if self.names.access.contains_key(key.as_str()) {
+                return self.name(&key);
+            }
             return Err(format!("`der({name})` of a variable that is not a state"));
         };
         if let (Mode::Mixed(_), Some(&w)) = (self.mode, self.names.der_unknowns.get(name)) {
@@ -402,8 +407,19 @@ impl<'n> Emitter<'n> {
         }
         match (function, args) {
             ("der", [x]) => {
-                let name = causa_dae_name(x).ok_or_else(|| format!("`der({x})`"))?;
-                self.der(name)
+                // `der(der(v))`: the derivative of the variable `der(v)`.
+                let name = match x {
+                    Expr::Call {
+                        function,
+                        arguments,
+                        ..
+                    } if function == "der" && arguments.len() == 1 => {
+                        causa_dae_name(&arguments[0]).map(|v| format!("der({v})"))
+                    }
+                    _ => causa_dae_name(x).map(str::to_owned),
+                }
+                .ok_or_else(|| format!("`der({x})`"))?;
+                self.der(&name)
             }
             ("pre", [x]) => {
                 let name = causa_dae_name(x).ok_or_else(|| format!("`pre({x})`"))?;
@@ -1508,6 +1524,24 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             Err(m) => guard(Err(m), span.unwrap_or(d.span)),
         }
     }
+    // The programs of the initialization read `x`, `xdot` and `y`; in the
+    // mixed residual form the explicit algebraics are computed from
+    // `[x; y_r]` first, as the residual computes them.
+    let initial_emitter = |name: &str, n_out: usize| {
+        if !mixed {
+            return Emitter::new(name, n_out, &names, Mode::Loads);
+        }
+        let mut em = Emitter::new(name, n_out, &names, Mode::Mixed(nr as u32));
+        for b in &d.blocks {
+            for (unknown, equation, solution) in assignments(b) {
+                em.span = Some(d.equations[equation].span);
+                if let Ok(r) = em.expr(solution) {
+                    em.computed.insert(unknown.clone(), r);
+                }
+            }
+        }
+        em
+    };
     // The initialization system: the states left to the initial
     // equations by the DAE's plan, less those set directly above.
     let mut initial = None;
@@ -1536,27 +1570,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                 initial_residuals[0].span,
             );
         }
-        let mut em = if mixed {
-            // The explicit algebraics from `[x; y_r]` first, as the
-            // residual computes them.
-            let mut em = Emitter::new(
-                "initial",
-                initial_residuals.len(),
-                &names,
-                Mode::Mixed(nr as u32),
-            );
-            for b in &d.blocks {
-                for (unknown, equation, solution) in assignments(b) {
-                    em.span = Some(d.equations[equation].span);
-                    if let Ok(r) = em.expr(solution) {
-                        em.computed.insert(unknown.clone(), r);
-                    }
-                }
-            }
-            em
-        } else {
-            Emitter::new("initial", initial_residuals.len(), &names, Mode::Loads)
-        };
+        let mut em = initial_emitter("initial", initial_residuals.len());
         for (i, e) in initial_residuals.iter().enumerate() {
             em.span = Some(e.span);
             let r = em.expr(&e.lhs).and_then(|a| {
@@ -1588,6 +1602,27 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             homotopy: homotopy && whole.is_some(),
             whole,
             whole_blocks,
+        });
+    }
+    // The redundant initial equations, checked after the initialization:
+    // both sides of each, read as the initial residuals are.
+    let mut initial_checks = None;
+    let redundant = &d.initialization.redundant_equations;
+    if !redundant.is_empty() {
+        let n_out = 2 * redundant.len();
+        let mut em = initial_emitter("initial_checks", n_out);
+        for (k, e) in redundant.iter().enumerate() {
+            em.span = Some(e.span);
+            for (j, side) in [&e.lhs, &e.rhs].into_iter().enumerate() {
+                match em.expr(side) {
+                    Ok(r) => em.store(2 * k + j, r),
+                    Err(m) => guard(Err(m), e.span),
+                }
+            }
+        }
+        initial_checks = Some(solve::InitialChecks {
+            program: em.program,
+            spans: redundant.iter().map(|e| Some(e.span)).collect(),
         });
     }
     // The delayed expressions, as the outputs read them; a delayed
@@ -1675,6 +1710,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         jacobian_sparsity: None,
         initial,
         initial_discretes: initial_discretes_program,
+        initial_checks,
         delays,
         assertions,
         assertion_checks: ck.program,
