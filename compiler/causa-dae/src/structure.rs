@@ -859,6 +859,22 @@ pub fn differentiate_initial(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>
             let mut again = false;
             for side in &mut sides {
                 *side = sym::map(side, &mut |s| {
+                    // `der(der(x))` (a derivative differentiated here) is
+                    // the dummy derivative of that name when index
+                    // reduction made one.
+                    if let Expr::Call {
+                        function,
+                        builtin: true,
+                        arguments,
+                        ..
+                    } = s
+                        && function == "der"
+                        && let [inner] = arguments.as_slice()
+                        && let Some(x) = sym::try_der_name(inner)
+                    {
+                        let dummy = format!("der(der({x}))");
+                        return d.try_variable(&dummy).map(|_| sym::var(&dummy));
+                    }
                     let v = sym::try_der_name(s)?;
                     if role(v) != Some(Role::Algebraic) {
                         return None;

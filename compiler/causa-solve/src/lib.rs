@@ -258,11 +258,6 @@ impl<'n> Emitter<'n> {
             return Ok(r);
         }
         let Some(&i) = self.names.states.get(name) else {
-            // The derivative of a dummy state is an algebraic of that name
-            // (index reduction, `der(der(phi))` of an initial equation).
-            if self.names.access.contains_key(key.as_str()) {
-                return self.name(&key);
-            }
             return Err(format!("`der({name})` of a variable that is not a state"));
         };
         if let (Mode::Mixed(_), Some(&w)) = (self.mode, self.names.der_unknowns.get(name)) {
@@ -407,19 +402,8 @@ impl<'n> Emitter<'n> {
         }
         match (function, args) {
             ("der", [x]) => {
-                // `der(der(v))`: the derivative of the variable `der(v)`.
-                let name = match x {
-                    Expr::Call {
-                        function,
-                        arguments,
-                        ..
-                    } if function == "der" && arguments.len() == 1 => {
-                        causa_dae_name(&arguments[0]).map(|v| format!("der({v})"))
-                    }
-                    _ => causa_dae_name(x).map(str::to_owned),
-                }
-                .ok_or_else(|| format!("`der({x})`"))?;
-                self.der(&name)
+                let name = causa_dae_name(x).ok_or_else(|| format!("`der({x})`"))?;
+                self.der(name)
             }
             ("pre", [x]) => {
                 let name = causa_dae_name(x).ok_or_else(|| format!("`pre({x})`"))?;
