@@ -1071,6 +1071,19 @@ pub struct Model {
     /// initialization system is solved.
     #[serde(default)]
     pub initial_discretes: Option<InitialDiscretes>,
+    /// The discrete variables whose equation outside `when` reads only
+    /// other discrete values, parameters and constants (a friction
+    /// element's `locked = not free and not (pre(mode) == Forward or
+    /// startForward or ...)`), computed from the discrete values (the
+    /// program reads `d`, `p`, `t`). The event iteration evaluates it after
+    /// each pass, before the algebraics are solved for the next one: at an
+    /// event all equations hold together (MLS 8.6), and a pass must not
+    /// solve the algebraics in a configuration that one Boolean computed
+    /// from the previous pass's values contradicts (a clutch whose mode
+    /// became Stuck solved as still sliding, its locking torque then read
+    /// as a sliding one: Forward and Backward chattered at `w = 0`).
+    #[serde(default)]
+    pub discrete_refresh: Option<InitialDiscretes>,
     /// The redundant initial equations of an over-determined
     /// initialization (MLS 8.6, `dae::Initialization::redundant_equations`),
     /// checked once the initialization is solved.

@@ -151,6 +151,7 @@ impl ModelBuilder {
                 initial: None,
                 initial_discretes: None,
                 initial_checks: None,
+                discrete_refresh: None,
                 delays: None,
                 terminal: None,
                 span: None,

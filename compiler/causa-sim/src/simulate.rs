@@ -771,6 +771,10 @@ impl Driver {
             for &i in indicators {
                 s.d[i] = 0.0;
             }
+            // The discretes computed from discretes alone follow this
+            // pass's values before the algebraics are solved for the next
+            // one (`Model::discrete_refresh`).
+            s.refresh_discretes(t, u);
             // MLS 8.6: at an event the whole system is solved with the new
             // discrete values before the next pass reads it, so the
             // residual form's algebraic unknowns (an ideal switch's `s`)

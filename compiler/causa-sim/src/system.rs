@@ -62,6 +62,7 @@ const K_POLES: usize = 9;
 const K_DELAYS: usize = 10;
 const K_INITD: usize = 11;
 const K_INITCHK: usize = 12;
+const K_REFRESH: usize = 13;
 
 pub struct System {
     backend: Box<dyn Backend>,
@@ -84,6 +85,8 @@ pub struct System {
     /// The spans of the divisions whose denominators [`System::pole_denominators`] gives.
     pub pole_spans: Vec<Option<causa_base::Span>>,
     pub n_out: usize,
+    /// The discrete slots `Model::discrete_refresh` computes.
+    refresh_slots: Vec<u32>,
     pub p: Vec<f64>,
     pub d: Vec<f64>,
     /// Nonzeros `(row, col, value)` of the mass matrix (DAE form), after
@@ -250,6 +253,11 @@ impl System {
                 "initial_checks",
                 0,
             ),
+            program_or_empty(
+                model.discrete_refresh.as_ref().map(|r| &r.program),
+                "discrete_refresh",
+                0,
+            ),
         ];
         let (backend, jit_fallback) =
             jit::compile(&programs, functions, config.backend, config.deadline)?;
@@ -276,6 +284,11 @@ impl System {
             nz: model.n_zero_crossings(),
             pole_spans,
             n_out: model.outputs.n_out as usize,
+            refresh_slots: model
+                .discrete_refresh
+                .as_ref()
+                .map(|r| r.slots.clone())
+                .unwrap_or_default(),
             p: model.parameters.iter().map(|v| v.start).collect(),
             d: model.discretes.iter().map(|v| v.start).collect(),
             mass: Vec::new(),
@@ -813,6 +826,28 @@ impl System {
                 *d = v;
             }
         }
+    }
+
+    /// Computes the discrete variables of
+    /// [`causa_ir::solve::Model::discrete_refresh`] from the discrete
+    /// values held, in place; whether any changed.
+    pub fn refresh_discretes(&mut self, t: f64, u: &[f64]) -> bool {
+        if self.refresh_slots.is_empty() {
+            return false;
+        }
+        let mut out = vec![0.0; self.refresh_slots.len()];
+        self.eval_held(K_REFRESH, t, u, &mut out);
+        let mut changed = false;
+        for (&slot, v) in self.refresh_slots.iter().zip(out) {
+            if let Some(d) = self.d.get_mut(slot as usize)
+                && *d != v
+                && !v.is_nan()
+            {
+                *d = v;
+                changed = true;
+            }
+        }
+        changed
     }
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
