@@ -318,10 +318,11 @@ end StiffRelaxation;
 
 @pytest.mark.parametrize("target", ["fmi2", "fmi3"])
 def test_cosimulation_step_is_error_controlled(tmp_path, target):
-    """Co-Simulation integrates with adaptive Dormand-Prince steps at the
-    importer's tolerance: at k = 5000 the largest step (1 ms) is outside
-    every explicit method's stability region (RK4's fixed 1 ms steps grew
-    without bound), the controller takes stable steps, and the result is
+    """Co-Simulation integrates with adaptive steps at the importer's
+    tolerance: at k = 5000 the largest step (1 ms) is outside every
+    explicit method's stability region (RK4's fixed 1 ms steps grew
+    without bound), the controller takes stable Dormand-Prince steps until
+    the stiffness test switches to SDIRK4, and the result is
     the closed form x = k (k cos t + sin t) / (k^2 + 1) - k^2 e^(-k t) /
     (k^2 + 1) within the tolerance (both tolerances: the experiment's
     default and a tight one)."""
@@ -342,6 +343,55 @@ def test_cosimulation_step_is_error_controlled(tmp_path, target):
     print(f"{target}: StiffRelaxation CS max error {errs}")
     assert errs[1e-6] <= 1e-5 and errs[1e-10] <= 1e-9
     assert errs[1e-10] < errs[1e-6]
+
+
+def cosimulation_statistics(path, **kw):
+    """fmpy's Co-Simulation run of the FMU with the FMU's logging on: the
+    result and the "logStatistics" message of its terminate (the trial
+    steps, the method, the Jacobians)."""
+    from fmpy import simulate_fmu
+
+    messages = []
+
+    def logger(*args):
+        category, message = args[-2], args[-1]
+        if category == b"logStatistics":
+            messages.append(message.decode())
+
+    r = simulate_fmu(path, fmi_type="CoSimulation", debug_logging=True, logger=logger, **kw)
+    assert len(messages) == 1, messages
+    return r, messages[0]
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_cosimulation_switches_to_sdirk4_when_stiff(tmp_path, target):
+    """At k = 1e8 Dormand-Prince's stability limits its steps to 3.3 / k
+    (3e7 steps to t = 1, 13 s with the explicit method alone):
+    Hairer's test finds the model stiff after 15 such steps and SDIRK4
+    (L-stable) continues with the step the 1 ms limit allows, and one
+    finite-difference Jacobian (no event). The result is the closed form
+    within the tolerance; k = 1 stays with Dormand-Prince."""
+    src = tmp_path / "StiffRelaxation.mo"
+    src.write_text(STIFF)
+    path = str(generate(tmp_path, src, target) / "StiffRelaxation.fmu")
+    for rtol in [1e-6, 1e-10]:
+        k = 1e8
+        r, stats = cosimulation_statistics(path, stop_time=1.0, output_interval=0.01, output=["x"],
+                                           relative_tolerance=rtol, start_values={"k": k})
+        t = r["time"]
+        exact = k * (k * np.cos(t) + np.sin(t)) / (k * k + 1) - k * k * np.exp(-k * t) / (k * k + 1)
+        err = float(np.max(np.abs(r["x"] - exact)))
+        steps = int(stats.split()[1])
+        print(f"{target} k = 1e8, rtol {rtol}: max error {err:.2e}; {stats}")
+        assert "SDIRK4" in stats and stats.endswith(", 1 Jacobians"), stats
+        # 1000 steps of the 1 ms limit, the explicit start, the rejected.
+        assert 1000 <= steps <= 1500, stats
+        assert len(t) == 101 and err <= 10 * rtol
+    r, stats = cosimulation_statistics(path, stop_time=1.0, output_interval=0.01, output=["x"],
+                                       start_values={"k": 1.0})
+    assert "(not stiff)" in stats, stats
+    exact = (np.cos(r["time"]) + np.sin(r["time"]) - np.exp(-r["time"])) / 2
+    assert float(np.max(np.abs(r["x"] - exact))) <= 1e-5
 
 
 # ── discrete-time variables and sample (issue 7, session 10) ───────────
