@@ -1874,7 +1874,10 @@ fn lower_scalar(
                         ("interval", _) => match &r.ticks {
                             Ticks::Periodic { interval, .. } => Some(Expr::Real(*interval)),
                             // The time since the previous tick; `startInterval`
-                            // at the first one (MLS 16.3).
+                            // at the first one (MLS 16.3, 16.4). The tick's own
+                            // `when` updates `$firstTick`/`$lastTick` at the
+                            // same instant (simultaneous equations): their
+                            // values before it are the pre values.
                             Ticks::Event { start_interval, .. } => {
                                 let n = first_ticks.len();
                                 let first = first_ticks
@@ -1886,20 +1889,25 @@ fn lower_scalar(
                                     .entry(c.partition)
                                     .or_insert_with(|| format!("$lastTick{n}"));
                                 Some(Expr::If {
-                                    branches: vec![(sym::var(&first), Expr::Real(*start_interval))],
+                                    branches: vec![(
+                                        sym::call("pre", vec![sym::var(&first)]),
+                                        Expr::Real(*start_interval),
+                                    )],
                                     else_value: Box::new(sym::sub(
                                         sym::var("time"),
-                                        sym::var(last),
+                                        sym::call("pre", vec![sym::var(last)]),
                                     )),
                                 })
                             }
                         },
+                        // True at the first tick (MLS 16.4): before the
+                        // tick's update of `$firstTick` at the same instant.
                         ("firstTick", _) => {
                             let n = first_ticks.len();
                             let name = first_ticks
                                 .entry(c.partition)
                                 .or_insert_with(|| format!("$firstTick{n}"));
-                            Some(sym::var(name))
+                            Some(sym::call("pre", vec![sym::var(name)]))
                         }
                         _ => None,
                     },
@@ -1947,9 +1955,10 @@ fn lower_scalar(
             }
         }
     }
-    // After every equation of its partition ran: `firstTick()` is false
-    // from the second tick on (MLS 16.4), the last tick time of event
-    // clocks for `interval()`, and the tick counters of event clocks.
+    // At every tick of its partition: `firstTick()` is false from the
+    // second tick on (MLS 16.4), the last tick time of event clocks for
+    // `interval()` (the partition's equations read both through pre(): the
+    // values before the tick), and the tick counters of event clocks.
     let mut ticks: Vec<(usize, String, Expr, flat::Type, f64, &str)> = Vec::new();
     for (p, name) in first_ticks {
         ticks.push((
