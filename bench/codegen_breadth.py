@@ -403,9 +403,15 @@ def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=N
     if native_sim is not None:
         times = native_sim.columns([])["time"]
         stop = float(times[-1]) if len(times) else None
-        steps = sorted({round(b - a, 12) for a, b in zip(times[:50], times[1:51]) if b > a})
+        # The output interval: the most frequent gap between the first
+        # native output times (the experiment's Interval; the smallest gap
+        # is one to an event row, whose multiples miss the native output
+        # times: Rectifier's 3.2e-7 s gave 315,818 communication steps that
+        # met the native grid at a few points only).
+        gaps = collections.Counter(round(b - a, 12) for a, b in zip(times[:50], times[1:51]) if b > a)
+        interval = max(gaps, key=lambda g: (gaps[g], g)) if gaps else None
         sim = out / "fmu_sim.json"
-        sim.write_text(json.dumps({"names": native_sim.names(), "stop": stop, "interval": steps[0] if steps else None}))
+        sim.write_text(json.dumps({"names": native_sim.names(), "stop": stop, "interval": interval}))
     ref = None
     if meta is not None and native_xdot is not None and meta["states"]:
         ref = out / "fmu_points.json"
