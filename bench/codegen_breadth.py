@@ -8,7 +8,18 @@ consumer's check:
   casadi-mx, casadi-sx, sympy, jax, onnx, js, embedded-c
       the right-hand side at two points (the start point and a perturbed
       one) equals `causa codegen --eval-rhs` within --rtol relative
-      (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror);
+      (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
+      its discretes those of its own initialization at the point's
+      parameters, passed to --eval-rhs too); for a model with events
+      (zero crossings, `when`, discretes, sample) embedded-c also
+      simulates itself (M_init, fixed RK4 steps with events) and matches
+      `causa simulate` at its output points within --sim-tol of each
+      series' range (or `causa simulate --tolerance 1e-10`) at some step
+      size down to the output interval / 256; it fails when the step has
+      converged (halving it changes the result by less than a tenth of
+      that) and still does not match; a model neither matched nor
+      converged (stiff for an explicit fixed step) is noted, not decided
+      by it);
   fmi2, fmi3
       fmpy validates the FMU and simulates it (Model Exchange and
       Co-Simulation) to the experiment's stop time with finite results,
@@ -56,6 +67,7 @@ import json
 import math
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -189,39 +201,184 @@ console.log(JSON.stringify(pts.map((pt) => m.rhs(pt.time, m.STATES.map((n) => pt
 C_HARNESS = r"""
 #include <stdio.h>
 #include "{M}.h"
+/* Prints the discretes' names ("name ..." lines), then reads points (t,
+   x, u, p) from stdin; for each: M_init with the point's parameters (the
+   discretes after the initialization: its discrete equations and initial
+   event iteration), then der(x) at the point with those discretes ("x"
+   line; NaN when an algebraic loop did not converge) and the discretes
+   ("d" line; their start values when the initialization failed). */
 int main(void)
 {{
-    double t, x[{M}_NX + 1], u[{M}_NU + 1], p[{M}_NP + 1], xdot[{M}_NX + 1];
+    static {M}_state s;
+    double t, x[{M}_NX + 1], u[{M}_NU + 1], p[{M}_NP + 1], xdot[{M}_NX + 1], d[{M}_ND + 1];
     int i;
+    for (i = 0; i < {M}_ND; ++i) printf("name %s\n", {M}_DISCRETE_NAMES[i]);
     while (scanf("%lf", &t) == 1) {{
         for (i = 0; i < {M}_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
         for (i = 0; i < {M}_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
         for (i = 0; i < {M}_NP; ++i) if (scanf("%lf", &p[i]) != 1) return 2;
-        /* 1: an algebraic loop did not converge, no values. */
-        if ({M}_rhs(t, x, u, p, xdot)) for (i = 0; i < {M}_NX; ++i) xdot[i] = 0.0 / 0.0;
-        for (i = 0; i < {M}_NX; ++i) printf("%.17g ", xdot[i]);
+        if ({M}_ND > 0) {{
+            if ({M}_init(&s, 0.0, p) & {M}_ASSERT) {M}_discrete_start(d);
+            else for (i = 0; i < {M}_ND; ++i) d[i] = s.v[{M}_VR_D + i];
+        }}
+        if ({M}_rhs(t, x, u, p, d, xdot)) for (i = 0; i < {M}_NX; ++i) xdot[i] = 0.0 / 0.0;
+        printf("x");
+        for (i = 0; i < {M}_NX; ++i) printf(" %.17g", xdot[i]);
+        printf("\nd");
+        for (i = 0; i < {M}_ND; ++i) printf(" %.17g", d[i]);
         printf("\n");
     }}
     return 0;
 }}
 """
 
+C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 
-def rhs_c(out, ident, meta, points):
+
+def rhs_c_discretes(out, ident, meta, points):
+    """der(x) of the C target at the points, and the discretes it used
+    there ({name: value} per point, from M_init with the point's
+    parameters)."""
     (out / "harness.c").write_text(C_HARNESS.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
     exe = out / "harness"
-    r = run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", "-I", str(out),
-             str(out / f"{ident}.c"), str(out / "harness.c"), "-lm", "-o", str(exe)], timeout=300)
+    r = run(["gcc", *C_FLAGS, "-I", str(out), str(out / f"{ident}.c"), str(out / "harness.c"), "-lm", "-o", str(exe)],
+            timeout=300)
     if r.returncode != 0:
         raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
     lines = []
     for pt in points:
         x, u, p = vectors(meta, pt)
         lines.append(" ".join(repr(float(v)) for v in [pt["time"], *x, *u, *p]))
-    r = run([str(exe)], input="\n".join(lines) + "\n", timeout=60)
+    r = run([str(exe)], input="\n".join(lines) + "\n", timeout=120)
     if r.returncode != 0:
         raise RuntimeError(f"harness exit {r.returncode}")
-    return [[float(v) for v in line.split()] for line in r.stdout.strip().splitlines()]
+    out_lines = r.stdout.splitlines()
+    names = [line[5:] for line in out_lines if line.startswith("name ")]
+    xdot = [[float(v) for v in line.split()[1:]] for line in out_lines if line.startswith("x")]
+    discretes = [dict(zip(names, (float(v) for v in line.split()[1:]))) for line in out_lines if line.startswith("d")]
+    return xdot, discretes
+
+
+def rhs_c(out, ident, meta, points):
+    return rhs_c_discretes(out, ident, meta, points)[0]
+
+
+C_SIM = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "{M}.h"
+/* argv: h, stop, dt. M_init, then M_step_rk4 steps of at most h to every
+   output point k dt (after the event iteration at an event there): a CSV
+   of the states and discretes. Exit 3: the initialization failed, 4: a
+   step failed (the rows so far are printed), 5: terminate(). */
+int main(int argc, char **argv)
+{{
+    static {M}_state s;
+    double h, stop, dt;
+    int k, n, i, status;
+    if (argc < 4) return 2;
+    h = atof(argv[1]);
+    stop = atof(argv[2]);
+    dt = atof(argv[3]);
+    status = {M}_init(&s, 0.0, 0);
+    if (status & {M}_ASSERT) {{
+        fprintf(stderr, "%s\n", s.message);
+        return 3;
+    }}
+    printf("time");
+    for (i = 0; i < {M}_NX; ++i) printf(",%s", {M}_STATE_NAMES[i]);
+    for (i = 0; i < {M}_ND; ++i) printf(",%s", {M}_DISCRETE_NAMES[i]);
+    printf("\n");
+    n = (int)floor(stop / dt + 0.5);
+    for (k = 0; k <= n && !(status & {M}_TERMINATE); ++k) {{
+        const double tk = k == n ? stop : k * dt;
+        while (s.v[{M}_VR_TIME] < tk - 1e-12 * fmax(1.0, fabs(tk)) && !(status & {M}_TERMINATE)) {{
+            status = {M}_step_rk4(&s, fmin(h, tk - s.v[{M}_VR_TIME]));
+            if (status & {M}_ASSERT) {{
+                fprintf(stderr, "t = %.17g: %s\n", s.v[{M}_VR_TIME], s.message);
+                return 4;
+            }}
+        }}
+        printf("%.17g", s.v[{M}_VR_TIME]);
+        for (i = 0; i < {M}_NX; ++i) printf(",%.17g", s.v[{M}_VR_X + i]);
+        for (i = 0; i < {M}_ND; ++i) printf(",%.17g", s.v[{M}_VR_D + i]);
+        printf("\n");
+    }}
+    return status & {M}_TERMINATE ? 5 : 0;
+}}
+"""
+
+
+def c_simulate(exe, h, stop, dt, timeout):
+    """The C_SIM result as {name: [values]}, or a string saying why not."""
+    try:
+        r = subprocess.run([str(exe), repr(h), repr(stop), repr(dt)], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return f"over {timeout} s"
+    if r.returncode not in (0, 5):
+        return f"exit {r.returncode}: {r.stderr.strip()[:150]}"
+    lines = r.stdout.strip().splitlines()
+    names = lines[0].split(",")
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:]]
+    return {n: [row[i] for row in rows] for i, n in enumerate(names)}
+
+
+def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
+    """The C target's own simulation (M_init, fixed RK4 steps with events)
+    against `causa simulate` at its output points (states and discretes,
+    within tol of each series' range; when they differ, against `causa
+    simulate --tolerance 1e-10` too: the native result's own error at the
+    experiment's tolerance may exceed tol), at h and h/2 from h = the
+    output interval / 8, halved at most four times: the finer result
+    matches (pass), or the two differ by less than tol / 10 (the fixed
+    step's error is then about that: converged) and the finer one does not
+    match (fail). Returns (ok, detail): ok None when no step size decided
+    (a stiff model for an explicit fixed step, or one slower than
+    `timeout`)."""
+    (out / "sim.c").write_text(C_SIM.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
+    exe = out / "sim"
+    r = run(["gcc", *C_FLAGS, "-O2", "-I", str(out), str(out / f"{ident}.c"), str(out / "sim.c"), "-lm", "-o",
+             str(exe)], timeout=300)
+    if r.returncode != 0:
+        raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    times = native_sim.columns([])["time"]
+    stop = float(times[-1])
+    # The output interval: the most frequent spacing (event instants add
+    # rows between the output points).
+    steps = collections.Counter(round(b - a, 12) for a, b in zip(times[:200], times[1:201]) if b > a)
+    dt = steps.most_common(1)[0][0] if steps else stop
+    h = dt / 8
+    fine = c_simulate(exe, h, stop, dt, timeout)
+    why = ""
+    for _ in range(5):
+        coarse, fine = fine, c_simulate(exe, h / 2, stop, dt, timeout)
+        if isinstance(coarse, str) or isinstance(fine, str):
+            why = coarse if isinstance(coarse, str) else fine
+            if why.startswith("exit 3"):
+                return False, "M_init: " + why
+            if why.startswith("over"):
+                break  # a smaller step only takes longer
+            h /= 2
+            continue
+        names = [n for n in fine if n != "time"]
+        study, _ = compare_results(coarse, fine, names, tol)
+        worst, compared = compare_results(fine, native_sim.columns(names), names, tol)
+        if compared == 0:
+            return False, "no common output points with causa simulate"
+        against = "causa simulate"
+        if worst > tol and tight is not None and tight() is not None:
+            w2, c2 = compare_results(fine, tight().columns(names), names, tol)
+            if c2 and w2 < worst:
+                worst, against = w2, "causa simulate --tolerance 1e-10"
+        detail = f"RK4 h = {h / 2:.3g}: max {worst:.2e} of range vs {against} ({compared} values; h vs h/2 {study:.1e})"
+        if worst <= tol:
+            return True, detail
+        if study <= tol / 10:
+            return False, detail
+        why = f"h {h:.3g} vs h/2 differ by {study:.2e} of range, {worst:.2e} from {against}"
+        h /= 2
+    return None, f"the fixed step did not converge down to h = {h:.3g} ({why})"
 
 
 RHS = {"casadi-mx": rhs_casadi, "casadi-sx": rhs_casadi, "sympy": rhs_sympy, "jax": rhs_jax,
@@ -663,6 +820,52 @@ def simulated_models(args, causa):
     return names[: args.limit] if args.limit else names
 
 
+def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, tight=None):
+    """embedded-c: der(x) at the points with the discretes the C
+    initialization gives (M_init with the point's parameters) equals
+    `--eval-rhs` at the same points and discretes within --rtol; and for
+    a model with events (event indicators, `when`, discretes, sample) its
+    own fixed-step simulation matches `causa simulate` (sim_c). The
+    outcome: fail when either fails, pass when one passes, else
+    unchecked."""
+    header = (out / f"{ident}.h").read_text()
+
+    def count(key):
+        m = re.search(rf"#define {re.escape(ident)}_{key} (\d+)", header)
+        return int(m.group(1)) if m else 0
+
+    rec, notes, verdicts = {}, [], []
+    if native_xdot is None or points is None:
+        notes.append("rhs: no native reference point")
+    elif not meta["states"]:
+        notes.append("rhs: no states")
+    else:
+        got, discretes = rhs_c_discretes(out, ident, meta, points)
+        ref = native_xdot
+        if any(discretes):
+            ref = native_at([{**pt, **dv} for pt, dv in zip(points, discretes)])
+        if ref is None:
+            verdicts.append(False)
+            notes.append("rhs: --eval-rhs failed at the points with the C initialization's discretes")
+        else:
+            err = max(relative_error(a, b) for a, b in zip(got, ref))
+            rec["error"] = err
+            verdicts.append(err <= args.rtol)
+            notes.append(f"rhs: max relative error {err:.2e}" + (" (with the discretes)" if any(discretes) else ""))
+    if any(count(k) for k in ["NE", "NB", "ND", "NS"]):
+        if native_sim is None:
+            notes.append("sim: no native simulation")
+        else:
+            ok, why = sim_c(out, ident, native_sim, args.sim_tol, tight)
+            rec["sim"] = {True: "pass", False: "fail", None: "unconverged"}[ok]
+            notes.append("sim: " + why)
+            if ok is not None:
+                verdicts.append(ok)
+    check = "fail" if False in verdicts else ("pass" if verdicts else "unchecked")
+    rec.update(check=check, detail="; ".join(notes))
+    return rec
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--msl", default=os.path.expanduser("~/causa-data/msl"))
@@ -753,7 +956,11 @@ def main():
         for target, out in emitted.items():
             rec = {"model": model, "target": target, "status": "emitted"}
             try:
-                if target in RHS_TARGETS:
+                if target == "embedded-c":
+                    rec.update(check_c(out, ident, meta, pts if meta is not None else None, native_xdot,
+                                       lambda points: native_at(points, mdir / "points-c.json"), native_sim, args,
+                                       tight))
+                elif target in RHS_TARGETS:
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
                     elif not meta["states"]:

@@ -56,13 +56,13 @@ static double now(void) {
 }
 
 static void eval(const double *x, const double *xdot, const double *y, const double *u, const double *p,
-                 double *out) {
+                 const double *d, double *out) {
 #if %(residual)d
-    %(M)s_residual(0.0, x, xdot, y, u, p, out);
+    %(M)s_residual(0.0, x, xdot, y, u, p, d, out);
 #else
     (void)xdot;
     (void)y;
-    %(M)s_rhs(0.0, x, u, p, out);
+    %(M)s_rhs(0.0, x, u, p, d, out);
 #endif
 }
 
@@ -70,6 +70,7 @@ static void eval(const double *x, const double *xdot, const double *y, const dou
    values at the point, then ns per call. */
 int main(void) {
     static double x[DIM(%(M)s_NX)], xdot[DIM(%(M)s_NX)], y[DIM(%(M)s_NR)], u[DIM(%(M)s_NU)], p[DIM(%(M)s_NP)];
+    static double d[DIM(%(M)s_ND)];
     static double out[DIM(NOUT)];
     volatile double sink = 0.0;
     long n = %(calls)d, k;
@@ -77,19 +78,21 @@ int main(void) {
     double t0, t1;
     %(M)s_input_start(u);
     %(M)s_default_parameters(p);
+    /* The discretes at their start values, as the native timing. */
+    %(M)s_discrete_start(d);
     for (i = 0; i < %(M)s_NX; ++i) if (scanf("%%lf", &x[i]) != 1) return 2;
     for (i = 0; i < %(M)s_NX; ++i) if (scanf("%%lf", &xdot[i]) != 1) return 2;
     for (i = 0; i < %(M)s_NR; ++i) if (scanf("%%lf", &y[i]) != 1) return 2;
-    eval(x, xdot, y, u, p, out);
+    eval(x, xdot, y, u, p, d, out);
     for (i = 0; i < NOUT; ++i) printf("%%.17g ", out[i]);
     printf("\n");
     for (k = 0; k < n / 10 + 1; k++) {
-        eval(x, xdot, y, u, p, out);
+        eval(x, xdot, y, u, p, d, out);
         sink += out[0];
     }
     t0 = now();
     for (k = 0; k < n; k++) {
-        eval(x, xdot, y, u, p, out);
+        eval(x, xdot, y, u, p, d, out);
         sink += out[k %% DIM(NOUT)];
     }
     t1 = now();

@@ -1,58 +1,179 @@
 """embedded-c: gcc -std=c99 -Wall -Wextra -Werror compiles the generated
-header and source, and a small harness evaluates the right-hand side at
-five random points equal to causa's native evaluation (issue 7)."""
+header and source; harnesses evaluate the right-hand side at random
+points (with the discretes) equal to causa's native evaluation, and run
+the caller-owned simulation state (M_init, M_step_rk4/M_step_euler with
+events, discretes and sample) against `causa simulate` and closed forms
+(issue 7)."""
 
+import json
+import math
+import re
 import shutil
 import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs, random_points
+from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, random_points
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
 
-HARNESS = r"""
-#include <stdio.h>
-#include "PVTOL.h"
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc on PATH")
 
-/* Reads points (t, x[NX], u[NU], p[NP]) from stdin; for each prints xdot,
-   or with argv[1] = "rk4"/"euler" the state after N steps of size h. */
-int main(int argc, char **argv)
+
+def compile_c(out, ident, main_source, exe_name):
+    """Writes main_source beside the generated files of `ident` and
+    compiles both with CFLAGS; returns the executable."""
+    (out / f"{exe_name}.c").write_text(main_source.replace("MODEL", ident))
+    exe = out / exe_name
+    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / f"{ident}.c"), str(out / f"{exe_name}.c"),
+                        "-lm", "-o", str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return exe
+
+
+# Reads points (t, x[NX], u[NU], p[NP], d[ND]) from stdin; prints the
+# status of M_rhs and xdot for each.
+RHS_HARNESS = r"""
+#include <stdio.h>
+#include "MODEL.h"
+
+int main(void)
 {
-    double t, x[PVTOL_NX], u[PVTOL_NU], p[PVTOL_NP], xdot[PVTOL_NX];
+    double t, x[MODEL_NX + 1], u[MODEL_NU + 1], p[MODEL_NP + 1], d[MODEL_ND + 1], xdot[MODEL_NX + 1];
     int i;
-    if (argc > 1) {
-        double h;
-        int n, k;
-        if (scanf("%lf %d", &h, &n) != 2) return 2;
-        PVTOL_start(x);
-        PVTOL_default_parameters(p);
-        for (i = 0; i < PVTOL_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
-        t = 0.0;
-        for (k = 0; k < n; ++k) {
-            if (argv[1][0] == 'r') PVTOL_step_rk4(&t, x, u, p, h);
-            else PVTOL_step_euler(&t, x, u, p, h);
-        }
-        printf("%.17g", t);
-        for (i = 0; i < PVTOL_NX; ++i) printf(" %.17g", x[i]);
-        printf("\n");
-        return 0;
-    }
     while (scanf("%lf", &t) == 1) {
-        for (i = 0; i < PVTOL_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
-        for (i = 0; i < PVTOL_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
-        for (i = 0; i < PVTOL_NP; ++i) if (scanf("%lf", &p[i]) != 1) return 2;
-        PVTOL_rhs(t, x, u, p, xdot);
-        for (i = 0; i < PVTOL_NX; ++i) printf("%.17g ", xdot[i]);
+        for (i = 0; i < MODEL_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
+        for (i = 0; i < MODEL_NU; ++i) if (scanf("%lf", &u[i]) != 1) return 2;
+        for (i = 0; i < MODEL_NP; ++i) if (scanf("%lf", &p[i]) != 1) return 2;
+        for (i = 0; i < MODEL_ND; ++i) if (scanf("%lf", &d[i]) != 1) return 2;
+        printf("%d", MODEL_rhs(t, x, u, p, MODEL_ND > 0 ? d : 0, xdot));
+        for (i = 0; i < MODEL_NX; ++i) printf(" %.17g", xdot[i]);
         printf("\n");
     }
     return 0;
 }
 """
 
-pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc on PATH")
+# argv: method (rk4/euler), h, stop, dt[, inputs]. M_init, the inputs
+# set (held), then steps of at most h to every output point k dt; prints
+# the header (names) and a row per output point (after the event
+# iteration at an event there), then the number of steps that ended at an
+# event.
+SIM_HARNESS = r"""
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "MODEL.h"
+
+int main(int argc, char **argv)
+{
+    MODEL_state s;
+    double h, stop, dt;
+    int k, n, i, status, events = 0;
+    if (argc < 5) return 2;
+    h = atof(argv[2]);
+    stop = atof(argv[3]);
+    dt = atof(argv[4]);
+    status = MODEL_init(&s, 0.0, 0);
+    if (status & (MODEL_ASSERT | MODEL_TERMINATE)) {
+        fprintf(stderr, "init: %s\n", s.message);
+        return 3;
+    }
+    for (i = 0; i < MODEL_NU && 5 + i < argc; ++i) s.v[MODEL_VR_U + i] = atof(argv[5 + i]);
+    printf("time");
+    for (i = 0; i < MODEL_NX; ++i) printf(",%s", MODEL_STATE_NAMES[i]);
+    for (i = 0; i < MODEL_NZ; ++i) printf(",%s", MODEL_ALGEBRAIC_NAMES[i]);
+    for (i = 0; i < MODEL_ND; ++i) printf(",%s", MODEL_DISCRETE_NAMES[i]);
+    printf("\n");
+    n = (int)floor(stop / dt + 0.5);
+    for (k = 0; k <= n; ++k) {
+        const double tk = k == n ? stop : k * dt;
+        while (s.v[MODEL_VR_TIME] < tk - 1e-12 * fmax(1.0, fabs(tk))) {
+            const double step = fmin(h, tk - s.v[MODEL_VR_TIME]);
+            status = argv[1][0] == 'r' ? MODEL_step_rk4(&s, step) : MODEL_step_euler(&s, step);
+            if (status & (MODEL_ASSERT | MODEL_TERMINATE)) {
+                fprintf(stderr, "t = %g: %s\n", s.v[MODEL_VR_TIME], s.message);
+                return 4;
+            }
+            if (status & MODEL_EVENT) ++events;
+        }
+        printf("%.17g", s.v[MODEL_VR_TIME]);
+        for (i = 0; i < MODEL_NX; ++i) printf(",%.17g", s.v[MODEL_VR_X + i]);
+        for (i = 0; i < MODEL_NZ; ++i) printf(",%.17g", s.v[MODEL_VR_Z + i]);
+        for (i = 0; i < MODEL_ND; ++i) printf(",%.17g", s.v[MODEL_VR_D + i]);
+        printf("\n");
+    }
+    printf("events %d\n", events);
+    return 0;
+}
+"""
+
+
+def c_simulate(exe, h, stop, dt, method="rk4", inputs=()):
+    """The SIM_HARNESS result: ({name: [values]} with "time", events)."""
+    r = subprocess.run([str(exe), method, repr(h), repr(stop), repr(dt), *map(repr, inputs)], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    names = lines[0].split(",")
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:-1]]
+    return {n: [row[i] for row in rows] for i, n in enumerate(names)}, int(lines[-1].split()[1])
+
+
+def native_series(fixture, names, tolerance="1e-10"):
+    """`causa simulate` of the fixture: {rounded time: [rows of `names`]}
+    (an event instant has the rows before and after it)."""
+    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
+    return ref
+
+
+def deviation(result, ref, names):
+    """Per name, max over the result's output points of |value - native|
+    (the nearer of the native rows at that time), and the points compared."""
+    worst = dict.fromkeys(names, 0.0)
+    compared = 0
+    for k, t in enumerate(result["time"]):
+        rows = ref.get(round(t, 9))
+        if not rows:
+            continue
+        compared += 1
+        got = [result[n][k] for n in names]
+        best = min(rows, key=lambda row: max(abs(g - w) for g, w in zip(got, row)))
+        for n, g, w in zip(names, got, best):
+            worst[n] = max(worst[n], abs(g - w))
+    return worst, compared
+
+
+def step_study(exe, fixture, names, h, stop, dt, floor=1e-8):
+    """RK4 at h and h/2 against `causa simulate --tolerance 1e-10`: the
+    error at h is bounded by the step-size study, |c(h) - exact| ~ 16/15
+    |c(h) - c(h/2)| for a 4th-order method (2x that, plus `floor` for the
+    reference's own error at rtol 1e-10, is asserted), and halving the
+    step does not increase it. Returns (error at h, |c(h) - c(h/2)|,
+    events) per name."""
+    c1, ev1 = c_simulate(exe, h, stop, dt)
+    c2, ev2 = c_simulate(exe, h / 2, stop, dt)
+    assert ev1 == ev2 and len(c1["time"]) == len(c2["time"])
+    ref = native_series(fixture, names)
+    err1, compared = deviation(c1, ref, names)
+    err2, _ = deviation(c2, ref, names)
+    assert compared >= 0.9 * len(c1["time"]), (compared, len(c1["time"]))
+    diff = {n: max(abs(a - b) for a, b in zip(c1[n], c2[n])) for n in names}
+    for n in names:
+        scale = max(1.0, max(abs(v) for v in c1[n]))
+        assert err1[n] <= 2.0 * diff[n] + floor * scale, (n, err1[n], diff[n])
+        assert err2[n] <= err1[n] + floor * scale, (n, err2[n], err1[n])
+    print(f"{fixture}: RK4 h = {h}: max |c - native| {max(err1.values()):.2e}, "
+          f"|c(h) - c(h/2)| {max(diff.values()):.2e}, {ev1} events")
+    return err1, diff, ev1, c1
 
 
 @pytest.fixture(scope="module")
@@ -60,168 +181,315 @@ def harness(tmp_path_factory):
     root = tmp_path_factory.mktemp("embedded_c")
     out = generate(root, "PVTOL.mo", "embedded-c")
     assert sorted(p.name for p in out.iterdir()) == ["PVTOL.c", "PVTOL.h"]
-    (out / "harness.c").write_text(HARNESS)
-    exe = out / "harness"
-    r = subprocess.run(["gcc", *CFLAGS, "-o", str(exe), str(out / "harness.c"), str(out / "PVTOL.c"), "-lm"],
-                       capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-    return root, exe
+    return root, compile_c(out, "PVTOL", RHS_HARNESS, "rhs"), compile_c(out, "PVTOL", SIM_HARNESS, "sim")
 
 
 def test_rhs_equals_native_at_random_points(harness):
-    root, exe = harness
+    root, exe, _ = harness
     points = random_points(np.random.default_rng(2024))
     states, native = native_rhs(root, "PVTOL.mo", points)
     assert states == STATES
     text = "\n".join(" ".join(repr(pt[k]) for k in ["time", *STATES, "T", "M", "m", "J", "g"]) for pt in points)
     r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
-    c = [[float(v) for v in line.split()] for line in r.stdout.splitlines()]
-    err = max_relative_error(c, native)
+    rows = [line.split() for line in r.stdout.splitlines()]
+    assert all(row[0] == "0" for row in rows)
+    err = max_relative_error([[float(v) for v in row[1:]] for row in rows], native)
     print(f"embedded-c vs native over 5 random points: max relative error {err:.3e}")
     assert err <= 1e-12
 
 
-@pytest.mark.parametrize("method", ["rk4", "euler"])
-def test_fixed_step_hover_and_climb(harness, method):
-    """Hover trim stays at z = 0; 10 % over-thrust climbs as
-    z(t) = 0.05 g t^2, which RK4 integrates exactly (a quadratic)."""
-    _, exe = harness
-    m, g = 2.496, 9.80665
-    for thrust, expect in [(m * g, 0.0), (1.1 * m * g, 0.5 * 0.1 * g * 2.0**2)]:
-        r = subprocess.run([str(exe), method], input=f"0.01 200 {thrust!r} 0.0", capture_output=True, text=True,
-                           check=True)
-        t, *x = (float(v) for v in r.stdout.split())
-        assert abs(t - 2.0) < 1e-12
-        if method == "rk4" or expect == 0.0:
-            assert abs(x[1] - expect) <= 1e-9 * max(1.0, expect), (method, thrust, x)
-        else:
-            # Forward Euler lags by 0.05 g h t exactly.
-            assert abs(x[1] - (expect - 0.5 * 0.1 * g * 0.01 * 2.0)) <= 1e-9
+def test_fixed_step_hover_and_climb(harness):
+    """The inputs set in the state are held over the steps: hover trim
+    stays at z = 0; 10 % over-thrust climbs as z(t) = 0.05 g t^2, which
+    RK4 integrates exactly (a quadratic) and forward Euler lags by 0.05 g
+    h t."""
+    _, _, exe = harness
+    m, g, h = 2.496, 9.80665, 0.01
+    for method in ["rk4", "euler"]:
+        for thrust, gain in [(m * g, 0.0), (1.1 * m * g, 0.1)]:
+            c, events = c_simulate(exe, h, 2.0, 0.5, method, inputs=(thrust, 0.0))
+            assert events == 0 and c["time"][-1] == pytest.approx(2.0, abs=1e-12)
+            for t, z in zip(c["time"], c["z"]):
+                expect = 0.5 * gain * g * t * t - (0.5 * gain * g * h * t if method == "euler" else 0.0)
+                assert abs(z - expect) <= 1e-9 * max(1.0, abs(expect)), (method, thrust, t, z, expect)
 
 
 def test_header_compiles_alone_and_refusals(tmp_path):
     out = generate(tmp_path, "PVTOL.mo", "embedded-c")
-    (tmp_path / "only.c").write_text('#include "PVTOL.h"\nint main(void) { return PVTOL_NX == 6 ? 0 : 1; }\n')
+    (tmp_path / "only.c").write_text('#include "PVTOL.h"\nint main(void) { PVTOL_state s; (void)s; '
+                                     'return PVTOL_NX == 6 && PVTOL_ND == 0 ? 0 : 1; }\n')
     r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), "-o", str(tmp_path / "only"), str(tmp_path / "only.c")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    for fixture, code in [("Thermostat.mo", "EC001"), ("SampledHold.mo", "EC001")]:
-        r = causa("codegen", str(FIXTURES / fixture), "--target", "embedded-c", "-o", str(tmp_path / "x"))
-        assert r.returncode == 1 and f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr
+    # Table objects are not expressed (the js target has them).
+    r = causa("codegen", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--target", "embedded-c",
+              "-o", str(tmp_path / "x"))
+    assert r.returncode == 1 and "error[EC001]" in r.stderr and "Tables.mo:" in r.stderr, r.stderr
+    assert not (tmp_path / "x").exists()
 
 
 INIT_HARNESS = r"""
 #include <stdio.h>
-#include "InitialSteady.h"
+#include "MODEL.h"
 
 int main(void)
 {
-    double x[InitialSteady_NX], u[1], p[InitialSteady_NP], t = 0.0;
-    const char *message = 0;
+    MODEL_state s;
     int k;
-    InitialSteady_start(x);
-    InitialSteady_default_parameters(p);
-    if (InitialSteady_initialize(0.0, x, u, p, &message)) {
-        printf("error %s\n", message);
+    if (MODEL_init(&s, 0.0, 0)) {
+        printf("error %s\n", s.message);
         return 1;
     }
-    printf("%.17g %.17g\n", x[0], x[1]);
-    for (k = 0; k < 1000; ++k) InitialSteady_step_rk4(&t, x, u, p, 0.001);
-    printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
+    printf("%.17g %.17g\n", s.v[MODEL_VR_X], s.v[MODEL_VR_X + 1]);
+    for (k = 0; k < 1000; ++k) MODEL_step_rk4(&s, 0.001);
+    printf("%.17g %.17g %.17g\n", s.v[MODEL_VR_TIME], s.v[MODEL_VR_X], s.v[MODEL_VR_X + 1]);
+    /* Another start value of the fixed y: reset, change, initialize. */
+    MODEL_reset(&s, 0.0);
+    s.v[MODEL_VR_X + 1] = 3.0;
+    if (MODEL_initialize(&s)) return 1;
+    printf("%.17g %.17g\n", s.v[MODEL_VR_X], s.v[MODEL_VR_X + 1]);
     return 0;
 }
 """
 
 
 def test_initial_equations_are_solved(tmp_path):
-    """InitialSteady_initialize solves der(x) = 0 for x (not fixed): x0 =
-    a y0 / k = 0.5; RK4 from there follows the closed form."""
-    import math
-
+    """M_init solves der(x) = 0 for x (not fixed): x0 = a y0 / k = 0.5;
+    RK4 from there follows the closed form. After M_reset a changed start
+    value of the fixed y is kept and x0 follows it."""
     out = generate(tmp_path, "InitialSteady.mo", "embedded-c")
-    (out / "main.c").write_text(INIT_HARNESS)
-    exe = out / "init"
-    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "InitialSteady.c"), str(out / "main.c"),
-                        "-lm", "-o", str(exe)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "InitialSteady", INIT_HARNESS, "init")
     r = subprocess.run([str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    first, last = [list(map(float, line.split())) for line in r.stdout.strip().splitlines()]
+    first, last, again = [list(map(float, line.split())) for line in r.stdout.strip().splitlines()]
     assert first == [pytest.approx(0.5, abs=1e-13), 1.0]
     t, x, y = last
     assert t == pytest.approx(1.0, abs=1e-12)
     assert x == pytest.approx(math.exp(-1) - 0.5 * math.exp(-2), rel=1e-10)
     assert y == pytest.approx(math.exp(-1), rel=1e-10)
+    assert again == [pytest.approx(1.5, abs=1e-12), 3.0]
 
 
-EVENTS_HARNESS = r"""
+def test_bouncing_ball_events_are_located(tmp_path):
+    """Zero crossings in fixed-step C: the bounces of h < 0 end the steps
+    at the closed-form times, where reinit sets v = -e pre(v): the state
+    at the stop time is the closed form's."""
+    out = generate(tmp_path, "BouncingBall.mo", "embedded-c")
+    exe = compile_c(out, "BouncingBall", SIM_HARNESS, "sim")
+    # Two bounces; after each, h < 0 becomes false again as soon as h is
+    # above zero (the step after the bounce ends there too): 4 events.
+    c, events = c_simulate(exe, 0.001, 1.5, 0.5)
+    assert events == 4
+    g, e = 9.81, 0.8
+    t1 = math.sqrt(2 / g)
+    v1 = e * g * t1
+    t2 = t1 + 2 * v1 / g
+    t, h, v = c["time"][-1], c["h"][-1], c["v"][-1]
+    assert t == pytest.approx(1.5, abs=1e-12)
+    # Each bounce is located where the indicator shifted by its 1e-10
+    # hysteresis crosses (h = -1e-10, about 3e-11 s late): v is off by
+    # about g 3e-11 per bounce, RK4 is exact on the parabolas.
+    assert h == pytest.approx(e * v1 * (1.5 - t2) - 0.5 * g * (1.5 - t2) ** 2, abs=1e-9)
+    assert v == pytest.approx(e * v1 - g * (1.5 - t2), abs=1e-9)
+
+
+LOCATE_HARNESS = r"""
 #include <stdio.h>
-#include "BouncingBall.h"
+#include "MODEL.h"
 
-/* RK4 steps of 1 ms with event location to t = 1.5; prints each event
-   (time, h, v), then the final (t, h, v). */
+/* RK4 steps of 1 ms to t = 2.5; prints (t, h, v, bounces, vImpact) after
+   every step that ended at an event where bounces changed. */
 int main(void)
 {
-    double x[BouncingBall_NX], u[1], p[BouncingBall_NP], t = 0.0;
-    int cond[BouncingBall_NB];
-    const char *message = 0;
-    int s;
-    BouncingBall_start(x);
-    BouncingBall_default_parameters(p);
-    if (BouncingBall_initialize(0.0, x, u, p, &message)) return 1;
-    BouncingBall_conditions(t, x, u, p, cond);
-    while (t < 1.5 - 1e-12) {
-        const double h = t + 0.001 > 1.5 ? 1.5 - t : 0.001;
-        s = BouncingBall_step_rk4_events(&t, x, u, p, h, cond, &message);
-        if (s & (BouncingBall_TERMINATE | BouncingBall_ASSERT)) return 3;
-        if (s & BouncingBall_FIRED) printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
+    MODEL_state s;
+    int status;
+    double before;
+    if (MODEL_init(&s, 0.0, 0)) return 1;
+    while (s.v[MODEL_VR_TIME] < 2.5 - 1e-12) {
+        const double t = s.v[MODEL_VR_TIME];
+        before = s.v[MODEL_VR_D];
+        status = MODEL_step_rk4(&s, t + 0.001 > 2.5 ? 2.5 - t : 0.001);
+        if (status & (MODEL_TERMINATE | MODEL_ASSERT)) return 3;
+        if ((status & MODEL_EVENT) && s.v[MODEL_VR_D] != before)
+            printf("%.17g %.17g %.17g %.17g %.17g\n", s.v[MODEL_VR_TIME], s.v[MODEL_VR_X], s.v[MODEL_VR_X + 1],
+                   s.v[MODEL_VR_D], s.v[MODEL_VR_D + 1]);
     }
-    printf("%.17g %.17g %.17g\n", t, x[0], x[1]);
     return 0;
 }
 """
 
 
-def test_bouncing_ball_events_are_located(tmp_path):
-    """Zero crossings in fixed-step C (issue 7): the bounces of h < 0 are
-    located by bisection to the closed-form times (1e-9), and reinit sets
-    v = -e pre(v) there."""
-    import math
-
-    out = generate(tmp_path, "BouncingBall.mo", "embedded-c")
-    (out / "main.c").write_text(EVENTS_HARNESS)
-    exe = out / "events"
-    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "BouncingBall.c"), str(out / "main.c"),
-                        "-lm", "-o", str(exe)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+def test_bouncing_ball_with_a_counter(tmp_path):
+    """BouncingCounter: the `when h < 0` reinits v and assigns the
+    discretes bounces = pre(bounces) + 1 and vImpact = -pre(v) at each
+    located bounce (closed-form times and speeds, 1e-9), and the whole
+    run matches `causa simulate` within the RK4 step-size study."""
+    out = generate(tmp_path, "BouncingCounter.mo", "embedded-c")
+    text = (out / "BouncingCounter.h").read_text()
+    assert "#define BouncingCounter_ND 2" in text and "#define BouncingCounter_NE 1" in text
+    exe = compile_c(out, "BouncingCounter", LOCATE_HARNESS, "locate")
     r = subprocess.run([str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     rows = [list(map(float, line.split())) for line in r.stdout.strip().splitlines()]
-    *events, last = rows
     g, e = 9.81, 0.8
     t1 = math.sqrt(2 / g)
-    v1 = e * g * t1
-    t2 = t1 + 2 * v1 / g
-    assert [ev[0] for ev in events] == [pytest.approx(t1, abs=1e-9), pytest.approx(t2, abs=1e-9)]
-    for (t, h, v), v_expect in zip(events, [v1, e * v1]):
-        assert abs(h) <= 1e-9 and v == pytest.approx(v_expect, rel=1e-9)
-    t, h, v = last
-    assert t == pytest.approx(1.5, abs=1e-12)
-    assert h == pytest.approx(e * v1 * (1.5 - t2) - 0.5 * g * (1.5 - t2) ** 2, rel=1e-9)
+    times = [t1 * (1 + 2 * sum(e**j for j in range(1, k))) for k in range(1, 5)]
+    assert len(rows) == 4
+    for k, (t, h, v, bounces, v_impact) in enumerate(rows):
+        speed = e**k * g * t1
+        assert t == pytest.approx(times[k], abs=1e-9)
+        assert abs(h) <= 1e-9 and v == pytest.approx(e * speed, rel=1e-9)
+        assert bounces == k + 1 and v_impact == pytest.approx(speed, rel=1e-9)
+    sim = compile_c(out, "BouncingCounter", SIM_HARNESS, "sim")
+    err, _, events, c = step_study(sim, "BouncingCounter", ["h", "v", "bounces", "vImpact"], 0.01, 2.5, 0.01)
+    assert events == 8 and c["bounces"][-1] == 4
+    # The trajectories are quadratics, which RK4 integrates exactly: what
+    # is left is the event location (the indicator's 1e-10 hysteresis).
+    assert max(err.values()) <= 1e-8
+
+
+def test_discrete_equation_and_when_counter(tmp_path):
+    """Thermostat: `heating` is a discrete equation with hysteresis through
+    pre(heating), settled by the event iteration at each located crossing
+    of Ton and Toff; `starts` = pre(starts) + 1 counts the switch-ons in
+    `when heating`. RK4 reproduces `causa simulate` within its step-size
+    study, the discretes exactly."""
+    out = generate(tmp_path, "Thermostat.mo", "embedded-c")
+    exe = compile_c(out, "Thermostat", SIM_HARNESS, "sim")
+    err, diff, events, c = step_study(exe, "Thermostat", ["T", "P", "heating", "starts"], 0.05, 10.0, 0.05)
+    assert err["heating"] == 0.0 and err["starts"] == 0.0
+    assert c["starts"][0] == 0 and c["heating"][0] == 0.0 and c["starts"][-1] >= 3
+    assert events >= 2 * c["starts"][-1] - 1
+    assert 0.0 < diff["T"] <= 1e-6
+
+
+def test_sampled_controller(tmp_path):
+    """SampledPI: sample(0, Ts) is a time event every step lands on
+    exactly (k Ts, k = 0 included); the `when` updates the Real, Integer
+    and Boolean discretes once per instant from pre(I); y follows the
+    closed form of the sampled-data loop and `causa simulate` within the
+    RK4 step-size study, even with steps that do not divide Ts."""
+    from test_fmi import sampled_pi_closed_form
+
+    out = generate(tmp_path, "SampledPI.mo", "embedded-c")
+    exe = compile_c(out, "SampledPI", SIM_HARNESS, "sim")
+    names = ["y", "e", "I", "u", "n", "saturated"]
+    for h, dt in [(0.01, 0.01), (0.007, 0.05)]:
+        err, diff, events, c = step_study(exe, "SampledPI", names, h, 3.0, dt)
+        assert events == 30  # the instants after the start's (k = 0, in M_init)
+        assert err["n"] == 0.0 and err["saturated"] == 0.0
+        closed = sampled_pi_closed_form(c["time"])
+        worst = max(abs(y - row[0]) for y, row in zip(c["y"], closed))
+        assert worst <= 2.0 * diff["y"] + 1e-12, (worst, diff["y"])
+        for k in range(len(c["time"])):
+            y, u, i, n, sat = closed[k]
+            assert c["n"][k] == n and c["saturated"][k] == float(sat)
+            assert abs(c["u"][k] - u) <= 1e-9 and abs(c["I"][k] - i) <= 1e-9
+    assert c["n"][-1] == 31
+
+
+def test_pre_of_an_algebraic(tmp_path):
+    """SampledHold: vs = pre(v) of the algebraic v = 2 x is its value
+    before the event (MLS 3.7.5), xs samples x and n counts the instants
+    from k = 0; RK4 is exact here (der(x) = 1, der(y) = xs held)."""
+    out = generate(tmp_path, "SampledHold.mo", "embedded-c")
+    exe = compile_c(out, "SampledHold", SIM_HARNESS, "sim")
+    c, events = c_simulate(exe, 0.01, 1.0, 0.025)
+    assert events == 10
+    for t, x, v, xs, n, vs in zip(c["time"], c["x"], c["v"], c["xs"], c["n"], c["vs"]):
+        k = math.floor(t / 0.1 + 1e-9)
+        assert x == pytest.approx(t, abs=1e-12) and v == pytest.approx(2 * t, abs=1e-12)
+        assert n == k + 1 and xs == pytest.approx(0.1 * k, abs=1e-12) and vs == pytest.approx(0.2 * k, abs=1e-12)
+
+
+def test_rhs_with_discretes_equals_native_at_random_points(tmp_path):
+    """M_rhs reads the discretes d: Thermostat's der(T) depends on the
+    Boolean heating (P = if heating then q else 0), SampledPI's der(y) on
+    the held Real u; at random states, parameters and discretes it equals
+    `causa codegen --eval-rhs` given the same discretes."""
+    rng = np.random.default_rng(12)
+    cases = {
+        "Thermostat": (["T"], ["Tenv", "a", "q", "Ton", "Toff"], ["heating", "starts"]),
+        "SampledPI": (["y"], ["Ts", "Kp", "Ki", "r", "umax"], ["e", "I", "u", "saturated", "n"]),
+    }
+    for fixture, (states, params, discretes) in cases.items():
+        out = generate(tmp_path / fixture, f"{fixture}.mo", "embedded-c")
+        header = (out / f"{fixture}.h").read_text()
+        exe = compile_c(out, fixture, RHS_HARNESS, "rhs")
+        c_names = json.loads(subprocess.run(
+            [str(compile_c(out, fixture, NAMES_HARNESS, "names"))], capture_output=True, text=True,
+            check=True).stdout)
+        assert c_names == {"states": states, "parameters": params, "discretes": discretes}, header
+        points = []
+        for k in range(6):
+            pt = {"time": float(rng.uniform(0, 10))}
+            for n in states + params:
+                pt[n] = float(rng.uniform(0.5, 25.0))
+            for n in discretes:
+                pt[n] = float(k % 2) if n in ("heating", "saturated") else float(rng.uniform(-3, 3))
+            points.append(pt)
+        names, native = native_rhs(tmp_path / fixture, f"{fixture}.mo", points)
+        assert names == states
+        text = "\n".join(" ".join(repr(pt[k]) for k in ["time", *states, *params, *discretes]) for pt in points)
+        r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+        rows = [line.split() for line in r.stdout.splitlines()]
+        assert all(row[0] == "0" for row in rows)
+        c = [[float(v) for v in row[1:]] for row in rows]
+        err = max_relative_error(c, native)
+        print(f"{fixture}: M_rhs vs --eval-rhs with the discretes over {len(points)} points: {err:.2e}")
+        assert err <= 1e-14
+
+
+NAMES_HARNESS = r"""
+#include <stdio.h>
+#include "MODEL.h"
+
+static void list(const char *key, const char *const *names, int last)
+{
+    int i;
+    printf("\"%s\": [", key);
+    for (i = 0; names[i]; ++i) printf("%s\"%s\"", i ? ", " : "", names[i]);
+    printf("]%s", last ? "}\n" : ", ");
+}
+
+int main(void)
+{
+    printf("{");
+    list("states", MODEL_STATE_NAMES, 0);
+    list("parameters", MODEL_PARAMETER_NAMES, 0);
+    list("discretes", MODEL_DISCRETE_NAMES, 1);
+    return 0;
+}
+"""
+
+
+def test_readme_example_compiles_and_runs(tmp_path):
+    """The usage example of the README's code generation section (the C
+    block that includes SampledPI.h) compiles against the generated
+    SampledPI and prints what its comment says: n = 31 instants in 3 s."""
+    readme = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```c\n(.*?)```", readme, re.S)
+    (example,) = [b for b in blocks if '#include "SampledPI.h"' in b]
+    out = generate(tmp_path, "SampledPI.mo", "embedded-c")
+    exe = compile_c(out, "SampledPI", example, "example")
+    r = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    last = r.stdout.strip().splitlines()[-1].split()
+    assert last[0] == "t=3" and last[2] == "n=31", r.stdout
 
 
 LOOP_HARNESS = r"""
 #include <stdio.h>
-#include "AlgebraicLoop.h"
+#include "MODEL.h"
 
 /* Reads (t, x, k) lines; prints the status of M_rhs and M_algebraics,
    der(x) and y. */
 int main(void)
 {
-    double t, x[AlgebraicLoop_NX], u[1], p[AlgebraicLoop_NP], xdot[AlgebraicLoop_NX], z[AlgebraicLoop_NZ];
+    double t, x[MODEL_NX], u[1], p[MODEL_NP], xdot[MODEL_NX], z[MODEL_NZ];
     while (scanf("%lf %lf %lf", &t, &x[0], &p[0]) == 3) {
-        const int s = AlgebraicLoop_rhs(t, x, u, p, xdot);
-        const int s2 = AlgebraicLoop_algebraics(t, x, u, p, z);
+        const int s = MODEL_rhs(t, x, u, p, 0, xdot);
+        const int s2 = MODEL_algebraics(t, x, u, p, 0, z);
         printf("%d %d %.17g %.17g\n", s, s2, xdot[0], z[0]);
     }
     return 0;
@@ -235,11 +503,7 @@ def test_algebraic_loop_is_solved_by_newton(tmp_path):
     gives y and der(x) = -k y to 1e-12; where the loop has no finite
     solution (x = NaN) M_rhs and M_algebraics return 1."""
     out = generate(tmp_path, "AlgebraicLoop.mo", "embedded-c")
-    (out / "main.c").write_text(LOOP_HARNESS)
-    exe = out / "loop"
-    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "AlgebraicLoop.c"), str(out / "main.c"),
-                        "-lm", "-o", str(exe)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "AlgebraicLoop", LOOP_HARNESS, "loop")
     rng = np.random.default_rng(7)
     ys = rng.uniform(-5.0, 5.0, 5)
     ks = rng.uniform(0.5, 2.0, 5)
@@ -262,18 +526,18 @@ def test_algebraic_loop_is_solved_by_newton(tmp_path):
 
 RESIDUAL_HARNESS = r"""
 #include <stdio.h>
-#include "AlgebraicLoop.h"
+#include "MODEL.h"
 
 /* Reads x, xdot, y; prints F(0, x, xdot, y) (M_NX + M_NR rows). */
 int main(void)
 {
-    double x[AlgebraicLoop_NX], xdot[AlgebraicLoop_NX], y[AlgebraicLoop_NR], u[1], p[AlgebraicLoop_NP];
-    double r[AlgebraicLoop_NX + AlgebraicLoop_NR];
+    double x[MODEL_NX], xdot[MODEL_NX], y[MODEL_NR], u[1], p[MODEL_NP];
+    double r[MODEL_NX + MODEL_NR];
     int i;
-    AlgebraicLoop_default_parameters(p);
+    MODEL_default_parameters(p);
     if (scanf("%lf %lf %lf", &x[0], &xdot[0], &y[0]) != 3) return 2;
-    if (AlgebraicLoop_residual(0.0, x, xdot, y, u, p, r)) return 3;
-    for (i = 0; i < AlgebraicLoop_NX + AlgebraicLoop_NR; ++i) printf("%.17g ", r[i]);
+    if (MODEL_residual(0.0, x, xdot, y, u, p, 0, r)) return 3;
+    for (i = 0; i < MODEL_NX + MODEL_NR; ++i) printf("%.17g ", r[i]);
     printf("\n");
     return 0;
 }
@@ -284,8 +548,6 @@ def test_residual_form_equals_the_solver_ir(tmp_path):
     """M_residual is the Solver IR's residual form F(t, x, xdot, y_r) (the
     function `causa codegen --time-rhs` times for a model with algebraic
     loops): the same rows and unknowns, equal values at its point."""
-    import json
-
     r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--time-rhs", "10")
     assert r.returncode == 0, r.stderr
     native = json.loads(r.stdout)
@@ -293,11 +555,7 @@ def test_residual_form_equals_the_solver_ir(tmp_path):
     assert native["ns_per_call"]["interpreter"] > 0
     out = generate(tmp_path, "AlgebraicLoop.mo", "embedded-c")
     assert '"y",' in (out / "AlgebraicLoop.c").read_text()
-    (out / "main.c").write_text(RESIDUAL_HARNESS)
-    exe = out / "residual"
-    r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), str(out / "AlgebraicLoop.c"), str(out / "main.c"),
-                        "-lm", "-o", str(exe)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "AlgebraicLoop", RESIDUAL_HARNESS, "residual")
     pt = native["point"]
     text = f"{pt['x'][0]!r} {pt['xdot'][0]!r} {pt['y'][0]!r}"
     r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
