@@ -15,9 +15,9 @@ consumer's check:
       simulates itself (M_init, fixed RK4 steps with events) and matches
       `causa simulate` at its output points within --sim-tol of each
       series' range (or `causa simulate --tolerance 1e-10`) at some step
-      size down to the output interval / 256; it fails when the step has
-      converged (halving it changes the result by less than a tenth of
-      that) and still does not match; a model neither matched nor
+      size down to the output interval / 114; it fails when the step has
+      converged (dividing it by 1.7 changes the result by less than a
+      tenth of that) and still does not match; a model neither matched nor
       converged (stiff for an explicit fixed step) is noted, not decided
       by it);
   fmi2, fmi3
@@ -329,11 +329,11 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     against `causa simulate` at its output points (states and discretes,
     within tol of each series' range; when they differ, against `causa
     simulate --tolerance 1e-10` too: the native result's own error at the
-    experiment's tolerance may exceed tol), at h and h/2 from h = the
-    output interval / 8, halved at most four times: the finer result
-    matches (pass), or the two differ by less than tol / 10 (the fixed
-    step's error is then about that: converged) and the finer one does not
-    match (fail). Returns (ok, detail): ok None when no step size decided
+    experiment's tolerance may exceed tol), at h and h/1.7 from h = the
+    output interval / 8, divided by 1.7 at most four more times: the finer
+    result matches (pass), or the two differ by less than tol / 10 (the
+    fixed step's error is then about that: converged) and the finer one
+    does not match (fail). Returns (ok, detail): ok None when no step size decided
     (a stiff model for an explicit fixed step, or one slower than
     `timeout`)."""
     (out / "sim.c").write_text(C_SIM.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
@@ -348,18 +348,23 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     # rows between the output points).
     steps = collections.Counter(round(b - a, 12) for a, b in zip(times[:200], times[1:201]) if b > a)
     dt = steps.most_common(1)[0][0] if steps else stop
+    # Successive step sizes in the ratio 1.7, not 2: the last step before
+    # a located event (shortened to end there) then differs between the
+    # two (with halved steps on the output grid it is often the same
+    # step, whose error the comparison would not see).
+    ratio = 1.7
     h = dt / 8
     fine = c_simulate(exe, h, stop, dt, timeout)
     why = ""
     for _ in range(5):
-        coarse, fine = fine, c_simulate(exe, h / 2, stop, dt, timeout)
+        coarse, fine = fine, c_simulate(exe, h / ratio, stop, dt, timeout)
         if isinstance(coarse, str) or isinstance(fine, str):
             why = coarse if isinstance(coarse, str) else fine
             if why.startswith("exit 3"):
                 return False, "M_init: " + why
             if why.startswith("over"):
                 break  # a smaller step only takes longer
-            h /= 2
+            h /= ratio
             continue
         names = [n for n in fine if n != "time"]
         study, _ = compare_results(coarse, fine, names, tol)
@@ -371,13 +376,14 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
             w2, c2 = compare_results(fine, tight().columns(names), names, tol)
             if c2 and w2 < worst:
                 worst, against = w2, "causa simulate --tolerance 1e-10"
-        detail = f"RK4 h = {h / 2:.3g}: max {worst:.2e} of range vs {against} ({compared} values; h vs h/2 {study:.1e})"
+        detail = (f"RK4 h = {h / ratio:.3g}: max {worst:.2e} of range vs {against} ({compared} values; "
+                  f"h vs h/{ratio} {study:.1e})")
         if worst <= tol:
             return True, detail
         if study <= tol / 10:
             return False, detail
-        why = f"h {h:.3g} vs h/2 differ by {study:.2e} of range, {worst:.2e} from {against}"
-        h /= 2
+        why = f"h {h:.3g} vs h/{ratio} differ by {study:.2e} of range, {worst:.2e} from {against}"
+        h /= ratio
     return None, f"the fixed step did not converge down to h = {h:.3g} ({why})"
 
 

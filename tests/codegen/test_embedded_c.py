@@ -153,14 +153,16 @@ def deviation(result, ref, names):
 
 
 def step_study(exe, fixture, names, h, stop, dt, floor=1e-8):
-    """RK4 at h and h/2 against `causa simulate --tolerance 1e-10`: the
-    error at h is bounded by the step-size study, |c(h) - exact| ~ 16/15
-    |c(h) - c(h/2)| for a 4th-order method (2x that, plus `floor` for the
-    reference's own error at rtol 1e-10, is asserted), and halving the
-    step does not increase it. Returns (error at h, |c(h) - c(h/2)|,
-    events) per name."""
+    """RK4 at h and h/1.7 against `causa simulate --tolerance 1e-10`: the
+    error at h is bounded by the step-size study, |c(h) - exact| ~ r^4 /
+    (r^4 - 1) |c(h) - c(h/r)| = 1.14 |c(h) - c(h/r)| for a 4th-order
+    method and r = 1.7 (2x that, plus `floor` for the reference's own
+    error at rtol 1e-10, is asserted), and the smaller step does not
+    increase it. The ratio is not 2 so that the step shortened to end at
+    an event differs between the two runs. Returns (error at h, |c(h) -
+    c(h/r)|, events, c(h)) per name."""
     c1, ev1 = c_simulate(exe, h, stop, dt)
-    c2, ev2 = c_simulate(exe, h / 2, stop, dt)
+    c2, ev2 = c_simulate(exe, h / 1.7, stop, dt)
     assert ev1 == ev2 and len(c1["time"]) == len(c2["time"])
     ref = native_series(fixture, names)
     err1, compared = deviation(c1, ref, names)
@@ -172,7 +174,7 @@ def step_study(exe, fixture, names, h, stop, dt, floor=1e-8):
         assert err1[n] <= 2.0 * diff[n] + floor * scale, (n, err1[n], diff[n])
         assert err2[n] <= err1[n] + floor * scale, (n, err2[n], err1[n])
     print(f"{fixture}: RK4 h = {h}: max |c - native| {max(err1.values()):.2e}, "
-          f"|c(h) - c(h/2)| {max(diff.values()):.2e}, {ev1} events")
+          f"|c(h) - c(h/1.7)| {max(diff.values()):.2e}, {ev1} events")
     return err1, diff, ev1, c1
 
 

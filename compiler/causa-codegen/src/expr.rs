@@ -985,6 +985,11 @@ impl Printer {
         // Julia's `&`/`|` need parenthesised comparisons.
         let (lmin, rmin) = if self.d == Julia && matches!(bin, Bin::And | Bin::Or) {
             (ATOM, ATOM)
+        } else if self.d == C && bin == Bin::Or {
+            // `a && b || c` is C's precedence, but gcc's -Wparentheses
+            // (in -Wall) asks for `(a && b) || c`: the embedded-c target
+            // compiles with -Werror.
+            (AND + 1, AND + 1)
         } else {
             (lmin, rmin)
         };
@@ -1541,6 +1546,18 @@ mod tests {
             "a / (b * c)",
             "symbols print by identifier"
         );
+        // An `and` under an `or`: parenthesised in C only (gcc's
+        // -Wparentheses), where the precedence alone would not need it.
+        let e = b(
+            Bin::Or,
+            b(Bin::And, v("a"), v("b")),
+            b(Bin::And, v("c"), v("d")),
+        );
+        assert_eq!(print(&e, Dialect::C), "(a && b) || (c && d)");
+        assert_eq!(print(&e, Dialect::Js), "a && b || c && d");
+        assert_eq!(print(&e, Dialect::Python), "a and b or c and d");
+        let e = b(Bin::And, b(Bin::Or, v("a"), v("b")), v("c"));
+        assert_eq!(print(&e, Dialect::C), "(a || b) && c");
     }
 
     #[test]
