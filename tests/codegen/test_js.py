@@ -693,3 +693,89 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
         v = dict(zip(names, d))
         rows = ref[round(t, 9)]
         assert any(abs(r["x"] - x) <= 1e-8 and all(abs(r[n] - v[n]) <= 1e-8 for n in names) for r in rows), (t, x, v, rows)
+
+
+FAST_RAMP = """
+model FastRamp "A ramp that starts at each state event of a 1e-8 s period (as the MSL's TrapezoidVoltage)"
+  parameter Real period = 1e-8;
+  parameter Real rising = 1.3e-10;
+  discrete Real T0(start = 0, fixed = true);
+  Integer count(start = 0, fixed = true);
+  Real x(start = 0, fixed = true);
+  Real y;
+equation
+  when integer(time / period + 0.35) > pre(count) then
+    count = pre(count) + 1;
+    T0 = time;
+  end when;
+  y = if time < T0 + rising then (time - T0) / rising else 1;
+  der(x) = (y - x) / 1e-9;
+end FastRamp;
+"""
+
+
+def test_events_and_steps_of_a_fast_model(tmp_path):
+    """A run of 5e-8 s: the event times (T0) are located to causa-sim's
+    1e-13 (the Illinois method; bisection to an absolute 1e-12 left them up
+    to 6e-13 s late, and the ramp that starts at them 3e-3 of its range
+    off), and a step that ends within rounding of an output time is the
+    only one that reaches it (an absolute 1e-12 took a step ending 1e-12 s
+    short for one that reached it: x was 5 % off at 3e-11 s); every state
+    and algebraic equals `causa simulate` (both at rtol 1e-10) within 1e-3
+    of its range at every output point."""
+    src, mod = generate_text(tmp_path, "FastRamp", FAST_RAMP)
+    got = node(mod, """
+const sim = m.simulate({ t1: 5e-8, interval: 7e-11, rtol: 1e-10, atol: 1e-12 });
+const p = m.defaultParameters();
+const z = sim.time.map((t, k) => m.algebraics(t, sim.x[k], [], p, sim.d[k]));
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), y: z.map((v) => v[m.ALGEBRAICS.indexOf("y")]),
+  T0: sim.d.map((d) => d[m.DISCRETES.indexOf("T0")]), events: sim.events }));
+""")
+    events = sorted(set(got["T0"]) - {0.0})
+    assert len(events) == 5, events
+    for k, te in enumerate(events):
+        assert abs(te - (k + 0.65) * 1e-8) <= 1e-13, (k, te)
+    r = causa("simulate", str(src), "--tolerance", "1e-10", "--stop", "5e-8", "--interval", "7e-11")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        v = dict(zip(header, map(float, row)))
+        ref.setdefault(round(v["time"] * 1e14), []).append(v)
+    assert len(got["time"]) == 716, len(got["time"])  # 715 of the grid and the stop time
+    for t, x, y in zip(got["time"], got["x"], got["y"]):
+        near = ref[round(t * 1e14)]
+        assert any(abs(v["x"] - x) <= 1e-3 and abs(v["y"] - y) <= 1e-3 for v in near), (t, x, y, near)
+
+
+OSCILLATOR = """
+model Oscillator "x'' = -x from x = 1: x = cos(time)"
+  Real x(start = 1, fixed = true);
+  Real v(start = 0, fixed = true);
+equation
+  der(x) = v;
+  der(v) = -x;
+end Oscillator;
+"""
+
+
+def test_output_points_are_interpolated(tmp_path):
+    """Dormand-Prince's steps are not capped by the output interval: the
+    100001 points of 10 s at 1e-4 come from its continuous extension (4th
+    order, as causa-sim's dense output) in a few hundred steps, each equal
+    to the closed form to 1e-8 (the steps ended at every output point
+    before: 100000 steps, DCPM_Cooling's page timed out in the browser)."""
+    _, mod = generate_text(tmp_path, "Oscillator", OSCILLATOR)
+    got = node(mod, """
+const sim = m.simulate({ t1: 10, interval: 1e-4, rtol: 1e-10, atol: 1e-12 });
+let worst = 0;
+sim.time.forEach((t, k) => {
+  worst = Math.max(worst, Math.abs(sim.x[k][0] - Math.cos(t)), Math.abs(sim.x[k][1] + Math.sin(t)));
+});
+console.log(JSON.stringify({ n: sim.time.length, last: sim.time[sim.time.length - 1], steps: sim.steps, worst,
+  method: sim.method }));
+""")
+    assert got["n"] == 100001 and got["last"] == 10, got
+    assert got["method"] == "dp45" and 10 < got["steps"] < 2000, got
+    assert got["worst"] <= 1e-8, got
