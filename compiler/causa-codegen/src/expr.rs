@@ -997,6 +997,28 @@ impl Printer {
         use Builtin::*;
         use Dialect::*;
         let refs: Vec<&Expr> = args.iter().collect();
+        // The Python targets' event iteration (context 1.8): `sample(start,
+        // interval)` is `_sample(_te, start, interval)`, true in the event
+        // iteration at an instant start + k interval (`_te`, NaN outside
+        // one; MLS 16.5.1), and `initial()` is `_initial` (MLS 3.7.5); the
+        // templates define `_sample` and bind `_te` and `_initial`.
+        if matches!(self.d, Python | Casadi | Sympy | Jax) {
+            match f {
+                Sample => {
+                    self.out.push_str("_sample(_te, ");
+                    self.expr(&args[0], 0);
+                    self.out.push_str(", ");
+                    self.expr(&args[1], 0);
+                    self.out.push(')');
+                    return;
+                }
+                Initial => {
+                    self.out.push_str("_initial");
+                    return;
+                }
+                _ => {}
+            }
+        }
         let name: String = match self.d {
             Python => match f {
                 Abs => "abs".into(),
