@@ -65,6 +65,8 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TARGETS = ["casadi-mx", "casadi-sx", "sympy", "jax", "onnx", "js", "embedded-c",
            "fmi2", "fmi3", "html", "base-modelica", "dae-modelica", "julia-mtk"]
+# The targets whose modules have the event iteration (update; context 1.8).
+EVENT_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax"}
 RHS_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax", "onnx", "js", "embedded-c"}
 
 
@@ -118,44 +120,127 @@ def vectors(meta, pt):
     return ([pt[n] for n in meta["states"]], [pt[n] for n in meta["inputs"]], [pt[n] for n in meta["parameters"]])
 
 
-def rhs_casadi(out, ident, meta, points):
-    mod = load_module(out / f"{ident}.py", f"b_{ident}_{out.name.replace('-', '_')}")
+def discrete_vector(meta, pt):
+    """d in DISCRETES order: the point's values (the discretes' start values
+    unless the point gives others)."""
+    return [pt.get(n, meta["values"].get(n, 0.0)) for n in meta.get("discretes", [])]
+
+
+def python_module(out, ident, target):
+    return load_module(out / f"{ident}.py", f"b_{ident}_{target.replace('-', '_')}")
+
+
+def rhs_casadi(out, ident, meta, points, target="casadi-mx"):
+    mod = python_module(out, ident, target)
     if not hasattr(mod, "f"):
         return None  # an implicit DAE: F only
     import numpy as np
     res = []
+    names = mod.f.name_in()
     for pt in points:
         x, u, p = vectors(meta, pt)
-        args = [x, u, p] + ([pt["time"]] if mod.f.n_in() == 4 else [])
-        res.append(np.array(mod.f(*args)).ravel().tolist())
+        given = {"x": x, "u": u, "p": p, "t": pt["time"], "d": discrete_vector(meta, pt)}
+        res.append(np.array(mod.f(*[given[n] for n in names])).ravel().tolist())
     return res
 
 
-def rhs_sympy(out, ident, meta, points):
-    mod = load_module(out / f"{ident}.py", f"b_{ident}_sympy")
+def rhs_sympy(out, ident, meta, points, target="sympy"):
+    mod = python_module(out, ident, target)
     m = mod.Model()
     f = m.lambdify()
     import inspect
-    uses_t = len(inspect.signature(f).parameters) == 4
+    # f(x, u, p[, t][, d]): lambdify names list arguments by dummies.
+    has_d = bool(getattr(mod, "DISCRETES", []))
+    uses_t = len(inspect.signature(f).parameters) - 3 - has_d == 1
     res = []
     for pt in points:
         x, u, p = vectors(meta, pt)
-        args = [x, u, p] + ([pt["time"]] if uses_t else [])
+        args = [x, u, p] + ([pt["time"]] if uses_t else []) + ([discrete_vector(meta, pt)] if has_d else [])
         res.append([float(v) for v in f(*args)])
     return res
 
 
-def rhs_jax(out, ident, meta, points):
+def rhs_jax(out, ident, meta, points, target="jax"):
     import jax
     jax.config.update("jax_enable_x64", True)
     import numpy as np
-    mod = load_module(out / f"{ident}.py", f"b_{ident}_jax")
+    mod = python_module(out, ident, target)
     res = []
     for pt in points:
         x, u, p = vectors(meta, pt)
-        y = mod.ode_fn(pt["time"], np.array(x, dtype=float), (np.array(p, dtype=float), np.array(u, dtype=float)))
+        args = (np.array(p, dtype=float), np.array(u, dtype=float))
+        if getattr(mod, "DISCRETES", []):
+            args += (np.array(discrete_vector(meta, pt), dtype=float),)
+        y = mod.ode_fn(pt["time"], np.array(x, dtype=float), args)
         res.append(np.asarray(y, dtype=float).ravel().tolist())
     return res
+
+
+def check_events(out, ident, target, native):
+    """The emitted event iteration against `causa simulate` (MLS 8.6): at the
+    start, initial_discretes (and the event iteration at a sample(...)
+    instant there) gives the discretes of the result's last row at t0; at
+    the result's first event after t0 (a time given twice: the values
+    before and after it), update from the values before it, with the `when`
+    conditions of the output point before it (the discretes of the event's
+    left side), gives the states and discretes after it. Returns (ok,
+    detail), or None when the module has no events or the result none."""
+    import numpy as np
+    mod = python_module(out, ident, target)
+    if not hasattr(mod, "update") or native is None:
+        return None
+    if target == "jax":
+        import jax
+        jax.config.update("jax_enable_x64", True)
+    names = list(mod.STATES) + list(mod.DISCRETES)
+    cols = native.columns(names)
+    if any(n not in cols for n in names):
+        return False, "causa simulate's result lacks " + next(n for n in names if n not in cols)
+    times = list(cols["time"])
+    if not times:
+        return None
+    u = [mod.INPUT_START[n] for n in mod.INPUTS]
+    p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    ns = len(mod.STATES)
+
+    def row(k):
+        return np.array([cols[n][k] for n in mod.STATES]), np.array([cols[n][k] for n in mod.DISCRETES])
+
+    def worst(a, b):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        return float(np.max(np.abs(a - b) / (1 + np.abs(b)), initial=0.0))
+
+    t0 = times[0]
+    last0 = max(k for k, t in enumerate(times) if t == t0)
+    x0, d_ref = row(last0)
+    x, d, status = mod.initial_discretes(t0, row(0)[0], u, p)
+    if int(status) != 0:
+        return False, f"initial_discretes: status {int(status)}"
+    if bool(mod.is_time_event(t0, x, d, u, p)):
+        x, d, _c, status = mod.update(t0, x, d, u, p, mod.conditions(t0, x, d, u, p), True)
+        if int(status) != 0:
+            return False, f"the event iteration at t0: status {int(status)}"
+    e0 = worst(np.append(x, d), np.append(x0, d_ref))
+    detail = f"initial discretes {e0:.1e}"
+    if e0 > 1e-6:
+        return False, detail
+    event = next((k for k in range(last0 + 1, len(times) - 1) if times[k + 1] == times[k]), None)
+    if event is None:
+        return True, detail + "; no event after t0"
+    te = times[event]
+    after = max(k for k in range(event, len(times)) if times[k] == te)
+    xb, db = row(event)
+    xa, da = row(after)
+    xp, _ = row(event - 1)
+    cond = mod.conditions(times[event - 1], xp, db, u, p)
+    time_event = bool(mod.is_time_event(te, xb, db, u, p))
+    xn, dn, _c, status = mod.update(te, xb, db, u, p, cond, time_event)
+    if int(status) != 0:
+        return False, detail + f"; the event iteration at t = {te}: status {int(status)}"
+    e1 = worst(np.append(xn, dn), np.append(xa, da))
+    kind = "time" if time_event else "state"
+    detail += f"; the first event ({kind}, t = {te:.6g}) {e1:.1e}"
+    return e1 <= 1e-6, detail
 
 
 def rhs_onnx(out, ident, meta, points):
@@ -224,7 +309,7 @@ def rhs_c(out, ident, meta, points):
     return [[float(v) for v in line.split()] for line in r.stdout.strip().splitlines()]
 
 
-RHS = {"casadi-mx": rhs_casadi, "casadi-sx": rhs_casadi, "sympy": rhs_sympy, "jax": rhs_jax,
+RHS = {"casadi-mx": rhs_casadi, "casadi-sx": lambda *a: rhs_casadi(*a, target="casadi-sx"), "sympy": rhs_sympy, "jax": rhs_jax,
        "onnx": rhs_onnx, "js": rhs_js, "embedded-c": rhs_c}
 
 
@@ -233,8 +318,9 @@ def metadata(out, target, ident):
     if target in ("casadi-mx", "casadi-sx", "sympy", "jax"):
         mod = load_module(out / f"{ident}.py", f"m_{ident}_{target.replace('-', '_')}")
         return {"states": list(mod.STATES), "inputs": list(mod.INPUTS), "parameters": list(mod.PARAMETERS),
+                "discretes": list(getattr(mod, "DISCRETES", [])),
                 "values": {**{n: mod.START.get(n) for n in mod.STATES}, **{n: mod.INPUT_START.get(n) for n in mod.INPUTS},
-                           **dict(mod.PARAMETER_VALUES)}}
+                           **dict(mod.PARAMETER_VALUES), **dict(getattr(mod, "DISCRETE_START", {}))}}
     if target == "onnx":
         import onnx
         m = onnx.load(str(out / f"{ident}.onnx"))
@@ -305,6 +391,10 @@ def points_for(meta, model):
         pert[n] = base[n] * (1 + rng.uniform(-0.05, 0.05)) + rng.uniform(-0.01, 0.01)
     for n in meta["parameters"]:
         pert[n] = base[n] * (1 + rng.uniform(-0.02, 0.02))
+    # The discretes (Python targets, template context 1.8) at their start
+    # values in both points: an argument of the right-hand side.
+    for n in meta.get("discretes", []):
+        pert[n] = base[n]
     return [base, pert]
 
 
@@ -757,7 +847,13 @@ def main():
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
                     elif not meta["states"]:
-                        rec.update(check="unchecked", detail="no states: no right-hand side")
+                        ev = check_events(out, ident, target, native_sim) if target in EVENT_TARGETS else None
+                        if ev is None:
+                            rec.update(check="unchecked", detail="no states: no right-hand side")
+                        else:
+                            # A discrete-time model: its event iteration is the check.
+                            rec.update(check="pass" if ev[0] else "fail", events="pass" if ev[0] else "fail",
+                                       detail="no states; events: " + ev[1])
                     else:
                         got = RHS[target](out, ident, meta, pts)
                         if got is None:
@@ -766,6 +862,17 @@ def main():
                             err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
+                            if target in EVENT_TARGETS:
+                                # The event iteration against causa simulate.
+                                ev = check_events(out, ident, target, native_sim)
+                                if ev is not None:
+                                    ok, why = ev
+                                    rec["events"] = "pass" if ok else "fail"
+                                    rec["detail"] += "; events: " + why
+                                    if not ok:
+                                        rec["check"] = "fail"
+                                elif native_sim is None:
+                                    rec["events"] = "unchecked"
                 elif target in ("html", "base-modelica", "dae-modelica") and native_sim is None:
                     rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
@@ -806,13 +913,18 @@ def main():
         if o["status"] == "emitted":
             c["emitted"] += 1
             c[o["check"]] += 1
+            if "events" in o:
+                c["ev_" + o["events"]] += 1
         else:
             c[o["status"]] += 1
     print(f"\n{len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
           "their simulation-based checks are unchecked); per target:\n")
-    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5}")
+    # ev: of the passes and fails, the models whose event iteration
+    # (update, initial_discretes) was checked against causa simulate.
+    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5} {'ev-ok':>5} {'ev-bad':>6}")
     for t, c in table.items():
-        print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}")
+        print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}"
+              f" {c['ev_pass']:>5} {c['ev_fail']:>6}")
     reasons = collections.Counter()
     for o in outcomes:
         if o["status"] == "refused":

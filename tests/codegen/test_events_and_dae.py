@@ -75,8 +75,10 @@ def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):
+    # onnx (a dataflow graph of der(x)) has neither events nor loops; the
+    # Python targets express both (test_hybrid.py).
     for fixture, code in [("BouncingBall.mo", "EC001"), ("AlgebraicLoop.mo", "EC002")]:
-        for target in ["jax", "sympy"]:
+        for target in ["onnx"]:
             r = causa("codegen", str(FIXTURES / fixture), "--target", target, "-o", str(tmp_path / target))
             assert r.returncode == 1, r.stderr
             assert f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr

@@ -134,16 +134,19 @@ fn codes_of(path: &str, target: &str) -> Vec<&'static str> {
 
 #[test]
 fn targets_without_events_refuse_when_equations() {
-    // BouncingBall has `when h < 0 then reinit(v, ...)`: the ODE-only
-    // targets refuse it naming the feature (EC001); the zero crossing is
-    // refused too. CasADi and Base Modelica express it.
-    for target in ["jax", "sympy", "julia-mtk", "onnx"] {
+    // BouncingBall has `when h < 0 then reinit(v, ...)`: the targets
+    // without events refuse it naming the feature (EC001); the zero
+    // crossing is refused too. The Python targets (context 1.8: the event
+    // iteration `update`), CasADi and Base Modelica express it.
+    for target in ["julia-mtk", "onnx"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
     for target in [
         "casadi-mx",
         "casadi-sx",
+        "jax",
+        "sympy",
         "base-modelica",
         "fmi2",
         "fmi3",
@@ -161,17 +164,30 @@ fn targets_without_events_refuse_when_equations() {
 }
 
 #[test]
-fn ode_only_targets_refuse_algebraic_loops() {
-    for target in ["jax", "sympy"] {
-        assert_eq!(
-            codes_of("AlgebraicLoop.mo", target),
-            vec!["EC002"],
-            "{target}"
-        );
+fn python_targets_express_discretes_and_samples() {
+    // Thermostat (a Boolean discrete equation with pre, an Integer counted
+    // in a `when`), SampledPI and SampledHold (`sample` time events, pre of
+    // an algebraic): the Python targets take the discretes as an argument
+    // and emit the event iteration (context 1.8); onnx refuses them (EC001).
+    for fixture in ["Thermostat.mo", "SampledPI.mo", "SampledHold.mo"] {
+        for target in ["casadi-mx", "casadi-sx", "jax", "sympy"] {
+            assert_eq!(codes_of(fixture, target), Vec::<&str>::new(), "{fixture} {target}");
+        }
+        assert!(codes_of(fixture, "onnx").contains(&"EC001"), "{fixture} onnx");
     }
-    // js, html, embedded-c and the FMUs solve the loop by Newton's method.
+}
+
+#[test]
+fn ode_only_targets_refuse_algebraic_loops() {
+    // onnx has no iteration for a loop (a dataflow graph of der(x)).
+    assert_eq!(codes_of("AlgebraicLoop.mo", "onnx"), vec!["EC002"]);
+    // The others solve the loop by Newton's method (jax in lax.custom_root,
+    // sympy on its lambdified residual; context 1.8).
     for target in [
         "casadi-mx",
+        "casadi-sx",
+        "jax",
+        "sympy",
         "base-modelica",
         "julia-mtk",
         "js",
