@@ -186,41 +186,48 @@ def check_events(out, ident, target, native):
     left side), gives the states and discretes after it. Returns (ok,
     detail), or None when the module has no events or the result none."""
     import numpy as np
-    mod = python_module(out, ident, target)
-    if not hasattr(mod, "update") or native is None:
-        return None
     if target == "jax":
         import jax
         jax.config.update("jax_enable_x64", True)
-    names = list(mod.STATES) + list(mod.DISCRETES)
-    cols = native.columns(names)
-    if any(n not in cols for n in names):
-        return False, "causa simulate's result lacks " + next(n for n in names if n not in cols)
+    mod = python_module(out, ident, target)
+    if not hasattr(mod, "update") or native is None:
+        return None
+    cols = native.columns(list(mod.STATES) + list(mod.DISCRETES))
+    if any(n not in cols for n in mod.STATES):
+        return False, "causa simulate's result lacks the state " + next(n for n in mod.STATES if n not in cols)
+    # The discretes the result has (not the DAE's auxiliary ones, `$aux0`):
+    # compared; the others are the module's own, held from the start to the
+    # first event.
+    shown = [k for k, n in enumerate(mod.DISCRETES) if n in cols]
     times = list(cols["time"])
     if not times:
         return None
     u = [mod.INPUT_START[n] for n in mod.INPUTS]
     p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
-    ns = len(mod.STATES)
 
-    def row(k):
-        return np.array([cols[n][k] for n in mod.STATES]), np.array([cols[n][k] for n in mod.DISCRETES])
+    def row(k, d_own):
+        d = np.array(d_own, dtype=float)
+        for j in shown:
+            d[j] = cols[mod.DISCRETES[j]][k]
+        return np.array([cols[n][k] for n in mod.STATES]), d
 
-    def worst(a, b):
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    def worst(x, d, k):
+        xr, dr = row(k, d)
+        a = np.append(np.asarray(x, dtype=float), np.asarray(d, dtype=float)[shown])
+        b = np.append(xr, dr[shown])
         return float(np.max(np.abs(a - b) / (1 + np.abs(b)), initial=0.0))
 
     t0 = times[0]
     last0 = max(k for k, t in enumerate(times) if t == t0)
-    x0, d_ref = row(last0)
-    x, d, status = mod.initial_discretes(t0, row(0)[0], u, p)
+    x0 = np.array([cols[n][0] for n in mod.STATES])
+    x, d, status = mod.initial_discretes(t0, x0, u, p)
     if int(status) != 0:
         return False, f"initial_discretes: status {int(status)}"
     if bool(mod.is_time_event(t0, x, d, u, p)):
         x, d, _c, status = mod.update(t0, x, d, u, p, mod.conditions(t0, x, d, u, p), True)
         if int(status) != 0:
             return False, f"the event iteration at t0: status {int(status)}"
-    e0 = worst(np.append(x, d), np.append(x0, d_ref))
+    e0 = worst(x, d, last0)
     detail = f"initial discretes {e0:.1e}"
     if e0 > 1e-6:
         return False, detail
@@ -229,15 +236,14 @@ def check_events(out, ident, target, native):
         return True, detail + "; no event after t0"
     te = times[event]
     after = max(k for k in range(event, len(times)) if times[k] == te)
-    xb, db = row(event)
-    xa, da = row(after)
-    xp, _ = row(event - 1)
+    xb, db = row(event, np.asarray(d, dtype=float))
+    xp, _ = row(event - 1, db)
     cond = mod.conditions(times[event - 1], xp, db, u, p)
     time_event = bool(mod.is_time_event(te, xb, db, u, p))
     xn, dn, _c, status = mod.update(te, xb, db, u, p, cond, time_event)
     if int(status) != 0:
         return False, detail + f"; the event iteration at t = {te}: status {int(status)}"
-    e1 = worst(np.append(xn, dn), np.append(xa, da))
+    e1 = worst(xn, dn, after)
     kind = "time" if time_event else "state"
     detail += f"; the first event ({kind}, t = {te:.6g}) {e1:.1e}"
     return e1 <= 1e-6, detail

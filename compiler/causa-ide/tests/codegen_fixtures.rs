@@ -171,9 +171,16 @@ fn python_targets_express_discretes_and_samples() {
     // and emit the event iteration (context 1.8); onnx refuses them (EC001).
     for fixture in ["Thermostat.mo", "SampledPI.mo", "SampledHold.mo"] {
         for target in ["casadi-mx", "casadi-sx", "jax", "sympy"] {
-            assert_eq!(codes_of(fixture, target), Vec::<&str>::new(), "{fixture} {target}");
+            assert_eq!(
+                codes_of(fixture, target),
+                Vec::<&str>::new(),
+                "{fixture} {target}"
+            );
         }
-        assert!(codes_of(fixture, "onnx").contains(&"EC001"), "{fixture} onnx");
+        assert!(
+            codes_of(fixture, "onnx").contains(&"EC001"),
+            "{fixture} onnx"
+        );
     }
 }
 
