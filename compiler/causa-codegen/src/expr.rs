@@ -1528,6 +1528,28 @@ mod tests {
     }
 
     #[test]
+    fn python_dialects_print_sample_and_initial_for_the_event_iteration() {
+        // Context 1.8: the Python templates define `_sample` and bind `_te`
+        // (the time event being iterated) and `_initial`.
+        let call = |f: Builtin, args: Vec<Expr>| Expr::Call { function: f, args };
+        let n = |value: f64| Expr::Number { value };
+        let s = call(Builtin::Sample, vec![n(0.0), n(0.5)]);
+        let i = call(Builtin::Initial, vec![]);
+        for d in [Dialect::Python, Dialect::Casadi, Dialect::Jax] {
+            assert_eq!(print(&s, d), "_sample(_te, 0.0, 0.5)");
+            assert_eq!(print(&i, d), "_initial");
+        }
+        assert_eq!(
+            print(&s, Dialect::Sympy),
+            "_sample(_te, sp.Integer(0), sp.Rational('0.5'))"
+        );
+        assert_eq!(print(&i, Dialect::Sympy), "_initial");
+        // Others are unchanged.
+        assert_eq!(print(&s, Dialect::C), "causa_sample(_te, 0.0, 0.5)");
+        assert_eq!(print(&i, Dialect::Js), "_initialPhase");
+    }
+
+    #[test]
     fn precedence_inserts_only_needed_parentheses() {
         // a - (b - c), (a - b) - c, -(x^2), (-x)^2, a / (b * c)
         let e = b(Bin::Sub, v("a"), b(Bin::Sub, v("b"), v("c")));
