@@ -1002,6 +1002,28 @@ impl Printer {
         use Builtin::*;
         use Dialect::*;
         let refs: Vec<&Expr> = args.iter().collect();
+        // The Python targets' event iteration (context 1.8): `sample(start,
+        // interval)` is `_sample(_te, start, interval)`, true in the event
+        // iteration at an instant start + k interval (`_te`, NaN outside
+        // one; MLS 16.5.1), and `initial()` is `_initial` (MLS 3.7.5); the
+        // templates define `_sample` and bind `_te` and `_initial`.
+        if matches!(self.d, Python | Casadi | Sympy | Jax) {
+            match f {
+                Sample => {
+                    self.out.push_str("_sample(_te, ");
+                    self.expr(&args[0], 0);
+                    self.out.push_str(", ");
+                    self.expr(&args[1], 0);
+                    self.out.push(')');
+                    return;
+                }
+                Initial => {
+                    self.out.push_str("_initial");
+                    return;
+                }
+                _ => {}
+            }
+        }
         let name: String = match self.d {
             Python => match f {
                 Abs => "abs".into(),
@@ -1508,6 +1530,28 @@ mod tests {
             Ok(None)
         );
         assert!(tangent(&call(Builtin::Sample, vec![n(0.0), n(1.0)]), &has).is_err());
+    }
+
+    #[test]
+    fn python_dialects_print_sample_and_initial_for_the_event_iteration() {
+        // Context 1.8: the Python templates define `_sample` and bind `_te`
+        // (the time event being iterated) and `_initial`.
+        let call = |f: Builtin, args: Vec<Expr>| Expr::Call { function: f, args };
+        let n = |value: f64| Expr::Number { value };
+        let s = call(Builtin::Sample, vec![n(0.0), n(0.5)]);
+        let i = call(Builtin::Initial, vec![]);
+        for d in [Dialect::Python, Dialect::Casadi, Dialect::Jax] {
+            assert_eq!(print(&s, d), "_sample(_te, 0.0, 0.5)");
+            assert_eq!(print(&i, d), "_initial");
+        }
+        assert_eq!(
+            print(&s, Dialect::Sympy),
+            "_sample(_te, sp.Integer(0), sp.Rational('0.5'))"
+        );
+        assert_eq!(print(&i, Dialect::Sympy), "_initial");
+        // Others are unchanged.
+        assert_eq!(print(&s, Dialect::C), "causa_sample(_te, 0.0, 0.5)");
+        assert_eq!(print(&i, Dialect::Js), "_initialPhase");
     }
 
     #[test]
