@@ -111,3 +111,16 @@ def model_of(path):
     if len(classes) > 1 and models:
         return ["--model", models[-1]]
     return []
+
+
+def native_series(fixture, names, tolerance="1e-10"):
+    """`causa simulate` of the fixture: {rounded time: [rows of `names`]}
+    (an event instant has the rows before and after it)."""
+    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance)
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
+    return ref

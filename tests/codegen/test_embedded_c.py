@@ -14,7 +14,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, random_points
+from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, native_series, random_points
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
@@ -120,19 +120,6 @@ def c_simulate(exe, h, stop, dt, method="rk4", inputs=()):
     names = lines[0].split(",")
     rows = [[float(v) for v in line.split(",")] for line in lines[1:-1]]
     return {n: [row[i] for row in rows] for i, n in enumerate(names)}, int(lines[-1].split()[1])
-
-
-def native_series(fixture, names, tolerance="1e-10"):
-    """`causa simulate` of the fixture: {rounded time: [rows of `names`]}
-    (an event instant has the rows before and after it)."""
-    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance)
-    assert r.returncode == 0, r.stderr
-    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
-    header = [h.strip().strip('"') for h in rows[0]]
-    ref = {}
-    for row in rows[1:]:
-        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
-    return ref
 
 
 def deviation(result, ref, names):

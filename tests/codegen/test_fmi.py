@@ -12,7 +12,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs
+from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs, native_series
 
 M_, G_ = 2.496, 9.80665
 KINDS = ["ModelExchange", "CoSimulation"]
@@ -409,20 +409,6 @@ def discrete_fmus(tmp_path_factory):
             d = generate(root / fixture, f"{fixture}.mo", target)
             out[target, fixture] = d / f"{fixture}.fmu"
     return out
-
-
-def native_series(fixture, names):
-    """`causa simulate` of the fixture at rtol 1e-10: {time: [rows]} with
-    the values of `names` per row (an event instant has the rows before
-    and after it)."""
-    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", "1e-10")
-    assert r.returncode == 0, r.stderr
-    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
-    header = [h.strip().strip('"') for h in rows[0]]
-    ref = {}
-    for row in rows[1:]:
-        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
-    return ref
 
 
 def worst_against(ref, result, names, scale):

@@ -648,6 +648,18 @@ struct Printer {
 }
 
 impl Printer {
+    /// `sample(start, interval)` as `NAME(_te, start, interval)`: true in
+    /// the event iteration at an instant start + k interval, `_te` being
+    /// the time event iterated (NaN outside one; MLS 16.5.1).
+    fn sample_call(&mut self, name: &str, args: &[Expr]) {
+        self.out.push_str(name);
+        self.out.push_str("(_te, ");
+        self.expr(&args[0], 0);
+        self.out.push_str(", ");
+        self.expr(&args[1], 0);
+        self.out.push(')');
+    }
+
     /// Writes `e`, in parentheses when it binds looser than `min`.
     fn expr(&mut self, e: &Expr, min: u8) {
         let prec = self.prec(e);
@@ -1010,11 +1022,7 @@ impl Printer {
         if matches!(self.d, Python | Casadi | Sympy | Jax) {
             match f {
                 Sample => {
-                    self.out.push_str("_sample(_te, ");
-                    self.expr(&args[0], 0);
-                    self.out.push_str(", ");
-                    self.expr(&args[1], 0);
-                    self.out.push(')');
+                    self.sample_call("_sample", args);
                     return;
                 }
                 Initial => {
@@ -1086,11 +1094,7 @@ impl Printer {
                 // interval; `_te` is the time event being iterated (NaN
                 // outside one), bound by the core's functions.
                 Sample => {
-                    self.out.push_str("causa_sample(_te, ");
-                    self.expr(&args[0], 0);
-                    self.out.push_str(", ");
-                    self.expr(&args[1], 0);
-                    self.out.push(')');
+                    self.sample_call("causa_sample", args);
                     return;
                 }
                 // initial() (MLS 3.7.5): the FMU core's `_initial`, true
