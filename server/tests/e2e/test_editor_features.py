@@ -77,7 +77,7 @@ async def test_codegen_targets_and_files(client: LanguageClient):
     print(f"modelica/codegen js of BouncingBall: {seconds * 1e3:.0f} ms")
     # A target that cannot express the model answers with its diagnostics.
     refused = await client.protocol.send_request_async(
-        "modelica/codegen", {"textDocument": {"uri": uri}, "target": "sympy"}
+        "modelica/codegen", {"textDocument": {"uri": uri}, "target": "onnx"}
     )
     assert value(refused, "ok") is False
     assert any(value(d, "code") == "EC001" for d in value(refused, "diagnostics"))
