@@ -1014,15 +1014,25 @@ impl Printer {
         use Builtin::*;
         use Dialect::*;
         let refs: Vec<&Expr> = args.iter().collect();
-        // The Python targets' event iteration (context 1.8): `sample(start,
-        // interval)` is `_sample(_te, start, interval)`, true in the event
-        // iteration at an instant start + k interval (`_te`, NaN outside
-        // one; MLS 16.5.1), and `initial()` is `_initial` (MLS 3.7.5); the
-        // templates define `_sample` and bind `_te` and `_initial`.
-        if matches!(self.d, Python | Casadi | Sympy | Jax) {
+        // The event iterations of the Python targets (context 1.8) and of
+        // the C core (FMUs, embedded-c): `sample(start, interval)` is
+        // `_sample` / `causa_sample(_te, start, interval)`, true in the
+        // event iteration at an instant start + k interval (`_te`, NaN
+        // outside one; MLS 16.5.1), and `initial()` is `_initial`, true
+        // from the initialization to the end of the first pass of the
+        // initial event iteration (MLS 3.7.5); the templates define the
+        // sample function and bind `_te` and `_initial`.
+        if matches!(self.d, Python | Casadi | Sympy | Jax | C) {
             match f {
                 Sample => {
-                    self.sample_call("_sample", args);
+                    self.sample_call(
+                        if self.d == C {
+                            "causa_sample"
+                        } else {
+                            "_sample"
+                        },
+                        args,
+                    );
                     return;
                 }
                 Initial => {
@@ -1087,21 +1097,6 @@ impl Printer {
                     self.out.push_str(" > 0) - (double)(");
                     self.expr(&args[0], REL + 1);
                     self.out.push_str(" < 0))");
-                    return;
-                }
-                // A time event (MLS 16.5.1): the FMU core's `causa_sample`
-                // is true in the event iteration at an instant start + k
-                // interval; `_te` is the time event being iterated (NaN
-                // outside one), bound by the core's functions.
-                Sample => {
-                    self.sample_call("causa_sample", args);
-                    return;
-                }
-                // initial() (MLS 3.7.5): the FMU core's `_initial`, true
-                // from the initialization to the end of the first pass of
-                // the initial event iteration.
-                Initial => {
-                    self.out.push_str("_initial");
                     return;
                 }
                 _ => f.name().into(),

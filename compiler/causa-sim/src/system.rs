@@ -830,24 +830,20 @@ impl System {
 
     /// Computes the discrete variables of
     /// [`causa_ir::solve::Model::discrete_refresh`] from the discrete
-    /// values held, in place; whether any changed.
-    pub fn refresh_discretes(&mut self, t: f64, u: &[f64]) -> bool {
+    /// values held, in place.
+    pub fn refresh_discretes(&mut self, t: f64, u: &[f64]) {
         if self.refresh_slots.is_empty() {
-            return false;
+            return;
         }
         let mut out = vec![0.0; self.refresh_slots.len()];
         self.eval_held(K_REFRESH, t, u, &mut out);
-        let mut changed = false;
         for (&slot, v) in self.refresh_slots.iter().zip(out) {
             if let Some(d) = self.d.get_mut(slot as usize)
-                && *d != v
                 && !v.is_nan()
             {
                 *d = v;
-                changed = true;
             }
         }
-        changed
     }
 
     pub fn outputs(&mut self, t: f64, u: &[f64], out: &mut [f64]) {

@@ -631,6 +631,88 @@ fn fail(message: String, span: Span) -> Diagnostic {
     Diagnostic::error(codes::ES001, message, span)
 }
 
+/// Discrete variables whose equation outside `when` reads only other
+/// discrete values, parameters and constants (a friction element's
+/// `locked = not free and not (pre(mode) == Forward or startForward or
+/// ...)`), for `Model::discrete_refresh`: name, slot, value, span. Left
+/// out: those whose previous value the model reads (`pre`, `edge`,
+/// `change`, a `when` condition's edge), which must stay the previous
+/// pass's value for the next one.
+fn pure_discretes<'d>(d: &'d dae::Dae, names: &Names) -> Vec<(String, u32, &'d Expr, Span)> {
+    let remembered: HashSet<String> = {
+        let mut out = HashSet::new();
+        let mut see = |e: &Expr, all: bool| {
+            walk(e, &mut |x| match x {
+                Expr::Call {
+                    function,
+                    arguments,
+                    ..
+                } if matches!(function.as_str(), "pre" | "edge" | "change") => {
+                    for a in arguments {
+                        walk(a, &mut |y| {
+                            if let Some(n) = causa_dae_name(y) {
+                                out.insert(n.to_owned());
+                            }
+                        });
+                    }
+                }
+                _ if all => {
+                    if let Some(n) = causa_dae_name(x) {
+                        out.insert(n.to_owned());
+                    }
+                }
+                _ => {}
+            });
+        };
+        for e in d
+            .equations
+            .iter()
+            .chain(&d.discrete_equations)
+            .chain(&d.initial_equations)
+        {
+            see(&e.lhs, false);
+            see(&e.rhs, false);
+        }
+        for w in &d.whens {
+            for b in &w.branches {
+                see(&b.condition, true);
+                for a in &b.actions {
+                    match a {
+                        dae::WhenAction::Assign { value, .. }
+                        | dae::WhenAction::Reinit { value, .. } => see(value, false),
+                        dae::WhenAction::Assert { condition, .. } => see(condition, false),
+                        dae::WhenAction::Terminate { .. } => {}
+                    }
+                }
+            }
+        }
+        out
+    };
+    d.discrete_equations
+        .iter()
+        .filter_map(|e| {
+            let name = causa_dae_name(&e.lhs)?;
+            let Some(&Access::D(slot)) = names.access.get(name) else {
+                return None;
+            };
+            if remembered.contains(name) {
+                return None;
+            }
+            let mut pure = true;
+            walk(&e.rhs, &mut |x| {
+                if let Some(n) = causa_dae_name(x) {
+                    pure &= n != name
+                        && matches!(
+                            names.access.get(n),
+                            Some(Access::D(_) | Access::P(_) | Access::Const(_))
+                        );
+                }
+            });
+            pure.then(|| (name.to_owned(), slot, &e.rhs, e.span))
+        })
+        .collect()
+}
+
 /// Lowers a DAE to the Solver IR.
 pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnostic>> {
     let mut diagnostics = Vec::new();
@@ -949,85 +1031,6 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             ));
         }
     };
-    // Discrete variables whose equation outside `when` reads only other
-    // discrete values, parameters and constants (a friction element's
-    // `locked = not free and not (pre(mode) == Forward or startForward or
-    // ...)`), for `Model::discrete_refresh`.
-    // Left out: those whose previous value the model reads (`pre`, `edge`,
-    // `change`, a `when` condition's edge), which must stay the previous
-    // pass's value for the next one.
-    let remembered: HashSet<String> = {
-        let mut out = HashSet::new();
-        let mut see = |e: &Expr, all: bool| {
-            walk(e, &mut |x| match x {
-                Expr::Call {
-                    function,
-                    arguments,
-                    ..
-                } if matches!(function.as_str(), "pre" | "edge" | "change") => {
-                    for a in arguments {
-                        walk(a, &mut |y| {
-                            if let Some(n) = causa_dae_name(y) {
-                                out.insert(n.to_owned());
-                            }
-                        });
-                    }
-                }
-                _ if all => {
-                    if let Some(n) = causa_dae_name(x) {
-                        out.insert(n.to_owned());
-                    }
-                }
-                _ => {}
-            });
-        };
-        for e in d
-            .equations
-            .iter()
-            .chain(&d.discrete_equations)
-            .chain(&d.initial_equations)
-        {
-            see(&e.lhs, false);
-            see(&e.rhs, false);
-        }
-        for w in &d.whens {
-            for b in &w.branches {
-                see(&b.condition, true);
-                for a in &b.actions {
-                    match a {
-                        dae::WhenAction::Assign { value, .. }
-                        | dae::WhenAction::Reinit { value, .. } => see(value, false),
-                        dae::WhenAction::Assert { condition, .. } => see(condition, false),
-                        dae::WhenAction::Terminate { .. } => {}
-                    }
-                }
-            }
-        }
-        out
-    };
-    let pure_list: Vec<(String, &Expr, Span)> = d
-        .discrete_equations
-        .iter()
-        .filter_map(|e| {
-            let name = causa_dae_name(&e.lhs)?;
-            if !matches!(names.access.get(name), Some(Access::D(_))) || remembered.contains(name) {
-                return None;
-            }
-            let mut pure = true;
-            walk(&e.rhs, &mut |x| {
-                if let Some(n) = causa_dae_name(x) {
-                    pure &= n != name
-                        && matches!(
-                            names.access.get(n),
-                            Some(Access::D(_) | Access::P(_) | Access::Const(_))
-                        );
-                }
-            });
-            pure.then(|| (name.to_owned(), &e.rhs, e.span))
-        })
-        .collect();
-    let pure_discrete: HashMap<String, &Expr> =
-        pure_list.iter().map(|(n, e, _)| (n.clone(), *e)).collect();
     // The causal sequence, for the ODE form.
     let causal = |name: &str,
                   n_out: usize,
@@ -1304,26 +1307,26 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     up.inline_alg = Some(&discrete_dependent);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
     let mut d_new: Vec<Reg> = (0..nd).map(|i| up.load(Slot::D, i as u32)).collect();
+    let pure_list = pure_discretes(d, &names);
+    let pure_discrete: HashMap<String, &Expr> = pure_list
+        .iter()
+        .map(|(n, _, e, _)| (n.clone(), *e))
+        .collect();
     let discrete_refresh = if pure_list.is_empty() {
         None
     } else {
         let mut em = Emitter::new("discrete_refresh", pure_list.len(), &names, Mode::Loads);
         em.inline_alg = Some(&pure_discrete);
-        let mut slots = Vec::new();
-        for (k, (name, e, span)) in pure_list.iter().enumerate() {
-            let Some(Access::D(slot)) = names.access.get(name.as_str()) else {
-                continue;
-            };
+        for (k, (_, _, e, span)) in pure_list.iter().enumerate() {
             em.span = Some(*span);
             match em.expr(e) {
                 Ok(r) => em.store(k, r),
                 Err(m) => guard(Err(m), *span),
             }
-            slots.push(*slot);
         }
         Some(solve::InitialDiscretes {
             program: em.program,
-            slots,
+            slots: pure_list.iter().map(|(_, slot, _, _)| *slot).collect(),
         })
     };
     let mut initial_discretes_program = None;
