@@ -815,6 +815,25 @@ impl Driver {
             .at(named.first().and_then(|(_, s)| *s))
             .at_time(t));
         }
+        // The right limit: the algebraic unknowns of the residual form
+        // follow the relations and discretes of the fixed point (MLS 8.6),
+        // also when no discrete changed, as when only a relation crossed
+        // (a ramp that starts: its derivative, and the voltages computed
+        // from it, change at the instant). Without this the row recorded
+        // after the event kept the values from before it. A failure keeps
+        // the old values; the integrator's restart reports it.
+        if s.form == Form::Dae && s.nr > 0 {
+            let saved = u.to_vec();
+            if let Err(e) = crate::algebraic::newton_from(&mut s, t, u, nx) {
+                if self.trace_events {
+                    eprintln!(
+                        "  after the event at t={t:e}: the algebraics keep their values: {}",
+                        e.message
+                    );
+                }
+                u.copy_from_slice(&saved);
+            }
+        }
         if u.iter().any(|v| !v.is_finite()) {
             return Err(SimError::new("the event update produced a non-finite state").at_time(t));
         }
