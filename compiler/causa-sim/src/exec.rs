@@ -5,7 +5,7 @@ use crate::SimError;
 use crate::functions::FunctionTable;
 use crate::math;
 use causa_base::Span;
-use causa_ir::solve::{Op, Program, Slot};
+use causa_ir::solve::{CmpOp, Op, Program, Relation, Slot};
 
 /// The input vectors of one evaluation. Unused slots may be empty.
 #[derive(Clone, Copy, Debug, Default)]
@@ -19,9 +19,28 @@ pub struct Inputs<'a> {
     pub dx: &'a [f64],
     pub dxdot: &'a [f64],
     pub dy: &'a [f64],
+    /// Per zero crossing, the value its relation holds between events
+    /// (MLS 8.5: a relation that generates events changes only at an event;
+    /// 1.0 true, 0.0 false), or NaN (or missing) where the relation is
+    /// evaluated literally: at events, in the initialization, and in any
+    /// evaluation that passes none.
+    pub held: &'a [f64],
 }
 
 impl<'a> Inputs<'a> {
+    /// A relation's value: the held one of its zero crossing (MLS 8.5)
+    /// when there is one, else the literal comparison.
+    #[inline]
+    pub fn relation(&self, relation: Relation, op: CmpOp, a: f64, b: f64) -> f64 {
+        match relation {
+            Relation::Event(z) => match self.held.get(z as usize) {
+                Some(&h) if !h.is_nan() => h,
+                _ => math::compare(op, a, b),
+            },
+            Relation::NoEvent => math::compare(op, a, b),
+        }
+    }
+
     /// The vector of a slot (time has none: it is read from `t`).
     pub fn slot(&self, slot: Slot) -> &'a [f64] {
         match slot {
@@ -117,6 +136,23 @@ pub fn validate(program: &Program, functions: &FunctionTable) -> Result<Extents,
     Ok(Extents(program.slot_extents()))
 }
 
+/// How many held relation values a program reads: the largest zero
+/// crossing index of its event relations + 1.
+pub(crate) fn held_extent(program: &Program) -> usize {
+    program
+        .insts
+        .iter()
+        .filter_map(|i| match i.op {
+            Op::Compare {
+                relation: Relation::Event(z),
+                ..
+            } => Some(z as usize + 1),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0)
+}
+
 pub(crate) fn check_inputs(
     name: &str,
     extents: &Extents,
@@ -140,7 +176,9 @@ pub(crate) fn check_inputs(
 
 /// The reference backend: a loop over the instructions.
 pub struct Interpreter {
-    programs: Vec<(Program, Extents)>,
+    /// Each program, its slot extents and how many held relation values
+    /// it reads (fewer given: every relation literal, as in the JIT).
+    programs: Vec<(Program, Extents, usize)>,
     functions: FunctionTable,
     regs: Vec<f64>,
     args: Vec<f64>,
@@ -159,7 +197,7 @@ impl Interpreter {
                     max_args = max_args.max(args.len());
                 }
             }
-            compiled.push((p.clone(), extents));
+            compiled.push((p.clone(), extents, held_extent(p)));
         }
         Ok(Interpreter {
             programs: compiled,
@@ -176,8 +214,18 @@ impl Backend for Interpreter {
     }
 
     fn eval(&mut self, index: usize, inputs: &Inputs<'_>, out: &mut [f64]) {
-        let (program, extents) = &self.programs[index];
+        let (program, extents, held_need) = &self.programs[index];
         check_inputs(&program.name, extents, inputs, out, program.n_out);
+        let short;
+        let inputs = if inputs.held.len() < *held_need {
+            short = Inputs {
+                held: &[],
+                ..*inputs
+            };
+            &short
+        } else {
+            inputs
+        };
         let regs = &mut self.regs;
         for (i, inst) in program.insts.iter().enumerate() {
             let r = |reg: causa_ir::solve::Reg| reg.0 as usize;
@@ -195,7 +243,9 @@ impl Backend for Interpreter {
                 Op::Unary(op, a) => math::unary(*op, regs[r(*a)]),
                 Op::Binary(op, a, b) => math::binary(*op, regs[r(*a)], regs[r(*b)]),
                 Op::PowI(a, n) => math::causa_powi(regs[r(*a)], *n),
-                Op::Compare { op, a, b, .. } => math::compare(*op, regs[r(*a)], regs[r(*b)]),
+                Op::Compare { op, a, b, relation } => {
+                    inputs.relation(*relation, *op, regs[r(*a)], regs[r(*b)])
+                }
                 Op::Select { cond, a, b } => {
                     if math::truthy(regs[r(*cond)]) {
                         regs[r(*a)]
@@ -261,8 +311,8 @@ pub fn trace_nonfinite(
                 finite(&regs, &[*a]),
                 format!("{} to the power {n}", regs[r(*a)]),
             ),
-            Op::Compare { op, a, b, .. } => (
-                math::compare(*op, regs[r(*a)], regs[r(*b)]),
+            Op::Compare { op, a, b, relation } => (
+                inputs.relation(*relation, *op, regs[r(*a)], regs[r(*b)]),
                 false,
                 String::new(),
             ),

@@ -5,10 +5,10 @@
 //! arithmetic is IEEE in both, so the two backends give the same bits.
 
 use crate::SimError;
-use crate::exec::{Backend, Extents, Inputs, check_inputs, validate};
+use crate::exec::{Backend, Extents, Inputs, check_inputs, held_extent, validate};
 use crate::functions::{FunctionTable, NativeFn};
 use crate::math;
-use causa_ir::solve::{BinaryOp, CmpOp, Op, Program, Slot, UnaryOp};
+use causa_ir::solve::{BinaryOp, CmpOp, Op, Program, Relation, Slot, UnaryOp};
 use cranelift_codegen::ir::condcodes::FloatCC;
 use cranelift_codegen::ir::{
     AbiParam, InstBuilder, MemFlagsData, StackSlotData, StackSlotKind, Type, UserFuncName, Value,
@@ -33,6 +33,12 @@ extern "C" fn causa_call(f: *const NativeFn, args: *const f64, n: usize) -> f64 
 pub struct Jit {
     module: Option<JITModule>,
     entries: Vec<(Entry, String, Extents, u32)>,
+    /// Per entry, how many held relation values it reads (the largest
+    /// zero crossing index + 1 of its event relations).
+    held_need: Vec<usize>,
+    /// NaN per zero crossing: the held values of an evaluation that passes
+    /// none (every relation literal).
+    no_held: Vec<f64>,
     /// Kept alive: generated code holds pointers into it.
     _functions: FunctionTable,
 }
@@ -161,13 +167,21 @@ impl Jit {
                 (entry, p.name.clone(), e, p.n_out)
             })
             .collect();
+        let held_need: Vec<usize> = programs.iter().map(held_extent).collect();
+        let no_held = vec![f64::NAN; held_need.iter().copied().max().unwrap_or(0)];
         Ok(Jit {
             module: Some(module),
             entries,
+            held_need,
+            no_held,
             _functions: functions,
         })
     }
 }
+
+/// Index of the held relation values in the slot pointer array, after the
+/// [`Slot::ALL`] vectors.
+const HELD: usize = 9;
 
 /// Imported symbols, declared once per module.
 struct Imports {
@@ -250,6 +264,7 @@ fn emit(
     let (t, slots, out) = (params[0], params[1], params[2]);
     let flags = MemFlagsData::trusted();
     let mut bases: [Option<Value>; 9] = [None; 9];
+    let mut held_base: Option<Value> = None;
     let mut regs: Vec<Value> = Vec::with_capacity(program.insts.len());
     let max_args = program
         .insts
@@ -368,7 +383,7 @@ fn emit(
                 let n = bcx.ins().iconst(types::I32, i64::from(*n));
                 call1(bcx, module, imports.powi, &[r(*a), n])
             }
-            Op::Compare { op, a, b, .. } => {
+            Op::Compare { op, a, b, relation } => {
                 let cc = match op {
                     CmpOp::Lt => FloatCC::LessThan,
                     CmpOp::Le => FloatCC::LessThanOrEqual,
@@ -378,7 +393,26 @@ fn emit(
                     CmpOp::Ne => FloatCC::NotEqual,
                 };
                 let c = bcx.ins().fcmp(cc, r(*a), r(*b));
-                bool_value(bcx, c)
+                let literal = bool_value(bcx, c);
+                match relation {
+                    // The held value where there is one (not NaN), as the
+                    // interpreter's `Inputs::relation`.
+                    Relation::Event(z) => {
+                        let base = match held_base {
+                            Some(b) => b,
+                            None => {
+                                let off = (HELD * ptr.bytes() as usize) as i32;
+                                let b = bcx.ins().load(ptr, flags, slots, off);
+                                held_base = Some(b);
+                                b
+                            }
+                        };
+                        let h = bcx.ins().load(types::F64, flags, base, (*z * 8) as i32);
+                        let nan = bcx.ins().fcmp(FloatCC::Unordered, h, h);
+                        bcx.ins().select(nan, literal, h)
+                    }
+                    Relation::NoEvent => literal,
+                }
             }
             Op::Select { cond, a, b } => {
                 let c = truthy(bcx, r(*cond));
@@ -409,12 +443,18 @@ impl Backend for Jit {
     fn eval(&mut self, index: usize, inputs: &Inputs<'_>, out: &mut [f64]) {
         let (entry, name, extents, n_out) = &self.entries[index];
         check_inputs(name, extents, inputs, out, *n_out);
-        let mut slots = [std::ptr::null::<f64>(); 9];
+        let mut slots = [std::ptr::null::<f64>(); HELD + 1];
         for slot in Slot::ALL {
             slots[slot.index()] = inputs.slot(slot).as_ptr();
         }
+        slots[HELD] = if inputs.held.len() >= self.held_need[index] {
+            inputs.held.as_ptr()
+        } else {
+            self.no_held.as_ptr()
+        };
         // SAFETY: `check_inputs` verified every slot the program reads is
-        // long enough and `out` has `n_out` elements.
+        // long enough and `out` has `n_out` elements; the held values are
+        // as many as the program reads, or the NaN buffer of the largest.
         unsafe { entry(inputs.t, slots.as_ptr(), out.as_mut_ptr()) };
     }
 }

@@ -728,6 +728,9 @@ impl Driver {
     fn iterate(&mut self, t: f64, u: &mut [f64], indicators: &[usize]) -> Result<bool, SimError> {
         let mut s = self.sys.borrow_mut();
         let (nx, nd) = (s.nx, s.nd);
+        // MLS 8.5: at an event relations are evaluated literally; they are
+        // held again at the fixed point (below).
+        s.release_relations();
         for &i in indicators {
             s.d[i] = 1.0;
         }
@@ -837,6 +840,7 @@ impl Driver {
         if u.iter().any(|v| !v.is_finite()) {
             return Err(SimError::new("the event update produced a non-finite state").at_time(t));
         }
+        s.hold_relations(t, u);
         Ok(changed)
     }
 

@@ -142,6 +142,42 @@ pub struct System {
     /// programs evaluated after a step (zero crossings, checks, pole
     /// monitors, outputs) share one derivation.
     derived_at: Option<(f64, Vec<f64>, Vec<f64>)>,
+    /// Per zero crossing, the value its relation holds between events
+    /// (MLS 8.5), NaN while relations are literal (the initialization, the
+    /// event iteration): see [`System::hold_relations`].
+    held: Vec<f64>,
+    /// Per zero crossing `z = a - b`, the comparison of its relation
+    /// `a op b` (`None`: no program reads it with events).
+    relation_ops: Vec<Option<causa_ir::solve::CmpOp>>,
+}
+
+/// The comparison of each zero crossing's relation, from the programs
+/// that read it with events (the lowering emits `a op b` as written, with
+/// the crossing `a - b`).
+fn relation_ops(model: &Model) -> Vec<Option<causa_ir::solve::CmpOp>> {
+    use causa_ir::solve::{Op, Relation};
+    let mut ops = vec![None; model.n_zero_crossings()];
+    let programs = [
+        model.ode.as_ref().map(|o| &o.rhs),
+        model.ode.as_ref().map(|o| &o.algebraics),
+        model.dae.as_ref().map(|d| &d.residual),
+        Some(&model.outputs),
+        Some(&model.zero_crossings),
+    ];
+    for p in programs.into_iter().flatten() {
+        for inst in &p.insts {
+            if let Op::Compare {
+                op,
+                relation: Relation::Event(z),
+                ..
+            } = inst.op
+                && let Some(slot) = ops.get_mut(z as usize)
+            {
+                *slot = Some(op);
+            }
+        }
+    }
+    ops
 }
 
 fn program_or_empty(p: Option<&Program>, name: &str, n_out: usize) -> Program {
@@ -321,6 +357,8 @@ impl System {
             tmp: vec![0.0; n.max(nx + nd).max(1)],
             derived_at: None,
             cancel: None,
+            held: vec![f64::NAN; model.n_zero_crossings()],
+            relation_ops: relation_ops(model),
         };
         if form == Form::Dae {
             system.assemble_mass();
@@ -387,6 +425,7 @@ impl System {
             dxdot.iter_mut().for_each(|v| *v = 0.0);
             dxdot[j] = 1.0;
             let inputs = Inputs {
+                held: &self.held,
                 t: 0.0,
                 x: &zeros[..self.nx],
                 xdot: &zeros[..self.nx],
@@ -450,6 +489,7 @@ impl System {
         }
         self.fill_derived(t, u);
         let inputs = Inputs {
+            held: &self.held,
             t,
             x: &u[..self.nx],
             xdot: &self.xdot,
@@ -477,6 +517,7 @@ impl System {
         let mut xdot = vec![0.0; self.n_unknowns()];
         self.rhs(t, u, &mut xdot);
         let inputs = Inputs {
+            held: &self.held,
             t,
             x: u,
             xdot: &xdot[..self.nx],
@@ -500,6 +541,7 @@ impl System {
             return None;
         }
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot,
@@ -533,6 +575,7 @@ impl System {
         let (x, y) = self.split(u);
         let (dx, dy) = v.map_or((&[][..], &[][..]), |v| self.split(v));
         Inputs {
+            held: &self.held,
             t,
             x,
             xdot: &self.zeros[..self.nx],
@@ -608,6 +651,7 @@ impl System {
         }
         let (x, y) = self.split(u);
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot: &self.zeros[..self.nx],
@@ -641,6 +685,7 @@ impl System {
         let (x, y) = self.split(u);
         let (dx, dy) = self.split(v);
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot: &self.zeros[..self.nx],
@@ -698,6 +743,7 @@ impl System {
         match self.form {
             Form::Ode => {
                 let inputs = Inputs {
+                    held: &self.held,
                     t,
                     x: u,
                     xdot: &self.xdot,
@@ -715,6 +761,7 @@ impl System {
             }
             Form::Dae if self.mixed => {
                 let inputs = Inputs {
+                    held: &self.held,
                     t,
                     x: &u[..nx],
                     xdot: &self.xdot,
@@ -742,6 +789,7 @@ impl System {
             return;
         }
         let inputs = Inputs {
+            held: &self.held,
             t,
             x: &u[..self.nx],
             xdot: &self.xdot,
@@ -773,6 +821,7 @@ impl System {
         let nx = self.nx;
         let inputs = match self.form {
             Form::Ode => Inputs {
+                held: &self.held,
                 t,
                 x: u,
                 xdot: &self.xdot,
@@ -781,6 +830,7 @@ impl System {
                 ..Inputs::default()
             },
             Form::Dae => Inputs {
+                held: &self.held,
                 t,
                 x: &u[..nx],
                 xdot: &self.xdot,
@@ -791,6 +841,45 @@ impl System {
             },
         };
         self.backend.eval(K_POLES, &inputs, out);
+    }
+
+    /// MLS 8.5: between events a relation that generates events keeps the
+    /// value it has after the last event; it changes only at the event
+    /// its zero crossing locates. Holds each relation at its literal value
+    /// at `(t, u)` (the right limit of an event, or the end of the
+    /// initialization), from the sign of its crossing `a - b` (exact:
+    /// `a - b < 0` exactly when `a < b` in IEEE arithmetic). The
+    /// integrator then steps across a switching point with the relation
+    /// of the side it came from, and the event switches it: a Newton
+    /// iteration never meets a residual that jumps inside a step.
+    pub fn hold_relations(&mut self, t: f64, u: &[f64]) {
+        use causa_ir::solve::CmpOp;
+        self.release_relations();
+        if self.nz == 0 {
+            return;
+        }
+        let mut z = vec![0.0; self.nz];
+        self.zero_crossings(t, u, &mut z);
+        for (k, h) in self.held.iter_mut().enumerate() {
+            let v = z[k];
+            *h = match self.relation_ops.get(k).copied().flatten() {
+                _ if v.is_nan() => f64::NAN,
+                Some(CmpOp::Lt) => f64::from(u8::from(v < 0.0)),
+                Some(CmpOp::Le) => f64::from(u8::from(v <= 0.0)),
+                Some(CmpOp::Gt) => f64::from(u8::from(v > 0.0)),
+                Some(CmpOp::Ge) => f64::from(u8::from(v >= 0.0)),
+                _ => f64::NAN,
+            };
+        }
+        self.derived_at = None;
+    }
+
+    /// Evaluate every relation literally (the event iteration, MLS 8.6).
+    pub fn release_relations(&mut self) {
+        if self.held.iter().any(|h| !h.is_nan()) {
+            self.held.iter_mut().for_each(|h| *h = f64::NAN);
+            self.derived_at = None;
+        }
     }
 
     pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
@@ -866,6 +955,7 @@ impl System {
     /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.
     pub fn residual_with(&mut self, t: f64, x: &[f64], xdot: &[f64], y: &[f64], out: &mut [f64]) {
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot,
@@ -887,6 +977,7 @@ impl System {
         out: &mut [f64],
     ) {
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot,
@@ -929,6 +1020,7 @@ impl System {
             }
         }
         let inputs = Inputs {
+            held: &self.held,
             t,
             x,
             xdot,

@@ -358,3 +358,48 @@ fn display_is_deterministic() {
 }
 
 mod common;
+
+/// MLS 8.5: a relation that generates events reads its held value when the
+/// evaluation passes one (1.0 or 0.0), and compares literally where the
+/// held value is NaN or missing; both backends alike.
+#[test]
+fn event_relations_read_their_held_values_in_both_backends() {
+    // out[0] = (x0 < x1, crossing 0); out[1] = (x0 > x1, crossing 2);
+    // out[2] = noEvent(x0 < x1).
+    let mut b = ProgramBuilder::new("held", 3);
+    let (x0, x1) = (b.x(0), b.x(1));
+    let lt = b.cmp(CmpOp::Lt, x0, x1, Relation::Event(0));
+    b.store(0, lt);
+    let gt = b.cmp(CmpOp::Gt, x0, x1, Relation::Event(2));
+    b.store(1, gt);
+    let plain = b.cmp(CmpOp::Lt, x0, x1, Relation::NoEvent);
+    b.store(2, plain);
+    let programs = [b.finish()];
+    let functions = FunctionTable::default();
+    let mut interp = Interpreter::new(&programs, functions.clone()).unwrap();
+    let mut jit = Jit::new(&programs, functions).unwrap();
+    let x = [1.0, 2.0, 0.0];
+    let nan = f64::NAN;
+    // (held values, expected outputs): literal 1 < 2 is true, 1 > 2 false.
+    let cases: [(&[f64], [f64; 3]); 5] = [
+        (&[], [1.0, 0.0, 1.0]),
+        (&[nan, nan, nan], [1.0, 0.0, 1.0]),
+        (&[0.0, nan, 1.0], [0.0, 1.0, 1.0]),
+        (&[1.0, 0.0, nan], [1.0, 0.0, 1.0]),
+        // Too short for crossing 2: every relation is literal.
+        (&[0.0], [1.0, 0.0, 1.0]),
+    ];
+    for (held, want) in cases {
+        for backend in [&mut interp as &mut dyn Backend, &mut jit] {
+            let mut out = vec![0.0; 3];
+            let inputs = Inputs {
+                t: 0.0,
+                x: &x,
+                held,
+                ..Inputs::default()
+            };
+            backend.eval(0, &inputs, &mut out);
+            assert_eq!(out, want, "{} with held {held:?}", backend.name());
+        }
+    }
+}
