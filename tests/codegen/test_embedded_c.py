@@ -391,6 +391,30 @@ def test_pre_of_an_algebraic(tmp_path):
         assert n == k + 1 and xs == pytest.approx(0.1 * k, abs=1e-12) and vs == pytest.approx(0.2 * k, abs=1e-12)
 
 
+def test_sample_trigger_and_held_relation(tmp_path):
+    """SampledPWM (ChopperBuckBoost_DutyCycle's events): the Boolean
+    `sampleTrigger = sample(0, 1/f)` is true at its instants only (MLS
+    16.5.1, 3.7.5; false at every output point, as in `causa simulate`),
+    and the relation `saw < duty` that switches the inductor's voltage
+    holds its value from the last event within a step (MLS 8.5): RK4 keeps
+    its 4th order across the located switches (the error at h / 4 is
+    below 1/64 of the one at h, where evaluating the relation at every
+    stage left an error of order h times the jump, 8.9e-2 at h = 1e-3)."""
+    out = generate(tmp_path, "SampledPWM.mo", "embedded-c")
+    exe = compile_c(out, "SampledPWM", SIM_HARNESS, "sim")
+    names = ["iL", "vC", "sampleTrigger", "duty", "n", "fire"]
+    err, diff, events, c = step_study(exe, "SampledPWM", names, 1e-3, 0.5, 1e-3)
+    assert events == 50  # 25 sample instants after the start's, 25 switch-offs
+    for n in ["sampleTrigger", "duty", "n", "fire"]:
+        assert err[n] == 0.0, (n, err[n])
+    assert not any(c["sampleTrigger"]) and c["n"][-1] == 26
+    fine, _ = c_simulate(exe, 2.5e-4, 0.5, 1e-3)
+    ref = native_series("SampledPWM", ["iL", "vC"])
+    err_fine, _ = deviation(fine, ref, ["iL", "vC"])
+    assert err["iL"] <= 1e-4 and err_fine["iL"] <= err["iL"] / 64, (err["iL"], err_fine["iL"])
+    assert err_fine["vC"] <= err["vC"] / 64, (err["vC"], err_fine["vC"])
+
+
 def test_rhs_with_discretes_equals_native_at_random_points(tmp_path):
     """M_rhs reads the discretes d: Thermostat's der(T) depends on the
     Boolean heating (P = if heating then q else 0), SampledPI's der(y) on

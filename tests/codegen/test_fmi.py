@@ -396,7 +396,7 @@ def test_cosimulation_switches_to_sdirk4_when_stiff(tmp_path, target):
 
 # ── discrete-time variables and sample (issue 7, session 10) ───────────
 
-DISCRETE_FIXTURES = ["SampledPI", "Thermostat", "SampledHold"]
+DISCRETE_FIXTURES = ["SampledPI", "Thermostat", "SampledHold", "SampledPWM"]
 
 
 @pytest.fixture(scope="module")
@@ -544,3 +544,30 @@ def test_pre_of_an_algebraic(discrete_fmus, target, kind):
         k = math.floor(t / Ts + 1e-9)
         assert int(n) == k + 1 and abs(xs - k * Ts) <= 1e-9 and abs(vs - 2 * k * Ts) <= 1e-9, (t, n, xs, vs)
         assert abs(y - (Ts * Ts * k * (k - 1) / 2 + k * Ts * (t - k * Ts))) <= 1e-9, (t, y)
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_sample_trigger_and_held_relation(discrete_fmus, target, kind):
+    """SampledPWM: `sampleTrigger = sample(0, 1/f)` is true at its instants
+    only (MLS 16.5.1, 3.7.5: false at every output point, as `causa
+    simulate` has it), the discretes equal the native ones, and the
+    currents and voltages too: the relation `saw < duty` in the inductor's
+    equation holds its value from the last event between events (MLS
+    8.5), so the Co-Simulation integrator's steps never straddle its
+    switch (4.98e-5 of error before, when every stage evaluated it)."""
+    from fmpy import simulate_fmu
+
+    names = ["iL", "vC", "sampleTrigger", "duty", "n", "fire"]
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(str(discrete_fmus[target, "SampledPWM"]), fmi_type=kind, stop_time=0.5,
+                       output_interval=1e-3, output=names, **tol)
+    assert not any(bool(v) for v in res["sampleTrigger"])
+    for n in ["duty", "n", "fire"]:
+        worst, compared = worst_against(native_series("SampledPWM", [n]), res, [n], {n: 1.0})
+        assert compared >= 500 and worst == 0.0, (n, worst)
+    worst, compared = worst_against(native_series("SampledPWM", ["iL", "vC"]), res, ["iL", "vC"],
+                                    {"iL": 1.0, "vC": 1.0})
+    print(f"{target} {kind}: SampledPWM max |iL, vC - native| {worst:.2e} over {compared} points")
+    assert compared >= 500 and worst <= 1e-6
+    assert int(res["n"][-1]) == 26

@@ -1142,11 +1142,23 @@ pub fn build(
             span: f.span.map(SpanInfo::from),
         });
     }
+    // The C targets hold the event-generating relations between events
+    // (MLS 8.5; option `held_relations`, context 1.9).
+    let held_relations: Vec<flat::Expr> = dae
+        .zero_crossings
+        .iter()
+        .map(|z| z.relation.clone())
+        .collect();
+    let holds = matches!(
+        target.options.get("held_relations"),
+        Some(toml::Value::Boolean(true))
+    );
     let names = Names {
         idents: &idents,
         inline: &inline,
         tables: &tables,
         functions: &function_index,
+        held: holds.then_some(held_relations.as_slice()),
     };
     let conv = |e: &flat::Expr, span: Span| {
         expr::convert(e, &names).map_err(|what| Untranslatable { what, span })

@@ -94,6 +94,19 @@ pub enum Expr {
         output: usize,
         args: Vec<Expr>,
     },
+    /// An event-generating relation (MLS 8.5) that the C targets hold
+    /// between events (context 1.9): zero crossing `index` of the context's
+    /// `zero_crossings`, `relation` its `a op b`. Built only for a target
+    /// whose option `held_relations` is true (embedded-c, fmi2, fmi3): the
+    /// `c` dialect prints `(_rel ? _rel[index] : (a op b))`, `_rel` (a
+    /// `const int *` the C model core binds in every function) holding
+    /// the relations' values at the last event during integration and
+    /// null in the event iteration and the initialization; every other
+    /// dialect prints the relation.
+    Held {
+        index: usize,
+        relation: Box<Expr>,
+    },
 }
 
 /// The table objects met while converting expressions (context 1.7
@@ -283,6 +296,7 @@ impl Builtin {
 }
 
 /// Maps Modelica scalar names to identifiers while converting.
+#[derive(Clone, Copy)]
 pub struct Names<'a> {
     pub idents: &'a HashMap<String, String>,
     /// Parameters and constants that are inlined as numbers (none by
@@ -293,6 +307,10 @@ pub struct Names<'a> {
     /// The compiled functions by name, with their index in the context's
     /// `functions` (1.7).
     pub functions: &'a HashMap<String, usize>,
+    /// The relations of the zero crossings, in their order, when the
+    /// target holds them between events (context 1.9, [`Expr::Held`]):
+    /// each occurrence outside `noEvent` becomes `Held`.
+    pub held: Option<&'a [flat::Expr]>,
 }
 
 impl Names<'_> {
@@ -367,10 +385,18 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                 BinaryOp::And => Bin::And,
                 BinaryOp::Or => Bin::Or,
             };
-            Expr::Binary {
+            let out = Expr::Binary {
                 bin,
                 lhs: Box::new(convert(lhs, names)?),
                 rhs: Box::new(convert(rhs, names)?),
+            };
+            let relational = matches!(bin, Bin::Lt | Bin::Le | Bin::Gt | Bin::Ge);
+            match names.held.and_then(|z| z.iter().position(|r| r == e)) {
+                Some(index) if relational => Expr::Held {
+                    index,
+                    relation: Box::new(out),
+                },
+                _ => out,
             }
         }
         flat::Expr::If {
@@ -418,9 +444,17 @@ pub fn convert(e: &flat::Expr, names: &Names<'_>) -> Result<Expr, String> {
                 }
                 // Event-free forms and homotopy's actual expression (MLS
                 // 3.7.4, 3.7.5): the value is the argument.
+                // Inside noEvent no relation generates events (MLS 3.7.4):
+                // none is held.
                 "noEvent" => Expr::Call {
                     function: Builtin::NoEvent,
-                    args: vec![convert(one(0)?, names)?],
+                    args: vec![convert(
+                        one(0)?,
+                        &Names {
+                            held: None,
+                            ..*names
+                        },
+                    )?],
                 },
                 // semiLinear(x, k+, k-) = smooth(0, if x >= 0 then k+ * x
                 // else k- * x) (MLS 3.7.4.6).
@@ -712,6 +746,8 @@ impl Printer {
                 C | Js => 0,
                 _ => ATOM,
             },
+            // C prints it parenthesised; the others print the relation.
+            Expr::Held { relation, .. } if self.d != C => self.prec(relation),
             // Transparent outside Modelica: its argument's precedence.
             Expr::Call {
                 function: Builtin::NoEvent,
@@ -828,6 +864,13 @@ impl Printer {
                 Jax => self.call("jnp.logical_not", &[arg]),
             },
             Expr::Binary { bin, lhs, rhs } => self.binary(*bin, lhs, rhs),
+            // The value at the last event while `_rel` is set (context 1.9).
+            Expr::Held { index, relation } if self.d == C => {
+                let _ = write!(self.out, "(_rel ? _rel[{index}] : (");
+                self.expr(relation, 0);
+                self.out.push_str("))");
+            }
+            Expr::Held { relation, .. } => self.bare(relation),
             Expr::Call {
                 function: Builtin::NoEvent,
                 args,
@@ -1148,6 +1191,7 @@ impl Expr {
         f(self);
         match self {
             Expr::Neg { arg } | Expr::Not { arg } => arg.walk(f),
+            Expr::Held { relation, .. } => relation.walk(f),
             Expr::Binary { lhs, rhs, .. } => {
                 lhs.walk(f);
                 rhs.walk(f);
@@ -1214,7 +1258,8 @@ pub fn tangent(e: &Expr, has: &dyn Fn(&str) -> bool) -> Result<Option<Expr>, Str
         | Expr::Bool { .. }
         | Expr::Time
         | Expr::Pre { .. }
-        | Expr::Not { .. } => None,
+        | Expr::Not { .. }
+        | Expr::Held { .. } => None,
         Expr::Var { name, ident } | Expr::Der { name, ident } => has(ident).then(|| Expr::Var {
             name: format!("d({name})"),
             ident: format!("_d_{ident}"),
@@ -1617,6 +1662,7 @@ mod tests {
             inline: &inline,
             tables: &tables,
             functions: &functions,
+            held: None,
         };
         let call = |f: &str, args: Vec<flat::Expr>| flat::Expr::Call {
             function: f.into(),
@@ -1643,6 +1689,77 @@ mod tests {
             "b !== pre_b"
         );
         assert_eq!(js(&call("edge", vec![flat::Expr::var("b")])), "b && !pre_b");
+    }
+
+    #[test]
+    fn held_relations_print_their_value_at_the_last_event_in_c() {
+        // Context 1.9: with `held`, each zero crossing's relation outside
+        // noEvent reads `_rel` in C; the other dialects print the relation.
+        let idents: HashMap<String, String> = [("x", "x"), ("y", "y")]
+            .into_iter()
+            .map(|(a, b)| (a.to_owned(), b.to_owned()))
+            .collect();
+        let inline = HashMap::new();
+        let tables = Tables::default();
+        let functions = HashMap::new();
+        let rel = |op, a: &str, c: f64| flat::Expr::Binary {
+            op,
+            lhs: Box::new(flat::Expr::var(a)),
+            rhs: Box::new(flat::Expr::Real(c)),
+        };
+        let zero_crossings = [rel(BinaryOp::Lt, "y", 1.0), rel(BinaryOp::Gt, "x", 0.0)];
+        let names = Names {
+            idents: &idents,
+            inline: &inline,
+            tables: &tables,
+            functions: &functions,
+            held: Some(&zero_crossings),
+        };
+        let if_ = |c: flat::Expr, a: f64, e: flat::Expr| flat::Expr::If {
+            branches: vec![(c, flat::Expr::Real(a))],
+            else_value: Box::new(e),
+        };
+        let no_event = flat::Expr::Call {
+            function: "noEvent".into(),
+            builtin: true,
+            arguments: vec![if_(rel(BinaryOp::Gt, "x", 0.0), 2.0, flat::Expr::Real(3.0))],
+            named: Vec::new(),
+        };
+        // Not a zero crossing (another constant): evaluated.
+        let e = if_(
+            rel(BinaryOp::Gt, "x", 0.0),
+            1.0,
+            if_(rel(BinaryOp::Gt, "x", 5.0), 4.0, no_event),
+        );
+        let c = convert(&e, &names).expect("translates");
+        assert_eq!(
+            print(&c, Dialect::C),
+            "(_rel ? _rel[1] : (x > 0.0)) ? 1.0 : x > 5.0 ? 4.0 : x > 0.0 ? 2.0 : 3.0"
+        );
+        assert_eq!(
+            print(&c, Dialect::Python),
+            "(1.0 if x > 0.0 else (4.0 if x > 5.0 else (2.0 if x > 0.0 else 3.0)))"
+        );
+        assert_eq!(
+            print(&c, Dialect::Modelica),
+            "if 'x' > 0.0 then 1.0 else if 'x' > 5.0 then 4.0 else noEvent(if 'x' > 0.0 then 2.0 else 3.0)"
+        );
+        // Without `held` (every other target) the tree has no Held node.
+        let plain = Names {
+            held: None,
+            ..names
+        };
+        let mut held = 0;
+        convert(&e, &plain)
+            .expect("translates")
+            .walk(&mut |e| held += usize::from(matches!(e, Expr::Held { .. })));
+        assert_eq!(held, 0);
+        // A relation is piecewise constant: no tangent.
+        let Expr::If { condition, .. } = &c else {
+            panic!("an if: {c:?}")
+        };
+        assert!(matches!(condition.as_ref(), Expr::Held { index: 1, .. }));
+        assert_eq!(tangent(condition, &|_| true).expect("differentiates"), None);
     }
 
     #[test]

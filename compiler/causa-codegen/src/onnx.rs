@@ -136,6 +136,7 @@ impl Emitter<'_> {
                 (self.op("Not", "", &[&a]), Kind::Bool)
             }
             Expr::Binary { bin, lhs, rhs } => self.binary(*bin, lhs, rhs)?,
+            Expr::Held { relation, .. } => self.emit(relation)?,
             Expr::If {
                 condition,
                 then,
