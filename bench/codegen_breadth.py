@@ -23,8 +23,9 @@ consumer's check:
   fmi2, fmi3
       fmpy validates the FMU and simulates it (Model Exchange and
       Co-Simulation) to the experiment's stop time with finite results,
-      and der(x) through fmpy's low-level API at the two points equals
-      `--eval-rhs` within --rtol;
+      and der(x) through fmpy's low-level API at the two points (set after
+      the initialization, read in Event Mode, where the FMU evaluates its
+      relations at the point) equals `--eval-rhs` within --rtol;
   html
       headless chromium loads the page offline, it runs without error, and
       its states and algebraics match `causa simulate` at the output points
@@ -741,6 +742,10 @@ if ref:
         me.setContinuousStates((ctypes.c_double * n)(*[pt[s] for s in meta["states"]]), n)
         if meta["inputs"]:
             set_real([vr[k] for k in meta["inputs"]], [pt[k] for k in meta["inputs"]])
+        # Event Mode: the point is a jump from the initialization, so the
+        # FMU evaluates its relations there (Continuous-Time Mode holds them
+        # at their values of the last event, MLS 8.5), as --eval-rhs does.
+        me.enterEventMode()
         xdot.append([float(v) for v in get_real([vr["der(" + s + ")"] for s in meta["states"]])])
         values = {{}}
         for v in md.modelVariables:
