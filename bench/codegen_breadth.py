@@ -6,8 +6,9 @@ refuse (with which diagnostic), and does the emitted code pass its
 consumer's check:
 
   casadi-mx, casadi-sx, sympy, jax, onnx, js, embedded-c
-      the right-hand side at two points (the start point and a perturbed
-      one) equals `causa codegen --eval-rhs` within --rtol relative
+      the right-hand side at two points (the initial point, the states of
+      the native simulation's first row where it simulates, else the start
+      values, and a perturbed one) equals `causa codegen --eval-rhs` within --rtol relative
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -547,19 +548,32 @@ int main(void)
 """
 
 
-def points_for(meta, model):
-    """The start point and one perturbed by up to 5 % (+ 0.01), seeded by
-    the model name so reruns are identical."""
+def points_for(meta, model, initial=None):
+    """The initial point and one perturbed by up to 5 % (+ 0.01), seeded by
+    the model name so reruns are identical. The states of the initial
+    point (and its time) are `initial` (the native simulation's first row,
+    the model's initialization, MLS 8.6) where it gives them: a state's start value
+    need not be in the model's domain when the initial equations fix it
+    (a tank's mass from its level: `T = H / (m * cp)` at the start m = 0).
+    A perturbation that overflows (a parameter at `Modelica.Constants.inf`,
+    the largest double) keeps the value."""
     import random
     rng = random.Random(int(hashlib.sha256(model.encode()).hexdigest()[:8], 16))
     base = {"time": 0.0}
     for n, v in meta["values"].items():
         base[n] = float(v) if v is not None else 0.0
-    pert = {"time": 0.1}
+    for n, v in (initial or {}).items():
+        if n in base and math.isfinite(v):
+            base[n] = v
+    pert = {"time": base["time"] + 0.1}
+
+    def perturbed(v, rel, absolute):
+        p = v * (1 + rng.uniform(-rel, rel)) + (rng.uniform(-absolute, absolute) if absolute else 0.0)
+        return p if math.isfinite(p) else v
     for n in meta["states"] + meta["inputs"]:
-        pert[n] = base[n] * (1 + rng.uniform(-0.05, 0.05)) + rng.uniform(-0.01, 0.01)
+        pert[n] = perturbed(base[n], 0.05, 0.01)
     for n in meta["parameters"]:
-        pert[n] = base[n] * (1 + rng.uniform(-0.02, 0.02))
+        pert[n] = perturbed(base[n], 0.02, 0.0)
     # The discretes (Python targets, template context 1.8) at their start
     # values in both points: an argument of the right-hand side.
     for n in meta.get("discretes", []):
@@ -601,6 +615,18 @@ class CsvResult:
                     for i, col in pick:
                         col.append(float(row[i]))
         return cols
+
+
+    def first_row(self, names):
+        """{name: value} of the first row (the initial point) for those of
+        `names` the result has."""
+        with open(self.path, newline="") as f:
+            rows = csv.reader(f)
+            next(rows, None)
+            row = next(rows, None)
+        if not row:
+            return {}
+        return {n: float(row[self.index[n]]) for n in names if n in self.index}
 
 
 def simulate_to(causa, model, path, *extra, wall_limit=120):
@@ -1050,7 +1076,7 @@ def main():
 
         native_xdot = None
         if meta is not None:
-            pts = points_for(meta, model)
+            pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
             native_xdot = native_at(pts, mdir / "points.json")
         tight_ref = []
 

@@ -409,7 +409,19 @@ pub fn native_rhs(
                     };
                     backend.eval(0, &inputs, r);
                 };
-                solve_residual(&mut f, &mut w).map_err(|why| {
+                let nominal: Vec<f64> = m
+                    .states
+                    .iter()
+                    .chain(&m.algebraics[..nr])
+                    .map(|v| v.nominal)
+                    .collect();
+                let names: Vec<String> = m
+                    .states
+                    .iter()
+                    .map(|v| format!("der({})", v.name))
+                    .chain(m.algebraics[..nr].iter().map(|v| v.name.clone()))
+                    .collect();
+                solve_residual(&mut f, &mut w, &nominal, &names).map_err(|why| {
                     fail(format!(
                         "the residual form has no solution for der(x) at t = {}: {why}",
                         point.time
@@ -425,8 +437,22 @@ pub fn native_rhs(
 
 /// Solves `f(w) = 0` in place (a residual form for `w = [xdot; y_r]`):
 /// Newton's method with a forward-difference Jacobian, partial pivoting and
-/// halved steps, to a step of 1e-14 relative or a zero residual.
-fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Result<(), String> {
+/// halved steps. `nominal[j]` is the nominal of unknown `j` (MLS 4.9: the
+/// state's for a derivative, the algebraic's for `y_r`); the scale of an
+/// unknown is the larger of its magnitude and its nominal, so a component
+/// near zero is measured against the size it has in the model, not
+/// against itself.
+///
+/// Converged when the full Newton step, the estimate of the remaining
+/// error, is at most [`NEWTON_STEP_TOL`] of every unknown's scale, or
+/// when the step cannot decrease the residual because every component of
+/// it is at the rounding level of its own terms ([`at_rounding_level`]).
+fn solve_residual(
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    w: &mut [f64],
+    nominal: &[f64],
+    names: &[String],
+) -> Result<(), String> {
     let n = w.len();
     let norm = |r: &[f64]| {
         r.iter().try_fold(0.0f64, |a, v| {
@@ -437,6 +463,7 @@ fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Resul
             }
         })
     };
+    let scale = |w: &[f64], j: usize| w[j].abs().max(nominal[j].abs());
     let mut r = vec![0.0; n];
     let mut rp = vec![0.0; n];
     f(w, &mut r);
@@ -446,18 +473,25 @@ fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Resul
             return Ok(());
         }
         let mut jac = vec![0.0; n * n];
+        // The forward differences' increments: the square root of the
+        // machine epsilon of each unknown's scale (truncation and rounding
+        // errors balanced), made exactly representable.
+        let h: Vec<f64> = (0..n)
+            .map(|j| (w[j] + f64::EPSILON.sqrt() * scale(w, j)) - w[j])
+            .collect();
         for j in 0..n {
             let wj = w[j];
-            let h = 1e-7 * wj.abs().max(1e-5);
-            w[j] = wj + h;
+            w[j] = wj + h[j];
             f(w, &mut rp);
             w[j] = wj;
             for i in 0..n {
-                jac[i * n + j] = (rp[i] - r[i]) / h;
+                jac[i * n + j] = (rp[i] - r[i]) / h[j];
             }
         }
-        let step = causa_sim::lu_solve(jac, r.iter().map(|v| -v).collect(), n)
-            .ok_or("a singular Jacobian")?;
+        let Some(step) = causa_sim::lu_solve(jac.clone(), r.iter().map(|v| -v).collect(), n) else {
+            return Err(singular(&jac, names));
+        };
+        let weighted = (0..n).fold(0.0f64, |a, j| a.max(step[j].abs() / scale(w, j)));
         let mut lambda = 1.0;
         let mut trial = vec![0.0; n];
         loop {
@@ -471,30 +505,229 @@ fn solve_residual(f: &mut dyn FnMut(&[f64], &mut [f64]), w: &mut [f64]) -> Resul
                     break;
                 }
                 _ if lambda < 1e-4 => {
-                    let tiny = step
-                        .iter()
-                        .zip(w.iter())
-                        .all(|(s, v)| s.abs() <= 1e-9 * v.abs().max(1e-10));
-                    return if tiny {
+                    return if weighted <= NEWTON_STEP_TOL || at_rounding_level(f, w, &r, &jac, &h) {
                         Ok(())
                     } else {
-                        Err(format!("Newton's method stalled at a residual of {rn:e}"))
+                        Err(format!(
+                            "Newton's method stalled at a residual of {rn:e} (a step of {weighted:e} of the unknowns' scale)"
+                        ))
                     };
                 }
                 _ => lambda *= 0.5,
             }
         }
-        let small = step
-            .iter()
-            .zip(trial.iter())
-            .all(|(s, v)| (lambda * s).abs() <= 1e-14 * v.abs().max(1e-10));
         w.copy_from_slice(&trial);
         r.copy_from_slice(&rp);
-        if small {
+        if lambda == 1.0 && weighted <= NEWTON_STEP_TOL {
             return Ok(());
         }
     }
     Err(format!(
         "Newton's method did not converge (residual {rn:e})"
     ))
+}
+
+/// The error of a singular Jacobian: the unknowns no residual depends on
+/// at the point (a zero column) and the number of residuals that depend
+/// on no unknown (zero rows), else the rank deficiency is not local to a
+/// column or row.
+fn singular(jac: &[f64], names: &[String]) -> String {
+    let n = names.len();
+    let free: Vec<&str> = (0..n)
+        .filter(|&j| (0..n).all(|i| jac[i * n + j] == 0.0))
+        .map(|j| names[j].as_str())
+        .collect();
+    let rows = (0..n)
+        .filter(|&i| jac[i * n..(i + 1) * n].iter().all(|a| *a == 0.0))
+        .count();
+    let mut why = "a singular Jacobian".to_owned();
+    if !free.is_empty() {
+        let shown: Vec<String> = free.iter().take(8).map(|v| format!("`{v}`")).collect();
+        let more = if free.len() > 8 {
+            format!(" and {} more", free.len() - 8)
+        } else {
+            String::new()
+        };
+        why += &format!(" (no residual depends on {}{more} here)", shown.join(", "));
+    }
+    if rows > 0 {
+        let (noun, verb) = if rows == 1 {
+            ("residual", "depends")
+        } else {
+            ("residuals", "depend")
+        };
+        why += &format!(" ({rows} {noun} {verb} on no unknown here)");
+    }
+    why
+}
+
+/// The largest Newton step, relative to each unknown's scale, at which
+/// [`solve_residual`] stops: the reference is compared with generated code
+/// at a relative 1e-9, and the error left after a full step is far below
+/// the step itself (quadratic convergence).
+const NEWTON_STEP_TOL: f64 = 1e-12;
+
+/// Whether every component of the residual `r` at `w` is at the rounding
+/// level of its own terms, so no step can decrease it. Two estimates of
+/// that level, per component `i`, the larger taken:
+/// - the terms that vary with the unknowns, `jac[i][j] * w[j]` by the
+///   linearization, and `r[i]` itself: a sum of `k` rounded terms carries
+///   up to `k` machine epsilons of the sum of their magnitudes;
+/// - the noise seen by evaluating: how far `r(w +- d e_j)` departs from
+///   its linearization `r(w) +- jac[i][j] d`, at `d = h[j] / 3` and
+///   `d = h[j] / 30` of the Jacobian's increments `h[j]` (not a power of
+///   two of them, whose points could all sit on the doubles' spacing of a
+///   larger term and hide its rounding). That departure is the curvature
+///   times `d^2` plus the rounding of every term that the unknowns move,
+///   including the constant terms the linearization does not see
+///   (`(v + 1e6) - 1e6` rounds to the spacing of the doubles near 1e6).
+///   The smaller of the two sizes' departures: rounding noise does not
+///   shrink with the increment, a curvature or a kink (a residual that is
+///   not smooth, `abs`) does, and is no rounding level.
+fn at_rounding_level(
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    w: &[f64],
+    r: &[f64],
+    jac: &[f64],
+    h: &[f64],
+) -> bool {
+    let n = w.len();
+    let mut level: Vec<f64> = (0..n)
+        .map(|i| {
+            let row = &jac[i * n..(i + 1) * n];
+            let (terms, count) = row
+                .iter()
+                .zip(w)
+                .filter(|(a, _)| **a != 0.0)
+                .fold((r[i].abs(), 1.0), |(s, k), (a, v)| {
+                    (s + (a * v).abs(), k + 1.0)
+                });
+            count * f64::EPSILON * terms
+        })
+        .collect();
+    let mut probe = w.to_vec();
+    let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+    let mut noise = [vec![0.0f64; n], vec![0.0f64; n]];
+    for (size, seen) in [1.0 / 3.0, 1.0 / 30.0].into_iter().zip(&mut noise) {
+        for j in 0..n {
+            let up = (w[j] + size * h[j]) - w[j];
+            let down = (w[j] - size * h[j]) - w[j];
+            probe[j] = w[j] + up;
+            f(&probe, &mut plus);
+            probe[j] = w[j] + down;
+            f(&probe, &mut minus);
+            probe[j] = w[j];
+            for i in 0..n {
+                let a = jac[i * n + j];
+                let e = (plus[i] - r[i] - a * up)
+                    .abs()
+                    .max((minus[i] - r[i] - a * down).abs());
+                if !e.is_finite() {
+                    return false;
+                }
+                seen[i] = seen[i].max(e);
+            }
+        }
+    }
+    for i in 0..n {
+        level[i] = level[i].max(noise[0][i].min(noise[1][i]));
+    }
+    r.iter().zip(&level).all(|(v, e)| v.abs() <= *e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::solve_residual;
+
+    fn names(n: usize) -> Vec<String> {
+        (0..n).map(|j| format!("w{j}")).collect()
+    }
+
+    #[test]
+    fn a_solution_component_at_zero_is_measured_against_its_nominal() -> Result<(), String> {
+        // w1 = 1e-3 * w0 - 1e-4 is zero at the solution w0 = 0.1, which
+        // the first row only knows to the spacing of the doubles near 1e6
+        // (its residual is rounding noise there): the step of w1 is noise
+        // around zero, small against the nominal 1 and not against |w1|.
+        let mut f = |w: &[f64], r: &mut [f64]| {
+            r[0] = ((w[0] + 1e6) - 1e6) - 0.1;
+            r[1] = w[1] - 1e-3 * w[0] + 1e-4;
+        };
+        let mut w = [1.0, 1.0];
+        solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        assert!((w[0] - 0.1).abs() <= 2.0 * 1.2e-10, "{w:?}");
+        assert!(w[1].abs() <= 1e-12, "{w:?}");
+        Ok(())
+    }
+
+    #[test]
+    fn a_nonlinear_residual_converges_to_a_step_of_its_scale() -> Result<(), String> {
+        // der(x) = -x * y at x = 3, and y^2 = 4 (y from its start value 1).
+        let mut f = |w: &[f64], r: &mut [f64]| {
+            r[0] = w[0] + 3.0 * w[1];
+            r[1] = w[1] * w[1] - 4.0;
+        };
+        let mut w = [0.0, 1.0];
+        solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        assert!(
+            (w[1] - 2.0).abs() <= 1e-14 && (w[0] + 6.0).abs() <= 1e-13,
+            "{w:?}"
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn a_tiny_nominal_scales_the_increment_of_the_jacobian() -> Result<(), String> {
+        // A current of nominal 1e-9 (amperes through a high resistance):
+        // the solution is 2e-9, and an increment of the Jacobian at the
+        // scale of 1 would be 5e8 times the unknown.
+        let mut f = |w: &[f64], r: &mut [f64]| r[0] = 1e9 * w[0] * (1.0 + 1e8 * w[0]) - 2.0 * 1.2;
+        let mut w = [0.0];
+        solve_residual(&mut f, &mut w, &[1e-9], &names(1))?;
+        let exact = (-1.0 + (1.0f64 + 4.0 * 1e8 * 2.4e-9).sqrt()) / (2.0 * 1e8);
+        assert!((w[0] - exact).abs() <= 1e-12 * exact, "{w:?} vs {exact}");
+        Ok(())
+    }
+
+    #[test]
+    fn a_residual_without_a_root_is_no_solution() {
+        // w^2 + 1 has no real root: its minimum 1 is no rounding level.
+        let mut f = |w: &[f64], r: &mut [f64]| r[0] = w[0] * w[0] + 1.0;
+        let mut w = [0.5];
+        let result = solve_residual(&mut f, &mut w, &[1.0], &names(1));
+        assert!(
+            result
+                .as_ref()
+                .is_err_and(|why| why.contains("Newton") || why.contains("singular")),
+            "{result:?} at {w:?}"
+        );
+    }
+
+    #[test]
+    fn a_singular_jacobian_names_the_unknown_nothing_depends_on() {
+        // w1 = 0 is a solution, but w1 * w1 has no slope there: the
+        // residual of a turbulent pressure drop at zero flow.
+        let mut f = |w: &[f64], r: &mut [f64]| {
+            r[0] = w[0] - 1.0;
+            r[1] = 0.0 * w[1];
+        };
+        let mut w = [0.0, 0.0];
+        let result = solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2));
+        assert_eq!(
+            result,
+            Err("a singular Jacobian (no residual depends on `w1` here) (1 residual depends on no unknown here)".to_owned())
+        );
+    }
+
+    #[test]
+    fn a_kink_is_no_rounding_level() {
+        // |w| + 1e-6 has no root; Newton stalls at its kink w = 0, where
+        // the second difference is large but shrinks with the increment.
+        let mut f = |w: &[f64], r: &mut [f64]| r[0] = w[0].abs() + 1e-6;
+        let mut w = [1.0];
+        assert!(
+            solve_residual(&mut f, &mut w, &[1.0], &names(1)).is_err(),
+            "{w:?}"
+        );
+    }
 }
