@@ -9,6 +9,9 @@ consumer's check:
       the right-hand side at two points (the initial point, the states of
       the native simulation's first row where it simulates, else the start
       values, and a perturbed one) equals `causa codegen --eval-rhs` within --rtol relative
+      (beyond the uncertainty --eval-rhs reports: a der(x) solved from a
+      residual form is known to the rounding of that residual; the
+      embedded-c and FMU checks do not use it yet)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -106,16 +109,25 @@ def first_error(stderr):
     return lines[-1] if lines else "no output"
 
 
-def relative_error(a, b):
+def relative_error(a, b, uncertainty=None):
+    """max over components of |x - y| / max(|x|, |y|); with `uncertainty`
+    (per component of b, the reference's absolute uncertainty from
+    `--eval-rhs`: a der(x) solved from a residual form is known to the
+    rounding of that residual; None or null: unknown, no allowance), the
+    part of |x - y| beyond it. A component zero in exact arithmetic is
+    rounding noise on both sides (1e-15 against 1e-29), which a purely
+    relative error counts as 1."""
     worst = 0.0
-    for x, y in zip(a, b):
+    allow = uncertainty if uncertainty is not None else [None] * len(b)
+    for x, y, u in zip(a, b, allow):
         if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
             if not (x is None and y is None) and x != y:
                 return math.inf
             continue
         scale = max(abs(x), abs(y))
-        if scale > 0:
-            worst = max(worst, abs(x - y) / scale)
+        excess = abs(x - y) - (u if u is not None and math.isfinite(u) else 0.0)
+        if scale > 0 and excess > 0:
+            worst = max(worst, excess / scale)
     return worst
 
 
@@ -1068,16 +1080,22 @@ def main():
                     break
                 except Exception as e:  # noqa: BLE001 - reported below
                     print(f"  metadata from {t} failed: {e}", file=sys.stderr)
-        def native_at(points, pfile, model=model):
-            """`causa codegen --eval-rhs` at the points: [xdot], or None."""
+        def native_at(points, pfile, model=model, uncertainty=None):
+            """`causa codegen --eval-rhs` at the points: [xdot], or None;
+            its per-point uncertainty into the list `uncertainty`."""
             pfile.write_text(json.dumps(points))
             r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
-            return json.loads(r.stdout)["xdot"] if r.returncode == 0 else None
+            if r.returncode != 0:
+                return None
+            out = json.loads(r.stdout)
+            if uncertainty is not None:
+                uncertainty[:] = out.get("uncertainty") or [None] * len(out["xdot"])
+            return out["xdot"]
 
-        native_xdot = None
+        native_xdot, native_unc = None, []
         if meta is not None:
             pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
-            native_xdot = native_at(pts, mdir / "points.json")
+            native_xdot = native_at(pts, mdir / "points.json", uncertainty=native_unc)
         tight_ref = []
 
         def tight(model=model, tight_ref=tight_ref, path=mdir / "tight.csv"):
@@ -1110,7 +1128,7 @@ def main():
                         if got is None:
                             rec.update(check="unchecked", detail="implicit DAE: residual F only")
                         else:
-                            err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
+                            err = max(relative_error(a, b, u) for a, b, u in zip(got, native_xdot, native_unc))
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:

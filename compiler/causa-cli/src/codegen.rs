@@ -36,8 +36,10 @@ pub struct CodegenArgs {
     /// Instead of generating code, evaluate the right-hand side natively
     /// (through the simulator, not a template) at the points of this JSON
     /// file, `[{"time": t, "<name>": value, ...}, ...]`, and print
-    /// `{"states": [...], "xdot": [[...], ...]}`: the reference the
-    /// consumer tests compare generated code with.
+    /// `{"states": [...], "xdot": [[...], ...], "uncertainty": [[...], ...]}`
+    /// (per point and state, the absolute uncertainty of a `der(x)` solved
+    /// from a residual form, 0 for an explicit ODE, null if unknown): the
+    /// reference the consumer tests compare generated code with.
     #[arg(long, value_name = "POINTS.json", conflicts_with_all = ["target", "list"])]
     eval_rhs: Option<PathBuf>,
 
@@ -234,7 +236,11 @@ fn eval_rhs(
     let printer = render::Printer::new(host.db(), format);
     match result {
         Ok(rhs) => {
-            let json = serde_json::json!({"states": rhs.states, "xdot": rhs.xdot});
+            let json = serde_json::json!({
+                "states": rhs.states,
+                "xdot": rhs.xdot,
+                "uncertainty": rhs.uncertainty,
+            });
             let _ = writeln!(std::io::stdout(), "{json}");
             Exit::Ok
         }

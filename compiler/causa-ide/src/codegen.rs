@@ -171,6 +171,11 @@ pub struct Point {
 pub struct NativeRhs {
     pub states: Vec<String>,
     pub xdot: Vec<Vec<f64>>,
+    /// Per point and state, the absolute uncertainty of `der(x)` from a
+    /// residual form's solution: what the rounding of the residual and the
+    /// Newton step left ([`solve_residual`]); 0 for an explicit ODE, whose
+    /// `der(x)` is one evaluation.
+    pub uncertainty: Vec<Vec<f64>>,
 }
 
 /// What [`time_native_rhs`] measured: nanoseconds per evaluation of the
@@ -362,6 +367,7 @@ pub fn native_rhs(
     let mut out = NativeRhs {
         states: m.states.iter().map(|s| s.name.clone()).collect(),
         xdot: Vec::new(),
+        uncertainty: Vec::new(),
     };
     for point in points {
         let mut x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
@@ -381,6 +387,7 @@ pub fn native_rhs(
             }
         }
         let mut xdot = vec![0.0; m.states.len()];
+        let mut uncertainty = vec![0.0; m.states.len()];
         match nr {
             None => {
                 let inputs = Inputs {
@@ -421,16 +428,18 @@ pub fn native_rhs(
                     .map(|v| format!("der({})", v.name))
                     .chain(m.algebraics[..nr].iter().map(|v| v.name.clone()))
                     .collect();
-                solve_residual(&mut f, &mut w, &nominal, &names).map_err(|why| {
+                let u = solve_residual(&mut f, &mut w, &nominal, &names).map_err(|why| {
                     fail(format!(
                         "the residual form has no solution for der(x) at t = {}: {why}",
                         point.time
                     ))
                 })?;
                 xdot.copy_from_slice(&w[..m.states.len()]);
+                uncertainty.copy_from_slice(&u[..m.states.len()]);
             }
         }
         out.xdot.push(xdot);
+        out.uncertainty.push(uncertainty);
     }
     Ok(out)
 }
@@ -447,12 +456,13 @@ pub fn native_rhs(
 /// error, is at most [`NEWTON_STEP_TOL`] of every unknown's scale, or
 /// when the step cannot decrease the residual because every component of
 /// it is at the rounding level of its own terms ([`at_rounding_level`]).
+/// Returns each unknown's absolute uncertainty ([`uncertainty`]).
 fn solve_residual(
     f: &mut dyn FnMut(&[f64], &mut [f64]),
     w: &mut [f64],
     nominal: &[f64],
     names: &[String],
-) -> Result<(), String> {
+) -> Result<Vec<f64>, String> {
     let n = w.len();
     let norm = |r: &[f64]| {
         r.iter().try_fold(0.0f64, |a, v| {
@@ -470,7 +480,7 @@ fn solve_residual(
     let mut rn = norm(&r).ok_or("a non-finite residual at the first guess")?;
     for _ in 0..100 {
         if rn == 0.0 {
-            return Ok(());
+            return Ok(uncertainty(f, w, &r, nominal));
         }
         let mut jac = vec![0.0; n * n];
         // The forward differences' increments: the square root of the
@@ -506,7 +516,7 @@ fn solve_residual(
                 }
                 _ if lambda < 1e-4 => {
                     return if weighted <= NEWTON_STEP_TOL || at_rounding_level(f, w, &r, &jac, &h) {
-                        Ok(())
+                        Ok(uncertainty(f, w, &r, nominal))
                     } else {
                         Err(format!(
                             "Newton's method stalled at a residual of {rn:e} (a step of {weighted:e} of the unknowns' scale)"
@@ -519,7 +529,7 @@ fn solve_residual(
         w.copy_from_slice(&trial);
         r.copy_from_slice(&rp);
         if lambda == 1.0 && weighted <= NEWTON_STEP_TOL {
-            return Ok(());
+            return Ok(uncertainty(f, w, &r, nominal));
         }
     }
     Err(format!(
@@ -591,6 +601,19 @@ fn at_rounding_level(
     jac: &[f64],
     h: &[f64],
 ) -> bool {
+    rounding_level(f, w, r, jac, h)
+        .is_some_and(|level| r.iter().zip(&level).all(|(v, e)| v.abs() <= *e))
+}
+
+/// Per component, the rounding level of the residual `r` at `w` (see
+/// [`at_rounding_level`]); `None` if a probe is not finite.
+fn rounding_level(
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    w: &[f64],
+    r: &[f64],
+    jac: &[f64],
+    h: &[f64],
+) -> Option<Vec<f64>> {
     let n = w.len();
     let mut level: Vec<f64> = (0..n)
         .map(|i| {
@@ -623,7 +646,7 @@ fn at_rounding_level(
                     .abs()
                     .max((minus[i] - r[i] - a * down).abs());
                 if !e.is_finite() {
-                    return false;
+                    return None;
                 }
                 seen[i] = seen[i].max(e);
             }
@@ -632,7 +655,67 @@ fn at_rounding_level(
     for i in 0..n {
         level[i] = level[i].max(noise[0][i].min(noise[1][i]));
     }
-    r.iter().zip(&level).all(|(v, e)| v.abs() <= *e)
+    Some(level)
+}
+
+/// The absolute uncertainty of each unknown at the solution `w` of
+/// [`solve_residual`] (residual `r`): the Newton correction still due,
+/// `|J^-1 r|`, plus what the residual's rounding level `e` moves the
+/// solution by, `|J^-1| e`, estimated as the largest `|J^-1 (e * s)|` over
+/// a few sign vectors `s` (all ones and three fixed patterns: the exact
+/// `|J^-1| e` would take a solve per unknown). The Jacobian is taken again
+/// at `w`. Infinite where it is singular there or a probe is not finite:
+/// nothing is known of the solution's rounding then.
+fn uncertainty(
+    f: &mut dyn FnMut(&[f64], &mut [f64]),
+    w: &[f64],
+    r: &[f64],
+    nominal: &[f64],
+) -> Vec<f64> {
+    let n = w.len();
+    let mut w = w.to_vec();
+    let h: Vec<f64> = (0..n)
+        .map(|j| (w[j] + f64::EPSILON.sqrt() * w[j].abs().max(nominal[j].abs())) - w[j])
+        .collect();
+    let mut jac = vec![0.0; n * n];
+    let mut rp = vec![0.0; n];
+    for j in 0..n {
+        let wj = w[j];
+        w[j] = wj + h[j];
+        f(&w, &mut rp);
+        w[j] = wj;
+        for i in 0..n {
+            jac[i * n + j] = (rp[i] - r[i]) / h[j];
+        }
+    }
+    let unknown = vec![f64::INFINITY; n];
+    let Some(level) = rounding_level(f, &w, r, &jac, &h) else {
+        return unknown;
+    };
+    let Some(correction) = causa_sim::lu_solve(jac.clone(), r.to_vec(), n) else {
+        return unknown;
+    };
+    let mut u: Vec<f64> = correction.iter().map(|v| v.abs()).collect();
+    let mut spread = vec![0.0f64; n];
+    // Sign patterns: +, then alternating, in pairs, and in fours.
+    for pattern in 0..4u32 {
+        let b: Vec<f64> = (0..n)
+            .map(|i| {
+                let negative = pattern > 0 && (i >> (pattern - 1)) & 1 == 1;
+                if negative { -level[i] } else { level[i] }
+            })
+            .collect();
+        let Some(z) = causa_sim::lu_solve(jac.clone(), b, n) else {
+            return unknown;
+        };
+        for (s, v) in spread.iter_mut().zip(&z) {
+            *s = s.max(v.abs());
+        }
+    }
+    for (a, s) in u.iter_mut().zip(&spread) {
+        *a += s;
+    }
+    u
 }
 
 #[cfg(test)]
@@ -654,9 +737,17 @@ mod tests {
             r[1] = w[1] - 1e-3 * w[0] + 1e-4;
         };
         let mut w = [1.0, 1.0];
-        solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        let u = solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
         assert!((w[0] - 0.1).abs() <= 2.0 * 1.2e-10, "{w:?}");
         assert!(w[1].abs() <= 1e-12, "{w:?}");
+        // The uncertainty covers the error the rounding near 1e6 leaves
+        // (w1 = 1e-3 w0 - 1e-4 carries a thousandth of it), and is of the
+        // order of that rounding, the spacing 1.2e-10.
+        assert!(u[0] >= (w[0] - 0.1).abs() && u[0] <= 1e-9, "{u:?} at {w:?}");
+        assert!(
+            u[1] >= (w[1] - (1e-3 * w[0] - 1e-4)).abs() && u[1] <= 1e-12,
+            "{u:?}"
+        );
         Ok(())
     }
 
@@ -668,7 +759,10 @@ mod tests {
             r[1] = w[1] * w[1] - 4.0;
         };
         let mut w = [0.0, 1.0];
-        solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        let u = solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        // Smooth terms of magnitude ~10: an uncertainty of tens of
+        // epsilons of them (k eps of the terms of each row).
+        assert!(u.iter().all(|v| *v <= 100.0 * f64::EPSILON * 6.0), "{u:?}");
         assert!(
             (w[1] - 2.0).abs() <= 1e-14 && (w[0] + 6.0).abs() <= 1e-13,
             "{w:?}"
