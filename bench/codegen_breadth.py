@@ -6,8 +6,12 @@ refuse (with which diagnostic), and does the emitted code pass its
 consumer's check:
 
   casadi-mx, casadi-sx, sympy, jax, onnx, js, embedded-c
-      the right-hand side at two points (the start point and a perturbed
-      one) equals `causa codegen --eval-rhs` within --rtol relative
+      the right-hand side at two points (the initial point, the states of
+      the native simulation's first row where it simulates, else the start
+      values, and a perturbed one) equals `causa codegen --eval-rhs` within --rtol relative
+      (beyond the uncertainty --eval-rhs reports: a der(x) solved from a
+      residual form is known to the rounding of that residual; the
+      embedded-c and FMU checks do not use it yet)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -106,16 +110,25 @@ def first_error(stderr):
     return lines[-1] if lines else "no output"
 
 
-def relative_error(a, b):
+def relative_error(a, b, uncertainty=None):
+    """max over components of |x - y| / max(|x|, |y|); with `uncertainty`
+    (per component of b, the reference's absolute uncertainty from
+    `--eval-rhs`: a der(x) solved from a residual form is known to the
+    rounding of that residual; None or null: unknown, no allowance), the
+    part of |x - y| beyond it. A component zero in exact arithmetic is
+    rounding noise on both sides (1e-15 against 1e-29), which a purely
+    relative error counts as 1."""
     worst = 0.0
-    for x, y in zip(a, b):
+    allow = uncertainty if uncertainty is not None else [None] * len(b)
+    for x, y, u in zip(a, b, allow):
         if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
             if not (x is None and y is None) and x != y:
                 return math.inf
             continue
         scale = max(abs(x), abs(y))
-        if scale > 0:
-            worst = max(worst, abs(x - y) / scale)
+        excess = abs(x - y) - (u if u is not None and math.isfinite(u) else 0.0)
+        if scale > 0 and excess > 0:
+            worst = max(worst, excess / scale)
     return worst
 
 
@@ -548,19 +561,32 @@ int main(void)
 """
 
 
-def points_for(meta, model):
-    """The start point and one perturbed by up to 5 % (+ 0.01), seeded by
-    the model name so reruns are identical."""
+def points_for(meta, model, initial=None):
+    """The initial point and one perturbed by up to 5 % (+ 0.01), seeded by
+    the model name so reruns are identical. The states of the initial
+    point (and its time) are `initial` (the native simulation's first row,
+    the model's initialization, MLS 8.6) where it gives them: a state's start value
+    need not be in the model's domain when the initial equations fix it
+    (a tank's mass from its level: `T = H / (m * cp)` at the start m = 0).
+    A perturbation that overflows (a parameter at `Modelica.Constants.inf`,
+    the largest double) keeps the value."""
     import random
     rng = random.Random(int(hashlib.sha256(model.encode()).hexdigest()[:8], 16))
     base = {"time": 0.0}
     for n, v in meta["values"].items():
         base[n] = float(v) if v is not None else 0.0
-    pert = {"time": 0.1}
+    for n, v in (initial or {}).items():
+        if n in base and math.isfinite(v):
+            base[n] = v
+    pert = {"time": base["time"] + 0.1}
+
+    def perturbed(v, rel, absolute):
+        p = v * (1 + rng.uniform(-rel, rel)) + (rng.uniform(-absolute, absolute) if absolute else 0.0)
+        return p if math.isfinite(p) else v
     for n in meta["states"] + meta["inputs"]:
-        pert[n] = base[n] * (1 + rng.uniform(-0.05, 0.05)) + rng.uniform(-0.01, 0.01)
+        pert[n] = perturbed(base[n], 0.05, 0.01)
     for n in meta["parameters"]:
-        pert[n] = base[n] * (1 + rng.uniform(-0.02, 0.02))
+        pert[n] = perturbed(base[n], 0.02, 0.0)
     # The discretes (Python targets, template context 1.8) at their start
     # values in both points: an argument of the right-hand side.
     for n in meta.get("discretes", []):
@@ -602,6 +628,18 @@ class CsvResult:
                     for i, col in pick:
                         col.append(float(row[i]))
         return cols
+
+
+    def first_row(self, names):
+        """{name: value} of the first row (the initial point) for those of
+        `names` the result has."""
+        with open(self.path, newline="") as f:
+            rows = csv.reader(f)
+            next(rows, None)
+            row = next(rows, None)
+        if not row:
+            return {}
+        return {n: float(row[self.index[n]]) for n in names if n in self.index}
 
 
 def simulate_to(causa, model, path, *extra, wall_limit=120):
@@ -1047,16 +1085,22 @@ def main():
                     break
                 except Exception as e:  # noqa: BLE001 - reported below
                     print(f"  metadata from {t} failed: {e}", file=sys.stderr)
-        def native_at(points, pfile, model=model):
-            """`causa codegen --eval-rhs` at the points: [xdot], or None."""
+        def native_at(points, pfile, model=model, uncertainty=None):
+            """`causa codegen --eval-rhs` at the points: [xdot], or None;
+            its per-point uncertainty into the list `uncertainty`."""
             pfile.write_text(json.dumps(points))
             r = causa("codegen", "--model", model, "--eval-rhs", str(pfile))
-            return json.loads(r.stdout)["xdot"] if r.returncode == 0 else None
+            if r.returncode != 0:
+                return None
+            out = json.loads(r.stdout)
+            if uncertainty is not None:
+                uncertainty[:] = out.get("uncertainty") or [None] * len(out["xdot"])
+            return out["xdot"]
 
-        native_xdot = None
+        native_xdot, native_unc = None, []
         if meta is not None:
-            pts = points_for(meta, model)
-            native_xdot = native_at(pts, mdir / "points.json")
+            pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
+            native_xdot = native_at(pts, mdir / "points.json", uncertainty=native_unc)
         tight_ref = []
 
         def tight(model=model, tight_ref=tight_ref, path=mdir / "tight.csv"):
@@ -1089,7 +1133,7 @@ def main():
                         if got is None:
                             rec.update(check="unchecked", detail="implicit DAE: residual F only")
                         else:
-                            err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
+                            err = max(relative_error(a, b, u) for a, b, u in zip(got, native_xdot, native_unc))
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:
