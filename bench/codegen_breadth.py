@@ -8,6 +8,8 @@ consumer's check:
   casadi-mx, casadi-sx, sympy, jax, onnx, js, embedded-c
       the right-hand side at two points (the start point and a perturbed
       one) equals `causa codegen --eval-rhs` within --rtol relative
+      (relative to at least 1e-12 of the point's largest value, so that
+      the rounding of an exactly zero derivative is not a difference)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -105,17 +107,36 @@ def first_error(stderr):
     return lines[-1] if lines else "no output"
 
 
-def relative_error(a, b):
+def relative_error(a, b, floor=0.0):
+    """The largest |x - y| / max(|x|, |y|, floor) of two vectors (inf where
+    one is not finite and the other is). `floor` (point_floor) keeps a
+    value that is zero up to rounding from failing relatively: -3.6e-15
+    against 1.7e-27, both the rounding of a cancellation of terms of size
+    50 that is exactly zero, are equal."""
     worst = 0.0
     for x, y in zip(a, b):
         if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
             if not (x is None and y is None) and x != y:
                 return math.inf
             continue
-        scale = max(abs(x), abs(y))
+        scale = max(abs(x), abs(y), floor)
         if scale > 0:
             worst = max(worst, abs(x - y) / scale)
     return worst
+
+
+def point_floor(pt):
+    """The magnitude below which a der(x) at the point is rounding: 1e-12
+    (some 4500 ulps) of the largest value the point gives (states, inputs,
+    parameters, discretes; at least 1). A derivative that is exactly zero
+    is computed from values of that size, and its rounding differs between
+    evaluation orders (a Newton solve, a factored product)."""
+    return 1e-12 * max([1.0] + [abs(v) for v in pt.values() if isinstance(v, (int, float)) and math.isfinite(v)])
+
+
+def worst_error(got, ref, points):
+    """relative_error over the points (the floor of each)."""
+    return max(relative_error(a, b, point_floor(pt)) for a, b, pt in zip(got, ref, points))
 
 
 def load_module(path, name):
@@ -804,7 +825,7 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
         native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])])
         if native_xdot is None:
             return False, d["why"] + "; --eval-rhs failed at the points with the FMU's discretes"
-    err = max(relative_error(a, b) for a, b in zip(d["xdot"], native_xdot))
+    err = worst_error(d["xdot"], native_xdot, points)
     return err <= RTOL[0], d["why"] + note + f"; der(x) at the points: max relative error {err:.2e}"
 
 
@@ -956,7 +977,7 @@ def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, 
             verdicts.append(False)
             notes.append("rhs: --eval-rhs failed at the points with the C initialization's discretes")
         else:
-            err = max(relative_error(a, b) for a, b in zip(got, ref))
+            err = worst_error(got, ref, points)
             rec["error"] = err
             verdicts.append(err <= args.rtol)
             notes.append(f"rhs: max relative error {err:.2e}" + (" (with the discretes)" if any(discretes) else ""))
@@ -1084,7 +1105,7 @@ def main():
                         if got is None:
                             rec.update(check="unchecked", detail="implicit DAE: residual F only")
                         else:
-                            err = max(relative_error(a, b) for a, b in zip(got, native_xdot))
+                            err = worst_error(got, native_xdot, pts)
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:
