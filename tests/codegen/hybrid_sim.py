@@ -26,8 +26,10 @@ class Api:
         return np.asarray(x, dtype=float).ravel(), np.asarray(d, dtype=float).ravel()
 
     def initial(self, t, x):
-        x, d, status = self.mod.initial_discretes(t, x, self.u, self.p)
-        assert int(status) == 0
+        # The initialization (MLS 8.6): the initial equations solved from
+        # the start values x, the discretes and the initial event.
+        x, d, status, message = self.mod.initialize(t, x, self.u, self.p)
+        assert int(status) == 0, message
         return np.asarray(x, dtype=float).ravel(), np.asarray(d, dtype=float).ravel()
 
     def is_time_event(self, t, x, d):
