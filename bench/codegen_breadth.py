@@ -282,6 +282,49 @@ def check_events(out, ident, target, native):
     return e1 <= 1e-6, detail
 
 
+def check_initialize(out, ident, target, native):
+    """The emitted initialization against `causa simulate` (MLS 8.6):
+    initialize(t0, START, u, p) (and the event iteration at a sample(...)
+    instant at t0) gives the states and discretes of the result's last row
+    at t0 within 1e-6 (1 + |v|). Returns (ok, detail), or None when the
+    module has no initialize or there is no result."""
+    import numpy as np
+    if target == "jax":
+        import jax
+        jax.config.update("jax_enable_x64", True)
+    mod = python_module(out, ident, target)
+    if not hasattr(mod, "initialize") or native is None:
+        return None
+    discretes = list(getattr(mod, "DISCRETES", []))
+    cols = native.columns(list(mod.STATES) + discretes)
+    if any(n not in cols for n in mod.STATES):
+        return None
+    times = list(cols["time"])
+    if not times:
+        return None
+    t0 = times[0]
+    last0 = max(k for k, t in enumerate(times) if t == t0)
+    u = [mod.INPUT_START[n] for n in mod.INPUTS]
+    p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    x, d, status, message = mod.initialize(t0, [mod.START[n] for n in mod.STATES], u, p)
+    if int(status) != 0:
+        return False, f"initialize: status {int(status)} ({message})"
+    if discretes and bool(mod.is_time_event(t0, x, d, u, p)):
+        x, d, _c, status = mod.update(t0, x, d, u, p, mod.conditions(t0, x, d, u, p), True)
+        if int(status) != 0:
+            return False, f"initialize: the event iteration at t0: status {int(status)}"
+    names = list(mod.STATES) + [n for n in discretes if n in cols]
+    got = list(np.asarray(x, dtype=float)) + [float(v) for n, v in zip(discretes, np.asarray(d, dtype=float)) if n in cols]
+    worst, at = 0.0, None
+    for n, v in zip(names, got):
+        ref = float(cols[n][last0])
+        e = abs(v - ref) / (1 + abs(ref))
+        if not e <= worst:
+            worst, at = e, n
+    detail = f"initialize {worst:.1e} ({len(mod.FREE_STATES)} free states)" + (f" at {at}" if worst > 1e-6 else "")
+    return worst <= 1e-6, detail
+
+
 def rhs_onnx(out, ident, meta, points):
     import numpy as np
     import onnx
@@ -1109,6 +1152,13 @@ def main():
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:
+                                # The initialization against causa simulate.
+                                ini = check_initialize(out, ident, target, native_sim)
+                                if ini is not None:
+                                    rec["init"] = "pass" if ini[0] else "fail"
+                                    rec["detail"] += "; " + ini[1]
+                                    if not ini[0]:
+                                        rec["check"] = "fail"
                                 # The event iteration against causa simulate.
                                 ev = check_events(out, ident, target, native_sim)
                                 if ev is not None:
@@ -1161,16 +1211,20 @@ def main():
             c[o["check"]] += 1
             if "events" in o:
                 c["ev_" + o["events"]] += 1
+            if "init" in o:
+                c["init_" + o["init"]] += 1
         else:
             c[o["status"]] += 1
     print(f"\n{len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
           "their simulation-based checks are unchecked); per target:\n")
     # ev: of the passes and fails, the models whose event iteration
-    # (update, initial_discretes) was checked against causa simulate.
-    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5} {'ev-ok':>5} {'ev-bad':>6}")
+    # (update, initial_discretes) was checked against causa simulate;
+    # init: those whose initialize (the Python targets) was.
+    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5} {'ev-ok':>5} {'ev-bad':>6}"
+          f" {'init-ok':>7} {'init-bad':>8}")
     for t, c in table.items():
         print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}"
-              f" {c['ev_pass']:>5} {c['ev_fail']:>6}")
+              f" {c['ev_pass']:>5} {c['ev_fail']:>6} {c['init_pass']:>7} {c['init_fail']:>8}")
     reasons = collections.Counter()
     for o in outcomes:
         if o["status"] == "refused":
