@@ -9,9 +9,11 @@ consumer's check:
       the right-hand side at two points (the initial point, the states of
       the native simulation's first row where it simulates, else the start
       values, and a perturbed one) equals `causa codegen --eval-rhs` within --rtol relative
-      (beyond the uncertainty --eval-rhs reports: a der(x) solved from a
-      residual form is known to the rounding of that residual; the
-      embedded-c and FMU checks do not use it yet)
+      (normwise: relative to at least 1e-12 of the point's largest reference
+      der(x), so that the rounding of an exactly zero derivative is not a
+      difference; and beyond the uncertainty --eval-rhs reports: a der(x)
+      solved from a residual form is known to the rounding of that
+      residual; the embedded-c and FMU checks use the floor only)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -110,14 +112,15 @@ def first_error(stderr):
     return lines[-1] if lines else "no output"
 
 
-def relative_error(a, b, uncertainty=None):
-    """max over components of |x - y| / max(|x|, |y|); with `uncertainty`
-    (per component of b, the reference's absolute uncertainty from
-    `--eval-rhs`: a der(x) solved from a residual form is known to the
-    rounding of that residual; None or null: unknown, no allowance), the
-    part of |x - y| beyond it. A component zero in exact arithmetic is
-    rounding noise on both sides (1e-15 against 1e-29), which a purely
-    relative error counts as 1."""
+def relative_error(a, b, uncertainty=None, floor=0.0):
+    """max over components of |x - y| / max(|x|, |y|, floor) (inf where one
+    is not finite and the other is). With `uncertainty` (per component of
+    b, the reference's absolute uncertainty from `--eval-rhs`: a der(x)
+    solved from a residual form is known to the rounding of that residual;
+    None or null: unknown, no allowance), the part of |x - y| beyond it.
+    `floor` (point_floor) keeps a value that is zero up to rounding from
+    failing relatively: -3.6e-15 against 1.7e-27, both the rounding of a
+    cancellation of terms of size 50 that is exactly zero, are equal."""
     worst = 0.0
     allow = uncertainty if uncertainty is not None else [None] * len(b)
     for x, y, u in zip(a, b, allow):
@@ -125,11 +128,29 @@ def relative_error(a, b, uncertainty=None):
             if not (x is None and y is None) and x != y:
                 return math.inf
             continue
-        scale = max(abs(x), abs(y))
+        scale = max(abs(x), abs(y), floor)
         excess = abs(x - y) - (u if u is not None and math.isfinite(u) else 0.0)
         if scale > 0 and excess > 0:
             worst = max(worst, excess / scale)
     return worst
+
+
+def point_floor(ref):
+    """The magnitude below which a der(x) at a point is rounding: 1e-12
+    (some 4500 ulps) of the largest reference der(x) there (normwise
+    relative error; at least 1e-300). A derivative that is exactly zero is
+    computed from values of the size of the others, and its rounding
+    differs between evaluation orders (a Newton solve, a factored
+    product). (Session 13 took the point's largest value, parameters
+    included: a parameter at 1e60 made every comparison pass.)"""
+    return 1e-12 * max([1e-300] + [abs(v) for v in ref if v is not None and math.isfinite(v)])
+
+
+def worst_error(got, ref, uncertainty=None):
+    """relative_error over the points (the floor of each, the reference's
+    uncertainty where given)."""
+    unc = uncertainty if uncertainty else [None] * len(ref)
+    return max(relative_error(a, b, u, point_floor(b)) for a, b, u in zip(got, ref, unc))
 
 
 def load_module(path, name):
@@ -273,6 +294,49 @@ def check_events(out, ident, target, native):
     kind = "time" if time_event else "state"
     detail += f"; the first event ({kind}, t = {te:.6g}) {e1:.1e}"
     return e1 <= 1e-6, detail
+
+
+def check_initialize(out, ident, target, native):
+    """The emitted initialization against `causa simulate` (MLS 8.6):
+    initialize(t0, START, u, p) (and the event iteration at a sample(...)
+    instant at t0) gives the states and discretes of the result's last row
+    at t0 within 1e-6 (1 + |v|). Returns (ok, detail), or None when the
+    module has no initialize or there is no result."""
+    import numpy as np
+    if target == "jax":
+        import jax
+        jax.config.update("jax_enable_x64", True)
+    mod = python_module(out, ident, target)
+    if not hasattr(mod, "initialize") or native is None:
+        return None
+    discretes = list(getattr(mod, "DISCRETES", []))
+    cols = native.columns(list(mod.STATES) + discretes)
+    if any(n not in cols for n in mod.STATES):
+        return None
+    times = list(cols["time"])
+    if not times:
+        return None
+    t0 = times[0]
+    last0 = max(k for k, t in enumerate(times) if t == t0)
+    u = [mod.INPUT_START[n] for n in mod.INPUTS]
+    p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    x, d, status, message = mod.initialize(t0, [mod.START[n] for n in mod.STATES], u, p)
+    if int(status) != 0:
+        return False, f"initialize: status {int(status)} ({message})"
+    if discretes and bool(mod.is_time_event(t0, x, d, u, p)):
+        x, d, _c, status = mod.update(t0, x, d, u, p, mod.conditions(t0, x, d, u, p), True)
+        if int(status) != 0:
+            return False, f"initialize: the event iteration at t0: status {int(status)}"
+    names = list(mod.STATES) + [n for n in discretes if n in cols]
+    got = list(np.asarray(x, dtype=float)) + [float(v) for n, v in zip(discretes, np.asarray(d, dtype=float)) if n in cols]
+    worst, at = 0.0, None
+    for n, v in zip(names, got):
+        ref = float(cols[n][last0])
+        e = abs(v - ref) / (1 + abs(ref))
+        if not e <= worst:
+            worst, at = e, n
+    detail = f"initialize {worst:.1e} ({len(mod.FREE_STATES)} free states)" + (f" at {at}" if worst > 1e-6 else "")
+    return worst <= 1e-6, detail
 
 
 def rhs_onnx(out, ident, meta, points):
@@ -847,7 +911,7 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
         native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])])
         if native_xdot is None:
             return False, d["why"] + "; --eval-rhs failed at the points with the FMU's discretes"
-    err = max(relative_error(a, b) for a, b in zip(d["xdot"], native_xdot))
+    err = worst_error(d["xdot"], native_xdot)
     return err <= RTOL[0], d["why"] + note + f"; der(x) at the points: max relative error {err:.2e}"
 
 
@@ -999,7 +1063,7 @@ def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, 
             verdicts.append(False)
             notes.append("rhs: --eval-rhs failed at the points with the C initialization's discretes")
         else:
-            err = max(relative_error(a, b) for a, b in zip(got, ref))
+            err = worst_error(got, ref)
             rec["error"] = err
             verdicts.append(err <= args.rtol)
             notes.append(f"rhs: max relative error {err:.2e}" + (" (with the discretes)" if any(discretes) else ""))
@@ -1133,10 +1197,17 @@ def main():
                         if got is None:
                             rec.update(check="unchecked", detail="implicit DAE: residual F only")
                         else:
-                            err = max(relative_error(a, b, u) for a, b, u in zip(got, native_xdot, native_unc))
+                            err = worst_error(got, native_xdot, native_unc)
                             rec.update(check="pass" if err <= args.rtol else "fail", error=err,
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:
+                                # The initialization against causa simulate.
+                                ini = check_initialize(out, ident, target, native_sim)
+                                if ini is not None:
+                                    rec["init"] = "pass" if ini[0] else "fail"
+                                    rec["detail"] += "; " + ini[1]
+                                    if not ini[0]:
+                                        rec["check"] = "fail"
                                 # The event iteration against causa simulate.
                                 ev = check_events(out, ident, target, native_sim)
                                 if ev is not None:
@@ -1189,16 +1260,20 @@ def main():
             c[o["check"]] += 1
             if "events" in o:
                 c["ev_" + o["events"]] += 1
+            if "init" in o:
+                c["init_" + o["init"]] += 1
         else:
             c[o["status"]] += 1
     print(f"\n{len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
           "their simulation-based checks are unchecked); per target:\n")
     # ev: of the passes and fails, the models whose event iteration
-    # (update, initial_discretes) was checked against causa simulate.
-    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5} {'ev-ok':>5} {'ev-bad':>6}")
+    # (update, initial_discretes) was checked against causa simulate;
+    # init: those whose initialize (the Python targets) was.
+    print(f"{'target':<14} {'emit':>5} {'pass':>5} {'fail':>5} {'unchk':>5} {'refuse':>6} {'error':>5} {'ev-ok':>5} {'ev-bad':>6}"
+          f" {'init-ok':>7} {'init-bad':>8}")
     for t, c in table.items():
         print(f"{t:<14} {c['emitted']:>5} {c['pass']:>5} {c['fail']:>5} {c['unchecked']:>5} {c['refused']:>6} {c['failed']:>5}"
-              f" {c['ev_pass']:>5} {c['ev_fail']:>6}")
+              f" {c['ev_pass']:>5} {c['ev_fail']:>6} {c['init_pass']:>7} {c['init_fail']:>8}")
     reasons = collections.Counter()
     for o in outcomes:
         if o["status"] == "refused":
