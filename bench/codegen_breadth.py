@@ -610,9 +610,11 @@ def simulate_to(causa, model, path, *extra, wall_limit=120):
     return CsvResult(path) if r.returncode == 0 else r
 
 
-def compare_results(a, b, names, tol, floor=1e-12):
+def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
     """max over names of max |a - b| / scale at the common times, the scale
-    of a series its largest magnitude in b, at least `floor`. At an event
+    of a series its largest magnitude in b, at least `floor`; a difference
+    of at most `atol` (the absolute error bound of b: its run's absolute
+    tolerance) counts as 0. At an event
     instant a result may hold the values before and after the event (two
     rows of one time): either matches. Times are matched to 1e-9 of b's
     span (NandGate's 1e-7 s at 1e-11 steps: rounded to 1e-9 s, a hundred
@@ -640,7 +642,9 @@ def compare_results(a, b, names, tol, floor=1e-12):
             ws = [b[n][k] for k in ks]
             if not math.isfinite(v) or not all(math.isfinite(w) for w in ws):
                 return math.inf, compared
-            worst = max(worst, min(abs(v - w) for w in ws) / scale)
+            diff = min(abs(v - w) for w in ws)
+            if diff > atol:
+                worst = max(worst, diff / scale)
     return worst, compared
 
 
@@ -843,9 +847,14 @@ def check_html(out, ident, native, tol, tight=None):
     # rounding noise of a quantity 0 in exact arithmetic (a ground
     # current, a zero-sequence current: 1e-15 against a floor of 1e-12
     # failed at 1e-3): it is measured against that tolerance, which the
-    # reference is accurate to, instead of its own magnitude.
+    # reference is accurate to, instead of its own magnitude. And a
+    # difference below that absolute tolerance is no difference: causa
+    # simulate controls each unknown's local error to rtol |v| + rtol x
+    # nominal, so a series 0 in exact arithmetic drifts up to it (a star
+    # point's voltage 5.9e-7 at 1e-6 where the page has 1e-14; 5.2e-10 at
+    # 1e-10): the reference does not know the value better than that.
     rtol = page_rtol(page)
-    worst, compared = compare_results(page_cols, native.columns(states), states, tol, floor=rtol)
+    worst, compared = compare_results(page_cols, native.columns(states), states, tol, floor=rtol, atol=rtol)
     if compared == 0:
         return False, "no common output points with causa simulate"
     note = ""
@@ -855,13 +864,14 @@ def check_html(out, ident, native, tol, tight=None):
         # less accurate one; compare with the accurate solution (1e-10).
         ref = tight()
         if ref is not None:
-            w2, c2 = compare_results(page_cols, ref.columns(states), states, tol, floor=min(rtol, 1e-10))
+            w2, c2 = compare_results(page_cols, ref.columns(states), states, tol, floor=min(rtol, 1e-10),
+                                     atol=min(rtol, 1e-10))
             if c2:
                 note = f"; {worst:.2e} vs the experiment's tolerance"
                 worst, compared = w2, c2
     if worst <= tol:
-        # What the floor changed (reported: a pass only through it), on
-        # the reference the pass is against.
+        # What the floor and the absolute tolerance changed (reported: a
+        # pass only through them), on the reference the pass is against.
         against = ref if note else native
         w12, _ = compare_results(page_cols, against.columns(states), states, tol)
         if w12 > tol:
