@@ -779,3 +779,83 @@ console.log(JSON.stringify({ n: sim.time.length, last: sim.time[sim.time.length 
     assert got["n"] == 100001 and got["last"] == 10, got
     assert got["method"] == "dp45" and 10 < got["steps"] < 2000, got
     assert got["worst"] <= 1e-8, got
+
+
+SNAP_AT_STOP = """
+model SnapAtStop "A sample instant rounded 1 ulp before the stop time; a sine's zero at the stop time"
+  Real x(start = 0, fixed = true);
+  Boolean pos(start = false, fixed = true);
+  discrete Integer n(start = 0, fixed = true);
+equation
+  der(x) = 1;
+  pos = sin(2 * 3.141592653589793 * 50 * time) > 0;
+  when sample(0.01, 0.03) then
+    n = pre(n) + 1;
+  end when;
+  annotation(experiment(StopTime = 0.1, Interval = 0.001));
+end SnapAtStop;
+"""
+
+
+def test_a_stop_within_rounding_is_reached_without_a_step(tmp_path):
+    """The third sample instant 0.01 + 3 * 0.03 rounds to 0.09999999999999999,
+    1 ulp before the stop time: causa simulate reaches the stop from it
+    without a step (x unchanged: its steppers snap), as the page does, and
+    the sine's floating-point sign change in that ulp (-1.2e-15 to
+    +2.3e-15), an indicator of time alone, is an event at the stop time in
+    both (pos false before it, true after)."""
+    src, mod = generate_text(tmp_path, "SnapAtStop", SNAP_AT_STOP)
+    got = node(mod, """
+const sim = m.simulate({ t1: 0.1, interval: 0.001, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)),
+  events: sim.events, names: m.DISCRETES }));
+""")
+    pos, n = got["names"].index("pos"), got["names"].index("n")
+    assert got["events"][-2:] == [0.09999999999999999, 0.1], got["events"][-3:]
+    assert got["time"][-1] == 0.1 and got["d"][-1][pos] == 1 and got["d"][-1][n] == 4
+    rows = [r for near in native_rows(src).values() for r in near]
+    last = [r for r in rows if r["time"] == 0.1]
+    assert [r["pos"] for r in last] == [0.0, 1.0], last
+    assert all(r["n"] == 4 for r in last)
+    before = [r for r in rows if r["time"] == 0.09999999999999999]
+    assert before and all(r["x"] == last[0]["x"] for r in before)
+    assert abs(got["x"][-1] - last[-1]["x"]) <= 1e-12
+
+
+LOOP_AT_STOP = """
+model LoopAtStop "A loop unknown at a sine's zero at the stop time; a sample instant 1 ulp before it"
+  Real s(start = 0);
+  Real x(start = 0, fixed = true);
+  Boolean neg(start = false, fixed = true);
+  discrete Integer n(start = 0, fixed = true);
+equation
+  s + 0.1 * s ^ 3 = sin(2 * 3.141592653589793 * 50 * time);
+  neg = s < 0;
+  der(x) = if neg then -1 else 1;
+  when sample(0.01, 0.03) then
+    n = pre(n) + 1;
+  end when;
+  annotation(experiment(StopTime = 0.1, Interval = 0.001));
+end LoopAtStop;
+"""
+
+
+def test_a_snapped_stop_keeps_the_loop_solution(tmp_path):
+    """As above, with the sign change in an algebraic loop's unknown s: at
+    the snapped stop causa simulate's residual form carries s from the
+    sample instant (-1.2e-15), so neg stays true; the page keeps the loop's
+    solution there, which still solves it to its convergence test (it
+    re-solved the loop at the new time, found s = +2.3e-15 and ended with
+    neg false after an event at the stop time)."""
+    src, mod = generate_text(tmp_path, "LoopAtStop", LOOP_AT_STOP)
+    got = node(mod, """
+const sim = m.simulate({ t1: 0.1, interval: 0.001, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ time: sim.time, d: sim.d.map((d) => d.map(Number)), events: sim.events,
+  names: m.DISCRETES }));
+""")
+    neg, n = got["names"].index("neg"), got["names"].index("n")
+    rows = [r for near in native_rows(src).values() for r in near]
+    last = [r for r in rows if r["time"] == 0.1]
+    assert last and all(r["neg"] == 1 and r["n"] == 4 for r in last), last
+    assert 0.1 not in got["events"], got["events"][-3:]
+    assert got["time"][-1] == 0.1 and got["d"][-1][neg] == 1 and got["d"][-1][n] == 4
