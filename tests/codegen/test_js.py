@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs, random_points
+from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, random_points
 
 pytestmark = pytest.mark.skipif(shutil.which("node") is None, reason="no node on PATH")
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
@@ -859,3 +859,24 @@ console.log(JSON.stringify({ time: sim.time, d: sim.d.map((d) => d.map(Number)),
     assert last and all(r["neg"] == 1 and r["n"] == 4 for r in last), last
     assert 0.1 not in got["events"], got["events"][-3:]
     assert got["time"][-1] == 0.1 and got["d"][-1][neg] == 1 and got["d"][-1][n] == 4
+
+
+def test_friction_sticks_with_the_discrete_refresh(tmp_path):
+    """The stuck-mode logic of the MSL's PartialFriction (the fixture
+    sim/friction-sticks): `locked` reads only discretes and pre(mode)
+    (context `discrete_refresh`), so each pass of the discrete equations
+    computes it before the algebraics; without it the pass after the stop
+    at t = 0.05 solved the stuck mass as sliding and its mode chattered
+    (the discrete equations did not settle). The page sticks where causa
+    simulate does: s = 0.025, v = 0 from t = 0.05 on, at every output
+    point equal to causa simulate's."""
+    src = ROOT / "test-fixtures" / "sim" / "friction-sticks.mo"
+    r = causa("codegen", str(src), "--target", "js", "-o", str(tmp_path / "js"))
+    assert r.returncode == 0, r.stderr
+    assert js_against_native(tmp_path, src, "FrictionSticks", 0.2, 0.025) == 9
+    got = node(tmp_path / "js" / "FrictionSticks.js", """
+const sim = m.simulate({ t1: 0.2, interval: 0.025, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ x: sim.x.at(-1), d: sim.d.at(-1).map(Number), names: m.DISCRETES }));
+""")
+    assert abs(got["x"][0] - 0.025) <= 1e-9 and abs(got["x"][1]) <= 1e-9, got
+    assert got["d"][got["names"].index("locked")] == 1

@@ -310,6 +310,10 @@ pub struct Context {
     /// `b = if c <= 0 then false else c >= 0.3`, evaluated at events
     /// (MLS 8.3.4, Appendix B).
     pub discrete_equations: Vec<Residual>,
+    /// The discrete equations the event iteration refreshes before the
+    /// algebraics of each pass (1.9, [`discrete_refresh`]): indices into
+    /// `discrete_equations`.
+    pub discrete_refresh: Vec<usize>,
     /// The states the initial equations determine (1.2): indices into
     /// `states` of those neither fixed nor left at their start value by
     /// an under-determined initialization (MLS 8.6).
@@ -1723,7 +1727,17 @@ pub fn build(
         .enumerate()
         .map(|(k, (c, o))| TableInfo::new(k, c, o))
         .collect();
+    let discrete_refresh = discrete_refresh(
+        &discrete_equations,
+        &residuals,
+        &initial_equations,
+        &whens,
+        &discretes,
+        &parameters,
+        &constants,
+    );
     let context = Context {
+        discrete_refresh,
         initial_discretes,
         functions,
         tables,
@@ -1771,4 +1785,94 @@ pub fn build(
         features,
     };
     Ok(Built { context, uses })
+}
+
+/// The discrete equations whose right side reads only other discrete
+/// values (or their `pre`), parameters and constants (not `time`, nor
+/// `sample`, `delay` or `initial()`, which read it or the run's phase),
+/// of a discrete whose
+/// previous value nothing reads (no `pre`, `edge` or `change` of it, not in
+/// a `when` condition): a friction element's `locked = not free and not
+/// (pre(mode) == Forward or startForward or ...)`. The event iteration
+/// computes them from the discretes after each pass, before the
+/// algebraics of the next one (MLS 8.6: at an event all equations hold
+/// together; a pass must not solve the algebraics in a configuration one
+/// Boolean computed from the previous pass contradicts), as causa-solve's
+/// `discrete_refresh` for `causa simulate` (the same criterion): a clutch
+/// whose mode became Stuck, solved as still sliding, chattered between
+/// Forward and Backward at `w = 0`. Indices into `discrete_equations`.
+fn discrete_refresh(
+    discrete_equations: &[Residual],
+    residuals: &[Residual],
+    initial_equations: &[Residual],
+    whens: &[When],
+    discretes: &[Var],
+    parameters: &[Var],
+    constants: &[Var],
+) -> Vec<usize> {
+    let discrete: HashSet<&str> = discretes.iter().map(|v| v.name.as_str()).collect();
+    let parameter: HashSet<&str> = parameters
+        .iter()
+        .chain(constants)
+        .map(|v| v.name.as_str())
+        .collect();
+    // The variables whose previous value something reads (`edge` and
+    // `change` print through `pre`).
+    let mut remembered: HashSet<String> = HashSet::new();
+    let see = |e: &Expr, all: bool, out: &mut HashSet<String>| {
+        e.walk(&mut |x| match x {
+            Expr::Pre { name, .. } => {
+                out.insert(name.clone());
+            }
+            Expr::Var { name, .. } if all => {
+                out.insert(name.clone());
+            }
+            _ => {}
+        });
+    };
+    for r in residuals
+        .iter()
+        .chain(discrete_equations)
+        .chain(initial_equations)
+    {
+        see(&r.lhs.0, false, &mut remembered);
+        see(&r.rhs.0, false, &mut remembered);
+    }
+    for b in whens.iter().flat_map(|w| &w.branches) {
+        see(&b.condition.0, true, &mut remembered);
+        for a in &b.actions {
+            if let Some(v) = &a.value {
+                see(&v.0, false, &mut remembered);
+            }
+        }
+    }
+    discrete_equations
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| {
+            let Expr::Var { name: own, .. } = &*r.lhs.0 else {
+                return false;
+            };
+            if r.discrete_index.is_none() || remembered.contains(own) {
+                return false;
+            }
+            let mut pure = true;
+            r.rhs.0.walk(&mut |x| match x {
+                Expr::Var { name, .. } | Expr::Pre { name, .. } => {
+                    pure &= name != own
+                        && (discrete.contains(name.as_str()) || parameter.contains(name.as_str()));
+                }
+                // Time, and the calls that read it or the run's phase.
+                Expr::Time
+                | Expr::Der { .. }
+                | Expr::Call {
+                    function: expr::Builtin::Sample | expr::Builtin::Delay | expr::Builtin::Initial,
+                    ..
+                } => pure = false,
+                _ => {}
+            });
+            pure
+        })
+        .map(|(k, _)| k)
+        .collect()
 }
