@@ -880,3 +880,125 @@ console.log(JSON.stringify({ x: sim.x.at(-1), d: sim.d.at(-1).map(Number), names
 """)
     assert abs(got["x"][0] - 0.025) <= 1e-9 and abs(got["x"][1]) <= 1e-9, got
     assert got["d"][got["names"].index("locked")] == 1
+
+
+SAMPLE_AFTER_CROSSING = """
+model SampleAfterCrossing "A state event 1e-11 s before each sample instant"
+  Real x(start = 0, fixed = true);
+  Boolean b(start = false, fixed = true);
+  discrete Integer n(start = 0, fixed = true);
+  discrete Integer m(start = 0, fixed = true);
+equation
+  der(x) = 1;
+  b = x > 0.3 - 1e-11;
+  when b then
+    m = pre(m) + 1;
+  end when;
+  when sample(0.1, 0.1) then
+    n = pre(n) + 1;
+  end when;
+  annotation(experiment(StopTime = 1, Interval = 0.01));
+end SampleAfterCrossing;
+"""
+
+
+def test_a_sample_instant_right_after_a_state_event_fires(tmp_path):
+    """The sample instants are consumed by their own time events only, as
+    causa-sim's schedule counts them (MLS 16.5.1): the instant 0.3 that
+    follows the crossing of `b` by 1e-11 s (more than causa-sim's
+    coincidence of 1e-12, so two events) fires. Recomputing the next
+    instant from the time of the state event with a rounding allowance of
+    1e-10 relative skipped it (n ended at 9; a Mean block of the MSL's
+    rectifiers then integrated over two periods)."""
+    src, mod = generate_text(tmp_path, "SampleAfterCrossing", SAMPLE_AFTER_CROSSING)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.01, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ time: sim.time, d: sim.d.map((d) => d.map(Number)), events: sim.events,
+  names: m.DISCRETES }));
+""")
+    n, mm = got["names"].index("n"), got["names"].index("m")
+    assert any(abs(e - (0.3 - 1e-11)) <= 1e-13 for e in got["events"]), got["events"]
+    assert sum(abs(e - 0.3) <= 1e-12 for e in got["events"]) == 1, got["events"]
+    ref = native_rows(src)
+    for t, d in zip(got["time"], got["d"]):
+        assert any(r["n"] == d[n] and r["m"] == d[mm] for r in ref[round(t, 9)]), (t, d, ref[round(t, 9)])
+    assert got["d"][-1][n] == 10 and got["d"][-1][mm] == 1, got["d"][-1]
+
+
+KINK = """
+model Kink "x rises at 1, then at 2 from x = 0.5 on (an event-generating relation)"
+  Real x(start = 0, fixed = true);
+  Real y;
+equation
+  der(x) = if x > 0.5 then 2 else 1;
+  y = if x > 0.5 then 1 else 0;
+  annotation(experiment(StopTime = 1, Interval = 0.1, Tolerance = 1e-3));
+end Kink;
+"""
+
+
+def test_relations_are_held_between_events(tmp_path):
+    """MLS 8.5: between events a relation keeps its value from the last
+    event, as causa simulate holds it (causa-sim `hold_relations`): the
+    step that crosses x = 0.5 integrates der(x) = 1 to its end, the
+    crossing is located on that straight line (at 0.5 to rounding, at the
+    loose tolerance 1e-3 too) and the event switches to der(x) = 2; the
+    held values at each output point give the page's algebraics
+    (`outputAlgebraics`). Evaluated literally, the stages past the
+    switching point saw der(x) = 2 before the event: the step's solution
+    was a blend of both sides and the crossing time off by the tolerance."""
+    src, mod = generate_text(tmp_path, "Kink", KINK)
+    got = node(mod, """
+const u = m.inputStart(), p = m.defaultParameters();
+const sim = m.simulate({ t1: 1, interval: 0.1, u, p, rtol: 1e-3, atol: 1e-5 });
+const y = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p)[m.ALGEBRAICS.indexOf("y")]);
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), y, events: sim.events, rel: sim.rel }));
+""")
+    assert len(got["events"]) == 1 and abs(got["events"][0] - 0.5) <= 1e-12, got["events"]
+    for t, x, y, rel in zip(got["time"], got["x"], got["y"], got["rel"]):
+        exact = t if t < 0.5 else 0.5 + 2 * (t - 0.5)
+        assert abs(x - exact) <= 1e-12, (t, x)
+        if abs(t - 0.5) > 1e-9:
+            assert rel == [t > 0.5] and y == (1 if t > 0.5 else 0), (t, rel, y)
+    ref = native_rows(src, "--tolerance", "1e-10")
+    for t, x in zip(got["time"], got["x"]):
+        assert any(abs(r["x"] - x) <= 1e-6 for r in ref[round(t, 9)]), (t, x, ref[round(t, 9)])
+
+
+DOUBLE_CROSSING = """
+model DoubleCrossing "An indicator of time alone that crosses zero and back within a step the state allows"
+  Real x(start = 0, fixed = true);
+  Boolean neg(start = false, fixed = true);
+  discrete Integer n(start = 0, fixed = true);
+equation
+  der(x) = 1;
+  neg = sin(2 * 3.141592653589793 * time) < -0.5;
+  when neg then
+    n = pre(n) + 1;
+  end when;
+  annotation(experiment(StopTime = 3, Interval = 0.01));
+end DoubleCrossing;
+"""
+
+
+def test_a_crossing_and_back_within_a_step_is_found(tmp_path):
+    """der(x) = 1 lets Dormand-Prince step over whole periods of the sine
+    (its error is 0), so the indicator has the same sign at both ends of
+    a step that spans a negative half-wave: the indicators at the output
+    points the step covers find the crossing (the CharacteristicThyristors
+    page missed a thyristor's turn-off this way and conducted backwards).
+    neg is true from 7/12 + k to 11/12 + k, n counts 3 periods, as causa
+    simulate."""
+    src, mod = generate_text(tmp_path, "DoubleCrossing", DOUBLE_CROSSING)
+    got = node(mod, """
+const sim = m.simulate({ t1: 3, interval: 0.01, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ time: sim.time, d: sim.d.map((d) => d.map(Number)), events: sim.events,
+  names: m.DISCRETES }));
+""")
+    expected = sorted(k + f for k in range(3) for f in (7 / 12, 11 / 12))
+    assert len(got["events"]) == 6 and all(abs(a - b) <= 1e-9 for a, b in zip(got["events"], expected)), got["events"]
+    ref = native_rows(src)
+    neg, n = got["names"].index("neg"), got["names"].index("n")
+    for t, d in zip(got["time"], got["d"]):
+        assert any(r["neg"] == d[neg] and r["n"] == d[n] for r in ref[round(t, 9)]), (t, d, ref[round(t, 9)])
+    assert got["d"][-1][n] == 3

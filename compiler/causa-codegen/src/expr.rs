@@ -101,8 +101,10 @@ pub enum Expr {
     /// `c` dialect prints `(_rel ? _rel[index] : (a op b))`, `_rel` (a
     /// `const int *` the C model core binds in every function) holding
     /// the relations' values at the last event during integration and
-    /// null in the event iteration and the initialization; every other
-    /// dialect prints the relation.
+    /// null in the event iteration and the initialization; the `js`
+    /// dialect (session 14, the js and html targets) prints `(_rel?.[index]
+    /// ?? (a op b))` with the module's `_rel` alike; every other dialect
+    /// prints the relation.
     Held {
         index: usize,
         relation: Box<Expr>,
@@ -746,8 +748,9 @@ impl Printer {
                 C | Js => 0,
                 _ => ATOM,
             },
-            // C prints it parenthesised; the others print the relation.
-            Expr::Held { relation, .. } if self.d != C => self.prec(relation),
+            // C and JavaScript print it parenthesised; the others print
+            // the relation.
+            Expr::Held { relation, .. } if !matches!(self.d, C | Js) => self.prec(relation),
             // Transparent outside Modelica: its argument's precedence.
             Expr::Call {
                 function: Builtin::NoEvent,
@@ -867,6 +870,15 @@ impl Printer {
             // The value at the last event while `_rel` is set (context 1.9).
             Expr::Held { index, relation } if self.d == C => {
                 let _ = write!(self.out, "(_rel ? _rel[{index}] : (");
+                self.expr(relation, 0);
+                self.out.push_str("))");
+            }
+            // JavaScript (the js and html targets): `_rel` (the module's
+            // held values, null outside an integration between events; an
+            // entry null where the indicator was not a number) or the
+            // relation.
+            Expr::Held { index, relation } if self.d == Js => {
+                let _ = write!(self.out, "(_rel?.[{index}] ?? (");
                 self.expr(relation, 0);
                 self.out.push_str("))");
             }
@@ -1735,6 +1747,10 @@ mod tests {
         assert_eq!(
             print(&c, Dialect::C),
             "(_rel ? _rel[1] : (x > 0.0)) ? 1.0 : x > 5.0 ? 4.0 : x > 0.0 ? 2.0 : 3.0"
+        );
+        assert_eq!(
+            print(&c, Dialect::Js),
+            "(_rel?.[1] ?? (x > 0.0)) ? 1.0 : x > 5.0 ? 4.0 : x > 0.0 ? 2.0 : 3.0"
         );
         assert_eq!(
             print(&c, Dialect::Python),
