@@ -1002,3 +1002,40 @@ console.log(JSON.stringify({ time: sim.time, d: sim.d.map((d) => d.map(Number)),
     for t, d in zip(got["time"], got["d"]):
         assert any(r["neg"] == d[neg] and r["n"] == d[n] for r in ref[round(t, 9)]), (t, d, ref[round(t, 9)])
     assert got["d"][-1][n] == 3
+
+
+ZERO_AFTER_EVENT = """
+model ZeroAfterEvent "An event leaves the indicator of `x < 0` at an exact 0"
+  Real x(start = 1, fixed = true);
+  Boolean neg(start = false, fixed = true);
+equation
+  der(x) = -1;
+  neg = x < 0;
+  when time >= 0.5 then
+    reinit(x, 0);
+  end when;
+  annotation(experiment(StopTime = 1, Interval = 0.1));
+end ZeroAfterEvent;
+"""
+
+
+def test_an_indicator_at_an_exact_zero_is_on_its_relations_side(tmp_path):
+    """After the reinit at t = 0.5 the indicator x of `x < 0` is exactly 0,
+    where the relation is false: the side of a positive indicator
+    (causa-solve's `zero_side`), so x falling below 0 right after is a
+    crossing, as in causa simulate. Taken for the negative side, it was
+    not one: neg stayed false while x < 0 (ThyristorCenterTapmPulse_RLV's
+    firing pulse missed a sine's zero left exact by another phase's
+    event)."""
+    src, mod = generate_text(tmp_path, "ZeroAfterEvent", ZERO_AFTER_EVENT)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.1, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)),
+  events: sim.events, names: m.DISCRETES }));
+""")
+    neg = got["names"].index("neg")
+    assert len(got["events"]) == 2 and all(abs(e - 0.5) <= 1e-12 for e in got["events"]), got["events"]
+    ref = native_rows(src)
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        assert d[neg] == (1 if t > 0.5 else 0), (t, d)
+        assert any(r["neg"] == d[neg] and abs(r["x"] - x) <= 1e-9 for r in ref[round(t, 9)]), (t, x, d, ref[round(t, 9)])
