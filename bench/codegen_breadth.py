@@ -9,11 +9,12 @@ consumer's check:
       the right-hand side at two points (the initial point, the states of
       the native simulation's first row where it simulates, else the start
       values, and a perturbed one) equals `causa codegen --eval-rhs` within --rtol relative
-      (normwise: relative to at least 1e-12 of the point's largest reference
-      der(x), so that the rounding of an exactly zero derivative is not a
-      difference; and beyond the uncertainty --eval-rhs reports: a der(x)
-      solved from a residual form is known to the rounding of that
-      residual; the embedded-c and FMU checks use the floor only)
+      beyond an absolute 1e-12 of the point's largest reference der(x)
+      (some 4500 ulps of it: the rounding of an exactly zero derivative,
+      computed from terms of that size, is not a difference) and beyond
+      the uncertainty --eval-rhs reports (a der(x) solved from a residual
+      form is known to the rounding of that residual; the embedded-c and
+      FMU checks use the rounding allowance only)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -113,14 +114,20 @@ def first_error(stderr):
 
 
 def relative_error(a, b, uncertainty=None, floor=0.0):
-    """max over components of |x - y| / max(|x|, |y|, floor) (inf where one
-    is not finite and the other is). With `uncertainty` (per component of
-    b, the reference's absolute uncertainty from `--eval-rhs`: a der(x)
-    solved from a residual form is known to the rounding of that residual;
-    None or null: unknown, no allowance), the part of |x - y| beyond it.
-    `floor` (point_floor) keeps a value that is zero up to rounding from
-    failing relatively: -3.6e-15 against 1.7e-27, both the rounding of a
-    cancellation of terms of size 50 that is exactly zero, are equal."""
+    """max over components of the part of |x - y| beyond the allowances,
+    relative to max(|x|, |y|) (inf where one is not finite and the other
+    is). The allowances are absolute: `uncertainty` (per component of b,
+    the reference's uncertainty from `--eval-rhs`: a der(x) solved from a
+    residual form is known to the rounding of that residual; None or null:
+    unknown, none) and `floor` (point_floor: the rounding level of the
+    point's derivatives). So the test is |x - y| <= rtol max(|x|, |y|) + u
+    + floor, the mixed absolute-relative test: -3.6e-15 against 1.7e-27,
+    both the rounding of a cancellation that is exactly zero, are equal.
+    (Until session 14 the floor bounded the scale from below instead, so
+    that an exactly zero derivative had to agree to rtol x 1e-12 of the
+    largest, 1e-21 of it, far below its rounding: IMS_Start's zero-sequence
+    der(aims.lszero.i), 1.1e-11 in sympy and 0 natively beside
+    derivatives of 1.9e5, failed at 3.2e-5.)"""
     worst = 0.0
     allow = uncertainty if uncertainty is not None else [None] * len(b)
     for x, y, u in zip(a, b, allow):
@@ -128,8 +135,8 @@ def relative_error(a, b, uncertainty=None, floor=0.0):
             if not (x is None and y is None) and x != y:
                 return math.inf
             continue
-        scale = max(abs(x), abs(y), floor)
-        excess = abs(x - y) - (u if u is not None and math.isfinite(u) else 0.0)
+        scale = max(abs(x), abs(y))
+        excess = abs(x - y) - (u if u is not None and math.isfinite(u) else 0.0) - floor
         if scale > 0 and excess > 0:
             worst = max(worst, excess / scale)
     return worst
@@ -137,12 +144,13 @@ def relative_error(a, b, uncertainty=None, floor=0.0):
 
 def point_floor(ref):
     """The magnitude below which a der(x) at a point is rounding: 1e-12
-    (some 4500 ulps) of the largest reference der(x) there (normwise
-    relative error; at least 1e-300). A derivative that is exactly zero is
-    computed from values of the size of the others, and its rounding
-    differs between evaluation orders (a Newton solve, a factored
-    product). (Session 13 took the point's largest value, parameters
-    included: a parameter at 1e60 made every comparison pass.)"""
+    (some 4500 ulps) of the largest reference der(x) there (normwise; at
+    least 1e-300), an absolute allowance of relative_error. A derivative
+    that is exactly zero is computed from values of the size of the
+    others, and its rounding differs between evaluation orders (a Newton
+    solve, a factored product). (Session 13 took the point's largest
+    value, parameters included: a parameter at 1e60 made every comparison
+    pass.)"""
     return 1e-12 * max([1e-300] + [abs(v) for v in ref if v is not None and math.isfinite(v)])
 
 
@@ -246,7 +254,7 @@ def check_events(out, ident, target, native):
     # compared; the others are the module's own, held from the start to the
     # first event.
     shown = [k for k, n in enumerate(mod.DISCRETES) if n in cols]
-    times = list(cols["time"])
+    times = [float(t) for t in cols["time"]]
     if not times:
         return None
     u = [mod.INPUT_START[n] for n in mod.INPUTS]
@@ -313,7 +321,7 @@ def check_initialize(out, ident, target, native):
     cols = native.columns(list(mod.STATES) + discretes)
     if any(n not in cols for n in mod.STATES):
         return None
-    times = list(cols["time"])
+    times = [float(t) for t in cols["time"]]
     if not times:
         return None
     t0 = times[0]
@@ -482,7 +490,8 @@ int main(int argc, char **argv)
 def c_simulate(exe, h, stop, dt, timeout):
     """The C_SIM result as {name: [values]}, or a string saying why not."""
     try:
-        r = subprocess.run([str(exe), repr(h), repr(stop), repr(dt)], capture_output=True, text=True, timeout=timeout)
+        r = subprocess.run([str(exe), *(repr(float(v)) for v in (h, stop, dt))], capture_output=True, text=True,
+                           timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"over {timeout} s"
     if r.returncode not in (0, 5):
@@ -661,10 +670,15 @@ def points_for(meta, model, initial=None):
 # ── simulation-based consumers ──────────────────────────────────────────
 
 class CsvResult:
-    """A `causa simulate -o FILE.csv` result, read as a stream: only the
-    columns asked for are kept, as arrays of doubles (a large example's
-    result, e.g. thousands of signals, never sits in memory as text or as
-    Python float lists)."""
+    """A `causa simulate -o FILE.csv` result. Its values are read once, as
+    one matrix of doubles (numpy's parser), and every `columns` call
+    returns views of it: a large example's result (IMS_Start: 15,000 rows
+    of 1,307 signals, 250 MB of text) was parsed again by the csv module
+    for every check (some twenty passes of 14 s each per model). A result
+    too large to hold (over CACHE_BYTES of text) is read as a stream, only
+    the columns asked for."""
+
+    CACHE_BYTES = 600_000_000
 
     def __init__(self, path):
         self.path = pathlib.Path(path)
@@ -672,6 +686,7 @@ class CsvResult:
             first = next(csv.reader(f), [])
         self.header = [h.strip().strip('"').replace("'", "") for h in first]
         self.index = {h: i for i, h in enumerate(self.header)}
+        self._matrix = None
 
     def __contains__(self, name):
         return name in self.index
@@ -679,10 +694,33 @@ class CsvResult:
     def names(self):
         return [h for h in self.header if h != "time"]
 
+    def matrix(self):
+        """Every value as a (rows, columns) array, or None when the file is
+        too large to hold (or not numeric text numpy reads)."""
+        if self._matrix is None and self.path.stat().st_size <= self.CACHE_BYTES:
+            import numpy as np
+            import warnings
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # an empty result: no rows
+                    m = np.loadtxt(self.path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+            except ValueError:
+                m = None
+            if m is not None and m.size == 0:
+                m = np.zeros((0, len(self.header)))
+            if m is not None and m.shape[1] == len(self.header):
+                self._matrix = m
+        return self._matrix
+
     def columns(self, names):
-        """{"time": ..., name: ...} for those of `names` the result has."""
+        """{"time": ..., name: ...} for those of `names` the result has
+        (arrays of doubles)."""
         keep = ["time"] + [n for n in dict.fromkeys(names) if n in self.index and n != "time"]
-        cols = {n: array.array("d") for n in keep if n in self.index}
+        keep = [n for n in keep if n in self.index]
+        m = self.matrix()
+        if m is not None:
+            return {n: m[:, self.index[n]] for n in keep}
+        cols = {n: array.array("d") for n in keep}
         pick = [(self.index[n], cols[n]) for n in cols]
         with open(self.path, newline="") as f:
             rows = csv.reader(f)
@@ -692,7 +730,6 @@ class CsvResult:
                     for i, col in pick:
                         col.append(float(row[i]))
         return cols
-
 
     def first_row(self, names):
         """{name: value} of the first row (the initial point) for those of
@@ -721,8 +758,36 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
     instant a result may hold the values before and after the event (two
     rows of one time): either matches. Times are matched to 1e-9 of b's
     span (NandGate's 1e-7 s at 1e-11 steps: rounded to 1e-9 s, a hundred
-    output points were one time and any of them matched)."""
-    times = b["time"]
+    output points were one time and any of them matched). Returns (worst,
+    compared values). Vectorized over each series (session 14: IMS_Start's
+    12 million values took minutes in a Python loop)."""
+    import numpy as np
+    pairs = common_points(a["time"], b["time"])
+    ia, ib = pairs
+    worst, compared = 0.0, 0
+    for n in names:
+        if n not in a or n not in b or not len(ia):
+            continue
+        bn = np.asarray(b[n], dtype=float)
+        scale = max(float(np.max(np.abs(bn))) if len(bn) else 0.0, floor)
+        va = np.asarray(a[n], dtype=float)[ia]
+        wb = bn[ib]
+        compared += len(ia)
+        if not (np.all(np.isfinite(va)) and np.all(np.isfinite(wb))):
+            return math.inf, compared
+        diff = np.min(np.abs(va[:, None] - wb), axis=1)
+        diff = diff[diff > atol]
+        if len(diff):
+            worst = max(worst, float(np.max(diff)) / scale)
+    return worst, compared
+
+
+def common_points(ta, tb):
+    """The output times of a that b has (matched to 1e-9 of b's span):
+    (indices into a, an array of b's rows at each, padded by repeating the
+    first where b has fewer rows at that time than at another)."""
+    import numpy as np
+    times = list(tb)
     span = (max(times) - min(times)) if len(times) else 0.0
     span = span if span > 0 else 1.0
 
@@ -732,23 +797,15 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
     index = collections.defaultdict(list)
     for k, t in enumerate(times):
         index[key(t)].append(k)
-    worst, compared = 0.0, 0
-    for n in names:
-        if n not in a or n not in b:
-            continue
-        scale = max(max((abs(v) for v in b[n]), default=0.0), floor)
-        for t, v in zip(a["time"], a[n]):
-            ks = index.get(key(t))
-            if not ks:
-                continue
-            compared += 1
-            ws = [b[n][k] for k in ks]
-            if not math.isfinite(v) or not all(math.isfinite(w) for w in ws):
-                return math.inf, compared
-            diff = min(abs(v - w) for w in ws)
-            if diff > atol:
-                worst = max(worst, diff / scale)
-    return worst, compared
+    ia, rows = [], []
+    for k, t in enumerate(ta):
+        ks = index.get(key(t))
+        if ks:
+            ia.append(k)
+            rows.append(ks)
+    width = max((len(r) for r in rows), default=1)
+    ib = np.array([r + [r[0]] * (width - len(r)) for r in rows], dtype=int).reshape(len(rows), width)
+    return np.array(ia, dtype=int), ib
 
 
 def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=None, native_sim=None, tol=1e-3,
@@ -1120,6 +1177,7 @@ def main():
     work = pathlib.Path(args.keep) if args.keep else pathlib.Path(tempfile.mkdtemp(prefix="codegen_breadth_"))
     outcomes = []
     skipped = []
+    clocks = []
     started = time.time()
     for i, model in enumerate(models):
         ident = model.replace(".", "_")
@@ -1129,7 +1187,12 @@ def main():
         # The population is what this build simulates (the coverage file
         # may come from another build); the result is also the reference
         # of html, base-modelica and dae-modelica.
+        # Seconds per part of the model's run (the native simulations and
+        # each target's emission plus check), written with the outcomes.
+        clock = {"model": model}
+        t_part = time.time()
         native_sim = simulate_to(causa, model, mdir / "native.csv", wall_limit=args.wall_limit)
+        clock["native"] = time.time() - t_part
         if not isinstance(native_sim, CsvResult):
             # Kept: the right-hand side targets are checked against
             # --eval-rhs; the simulation-based checks have no reference.
@@ -1138,7 +1201,9 @@ def main():
         emitted = {}
         for target in targets:
             out = mdir / target
+            t_part = time.time()
             r = causa("codegen", "--model", model, "--target", target, "-o", str(out))
+            clock[target] = time.time() - t_part
             if r.returncode == 0:
                 emitted[target] = out
             else:
@@ -1151,6 +1216,7 @@ def main():
                 outcomes.append({"model": model, "target": target, "status": status, "code": code,
                                  "detail": line[:300]})
         # The reference: the native right-hand side and simulation.
+        t_part = time.time()
         meta = None
         for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx", "embedded-c", "js"]:
             if t in emitted:
@@ -1175,17 +1241,21 @@ def main():
         if meta is not None:
             pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
             native_xdot = native_at(pts, mdir / "points.json", uncertainty=native_unc)
+        clock["eval_rhs"] = time.time() - t_part
         tight_ref = []
 
         def tight(model=model, tight_ref=tight_ref, path=mdir / "tight.csv"):
             """causa simulate at rtol 1e-10 (once per model)."""
             if not tight_ref:
+                t_tight = time.time()
                 ref = simulate_to(causa, model, path, "--tolerance", "1e-10", wall_limit=args.wall_limit)
+                clock["tight"] = time.time() - t_tight
                 tight_ref.append(ref if isinstance(ref, CsvResult) else None)
             return tight_ref[0]
 
         for target, out in emitted.items():
             rec = {"model": model, "target": target, "status": "emitted"}
+            t_part, had_tight = time.time(), "tight" in clock
             try:
                 if target == "embedded-c":
                     rec.update(check_c(out, ident, meta, pts if meta is not None else None, native_xdot,
@@ -1251,11 +1321,15 @@ def main():
                     rec.update(check="unchecked", detail="no consumer here (julia)")
             except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
                 rec.update(check="fail", detail=f"{type(e).__name__}: {str(e)[:250]}")
+            # The check's own time, less the shared reference runs it
+            # started (counted once, under "tight").
+            clock[target] += time.time() - t_part - (clock["tight"] if "tight" in clock and not had_tight else 0.0)
             outcomes.append(rec)
+        clocks.append({k: (round(v, 2) if isinstance(v, float) else v) for k, v in clock.items()})
         if args.json:
             # Written after every model, so a long run can be read (or
             # stopped) part way.
-            write_json(args.json, models[: i + 1], skipped, outcomes, started)
+            write_json(args.json, models[: i + 1], skipped, outcomes, started, clocks)
         if not args.keep:
             shutil.rmtree(mdir, ignore_errors=True)
         done = [o for o in outcomes if o["model"] == model]
@@ -1292,15 +1366,23 @@ def main():
     print("\nrefusal reasons (all targets):")
     for why, k in reasons.most_common(12):
         print(f"  {k:4}  {why}")
+    total = collections.Counter()
+    for c in clocks:
+        total.update({k: v for k, v in c.items() if k != "model"})
+    print("\nwall seconds per part (all models): " + ", ".join(f"{k} {v:.0f}" for k, v in total.most_common()))
+    slow = sorted(clocks, key=lambda c: -sum(v for k, v in c.items() if k != "model"))[:5]
+    for c in slow:
+        parts = sorted(((k, v) for k, v in c.items() if k != "model"), key=lambda kv: -kv[1])[:4]
+        print(f"  {sum(v for _, v in parts):6.0f} s  {c['model']}: " + ", ".join(f"{k} {v:.0f}" for k, v in parts))
     if args.json:
-        write_json(args.json, models, skipped, outcomes, started)
+        write_json(args.json, models, skipped, outcomes, started, clocks)
 
 
-def write_json(path, models, skipped, outcomes, started):
+def write_json(path, models, skipped, outcomes, started, clocks=()):
     pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(str(path) + ".tmp")
     tmp.write_text(json.dumps({"models": models, "skipped": skipped, "outcomes": outcomes,
-                               "seconds": time.time() - started}, indent=1))
+                               "seconds": time.time() - started, "clocks": list(clocks)}, indent=1))
     tmp.replace(path)
 
 
