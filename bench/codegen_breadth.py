@@ -549,13 +549,15 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
         worst, compared = compare_results(fine, native_sim.columns(names), names, tol)
         if compared == 0:
             return False, "no common output points with causa simulate"
-        against = "causa simulate"
+        against, note = "causa simulate", ""
         if worst > tol and tight is not None and tight() is not None:
-            w2, c2 = compare_results(fine, tight().columns(names), names, tol)
+            stats = {}
+            skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
+            w2, c2 = compare_results(fine, tight().columns(names), names, tol, skip=skip, stats=stats)
             if c2 and w2 < worst:
-                worst, against = w2, "causa simulate --tolerance 1e-10"
+                worst, compared, against, note = w2, c2, "causa simulate --tolerance 1e-10", resolved_note(stats)
         detail = (f"RK4 h = {h / ratio:.3g}: max {worst:.2e} of range vs {against} ({compared} values; "
-                  f"h vs h/{ratio} {study:.1e})")
+                  f"h vs h/{ratio} {study:.1e}){note}")
         if worst <= tol:
             return True, detail
         if study <= tol / 10:
@@ -750,7 +752,7 @@ def simulate_to(causa, model, path, *extra, wall_limit=120):
     return CsvResult(path) if r.returncode == 0 else r
 
 
-def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
+def compare_results(a, b, names, tol, floor=1e-12, atol=0.0, skip=None, stats=None):
     """max over names of max |a - b| / scale at the common times, the scale
     of a series its largest magnitude in b, at least `floor`; a difference
     of at most `atol` (the absolute error bound of b: its run's absolute
@@ -760,7 +762,11 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
     span (NandGate's 1e-7 s at 1e-11 steps: rounded to 1e-9 s, a hundred
     output points were one time and any of them matched). Returns (worst,
     compared values). Vectorized over each series (session 14: IMS_Start's
-    12 million values took minutes in a Python loop)."""
+    12 million values took minutes in a Python loop). `skip` ({name:
+    boolean array over b's rows}, TightReference.unresolved) leaves out the
+    values of a whose every row of b at that time is marked; `stats`
+    (a dict) receives their count ("skipped", and per series in
+    "skipped_names")."""
     import numpy as np
     pairs = common_points(a["time"], b["time"])
     ia, ib = pairs
@@ -772,7 +778,13 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0):
         scale = max(float(np.max(np.abs(bn))) if len(bn) else 0.0, floor)
         va = np.asarray(a[n], dtype=float)[ia]
         wb = bn[ib]
-        compared += len(ia)
+        if skip is not None and n in skip:
+            keep = ~np.all(skip[n][ib], axis=1)
+            if stats is not None and not np.all(keep):
+                stats["skipped"] = stats.get("skipped", 0) + int(np.sum(~keep))
+                stats.setdefault("skipped_names", {})[n] = int(np.sum(~keep))
+            va, wb = va[keep], wb[keep]
+        compared += len(va)
         if not (np.all(np.isfinite(va)) and np.all(np.isfinite(wb))):
             return math.inf, compared
         diff = np.min(np.abs(va[:, None] - wb), axis=1)
@@ -953,12 +965,18 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
                     rerun.append(run([sys.executable, "-c", code, "tight"], timeout=FMU_TIMEOUT[0]))
                 if rerun[0].returncode == 0 and path.exists():
                     got = json.loads(path.read_text())
-                w2, c2 = compare_results(got, ref_t.columns(names), names, tol)
-                if c2:
-                    worst, compared = min(worst, w2), c2
+                stats = {}
+                skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
+                w2, c2 = compare_results(got, ref_t.columns(names), names, tol, skip=skip, stats=stats)
+                if c2 and w2 < worst:
+                    worst, compared, kept = w2, c2, resolved_note(stats)
+                else:
+                    kept = ""
+            else:
+                kept = ""
             if compared == 0:
                 return False, f"{kind}: no common output points with causa simulate"
-            note += f"; {kind[:2]} vs causa simulate max {worst:.2e} of range ({compared} values)"
+            note += f"; {kind[:2]} vs causa simulate max {worst:.2e} of range ({compared} values{kept})"
             # Decisive for models with discretes, whose event iteration the
             # points do not exercise; else informative (a chaotic model's
             # trajectories part whatever the integrator).
@@ -1065,12 +1083,92 @@ def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
         r = run([causa_bin, "simulate", str(mo), "--tolerance", "1e-10", "--wall-limit", str(wall_limit),
                  "-o", str(path)], timeout=300)
         if ref is not None and r.returncode == 0:
-            w2, c2 = compare_results(CsvResult(path).columns(names), ref.columns(names), names, tol)
+            stats = {}
+            skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
+            w2, c2 = compare_results(CsvResult(path).columns(names), ref.columns(names), names, tol, skip=skip,
+                                     stats=stats)
             path.unlink()
             if c2:
-                note = f"; {worst:.2e} at the experiment's tolerance"
+                note = f"; {worst:.2e} at the experiment's tolerance" + resolved_note(stats)
                 worst, compared = w2, c2
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
+
+
+class TightReference:
+    """`causa simulate --tolerance 1e-10` of a model, run once when a check
+    first asks (`tight()`: the CsvResult, or None), and which of its values
+    it resolves (`unresolved`). Its clock entry "tight" counts both runs."""
+
+    def __init__(self, causa, model, mdir, wall_limit, clock):
+        self.causa, self.model, self.mdir, self.wall_limit, self.clock = causa, model, mdir, wall_limit, clock
+        self.runs = {}
+        self.masks = {}
+
+    def run(self, tolerance):
+        if tolerance not in self.runs:
+            t0 = time.time()
+            ref = simulate_to(self.causa, self.model, self.mdir / f"tight-{tolerance}.csv", "--tolerance", tolerance,
+                              wall_limit=self.wall_limit)
+            self.clock["tight"] = self.clock.get("tight", 0.0) + time.time() - t0
+            self.runs[tolerance] = ref if isinstance(ref, CsvResult) else None
+        return self.runs[tolerance]
+
+    def __call__(self):
+        return self.run("1e-10")
+
+    def unresolved(self, names, tol):
+        """{name: boolean array over the 1e-10 result's rows}: True where
+        that result is not known to `tol` of the series' range, because
+        `causa simulate --tolerance 1e-8` differs from it there by more
+        (the closer of the rows at that time; a row the 1e-8 result lacks
+        is taken as known), and at every row of a series unknown at most of
+        its common output times. Tightening the tolerance a hundredfold
+        moves a converged solution by far less than tol; what it moves by
+        more is not a function of the model's solution at these tolerances
+        but rounding noise or a quantity that amplifies it: the angle of a
+        phasor that is zero (IMS_Start's `ToPolar1.y[2]` before its supply
+        switches on at 0.1 s, known after), a zero-sequence current below
+        1e-12 A, the loss power v i of an ideal switch, the difference of
+        two equal temperatures (TwoTanks' `pipe.dT`, 1e-8 K beside 313 K,
+        unknown at 468 of its 501 points: the two runs agree within 1e-3
+        of its range at the others by chance, hence the whole series), or
+        an event row whose instant the two runs locate apart (IMS_Start's
+        voltages at t = 4.8e-12 s, 6 of 15,000 rows). A check compares a
+        result with the reference only where the reference knows it
+        (session 14). None when either run fails."""
+        import numpy as np
+        ref, coarse = self(), self.run("1e-8")
+        if ref is None or coarse is None:
+            return None
+        key = (tuple(names), tol)
+        if key not in self.masks:
+            ia, ib = common_points(ref.columns([])["time"], coarse.columns([])["time"])
+            rc, cc = ref.columns(names), coarse.columns(names)
+            masks = {}
+            for n in names:
+                if n not in rc or n not in cc:
+                    continue
+                r = np.asarray(rc[n], dtype=float)
+                scale = max(float(np.max(np.abs(r))) if len(r) else 0.0, 1e-12)
+                mask = np.zeros(len(r), dtype=bool)
+                if len(ia):
+                    with np.errstate(invalid="ignore"):
+                        d = np.min(np.abs(r[ia][:, None] - np.asarray(cc[n], dtype=float)[ib]), axis=1)
+                    mask[ia] = ~(d <= tol * scale)
+                    if 2 * int(np.sum(mask[ia])) > len(ia):
+                        mask[:] = True
+                masks[n] = mask
+            self.masks[key] = masks
+        return self.masks[key]
+
+
+def resolved_note(stats):
+    """The detail's note on the values a comparison left out."""
+    if not stats.get("skipped"):
+        return ""
+    names = sorted(stats["skipped_names"], key=lambda n: -stats["skipped_names"][n])
+    return (f"; {stats['skipped']} values the 1e-10 reference does not resolve (its 1e-8 run differs by more than"
+            f" the tolerance) left out, in {len(names)} series: " + ", ".join(names[:3]) + (" ..." if len(names) > 3 else ""))
 
 
 # ── the driver ──────────────────────────────────────────────────────────
@@ -1242,16 +1340,7 @@ def main():
             pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
             native_xdot = native_at(pts, mdir / "points.json", uncertainty=native_unc)
         clock["eval_rhs"] = time.time() - t_part
-        tight_ref = []
-
-        def tight(model=model, tight_ref=tight_ref, path=mdir / "tight.csv"):
-            """causa simulate at rtol 1e-10 (once per model)."""
-            if not tight_ref:
-                t_tight = time.time()
-                ref = simulate_to(causa, model, path, "--tolerance", "1e-10", wall_limit=args.wall_limit)
-                clock["tight"] = time.time() - t_tight
-                tight_ref.append(ref if isinstance(ref, CsvResult) else None)
-            return tight_ref[0]
+        tight = TightReference(causa, model, mdir, args.wall_limit, clock)
 
         for target, out in emitted.items():
             rec = {"model": model, "target": target, "status": "emitted"}
