@@ -102,3 +102,56 @@ def test_base_modelica_round_trip_simulates_the_same(tmp_path):
         tb = np.loadtxt(tmp_path / "b.csv", delimiter=",", skiprows=1)
         assert ta.shape == tb.shape and ta.shape[0] > 10
         np.testing.assert_allclose(ta, tb, rtol=0, atol=1e-9, err_msg=fixture)
+
+
+DIODE_LOOP = """model DiodeLoop "A loop whose full Newton step from its start values overflows exp"
+  parameter Real V = 30 "source voltage";
+  parameter Real R = 1 "series resistance";
+  parameter Real Is = 1e-12 "saturation current";
+  parameter Real Vt = 0.025 "thermal voltage";
+  Real x(start = 0, fixed = true);
+  Real v "diode voltage";
+  Real i(start = 29.5) "diode current";
+equation
+  i = Is * (exp(v / Vt) - 1);
+  V = v + R * i;
+  der(x) = i - x;
+end DiodeLoop;
+"""
+
+
+def test_python_targets_damp_newton_where_a_full_step_overflows(tmp_path):
+    """The loop's first full Newton step from i = 29.5 lands at v = 29.4 V,
+    where exp(v / Vt) overflows: sympy's and jax's Newton halve the step
+    until the residual decreases (as the C core and causa simulate do) and
+    reach the root that bisection gives; undamped they returned NaN
+    (SimpleTriacCircuit's thyristors at the breadth's perturbed point)."""
+    import warnings
+
+    src = tmp_path / "DiodeLoop.mo"
+    src.write_text(DIODE_LOOP)
+    V, R, Is, Vt = 30.0, 1.0, 1e-12, 0.025
+    lo, hi = 0.0, V  # v + R Is (exp(v / Vt) - 1) - V is increasing in v
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        if mid + R * Is * math.expm1(mid / Vt) - V < 0:
+            lo = mid
+        else:
+            hi = mid
+    i_root = (V - lo) / R
+    for target in ["sympy", "jax"]:
+        out = tmp_path / target
+        r = causa("codegen", str(src), "--target", target, "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        mod = load(out / "DiodeLoop.py", "DL_" + target)
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # exp's overflow at the rejected trial steps
+            if target == "jax":
+                import jax
+
+                jax.config.update("jax_enable_x64", True)
+                xdot = float(np.asarray(mod.ode_fn(0.0, np.array([0.0]), (np.array(p), np.array([])))).ravel()[0])
+            else:
+                xdot = float(np.asarray(mod.Model().lambdify()([0.0], [], p), dtype=float).ravel()[0])
+        assert abs(xdot - i_root) <= 1e-9 * i_root, (target, xdot, i_root)
