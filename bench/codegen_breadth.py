@@ -553,7 +553,8 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
         if worst > tol and tight is not None and tight() is not None:
             stats = {}
             skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
-            w2, c2 = compare_results(fine, tight().columns(names), names, tol, skip=skip, stats=stats)
+            w2, c2 = compare_results(fine, tight().columns(names), names, tol, floor=TIGHT_ATOL, atol=TIGHT_ATOL,
+                                     skip=skip, stats=stats)
             if c2 and w2 < worst:
                 worst, compared, against, note = w2, c2, "causa simulate --tolerance 1e-10", resolved_note(stats)
         detail = (f"RK4 h = {h / ratio:.3g}: max {worst:.2e} of range vs {against} ({compared} values; "
@@ -967,7 +968,8 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
                     got = json.loads(path.read_text())
                 stats = {}
                 skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
-                w2, c2 = compare_results(got, ref_t.columns(names), names, tol, skip=skip, stats=stats)
+                w2, c2 = compare_results(got, ref_t.columns(names), names, tol, floor=TIGHT_ATOL, atol=TIGHT_ATOL,
+                                         skip=skip, stats=stats)
                 if c2 and w2 < worst:
                     worst, compared, kept = w2, c2, resolved_note(stats)
                 else:
@@ -1085,13 +1087,24 @@ def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
         if ref is not None and r.returncode == 0:
             stats = {}
             skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
-            w2, c2 = compare_results(CsvResult(path).columns(names), ref.columns(names), names, tol, skip=skip,
-                                     stats=stats)
+            w2, c2 = compare_results(CsvResult(path).columns(names), ref.columns(names), names, tol,
+                                     floor=TIGHT_ATOL, atol=TIGHT_ATOL, skip=skip, stats=stats)
             path.unlink()
             if c2:
                 note = f"; {worst:.2e} at the experiment's tolerance" + resolved_note(stats)
                 worst, compared = w2, c2
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
+
+
+# The absolute error bound of the 1e-10 reference (causa simulate controls
+# each unknown's local error to rtol |v| + rtol x nominal, nominal 1): in the
+# 1e-10 stage of the FMU, re-simulation and embedded-c checks a difference
+# below it is none, and a series whose magnitude stays below it is measured
+# against it, as the html check does since session 13 (session 14:
+# IMS_Start's rotor zero-sequence current, below 1e-12 A and exactly 0 in
+# both runs before the supply switches on, is resolved there and noise
+# after: 8.9e-3 "of its range" of 1e-12 A).
+TIGHT_ATOL = 1e-10
 
 
 class TightReference:
