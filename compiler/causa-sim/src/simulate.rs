@@ -788,16 +788,7 @@ impl Driver {
             // solution: the old values stay, and the restart solves the
             // final one (reporting a failure there).
             if s.form == Form::Dae && s.nr > 0 {
-                let saved = u.to_vec();
-                if let Err(e) = crate::algebraic::newton_from(&mut s, t, u, nx) {
-                    if self.trace_events {
-                        eprintln!(
-                            "  pass at t={t:e}: the algebraics keep their values: {}",
-                            e.message
-                        );
-                    }
-                    u.copy_from_slice(&saved);
-                }
+                Self::solve_algebraics(&mut s, t, u, "pass", self.trace_events);
             }
         }
         if !converged {
@@ -826,22 +817,32 @@ impl Driver {
         // after the event kept the values from before it. A failure keeps
         // the old values; the integrator's restart reports it.
         if s.form == Form::Dae && s.nr > 0 {
-            let saved = u.to_vec();
-            if let Err(e) = crate::algebraic::newton_from(&mut s, t, u, nx) {
-                if self.trace_events {
-                    eprintln!(
-                        "  after the event at t={t:e}: the algebraics keep their values: {}",
-                        e.message
-                    );
-                }
-                u.copy_from_slice(&saved);
-            }
+            Self::solve_algebraics(&mut s, t, u, "after the event", self.trace_events);
         }
         if u.iter().any(|v| !v.is_finite()) {
             return Err(SimError::new("the event update produced a non-finite state").at_time(t));
         }
         s.hold_relations(t, u);
         Ok(changed)
+    }
+
+    /// Solve the residual form's algebraic unknowns `u[nx..]` at `t` with
+    /// the states, discretes and relations as they are; a failure keeps
+    /// the old values (a mode on the way to the fixed point may have no
+    /// solution; the integrator's restart reports a final one that has
+    /// none).
+    fn solve_algebraics(s: &mut System, t: f64, u: &mut [f64], when: &str, trace: bool) {
+        let saved = u.to_vec();
+        let nx = s.nx;
+        if let Err(e) = crate::algebraic::newton_from(s, t, u, nx) {
+            if trace {
+                eprintln!(
+                    "  {when} at t={t:e}: the algebraics keep their values: {}",
+                    e.message
+                );
+            }
+            u.copy_from_slice(&saved);
+        }
     }
 
     /// The initial event: update to a fixed point at the start time (time
