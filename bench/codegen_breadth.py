@@ -1046,12 +1046,19 @@ def check_html(out, ident, native, tol, tight=None):
         # Both integrate at the experiment's tolerance, with different
         # methods (Dormand-Prince/SDIRK4 against BDF): either may be the
         # less accurate one; compare with the accurate solution (1e-10).
+        # As the FMU, re-simulation and embedded-c checks' 1e-10 stage:
+        # only where that reference knows the value (its 1e-8 run agrees
+        # to tol; `TightReference.unresolved`): an angle of a phasor that
+        # is zero, a `mod` at its jump, decided by rounding, is no
+        # function of the model's solution, and no page matches it.
         ref = tight()
         if ref is not None:
-            w2, c2 = compare_results(page_cols, ref.columns(states), states, tol, floor=min(rtol, 1e-10),
-                                     atol=min(rtol, 1e-10))
+            stats = {}
+            skip = tight.unresolved(states, tol) if hasattr(tight, "unresolved") else None
+            w2, c2 = compare_results(page_cols, ref.columns(states), states, tol, floor=min(rtol, TIGHT_ATOL),
+                                     atol=min(rtol, TIGHT_ATOL), skip=skip, stats=stats)
             if c2:
-                note = f"; {worst:.2e} vs the experiment's tolerance"
+                note = f"; {worst:.2e} vs the experiment's tolerance" + resolved_note(stats)
                 worst, compared = w2, c2
     if worst <= tol:
         # What the floor and the absolute tolerance changed (reported: a

@@ -234,6 +234,16 @@ impl Stepper for AlgebraicStepper {
         Ok(())
     }
 
+    /// The solution at `t` inside the last step: Newton from the linear
+    /// interpolation of its ends. The unknowns are functions of time
+    /// through the equations, not lines: a linear value beside the
+    /// explicit signals evaluated at `t` (a sine source) breaks the
+    /// equations between the step's ends (session 15:
+    /// CharacteristicThyristors' `R3.v` 7.1e-3 V off `R3.p.v - R3.n.v` at
+    /// output points after an event moved the step grid), and a crossing
+    /// located on the line is off the equations' instant. The step's ends
+    /// are returned as they are; relations are held between events (MLS
+    /// 8.5), so the solve stays on the step's branch.
     fn interpolate(&self, t: f64, out: &mut [f64]) -> Result<(), SimError> {
         let dt = self.t - self.t_prev;
         let w = if dt > 0.0 {
@@ -243,6 +253,9 @@ impl Stepper for AlgebraicStepper {
         };
         for (i, o) in out.iter_mut().enumerate() {
             *o = self.u_prev[i] + w * (self.u[i] - self.u_prev[i]);
+        }
+        if w > 0.0 && w < 1.0 && !out.is_empty() {
+            newton(&mut self.sys.borrow_mut(), t, out)?;
         }
         Ok(())
     }
