@@ -1039,3 +1039,72 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
     for t, x, d in zip(got["time"], got["x"], got["d"]):
         assert d[neg] == (1 if t > 0.5 else 0), (t, d)
         assert any(r["neg"] == d[neg] and abs(r["x"] - x) <= 1e-9 for r in ref[round(t, 9)]), (t, x, d, ref[round(t, 9)])
+
+
+def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_path):
+    """A gas volume whose initial equations fix the algebraics p and T
+    (the sim fixture init-algebraic-start-guess): over its free states m
+    and U alone the initialization is singular at m = U = 0 and not real
+    at the nominal guesses, so causa simulate solves the whole
+    initialization system (every state derivative and algebraic too, from
+    their start values, MLS 8.6) and refines it over the free states. The
+    page does the same (causa-sim `init.rs` `solve_whole`) and starts
+    where causa simulate does; before, it failed with "the initialization
+    system is singular"."""
+    src = ROOT / "test-fixtures" / "sim" / "init-algebraic-start-guess.mo"
+    out = tmp_path / "js"
+    r = causa("codegen", str(src), "--target", "js", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    got = node(out / "InitAlgebraicStartGuess.js", """
+const p = m.defaultParameters();
+const u = m.inputStart();
+const sim = m.simulate({ t1: 0.01, interval: 0.005, rtol: 1e-10, atol: 1e-12 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+console.log(JSON.stringify({ time: sim.time, x: sim.x, z, states: m.STATES, algebraics: m.ALGEBRAICS }));
+""")
+    ref = native_rows(src, "--tolerance", "1e-10", "--interval", "0.005")
+    # The analytic initial state: m = p0 V / (R T0), U = m cv T0.
+    m0 = 3e5 * 0.1 / (287 * 300)
+    assert abs(got["x"][0][got["states"].index("m")] - m0) <= 1e-12 * m0, got["x"][0]
+    assert abs(got["x"][0][got["states"].index("U")] - m0 * 718 * 300) <= 1e-9 * m0 * 718 * 300, got["x"][0]
+    assert len(got["time"]) == 3
+    for t, x, z in zip(got["time"], got["x"], got["z"]):
+        mine = {**dict(zip(got["states"], x)), **dict(zip(got["algebraics"], z))}
+        (row,) = ref[round(t, 9)]
+        for n, v in mine.items():
+            assert abs(row[n] - v) <= 1e-8 * (1 + abs(v)), (t, n, v, row[n])
+
+
+TWO_BRANCHES = """
+model TwoBranches "(y - x)^2 = 1 has the branches y = x + 1 and y = x - 1; y's start picks the first"
+  Real x(start = 0, fixed = true);
+  Real y(start = 1);
+equation
+  (y - x)^2 = 1;
+  der(x) = x - y;
+  annotation(experiment(StopTime = 3, Interval = 0.1));
+end TwoBranches;
+"""
+
+
+def test_output_algebraics_stay_on_the_integrated_branch(tmp_path):
+    """A loop with two solutions (a four-bar's two assembly modes): the
+    integration follows y = x + 1 from y's start, and the output points'
+    algebraics are the loop's solutions there, as causa simulate writes
+    them. Solved from the loop's last solution of the run (y = -2 at
+    t = 3) instead, the first output point's Newton went to y = -1, the
+    other branch, and the following ones stayed on it (PlanarFourbar's
+    page was 7.3 of range off)."""
+    src, mod = generate_text(tmp_path, "TwoBranches", TWO_BRANCHES)
+    got = node(mod, """
+const p = m.defaultParameters();
+const u = m.inputStart();
+const sim = m.simulate({ t1: 3, interval: 0.1, rtol: 1e-10, atol: 1e-12 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), y: z.map((a) => a[m.ALGEBRAICS.indexOf("y")]) }));
+""")
+    ref = native_rows(src, "--tolerance", "1e-10")
+    assert len(got["time"]) == 31
+    for t, x, y in zip(got["time"], got["x"], got["y"]):
+        (row,) = ref[round(t, 9)]
+        assert abs(y - (x + 1)) <= 1e-9 and abs(row["y"] - y) <= 1e-7 and abs(row["x"] - x) <= 1e-7, (t, x, y, row)

@@ -352,6 +352,31 @@ pub struct Context {
     /// The initial equations that give a discrete variable its value at
     /// the initialization (1.7), in the order of `initial_equations`.
     pub initial_discretes: Vec<InitialDiscrete>,
+    /// The BLT of the whole initialization system (1.11,
+    /// `dae::Initialization::blocks`, dependencies first), for a target
+    /// that solves it block by block when the initialization over the
+    /// free states alone fails (MLS 8.6), as `causa simulate`.
+    pub initial_blocks: Vec<InitialBlock>,
+}
+
+/// One block of the whole initialization system's BLT (context 1.11): its
+/// equations (continuous equations and initial equations) and the
+/// unknowns it solves them for together (free states, state derivatives,
+/// algebraics). An unknown that is none of those (a discrete) is left
+/// out, so a block may have more equations than unknowns; the target
+/// then solves the system at once, as causa-solve's `whole_blocks`.
+#[derive(Clone, Debug, Serialize)]
+pub struct InitialBlock {
+    /// Indices into `residuals`.
+    pub residuals: Vec<usize>,
+    /// Indices into `initial_equations`.
+    pub initial_equations: Vec<usize>,
+    /// Indices into `states` of the (free) states solved.
+    pub states: Vec<usize>,
+    /// Indices into `states` of those whose `der(x)` is solved.
+    pub derivatives: Vec<usize>,
+    /// Indices into `algebraics`.
+    pub algebraics: Vec<usize>,
 }
 
 /// An initial equation `v = e` (or `pre(v) = e`) of a discrete variable `v`
@@ -1636,6 +1661,49 @@ pub fn build(
         }
         out
     };
+    let initial_blocks = {
+        let state_at: HashMap<&str, usize> =
+            states.iter().map(|v| (v.name.as_str(), v.index)).collect();
+        let algebraic_at: HashMap<&str, usize> = algebraics
+            .iter()
+            .map(|v| (v.name.as_str(), v.index))
+            .collect();
+        dae.initialization
+            .blocks
+            .iter()
+            .map(|b| {
+                let mut out = InitialBlock {
+                    residuals: Vec::new(),
+                    initial_equations: Vec::new(),
+                    states: Vec::new(),
+                    derivatives: Vec::new(),
+                    algebraics: Vec::new(),
+                };
+                for e in &b.equations {
+                    match *e {
+                        dae::InitEquation::Model(q) => out.residuals.push(q),
+                        dae::InitEquation::Initial(k) => out.initial_equations.push(k),
+                    }
+                }
+                for u in &b.unknowns {
+                    // A state's derivative first; a dummy derivative is an
+                    // algebraic named `der(x)` (x not a state).
+                    if let Some(&i) = u
+                        .strip_prefix("der(")
+                        .and_then(|u| u.strip_suffix(')'))
+                        .and_then(|x| state_at.get(x))
+                    {
+                        out.derivatives.push(i);
+                    } else if let Some(&i) = state_at.get(u.as_str()) {
+                        out.states.push(i);
+                    } else if let Some(&i) = algebraic_at.get(u.as_str()) {
+                        out.algebraics.push(i);
+                    }
+                }
+                out
+            })
+            .collect()
+    };
     let initial_unknowns = if dae.initial_equations.is_empty() {
         Vec::new()
     } else {
@@ -1751,6 +1819,7 @@ pub fn build(
     let context = Context {
         discrete_refresh,
         initial_discretes,
+        initial_blocks,
         functions,
         tables,
         delays,
