@@ -1108,3 +1108,37 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), y: z.map
     for t, x, y in zip(got["time"], got["x"], got["y"]):
         (row,) = ref[round(t, 9)]
         assert abs(y - (x + 1)) <= 1e-9 and abs(row["y"] - y) <= 1e-7 and abs(row["x"] - x) <= 1e-7, (t, x, y, row)
+
+
+SETTLE_KEEPS_INIT = """
+model SettleKeepsInit "The initialization leaves x free once the discrete stuck is true"
+  Real x(start = 3);
+  Boolean stuck(start = false);
+initial equation
+  (if stuck then 0 else 1) * (x - 1) = 0;
+equation
+  stuck = x < 2;
+  der(x) = 0;
+  annotation(experiment(StopTime = 1, Interval = 0.5));
+end SettleKeepsInit;
+"""
+
+
+def test_settled_discretes_keep_states_that_satisfy_the_initialization(tmp_path):
+    """With stuck's start value false the initial equation gives x = 1,
+    where stuck = x < 2 becomes true, and with stuck true the initial
+    equation holds for any x (a stuck friction's torque): x = 1 still
+    satisfies it and is kept, as causa simulate keeps its initialization
+    through the initial event. Initialized again from the start value,
+    the page took x = 3 there (RobotR3.FullRobot's motor currents)."""
+    src, mod = generate_text(tmp_path, "SettleKeepsInit", SETTLE_KEEPS_INIT)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.5, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)) }));
+""")
+    ref = native_rows(src, "--tolerance", "1e-10")
+    assert len(got["time"]) == 3
+    for t, x, d in zip(got["time"], got["x"], got["d"]):
+        (row,) = ref[round(t, 9)]
+        assert abs(x - 1) <= 1e-12 and d == [1], (t, x, d)
+        assert abs(row["x"] - x) <= 1e-12 and row["stuck"] == 1, (t, x, row)
