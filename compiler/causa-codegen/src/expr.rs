@@ -669,18 +669,101 @@ fn bin_prec(b: Bin) -> u8 {
 }
 
 /// Prints `e` in `dialect`.
+///
+/// In the `jnp` dialect a subexpression that occurs more than once in `e`
+/// (structurally; not a leaf) is named at its first occurrence by an
+/// assignment expression, `(_cse<k> := …)`, and read by that name after
+/// it: every argument of a `jnp` call and every operand of an operator is
+/// evaluated, left to right, in the order printed (PEP 572, Python's
+/// evaluation order), so the first occurrence printed is the first one
+/// evaluated. The DAE's inlined functions repeat their arguments and
+/// their enumeration tables in each use (Digital's `DFFREGSRL`: an
+/// assignment of 111 kB, a module of 3.2 MB and 80 s to trace its event
+/// iteration); jax traces each shared subexpression once. The names
+/// cannot meet a variable's (`context.rs`: no identifier starts with
+/// `_`); a template must not print a `jnp` expression in a comprehension's
+/// iterable (where assignment expressions are not allowed).
 pub fn print(e: &Expr, dialect: Dialect) -> String {
+    let cse = (dialect == Dialect::Jax).then(|| Shared::of(e));
     let mut p = Printer {
         d: dialect,
         out: String::new(),
+        cse,
     };
     p.expr(e, 0);
     p.out
 }
 
+/// The subexpressions of one expression that occur more than once
+/// (structurally), for the `jnp` printer's `(_cse<k> := …)` names.
+struct Shared {
+    /// The class of each node (by address): structurally equal nodes
+    /// share one.
+    class: HashMap<*const Expr, usize>,
+    /// Per class: its occurrences, and its name once printed.
+    count: Vec<u32>,
+    name: Vec<Option<usize>>,
+    next: usize,
+}
+
+impl Shared {
+    fn of(e: &Expr) -> Shared {
+        let mut s = Shared {
+            class: HashMap::new(),
+            count: Vec::new(),
+            name: Vec::new(),
+            next: 0,
+        };
+        let mut keys = HashMap::new();
+        s.intern(e, &mut keys);
+        s
+    }
+
+    /// The class of `e`: its head and its children's classes, interned
+    /// bottom-up (linear in the tree's size).
+    fn intern(&mut self, e: &Expr, keys: &mut HashMap<String, usize>) -> usize {
+        let children = e.children();
+        let mut key = match e {
+            Expr::Number { value } => format!("n{}", value.to_bits()),
+            Expr::Bool { value } => format!("b{value}"),
+            Expr::Var { ident, .. } => format!("v{ident}"),
+            Expr::Time => "t".into(),
+            Expr::Der { ident, .. } => format!("d{ident}"),
+            Expr::Pre { ident, .. } => format!("p{ident}"),
+            Expr::Neg { .. } => "-".into(),
+            Expr::Not { .. } => "!".into(),
+            Expr::Binary { bin, .. } => format!("o{bin:?}"),
+            Expr::Call { function, .. } => format!("c{function:?}"),
+            Expr::If { .. } => "?".into(),
+            Expr::Table {
+                function, table, ..
+            } => format!("T{function}.{table}"),
+            Expr::Function {
+                function, output, ..
+            } => format!("f{function}.{output}"),
+            Expr::Held { index, .. } => format!("h{index}"),
+        };
+        for c in children {
+            let k = self.intern(c, keys);
+            let _ = write!(key, ",{k}");
+        }
+        let next = keys.len();
+        let k = *keys.entry(key).or_insert(next);
+        if k == self.count.len() {
+            self.count.push(0);
+            self.name.push(None);
+        }
+        self.count[k] += 1;
+        self.class.insert(e as *const Expr, k);
+        k
+    }
+}
+
 struct Printer {
     d: Dialect,
     out: String,
+    /// `jnp`: the shared subexpressions (see `print`).
+    cse: Option<Shared>,
 }
 
 impl Printer {
@@ -698,6 +781,23 @@ impl Printer {
 
     /// Writes `e`, in parentheses when it binds looser than `min`.
     fn expr(&mut self, e: &Expr, min: u8) {
+        if let Some(cse) = &mut self.cse
+            && !e.children().is_empty()
+            && let Some(&k) = cse.class.get(&(e as *const Expr))
+            && cse.count[k] > 1
+        {
+            if let Some(n) = cse.name[k] {
+                let _ = write!(self.out, "_cse{n}");
+                return;
+            }
+            let n = cse.next;
+            cse.next += 1;
+            cse.name[k] = Some(n);
+            let _ = write!(self.out, "(_cse{n} := ");
+            self.bare(e);
+            self.out.push(')');
+            return;
+        }
         let prec = self.prec(e);
         let paren = prec < min;
         if paren {
@@ -1198,6 +1298,24 @@ impl Printer {
 }
 
 impl Expr {
+    /// The direct subexpressions, in printing order.
+    fn children(&self) -> Vec<&Expr> {
+        match self {
+            Expr::Neg { arg } | Expr::Not { arg } => vec![arg],
+            Expr::Held { relation, .. } => vec![relation],
+            Expr::Binary { lhs, rhs, .. } => vec![lhs, rhs],
+            Expr::Call { args, .. } | Expr::Table { args, .. } | Expr::Function { args, .. } => {
+                args.iter().collect()
+            }
+            Expr::If {
+                condition,
+                then,
+                otherwise,
+            } => vec![condition, then, otherwise],
+            _ => Vec::new(),
+        }
+    }
+
     /// Calls `f` on `self` and every subexpression, parents first.
     pub fn walk(&self, f: &mut impl FnMut(&Expr)) {
         f(self);
@@ -1608,6 +1726,30 @@ mod tests {
         // Others are unchanged.
         assert_eq!(print(&s, Dialect::C), "causa_sample(_te, 0.0, 0.5)");
         assert_eq!(print(&i, Dialect::Js), "_initialPhase");
+    }
+
+    #[test]
+    fn jnp_names_a_repeated_subexpression_at_its_first_evaluation() {
+        // (a + b) * sin(a + b) - sin(a + b): the sum and the sine are
+        // evaluated once each, named where Python evaluates them first
+        // (left to right); leaves stay as they are.
+        let sum = b(Bin::Add, v("a"), v("b"));
+        let sin = Expr::Call {
+            function: Builtin::Sin,
+            args: vec![sum.clone()],
+        };
+        let e = b(Bin::Sub, b(Bin::Mul, sum.clone(), sin.clone()), sin);
+        assert_eq!(
+            print(&e, Dialect::Jax),
+            "(_cse0 := a + b) * (_cse1 := jnp.sin(_cse0)) - _cse1"
+        );
+        // Other dialects print the tree.
+        assert_eq!(
+            print(&e, Dialect::Python),
+            "(a + b) * math.sin(a + b) - math.sin(a + b)"
+        );
+        // Nothing repeated: no names.
+        assert_eq!(print(&sum, Dialect::Jax), "a + b");
     }
 
     #[test]
