@@ -637,7 +637,7 @@ int main(void)
 """
 
 
-def points_for(meta, model, initial=None):
+def points_for(meta, model, initial=None, draws=1):
     """The initial point and one perturbed by up to 5 % (+ 0.01), seeded by
     the model name so reruns are identical. The states of the initial
     point (and its time) are `initial` (the native simulation's first row,
@@ -645,7 +645,9 @@ def points_for(meta, model, initial=None):
     need not be in the model's domain when the initial equations fix it
     (a tank's mass from its level: `T = H / (m * cp)` at the start m = 0).
     A perturbation that overflows (a parameter at `Modelica.Constants.inf`,
-    the largest double) keeps the value."""
+    the largest double) keeps the value. `draws` > 1: that many perturbed
+    points, each of half the previous one's perturbation (the candidates
+    of `reference_points`)."""
     import random
     rng = random.Random(int(hashlib.sha256(model.encode()).hexdigest()[:8], 16))
     base = {"time": 0.0}
@@ -654,20 +656,55 @@ def points_for(meta, model, initial=None):
     for n, v in (initial or {}).items():
         if n in base and math.isfinite(v):
             base[n] = v
-    pert = {"time": base["time"] + 0.1}
 
     def perturbed(v, rel, absolute):
         p = v * (1 + rng.uniform(-rel, rel)) + (rng.uniform(-absolute, absolute) if absolute else 0.0)
         return p if math.isfinite(p) else v
-    for n in meta["states"] + meta["inputs"]:
-        pert[n] = perturbed(base[n], 0.05, 0.01)
-    for n in meta["parameters"]:
-        pert[n] = perturbed(base[n], 0.02, 0.0)
-    # The discretes (Python targets, template context 1.8) at their start
-    # values in both points: an argument of the right-hand side.
-    for n in meta.get("discretes", []):
-        pert[n] = base[n]
-    return [base, pert]
+
+    points = [base]
+    for k in range(draws):
+        f = 0.5 ** k
+        pert = {"time": base["time"] + 0.1 * f}
+        for n in meta["states"] + meta["inputs"]:
+            pert[n] = perturbed(base[n], 0.05 * f, 0.01 * f)
+        for n in meta["parameters"]:
+            pert[n] = perturbed(base[n], 0.02 * f, 0.0)
+        # The discretes (Python targets, template context 1.8) at their start
+        # values in both points: an argument of the right-hand side.
+        for n in meta.get("discretes", []):
+            pert[n] = base[n]
+        points.append(pert)
+    return points
+
+
+def reference_points(meta, model, initial, native_at):
+    """The check's points and `--eval-rhs` there: (points, xdot,
+    uncertainty, note). The initial point and the perturbed one of
+    points_for; where the native residual form has no solution for der(x)
+    at the perturbed point (ideal switches: a piecewise-linear residual
+    whose branches, the relations at the point, admit no consistent
+    solution there; ThyristorBridge2mPulse_RLV's Newton stalls at a
+    residual of 237), the next of two more draws with half the
+    perturbation each that has one, else the initial point alone: the
+    right-hand side is compared where it is defined, and the detail says
+    which points were used. (points, None, [], note) when the initial
+    point has none either."""
+    unc = []
+    pts = points_for(meta, model, initial)
+    xdot = native_at(pts, unc)
+    if xdot is not None:
+        return pts, xdot, unc, ""
+    cands = points_for(meta, model, initial, draws=3)
+    base_xdot = native_at(cands[:1], unc)
+    if base_xdot is None:
+        return pts, None, [], ""
+    base_unc = list(unc)
+    for k, pert in enumerate(cands[2:], start=1):
+        xdot = native_at([cands[0], pert], unc)
+        if xdot is not None:
+            return [cands[0], pert], xdot, unc, (f"; no native der(x) at the perturbed point, checked at one with "
+                                                f"{0.5 ** k:g} of its perturbation")
+    return cands[:1], base_xdot, base_unc, "; no native der(x) at the perturbed points: checked at the initial point only"
 
 
 # ── simulation-based consumers ──────────────────────────────────────────
@@ -1348,10 +1385,11 @@ def main():
                 uncertainty[:] = out.get("uncertainty") or [None] * len(out["xdot"])
             return out["xdot"]
 
-        native_xdot, native_unc = None, []
+        native_xdot, native_unc, points_note = None, [], ""
         if meta is not None:
-            pts = points_for(meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None)
-            native_xdot = native_at(pts, mdir / "points.json", uncertainty=native_unc)
+            pts, native_xdot, native_unc, points_note = reference_points(
+                meta, model, native_sim.first_row(["time"] + meta["states"]) if native_sim else None,
+                lambda points, unc: native_at(points, mdir / "points.json", uncertainty=unc))
         clock["eval_rhs"] = time.time() - t_part
         tight = TightReference(causa, model, mdir, args.wall_limit, clock)
 
@@ -1426,6 +1464,8 @@ def main():
             # The check's own time, less the shared reference runs it
             # started (counted once, under "tight").
             clock[target] += time.time() - t_part - (clock["tight"] if "tight" in clock and not had_tight else 0.0)
+            if points_note and target in RHS_TARGETS | {"fmi2", "fmi3"} and rec.get("check") in ("pass", "fail"):
+                rec["detail"] = rec.get("detail", "") + points_note
             outcomes.append(rec)
         clocks.append({k: (round(v, 2) if isinstance(v, float) else v) for k, v in clock.items()})
         if args.json:
