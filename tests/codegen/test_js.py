@@ -1039,3 +1039,65 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
     for t, x, d in zip(got["time"], got["x"], got["d"]):
         assert d[neg] == (1 if t > 0.5 else 0), (t, d)
         assert any(r["neg"] == d[neg] and abs(r["x"] - x) <= 1e-9 for r in ref[round(t, 9)]), (t, x, d, ref[round(t, 9)])
+
+
+JUNCTION_CAPACITANCES = """
+model Caps "Junction capacitances of 1e-12 F in an algebraic loop with a diode: der(v) of 1e6 V/s"
+  parameter Real C1 = 1e-12;
+  parameter Real C2 = 2e-12;
+  parameter Real C3 = 1.5e-12;
+  parameter Real Is = 1e-14;
+  parameter Real Vt = 0.025;
+  Real v1(start = 0.6, fixed = true);
+  Real v2(start = 0.1, fixed = true);
+  Real v3;
+  Real i1, i2, i3, id;
+equation
+  v3 = v1 - v2;
+  i1 = C1 * der(v1);
+  i2 = C2 * der(v2);
+  i3 = C3 * der(v3);
+  id = Is * (exp(v3 / Vt) - 1);
+  i1 + i3 = 1e-6 * sin(1000 * time) - id;
+  i2 - i3 = id - v2 / 1e3;
+end Caps;
+"""
+
+
+def test_a_loop_of_unlike_row_scales_is_solved_to_rounding(tmp_path):
+    """The loop of der(v1), der(v2), der(v3) has rows of currents (1e-12
+    times der(v)) beside the row der(v3) = der(v1) - der(v2) of 1e6 V/s:
+    a full Newton step with the finite-difference Jacobian leaves more in
+    the large row than the small ones had, the Euclidean residual rises,
+    and the step was damped to nothing, so the loop was accepted far from
+    its solution (the residual test is 1e-10 (1 + |v|) in any units): der(x)
+    at one point differed by 140 % between evaluations (from the previous
+    solutions of other points), and SDIRK4's stage Newton stalled on it
+    (Spice3's Oscillator never finished). With the natural monotonicity
+    test (the next Newton step smaller) the steps are taken: der(x) is
+    the loop's solution to 1e-9 at every point, from any previous
+    solution."""
+    src, mod = generate_text(tmp_path, "Caps", JUNCTION_CAPACITANCES)
+    rng = np.random.default_rng(3)
+    points = [{"time": float(rng.uniform(0, 0.01)), "v2": float(rng.uniform(0.2, 0.8)), "v3": float(rng.uniform(0.2, 0.6))}
+              for _ in range(20)]
+    got = node(mod, f"""
+const pts = {json.dumps(points)};
+const u = m.inputStart();
+const p = m.defaultParameters();
+const at = (q) => m.rhs(q.time, m.STATES.map((n) => q[n]), u, p);
+// Each point twice: after the previous point's solution, and after all of them.
+const first = pts.map(at);
+console.log(JSON.stringify({{ states: m.STATES, first, again: pts.map(at) }}));
+""")
+    # The loop is linear in the derivatives: C1 d1 + C3 d3 = s - id,
+    # C2 d2 - C3 d3 = id - v2 / 1e3, d1 = d2 + d3 (native's --eval-rhs
+    # takes the 1e-12 rows for a singular Jacobian).
+    assert got["states"] == ["v2", "v3"]
+    c1, c2, c3 = 1e-12, 2e-12, 1.5e-12
+    for q, a, b in zip(points, got["first"], got["again"]):
+        i_d = 1e-14 * (math.exp(q["v3"] / 0.025) - 1)
+        want = np.linalg.solve([[c1, c1 + c3], [c2, -c3]],
+                               [1e-6 * math.sin(1000 * q["time"]) - i_d, i_d - q["v2"] / 1e3])
+        for w, x, y in zip(want, a, b):
+            assert abs(x - w) <= 1e-9 * abs(w) and abs(y - w) <= 1e-9 * abs(w), (q, list(want), a, b)
