@@ -1041,6 +1041,79 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
         assert any(r["neg"] == d[neg] and abs(r["x"] - x) <= 1e-9 for r in ref[round(t, 9)]), (t, x, d, ref[round(t, 9)])
 
 
+def chain_of_functions(depth):
+    """A model whose right-hand side calls g<depth>, each g<k> calling
+    g<k-1> for its three outputs (a `while` on its input keeps each a
+    compiled function, context 1.7), g0 a Newton iteration for the cube
+    root of x."""
+    funcs = ['''function g0 "The cube root of x by Newton, and two multiples"
+  input Real x;
+  output Real a;
+  output Real b;
+  output Real c;
+protected
+  Real y;
+algorithm
+  y := 1 + abs(x);
+  while abs(y^3 - x) > 1e-12 * (1 + abs(x)) loop
+    y := y - (y^3 - x) / (3 * y^2);
+  end while;
+  a := y;
+  b := 2 * y;
+  c := 3 * y;
+end g0;
+''']
+    for k in range(1, depth + 1):
+        funcs.append(f'''function g{k} "Three outputs from the three of g{k - 1}"
+  input Real x;
+  output Real a;
+  output Real b;
+  output Real c;
+algorithm
+  (a, b, c) := g{k - 1}(x);
+  while a > 1e300 loop
+    a := a / 2;
+  end while;
+  a := (a + b + c) / 6;
+  b := 2 * a;
+  c := 3 * a;
+end g{k};
+''')
+    return f'''model Chain "der(x) = -cuberoot(x) through a chain of {depth} functions of three outputs"
+''' + "\n".join(funcs) + '''
+  Real x(start = 8, fixed = true);
+  Real a, b, c;
+equation
+  (a, b, c) = g''' + str(depth) + '''(x);
+  der(x) = -a;
+  annotation(experiment(StopTime = 1, Interval = 0.01));
+end Chain;
+'''
+
+
+def test_a_call_with_several_outputs_runs_its_body_once(tmp_path):
+    """A call of a function with several outputs is printed once per output
+    (`_f<k>(args)[output]`), so g13's three outputs ran g12 three times, and
+    so on down the chain: 3^13 runs of g0's Newton loop per evaluation
+    (ReferenceAir's Inverse_sh_T ran for minutes before its first step).
+    The module keeps each function's last call (the functions are pure):
+    the chain runs once per level, the run ends in well under a second
+    (it took minutes), and x(1) is causa simulate's (x' = -x^(1/3) from 8:
+    x = (4 - 2 t / 3)^(3/2))."""
+    src, mod = generate_text(tmp_path, "Chain", chain_of_functions(13))
+    code = f"""import * as m from {json.dumps(mod.as_uri())};
+const sim = m.simulate({{ t1: 1, interval: 0.01, rtol: 1e-10, atol: 1e-12 }});
+console.log(JSON.stringify({{ x: sim.x[sim.x.length - 1][0], error: m.lastFunctionError }}));
+"""
+    r = subprocess.run(["node", "--input-type=module", "-e", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got["error"] is None, got
+    assert abs(got["x"] - (4 - 2 / 3) ** 1.5) <= 1e-8, got
+    ref = native_rows(src, "--tolerance", "1e-10")
+    assert abs(ref[1.0][-1]["x"] - got["x"]) <= 1e-8, (ref[1.0], got)
+
+
 JUNCTION_CAPACITANCES = """
 model Caps "Junction capacitances of 1e-12 F in an algebraic loop with a diode: der(v) of 1e6 V/s"
   parameter Real C1 = 1e-12;
