@@ -690,11 +690,12 @@ def reference_points(meta, model, initial, native_at):
     which points were used. (points, None, [], note) when the initial
     point has none either."""
     unc = []
-    pts = points_for(meta, model, initial)
+    # The draws are seeded by the model: the first two are points_for's.
+    cands = points_for(meta, model, initial, draws=3)
+    pts = cands[:2]
     xdot = native_at(pts, unc)
     if xdot is not None:
         return pts, xdot, unc, ""
-    cands = points_for(meta, model, initial, draws=3)
     base_xdot = native_at(cands[:1], unc)
     if base_xdot is None:
         return pts, None, [], ""

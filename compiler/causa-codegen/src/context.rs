@@ -1662,8 +1662,6 @@ pub fn build(
         out
     };
     let initial_blocks = {
-        let state_at: HashMap<&str, usize> =
-            states.iter().map(|v| (v.name.as_str(), v.index)).collect();
         let algebraic_at: HashMap<&str, usize> = algebraics
             .iter()
             .map(|v| (v.name.as_str(), v.index))
@@ -1691,10 +1689,10 @@ pub fn build(
                     if let Some(&i) = u
                         .strip_prefix("der(")
                         .and_then(|u| u.strip_suffix(')'))
-                        .and_then(|x| state_at.get(x))
+                        .and_then(|x| state_index.get(x))
                     {
                         out.derivatives.push(i);
-                    } else if let Some(&i) = state_at.get(u.as_str()) {
+                    } else if let Some(&i) = state_index.get(u.as_str()) {
                         out.states.push(i);
                     } else if let Some(&i) = algebraic_at.get(u.as_str()) {
                         out.algebraics.push(i);
