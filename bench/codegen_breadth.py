@@ -1052,7 +1052,10 @@ def check_html(out, ident, native, tol, tight=None):
     (page,) = out.glob("*.html")
     r = run(["node", str(ROOT / "tests" / "codegen" / "html_check.mjs"), str(page)], timeout=240)
     if r.returncode != 0:
-        return False, "chromium: " + first_error(r.stderr)[:200]
+        # node's last line on an uncaught error is its version: name the
+        # error itself (a playwright TimeoutError, a crash).
+        errs = [ln.strip() for ln in r.stderr.splitlines() if re.search(r"\b\w*Error\b|Timeout|crash", ln)]
+        return False, "chromium: " + (errs[0] if errs else first_error(r.stderr))[:200]
     d = json.loads(r.stdout)
     if d["errors"]:
         return False, "page error: " + d["errors"][0][:200]

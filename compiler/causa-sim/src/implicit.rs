@@ -129,20 +129,33 @@ where
         if ahead {
             *state.t = t;
         }
-        state.y.copy_from(&NalgebraVec::from_slice(u, ctx));
-        let mut dy = vec![0.0; n];
-        self.sys.borrow_mut().rhs(t, u, &mut dy);
-        state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
+        let mut y = u.to_vec();
         if self.has_mass {
             let nx = self.sys.borrow().nx;
-            let mut y = state.y.clone_as_vec();
             crate::algebraic::newton_from(&mut self.sys.borrow_mut(), t, &mut y, nx)
                 .map_err(|e| e.at_time(t))?;
-            state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
+        }
+        state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
+        // The derivatives at the (consistent) state: xdot = f_x in the
+        // semi-explicit form; the algebraic rows' entries are not used.
+        let mut dy = vec![0.0; n];
+        self.sys.borrow_mut().rhs(t, &y, &mut dy);
+        state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
+        if self.has_mass {
             let mut newton = NewtonNonlinearSolver::new(LS::default(), NoLineSearch);
-            state
-                .set_consistent(self.problem, &mut newton)
-                .map_err(|e| err(e).at_time(t))?;
+            if let Err(e) = state.set_consistent(self.problem, &mut newton) {
+                // diffsol's plain (undamped, modified) Newton from the point
+                // the damped Newton above made consistent: its failure is
+                // the iteration's, not the point's.
+                if self.trace {
+                    eprintln!("restart at t={t:e}: diffsol's consistent initialization failed ({e}); the damped Newton's point kept");
+                }
+                state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
+                let nx = self.sys.borrow().nx;
+                let mut dy = dy.clone();
+                dy[nx..].iter_mut().for_each(|v| *v = 0.0);
+                state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
+            }
         }
         // Start the restarted method with a modest step.
         let h = *state.h;
