@@ -140,3 +140,30 @@ def test_unsolvable_initialization_is_a_failure_with_its_reason(tmp_path, target
     assert int(status) == 2
     assert "did not converge" in message or "singular" in message, message
     assert list(x) == [mod.START[n] for n in mod.STATES]
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_path, target):
+    """A gas volume whose initial equations fix the algebraics p and T
+    (the sim fixture init-algebraic-start-guess): over its free states m
+    and U alone the initialization is singular at m = U = 0 and not real
+    at the nominal guesses, so causa simulate solves the whole
+    initialization system (every state derivative and algebraic too, from
+    their start values, MLS 8.6; causa-sim `init.rs` `solve_whole`) and
+    refines it over the free states. `initialize` does the same (context
+    1.11 `initial_blocks`, block by block) and gives causa simulate's first
+    row; before, it was status 2 ("the initialization system is
+    singular")."""
+    source = FIXTURES.parent / "sim" / "init-algebraic-start-guess.mo"
+    mod = emit(tmp_path, source, target)
+    x, _d, status, message = initialize(mod)
+    assert int(status) == 0, message
+    # The analytic initial state: m = p0 V / (R T0), U = m cv T0.
+    m0 = 3e5 * 0.1 / (287 * 300)
+    assert abs(x[mod.STATES.index("m")] - m0) <= 1e-12 * m0, x
+    assert abs(x[mod.STATES.index("U")] - m0 * 718 * 300) <= 1e-9 * m0 * 718 * 300, x
+    row = first_row(tmp_path, source)
+    for n, v in zip(mod.STATES, x):
+        assert abs(float(row[n]) - float(v)) <= 1e-9 * (1 + abs(float(row[n]))), (n, v, row[n])
+    p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    assert np.max(np.abs(mod.initial_residuals(0.0, x, [], p))) <= 1e-6
