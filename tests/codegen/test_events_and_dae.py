@@ -64,14 +64,59 @@ def test_casadi_algebraic_loop_uses_the_residual(tmp_path):
         assert abs(xdot + y) < 1e-12
         for x in [2.0, 10.0, -3.0]:
             y = float(mod.alg([x], [], [k]))
-            # Newton stops at a step below 1e-9 (the template): y is within
-            # about that of the root, |residual| / |d residual / dy| <= 1e-9.
+            # Newton stops at a residual below 1e-10 (1 + |y|) or a step
+            # below 1e-12 (1 + |y|) (the template, causa simulate's tests):
+            # |residual| / |d residual / dy| <= 1e-9.
             assert abs(y + y**3 - x) / (1 + 3 * y * y) < 1e-9, target
             assert abs(float(mod.f([x], [], [k])) + k * y) < 1e-12, target
             # d xdot / dx = -k dy/dx = -k / (1 + 3 y^2)
             X = ca.MX.sym("X")
             dfdx = ca.Function("d", [X], [ca.jacobian(mod.f(X, [], [k]), X)])
             assert abs(float(dfdx(x)) + k / (1 + 3 * y * y)) < 1e-9, target
+
+
+def test_casadi_loop_converges_at_the_rounding_of_off_state_rows(tmp_path):
+    """An ideal switch's off state (OffStateLoop: 1e4 A through 1e-6 S, v
+    near 1e10 V): at the root the residual is at the rounding of its 1e4 A
+    terms and the next Newton step 1e-6 V, so CasADi's absolute tests
+    (max |G| <= 1e-14, max |step| <= 1e-9) were never met and its line
+    search failed at the solution ("rootfinder process failed":
+    ThyristorBridge2mPulse_RLV's bridge). The loop's tests are causa
+    simulate's, relative to the unknowns' scale (1e-10 (1 + |v|) for the
+    residual, 1e-12 (1 + |v|) for the step): f and alg give the root, which
+    a bisection finds to the last bits, and the implicit function's
+    derivative."""
+    import casadi as ca
+
+    def residual(v, x):
+        return 1e4 * (1 + x) + 3.7e3 * math.sin(x) - 1e-6 * v * (2 + math.tanh(v / 1e9))
+
+    def root(x):
+        lo, hi = 0.0, 1e11  # residual(lo) > 0 > residual(hi): increasing in v
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if residual(mid, x) > 0:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
+
+    for target in ["casadi-mx", "casadi-sx"]:
+        mod = load(generate(tmp_path / target, "OffStateLoop.mo", target) / "OffStateLoop.py",
+                   "OSL_" + target.replace("-", "_"))
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        for x in [1.0, 0.3, -0.7, 2.0, 5.0]:
+            v = float(mod.alg([x], [], p))
+            ref = root(x)
+            assert abs(v - ref) <= 1e-12 * abs(ref), (target, x, v, ref)
+            assert abs(float(mod.f([x], [], p)) - (-1e-10 * ref - 0.1 * x)) <= 1e-12, (target, x)
+            # d xdot / dx = -1e-10 dv/dx, dv/dx = -(dG/dx) / (dG/dv)
+            h = 1e-6 * ref
+            dgdv = (residual(ref + h, x) - residual(ref - h, x)) / (2 * h)
+            dgdx = 1e4 + 3.7e3 * math.cos(x)
+            X = ca.MX.sym("X")
+            dfdx = ca.Function("d", [X], [ca.jacobian(mod.f(X, [], p), X)])
+            assert abs(float(dfdx(x)) - (-0.1 - 1e-10 * (-dgdx / dgdv))) <= 1e-6, (target, x)
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):
