@@ -571,3 +571,51 @@ def test_sample_trigger_and_held_relation(discrete_fmus, target, kind):
     print(f"{target} {kind}: SampledPWM max |iL, vC - native| {worst:.2e} over {compared} points")
     assert compared >= 500 and worst <= 1e-6
     assert int(res["n"][-1]) == 26
+
+
+WHEN_TRUE_AT_START = """model WhenTrueAtStart
+  "b is true from the initialization on: `when b` fires at its next rising edge, not at t = 0"
+  Boolean b;
+  discrete Integer n(start = 0);
+equation
+  b = time < 0.5 or time >= 0.7;
+  when b then
+    n = pre(n) + 1;
+  end when;
+  annotation(experiment(StopTime = 1, Interval = 0.01));
+end WhenTrueAtStart;
+"""
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_when_true_after_the_initialization_does_not_fire_at_the_start(tmp_path, target, kind):
+    """MLS 8.6 (a when-equation is not active at the initialization unless
+    its condition calls initial()) and 8.3.5 (its body is activated when the
+    condition becomes true): b is already true after the initialization, so
+    n counts only the rising edge at t = 0.7, as causa simulate (whose
+    initial event masks the branch in its first pass and records its
+    condition there) and the MSL reference of Blocks.Examples.IntegerNetwork1
+    (triggeredAdd.y 0 at t = 0). The C core's conditions' pre values were
+    read at the discretes' start values (b false): n was 1 at t = 0 and 2
+    after 0.7."""
+    from fmpy import simulate_fmu
+
+    src = tmp_path / "WhenTrueAtStart.mo"
+    src.write_text(WHEN_TRUE_AT_START)
+    out = tmp_path / target
+    r = causa("codegen", str(src), "--target", target, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    res = simulate_fmu(str(out / "WhenTrueAtStart.fmu"), fmi_type=kind, stop_time=1.0, output_interval=0.01,
+                       output=["n", "b"])
+    for t, n in zip(res["time"], res["n"]):
+        if t < 0.69:
+            assert int(n) == 0, (t, n)
+        elif t > 0.71:
+            assert int(n) == 1, (t, n)
+    r = causa("simulate", str(src), "-o", str(tmp_path / "native.csv"))
+    assert r.returncode == 0, r.stderr
+    rows = (tmp_path / "native.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    native = [(float(line.split(",")[0]), float(line.split(",")[header.index("n")])) for line in rows[1:]]
+    assert native[0] == (0.0, 0.0) and native[-1] == (1.0, 1.0), (native[0], native[-1])
