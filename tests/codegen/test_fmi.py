@@ -619,3 +619,29 @@ def test_a_when_true_after_the_initialization_does_not_fire_at_the_start(tmp_pat
     header = rows[0].split(",")
     native = [(float(line.split(",")[0]), float(line.split(",")[header.index("n")])) for line in rows[1:]]
     assert native[0] == (0.0, 0.0) and native[-1] == (1.0, 1.0), (native[0], native[-1])
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_path, target, kind):
+    """A gas volume whose initial equations fix the algebraics p and T
+    (the sim fixture init-algebraic-start-guess): over its free states m
+    and U alone the initialization is singular at m = U = 0 (T = U / (m
+    cv) is 0/0) and not real at the nominal guesses, so causa simulate
+    solves the whole initialization system (every der(x) and algebraic
+    too, from their start values, MLS 8.6; causa-sim `init.rs`
+    `solve_whole`) block by block and refines it over the free states. The
+    C core does the same (context 1.11 `initial_blocks`); before, the FMU
+    failed in ExitInitializationMode ("the initial equations are
+    singular")."""
+    from fmpy import simulate_fmu
+
+    src = FIXTURES.parent / "sim" / "init-algebraic-start-guess.mo"
+    out = tmp_path / target
+    r = causa("codegen", str(src), "--target", target, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    res = simulate_fmu(str(out / "InitAlgebraicStartGuess.fmu"), fmi_type=kind, stop_time=0.01,
+                       output_interval=0.005, output=["m", "U", "p", "T"])
+    m0 = 3e5 * 0.1 / (287 * 300)
+    assert abs(res["m"][0] - m0) <= 1e-12 * m0 and abs(res["U"][0] - m0 * 718 * 300) <= 1e-9 * m0 * 718 * 300
+    assert abs(res["p"][0] - 3e5) <= 1e-6 and abs(res["T"][0] - 300) <= 1e-9
