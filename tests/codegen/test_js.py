@@ -1275,3 +1275,52 @@ console.log(JSON.stringify({{ states: m.STATES, first, again: pts.map(at) }}));
                                [1e-6 * math.sin(1000 * q["time"]) - i_d, i_d - q["v2"] / 1e3])
         for w, x, y in zip(want, a, b):
             assert abs(x - w) <= 1e-9 * abs(w) and abs(y - w) <= 1e-9 * abs(w), (q, list(want), a, b)
+
+
+OPAMP_SUBTRACTER = """
+model OpAmpSub "An inverting subtracter (the MSL's OpAmps.Subtracter): a limited op-amp's gain of 15000 in its feedback loop"
+  parameter Real V0 = 15000;
+  parameter Real Vps = 15;
+  parameter Real Vns = -15;
+  parameter Real R1 = 1000;
+  parameter Real R3 = 1000;
+  Real v1 = 5 * sin(2 * 3.141592653589793 * 10 * time);
+  Real vp = 2.5;
+  Real vn, v_in, v_out, r1v, r3v, r3i, i1;
+equation
+  v_in = vp - vn;
+  v_out = smooth(0, noEvent(if V0 * v_in > Vps then Vps else if V0 * v_in < Vns then Vns else V0 * v_in));
+  r1v = v1 - vn;
+  i1 = r1v / R1;
+  r3v = v_out - vn;
+  r3i = r3v / R3;
+  i1 + r3i = 0;
+end OpAmpSub;
+"""
+
+
+def test_the_damping_takes_steps_that_lower_the_residual(tmp_path):
+    """The op-amp's loop at its first instant: Newton's full step crosses
+    the limits (the output is 15000 times the input between them, flat
+    beyond). With the natural monotonicity test in the damping (and for
+    the steps with an earlier Jacobian), full steps that doubled the
+    residual (0.015 to 0.03) were accepted because the next simplified
+    step was the smaller one: Newton cycled between two points and gave
+    up after 50 iterations (MSL's Subtracter failed at its start, residual
+    30). The damping halves the step until the residual falls; the test
+    decides only in the polishing steps, after convergence (b15d4a4).
+    Every output point is the loop's solution (the linear region: v_out =
+    V0 (vp - v1/2) / (1 + V0/2))."""
+    src, mod = generate_text(tmp_path, "OpAmpSub", OPAMP_SUBTRACTER)
+    got = node(mod, """
+const u = m.inputStart();
+const p = m.defaultParameters();
+const sim = m.simulate({ t1: 0.2, interval: 0.001, rtol: 1e-6, atol: 1e-8 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+console.log(JSON.stringify({ time: sim.time, v_out: z.map((zz) => zz[m.ALGEBRAICS.indexOf("v_out")]) }));
+""")
+    assert len(got["time"]) == 201
+    v0 = 15000.0
+    for t, v in zip(got["time"], got["v_out"]):
+        want = v0 * (2.5 - 2.5 * math.sin(2 * math.pi * 10 * t)) / (1 + v0 / 2)
+        assert abs(v - want) <= 1e-9 * max(1.0, abs(want)), (t, v, want)
