@@ -5,6 +5,7 @@
 // the re-run. Prints one JSON object on stdout.
 //
 // Usage: node html_check.mjs PAGE.html [SLIDER_NAME]
+// (HTML_RUN_TIMEOUT_MS: how long a run may take, default 600000.)
 // (HTML_SCREENSHOT=FILE.png also saves a screenshot of the first run.)
 import { createRequire } from "node:module";
 import { pathToFileURL, fileURLToPath } from "node:url";
@@ -15,6 +16,8 @@ const require = createRequire(path.join(here, "../../webview/package.json"));
 const { chromium } = require("playwright-core");
 
 const [page_file, slider] = process.argv.slice(2);
+// Milliseconds a run of the page may take (HTML_RUN_TIMEOUT_MS, default 10 minutes).
+const RUN_TIMEOUT = Number(process.env.HTML_RUN_TIMEOUT_MS ?? 600000);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
   headless: true,
@@ -29,8 +32,13 @@ try {
   page.on("console", (m) => m.type() === "error" && out.errors.push(m.text()));
   page.on("request", (r) => !r.url().startsWith("file:") && !r.url().startsWith("data:") && out.requests.push(r.url()));
   const started = Date.now();
-  await page.goto(pathToFileURL(path.resolve(page_file)).href);
-  await page.waitForFunction(() => Number(document.body.dataset.runs) >= 1, null, { timeout: 60000 });
+  // The page's first run is part of its script, so the load event comes
+  // after it: goto waits for the navigation only (its 30 s load time-out
+  // failed every page whose first run took longer, with a Node error),
+  // and the runs get RUN_TIMEOUT (the caller's own time-out is shorter:
+  // the breadth check's 240 s).
+  await page.goto(pathToFileURL(path.resolve(page_file)).href, { waitUntil: "commit" });
+  await page.waitForFunction(() => Number(document.body.dataset.runs) >= 1, null, { timeout: RUN_TIMEOUT });
   out.first_run_ms = Date.now() - started;
   const read = () => page.evaluate(() => {
     const r = window.causaSimulator.result;
@@ -66,7 +74,7 @@ try {
       s.dispatchEvent(new Event("input", { bubbles: true }));
       return Number(s.value);
     }, slider);
-    await page.waitForFunction(() => Number(document.body.dataset.runs) >= 2, null, { timeout: 60000 });
+    await page.waitForFunction(() => Number(document.body.dataset.runs) >= 2, null, { timeout: RUN_TIMEOUT });
     out.rerun_ms = Date.now() - t;
     out.moved = moved;
     out.second = await read();
