@@ -69,14 +69,19 @@ import argparse
 import array
 import collections
 import csv
+import faulthandler
 import hashlib
 import importlib.util
 import json
 import math
 import os
 import pathlib
+import pickle
 import re
+import select
 import shutil
+import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -181,8 +186,37 @@ def discrete_vector(meta, pt):
     return [pt.get(n, meta["values"].get(n, 0.0)) for n in meta.get("discretes", [])]
 
 
+# The emitted Python modules loaded so far (in the check worker: the
+# current model's), by file: the metadata, the right-hand side, the
+# initialization and the event checks of a target share one execution of
+# its module (until session 15 each loaded it again: a casadi module builds
+# its graph, a jax one its functions, on every load).
+_MODULES = {}
+
+
 def python_module(out, ident, target):
-    return load_module(out / f"{ident}.py", f"b_{ident}_{target.replace('-', '_')}")
+    path = out / f"{ident}.py"
+    key = str(path.resolve())
+    if key not in _MODULES:
+        if target == "jax":
+            # Before the module runs: its constants are then doubles.
+            import jax
+            jax.config.update("jax_enable_x64", True)
+        stage(f"{target}: loading the module")
+        _MODULES[key] = load_module(path, f"b_{ident}_{target.replace('-', '_')}")
+    return _MODULES[key]
+
+
+# Where the check worker writes what it is doing (stage()), read when a
+# check overruns its time limit.
+STAGE_FILE = [None]
+
+
+def stage(what):
+    """Record the check's current stage (in the worker; a no-op elsewhere)."""
+    if STAGE_FILE[0]:
+        with open(STAGE_FILE[0], "w") as f:
+            f.write(what)
 
 
 def rhs_casadi(out, ident, meta, points, target="casadi-mx"):
@@ -190,6 +224,7 @@ def rhs_casadi(out, ident, meta, points, target="casadi-mx"):
     if not hasattr(mod, "f"):
         return None  # an implicit DAE: F only
     import numpy as np
+    stage(f"{target}: f at the points")
     res = []
     names = mod.f.name_in()
     for pt in points:
@@ -201,8 +236,11 @@ def rhs_casadi(out, ident, meta, points, target="casadi-mx"):
 
 def rhs_sympy(out, ident, meta, points, target="sympy"):
     mod = python_module(out, ident, target)
+    stage("sympy: Model()")
     m = mod.Model()
+    stage("sympy: Model().lambdify()")
     f = m.lambdify()
+    stage("sympy: evaluating f")
     import inspect
     # f(x, u, p[, t][, d]): lambdify names list arguments by dummies.
     has_d = bool(getattr(mod, "DISCRETES", []))
@@ -220,6 +258,7 @@ def rhs_jax(out, ident, meta, points, target="jax"):
     jax.config.update("jax_enable_x64", True)
     import numpy as np
     mod = python_module(out, ident, target)
+    stage("jax: ode_fn at the points")
     res = []
     for pt in points:
         x, u, p = vectors(meta, pt)
@@ -275,10 +314,12 @@ def check_events(out, ident, target, native):
     t0 = times[0]
     last0 = max(k for k, t in enumerate(times) if t == t0)
     x0 = np.array([cols[n][0] for n in mod.STATES])
+    stage(f"{target}: initial_discretes")
     x, d, status = mod.initial_discretes(t0, x0, u, p)
     if int(status) != 0:
         return False, f"initial_discretes: status {int(status)}"
     if bool(mod.is_time_event(t0, x, d, u, p)):
+        stage(f"{target}: update at t0")
         x, d, _c, status = mod.update(t0, x, d, u, p, mod.conditions(t0, x, d, u, p), True)
         if int(status) != 0:
             return False, f"the event iteration at t0: status {int(status)}"
@@ -293,6 +334,7 @@ def check_events(out, ident, target, native):
     after = max(k for k in range(event, len(times)) if times[k] == te)
     xb, db = row(event, np.asarray(d, dtype=float))
     xp, _ = row(event - 1, db)
+    stage(f"{target}: update at the first event (t = {te:.6g})")
     cond = mod.conditions(times[event - 1], xp, db, u, p)
     time_event = bool(mod.is_time_event(te, xb, db, u, p))
     xn, dn, _c, status = mod.update(te, xb, db, u, p, cond, time_event)
@@ -328,6 +370,7 @@ def check_initialize(out, ident, target, native):
     last0 = max(k for k, t in enumerate(times) if t == t0)
     u = [mod.INPUT_START[n] for n in mod.INPUTS]
     p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+    stage(f"{target}: initialize")
     x, d, status, message = mod.initialize(t0, [mod.START[n] for n in mod.STATES], u, p)
     if int(status) != 0:
         return False, f"initialize: status {int(status)} ({message})"
@@ -352,7 +395,9 @@ def rhs_onnx(out, ident, meta, points):
     import onnx
     import onnxruntime as ort
     model = onnx.load(str(out / f"{ident}.onnx"))
+    stage("onnx: check_model")
     onnx.checker.check_model(model, full_check=True)
+    stage("onnx: onnxruntime session and run")
     sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
     res = []
     for pt in points:
@@ -575,7 +620,7 @@ RHS = {"casadi-mx": rhs_casadi, "casadi-sx": lambda *a: rhs_casadi(*a, target="c
 def metadata(out, target, ident):
     """Names and values in vector order from an emitted module."""
     if target in ("casadi-mx", "casadi-sx", "sympy", "jax"):
-        mod = load_module(out / f"{ident}.py", f"m_{ident}_{target.replace('-', '_')}")
+        mod = python_module(out, ident, target)
         return {"states": list(mod.STATES), "inputs": list(mod.INPUTS), "parameters": list(mod.PARAMETERS),
                 "discretes": list(getattr(mod, "DISCRETES", [])),
                 "values": {**{n: mod.START.get(n) for n in mod.STATES}, **{n: mod.INPUT_START.get(n) for n in mod.INPUTS},
@@ -1229,6 +1274,205 @@ def resolved_note(stats):
             f" the tolerance) left out, in {len(names)} series: " + ", ".join(names[:3]) + (" ..." if len(names) > 3 else ""))
 
 
+# ── the in-process Python checks, in a worker process with a time limit ─
+
+# The targets whose checks import and run the emitted module in Python
+# (casadi, sympy, jax, onnxruntime): they run in the check worker.
+WORKER_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax", "onnx"}
+
+
+class CheckTimeout(Exception):
+    """A check past its time limit (--check-timeout): a failure, its
+    message the stage it was in and where (the worker's stack then)."""
+
+
+class WorkerError(Exception):
+    """A check in the worker raised (the message: "Type: message"), or the
+    worker process died."""
+
+
+def stack_where(text):
+    """Where a faulthandler stack (most recent call first) was: the
+    innermost frame outside the Python installation (the emitted module or
+    this script) and the library call it was in, as "file:line in f (in
+    lib/file.py:line in g)"."""
+    frames = re.findall(r'File "([^"]+)", line (\d+) in (\S+)', text)
+
+    def library(path):
+        return "site-packages" in path or "/lib/python3" in path
+
+    for k, (path, line, func) in enumerate(frames):
+        if not library(path):
+            where = f"{pathlib.Path(path).name}:{line} in {func}"
+            if k > 0:
+                lpath, lline, lfunc = frames[k - 1]
+                short = lpath.split("site-packages/", 1)[-1]
+                where += f" (in {short}:{lline} in {lfunc})"
+            return where
+    return ""
+
+
+class Worker:
+    """This script run with --worker: the checks of WORKER_TARGETS run
+    there, one call at a time ((function name, arguments) pickled to its
+    stdin, the result pickled back on its original stdout; the checks'
+    own output goes to stderr), so that a check that does not end (a sympy
+    construction that simplifies without end, an XLA compilation) is
+    stopped at its time limit instead of holding the run (session 15: a
+    breadth run hung over 20 minutes inside one). Past the limit the
+    worker's stack is dumped (faulthandler, SIGUSR1) and the worker
+    killed; the next call starts another. One worker serves every model
+    (the consumers are imported once); `reset` drops the previous model's
+    modules."""
+
+    def __init__(self, scratch):
+        self.scratch = pathlib.Path(scratch)
+        self.proc = None
+        self.starts = 0
+
+    def _start(self):
+        self.stack = self.scratch / "worker-stack.txt"
+        self.stage = self.scratch / "worker-stage.txt"
+        self.proc = subprocess.Popen([sys.executable, str(pathlib.Path(__file__).resolve()), "--worker",
+                                      str(self.stack), str(self.stage)], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE)
+        self.starts += 1
+
+    def stop(self):
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+
+    def reset(self):
+        if self.proc is not None and self.proc.poll() is None:
+            self.call("worker_reset", timeout=60, phase="reset")
+
+    def call(self, fname, *args, timeout, phase):
+        """fname(*args) in the worker: its value. Raises WorkerError when it
+        raised (or the worker died), CheckTimeout past `timeout` seconds."""
+        if self.proc is None or self.proc.poll() is not None:
+            self._start()
+        self.stage.write_text(phase)
+        data = pickle.dumps((fname, args))
+        try:
+            self.proc.stdin.write(struct.pack("<Q", len(data)) + data)
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            return self._died(phase)
+        deadline = time.monotonic() + max(timeout, 0.1)
+        fd = self.proc.stdout.fileno()
+        buf, need = b"", None
+        while True:
+            if need is None and len(buf) >= 8:
+                need = 8 + struct.unpack("<Q", buf[:8])[0]
+            if need is not None and len(buf) >= need:
+                reply = pickle.loads(buf[8:need])
+                break
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self._timeout(timeout, phase)
+            ready, _, _ = select.select([fd], [], [], left)
+            if ready:
+                chunk = os.read(fd, 1 << 20)
+                if not chunk:
+                    return self._died(phase)
+                buf += chunk
+        if reply[0] == "ok":
+            return reply[1]
+        raise WorkerError(f"{reply[1]}: {reply[2]}")
+
+    def _stage(self, phase):
+        try:
+            return self.stage.read_text().strip() or phase
+        except OSError:
+            return phase
+
+    def _died(self, phase):
+        where = self._stage(phase)
+        code = self.proc.wait()
+        self.proc = None
+        how = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
+        raise WorkerError(f"the check's Python process ended ({how}) in {where}")
+
+    def _timeout(self, limit, phase):
+        where = self._stage(phase)
+        os.kill(self.proc.pid, signal.SIGUSR1)
+        time.sleep(1.0)
+        self.stop()
+        try:
+            at = stack_where(self.stack.read_text())
+        except OSError:
+            at = ""
+        raise CheckTimeout(f"time limit {limit:g} s in {where}" + (f", at {at}" if at else ""))
+
+
+# The worker's side: the functions the driver calls there.
+_NATIVE = {}
+
+
+def native_result(path):
+    """The CsvResult of a native result file (read once per model)."""
+    if path is None:
+        return None
+    if path not in _NATIVE:
+        _NATIVE.clear()
+        _NATIVE[path] = CsvResult(path)
+    return _NATIVE[path]
+
+
+def worker_reset():
+    for key in list(_MODULES):
+        sys.modules.pop(_MODULES[key].__name__, None)
+    _MODULES.clear()
+    _NATIVE.clear()
+    if "jax" in sys.modules:
+        sys.modules["jax"].clear_caches()
+
+
+def worker_metadata(out, target, ident):
+    return metadata(out, target, ident)
+
+
+def worker_rhs(target, out, ident, meta, points):
+    return RHS[target](out, ident, meta, points)
+
+
+def worker_initialize(out, ident, target, native_path):
+    return check_initialize(out, ident, target, native_result(native_path))
+
+
+def worker_events(out, ident, target, native_path):
+    return check_events(out, ident, target, native_result(native_path))
+
+
+WORKER_CALLS = {"worker_reset", "worker_metadata", "worker_rhs", "worker_initialize", "worker_events"}
+
+
+def worker_main(stack_path, stage_path):
+    """The --worker loop (Worker's other end)."""
+    reply_to = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # what the checks print goes to stderr
+    stack_file = open(stack_path, "w")
+    faulthandler.register(signal.SIGUSR1, file=stack_file, all_threads=True)
+    STAGE_FILE[0] = stage_path
+    requests = sys.stdin.buffer
+    while True:
+        head = requests.read(8)
+        if len(head) < 8:
+            return
+        fname, args = pickle.loads(requests.read(struct.unpack("<Q", head)[0]))
+        try:
+            if fname not in WORKER_CALLS:
+                raise ValueError(f"not a worker call: {fname}")
+            reply = ("ok", globals()[fname](*args))
+        except Exception as e:  # noqa: BLE001 - the check's failure, reported by the driver
+            reply = ("err", type(e).__name__, str(e)[:400])
+        data = pickle.dumps(reply)
+        reply_to.write(struct.pack("<Q", len(data)) + data)
+        reply_to.flush()
+
+
 # ── the driver ──────────────────────────────────────────────────────────
 
 def simulated_models(args, causa):
@@ -1305,6 +1549,8 @@ def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, 
 
 
 def main():
+    # `kill -USR1 PID` prints every thread's stack (a check that hangs).
+    faulthandler.register(signal.SIGUSR1)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--msl", default=os.path.expanduser("~/causa-data/msl"))
     ap.add_argument("--causa", default=os.environ.get("CAUSA_BIN", str(ROOT / "target" / "debug" / "causa")))
@@ -1322,19 +1568,59 @@ def main():
                     help="html, base-modelica, dae-modelica vs causa simulate (of each series' range)")
     ap.add_argument("--fmu-timeout", type=int, default=600,
                     help="wall time of one fmpy run of an FMU (s); past it the FMU check fails")
+    ap.add_argument("--check-timeout", type=float, default=300,
+                    help="wall time of one target's in-process Python checks of a model (casadi, sympy, jax, onnx:"
+                         " its module's import, the right-hand side, initialize, the event iteration; s); past it"
+                         " the check fails")
     ap.add_argument("--json", help="write every outcome here")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the models complete in --json (of the same binary and targets) and run the rest")
     ap.add_argument("--keep", help="keep the generated files under this folder")
     args = ap.parse_args()
-    targets = args.targets.split(",")
+    if args.targets.startswith("ALL-EXCEPT-"):
+        left_out = args.targets[len("ALL-EXCEPT-"):].split(",")
+        targets = [t for t in TARGETS if t not in left_out]
+    else:
+        targets = args.targets.split(",")
+    unknown = [t for t in targets if t not in TARGETS]
+    if unknown:
+        sys.exit(f"unknown targets: {', '.join(unknown)} (of {', '.join(TARGETS)})")
     RTOL[0] = args.rtol
     FMU_TIMEOUT[0] = args.fmu_timeout
     causa = Causa(args.causa, args.msl)
     models = simulated_models(args, causa)
     work = pathlib.Path(args.keep) if args.keep else pathlib.Path(tempfile.mkdtemp(prefix="codegen_breadth_"))
+    work.mkdir(parents=True, exist_ok=True)
+    worker = Worker(work)
     outcomes = []
     skipped = []
     clocks = []
     started = time.time()
+    identity = binary_identity(args.causa)
+    run_info = {"binary": identity, "harness": harness_identity(), "targets": targets,
+                "selection": {k: getattr(args, k) for k in ("coverage", "only", "models", "skip", "every", "limit")},
+                "options": {k: getattr(args, k) for k in ("wall_limit", "rtol", "sim_tol", "fmu_timeout",
+                                                          "check_timeout")}}
+    finished, earlier = [], 0.0
+    if args.resume and args.json and pathlib.Path(args.json).exists():
+        # The models complete in the file (their clock written: every
+        # target's outcome is there) are kept and not run again.
+        prior = json.loads(pathlib.Path(args.json).read_text())
+        if (prior.get("binary") or {}).get("sha256") != identity["sha256"]:
+            sys.exit(f"--resume: {args.json} was written by another causa binary ({prior.get('binary')}; this is "
+                     f"{identity}): use another --json")
+        if prior.get("targets") not in (None, targets):
+            sys.exit(f"--resume: {args.json} has the targets {prior.get('targets')}, not {targets}")
+        finished = [c["model"] for c in prior.get("clocks", [])]
+        kept = set(finished)
+        outcomes = [o for o in prior["outcomes"] if o["model"] in kept]
+        skipped = [k for k in prior["skipped"] if k["model"] in kept]
+        clocks = list(prior["clocks"])
+        earlier = float(prior.get("seconds", 0.0))
+        print(f"--resume: {len(finished)} models complete in {args.json}, {len([m for m in models if m not in kept])}"
+              f" of {len(models)} to run", file=sys.stderr)
+        models = [m for m in models if m not in kept]
+    run_info["earlier_seconds"] = earlier
     for i, model in enumerate(models):
         ident = model.replace(".", "_")
         mdir = work / ident
@@ -1374,10 +1660,15 @@ def main():
         # The reference: the native right-hand side and simulation.
         t_part = time.time()
         meta = None
+        worker.reset()
         for t in ["casadi-mx", "onnx", "sympy", "jax", "casadi-sx", "embedded-c", "js"]:
             if t in emitted:
                 try:
-                    meta = metadata(emitted[t], t, ident)
+                    if t in WORKER_TARGETS:
+                        meta = worker.call("worker_metadata", emitted[t], t, ident, timeout=args.check_timeout,
+                                           phase=f"{t}: the metadata")
+                    else:
+                        meta = metadata(emitted[t], t, ident)
                     break
                 except Exception as e:  # noqa: BLE001 - reported below
                     print(f"  metadata from {t} failed: {e}", file=sys.stderr)
@@ -1410,10 +1701,17 @@ def main():
                                        lambda points: native_at(points, mdir / "points-c.json"), native_sim, args,
                                        tight))
                 elif target in RHS_TARGETS:
+                    deadline = time.monotonic() + args.check_timeout
+                    native_path = str(native_sim.path) if native_sim is not None else None
+
+                    def call(fname, *a, what, target=target, deadline=deadline):
+                        return worker.call(fname, *a, timeout=deadline - time.monotonic(), phase=f"{target}: {what}")
+
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
                     elif not meta["states"]:
-                        ev = check_events(out, ident, target, native_sim) if target in EVENT_TARGETS else None
+                        ev = (call("worker_events", out, ident, target, native_path, what="the event check")
+                              if target in EVENT_TARGETS else None)
                         if ev is None:
                             rec.update(check="unchecked", detail="no states: no right-hand side")
                         else:
@@ -1421,7 +1719,10 @@ def main():
                             rec.update(check="pass" if ev[0] else "fail", events="pass" if ev[0] else "fail",
                                        detail="no states; events: " + ev[1])
                     else:
-                        got = RHS[target](out, ident, meta, pts)
+                        if target in WORKER_TARGETS:
+                            got = call("worker_rhs", target, out, ident, meta, pts, what="the right-hand side")
+                        else:
+                            got = RHS[target](out, ident, meta, pts)
                         if got is None:
                             rec.update(check="unchecked", detail="implicit DAE: residual F only")
                         else:
@@ -1430,14 +1731,15 @@ def main():
                                        detail=f"max relative error {err:.2e}")
                             if target in EVENT_TARGETS:
                                 # The initialization against causa simulate.
-                                ini = check_initialize(out, ident, target, native_sim)
+                                ini = call("worker_initialize", out, ident, target, native_path,
+                                           what="the initialization check")
                                 if ini is not None:
                                     rec["init"] = "pass" if ini[0] else "fail"
                                     rec["detail"] += "; " + ini[1]
                                     if not ini[0]:
                                         rec["check"] = "fail"
                                 # The event iteration against causa simulate.
-                                ev = check_events(out, ident, target, native_sim)
+                                ev = call("worker_events", out, ident, target, native_path, what="the event check")
                                 if ev is not None:
                                     ok, why = ev
                                     rec["events"] = "pass" if ok else "fail"
@@ -1467,6 +1769,11 @@ def main():
                     rec.update(check="pass" if ok else "fail", detail=why)
                 else:
                     rec.update(check="unchecked", detail="no consumer here (julia)")
+            except CheckTimeout as e:
+                # A measured outcome: the check did not end in its time.
+                rec.update(check="fail", timeout=True, detail=str(e)[:400])
+            except WorkerError as e:
+                rec.update(check="fail", detail=str(e)[:300])
             except Exception as e:  # noqa: BLE001 - a consumer failure is the measurement
                 rec.update(check="fail", detail=f"{type(e).__name__}: {str(e)[:250]}")
             # The check's own time, less the shared reference runs it
@@ -1479,13 +1786,14 @@ def main():
         if args.json:
             # Written after every model, so a long run can be read (or
             # stopped) part way.
-            write_json(args.json, models[: i + 1], skipped, outcomes, started, clocks)
+            write_json(args.json, finished + models[: i + 1], skipped, outcomes, started, clocks, run_info)
         if not args.keep:
             shutil.rmtree(mdir, ignore_errors=True)
         done = [o for o in outcomes if o["model"] == model]
         summary = " ".join(f"{o['target']}:{o.get('check', o['status'])}" for o in done)
         print(f"[{i + 1}/{len(models)}] {model} ({time.time() - started:.0f} s) {summary}", file=sys.stderr)
 
+    worker.stop()
     table = collections.OrderedDict((t, collections.Counter()) for t in targets)
     for o in outcomes:
         c = table[o["target"]]
@@ -1498,7 +1806,7 @@ def main():
                 c["init_" + o["init"]] += 1
         else:
             c[o["status"]] += 1
-    print(f"\n{len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
+    print(f"\n{len(finished) + len(models)} MSL examples that reach the DAE ({len(skipped)} of them not simulated by this build: "
           "their simulation-based checks are unchecked); per target:\n")
     # ev: of the passes and fails, the models whose event iteration
     # (update, initial_discretes) was checked against causa simulate;
@@ -1525,16 +1833,45 @@ def main():
         parts = sorted(((k, v) for k, v in c.items() if k != "model"), key=lambda kv: -kv[1])[:4]
         print(f"  {sum(v for _, v in parts):6.0f} s  {c['model']}: " + ", ".join(f"{k} {v:.0f}" for k, v in parts))
     if args.json:
-        write_json(args.json, models, skipped, outcomes, started, clocks)
+        write_json(args.json, finished + models, skipped, outcomes, started, clocks, run_info)
 
 
-def write_json(path, models, skipped, outcomes, started, clocks=()):
+def write_json(path, models, skipped, outcomes, started, clocks=(), run_info=None):
+    """The outcomes so far. `seconds` counts the runs --resume continued
+    (`earlier_seconds` in run_info) too."""
+    run_info = dict(run_info or {})
+    earlier = run_info.pop("earlier_seconds", 0.0)
     pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
     tmp = pathlib.Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps({"models": models, "skipped": skipped, "outcomes": outcomes,
-                               "seconds": time.time() - started, "clocks": list(clocks)}, indent=1))
+    tmp.write_text(json.dumps({**run_info, "models": models, "skipped": skipped, "outcomes": outcomes,
+                               "seconds": earlier + time.time() - started, "clocks": list(clocks)}, indent=1))
     tmp.replace(path)
 
 
+def binary_identity(binary):
+    """The causa binary's identity: `causa --version`, the SHA-256 of the
+    file, and the git commit of the checkout it sits in when it sits in
+    one (target/release/causa), else None. --resume refuses a JSON of
+    another binary; bench/breadth_merge.py warns when shards differ."""
+    path = pathlib.Path(binary).resolve()
+    version = run([str(path), "--version"], timeout=60).stdout.strip()
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    r = run(["git", "-C", str(path.parent), "rev-parse", "HEAD"], timeout=60)
+    commit = r.stdout.strip() if r.returncode == 0 else None
+    return {"path": str(path), "version": version, "sha256": digest, "commit": commit}
+
+
+def harness_identity():
+    """This script's git commit (and whether its file differs from it)."""
+    r = run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], timeout=60)
+    if r.returncode != 0:
+        return None
+    dirty = run(["git", "-C", str(ROOT), "diff", "--quiet", "HEAD", "--", "bench/codegen_breadth.py"], timeout=60)
+    return {"commit": r.stdout.strip(), "modified": dirty.returncode != 0}
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["--worker"]:
+        worker_main(*sys.argv[2:4])
+    else:
+        main()
