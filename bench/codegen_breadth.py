@@ -237,7 +237,18 @@ def rhs_casadi(out, ident, meta, points, target="casadi-mx"):
 def rhs_sympy(out, ident, meta, points, target="sympy"):
     mod = python_module(out, ident, target)
     stage("sympy: Model()")
-    m = mod.Model()
+    # The module keeps the Model() its initialize and event iteration
+    # build their functions from (`_M["model"]`, made on first use): the
+    # check's right-hand side takes that one, so Model(), sympy's
+    # construction of the whole model's expressions, runs once per check
+    # instead of twice (until session 15: once here, once in initialize).
+    cache = getattr(mod, "_M", None)
+    if isinstance(cache, dict) and "model" in cache:
+        m = cache["model"]
+    else:
+        m = mod.Model()
+        if isinstance(cache, dict):
+            cache["model"] = m
     stage("sympy: Model().lambdify()")
     f = m.lambdify()
     stage("sympy: evaluating f")
@@ -457,16 +468,31 @@ int main(void)
 C_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 
 
+def c_program(out, ident, name, source, flags=C_FLAGS):
+    """Compile the small program `source` (name.c) and link it with the
+    emitted model, compiled once per model (model.o, with C_FLAGS: the
+    check's -Werror compilation): the right-hand side harness, the
+    simulation and the metadata program share it (until session 15 each
+    compiled the model's C again, the simulation at -O2: two or three gcc
+    runs of a file of up to some MB). Returns the executable."""
+    obj = out / "model.o"
+    if not obj.exists():
+        r = run(["gcc", *C_FLAGS, "-I", str(out), "-c", str(out / f"{ident}.c"), "-o", str(obj)], timeout=300)
+        if r.returncode != 0:
+            raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    (out / f"{name}.c").write_text(source.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
+    exe = out / name
+    r = run(["gcc", *flags, "-I", str(out), str(out / f"{name}.c"), str(obj), "-lm", "-o", str(exe)], timeout=300)
+    if r.returncode != 0:
+        raise RuntimeError(f"gcc ({name}.c): " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    return exe
+
+
 def rhs_c_discretes(out, ident, meta, points):
     """der(x) of the C target at the points, and the discretes it used
     there ({name: value} per point, from M_init with the point's
     parameters)."""
-    (out / "harness.c").write_text(C_HARNESS.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
-    exe = out / "harness"
-    r = run(["gcc", *C_FLAGS, "-I", str(out), str(out / f"{ident}.c"), str(out / "harness.c"), "-lm", "-o", str(exe)],
-            timeout=300)
-    if r.returncode != 0:
-        raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    exe = c_program(out, ident, "harness", C_HARNESS)
     lines = []
     for pt in points:
         x, u, p = vectors(meta, pt)
@@ -559,12 +585,7 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     does not match (fail). Returns (ok, detail): ok None when no step size decided
     (a stiff model for an explicit fixed step, or one slower than
     `timeout`)."""
-    (out / "sim.c").write_text(C_SIM.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
-    exe = out / "sim"
-    r = run(["gcc", *C_FLAGS, "-O2", "-I", str(out), str(out / f"{ident}.c"), str(out / "sim.c"), "-lm", "-o",
-             str(exe)], timeout=300)
-    if r.returncode != 0:
-        raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+    exe = c_program(out, ident, "sim", C_SIM)
     times = native_sim.columns([])["time"]
     stop = float(times[-1])
     # The output interval: the most frequent spacing (event instants add
@@ -638,12 +659,7 @@ def metadata(out, target, ident):
         # The C arrays of names, start and parameter values, printed by a
         # small program (the breadth's own metadata for models that only
         # the C target of these emits).
-        (out / "meta.c").write_text(C_META.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
-        exe = out / "meta"
-        r = run(["gcc", "-std=c99", "-O0", "-I", str(out), str(out / f"{ident}.c"), str(out / "meta.c"), "-lm",
-                 "-o", str(exe)], timeout=300)
-        if r.returncode != 0:
-            raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+        exe = c_program(out, ident, "meta", C_META)
         meta = {"states": [], "inputs": [], "parameters": [], "values": {}}
         for line in run([str(exe)], timeout=60).stdout.splitlines():
             kind, value, name = line.split(" ", 2)
