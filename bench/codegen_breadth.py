@@ -1467,6 +1467,12 @@ WORKER_CALLS = {"worker_reset", "worker_metadata", "worker_rhs", "worker_initial
 
 def worker_main(stack_path, stage_path):
     """The --worker loop (Worker's other end)."""
+    try:
+        # Ends with the driver (Linux: PR_SET_PDEATHSIG), even in a long call.
+        import ctypes
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)
+    except (OSError, AttributeError):
+        pass
     reply_to = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # what the checks print goes to stderr
     stack_file = open(stack_path, "w")
