@@ -479,13 +479,23 @@ def c_program(out, ident, name, source, flags=C_FLAGS):
     if not obj.exists():
         r = run(["gcc", *C_FLAGS, "-I", str(out), "-c", str(out / f"{ident}.c"), "-o", str(obj)], timeout=300)
         if r.returncode != 0:
-            raise RuntimeError("gcc: " + (r.stderr.strip().splitlines() or ["failed"])[0])
+            raise RuntimeError("gcc: " + gcc_error(r.stderr))
     (out / f"{name}.c").write_text(source.replace("{M}", ident).replace("{{", "{").replace("}}", "}"))
     exe = out / name
     r = run(["gcc", *flags, "-I", str(out), str(out / f"{name}.c"), str(obj), "-lm", "-o", str(exe)], timeout=300)
     if r.returncode != 0:
-        raise RuntimeError(f"gcc ({name}.c): " + (r.stderr.strip().splitlines() or ["failed"])[0])
+        raise RuntimeError(f"gcc ({name}.c): " + gcc_error(r.stderr))
     return exe
+
+
+def gcc_error(stderr):
+    """gcc's first error line (its first line is often only the function's
+    context, "In function 'f',"), with the function when given."""
+    lines = stderr.strip().splitlines()
+    context = next((ln.strip().rstrip(",:") for ln in lines if "In function" in ln), "")
+    error = next((ln.strip() for ln in lines if "error:" in ln), lines[0] if lines else "failed")
+    error = re.sub(r"\S*/([^/\s]+:\d+)", r"\1", error)  # the file's name, not its folder
+    return error + (f" ({context})" if context and context not in error else "")
 
 
 def rhs_c_discretes(out, ident, meta, points):
