@@ -427,8 +427,20 @@ console.log(JSON.stringify(pts.map((pt) => m.rhs(pt.time, m.STATES.map((n) => pt
   m.INPUTS.map((n) => pt[n]), m.PARAMETERS.map((n) => pt[n])).map((v) => Number.isFinite(v) ? v : null))));"""
     r = run(["node", "--input-type=module", "-e", script], timeout=120)
     if r.returncode != 0:
-        raise RuntimeError(first_error(r.stderr) or r.stderr[-300:])
+        raise RuntimeError(node_error(r.stderr))
     return json.loads(r.stdout)
+
+
+def node_error(stderr):
+    """Node's exception line ("SyntaxError: ...") and where it was (the
+    first line, "file:line"), or first_error's line (Node's last line is
+    its version, "Node.js v20...", which was the detail before)."""
+    lines = stderr.strip().splitlines()
+    error = next((ln.strip() for ln in lines if re.match(r"^\w*(Error|Exception)\b", ln)), None)
+    if error is None:
+        return first_error(stderr) if lines else "no output"
+    where = lines[0].strip() if re.search(r":\d+$", lines[0]) else ""
+    return error + (f" (at {where.rsplit('/', 1)[-1]})" if where else "")
 
 
 C_HARNESS = r"""
@@ -685,7 +697,7 @@ console.log(JSON.stringify({{states: m.STATES, inputs: m.INPUTS, parameters: m.P
   values: {{...m.START, ...m.INPUT_START, ...m.PARAMETER_VALUES}}}}));"""
         r = run(["node", "--input-type=module", "-e", script], timeout=120)
         if r.returncode != 0:
-            raise RuntimeError(first_error(r.stderr) or r.stderr[-300:])
+            raise RuntimeError(node_error(r.stderr))
         return json.loads(r.stdout)
     return None
 
