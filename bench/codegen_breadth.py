@@ -425,10 +425,20 @@ def rhs_js(out, ident, meta, points):
 const pts = {json.dumps(points)};
 console.log(JSON.stringify(pts.map((pt) => m.rhs(pt.time, m.STATES.map((n) => pt[n]),
   m.INPUTS.map((n) => pt[n]), m.PARAMETERS.map((n) => pt[n])).map((v) => Number.isFinite(v) ? v : null))));"""
-    r = run(["node", "--input-type=module", "-e", script], timeout=120)
+    r = run_node(out, "rhs-check.mjs", script)
     if r.returncode != 0:
         raise RuntimeError(node_error(r.stderr))
     return json.loads(r.stdout)
+
+
+def run_node(out, name, script, timeout=120):
+    """Node on `script`, written to out/name (an ES module): as `node -e`
+    the script, which holds the points, exceeded the kernel's limit of one
+    argument (128 kB) on large models ("Argument list too long":
+    LightningSegmentedTransmissionLine, CCCV_Stack failed in session 16)."""
+    path = out / name
+    path.write_text(script)
+    return run(["node", str(path)], timeout=timeout)
 
 
 def node_error(stderr):
@@ -695,7 +705,7 @@ def metadata(out, target, ident):
         script = f"""import * as m from {json.dumps(module)};
 console.log(JSON.stringify({{states: m.STATES, inputs: m.INPUTS, parameters: m.PARAMETERS,
   values: {{...m.START, ...m.INPUT_START, ...m.PARAMETER_VALUES}}}}));"""
-        r = run(["node", "--input-type=module", "-e", script], timeout=120)
+        r = run_node(out, "metadata.mjs", script)
         if r.returncode != 0:
             raise RuntimeError(node_error(r.stderr))
         return json.loads(r.stdout)
