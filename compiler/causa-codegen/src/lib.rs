@@ -211,6 +211,11 @@ impl TargetSet {
             env.add_filter(filter, move |v: minijinja::Value| print_filter(&v, dialect));
         }
         env.add_filter("pystr", |s: String| py_string(&s));
+        // Text for a line comment: every run of whitespace, line breaks
+        // included, one space (a description of several lines).
+        env.add_filter("oneline", |s: String| {
+            s.split_whitespace().collect::<Vec<_>>().join(" ")
+        });
         env.add_filter("mquote", |s: String| flat::quote(&s));
         env.add_filter("pyfloat", |v: minijinja::Value| py_float(&v));
         env.add_filter("onnx", |v: minijinja::Value, out: String| {
