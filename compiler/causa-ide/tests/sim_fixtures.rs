@@ -140,32 +140,3 @@ fn dae_snapshots() {
         insta::assert_snapshot!(out);
     });
 }
-
-/// The event right after the start (`time > 0`, its crossing function
-/// exactly 0 at t0) is located within the event tolerance of the start but
-/// not closer than it: the secant point from a crossing function of 0 was
-/// t0 plus a subnormal (2.2e-308 s after a start at 0; 4.6e-313 s in an
-/// MSL thyristor bridge, flushed to 0 by XLA).
-#[test]
-fn an_event_at_the_start_is_located_a_tolerance_after_it() {
-    let path =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../test-fixtures/sim/start-crossing.mo");
-    let (mut host, mut flattener, file, model) = session(&path);
-    let options = SimulateOptions {
-        stop: Some(1.0),
-        interval: Some(0.1),
-        ..SimulateOptions::default()
-    };
-    let run = simulate(&mut host, &mut flattener, Some(file), &model, &options);
-    let result = run.result.expect("simulates");
-    let first_event = result
-        .time
-        .iter()
-        .copied()
-        .find(|&t| t > 0.0)
-        .expect("a row after the start");
-    assert!(
-        (1e-15..=1e-12).contains(&first_event),
-        "first row after the start at t = {first_event:e}"
-    );
-}

@@ -972,13 +972,6 @@ impl Driver {
                 if !(c > a && c < b) {
                     c = 0.5 * (a + b);
                 }
-                // No closer to an end than half the tolerance (as Brent's
-                // method steps at least its tolerance): from a crossing
-                // function exactly 0 at `a` (its side taken, `ga` the
-                // smallest positive number) the secant point is `a` plus
-                // a subnormal, and the event was located there (4.6e-313 s
-                // after a start at 0: a time XLA flushes to zero).
-                let c = c.clamp(a + 0.5 * tol, b - 0.5 * tol);
                 let gc = g(c)?;
                 if gc >= 0.0 {
                     a = c;
