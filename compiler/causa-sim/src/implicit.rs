@@ -148,7 +148,9 @@ where
                 // the damped Newton above made consistent: its failure is
                 // the iteration's, not the point's.
                 if self.trace {
-                    eprintln!("restart at t={t:e}: diffsol's consistent initialization failed ({e}); the damped Newton's point kept");
+                    eprintln!(
+                        "restart at t={t:e}: diffsol's consistent initialization failed ({e}); the damped Newton's point kept"
+                    );
                 }
                 state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
                 let nx = self.sys.borrow().nx;
