@@ -24,12 +24,10 @@ def test_js_module_with_a_two_line_description_parses(tmp_path):
 @pytest.mark.parametrize("level", ["-O1", "-O2"])
 def test_embedded_c_without_states_compiles_cleanly(tmp_path, level):
     out = generate(tmp_path, "Described.mo", "embedded-c")
-    sources = sorted(str(p) for p in out.glob("*.c"))
-    r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", level, "-c", *sources,
-                        "-o", str(tmp_path / "m.o")] if len(sources) == 1 else
-                       ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", level, "-fsyntax-only", *sources],
-                       capture_output=True, text=True, cwd=out)
-    assert r.returncode == 0, r.stderr
+    for source in sorted(out.glob("*.c")):
+        r = subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", level, "-c", str(source),
+                            "-o", str(tmp_path / (source.stem + ".o"))], capture_output=True, text=True, cwd=out)
+        assert r.returncode == 0, r.stderr
 
 
 def test_julia_header_is_one_comment_line(tmp_path):

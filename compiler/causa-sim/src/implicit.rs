@@ -129,17 +129,21 @@ where
         if ahead {
             *state.t = t;
         }
+        let nx = self.sys.borrow().nx;
         let mut y = u.to_vec();
         if self.has_mass {
-            let nx = self.sys.borrow().nx;
             crate::algebraic::newton_from(&mut self.sys.borrow_mut(), t, &mut y, nx)
                 .map_err(|e| e.at_time(t))?;
         }
-        state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
         // The derivatives at the (consistent) state: xdot = f_x in the
-        // semi-explicit form; the algebraic rows' entries are not used.
+        // semi-explicit form, 0 in the algebraic rows (as diffsol's
+        // consistent initialization leaves them).
         let mut dy = vec![0.0; n];
         self.sys.borrow_mut().rhs(t, &y, &mut dy);
+        if self.has_mass {
+            dy[nx..].iter_mut().for_each(|v| *v = 0.0);
+        }
+        state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
         state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
         if self.has_mass {
             let mut newton = NewtonNonlinearSolver::new(LS::default(), NoLineSearch);
@@ -153,9 +157,6 @@ where
                     );
                 }
                 state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
-                let nx = self.sys.borrow().nx;
-                let mut dy = dy.clone();
-                dy[nx..].iter_mut().for_each(|v| *v = 0.0);
                 state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
             }
         }
