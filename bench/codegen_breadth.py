@@ -446,7 +446,10 @@ def node_error(stderr):
     first line, "file:line"), or first_error's line (Node's last line is
     its version, "Node.js v20...", which was the detail before)."""
     lines = stderr.strip().splitlines()
-    error = next((ln.strip() for ln in lines if re.match(r"^\w*(Error|Exception)\b", ln)), None)
+    # Playwright's time-outs print without an error name
+    # ("page.waitForFunction: Timeout 60000ms exceeded.").
+    error = next((ln.strip() for ln in lines
+                  if re.match(r"^\w*(Error|Exception)\b", ln) or re.search(r"Timeout \d+ms exceeded", ln)), None)
     if error is None:
         return first_error(stderr) if lines else "no output"
     where = lines[0].strip() if re.search(r":\d+$", lines[0]) else ""
@@ -1145,10 +1148,7 @@ def check_html(out, ident, native, tol, tight=None):
     (page,) = out.glob("*.html")
     r = run(["node", str(ROOT / "tests" / "codegen" / "html_check.mjs"), str(page)], timeout=240)
     if r.returncode != 0:
-        # node's last line on an uncaught error is its version: name the
-        # error itself (a playwright TimeoutError, a crash).
-        errs = [ln.strip() for ln in r.stderr.splitlines() if re.search(r"\b\w*Error\b|Timeout|crash", ln)]
-        return False, "chromium: " + (errs[0] if errs else first_error(r.stderr))[:200]
+        return False, "chromium: " + node_error(r.stderr)[:200]
     d = json.loads(r.stdout)
     if d["errors"]:
         return False, "page error: " + d["errors"][0][:200]
