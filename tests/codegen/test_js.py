@@ -1324,3 +1324,58 @@ console.log(JSON.stringify({ time: sim.time, v_out: z.map((zz) => zz[m.ALGEBRAIC
     for t, v in zip(got["time"], got["v_out"]):
         want = v0 * (2.5 - 2.5 * math.sin(2 * math.pi * 10 * t)) / (1 + v0 / 2)
         assert abs(v - want) <= 1e-9 * max(1.0, abs(want)), (t, v, want)
+
+
+CENTER_TAP = """
+model CenterTap "Two ideal diodes (the MSL's IdealDiode) from a center-tapped source of two opposite sines feeding R"
+  parameter Real Ron = 1e-5;
+  parameter Real Goff = 1e-5;
+  parameter Real R = 10;
+  Real vs1, vs2, vp;
+  Real s1(start = 0), s2(start = 0), v1, v2, i1, i2;
+  Boolean off1(start = true), off2(start = true);
+  Real x(start = 0, fixed = true) "the integral of vp";
+equation
+  vs1 = 100 * sin(2 * 3.141592653589793 * 50 * time);
+  vs2 = -vs1;
+  v1 = vs1 - vp; v2 = vs2 - vp;
+  off1 = s1 < 0; off2 = s2 < 0;
+  v1 = s1 * (if off1 then 1 else Ron); i1 = s1 * (if off1 then Goff else 1);
+  v2 = s2 * (if off2 then 1 else Ron); i2 = s2 * (if off2 then Goff else 1);
+  i1 + i2 = vp / R;
+  der(x) = vp;
+end CenterTap;
+"""
+
+
+def test_a_relation_leaving_its_held_side_is_a_crossing(tmp_path):
+    """At t = 0 both sines are 0 and both diodes conduct (off = s < 0 is
+    false at s = 0). Held so, the loop puts s2 at -2e-47 (rounding) at the
+    first step's start; the crossing test took that step's start side from
+    that value (negative, already the side of `s2 < 0` true), so s2's
+    falling to -6e5 at its end (both diodes conducting, 1e6 A from one
+    source into the other) was no crossing, and the page ran the whole
+    0.1 s so (MSL's DiodeCenterTap2Pulse: 5e9 of range). The side a step
+    starts on is the held relation's (MLS 8.5), as causa-sim's signs from
+    the last event: diode 2 opens right after t = 0, as in causa simulate.
+    At the page's settings (rtol 1e-6, the first step one interval),
+    every output point has each diode's mode on its relation's side, one
+    diode conducting and vp = |vs| - Ron i to 1e-6."""
+    src, mod = generate_text(tmp_path, "CenterTap", CENTER_TAP)
+    got = node(mod, """
+const u = m.inputStart();
+const p = m.defaultParameters();
+const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+console.log(JSON.stringify({ time: sim.time, events: sim.events, vp: col("vp"), s1: col("s1"), s2: col("s2"),
+  i1: col("i1"), i2: col("i2"), off: sim.d.map((d) => [Number(d[m.DISCRETES.indexOf("off1")]), Number(d[m.DISCRETES.indexOf("off2")])]) }));
+""")
+    assert len(got["time"]) == 501
+    assert 0 < got["events"][0] < 1e-12, got["events"][:3]
+    for k, t in enumerate(got["time"]):
+        vs = 100 * math.sin(2 * math.pi * 50 * t)
+        for s, off in zip((got["s1"][k], got["s2"][k]), got["off"][k]):
+            assert abs(s) < 1e-9 or off == (s < 0), (t, s, off)
+        assert min(abs(got["i1"][k]), abs(got["i2"][k])) <= 1e-3 * (1 + abs(vs)), (t, got["i1"][k], got["i2"][k])
+        assert got["vp"][k] == pytest.approx(abs(vs), rel=1e-5, abs=1e-3), (t, got["vp"][k], vs)
