@@ -1379,3 +1379,74 @@ console.log(JSON.stringify({ time: sim.time, events: sim.events, vp: col("vp"), 
             assert abs(s) < 1e-9 or off == (s < 0), (t, s, off)
         assert min(abs(got["i1"][k]), abs(got["i2"][k])) <= 1e-3 * (1 + abs(vs)), (t, got["i1"][k], got["i2"][k])
         assert got["vp"][k] == pytest.approx(abs(vs), rel=1e-5, abs=1e-3), (t, got["vp"][k], vs)
+
+
+STAR_BRIDGE = """
+model StarBridge "A three-phase bridge of ideal diodes (MSL's DiodeBridge2mPulse): a star source grounded through 1e7 ohm, a resistive load"
+  parameter Real Ron = 1e-5;
+  parameter Real Goff = 1e-5;
+  parameter Real R0 = 1e7 "the star point's resistance to ground";
+  parameter Real R = 20;
+  parameter Real V = 100;
+  parameter Real f = 50;
+  constant Real pi = 3.141592653589793;
+  Real vn "star point", va1, va2, va3, vp, vm;
+  Real sp1(start = 0), sp2(start = 0), sp3(start = 0), sn1(start = 0), sn2(start = 0), sn3(start = 0);
+  Real ip1, ip2, ip3, in1, in2, in3, i;
+  Boolean offp1(start = true), offp2(start = true), offp3(start = true), offn1(start = true), offn2(start = true), offn3(start = true);
+  Real x(start = 0, fixed = true) "the integral of the load voltage";
+equation
+  va1 = vn + V * sin(2 * pi * f * time);
+  va2 = vn + V * sin(2 * pi * f * time - 2 * pi / 3);
+  va3 = vn + V * sin(2 * pi * f * time - 4 * pi / 3);
+  offp1 = sp1 < 0; offp2 = sp2 < 0; offp3 = sp3 < 0;
+  offn1 = sn1 < 0; offn2 = sn2 < 0; offn3 = sn3 < 0;
+  va1 - vp = sp1 * (if offp1 then 1 else Ron); ip1 = sp1 * (if offp1 then Goff else 1);
+  va2 - vp = sp2 * (if offp2 then 1 else Ron); ip2 = sp2 * (if offp2 then Goff else 1);
+  va3 - vp = sp3 * (if offp3 then 1 else Ron); ip3 = sp3 * (if offp3 then Goff else 1);
+  vm - va1 = sn1 * (if offn1 then 1 else Ron); in1 = sn1 * (if offn1 then Goff else 1);
+  vm - va2 = sn2 * (if offn2 then 1 else Ron); in2 = sn2 * (if offn2 then Goff else 1);
+  vm - va3 = sn3 * (if offn3 then 1 else Ron); in3 = sn3 * (if offn3 then Goff else 1);
+  ip1 + ip2 + ip3 = i;
+  in1 + in2 + in3 = i;
+  vp - vm = R * i;
+  vn = R0 * ((ip1 - in1) + (ip2 - in2) + (ip3 - in3));
+  der(x) = vp - vm;
+end StarBridge;
+"""
+
+
+def test_loops_take_the_exact_jacobian(tmp_path):
+    """The star point's equation reads 1e7 ohm times a sum of currents that
+    is 0 in exact arithmetic. Forward differences of the loop read its
+    rounding, 1e-14 A, as entries of 1e7 x 1e-14 / 1e-7 = 1 where
+    the exact ones are 0, beside the off diodes' conductances of 1e-5:
+    Newton stalled at a residual of 2e-5 and the page failed at its first
+    steps ("did not converge", as MSL's DiodeBridge2mPulse with its 1e6-ohm
+    MultiStarResistance). The Jacobian now comes from the block's tangents
+    (context 1.12): the run ends, the load sees the bridge's line-to-line
+    envelope max(va) - min(va) less the two conducting diodes' drop, the
+    star point stays at 0 (to the rounding of 1e7 x 1e-14) and the
+    diodes' modes agree with their relations at every output point."""
+    src, mod = generate_text(tmp_path, "StarBridge", STAR_BRIDGE)
+    got = node(mod, """
+const u = m.inputStart();
+const p = m.defaultParameters();
+const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+const names = ["vp", "vm", "vn", "i", "sp1", "sp2", "sp3", "sn1", "sn2", "sn3"];
+console.log(JSON.stringify({ time: sim.time, events: sim.events.length, ...Object.fromEntries(names.map((n) => [n, col(n)])),
+  off: sim.d.map((d) => ["offp1", "offp2", "offp3", "offn1", "offn2", "offn3"].map((n) => Number(d[m.DISCRETES.indexOf(n)]))) }));
+""")
+    assert len(got["time"]) == 501
+    assert got["events"] >= 50
+    for k, t in enumerate(got["time"]):
+        w = 2 * math.pi * 50 * t
+        vs = [100 * math.sin(w - 2 * math.pi * j / 3) for j in range(3)]
+        envelope = max(vs) - min(vs)
+        i = envelope / (20 + 2e-5)
+        assert got["vp"][k] - got["vm"][k] == pytest.approx(envelope - 2e-5 * i, rel=1e-5, abs=1e-3), (t, got["vp"][k] - got["vm"][k], envelope)
+        assert abs(got["vn"][k]) <= 1e-3, (t, got["vn"][k])
+        for s, off in zip([got[n][k] for n in ["sp1", "sp2", "sp3", "sn1", "sn2", "sn3"]], got["off"][k]):
+            assert abs(s) < 1e-6 or off == (s < 0), (t, s, off)

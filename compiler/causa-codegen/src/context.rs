@@ -170,6 +170,64 @@ pub struct BlockInfo {
     /// `implicit` (1.5): the equations (indices into `residuals`) that are
     /// not used by `torn`, the residuals of the tearing variables.
     pub residual_equations: Vec<usize>,
+    /// `implicit` (1.12): the block's forward-mode derivatives along its
+    /// tearing variables (`expr::tangent`, each tearing variable's tangent
+    /// `_d_<ident>`): per torn unknown and per residual equation, in the
+    /// orders of `torn` and `residual_equations`, none for a zero tangent;
+    /// the whole field none where an equation of the block has no
+    /// derivative here (a compiled function, a table lookup). The `js`
+    /// target's Newton takes its Jacobian from them (exact where finite
+    /// differences lose the columns to cancellation).
+    pub tangents: Option<BlockTangents>,
+}
+
+/// The tangents of an implicit block (context 1.12, `BlockInfo::tangents`).
+#[derive(Clone, Debug, Serialize)]
+pub struct BlockTangents {
+    pub torn: Vec<Option<ExprValue>>,
+    pub residuals: Vec<Option<ExprValue>>,
+}
+
+/// Each implicit block's `tangents` (1.12): the derivatives of its torn
+/// unknowns and of its residual equations along its tearing variables
+/// (the unknowns `torn` does not compute), each torn unknown's tangent
+/// read by the later ones; none for a block with an equation that has no
+/// derivative here.
+fn block_tangents(blocks: &mut [BlockInfo], residuals: &[Residual]) {
+    for b in blocks.iter_mut().filter(|b| b.kind == "implicit") {
+        let mut with: HashSet<String> = b
+            .unknown_idents
+            .iter()
+            .filter(|i| !b.torn.iter().any(|t| &t.ident == *i))
+            .cloned()
+            .collect();
+        let mut torn = Vec::new();
+        let mut ok = true;
+        for t in &b.torn {
+            match expr::tangent(&t.value.0, &|i| with.contains(i)) {
+                Ok(d) => torn.push(d.map(ev)),
+                Err(_) => {
+                    ok = false;
+                    break;
+                }
+            }
+            with.insert(t.ident.clone());
+        }
+        let mut res = Vec::new();
+        for &k in &b.residual_equations {
+            if !ok {
+                break;
+            }
+            match expr::tangent(&residuals[k].residual.0, &|i| with.contains(i)) {
+                Ok(d) => res.push(d.map(ev)),
+                Err(_) => ok = false,
+            }
+        }
+        b.tangents = ok.then_some(BlockTangents {
+            torn,
+            residuals: res,
+        });
+    }
 }
 
 /// One torn unknown of an implicit block (1.5): `ident = value`.
@@ -1268,6 +1326,7 @@ pub fn build(
                     nominals: vec![nominal_of(unknown)],
                     torn: Vec::new(),
                     residual_equations: Vec::new(),
+                    tangents: None,
                 });
                 let value = ev(conv(solution, span)?);
                 // A dummy derivative of index reduction is a variable of
@@ -1332,6 +1391,7 @@ pub fn build(
                         .copied()
                         .filter(|k| !torn.iter().any(|t| t.equation == *k))
                         .collect(),
+                    tangents: None,
                 });
                 explicit = false;
             }
@@ -1805,6 +1865,7 @@ pub fn build(
         .enumerate()
         .map(|(k, (c, o))| TableInfo::new(k, c, o))
         .collect();
+    block_tangents(&mut blocks, &residuals);
     let discrete_refresh = discrete_refresh(
         &discrete_equations,
         &residuals,
