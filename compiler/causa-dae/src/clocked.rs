@@ -1341,7 +1341,7 @@ fn condition(r: &Resolved, start_time: f64, counters: &mut Vec<(Expr, String)>) 
             offset: 0,
             step: 1,
             ..
-        } => condition.clone(),
+        } => event_ticks(condition),
         Ticks::Event {
             condition,
             offset,
@@ -1361,7 +1361,7 @@ fn condition(r: &Resolved, start_time: f64, counters: &mut Vec<(Expr, String)>) 
             let since = sym::sub(count, Expr::Integer(*offset));
             let mut c = sym::bin(
                 BinaryOp::And,
-                condition.clone(),
+                event_ticks(condition),
                 sym::bin(BinaryOp::Ge, since.clone(), Expr::Integer(0)),
             );
             if *step > 1 {
@@ -1378,6 +1378,26 @@ fn condition(r: &Resolved, start_time: f64, counters: &mut Vec<(Expr, String)>) 
             c
         }
     }
+}
+
+/// The `when` condition of an event clock's base ticks: `condition and
+/// not initial()`. MLS 16.3: the clock ticks when `edge(condition)` becomes
+/// true, and at the initialization `pre(condition)` is `false` (a Boolean's
+/// start), so a condition that holds at the initialization ticks at the
+/// start time: in the initial event's pass after the one of `initial()`,
+/// as a periodic clock's first tick. Plain `when condition` would not (its
+/// pre value after the initialization is its value there, MLS 8.6); the
+/// `initial()` makes the condition false at the initialization, so every
+/// target takes its pre value as false there.
+fn event_ticks(condition: &Expr) -> Expr {
+    sym::bin(
+        BinaryOp::And,
+        condition.clone(),
+        Expr::Unary {
+            op: UnaryOp::Not,
+            operand: Box::new(sym::call("initial", Vec::new())),
+        },
+    )
 }
 
 fn call_previous(name: &str) -> Expr {
@@ -2003,7 +2023,7 @@ fn lower_scalar(
     for (c, name) in counters {
         new_whens.push(WhenEq {
             branches: vec![WhenBranch {
-                condition: c,
+                condition: event_ticks(&c),
                 actions: vec![WhenAction::Assign {
                     target: name.clone(),
                     value: sym::add(sym::call("pre", vec![sym::var(&name)]), Expr::Integer(1)),
