@@ -140,3 +140,48 @@ fn dae_snapshots() {
         insta::assert_snapshot!(out);
     });
 }
+
+/// The event location of `start-crossing.mo`: a crossing function exactly
+/// 0 at the start (`time > 0`, its side taken) gives an event right after
+/// it at a time the step's scale resolves, a normal number (the secant
+/// point from a crossing function of 0 was the start plus a subnormal,
+/// 4.6e-313 s in an MSL thyristor bridge, a time XLA flushes to 0); a root
+/// at an output point (the pulses at 0.25, 0.5, 0.75) has its rows at that
+/// point, none apart.
+#[test]
+fn events_at_the_start_and_at_output_points_are_located_exactly() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../test-fixtures/sim/start-crossing.mo");
+    let (mut host, mut flattener, file, model) = session(&path);
+    let options = SimulateOptions {
+        stop: Some(0.875),
+        interval: Some(0.125),
+        tolerance: Some(1e-8),
+        ..SimulateOptions::default()
+    };
+    let run = simulate(&mut host, &mut flattener, Some(file), &model, &options);
+    let result = run.result.expect("simulates");
+    let first_event = result
+        .time
+        .iter()
+        .copied()
+        .find(|&t| t > 0.0)
+        .expect("a row after the start");
+    assert!(
+        (f64::MIN_POSITIVE..=1e-12).contains(&first_event),
+        "first row after the start at t = {first_event:e}"
+    );
+    for point in [0.25, 0.5, 0.75] {
+        let near: Vec<f64> = result
+            .time
+            .iter()
+            .copied()
+            .filter(|t| (t - point).abs() < 0.06)
+            .collect();
+        assert!(near.len() >= 2, "the event's rows near {point}: {near:?}");
+        assert!(
+            near.iter().all(|&t| t == point),
+            "rows near the pulse at {point} off its output point: {near:?}"
+        );
+    }
+}

@@ -944,49 +944,69 @@ impl Driver {
         let mut zbuf = vec![0.0; self.z.len()];
         let mut best = t1;
         let mut found = false;
+        // The time resolution of the step: half a double's spacing at its
+        // scale (at most one spacing of the doubles at its end; a normal
+        // number after a start at 0 unless the step is subnormal itself).
+        let res = 0.5 * f64::EPSILON * t0.abs().max(t1.abs());
         for k in crossed {
             let s0 = self.signs[k];
+            // At its zero the relation has its new value when the zero's
+            // side is the new one (`time >= 0.5` at `time = 0.5`), its old
+            // one otherwise (`time > 0.5` is still false there; MLS 8.5:
+            // the event's relations take their new values, so the event
+            // is at the first time where the relation has changed).
+            let zero_is_new = self.zero_sides[k] * s0 < 0.0;
+            let changed = |g: f64| g < 0.0 || (g == 0.0 && zero_is_new);
             let mut g = |t: f64| -> Result<f64, SimError> {
                 stepper.interpolate(t, &mut buf)?;
                 self.sys.borrow_mut().zero_crossings(t, &buf, &mut zbuf);
                 Ok(zbuf[k] * s0)
             };
-            // Illinois: `a` keeps the old sign (g > 0), `b` the new (g <= 0).
+            // Illinois: `a` keeps the old value of the relation (g > 0, or
+            // its zero on the old side), `b` the new.
             let (mut a, mut ga) = (t0, g(t0)?.max(f64::MIN_POSITIVE));
-            let (mut b, mut gb) = (best.min(t1), g(best.min(t1))?);
-            // `b` must lie strictly past the zero (g < 0), where the
-            // relation has changed: at `time - 0.5 = 0`, `time > 0.5` is
-            // still false (MLS 8.5: the event's relations take their new
-            // values).
-            if gb >= 0.0 {
+            let gt = g(best.min(t1))?;
+            if !changed(gt) {
                 // Not crossed before the best root found so far.
                 continue;
             }
-            let tol = 1e-13 * t1.abs().max(1.0);
+            let (mut b, mut gb) = (best.min(t1), gt.min(-f64::MIN_POSITIVE));
             let mut side = 0;
             for _ in 0..200 {
-                if b - a <= tol {
+                // Trial points keep the resolution from both ends, and the
+                // bracket narrows to it: `b` is then the first time the step
+                // resolves where the relation has changed. A root at an
+                // output point is located there exactly; from a crossing
+                // function exactly 0 at `t0` (`time > 0` at a start at 0) the
+                // secant point was `t0` plus a subnormal (4.6e-313 s in an
+                // MSL thyristor bridge, a time XLA flushes to 0), and a
+                // bracket narrowed to a fixed tolerance ended anywhere
+                // within it after the root.
+                let lo = (a + res).max(a.next_up());
+                let hi = (b - res).min(b.next_down());
+                if lo > hi {
                     break;
                 }
                 let mut c = (ga * b - gb * a) / (ga - gb);
                 if !(c > a && c < b) {
                     c = 0.5 * (a + b);
                 }
+                let c = c.max(lo).min(hi);
                 let gc = g(c)?;
-                if gc >= 0.0 {
-                    a = c;
-                    ga = gc;
-                    if side == 1 {
-                        gb *= 0.5;
-                    }
-                    side = 1;
-                } else {
+                if changed(gc) {
                     b = c;
-                    gb = gc;
+                    gb = gc.min(-f64::MIN_POSITIVE);
                     if side == -1 {
                         ga *= 0.5;
                     }
                     side = -1;
+                } else {
+                    a = c;
+                    ga = gc.max(f64::MIN_POSITIVE);
+                    if side == 1 {
+                        gb *= 0.5;
+                    }
+                    side = 1;
                 }
             }
             best = b;
