@@ -2375,7 +2375,8 @@ mod tests {
             })
             .map(|b| b.condition.to_string())
             .expect("n is assigned");
-        assert_eq!(cond, "'b'");
+        // MLS 16.3: also at the start when `b` holds at the initialization.
+        assert_eq!(cond, "'b' and not initial()");
     }
 
     #[test]
@@ -2428,7 +2429,7 @@ mod tests {
                 .map(|b| b.condition.to_string())
                 .unwrap_or_else(|| panic!("`{var}` is not assigned"))
         };
-        assert_eq!(condition("n"), "'b'");
+        assert_eq!(condition("n"), "'b' and not initial()");
         let cm = condition("m");
         assert!(
             cm.contains("pre('$eventTicks0') - 2 >= 0")
@@ -2436,7 +2437,7 @@ mod tests {
             "{cm}"
         );
         let counter = condition("$eventTicks0");
-        assert_eq!(counter, "'b'");
+        assert_eq!(counter, "'b' and not initial()");
         assert_eq!(
             d.try_variable("$eventTicks0").map(|v| v.role),
             Some(Role::Discrete)
