@@ -75,6 +75,46 @@ pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> 
     Some(x)
 }
 
+/// The time derivatives of the residual form's algebraic unknowns `u[nx..]`
+/// at a consistent point `u` with state derivatives `xdot`: the constraint
+/// `0 = g(t, x, z)` differentiated along the solution, `g_z ż = -(g_t + g_x
+/// ẋ)`, its right side a difference quotient over `delta` (exact where `g`
+/// is linear in `t` and `x`: the sources and networks of circuits). `None`
+/// when `g_z` is singular or a value is not finite.
+pub fn algebraic_rates(
+    sys: &mut System,
+    t: f64,
+    u: &[f64],
+    xdot: &[f64],
+    delta: f64,
+) -> Option<Vec<f64>> {
+    let total = u.len();
+    let nx = xdot.len();
+    let n = total - nx;
+    let mut f0 = vec![0.0; total];
+    sys.rhs(t, u, &mut f0);
+    let mut ahead = u.to_vec();
+    for (a, d) in ahead.iter_mut().zip(xdot) {
+        *a += delta * d;
+    }
+    let mut f1 = vec![0.0; total];
+    sys.rhs(t + delta, &ahead, &mut f1);
+    let rhs: Vec<f64> = (nx..total).map(|i| -(f1[i] - f0[i]) / delta).collect();
+    let mut jac = vec![0.0; n * n];
+    let mut e = vec![0.0; total];
+    let mut col = vec![0.0; total];
+    for k in 0..n {
+        e.iter_mut().for_each(|v| *v = 0.0);
+        e[nx + k] = 1.0;
+        sys.jvp(t, u, &e, &mut col);
+        for i in 0..n {
+            jac[i * n + k] = col[nx + i];
+        }
+    }
+    let dz = lu_solve(jac, rhs, n)?;
+    dz.iter().all(|v| v.is_finite()).then_some(dz)
+}
+
 /// Damped Newton on `f(t, u) = 0` (the system's residual-form `f`).
 pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
     newton_from(sys, t, u, 0)

@@ -159,6 +159,29 @@ where
                 state.y.copy_from(&NalgebraVec::from_slice(&y, ctx));
                 state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
             }
+            // The algebraic rows' derivatives (diffsol's consistent
+            // initialization leaves them 0, "solved for in the first
+            // step"): the restarted method's first step predicts the
+            // algebraics from them, and its error test measures the
+            // prediction's miss. With 0, a source that starts to move at
+            // the event (a gate current's ramp: 7e5 V/s in the gate's
+            // voltage) is missed by `h ż`, within an absolute tolerance of
+            // 1e-12 only for steps below 1e-18 s, under diffsol's smallest
+            // step (2.2e-16 s): BDF failed with a step size too small at
+            // the pulse of MSL SimpleTriacCircuit (tolerance 1e-12).
+            let y: Vec<f64> = state.y.batch_as_slice(0).to_vec();
+            let mut dy: Vec<f64> = state.dy.batch_as_slice(0).to_vec();
+            let delta = f64::EPSILON.sqrt() * t.abs().max(state.h.abs());
+            if let Some(dz) = crate::algebraic::algebraic_rates(
+                &mut self.sys.borrow_mut(),
+                t,
+                &y,
+                &dy[..nx],
+                delta,
+            ) {
+                dy[nx..].copy_from_slice(&dz);
+                state.dy.copy_from(&NalgebraVec::from_slice(&dy, ctx));
+            }
         }
         // Start the restarted method with a modest step.
         let h = *state.h;
