@@ -1450,3 +1450,70 @@ console.log(JSON.stringify({ time: sim.time, events: sim.events.length, ...Objec
         assert abs(got["vn"][k]) <= 1e-3, (t, got["vn"][k])
         for s, off in zip([got[n][k] for n in ["sp1", "sp2", "sp3", "sn1", "sn2", "sn3"]], got["off"][k]):
             assert abs(s) < 1e-6 or off == (s < 0), (t, s, off)
+
+
+CURVED_CROSSING = """
+model CurvedCrossing
+  Real x(start = 0, fixed = true);
+  Integer k(start = 0, fixed = true);
+equation
+  der(x) = 1;
+  when time * time * time >= 0.027 then
+    k = pre(k) + 1;
+  end when;
+end CurvedCrossing;
+"""
+
+
+def test_events_are_located_to_the_steps_resolution(tmp_path):
+    """As causa-sim's `locate` (session 17): the trial points keep the
+    step's time resolution from the bracket's ends and the bracket narrows
+    until none is left, and a zero on the relation's new side ends it. So
+    `time > 0` and `x > 0`, false at the start and true right after it,
+    give a first event at a normal time within 1e-12 s of the start (a
+    secant point from a crossing function exactly 0 at t = 0 was a
+    subnormal time in causa-sim, 4.6e-313 s in an MSL thyristor bridge),
+    and the pulse `time >= pre(tp) + 0.25` fires exactly at the output
+    points 0.25, 0.5, 0.75 (bracketed to a fixed 1e-13 max(|t|, 1), its
+    events were anywhere within that after them; LogicalSample's clock
+    ticks one double apart from native's)."""
+    src = FIXTURES.parent / "sim" / "start-crossing.mo"
+    _, mod = generate_text(tmp_path, "StartCrossing", src.read_text())
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.05, rtol: 1e-6, atol: 1e-8 });
+console.log(JSON.stringify({ events: sim.events, time: sim.time, d: sim.d.map((d) => d.map(Number)), names: m.DISCRETES }));
+""")
+    events = got["events"]
+    # causa simulate's: the two crossings right after the start, the
+    # pulses, and the pulse at the stop time.
+    r = causa("simulate", str(src), "--interval", "0.05", "-o", str(tmp_path / "native.json"))
+    assert r.returncode == 0, r.stderr
+    native = json.loads((tmp_path / "native.json").read_text())["events"]
+    assert len(events) == len(native) == 6, (events, native)
+    assert all(2.2250738585072014e-308 <= e <= 1e-12 for e in events[:2]), events
+    assert events[2:] == native[2:] == [0.25, 0.5, 0.75, 1.0], (events, native)
+    k = got["names"].index("k")
+    ref = native_rows(src, "--interval", "0.05")
+    for t, d in zip(got["time"], got["d"]):
+        assert any(r["k"] == d[k] for r in ref[round(t, 9)]), (t, d, ref[round(t, 9)])
+
+
+def test_a_curved_crossing_is_located_to_the_double(tmp_path):
+    """time^3 reaches 0.027 near 0.3, along a curve (no secant point
+    lands on the root): narrowed until the step resolves no point between
+    its ends, the bracket ends at the first double where the relation
+    `>=` has changed, in the page as in causa simulate (the same time to
+    the bit); narrowed to 1e-13 the page's event was anywhere within that
+    after the root."""
+    src, mod = generate_text(tmp_path, "CurvedCrossing", CURVED_CROSSING)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.1, rtol: 1e-8, atol: 1e-10 });
+console.log(JSON.stringify({ events: sim.events }));
+""")
+    r = causa("simulate", str(src), "--interval", "0.1", "-o", str(tmp_path / "native.json"))
+    assert r.returncode == 0, r.stderr
+    native = json.loads((tmp_path / "native.json").read_text())["events"]
+    assert len(got["events"]) == len(native) == 1, (got, native)
+    assert got["events"][0] == native[0], (got, native)
+    t, before = native[0], math.nextafter(native[0], 0.0)
+    assert t * t * t >= 0.027 and before * before * before < 0.027, native
