@@ -270,3 +270,18 @@ def test_loop_rhs_matches_native(tmp_path, target):
     native = json.loads(r.stdout)["xdot"]
     got = [rhs(0.0, [pt["x"]], [], [], [pt["k"]]) for pt in points]
     assert max_relative_error(got, native) < 1e-10
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_bound_top_level_inputs_are_not_free(tmp_path, target):
+    """BoundInput: a top-level input with a declaration equation is given
+    by that equation (MLS 4.4.2.2, 4.7), not set from outside: `gain` is an
+    algebraic, `color` discretes their equations assign (before, they
+    were inputs and the discrete equations had no discrete to assign: a
+    template error); only `u` is an input. The run matches causa simulate."""
+    mod = emit(tmp_path, "BoundInput.mo", target)
+    assert mod.INPUTS == ["u"]
+    assert "gain" in mod.ALGEBRAICS
+    assert {"color[1]", "color[2]", "color[3]", "c"} <= set(mod.DISCRETES)
+    rows = native_result(tmp_path, "BoundInput.mo", 1.0)
+    assert compare_with_native(mod, target, rows, 1.0) < 1e-6

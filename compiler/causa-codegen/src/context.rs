@@ -889,6 +889,53 @@ fn relation_op(e: &flat::Expr) -> Option<(&'static str, &flat::Expr, &flat::Expr
     }
 }
 
+/// The variables an equation of `dae` determines: the unknowns of its BLT
+/// blocks, the left sides of its discrete equations and the targets of its
+/// `when` assignments.
+fn determined_names(dae: &dae::Dae) -> HashSet<&str> {
+    let mut names = HashSet::new();
+    for b in &dae.blocks {
+        match b {
+            dae::Block::Solved { unknown, .. } => {
+                names.insert(unknown.as_str());
+            }
+            dae::Block::Implicit { unknowns, .. } => {
+                names.extend(unknowns.iter().map(String::as_str));
+            }
+        }
+    }
+    for e in &dae.discrete_equations {
+        if let flat::Expr::Ref(r) = &e.lhs {
+            if let [part] = r.parts.as_slice() {
+                names.insert(part.name.as_str());
+            }
+        }
+    }
+    for w in &dae.whens {
+        for b in &w.branches {
+            for a in &b.actions {
+                if let dae::WhenAction::Assign { target, .. } = a {
+                    names.insert(target.as_str());
+                }
+            }
+        }
+    }
+    names
+}
+
+/// Whether `v` is a free input of the model, a value set from outside
+/// (MLS 4.4.2.2: the `input` prefix of a top-level component). A top-level
+/// input with a declaration equation is not free: the binding is an
+/// equation of the model that gives its value (MLS 4.7 counts top-level
+/// inputs as known only for the binding equations a user of the class
+/// provides), so the DAE solves it as any unknown, and the context lists it
+/// with the algebraics or discretes, its equation assigning it.
+fn is_free_input(v: &dae::Variable, determined: &HashSet<&str>) -> bool {
+    v.causality == flat::Causality::Input
+        && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete)
+        && !determined.contains(v.name.as_str())
+}
+
 /// The features `dae` uses, each at the span that uses it, in the order
 /// of the diagnostics a target lacking them gives. Needs no expression
 /// translation, so a target refuses a feature before it meets an
@@ -900,10 +947,8 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
         related: Vec::new(),
         name: None,
     };
-    let is_input = |v: &dae::Variable| {
-        v.causality == flat::Causality::Input
-            && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete)
-    };
+    let determined = determined_names(dae);
+    let is_input = |v: &dae::Variable| is_free_input(v, &determined);
     let mut uses = Vec::new();
     for v in &dae.variables {
         if v.role == dae::Role::Discrete && !is_input(v) {
@@ -1098,11 +1143,11 @@ pub fn build(
     let mut algebraics = Vec::new();
     let mut discretes = Vec::new();
     let uses = feature_uses(dae);
+    let determined = determined_names(dae);
     for v in &dae.variables {
         let ident = ident_for(&v.name, &mut used);
         idents.insert(v.name.clone(), ident.clone());
-        let is_input = v.causality == flat::Causality::Input
-            && matches!(v.role, dae::Role::Algebraic | dae::Role::Discrete);
+        let is_input = is_free_input(v, &determined);
         // A parameter or constant without a value is used nowhere (the DAE
         // phase reports any use, ED004); the Solver IR leaves it out too.
         if !is_input
