@@ -200,3 +200,48 @@ def test_python_targets_damp_newton_where_a_full_step_overflows(tmp_path):
             else:
                 xdot = float(np.asarray(mod.Model().lambdify()([0.0], [], p), dtype=float).ravel()[0])
         assert abs(xdot - i_root) <= 1e-9 * i_root, (target, xdot, i_root)
+
+
+# AlgebraicLoop with Modelica names that are Python builtins: `len` and
+# `range` as parameters, `sum` as the loop's unknown.
+BUILTIN_NAMES = """model BuiltinNames
+  parameter Real len = 1;
+  parameter Real range = 1;
+  Real x(start = 1, fixed = true);
+  Real sum(start = 0.5);
+equation
+  der(x) = -len*sum;
+  sum + range*sum^3 = x;
+end BuiltinNames;
+"""
+
+
+def test_python_targets_keep_builtins_the_templates_call(tmp_path):
+    """A Modelica variable named like a Python builtin gets its own
+    identifier (`len_`), so the module-level `len = _p[0]` of casadi-sx
+    does not shadow the `len(...)` its loop functions call (before: "'SX'
+    object is not callable" at import, LightningSegmentedTransmissionLine's
+    parameter `len`). der(x) = -sum with sum + sum^3 = 1."""
+    src = tmp_path / "BuiltinNames.mo"
+    src.write_text(BUILTIN_NAMES)
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if mid + mid**3 < 1 else (lo, mid)
+    for target in ["casadi-mx", "casadi-sx", "sympy", "jax"]:
+        out = tmp_path / target
+        r = causa("codegen", str(src), "--target", target, "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        mod = load(out / "BuiltinNames.py", "BN_" + target.replace("-", "_"))
+        assert mod.PARAMETERS == ["len", "range"]
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        if target == "jax":
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+            xdot = float(np.asarray(mod.ode_fn(0.0, np.array([1.0]), (np.array(p), np.array([])))).ravel()[0])
+        elif target == "sympy":
+            xdot = float(np.asarray(mod.Model().lambdify()([1.0], [], p), dtype=float).ravel()[0])
+        else:
+            xdot = float(mod.f([1.0], [], p))
+        assert abs(xdot + lo) <= 1e-9, (target, xdot, -lo)
