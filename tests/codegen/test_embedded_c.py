@@ -575,3 +575,46 @@ def test_residual_form_equals_the_solver_ir(tmp_path):
     c = [float(v) for v in r.stdout.split()]
     assert len(c) == len(native["values"]) == 2
     assert max_relative_error([c], [native["values"]]) <= 1e-15
+
+
+# An inverting amplifier with a limited op amp (MSL LimitedOpAmp's
+# output: V0 (vp - vn) clipped to the supplies) in one algebraic loop;
+# from vn = 0 the output starts saturated at vps.
+LIMITED_OP_AMP = """model LimitedOpAmpLoop
+  parameter Real V0 = 15000, vps = 15, vns = -15, R1 = 1000, R3 = 1000, vp = 2.5, v1 = 0;
+  Real x(start = 0, fixed = true);
+  Real vn(start = 0);
+  Real vin, vout, r1v, r3v, i1, i3;
+equation
+  vin = vp - vn;
+  vout = noEvent(if V0*vin > vps then vps else if V0*vin < vns then vns else V0*vin);
+  r1v = R1*i1;
+  r1v = v1 - vn;
+  r3v = R3*i3;
+  r3v = vout - vn;
+  0 = -i1 - i3;
+  der(x) = vout - x;
+end LimitedOpAmpLoop;
+"""
+
+
+def test_piecewise_linear_loop_leaves_a_saturated_branch(tmp_path):
+    """The loop's Newton in C takes the smallest halved step when none
+    decreases the residual and goes on from it, as causa-sim's
+    newton_from: the Jacobian of the saturated branch points past the
+    kink, and the step of 1e-4 lands in the linear one, where Newton
+    converges (before: stuck, "an algebraic loop did not converge" at
+    M_init; MSL OpAmps.Subtracter at t = 0). With R1 = R3 and v1 = 0,
+    vout = V0 (vp - vout/2) gives vout = 2 vp V0 / (V0 + 2), vn = vout/2,
+    i1 = -vn/R1."""
+    src = tmp_path / "LimitedOpAmpLoop.mo"
+    src.write_text(LIMITED_OP_AMP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "LimitedOpAmpLoop", SIM_HARNESS, "sim")
+    res, _events = c_simulate(exe, 1e-3, 0.01, 0.005)
+    vout = 2 * 2.5 * 15000 / 15002
+    assert all(abs(v - vout) <= 1e-9 for v in res["vout"])
+    assert all(abs(v - vout / 2) <= 1e-9 for v in res["vn"])
+    assert all(abs(v + vout / 2 / 1000) <= 1e-12 for v in res["i1"])
