@@ -553,7 +553,8 @@ C_SIM = r"""
 #include "{M}.h"
 /* argv: h, stop, dt. M_init, then M_step_rk4 steps of at most h to every
    output point k dt (after the event iteration at an event there): a CSV
-   of the states and discretes. Exit 3: the initialization failed, 4: a
+   of the states and discretes (a model with neither: of its algebraics,
+   the only trajectories it has). Exit 3: the initialization failed, 4: a
    step failed (the rows so far are printed), 5: terminate(). */
 int main(int argc, char **argv)
 {{
@@ -572,6 +573,7 @@ int main(int argc, char **argv)
     printf("time");
     for (i = 0; i < {M}_NX; ++i) printf(",%s", {M}_STATE_NAMES[i]);
     for (i = 0; i < {M}_ND; ++i) printf(",%s", {M}_DISCRETE_NAMES[i]);
+    if ({M}_NX + {M}_ND == 0) for (i = 0; i < {M}_NZ; ++i) printf(",%s", {M}_ALGEBRAIC_NAMES[i]);
     printf("\n");
     n = (int)floor(stop / dt + 0.5);
     for (k = 0; k <= n && !(status & {M}_TERMINATE); ++k) {{
@@ -586,6 +588,7 @@ int main(int argc, char **argv)
         printf("%.17g", s.v[{M}_VR_TIME]);
         for (i = 0; i < {M}_NX; ++i) printf(",%.17g", s.v[{M}_VR_X + i]);
         for (i = 0; i < {M}_ND; ++i) printf(",%.17g", s.v[{M}_VR_D + i]);
+        if ({M}_NX + {M}_ND == 0) for (i = 0; i < {M}_NZ; ++i) printf(",%.17g", s.v[{M}_VR_Z + i]);
         printf("\n");
     }}
     return status & {M}_TERMINATE ? 5 : 0;
@@ -611,6 +614,7 @@ def c_simulate(exe, h, stop, dt, timeout):
 def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     """The C target's own simulation (M_init, fixed RK4 steps with events)
     against `causa simulate` at its output points (states and discretes,
+    the algebraics of a model with neither,
     within tol of each series' range; when they differ, against `causa
     simulate --tolerance 1e-10` too: the native result's own error at the
     experiment's tolerance may exceed tol), at h and h/1.7 from h = the
