@@ -1,6 +1,7 @@
 """Events, the DAE residual form and refusals, through the real consumers
 (CasADi) and the real `causa` binary."""
 
+import json
 import math
 
 import numpy as np
@@ -245,3 +246,59 @@ def test_python_targets_keep_builtins_the_templates_call(tmp_path):
         else:
             xdot = float(mod.f([1.0], [], p))
         assert abs(xdot + lo) <= 1e-9, (target, xdot, -lo)
+
+
+# Angle wraps that nest (MSL's rotor displacement angle of
+# SMR_Inverter_Polyphase): each condition compares a variable bound to the
+# conditional expression before it.
+NESTED_WRAPS = """model NestedWraps
+  constant Real pi = 3.141592653589793;
+  Real phi(start = 0, fixed = true);
+  Real w(start = 0, fixed = true);
+  Real a1, a2, a3, a4, a5;
+equation
+  der(phi) = 10;
+  a1 = phi - floor(phi/(2*pi))*(2*pi);
+  a2 = if a1 > pi then a1 - 2*pi else a1;
+  a3 = if a2 > pi/2 then a2 - pi else if a2 < -pi/2 then a2 + pi else a2;
+  a4 = if a3 > pi/4 then a3 - pi/2 else if a3 < -pi/4 then a3 + pi/2 else a3;
+  a5 = if a4 > pi/8 then a4 - pi/4 else if a4 < -pi/8 then a4 + pi/4 else a4;
+  der(w) = if a5 > 0 then sin(a5) else cos(a5);
+end NestedWraps;
+"""
+
+
+def test_sympy_model_with_nested_conditions_is_built_promptly(tmp_path):
+    """sympy's Model() of conditions on conditional expressions returns
+    (in a child process, within 60 s; before: sympy folded each condition
+    that held a Piecewise into an ITE and simplified its conjunctive
+    normal form, over 120 s here and no end for SMR_Inverter_Polyphase),
+    and its der(w) equals the closed form at points in every branch."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "NestedWraps.mo"
+    src.write_text(NESTED_WRAPS)
+    out = tmp_path / "sympy"
+    r = causa("codegen", str(src), "--target", "sympy", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    phis = [0.3, 1.0, 2.0, 2.9, 3.5, 4.4, 5.2, 6.0, 7.1]
+    script = (
+        "import sys, json; sys.path.insert(0, sys.argv[1]); import NestedWraps as m\n"
+        "M = m.Model()\n"
+        "k = m.STATES.index('w')\n"
+        "print(json.dumps([float(M.f[k].subs({M.x[m.STATES.index('phi')]: v, M.x[k]: 0.0})) for v in "
+        + repr(phis) + "]))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    got = json.loads(run.stdout)
+    pi = 3.141592653589793
+    for phi, g in zip(phis, got):
+        a = phi - math.floor(phi / (2 * pi)) * (2 * pi)
+        a = a - 2 * pi if a > pi else a
+        a = a - pi if a > pi / 2 else (a + pi if a < -pi / 2 else a)
+        a = a - pi / 2 if a > pi / 4 else (a + pi / 2 if a < -pi / 4 else a)
+        a = a - pi / 4 if a > pi / 8 else (a + pi / 4 if a < -pi / 8 else a)
+        want = math.sin(a) if a > 0 else math.cos(a)
+        assert abs(g - want) <= 1e-12, (phi, g, want)

@@ -1062,7 +1062,9 @@ impl Printer {
                 Jax => self.call("jnp.where", &[condition, then, otherwise]),
                 Julia => self.call("ifelse", &[condition, then, otherwise]),
                 Sympy => {
-                    self.out.push_str("sp.Piecewise((");
+                    // The sympy target's `_pw`: sp.Piecewise with its
+                    // conditions kept free of Piecewise (see its template).
+                    self.out.push_str("_pw((");
                     self.expr(then, 0);
                     self.out.push_str(", ");
                     self.expr(condition, 0);
@@ -1931,7 +1933,7 @@ mod tests {
         assert_eq!(print(&e, Dialect::Jax), "jnp.where(x < 0.0, 0.5, x)");
         assert_eq!(
             print(&e, Dialect::Sympy),
-            "sp.Piecewise((sp.Rational('0.5'), sp.Lt(x, sp.Integer(0))), (x, True))"
+            "_pw((sp.Rational('0.5'), sp.Lt(x, sp.Integer(0))), (x, True))"
         );
         assert_eq!(print(&e, Dialect::C), "x < 0.0 ? 0.5 : x");
         assert_eq!(
