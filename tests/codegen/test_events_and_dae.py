@@ -302,3 +302,32 @@ def test_sympy_model_with_nested_conditions_is_built_promptly(tmp_path):
         a = a - pi / 4 if a > pi / 8 else (a + pi / 4 if a < -pi / 8 else a)
         want = math.sin(a) if a > 0 else math.cos(a)
         assert abs(g - want) <= 1e-12, (phi, g, want)
+
+
+def test_python_loop_newton_takes_the_levenberg_marquardt_step_at_a_singular_jacobian(tmp_path):
+    """sympy's and jax's loop Newton (_newton_step of the emitted module):
+    the Newton step where the Jacobian is regular; where a pivot is at
+    rounding of its row (causa-sim lu_solve's test), the
+    Levenberg-Marquardt step (J^T J + mu I) s = J^T r with mu = 1e-6 of the
+    mean of J^T J's diagonal, as causa-sim's newton_from (before: sympy
+    returned NaN at a singular Jacobian, jax's solve gave inf/NaN;
+    SMR_Inverter_Polyphase's loops at their start values)."""
+    regular = np.array([[2.0, 1.0], [1.0, 3.0]])
+    singular = np.array([[1.0, 2.0], [2.0, 4.0]])
+    r = np.array([1.0, 2.0])
+    jtj = singular.T @ singular
+    lm = np.linalg.solve(jtj + 1e-6 * np.trace(jtj) / 2 * np.eye(2), singular.T @ r)
+    for target in ["sympy", "jax"]:
+        out = tmp_path / target
+        res = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", target, "-o", str(out))
+        assert res.returncode == 0, res.stderr
+        mod = load(out / "AlgebraicLoop.py", "ALS_" + target)
+        if target == "jax":
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+        step = lambda J: np.asarray(mod._newton_step(J, r), dtype=float)  # noqa: E731
+        assert np.allclose(step(regular), np.linalg.solve(regular, r), rtol=1e-14, atol=0)
+        assert np.allclose(step(singular), lm, rtol=1e-9, atol=0), (target, step(singular), lm)
+        # The least-squares direction: J s reproduces r (consistent system).
+        assert np.allclose(singular @ step(singular), r, rtol=1e-5)
