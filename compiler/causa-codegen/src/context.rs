@@ -1060,10 +1060,10 @@ fn determined_names(dae: &dae::Dae) -> HashSet<&str> {
         }
     }
     for e in &dae.discrete_equations {
-        if let flat::Expr::Ref(r) = &e.lhs {
-            if let [part] = r.parts.as_slice() {
-                names.insert(part.name.as_str());
-            }
+        if let flat::Expr::Ref(r) = &e.lhs
+            && let [part] = r.parts.as_slice()
+        {
+            names.insert(part.name.as_str());
         }
     }
     for w in &dae.whens {
