@@ -618,3 +618,42 @@ def test_piecewise_linear_loop_leaves_a_saturated_branch(tmp_path):
     assert all(abs(v - vout) <= 1e-9 for v in res["vout"])
     assert all(abs(v - vout / 2) <= 1e-9 for v in res["vn"])
     assert all(abs(v + vout / 2 / 1000) <= 1e-12 for v in res["i1"])
+
+
+# No states, an algebraic that a relation on time switches and a sampled
+# feedback (MSL Clocked RealSignals.Sample3's shape).
+NO_STATE_SAMPLED = """model NoStateSampled
+  parameter Real k = 1.2, h = 1, t0 = 0.05;
+  Real u, yc;
+  discrete Real s1, s2, e, yd(start = 0);
+equation
+  u = if time < t0 then 0 else h;
+  yc = yd;
+  when sample(0, 0.02) then
+    s1 = pre(u);
+    s2 = pre(yc);
+    e = s1 - s2;
+    yd = k * e;
+  end when;
+end NoStateSampled;
+"""
+
+
+def test_model_without_states_compiles_at_o1_with_werror(tmp_path):
+    """With no states the event pass's xn and the step's y are zeroed
+    (before: gcc -O1 -Werror, the breadth's flags, stopped at "'xn' may be
+    used uninitialized" in causa_event_pass; MSL Clocked Sample3,
+    UpSample1, ShiftSample, HoldWithDAeffects1), and the sampled feedback
+    yd_k = k (u(t_k-) - yd_(k-1)) runs: 1.2, -0.24, 1.488 after the ticks
+    at 0.06, 0.08, 0.1."""
+    src = tmp_path / "NoStateSampled.mo"
+    src.write_text(NO_STATE_SAMPLED)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "NoStateSampled", SIM_HARNESS, "sim")
+    res, events = c_simulate(exe, 1e-3, 0.11, 0.01)
+    assert events > 0
+    for t, want in [(0.07, 1.2), (0.09, -0.24), (0.11, 1.488)]:
+        i = min(range(len(res["time"])), key=lambda k: abs(res["time"][k] - t))
+        assert abs(res["yd"][i] - want) <= 1e-12, (t, res["yd"][i], want)
