@@ -1563,10 +1563,12 @@ def simulated_models(args, causa):
     return names[: args.limit] if args.limit else names
 
 
-def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, tight=None):
+def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, tight=None, native_unc=None):
     """embedded-c: der(x) at the points with the discretes the C
     initialization gives (M_init with the point's parameters) equals
-    `--eval-rhs` at the same points and discretes within --rtol; and for
+    `--eval-rhs` at the same points and discretes within --rtol, with the
+    reference's uncertainty as for the Python targets (`native_unc`; at
+    other discretes the uncertainty `--eval-rhs` reports there); and for
     a model with events (event indicators, `when`, discretes, sample) its
     own fixed-step simulation matches `causa simulate` (sim_c). The
     outcome: fail when either fails, pass when one passes, else
@@ -1584,14 +1586,15 @@ def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, 
         notes.append("rhs: no states")
     else:
         got, discretes = rhs_c_discretes(out, ident, meta, points)
-        ref = native_xdot
+        ref, unc = native_xdot, native_unc
         if any(discretes):
-            ref = native_at([{**pt, **dv} for pt, dv in zip(points, discretes)])
+            unc = []
+            ref = native_at([{**pt, **dv} for pt, dv in zip(points, discretes)], unc)
         if ref is None:
             verdicts.append(False)
             notes.append("rhs: --eval-rhs failed at the points with the C initialization's discretes")
         else:
-            err = worst_error(got, ref)
+            err = worst_error(got, ref, unc)
             rec["error"] = err
             verdicts.append(err <= args.rtol)
             notes.append(f"rhs: max relative error {err:.2e}" + (" (with the discretes)" if any(discretes) else ""))
@@ -1759,8 +1762,9 @@ def main():
             try:
                 if target == "embedded-c":
                     rec.update(check_c(out, ident, meta, pts if meta is not None else None, native_xdot,
-                                       lambda points: native_at(points, mdir / "points-c.json"), native_sim, args,
-                                       tight))
+                                       lambda points, unc=None: native_at(points, mdir / "points-c.json",
+                                                                          uncertainty=unc),
+                                       native_sim, args, tight, native_unc=native_unc))
                 elif target in RHS_TARGETS:
                     deadline = time.monotonic() + args.check_timeout
                     native_path = str(native_sim.path) if native_sim is not None else None
