@@ -553,7 +553,8 @@ C_SIM = r"""
 #include "{M}.h"
 /* argv: h, stop, dt. M_init, then M_step_rk4 steps of at most h to every
    output point k dt (after the event iteration at an event there): a CSV
-   of the states and discretes. Exit 3: the initialization failed, 4: a
+   of the states and discretes (a model with neither: of its algebraics,
+   the only trajectories it has). Exit 3: the initialization failed, 4: a
    step failed (the rows so far are printed), 5: terminate(). */
 int main(int argc, char **argv)
 {{
@@ -572,6 +573,7 @@ int main(int argc, char **argv)
     printf("time");
     for (i = 0; i < {M}_NX; ++i) printf(",%s", {M}_STATE_NAMES[i]);
     for (i = 0; i < {M}_ND; ++i) printf(",%s", {M}_DISCRETE_NAMES[i]);
+    if ({M}_NX + {M}_ND == 0) for (i = 0; i < {M}_NZ; ++i) printf(",%s", {M}_ALGEBRAIC_NAMES[i]);
     printf("\n");
     n = (int)floor(stop / dt + 0.5);
     for (k = 0; k <= n && !(status & {M}_TERMINATE); ++k) {{
@@ -586,6 +588,7 @@ int main(int argc, char **argv)
         printf("%.17g", s.v[{M}_VR_TIME]);
         for (i = 0; i < {M}_NX; ++i) printf(",%.17g", s.v[{M}_VR_X + i]);
         for (i = 0; i < {M}_ND; ++i) printf(",%.17g", s.v[{M}_VR_D + i]);
+        if ({M}_NX + {M}_ND == 0) for (i = 0; i < {M}_NZ; ++i) printf(",%.17g", s.v[{M}_VR_Z + i]);
         printf("\n");
     }}
     return status & {M}_TERMINATE ? 5 : 0;
@@ -611,6 +614,7 @@ def c_simulate(exe, h, stop, dt, timeout):
 def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     """The C target's own simulation (M_init, fixed RK4 steps with events)
     against `causa simulate` at its output points (states and discretes,
+    the algebraics of a model with neither,
     within tol of each series' range; when they differ, against `causa
     simulate --tolerance 1e-10` too: the native result's own error at the
     experiment's tolerance may exceed tol), at h and h/1.7 from h = the
@@ -1559,10 +1563,12 @@ def simulated_models(args, causa):
     return names[: args.limit] if args.limit else names
 
 
-def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, tight=None):
+def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, tight=None, native_unc=None):
     """embedded-c: der(x) at the points with the discretes the C
     initialization gives (M_init with the point's parameters) equals
-    `--eval-rhs` at the same points and discretes within --rtol; and for
+    `--eval-rhs` at the same points and discretes within --rtol, with the
+    reference's uncertainty as for the Python targets (`native_unc`; at
+    other discretes the uncertainty `--eval-rhs` reports there); and for
     a model with events (event indicators, `when`, discretes, sample) its
     own fixed-step simulation matches `causa simulate` (sim_c). The
     outcome: fail when either fails, pass when one passes, else
@@ -1580,14 +1586,15 @@ def check_c(out, ident, meta, points, native_xdot, native_at, native_sim, args, 
         notes.append("rhs: no states")
     else:
         got, discretes = rhs_c_discretes(out, ident, meta, points)
-        ref = native_xdot
+        ref, unc = native_xdot, native_unc
         if any(discretes):
-            ref = native_at([{**pt, **dv} for pt, dv in zip(points, discretes)])
+            unc = []
+            ref = native_at([{**pt, **dv} for pt, dv in zip(points, discretes)], unc)
         if ref is None:
             verdicts.append(False)
             notes.append("rhs: --eval-rhs failed at the points with the C initialization's discretes")
         else:
-            err = worst_error(got, ref)
+            err = worst_error(got, ref, unc)
             rec["error"] = err
             verdicts.append(err <= args.rtol)
             notes.append(f"rhs: max relative error {err:.2e}" + (" (with the discretes)" if any(discretes) else ""))
@@ -1755,8 +1762,9 @@ def main():
             try:
                 if target == "embedded-c":
                     rec.update(check_c(out, ident, meta, pts if meta is not None else None, native_xdot,
-                                       lambda points: native_at(points, mdir / "points-c.json"), native_sim, args,
-                                       tight))
+                                       lambda points, unc=None: native_at(points, mdir / "points-c.json",
+                                                                          uncertainty=unc),
+                                       native_sim, args, tight, native_unc=native_unc))
                 elif target in RHS_TARGETS:
                     deadline = time.monotonic() + args.check_timeout
                     native_path = str(native_sim.path) if native_sim is not None else None

@@ -575,3 +575,85 @@ def test_residual_form_equals_the_solver_ir(tmp_path):
     c = [float(v) for v in r.stdout.split()]
     assert len(c) == len(native["values"]) == 2
     assert max_relative_error([c], [native["values"]]) <= 1e-15
+
+
+# An inverting amplifier with a limited op amp (MSL LimitedOpAmp's
+# output: V0 (vp - vn) clipped to the supplies) in one algebraic loop;
+# from vn = 0 the output starts saturated at vps.
+LIMITED_OP_AMP = """model LimitedOpAmpLoop
+  parameter Real V0 = 15000, vps = 15, vns = -15, R1 = 1000, R3 = 1000, vp = 2.5, v1 = 0;
+  Real x(start = 0, fixed = true);
+  Real vn(start = 0);
+  Real vin, vout, r1v, r3v, i1, i3;
+equation
+  vin = vp - vn;
+  vout = noEvent(if V0*vin > vps then vps else if V0*vin < vns then vns else V0*vin);
+  r1v = R1*i1;
+  r1v = v1 - vn;
+  r3v = R3*i3;
+  r3v = vout - vn;
+  0 = -i1 - i3;
+  der(x) = vout - x;
+end LimitedOpAmpLoop;
+"""
+
+
+def test_piecewise_linear_loop_leaves_a_saturated_branch(tmp_path):
+    """The loop's Newton in C takes the smallest halved step when none
+    decreases the residual and goes on from it, as causa-sim's
+    newton_from: the Jacobian of the saturated branch points past the
+    kink, and the step of 1e-4 lands in the linear one, where Newton
+    converges (before: stuck, "an algebraic loop did not converge" at
+    M_init; MSL OpAmps.Subtracter at t = 0). With R1 = R3 and v1 = 0,
+    vout = V0 (vp - vout/2) gives vout = 2 vp V0 / (V0 + 2), vn = vout/2,
+    i1 = -vn/R1."""
+    src = tmp_path / "LimitedOpAmpLoop.mo"
+    src.write_text(LIMITED_OP_AMP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "LimitedOpAmpLoop", SIM_HARNESS, "sim")
+    res, _events = c_simulate(exe, 1e-3, 0.01, 0.005)
+    vout = 2 * 2.5 * 15000 / 15002
+    assert all(abs(v - vout) <= 1e-9 for v in res["vout"])
+    assert all(abs(v - vout / 2) <= 1e-9 for v in res["vn"])
+    assert all(abs(v + vout / 2 / 1000) <= 1e-12 for v in res["i1"])
+
+
+# No states, an algebraic that a relation on time switches and a sampled
+# feedback (MSL Clocked RealSignals.Sample3's shape).
+NO_STATE_SAMPLED = """model NoStateSampled
+  parameter Real k = 1.2, h = 1, t0 = 0.05;
+  Real u, yc;
+  discrete Real s1, s2, e, yd(start = 0);
+equation
+  u = if time < t0 then 0 else h;
+  yc = yd;
+  when sample(0, 0.02) then
+    s1 = pre(u);
+    s2 = pre(yc);
+    e = s1 - s2;
+    yd = k * e;
+  end when;
+end NoStateSampled;
+"""
+
+
+def test_model_without_states_compiles_at_o1_with_werror(tmp_path):
+    """With no states the event pass's xn and the step's y are zeroed
+    (before: gcc -O1 -Werror, the breadth's flags, stopped at "'xn' may be
+    used uninitialized" in causa_event_pass; MSL Clocked Sample3,
+    UpSample1, ShiftSample, HoldWithDAeffects1), and the sampled feedback
+    yd_k = k (u(t_k-) - yd_(k-1)) runs: 1.2, -0.24, 1.488 after the ticks
+    at 0.06, 0.08, 0.1."""
+    src = tmp_path / "NoStateSampled.mo"
+    src.write_text(NO_STATE_SAMPLED)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "NoStateSampled", SIM_HARNESS, "sim")
+    res, events = c_simulate(exe, 1e-3, 0.11, 0.01)
+    assert events > 0
+    for t, want in [(0.07, 1.2), (0.09, -0.24), (0.11, 1.488)]:
+        i = min(range(len(res["time"])), key=lambda k: abs(res["time"][k] - t))
+        assert abs(res["yd"][i] - want) <= 1e-12, (t, res["yd"][i], want)

@@ -1,6 +1,7 @@
 """Events, the DAE residual form and refusals, through the real consumers
 (CasADi) and the real `causa` binary."""
 
+import json
 import math
 
 import numpy as np
@@ -200,3 +201,133 @@ def test_python_targets_damp_newton_where_a_full_step_overflows(tmp_path):
             else:
                 xdot = float(np.asarray(mod.Model().lambdify()([0.0], [], p), dtype=float).ravel()[0])
         assert abs(xdot - i_root) <= 1e-9 * i_root, (target, xdot, i_root)
+
+
+# AlgebraicLoop with Modelica names that are Python builtins: `len` and
+# `range` as parameters, `sum` as the loop's unknown.
+BUILTIN_NAMES = """model BuiltinNames
+  parameter Real len = 1;
+  parameter Real range = 1;
+  Real x(start = 1, fixed = true);
+  Real sum(start = 0.5);
+equation
+  der(x) = -len*sum;
+  sum + range*sum^3 = x;
+end BuiltinNames;
+"""
+
+
+def test_python_targets_keep_builtins_the_templates_call(tmp_path):
+    """A Modelica variable named like a Python builtin gets its own
+    identifier (`len_`), so the module-level `len = _p[0]` of casadi-sx
+    does not shadow the `len(...)` its loop functions call (before: "'SX'
+    object is not callable" at import, LightningSegmentedTransmissionLine's
+    parameter `len`). der(x) = -sum with sum + sum^3 = 1."""
+    src = tmp_path / "BuiltinNames.mo"
+    src.write_text(BUILTIN_NAMES)
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if mid + mid**3 < 1 else (lo, mid)
+    for target in ["casadi-mx", "casadi-sx", "sympy", "jax"]:
+        out = tmp_path / target
+        r = causa("codegen", str(src), "--target", target, "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        mod = load(out / "BuiltinNames.py", "BN_" + target.replace("-", "_"))
+        assert mod.PARAMETERS == ["len", "range"]
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        if target == "jax":
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+            xdot = float(np.asarray(mod.ode_fn(0.0, np.array([1.0]), (np.array(p), np.array([])))).ravel()[0])
+        elif target == "sympy":
+            xdot = float(np.asarray(mod.Model().lambdify()([1.0], [], p), dtype=float).ravel()[0])
+        else:
+            xdot = float(mod.f([1.0], [], p))
+        assert abs(xdot + lo) <= 1e-9, (target, xdot, -lo)
+
+
+# Angle wraps that nest (MSL's rotor displacement angle of
+# SMR_Inverter_Polyphase): each condition compares a variable bound to the
+# conditional expression before it.
+NESTED_WRAPS = """model NestedWraps
+  constant Real pi = 3.141592653589793;
+  Real phi(start = 0, fixed = true);
+  Real w(start = 0, fixed = true);
+  Real a1, a2, a3, a4, a5;
+equation
+  der(phi) = 10;
+  a1 = phi - floor(phi/(2*pi))*(2*pi);
+  a2 = if a1 > pi then a1 - 2*pi else a1;
+  a3 = if a2 > pi/2 then a2 - pi else if a2 < -pi/2 then a2 + pi else a2;
+  a4 = if a3 > pi/4 then a3 - pi/2 else if a3 < -pi/4 then a3 + pi/2 else a3;
+  a5 = if a4 > pi/8 then a4 - pi/4 else if a4 < -pi/8 then a4 + pi/4 else a4;
+  der(w) = if a5 > 0 then sin(a5) else cos(a5);
+end NestedWraps;
+"""
+
+
+def test_sympy_model_with_nested_conditions_is_built_promptly(tmp_path):
+    """sympy's Model() of conditions on conditional expressions returns
+    (in a child process, within 60 s; before: sympy folded each condition
+    that held a Piecewise into an ITE and simplified its conjunctive
+    normal form, over 120 s here and no end for SMR_Inverter_Polyphase),
+    and its der(w) equals the closed form at points in every branch."""
+    import subprocess
+    import sys
+
+    src = tmp_path / "NestedWraps.mo"
+    src.write_text(NESTED_WRAPS)
+    out = tmp_path / "sympy"
+    r = causa("codegen", str(src), "--target", "sympy", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    phis = [0.3, 1.0, 2.0, 2.9, 3.5, 4.4, 5.2, 6.0, 7.1]
+    script = (
+        "import sys, json; sys.path.insert(0, sys.argv[1]); import NestedWraps as m\n"
+        "M = m.Model()\n"
+        "k = m.STATES.index('w')\n"
+        "print(json.dumps([float(M.f[k].subs({M.x[m.STATES.index('phi')]: v, M.x[k]: 0.0})) for v in "
+        + repr(phis) + "]))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", script, str(out)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    got = json.loads(run.stdout)
+    pi = 3.141592653589793
+    for phi, g in zip(phis, got):
+        a = phi - math.floor(phi / (2 * pi)) * (2 * pi)
+        a = a - 2 * pi if a > pi else a
+        a = a - pi if a > pi / 2 else (a + pi if a < -pi / 2 else a)
+        a = a - pi / 2 if a > pi / 4 else (a + pi / 2 if a < -pi / 4 else a)
+        a = a - pi / 4 if a > pi / 8 else (a + pi / 4 if a < -pi / 8 else a)
+        want = math.sin(a) if a > 0 else math.cos(a)
+        assert abs(g - want) <= 1e-12, (phi, g, want)
+
+
+def test_python_loop_newton_takes_the_levenberg_marquardt_step_at_a_singular_jacobian(tmp_path):
+    """sympy's and jax's loop Newton (_newton_step of the emitted module):
+    the Newton step where the Jacobian is regular; where a pivot is at
+    rounding of its row (causa-sim lu_solve's test), the
+    Levenberg-Marquardt step (J^T J + mu I) s = J^T r with mu = 1e-6 of the
+    mean of J^T J's diagonal, as causa-sim's newton_from (before: sympy
+    returned NaN at a singular Jacobian, jax's solve gave inf/NaN;
+    SMR_Inverter_Polyphase's loops at their start values)."""
+    regular = np.array([[2.0, 1.0], [1.0, 3.0]])
+    singular = np.array([[1.0, 2.0], [2.0, 4.0]])
+    r = np.array([1.0, 2.0])
+    jtj = singular.T @ singular
+    lm = np.linalg.solve(jtj + 1e-6 * np.trace(jtj) / 2 * np.eye(2), singular.T @ r)
+    for target in ["sympy", "jax"]:
+        out = tmp_path / target
+        res = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", target, "-o", str(out))
+        assert res.returncode == 0, res.stderr
+        mod = load(out / "AlgebraicLoop.py", "ALS_" + target)
+        if target == "jax":
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+        step = lambda J: np.asarray(mod._newton_step(J, r), dtype=float)  # noqa: E731
+        assert np.allclose(step(regular), np.linalg.solve(regular, r), rtol=1e-14, atol=0)
+        assert np.allclose(step(singular), lm, rtol=1e-9, atol=0), (target, step(singular), lm)
+        # The least-squares direction: J s reproduces r (consistent system).
+        assert np.allclose(singular @ step(singular), r, rtol=1e-5)
