@@ -424,4 +424,24 @@ mod tests {
         );
         assert_eq!(inline_in_html("é<"), "é<");
     }
+
+    /// CONTEXT.md's newest "Version 1.N" entry (the first) is the version
+    /// the code declares: the minor number was left at 7 through 1.12.
+    #[test]
+    fn the_declared_context_version_is_the_documented_one() {
+        let doc = include_str!("../../../templates/CONTEXT.md");
+        let newest = doc
+            .lines()
+            .find_map(|l| l.strip_prefix("Version "))
+            .and_then(|v| v.split_whitespace().next())
+            .expect("CONTEXT.md names its version");
+        assert_eq!(
+            newest,
+            format!(
+                "{}.{}",
+                crate::context::CONTEXT_VERSION,
+                crate::context::CONTEXT_MINOR
+            )
+        );
+    }
 }
