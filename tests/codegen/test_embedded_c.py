@@ -111,6 +111,17 @@ int main(int argc, char **argv)
 """
 
 
+def sim_program(tmp_path, name, text):
+    """The embedded-c code of the model `name` (source `text`), compiled
+    with the simulation harness."""
+    src = tmp_path / f"{name}.mo"
+    src.write_text(text)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    return compile_c(out, name, SIM_HARNESS, "sim")
+
+
 def c_simulate(exe, h, stop, dt, method="rk4", inputs=()):
     """The SIM_HARNESS result: ({name: [values]} with "time", events)."""
     r = subprocess.run([str(exe), method, repr(h), repr(stop), repr(dt), *map(repr, inputs)], capture_output=True,
@@ -607,12 +618,7 @@ def test_piecewise_linear_loop_leaves_a_saturated_branch(tmp_path):
     M_init; MSL OpAmps.Subtracter at t = 0). With R1 = R3 and v1 = 0,
     vout = V0 (vp - vout/2) gives vout = 2 vp V0 / (V0 + 2), vn = vout/2,
     i1 = -vn/R1."""
-    src = tmp_path / "LimitedOpAmpLoop.mo"
-    src.write_text(LIMITED_OP_AMP)
-    out = tmp_path / "c"
-    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
-    assert r.returncode == 0, r.stderr
-    exe = compile_c(out, "LimitedOpAmpLoop", SIM_HARNESS, "sim")
+    exe = sim_program(tmp_path, "LimitedOpAmpLoop", LIMITED_OP_AMP)
     res, _events = c_simulate(exe, 1e-3, 0.01, 0.005)
     vout = 2 * 2.5 * 15000 / 15002
     assert all(abs(v - vout) <= 1e-9 for v in res["vout"])
@@ -646,12 +652,7 @@ def test_model_without_states_compiles_at_o1_with_werror(tmp_path):
     UpSample1, ShiftSample, HoldWithDAeffects1), and the sampled feedback
     yd_k = k (u(t_k-) - yd_(k-1)) runs: 1.2, -0.24, 1.488 after the ticks
     at 0.06, 0.08, 0.1."""
-    src = tmp_path / "NoStateSampled.mo"
-    src.write_text(NO_STATE_SAMPLED)
-    out = tmp_path / "c"
-    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
-    assert r.returncode == 0, r.stderr
-    exe = compile_c(out, "NoStateSampled", SIM_HARNESS, "sim")
+    exe = sim_program(tmp_path, "NoStateSampled", NO_STATE_SAMPLED)
     res, events = c_simulate(exe, 1e-3, 0.11, 0.01)
     assert events > 0
     for t, want in [(0.07, 1.2), (0.09, -0.24), (0.11, 1.488)]:

@@ -1348,6 +1348,17 @@ end CenterTap;
 """
 
 
+# A diode bridge's run at the page's settings (rtol 1e-6, 0.1 s) with
+# `col(name)`, an algebraic's series at the output points.
+BRIDGE_RUN = """
+const u = m.inputStart();
+const p = m.defaultParameters();
+const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+"""
+
+
 def test_a_relation_leaving_its_held_side_is_a_crossing(tmp_path):
     """At t = 0 both sines are 0 and both diodes conduct (off = s < 0 is
     false at s = 0). Held so, the loop puts s2 at -2e-47 (rounding) at the
@@ -1362,12 +1373,7 @@ def test_a_relation_leaving_its_held_side_is_a_crossing(tmp_path):
     every output point has each diode's mode on its relation's side, one
     diode conducting and vp = |vs| - Ron i to 1e-6."""
     src, mod = generate_text(tmp_path, "CenterTap", CENTER_TAP)
-    got = node(mod, """
-const u = m.inputStart();
-const p = m.defaultParameters();
-const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
-const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+    got = node(mod, BRIDGE_RUN + """
 console.log(JSON.stringify({ time: sim.time, events: sim.events, vp: col("vp"), s1: col("s1"), s2: col("s2"),
   i1: col("i1"), i2: col("i2"), off: sim.d.map((d) => [Number(d[m.DISCRETES.indexOf("off1")]), Number(d[m.DISCRETES.indexOf("off2")])]) }));
 """)
@@ -1429,12 +1435,7 @@ def test_loops_take_the_exact_jacobian(tmp_path):
     star point stays at 0 (to the rounding of 1e7 x 1e-14) and the
     diodes' modes agree with their relations at every output point."""
     src, mod = generate_text(tmp_path, "StarBridge", STAR_BRIDGE)
-    got = node(mod, """
-const u = m.inputStart();
-const p = m.defaultParameters();
-const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
-const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+    got = node(mod, BRIDGE_RUN + """
 const names = ["vp", "vm", "vn", "i", "sp1", "sp2", "sp3", "sn1", "sn2", "sn3"];
 console.log(JSON.stringify({ time: sim.time, events: sim.events.length, ...Object.fromEntries(names.map((n) => [n, col(n)])),
   off: sim.d.map((d) => ["offp1", "offp2", "offp3", "offn1", "offn2", "offn3"].map((n) => Number(d[m.DISCRETES.indexOf(n)]))) }));
