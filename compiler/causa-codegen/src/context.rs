@@ -201,33 +201,39 @@ fn block_tangents(blocks: &mut [BlockInfo], residuals: &[Residual]) {
             .filter(|i| !b.torn.iter().any(|t| &t.ident == *i))
             .cloned()
             .collect();
-        let mut torn = Vec::new();
-        let mut ok = true;
-        for t in &b.torn {
-            match expr::tangent(&t.value.0, &|i| with.contains(i)) {
-                Ok(d) => torn.push(d.map(ev)),
-                Err(_) => {
-                    ok = false;
-                    break;
-                }
-            }
-            with.insert(t.ident.clone());
-        }
-        let mut res = Vec::new();
-        for &k in &b.residual_equations {
-            if !ok {
-                break;
-            }
-            match expr::tangent(&residuals[k].residual.0, &|i| with.contains(i)) {
-                Ok(d) => res.push(d.map(ev)),
-                Err(_) => ok = false,
-            }
-        }
-        b.tangents = ok.then_some(BlockTangents {
-            torn,
-            residuals: res,
+        let torn = chain_tangents(
+            b.torn.iter().map(|t| (&t.value, t.ident.as_str())),
+            &mut with,
+        );
+        b.tangents = torn.and_then(|torn| {
+            let residuals = b
+                .residual_equations
+                .iter()
+                .map(|&k| {
+                    expr::tangent(&residuals[k].residual.0, &|i| with.contains(i))
+                        .ok()
+                        .map(|d| d.map(ev))
+                })
+                .collect::<Option<Vec<_>>>()?;
+            Some(BlockTangents { torn, residuals })
         });
     }
+}
+
+/// The forward-mode tangents of a chain of assignments `(value, target)`
+/// along the variables in `with`, each target joining `with` for the later
+/// values; none for a zero tangent, and the whole chain none when a value
+/// has no derivative here (a compiled function, a table lookup).
+fn chain_tangents<'a>(
+    chain: impl IntoIterator<Item = (&'a ExprValue, &'a str)>,
+    with: &mut HashSet<String>,
+) -> Option<Vec<Option<ExprValue>>> {
+    let mut tangents = Vec::new();
+    for (value, target) in chain {
+        tangents.push(expr::tangent(&value.0, &|i| with.contains(i)).ok()?.map(ev));
+        with.insert(target.to_string());
+    }
+    Some(tangents)
 }
 
 /// One torn unknown of an implicit block (1.5): `ident = value`.
@@ -1643,24 +1649,18 @@ pub fn build(
             .chain(inputs.iter())
             .map(|v| v.ident.clone())
             .collect();
-        let mut tangents = Vec::new();
-        let mut ok = true;
-        for a in &assignments {
-            match expr::tangent(&a.value.0, &|i| with.contains(i)) {
-                Ok(t) => tangents.push(t.map(ev)),
-                Err(_) => {
-                    ok = false;
-                    break;
+        match chain_tangents(
+            assignments.iter().map(|a| (&a.value, a.ident.as_str())),
+            &mut with,
+        ) {
+            Some(tangents) => {
+                for (a, t) in assignments.iter_mut().zip(tangents) {
+                    a.tangent = t;
                 }
+                true
             }
-            with.insert(a.ident.clone());
+            None => false,
         }
-        if ok {
-            for (a, t) in assignments.iter_mut().zip(tangents) {
-                a.tangent = t;
-            }
-        }
-        ok
     };
     let derivatives = if explicit {
         states.iter().map(|s| format!("der_{}", s.ident)).collect()
