@@ -12,9 +12,8 @@ import pytest
 from conftest import FIXTURES, causa, generate
 
 
+@pytest.mark.skipif(shutil.which("node") is None, reason="no node on PATH")
 def test_js_module_with_a_two_line_description_parses(tmp_path):
-    if shutil.which("node") is None:
-        pytest.skip("node is not installed")
     out = generate(tmp_path, "Described.mo", "js")
     (module,) = out.glob("*.js")
     r = subprocess.run(["node", "--check", str(module)], capture_output=True, text=True)

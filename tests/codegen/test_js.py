@@ -26,6 +26,19 @@ def node(module, script):
     return json.loads(r.stdout)
 
 
+
+def run_with_algebraics(t1, interval, rtol, atol):
+    """A script prelude for `node`: `sim`, the module's run to t1 at these
+    settings, `z`, the algebraics at its output points, and `col(name)`,
+    one algebraic's series."""
+    return f"""
+const u = m.inputStart();
+const p = m.defaultParameters();
+const sim = m.simulate({{ t1: {t1}, interval: {interval}, rtol: {rtol}, atol: {atol} }});
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
+"""
+
 def test_rhs_equals_native_at_random_points(tmp_path):
     mod = generate(tmp_path, "PVTOL.mo", "js") / "PVTOL.js"
     points = random_points(np.random.default_rng(4242))
@@ -1055,11 +1068,7 @@ def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_pat
     out = tmp_path / "js"
     r = causa("codegen", str(src), "--target", "js", "-o", str(out))
     assert r.returncode == 0, r.stderr
-    got = node(out / "InitAlgebraicStartGuess.js", """
-const p = m.defaultParameters();
-const u = m.inputStart();
-const sim = m.simulate({ t1: 0.01, interval: 0.005, rtol: 1e-10, atol: 1e-12 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+    got = node(out / "InitAlgebraicStartGuess.js", run_with_algebraics(0.01, 0.005, 1e-10, 1e-12) + """
 console.log(JSON.stringify({ time: sim.time, x: sim.x, z, states: m.STATES, algebraics: m.ALGEBRAICS }));
 """)
     ref = native_rows(src, "--tolerance", "1e-10", "--interval", "0.005")
@@ -1096,11 +1105,7 @@ def test_output_algebraics_stay_on_the_integrated_branch(tmp_path):
     other branch, and the following ones stayed on it (PlanarFourbar's
     page was 7.3 of range off)."""
     src, mod = generate_text(tmp_path, "TwoBranches", TWO_BRANCHES)
-    got = node(mod, """
-const p = m.defaultParameters();
-const u = m.inputStart();
-const sim = m.simulate({ t1: 3, interval: 0.1, rtol: 1e-10, atol: 1e-12 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+    got = node(mod, run_with_algebraics(3, 0.1, 1e-10, 1e-12) + """
 console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), y: z.map((a) => a[m.ALGEBRAICS.indexOf("y")]) }));
 """)
     ref = native_rows(src, "--tolerance", "1e-10")
@@ -1312,11 +1317,7 @@ def test_the_damping_takes_steps_that_lower_the_residual(tmp_path):
     Every output point is the loop's solution (the linear region: v_out =
     V0 (vp - v1/2) / (1 + V0/2))."""
     src, mod = generate_text(tmp_path, "OpAmpSub", OPAMP_SUBTRACTER)
-    got = node(mod, """
-const u = m.inputStart();
-const p = m.defaultParameters();
-const sim = m.simulate({ t1: 0.2, interval: 0.001, rtol: 1e-6, atol: 1e-8 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+    got = node(mod, run_with_algebraics(0.2, 0.001, 1e-6, 1e-8) + """
 console.log(JSON.stringify({ time: sim.time, v_out: z.map((zz) => zz[m.ALGEBRAICS.indexOf("v_out")]) }));
 """)
     assert len(got["time"]) == 201
@@ -1348,17 +1349,6 @@ end CenterTap;
 """
 
 
-# A diode bridge's run at the page's settings (rtol 1e-6, 0.1 s) with
-# `col(name)`, an algebraic's series at the output points.
-BRIDGE_RUN = """
-const u = m.inputStart();
-const p = m.defaultParameters();
-const sim = m.simulate({ t1: 0.1, interval: 2e-4, rtol: 1e-6, atol: 1e-8 });
-const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
-const col = (n) => z.map((zz) => zz[m.ALGEBRAICS.indexOf(n)]);
-"""
-
-
 def test_a_relation_leaving_its_held_side_is_a_crossing(tmp_path):
     """At t = 0 both sines are 0 and both diodes conduct (off = s < 0 is
     false at s = 0). Held so, the loop puts s2 at -2e-47 (rounding) at the
@@ -1373,7 +1363,7 @@ def test_a_relation_leaving_its_held_side_is_a_crossing(tmp_path):
     every output point has each diode's mode on its relation's side, one
     diode conducting and vp = |vs| - Ron i to 1e-6."""
     src, mod = generate_text(tmp_path, "CenterTap", CENTER_TAP)
-    got = node(mod, BRIDGE_RUN + """
+    got = node(mod, run_with_algebraics(0.1, 2e-4, 1e-6, 1e-8) + """
 console.log(JSON.stringify({ time: sim.time, events: sim.events, vp: col("vp"), s1: col("s1"), s2: col("s2"),
   i1: col("i1"), i2: col("i2"), off: sim.d.map((d) => [Number(d[m.DISCRETES.indexOf("off1")]), Number(d[m.DISCRETES.indexOf("off2")])]) }));
 """)
@@ -1435,7 +1425,7 @@ def test_loops_take_the_exact_jacobian(tmp_path):
     star point stays at 0 (to the rounding of 1e7 x 1e-14) and the
     diodes' modes agree with their relations at every output point."""
     src, mod = generate_text(tmp_path, "StarBridge", STAR_BRIDGE)
-    got = node(mod, BRIDGE_RUN + """
+    got = node(mod, run_with_algebraics(0.1, 2e-4, 1e-6, 1e-8) + """
 const names = ["vp", "vm", "vn", "i", "sp1", "sp2", "sp3", "sn1", "sn2", "sn3"];
 console.log(JSON.stringify({ time: sim.time, events: sim.events.length, ...Object.fromEntries(names.map((n) => [n, col(n)])),
   off: sim.d.map((d) => ["offp1", "offp2", "offp3", "offn1", "offn2", "offn3"].map((n) => Number(d[m.DISCRETES.indexOf(n)]))) }));
