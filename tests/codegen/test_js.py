@@ -668,6 +668,38 @@ def test_compiled_functions_run_as_javascript(tmp_path, fixture):
     assert js_against_native(tmp_path, src, model, stop, interval) == round(stop / interval) + 1
 
 
+
+def test_external_random_generators_and_fft_equal_causa_simulate(tmp_path):
+    """Externals: the xorshift generators of ModelicaRandom (64*, 128+,
+    1024*), convertRealToIntegers and ModelicaFFT's real DFT, which the
+    module's runtime implements (codegen's JS_EXTERNALS): at every output
+    point (either side of each sample) the Integer states and the random
+    numbers equal `causa simulate`'s exactly (the 64-bit words are
+    BigInts), the DFT's amplitudes and phases to 1e-12, and the state
+    that integrates them to the integration's tolerance."""
+    mod = generate(tmp_path, "Externals.mo", "js") / "Externals.js"
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.1, rtol: 1e-10, atol: 1e-12 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, m.inputStart(), m.defaultParameters()));
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d.map((d) => d.map(Number)), z,
+  algebraics: m.ALGEBRAICS, discretes: m.DISCRETES, error: m.lastFunctionError ?? null }));
+""")
+    assert got["error"] is None
+    ref = native_rows(FIXTURES / "Externals.mo", "--tolerance", "1e-10", "--stop", "1", "--interval", "0.1")
+    draws = set()
+    for t, x, d, z in zip(got["time"], got["x"], got["d"], got["z"]):
+        exact = dict(zip(got["discretes"], d))
+        close = dict(zip(got["algebraics"], z))
+        rows = [row for row in ref[round(t, 9)] if all(row[n] == v for n, v in exact.items())]
+        assert rows, (t, exact, ref[round(t, 9)])
+        for n, v in close.items():
+            assert abs(rows[0][n] - v) <= 1e-12 * (1 + abs(v)), (t, n, v, rows[0][n])
+        assert abs(rows[0]["x"] - x) <= 1e-7 * (1 + abs(x)), (t, x, rows[0]["x"])
+        draws.add((exact["r64"], exact["r128"], exact["r1024"]))
+    # Eleven samples at 0, 0.1, ..., 1: eleven draws of each generator.
+    assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)
+
+
 INITIAL_DISCRETE = """
 model InitialDiscrete "Initial equations that give discretes their values (MLS 8.6)"
   parameter Real x0 = 2;

@@ -63,11 +63,37 @@ impl minijinja::value::Object for FunctionBody {
     }
 }
 
+/// The external (C) functions the module's runtime implements (its
+/// `_ext` table, templates/js), with causa-extfun's semantics: the
+/// random number generators of `Modelica.Math.Random` (bit-identical
+/// 64-bit words) and the real DFT of `Modelica.Math.FastFourierTransform`
+/// (the same sums in the same order). They are pure; the impure ones
+/// (`impureRandom`, `automaticGlobalSeed`, which reads the clock) and
+/// those that read or write files stay refused.
+pub const JS_EXTERNALS: &[&str] = &[
+    "ModelicaRandom_xorshift64star",
+    "ModelicaRandom_xorshift128plus",
+    "ModelicaRandom_xorshift1024star",
+    "ModelicaRandom_convertRealToIntegers",
+    "ModelicaFFT_kiss_fftr",
+    "ModelicaRandom_setInternalState_xorshift1024star",
+];
+
+/// The effects of [`JS_EXTERNALS`] a compiled function may have: storing
+/// the impure generator's state (`initializeImpureRandom`). It is
+/// idempotent, the state set from the arguments alone, so the module may
+/// run such a call more than once or keep its outputs (`_fnLast`) as it
+/// does a pure function's. `impureRandom`, which draws a new number at
+/// each call, is not among them: the module's event iteration runs a
+/// firing `when` branch's actions again until the discretes settle, which
+/// only actions without effects survive.
+const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshift1024star"];
+
 /// Whether `f` can be printed: pure, and calling only the callables of
-/// the compiled functions `index` names (not external functions). The
-/// error names what cannot.
+/// the compiled functions `index` names and the external functions of
+/// [`JS_EXTERNALS`]. The error names what cannot.
 pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), String> {
-    if f.impure {
+    if f.impure && !only_idempotent_effects(f, index) {
         return Err(format!(
             "the function `{}`, which has effects (it calls an impure external function)",
             f.name
@@ -80,7 +106,9 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
     walk_stmts(
         &f.body,
         &mut |s| {
-            if let FnStmt::External { function, .. } = s {
+            if let FnStmt::External { function, .. } = s
+                && !JS_EXTERNALS.contains(&function.as_str())
+            {
                 note(format!(
                     "the external function `{function}` called by the function `{}`",
                     f.name
@@ -105,6 +133,33 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
         Some(what) => Err(what),
         None => Ok(()),
     }
+}
+
+/// Whether every external function `f` calls is one of
+/// [`JS_EXTERNALS`] and its callees are compiled functions: an impure `f`
+/// then has no effects but [`JS_IDEMPOTENT_EFFECTS`] (an impure callee is
+/// checked on its own).
+fn only_idempotent_effects(f: &solve::Function, index: &HashMap<String, usize>) -> bool {
+    let ok = std::cell::Cell::new(true);
+    let effect = std::cell::Cell::new(false);
+    walk_stmts(
+        &f.body,
+        &mut |s| {
+            if let FnStmt::External { function, .. } = s {
+                ok.set(ok.get() && JS_EXTERNALS.contains(&function.as_str()));
+                effect.set(effect.get() || JS_IDEMPOTENT_EFFECTS.contains(&function.as_str()));
+            }
+        },
+        &mut |e| {
+            if let FnExpr::Call { function, .. } = e {
+                let known =
+                    solve::split_callable(function).is_some_and(|(g, _)| index.contains_key(g));
+                ok.set(ok.get() && known);
+                effect.set(true);
+            }
+        },
+    );
+    ok.get() && effect.get()
 }
 
 fn walk_stmts(body: &[FnStmt], s: &mut dyn FnMut(&FnStmt), e: &mut dyn FnMut(&FnExpr)) {
@@ -289,11 +344,89 @@ impl Js<'_> {
                         crate::py_string(&msg)
                     ));
                 }
-                FnStmt::External { function, .. } => {
-                    return Err(format!("the external function `{function}`"));
-                }
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => self.external(function, args, *result)?,
             }
         }
+        Ok(())
+    }
+
+    /// A call of an external function of [`JS_EXTERNALS`] as causa-sim's
+    /// `fninterp` makes it: the arguments in the external clause's order
+    /// (scalars as numbers, Integer scalars truncated and Booleans 0/1;
+    /// arrays as arrays; an output as its current values, NaN as 0), the
+    /// runtime's `_ext[function]` updating the outputs in place, then each
+    /// output's values and the return value into their variables.
+    fn external(
+        &mut self,
+        function: &str,
+        args: &[solve::FnExtArg],
+        result: Option<u32>,
+    ) -> Result<(), String> {
+        if !JS_EXTERNALS.contains(&function) {
+            return Err(format!("the external function `{function}`"));
+        }
+        let mut xs = Vec::with_capacity(args.len());
+        for a in args {
+            xs.push(match a {
+                solve::FnExtArg::In { kind, dims, items } => {
+                    let items = items
+                        .iter()
+                        .map(|x| self.expr(x))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    if dims.is_empty() {
+                        let x = items.first().cloned().unwrap_or_else(|| "NaN".into());
+                        match kind {
+                            solve::FnExtKind::Real => x,
+                            solve::FnExtKind::Integer => format!("_extInt({x})"),
+                            solve::FnExtKind::Boolean => format!("({x} !== 0 ? 1 : 0)"),
+                        }
+                    } else {
+                        format!("[{}]", items.join(", "))
+                    }
+                }
+                solve::FnExtArg::Str(s) => crate::py_string(s),
+                solve::FnExtArg::Out { dims, vars, .. } => {
+                    let now: Vec<String> =
+                        vars.iter().map(|k| format!("_extNow(v[{k}])")).collect();
+                    if dims.is_empty() {
+                        now.first().cloned().unwrap_or_else(|| "0".into())
+                    } else {
+                        format!("[{}]", now.join(", "))
+                    }
+                }
+            });
+        }
+        self.line("{");
+        self.depth += 1;
+        self.line(&format!("const _x = [{}];", xs.join(", ")));
+        let call = format!("_ext[{}](_x)", crate::py_string(function));
+        match result {
+            Some(_) => self.line(&format!("const _r = {call};")),
+            None => self.line(&format!("{call};")),
+        }
+        for (i, a) in args.iter().enumerate() {
+            if let solve::FnExtArg::Out { vars, .. } = a {
+                let targets: Vec<String> = vars.iter().map(|k| format!("v[{k}]")).collect();
+                self.line(&format!(
+                    "[{}] = _extOut(_x[{i}], {}, {});",
+                    targets.join(", "),
+                    vars.len(),
+                    crate::py_string(function)
+                ));
+            }
+        }
+        if let Some(k) = result {
+            self.line(&format!(
+                "v[{k}] = _extRet(_r, {});",
+                crate::py_string(function)
+            ));
+        }
+        self.depth -= 1;
+        self.line("}");
         Ok(())
     }
 
@@ -499,7 +632,81 @@ mod tests {
         assert!(check(&f, &index).unwrap_err().contains("`H@0`"));
         index.insert("H".to_owned(), 0);
         assert_eq!(check(&f, &index), Ok(()));
+        // An impure function whose effects are its callees' (each checked
+        // on its own) prints; one with no visible effect, or calling an
+        // impure external function the runtime does not implement, not.
         let impure = solve::Function { impure: true, ..f };
-        assert!(check(&impure, &index).unwrap_err().contains("effects"));
+        assert_eq!(check(&impure, &index), Ok(()));
+        let external = |function: &str| solve::Function {
+            body: vec![FnStmt::External {
+                function: function.into(),
+                args: vec![solve::FnExtArg::In {
+                    kind: solve::FnExtKind::Integer,
+                    dims: vec![],
+                    items: vec![FnExpr::Var(0)],
+                }],
+                result: Some(1),
+            }],
+            ..impure.clone()
+        };
+        let draw = external("ModelicaRandom_impureRandom_xorshift1024star");
+        assert!(check(&draw, &index).unwrap_err().contains("effects"));
+        let set = external("ModelicaRandom_setInternalState_xorshift1024star");
+        assert_eq!(check(&set, &index), Ok(()));
+        let silent = solve::Function {
+            body: vec![],
+            ..impure.clone()
+        };
+        assert!(check(&silent, &index).unwrap_err().contains("effects"));
+    }
+
+    #[test]
+    fn external_calls_print_as_calls_of_the_runtime() {
+        // (info, a[2]) := fft(u = {v0, 2}, nu = v0, out a) as fninterp:
+        // the outputs' current values (NaN as 0) in, then out.
+        let body = vec![FnStmt::External {
+            function: "ModelicaFFT_kiss_fftr".into(),
+            args: vec![
+                solve::FnExtArg::In {
+                    kind: solve::FnExtKind::Real,
+                    dims: vec![2],
+                    items: vec![FnExpr::Var(0), FnExpr::Const(2.0)],
+                },
+                solve::FnExtArg::In {
+                    kind: solve::FnExtKind::Integer,
+                    dims: vec![],
+                    items: vec![FnExpr::Var(0)],
+                },
+                solve::FnExtArg::Out {
+                    kind: solve::FnExtKind::Real,
+                    dims: vec![2],
+                    vars: vec![2, 3],
+                },
+            ],
+            result: Some(1),
+        }];
+        let fb = FunctionBody {
+            name: "F".into(),
+            body: Arc::new(body),
+            callees: Arc::new(HashMap::new()),
+        };
+        assert_eq!(
+            js(&fb).unwrap(),
+            "  {\n\
+             \x20   const _x = [[v[0], 2.0], _extInt(v[0]), [_extNow(v[2]), _extNow(v[3])]];\n\
+             \x20   const _r = _ext['ModelicaFFT_kiss_fftr'](_x);\n\
+             \x20   [v[2], v[3]] = _extOut(_x[2], 2, 'ModelicaFFT_kiss_fftr');\n\
+             \x20   v[1] = _extRet(_r, 'ModelicaFFT_kiss_fftr');\n\
+             \x20 }\n"
+        );
+        let other = FunctionBody {
+            body: Arc::new(vec![FnStmt::External {
+                function: "ModelicaStreams_print".into(),
+                args: vec![],
+                result: None,
+            }]),
+            ..fb
+        };
+        assert!(js(&other).unwrap_err().contains("ModelicaStreams_print"));
     }
 }
