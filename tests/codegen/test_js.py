@@ -700,6 +700,43 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
     assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)
 
 
+
+TERMINAL = """
+model Terminal "terminal() (MLS 3.7.5): true in one last event iteration at the end of the run"
+  Real x(start = 1, fixed = true);
+  discrete Real xEnd(start = 0, fixed = true);
+  discrete Integer n(start = 0, fixed = true);
+equation
+  der(x) = -x;
+  when terminal() then
+    xEnd = x;
+  end when;
+  when {sample(0, 0.25), terminal()} then
+    n = pre(n) + 1;
+  end when;
+end Terminal;
+"""
+
+
+def test_terminal_fires_once_at_the_end(tmp_path):
+    """`terminal()` is true in one last event iteration at the stop time
+    (MLS 3.7.5, causa-sim's terminal event): `xEnd` takes x(1) and `n`
+    counts the five samples and the terminal event, in one more row at the
+    end time; before it both are as `causa simulate` has them."""
+    src, mod = generate_text(tmp_path, "Terminal", TERMINAL)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.25, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d, discretes: m.DISCRETES }));
+""")
+    assert got["discretes"] == ["xEnd", "n"]
+    assert got["time"] == [0, 0.25, 0.5, 0.75, 1, 1]
+    assert [d[0] for d in got["d"][:-1]] == [0] * 5 and [d[1] for d in got["d"]] == [1, 2, 3, 4, 5, 6]
+    assert got["d"][-1][0] == got["x"][-1] and abs(got["x"][-1] - math.exp(-1)) <= 1e-9
+    ref = native_rows(src, "--tolerance", "1e-10", "--stop", "1", "--interval", "0.25")
+    last = ref[1.0][-1]
+    assert (last["n"], abs(last["xEnd"] - got["d"][-1][0]) <= 1e-9) == (6, True)
+
+
 INITIAL_DISCRETE = """
 model InitialDiscrete "Initial equations that give discretes their values (MLS 8.6)"
   parameter Real x0 = 2;

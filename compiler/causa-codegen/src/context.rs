@@ -619,6 +619,8 @@ pub enum Feature {
     Delay,
     /// `initial()` (MLS 3.7.5): true during the initialization (context 1.6).
     Initial,
+    /// `terminal()` (MLS 3.7.5): true at the end of a successful analysis.
+    Terminal,
     /// Lookups in the table objects of `ModelicaStandardTables`
     /// (CombiTimeTable, CombiTable1D, CombiTable2D; MLS 12.9.7; context 1.7).
     Tables,
@@ -636,6 +638,7 @@ impl Feature {
         Feature::CompiledFunctions,
         Feature::Delay,
         Feature::Initial,
+        Feature::Terminal,
         Feature::Tables,
     ];
 
@@ -652,6 +655,7 @@ impl Feature {
             Feature::CompiledFunctions => "compiled_functions",
             Feature::Delay => "delay",
             Feature::Initial => "initial",
+            Feature::Terminal => "terminal",
             Feature::Tables => "tables",
         }
     }
@@ -671,6 +675,7 @@ impl Feature {
             }
             Feature::Delay => "`delay` (a history of past values, MLS 3.7.4.1)",
             Feature::Initial => "`initial()` (true during the initialization, MLS 3.7.5)",
+            Feature::Terminal => "`terminal()` (true at the end of the analysis, MLS 3.7.5)",
             Feature::Tables => {
                 "the table objects of `ModelicaStandardTables` (CombiTimeTable, CombiTable1D, CombiTable2D lookups, MLS 12.9.7)"
             }
@@ -1243,6 +1248,24 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
     }
     if let Some(span) = initial {
         uses.push(one(Feature::Initial, span));
+    }
+    // `terminal()` likewise.
+    let mut terminal = dae
+        .equations
+        .iter()
+        .chain(&dae.discrete_equations)
+        .chain(&dae.initial_equations)
+        .find(|e| calls(&e.lhs, "terminal") || calls(&e.rhs, "terminal"))
+        .map(|e| e.span);
+    for w in &dae.whens {
+        for b in &w.branches {
+            if terminal.is_none() && branch_calls(b, "terminal") {
+                terminal = Some(b.span);
+            }
+        }
+    }
+    if let Some(span) = terminal {
+        uses.push(one(Feature::Terminal, span));
     }
     // Table lookups anywhere in the equations, `when` clauses and event
     // relations: one use, at the first.
@@ -2206,7 +2229,11 @@ fn discrete_refresh(
                 Expr::Time
                 | Expr::Der { .. }
                 | Expr::Call {
-                    function: expr::Builtin::Sample | expr::Builtin::Delay | expr::Builtin::Initial,
+                    function:
+                        expr::Builtin::Sample
+                        | expr::Builtin::Delay
+                        | expr::Builtin::Initial
+                        | expr::Builtin::Terminal,
                     ..
                 } => pure = false,
                 _ => {}

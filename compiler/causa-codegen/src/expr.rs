@@ -231,6 +231,11 @@ pub enum Builtin {
     /// `_initialPhase`); the targets without the `initial` feature refuse
     /// the model before printing (context 1.6).
     Initial,
+    /// `terminal()` (MLS 3.7.5): true at the end of a successful
+    /// analysis. Printed by the JavaScript dialect (the module's
+    /// `_terminalPhase`, raised for its last event iteration); the targets
+    /// without the `terminal` feature refuse the model before printing.
+    Terminal,
 }
 
 impl Builtin {
@@ -261,6 +266,7 @@ impl Builtin {
             "delay" => (Delay, 2),
             "noEvent" => (NoEvent, 1),
             "initial" => (Initial, 0),
+            "terminal" => (Terminal, 0),
             _ => return None,
         })
     }
@@ -293,6 +299,7 @@ impl Builtin {
             Delay => "delay",
             NoEvent => "noEvent",
             Initial => "initial",
+            Terminal => "terminal",
         }
     }
 }
@@ -1291,6 +1298,12 @@ impl Printer {
                     self.out.push_str("_initialPhase");
                     return;
                 }
+                // True in the event iteration at the end of a successful
+                // run only (causa-sim's `terminal_event`).
+                Terminal => {
+                    self.out.push_str("_terminalPhase");
+                    return;
+                }
                 _ => format!("Math.{}", f.name()),
             },
             Julia | Modelica => f.name().into(),
@@ -1504,7 +1517,7 @@ pub fn tangent(e: &Expr, has: &dyn Fn(&str) -> bool) -> Result<Option<Expr>, Str
                 Sqrt => chain(b(Bin::Div, num(0.5), call(Sqrt, vec![u()])))?,
                 Abs => chain(call(Sign, vec![u()]))?,
                 // Piecewise constant; `initial()` is Boolean.
-                Sign | Floor | Ceil | Initial => None,
+                Sign | Floor | Ceil | Initial | Terminal => None,
                 Min | Max => {
                     let (ta, tc) = (tan(&args[0])?, tan(&args[1])?);
                     if ta.is_none() && tc.is_none() {
