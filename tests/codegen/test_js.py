@@ -544,6 +544,40 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x.map((s) => s[0]), d: sim.d
         assert any(abs(r["x"] - x) <= 1e-4 and all(r[n] == v for n, v in zip(names, d)) for r in rows), (t, d, rows)
 
 
+DELAYED_PULSE = """
+model DelayedPulse "A discrete step delayed twice: the first delay's output jumps at the instant the step's event schedules"
+  discrete Real u(start = 0, fixed = true);
+  Real z = delay(u, 0.25);
+  Real w = delay(z, 0.25);
+equation
+  when time >= 0.25 then
+    u = 1;
+  end when;
+end DelayedPulse;
+"""
+
+
+def test_a_delayed_jump_keeps_both_sides_in_the_history(tmp_path):
+    """z = delay(u, T) jumps at 0.5, the time event u's step at 0.25
+    schedules: the history of z holds its left limit there (0, read from
+    u's history before 0.25) and its right one (1), so w = delay(z, T) is
+    the same step at 0.75 (MLS 3.7.4.1), as `causa simulate` has it. The
+    left side read as the right one made z's history ramp from the point
+    before to 0.5 and w overshoot to 1.33 (a lossless line's reflections,
+    CompareLosslessLines)."""
+    src, mod = generate_text(tmp_path, "DelayedPulse", DELAYED_PULSE)
+    got = node(mod, """
+const sim = m.simulate({ t1: 1, interval: 0.05, rtol: 1e-6, atol: 1e-8 });
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, m.inputStart(), m.defaultParameters()));
+console.log(JSON.stringify({ time: sim.time, z, algebraics: m.ALGEBRAICS }));
+""")
+    ref = native_rows(src, "--stop", "1", "--interval", "0.05")
+    for t, z in zip(got["time"], got["z"]):
+        v = dict(zip(got["algebraics"], z))
+        assert v == {"z": float(t >= 0.5 - 1e-9), "w": float(t >= 0.75 - 1e-9)}, (t, v)
+        assert any(abs(r["z"] - v["z"]) + abs(r["w"] - v["w"]) <= 1e-12 for r in ref[round(t, 9)]), (t, v)
+
+
 def test_tables_match_causa_simulate(tmp_path):
     """The table objects of ModelicaStandardTables (MLS 12.9.7) run in the
     module (template context 1.7 `tables`): CombiTimeTable with linear,
