@@ -956,6 +956,44 @@ end LoopAtStop;
 """
 
 
+NANOSECONDS = """
+model Nanoseconds "A forced RC circuit on a nanosecond scale beside a femtosecond one (stiff)"
+  parameter Real tau = 1e-9;
+  parameter Real w = 2e9;
+  Real v(start = 0, fixed = true);
+  Real u(start = 0, fixed = true);
+equation
+  tau * der(v) = sin(w * time) - v;
+  1e-15 * der(u) = v - u;
+end Nanoseconds;
+"""
+
+
+def test_no_step_leaves_a_rest_within_the_coincidence(tmp_path):
+    """A step that would end within the coincidence of instants (1e-12
+    max(|t|, 1): 1e-12 s here, 5 % of the 2e-11 s output interval) before
+    its stop takes half the way: the rest, reached without a step, lost
+    its change of the states (SDIRK4's steps end at the output points;
+    v off by 1e-3 at rtol 1e-8, DifferenceAmplifier's C1.v at 2.72e-9).
+    v equals the closed form at every output point."""
+    _, mod = generate_text(tmp_path, "Nanoseconds", NANOSECONDS)
+    got = node(mod, """
+const out = {};
+for (const rtol of [1e-6, 1e-8]) {
+  const sim = m.simulate({ t1: 2e-8, interval: 2e-11, rtol, atol: rtol * 1e-2 });
+  out[rtol] = { time: sim.time, v: sim.x.map((s) => s[0]), method: sim.method };
+}
+console.log(JSON.stringify(out));
+""")
+    tau, w = 1e-9, 2e9
+    a = w * tau
+    for rtol, run in got.items():
+        assert run["method"] == "dp45+sdirk4" and len(run["time"]) == 1001
+        worst = max(abs(v - (math.sin(w * t) - a * math.cos(w * t) + a * math.exp(-t / tau)) / (1 + a * a))
+                    for t, v in zip(run["time"], run["v"]))
+        assert worst <= 1e-7, (rtol, worst)
+
+
 def test_a_snapped_stop_keeps_the_loop_solution(tmp_path):
     """As above, with the sign change in an algebraic loop's unknown s: at
     the snapped stop causa simulate's residual form carries s from the
