@@ -378,3 +378,179 @@ pub fn trace_nonfinite(
     let first = origins.iter().position(Option::is_some)?;
     Some((origins[first].take()?, program.insts[first].span))
 }
+
+/// A bound on the rounding error of each output of `program` on `inputs`:
+/// a running error analysis (Higham, *Accuracy and Stability of Numerical
+/// Algorithms*, 2nd ed., §3.3) carried along the straight-line program
+/// beside the values. Each register has a first-order bound `e` on its
+/// distance from the exact value of its expression at the (exact) inputs:
+/// a load is exact; a rounded operation adds the unit roundoff `u` of its
+/// result (two for the elementary functions, which libm computes to about
+/// an ulp; `u |v|` for a constant, which may be a folded, once rounded
+/// expression); and the operands' bounds propagate by the operation's
+/// partial derivatives (`|b| e_a + |a| e_b` for `a * b`, `e_a / |a|` for
+/// `log`, the called function's `partials` or central differences for a
+/// call). A relation and a discontinuous operation (`floor`, `sign`,
+/// `div`, `and`) have none, an `if` that of its taken branch, as the
+/// evaluation takes it (MLS 3.3).
+///
+/// Another evaluation of the same expressions in another order (generated
+/// code, a simplified form) is bounded alike, so two evaluations differ by
+/// at most about twice the bound: what a der(x) that is a cancellation
+/// (exactly zero at a steady state) may differ by between them, which a
+/// comparison relative to the value cannot allow for. Diagnostics only:
+/// allocates. Outputs the program never stores have 0.
+pub fn rounding_bound(
+    program: &Program,
+    functions: &FunctionTable,
+    inputs: &Inputs<'_>,
+) -> Vec<f64> {
+    use causa_ir::solve::{BinaryOp, UnaryOp};
+    const U: f64 = f64::EPSILON / 2.0;
+    // An operand's bound times a partial derivative: none carried from an
+    // exact operand, whatever the slope (an infinite one at a kink).
+    let carry = |slope: f64, err: f64| if err == 0.0 { 0.0 } else { slope * err };
+    let n = program.insts.len();
+    let mut v = vec![0.0f64; n];
+    let mut e = vec![0.0f64; n];
+    let mut out = vec![0.0f64; program.n_out as usize];
+    let mut args = Vec::new();
+    for (i, inst) in program.insts.iter().enumerate() {
+        let r = |reg: causa_ir::solve::Reg| reg.0 as usize;
+        let (value, bound) = match &inst.op {
+            Op::Const(c) => (*c, U * c.abs()),
+            Op::Load { slot, index } => (
+                match slot {
+                    Slot::Time => inputs.t,
+                    _ => inputs.slot(*slot)[*index as usize],
+                },
+                0.0,
+            ),
+            Op::Store { index, src } => {
+                out[*index as usize] = e[r(*src)];
+                (v[r(*src)], e[r(*src)])
+            }
+            Op::Unary(op, a) => {
+                let (x, ex) = (v[r(*a)], e[r(*a)]);
+                let y = math::unary(*op, x);
+                // |f'(x)| e_x and the rounding of the result.
+                let (slope, ulps) = match op {
+                    UnaryOp::Neg | UnaryOp::Abs => (1.0, 0.0),
+                    UnaryOp::Not | UnaryOp::Sign | UnaryOp::Floor | UnaryOp::Ceil => (0.0, 0.0),
+                    UnaryOp::Sqrt => (0.5 / y, 1.0),
+                    UnaryOp::Sin => (x.cos().abs(), 2.0),
+                    UnaryOp::Cos => (x.sin().abs(), 2.0),
+                    UnaryOp::Tan => (1.0 + y * y, 2.0),
+                    UnaryOp::Asin | UnaryOp::Acos => (1.0 / (1.0 - x * x).sqrt(), 2.0),
+                    UnaryOp::Atan => (1.0 / (1.0 + x * x), 2.0),
+                    UnaryOp::Sinh => (x.cosh(), 2.0),
+                    UnaryOp::Cosh => (x.sinh().abs(), 2.0),
+                    UnaryOp::Tanh => (1.0 - y * y, 2.0),
+                    UnaryOp::Exp => (y.abs(), 2.0),
+                    UnaryOp::Log => (1.0 / x.abs(), 2.0),
+                    UnaryOp::Log10 => (1.0 / (x.abs() * std::f64::consts::LN_10), 2.0),
+                };
+                let mut carried = carry(slope, ex);
+                if *op == UnaryOp::Sqrt && ex > 0.0 {
+                    // sqrt is not Lipschitz at 0: |sqrt(x + e) - sqrt(x)| <= sqrt(e).
+                    carried = carried.min(ex.sqrt());
+                }
+                (y, carried + ulps * U * y.abs())
+            }
+            Op::Binary(op, a, b) => {
+                let (x, ex, z, ez) = (v[r(*a)], e[r(*a)], v[r(*b)], e[r(*b)]);
+                let y = math::binary(*op, x, z);
+                let bound = match op {
+                    BinaryOp::Add | BinaryOp::Sub => ex + ez + U * y.abs(),
+                    BinaryOp::Mul => {
+                        carry(z.abs(), ex) + carry(x.abs(), ez) + carry(ex, ez) + U * y.abs()
+                    }
+                    BinaryOp::Div => {
+                        if ez < z.abs() {
+                            (ex + carry(y.abs(), ez)) / (z.abs() - ez) + U * y.abs()
+                        } else {
+                            f64::INFINITY
+                        }
+                    }
+                    BinaryOp::Pow => {
+                        let da = carry((z * y / x).abs(), ex);
+                        let db = carry((y * x.abs().ln()).abs(), ez);
+                        da + db + 2.0 * U * y.abs()
+                    }
+                    BinaryOp::Atan2 => {
+                        let h = x * x + z * z;
+                        (carry(z.abs(), ex) + carry(x.abs(), ez)) / h + 2.0 * U * y.abs()
+                    }
+                    // 1-Lipschitz in each operand.
+                    BinaryOp::Min | BinaryOp::Max => ex.max(ez),
+                    BinaryOp::Mod | BinaryOp::Rem => {
+                        let q = if *op == BinaryOp::Mod {
+                            (x / z).floor()
+                        } else {
+                            (x / z).trunc()
+                        };
+                        ex + carry(q.abs(), ez) + U * (x.abs() + (q * z).abs())
+                    }
+                    BinaryOp::DivTrunc | BinaryOp::And | BinaryOp::Or => 0.0,
+                };
+                (y, bound)
+            }
+            Op::PowI(a, k) => {
+                let (x, ex) = (v[r(*a)], e[r(*a)]);
+                let y = math::causa_powi(x, *k);
+                let m = f64::from(k.unsigned_abs());
+                let carried = if ex == 0.0 || *k == 0 {
+                    0.0
+                } else {
+                    m * math::causa_powi(x.abs(), k - k.signum()).abs() * ex
+                        / if *k < 0 { (x * x).abs() } else { 1.0 }
+                };
+                (y, carried + m * U * y.abs())
+            }
+            Op::Compare { op, a, b, relation } => {
+                (inputs.relation(*relation, *op, v[r(*a)], v[r(*b)]), 0.0)
+            }
+            Op::Select { cond, a, b } => {
+                let k = if math::truthy(v[r(*cond)]) {
+                    r(*a)
+                } else {
+                    r(*b)
+                };
+                (v[k], e[k])
+            }
+            Op::Call { function, args: a } => {
+                let f = functions.get(*function as usize);
+                args.clear();
+                args.extend(a.iter().map(|&x| v[r(x)]));
+                let y = (f.f)(&args);
+                let mut carried = 0.0;
+                for (j, &aj) in a.iter().enumerate() {
+                    let ej = e[r(aj)];
+                    if ej == 0.0 {
+                        continue;
+                    }
+                    let slope = match f.partials.get(j) {
+                        Some(p) => p(&args).abs(),
+                        None => {
+                            // Central differences at the square root of
+                            // the machine epsilon of the argument's size.
+                            let x = args[j];
+                            let h = f64::EPSILON.sqrt() * x.abs().max(1.0);
+                            args[j] = x + h;
+                            let up = (f.f)(&args);
+                            args[j] = x - h;
+                            let down = (f.f)(&args);
+                            args[j] = x;
+                            ((up - down) / (2.0 * h)).abs()
+                        }
+                    };
+                    carried += carry(slope, ej);
+                }
+                (y, carried + 2.0 * U * y.abs())
+            }
+        };
+        v[i] = value;
+        e[i] = if bound.is_nan() { f64::INFINITY } else { bound };
+    }
+    out
+}
