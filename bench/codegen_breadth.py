@@ -13,8 +13,10 @@ consumer's check:
       (some 4500 ulps of it: the rounding of an exactly zero derivative,
       computed from terms of that size, is not a difference) and beyond
       the uncertainty --eval-rhs reports (a der(x) solved from a residual
-      form is known to the rounding of that residual; the embedded-c and
-      FMU checks use the rounding allowance only)
+      form is known to the rounding of that residual; an explicit one to
+      the rounding of the terms it is computed from, twice the running
+      error bound of its evaluation: a cancellation to zero at a steady
+      state is rounding of its terms' size on every target)
       (embedded-c compiled first with gcc -std=c99 -Wall -Wextra -Werror,
       its discretes those of its own initialization at the point's
       parameters, passed to --eval-rhs too); for a model with events
@@ -32,7 +34,8 @@ consumer's check:
       Co-Simulation) to the experiment's stop time with finite results,
       and der(x) through fmpy's low-level API at the two points (set after
       the initialization, read in Event Mode, where the FMU evaluates its
-      relations at the point) equals `--eval-rhs` within --rtol;
+      relations at the point) equals `--eval-rhs` within --rtol (and its
+      uncertainty, as above);
   html
       headless chromium loads the page offline, it runs without error, and
       its states and algebraics match `causa simulate` at the output points
@@ -123,8 +126,10 @@ def relative_error(a, b, uncertainty=None, floor=0.0):
     relative to max(|x|, |y|) (inf where one is not finite and the other
     is). The allowances are absolute: `uncertainty` (per component of b,
     the reference's uncertainty from `--eval-rhs`: a der(x) solved from a
-    residual form is known to the rounding of that residual; None or null:
-    unknown, none) and `floor` (point_floor: the rounding level of the
+    residual form is known to the rounding of that residual, an explicit
+    one to twice the running error bound of its evaluation, the rounding
+    of its terms, which another evaluation order rounds as much; None or
+    null: unknown, none) and `floor` (point_floor: the rounding level of the
     point's derivatives). So the test is |x - y| <= rtol max(|x|, |y|) + u
     + floor, the mixed absolute-relative test: -3.6e-15 against 1.7e-27,
     both the rounding of a cancellation that is exactly zero, are equal.
@@ -960,7 +965,7 @@ def common_points(ta, tb):
 
 
 def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=None, native_sim=None, tol=1e-3,
-              tight=None):
+              tight=None, native_unc=None):
     """fmpy validates the FMU and simulates it (ME and CS) to finite
     results; with a native simulation, both results match it at the common
     output points within `tol` of each series' range (the variables both
@@ -968,10 +973,12 @@ def check_fmu(out, target, meta=None, points=None, native_xdot=None, native_at=N
     experiment's tolerance, against `causa simulate --tolerance 1e-10`,
     the FMU then at rtol 1e-10 too, in both interfaces); with a native reference, der(x) through fmpy's low-level API
     at the points (parameters set before initialization, then the states,
-    inputs and time) equals it within --rtol. With discrete variables the
-    FMU's values after the initialization (its discrete equations at the
-    start) are part of the point: `native_at(points)` evaluates the native
-    right-hand side at the points with them."""
+    inputs and time) equals it within --rtol, beyond the reference's
+    uncertainty as for the other right-hand side targets (`native_unc`).
+    With discrete variables the FMU's values after the initialization (its
+    discrete equations at the start) are part of the point:
+    `native_at(points, unc)` evaluates the native right-hand side at the
+    points with them (and its uncertainty there into the list `unc`)."""
     (fmu,) = out.glob("*.fmu")
     sim = None
     if native_sim is not None:
@@ -1127,10 +1134,11 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
             return True, d["why"] + note
         return True, d["why"] + note + "; no native reference point"
     if any(d.get("discretes") or []) and native_at is not None:
-        native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])])
+        native_unc = []
+        native_xdot = native_at([{**pt, **dv} for pt, dv in zip(points, d["discretes"])], native_unc)
         if native_xdot is None:
             return False, d["why"] + "; --eval-rhs failed at the points with the FMU's discretes"
-    err = worst_error(d["xdot"], native_xdot)
+    err = worst_error(d["xdot"], native_xdot, native_unc)
     return err <= RTOL[0], d["why"] + note + f"; der(x) at the points: max relative error {err:.2e}"
 
 
@@ -1817,8 +1825,9 @@ def main():
                     rec.update(check="unchecked", detail="no native simulation: " + skipped[-1]["why"][:150])
                 elif target in ("fmi2", "fmi3"):
                     ok, why = check_fmu(out, target, meta, pts if meta is not None else None, native_xdot,
-                                        lambda points: native_at(points, mdir / f"points-{target}.json"),
-                                        native_sim, args.sim_tol, tight)
+                                        lambda points, unc=None: native_at(points, mdir / f"points-{target}.json",
+                                                                           uncertainty=unc),
+                                        native_sim, args.sim_tol, tight, native_unc=native_unc)
                     native_why = skipped[-1]["why"] if native_sim is None and skipped else ""
                     if not ok and "ExitInitializationMode failed" in why and "initializ" in native_why:
                         # The FMU refuses to initialize where causa simulate

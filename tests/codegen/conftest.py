@@ -50,10 +50,11 @@ def pvtol(tmp_path_factory):
     return mods
 
 
-def native_rhs(tmp_root, fixture, points, model=None):
+def native_rhs(tmp_root, fixture, points, model=None, uncertainty=False):
     """der(x) at `points` ([{name: value, "time": t}]) evaluated natively by
     `causa codegen --eval-rhs` (the simulator's path, no template): the
-    reference for the generated code. Returns (state names, [xdot])."""
+    reference for the generated code. Returns (state names, [xdot]), and
+    with `uncertainty` its per-point absolute uncertainty too."""
     import json
 
     path = tmp_root / "points.json"
@@ -64,6 +65,8 @@ def native_rhs(tmp_root, fixture, points, model=None):
     r = causa(*args)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
+    if uncertainty:
+        return out["states"], out["xdot"], out["uncertainty"]
     return out["states"], out["xdot"]
 
 

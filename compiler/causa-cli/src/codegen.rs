@@ -37,9 +37,11 @@ pub struct CodegenArgs {
     /// (through the simulator, not a template) at the points of this JSON
     /// file, `[{"time": t, "<name>": value, ...}, ...]`, and print
     /// `{"states": [...], "xdot": [[...], ...], "uncertainty": [[...], ...]}`
-    /// (per point and state, the absolute uncertainty of a `der(x)` solved
-    /// from a residual form, 0 for an explicit ODE, null if unknown): the
-    /// reference the consumer tests compare generated code with.
+    /// (per point and state, the absolute uncertainty of a `der(x)`: solved
+    /// from a residual form, what its rounding and Newton left; of an
+    /// explicit ODE, twice the running error bound of its evaluation;
+    /// null if unknown): the reference the consumer tests compare
+    /// generated code with.
     #[arg(long, value_name = "POINTS.json", conflicts_with_all = ["target", "list"])]
     eval_rhs: Option<PathBuf>,
 

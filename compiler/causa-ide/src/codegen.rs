@@ -171,10 +171,14 @@ pub struct Point {
 pub struct NativeRhs {
     pub states: Vec<String>,
     pub xdot: Vec<Vec<f64>>,
-    /// Per point and state, the absolute uncertainty of `der(x)` from a
-    /// residual form's solution: what the rounding of the residual and the
-    /// Newton step left ([`solve_residual`]); 0 for an explicit ODE, whose
-    /// `der(x)` is one evaluation.
+    /// Per point and state, the absolute uncertainty of `der(x)`: from a
+    /// residual form's solution, what the rounding of the residual and the
+    /// Newton step left ([`solve_residual`]); for an explicit ODE, twice
+    /// the running error bound of its evaluation
+    /// ([`causa_sim::exec::rounding_bound`]): another evaluation of the
+    /// same expressions in another order (generated code) rounds as much,
+    /// so the two differ by up to both bounds (a der(x) that cancels to
+    /// zero at a steady state is rounding of the size of its terms).
     pub uncertainty: Vec<Vec<f64>>,
 }
 
@@ -362,7 +366,7 @@ pub fn native_rhs(
         }
     };
     let fail = |message: String| run_error(&m, message);
-    let mut backend = Interpreter::new(std::slice::from_ref(&program), functions)
+    let mut backend = Interpreter::new(std::slice::from_ref(&program), functions.clone())
         .map_err(|e| fail(e.to_string()))?;
     let mut out = NativeRhs {
         states: m.states.iter().map(|s| s.name.clone()).collect(),
@@ -399,6 +403,10 @@ pub fn native_rhs(
                     ..Inputs::default()
                 };
                 backend.eval(0, &inputs, &mut xdot);
+                let bound = causa_sim::exec::rounding_bound(&program, &functions, &inputs);
+                for (u, b) in uncertainty.iter_mut().zip(bound) {
+                    *u = 2.0 * b;
+                }
             }
             Some(nr) => {
                 let mut w: Vec<f64> = vec![0.0; m.states.len()];
