@@ -658,3 +658,23 @@ def test_model_without_states_compiles_at_o1_with_werror(tmp_path):
     for t, want in [(0.07, 1.2), (0.09, -0.24), (0.11, 1.488)]:
         i = min(range(len(res["time"])), key=lambda k: abs(res["time"][k] - t))
         assert abs(res["yd"][i] - want) <= 1e-12, (t, res["yd"][i], want)
+
+
+def test_discretes_take_their_initial_equations(tmp_path):
+    """InitialDiscrete (Modelica.Blocks.Math.SignalExtrema's pattern): the
+    initial equations `y_min = u`, `y_max = u` give the discretes their
+    values at the initialization (MLS 8.6; context `initial_discretes`),
+    they are no equations of the states' initialization (there is no free
+    state; M_init failed with 'the whole initialization system ... the
+    states do not determine it'). At t = 0 both are u(0) = 1, then the
+    running extrema of the sampled u, as `causa simulate` gives them."""
+    out = generate(tmp_path, "InitialDiscrete.mo", "embedded-c")
+    exe = compile_c(out, "InitialDiscrete", SIM_HARNESS, "sim")
+    c, events = c_simulate(exe, 0.01, 2.0, 0.05)
+    assert c["y_min"][0] == 1.0 and c["y_max"][0] == 1.0
+    ref = native_series("InitialDiscrete", ["x", "u", "y_min", "y_max"])
+    err, compared = deviation(c, ref, ["x", "u", "y_min", "y_max"])
+    assert compared == len(c["time"]) and events >= 19
+    # RK4 at h = 0.01 on der(x) = -x: ~1e-10; the extrema are the sampled u.
+    assert max(err.values()) <= 1e-8, err
+    assert min(c["y_min"]) < 0.5 and max(c["y_max"]) > 1.5
