@@ -6,23 +6,7 @@ use causa_sim::build::ProgramBuilder;
 use causa_sim::exec::{Backend, Inputs, Interpreter};
 use causa_sim::functions::{FunctionTable, NativeFn, Registry};
 use causa_sim::jit::Jit;
-
-/// xorshift64*, so the property tests need no dependency.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use common::Rng;
 
 fn hypot_fn() -> Registry {
     let mut r = Registry::new();

@@ -4,6 +4,23 @@
 use causa_ir::solve::{CmpOp, Model, Relation, UnaryOp};
 use causa_sim::build::{ModelBuilder, ProgramBuilder};
 
+/// xorshift64*, so the property tests need no dependency.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// `der(x) = -k x`, `x(0) = 1`; output `der(x)`.
 pub fn decay(k: f64) -> Model {
     let mut m = ModelBuilder::new("Decay");
