@@ -1230,42 +1230,30 @@ pub fn feature_uses(dae: &dae::Dae) -> Vec<FeatureUse> {
     if let Some(span) = delay {
         uses.push(one(Feature::Delay, span));
     }
-    // `initial()` in an equation or a `when` (condition or action): one
-    // use, at the first.
-    let mut initial = dae
-        .equations
-        .iter()
-        .chain(&dae.discrete_equations)
-        .chain(&dae.initial_equations)
-        .find(|e| calls(&e.lhs, "initial") || calls(&e.rhs, "initial"))
-        .map(|e| e.span);
-    for w in &dae.whens {
-        for b in &w.branches {
-            if initial.is_none() && branch_calls(b, "initial") {
-                initial = Some(b.span);
-            }
+    // `initial()` and `terminal()` in an equation or a `when` (condition
+    // or action): one use each, at the first.
+    let first_call = |name: &str| {
+        dae.equations
+            .iter()
+            .chain(&dae.discrete_equations)
+            .chain(&dae.initial_equations)
+            .find(|e| calls(&e.lhs, name) || calls(&e.rhs, name))
+            .map(|e| e.span)
+            .or_else(|| {
+                dae.whens
+                    .iter()
+                    .flat_map(|w| &w.branches)
+                    .find(|b| branch_calls(b, name))
+                    .map(|b| b.span)
+            })
+    };
+    for (feature, name) in [
+        (Feature::Initial, "initial"),
+        (Feature::Terminal, "terminal"),
+    ] {
+        if let Some(span) = first_call(name) {
+            uses.push(one(feature, span));
         }
-    }
-    if let Some(span) = initial {
-        uses.push(one(Feature::Initial, span));
-    }
-    // `terminal()` likewise.
-    let mut terminal = dae
-        .equations
-        .iter()
-        .chain(&dae.discrete_equations)
-        .chain(&dae.initial_equations)
-        .find(|e| calls(&e.lhs, "terminal") || calls(&e.rhs, "terminal"))
-        .map(|e| e.span);
-    for w in &dae.whens {
-        for b in &w.branches {
-            if terminal.is_none() && branch_calls(b, "terminal") {
-                terminal = Some(b.span);
-            }
-        }
-    }
-    if let Some(span) = terminal {
-        uses.push(one(Feature::Terminal, span));
     }
     // Table lookups anywhere in the equations, `when` clauses and event
     // relations: one use, at the first.
