@@ -907,27 +907,9 @@ impl System {
             return;
         };
         let mut out = vec![0.0; init.slots.len()];
-        // The algebraics the start point determines, as the initial
-        // equations read them (MLS 8.6: all equations hold at the
-        // initialization): a noise block's seeds are algebraics computed
-        // from parameters by functions, and their start values (0) gave
-        // every generator the state 0 (NormalNoiseProperties' `r_raw` 0.5,
-        // so `variance.mu = u` initialized to 3.0 where `u` is 3.59).
-        // Evaluated on a copy: the start values stay the initialization's
-        // guesses. Where that evaluation is not finite (the start point
-        // need not be consistent), the algebraics and derivatives as they
-        // start.
-        let (y0, xdot0) = (self.y.clone(), self.xdot.clone());
-        let nonfinite = self.first_nonfinite_algebraic.clone();
-        self.fill_derived_now(t, u);
+        // The algebraics and derivatives as they start (not evaluated: the
+        // start point need not be consistent yet).
         self.eval_held(K_INITD, t, u, &mut out);
-        self.y = y0;
-        self.xdot = xdot0;
-        self.first_nonfinite_algebraic = nonfinite;
-        self.derived_at = None;
-        if !out.iter().all(|v| v.is_finite()) {
-            self.eval_held(K_INITD, t, u, &mut out);
-        }
         for (&slot, v) in init.slots.iter().zip(out) {
             if let Some(d) = self.d.get_mut(slot as usize) {
                 *d = v;

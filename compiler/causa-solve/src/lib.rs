@@ -1344,9 +1344,28 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
             },
         );
         // Before the initialization system: the values from the start
-        // values of the states.
+        // values of the states, and every explicitly solved algebraic they
+        // read computed where it is read (MLS 8.6: all equations hold at
+        // the initialization; the algebraics hold only their start values
+        // yet). A noise block's seed is such an algebraic, computed from
+        // parameters by the inlined `initialState`: read at its start
+        // value 0, every generator was seeded with state 0
+        // (NormalNoiseProperties' `variance.mu = u` initialized to 3.0
+        // where `u` is 3.59).
+        let explicit_algebraics: HashMap<String, &Expr> = d
+            .blocks
+            .iter()
+            .filter_map(|b| match b {
+                dae::Block::Solved {
+                    unknown, solution, ..
+                } if matches!(names.access.get(unknown.as_str()), Some(Access::Y(_))) => {
+                    Some((unknown.clone(), solution))
+                }
+                _ => None,
+            })
+            .collect();
         let mut pre = Emitter::new("initial_discretes", order.len(), &names, Mode::Loads);
-        pre.inline_alg = Some(&discrete_dependent);
+        pre.inline_alg = Some(&explicit_algebraics);
         let mut slots = Vec::with_capacity(order.len());
         for &k in &order {
             let (name, e, span) = &initial_discretes[k];
