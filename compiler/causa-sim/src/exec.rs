@@ -405,6 +405,40 @@ pub fn rounding_bound(
     functions: &FunctionTable,
     inputs: &Inputs<'_>,
 ) -> Vec<f64> {
+    rounding_bound_with(program, functions, inputs, &InputBounds::default())
+}
+
+/// Bounds on the errors of a program's inputs, per slot (an empty slice,
+/// or an index past its end: exact), for [`rounding_bound_with`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct InputBounds<'a> {
+    pub x: &'a [f64],
+    pub xdot: &'a [f64],
+    pub y: &'a [f64],
+}
+
+impl InputBounds<'_> {
+    fn of(&self, slot: Slot, index: usize) -> f64 {
+        let b = match slot {
+            Slot::X => self.x,
+            Slot::Xdot => self.xdot,
+            Slot::Y => self.y,
+            _ => &[],
+        };
+        b.get(index).copied().unwrap_or(0.0)
+    }
+}
+
+/// [`rounding_bound`] for inputs that are themselves inexact: a load of
+/// `x`, `xdot` or `y` starts with its bound in `bounds` (an algebraic
+/// solved to a residual, a derivative computed by another program), and
+/// the bound carried to each output is first order in them.
+pub fn rounding_bound_with(
+    program: &Program,
+    functions: &FunctionTable,
+    inputs: &Inputs<'_>,
+    bounds: &InputBounds<'_>,
+) -> Vec<f64> {
     use causa_ir::solve::{BinaryOp, UnaryOp};
     const U: f64 = f64::EPSILON / 2.0;
     // An operand's bound times a partial derivative: none carried from an
@@ -424,7 +458,7 @@ pub fn rounding_bound(
                     Slot::Time => inputs.t,
                     _ => inputs.slot(*slot)[*index as usize],
                 },
-                0.0,
+                bounds.of(*slot, *index as usize),
             ),
             Op::Store { index, src } => {
                 out[*index as usize] = e[r(*src)];

@@ -111,6 +111,26 @@ impl RowMix {
         }))
     }
 
+    /// Bounds on the errors of `T f` from bounds `b` on those of `f`
+    /// (first order: `|T| b`).
+    pub fn apply_bound(&self, b: &[f64]) -> Vec<f64> {
+        let nx = self.nx;
+        let mut out = b.to_vec();
+        for (j, o) in out.iter_mut().enumerate().take(nx) {
+            *o = (0..nx)
+                .map(|c| self.minv[j * nx + c].abs() * b[self.pivots[c]])
+                .sum();
+        }
+        for (m, (i, comb)) in self.rest.iter().enumerate() {
+            out[nx + m] = b[*i]
+                + comb
+                    .iter()
+                    .map(|&(c, w)| w.abs() * b[self.pivots[c]])
+                    .sum::<f64>();
+        }
+        out
+    }
+
     /// `f ← T f`, with `buf` as scratch (same length as `f`).
     pub fn apply(&self, f: &mut [f64], buf: &mut Vec<f64>) {
         buf.clear();
@@ -134,7 +154,7 @@ impl RowMix {
 }
 
 /// The inverse of the `n × n` matrix `a` (destroyed), or `None` if singular.
-fn invert(a: &mut [f64], n: usize) -> Option<Vec<f64>> {
+pub(crate) fn invert(a: &mut [f64], n: usize) -> Option<Vec<f64>> {
     let mut inv = vec![0.0; n * n];
     for i in 0..n {
         inv[i * n + i] = 1.0;

@@ -293,6 +293,12 @@ pub struct Driver {
     schedule: Vec<(f64, Option<f64>, Option<usize>, u64)>,
     /// Sign of each zero crossing since the last event; 0 = masked.
     signs: Vec<f64>,
+    /// Per zero crossing, the error bound of its value at the last event
+    /// when the value was inside it ([`System::crossing_bounds`]), else 0:
+    /// such a crossing's sign there is the arithmetic's, not the model's,
+    /// and it crosses only when it passes the bound on the other side
+    /// ([`Driver::reset_signs`]).
+    bands: Vec<f64>,
     /// The sign a crossing at exactly zero counts as (its relation's value
     /// there, `Model::zero_crossing_sides`); 0: unknown, masked.
     zero_sides: Vec<f64>,
@@ -442,6 +448,7 @@ impl Driver {
                 .map(|e| (e.start, e.interval, e.indicator.map(|d| d as usize), 0))
                 .collect(),
             signs: vec![0.0; nz],
+            bands: vec![0.0; nz],
             zero_sides: (0..nz)
                 .map(|k| model.zero_crossing_sides.get(k).copied().unwrap_or(0.0))
                 .collect(),
@@ -717,10 +724,28 @@ impl Driver {
     /// 0` is false, the negative side), so leaving zero to the other side
     /// is an event (MLS 8.5: the relation changes); one whose side is
     /// unknown is masked until it leaves zero.
+    ///
+    /// A crossing whose value is within its error bound
+    /// ([`System::crossing_bounds`]: the rounding of its expression and of
+    /// the algebraics it reads) keeps the side its relation took at the
+    /// event, but crosses only where it passes that bound on the other
+    /// side: inside the bound the sign is rounding, and events on it
+    /// alternate without time passing (an ideal diode at `s = ±1.6e-14`
+    /// after a commutation, 200 events within 6e-16 s, where its current
+    /// rises from 0 in either mode's arithmetic). Once it leaves the bound
+    /// on its own side it crosses at zero again (`Driver::run`).
     fn reset_signs(&mut self, t: f64, u: &[f64]) {
         self.eval_z(t, u);
         for ((s, &z), &side) in self.signs.iter_mut().zip(&self.z).zip(&self.zero_sides) {
             *s = if z == 0.0 { side } else { sgn(z) };
+        }
+        self.bands.iter_mut().for_each(|b| *b = 0.0);
+        let bounds = self.sys.borrow_mut().crossing_bounds(t, u);
+        for (k, (&z, &b)) in self.z.iter().zip(&bounds).enumerate() {
+            // No finite bound (a singular Jacobian): the sign as computed.
+            if b.is_finite() && b > 0.0 && z.abs() <= b {
+                self.bands[k] = b;
+            }
         }
     }
 
@@ -934,7 +959,15 @@ impl Driver {
     /// Locate the earliest zero crossing in the last step: `(t_event, index)`.
     fn locate(&mut self, stepper: &dyn Stepper, t0: f64, t1: f64) -> Result<Option<f64>, SimError> {
         let crossed: Vec<usize> = (0..self.signs.len())
-            .filter(|&k| self.signs[k] != 0.0 && sgn(self.z[k]) != self.signs[k])
+            .filter(|&k| {
+                let s = self.signs[k];
+                s != 0.0
+                    && if self.bands[k] > 0.0 {
+                        self.z[k] * s < -self.bands[k]
+                    } else {
+                        sgn(self.z[k]) != s
+                    }
+            })
             .collect();
         if crossed.is_empty() {
             return Ok(None);
@@ -950,17 +983,20 @@ impl Driver {
         let res = 0.5 * f64::EPSILON * t0.abs().max(t1.abs());
         for k in crossed {
             let s0 = self.signs[k];
+            // A crossing inside its error bound after the last event
+            // crosses where it passes the bound (`Driver::reset_signs`).
+            let band = self.bands[k];
             // At its zero the relation has its new value when the zero's
             // side is the new one (`time >= 0.5` at `time = 0.5`), its old
             // one otherwise (`time > 0.5` is still false there; MLS 8.5:
             // the event's relations take their new values, so the event
             // is at the first time where the relation has changed).
-            let zero_is_new = self.zero_sides[k] * s0 < 0.0;
+            let zero_is_new = band == 0.0 && self.zero_sides[k] * s0 < 0.0;
             let changed = |g: f64| g < 0.0 || (g == 0.0 && zero_is_new);
             let mut g = |t: f64| -> Result<f64, SimError> {
                 stepper.interpolate(t, &mut buf)?;
                 self.sys.borrow_mut().zero_crossings(t, &buf, &mut zbuf);
-                Ok(zbuf[k] * s0)
+                Ok(zbuf[k] * s0 + band)
             };
             // Illinois: `a` keeps the old value of the relation (g > 0, or
             // its zero on the old side), `b` the new.
@@ -1290,6 +1326,13 @@ impl Driver {
             for (s, &z) in self.signs.iter_mut().zip(&self.z) {
                 if *s == 0.0 && z != 0.0 {
                     *s = sgn(z);
+                }
+            }
+            // A crossing that has left its error bound on its own side
+            // crosses at zero again.
+            for ((b, &s), &z) in self.bands.iter_mut().zip(&self.signs).zip(&self.z) {
+                if *b > 0.0 && z * s > *b {
+                    *b = 0.0;
                 }
             }
             if let Some((te, _)) = time_event

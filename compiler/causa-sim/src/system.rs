@@ -121,6 +121,7 @@ pub struct System {
     delays: Option<(std::sync::Arc<crate::delay::DelayHistory>, usize)>,
     alg_program: Program,
     update_program: Program,
+    zc_program: Program,
     /// The whole initialization system's program, compiled on first use
     /// (only when the initialization over the free states fails), and the
     /// backend kind and deadline to compile it with.
@@ -339,6 +340,7 @@ impl System {
             delays,
             alg_program,
             update_program: model.update.clone(),
+            zc_program: model.zero_crossings.clone(),
             whole_program: program_or_empty(
                 model.initial.as_ref().and_then(|i| i.whole.as_ref()),
                 "initial_whole",
@@ -884,6 +886,147 @@ impl System {
 
     pub fn zero_crossings(&mut self, t: f64, u: &[f64], out: &mut [f64]) {
         self.eval_with_derived(K_ZC, t, u, out);
+    }
+
+    /// A bound on the error of each zero crossing's value at `(t, u)`,
+    /// with the relations as they are held: what its computed value may
+    /// differ from the exact value of its expression at the states `x`
+    /// by. The states are taken as exact; the derivatives and algebraics
+    /// the crossing reads carry the bounds of their own computation: a
+    /// running error bound of each program ([`crate::exec::rounding_bound`]),
+    /// and for the residual form's algebraic unknowns, solved by Newton's
+    /// method, `|J⁻¹| (|g| + e_g)` with `g` the algebraic rows' residual
+    /// left at `u`, `e_g` its rounding bound and `J = ∂g/∂y` (first order:
+    /// `y - y* ≈ -J⁻¹ (g(y) - g(y*))`). A crossing whose value is inside
+    /// its bound has no sign the arithmetic determines (an ideal diode's
+    /// `s` at 1.6e-14 where its current is a difference of 100 A ones).
+    /// Diagnostics and events only: allocates; a singular `J` gives
+    /// infinite bounds.
+    pub fn crossing_bounds(&mut self, t: f64, u: &[f64]) -> Vec<f64> {
+        use crate::exec::{InputBounds, rounding_bound, rounding_bound_with};
+        if self.nz == 0 {
+            return Vec::new();
+        }
+        self.fill_derived(t, u);
+        let nx = self.nx;
+        // The residual form's values and Jacobian first (they evaluate).
+        let dae = if self.form == Form::Dae {
+            let n = self.nr;
+            let total = nx + n;
+            let mut fu = vec![0.0; total];
+            self.rhs(t, u, &mut fu);
+            // J = ∂f/∂y by columns: the algebraic rows (J_yy) and the
+            // differential rows (J_xy, how xdot moves with y).
+            let mut jac = vec![0.0; n * n];
+            let mut jxy = vec![0.0; nx * n];
+            let mut e = vec![0.0; total];
+            let mut col = vec![0.0; total];
+            for k in 0..n {
+                e.iter_mut().for_each(|v| *v = 0.0);
+                e[nx + k] = 1.0;
+                self.jvp(t, u, &e, &mut col);
+                for i in 0..n {
+                    jac[i * n + k] = col[nx + i];
+                }
+                for i in 0..nx {
+                    jxy[i * n + k] = col[i];
+                }
+            }
+            Some((fu, jac, jxy))
+        } else {
+            None
+        };
+        let f = &self.trace_functions;
+        let (xdot_b, y_b) = match dae {
+            None => {
+                let inputs = Inputs {
+                    held: &self.held,
+                    t,
+                    x: u,
+                    p: &self.p,
+                    d: &self.d,
+                    ..Inputs::default()
+                };
+                let xdot_b = rounding_bound(&self.main_program, f, &inputs);
+                let inputs = Inputs {
+                    xdot: &self.xdot,
+                    ..inputs
+                };
+                let bounds = InputBounds {
+                    xdot: &xdot_b,
+                    ..InputBounds::default()
+                };
+                let y_b = rounding_bound_with(&self.alg_program, f, &inputs, &bounds);
+                (xdot_b, y_b)
+            }
+            Some((fu, mut jac, jxy)) => {
+                let n = self.nr;
+                let inputs = Inputs {
+                    held: &self.held,
+                    t,
+                    x: &u[..nx],
+                    xdot: &self.zeros[..nx],
+                    y: &u[nx..],
+                    p: &self.p,
+                    d: &self.d,
+                    ..Inputs::default()
+                };
+                let raw = rounding_bound(&self.main_program, f, &inputs);
+                let rows = match &self.mix {
+                    Some(mix) => mix.apply_bound(&raw),
+                    None => raw,
+                };
+                let r: Vec<f64> = (0..n).map(|i| fu[nx + i].abs() + rows[nx + i]).collect();
+                let yr_b: Vec<f64> = match crate::rowmix::invert(&mut jac, n) {
+                    Some(inv) => (0..n)
+                        .map(|i| (0..n).map(|k| inv[i * n + k].abs() * r[k]).sum())
+                        .collect(),
+                    None => vec![f64::INFINITY; n],
+                };
+                let xdot_b: Vec<f64> = (0..nx)
+                    .map(|i| {
+                        rows[i]
+                            + (0..n)
+                                .map(|k| {
+                                    let a = jxy[i * n + k].abs();
+                                    if a == 0.0 { 0.0 } else { a * yr_b[k] }
+                                })
+                                .sum::<f64>()
+                    })
+                    .collect();
+                let y_b = if self.mixed {
+                    let inputs = Inputs {
+                        xdot: &self.xdot,
+                        ..inputs
+                    };
+                    let bounds = InputBounds {
+                        xdot: &xdot_b,
+                        y: &yr_b,
+                        ..InputBounds::default()
+                    };
+                    rounding_bound_with(&self.alg_program, f, &inputs, &bounds)
+                } else {
+                    yr_b
+                };
+                (xdot_b, y_b)
+            }
+        };
+        let inputs = Inputs {
+            held: &self.held,
+            t,
+            x: &u[..nx],
+            xdot: &self.xdot,
+            y: &self.y,
+            p: &self.p,
+            d: &self.d,
+            ..Inputs::default()
+        };
+        let bounds = InputBounds {
+            xdot: &xdot_b,
+            y: &y_b,
+            ..InputBounds::default()
+        };
+        rounding_bound_with(&self.zc_program, f, &inputs, &bounds)
     }
 
     /// The run-time checks at `(t, u)`: nonzero while each holds
