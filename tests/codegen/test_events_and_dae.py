@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from conftest import FIXTURES, causa, generate, load
+from conftest import FIXTURES, causa, generate, load, native_rhs
 
 
 def test_casadi_bouncing_ball_events(tmp_path):
@@ -118,6 +118,26 @@ def test_casadi_loop_converges_at_the_rounding_of_off_state_rows(tmp_path):
             X = ca.MX.sym("X")
             dfdx = ca.Function("d", [X], [ca.jacobian(mod.f(X, [], p), X)])
             assert abs(float(dfdx(x)) - (-0.1 - 1e-10 * (-dgdx / dgdv))) <= 1e-6, (target, x)
+
+
+def test_casadi_loop_steps_are_solved_with_pivoting(tmp_path):
+    """OffStateTriac (MSL IdealTriacCircuit's loop: two ideal thyristors
+    off, 1e-5 S rows beside 1 and 100 ohm ones): each Newton step of the
+    loop is solved by LU with partial pivoting, as causa-sim's. With
+    CasADi's default QR the thyristors' s were 1e-13 off and der(vC) at
+    t = 0, exactly a balance of 1e-5 A currents, was 1.1e-15 against the
+    native 0 +- 8.3e-19 (the breadth's casadi fail on IdealTriacCircuit,
+    SinglePhaseTwoLevel_R and Utilities.Transistor)."""
+    points = [{"time": 0.0, "vC": 0.0}, {"time": 0.0, "vC": 0.3}, {"time": 0.1, "vC": -0.2}]
+    _, ref, unc = native_rhs(tmp_path, "OffStateTriac.mo", points, uncertainty=True)
+    for target in ["casadi-mx", "casadi-sx"]:
+        mod = load(generate(tmp_path / target, "OffStateTriac.mo", target) / "OffStateTriac.py",
+                   "OST_" + target.replace("-", "_"))
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        d = [mod.DISCRETE_START[n] for n in mod.DISCRETES]
+        for pt, r, u in zip(points, ref, unc):
+            got = float(mod.f([pt["vC"]], [], p, pt["time"], d))
+            assert abs(got - r[0]) <= u[0] + 4 * 2.2e-16 * abs(r[0]), (target, pt, got, r[0], u[0])
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):
