@@ -725,7 +725,9 @@ impl Driver {
     /// is an event (MLS 8.5: the relation changes); one whose side is
     /// unknown is masked until it leaves zero.
     ///
-    /// A crossing whose value is within its error bound
+    /// A crossing the event changed (the one that caused it, one whose
+    /// relation changed in the event iteration, or any at the initial
+    /// event) whose value is within its error bound
     /// ([`System::crossing_bounds`]: the rounding of its expression and of
     /// the algebraics it reads) keeps the side its relation took at the
     /// event, but crosses only where it passes that bound on the other
@@ -733,15 +735,27 @@ impl Driver {
     /// alternate without time passing (an ideal diode at `s = ±1.6e-14`
     /// after a commutation, 200 events within 6e-16 s, where its current
     /// rises from 0 in either mode's arithmetic). Once it leaves the bound
-    /// on its own side it crosses at zero again (`Driver::run`).
-    fn reset_signs(&mut self, t: f64, u: &[f64]) {
+    /// on its own side it crosses at zero again (`Driver::run`). A
+    /// crossing the event left alone is located at its zero as before,
+    /// however near it is (a second rotational clock's tick 3 ulps after
+    /// the first's: delayed to its bound, it moved the ticks of
+    /// LogicalSample and one of them past a coinciding time event).
+    fn reset_signs(&mut self, t: f64, u: &[f64], source: Option<usize>) {
+        let before = self.signs.clone();
         self.eval_z(t, u);
         for ((s, &z), &side) in self.signs.iter_mut().zip(&self.z).zip(&self.zero_sides) {
             *s = if z == 0.0 { side } else { sgn(z) };
         }
         self.bands.iter_mut().for_each(|b| *b = 0.0);
+        let changed: Vec<usize> = (0..self.z.len())
+            .filter(|&k| before[k] == 0.0 || before[k] != self.signs[k] || source == Some(k))
+            .collect();
+        if changed.is_empty() {
+            return;
+        }
         let bounds = self.sys.borrow_mut().crossing_bounds(t, u);
-        for (k, (&z, &b)) in self.z.iter().zip(&bounds).enumerate() {
+        for k in changed {
+            let (z, b) = (self.z[k], bounds[k]);
             // No finite bound (a singular Jacobian): the sign as computed.
             if b.is_finite() && b > 0.0 && z.abs() <= b {
                 self.bands[k] = b;
@@ -898,7 +912,7 @@ impl Driver {
         self.sys.borrow_mut().record_delays(t0, u);
         let failing = self.failing_checks(t0, u, false);
         self.act_on_checks(t0, &failing)?;
-        self.reset_signs(t0, u);
+        self.reset_signs(t0, u, None);
         let (v, n_head) = self.pole_values(t0, u);
         self.poles_prev = v.get(n_head..).map(<[f64]>::to_vec).unwrap_or_default();
         Ok(())
@@ -1142,7 +1156,7 @@ impl Driver {
             .at_time(te));
         }
         stepper.restart(te, &u)?;
-        self.reset_signs(te, &u);
+        self.reset_signs(te, &u, source);
         let (v, n_head) = self.pole_values(te, &u);
         self.poles_prev = v.get(n_head..).map(<[f64]>::to_vec).unwrap_or_default();
         self.probe_after = self.crossing_in_progress(te, &u).then_some(te);
