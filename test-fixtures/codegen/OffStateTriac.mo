@@ -1,10 +1,10 @@
 // An ideal triac, as the MSL's (Analog.Examples.IdealTriacCircuit): two
 // antiparallel ideal thyristors, both off, with an R-C snubber, behind a
 // resistor from a sine source. Its algebraic loop has rows of the
-// 1e-5 S off-state conductance beside rows of 1 and 100 ohm: solved by a
-// QR factorization without pivoting (CasADi's rootfinder's default) the
-// thyristors' s came out 1e-13 off, and der(vC), exactly a balance of
-// 1e-5 A currents, -1.45e-16 where every other evaluation gives 0 to 1e-20.
+// 1e-5 S off-state conductance beside rows of 1 and 100 ohm: CasADi's
+// Newton, which stops before taking a step below its step test, left the
+// thyristors' s 1e-13 off, and der(vC), exactly a balance of 1e-5 A
+// currents, -1.45e-16 where every other evaluation gives 0 to 1e-20.
 model OffStateTriac
   parameter Real R = 20;
   parameter Real Ron = 1e-5;

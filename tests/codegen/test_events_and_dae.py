@@ -120,14 +120,14 @@ def test_casadi_loop_converges_at_the_rounding_of_off_state_rows(tmp_path):
             assert abs(float(dfdx(x)) - (-0.1 - 1e-10 * (-dgdx / dgdv))) <= 1e-6, (target, x)
 
 
-def test_casadi_loop_steps_are_solved_with_pivoting(tmp_path):
+def test_casadi_loop_takes_the_step_its_rootfinder_leaves(tmp_path):
     """OffStateTriac (MSL IdealTriacCircuit's loop: two ideal thyristors
-    off, 1e-5 S rows beside 1 and 100 ohm ones): each Newton step of the
-    loop is solved by LU with partial pivoting, as causa-sim's. With
-    CasADi's default QR the thyristors' s were 1e-13 off and der(vC) at
-    t = 0, exactly a balance of 1e-5 A currents, was 1.1e-15 against the
-    native 0 +- 8.3e-19 (the breadth's casadi fail on IdealTriacCircuit,
-    SinglePhaseTwoLevel_R and Utilities.Transistor)."""
+    off, 1e-5 S rows beside 1 and 100 ohm ones): CasADi's Newton stops,
+    without taking it, at a step of at most abstolStep, which left the
+    thyristors' s 1e-13 off and der(vC) at t = 0, exactly a balance of
+    1e-5 A currents, 1.1e-15 against the native 0 +- 8.3e-19 (the
+    breadth's casadi fail on IdealTriacCircuit, SinglePhaseTwoLevel_R and
+    Utilities.Transistor). The loop solver takes that last step."""
     points = [{"time": 0.0, "vC": 0.0}, {"time": 0.0, "vC": 0.3}, {"time": 0.1, "vC": -0.2}]
     _, ref, unc = native_rhs(tmp_path, "OffStateTriac.mo", points, uncertainty=True)
     for target in ["casadi-mx", "casadi-sx"]:
