@@ -678,3 +678,46 @@ def test_discretes_take_their_initial_equations(tmp_path):
     # RK4 at h = 0.01 on der(x) = -x: ~1e-10; the extrema are the sampled u.
     assert max(err.values()) <= 1e-8, err
     assert min(c["y_min"]) < 0.5 and max(c["y_max"]) > 1.5
+
+
+# A linear loop whose small coefficient c multiplies y2 beside terms of
+# 1e4 (a capacitance's current beside a supply's, MSL DifferenceAmplifier's
+# loop of currents and voltage derivatives): y2 = x / c, der(x) = -x.
+CANCELLING_LOOP = """model CancellingLoop
+  parameter Real c = 1e-9;
+  Real x(start = 1, fixed = true);
+  Real y1(start = 0);
+  Real y2(start = 0);
+equation
+  y1 + c * y2 = 1e4 * (1 + x);
+  y1 - c * y2 = 1e4 * (1 + x) - 2 * x;
+  der(x) = -c * y2;
+end CancellingLoop;
+"""
+
+
+def test_loop_jacobian_is_exact_where_differences_cancel(tmp_path):
+    """The C loop's Newton takes its Jacobian from the block's tangents
+    (context 1.12, as the js target): from y2 = 0 the difference step of
+    1e-7 changes c y2 by 1e-16, below the rounding of the residuals' 1e4,
+    so the difference Jacobian's y2 column is 0 and singular (before:
+    M_rhs returned 1, "an algebraic loop did not converge"; fmpy's CVode on
+    the FMUs of MSL DifferenceAmplifier stopped at the first trial point
+    that moved the loop's warm start far from its solution). The reference
+    is the closed form der(x) = -x: `--eval-rhs` differentiates the
+    residual form by differences too and finds it singular here."""
+    src = tmp_path / "CancellingLoop.mo"
+    src.write_text(CANCELLING_LOOP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "CancellingLoop", RHS_HARNESS, "rhs")
+    xs = [1.0, 0.3, -2.5, 7.0]
+    text = "".join(f"0 {x!r} 1e-9\n" for x in xs)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.strip().splitlines()]
+    assert [row[0] for row in rows] == ["0"] * len(xs), r.stdout
+    for row, x in zip(rows, xs):
+        # -x up to the rounding of the 1e4 (1 + x) terms that 2 x is the
+        # difference of (ulp(8e4) = 1.5e-11).
+        assert float(row[1]) == pytest.approx(-x, abs=3e-11), (row, x)

@@ -176,7 +176,7 @@ pub struct BlockInfo {
     /// orders of `torn` and `residual_equations`, none for a zero tangent;
     /// the whole field none where an equation of the block has no
     /// derivative here (a compiled function, a table lookup). The `js`
-    /// target's Newton takes its Jacobian from them (exact where finite
+    /// target's and the C core's Newton take their Jacobian from them (exact where finite
     /// differences lose the columns to cancellation).
     pub tangents: Option<BlockTangents>,
 }
