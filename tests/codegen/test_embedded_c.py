@@ -721,3 +721,45 @@ def test_loop_jacobian_is_exact_where_differences_cancel(tmp_path):
         # -x up to the rounding of the 1e4 (1 + x) terms that 2 x is the
         # difference of (ulp(8e4) = 1.5e-11).
         assert float(row[1]) == pytest.approx(-x, abs=3e-11), (row, x)
+
+
+# A loop of a current i near 6e4 and a voltage v near 1, whose second
+# equation is in units of 1e-6 (a conductance's current).
+SCALED_LOOP = """model ScaledLoop
+  Real x(start = 0, fixed = true);
+  Real i(start = 6e4);
+  Real v(start = 0);
+equation
+  (i / 6e4)^3 + 1e-8 * v^3 = (1 + 0.1 * x)^3;
+  1e-6 * (v^3 + v) = 1e-6 * (2 + x) + 1e-20 * i^2;
+  der(x) = 1 - v;
+end ScaledLoop;
+"""
+
+
+def test_loop_converges_for_each_unknown_at_its_own_scale(tmp_path):
+    """The C loop's Newton stops when a step moves every unknown by at most
+    1e-12 of its own scale (max(|v|, nominal)), as `--eval-rhs` does:
+    the residual test alone, 1e-10 (1 + |(i, v)|) = 6e-6 beside i = 6e4,
+    accepted the 1e-6-scaled residual of v after the first step (before:
+    der(x) = 1.8e-5 at x = 0 where it is -9.0e-6, -0.190 at x = 0.5 where
+    it is -0.115; MSL IMC_DCBraking's loop of currents of 6e4 A). The
+    reference is the loop solved to 40 digits (v^3 + v = 2 + x + 1e-14
+    i^2, (i / 6e4)^3 = (1 + 0.1 x)^3 - 1e-8 v^3)."""
+    src = tmp_path / "ScaledLoop.mo"
+    src.write_text(SCALED_LOOP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "ScaledLoop", RHS_HARNESS, "rhs")
+    reference = {0.0: -8.999939190637057e-06, 0.5: -0.11475550435420716, -1.0: 0.31766002963871354,
+                 2.0: -0.3788044336650043}
+    text = "".join(f"0 {x!r}\n" for x in reference)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.strip().splitlines()]
+    assert [row[0] for row in rows] == ["0"] * len(reference), r.stdout
+    for row, want in zip(rows, reference.values()):
+        # v is near 1: a few 1e-11 of it (the step test's 1e-12 of each
+        # unknown, after a line search that halves steps at the rounding
+        # of the larger residual).
+        assert abs(float(row[1]) - want) <= 1e-10, (row, want)
