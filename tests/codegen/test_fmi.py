@@ -645,3 +645,29 @@ def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_pat
     m0 = 3e5 * 0.1 / (287 * 300)
     assert abs(res["m"][0] - m0) <= 1e-12 * m0 and abs(res["U"][0] - m0 * 718 * 300) <= 1e-9 * m0 * 718 * 300
     assert abs(res["p"][0] - 3e5) <= 1e-6 and abs(res["T"][0] - 300) <= 1e-9
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_an_unsolvable_point_in_continuous_time_is_discarded(tmp_path, target):
+    """Where an algebraic loop has no solution at the point the importer
+    set (AlgebraicLoop's y + y^3 = x at x = NaN) in Continuous-Time Mode, the
+    derivatives and the Real getters (and the event indicators) return Discard
+    (FMI 2.0.4 2.1.3, FMI 3.0 2.2.3: a trial point that a smaller step may
+    avoid; before: Error, after which the instance may not be used), and
+    the instance evaluates the next point: der(x) = -y at x = 2 (y = 1)."""
+    from fmpy.fmi1 import FMICallException
+
+    path = str(generate(tmp_path, "AlgebraicLoop.mo", target) / "AlgebraicLoop.fmu")
+    me, md, vr = _me_instance(path, target)
+    get_real = me.getReal if target == "fmi2" else me.getFloat64
+    get_der = me.getDerivatives if target == "fmi2" else me.getContinuousStateDerivatives
+    me.setContinuousStates((ctypes.c_double * 1)(float("nan")), 1)
+    calls = [lambda: get_der((ctypes.c_double * 1)(), 1), lambda: get_real([vr["der(x)"]])]
+    for call in calls:
+        with pytest.raises(FMICallException) as e:
+            call()
+        assert e.value.status == 2, e.value
+    me.setContinuousStates((ctypes.c_double * 1)(2.0), 1)
+    assert get_real([vr["der(x)"], vr["y"]]) == pytest.approx([-1.0, 1.0], rel=1e-12)
+    me.terminate()
+    me.freeInstance()
