@@ -678,3 +678,88 @@ def test_discretes_take_their_initial_equations(tmp_path):
     # RK4 at h = 0.01 on der(x) = -x: ~1e-10; the extrema are the sampled u.
     assert max(err.values()) <= 1e-8, err
     assert min(c["y_min"]) < 0.5 and max(c["y_max"]) > 1.5
+
+
+# A linear loop whose small coefficient c multiplies y2 beside terms of
+# 1e4 (a capacitance's current beside a supply's, MSL DifferenceAmplifier's
+# loop of currents and voltage derivatives): y2 = x / c, der(x) = -x.
+CANCELLING_LOOP = """model CancellingLoop
+  parameter Real c = 1e-9;
+  Real x(start = 1, fixed = true);
+  Real y1(start = 0);
+  Real y2(start = 0);
+equation
+  y1 + c * y2 = 1e4 * (1 + x);
+  y1 - c * y2 = 1e4 * (1 + x) - 2 * x;
+  der(x) = -c * y2;
+end CancellingLoop;
+"""
+
+
+def test_loop_jacobian_is_exact_where_differences_cancel(tmp_path):
+    """The C loop's Newton takes its Jacobian from the block's tangents
+    (context 1.12, as the js target): from y2 = 0 the difference step of
+    1e-7 changes c y2 by 1e-16, below the rounding of the residuals' 1e4,
+    so the difference Jacobian's y2 column is 0 and singular (before:
+    M_rhs returned 1, "an algebraic loop did not converge"; fmpy's CVode on
+    the FMUs of MSL DifferenceAmplifier stopped at the first trial point
+    that moved the loop's warm start far from its solution). The reference
+    is the closed form der(x) = -x: `--eval-rhs` differentiates the
+    residual form by differences too and finds it singular here."""
+    src = tmp_path / "CancellingLoop.mo"
+    src.write_text(CANCELLING_LOOP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "CancellingLoop", RHS_HARNESS, "rhs")
+    xs = [1.0, 0.3, -2.5, 7.0]
+    text = "".join(f"0 {x!r} 1e-9\n" for x in xs)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.strip().splitlines()]
+    assert [row[0] for row in rows] == ["0"] * len(xs), r.stdout
+    for row, x in zip(rows, xs):
+        # -x up to the rounding of the 1e4 (1 + x) terms that 2 x is the
+        # difference of (ulp(8e4) = 1.5e-11).
+        assert float(row[1]) == pytest.approx(-x, abs=3e-11), (row, x)
+
+
+# A loop of a current i near 6e4 and a voltage v near 1, whose second
+# equation is in units of 1e-6 (a conductance's current).
+SCALED_LOOP = """model ScaledLoop
+  Real x(start = 0, fixed = true);
+  Real i(start = 6e4);
+  Real v(start = 0);
+equation
+  (i / 6e4)^3 + 1e-8 * v^3 = (1 + 0.1 * x)^3;
+  1e-6 * (v^3 + v) = 1e-6 * (2 + x) + 1e-20 * i^2;
+  der(x) = 1 - v;
+end ScaledLoop;
+"""
+
+
+def test_loop_converges_for_each_unknown_at_its_own_scale(tmp_path):
+    """The C loop's Newton stops when a step moves every unknown by at most
+    1e-12 of its own scale (max(|v|, nominal)), as `--eval-rhs` does:
+    the residual test alone, 1e-10 (1 + |(i, v)|) = 6e-6 beside i = 6e4,
+    accepted the 1e-6-scaled residual of v after the first step (before:
+    der(x) = 1.8e-5 at x = 0 where it is -9.0e-6, -0.190 at x = 0.5 where
+    it is -0.115; MSL IMC_DCBraking's loop of currents of 6e4 A). The
+    reference is the loop solved to 40 digits (v^3 + v = 2 + x + 1e-14
+    i^2, (i / 6e4)^3 = (1 + 0.1 x)^3 - 1e-8 v^3)."""
+    src = tmp_path / "ScaledLoop.mo"
+    src.write_text(SCALED_LOOP)
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "ScaledLoop", RHS_HARNESS, "rhs")
+    reference = {0.0: -8.999939190637057e-06, 0.5: -0.11475550435420716, -1.0: 0.31766002963871354,
+                 2.0: -0.3788044336650043}
+    text = "".join(f"0 {x!r}\n" for x in reference)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.strip().splitlines()]
+    assert [row[0] for row in rows] == ["0"] * len(reference), r.stdout
+    for row, want in zip(rows, reference.values()):
+        # v is near 1: a few 1e-11 of it (the step test's 1e-12 of each
+        # unknown, after a line search that halves steps at the rounding
+        # of the larger residual).
+        assert abs(float(row[1]) - want) <= 1e-10, (row, want)
