@@ -92,3 +92,44 @@ def test_round_trip_resimulates_to_the_same_result(tmp_path, path):
     print(f"{path.stem}: {len(common)} variables, max difference {worst:.2e} of each range")
     tol = float(s.get("tolerance", "1e-6"))
     assert worst <= max(100 * tol, 1e-9)
+
+
+ROUNDTRIP = ROOT / "test-fixtures" / "roundtrip"
+
+
+@pytest.mark.parametrize("target", ["base-modelica", "dae-modelica"])
+@pytest.mark.parametrize("path", sorted(ROUNDTRIP.glob("*.mo")), ids=lambda p: p.stem)
+def test_dummy_derivative_round_trip_is_the_same_system(tmp_path, path, target):
+    """A model whose index reduction introduces a dummy derivative (issue 7,
+    session 19): both Modelica targets print it as the variable 'der(x)',
+    and re-analysing the printed text must give the system the original
+    integrates: the same tearing (a dummy derivative stays a tearing
+    variable) and the same local error test (a dummy derivative is left
+    out of it), hence the same steps and, to rounding, the same result.
+    Before, 'der(x)' was an ordinary algebraic there: StarInductors' currents
+    differed by 6e-6 of their range and its star point voltage (zero but
+    for rounding) by all of it; MSL's SMEE_Generator's zero-sequence voltage
+    was 0.45 V instead of 1e-18 V, DifferenceAmplifier's re-simulation
+    failed."""
+    s = settings(path)
+    r, original = simulate(path, [], s)
+    assert original is not None, r.stderr
+    out = tmp_path / target
+    g = causa("codegen", str(path), "--target", target, "-o", str(out))
+    assert g.returncode == 0, g.stderr
+    (printed,) = out.glob("*.mo")
+    text = printed.read_text()
+    # The dummy derivative is printed as a variable of its own.
+    assert re.search(r"^\s*Real 'der\(", text, re.M), text
+    r2, again = simulate(printed, [], s)
+    assert again is not None, r2.stderr + text
+    a, b = columns(original), columns(again)
+    assert a["time"] == pytest.approx(b["time"], rel=1e-12, abs=1e-12)
+    common = [n for n in a if n != "time" and n in b]
+    assert len(common) == len(a) - 1, (list(a), list(b))
+    worst = 0.0
+    for n in common:
+        scale = max(max(abs(v) for v in a[n]), 1e-12)
+        worst = max(worst, max(abs(x - y) for x, y in zip(a[n], b[n])) / scale)
+    print(f"{path.stem} via {target}: {len(common)} variables, max difference {worst:.2e} of each range")
+    assert worst <= 1e-12

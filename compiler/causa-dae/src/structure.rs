@@ -400,7 +400,8 @@ fn incidence(e: &dae::Equation, lookup: &dyn Fn(&str) -> Option<usize>) -> Vec<u
 /// explicitly is assigned to it; when none is left, the unknown occurring in
 /// most of the remaining equations becomes a tearing variable. State
 /// derivatives always stay tearing variables (the residual form reads them
-/// from `xdot`). An equation only gives an unknown whose coefficient is a
+/// from `xdot`), and so do dummy derivatives ([`dae::is_derivative_name`],
+/// also when read back from Causa's Base Modelica text). An equation only gives an unknown whose coefficient is a
 /// nonzero expression of parameters and constants, so computing it cannot
 /// divide by a value that is zero at some point (a start value of 0): the
 /// torn order is as well-defined as the loop.
@@ -462,7 +463,8 @@ fn tear(d: &dae::Dae, eqs: &[usize], unknowns: &[String]) -> Vec<dae::Torn> {
     // 0: unknown, 1: tearing variable, 2: computed.
     let mut state = vec![0u8; n];
     for (k, u) in unknowns.iter().enumerate() {
-        if u.starts_with("der(") || d.try_variable(u).is_none_or(|v| v.role != Role::Algebraic) {
+        if dae::is_derivative_name(u) || d.try_variable(u).is_none_or(|v| v.role != Role::Algebraic)
+        {
             state[k] = 1;
         }
     }

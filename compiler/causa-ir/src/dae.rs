@@ -164,6 +164,21 @@ impl Variable {
     }
 }
 
+/// Whether a variable's name marks a time derivative among the unknowns:
+/// a dummy derivative of index reduction, which the DAE names `der(x)`
+/// (`der(der(x))` at order 2), or that name read back from the Base
+/// Modelica text Causa emits (the `base-modelica` and `dae-modelica`
+/// targets), where every name is a quoted identifier and the dummy
+/// derivative is the variable `'der(x)'` (MLS 2.3.1: the quotes are part
+/// of the identifier). The tearing keeps such an unknown a tearing
+/// variable and the integrator leaves it out of its local error test;
+/// both must treat the emitted model as they treat the original, or its
+/// re-analysis integrates another system (issue #7: SMEE_Generator's
+/// zero-sequence voltage 0.45 V instead of 1e-18 V).
+pub fn is_derivative_name(name: &str) -> bool {
+    name.starts_with("der(") || name.starts_with("'der(") && name.ends_with(")'")
+}
+
 /// `name = sign * target`, removed from the unknowns.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Alias {

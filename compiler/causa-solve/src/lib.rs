@@ -523,12 +523,13 @@ fn var(name: &str, start: f64, nominal: Option<f64>, span: Span) -> solve::Varia
 /// is read from `xdot` (a differential row).
 /// Per algebraic of the residual form: is it a time derivative (see
 /// [`DaeForm::derivative_unknowns`]): a dummy derivative, which the DAE
-/// names `der(x)` (`der(der(x))` for order 2), or `$der.x`. Empty when
+/// names `der(x)` (`der(der(x))` for order 2; `'der(x)'` read back from
+/// Base Modelica text, [`dae::is_derivative_name`]), or `$der.x`. Empty when
 /// there is none.
 fn derivative_unknowns(algebraics: &[solve::Variable]) -> Vec<bool> {
     let marks: Vec<bool> = algebraics
         .iter()
-        .map(|v| v.name.starts_with("der(") || v.name.starts_with("$der."))
+        .map(|v| dae::is_derivative_name(&v.name) || v.name.starts_with("$der."))
         .collect();
     if marks.contains(&true) {
         marks
@@ -2260,10 +2261,13 @@ mod tests {
             var("der(der(phi))"),
             var("$der.w"),
             var("derivative"),
+            // Read back from the base-modelica / dae-modelica text.
+            var("'der(smee.lszero.i)'"),
+            var("'i'"),
         ];
         assert_eq!(
             derivative_unknowns(&y),
-            vec![false, true, true, true, false]
+            vec![false, true, true, true, false, true, false]
         );
         // No derivative among them: nothing to mark.
         assert!(derivative_unknowns(&[var("v"), var("i")]).is_empty());
