@@ -85,8 +85,16 @@ fn diffed(d: &dae::Dae) -> HashSet<String> {
 
 /// Alias elimination: continuous equations `a = ±b` between two
 /// continuous unknowns remove one of them (the representative prefers a
-/// differentiated variable, then a fixed start, then any start, then the
-/// shorter path).
+/// differentiated variable, then a fixed start, then any start, then a
+/// dummy derivative, then the shorter path). A dummy derivative is a
+/// variable here only in a model read back from the Modelica targets'
+/// text (`'der(x)'`, [`dae::is_derivative_name`]): the original's alias
+/// elimination ran before index reduction, where `a = der(x)` is no alias,
+/// and kept `a` beside the dummy derivative, the unknown its tearing and
+/// error test treat as a derivative; keeping `'der(x)'` keeps it (issue
+/// #7: DCPM_Drive's `inertiaRotor.a = der(inertiaRotor.w)`). A variable
+/// with a start value stays first: it is the unknown the original solved
+/// for (der-expression's dummy state `x`, `x = -'der(x)'` in the text).
 pub fn eliminate_aliases(d: &mut dae::Dae) {
     let candidates: HashMap<String, usize> = d
         .variables
@@ -113,6 +121,7 @@ pub fn eliminate_aliases(d: &mut dae::Dae) {
             differentiated.contains(name),
             v.fixed == Some(true),
             v.start.is_some(),
+            dae::is_derivative_name(name),
             std::cmp::Reverse(name.matches('.').count()),
             std::cmp::Reverse(name.to_owned()),
         )
