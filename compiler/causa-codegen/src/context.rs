@@ -270,6 +270,13 @@ pub struct ZeroCrossing {
     pub rhs: ExprValue,
     /// `<`, `<=`, `>`, `>=`.
     pub op: &'static str,
+    /// (1.13) When the relation compares `time` with an expression that
+    /// changes only at events (it reads parameters, constants, discretes
+    /// and their `pre` values alone): that expression. The relation then
+    /// changes only at the instant it gives, a time event the integrator
+    /// can step to (MLS 8.5; a CombiTimeTable's `time >=
+    /// pre(nextTimeEvent)`); else none.
+    pub time_event: Option<ExprValue>,
     pub span: SpanInfo,
 }
 
@@ -1722,6 +1729,29 @@ pub fn build(
         .map(|(i, e)| residual(i, e))
         .collect::<Result<Vec<_>, _>>()?;
 
+    // The names whose values change only at events (1.13 `time_event`).
+    let event_constant: HashSet<&str> = parameters
+        .iter()
+        .chain(&constants)
+        .chain(&discretes)
+        .map(|v| v.name.as_str())
+        .collect();
+    let changes_only_at_events = |e: &Expr| {
+        let mut ok = true;
+        e.walk(&mut |x| match x {
+            Expr::Var { name, .. } | Expr::Pre { name, .. } => {
+                ok &= event_constant.contains(name.as_str());
+            }
+            Expr::Time
+            | Expr::Der { .. }
+            | Expr::Call {
+                function: expr::Builtin::Delay,
+                ..
+            } => ok = false,
+            _ => {}
+        });
+        ok
+    };
     let mut zero_crossings = Vec::new();
     for (i, z) in dae.zero_crossings.iter().enumerate() {
         let Some((op, a, b)) = relation_op(&z.relation) else {
@@ -1736,10 +1766,17 @@ pub fn build(
             lhs: Box::new(lhs.clone()),
             rhs: Box::new(rhs.clone()),
         };
+        let time_event = match (&lhs, &rhs) {
+            (Expr::Time, other) | (other, Expr::Time) if changes_only_at_events(other) => {
+                Some(ev(other.clone()))
+            }
+            _ => None,
+        };
         zero_crossings.push(ZeroCrossing {
             index: i,
             relation: ev(conv(&z.relation, z.span)?),
             indicator: ev(indicator),
+            time_event,
             lhs: ev(lhs),
             rhs: ev(rhs),
             op,

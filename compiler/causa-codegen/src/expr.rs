@@ -76,8 +76,10 @@ pub enum Expr {
     /// (`CombiTimeTable_getValue`, `CombiTable1D_getDerValue`, …), `table`
     /// the index of the object in the context's `tables`, `args` the
     /// call's arguments after the object, in the external clause's order
-    /// (MLS 12.9.1.1). Printed as a working call by the `js` dialect only;
-    /// the targets without the `tables` feature refuse the model first.
+    /// (MLS 12.9.1.1). Printed as a working call by the `js` dialect and
+    /// (session 19) the `c` dialect (`causa_table_<function>(k, …)`, the
+    /// C targets' runtime); the targets without the `tables` feature
+    /// refuse the model first.
     Table {
         function: String,
         table: usize,
@@ -1000,17 +1002,19 @@ impl Printer {
                 table,
                 args,
             } => {
-                // js: the module's `_table` lookups (templates/js); the
+                // js: the module's `_table` lookups (templates/js); C:
+                // the C runtime's `causa_table_<function>(k, …)`
+                // (templates/embedded-c/tables.jinja, session 19); the
                 // other dialects name the external function (their
                 // targets refuse `tables` before printing).
-                let name = if self.d == Js {
-                    format!("_table.{function}")
-                } else {
-                    format!("{TABLE_PREFIX}{function}")
+                let name = match self.d {
+                    Js => format!("_table.{function}"),
+                    C => format!("causa_table_{function}"),
+                    _ => format!("{TABLE_PREFIX}{function}"),
                 };
                 self.out.push_str(&name);
                 self.out.push('(');
-                if self.d == Js {
+                if matches!(self.d, Js | C) {
                     let _ = write!(self.out, "{table}");
                 } else {
                     let _ = write!(self.out, "table{table}");
