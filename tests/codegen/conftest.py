@@ -116,10 +116,12 @@ def model_of(path):
     return []
 
 
-def native_series(fixture, names, tolerance="1e-10"):
-    """`causa simulate` of the fixture: {rounded time: [rows of `names`]}
-    (an event instant has the rows before and after it)."""
-    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance)
+def native_series(fixture, names, tolerance="1e-10", model=None):
+    """`causa simulate` of the fixture (its class `model` when it holds
+    several): {rounded time: [rows of `names`]} (an event instant has the
+    rows before and after it)."""
+    r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance,
+              *(["--model", model] if model else []))
     assert r.returncode == 0, r.stderr
     rows = [line.split(",") for line in r.stdout.strip().splitlines()]
     header = [h.strip().strip('"') for h in rows[0]]

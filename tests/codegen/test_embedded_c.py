@@ -150,7 +150,7 @@ def deviation(result, ref, names):
     return worst, compared
 
 
-def step_study(exe, fixture, names, h, stop, dt, floor=1e-8):
+def step_study(exe, fixture, names, h, stop, dt, floor=1e-8, model=None):
     """RK4 at h and h/1.7 against `causa simulate --tolerance 1e-10`: the
     error at h is bounded by the step-size study, |c(h) - exact| ~ r^4 /
     (r^4 - 1) |c(h) - c(h/r)| = 1.14 |c(h) - c(h/r)| for a 4th-order
@@ -162,7 +162,7 @@ def step_study(exe, fixture, names, h, stop, dt, floor=1e-8):
     c1, ev1 = c_simulate(exe, h, stop, dt)
     c2, ev2 = c_simulate(exe, h / 1.7, stop, dt)
     assert ev1 == ev2 and len(c1["time"]) == len(c2["time"])
-    ref = native_series(fixture, names)
+    ref = native_series(fixture, names, model=model)
     err1, compared = deviation(c1, ref, names)
     err2, _ = deviation(c2, ref, names)
     assert compared >= 0.9 * len(c1["time"]), (compared, len(c1["time"]))
@@ -221,10 +221,11 @@ def test_header_compiles_alone_and_refusals(tmp_path):
     r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), "-o", str(tmp_path / "only"), str(tmp_path / "only.c")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    # Table objects are not expressed (the js target has them).
-    r = causa("codegen", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--target", "embedded-c",
+    # A compiled function (a while loop on a state) is not expressed (the
+    # js target has them): refused naming it, nothing written.
+    r = causa("codegen", str(FIXTURES.parent / "sim" / "function-while-newton.mo"), "--target", "embedded-c",
               "-o", str(tmp_path / "x"))
-    assert r.returncode == 1 and "error[EC001]" in r.stderr and "Tables.mo:" in r.stderr, r.stderr
+    assert r.returncode == 1 and "error[EC001]" in r.stderr and "cbrtNewton" in r.stderr, r.stderr
     assert not (tmp_path / "x").exists()
 
 
@@ -678,3 +679,179 @@ def test_discretes_take_their_initial_equations(tmp_path):
     # RK4 at h = 0.01 on der(x) = -x: ~1e-10; the extrema are the sampled u.
     assert max(err.values()) <= 1e-8, err
     assert min(c["y_min"]) < 0.5 and max(c["y_max"]) > 1.5
+
+
+# Reads points (t, x[NX], d[ND]) from stdin with the default parameters;
+# prints the status of M_rhs, xdot, then the status of M_algebraics and z.
+TABLE_HARNESS = r"""
+#include <stdio.h>
+#include "MODEL.h"
+
+int main(void)
+{
+    double t, x[MODEL_NX + 1], u[MODEL_NU + 1], p[MODEL_NP + 1], d[MODEL_ND + 1], xdot[MODEL_NX + 1];
+    double z[MODEL_NZ + 1];
+    int i;
+    MODEL_default_parameters(p);
+    MODEL_input_start(u);
+    while (scanf("%lf", &t) == 1) {
+        for (i = 0; i < MODEL_NX; ++i) if (scanf("%lf", &x[i]) != 1) return 2;
+        for (i = 0; i < MODEL_ND; ++i) if (scanf("%lf", &d[i]) != 1) return 2;
+        printf("%d", MODEL_rhs(t, x, u, p, d, xdot));
+        for (i = 0; i < MODEL_NX; ++i) printf(" %.17g", xdot[i]);
+        printf(" %d", MODEL_algebraics(t, x, u, p, d, z));
+        for (i = 0; i < MODEL_NZ; ++i) printf(" %.17g", z[i]);
+        printf("\n");
+    }
+    return 0;
+}
+"""
+
+TABLE_STATES = ["x[1]", "x[2]", "x[3]", "x[4]"]
+TABLE_DISCRETES = ["linear.nextTimeEvent", "akima.nextTimeEvent", "stairs.nextTimeEvent", "fritsch.nextTimeEvent"]
+
+
+@pytest.fixture(scope="module")
+def tables_c(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tables_c")
+    out = generate(root, "Tables.mo", "embedded-c", model="Tables")
+    return root, compile_c(out, "Tables", TABLE_HARNESS, "tables"), compile_c(out, "Tables", SIM_HARNESS, "sim")
+
+
+def test_tables_rhs_equals_native_at_random_points(tables_c):
+    """The table lookups of ModelicaStandardTables (MLS 12.9.7) in C
+    (templates/embedded-c/tables.jinja, context 1.7 `tables`): der(x) of
+    Tables.mo, whose right-hand side reads a CombiTimeTable of each of
+    linear, Akima (periodic, shifted), constant (started late) and
+    Fritsch-Butland segments (extrapolated by the last two points), a
+    CombiTable1D of Steffen, modified Akima (held last point) and periodic
+    linear interpolation and a bilinear and a constant-segment
+    CombiTable2D, at random times inside and beyond the tables' ranges
+    with each time table's pending event before or after the time (the
+    segment kept until the event), equals `causa codegen --eval-rhs`."""
+    root, exe, _ = tables_c
+    rng = np.random.default_rng(19)
+    points = []
+    for k in range(40):
+        t = float(rng.uniform(-1.0, 9.0))
+        pt = {"time": t}
+        for n in TABLE_STATES:
+            pt[n] = float(rng.uniform(-2, 2))
+        for j, n in enumerate(TABLE_DISCRETES):
+            # Pending (next <= t) or ahead of t, a table point or not.
+            pt[n] = float(t - rng.uniform(0, 0.5)) if (k + j) % 3 == 0 else float(t + rng.uniform(0, 1.5))
+        points.append(pt)
+    states, native = native_rhs(root, "Tables.mo", points, model="Tables")
+    assert states == TABLE_STATES
+    text = "\n".join(" ".join(repr(pt[n]) for n in ["time", *TABLE_STATES, *TABLE_DISCRETES]) for pt in points)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.splitlines()]
+    assert all(row[0] == "0" and row[5] == "0" for row in rows)
+    err = max_relative_error([[float(v) for v in row[1:5]] for row in rows], native)
+    print(f"Tables: M_rhs vs --eval-rhs over {len(points)} points: {err:.2e}")
+    assert err <= 1e-13
+
+
+def test_tables_outputs_equal_causa_simulate(tables_c):
+    """Every table output of M_algebraics at the (time, discretes) of each
+    row of `causa simulate` (both sides of its events) equals the native
+    one: the lookups are causa-extfun's formulas."""
+    root, exe, _ = tables_c
+    r = causa("simulate", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = [dict(zip(header, map(float, row))) for row in rows[1:]]
+    text = "\n".join(" ".join(repr(row[n]) for n in ["time", *TABLE_STATES, *TABLE_DISCRETES]) for row in ref)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    names = json.loads(subprocess.run([str(compile_c(root / "embedded-c", "Tables", NAMES_JSON_HARNESS, "names"))],
+                                      capture_output=True, text=True, check=True).stdout)
+    outputs = [n for n in names if ".y" in n]
+    assert len(outputs) == 2 * 4 + 2 * 3 + 2, outputs
+    worst = 0.0
+    for row, line in zip(ref, r.stdout.splitlines()):
+        got = line.split()
+        assert got[5] == "0"
+        z = dict(zip(names, map(float, got[6:])))
+        for n in outputs:
+            worst = max(worst, abs(z[n] - row[n]) / (1 + abs(row[n])))
+    print(f"Tables: {len(outputs)} table outputs at {len(ref)} native rows: max relative deviation {worst:.2e}")
+    assert len(ref) > 401 and worst <= 1e-13
+
+
+# Prints the algebraics' names as a JSON list.
+NAMES_JSON_HARNESS = r"""
+#include <stdio.h>
+#include "MODEL.h"
+
+int main(void)
+{
+    int i;
+    printf("[");
+    for (i = 0; i < MODEL_NZ; ++i) printf("%s\"%s\"", i ? ", " : "", MODEL_ALGEBRAIC_NAMES[i]);
+    printf("]\n");
+    return 0;
+}
+"""
+
+
+# M_init, then steps of at most h (argv[1]) to the stop time 4: prints
+# the time after each step that ended at an event.
+TABLE_EVENTS_HARNESS = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "MODEL.h"
+
+int main(int argc, char **argv)
+{
+    MODEL_state s;
+    const double h = argc > 1 ? atof(argv[1]) : 0.01;
+    int status = MODEL_init(&s, 0.0, 0);
+    if (status & (MODEL_ASSERT | MODEL_TERMINATE)) return 3;
+    while (s.v[MODEL_VR_TIME] < 4.0) {
+        status = MODEL_step_rk4(&s, h);
+        if (status & (MODEL_ASSERT | MODEL_TERMINATE)) return 4;
+        if (status & MODEL_EVENT) printf("%.17g\n", s.v[MODEL_VR_TIME]);
+    }
+    return 0;
+}
+"""
+
+
+def test_tables_time_events_are_stepped_to(tables_c):
+    """A CombiTimeTable's `when time >= pre(nextTimeEvent)` compares time
+    with a discrete (context 1.13 `time_event`): a time event (MLS 8.5),
+    which M_step_rk4 ends its step at exactly (causa_time_events lowers
+    t_next), not a zero crossing located by bisection: with a step of
+    0.0123, which none of them is a multiple of, the events are exactly
+    linear's points (Always), stairs' start 0.5 and its jump at 1
+    (AtDiscontinuities), akima's shifted periodic points."""
+    root, _, _ = tables_c
+    exe = compile_c(root / "embedded-c", "Tables", TABLE_EVENTS_HARNESS, "events")
+    r = subprocess.run([str(exe), "0.0123"], capture_output=True, text=True, check=True)
+    events = [float(v) for v in r.stdout.split()]
+    assert events == [0.2, 0.5, 0.7, 1.0, 1.4, 2.0, 2.2, 3.0, 3.2, 3.7], events
+
+
+def test_tables_fixed_step_simulation(tables_c):
+    """RK4 of Tables.mo against `causa simulate --tolerance 1e-10`: x[2]
+    and x[3] (Akima segments whose points are time events the steps end
+    at, continuously differentiable splines) within the step-size study's
+    bound of a 4th-order method. x[1] and x[4] integrate jumps that are
+    no events (stairs' constant segments at its points other than the
+    repeated one, with timeEvents = AtDiscontinuities, as
+    ModelicaStandardTables.c has it; a periodic CombiTable1D's wrap and a
+    constant-segment CombiTable2D, which generate none): fixed steps
+    converge at first order there."""
+    _, _, sim = tables_c
+    err, diff, events, _ = step_study(sim, "Tables", ["x[2]", "x[3]"], 1e-3, 4.0, 0.01, model="Tables")
+    assert events == 10
+    assert max(err.values()) <= 1e-6, err
+    c1, _ = c_simulate(sim, 1e-3, 4.0, 0.01)
+    c2, _ = c_simulate(sim, 2.5e-4, 4.0, 0.01)
+    ref = native_series("Tables", ["x[1]", "x[4]"], model="Tables")
+    e1, _ = deviation(c1, ref, ["x[1]", "x[4]"])
+    e2, _ = deviation(c2, ref, ["x[1]", "x[4]"])
+    print(f"Tables: x[1], x[4] max |c - native| {e1} at h = 1e-3, {e2} at h = 2.5e-4")
+    for n in ["x[1]", "x[4]"]:
+        assert e1[n] <= 1e-2 and e2[n] <= 0.5 * e1[n], (n, e1, e2)

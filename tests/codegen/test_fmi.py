@@ -645,3 +645,107 @@ def test_the_whole_initialization_system_when_the_free_states_alone_fail(tmp_pat
     m0 = 3e5 * 0.1 / (287 * 300)
     assert abs(res["m"][0] - m0) <= 1e-12 * m0 and abs(res["U"][0] - m0 * 718 * 300) <= 1e-9 * m0 * 718 * 300
     assert abs(res["p"][0] - 3e5) <= 1e-6 and abs(res["T"][0] - 300) <= 1e-9
+
+
+# The time events of Tables.mo: linear's points (Always), stairs' start
+# 0.5 and its jump at 1 (AtDiscontinuities), akima's shifted periodic
+# points.
+TABLE_EVENTS = [0.2, 0.5, 0.7, 1.0, 1.4, 2.0, 2.2, 3.0, 3.2, 3.7]
+
+
+@pytest.fixture(scope="module")
+def table_fmus(tmp_path_factory):
+    """{target: path of the .fmu} of Tables.mo's model Tables."""
+    root = tmp_path_factory.mktemp("fmi-tables")
+    return {target: generate(root, "Tables.mo", target, model="Tables") / "Tables.fmu" for target in ["fmi2", "fmi3"]}
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_tables_match_causa_simulate(table_fmus, target, kind):
+    """The table objects of ModelicaStandardTables (MLS 12.9.7) in the FMUs
+    (templates/embedded-c/tables.jinja): CombiTimeTable with linear,
+    Akima (periodic, shifted), constant (started late) and Fritsch-Butland
+    segments, CombiTable1D with Steffen, modified Akima and periodic
+    linear interpolation, CombiTable2D bilinear and by constant segments.
+    Every table output equals `causa simulate`'s at every output point
+    (either side of an event), the integrals agree; the time tables'
+    `time >= pre(nextTimeEvent)` are time events (context 1.13
+    `time_event`): Model Exchange is told them as the next event time and
+    records each at its exact instant, Co-Simulation steps end there."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(table_fmus[target])
+    assert validate_fmu(path) == []
+    r = causa("simulate", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--tolerance", "1e-10")
+    assert r.returncode == 0, r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    header = [h.strip().strip('"') for h in rows[0]]
+    ref = {}
+    for row in rows[1:]:
+        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
+    outputs = [n for n in header if ".y" in n]
+    states = ["x[1]", "x[2]", "x[3]", "x[4]"]
+    assert len(outputs) == 16
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(path, fmi_type=kind, stop_time=4.0, output_interval=0.01, output=outputs + states, **tol)
+    worst_out, worst_x, compared = 0.0, 0.0, 0
+    for k, t in enumerate(res["time"]):
+        rows_t = ref.get(round(float(t), 9))
+        assert rows_t, t
+        best = min(rows_t, key=lambda row: max(abs(row[n] - res[n][k]) for n in outputs))
+        worst_out = max(worst_out, max(abs(best[n] - res[n][k]) / (1 + abs(best[n])) for n in outputs))
+        worst_x = max(worst_x, max(abs(best[n] - res[n][k]) for n in states))
+        compared += 1
+    print(f"{target} {kind}: {compared} points, table outputs {worst_out:.1e}, states {worst_x:.1e}")
+    assert worst_out <= 1e-12 and worst_x <= 1e-6
+    times = [float(t) for t in res["time"]]
+    if kind == "ModelExchange":
+        # Each event is recorded twice at its instant (before, after).
+        twice = sorted({t for t in times if times.count(t) == 2})
+        assert twice == pytest.approx(TABLE_EVENTS, abs=1e-12), twice
+        assert compared == 411
+    else:
+        assert compared == 401
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_table_events_are_the_next_event_time(table_fmus, target):
+    """Model Exchange: after the initial event and after each time event,
+    the event update reports the tables' next event (context 1.13
+    `time_event`: `time >= pre(nextTimeEvent)` changes only there) as
+    nextEventTime, so the importer steps to it: the sequence is the
+    tables' events, then 4.2 (akima's next period), exactly."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    path = str(table_fmus[target])
+    md = read_model_description(path)
+    cls = FMU2Model if target == "fmi2" else FMU3Model
+    me = cls(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.modelExchange.modelIdentifier,
+             instanceName="tables")
+    me.instantiate()
+    if target == "fmi2":
+        me.setupExperiment(startTime=0.0)
+    me.enterInitializationMode()
+    me.exitInitializationMode()
+
+    def update():
+        while True:
+            more, _, _, _, defined, te = me.newDiscreteStates() if target == "fmi2" else me.updateDiscreteStates()
+            if not more:
+                return te if defined else None
+
+    seen = []
+    te = update()
+    while te is not None and te <= 4.5:
+        seen.append(te)
+        me.enterContinuousTimeMode()
+        me.setTime(te)
+        me.enterEventMode()
+        te = update()
+    me.terminate()
+    me.freeInstance()
+    assert seen == pytest.approx(TABLE_EVENTS + [4.2], abs=1e-15), seen
