@@ -855,3 +855,39 @@ def test_tables_fixed_step_simulation(tables_c):
     print(f"Tables: x[1], x[4] max |c - native| {e1} at h = 1e-3, {e2} at h = 2.5e-4")
     for n in ["x[1]", "x[4]"]:
         assert e1[n] <= 1e-2 and e2[n] <= 0.5 * e1[n], (n, e1, e2)
+
+
+NO_EXTRAPOLATION = """
+model NoExt "A CombiTable1D without extrapolation read beyond its range"
+  import TablesFixture.*;
+  constant Real data[:, :] = [0, 0, 1; 0.5, 1, 0.5; 1.2, 0.3, 2];
+  Table1D t(table = data, extrapolation = Extrapolation.NoExtrapolation, u = time);
+  Real x(start = 0, fixed = true);
+equation
+  der(x) = t.y[1];
+  annotation(experiment(StopTime = 2, Interval = 0.1));
+end NoExt;
+"""
+
+
+def test_a_table_read_outside_its_range_without_extrapolation_fails(tmp_path):
+    """Extrapolation.NoExtrapolation: a lookup outside the table's range
+    fails. It is NaN, as `causa simulate`'s failed call, and the step
+    that reaches it fails the way the C core reports a run-time error:
+    status M_ASSERT with the message (causa simulate: "the right-hand side
+    is not finite" at t = 1.2). Up to then the run equals the native one."""
+    src = tmp_path / "NoExt.mo"
+    src.write_text((FIXTURES / "Tables.mo").read_text() + NO_EXTRAPOLATION)
+    r = causa("codegen", str(src), "--model", "NoExt", "--target", "embedded-c", "-o", str(tmp_path / "c"))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(tmp_path / "c", "NoExt", SIM_HARNESS, "sim")
+    r = subprocess.run([str(exe), "rk4", "0.01", "2", "0.1"], capture_output=True, text=True)
+    assert r.returncode == 4, (r.returncode, r.stderr)
+    assert r.stderr.startswith("t = 1.2: the right-hand side is not a number (a table lookup is NaN"), r.stderr
+    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
+    assert rows[0] == ["time", "x", "t.u", "t.y[1]", "t.y[2]"], rows[0]
+    # The last output point before the failure: 1.1, y[1] linear on [0.5, 1.2].
+    assert float(rows[-1][0]) == pytest.approx(1.1, abs=1e-12)
+    assert float(rows[-1][3]) == pytest.approx(1.0 - 0.7 * 0.6 / 0.7, abs=1e-12)
+    native = causa("simulate", str(tmp_path / "NoExt.mo"), "--model", "NoExt")
+    assert native.returncode != 0 and "not finite" in native.stderr
