@@ -116,10 +116,10 @@ def model_of(path):
     return []
 
 
-def native_series(fixture, names, tolerance="1e-10", model=None):
+def simulate_rows(fixture, tolerance="1e-10", model=None):
     """`causa simulate` of the fixture (its class `model` when it holds
-    several): {rounded time: [rows of `names`]} (an event instant has the
-    rows before and after it)."""
+    several): {rounded time: [rows as {name: value}]} (an event instant
+    has the rows before and after it)."""
     r = causa("simulate", str(FIXTURES / f"{fixture}.mo"), "--tolerance", tolerance,
               *(["--model", model] if model else []))
     assert r.returncode == 0, r.stderr
@@ -127,5 +127,11 @@ def native_series(fixture, names, tolerance="1e-10", model=None):
     header = [h.strip().strip('"') for h in rows[0]]
     ref = {}
     for row in rows[1:]:
-        ref.setdefault(round(float(row[0]), 9), []).append([float(row[header.index(n)]) for n in names])
+        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
     return ref
+
+
+def native_series(fixture, names, tolerance="1e-10", model=None):
+    """simulate_rows with each row the values of `names`, in order."""
+    return {t: [[row[n] for n in names] for row in rows]
+            for t, rows in simulate_rows(fixture, tolerance, model).items()}

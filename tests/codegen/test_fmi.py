@@ -12,7 +12,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs, native_series
+from conftest import FIXTURES, causa, generate, max_relative_error, native_rhs, native_series, simulate_rows
 
 M_, G_ = 2.496, 9.80665
 KINDS = ["ModelExchange", "CoSimulation"]
@@ -170,9 +170,9 @@ def test_cost_per_step(fmus, target):
     assert abs(z - 0.5 * 0.1 * G_ * 4.0) <= 1e-9
 
 
-def _me_instance(path, target):
-    """A Model Exchange instance of the FMU at `path`, initialized, in
-    continuous-time mode; and the value references by name."""
+def _me_initialized(path, target, name):
+    """A Model Exchange instance of the FMU at `path` after its
+    initialization (in event mode), and its model description."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Model
     from fmpy.fmi3 import FMU3Model
@@ -180,12 +180,19 @@ def _me_instance(path, target):
     md = read_model_description(path)
     cls = FMU2Model if target == "fmi2" else FMU3Model
     me = cls(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.modelExchange.modelIdentifier,
-             instanceName="dd")
+             instanceName=name)
     me.instantiate()
     if target == "fmi2":
         me.setupExperiment(startTime=0.0)
     me.enterInitializationMode()
     me.exitInitializationMode()
+    return me, md
+
+
+def _me_instance(path, target):
+    """A Model Exchange instance of the FMU at `path`, initialized, in
+    continuous-time mode; and the value references by name."""
+    me, md = _me_initialized(path, target, "dd")
     me.enterContinuousTimeMode()
     return me, md, {v.name: v.valueReference for v in md.modelVariables}
 
@@ -704,13 +711,8 @@ def test_tables_match_causa_simulate(table_fmus, target, kind):
 
     path = str(table_fmus[target])
     assert validate_fmu(path) == []
-    r = causa("simulate", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--tolerance", "1e-10")
-    assert r.returncode == 0, r.stderr
-    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
-    header = [h.strip().strip('"') for h in rows[0]]
-    ref = {}
-    for row in rows[1:]:
-        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
+    ref = simulate_rows("Tables", model="Tables")
+    header = list(next(iter(ref.values()))[0])
     outputs = [n for n in header if ".y" in n]
     states = ["x[1]", "x[2]", "x[3]", "x[4]"]
     assert len(outputs) == 16
@@ -743,20 +745,7 @@ def test_table_events_are_the_next_event_time(table_fmus, target):
     `time_event`: `time >= pre(nextTimeEvent)` changes only there) as
     nextEventTime, so the importer steps to it: the sequence is the
     tables' events, then 4.2 (akima's next period), exactly."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
-    from fmpy.fmi3 import FMU3Model
-
-    path = str(table_fmus[target])
-    md = read_model_description(path)
-    cls = FMU2Model if target == "fmi2" else FMU3Model
-    me = cls(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.modelExchange.modelIdentifier,
-             instanceName="tables")
-    me.instantiate()
-    if target == "fmi2":
-        me.setupExperiment(startTime=0.0)
-    me.enterInitializationMode()
-    me.exitInitializationMode()
+    me, _ = _me_initialized(str(table_fmus[target]), target, "tables")
 
     def update():
         while True:

@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, random_points
+from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, random_points, simulate_rows
 
 pytestmark = pytest.mark.skipif(shutil.which("node") is None, reason="no node on PATH")
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
@@ -598,13 +598,7 @@ console.log(JSON.stringify({ time: sim.time, x: sim.x, z, events: sim.events,
 """)
     outputs = [n for n in got["algebraics"] if ".y" in n]
     assert len(outputs) == 2 * 4 + 2 * 3 + 2, outputs
-    r = causa("simulate", str(FIXTURES / "Tables.mo"), "--model", "Tables", "--tolerance", "1e-10")
-    assert r.returncode == 0, r.stderr
-    rows = [line.split(",") for line in r.stdout.strip().splitlines()]
-    header = [h.strip().strip('"') for h in rows[0]]
-    ref = {}
-    for row in rows[1:]:
-        ref.setdefault(round(float(row[0]), 9), []).append(dict(zip(header, map(float, row))))
+    ref = simulate_rows("Tables", model="Tables")
     compared = 0
     for t, x, z in zip(got["time"], got["x"], got["z"]):
         rows_t = ref.get(round(t, 9))

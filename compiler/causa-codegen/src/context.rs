@@ -588,9 +588,16 @@ impl TableInfo {
 /// Whether `e` reads only the names `known` accepts, and neither `time`
 /// nor a derivative nor `delay`.
 fn reads_only(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
+    reads_only_names(e, known, false)
+}
+
+/// [`reads_only`], with the names under `pre` held to `known` too when
+/// `pre_too`.
+fn reads_only_names(e: &Expr, known: &dyn Fn(&str) -> bool, pre_too: bool) -> bool {
     let mut ok = true;
     e.walk(&mut |x| match x {
         Expr::Var { name, .. } => ok &= known(name),
+        Expr::Pre { name, .. } if pre_too => ok &= known(name),
         Expr::Time
         | Expr::Der { .. }
         | Expr::Call {
@@ -1736,22 +1743,8 @@ pub fn build(
         .chain(&discretes)
         .map(|v| v.name.as_str())
         .collect();
-    let changes_only_at_events = |e: &Expr| {
-        let mut ok = true;
-        e.walk(&mut |x| match x {
-            Expr::Var { name, .. } | Expr::Pre { name, .. } => {
-                ok &= event_constant.contains(name.as_str());
-            }
-            Expr::Time
-            | Expr::Der { .. }
-            | Expr::Call {
-                function: expr::Builtin::Delay,
-                ..
-            } => ok = false,
-            _ => {}
-        });
-        ok
-    };
+    let changes_only_at_events =
+        |e: &Expr| reads_only_names(e, &|n| event_constant.contains(n), true);
     let mut zero_crossings = Vec::new();
     for (i, z) in dae.zero_crossings.iter().enumerate() {
         let Some((op, a, b)) = relation_op(&z.relation) else {
