@@ -100,17 +100,7 @@ pub fn algebraic_rates(
     let mut f1 = vec![0.0; total];
     sys.rhs(t + delta, &ahead, &mut f1);
     let rhs: Vec<f64> = (nx..total).map(|i| -(f1[i] - f0[i]) / delta).collect();
-    let mut jac = vec![0.0; n * n];
-    let mut e = vec![0.0; total];
-    let mut col = vec![0.0; total];
-    for k in 0..n {
-        e.iter_mut().for_each(|v| *v = 0.0);
-        e[nx + k] = 1.0;
-        sys.jvp(t, u, &e, &mut col);
-        for i in 0..n {
-            jac[i * n + k] = col[nx + i];
-        }
-    }
+    let (jac, _) = sys.algebraic_jacobian(t, u);
     let dz = lu_solve(jac, rhs, n)?;
     dz.iter().all(|v| v.is_finite()).then_some(dz)
 }

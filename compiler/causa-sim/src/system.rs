@@ -888,6 +888,31 @@ impl System {
         self.eval_with_derived(K_ZC, t, u, out);
     }
 
+    /// The residual form's `∂f/∂y_r` at `(t, u)`, by columns (one `J·v`
+    /// each): the algebraic rows `J_yy` (`nr × nr`) and the differential
+    /// rows `J_xy` (`nx × nr`: how `xdot` moves with `y_r`), row-major.
+    pub fn algebraic_jacobian(&mut self, t: f64, u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let nx = self.nx;
+        let total = u.len();
+        let n = total - nx;
+        let mut jyy = vec![0.0; n * n];
+        let mut jxy = vec![0.0; nx * n];
+        let mut e = vec![0.0; total];
+        let mut col = vec![0.0; total];
+        for k in 0..n {
+            e.iter_mut().for_each(|v| *v = 0.0);
+            e[nx + k] = 1.0;
+            self.jvp(t, u, &e, &mut col);
+            for i in 0..n {
+                jyy[i * n + k] = col[nx + i];
+            }
+            for i in 0..nx {
+                jxy[i * n + k] = col[i];
+            }
+        }
+        (jyy, jxy)
+    }
+
     /// A bound on the error of each zero crossing's value at `(t, u)`,
     /// with the relations as they are held: what its computed value may
     /// differ from the exact value of its expression at the states `x`
@@ -915,23 +940,7 @@ impl System {
             let total = nx + n;
             let mut fu = vec![0.0; total];
             self.rhs(t, u, &mut fu);
-            // J = ∂f/∂y by columns: the algebraic rows (J_yy) and the
-            // differential rows (J_xy, how xdot moves with y).
-            let mut jac = vec![0.0; n * n];
-            let mut jxy = vec![0.0; nx * n];
-            let mut e = vec![0.0; total];
-            let mut col = vec![0.0; total];
-            for k in 0..n {
-                e.iter_mut().for_each(|v| *v = 0.0);
-                e[nx + k] = 1.0;
-                self.jvp(t, u, &e, &mut col);
-                for i in 0..n {
-                    jac[i * n + k] = col[nx + i];
-                }
-                for i in 0..nx {
-                    jxy[i * n + k] = col[i];
-                }
-            }
+            let (jac, jxy) = self.algebraic_jacobian(t, u);
             Some((fu, jac, jxy))
         } else {
             None
