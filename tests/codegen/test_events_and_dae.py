@@ -3,8 +3,10 @@
 
 import json
 import math
+import os
 
 import numpy as np
+import pytest
 
 from conftest import FIXTURES, causa, generate, load, native_rhs
 
@@ -138,6 +140,39 @@ def test_casadi_loop_takes_the_step_its_rootfinder_leaves(tmp_path):
         for pt, r, u in zip(points, ref, unc):
             got = float(mod.f([pt["vC"]], [], p, pt["time"], d))
             assert abs(got - r[0]) <= u[0] + 4 * 2.2e-16 * abs(r[0]), (target, pt, got, r[0], u[0])
+
+
+@pytest.mark.skipif(not os.environ.get("CAUSA_MSL"),
+                    reason="CAUSA_MSL is unset (the MSL 4.1.0 tree): PolyphaseTwoLevel_RL is an MSL example")
+def test_casadi_loop_at_a_root_its_line_search_cannot_refine(tmp_path):
+    """PolyphaseTwoLevel_RL at the breadth's perturbed point (its values in
+    PolyphaseTwoLevel_RL.point.json): a bridge leg's loop, thyristors and
+    diodes off, 1e-5 S rows beside 1 V rows. CasADi's refining rootfinder
+    stopped there: its line search needs the residual norm to fall, but the
+    2.4e-12 step the small row's 2.4e-17 residual asks for leaves the 1 V
+    rows at their rounding, a larger norm; every evaluation of f raised
+    ("rootfinder process failed"). The loop is now solved where causa
+    simulate's Newton accepts a point, and der(x) is the native one."""
+    msl = os.environ["CAUSA_MSL"]
+    model = "Modelica.Electrical.PowerConverters.Examples.DCAC.PolyphaseTwoLevel.PolyphaseTwoLevel_RL"
+    pt = json.loads((FIXTURES / "PolyphaseTwoLevel_RL.point.json").read_text())
+    (tmp_path / "points.json").write_text(json.dumps([pt]))
+    r = causa("codegen", "--lib", msl, "--model", model, "--eval-rhs", str(tmp_path / "points.json"))
+    assert r.returncode == 0, r.stderr
+    native = json.loads(r.stdout)
+    ref, unc = np.array(native["xdot"][0]), np.array(native["uncertainty"][0])
+    for target in ["casadi-mx", "casadi-sx"]:
+        out = tmp_path / target
+        r = causa("codegen", "--lib", msl, "--model", model, "--target", target, "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        ident = model.replace(".", "_")
+        mod = load(out / f"{ident}.py", "PTL_" + target.replace("-", "_"))
+        given = {"x": [pt[n] for n in mod.STATES], "u": [pt[n] for n in mod.INPUTS],
+                 "p": [pt[n] for n in mod.PARAMETERS], "t": pt["time"],
+                 "d": [pt.get(n, mod.DISCRETE_START[n]) for n in mod.DISCRETES]}
+        got = np.array(mod.f(*[given[n] for n in mod.f.name_in()])).ravel()
+        excess = np.abs(got - ref) - unc - 1e-9 * np.maximum(np.abs(got), np.abs(ref))
+        assert np.all(excess <= 0), (target, float(np.max(excess)))
 
 
 def test_ode_only_targets_refuse_with_a_span(tmp_path):
