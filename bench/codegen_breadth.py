@@ -616,6 +616,17 @@ def c_simulate(exe, h, stop, dt, timeout):
     return {n: [row[i] for row in rows] for i, n in enumerate(names)}
 
 
+def output_interval(times):
+    """The output interval of a result's times: the most frequent spacing
+    of the whole result (event instants add rows between the output
+    points; in the first 200 rows of SinglePhaseTwoLevel_RL, all that was
+    counted until session 20, a cluster of commutation events 2.4e-11 s
+    apart outnumbered the 2e-4 s grid, and h = 3e-12 s left no common
+    output point). The last time when there is no spacing."""
+    steps = collections.Counter(round(b - a, 12) for a, b in zip(times, times[1:]) if b > a)
+    return steps.most_common(1)[0][0] if steps else float(times[-1])
+
+
 def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     """The C target's own simulation (M_init, fixed RK4 steps with events)
     against `causa simulate` at its output points (states and discretes,
@@ -632,10 +643,7 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
     exe = c_program(out, ident, "sim", C_SIM)
     times = native_sim.columns([])["time"]
     stop = float(times[-1])
-    # The output interval: the most frequent spacing (event instants add
-    # rows between the output points).
-    steps = collections.Counter(round(b - a, 12) for a, b in zip(times[:200], times[1:201]) if b > a)
-    dt = steps.most_common(1)[0][0] if steps else stop
+    dt = output_interval(times)
     # Successive step sizes in the ratio 1.7, not 2: the last step before
     # a located event (shortened to end there) then differs between the
     # two (with halved steps on the output grid it is often the same
