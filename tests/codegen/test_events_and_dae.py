@@ -142,6 +142,47 @@ def test_casadi_loop_takes_the_step_its_rootfinder_leaves(tmp_path):
             assert abs(got - r[0]) <= u[0] + 4 * 2.2e-16 * abs(r[0]), (target, pt, got, r[0], u[0])
 
 
+def test_loop_started_at_a_kink(tmp_path):
+    """KinkStart: the loop's start values (m = 0, so a = b = 0) are a kink
+    of sqrt(a^2 + b^2), whose Jacobian there is NaN, and not its solution
+    m = 0.2 / (1 - sqrt((x + c)^2 + x^2)). CasADi's rootfinder stopped at
+    the start (SMEE_LoadDump at rest: der(x) 1.0 off, then reported
+    unsolved), sympy's and jax's Newton gave NaN; each now starts again
+    beside it. der(x) and its derivative are the closed form's."""
+    import casadi as ca
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+    def closed(x, c):
+        s = math.hypot(x + c, x)
+        return 1 - x - 0.2 / (1 - s), -1 - 0.2 * ((x + c) + x) / s / (1 - s) ** 2
+
+    s = load(generate(tmp_path / "sympy", "KinkStart.mo", "sympy") / "KinkStart.py", "KS_sympy")
+    j = load(generate(tmp_path / "jax", "KinkStart.mo", "jax") / "KinkStart.py", "KS_jax")
+    f = s.Model().lambdify()
+    p = [s.PARAMETER_VALUES[n] for n in s.PARAMETERS]
+    args = (np.array(p), np.array([]))
+    for x in [0.0, 0.3, -0.7]:
+        xdot, dxdot = closed(x, s.PARAMETER_VALUES["c"])
+        assert abs(float(f([x], [], p)[0]) - xdot) <= 1e-14, ("sympy", x)
+        assert abs(float(j.ode_fn(0.0, np.array([x]), args)[0]) - xdot) <= 1e-14, ("jax", x)
+        g = float(jax.grad(lambda y: j.ode_fn(0.0, y, args)[0])(np.array([x]))[0])
+        assert abs(g - dxdot) <= 1e-9 * abs(dxdot), ("jax grad", x, g, dxdot)
+
+    for target in ["casadi-mx", "casadi-sx"]:
+        mod = load(generate(tmp_path / target, "KinkStart.mo", target) / "KinkStart.py",
+                   "KS_" + target.replace("-", "_"))
+        p = [mod.PARAMETER_VALUES[n] for n in mod.PARAMETERS]
+        c = mod.PARAMETER_VALUES["c"]
+        X = ca.MX.sym("X")
+        dfdx = ca.Function("d", [X], [ca.jacobian(mod.f(X, [], p), X)])
+        for x in [0.0, 0.3, -0.7]:
+            xdot, dxdot = closed(x, c)
+            assert abs(float(mod.f([x], [], p)) - xdot) <= 1e-14, (target, x)
+            assert abs(float(dfdx(x)) - dxdot) <= 1e-9 * abs(dxdot), (target, x)
+
+
 @pytest.mark.skipif(not os.environ.get("CAUSA_MSL"),
                     reason="CAUSA_MSL is unset (the MSL 4.1.0 tree): PolyphaseTwoLevel_RL is an MSL example")
 def test_casadi_loop_at_a_root_its_line_search_cannot_refine(tmp_path):
