@@ -2099,6 +2099,7 @@ mod tests {
             causality: flat::Causality::None,
             connector: None,
             is_final: false,
+            evaluate: false,
             protected: false,
             binding: None,
             attributes: Vec::new(),

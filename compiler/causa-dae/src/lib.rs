@@ -304,6 +304,8 @@ pub fn build_dae(model: &flat::Model, config: &Config) -> (Option<dae::Dae>, Vec
     };
     check_parameters(&dae, &mut diagnostics);
     drop_zero_terms(&mut dae);
+    let evaluated = evaluated_parameters(model, &dae);
+    drop_evaluated_zero_terms(&mut dae, &evaluated);
     structure::eliminate_aliases(&mut dae);
     semilinear::chains(&mut dae);
     structure::assign_states(&mut dae, &mut diagnostics);
@@ -397,6 +399,191 @@ fn drop_zero_terms(dae: &mut dae::Dae) {
             e.rhs = r;
         }
     }
+}
+
+/// The parameters whose values are fixed at translation (MLS 18.3): those
+/// declared with `annotation(Evaluate = true)`, and — to a fixed point —
+/// those bound by a `final` binding (MLS 7.2.6: it cannot be modified) that
+/// reads only such parameters, constants and literals (a transistor's
+/// `final Cjc = CapVal` of an example's `CapVal = 0` with `Evaluate`).
+/// Constants are fixed by definition (MLS 4.5).
+fn evaluated_parameters(model: &flat::Model, dae: &dae::Dae) -> HashSet<String> {
+    let flat: HashMap<&str, &flat::Variable> = model
+        .variables
+        .iter()
+        .map(|v| (v.name.as_str(), v))
+        .collect();
+    // A scalar `a[2]` of the flat array `a`.
+    let declared = |name: &str| -> Option<&flat::Variable> {
+        flat.get(name).copied().or_else(|| {
+            name.strip_suffix(']')
+                .and_then(|n| n.rfind('[').map(|k| &n[..k]))
+                .and_then(|n| flat.get(n).copied())
+        })
+    };
+    let mut evaluated: HashSet<String> = dae
+        .variables
+        .iter()
+        .filter(|v| {
+            v.role == Role::Constant
+                || v.role == Role::Parameter && declared(&v.name).is_some_and(|f| f.evaluate)
+        })
+        .map(|v| v.name.clone())
+        .collect();
+    let candidates: Vec<&dae::Variable> = dae
+        .variables
+        .iter()
+        .filter(|v| {
+            v.role == Role::Parameter
+                && v.value.is_some()
+                && !evaluated.contains(&v.name)
+                && declared(&v.name).is_some_and(|f| f.is_final)
+        })
+        .collect();
+    loop {
+        let mut progress = false;
+        for v in &candidates {
+            if evaluated.contains(&v.name) {
+                continue;
+            }
+            let Some(b) = &v.binding else { continue };
+            let mut fixed = true;
+            sym::walk(b, &mut |s| match s {
+                Expr::Ref(_) => {
+                    fixed &= sym::try_ref_name(s).is_some_and(|n| evaluated.contains(n));
+                }
+                Expr::Call { builtin, .. } => fixed &= *builtin,
+                _ => {}
+            });
+            if fixed {
+                evaluated.insert(v.name.clone());
+                progress = true;
+            }
+        }
+        if !progress {
+            return evaluated;
+        }
+    }
+}
+
+/// A parameter fixed at translation whose value is 0 (`evaluated`, MLS
+/// 18.3) makes every product it is a factor of 0, whatever the other
+/// factor: `Capcjc = smooth(1, Cjc*powlin(vbc/Phic, Mc))` with `Cjc = 0`
+/// is `Capcjc = 0`. An algebraic variable an equation then sets to 0 is 0
+/// too, and so are its products (`cbc = smooth(1, Capcjc)`, so
+/// `cbc*der(vbc)` vanishes from the transistor's current): a charge term
+/// that would otherwise make `vbc` a state of a system with no capacitance
+/// (Electrical.Analog.Examples.HeatingNPN_NORGate, whose structure then
+/// had a singular iteration matrix). Only products and `smooth`/`noEvent`
+/// of 0 fold — never a quotient, so nothing becomes `0/0` — and a zero
+/// variable's own equation stays (it is what determines it). Unlike
+/// `drop_zero_terms`, the other factor may be any expression: the value
+/// cannot change after translation, so the structure may use it.
+fn drop_evaluated_zero_terms(dae: &mut dae::Dae, evaluated: &HashSet<String>) {
+    let mut zero: HashSet<String> = dae
+        .variables
+        .iter()
+        .filter(|v| {
+            v.value == Some(0.0)
+                && matches!(v.ty, flat::Type::Real | flat::Type::Integer)
+                && evaluated.contains(&v.name)
+        })
+        .map(|v| v.name.clone())
+        .collect();
+    if zero.is_empty() {
+        return;
+    }
+    let algebraic: HashSet<String> = dae
+        .variables
+        .iter()
+        .filter(|v| v.role == Role::Algebraic)
+        .map(|v| v.name.clone())
+        .collect();
+    loop {
+        for e in dae
+            .equations
+            .iter_mut()
+            .chain(dae.initial_equations.iter_mut())
+        {
+            for side in [&mut e.lhs, &mut e.rhs] {
+                if let Some(folded) = fold_zero_products(side, &zero) {
+                    *side = folded;
+                }
+            }
+        }
+        let mut progress = false;
+        for e in &dae.equations {
+            for (v, other) in [(&e.lhs, &e.rhs), (&e.rhs, &e.lhs)] {
+                if let Some(n) = sym::try_ref_name(v)
+                    && algebraic.contains(n)
+                    && sym::is_num(other, 0.0)
+                    && zero.insert(n.to_owned())
+                {
+                    progress = true;
+                }
+            }
+        }
+        if !progress {
+            return;
+        }
+    }
+}
+
+/// `e` with every product that has a factor in `zero` (or a factor that
+/// folds to 0) replaced by 0, and `smooth`/`noEvent` of 0 by 0; `None` if
+/// nothing folded.
+fn fold_zero_products(e: &Expr, zero: &HashSet<String>) -> Option<Expr> {
+    fn is_zero(e: &Expr, zero: &HashSet<String>) -> bool {
+        match e {
+            Expr::Unary {
+                op: causa_ir::ast::UnaryOp::Minus,
+                operand,
+            } => is_zero(operand, zero),
+            Expr::Binary {
+                op: causa_ir::ast::BinaryOp::Mul,
+                lhs,
+                rhs,
+            } => is_zero(lhs, zero) || is_zero(rhs, zero),
+            Expr::Binary {
+                op: causa_ir::ast::BinaryOp::Add | causa_ir::ast::BinaryOp::Sub,
+                lhs,
+                rhs,
+            } => is_zero(lhs, zero) && is_zero(rhs, zero),
+            Expr::Call {
+                function,
+                builtin: true,
+                arguments,
+                ..
+            } if function == "smooth" && arguments.len() == 2 => is_zero(&arguments[1], zero),
+            Expr::Call {
+                function,
+                builtin: true,
+                arguments,
+                ..
+            } if function == "noEvent" && arguments.len() == 1 => is_zero(&arguments[0], zero),
+            e => sym::is_num(e, 0.0) || sym::try_ref_name(e).is_some_and(|n| zero.contains(n)),
+        }
+    }
+    let mut found = false;
+    let folded = sym::map(e, &mut |s| {
+        let foldable = match s {
+            Expr::Binary {
+                op: causa_ir::ast::BinaryOp::Mul,
+                ..
+            } => true,
+            Expr::Call {
+                function,
+                builtin: true,
+                ..
+            } => function == "smooth" || function == "noEvent",
+            _ => false,
+        };
+        (foldable && !sym::is_num(s, 0.0) && is_zero(s, zero)).then(|| {
+            found = true;
+            Expr::Integer(0)
+        })
+    });
+    found.then(|| sym::simplify(&folded))
 }
 
 /// `fixed = true` on a continuous-time variable that is not a state is

@@ -75,7 +75,7 @@ pub fn neg(e: Expr) -> Expr {
     }
 }
 
-fn is_num(e: &Expr, v: f64) -> bool {
+pub(crate) fn is_num(e: &Expr, v: f64) -> bool {
     match e {
         Expr::Integer(i) => *i as f64 == v,
         Expr::Real(r) => *r == v,

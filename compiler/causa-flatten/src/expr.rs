@@ -42,6 +42,27 @@ pub(crate) fn selected_annotation(a: &ast::Annotation, keep: &[&str]) -> Option<
     }
 }
 
+/// Whether a declaration's annotation holds `Evaluate = true` (MLS 18.3).
+pub(crate) fn evaluate_annotation(d: &ast::Description) -> bool {
+    d.annotation.as_ref().is_some_and(|a| {
+        a.modification.arguments.iter().any(|arg| match arg {
+            ast::Argument::Modification(m) => {
+                m.name.parts.len() == 1
+                    && m.name.parts[0].name == "Evaluate"
+                    && m.modification.as_ref().is_some_and(|m| {
+                        m.value.as_ref().is_some_and(|v| {
+                            matches!(
+                                &v.value,
+                                ast::ModificationExpr::Expr(e) if matches!(e.kind, ast::ExprKind::Bool(true))
+                            )
+                        })
+                    })
+            }
+            _ => false,
+        })
+    })
+}
+
 /// `(e).a.b[1].c` for the field path `a.b[1].c` (empty: `e`).
 pub(crate) fn member_path(e: &flat::Expr, path: &str) -> flat::Expr {
     let mut out = e.clone();
@@ -634,6 +655,7 @@ impl<'a> Ctx<'a> {
             causality: flat::Causality::None,
             connector: None,
             is_final: false,
+            evaluate: evaluate_annotation(&member.decl.description),
             protected: false,
             binding,
             attributes: Vec::new(),
@@ -2272,6 +2294,7 @@ impl<'a> Ctx<'a> {
                 },
                 connector: None,
                 is_final: false,
+                evaluate: evaluate_annotation(&c.decl.description),
                 protected: c.protected,
                 binding,
                 attributes,

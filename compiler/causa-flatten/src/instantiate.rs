@@ -923,6 +923,7 @@ impl<'a> Ctx<'a> {
                     causality,
                     connector,
                     is_final: mods.is_final || c.prefixes.is_final,
+                    evaluate: crate::expr::evaluate_annotation(&c.decl.description),
                     protected: c.protected,
                     binding: None,
                     attributes: Vec::new(),

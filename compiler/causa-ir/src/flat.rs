@@ -117,6 +117,10 @@ pub struct Variable {
     pub causality: Causality,
     pub connector: Option<ConnectorKind>,
     pub is_final: bool,
+    /// `annotation(Evaluate = true)` on the declaration (MLS 18.3): the
+    /// value is fixed at translation and may be used in the symbolic
+    /// processing.
+    pub evaluate: bool,
     pub protected: bool,
     pub binding: Option<Expr>,
     /// `start`, `fixed`, `nominal`, `min`, `max`, `unit`, `displayUnit`,
