@@ -76,10 +76,11 @@ pub enum Expr {
     /// (`CombiTimeTable_getValue`, `CombiTable1D_getDerValue`, …), `table`
     /// the index of the object in the context's `tables`, `args` the
     /// call's arguments after the object, in the external clause's order
-    /// (MLS 12.9.1.1). Printed as a working call by the `js` dialect and
+    /// (MLS 12.9.1.1). Printed as a working call by the `js` dialect,
     /// (session 19) the `c` dialect (`causa_table_<function>(k, …)`, the
-    /// C targets' runtime); the targets without the `tables` feature
-    /// refuse the model first.
+    /// C targets' runtime) and (session 20) the Python dialects
+    /// (`_table.<function>(k, …)`, the Python targets' runtime); the
+    /// targets without the `tables` feature refuse the model first.
     Table {
         function: String,
         table: usize,
@@ -1002,19 +1003,21 @@ impl Printer {
                 table,
                 args,
             } => {
-                // js: the module's `_table` lookups (templates/js); C:
-                // the C runtime's `causa_table_<function>(k, …)`
+                // js and the Python dialects: the module's `_table`
+                // lookups (templates/js; the Python targets' runtime
+                // templates/casadi-mx/tables.jinja, session 20); C: the C
+                // runtime's `causa_table_<function>(k, …)`
                 // (templates/embedded-c/tables.jinja, session 19); the
                 // other dialects name the external function (their
                 // targets refuse `tables` before printing).
                 let name = match self.d {
-                    Js => format!("_table.{function}"),
+                    Js | Python | Casadi | Sympy | Jax => format!("_table.{function}"),
                     C => format!("causa_table_{function}"),
                     _ => format!("{TABLE_PREFIX}{function}"),
                 };
                 self.out.push_str(&name);
                 self.out.push('(');
-                if matches!(self.d, Js | C) {
+                if matches!(self.d, Js | C | Python | Casadi | Sympy | Jax) {
                     let _ = write!(self.out, "{table}");
                 } else {
                     let _ = write!(self.out, "table{table}");
