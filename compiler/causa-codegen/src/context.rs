@@ -587,6 +587,155 @@ impl TableInfo {
 
 /// Whether `e` reads only the names `known` accepts, and neither `time`
 /// nor a derivative nor `delay`.
+/// The flat names of the parameters and constants a table object's
+/// constructor reads (the binding of an external object, MLS 12.9.7),
+/// directly or through the bindings of the parameters it reads: the
+/// table's data, options and times, from whose values the object is
+/// built once.
+fn table_data_names(flat: &flat::Model) -> HashSet<String> {
+    let by_name: HashMap<&str, &flat::Variable> = flat
+        .variables
+        .iter()
+        .map(|v| (v.name.as_str(), v))
+        .collect();
+    let mut todo: Vec<&flat::Expr> = flat
+        .variables
+        .iter()
+        .filter(|v| matches!(v.ty, flat::Type::ExternalObject(_)))
+        .filter_map(|v| v.binding.as_ref())
+        .collect();
+    let mut seen = HashSet::new();
+    while let Some(e) = todo.pop() {
+        let mut names = Vec::new();
+        flat_refs(e, &mut names);
+        for n in names {
+            let Some(v) = by_name.get(n.as_str()) else {
+                continue;
+            };
+            if v.variability <= flat::Variability::Parameter
+                && !matches!(v.ty, flat::Type::ExternalObject(_))
+                && seen.insert(n)
+            {
+                todo.extend(v.binding.as_ref());
+            }
+        }
+    }
+    seen
+}
+
+/// The variables `e` names (a one-part reference's name), subscripts and
+/// arguments included.
+fn flat_refs(e: &flat::Expr, out: &mut Vec<String>) {
+    use flat::Expr as F;
+    let sub = |s: &flat::Subscript, out: &mut Vec<String>| {
+        if let flat::Subscript::Expr(x) = s {
+            flat_refs(x, out);
+        }
+    };
+    match e {
+        F::Ref(r) => {
+            if let [part] = r.parts.as_slice() {
+                out.push(part.name.clone());
+            }
+            for p in &r.parts {
+                for s in &p.subscripts {
+                    sub(s, out);
+                }
+            }
+        }
+        F::Call {
+            arguments, named, ..
+        } => {
+            for a in arguments {
+                flat_refs(a, out);
+            }
+            for (_, a) in named {
+                flat_refs(a, out);
+            }
+        }
+        F::Reduction {
+            element, iterators, ..
+        }
+        | F::Comprehension { element, iterators } => {
+            flat_refs(element, out);
+            for (_, r) in iterators {
+                flat_refs(r, out);
+            }
+        }
+        F::Unary { operand, .. } => flat_refs(operand, out),
+        F::Binary { lhs, rhs, .. } => {
+            flat_refs(lhs, out);
+            flat_refs(rhs, out);
+        }
+        F::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                flat_refs(c, out);
+                flat_refs(v, out);
+            }
+            flat_refs(else_value, out);
+        }
+        F::Range { start, step, stop } => {
+            flat_refs(start, out);
+            if let Some(s) = step {
+                flat_refs(s, out);
+            }
+            flat_refs(stop, out);
+        }
+        F::Array(items) => {
+            for a in items {
+                flat_refs(a, out);
+            }
+        }
+        F::Matrix(rows) => {
+            for a in rows.iter().flatten() {
+                flat_refs(a, out);
+            }
+        }
+        F::Tuple(items) => {
+            for a in items.iter().flatten() {
+                flat_refs(a, out);
+            }
+        }
+        F::Index { base, subscripts } => {
+            flat_refs(base, out);
+            for s in subscripts {
+                sub(s, out);
+            }
+        }
+        F::Member { base, .. } => flat_refs(base, out),
+        F::PartialApplication { named, .. } => {
+            for (_, a) in named {
+                flat_refs(a, out);
+            }
+        }
+        F::Integer(_)
+        | F::Real(_)
+        | F::Bool(_)
+        | F::String(_)
+        | F::Iterator(_)
+        | F::EnumLiteral { .. }
+        | F::End => {}
+    }
+}
+
+/// A scalar DAE name's flat (array) name: `a.b[1,2]` is `a.b`.
+fn unsubscripted(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    let mut depth = 0usize;
+    for c in name.chars() {
+        match c {
+            '[' => depth += 1,
+            ']' => depth = depth.saturating_sub(1),
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out
+}
+
 fn reads_only(e: &Expr, known: &dyn Fn(&str) -> bool) -> bool {
     reads_only_names(e, known, false)
 }
@@ -1388,10 +1537,21 @@ pub fn build(
     let mut discretes = Vec::new();
     let uses = feature_uses(dae);
     let determined = determined_names(dae);
+    // Option `table_data_constants` (the Python targets): the parameters
+    // a table object is built from are constants of the context, fixed at
+    // code generation as the object is (MLS 12.9.7: the constructor runs
+    // once), not parameters a caller could set to no effect.
+    let table_data = match (target.options.get("table_data_constants"), flat) {
+        (Some(toml::Value::Boolean(true)), Some(flat)) => table_data_names(flat),
+        _ => HashSet::new(),
+    };
     for v in &dae.variables {
         let ident = ident_for(&v.name, &mut used);
         idents.insert(v.name.clone(), ident.clone());
         let is_input = is_free_input(v, &determined);
+        let fixed_table_data = v.role == dae::Role::Parameter
+            && !table_data.is_empty()
+            && table_data.contains(&unsubscripted(&v.name));
         // A parameter or constant without a value is used nowhere (the DAE
         // phase reports any use, ED004); the Solver IR leaves it out too.
         if !is_input
@@ -1407,6 +1567,7 @@ pub fn build(
                 dae::Role::State => (&mut states, "state"),
                 dae::Role::Algebraic => (&mut algebraics, "algebraic"),
                 dae::Role::Discrete => (&mut discretes, "discrete"),
+                dae::Role::Parameter if fixed_table_data => (&mut constants, "constant"),
                 dae::Role::Parameter => (&mut parameters, "parameter"),
                 dae::Role::Constant => (&mut constants, "constant"),
             }

@@ -241,15 +241,26 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
 #[test]
 fn targets_without_tables_refuse_them() {
     // Tables.mo reads CombiTimeTable, CombiTable1D and CombiTable2D
-    // objects: js and html (context 1.7 `tables`) and, since session 19,
-    // the C targets (embedded-c, fmi2, fmi3: templates/embedded-c/tables.jinja)
-    // run the lookups; the others refuse the feature (EC001), not an
-    // expression (EC003).
+    // objects: js and html (context 1.7 `tables`), since session 19 the C
+    // targets (embedded-c, fmi2, fmi3: templates/embedded-c/tables.jinja)
+    // and since session 20 the Python targets (casadi-mx, casadi-sx,
+    // sympy, jax: templates/casadi-mx/tables.jinja) run the lookups; the
+    // others refuse the feature (EC001), not an expression (EC003).
     for (target, _) in targets() {
         let codes = codes_of("Tables.mo", &target);
-        if ["js", "html", "embedded-c", "fmi2", "fmi3"]
-            .iter()
-            .any(|t| target == *t)
+        if [
+            "js",
+            "html",
+            "embedded-c",
+            "fmi2",
+            "fmi3",
+            "casadi-mx",
+            "casadi-sx",
+            "sympy",
+            "jax",
+        ]
+        .iter()
+        .any(|t| target == *t)
         {
             assert_eq!(codes, Vec::<&str>::new(), "{target}");
         } else {
