@@ -218,9 +218,15 @@ impl TargetSet {
         });
         env.add_filter("mquote", |s: String| flat::quote(&s));
         env.add_filter("pyfloat", |v: minijinja::Value| py_float(&v));
-        env.add_filter("onnx", |v: minijinja::Value, out: String| {
-            onnx_filter(&v, &out)
-        });
+        env.add_filter(
+            "onnx",
+            |v: minijinja::Value,
+             out: String,
+             prefix: Option<String>,
+             names: Option<Vec<String>>| {
+                onnx_filter(&v, &out, prefix.as_deref(), names.as_deref())
+            },
+        );
         env.add_filter("onnxstr", |s: String| onnx::quote(&s));
         env.add_filter("inline_script", |s: String| inline_in_html(&s));
         let assets = self.assets.clone();
@@ -267,14 +273,29 @@ fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, 
 }
 
 /// `{{ e | onnx(name) }}`: the ONNX nodes computing `name` from `e`.
-fn onnx_filter(v: &minijinja::Value, out: &str) -> Result<String, minijinja::Error> {
+/// `onnx(out[, prefix, names])`: the nodes computing `out` from the
+/// expression; with `prefix`, the variables whose identifiers are in
+/// `names` (`der_<x>`, `pre_<v>` included) are read as `<prefix><ident>`
+/// (an algebraic loop's unknowns inside its Newton body, context 1.14).
+fn onnx_filter(
+    v: &minijinja::Value,
+    out: &str,
+    prefix: Option<&str>,
+    names: Option<&[String]>,
+) -> Result<String, minijinja::Error> {
     let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
         return Err(minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("not an expression: {v}"),
         ));
     };
-    onnx::nodes(&e.0, out).map_err(|what| {
+    let names = names.unwrap_or_default();
+    let rename = |ident: &str| {
+        prefix
+            .filter(|_| names.iter().any(|n| n == ident))
+            .map(|p| format!("{p}{ident}"))
+    };
+    onnx::nodes_renamed(&e.0, out, &rename).map_err(|what| {
         minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("no ONNX translation of {what}"),

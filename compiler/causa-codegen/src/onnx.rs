@@ -35,6 +35,9 @@ struct Emitter<'a> {
     out: &'a str,
     k: usize,
     text: String,
+    /// The variables read under another name (an algebraic loop's unknowns
+    /// inside its Newton body): identifier → tensor name.
+    rename: &'a dyn Fn(&str) -> Option<String>,
 }
 
 const DOUBLE: i64 = 11;
@@ -43,15 +46,28 @@ const BOOL: i64 = 9;
 
 /// The nodes (one per line, two spaces of indentation) computing the
 /// `double[1]` tensor `out` from `e`. Variables are tensors named by
-/// their identifier (`time` for `time`, `der_<x>` for `der(x)`), which the
-/// template binds; temporaries are `_<out>_<k>` (identifiers never start
-/// with `_`, see CONTEXT.md). `pre(v)` has no meaning in a right-hand side and
-/// is an error.
+/// their identifier (`time` for `time`, `der_<x>` for `der(x)`, `pre_<v>`
+/// for `pre(v)`), which the template binds; temporaries are `_<out>_<k>`
+/// (identifiers never start with `_`, see CONTEXT.md). At a point of the
+/// right-hand side `sample(...)` and `initial()` are false (no time event
+/// is being iterated, the initialization is over: MLS 16.5.1, 3.7.5), as in
+/// the Python targets' `f`.
 pub fn nodes(e: &Expr, out: &str) -> Result<String, String> {
+    nodes_renamed(e, out, &|_| None)
+}
+
+/// [`nodes`] with the variables for which `rename` gives a name read as
+/// that tensor (a variable, `der(x)` or `pre(v)`, by its identifier).
+pub fn nodes_renamed(
+    e: &Expr,
+    out: &str,
+    rename: &dyn Fn(&str) -> Option<String>,
+) -> Result<String, String> {
     let mut em = Emitter {
         out,
         k: 0,
         text: String::new(),
+        rename,
     };
     let v = em.num(e)?;
     // The last node computed `v`: it is renamed `out`, unless `v` is a
@@ -121,12 +137,11 @@ impl Emitter<'_> {
                 let attrs = format!(" <value = bool[1] {{{}}}>", u8::from(*value));
                 (self.op("Constant", &attrs, &[]), Kind::Bool)
             }
-            Expr::Var { ident, .. } => (ident.clone(), Kind::Num),
+            Expr::Var { ident, .. } | Expr::Der { ident, .. } | Expr::Pre { ident, .. } => (
+                (self.rename)(ident).unwrap_or_else(|| ident.clone()),
+                Kind::Num,
+            ),
             Expr::Time => ("time".to_owned(), Kind::Num),
-            Expr::Der { ident, .. } => (ident.clone(), Kind::Num),
-            Expr::Pre { name, .. } => {
-                return Err(format!("`pre({name})` in a right-hand side"));
-            }
             Expr::Neg { arg } => {
                 let a = self.num(arg)?;
                 (self.op("Neg", "", &[&a]), Kind::Num)
@@ -165,6 +180,13 @@ impl Emitter<'_> {
                 function: Builtin::NoEvent,
                 args,
             } if args.len() == 1 => self.emit(&args[0])?,
+            Expr::Call {
+                function: Builtin::Sample | Builtin::Initial,
+                ..
+            } => {
+                let attrs = " <value = bool[1] {0}>";
+                (self.op("Constant", attrs, &[]), Kind::Bool)
+            }
             Expr::Call { function, args } => (self.call(*function, args)?, Kind::Num),
             Expr::Table { function, .. } => {
                 return Err(format!("the table lookup `{function}`"));
@@ -533,30 +555,26 @@ impl Parser {
             .map_err(|_| format!("line {}: `{s}` is not an integer", self.line()))
     }
 
-    /// `double[2, 3]`, `bool[1]`: (element type, dims).
-    fn tensor_type(&mut self) -> Result<(i64, Vec<i64>), String> {
+    /// `double[2, 3]`, `bool[1]`, `bool` (a scalar): (element type, dims,
+    /// none for a scalar).
+    fn tensor_type(&mut self) -> Result<(i64, Option<Vec<i64>>), String> {
         let ty = self.ident()?;
-        let elem = match ty.as_str() {
-            "float" => FLOAT,
-            "double" => DOUBLE,
-            "bool" => BOOL,
-            "int64" => 7,
-            "int32" => 6,
-            _ => return Err(format!("line {}: unknown element type `{ty}`", self.line())),
-        };
+        let elem = element_type(&ty)
+            .ok_or_else(|| format!("line {}: unknown element type `{ty}`", self.line()))?;
+        if !self.eat("[") {
+            return Ok((elem, None));
+        }
         let mut dims = Vec::new();
-        if self.eat("[") {
-            if !self.at("]") {
-                loop {
-                    dims.push(self.int()?);
-                    if !self.eat(",") {
-                        break;
-                    }
+        if !self.at("]") {
+            loop {
+                dims.push(self.int()?);
+                if !self.eat(",") {
+                    break;
                 }
             }
-            self.expect("]")?;
         }
-        Ok((elem, dims))
+        self.expect("]")?;
+        Ok((elem, Some(dims)))
     }
 
     fn value_infos(&mut self) -> Result<Vec<Vec<u8>>, String> {
@@ -566,7 +584,8 @@ impl Parser {
             loop {
                 let (elem, dims) = self.tensor_type()?;
                 let name = self.ident()?;
-                out.push(value_info(&name, elem, &dims));
+                // No shape written is a scalar, as `onnx.parser` reads it.
+                out.push(value_info(&name, elem, &dims.unwrap_or_default()));
                 if !self.eat(",") {
                     break;
                 }
@@ -602,10 +621,16 @@ impl Parser {
                 put_str(&mut a, 4, &s);
                 put_varint_field(&mut a, 20, 3);
             }
-            Some(Tok::Ident(_)) => {
+            Some(Tok::Ident(ty)) if element_type(ty).is_some() => {
                 let t = self.tensor()?;
                 put_bytes(&mut a, 5, &t);
                 put_varint_field(&mut a, 20, 4);
+            }
+            Some(Tok::Ident(_)) => {
+                // A graph (a `Loop`'s body): `name (inputs) => (outputs) {…}`.
+                let g = self.graph()?;
+                put_bytes(&mut a, 6, &g);
+                put_varint_field(&mut a, 20, 5);
             }
             _ => return self.err("an attribute value"),
         }
@@ -615,6 +640,7 @@ impl Parser {
     /// `double[1] {2.5}`.
     fn tensor(&mut self) -> Result<Vec<u8>, String> {
         let (elem, dims) = self.tensor_type()?;
+        let dims = dims.unwrap_or_default();
         self.expect("{")?;
         let mut values = Vec::new();
         if !self.at("}") {
@@ -671,6 +697,32 @@ impl Parser {
             }
         }
         Ok(t)
+    }
+
+    /// `name (inputs) => (outputs) { nodes }`: a `GraphProto`.
+    fn graph(&mut self) -> Result<Vec<u8>, String> {
+        let name = self.ident()?;
+        let inputs = self.value_infos()?;
+        self.expect("=>")?;
+        let outputs = self.value_infos()?;
+        self.expect("{")?;
+        let mut graph = Vec::new();
+        while !self.at("}") {
+            if self.peek().is_none() {
+                return self.err("`}`");
+            }
+            let n = self.node()?;
+            put_bytes(&mut graph, 1, &n);
+        }
+        self.expect("}")?;
+        put_str(&mut graph, 2, &name);
+        for i in &inputs {
+            put_bytes(&mut graph, 11, i);
+        }
+        for o in &outputs {
+            put_bytes(&mut graph, 12, o);
+        }
+        Ok(graph)
     }
 
     fn node(&mut self) -> Result<Vec<u8>, String> {
@@ -780,29 +832,9 @@ pub fn encode(text: &str) -> Result<Vec<u8>, String> {
         }
     }
     p.expect(">")?;
-    let name = p.ident()?;
-    let inputs = p.value_infos()?;
-    p.expect("=>")?;
-    let outputs = p.value_infos()?;
-    p.expect("{")?;
-    let mut graph = Vec::new();
-    while !p.at("}") {
-        if p.peek().is_none() {
-            return p.err("`}`");
-        }
-        let n = p.node()?;
-        put_bytes(&mut graph, 1, &n);
-    }
-    p.expect("}")?;
+    let graph = p.graph()?;
     if p.peek().is_some() {
         return p.err("the end of the text");
-    }
-    put_str(&mut graph, 2, &name);
-    for i in &inputs {
-        put_bytes(&mut graph, 11, i);
-    }
-    for o in &outputs {
-        put_bytes(&mut graph, 12, o);
     }
     put_bytes(&mut model, 7, &graph);
     for o in &opsets {
@@ -812,15 +844,27 @@ pub fn encode(text: &str) -> Result<Vec<u8>, String> {
     Ok(model)
 }
 
+fn element_type(name: &str) -> Option<i64> {
+    Some(match name {
+        "float" => FLOAT,
+        "double" => DOUBLE,
+        "bool" => BOOL,
+        "int64" => 7,
+        "int32" => 6,
+        _ => return None,
+    })
+}
+
+/// A `ValueInfoProto`: a tensor of `elem` of the shape `dims`.
 fn value_info(name: &str, elem: i64, dims: &[i64]) -> Vec<u8> {
+    let mut tensor = Vec::new();
+    put_varint_field(&mut tensor, 1, elem as u64);
     let mut shape = Vec::new();
     for d in dims {
         let mut dim = Vec::new();
         put_varint_field(&mut dim, 1, *d as u64);
         put_bytes(&mut shape, 1, &dim);
     }
-    let mut tensor = Vec::new();
-    put_varint_field(&mut tensor, 1, elem as u64);
     put_bytes(&mut tensor, 2, &shape);
     let mut ty = Vec::new();
     put_bytes(&mut ty, 1, &tensor);
