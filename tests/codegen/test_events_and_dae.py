@@ -140,16 +140,6 @@ def test_casadi_loop_takes_the_step_its_rootfinder_leaves(tmp_path):
             assert abs(got - r[0]) <= u[0] + 4 * 2.2e-16 * abs(r[0]), (target, pt, got, r[0], u[0])
 
 
-def test_ode_only_targets_refuse_with_a_span(tmp_path):
-    # onnx (a dataflow graph of der(x)) has neither events nor loops; the
-    # Python targets express both (test_hybrid.py).
-    for fixture, code in [("BouncingBall.mo", "EC001"), ("AlgebraicLoop.mo", "EC002")]:
-        for target in ["onnx"]:
-            r = causa("codegen", str(FIXTURES / fixture), "--target", target, "-o", str(tmp_path / target))
-            assert r.returncode == 1, r.stderr
-            assert f"error[{code}]" in r.stderr and f"{fixture}:" in r.stderr, r.stderr
-
-
 def test_base_modelica_round_trip_simulates_the_same(tmp_path):
     """The emitted Base Modelica text is read back by causa and simulates
     like the source model."""

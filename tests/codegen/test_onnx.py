@@ -1,9 +1,11 @@
 """onnx (issue 7 acceptance): `causa codegen --target onnx -o DIR` writes a
 binary `<M>.onnx` (and its text form); onnxruntime evaluates the graph
-(t, x, u, p) -> xdot equal to causa's native evaluation within 1e-12
-relative on PVTOL, on a model using every builtin, and on the simulation
-fixtures the target accepts; the others are refused with a diagnostic
-naming the feature and its span."""
+(t, x, u, p, d) -> xdot equal to causa's native evaluation within 1e-12
+relative on PVTOL, on a model using every builtin, on a model with Boolean
+and Integer discretes and relations (session 20), on algebraic loops (an
+ONNX Loop of Newton steps, session 20) and on the simulation fixtures the
+target accepts; the others are refused with a diagnostic naming the
+feature and its span."""
 
 import json
 import pathlib
@@ -27,17 +29,21 @@ def session(path):
     return model, meta, sess
 
 
-def evaluate(sess, meta, points):
-    """xdot at each point ({name: value, "time": t}) through the graph."""
-    names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters"]}
+def evaluate(sess, meta, points, outputs=("xdot",)):
+    """xdot (or the `outputs`) at each point ({name: value, "time": t},
+    the discretes at their start values unless the point gives them)
+    through the graph."""
+    names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters", "discretes"]}
+    dstart = dict(zip(names["discretes"], json.loads(meta["causa.discrete_start"])))
     out = []
     for pt in points:
         feed = {"t": np.array([pt["time"]], dtype=np.float64)}
         for vec, key in [("x", "states"), ("u", "inputs"), ("p", "parameters")]:
             feed[vec] = np.array([pt[n] for n in names[key]], dtype=np.float64)
-        (xdot,) = sess.run(["xdot"], feed)
-        assert xdot.dtype == np.float64 and xdot.shape == (len(names["states"]),)
-        out.append(xdot.tolist())
+        feed["d"] = np.array([pt.get(n, dstart[n]) for n in names["discretes"]], dtype=np.float64)
+        got = sess.run(list(outputs), feed)
+        assert got[0].dtype == np.float64 and got[0].shape == (len(names["states"]),)
+        out.append(got[0].tolist() if len(outputs) == 1 else [g.tolist() for g in got])
     return out
 
 
@@ -48,7 +54,7 @@ def test_pvtol_rhs_equals_native_at_random_points(tmp_path):
     assert json.loads(meta["causa.inputs"]) == ["T", "M"]
     assert json.loads(meta["causa.parameters"]) == ["m", "J", "g"]
     assert json.loads(meta["causa.parameter_values"]) == [2.496, 0.0344, 9.80665]
-    assert [i.name for i in model.graph.input] == ["t", "x", "u", "p"]
+    assert [i.name for i in model.graph.input] == ["t", "x", "u", "p", "d"]
     assert [o.name for o in model.graph.output] == ["xdot"]
     points = random_points(np.random.default_rng(4242))
     states, native = native_rhs(tmp_path, "PVTOL.mo", points)
@@ -62,13 +68,20 @@ def test_binary_equals_onnx_parser_of_the_text(tmp_path):
     """causa's protobuf writer and the onnx package's parser of the same
     text give the same ModelProto (node names aside, which the parser
     leaves empty)."""
-    for fixture in ["PVTOL.mo", "Functions.mo"]:
+    for fixture in ["PVTOL.mo", "Functions.mo", "DiscreteRelations.mo", "NonlinearLoop.mo"]:
         out = generate(tmp_path / fixture, fixture, "onnx")
         stem = fixture.removesuffix(".mo")
         ours = onnx.load(str(out / f"{stem}.onnx"))
-        for n in ours.graph.node:
-            assert n.name == n.output[0]
-            n.ClearField("name")
+
+        def clear_names(graph):
+            for n in graph.node:
+                assert n.name == n.output[0]
+                n.ClearField("name")
+                for a in n.attribute:
+                    if a.HasField("g"):
+                        clear_names(a.g)
+
+        clear_names(ours.graph)
         parsed = onnx.parser.parse_model((out / f"{stem}.onnx.txt").read_text())
         assert ours == parsed, fixture
 
@@ -115,7 +128,7 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     (onnx_file,) = out.glob("*.onnx")
     _, meta, sess = session(onnx_file)
     rng = np.random.default_rng(11)
-    names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters"]}
+    names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters", "discretes"]}
     starts = json.loads(meta["causa.start"]) + json.loads(meta["causa.input_start"])
     values = json.loads(meta["causa.parameter_values"])
     points = []
@@ -125,10 +138,16 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
             pt[n] = float(v * rng.uniform(0.8, 1.2) + rng.uniform(-0.1, 0.1))
         for n, v in zip(names["parameters"], values):
             pt[n] = float(v * rng.uniform(0.9, 1.1))
+        for n, v in zip(names["discretes"], json.loads(meta["causa.discrete_start"])):
+            pt[n] = float(v)
         points.append(pt)
     points_file = tmp_path / "points.json"
     points_file.write_text(json.dumps(points))
     r = causa("codegen", str(path), *model, "--eval-rhs", str(points_file))
+    if r.returncode != 0 and "error[EX001]" in r.stderr:
+        # The native Newton finds no solution of the model's algebraic
+        # loop at these perturbed points: no reference to compare with.
+        pytest.skip("--eval-rhs has no solution at the points: " + r.stderr.splitlines()[0])
     assert r.returncode == 0, r.stderr
     native = json.loads(r.stdout)
     assert native["states"] == names["states"]
@@ -138,13 +157,80 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     assert err <= 1e-12
 
 
-def test_events_and_loops_are_refused(tmp_path):
-    r = causa("codegen", str(FIXTURES / "BouncingBall.mo"), "--target", "onnx", "-o", str(tmp_path / "b"))
+def test_discretes_and_relations_equal_native(tmp_path):
+    """The Boolean and Integer discretes (the input d, MLS 3.8.4) and the
+    relations at the point (MLS 3.5, 3.7: `and`, `or`, `not`, `==` on an
+    Integer, exact in double): random states on both sides of every
+    relation, every combination of `on` and `mode`; the event indicators
+    (the second output) are those of causa's zero crossings, a - b."""
+    out = generate(tmp_path, "DiscreteRelations.mo", "onnx")
+    model, meta, sess = session(out / "DiscreteRelations.onnx")
+    assert json.loads(meta["causa.discretes"]) == ["on", "mode"]
+    assert [o.name for o in model.graph.output] == ["xdot", "indicators"]
+    rng = np.random.default_rng(20)
+    points = []
+    for on in [0.0, 1.0]:
+        for mode in [0.0, 1.0, 2.0, 3.0]:
+            for _ in range(2):
+                points.append({"time": 0.0, "x": float(rng.uniform(-1, 1)), "y": float(rng.uniform(-1, 1)),
+                               "k": float(rng.uniform(1, 3)), "c": float(rng.uniform(0, 1)), "on": on, "mode": mode})
+    _, native = native_rhs(tmp_path, "DiscreteRelations.mo", points)
+    got = evaluate(sess, meta, points, outputs=("xdot", "indicators"))
+    err = max_relative_error([g[0] for g in got], native)
+    print(f"onnxruntime vs native, discretes and relations, {len(points)} points: max relative error {err:.3e}")
+    assert err <= 1e-12
+    relations = json.loads(meta["causa.zero_crossings"])
+    assert len(relations) == len(got[0][1]) >= 3
+    for pt, g in zip(points, got):
+        x, y, c = pt["x"], pt["y"], pt["c"]
+        # a - b of each relation a op b, in the metadata's order.
+        expect = {"'x' > 'y'": x - y, "'y' < 0.0": y, "'x' > 'c'": x - c, "'y' <= 0.0": y, "'x' < 0.2": x - 0.2}
+        assert g[1] == pytest.approx([expect[r] for r in relations], rel=0, abs=1e-15)
+
+
+@pytest.mark.parametrize("fixture", ["AlgebraicLoop.mo", "NonlinearLoop.mo", "KinkLoop.mo", "OffStateTriac.mo"])
+def test_algebraic_loops_equal_native(tmp_path, fixture):
+    """An algebraic loop is solved in the graph (an ONNX Loop of Newton
+    steps, the exact Jacobian from the block's tangents, Gaussian
+    elimination in standard ops): der(x) equals `--eval-rhs` within its
+    uncertainty and 1e-12 relative at random points around the start."""
+    out = generate(tmp_path, fixture, "onnx")
+    stem = fixture.removesuffix(".mo")
+    model, meta, sess = session(out / f"{stem}.onnx")
+    assert any(n.op_type == "Loop" for n in model.graph.node)
+    names = {k: json.loads(meta["causa." + k]) for k in ["states", "inputs", "parameters"]}
+    starts = json.loads(meta["causa.start"]) + json.loads(meta["causa.input_start"])
+    values = json.loads(meta["causa.parameter_values"])
+    rng = np.random.default_rng(21)
+    points = []
+    for _ in range(6):
+        pt = {"time": float(rng.uniform(0, 1))}
+        for n, v in zip(names["states"] + names["inputs"], starts):
+            pt[n] = float(v * rng.uniform(0.8, 1.2) + rng.uniform(-0.1, 0.1))
+        for n, v in zip(names["parameters"], values):
+            pt[n] = float(v * rng.uniform(0.9, 1.1))
+        points.append(pt)
+    _, native, unc = native_rhs(tmp_path, fixture, points, uncertainty=True)
+    got = evaluate(sess, meta, points)
+    for g, r, u in zip(got, native, unc):
+        for a, b, e in zip(g, r, u):
+            assert abs(a - b) <= 1e-12 * max(abs(a), abs(b)) + (e or 0.0), (fixture, g, r, u)
+
+
+def test_a_loop_without_solution_is_nan(tmp_path):
+    """Newton that does not converge (y + y^3 = x has a root for every x,
+    but x = NaN has none) gives NaN, not a stale iterate."""
+    out = generate(tmp_path, "AlgebraicLoop.mo", "onnx")
+    _, meta, sess = session(out / "AlgebraicLoop.onnx")
+    (xdot,) = evaluate(sess, meta, [{"time": 0.0, "x": float("nan"), "k": 1.0}])
+    assert np.isnan(xdot[0])
+
+
+def test_unsupported_features_are_refused(tmp_path):
+    """What the graph cannot express (a compiled function's run-time
+    control flow) is refused with EC001 at its span."""
+    r = causa("codegen", str(FIXTURES / "Externals.mo"), "--target", "onnx", "-o", str(tmp_path / "e"))
     assert r.returncode != 0
-    assert "error[EC001]: target `onnx` cannot express `when` equations (events)" in r.stderr
-    assert "BouncingBall.mo:11:3" in r.stderr
-    r = causa("codegen", str(FIXTURES / "AlgebraicLoop.mo"), "--target", "onnx", "-o", str(tmp_path / "a"))
-    assert r.returncode != 0
-    assert "error[EC002]" in r.stderr and "algebraic loop" in r.stderr
-    assert "AlgebraicLoop.mo:9:3" in r.stderr
-    assert not (tmp_path / "b").exists() and not (tmp_path / "a").exists()
+    assert "error[EC001]: target `onnx` cannot express the function" in r.stderr
+    assert "Externals.mo:" in r.stderr
+    assert not (tmp_path / "e").exists()
