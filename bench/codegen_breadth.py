@@ -415,11 +415,15 @@ def rhs_onnx(out, ident, meta, points):
     onnx.checker.check_model(model, full_check=True)
     stage("onnx: onnxruntime session and run")
     sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
+    inputs = {i.name for i in sess.get_inputs()}
     res = []
     for pt in points:
         x, u, p = vectors(meta, pt)
         feed = {"t": np.array([pt["time"]]), "x": np.array(x, dtype=float),
                 "u": np.array(u, dtype=float), "p": np.array(p, dtype=float)}
+        if "d" in inputs:
+            # The discretes (session 20), as rhs_casadi feeds f's d.
+            feed["d"] = np.array(discrete_vector(meta, pt), dtype=float)
         res.append(sess.run(["xdot"], feed)[0].tolist())
     return res
 
@@ -698,6 +702,9 @@ def metadata(out, target, ident):
         values = dict(zip(names["states"], json.loads(meta["causa.start"])))
         values.update(zip(names["inputs"], json.loads(meta["causa.input_start"])))
         values.update(zip(names["parameters"], json.loads(meta["causa.parameter_values"])))
+        # The discretes, the graph's input d (session 20), at their start values.
+        names["discretes"] = json.loads(meta.get("causa.discretes", "[]"))
+        values.update(zip(names["discretes"], json.loads(meta.get("causa.discrete_start", "[]"))))
         return {**names, "values": values}
     if target == "embedded-c":
         # The C arrays of names, start and parameter values, printed by a

@@ -46,8 +46,9 @@ const BOOL: i64 = 9;
 
 /// The nodes (one per line, two spaces of indentation) computing the
 /// `double[1]` tensor `out` from `e`. Variables are tensors named by
-/// their identifier (`time` for `time`, `der_<x>` for `der(x)`, `pre_<v>`
-/// for `pre(v)`), which the template binds; temporaries are `_<out>_<k>`
+/// their identifier (`time` for `time`, `der_<x>` for `der(x)`; `pre(v)`
+/// reads `v`: outside an event iteration it is `v`), which the template
+/// binds; temporaries are `_<out>_<k>`
 /// (identifiers never start with `_`, see CONTEXT.md). At a point of the
 /// right-hand side `sample(...)` and `initial()` are false (no time event
 /// is being iterated, the initialization is over: MLS 16.5.1, 3.7.5), as in
@@ -137,10 +138,17 @@ impl Emitter<'_> {
                 let attrs = format!(" <value = bool[1] {{{}}}>", u8::from(*value));
                 (self.op("Constant", &attrs, &[]), Kind::Bool)
             }
-            Expr::Var { ident, .. } | Expr::Der { ident, .. } | Expr::Pre { ident, .. } => (
+            Expr::Var { ident, .. } | Expr::Der { ident, .. } => (
                 (self.rename)(ident).unwrap_or_else(|| ident.clone()),
                 Kind::Num,
             ),
+            Expr::Pre { ident, .. } => {
+                // Outside an event iteration pre(v) is v (the Python
+                // targets' f binds dp = d, pre(x) = x, and pre(a) of an
+                // algebraic its value at dp).
+                let v = ident.strip_prefix("pre_").unwrap_or(ident);
+                ((self.rename)(v).unwrap_or_else(|| v.to_owned()), Kind::Num)
+            }
             Expr::Time => ("time".to_owned(), Kind::Num),
             Expr::Neg { arg } => {
                 let a = self.num(arg)?;

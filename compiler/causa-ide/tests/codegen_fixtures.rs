@@ -137,8 +137,9 @@ fn targets_without_events_refuse_when_equations() {
     // BouncingBall has `when h < 0 then reinit(v, ...)`: the targets
     // without events refuse it naming the feature (EC001); the zero
     // crossing is refused too. The Python targets (context 1.8: the event
-    // iteration `update`), CasADi and Base Modelica express it.
-    for target in ["julia-mtk", "onnx"] {
+    // iteration `update`), CasADi and Base Modelica express it; onnx
+    // (session 20) its right-hand side at a point, the discretes an input.
+    for target in ["julia-mtk"] {
         let codes = codes_of("BouncingBall.mo", target);
         assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
     }
@@ -154,6 +155,7 @@ fn targets_without_events_refuse_when_equations() {
         "js",
         "html",
         "dae-modelica",
+        "onnx",
     ] {
         assert_eq!(
             codes_of("BouncingBall.mo", target),
@@ -168,29 +170,26 @@ fn python_targets_express_discretes_and_samples() {
     // Thermostat (a Boolean discrete equation with pre, an Integer counted
     // in a `when`), SampledPI and SampledHold (`sample` time events, pre of
     // an algebraic): the Python targets take the discretes as an argument
-    // and emit the event iteration (context 1.8); onnx refuses them (EC001).
+    // and emit the event iteration (context 1.8); onnx (session 20) takes
+    // them as its input d.
     for fixture in ["Thermostat.mo", "SampledPI.mo", "SampledHold.mo"] {
-        for target in ["casadi-mx", "casadi-sx", "jax", "sympy"] {
+        for target in ["casadi-mx", "casadi-sx", "jax", "sympy", "onnx"] {
             assert_eq!(
                 codes_of(fixture, target),
                 Vec::<&str>::new(),
                 "{fixture} {target}"
             );
         }
-        assert!(
-            codes_of(fixture, "onnx").contains(&"EC001"),
-            "{fixture} onnx"
-        );
     }
 }
 
 #[test]
-fn ode_only_targets_refuse_algebraic_loops() {
-    // onnx has no iteration for a loop (a dataflow graph of der(x)).
-    assert_eq!(codes_of("AlgebraicLoop.mo", "onnx"), vec!["EC002"]);
-    // The others solve the loop by Newton's method (jax in lax.custom_root,
-    // sympy on its lambdified residual; context 1.8).
+fn every_target_solves_algebraic_loops() {
+    // Every target solves the loop by Newton's method (jax in
+    // lax.custom_root, sympy on its lambdified residual; context 1.8; onnx
+    // in an ONNX Loop, session 20).
     for target in [
+        "onnx",
         "casadi-mx",
         "casadi-sx",
         "jax",
