@@ -276,7 +276,7 @@ fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, 
 /// `onnx(out[, prefix, names])`: the nodes computing `out` from the
 /// expression; with `prefix`, the variables whose identifiers are in
 /// `names` (`der_<x>`, `pre_<v>` included) are read as `<prefix><ident>`
-/// (an algebraic loop's unknowns inside its Newton body, context 1.14).
+/// (an algebraic loop's unknowns inside its Newton body; session 20).
 fn onnx_filter(
     v: &minijinja::Value,
     out: &str,
