@@ -139,10 +139,8 @@ fn targets_without_events_refuse_when_equations() {
     // crossing is refused too. The Python targets (context 1.8: the event
     // iteration `update`), CasADi and Base Modelica express it; onnx
     // (session 20) its right-hand side at a point, the discretes an input.
-    for target in ["julia-mtk"] {
-        let codes = codes_of("BouncingBall.mo", target);
-        assert!(codes.contains(&"EC001"), "{target}: {codes:?}");
-    }
+    let codes = codes_of("BouncingBall.mo", "julia-mtk");
+    assert!(codes.contains(&"EC001"), "julia-mtk: {codes:?}");
     for target in [
         "casadi-mx",
         "casadi-sx",
