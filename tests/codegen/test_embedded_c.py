@@ -976,3 +976,30 @@ def test_a_table_read_outside_its_range_without_extrapolation_fails(tmp_path):
     assert float(rows[-1][3]) == pytest.approx(1.0 - 0.7 * 0.6 / 0.7, abs=1e-12)
     native = causa("simulate", str(tmp_path / "NoExt.mo"), "--model", "NoExt")
     assert native.returncode != 0 and "not finite" in native.stderr
+
+
+def test_compiled_functions_rhs_equals_native_at_random_points(tmp_path):
+    """Compiled Modelica functions in C (templates/embedded-c/functions.jinja,
+    the `c` filter, context 1.7 `functions`): der(x) of CompiledFunctions.mo,
+    whose right-hand side calls a while-loop Newton iteration with two
+    outputs, a for loop with a run-time bound that calls a bisection
+    (return from its loop, assert) and an array index chosen by a state,
+    at random points equals `causa codegen --eval-rhs`; where the index is
+    out of range the call fails and both give NaN (fninterp's Err)."""
+    out = generate(tmp_path, "CompiledFunctions.mo", "embedded-c")
+    exe = compile_c(out, "CompiledFunctions", TABLE_HARNESS, "rhs")
+    rng = np.random.default_rng(20)
+    points = [{"time": 0.0, "x1": float(rng.uniform(-3, 3)), "x2": float(rng.uniform(-1.9, 1.9))} for _ in range(40)]
+    points.append({"time": 0.0, "x1": 0.5, "x2": 3.2})
+    states, native = native_rhs(tmp_path, "CompiledFunctions.mo", points)
+    assert states == ["x1", "x2"]
+    text = "\n".join(f"{pt['time']!r} {pt['x1']!r} {pt['x2']!r}" for pt in points)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.splitlines()]
+    got = [[float(v) for v in row[1:3]] for row in rows]
+    native = [[math.nan if v is None else v for v in row] for row in native]
+    assert math.isnan(got[-1][1]) and math.isnan(native[-1][1])
+    assert all(math.isnan(a) == math.isnan(b) for g, w in zip(got, native) for a, b in zip(g, w))
+    err = max_relative_error(np.nan_to_num(got[:-1]), np.nan_to_num(native[:-1]))
+    print(f"CompiledFunctions: M_rhs vs --eval-rhs over {len(points) - 1} points: {err:.2e}")
+    assert err <= 1e-13

@@ -764,3 +764,30 @@ def test_table_events_are_the_next_event_time(table_fmus, target):
     me.terminate()
     me.freeInstance()
     assert seen == pytest.approx(TABLE_EVENTS + [4.2], abs=1e-15), seen
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_compiled_functions_match_causa_simulate(tmp_path, target, kind):
+    """Compiled Modelica functions (a while-loop Newton iteration with two
+    outputs, a for loop with a run-time bound calling a bisection, a
+    run-time array index; context 1.7 `functions`) in the FMUs' C core
+    (templates/embedded-c/functions.jinja): the states and the functions'
+    outputs equal `causa simulate`'s at every output point."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(generate(tmp_path, "CompiledFunctions.mo", target) / "CompiledFunctions.fmu")
+    assert validate_fmu(path) == []
+    ref = simulate_rows("CompiledFunctions")
+    names = ["x1", "x2", "r", "r2", "s", "q"]
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(path, fmi_type=kind, stop_time=2.0, output_interval=0.01, output=names, **tol)
+    worst, compared = 0.0, 0
+    for k, t in enumerate(res["time"]):
+        rows_t = ref.get(round(float(t), 9))
+        assert rows_t, t
+        worst = max(worst, min(max(abs(row[n] - res[n][k]) / (1 + abs(row[n])) for n in names) for row in rows_t))
+        compared += 1
+    print(f"{target} {kind}: {compared} points, max relative deviation {worst:.1e}")
+    assert compared == 201 and worst <= 1e-6

@@ -1442,10 +1442,17 @@ pub fn build(
         .map(|(k, f)| (f.name.clone(), k))
         .collect();
     let function_index = std::sync::Arc::new(function_index);
+    let externals = function::externals_of(
+        target
+            .options
+            .get("function_dialect")
+            .and_then(toml::Value::as_str),
+    );
     let mut functions = Vec::new();
     for (k, f) in dae.functions.iter().enumerate() {
         let span = f.span.unwrap_or(dae.span);
-        function::check(f, &function_index).map_err(|what| Untranslatable { what, span })?;
+        function::check(f, &function_index, externals)
+            .map_err(|what| Untranslatable { what, span })?;
         functions.push(function::FunctionInfo {
             index: k,
             name: f.name.clone(),

@@ -1036,6 +1036,15 @@ impl Printer {
                 // `compiled_functions` before printing).
                 if self.d == Js {
                     let _ = write!(self.out, "_f{function}(");
+                } else if self.d == C {
+                    // templates/embedded-c/functions.jinja: the output's
+                    // index, then the inputs as a compound literal.
+                    let _ = write!(self.out, "causa_f{function}({output}, ");
+                    if args.is_empty() {
+                        self.out.push_str("0)");
+                        return;
+                    }
+                    self.out.push_str("(const double[]){");
                 } else {
                     let _ = write!(
                         self.out,
@@ -1048,6 +1057,9 @@ impl Printer {
                         self.out.push_str(", ");
                     }
                     self.expr(a, 0);
+                }
+                if self.d == C {
+                    self.out.push('}');
                 }
                 self.out.push(')');
                 if self.d == Js {

@@ -89,11 +89,26 @@ pub const JS_EXTERNALS: &[&str] = &[
 /// only actions without effects survive.
 const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshift1024star"];
 
+/// The external functions a target's dialect of compiled bodies
+/// implements (the target option `function_dialect`: `js`, the default,
+/// [`JS_EXTERNALS`]; `c` and `modelica` none yet).
+pub fn externals_of(dialect: Option<&str>) -> &'static [&'static str] {
+    match dialect {
+        None | Some("js") => JS_EXTERNALS,
+        Some(_) => &[],
+    }
+}
+
 /// Whether `f` can be printed: pure, and calling only the callables of
 /// the compiled functions `index` names and the external functions of
-/// [`JS_EXTERNALS`]. The error names what cannot.
-pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), String> {
-    if f.impure && !only_idempotent_effects(f, index) {
+/// `externals` (the target's, [`externals_of`]). The error names what
+/// cannot.
+pub fn check(
+    f: &solve::Function,
+    index: &HashMap<String, usize>,
+    externals: &[&str],
+) -> Result<(), String> {
+    if f.impure && !only_idempotent_effects(f, index, externals) {
         return Err(format!(
             "the function `{}`, which has effects (it calls an impure external function)",
             f.name
@@ -107,7 +122,7 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
         &f.body,
         &mut |s| {
             if let FnStmt::External { function, .. } = s
-                && !JS_EXTERNALS.contains(&function.as_str())
+                && !externals.contains(&function.as_str())
             {
                 note(format!(
                     "the external function `{function}` called by the function `{}`",
@@ -135,18 +150,21 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
     }
 }
 
-/// Whether every external function `f` calls is one of
-/// [`JS_EXTERNALS`] and its callees are compiled functions: an impure `f`
-/// then has no effects but [`JS_IDEMPOTENT_EFFECTS`] (an impure callee is
-/// checked on its own).
-fn only_idempotent_effects(f: &solve::Function, index: &HashMap<String, usize>) -> bool {
+/// Whether every external function `f` calls is one of `externals` and
+/// its callees are compiled functions: an impure `f` then has no effects
+/// but [`JS_IDEMPOTENT_EFFECTS`] (an impure callee is checked on its own).
+fn only_idempotent_effects(
+    f: &solve::Function,
+    index: &HashMap<String, usize>,
+    externals: &[&str],
+) -> bool {
     let ok = std::cell::Cell::new(true);
     let effect = std::cell::Cell::new(false);
     walk_stmts(
         &f.body,
         &mut |s| {
             if let FnStmt::External { function, .. } = s {
-                ok.set(ok.get() && JS_EXTERNALS.contains(&function.as_str()));
+                ok.set(ok.get() && externals.contains(&function.as_str()));
                 effect.set(effect.get() || JS_IDEMPOTENT_EFFECTS.contains(&function.as_str()));
             }
         },
@@ -522,6 +540,256 @@ impl Js<'_> {
     }
 }
 
+/// The body as C99 statements over `double *v` (the variables, inputs
+/// first) in a `void` function whose `jmp_buf jb` a failure jumps to (an
+/// `assert`, an index out of range, more than 10⁷ loop iterations: the
+/// caller's `causa_f<k>` then returns NaN, as fninterp's `Err`), with the
+/// iteration counter `long _it`; `return;` where the body returns. The
+/// helpers `causa_fn_*` and the callees `causa_f<k>(output, args)` are
+/// the template's (templates/embedded-c/functions.jinja).
+pub fn c(body: &FunctionBody) -> Result<String, String> {
+    let mut p = C {
+        out: String::new(),
+        callees: &body.callees,
+        depth: 1,
+    };
+    p.stmts(&body.body)?;
+    Ok(p.out)
+}
+
+struct C<'a> {
+    out: String,
+    callees: &'a HashMap<String, usize>,
+    depth: usize,
+}
+
+impl C<'_> {
+    fn line(&mut self, s: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("    ");
+        }
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        self.depth += 1;
+        let r = self.stmts(body);
+        self.depth -= 1;
+        r
+    }
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.expr(value)?;
+                    self.line(&format!("v[{var}] = {v};"));
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    let i = self.expr(index)?;
+                    let v = self.expr(value)?;
+                    let targets: Vec<String> = vars.iter().map(u32::to_string).collect();
+                    self.line(&format!(
+                        "v[((const int[]){{{}}})[causa_fn_pos({i}, {}, jb)]] = {v};",
+                        targets.join(", "),
+                        vars.len()
+                    ));
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    for (k, (c, b)) in branches.iter().enumerate() {
+                        let c = self.expr(c)?;
+                        let head = if k == 0 { "if" } else { "} else if" };
+                        self.line(&format!("{head} ({c} != 0) {{"));
+                        self.block(b)?;
+                    }
+                    if branches.is_empty() {
+                        self.line("{");
+                    } else if !else_body.is_empty() {
+                        self.line("} else {");
+                    }
+                    self.block(else_body)?;
+                    self.line("}");
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("while ({c} != 0) {{"));
+                    self.depth += 1;
+                    self.line("causa_fn_loop(&_it, jb);");
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // The range once, then floor((z - a) / s + 1e-10) + 1
+                    // iterations of a + i s (causa-sim, MLS 10.4.2.2).
+                    let (a, st, z) = (self.expr(start)?, self.expr(step)?, self.expr(stop)?);
+                    let d = self.depth;
+                    self.line("{");
+                    self.depth += 1;
+                    self.line(&format!("const double _a{d} = {a}, _s{d} = {st};"));
+                    self.line(&format!(
+                        "const long _n{d} = causa_fn_range(_a{d}, _s{d}, {z}, jb);"
+                    ));
+                    self.line(&format!("long _i{d};"));
+                    self.line(&format!("for (_i{d} = 0; _i{d} < _n{d}; ++_i{d}) {{"));
+                    self.depth += 1;
+                    self.line("causa_fn_loop(&_it, jb);");
+                    self.line(&format!("v[{var}] = _a{d} + (double)_i{d} * _s{d};"));
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                    self.depth -= 1;
+                    self.line("}");
+                }
+                FnStmt::Break => self.line("break;"),
+                FnStmt::Return => self.line("return;"),
+                FnStmt::Assert { condition, .. } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("if ({c} == 0) longjmp(jb, 1);"));
+                }
+                FnStmt::External { function, .. } => {
+                    return Err(format!("the external function `{function}`"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn expr(&self, e: &FnExpr) -> Result<String, String> {
+        Ok(match e {
+            FnExpr::Const(v) => c_number(*v),
+            FnExpr::Var(k) => format!("v[{k}]"),
+            FnExpr::Unary(op, a) => {
+                let a = self.expr(a)?;
+                let f = match op {
+                    UnaryOp::Neg => return Ok(format!("(-{a})")),
+                    UnaryOp::Not => return Ok(format!("({a} != 0 ? 0.0 : 1.0)")),
+                    UnaryOp::Abs => "fabs",
+                    UnaryOp::Sign => "causa_fn_sgn",
+                    UnaryOp::Sqrt => "sqrt",
+                    UnaryOp::Floor => "floor",
+                    UnaryOp::Ceil => "ceil",
+                    UnaryOp::Sin => "sin",
+                    UnaryOp::Cos => "cos",
+                    UnaryOp::Tan => "tan",
+                    UnaryOp::Asin => "asin",
+                    UnaryOp::Acos => "acos",
+                    UnaryOp::Atan => "atan",
+                    UnaryOp::Sinh => "sinh",
+                    UnaryOp::Cosh => "cosh",
+                    UnaryOp::Tanh => "tanh",
+                    UnaryOp::Exp => "exp",
+                    UnaryOp::Log => "log",
+                    UnaryOp::Log10 => "log10",
+                };
+                format!("{f}({a})")
+            }
+            FnExpr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                match op {
+                    BinaryOp::Add => format!("({a} + {b})"),
+                    BinaryOp::Sub => format!("({a} - {b})"),
+                    BinaryOp::Mul => format!("({a} * {b})"),
+                    BinaryOp::Div => format!("({a} / {b})"),
+                    BinaryOp::Pow => format!("pow({a}, {b})"),
+                    BinaryOp::Atan2 => format!("atan2({a}, {b})"),
+                    BinaryOp::Min => format!("causa_fn_min({a}, {b})"),
+                    BinaryOp::Max => format!("causa_fn_max({a}, {b})"),
+                    BinaryOp::DivTrunc => format!("trunc({a} / {b})"),
+                    BinaryOp::Mod => format!("causa_fn_mod({a}, {b})"),
+                    BinaryOp::Rem => format!("causa_fn_rem({a}, {b})"),
+                    BinaryOp::And => format!("({a} != 0 && {b} != 0 ? 1.0 : 0.0)"),
+                    BinaryOp::Or => format!("({a} != 0 || {b} != 0 ? 1.0 : 0.0)"),
+                }
+            }
+            FnExpr::PowI(a, n) => format!("causa_fn_powi({}, {n})", self.expr(a)?),
+            FnExpr::Compare(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                let sym = match op {
+                    CmpOp::Lt => "<",
+                    CmpOp::Le => "<=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Ge => ">=",
+                    CmpOp::Eq => "==",
+                    CmpOp::Ne => "!=",
+                };
+                format!("({a} {sym} {b} ? 1.0 : 0.0)")
+            }
+            FnExpr::Select(c, a, b) => {
+                format!(
+                    "({} != 0 ? {} : {})",
+                    self.expr(c)?,
+                    self.expr(a)?,
+                    self.expr(b)?
+                )
+            }
+            FnExpr::Call { function, args } => {
+                let Some((g, k)) = solve::split_callable(function) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let Some(j) = self.callees.get(g) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let args = args
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("causa_f{j}({k}, {})", c_args(&args))
+            }
+            FnExpr::Index { index, items } => {
+                let i = self.expr(index)?;
+                let items = items
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!(
+                    "((const double[]){{{}}})[causa_fn_pos({i}, {}, jb)]",
+                    items.join(", "),
+                    items.len()
+                )
+            }
+        })
+    }
+}
+
+/// The arguments of a compiled function's C call `causa_f<k>(output, a)`:
+/// a compound literal of the values (C99), or a null pointer for none.
+pub(crate) fn c_args(args: &[String]) -> String {
+    if args.is_empty() {
+        "0".into()
+    } else {
+        format!("(const double[]){{{}}}", args.join(", "))
+    }
+}
+
+/// A C double literal (parenthesised when negative).
+fn c_number(v: f64) -> String {
+    if v.is_nan() {
+        "NAN".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "INFINITY" } else { "(-INFINITY)" }.into()
+    } else if v.is_sign_negative() {
+        format!("({v:?})")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// The body as Modelica algorithm statements (not yet).
+pub fn modelica(body: &FunctionBody) -> Result<String, String> {
+    Err(format!("the body of `{}` in Modelica", body.name))
+}
+
 /// A JavaScript number literal (parenthesised when negative).
 fn number(v: f64) -> String {
     if v.is_nan() {
@@ -629,14 +897,18 @@ mod tests {
             impure: false,
         };
         let mut index = HashMap::new();
-        assert!(check(&f, &index).unwrap_err().contains("`H@0`"));
+        assert!(
+            check(&f, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("`H@0`")
+        );
         index.insert("H".to_owned(), 0);
-        assert_eq!(check(&f, &index), Ok(()));
+        assert_eq!(check(&f, &index, JS_EXTERNALS), Ok(()));
         // An impure function whose effects are its callees' (each checked
         // on its own) prints; one with no visible effect, or calling an
         // impure external function the runtime does not implement, not.
         let impure = solve::Function { impure: true, ..f };
-        assert_eq!(check(&impure, &index), Ok(()));
+        assert_eq!(check(&impure, &index, JS_EXTERNALS), Ok(()));
         let external = |function: &str| solve::Function {
             body: vec![FnStmt::External {
                 function: function.into(),
@@ -650,14 +922,22 @@ mod tests {
             ..impure.clone()
         };
         let draw = external("ModelicaRandom_impureRandom_xorshift1024star");
-        assert!(check(&draw, &index).unwrap_err().contains("effects"));
+        assert!(
+            check(&draw, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("effects")
+        );
         let set = external("ModelicaRandom_setInternalState_xorshift1024star");
-        assert_eq!(check(&set, &index), Ok(()));
+        assert_eq!(check(&set, &index, JS_EXTERNALS), Ok(()));
         let silent = solve::Function {
             body: vec![],
             ..impure.clone()
         };
-        assert!(check(&silent, &index).unwrap_err().contains("effects"));
+        assert!(
+            check(&silent, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("effects")
+        );
     }
 
     #[test]

@@ -241,14 +241,17 @@ fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, 
         return Ok(expr::print(&e.0, dialect));
     }
     if let Some(b) = v.downcast_object_ref::<function::FunctionBody>() {
-        // A compiled function's body (1.7): JavaScript only.
-        if dialect != expr::Dialect::Js {
-            return Err(minijinja::Error::new(
-                minijinja::ErrorKind::InvalidOperation,
-                format!("the body of `{}` prints in the js dialect only", b.name),
-            ));
-        }
-        return function::js(b)
+        // A compiled function's body (1.7): JavaScript, C or Modelica.
+        let printed = match dialect {
+            expr::Dialect::Js => function::js(b),
+            expr::Dialect::C => function::c(b),
+            expr::Dialect::Modelica => function::modelica(b),
+            _ => Err(format!(
+                "the body of `{}` prints in the js, c and modelica dialects only",
+                b.name
+            )),
+        };
+        return printed
             .map_err(|what| minijinja::Error::new(minijinja::ErrorKind::InvalidOperation, what));
     }
     if let Some(n) = v.as_i64() {
