@@ -1461,6 +1461,9 @@ pub fn build(
             outputs: f.outputs.clone(),
             body: function::FunctionBody {
                 name: f.name.clone(),
+                n_inputs: f.n_inputs,
+                n_vars: f.n_vars,
+                outputs: f.outputs.clone(),
                 body: std::sync::Arc::new(f.body.clone()),
                 callees: std::sync::Arc::clone(&function_index),
             },

@@ -1045,6 +1045,14 @@ impl Printer {
                         return;
                     }
                     self.out.push_str("(const double[]){");
+                } else if self.d == Modelica {
+                    // The function definition the Modelica targets print
+                    // per output (codegen's function.rs, `modelica`).
+                    let _ = write!(
+                        self.out,
+                        "{}(",
+                        flat::quote(&causa_ir::solve::callable_name(name, *output))
+                    );
                 } else {
                     let _ = write!(
                         self.out,
@@ -1217,6 +1225,15 @@ impl Printer {
                 }
                 Initial => {
                     self.out.push_str("_initial");
+                    return;
+                }
+                // The C targets run no event iteration at the end of the
+                // analysis (an FMU's importer reads no value after
+                // fmi2Terminate/fmi3Terminate, and embedded-c's caller
+                // owns the end): terminal() is false throughout, as it is
+                // during integration (MLS 3.7.5).
+                Terminal if self.d == C => {
+                    self.out.push('0');
                     return;
                 }
                 _ => {}

@@ -42,6 +42,10 @@ pub struct FunctionInfo {
 #[derive(Clone, Debug)]
 pub struct FunctionBody {
     pub name: String,
+    pub n_inputs: u32,
+    pub n_vars: u32,
+    /// The variable of each scalar output, in order.
+    pub outputs: Vec<u32>,
     pub body: std::sync::Arc<Vec<FnStmt>>,
     /// The index in the context's `functions` of each callee by name.
     pub callees: std::sync::Arc<HashMap<String, usize>>,
@@ -785,9 +789,331 @@ fn c_number(v: f64) -> String {
     }
 }
 
-/// The body as Modelica algorithm statements (not yet).
+/// The function as Modelica function definitions, one per output `k`
+/// named `'<name>@k'` (the DAE's callable, which the `modelica` dialect
+/// prints as the call): inputs `'a<i>'` copied into the variables `'v<i>'`
+/// (a Modelica input is read-only, MLS 12.2), the output `'v<o_k>'`, every
+/// other variable protected, all Real (Booleans 0/1, as fninterp). The
+/// statements keep fninterp's semantics when causa compiles the text
+/// again: a condition is `<> 0`, a relation `if a < b then 1.0 else
+/// 0.0`, a for loop runs on an Integer counter over fninterp's count
+/// `floor((z - a) / s + 1e-10) + 1` (its range checked by an `assert`),
+/// an index out of range fails an `assert`.
 pub fn modelica(body: &FunctionBody) -> Result<String, String> {
-    Err(format!("the body of `{}` in Modelica", body.name))
+    let mut p = Mo {
+        out: String::new(),
+        callees: &body.callees,
+        depth: 2,
+        loops: 0,
+    };
+    p.stmts(&body.body)?;
+    let stmts = p.out;
+    let q = |s: &str| crate::flat::quote(s);
+    let mut out = String::new();
+    for (k, &o) in body.outputs.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  function {}",
+            q(&solve::callable_name(&body.name, k))
+        );
+        for i in 0..body.n_inputs {
+            let _ = writeln!(out, "    input Real {};", q(&format!("a{i}")));
+        }
+        let _ = writeln!(out, "    output Real {};", q(&format!("v{o}")));
+        let locals: Vec<u32> = (0..body.n_vars).filter(|&v| v != o).collect();
+        if !locals.is_empty() || p.loops > 0 {
+            out.push_str("  protected\n");
+        }
+        for v in locals {
+            let _ = writeln!(out, "    Real {};", q(&format!("v{v}")));
+        }
+        for l in 1..=p.loops {
+            let _ = writeln!(
+                out,
+                "    Real {}, {};\n    Integer {};",
+                q(&format!("_a{l}")),
+                q(&format!("_s{l}")),
+                q(&format!("_n{l}"))
+            );
+        }
+        out.push_str("  algorithm\n");
+        for i in 0..body.n_inputs {
+            let _ = writeln!(
+                out,
+                "    {} := {};",
+                q(&format!("v{i}")),
+                q(&format!("a{i}"))
+            );
+        }
+        out.push_str(&stmts);
+        let _ = writeln!(out, "  end {};", q(&solve::callable_name(&body.name, k)));
+    }
+    Ok(out)
+}
+
+struct Mo<'a> {
+    out: String,
+    callees: &'a HashMap<String, usize>,
+    depth: usize,
+    /// The for loops printed so far (each has its own temporaries).
+    loops: usize,
+}
+
+fn mv(k: u32) -> String {
+    crate::flat::quote(&format!("v{k}"))
+}
+
+impl Mo<'_> {
+    fn line(&mut self, s: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("  ");
+        }
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        self.depth += 1;
+        let r = self.stmts(body);
+        self.depth -= 1;
+        r
+    }
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.expr(value)?;
+                    self.line(&format!("{} := {v};", mv(*var)));
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    // The target chosen by the index (1-based), an index
+                    // out of range a failure.
+                    let i = self.expr(index)?;
+                    let v = self.expr(value)?;
+                    for (k, t) in vars.iter().enumerate() {
+                        let head = if k == 0 { "if" } else { "elseif" };
+                        self.line(&format!("{head} {i} == {} then", k + 1));
+                        self.depth += 1;
+                        self.line(&format!("{} := {v};", mv(*t)));
+                        self.depth -= 1;
+                    }
+                    if vars.is_empty() {
+                        self.line("assert(false, \"an index out of range\");");
+                    } else {
+                        self.line("else");
+                        self.depth += 1;
+                        self.line("assert(false, \"an index out of range\");");
+                        self.depth -= 1;
+                        self.line("end if;");
+                    }
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    if branches.is_empty() {
+                        self.stmts(else_body)?;
+                        continue;
+                    }
+                    for (k, (c, b)) in branches.iter().enumerate() {
+                        let c = self.expr(c)?;
+                        let head = if k == 0 { "if" } else { "elseif" };
+                        self.line(&format!("{head} {c} <> 0 then"));
+                        self.block(b)?;
+                    }
+                    if !else_body.is_empty() {
+                        self.line("else");
+                        self.block(else_body)?;
+                    }
+                    self.line("end if;");
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("while {c} <> 0 loop"));
+                    self.block(body)?;
+                    self.line("end while;");
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // fninterp's range (MLS 10.4.2.2): a, s and z once,
+                    // finite and s nonzero, then floor((z - a) / s +
+                    // 1e-10) + 1 iterations of a + i s.
+                    let (a, st, z) = (self.expr(start)?, self.expr(step)?, self.expr(stop)?);
+                    self.loops += 1;
+                    let l = self.loops;
+                    let q = |n: &str| crate::flat::quote(&format!("{n}{l}"));
+                    let (qa, qs, qn) = (q("_a"), q("_s"), q("_n"));
+                    let i = q("_i");
+                    let finite = |x: &str| format!("abs({x}) <= 1.7976931348623157e308");
+                    self.line(&format!("{qa} := {a};"));
+                    self.line(&format!("{qs} := {st};"));
+                    self.line(&format!(
+                        "assert({qs} <> 0 and {} and {} and {}, \"the for-loop range is not valid\");",
+                        finite(&qa),
+                        finite(&qs),
+                        finite(&z)
+                    ));
+                    self.line(&format!(
+                        "{qn} := integer(min(max(floor(({z} - {qa}) / {qs} + 1e-10) + 1, 0), 10000001));"
+                    ));
+                    self.line(&format!("for {i} in 0:{qn} - 1 loop"));
+                    self.depth += 1;
+                    self.line(&format!("{} := {qa} + {i} * {qs};", mv(*var)));
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("end for;");
+                }
+                FnStmt::Break => self.line("break;"),
+                FnStmt::Return => self.line("return;"),
+                FnStmt::Assert {
+                    condition, message, ..
+                } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("assert({c} <> 0, {});", modelica_string(message)));
+                }
+                FnStmt::External { function, .. } => {
+                    return Err(format!("the external function `{function}`"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn expr(&self, e: &FnExpr) -> Result<String, String> {
+        let rel = |c: String| format!("(if {c} then 1.0 else 0.0)");
+        Ok(match e {
+            FnExpr::Const(v) => modelica_number(*v),
+            FnExpr::Var(k) => mv(*k),
+            FnExpr::Unary(op, a) => {
+                let a = self.expr(a)?;
+                let f = match op {
+                    UnaryOp::Neg => return Ok(format!("(-{a})")),
+                    UnaryOp::Not => return Ok(format!("(if {a} <> 0 then 0.0 else 1.0)")),
+                    UnaryOp::Abs => "abs",
+                    UnaryOp::Sign => "sign",
+                    UnaryOp::Sqrt => "sqrt",
+                    UnaryOp::Floor => "floor",
+                    UnaryOp::Ceil => "ceil",
+                    UnaryOp::Sin => "sin",
+                    UnaryOp::Cos => "cos",
+                    UnaryOp::Tan => "tan",
+                    UnaryOp::Asin => "asin",
+                    UnaryOp::Acos => "acos",
+                    UnaryOp::Atan => "atan",
+                    UnaryOp::Sinh => "sinh",
+                    UnaryOp::Cosh => "cosh",
+                    UnaryOp::Tanh => "tanh",
+                    UnaryOp::Exp => "exp",
+                    UnaryOp::Log => "log",
+                    UnaryOp::Log10 => "log10",
+                };
+                format!("{f}({a})")
+            }
+            FnExpr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                match op {
+                    BinaryOp::Add => format!("({a} + {b})"),
+                    BinaryOp::Sub => format!("({a} - {b})"),
+                    BinaryOp::Mul => format!("({a} * {b})"),
+                    BinaryOp::Div => format!("({a} / {b})"),
+                    BinaryOp::Pow => format!("({a} ^ {b})"),
+                    BinaryOp::Atan2 => format!("atan2({a}, {b})"),
+                    BinaryOp::Min => format!("min({a}, {b})"),
+                    BinaryOp::Max => format!("max({a}, {b})"),
+                    BinaryOp::DivTrunc => format!("div({a}, {b})"),
+                    BinaryOp::Mod => format!("mod({a}, {b})"),
+                    BinaryOp::Rem => format!("rem({a}, {b})"),
+                    BinaryOp::And => rel(format!("{a} <> 0 and {b} <> 0")),
+                    BinaryOp::Or => rel(format!("{a} <> 0 or {b} <> 0")),
+                }
+            }
+            FnExpr::PowI(a, n) => format!("({} ^ ({n}))", self.expr(a)?),
+            FnExpr::Compare(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                let sym = match op {
+                    CmpOp::Lt => "<",
+                    CmpOp::Le => "<=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Ge => ">=",
+                    CmpOp::Eq => "==",
+                    CmpOp::Ne => "<>",
+                };
+                rel(format!("{a} {sym} {b}"))
+            }
+            FnExpr::Select(c, a, b) => {
+                format!(
+                    "(if {} <> 0 then {} else {})",
+                    self.expr(c)?,
+                    self.expr(a)?,
+                    self.expr(b)?
+                )
+            }
+            FnExpr::Call { function, args } => {
+                let Some((g, _)) = solve::split_callable(function) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                if !self.callees.contains_key(g) {
+                    return Err(format!("the function `{function}`"));
+                }
+                let args = args
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("{}({})", crate::flat::quote(function), args.join(", "))
+            }
+            FnExpr::Index { index, items } => {
+                // Indexing an array constructor (MLS 10.5; a failure
+                // outside 1..n, as fninterp). The index is an Integer
+                // expression of the function (MLS 10.5), whose value
+                // `integer` keeps.
+                let i = self.expr(index)?;
+                let items = items
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("({{{}}})[integer({i})]", items.join(", "))
+            }
+        })
+    }
+}
+
+/// A Modelica string literal.
+fn modelica_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// A Modelica Real literal (NaN and the infinities as expressions).
+fn modelica_number(v: f64) -> String {
+    if v.is_nan() {
+        "(0.0 / 0.0)".into()
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            "(1e308 * 10)"
+        } else {
+            "(-1e308 * 10)"
+        }
+        .into()
+    } else if v.is_sign_negative() {
+        format!("({v:?})")
+    } else {
+        format!("{v:?}")
+    }
 }
 
 /// A JavaScript number literal (parenthesised when negative).
@@ -860,6 +1186,9 @@ mod tests {
         ];
         let fb = FunctionBody {
             name: "F".into(),
+            n_inputs: 1,
+            n_vars: 5,
+            outputs: vec![4],
             body: Arc::new(body),
             callees: Arc::new(HashMap::new()),
         };
@@ -967,6 +1296,9 @@ mod tests {
         }];
         let fb = FunctionBody {
             name: "F".into(),
+            n_inputs: 1,
+            n_vars: 5,
+            outputs: vec![4],
             body: Arc::new(body),
             callees: Arc::new(HashMap::new()),
         };
