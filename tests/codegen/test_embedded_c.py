@@ -14,7 +14,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, native_series, random_points
+from conftest import (FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, native_series, random_points,
+                      simulate_rows)
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
@@ -1003,3 +1004,31 @@ def test_compiled_functions_rhs_equals_native_at_random_points(tmp_path):
     err = max_relative_error(np.nan_to_num(got[:-1]), np.nan_to_num(native[:-1]))
     print(f"CompiledFunctions: M_rhs vs --eval-rhs over {len(points) - 1} points: {err:.2e}")
     assert err <= 1e-13
+
+
+def test_external_random_generators_and_fft_equal_causa_simulate(tmp_path):
+    """Externals: the xorshift generators of ModelicaRandom (64*, 128+,
+    1024*), convertRealToIntegers and ModelicaFFT's real DFT called by
+    compiled functions, which the C runtime implements (codegen's
+    C_EXTERNALS, templates/embedded-c/functions.jinja): simulated by
+    M_step_rk4, at every output point (after each sample) the Integer
+    states and the random numbers equal `causa simulate`'s exactly (the
+    64-bit words are uint64_t), the DFT's amplitudes and phases to 1e-12,
+    and the state that integrates them to the step's error."""
+    out = generate(tmp_path, "Externals.mo", "embedded-c")
+    exe = compile_c(out, "Externals", SIM_HARNESS, "sim")
+    got, events = c_simulate(exe, 0.001, 1.0, 0.1)
+    ref = simulate_rows("Externals", model=None)
+    discretes = [n for n in got if n.startswith(("s64", "s128", "s1024", "r64", "r128", "r1024", "bits"))]
+    close = [n for n in got if n.startswith(("amplitudes", "phases"))]
+    assert len(discretes) == 2 + 4 + 33 + 3 + 2 and len(close) == 10
+    draws = set()
+    for k, t in enumerate(got["time"]):
+        rows = [row for row in ref[round(t, 9)] if all(row[n] == got[n][k] for n in discretes)]
+        assert rows, (t, {n: got[n][k] for n in discretes})
+        for n in close:
+            assert abs(rows[-1][n] - got[n][k]) <= 1e-12 * (1 + abs(got[n][k])), (t, n)
+        assert abs(rows[-1]["x"] - got["x"][k]) <= 1e-6, (t, got["x"][k], rows[-1]["x"])
+        draws.add((got["r64"][k], got["r128"][k], got["r1024"][k]))
+    # Samples at 0, 0.1, ..., 1, read after each: eleven draws.
+    assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)

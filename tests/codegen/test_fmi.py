@@ -791,3 +791,31 @@ def test_compiled_functions_match_causa_simulate(tmp_path, target, kind):
         compared += 1
     print(f"{target} {kind}: {compared} points, max relative deviation {worst:.1e}")
     assert compared == 201 and worst <= 1e-6
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_external_random_generators_and_fft_match_causa_simulate(tmp_path, target, kind):
+    """Externals (the xorshift generators, convertRealToIntegers and the
+    real DFT that compiled functions call; codegen's C_EXTERNALS) in the
+    FMUs: at every output point the Integer states and random numbers
+    equal one of `causa simulate`'s rows there exactly, the DFT's outputs
+    to 1e-12."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(generate(tmp_path, "Externals.mo", target) / "Externals.fmu")
+    assert validate_fmu(path) == []
+    ref = simulate_rows("Externals")
+    header = list(next(iter(ref.values()))[0])
+    discretes = [n for n in header if n.startswith(("s64", "s128", "s1024", "r64", "r128", "r1024", "bits"))]
+    close = [n for n in header if n.startswith(("amplitudes", "phases"))]
+    assert len(discretes) == 44 and len(close) == 10
+    res = simulate_fmu(path, fmi_type=kind, stop_time=1.0, output_interval=0.1, output=discretes + close)
+    draws = set()
+    for k, t in enumerate(res["time"]):
+        rows = [row for row in ref[round(float(t), 9)] if all(row[n] == float(res[n][k]) for n in discretes)]
+        assert rows, (t, kind)
+        assert all(abs(rows[-1][n] - float(res[n][k])) <= 1e-12 * (1 + abs(rows[-1][n])) for n in close), t
+        draws.add(tuple(float(res[n][k]) for n in ["r64", "r128", "r1024"]))
+    assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)

@@ -83,6 +83,11 @@ pub const JS_EXTERNALS: &[&str] = &[
     "ModelicaRandom_setInternalState_xorshift1024star",
 ];
 
+/// The external functions the C runtime implements
+/// (templates/embedded-c/functions.jinja `causa_ext_<name>`): those of
+/// [`JS_EXTERNALS`], with causa-extfun's semantics.
+pub const C_EXTERNALS: &[&str] = JS_EXTERNALS;
+
 /// The effects of [`JS_EXTERNALS`] a compiled function may have: storing
 /// the impure generator's state (`initializeImpureRandom`). It is
 /// idempotent, the state set from the arguments alone, so the module may
@@ -95,10 +100,11 @@ const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshi
 
 /// The external functions a target's dialect of compiled bodies
 /// implements (the target option `function_dialect`: `js`, the default,
-/// [`JS_EXTERNALS`]; `c` and `modelica` none yet).
+/// [`JS_EXTERNALS`]; `c`, [`C_EXTERNALS`]; `modelica` none).
 pub fn externals_of(dialect: Option<&str>) -> &'static [&'static str] {
     match dialect {
         None | Some("js") => JS_EXTERNALS,
+        Some("c") => C_EXTERNALS,
         Some(_) => &[],
     }
 }
@@ -661,11 +667,103 @@ impl C<'_> {
                     let c = self.expr(condition)?;
                     self.line(&format!("if ({c} == 0) longjmp(jb, 1);"));
                 }
-                FnStmt::External { function, .. } => {
-                    return Err(format!("the external function `{function}`"));
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => self.external(function, args, *result)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// A call of an external function of [`C_EXTERNALS`] as causa-sim's
+    /// `fninterp` makes it: each argument an array `_x<i>` (a scalar one
+    /// value; Integer scalars truncated, NaN as 0, Booleans 0/1; an output
+    /// its current values, NaN as 0), the runtime's
+    /// `causa_ext_<function>(x, n, jb)` updating the outputs in place,
+    /// then each output's values and the return value into their
+    /// variables.
+    fn external(
+        &mut self,
+        function: &str,
+        args: &[solve::FnExtArg],
+        result: Option<u32>,
+    ) -> Result<(), String> {
+        if !C_EXTERNALS.contains(&function) {
+            return Err(format!("the external function `{function}`"));
+        }
+        self.line("{");
+        self.depth += 1;
+        let mut lens = Vec::with_capacity(args.len());
+        for (i, a) in args.iter().enumerate() {
+            let values: Vec<String> = match a {
+                solve::FnExtArg::In { kind, dims, items } => {
+                    let items = items
+                        .iter()
+                        .map(|x| self.expr(x))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    if dims.is_empty() {
+                        let x = items.first().cloned().unwrap_or_else(|| "NAN".into());
+                        vec![match kind {
+                            solve::FnExtKind::Real => x,
+                            solve::FnExtKind::Integer => format!("causa_fn_int({x})"),
+                            solve::FnExtKind::Boolean => format!("({x} != 0 ? 1.0 : 0.0)"),
+                        }]
+                    } else {
+                        items
+                    }
+                }
+                solve::FnExtArg::Str(_) => {
+                    return Err(format!(
+                        "the external function `{function}` (a String argument)"
+                    ));
+                }
+                solve::FnExtArg::Out { dims, vars, .. } => {
+                    let now: Vec<String> = vars
+                        .iter()
+                        .map(|k| format!("causa_fn_now(v[{k}])"))
+                        .collect();
+                    if dims.is_empty() && now.is_empty() {
+                        vec!["0.0".into()]
+                    } else {
+                        now
+                    }
+                }
+            };
+            lens.push(values.len());
+            if values.is_empty() {
+                self.line(&format!("double _x{i}[1] = {{0.0}};"));
+            } else {
+                self.line(&format!("double _x{i}[] = {{{}}};", values.join(", ")));
+            }
+        }
+        let ptrs: Vec<String> = (0..args.len()).map(|i| format!("_x{i}")).collect();
+        let ns: Vec<String> = lens.iter().map(usize::to_string).collect();
+        if args.is_empty() {
+            self.line("double *const _x[1] = {0};");
+            self.line("const int _n[1] = {0};");
+        } else {
+            self.line(&format!("double *const _x[] = {{{}}};", ptrs.join(", ")));
+            self.line(&format!("const int _n[] = {{{}}};", ns.join(", ")));
+        }
+        let call = format!("causa_ext_{function}(_x, _n, jb)");
+        match result {
+            Some(_) => self.line(&format!("const double _r = {call};")),
+            None => self.line(&format!("(void){call};")),
+        }
+        for (i, a) in args.iter().enumerate() {
+            if let solve::FnExtArg::Out { vars, .. } = a {
+                for (j, k) in vars.iter().enumerate() {
+                    self.line(&format!("v[{k}] = _x{i}[{j}];"));
                 }
             }
         }
+        if let Some(k) = result {
+            self.line(&format!("v[{k}] = _r;"));
+        }
+        self.depth -= 1;
+        self.line("}");
         Ok(())
     }
 
