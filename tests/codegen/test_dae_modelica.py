@@ -133,3 +133,33 @@ def test_dummy_derivative_round_trip_is_the_same_system(tmp_path, path, target):
         worst = max(worst, max(abs(x - y) for x, y in zip(a[n], b[n])) / scale)
     print(f"{path.stem} via {target}: {len(common)} variables, max difference {worst:.2e} of each range")
     assert worst <= 1e-12
+
+
+@pytest.mark.parametrize("target", ["base-modelica", "dae-modelica"])
+@pytest.mark.parametrize("fixture", ["CompiledFunctions", "Externals"])
+def test_compiled_functions_resimulate_to_the_same_result(tmp_path, target, fixture):
+    """Compiled functions (context 1.7) printed as Modelica functions, one
+    per output (the `modelica` filter): while loops, a for loop with a
+    run-time bound, return, assert, run-time indexing, and the external
+    functions of ModelicaRandom and ModelicaFFT as functions with an
+    external clause. causa reparses the text and simulates it to the
+    original's result: every variable equal to the last bit (the same
+    bodies, run by the same interpreter)."""
+    from conftest import FIXTURES
+
+    path = FIXTURES / f"{fixture}.mo"
+    s = {"stop": "1", "interval": "0.1", "tolerance": "1e-10"}
+    r, original = simulate(path, [], s)
+    assert original is not None, r.stderr
+    out = tmp_path / target
+    g = causa("codegen", str(path), "--target", target, "-o", str(out))
+    assert g.returncode == 0, g.stderr
+    (printed,) = out.glob("*.mo")
+    text = printed.read_text()
+    assert f"function '{fixture}." in text
+    r2, again = simulate(printed, [], s)
+    assert again is not None, r2.stderr + text
+    a, b = columns(original), columns(again)
+    common = [n for n in a if n in b]
+    assert len(common) == len(a), sorted(set(a) - set(b))
+    assert all(a[n] == b[n] for n in common), [n for n in common if a[n] != b[n]]

@@ -88,6 +88,11 @@ pub const JS_EXTERNALS: &[&str] = &[
 /// [`JS_EXTERNALS`], with causa-extfun's semantics.
 pub const C_EXTERNALS: &[&str] = JS_EXTERNALS;
 
+/// The external functions the Modelica targets print as Modelica
+/// functions with an external clause (MLS 12.9), which causa runs
+/// (causa-extfun): those of [`JS_EXTERNALS`].
+pub const MODELICA_EXTERNALS: &[&str] = JS_EXTERNALS;
+
 /// The effects of [`JS_EXTERNALS`] a compiled function may have: storing
 /// the impure generator's state (`initializeImpureRandom`). It is
 /// idempotent, the state set from the arguments alone, so the module may
@@ -100,11 +105,13 @@ const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshi
 
 /// The external functions a target's dialect of compiled bodies
 /// implements (the target option `function_dialect`: `js`, the default,
-/// [`JS_EXTERNALS`]; `c`, [`C_EXTERNALS`]; `modelica` none).
+/// [`JS_EXTERNALS`]; `c`, [`C_EXTERNALS`]; `modelica`,
+/// [`MODELICA_EXTERNALS`]).
 pub fn externals_of(dialect: Option<&str>) -> &'static [&'static str] {
     match dialect {
         None | Some("js") => JS_EXTERNALS,
         Some("c") => C_EXTERNALS,
+        Some("modelica") => MODELICA_EXTERNALS,
         Some(_) => &[],
     }
 }
@@ -901,13 +908,16 @@ pub fn modelica(body: &FunctionBody) -> Result<String, String> {
     let mut p = Mo {
         out: String::new(),
         callees: &body.callees,
+        name: &body.name,
         depth: 2,
         loops: 0,
+        externals: Vec::new(),
+        temps: Vec::new(),
     };
     p.stmts(&body.body)?;
     let stmts = p.out;
     let q = |s: &str| crate::flat::quote(s);
-    let mut out = String::new();
+    let mut out = p.externals.concat();
     for (k, &o) in body.outputs.iter().enumerate() {
         let _ = writeln!(
             out,
@@ -919,8 +929,11 @@ pub fn modelica(body: &FunctionBody) -> Result<String, String> {
         }
         let _ = writeln!(out, "    output Real {};", q(&format!("v{o}")));
         let locals: Vec<u32> = (0..body.n_vars).filter(|&v| v != o).collect();
-        if !locals.is_empty() || p.loops > 0 {
+        if !locals.is_empty() || p.loops > 0 || !p.temps.is_empty() {
             out.push_str("  protected\n");
+        }
+        for t in &p.temps {
+            let _ = writeln!(out, "    {t};");
         }
         for v in locals {
             let _ = writeln!(out, "    Real {};", q(&format!("v{v}")));
@@ -952,9 +965,15 @@ pub fn modelica(body: &FunctionBody) -> Result<String, String> {
 struct Mo<'a> {
     out: String,
     callees: &'a HashMap<String, usize>,
+    name: &'a str,
     depth: usize,
     /// The for loops printed so far (each has its own temporaries).
     loops: usize,
+    /// The external functions called so far: each a definition with its
+    /// external clause (printed before the function), and the
+    /// declarations of the arrays its outputs are read from.
+    externals: Vec<String>,
+    temps: Vec<String>,
 }
 
 fn mv(k: u32) -> String {
@@ -1075,10 +1094,111 @@ impl Mo<'_> {
                     let c = self.expr(condition)?;
                     self.line(&format!("assert({c} <> 0, {});", modelica_string(message)));
                 }
-                FnStmt::External { function, .. } => {
-                    return Err(format!("the external function `{function}`"));
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => self.external(function, args, *result)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// A call of an external function as a call of a Modelica function
+    /// `'<name>#ext<j>'` with its external clause (MLS 12.9), which causa
+    /// runs as fninterp runs the original: the inputs in the clause's
+    /// order (Integers `integer(x)`, Booleans `x <> 0`), the outputs into
+    /// arrays `'_e<j>_<i>'` and from them into their variables, the return
+    /// value (Real) last.
+    fn external(
+        &mut self,
+        function: &str,
+        args: &[solve::FnExtArg],
+        result: Option<u32>,
+    ) -> Result<(), String> {
+        if !MODELICA_EXTERNALS.contains(&function) {
+            return Err(format!("the external function `{function}`"));
+        }
+        let j = self.externals.len() + 1;
+        let helper = crate::flat::quote(&format!("{}#ext{j}", self.name));
+        let q = |s: String| crate::flat::quote(&s);
+        let ty = |k: &solve::FnExtKind| match k {
+            solve::FnExtKind::Real => "Real",
+            solve::FnExtKind::Integer => "Integer",
+            solve::FnExtKind::Boolean => "Boolean",
+        };
+        let dims_of = |d: &[u32]| {
+            if d.is_empty() {
+                String::new()
+            } else {
+                let d: Vec<String> = d.iter().map(u32::to_string).collect();
+                format!("[{}]", d.join(", "))
+            }
+        };
+        let mut def = format!("  function {helper}\n");
+        let (mut clause, mut ins, mut outs, mut reads) = (vec![], vec![], vec![], vec![]);
+        for (i, a) in args.iter().enumerate() {
+            let x = q(format!("x{i}"));
+            match a {
+                solve::FnExtArg::In { kind, dims, items } => {
+                    let _ = writeln!(def, "    input {} {x}{};", ty(kind), dims_of(dims));
+                    let items = items
+                        .iter()
+                        .map(|x| {
+                            self.expr(x).map(|x| match kind {
+                                solve::FnExtKind::Real => x,
+                                solve::FnExtKind::Integer => format!("integer({x})"),
+                                solve::FnExtKind::Boolean => format!("{x} <> 0"),
+                            })
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                    ins.push(if dims.is_empty() {
+                        items.first().cloned().unwrap_or_else(|| "0".into())
+                    } else {
+                        nested(&items, dims)
+                    });
+                    clause.push(x);
+                }
+                solve::FnExtArg::Str(text) => clause.push(modelica_string(text)),
+                solve::FnExtArg::Out { kind, dims, vars } => {
+                    let _ = writeln!(def, "    output {} {x}{};", ty(kind), dims_of(dims));
+                    let t = q(format!("_e{j}_{i}"));
+                    self.temps
+                        .push(format!("{} {t}{}", ty(kind), dims_of(dims)));
+                    for (k, v) in vars.iter().enumerate() {
+                        let sub = if dims.is_empty() {
+                            String::new()
+                        } else {
+                            subscript(k, dims)
+                        };
+                        reads.push(format!("{} := {t}{sub};", mv(*v)));
+                    }
+                    outs.push(t);
+                    clause.push(x);
                 }
             }
+        }
+        let call = format!("{function}({})", clause.join(", "));
+        if let Some(r) = result {
+            let _ = writeln!(def, "    output Real {};", q("_r".into()));
+            let _ = writeln!(def, "    external \"C\" {} = {call};", q("_r".into()));
+            let t = q(format!("_e{j}_r"));
+            self.temps.push(format!("Real {t}"));
+            reads.push(format!("{} := {t};", mv(r)));
+            outs.push(t);
+        } else {
+            let _ = writeln!(def, "    external \"C\" {call};");
+        }
+        let _ = writeln!(def, "  end {helper};");
+        self.externals.push(def);
+        let lhs = match outs.len() {
+            0 => String::new(),
+            1 => format!("{} := ", outs[0]),
+            _ => format!("({}) := ", outs.join(", ")),
+        };
+        self.line(&format!("{lhs}{helper}({});", ins.join(", ")));
+        for r in reads {
+            self.line(&r);
         }
         Ok(())
     }
@@ -1179,6 +1299,34 @@ impl Mo<'_> {
             }
         })
     }
+}
+
+/// Row-major `items` of the shape `dims` as nested array constructors.
+fn nested(items: &[String], dims: &[u32]) -> String {
+    match dims.split_first() {
+        None => items.first().cloned().unwrap_or_default(),
+        Some((&n, rest)) => {
+            let inner = rest.iter().product::<u32>().max(1) as usize;
+            let parts: Vec<String> = (0..n as usize)
+                .map(|k| {
+                    let end = ((k + 1) * inner).min(items.len());
+                    nested(&items[(k * inner).min(end)..end], rest)
+                })
+                .collect();
+            format!("{{{}}}", parts.join(", "))
+        }
+    }
+}
+
+/// The 1-based subscripts of the row-major position `k` in `dims`.
+fn subscript(mut k: usize, dims: &[u32]) -> String {
+    let mut subs = vec![0; dims.len()];
+    for (s, &d) in subs.iter_mut().zip(dims).rev() {
+        *s = k % d.max(1) as usize + 1;
+        k /= d.max(1) as usize;
+    }
+    let subs: Vec<String> = subs.iter().map(usize::to_string).collect();
+    format!("[{}]", subs.join(", "))
 }
 
 /// A Modelica string literal.
