@@ -564,20 +564,34 @@ impl Js<'_> {
 /// iteration counter `long _it`; `return;` where the body returns. The
 /// helpers `causa_fn_*` and the callees `causa_f<k>(output, args)` are
 /// the template's (templates/embedded-c/functions.jinja).
+///
+/// A callee `j` is called through the body's own last-call cache `_c<j>`
+/// (`causa_fc<j>`, which runs the body once for all its outputs): a call
+/// with several outputs is printed once per output used, and a Newton
+/// loop calling a property function for each of its outputs ran it once
+/// per output (the js module keeps the last call for the same reason).
 pub fn c(body: &FunctionBody) -> Result<String, String> {
     let mut p = C {
         out: String::new(),
         callees: &body.callees,
         depth: 1,
+        called: std::cell::RefCell::new(std::collections::BTreeSet::new()),
     };
     p.stmts(&body.body)?;
-    Ok(p.out)
+    let mut head = String::new();
+    for j in p.called.borrow().iter() {
+        let _ = writeln!(head, "    causa_fm{j} _c{j};");
+        let _ = writeln!(head, "    _c{j}.valid = 0;");
+    }
+    Ok(head + &p.out)
 }
 
 struct C<'a> {
     out: String,
     callees: &'a HashMap<String, usize>,
     depth: usize,
+    /// The callees the body calls (each has its cache `_c<j>`).
+    called: std::cell::RefCell<std::collections::BTreeSet<usize>>,
 }
 
 impl C<'_> {
@@ -853,7 +867,8 @@ impl C<'_> {
                     .iter()
                     .map(|a| self.expr(a))
                     .collect::<Result<Vec<_>, _>>()?;
-                format!("causa_f{j}({k}, {})", c_args(&args))
+                self.called.borrow_mut().insert(*j);
+                format!("causa_fc{j}(&_c{j}, {k}, {})", c_args(&args))
             }
             FnExpr::Index { index, items } => {
                 let i = self.expr(index)?;

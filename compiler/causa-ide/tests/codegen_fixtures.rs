@@ -215,15 +215,24 @@ fn ode_only_targets_refuse_algebraic_loops() {
 fn targets_without_compiled_functions_refuse_one_naming_it() {
     // `cbrtNewton`'s while loop runs on a state, so the DAE keeps it as a
     // compiled function: js and html run its body (template context 1.7
-    // `functions`); every other target refuses the model (EC001) naming
-    // the function, and writes nothing.
+    // `functions`), the C targets (session 20: embedded-c, fmi2, fmi3,
+    // templates/embedded-c/functions.jinja) compile it, the Modelica
+    // targets print it as a Modelica function per output; every other
+    // target refuses the model (EC001) naming the function, and writes
+    // nothing.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../test-fixtures/sim/function-while-newton.mo");
     for (target, _) in targets() {
         let rendered = render(&p, &target);
-        if target == "js" || target == "html" {
+        let printed = match target.as_str() {
+            "js" | "html" => Some("function _f0("),
+            "embedded-c" | "fmi2" | "fmi3" => Some("static double causa_f0(int output"),
+            "base-modelica" | "dae-modelica" => Some("function 'FunctionWhileNewton.cbrtNewton@1'"),
+            _ => None,
+        };
+        if let Some(printed) = printed {
             let text = rendered.unwrap_or_else(|(d, _)| panic!("{target}: {d}"));
-            assert!(text.contains("function _f0("), "{target}");
+            assert!(text.contains(printed), "{target}");
             continue;
         }
         let Err((text, diagnostics)) = rendered else {
