@@ -1470,6 +1470,82 @@ mod tests {
     }
 
     #[test]
+    fn a_for_loop_an_index_and_a_callee_print_as_c_and_modelica() {
+        // for v1 in 1:1:v0 loop v2 := G@1(v1); end for;
+        // v3 := {v2, 2}[v0]; assert(v3 > 0)
+        let body = vec![
+            FnStmt::For {
+                var: 1,
+                start: FnExpr::Const(1.0),
+                step: FnExpr::Const(1.0),
+                stop: FnExpr::Var(0),
+                body: vec![FnStmt::Assign {
+                    var: 2,
+                    value: FnExpr::Call {
+                        function: "G@1".into(),
+                        args: vec![FnExpr::Var(1)],
+                    },
+                }],
+            },
+            FnStmt::Assign {
+                var: 3,
+                value: FnExpr::Index {
+                    index: Box::new(FnExpr::Var(0)),
+                    items: vec![FnExpr::Var(2), FnExpr::Const(2.0)],
+                },
+            },
+            FnStmt::Assert {
+                condition: FnExpr::Compare(
+                    CmpOp::Gt,
+                    Box::new(FnExpr::Var(3)),
+                    Box::new(FnExpr::Const(0.0)),
+                ),
+                message: "positive".into(),
+                span: None,
+            },
+        ];
+        let fb = FunctionBody {
+            name: "F".into(),
+            n_inputs: 1,
+            n_vars: 4,
+            outputs: vec![3],
+            body: Arc::new(body),
+            callees: Arc::new(HashMap::from([("G".to_owned(), 7)])),
+        };
+        assert_eq!(
+            c(&fb).unwrap(),
+            "    causa_fm7 _c7;\n\
+             \x20   _c7.valid = 0;\n\
+             \x20   {\n\
+             \x20       const double _a1 = 1.0, _s1 = 1.0;\n\
+             \x20       const long _n1 = causa_fn_range(_a1, _s1, v[0], jb);\n\
+             \x20       long _i1;\n\
+             \x20       for (_i1 = 0; _i1 < _n1; ++_i1) {\n\
+             \x20           causa_fn_loop(&_it, jb);\n\
+             \x20           v[1] = _a1 + (double)_i1 * _s1;\n\
+             \x20           v[2] = causa_fc7(&_c7, 1, (const double[]){v[1]});\n\
+             \x20       }\n\
+             \x20   }\n\
+             \x20   v[3] = ((const double[]){v[2], 2.0})[causa_fn_pos(v[0], 2, jb)];\n\
+             \x20   if ((v[3] > 0.0 ? 1.0 : 0.0) == 0) longjmp(jb, 1);\n"
+        );
+        let mo = modelica(&fb).unwrap();
+        assert!(mo.starts_with(
+            "  function 'F@0'\n    input Real 'a0';\n    output Real 'v3';\n  protected\n"
+        ));
+        for line in [
+            "    Real '_a1', '_s1';\n    Integer '_n1';\n",
+            "    'v0' := 'a0';\n",
+            "    '_n1' := integer(min(max(floor(('v0' - '_a1') / '_s1' + 1e-10) + 1, 0), 10000001));\n",
+            "    for '_i1' in 0:'_n1' - 1 loop\n      'v1' := '_a1' + '_i1' * '_s1';\n      'v2' := 'G@1'('v1');\n    end for;\n",
+            "    'v3' := ({'v2', 2.0})[integer('v0')];\n",
+            "    assert((if 'v3' > 0.0 then 1.0 else 0.0) <> 0, \"positive\");\n",
+        ] {
+            assert!(mo.contains(line), "{line}\n{mo}");
+        }
+    }
+
+    #[test]
     fn external_calls_and_unknown_functions_are_refused() {
         let f = solve::Function {
             name: "G".into(),
