@@ -226,7 +226,7 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
         let rendered = render(&p, &target);
         let printed = match target.as_str() {
             "js" | "html" => Some("function _f0("),
-            "embedded-c" | "fmi2" | "fmi3" => Some("static double causa_f0(int output"),
+            "embedded-c" | "fmi2" | "fmi3" => Some("static int causa_f0_all("),
             "base-modelica" | "dae-modelica" => Some("function 'FunctionWhileNewton.cbrtNewton@1'"),
             _ => None,
         };
