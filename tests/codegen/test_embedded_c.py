@@ -222,11 +222,12 @@ def test_header_compiles_alone_and_refusals(tmp_path):
     r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), "-o", str(tmp_path / "only"), str(tmp_path / "only.c")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    # A compiled function (a while loop on a state) is not expressed (the
-    # js target has them): refused naming it, nothing written.
-    r = causa("codegen", str(FIXTURES.parent / "sim" / "function-while-newton.mo"), "--target", "embedded-c",
+    # `delay` (a history of past values) is not expressed (the js target
+    # has it; compiled functions are since session 20): refused naming
+    # it, nothing written.
+    r = causa("codegen", str(FIXTURES.parent / "sim" / "delay-sine.mo"), "--target", "embedded-c",
               "-o", str(tmp_path / "x"))
-    assert r.returncode == 1 and "error[EC001]" in r.stderr and "cbrtNewton" in r.stderr, r.stderr
+    assert r.returncode == 1 and "error[EC001]" in r.stderr and "`delay`" in r.stderr, r.stderr
     assert not (tmp_path / "x").exists()
 
 
