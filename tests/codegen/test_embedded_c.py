@@ -14,7 +14,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, native_series, random_points
+from conftest import (FIXTURES, ROOT, causa, generate, max_relative_error, native_rhs, native_series, random_points,
+                      simulate_rows)
 
 CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1"]
 STATES = ["x", "z", "theta", "vx", "vz", "omega"]
@@ -221,11 +222,12 @@ def test_header_compiles_alone_and_refusals(tmp_path):
     r = subprocess.run(["gcc", *CFLAGS, "-I", str(out), "-o", str(tmp_path / "only"), str(tmp_path / "only.c")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    # A compiled function (a while loop on a state) is not expressed (the
-    # js target has them): refused naming it, nothing written.
-    r = causa("codegen", str(FIXTURES.parent / "sim" / "function-while-newton.mo"), "--target", "embedded-c",
+    # `delay` (a history of past values) is not expressed (the js target
+    # has it; compiled functions are since session 20): refused naming
+    # it, nothing written.
+    r = causa("codegen", str(FIXTURES.parent / "sim" / "delay-sine.mo"), "--target", "embedded-c",
               "-o", str(tmp_path / "x"))
-    assert r.returncode == 1 and "error[EC001]" in r.stderr and "cbrtNewton" in r.stderr, r.stderr
+    assert r.returncode == 1 and "error[EC001]" in r.stderr and "`delay`" in r.stderr, r.stderr
     assert not (tmp_path / "x").exists()
 
 
@@ -976,3 +978,58 @@ def test_a_table_read_outside_its_range_without_extrapolation_fails(tmp_path):
     assert float(rows[-1][3]) == pytest.approx(1.0 - 0.7 * 0.6 / 0.7, abs=1e-12)
     native = causa("simulate", str(tmp_path / "NoExt.mo"), "--model", "NoExt")
     assert native.returncode != 0 and "not finite" in native.stderr
+
+
+def test_compiled_functions_rhs_equals_native_at_random_points(tmp_path):
+    """Compiled Modelica functions in C (templates/embedded-c/functions.jinja,
+    the `c` filter, context 1.7 `functions`): der(x) of CompiledFunctions.mo,
+    whose right-hand side calls a while-loop Newton iteration with two
+    outputs, a for loop with a run-time bound that calls a bisection
+    (return from its loop, assert) and an array index chosen by a state,
+    at random points equals `causa codegen --eval-rhs`; where the index is
+    out of range the call fails and both give NaN (fninterp's Err)."""
+    out = generate(tmp_path, "CompiledFunctions.mo", "embedded-c")
+    exe = compile_c(out, "CompiledFunctions", TABLE_HARNESS, "rhs")
+    rng = np.random.default_rng(20)
+    points = [{"time": 0.0, "x1": float(rng.uniform(-3, 3)), "x2": float(rng.uniform(-1.9, 1.9))} for _ in range(40)]
+    points.append({"time": 0.0, "x1": 0.5, "x2": 3.2})
+    states, native = native_rhs(tmp_path, "CompiledFunctions.mo", points)
+    assert states == ["x1", "x2"]
+    text = "\n".join(f"{pt['time']!r} {pt['x1']!r} {pt['x2']!r}" for pt in points)
+    r = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    rows = [line.split() for line in r.stdout.splitlines()]
+    got = [[float(v) for v in row[1:3]] for row in rows]
+    native = [[math.nan if v is None else v for v in row] for row in native]
+    assert math.isnan(got[-1][1]) and math.isnan(native[-1][1])
+    assert all(math.isnan(a) == math.isnan(b) for g, w in zip(got, native) for a, b in zip(g, w))
+    err = max_relative_error(np.nan_to_num(got[:-1]), np.nan_to_num(native[:-1]))
+    print(f"CompiledFunctions: M_rhs vs --eval-rhs over {len(points) - 1} points: {err:.2e}")
+    assert err <= 1e-13
+
+
+def test_external_random_generators_and_fft_equal_causa_simulate(tmp_path):
+    """Externals: the xorshift generators of ModelicaRandom (64*, 128+,
+    1024*), convertRealToIntegers and ModelicaFFT's real DFT called by
+    compiled functions, which the C runtime implements (codegen's
+    C_EXTERNALS, templates/embedded-c/functions.jinja): simulated by
+    M_step_rk4, at every output point (after each sample) the Integer
+    states and the random numbers equal `causa simulate`'s exactly (the
+    64-bit words are uint64_t), the DFT's amplitudes and phases to 1e-12,
+    and the state that integrates them to the step's error."""
+    out = generate(tmp_path, "Externals.mo", "embedded-c")
+    exe = compile_c(out, "Externals", SIM_HARNESS, "sim")
+    got, events = c_simulate(exe, 0.001, 1.0, 0.1)
+    ref = simulate_rows("Externals", model=None)
+    discretes = [n for n in got if n.startswith(("s64", "s128", "s1024", "r64", "r128", "r1024", "bits"))]
+    close = [n for n in got if n.startswith(("amplitudes", "phases"))]
+    assert len(discretes) == 2 + 4 + 33 + 3 + 2 and len(close) == 10
+    draws = set()
+    for k, t in enumerate(got["time"]):
+        rows = [row for row in ref[round(t, 9)] if all(row[n] == got[n][k] for n in discretes)]
+        assert rows, (t, {n: got[n][k] for n in discretes})
+        for n in close:
+            assert abs(rows[-1][n] - got[n][k]) <= 1e-12 * (1 + abs(got[n][k])), (t, n)
+        assert abs(rows[-1]["x"] - got["x"][k]) <= 1e-6, (t, got["x"][k], rows[-1]["x"])
+        draws.add((got["r64"][k], got["r128"][k], got["r1024"][k]))
+    # Samples at 0, 0.1, ..., 1, read after each: eleven draws.
+    assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)

@@ -764,3 +764,58 @@ def test_table_events_are_the_next_event_time(table_fmus, target):
     me.terminate()
     me.freeInstance()
     assert seen == pytest.approx(TABLE_EVENTS + [4.2], abs=1e-15), seen
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_compiled_functions_match_causa_simulate(tmp_path, target, kind):
+    """Compiled Modelica functions (a while-loop Newton iteration with two
+    outputs, a for loop with a run-time bound calling a bisection, a
+    run-time array index; context 1.7 `functions`) in the FMUs' C core
+    (templates/embedded-c/functions.jinja): the states and the functions'
+    outputs equal `causa simulate`'s at every output point."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(generate(tmp_path, "CompiledFunctions.mo", target) / "CompiledFunctions.fmu")
+    assert validate_fmu(path) == []
+    ref = simulate_rows("CompiledFunctions")
+    names = ["x1", "x2", "r", "r2", "s", "q"]
+    tol = {"relative_tolerance": 1e-10} if kind == "ModelExchange" else {}
+    res = simulate_fmu(path, fmi_type=kind, stop_time=2.0, output_interval=0.01, output=names, **tol)
+    worst, compared = 0.0, 0
+    for k, t in enumerate(res["time"]):
+        rows_t = ref.get(round(float(t), 9))
+        assert rows_t, t
+        worst = max(worst, min(max(abs(row[n] - res[n][k]) / (1 + abs(row[n])) for n in names) for row in rows_t))
+        compared += 1
+    print(f"{target} {kind}: {compared} points, max relative deviation {worst:.1e}")
+    assert compared == 201 and worst <= 1e-6
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_external_random_generators_and_fft_match_causa_simulate(tmp_path, target, kind):
+    """Externals (the xorshift generators, convertRealToIntegers and the
+    real DFT that compiled functions call; codegen's C_EXTERNALS) in the
+    FMUs: at every output point the Integer states and random numbers
+    equal one of `causa simulate`'s rows there exactly, the DFT's outputs
+    to 1e-12."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    path = str(generate(tmp_path, "Externals.mo", target) / "Externals.fmu")
+    assert validate_fmu(path) == []
+    ref = simulate_rows("Externals")
+    header = list(next(iter(ref.values()))[0])
+    discretes = [n for n in header if n.startswith(("s64", "s128", "s1024", "r64", "r128", "r1024", "bits"))]
+    close = [n for n in header if n.startswith(("amplitudes", "phases"))]
+    assert len(discretes) == 44 and len(close) == 10
+    res = simulate_fmu(path, fmi_type=kind, stop_time=1.0, output_interval=0.1, output=discretes + close)
+    draws = set()
+    for k, t in enumerate(res["time"]):
+        rows = [row for row in ref[round(float(t), 9)] if all(row[n] == float(res[n][k]) for n in discretes)]
+        assert rows, (t, kind)
+        assert all(abs(rows[-1][n] - float(res[n][k])) <= 1e-12 * (1 + abs(rows[-1][n])) for n in close), t
+        draws.add(tuple(float(res[n][k]) for n in ["r64", "r128", "r1024"]))
+    assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)

@@ -1039,6 +1039,23 @@ impl Printer {
                 // `compiled_functions` before printing).
                 if self.d == Js {
                     let _ = write!(self.out, "_f{function}(");
+                } else if self.d == C {
+                    // templates/embedded-c/functions.jinja: the output's
+                    // index, then the inputs as a compound literal.
+                    let _ = write!(self.out, "causa_f{function}({output}, ");
+                    if args.is_empty() {
+                        self.out.push_str("0)");
+                        return;
+                    }
+                    self.out.push_str("(const double[]){");
+                } else if self.d == Modelica {
+                    // The function definition the Modelica targets print
+                    // per output (codegen's function.rs, `modelica`).
+                    let _ = write!(
+                        self.out,
+                        "{}(",
+                        flat::quote(&causa_ir::solve::callable_name(name, *output))
+                    );
                 } else {
                     let _ = write!(
                         self.out,
@@ -1051,6 +1068,9 @@ impl Printer {
                         self.out.push_str(", ");
                     }
                     self.expr(a, 0);
+                }
+                if self.d == C {
+                    self.out.push('}');
                 }
                 self.out.push(')');
                 if self.d == Js {
@@ -1208,6 +1228,15 @@ impl Printer {
                 }
                 Initial => {
                     self.out.push_str("_initial");
+                    return;
+                }
+                // The C targets run no event iteration at the end of the
+                // analysis (an FMU's importer reads no value after
+                // fmi2Terminate/fmi3Terminate, and embedded-c's caller
+                // owns the end): terminal() is false throughout, as it is
+                // during integration (MLS 3.7.5).
+                Terminal if self.d == C => {
+                    self.out.push('0');
                     return;
                 }
                 _ => {}

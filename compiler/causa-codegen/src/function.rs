@@ -42,6 +42,10 @@ pub struct FunctionInfo {
 #[derive(Clone, Debug)]
 pub struct FunctionBody {
     pub name: String,
+    pub n_inputs: u32,
+    pub n_vars: u32,
+    /// The variable of each scalar output, in order.
+    pub outputs: Vec<u32>,
     pub body: std::sync::Arc<Vec<FnStmt>>,
     /// The index in the context's `functions` of each callee by name.
     pub callees: std::sync::Arc<HashMap<String, usize>>,
@@ -79,6 +83,16 @@ pub const JS_EXTERNALS: &[&str] = &[
     "ModelicaRandom_setInternalState_xorshift1024star",
 ];
 
+/// The external functions the C runtime implements
+/// (templates/embedded-c/functions.jinja `causa_ext_<name>`): those of
+/// [`JS_EXTERNALS`], with causa-extfun's semantics.
+pub const C_EXTERNALS: &[&str] = JS_EXTERNALS;
+
+/// The external functions the Modelica targets print as Modelica
+/// functions with an external clause (MLS 12.9), which causa runs
+/// (causa-extfun): those of [`JS_EXTERNALS`].
+pub const MODELICA_EXTERNALS: &[&str] = JS_EXTERNALS;
+
 /// The effects of [`JS_EXTERNALS`] a compiled function may have: storing
 /// the impure generator's state (`initializeImpureRandom`). It is
 /// idempotent, the state set from the arguments alone, so the module may
@@ -89,11 +103,29 @@ pub const JS_EXTERNALS: &[&str] = &[
 /// only actions without effects survive.
 const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshift1024star"];
 
+/// The external functions a target's dialect of compiled bodies
+/// implements (the target option `function_dialect`: `js`, the default,
+/// [`JS_EXTERNALS`]; `c`, [`C_EXTERNALS`]; `modelica`,
+/// [`MODELICA_EXTERNALS`]).
+pub fn externals_of(dialect: Option<&str>) -> &'static [&'static str] {
+    match dialect {
+        None | Some("js") => JS_EXTERNALS,
+        Some("c") => C_EXTERNALS,
+        Some("modelica") => MODELICA_EXTERNALS,
+        Some(_) => &[],
+    }
+}
+
 /// Whether `f` can be printed: pure, and calling only the callables of
 /// the compiled functions `index` names and the external functions of
-/// [`JS_EXTERNALS`]. The error names what cannot.
-pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), String> {
-    if f.impure && !only_idempotent_effects(f, index) {
+/// `externals` (the target's, [`externals_of`]). The error names what
+/// cannot.
+pub fn check(
+    f: &solve::Function,
+    index: &HashMap<String, usize>,
+    externals: &[&str],
+) -> Result<(), String> {
+    if f.impure && !only_idempotent_effects(f, index, externals) {
         return Err(format!(
             "the function `{}`, which has effects (it calls an impure external function)",
             f.name
@@ -107,7 +139,7 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
         &f.body,
         &mut |s| {
             if let FnStmt::External { function, .. } = s
-                && !JS_EXTERNALS.contains(&function.as_str())
+                && !externals.contains(&function.as_str())
             {
                 note(format!(
                     "the external function `{function}` called by the function `{}`",
@@ -135,18 +167,21 @@ pub fn check(f: &solve::Function, index: &HashMap<String, usize>) -> Result<(), 
     }
 }
 
-/// Whether every external function `f` calls is one of
-/// [`JS_EXTERNALS`] and its callees are compiled functions: an impure `f`
-/// then has no effects but [`JS_IDEMPOTENT_EFFECTS`] (an impure callee is
-/// checked on its own).
-fn only_idempotent_effects(f: &solve::Function, index: &HashMap<String, usize>) -> bool {
+/// Whether every external function `f` calls is one of `externals` and
+/// its callees are compiled functions: an impure `f` then has no effects
+/// but [`JS_IDEMPOTENT_EFFECTS`] (an impure callee is checked on its own).
+fn only_idempotent_effects(
+    f: &solve::Function,
+    index: &HashMap<String, usize>,
+    externals: &[&str],
+) -> bool {
     let ok = std::cell::Cell::new(true);
     let effect = std::cell::Cell::new(false);
     walk_stmts(
         &f.body,
         &mut |s| {
             if let FnStmt::External { function, .. } = s {
-                ok.set(ok.get() && JS_EXTERNALS.contains(&function.as_str()));
+                ok.set(ok.get() && externals.contains(&function.as_str()));
                 effect.set(effect.get() || JS_IDEMPOTENT_EFFECTS.contains(&function.as_str()));
             }
         },
@@ -522,6 +557,826 @@ impl Js<'_> {
     }
 }
 
+/// The body as C99 statements over `double *v` (the variables, inputs
+/// first) in a `void` function whose `jmp_buf jb` a failure jumps to (an
+/// `assert`, an index out of range, more than 10⁷ loop iterations: the
+/// caller's `causa_f<k>` then returns NaN, as fninterp's `Err`), with the
+/// iteration counter `long _it`; `return;` where the body returns. The
+/// helpers `causa_fn_*` and the callees `causa_f<k>(output, args)` are
+/// the template's (templates/embedded-c/functions.jinja).
+///
+/// A callee `j` is called through the body's own last-call cache `_c<j>`
+/// (`causa_fc<j>`, which runs the body once for all its outputs): a call
+/// with several outputs is printed once per output used, and a Newton
+/// loop calling a property function for each of its outputs ran it once
+/// per output (the js module keeps the last call for the same reason).
+pub fn c(body: &FunctionBody) -> Result<String, String> {
+    let mut p = C {
+        out: String::new(),
+        callees: &body.callees,
+        depth: 1,
+        called: std::cell::RefCell::new(std::collections::BTreeSet::new()),
+    };
+    p.stmts(&body.body)?;
+    let mut head = String::new();
+    for j in p.called.borrow().iter() {
+        let _ = writeln!(head, "    causa_fm{j} _c{j};");
+        let _ = writeln!(head, "    _c{j}.valid = 0;");
+    }
+    Ok(head + &p.out)
+}
+
+struct C<'a> {
+    out: String,
+    callees: &'a HashMap<String, usize>,
+    depth: usize,
+    /// The callees the body calls (each has its cache `_c<j>`).
+    called: std::cell::RefCell<std::collections::BTreeSet<usize>>,
+}
+
+impl C<'_> {
+    fn line(&mut self, s: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("    ");
+        }
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        self.depth += 1;
+        let r = self.stmts(body);
+        self.depth -= 1;
+        r
+    }
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.expr(value)?;
+                    self.line(&format!("v[{var}] = {v};"));
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    let i = self.expr(index)?;
+                    let v = self.expr(value)?;
+                    let targets: Vec<String> = vars.iter().map(u32::to_string).collect();
+                    self.line(&format!(
+                        "v[((const int[]){{{}}})[causa_fn_pos({i}, {}, jb)]] = {v};",
+                        targets.join(", "),
+                        vars.len()
+                    ));
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    for (k, (c, b)) in branches.iter().enumerate() {
+                        let c = self.expr(c)?;
+                        let head = if k == 0 { "if" } else { "} else if" };
+                        self.line(&format!("{head} ({c} != 0) {{"));
+                        self.block(b)?;
+                    }
+                    if branches.is_empty() {
+                        self.line("{");
+                    } else if !else_body.is_empty() {
+                        self.line("} else {");
+                    }
+                    self.block(else_body)?;
+                    self.line("}");
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("while ({c} != 0) {{"));
+                    self.depth += 1;
+                    self.line("causa_fn_loop(&_it, jb);");
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // The range once, then floor((z - a) / s + 1e-10) + 1
+                    // iterations of a + i s (causa-sim, MLS 10.4.2.2).
+                    let (a, st, z) = (self.expr(start)?, self.expr(step)?, self.expr(stop)?);
+                    let d = self.depth;
+                    self.line("{");
+                    self.depth += 1;
+                    self.line(&format!("const double _a{d} = {a}, _s{d} = {st};"));
+                    self.line(&format!(
+                        "const long _n{d} = causa_fn_range(_a{d}, _s{d}, {z}, jb);"
+                    ));
+                    self.line(&format!("long _i{d};"));
+                    self.line(&format!("for (_i{d} = 0; _i{d} < _n{d}; ++_i{d}) {{"));
+                    self.depth += 1;
+                    self.line("causa_fn_loop(&_it, jb);");
+                    self.line(&format!("v[{var}] = _a{d} + (double)_i{d} * _s{d};"));
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("}");
+                    self.depth -= 1;
+                    self.line("}");
+                }
+                FnStmt::Break => self.line("break;"),
+                FnStmt::Return => self.line("return;"),
+                FnStmt::Assert { condition, .. } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("if ({c} == 0) longjmp(jb, 1);"));
+                }
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => self.external(function, args, *result)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// A call of an external function of [`C_EXTERNALS`] as causa-sim's
+    /// `fninterp` makes it: each argument an array `_x<i>` (a scalar one
+    /// value; Integer scalars truncated, NaN as 0, Booleans 0/1; an output
+    /// its current values, NaN as 0), the runtime's
+    /// `causa_ext_<function>(x, n, jb)` updating the outputs in place,
+    /// then each output's values and the return value into their
+    /// variables.
+    fn external(
+        &mut self,
+        function: &str,
+        args: &[solve::FnExtArg],
+        result: Option<u32>,
+    ) -> Result<(), String> {
+        if !C_EXTERNALS.contains(&function) {
+            return Err(format!("the external function `{function}`"));
+        }
+        self.line("{");
+        self.depth += 1;
+        let mut lens = Vec::with_capacity(args.len());
+        for (i, a) in args.iter().enumerate() {
+            let values: Vec<String> = match a {
+                solve::FnExtArg::In { kind, dims, items } => {
+                    let items = items
+                        .iter()
+                        .map(|x| self.expr(x))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    if dims.is_empty() {
+                        let x = items.first().cloned().unwrap_or_else(|| "NAN".into());
+                        vec![match kind {
+                            solve::FnExtKind::Real => x,
+                            solve::FnExtKind::Integer => format!("causa_fn_int({x})"),
+                            solve::FnExtKind::Boolean => format!("({x} != 0 ? 1.0 : 0.0)"),
+                        }]
+                    } else {
+                        items
+                    }
+                }
+                solve::FnExtArg::Str(_) => {
+                    return Err(format!(
+                        "the external function `{function}` (a String argument)"
+                    ));
+                }
+                solve::FnExtArg::Out { dims, vars, .. } => {
+                    let now: Vec<String> = vars
+                        .iter()
+                        .map(|k| format!("causa_fn_now(v[{k}])"))
+                        .collect();
+                    if dims.is_empty() && now.is_empty() {
+                        vec!["0.0".into()]
+                    } else {
+                        now
+                    }
+                }
+            };
+            lens.push(values.len());
+            if values.is_empty() {
+                self.line(&format!("double _x{i}[1] = {{0.0}};"));
+            } else {
+                self.line(&format!("double _x{i}[] = {{{}}};", values.join(", ")));
+            }
+        }
+        let ptrs: Vec<String> = (0..args.len()).map(|i| format!("_x{i}")).collect();
+        let ns: Vec<String> = lens.iter().map(usize::to_string).collect();
+        if args.is_empty() {
+            self.line("double *const _x[1] = {0};");
+            self.line("const int _n[1] = {0};");
+        } else {
+            self.line(&format!("double *const _x[] = {{{}}};", ptrs.join(", ")));
+            self.line(&format!("const int _n[] = {{{}}};", ns.join(", ")));
+        }
+        let call = format!("causa_ext_{function}(_x, _n, jb)");
+        match result {
+            Some(_) => self.line(&format!("const double _r = {call};")),
+            None => self.line(&format!("(void){call};")),
+        }
+        for (i, a) in args.iter().enumerate() {
+            if let solve::FnExtArg::Out { vars, .. } = a {
+                for (j, k) in vars.iter().enumerate() {
+                    self.line(&format!("v[{k}] = _x{i}[{j}];"));
+                }
+            }
+        }
+        if let Some(k) = result {
+            self.line(&format!("v[{k}] = _r;"));
+        }
+        self.depth -= 1;
+        self.line("}");
+        Ok(())
+    }
+
+    fn expr(&self, e: &FnExpr) -> Result<String, String> {
+        Ok(match e {
+            FnExpr::Const(v) => c_number(*v),
+            FnExpr::Var(k) => format!("v[{k}]"),
+            FnExpr::Unary(op, a) => {
+                let a = self.expr(a)?;
+                let f = match op {
+                    UnaryOp::Neg => return Ok(format!("(-{a})")),
+                    UnaryOp::Not => return Ok(format!("({a} != 0 ? 0.0 : 1.0)")),
+                    UnaryOp::Abs => "fabs",
+                    UnaryOp::Sign => "causa_fn_sgn",
+                    UnaryOp::Sqrt => "sqrt",
+                    UnaryOp::Floor => "floor",
+                    UnaryOp::Ceil => "ceil",
+                    UnaryOp::Sin => "sin",
+                    UnaryOp::Cos => "cos",
+                    UnaryOp::Tan => "tan",
+                    UnaryOp::Asin => "asin",
+                    UnaryOp::Acos => "acos",
+                    UnaryOp::Atan => "atan",
+                    UnaryOp::Sinh => "sinh",
+                    UnaryOp::Cosh => "cosh",
+                    UnaryOp::Tanh => "tanh",
+                    UnaryOp::Exp => "exp",
+                    UnaryOp::Log => "log",
+                    UnaryOp::Log10 => "log10",
+                };
+                format!("{f}({a})")
+            }
+            FnExpr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                match op {
+                    BinaryOp::Add => format!("({a} + {b})"),
+                    BinaryOp::Sub => format!("({a} - {b})"),
+                    BinaryOp::Mul => format!("({a} * {b})"),
+                    BinaryOp::Div => format!("({a} / {b})"),
+                    BinaryOp::Pow => format!("pow({a}, {b})"),
+                    BinaryOp::Atan2 => format!("atan2({a}, {b})"),
+                    BinaryOp::Min => format!("causa_fn_min({a}, {b})"),
+                    BinaryOp::Max => format!("causa_fn_max({a}, {b})"),
+                    BinaryOp::DivTrunc => format!("trunc({a} / {b})"),
+                    BinaryOp::Mod => format!("causa_fn_mod({a}, {b})"),
+                    BinaryOp::Rem => format!("causa_fn_rem({a}, {b})"),
+                    BinaryOp::And => format!("({a} != 0 && {b} != 0 ? 1.0 : 0.0)"),
+                    BinaryOp::Or => format!("({a} != 0 || {b} != 0 ? 1.0 : 0.0)"),
+                }
+            }
+            FnExpr::PowI(a, n) => format!("causa_fn_powi({}, {n})", self.expr(a)?),
+            FnExpr::Compare(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                let sym = match op {
+                    CmpOp::Lt => "<",
+                    CmpOp::Le => "<=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Ge => ">=",
+                    CmpOp::Eq => "==",
+                    CmpOp::Ne => "!=",
+                };
+                format!("({a} {sym} {b} ? 1.0 : 0.0)")
+            }
+            FnExpr::Select(c, a, b) => {
+                format!(
+                    "({} != 0 ? {} : {})",
+                    self.expr(c)?,
+                    self.expr(a)?,
+                    self.expr(b)?
+                )
+            }
+            FnExpr::Call { function, args } => {
+                let Some((g, k)) = solve::split_callable(function) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let Some(j) = self.callees.get(g) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                let args = args
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                self.called.borrow_mut().insert(*j);
+                format!("causa_fc{j}(&_c{j}, {k}, {})", c_args(&args))
+            }
+            FnExpr::Index { index, items } => {
+                let i = self.expr(index)?;
+                let items = items
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!(
+                    "((const double[]){{{}}})[causa_fn_pos({i}, {}, jb)]",
+                    items.join(", "),
+                    items.len()
+                )
+            }
+        })
+    }
+}
+
+/// The arguments of a compiled function's C call `causa_f<k>(output, a)`:
+/// a compound literal of the values (C99), or a null pointer for none.
+pub(crate) fn c_args(args: &[String]) -> String {
+    if args.is_empty() {
+        "0".into()
+    } else {
+        format!("(const double[]){{{}}}", args.join(", "))
+    }
+}
+
+/// A C double literal (parenthesised when negative).
+fn c_number(v: f64) -> String {
+    if v.is_nan() {
+        "NAN".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "INFINITY" } else { "(-INFINITY)" }.into()
+    } else if v.is_sign_negative() {
+        format!("({v:?})")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+/// The function as Modelica function definitions, one per output `k`
+/// named `'<name>@k'` (the DAE's callable, which the `modelica` dialect
+/// prints as the call): inputs `'a<i>'` copied into the variables `'v<i>'`
+/// (a Modelica input is read-only, MLS 12.2), the output `'v<o_k>'`, every
+/// other variable protected, all Real (Booleans 0/1, as fninterp). The
+/// statements keep fninterp's semantics when causa compiles the text
+/// again: a condition is `<> 0`, a relation `if a < b then 1.0 else
+/// 0.0`, a for loop runs on an Integer counter over fninterp's count
+/// `floor((z - a) / s + 1e-10) + 1` (its range checked by an `assert`),
+/// an index out of range fails an `assert`.
+pub fn modelica(body: &FunctionBody) -> Result<String, String> {
+    let mut p = Mo {
+        out: String::new(),
+        callees: &body.callees,
+        name: &body.name,
+        depth: 2,
+        loops: 0,
+        externals: Vec::new(),
+        temps: Vec::new(),
+    };
+    p.stmts(&body.body)?;
+    let stmts = p.out;
+    let q = |s: &str| crate::flat::quote(s);
+    let mut out = p.externals.concat();
+    for (k, &o) in body.outputs.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "  function {}",
+            q(&solve::callable_name(&body.name, k))
+        );
+        for i in 0..body.n_inputs {
+            let _ = writeln!(out, "    input Real {};", q(&format!("a{i}")));
+        }
+        let _ = writeln!(out, "    output Real {};", q(&format!("v{o}")));
+        let locals: Vec<u32> = (0..body.n_vars).filter(|&v| v != o).collect();
+        if !locals.is_empty() || p.loops > 0 || !p.temps.is_empty() {
+            out.push_str("  protected\n");
+        }
+        for t in &p.temps {
+            let _ = writeln!(out, "    {t};");
+        }
+        for v in locals {
+            let _ = writeln!(out, "    Real {};", q(&format!("v{v}")));
+        }
+        for l in 1..=p.loops {
+            let _ = writeln!(
+                out,
+                "    Real {}, {};\n    Integer {};",
+                q(&format!("_a{l}")),
+                q(&format!("_s{l}")),
+                q(&format!("_n{l}"))
+            );
+        }
+        out.push_str("  algorithm\n");
+        for i in 0..body.n_inputs {
+            let _ = writeln!(
+                out,
+                "    {} := {};",
+                q(&format!("v{i}")),
+                q(&format!("a{i}"))
+            );
+        }
+        out.push_str(&stmts);
+        let _ = writeln!(out, "  end {};", q(&solve::callable_name(&body.name, k)));
+    }
+    Ok(out)
+}
+
+struct Mo<'a> {
+    out: String,
+    callees: &'a HashMap<String, usize>,
+    name: &'a str,
+    depth: usize,
+    /// The for loops printed so far (each has its own temporaries).
+    loops: usize,
+    /// The external functions called so far: each a definition with its
+    /// external clause (printed before the function), and the
+    /// declarations of the arrays its outputs are read from.
+    externals: Vec<String>,
+    temps: Vec<String>,
+}
+
+fn mv(k: u32) -> String {
+    crate::flat::quote(&format!("v{k}"))
+}
+
+impl Mo<'_> {
+    fn line(&mut self, s: &str) {
+        for _ in 0..self.depth {
+            self.out.push_str("  ");
+        }
+        self.out.push_str(s);
+        self.out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        self.depth += 1;
+        let r = self.stmts(body);
+        self.depth -= 1;
+        r
+    }
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.expr(value)?;
+                    self.line(&format!("{} := {v};", mv(*var)));
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    // The target chosen by the index (1-based), an index
+                    // out of range a failure.
+                    let i = self.expr(index)?;
+                    let v = self.expr(value)?;
+                    for (k, t) in vars.iter().enumerate() {
+                        let head = if k == 0 { "if" } else { "elseif" };
+                        self.line(&format!("{head} {i} == {} then", k + 1));
+                        self.depth += 1;
+                        self.line(&format!("{} := {v};", mv(*t)));
+                        self.depth -= 1;
+                    }
+                    if vars.is_empty() {
+                        self.line("assert(false, \"an index out of range\");");
+                    } else {
+                        self.line("else");
+                        self.depth += 1;
+                        self.line("assert(false, \"an index out of range\");");
+                        self.depth -= 1;
+                        self.line("end if;");
+                    }
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    if branches.is_empty() {
+                        self.stmts(else_body)?;
+                        continue;
+                    }
+                    for (k, (c, b)) in branches.iter().enumerate() {
+                        let c = self.expr(c)?;
+                        let head = if k == 0 { "if" } else { "elseif" };
+                        self.line(&format!("{head} {c} <> 0 then"));
+                        self.block(b)?;
+                    }
+                    if !else_body.is_empty() {
+                        self.line("else");
+                        self.block(else_body)?;
+                    }
+                    self.line("end if;");
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("while {c} <> 0 loop"));
+                    self.block(body)?;
+                    self.line("end while;");
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // fninterp's range (MLS 10.4.2.2): a, s and z once,
+                    // finite and s nonzero, then floor((z - a) / s +
+                    // 1e-10) + 1 iterations of a + i s.
+                    let (a, st, z) = (self.expr(start)?, self.expr(step)?, self.expr(stop)?);
+                    self.loops += 1;
+                    let l = self.loops;
+                    let q = |n: &str| crate::flat::quote(&format!("{n}{l}"));
+                    let (qa, qs, qn) = (q("_a"), q("_s"), q("_n"));
+                    let i = q("_i");
+                    let finite = |x: &str| format!("abs({x}) <= 1.7976931348623157e308");
+                    self.line(&format!("{qa} := {a};"));
+                    self.line(&format!("{qs} := {st};"));
+                    self.line(&format!(
+                        "assert({qs} <> 0 and {} and {} and {}, \"the for-loop range is not valid\");",
+                        finite(&qa),
+                        finite(&qs),
+                        finite(&z)
+                    ));
+                    self.line(&format!(
+                        "{qn} := integer(min(max(floor(({z} - {qa}) / {qs} + 1e-10) + 1, 0), 10000001));"
+                    ));
+                    self.line(&format!("for {i} in 0:{qn} - 1 loop"));
+                    self.depth += 1;
+                    self.line(&format!("{} := {qa} + {i} * {qs};", mv(*var)));
+                    self.depth -= 1;
+                    self.block(body)?;
+                    self.line("end for;");
+                }
+                FnStmt::Break => self.line("break;"),
+                FnStmt::Return => self.line("return;"),
+                FnStmt::Assert {
+                    condition, message, ..
+                } => {
+                    let c = self.expr(condition)?;
+                    self.line(&format!("assert({c} <> 0, {});", modelica_string(message)));
+                }
+                FnStmt::External {
+                    function,
+                    args,
+                    result,
+                } => self.external(function, args, *result)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// A call of an external function as a call of a Modelica function
+    /// `'<name>#ext<j>'` with its external clause (MLS 12.9), which causa
+    /// runs as fninterp runs the original: the inputs in the clause's
+    /// order (Integers `integer(x)`, Booleans `x <> 0`), the outputs into
+    /// arrays `'_e<j>_<i>'` and from them into their variables, the return
+    /// value (Real) last.
+    fn external(
+        &mut self,
+        function: &str,
+        args: &[solve::FnExtArg],
+        result: Option<u32>,
+    ) -> Result<(), String> {
+        if !MODELICA_EXTERNALS.contains(&function) {
+            return Err(format!("the external function `{function}`"));
+        }
+        let j = self.externals.len() + 1;
+        let helper = crate::flat::quote(&format!("{}#ext{j}", self.name));
+        let q = |s: String| crate::flat::quote(&s);
+        let ty = |k: &solve::FnExtKind| match k {
+            solve::FnExtKind::Real => "Real",
+            solve::FnExtKind::Integer => "Integer",
+            solve::FnExtKind::Boolean => "Boolean",
+        };
+        let dims_of = |d: &[u32]| {
+            if d.is_empty() {
+                String::new()
+            } else {
+                let d: Vec<String> = d.iter().map(u32::to_string).collect();
+                format!("[{}]", d.join(", "))
+            }
+        };
+        let mut def = format!("  function {helper}\n");
+        let (mut clause, mut ins, mut outs, mut reads) = (vec![], vec![], vec![], vec![]);
+        for (i, a) in args.iter().enumerate() {
+            let x = q(format!("x{i}"));
+            match a {
+                solve::FnExtArg::In { kind, dims, items } => {
+                    let _ = writeln!(def, "    input {} {x}{};", ty(kind), dims_of(dims));
+                    let items = items
+                        .iter()
+                        .map(|x| {
+                            self.expr(x).map(|x| match kind {
+                                solve::FnExtKind::Real => x,
+                                solve::FnExtKind::Integer => format!("integer({x})"),
+                                solve::FnExtKind::Boolean => format!("{x} <> 0"),
+                            })
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                    ins.push(if dims.is_empty() {
+                        items.first().cloned().unwrap_or_else(|| "0".into())
+                    } else {
+                        nested(&items, dims)
+                    });
+                    clause.push(x);
+                }
+                solve::FnExtArg::Str(text) => clause.push(modelica_string(text)),
+                solve::FnExtArg::Out { kind, dims, vars } => {
+                    let _ = writeln!(def, "    output {} {x}{};", ty(kind), dims_of(dims));
+                    let t = q(format!("_e{j}_{i}"));
+                    self.temps
+                        .push(format!("{} {t}{}", ty(kind), dims_of(dims)));
+                    for (k, v) in vars.iter().enumerate() {
+                        let sub = if dims.is_empty() {
+                            String::new()
+                        } else {
+                            subscript(k, dims)
+                        };
+                        reads.push(format!("{} := {t}{sub};", mv(*v)));
+                    }
+                    outs.push(t);
+                    clause.push(x);
+                }
+            }
+        }
+        let call = format!("{function}({})", clause.join(", "));
+        if let Some(r) = result {
+            let _ = writeln!(def, "    output Real {};", q("_r".into()));
+            let _ = writeln!(def, "    external \"C\" {} = {call};", q("_r".into()));
+            let t = q(format!("_e{j}_r"));
+            self.temps.push(format!("Real {t}"));
+            reads.push(format!("{} := {t};", mv(r)));
+            outs.push(t);
+        } else {
+            let _ = writeln!(def, "    external \"C\" {call};");
+        }
+        let _ = writeln!(def, "  end {helper};");
+        self.externals.push(def);
+        let lhs = match outs.len() {
+            0 => String::new(),
+            1 => format!("{} := ", outs[0]),
+            _ => format!("({}) := ", outs.join(", ")),
+        };
+        self.line(&format!("{lhs}{helper}({});", ins.join(", ")));
+        for r in reads {
+            self.line(&r);
+        }
+        Ok(())
+    }
+
+    fn expr(&self, e: &FnExpr) -> Result<String, String> {
+        let rel = |c: String| format!("(if {c} then 1.0 else 0.0)");
+        Ok(match e {
+            FnExpr::Const(v) => modelica_number(*v),
+            FnExpr::Var(k) => mv(*k),
+            FnExpr::Unary(op, a) => {
+                let a = self.expr(a)?;
+                let f = match op {
+                    UnaryOp::Neg => return Ok(format!("(-{a})")),
+                    UnaryOp::Not => return Ok(format!("(if {a} <> 0 then 0.0 else 1.0)")),
+                    UnaryOp::Abs => "abs",
+                    UnaryOp::Sign => "sign",
+                    UnaryOp::Sqrt => "sqrt",
+                    UnaryOp::Floor => "floor",
+                    UnaryOp::Ceil => "ceil",
+                    UnaryOp::Sin => "sin",
+                    UnaryOp::Cos => "cos",
+                    UnaryOp::Tan => "tan",
+                    UnaryOp::Asin => "asin",
+                    UnaryOp::Acos => "acos",
+                    UnaryOp::Atan => "atan",
+                    UnaryOp::Sinh => "sinh",
+                    UnaryOp::Cosh => "cosh",
+                    UnaryOp::Tanh => "tanh",
+                    UnaryOp::Exp => "exp",
+                    UnaryOp::Log => "log",
+                    UnaryOp::Log10 => "log10",
+                };
+                format!("{f}({a})")
+            }
+            FnExpr::Binary(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                match op {
+                    BinaryOp::Add => format!("({a} + {b})"),
+                    BinaryOp::Sub => format!("({a} - {b})"),
+                    BinaryOp::Mul => format!("({a} * {b})"),
+                    BinaryOp::Div => format!("({a} / {b})"),
+                    BinaryOp::Pow => format!("({a} ^ {b})"),
+                    BinaryOp::Atan2 => format!("atan2({a}, {b})"),
+                    BinaryOp::Min => format!("min({a}, {b})"),
+                    BinaryOp::Max => format!("max({a}, {b})"),
+                    BinaryOp::DivTrunc => format!("div({a}, {b})"),
+                    BinaryOp::Mod => format!("mod({a}, {b})"),
+                    BinaryOp::Rem => format!("rem({a}, {b})"),
+                    BinaryOp::And => rel(format!("{a} <> 0 and {b} <> 0")),
+                    BinaryOp::Or => rel(format!("{a} <> 0 or {b} <> 0")),
+                }
+            }
+            FnExpr::PowI(a, n) => format!("({} ^ ({n}))", self.expr(a)?),
+            FnExpr::Compare(op, a, b) => {
+                let (a, b) = (self.expr(a)?, self.expr(b)?);
+                let sym = match op {
+                    CmpOp::Lt => "<",
+                    CmpOp::Le => "<=",
+                    CmpOp::Gt => ">",
+                    CmpOp::Ge => ">=",
+                    CmpOp::Eq => "==",
+                    CmpOp::Ne => "<>",
+                };
+                rel(format!("{a} {sym} {b}"))
+            }
+            FnExpr::Select(c, a, b) => {
+                format!(
+                    "(if {} <> 0 then {} else {})",
+                    self.expr(c)?,
+                    self.expr(a)?,
+                    self.expr(b)?
+                )
+            }
+            FnExpr::Call { function, args } => {
+                let Some((g, _)) = solve::split_callable(function) else {
+                    return Err(format!("the function `{function}`"));
+                };
+                if !self.callees.contains_key(g) {
+                    return Err(format!("the function `{function}`"));
+                }
+                let args = args
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("{}({})", crate::flat::quote(function), args.join(", "))
+            }
+            FnExpr::Index { index, items } => {
+                // Indexing an array constructor (MLS 10.5; a failure
+                // outside 1..n, as fninterp). The index is an Integer
+                // expression of the function (MLS 10.5), whose value
+                // `integer` keeps.
+                let i = self.expr(index)?;
+                let items = items
+                    .iter()
+                    .map(|a| self.expr(a))
+                    .collect::<Result<Vec<_>, _>>()?;
+                format!("({{{}}})[integer({i})]", items.join(", "))
+            }
+        })
+    }
+}
+
+/// Row-major `items` of the shape `dims` as nested array constructors.
+fn nested(items: &[String], dims: &[u32]) -> String {
+    match dims.split_first() {
+        None => items.first().cloned().unwrap_or_default(),
+        Some((&n, rest)) => {
+            let inner = rest.iter().product::<u32>().max(1) as usize;
+            let parts: Vec<String> = (0..n as usize)
+                .map(|k| {
+                    let end = ((k + 1) * inner).min(items.len());
+                    nested(&items[(k * inner).min(end)..end], rest)
+                })
+                .collect();
+            format!("{{{}}}", parts.join(", "))
+        }
+    }
+}
+
+/// The 1-based subscripts of the row-major position `k` in `dims`.
+fn subscript(mut k: usize, dims: &[u32]) -> String {
+    let mut subs = vec![0; dims.len()];
+    for (s, &d) in subs.iter_mut().zip(dims).rev() {
+        *s = k % d.max(1) as usize + 1;
+        k /= d.max(1) as usize;
+    }
+    let subs: Vec<String> = subs.iter().map(usize::to_string).collect();
+    format!("[{}]", subs.join(", "))
+}
+
+/// A Modelica string literal.
+fn modelica_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// A Modelica Real literal (NaN and the infinities as expressions).
+fn modelica_number(v: f64) -> String {
+    if v.is_nan() {
+        "(0.0 / 0.0)".into()
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            "(1e308 * 10)"
+        } else {
+            "(-1e308 * 10)"
+        }
+        .into()
+    } else if v.is_sign_negative() {
+        format!("({v:?})")
+    } else {
+        format!("{v:?}")
+    }
+}
+
 /// A JavaScript number literal (parenthesised when negative).
 fn number(v: f64) -> String {
     if v.is_nan() {
@@ -592,6 +1447,9 @@ mod tests {
         ];
         let fb = FunctionBody {
             name: "F".into(),
+            n_inputs: 1,
+            n_vars: 5,
+            outputs: vec![4],
             body: Arc::new(body),
             callees: Arc::new(HashMap::new()),
         };
@@ -612,6 +1470,82 @@ mod tests {
     }
 
     #[test]
+    fn a_for_loop_an_index_and_a_callee_print_as_c_and_modelica() {
+        // for v1 in 1:1:v0 loop v2 := G@1(v1); end for;
+        // v3 := {v2, 2}[v0]; assert(v3 > 0)
+        let body = vec![
+            FnStmt::For {
+                var: 1,
+                start: FnExpr::Const(1.0),
+                step: FnExpr::Const(1.0),
+                stop: FnExpr::Var(0),
+                body: vec![FnStmt::Assign {
+                    var: 2,
+                    value: FnExpr::Call {
+                        function: "G@1".into(),
+                        args: vec![FnExpr::Var(1)],
+                    },
+                }],
+            },
+            FnStmt::Assign {
+                var: 3,
+                value: FnExpr::Index {
+                    index: Box::new(FnExpr::Var(0)),
+                    items: vec![FnExpr::Var(2), FnExpr::Const(2.0)],
+                },
+            },
+            FnStmt::Assert {
+                condition: FnExpr::Compare(
+                    CmpOp::Gt,
+                    Box::new(FnExpr::Var(3)),
+                    Box::new(FnExpr::Const(0.0)),
+                ),
+                message: "positive".into(),
+                span: None,
+            },
+        ];
+        let fb = FunctionBody {
+            name: "F".into(),
+            n_inputs: 1,
+            n_vars: 4,
+            outputs: vec![3],
+            body: Arc::new(body),
+            callees: Arc::new(HashMap::from([("G".to_owned(), 7)])),
+        };
+        assert_eq!(
+            c(&fb).unwrap(),
+            "    causa_fm7 _c7;\n\
+             \x20   _c7.valid = 0;\n\
+             \x20   {\n\
+             \x20       const double _a1 = 1.0, _s1 = 1.0;\n\
+             \x20       const long _n1 = causa_fn_range(_a1, _s1, v[0], jb);\n\
+             \x20       long _i1;\n\
+             \x20       for (_i1 = 0; _i1 < _n1; ++_i1) {\n\
+             \x20           causa_fn_loop(&_it, jb);\n\
+             \x20           v[1] = _a1 + (double)_i1 * _s1;\n\
+             \x20           v[2] = causa_fc7(&_c7, 1, (const double[]){v[1]});\n\
+             \x20       }\n\
+             \x20   }\n\
+             \x20   v[3] = ((const double[]){v[2], 2.0})[causa_fn_pos(v[0], 2, jb)];\n\
+             \x20   if ((v[3] > 0.0 ? 1.0 : 0.0) == 0) longjmp(jb, 1);\n"
+        );
+        let mo = modelica(&fb).unwrap();
+        assert!(mo.starts_with(
+            "  function 'F@0'\n    input Real 'a0';\n    output Real 'v3';\n  protected\n"
+        ));
+        for line in [
+            "    Real '_a1', '_s1';\n    Integer '_n1';\n",
+            "    'v0' := 'a0';\n",
+            "    '_n1' := integer(min(max(floor(('v0' - '_a1') / '_s1' + 1e-10) + 1, 0), 10000001));\n",
+            "    for '_i1' in 0:'_n1' - 1 loop\n      'v1' := '_a1' + '_i1' * '_s1';\n      'v2' := 'G@1'('v1');\n    end for;\n",
+            "    'v3' := ({'v2', 2.0})[integer('v0')];\n",
+            "    assert((if 'v3' > 0.0 then 1.0 else 0.0) <> 0, \"positive\");\n",
+        ] {
+            assert!(mo.contains(line), "{line}\n{mo}");
+        }
+    }
+
+    #[test]
     fn external_calls_and_unknown_functions_are_refused() {
         let f = solve::Function {
             name: "G".into(),
@@ -629,14 +1563,18 @@ mod tests {
             impure: false,
         };
         let mut index = HashMap::new();
-        assert!(check(&f, &index).unwrap_err().contains("`H@0`"));
+        assert!(
+            check(&f, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("`H@0`")
+        );
         index.insert("H".to_owned(), 0);
-        assert_eq!(check(&f, &index), Ok(()));
+        assert_eq!(check(&f, &index, JS_EXTERNALS), Ok(()));
         // An impure function whose effects are its callees' (each checked
         // on its own) prints; one with no visible effect, or calling an
         // impure external function the runtime does not implement, not.
         let impure = solve::Function { impure: true, ..f };
-        assert_eq!(check(&impure, &index), Ok(()));
+        assert_eq!(check(&impure, &index, JS_EXTERNALS), Ok(()));
         let external = |function: &str| solve::Function {
             body: vec![FnStmt::External {
                 function: function.into(),
@@ -650,14 +1588,22 @@ mod tests {
             ..impure.clone()
         };
         let draw = external("ModelicaRandom_impureRandom_xorshift1024star");
-        assert!(check(&draw, &index).unwrap_err().contains("effects"));
+        assert!(
+            check(&draw, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("effects")
+        );
         let set = external("ModelicaRandom_setInternalState_xorshift1024star");
-        assert_eq!(check(&set, &index), Ok(()));
+        assert_eq!(check(&set, &index, JS_EXTERNALS), Ok(()));
         let silent = solve::Function {
             body: vec![],
             ..impure.clone()
         };
-        assert!(check(&silent, &index).unwrap_err().contains("effects"));
+        assert!(
+            check(&silent, &index, JS_EXTERNALS)
+                .unwrap_err()
+                .contains("effects")
+        );
     }
 
     #[test]
@@ -687,6 +1633,9 @@ mod tests {
         }];
         let fb = FunctionBody {
             name: "F".into(),
+            n_inputs: 1,
+            n_vars: 5,
+            outputs: vec![4],
             body: Arc::new(body),
             callees: Arc::new(HashMap::new()),
         };
