@@ -537,10 +537,16 @@ def rhs_c_discretes(out, ident, meta, points):
     there ({name: value} per point, from M_init with the point's
     parameters)."""
     exe = c_program(out, ident, "harness", C_HARNESS)
+    # The C target's own vectors: the Python targets, whose metadata the
+    # points follow, hold a table object's data as constants (session 20),
+    # the C targets as parameters (CCCV_CellRC: the harness read too few
+    # values and exited 2); those take the C target's values.
+    own = metadata(out, "embedded-c", ident)
     lines = []
     for pt in points:
-        x, u, p = vectors(meta, pt)
-        lines.append(" ".join(repr(float(v)) for v in [pt["time"], *x, *u, *p]))
+        names = own["states"] + own["inputs"] + own["parameters"]
+        values = [pt["time"], *(pt.get(n, own["values"][n]) for n in names)]
+        lines.append(" ".join(repr(float(v)) for v in values))
     r = run([str(exe)], input="\n".join(lines) + "\n", timeout=120)
     if r.returncode != 0:
         raise RuntimeError(f"harness exit {r.returncode}")
