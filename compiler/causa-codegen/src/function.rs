@@ -1228,23 +1228,9 @@ impl Mo<'_> {
                 let f = match op {
                     UnaryOp::Neg => return Ok(format!("(-{a})")),
                     UnaryOp::Not => return Ok(format!("(if {a} <> 0 then 0.0 else 1.0)")),
-                    UnaryOp::Abs => "abs",
-                    UnaryOp::Sign => "sign",
-                    UnaryOp::Sqrt => "sqrt",
-                    UnaryOp::Floor => "floor",
-                    UnaryOp::Ceil => "ceil",
-                    UnaryOp::Sin => "sin",
-                    UnaryOp::Cos => "cos",
-                    UnaryOp::Tan => "tan",
-                    UnaryOp::Asin => "asin",
-                    UnaryOp::Acos => "acos",
-                    UnaryOp::Atan => "atan",
-                    UnaryOp::Sinh => "sinh",
-                    UnaryOp::Cosh => "cosh",
-                    UnaryOp::Tanh => "tanh",
-                    UnaryOp::Exp => "exp",
-                    UnaryOp::Log => "log",
-                    UnaryOp::Log10 => "log10",
+                    // The other operations are the Modelica functions of
+                    // their names (MLS 3.7.1, 3.7.3).
+                    _ => op.name(),
                 };
                 format!("{f}({a})")
             }
