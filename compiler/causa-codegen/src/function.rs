@@ -799,21 +799,8 @@ impl C<'_> {
                     UnaryOp::Not => return Ok(format!("({a} != 0 ? 0.0 : 1.0)")),
                     UnaryOp::Abs => "fabs",
                     UnaryOp::Sign => "causa_fn_sgn",
-                    UnaryOp::Sqrt => "sqrt",
-                    UnaryOp::Floor => "floor",
-                    UnaryOp::Ceil => "ceil",
-                    UnaryOp::Sin => "sin",
-                    UnaryOp::Cos => "cos",
-                    UnaryOp::Tan => "tan",
-                    UnaryOp::Asin => "asin",
-                    UnaryOp::Acos => "acos",
-                    UnaryOp::Atan => "atan",
-                    UnaryOp::Sinh => "sinh",
-                    UnaryOp::Cosh => "cosh",
-                    UnaryOp::Tanh => "tanh",
-                    UnaryOp::Exp => "exp",
-                    UnaryOp::Log => "log",
-                    UnaryOp::Log10 => "log10",
+                    // The others are the C99 <math.h> functions of their names.
+                    _ => op.name(),
                 };
                 format!("{f}({a})")
             }
