@@ -75,9 +75,11 @@ async def test_codegen_targets_and_files(client: LanguageClient):
     assert value(file, "name") == "BouncingBall.js"
     assert "export" in value(file, "text") and "simulate" in value(file, "text")
     print(f"modelica/codegen js of BouncingBall: {seconds * 1e3:.0f} ms")
-    # A target that cannot express the model answers with its diagnostics.
+    # A target that cannot express the model answers with its diagnostics
+    # (julia-mtk: the bounce's zero crossing; onnx expresses relations
+    # since session 20).
     refused = await client.protocol.send_request_async(
-        "modelica/codegen", {"textDocument": {"uri": uri}, "target": "onnx"}
+        "modelica/codegen", {"textDocument": {"uri": uri}, "target": "julia-mtk"}
     )
     assert value(refused, "ok") is False
     assert any(value(d, "code") == "EC001" for d in value(refused, "diagnostics"))
