@@ -267,6 +267,62 @@ fn walk_expr(x: &FnExpr, e: &mut dyn FnMut(&FnExpr)) {
     }
 }
 
+/// What the dialects' printers share: indented lines and nested blocks
+/// (each printer's `stmts` prints a body), and for the brace languages (js,
+/// c) the `if` / `else if` / `else` chain.
+trait Printer {
+    /// One level of indentation.
+    const INDENT: &'static str;
+
+    /// The text so far and the current depth.
+    fn out(&mut self) -> (&mut String, &mut usize);
+
+    fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String>;
+
+    /// An expression of the dialect.
+    fn expression(&self, e: &FnExpr) -> Result<String, String>;
+
+    fn line(&mut self, s: &str) {
+        let (out, depth) = self.out();
+        for _ in 0..*depth {
+            out.push_str(Self::INDENT);
+        }
+        out.push_str(s);
+        out.push('\n');
+    }
+
+    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
+        *self.out().1 += 1;
+        let r = self.stmts(body);
+        *self.out().1 -= 1;
+        r
+    }
+
+    /// `if (c <nonzero> 0) { … } else if … else { … }` (a body without
+    /// branches is one block).
+    fn brace_if(
+        &mut self,
+        branches: &[(FnExpr, Vec<FnStmt>)],
+        else_body: &[FnStmt],
+        nonzero: &str,
+    ) -> Result<(), String> {
+        for (k, (c, b)) in branches.iter().enumerate() {
+            let c = self.expression(c)?;
+            let head = if k == 0 { "if" } else { "} else if" };
+            self.line(&format!("{head} ({c} {nonzero} 0) {{"));
+            self.block(b)?;
+        }
+        if branches.is_empty() {
+            self.line("{");
+        } else if !else_body.is_empty() {
+            self.line("} else {");
+        }
+        self.block(else_body)?;
+        self.line("}");
+        Ok(())
+    }
+}
+
 /// The body as JavaScript statements (see [`FunctionInfo::body`]).
 pub fn js(body: &FunctionBody) -> Result<String, String> {
     let mut p = Js {
@@ -286,20 +342,11 @@ struct Js<'a> {
     depth: usize,
 }
 
-impl Js<'_> {
-    fn line(&mut self, s: &str) {
-        for _ in 0..self.depth {
-            self.out.push_str("  ");
-        }
-        self.out.push_str(s);
-        self.out.push('\n');
-    }
+impl Printer for Js<'_> {
+    const INDENT: &'static str = "  ";
 
-    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
-        self.depth += 1;
-        let r = self.stmts(body);
-        self.depth -= 1;
-        r
+    fn out(&mut self) -> (&mut String, &mut usize) {
+        (&mut self.out, &mut self.depth)
     }
 
     fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
@@ -322,21 +369,7 @@ impl Js<'_> {
                 FnStmt::If {
                     branches,
                     else_body,
-                } => {
-                    for (k, (c, b)) in branches.iter().enumerate() {
-                        let c = self.expr(c)?;
-                        let head = if k == 0 { "if" } else { "} else if" };
-                        self.line(&format!("{head} ({c} !== 0) {{"));
-                        self.block(b)?;
-                    }
-                    if branches.is_empty() {
-                        self.line("{");
-                    } else if !else_body.is_empty() {
-                        self.line("} else {");
-                    }
-                    self.block(else_body)?;
-                    self.line("}");
-                }
+                } => self.brace_if(branches, else_body, "!==")?,
                 FnStmt::While { condition, body } => {
                     let c = self.expr(condition)?;
                     self.line(&format!("while ({c} !== 0) {{"));
@@ -395,6 +428,12 @@ impl Js<'_> {
     /// arrays as arrays; an output as its current values, NaN as 0), the
     /// runtime's `_ext[function]` updating the outputs in place, then each
     /// output's values and the return value into their variables.
+    fn expression(&self, e: &FnExpr) -> Result<String, String> {
+        self.expr(e)
+    }
+}
+
+impl Js<'_> {
     fn external(
         &mut self,
         function: &str,
@@ -594,20 +633,11 @@ struct C<'a> {
     called: std::cell::RefCell<std::collections::BTreeSet<usize>>,
 }
 
-impl C<'_> {
-    fn line(&mut self, s: &str) {
-        for _ in 0..self.depth {
-            self.out.push_str("    ");
-        }
-        self.out.push_str(s);
-        self.out.push('\n');
-    }
+impl Printer for C<'_> {
+    const INDENT: &'static str = "    ";
 
-    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
-        self.depth += 1;
-        let r = self.stmts(body);
-        self.depth -= 1;
-        r
+    fn out(&mut self) -> (&mut String, &mut usize) {
+        (&mut self.out, &mut self.depth)
     }
 
     fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
@@ -630,21 +660,7 @@ impl C<'_> {
                 FnStmt::If {
                     branches,
                     else_body,
-                } => {
-                    for (k, (c, b)) in branches.iter().enumerate() {
-                        let c = self.expr(c)?;
-                        let head = if k == 0 { "if" } else { "} else if" };
-                        self.line(&format!("{head} ({c} != 0) {{"));
-                        self.block(b)?;
-                    }
-                    if branches.is_empty() {
-                        self.line("{");
-                    } else if !else_body.is_empty() {
-                        self.line("} else {");
-                    }
-                    self.block(else_body)?;
-                    self.line("}");
-                }
+                } => self.brace_if(branches, else_body, "!=")?,
                 FnStmt::While { condition, body } => {
                     let c = self.expr(condition)?;
                     self.line(&format!("while ({c} != 0) {{"));
@@ -705,6 +721,12 @@ impl C<'_> {
     /// `causa_ext_<function>(x, n, jb)` updating the outputs in place,
     /// then each output's values and the return value into their
     /// variables.
+    fn expression(&self, e: &FnExpr) -> Result<String, String> {
+        self.expr(e)
+    }
+}
+
+impl C<'_> {
     fn external(
         &mut self,
         function: &str,
@@ -982,20 +1004,11 @@ fn mv(k: u32) -> String {
     crate::flat::quote(&format!("v{k}"))
 }
 
-impl Mo<'_> {
-    fn line(&mut self, s: &str) {
-        for _ in 0..self.depth {
-            self.out.push_str("  ");
-        }
-        self.out.push_str(s);
-        self.out.push('\n');
-    }
+impl Printer for Mo<'_> {
+    const INDENT: &'static str = "  ";
 
-    fn block(&mut self, body: &[FnStmt]) -> Result<(), String> {
-        self.depth += 1;
-        let r = self.stmts(body);
-        self.depth -= 1;
-        r
+    fn out(&mut self) -> (&mut String, &mut usize) {
+        (&mut self.out, &mut self.depth)
     }
 
     fn stmts(&mut self, body: &[FnStmt]) -> Result<(), String> {
@@ -1112,6 +1125,12 @@ impl Mo<'_> {
     /// order (Integers `integer(x)`, Booleans `x <> 0`), the outputs into
     /// arrays `'_e<j>_<i>'` and from them into their variables, the return
     /// value (Real) last.
+    fn expression(&self, e: &FnExpr) -> Result<String, String> {
+        self.expr(e)
+    }
+}
+
+impl Mo<'_> {
     fn external(
         &mut self,
         function: &str,
