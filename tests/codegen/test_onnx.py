@@ -146,8 +146,15 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     r = causa("codegen", str(path), *model, "--eval-rhs", str(points_file))
     if r.returncode != 0 and "error[EX001]" in r.stderr:
         # The native Newton finds no solution of the model's algebraic
-        # loop at these perturbed points: no reference to compare with.
-        pytest.skip("--eval-rhs has no solution at the points: " + r.stderr.splitlines()[0])
+        # loop at these perturbed points: compare at the start point.
+        pt = {"time": 0.0, **dict(zip(names["states"] + names["inputs"], starts)),
+              **dict(zip(names["parameters"], values)),
+              **dict(zip(names["discretes"], json.loads(meta["causa.discrete_start"])))}
+        points = [{n: float(v) for n, v in pt.items()}]
+        points_file.write_text(json.dumps(points))
+        r = causa("codegen", str(path), *model, "--eval-rhs", str(points_file))
+    if r.returncode != 0 and "error[EX001]" in r.stderr:
+        pytest.skip("--eval-rhs has no solution at the points nor at the start: " + r.stderr.splitlines()[0])
     assert r.returncode == 0, r.stderr
     native = json.loads(r.stdout)
     assert native["states"] == names["states"]
