@@ -98,11 +98,44 @@ EVENT_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax"}
 RHS_TARGETS = {"casadi-mx", "casadi-sx", "sympy", "jax", "onnx", "js", "embedded-c"}
 
 
+# --cpu-time: every time limit counts the CPU seconds of the process it
+# bounds (RLIMIT_CPU for a subprocess, /proc for the worker) instead of
+# wall time, so that an outcome does not depend on the machine's load (a
+# run at nice 19 beside builds: session 20's fmpy and native runs timed out
+# under a load of 13-20 and passed alone). Wall time then only bounds a
+# process that waits without computing: WALL_BACKSTOP times the limit.
+CPU_TIME = [False]
+WALL_BACKSTOP = 50
+
+
+def _cpu_limit(seconds):
+    """A preexec_fn: the child's CPU time limited to `seconds` (SIGXCPU past
+    it; the hard limit a few seconds later, SIGKILL)."""
+    import resource
+
+    soft = max(1, math.ceil(seconds))
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 5))
+
+    return limit
+
+
 def run(args, timeout=300, **kw):
+    """`args` run to its end within `timeout` seconds (CPU seconds with
+    --cpu-time): the CompletedProcess; past the limit one with exit 124
+    whose stderr says so."""
+    wall = timeout
+    if CPU_TIME[0]:
+        kw["preexec_fn"] = _cpu_limit(timeout)
+        wall = timeout * WALL_BACKSTOP
     try:
-        return subprocess.run(args, capture_output=True, text=True, timeout=timeout, **kw)
+        r = subprocess.run(args, capture_output=True, text=True, timeout=wall, **kw)
     except subprocess.TimeoutExpired:
-        return subprocess.CompletedProcess(args, 124, "", f"timed out after {timeout} s")
+        return subprocess.CompletedProcess(args, 124, "", f"timed out after {wall} s")
+    if CPU_TIME[0] and r.returncode in (-signal.SIGXCPU, -signal.SIGKILL):
+        return subprocess.CompletedProcess(args, 124, r.stdout, f"timed out after {timeout} s of CPU time")
+    return r
 
 
 class Causa:
@@ -613,10 +646,8 @@ int main(int argc, char **argv)
 
 def c_simulate(exe, h, stop, dt, timeout):
     """The C_SIM result as {name: [values]}, or a string saying why not."""
-    try:
-        r = subprocess.run([str(exe), *(repr(float(v)) for v in (h, stop, dt))], capture_output=True, text=True,
-                           timeout=timeout)
-    except subprocess.TimeoutExpired:
+    r = run([str(exe), *(repr(float(v)) for v in (h, stop, dt))], timeout=timeout)
+    if r.returncode == 124 and "timed out after" in r.stderr:
         return f"over {timeout} s"
     if r.returncode not in (0, 5):
         return f"exit {r.returncode}: {r.stderr.strip()[:150]}"
@@ -910,10 +941,24 @@ class CsvResult:
         return {n: float(row[self.index[n]]) for n in names if n in self.index}
 
 
+def wall_limit_args(wall_limit):
+    """causa simulate's `--wall-limit`: the limit itself, or with --cpu-time
+    its wall backstop (the CPU limit is the process's, sim_timeout)."""
+    return ["--wall-limit", str(wall_limit * WALL_BACKSTOP if CPU_TIME[0] else wall_limit)]
+
+
+def sim_timeout(wall_limit):
+    """run's limit of a `causa simulate` bounded by `wall_limit`: 300 s of
+    wall time beyond causa's own limit, or with --cpu-time `wall_limit` CPU
+    seconds plus the translation's (a few seconds)."""
+    return wall_limit + 10 if CPU_TIME[0] else 300
+
+
 def simulate_to(causa, model, path, *extra, wall_limit=120):
     """`causa simulate` of `model` into `path` (CSV): the CsvResult, or the
     failed process."""
-    r = causa("simulate", "--model", model, *extra, "--wall-limit", str(wall_limit), "-o", str(path), timeout=300)
+    r = causa("simulate", "--model", model, *extra, *wall_limit_args(wall_limit), "-o", str(path),
+              timeout=sim_timeout(wall_limit))
     return CsvResult(path) if r.returncode == 0 else r
 
 
@@ -1240,7 +1285,8 @@ def check_html(out, ident, native, tol, tight=None):
 def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
     (mo,) = out.glob("*.mo")
     path = out / "again.csv"
-    r = run([causa_bin, "simulate", str(mo), "--wall-limit", str(wall_limit), "-o", str(path)], timeout=300)
+    r = run([causa_bin, "simulate", str(mo), *wall_limit_args(wall_limit), "-o", str(path)],
+            timeout=sim_timeout(wall_limit))
     if r.returncode != 0:
         return False, "re-simulation: " + first_error(r.stderr)[:200]
     again = CsvResult(path)
@@ -1256,8 +1302,8 @@ def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
         # events); compare both at rtol 1e-10.
         ref = tight()
         path = out / "again-tight.csv"
-        r = run([causa_bin, "simulate", str(mo), "--tolerance", "1e-10", "--wall-limit", str(wall_limit),
-                 "-o", str(path)], timeout=300)
+        r = run([causa_bin, "simulate", str(mo), "--tolerance", "1e-10", *wall_limit_args(wall_limit),
+                 "-o", str(path)], timeout=sim_timeout(wall_limit))
         if ref is not None and r.returncode == 0:
             stats = {}
             skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
@@ -1413,6 +1459,9 @@ class Worker:
         self.scratch = pathlib.Path(scratch)
         self.proc = None
         self.starts = 0
+        # With --cpu-time: the CPU seconds the calls have taken (the
+        # budget of one target's several calls, --check-timeout).
+        self.spent = 0.0
 
     def _start(self):
         self.stack = self.scratch / "worker-stack.txt"
@@ -1444,7 +1493,17 @@ class Worker:
             self.proc.stdin.flush()
         except BrokenPipeError:
             return self._died(phase)
-        deadline = time.monotonic() + max(timeout, 0.1)
+        limit = max(timeout, 0.1)
+        deadline = time.monotonic() + (limit * WALL_BACKSTOP if CPU_TIME[0] else limit)
+        cpu0 = self._cpu() if CPU_TIME[0] else None
+        try:
+            return self._wait(limit, deadline, cpu0, timeout, phase)
+        finally:
+            if cpu0 is not None:
+                self.spent += (self._cpu() if self.proc is not None else cpu0 + limit) - cpu0
+
+    def _wait(self, limit, deadline, cpu0, timeout, phase):
+        cpu_deadline = cpu0 + limit if cpu0 is not None else None
         fd = self.proc.stdout.fileno()
         buf, need = b"", None
         while True:
@@ -1454,8 +1513,16 @@ class Worker:
                 reply = pickle.loads(buf[8:need])
                 break
             left = deadline - time.monotonic()
-            if left <= 0:
+            if cpu_deadline is not None:
+                cpu_left = cpu_deadline - self._cpu()
+                if cpu_left <= 0:
+                    self._timeout(timeout, phase, "of CPU time ")
+                # The CPU time is polled: at most once a second.
+                left = min(left, max(cpu_left, 0.05), 1.0)
+            elif left <= 0:
                 self._timeout(timeout, phase)
+            if left <= 0:
+                self._timeout(timeout * WALL_BACKSTOP, phase)
             ready, _, _ = select.select([fd], [], [], left)
             if ready:
                 chunk = os.read(fd, 1 << 20)
@@ -1479,7 +1546,18 @@ class Worker:
         how = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
         raise WorkerError(f"the check's Python process ended ({how}) in {where}")
 
-    def _timeout(self, limit, phase):
+    def _cpu(self):
+        """The worker's CPU seconds (its threads' user and system time and
+        that of its waited-for children), from /proc."""
+        try:
+            fields = pathlib.Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            return 0.0
+        # utime, stime, cutime, cstime: fields 14-17 of stat(5), the
+        # 12th-15th after the command name.
+        return sum(int(v) for v in fields[11:15]) / os.sysconf("SC_CLK_TCK")
+
+    def _timeout(self, limit, phase, unit=""):
         where = self._stage(phase)
         os.kill(self.proc.pid, signal.SIGUSR1)
         time.sleep(1.0)
@@ -1488,7 +1566,7 @@ class Worker:
             at = stack_where(self.stack.read_text())
         except OSError:
             at = ""
-        raise CheckTimeout(f"time limit {limit:g} s in {where}" + (f", at {at}" if at else ""))
+        raise CheckTimeout(f"time limit {limit:g} s {unit}in {where}" + (f", at {at}" if at else ""))
 
 
 # The worker's side: the functions the driver calls there.
@@ -1665,6 +1743,11 @@ def main():
                     help="wall time of one target's in-process Python checks of a model (casadi, sympy, jax, onnx:"
                          " its module's import, the right-hand side, initialize, the event iteration; s); past it"
                          " the check fails")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="every time limit (--wall-limit, --fmu-timeout, --check-timeout, the compilers' and"
+                         " executables') counts the CPU seconds of the process it bounds, not wall time: outcomes"
+                         " that do not depend on the machine's load (wall time is bounded at"
+                         f" {WALL_BACKSTOP} times the limit)")
     ap.add_argument("--json", help="write every outcome here")
     ap.add_argument("--resume", action="store_true",
                     help="keep the models complete in --json (of the same binary and targets) and run the rest")
@@ -1679,6 +1762,7 @@ def main():
     if unknown:
         sys.exit(f"unknown targets: {', '.join(unknown)} (of {', '.join(TARGETS)})")
     RTOL[0] = args.rtol
+    CPU_TIME[0] = args.cpu_time
     FMU_TIMEOUT[0] = args.fmu_timeout
     causa = Causa(args.causa, args.msl)
     models = simulated_models(args, causa)
@@ -1693,7 +1777,7 @@ def main():
     run_info = {"binary": identity, "harness": harness_identity(), "targets": targets,
                 "selection": {k: getattr(args, k) for k in ("coverage", "only", "models", "skip", "every", "limit")},
                 "options": {k: getattr(args, k) for k in ("wall_limit", "rtol", "sim_tol", "fmu_timeout",
-                                                          "check_timeout")}}
+                                                          "check_timeout", "cpu_time")}}
     finished, earlier = [], 0.0
     if args.resume and args.json and pathlib.Path(args.json).exists():
         # The models complete in the file (their clock written: every
@@ -1796,10 +1880,15 @@ def main():
                                        native_sim, args, tight, native_unc=native_unc))
                 elif target in RHS_TARGETS:
                     deadline = time.monotonic() + args.check_timeout
+                    spent0 = worker.spent
                     native_path = str(native_sim.path) if native_sim is not None else None
 
-                    def call(fname, *a, what, target=target, deadline=deadline):
-                        return worker.call(fname, *a, timeout=deadline - time.monotonic(), phase=f"{target}: {what}")
+                    def call(fname, *a, what, target=target, deadline=deadline, spent0=spent0):
+                        # --check-timeout bounds the target's calls together:
+                        # their CPU seconds with --cpu-time, else wall time.
+                        left = (args.check_timeout - (worker.spent - spent0) if CPU_TIME[0]
+                                else deadline - time.monotonic())
+                        return worker.call(fname, *a, timeout=left, phase=f"{target}: {what}")
 
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")

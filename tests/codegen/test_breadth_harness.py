@@ -30,3 +30,55 @@ def test_output_interval_is_the_grid_not_an_event_cluster():
     assert h.output_interval(times) == 2e-4
     assert h.output_interval([0.0, 1.0]) == 1.0
     assert h.output_interval([0.0]) == 0.0
+
+
+BUSY = "import time\nt = time.time()\nwhile time.time() - t < 30: pass\n"
+
+
+def test_cpu_time_limit_stops_a_computing_process_not_a_waiting_one():
+    """--cpu-time: run's limit is the child's CPU seconds. A busy loop of
+    30 s is stopped after its 1 s of CPU (exit 124, the stderr saying so);
+    a process that sleeps 2 s (no CPU) outlives a 1 s limit and ends
+    normally."""
+    import sys
+    import time
+
+    h = harness()
+    h.CPU_TIME[0] = True
+    try:
+        t0 = time.monotonic()
+        r = h.run([sys.executable, "-c", BUSY], timeout=1)
+        assert r.returncode == 124, (r.returncode, r.stderr)
+        assert "of CPU time" in r.stderr
+        assert time.monotonic() - t0 < 25
+        r = h.run([sys.executable, "-c", "import time; time.sleep(2); print('slept')"], timeout=1)
+        assert r.returncode == 0 and r.stdout.strip() == "slept", (r.returncode, r.stderr)
+    finally:
+        h.CPU_TIME[0] = False
+    # Without --cpu-time the same limit is wall time.
+    r = h.run([sys.executable, "-c", "import time; time.sleep(3)"], timeout=1)
+    assert r.returncode == 124 and "timed out after 1 s" in r.stderr
+
+
+def test_worker_cpu_seconds_grow_with_its_computation():
+    """The worker's CPU seconds from /proc (its --check-timeout budget with
+    --cpu-time) grow while it computes and not while it waits."""
+    import subprocess
+    import sys
+    import time
+
+    h = harness()
+    w = h.Worker("/tmp")
+    # 1 s of CPU (whatever the load), then a line, then a wait.
+    w.proc = subprocess.Popen([sys.executable, "-c", "import time\nwhile time.process_time() < 1.0: pass\n"
+                               "print('busy', flush=True)\ntime.sleep(3)\n"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert w.proc.stdout.readline().strip() == "busy"
+        busy = w._cpu()
+        time.sleep(1.0)
+        idle = w._cpu()
+        assert 0.95 <= busy <= 1.5, busy
+        assert idle - busy < 0.2, (busy, idle)
+    finally:
+        w.proc.kill()
+        w.proc.wait()
