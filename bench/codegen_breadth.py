@@ -987,21 +987,54 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0, skip=None, stats=No
         bn = np.asarray(b[n], dtype=float)
         scale = max(float(np.max(np.abs(bn))) if len(bn) else 0.0, floor)
         va = np.asarray(a[n], dtype=float)[ia]
-        wb = bn[ib]
+        wb, rows = bn[ib], ib
         if skip is not None and n in skip:
             keep = ~np.all(skip[n][ib], axis=1)
             if stats is not None and not np.all(keep):
                 stats["skipped"] = stats.get("skipped", 0) + int(np.sum(~keep))
                 stats.setdefault("skipped_names", {})[n] = int(np.sum(~keep))
-            va, wb = va[keep], wb[keep]
+            va, wb, rows = va[keep], wb[keep], rows[keep]
         compared += len(va)
         if not (np.all(np.isfinite(va)) and np.all(np.isfinite(wb))):
             return math.inf, compared
         diff = np.min(np.abs(va[:, None] - wb), axis=1)
+        diff[jump_sides(va, bn, rows, tol * scale, 0.1 * scale)] = 0.0
         diff = diff[diff > atol]
         if len(diff):
             worst = max(worst, float(np.max(diff)) / scale)
     return worst, compared
+
+
+def jump_sides(va, bn, ib, tol, jump):
+    """Where a and b sample a jump of b from opposite sides: a boolean
+    array over va. A series that jumps between two output points (an angle
+    through its branch cut at ±π, atan2 of a rounding zero: session 21,
+    SMPM_NoLoad's dae-modelica re-simulation has toDeg.u = -π at t = 0.015
+    where causa simulate has +π, the neighbours -3.11 and +3.11 in both)
+    sampled at one of them holds one side's limit there; either is the
+    series' value at that instant. Each side's limit is b's linear
+    extrapolation from its two samples on that side (L from rows k-2, k-1
+    before the first row at that time, R from k+1, k+2 after the last);
+    where L and R differ by more than `jump` (a jump, not a slope: for a
+    continuous series both are b's value within the grid's curvature) and
+    a matches one of them and b the other within `tol`, they agree.
+    `ib` is common_points' array of b's rows at a's points."""
+    import numpy as np
+    n = len(bn)
+    first, last = ib[:, 0], ib[:, -1]
+    ok = (first >= 2) & (last + 2 < n)
+    out = np.zeros(len(va), dtype=bool)
+    if n < 5 or not np.any(ok):
+        return out
+    f, l_, v = first[ok], last[ok], va[ok]
+    left = 2.0 * bn[f - 1] - bn[f - 2]
+    right = 2.0 * bn[l_ + 1] - bn[l_ + 2]
+    here = bn[f]
+    sides = (np.abs(left - right) > jump) & (
+        ((np.abs(v - left) <= tol) & (np.abs(here - right) <= tol))
+        | ((np.abs(v - right) <= tol) & (np.abs(here - left) <= tol)))
+    out[np.flatnonzero(ok)[sides]] = True
+    return out
 
 
 def common_points(ta, tb):

@@ -82,3 +82,36 @@ def test_worker_cpu_seconds_grow_with_its_computation():
     finally:
         w.proc.kill()
         w.proc.wait()
+
+
+def test_a_jump_sampled_from_opposite_sides_agrees_a_slope_does_not():
+    """An angle through its branch cut (atan2 of a rounding zero: SMPM_NoLoad's
+    toDeg.u at t = 0.015 is +π natively, -π re-simulated): b holds +π at the
+    jump's sample, a -π; either is the value there, so they agree. A value
+    at neither side's limit differs; so does a wrong sample of a steep
+    continuous series (tanh over a few samples: its one-sided
+    extrapolations differ, but b's sample is at neither, it is between)."""
+    import math
+
+    import numpy as np
+
+    h = harness()
+    t = [k * 1e-4 for k in range(300)]
+    k0 = 150
+    ang = [((tk - t[k0]) * 100.0) % (2 * math.pi) - math.pi for tk in t]
+    ang[k0] = math.pi  # b: the right-hand limit at the cut
+    b = {"time": t, "u": list(ang), "s": [math.tanh((tk - t[k0]) * 1e4) for tk in t]}
+    a = {"time": t, "u": list(ang), "s": list(b["s"])}
+    a["u"][k0] = -math.pi  # a: the left-hand limit
+    worst, compared = h.compare_results(a, b, ["u"], 1e-3)
+    assert compared == 300 and worst == 0.0, worst
+    # A value at neither side's limit still differs.
+    a["u"][k0] = 0.5
+    worst, _ = h.compare_results(a, b, ["u"], 1e-3)
+    assert worst > 0.1
+    # A steep continuous series: a wrong sample differs.
+    a["s"][k0] = b["s"][k0] + 0.5
+    worst, _ = h.compare_results(a, b, ["s"], 1e-3)
+    assert worst > 0.1, worst
+    assert not np.any(h.jump_sides(np.array(a["s"]), np.array(b["s"]),
+                                   np.arange(300).reshape(300, 1), 1e-3, 0.1))
