@@ -28,7 +28,10 @@ consumer's check:
       converged (dividing it by 1.7 changes the result by less than a
       tenth of that) and still does not match; a model neither matched nor
       converged (stiff for an explicit fixed step) is noted, not decided
-      by it);
+      by it); js on a model without states (nothing at the points)
+      simulates itself in node (`simulate`, at causa simulate's output
+      points and the experiment's tolerance) and its algebraics and
+      discretes match `causa simulate` as the html page's must;
   fmi2, fmi3
       fmpy validates the FMU and simulates it (Model Exchange and
       Co-Simulation) to the experiment's stop time with finite results,
@@ -1248,10 +1251,13 @@ FMU_TIMEOUT = [600]
 
 
 def page_rtol(page):
-    """The relative tolerance the page integrates at (its EXPERIMENT.rtol:
+    """The relative tolerance the page integrates at (its RUN_DEFAULTS.rtol:
     the experiment annotation's Tolerance, else 1e-6, as causa simulate)."""
     text = page.read_text()
-    block = text[text.index("const EXPERIMENT = {"):]
+    # RUN_DEFAULTS since session 21 (the js module it includes exports the
+    # annotation itself as EXPERIMENT); EXPERIMENT in older pages.
+    marker = "const RUN_DEFAULTS = {" if "const RUN_DEFAULTS = {" in text else "const EXPERIMENT = {"
+    block = text[text.index(marker):]
     return float(block[block.index("rtol:") + 5:].split(",", 1)[0])
 
 
@@ -1269,7 +1275,15 @@ def check_html(out, ident, native, tol, tight=None):
     if res.get("error"):
         return False, "simulation: " + res["error"][:200]
     page_cols = {"time": res["time"], **dict(zip(res["names"], res["columns"]))}
-    states = list(res["names"])
+    ok, why = compare_simulation(page_cols, list(res["names"]), native, tol, page_rtol(page), tight)
+    return ok, f"{why} ({d['first_run_ms']} ms)"
+
+
+def compare_simulation(page_cols, states, native, tol, rtol, tight=None):
+    """A simulation's series (`page_cols`: {"time": [...], name: [...]},
+    the names `states`) against causa simulate's (`native`), both at the
+    relative tolerance `rtol`: (matches, detail). The html page's and the
+    js module's own simulations (check_html, check_js_sim)."""
     # A series whose magnitude stays below the reference run's absolute
     # tolerance (causa simulate's rtol x nominal, nominal 1: the page's
     # rtol, the experiment's Tolerance or 1e-6 as causa simulate's) is
@@ -1282,7 +1296,6 @@ def check_html(out, ident, native, tol, tight=None):
     # nominal, so a series 0 in exact arithmetic drifts up to it (a star
     # point's voltage 5.9e-7 at 1e-6 where the page has 1e-14; 5.2e-10 at
     # 1e-10): the reference does not know the value better than that.
-    rtol = page_rtol(page)
     worst, compared = compare_results(page_cols, native.columns(states), states, tol, floor=rtol, atol=rtol)
     if compared == 0:
         return False, "no common output points with causa simulate"
@@ -1312,7 +1325,41 @@ def check_html(out, ident, native, tol, tight=None):
         w12, _ = compare_results(page_cols, against.columns(states), states, tol)
         if w12 > tol:
             note += f"; {w12:.2e} with a floor of 1e-12"
-    return worst <= tol, f"max {worst:.2e} of range over {compared} values{note} ({d['first_run_ms']} ms)"
+    return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
+
+
+def check_js_sim(out, ident, native, tol, tight=None):
+    """The js module's own simulation (`simulate`, node) of a model without
+    states, where no right-hand side is there to compare: its algebraics
+    and discretes at causa simulate's output points (the native result's
+    span and output interval), at the experiment's tolerance
+    (`EXPERIMENT.tolerance`, else 1e-6, as causa simulate; the absolute
+    tolerance 1e-2 of it, as the html page), against causa simulate, as
+    check_html does the page's (compare_simulation)."""
+    times = native.columns([])["time"]
+    module = (out / f"{ident}.js").resolve().as_uri()
+    t0, t1, h = float(times[0]), float(times[-1]), float(output_interval(times))
+    script = f"""import * as m from {json.dumps(module)};
+const rtol = m.EXPERIMENT.tolerance ?? 1e-6;
+const u = m.inputStart(), p = m.defaultParameters();
+const sim = m.simulate({{ t0: {t0!r}, t1: {t1!r}, interval: {h!r}, u, p, rtol, atol: rtol * 1e-2 }});
+const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
+const num = (v) => (Number.isFinite(v) ? v : null);
+const columns = [...m.ALGEBRAICS.map((_, j) => z.map((zz) => num(zz[j]))),
+  ...m.DISCRETES.map((_, j) => sim.d.map((d) => num(Number(d[j]))))];
+console.log(JSON.stringify({{ time: sim.time, names: [...m.ALGEBRAICS, ...m.DISCRETES], columns, rtol,
+  events: sim.events.length, terminated: sim.terminated }}));"""
+    r = run_node(out, "sim-check.mjs", script, timeout=240)
+    if r.returncode != 0:
+        return False, "node: " + node_error(r.stderr)[:200]
+    res = json.loads(r.stdout)
+    cols = {"time": res["time"], **dict(zip(res["names"], [[math.nan if v is None else v for v in c]
+                                                           for c in res["columns"]]))}
+    names = [n for n in res["names"] if n in native]
+    if not names:
+        return False, "no series in common with causa simulate"
+    ok, why = compare_simulation(cols, names, native, tol, res["rtol"], tight)
+    return ok, f"simulated, {res['events']} events: {why}"
 
 
 def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
@@ -1925,6 +1972,14 @@ def main():
 
                     if native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
+                    elif not meta["states"] and target == "js":
+                        # A model without states: the module's own simulation
+                        # is the check.
+                        if native_sim is None:
+                            rec.update(check="unchecked", detail="no states, no native simulation")
+                        else:
+                            ok, why = check_js_sim(out, ident, native_sim, args.sim_tol, tight)
+                            rec.update(check="pass" if ok else "fail", detail="no states; " + why)
                     elif not meta["states"]:
                         ev = (call("worker_events", out, ident, target, native_path, what="the event check")
                               if target in EVENT_TARGETS else None)

@@ -1643,3 +1643,18 @@ console.log(JSON.stringify({ events: sim.events }));
     assert got["events"][0] == native[0], (got, native)
     t, before = native[0], math.nextafter(native[0], 0.0)
     assert t * t * t >= 0.027 and before * before * before < 0.027, native
+
+
+def test_experiment_annotation_is_exported(tmp_path):
+    """The module exports the experiment annotation (MLS 18.4) as
+    EXPERIMENT, null where the annotation says nothing: Tables.mo has
+    StopTime 4, Interval 0.01, Tolerance 1e-10 and no StartTime; PVTOL.mo
+    has no annotation. (The breadth simulates a stateless model's module at
+    its tolerance. The html page includes the module; its own first-run
+    settings are RUN_DEFAULTS: test_html loads the pages.)"""
+    mod = generate(tmp_path / "t", "Tables.mo", "js", model="Tables") / "Tables.js"
+    got = node(mod, "console.log(JSON.stringify(m.EXPERIMENT));")
+    assert got == {"t0": None, "t1": 4, "interval": 0.01, "tolerance": 1e-10}
+    mod = generate(tmp_path / "p", "PVTOL.mo", "js") / "PVTOL.js"
+    got = node(mod, "console.log(JSON.stringify(m.EXPERIMENT));")
+    assert got == {"t0": None, "t1": None, "interval": None, "tolerance": None}
