@@ -708,17 +708,19 @@ def sim_c(out, ident, native_sim, tol, tight=None, timeout=60):
             continue
         names = [n for n in fine if n != "time"]
         study, _ = compare_results(coarse, fine, names, tol)
-        worst, compared = compare_results(fine, native_sim.columns(names), names, tol)
+        first = {}
+        worst, compared = compare_results(fine, native_sim.columns(names), names, tol, stats=first)
         if compared == 0:
             return False, "no common output points with causa simulate"
-        against, note = "causa simulate", ""
+        against, note = "causa simulate", worst_at(first)
         if worst > tol and tight is not None and tight() is not None:
             stats = {}
             skip = tight.unresolved(names, tol) if hasattr(tight, "unresolved") else None
             w2, c2 = compare_results(fine, tight().columns(names), names, tol, floor=TIGHT_ATOL, atol=TIGHT_ATOL,
                                      skip=skip, stats=stats)
             if c2 and w2 < worst:
-                worst, compared, against, note = w2, c2, "causa simulate --tolerance 1e-10", resolved_note(stats)
+                worst, compared, against = w2, c2, "causa simulate --tolerance 1e-10"
+                note = worst_at(stats) + resolved_note(stats)
         detail = (f"RK4 h = {h / ratio:.3g}: max {worst:.2e} of range vs {against} ({compared} values; "
                   f"h vs h/{ratio} {study:.1e}){note}")
         if worst <= tol:
@@ -1002,10 +1004,23 @@ def compare_results(a, b, names, tol, floor=1e-12, atol=0.0, skip=None, stats=No
             return math.inf, compared
         diff = np.min(np.abs(va[:, None] - wb), axis=1)
         diff[jump_sides(va, bn, rows, tol * scale, 0.1 * scale)] = 0.0
-        diff = diff[diff > atol]
+        diff[diff <= atol] = 0.0
         if len(diff):
-            worst = max(worst, float(np.max(diff)) / scale)
+            k = int(np.argmax(diff))
+            if diff[k] / scale > worst:
+                worst = float(diff[k]) / scale
+                if stats is not None:
+                    # Where the worst difference is (the detail's "at").
+                    stats["worst_at"] = (n, float(b["time"][rows[k, 0]]), float(va[k]), float(wb[k, 0]))
     return worst, compared
+
+
+def worst_at(stats):
+    """The detail's note on where a comparison's worst difference is."""
+    if "worst_at" not in stats:
+        return ""
+    n, t, va, vb = stats["worst_at"]
+    return f" (worst {n} at t = {t:.9g}: {va:.6g} against {vb:.6g})"
 
 
 def jump_sides(va, bn, ib, tol, jump):
@@ -1203,7 +1218,9 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
                 continue
             got = json.loads(path.read_text())
             names = [n for n in got if n != "time"]
-            worst, compared = compare_results(got, native_sim.columns(names), names, tol)
+            first = {}
+            worst, compared = compare_results(got, native_sim.columns(names), names, tol, stats=first)
+            at = worst_at(first)
             if worst > tol and tight is not None and tight() is not None:
                 ref_t = tight()
                 # Both at rtol 1e-10: the FMU runs again (argv flag), Model
@@ -1218,14 +1235,14 @@ print(json.dumps({{"ok": True, "why": "validated; ME and CS simulated", "xdot": 
                 w2, c2 = compare_results(got, ref_t.columns(names), names, tol, floor=TIGHT_ATOL, atol=TIGHT_ATOL,
                                          skip=skip, stats=stats)
                 if c2 and w2 < worst:
-                    worst, compared, kept = w2, c2, resolved_note(stats)
+                    worst, compared, kept, at = w2, c2, resolved_note(stats), worst_at(stats)
                 else:
                     kept = ""
             else:
                 kept = ""
             if compared == 0:
                 return False, f"{kind}: no common output points with causa simulate"
-            note += f"; {kind[:2]} vs causa simulate max {worst:.2e} of range ({compared} values{kept})"
+            note += f"; {kind[:2]} vs causa simulate max {worst:.2e} of range ({compared} values{kept}){at}"
             # Decisive for models with discretes, whose event iteration the
             # points do not exercise; else informative (a chaotic model's
             # trajectories part whatever the integrator).
@@ -1296,7 +1313,9 @@ def compare_simulation(page_cols, states, native, tol, rtol, tight=None):
     # nominal, so a series 0 in exact arithmetic drifts up to it (a star
     # point's voltage 5.9e-7 at 1e-6 where the page has 1e-14; 5.2e-10 at
     # 1e-10): the reference does not know the value better than that.
-    worst, compared = compare_results(page_cols, native.columns(states), states, tol, floor=rtol, atol=rtol)
+    first = {}
+    worst, compared = compare_results(page_cols, native.columns(states), states, tol, floor=rtol, atol=rtol,
+                                      stats=first)
     if compared == 0:
         return False, "no common output points with causa simulate"
     note = ""
@@ -1316,7 +1335,8 @@ def compare_simulation(page_cols, states, native, tol, rtol, tight=None):
             w2, c2 = compare_results(page_cols, ref.columns(states), states, tol, floor=min(rtol, TIGHT_ATOL),
                                      atol=min(rtol, TIGHT_ATOL), skip=skip, stats=stats)
             if c2:
-                note = f"; {worst:.2e} vs the experiment's tolerance" + resolved_note(stats)
+                note = (f"{worst_at(stats)}; {worst:.2e} vs the experiment's tolerance{worst_at(first)}"
+                        + resolved_note(stats))
                 worst, compared = w2, c2
     if worst <= tol:
         # What the floor and the absolute tolerance changed (reported: a
@@ -1325,6 +1345,8 @@ def compare_simulation(page_cols, states, native, tol, rtol, tight=None):
         w12, _ = compare_results(page_cols, against.columns(states), states, tol)
         if w12 > tol:
             note += f"; {w12:.2e} with a floor of 1e-12"
+    elif not note:
+        note = worst_at(first)
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
 
 
@@ -1371,7 +1393,8 @@ def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
         return False, "re-simulation: " + first_error(r.stderr)[:200]
     again = CsvResult(path)
     names = [n for n in native.names() if n in again]
-    worst, compared = compare_results(again.columns(names), native.columns(names), names, tol)
+    first = {}
+    worst, compared = compare_results(again.columns(names), native.columns(names), names, tol, stats=first)
     path.unlink()
     if compared == 0:
         return False, "no common variables"
@@ -1391,8 +1414,11 @@ def check_remodel(out, causa_bin, native, tol, wall_limit, tight=None):
                                      floor=TIGHT_ATOL, atol=TIGHT_ATOL, skip=skip, stats=stats)
             path.unlink()
             if c2:
-                note = f"; {worst:.2e} at the experiment's tolerance" + resolved_note(stats)
+                note = (f"{worst_at(stats)}; {worst:.2e} at the experiment's tolerance{worst_at(first)}"
+                        + resolved_note(stats))
                 worst, compared = w2, c2
+    if not note:
+        note = worst_at(first)
     return worst <= tol, f"max {worst:.2e} of range over {compared} values{note}"
 
 

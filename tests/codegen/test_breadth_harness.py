@@ -115,3 +115,17 @@ def test_a_jump_sampled_from_opposite_sides_agrees_a_slope_does_not():
     assert worst > 0.1, worst
     assert not np.any(h.jump_sides(np.array(a["s"]), np.array(b["s"]),
                                    np.arange(300).reshape(300, 1), 1e-3, 0.1))
+
+
+def test_the_worst_difference_is_located():
+    """compare_results' stats name the series, time and both values of
+    the worst difference (the details' "worst ... at t = ...")."""
+    h = harness()
+    t = [0.0, 0.1, 0.2, 0.3]
+    b = {"time": t, "x": [0.0, 1.0, 2.0, 3.0], "y": [1.0, 1.0, 1.0, 1.0]}
+    a = {"time": t, "x": [0.0, 1.0, 2.0, 3.0], "y": [1.0, 1.0, 1.5, 1.0]}
+    stats = {}
+    worst, compared = h.compare_results(a, b, ["x", "y"], 1e-3, stats=stats)
+    assert worst == 0.5 and compared == 8
+    assert stats["worst_at"] == ("y", 0.2, 1.5, 1.0)
+    assert h.worst_at(stats) == " (worst y at t = 0.2: 1.5 against 1)"
