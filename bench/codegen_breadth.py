@@ -28,8 +28,9 @@ consumer's check:
       converged (dividing it by 1.7 changes the result by less than a
       tenth of that) and still does not match; a model neither matched nor
       converged (stiff for an explicit fixed step) is noted, not decided
-      by it); js on a model without states (nothing at the points)
-      simulates itself in node (`simulate`, at causa simulate's output
+      by it); js on a model without states or without a native
+      reference point (nothing to compare at the points) simulates itself
+      in node (`simulate`, at causa simulate's output
       points and the experiment's tolerance) and its algebraics and
       discretes match `causa simulate` as the html page's must;
   fmi2, fmi3
@@ -1352,8 +1353,9 @@ def compare_simulation(page_cols, states, native, tol, rtol, tight=None):
 
 def check_js_sim(out, ident, native, tol, tight=None):
     """The js module's own simulation (`simulate`, node) of a model without
-    states, where no right-hand side is there to compare: its algebraics
-    and discretes at causa simulate's output points (the native result's
+    states or without a native reference point (a delay's history, a point
+    `--eval-rhs` cannot solve), where no right-hand side is compared: its
+    states, algebraics and discretes at causa simulate's output points (the native result's
     span and output interval), at the experiment's tolerance
     (`EXPERIMENT.tolerance`, else 1e-6, as causa simulate; the absolute
     tolerance 1e-2 of it, as the html page), against causa simulate, as
@@ -1367,9 +1369,10 @@ const u = m.inputStart(), p = m.defaultParameters();
 const sim = m.simulate({{ t0: {t0!r}, t1: {t1!r}, interval: {h!r}, u, p, rtol, atol: rtol * 1e-2 }});
 const z = sim.time.map((t, k) => m.outputAlgebraics(sim, k, u, p));
 const num = (v) => (Number.isFinite(v) ? v : null);
-const columns = [...m.ALGEBRAICS.map((_, j) => z.map((zz) => num(zz[j]))),
+const columns = [...m.STATES.map((_, i) => sim.x.map((x) => num(x[i]))),
+  ...m.ALGEBRAICS.map((_, j) => z.map((zz) => num(zz[j]))),
   ...m.DISCRETES.map((_, j) => sim.d.map((d) => num(Number(d[j]))))];
-console.log(JSON.stringify({{ time: sim.time, names: [...m.ALGEBRAICS, ...m.DISCRETES], columns, rtol,
+console.log(JSON.stringify({{ time: sim.time, names: [...m.STATES, ...m.ALGEBRAICS, ...m.DISCRETES], columns, rtol,
   events: sim.events.length, terminated: sim.terminated }}));"""
     r = run_node(out, "sim-check.mjs", script, timeout=240)
     if r.returncode != 0:
@@ -1996,16 +1999,16 @@ def main():
                                 else deadline - time.monotonic())
                         return worker.call(fname, *a, timeout=left, phase=f"{target}: {what}")
 
-                    if native_xdot is None:
+                    if target == "js" and native_sim is not None and (native_xdot is None or not meta["states"]):
+                        # Nothing to compare at the points (no states, or no
+                        # native reference point: a delay's history, a point
+                        # --eval-rhs cannot solve): the module's own
+                        # simulation is the check.
+                        ok, why = check_js_sim(out, ident, native_sim, args.sim_tol, tight)
+                        why = ("no states; " if not meta["states"] else "no native reference point; ") + why
+                        rec.update(check="pass" if ok else "fail", detail=why)
+                    elif native_xdot is None:
                         rec.update(check="unchecked", detail="no native reference point")
-                    elif not meta["states"] and target == "js":
-                        # A model without states: the module's own simulation
-                        # is the check.
-                        if native_sim is None:
-                            rec.update(check="unchecked", detail="no states, no native simulation")
-                        else:
-                            ok, why = check_js_sim(out, ident, native_sim, args.sim_tol, tight)
-                            rec.update(check="pass" if ok else "fail", detail="no states; " + why)
                     elif not meta["states"]:
                         ev = (call("worker_events", out, ident, target, native_path, what="the event check")
                               if target in EVENT_TARGETS else None)
