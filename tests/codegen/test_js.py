@@ -1658,3 +1658,29 @@ def test_experiment_annotation_is_exported(tmp_path):
     mod = generate(tmp_path / "p", "PVTOL.mo", "js") / "PVTOL.js"
     got = node(mod, "console.log(JSON.stringify(m.EXPERIMENT));")
     assert got == {"t0": None, "t1": None, "interval": None, "tolerance": None}
+
+
+def test_a_delay_does_not_interpolate_across_an_event_instant(tmp_path):
+    """DelayedLag.mo: z = delay(y, 0.3) of a lag y that starts rising at
+    the time event 0.5 s at 1e6/s (its value continuous there, its
+    derivative not). Exactly z = 0 before 0.8 s and 1 - exp(-(t - 0.8)/1e-6)
+    after. The history holds the event instant twice (both sides), so the
+    cubic that reads it takes no point across it: before, the module's
+    z swung to -5.4e4 within [0.76, 0.8) (the cubic through the long
+    quiet steps and the first rising point); now it is 0 there, as causa
+    simulate's."""
+    mod = generate(tmp_path, "DelayedLag.mo", "js") / "DelayedLag.js"
+    got = node(mod, run_with_algebraics(1, 0.001, 1e-6, 1e-8) + """
+console.log(JSON.stringify({ time: sim.time, z: col("z") }));
+""")
+    t = np.array(got["time"])
+    z = np.array(got["z"])
+    quiet = t < 0.8 - 1e-9
+    assert np.max(np.abs(z[quiet])) <= 1e-9, np.max(np.abs(z[quiet]))
+    late = t > 0.81
+    assert np.max(np.abs(z[late] - 1.0)) <= 1e-6
+    ref = simulate_rows("DelayedLag", tolerance="1e-6")
+    diffs = [min(abs(zk - r["z"]) for r in ref[round(tk, 9)]) for tk, zk in zip(got["time"], got["z"])
+             if round(tk, 9) in ref]
+    assert len(diffs) > 900
+    assert max(diffs) <= 1e-3, max(diffs)

@@ -9,9 +9,13 @@
 //! - at or before the first recorded instant (the start), the first value:
 //!   `expr(time.start)`; with no history yet (the initialization), the
 //!   current value `expr`, which is `expr(time.start)` then;
-//! - between two recorded instants, linear interpolation; at an event
-//!   instant the history holds both sides, so a delayed discontinuity is
+//! - between two recorded instants, the cubic through four neighbouring
+//!   points on the same side of any event instant; at an event instant
+//!   the history holds both sides (twice even where the value is
+//!   continuous: its derivative may jump), so a delayed discontinuity is
 //!   as sharp as the original one (the right limit from the instant on);
+//!   the simulator records each step's ends and three points inside it
+//!   (its stepper's interpolation);
 //! - after the last recorded instant (a step longer than the delay),
 //!   linear extrapolation from the last two instants (the last value
 //!   across a discontinuity);
@@ -65,13 +69,24 @@ impl DelayHistory {
     /// last recorded one (a restart) drops the later points first; the same
     /// instant with the same value is recorded once.
     pub fn record(&self, t: f64, values: &[f64]) {
+        self.record_side(t, values, false);
+    }
+
+    /// [`record`](Self::record); with `right` (an event's right side) the
+    /// instant is recorded a second time even where a value did not
+    /// change, so that no interpolation crosses it: an expression's
+    /// derivative may jump at an event where its value does not (a fast
+    /// lag of a step rising at 1e6/s from the step's instant on: the cubic
+    /// through the quiet points before it and the first rising point
+    /// swung to -8.4e3 before the delayed instant).
+    pub fn record_side(&self, t: f64, values: &[f64], right: bool) {
         let mut buffers = self.buffers.lock().unwrap_or_else(|e| e.into_inner());
         for (k, (b, &v)) in buffers.iter_mut().zip(values).enumerate() {
             while b.t.last().is_some_and(|&last| last > t) {
                 b.t.pop();
                 b.v.pop();
             }
-            if b.t.last() == Some(&t) && b.v.last() == Some(&v) {
+            if b.t.last() == Some(&t) && b.v.last() == Some(&v) && !right {
                 continue;
             }
             if b.first.is_none() {
@@ -128,14 +143,21 @@ impl DelayHistory {
         }
         let slope = (b.v[c] - b.v[a]) / dt;
         if i < n {
-            // Inside the history: the cubic through the neighbouring points
-            // on the same side of any discontinuity (fewer near one).
+            // Inside the history: the cubic through four points around
+            // [a, c], none across an event instant (recorded twice): one
+            // more on each side, or two on one side where the other is
+            // such an instant or the history's end (fewer near both).
             let mut points = vec![a, c];
-            if a > 0 && b.t[a - 1] < b.t[a] {
-                points.push(a - 1);
-            }
-            if c + 1 < n && b.t[c + 1] > b.t[c] {
-                points.push(c + 1);
+            let (mut lo, mut hi) = (a, c);
+            for _ in 0..2 {
+                if points.len() < 4 && lo > 0 && b.t[lo - 1] < b.t[lo] {
+                    lo -= 1;
+                    points.push(lo);
+                }
+                if points.len() < 4 && hi + 1 < n && b.t[hi + 1] > b.t[hi] {
+                    hi += 1;
+                    points.push(hi);
+                }
             }
             let t: Vec<f64> = points.iter().map(|&j| b.t[j]).collect();
             let v: Vec<f64> = points.iter().map(|&j| b.v[j]).collect();
@@ -271,5 +293,34 @@ mod tests {
         // A restart at an earlier time drops the later points.
         h.record(2.5, &[0.0]);
         assert!((at(&h, 3.5, 1.0, 99.0) - 0.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn no_interpolation_crosses_an_event_instant_of_a_continuous_value() {
+        // 0 up to an event at t = 1, then a ramp of slope 1e6: the value is
+        // continuous at the instant, its derivative jumps.
+        let h = DelayHistory::new(vec![None]);
+        for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
+            h.record(t, &[0.0]);
+        }
+        h.record_side(1.0, &[0.0], true);
+        h.record(1.0 + 1e-7, &[0.1]);
+        h.record(1.0 + 2e-7, &[0.2]);
+        // Inside the quiet stretch next to the instant: exactly 0 (the
+        // cubic through 0.5, 0.75, 1 and the point before), not a swing.
+        for k in 1..10 {
+            let tau = 0.75 + 0.025 * k as f64;
+            assert_eq!(at(&h, tau + 1.0, 1.0, 9.0), 0.0, "at {tau}");
+        }
+        // After the instant: the ramp, from the points on its side.
+        assert!((at(&h, 1.0 + 1.5e-7 + 1.0, 1.0, 9.0) - 0.15).abs() < 1e-9);
+        // Recorded once (no right side), the cubic crossed the instant.
+        let once = DelayHistory::new(vec![None]);
+        for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
+            once.record(t, &[0.0]);
+        }
+        once.record(1.0, &[0.0]);
+        once.record(1.0 + 1e-7, &[0.1]);
+        assert!(at(&once, 1.875, 1.0, 9.0).abs() > 1.0);
     }
 }

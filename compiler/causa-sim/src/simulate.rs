@@ -1101,7 +1101,7 @@ impl Driver {
             );
         }
         self.record(te, &u);
-        let after = self.sys.borrow_mut().record_delays(te, &u);
+        let after = self.sys.borrow_mut().record_delays_side(te, &u, true);
         self.schedule_delayed_changes(te, &before, &after);
         self.event_times.push(te);
         let source = if indicators.is_empty() {
@@ -1268,6 +1268,31 @@ impl Driver {
         )
     }
 
+    /// The delayed expressions at three points inside the step from `t0`
+    /// to `t1`, from the stepper's interpolation: a long step in a quiet
+    /// stretch (a delayed signal not yet read) left the history too coarse
+    /// for the cubic that reads it later. An event inside the step drops
+    /// those after its instant (`DelayHistory::record`'s restart).
+    fn record_delays_inside(
+        &mut self,
+        stepper: &dyn Stepper,
+        t0: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
+        if !self.sys.borrow().has_delays() {
+            return Ok(());
+        }
+        let mut buf = vec![0.0; stepper.u().len()];
+        for k in 1..4 {
+            let tk = t0 + (t1 - t0) * f64::from(k) / 4.0;
+            if tk > t0 && tk < t1 {
+                stepper.interpolate(tk, &mut buf)?;
+                self.sys.borrow_mut().record_delays(tk, &buf);
+            }
+        }
+        Ok(())
+    }
+
     /// Integrate from the stepper's time to the stop time.
     pub fn run(&mut self, stepper: &mut dyn Stepper) -> Result<(), SimError> {
         while stepper.t() < self.stop && !self.terminated {
@@ -1300,6 +1325,7 @@ impl Driver {
             if u1.iter().any(|v| !v.is_finite()) {
                 return Err(SimError::new("the state became non-finite").at_time(t1));
             }
+            self.record_delays_inside(&*stepper, t0, t1)?;
             // A check that stops holding inside the step: where, first.
             let failing = self.failing_checks(t1, &u1, true);
             let failed_at = if failing.is_empty() {

@@ -1095,13 +1095,25 @@ impl System {
     /// reads (an accepted point: a step, a side of an event) and returns
     /// their values (empty without `delay`).
     pub fn record_delays(&mut self, t: f64, u: &[f64]) -> Vec<f64> {
+        self.record_delays_side(t, u, false)
+    }
+
+    /// [`record_delays`](Self::record_delays); `right`: the point is an
+    /// event's right side, recorded as a second point at its instant
+    /// ([`crate::delay::DelayHistory::record_side`]).
+    pub fn record_delays_side(&mut self, t: f64, u: &[f64], right: bool) -> Vec<f64> {
         let Some((history, n)) = self.delays.clone() else {
             return Vec::new();
         };
         let mut values = vec![0.0; n];
         self.eval_with_derived(K_DELAYS, t, u, &mut values);
-        history.record(t, &values);
+        history.record_side(t, &values, right);
         values
+    }
+
+    /// Whether the model has `delay` (a history to record).
+    pub fn has_delays(&self) -> bool {
+        self.delays.is_some()
     }
 
     /// The residual form `F(t, x, xdot, y)` with an explicit `xdot`.
