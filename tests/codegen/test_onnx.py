@@ -195,7 +195,7 @@ def test_discretes_and_relations_equal_native(tmp_path):
         assert g[1] == pytest.approx([expect[r] for r in relations], rel=0, abs=1e-15)
 
 
-@pytest.mark.parametrize("fixture", ["AlgebraicLoop.mo", "NonlinearLoop.mo", "KinkLoop.mo", "OffStateTriac.mo"])
+@pytest.mark.parametrize("fixture", ["AlgebraicLoop.mo", "NonlinearLoop.mo", "KinkLoop.mo", "OffStateTriac.mo", "KinkStart.mo"])
 def test_algebraic_loops_equal_native(tmp_path, fixture):
     """An algebraic loop is solved in the graph (an ONNX Loop of Newton
     steps, the exact Jacobian from the block's tangents, Gaussian
