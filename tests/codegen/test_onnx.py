@@ -241,3 +241,39 @@ def test_unsupported_features_are_refused(tmp_path):
     assert "error[EC001]: target `onnx` cannot express the function" in r.stderr
     assert "Externals.mo:" in r.stderr
     assert not (tmp_path / "e").exists()
+
+
+def test_tables_equal_native(tmp_path):
+    """The table objects of ModelicaStandardTables (CombiTimeTable,
+    CombiTable1D, CombiTable2D; every smoothness and extrapolation option,
+    startTime, shiftTime, a jump; MLS 12.9.7) as constants of the graph,
+    the segment found by comparisons with the abscissae (ReduceSum) and
+    its coefficients gathered: der(x) equals `--eval-rhs` within 1e-12
+    relative at 40 times across and beyond the tables' ranges, with the
+    time tables' pending events (the discretes nextTimeEvent) before, at
+    and after the time."""
+    out = generate(tmp_path, "Tables.mo", "onnx", model="Tables")
+    model, meta, sess = session(out / "Tables.onnx")
+    assert any(n.op_type == "ReduceSum" for n in model.graph.node)
+    discretes = json.loads(meta["causa.discretes"])
+    assert discretes == ["linear.nextTimeEvent", "akima.nextTimeEvent", "stairs.nextTimeEvent", "fritsch.nextTimeEvent"]
+    rng = np.random.default_rng(1207)
+    events = [0.0, 0.2, 0.5, 0.7, 1.0, 1.2, 1.4, 2.0, 2.2, 3.0, 3.5, 3.7, 1.7976931348623157e308]
+    points = []
+    for k in range(40):
+        # Exactly at abscissae and event times, and at random times.
+        t = float(events[k % 12]) if k < 12 else float(rng.uniform(-1.0, 9.0))
+        # The parameters (the tables' data among them) at their values:
+        # the objects are built from those at code generation.
+        pt = {"time": t, **dict(zip(json.loads(meta["causa.parameters"]), json.loads(meta["causa.parameter_values"])))}
+        for i in range(1, 5):
+            pt[f"x[{i}]"] = float(rng.uniform(-2, 2))
+        for d in discretes:
+            pt[d] = float(rng.choice(events))
+        points.append(pt)
+    _, native = native_rhs(tmp_path, "Tables.mo", points, model="Tables")
+    got = evaluate(sess, meta, points)
+    assert all(np.all(np.isfinite(g)) for g in got)
+    err = max_relative_error(got, native)
+    print(f"onnxruntime vs native, tables, {len(points)} points: max relative error {err:.3e}")
+    assert err <= 1e-12

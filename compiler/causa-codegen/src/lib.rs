@@ -174,9 +174,21 @@ impl TargetSet {
                 u.span,
             )]
         })?;
-        let env = self
+        let mut env = self
             .environment()
             .map_err(|e| vec![template_error(target, &e, dae.span)])?;
+        // The onnx filter reads the table objects' data (a lookup's
+        // segments and coefficients become constants of the graph).
+        let tables = std::sync::Arc::new(built.context.tables.clone());
+        env.add_filter(
+            "onnx",
+            move |v: minijinja::Value,
+                  out: String,
+                  prefix: Option<String>,
+                  names: Option<Vec<String>>| {
+                onnx_filter(&v, &out, prefix.as_deref(), names.as_deref(), &tables)
+            },
+        );
         let ctx = minijinja::Value::from(minijinja::value::Serde(&built.context));
         let mut out = Vec::new();
         for o in &target.outputs {
@@ -218,15 +230,6 @@ impl TargetSet {
         });
         env.add_filter("mquote", |s: String| flat::quote(&s));
         env.add_filter("pyfloat", |v: minijinja::Value| py_float(&v));
-        env.add_filter(
-            "onnx",
-            |v: minijinja::Value,
-             out: String,
-             prefix: Option<String>,
-             names: Option<Vec<String>>| {
-                onnx_filter(&v, &out, prefix.as_deref(), names.as_deref())
-            },
-        );
         env.add_filter("onnxstr", |s: String| onnx::quote(&s));
         env.add_filter("inline_script", |s: String| inline_in_html(&s));
         let assets = self.assets.clone();
@@ -285,6 +288,7 @@ fn onnx_filter(
     out: &str,
     prefix: Option<&str>,
     names: Option<&[String]>,
+    tables: &[context::TableInfo],
 ) -> Result<String, minijinja::Error> {
     let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
         return Err(minijinja::Error::new(
@@ -298,7 +302,7 @@ fn onnx_filter(
             .filter(|_| names.iter().any(|n| n == ident))
             .map(|p| format!("{p}{ident}"))
     };
-    onnx::nodes_renamed(&e.0, out, &rename).map_err(|what| {
+    onnx::nodes_renamed(&e.0, out, &rename, tables).map_err(|what| {
         minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("no ONNX translation of {what}"),

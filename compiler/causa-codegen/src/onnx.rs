@@ -21,6 +21,7 @@
 //! Newton steps on `x sin(θ) - y cos(θ) = 0` in double precision), so the
 //! file runs in onnxruntime and in any runtime that follows the standard.
 
+use crate::context::TableInfo;
 use crate::expr::{Bin, Builtin, Expr};
 use std::fmt::Write;
 
@@ -38,6 +39,8 @@ struct Emitter<'a> {
     /// The variables read under another name (an algebraic loop's unknowns
     /// inside its Newton body): identifier → tensor name.
     rename: &'a dyn Fn(&str) -> Option<String>,
+    /// The table objects (context 1.7 `tables`) the lookups read.
+    tables: &'a [TableInfo],
 }
 
 const DOUBLE: i64 = 11;
@@ -54,21 +57,24 @@ const BOOL: i64 = 9;
 /// is being iterated, the initialization is over: MLS 16.5.1, 3.7.5), as in
 /// the Python targets' `f`.
 pub fn nodes(e: &Expr, out: &str) -> Result<String, String> {
-    nodes_renamed(e, out, &|_| None)
+    nodes_renamed(e, out, &|_| None, &[])
 }
 
 /// [`nodes`] with the variables for which `rename` gives a name read as
-/// that tensor (a variable, `der(x)` or `pre(v)`, by its identifier).
+/// that tensor (a variable, `der(x)` or `pre(v)`, by its identifier),
+/// the table lookups in the objects `tables` (context 1.7).
 pub fn nodes_renamed(
     e: &Expr,
     out: &str,
     rename: &dyn Fn(&str) -> Option<String>,
+    tables: &[TableInfo],
 ) -> Result<String, String> {
     let mut em = Emitter {
         out,
         k: 0,
         text: String::new(),
         rename,
+        tables,
     };
     let v = em.num(e)?;
     // The last node computed `v`: it is renamed `out`, unless `v` is a
@@ -196,9 +202,11 @@ impl Emitter<'_> {
                 (self.op("Constant", attrs, &[]), Kind::Bool)
             }
             Expr::Call { function, args } => (self.call(*function, args)?, Kind::Num),
-            Expr::Table { function, .. } => {
-                return Err(format!("the table lookup `{function}`"));
-            }
+            Expr::Table {
+                function,
+                table,
+                args,
+            } => (self.table(function, *table, args)?, Kind::Num),
             Expr::Function { name, .. } => {
                 return Err(format!("the compiled function `{name}`"));
             }
@@ -923,6 +931,710 @@ pub fn quote(s: &str) -> String {
     }
     out.push('"');
     out
+}
+
+// ───────────────────────────── tables ─────────────────────────────
+
+/// A number the table lookups compute: known at code generation (the
+/// table's data and what follows from it alone) or a `double[1]` tensor.
+#[derive(Clone, Debug)]
+enum V {
+    C(f64),
+    T(String),
+}
+
+/// A condition: known at code generation or a `bool[1]` tensor.
+#[derive(Clone, Debug)]
+enum B {
+    C(bool),
+    T(String),
+}
+
+/// A segment's index: known, or an `int64[1]` tensor.
+#[derive(Clone, Debug)]
+enum I {
+    C(usize),
+    T(String),
+}
+
+/// The double-precision maximum, `nextTimeEvent` without a next event.
+const DBL_MAX: f64 = f64::MAX;
+
+impl Emitter<'_> {
+    fn tensor_of(&mut self, v: &V) -> String {
+        match v {
+            V::C(x) => self.constant(*x),
+            V::T(s) => s.clone(),
+        }
+    }
+
+    /// `a op b` (Add, Sub, Mul, Div, Max, Min), folded when both are known
+    /// (the same double operation as the graph's).
+    fn arith(&mut self, op: &str, a: &V, b: &V) -> V {
+        if let (V::C(x), V::C(y)) = (a, b) {
+            return V::C(match op {
+                "Add" => x + y,
+                "Sub" => x - y,
+                "Mul" => x * y,
+                "Div" => x / y,
+                "Max" => x.max(*y),
+                _ => x.min(*y),
+            });
+        }
+        let (x, y) = (self.tensor_of(a), self.tensor_of(b));
+        V::T(self.op(op, "", &[&x, &y]))
+    }
+
+    fn unary(&mut self, op: &str, a: &V) -> V {
+        match a {
+            V::C(x) => V::C(if op == "Floor" { x.floor() } else { x.abs() }),
+            V::T(s) => {
+                let s = s.clone();
+                V::T(self.op(op, "", &[&s]))
+            }
+        }
+    }
+
+    /// `a op b` for Less, LessOrEqual, Greater, GreaterOrEqual.
+    fn compare(&mut self, op: &str, a: &V, b: &V) -> B {
+        if let (V::C(x), V::C(y)) = (a, b) {
+            return B::C(match op {
+                "Less" => x < y,
+                "LessOrEqual" => x <= y,
+                "Greater" => x > y,
+                _ => x >= y,
+            });
+        }
+        let (x, y) = (self.tensor_of(a), self.tensor_of(b));
+        B::T(self.op(op, "", &[&x, &y]))
+    }
+
+    fn choose(&mut self, c: &B, a: &V, b: &V) -> V {
+        match c {
+            B::C(true) => a.clone(),
+            B::C(false) => b.clone(),
+            B::T(c) => {
+                let c = c.clone();
+                let (x, y) = (self.tensor_of(a), self.tensor_of(b));
+                V::T(self.op("Where", "", &[&c, &x, &y]))
+            }
+        }
+    }
+
+    fn logic(&mut self, and: bool, a: &B, b: &B) -> B {
+        match (a, b) {
+            (B::C(x), other) | (other, B::C(x)) => {
+                if *x == and {
+                    other.clone()
+                } else {
+                    B::C(*x)
+                }
+            }
+            (B::T(x), B::T(y)) => {
+                let (x, y) = (x.clone(), y.clone());
+                B::T(self.op(if and { "And" } else { "Or" }, "", &[&x, &y]))
+            }
+        }
+    }
+
+    /// The piece of `sel` among the sorted `bounds`: `i` where
+    /// `bounds[i-1] <= sel < bounds[i]` (strict: `bounds[i-1] < sel <=
+    /// bounds[i]`), the number of bounds at or below (below) `sel`.
+    fn piece(&mut self, sel: &V, bounds: &[f64], strict: bool) -> I {
+        if bounds.is_empty() {
+            return I::C(0);
+        }
+        if let V::C(s) = sel {
+            let past = |b: &&f64| if strict { **b < *s } else { **b <= *s };
+            return I::C(bounds.iter().filter(past).count());
+        }
+        let b = self.doubles(bounds);
+        let s = self.tensor_of(sel);
+        let op = if strict { "Less" } else { "LessOrEqual" };
+        let past = self.op(op, "", &[&b, &s]);
+        let ints = self.cast(&past, 7);
+        I::T(self.op("ReduceSum", " <keepdims = 1>", &[&ints]))
+    }
+
+    fn doubles(&mut self, values: &[f64]) -> String {
+        let mut text = String::new();
+        for (i, v) in values.iter().enumerate() {
+            let _ = write!(text, "{}{v:?}", if i > 0 { ", " } else { "" });
+        }
+        if values.iter().all(|v| v.is_finite()) {
+            let attrs = format!(" <value = double[{}] {{{text}}}>", values.len());
+            return self.op("Constant", &attrs, &[]);
+        }
+        // The textual syntax has no literal for NaN and infinities.
+        let items: Vec<String> = values.iter().map(|v| self.constant(*v)).collect();
+        let refs: Vec<&str> = items.iter().map(String::as_str).collect();
+        self.op("Concat", " <axis = 0>", &refs)
+    }
+
+    /// `values[i]`.
+    fn gather(&mut self, values: &[f64], i: &I) -> V {
+        match i {
+            I::C(k) => V::C(values[*k]),
+            I::T(_) if values.windows(2).all(|w| w[0].to_bits() == w[1].to_bits()) => {
+                V::C(values[0])
+            }
+            I::T(k) => {
+                let k = k.clone();
+                let data = self.doubles(values);
+                V::T(self.op("Gather", " <axis = 0>", &[&data, &k]))
+            }
+        }
+    }
+
+    /// The flat index `i * n + j`.
+    fn flat_index(&mut self, i: &I, n: usize, j: &I) -> I {
+        match (i, j) {
+            (I::C(i), I::C(j)) => I::C(i * n + j),
+            _ => {
+                let it = self.index_tensor(i);
+                let jt = self.index_tensor(j);
+                let nt = self.op("Constant", &format!(" <value = int64[1] {{{n}}}>"), &[]);
+                let m = self.op("Mul", "", &[&it, &nt]);
+                I::T(self.op("Add", "", &[&m, &jt]))
+            }
+        }
+    }
+
+    fn index_tensor(&mut self, i: &I) -> String {
+        match i {
+            I::C(k) => self.op("Constant", &format!(" <value = int64[1] {{{k}}}>"), &[]),
+            I::T(s) => s.clone(),
+        }
+    }
+
+    fn index_is(&mut self, i: &I, k: usize) -> B {
+        match i {
+            I::C(j) => B::C(*j == k),
+            I::T(s) => {
+                let s = s.clone();
+                let kt = self.op("Constant", &format!(" <value = int64[1] {{{k}}}>"), &[]);
+                B::T(self.op("Equal", "", &[&s, &kt]))
+            }
+        }
+    }
+
+    /// A lookup in table object `k` (context 1.7 `tables`) with
+    /// causa-extfun's formulas (`interp.rs`, `tables.rs`), as the Python
+    /// targets' `_Tables` (templates/casadi-mx/tables.jinja) computes
+    /// them: the segment by comparisons with the abscissae summed, its
+    /// polynomial's coefficients (computed here from the data in double
+    /// precision) gathered from constants. A lookup that fails (no
+    /// extrapolation outside the range, an output column that is not one
+    /// of the table's) is NaN, as causa simulate's failed call.
+    fn table(&mut self, function: &str, k: usize, args: &[Expr]) -> Result<String, String> {
+        let tables = self.tables;
+        let tb = tables
+            .get(k)
+            .ok_or_else(|| format!("the table lookup `{function}` (no table object {k})"))?;
+        let arity = causa_extfun::scalar_arity(&format!("{}{function}", crate::expr::TABLE_PREFIX))
+            .ok_or_else(|| format!("the table lookup `{function}`"))?;
+        if args.len() + 1 != arity {
+            return Err(format!(
+                "the table lookup `{function}` with {} arguments",
+                args.len()
+            ));
+        }
+        let icol = || match &args[0] {
+            Expr::Number { value } => Ok(*value),
+            _ => Err(format!(
+                "the table lookup `{function}` with an output column that is not a constant"
+            )),
+        };
+        let mut a = Vec::new();
+        for e in args {
+            a.push(V::T(self.num(e)?));
+        }
+        let v = match function {
+            "CombiTimeTable_getValue" => self.time_value(tb, icol()?, &a[1], &a[2], 0),
+            "CombiTimeTable_getDerValue" => {
+                let d = self.time_value(tb, icol()?, &a[1], &a[2], 1);
+                self.arith("Mul", &d, &a[4])
+            }
+            "CombiTimeTable_getDer2Value" => {
+                let d2 = self.time_value(tb, icol()?, &a[1], &a[2], 2);
+                let d1 = self.time_value(tb, icol()?, &a[1], &a[2], 1);
+                let p = self.arith("Mul", &d2, &a[4]);
+                let p = self.arith("Mul", &p, &a[4]);
+                let q = self.arith("Mul", &d1, &a[5]);
+                self.arith("Add", &p, &q)
+            }
+            "CombiTimeTable_nextTimeEvent" => self.next_event(tb, &a[0]),
+            "CombiTimeTable_minimumTime" | "CombiTable1D_minimumAbscissa" => {
+                V::C(tb.x.first().copied().unwrap_or(f64::NAN))
+            }
+            "CombiTimeTable_maximumTime" | "CombiTable1D_maximumAbscissa" => {
+                V::C(tb.x.last().copied().unwrap_or(f64::NAN))
+            }
+            "CombiTable1D_getValue" => self.value_1d(tb, icol()?, &a[1], 0),
+            "CombiTable1D_getDerValue" => {
+                let d = self.value_1d(tb, icol()?, &a[1], 1);
+                self.arith("Mul", &d, &a[2])
+            }
+            "CombiTable1D_getDer2Value" => {
+                let d2 = self.value_1d(tb, icol()?, &a[1], 2);
+                let d1 = self.value_1d(tb, icol()?, &a[1], 1);
+                let p = self.arith("Mul", &d2, &a[2]);
+                let p = self.arith("Mul", &p, &a[2]);
+                let q = self.arith("Mul", &d1, &a[3]);
+                self.arith("Add", &p, &q)
+            }
+            "CombiTable2D_getValue" => self.value_2d(tb, &a[0], &a[1], Part::V),
+            "CombiTable2D_getDerValue" => {
+                let p1 = self.value_2d(tb, &a[0], &a[1], Part::D1);
+                let p1 = self.arith("Mul", &p1, &a[2]);
+                let p2 = self.value_2d(tb, &a[0], &a[1], Part::D2);
+                let p2 = self.arith("Mul", &p2, &a[3]);
+                self.arith("Add", &p1, &p2)
+            }
+            "CombiTable2D_getDer2Value" => {
+                // Bilinear and constant interpolation: d11 = d22 = 0.
+                let m = self.value_2d(tb, &a[0], &a[1], Part::D12);
+                let two = V::C(2.0);
+                let m = self.arith("Mul", &two, &m);
+                let m = self.arith("Mul", &m, &a[2]);
+                let m = self.arith("Mul", &m, &a[3]);
+                let p1 = self.value_2d(tb, &a[0], &a[1], Part::D1);
+                let p1 = self.arith("Mul", &p1, &a[4]);
+                let p2 = self.value_2d(tb, &a[0], &a[1], Part::D2);
+                let p2 = self.arith("Mul", &p2, &a[5]);
+                let s = self.arith("Add", &m, &p1);
+                self.arith("Add", &s, &p2)
+            }
+            _ => return Err(format!("the table lookup `{function}`")),
+        };
+        Ok(self.tensor_of(&v))
+    }
+
+    /// Output column `icol` (1-based) of the table, none when it is not one.
+    fn column(tb: &TableInfo, icol: f64) -> Option<usize> {
+        if !(1.0..=tb.columns.len() as f64).contains(&icol) || icol.floor() != icol {
+            return None;
+        }
+        Some(icol as usize - 1)
+    }
+
+    fn cubic(tb: &TableInfo) -> bool {
+        !matches!(
+            tb.smoothness.as_str(),
+            "LinearSegments" | "ConstantSegments"
+        )
+    }
+
+    /// `t` mapped into `[lo, hi)`.
+    fn periodic(&mut self, lo: f64, hi: f64, t: &V) -> V {
+        let period = hi - lo;
+        if period.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return V::C(lo);
+        }
+        let lo_v = V::C(lo);
+        let d = self.arith("Sub", t, &lo_v);
+        let q = self.arith("Div", &d, &V::C(period));
+        let f = self.unary("Floor", &q);
+        let pf = self.arith("Mul", &V::C(period), &f);
+        let r = self.arith("Sub", &d, &pf);
+        let r = self.arith("Add", &r, &lo_v);
+        let c = self.compare("GreaterOrEqual", &r, &V::C(hi));
+        self.choose(&c, &lo_v, &r)
+    }
+
+    /// Inside the range: the segment of `sel` (strict: the one ending at
+    /// `sel`), its polynomial's `m`-th derivative at `at`.
+    fn curve(&mut self, tb: &TableInfo, c: usize, sel: &V, at: &V, m: u8, strict: bool) -> V {
+        let x = &tb.x;
+        let y = &tb.columns[c].y;
+        let s = &tb.columns[c].slopes;
+        let n = x.len();
+        if tb.smoothness == "ConstantSegments" {
+            if m > 0 {
+                return V::C(0.0);
+            }
+            if !strict {
+                // The largest k with x[k] <= sel: y[k].
+                let i = self.piece(sel, &x[1..], false);
+                return self.gather(y, &i);
+            }
+            // The segment ending at sel; its last one holds its own value.
+            let end = self.compare("GreaterOrEqual", at, &V::C(x[n - 1]));
+            let last = self.choose(&end, &V::C(y[n - 1]), &V::C(y[n - 2]));
+            let i = self.piece(sel, &x[1..n - 1], true);
+            let held = self.gather(&y[..n - 1], &i);
+            let is_last = self.index_is(&i, n - 2);
+            return self.choose(&is_last, &last, &held);
+        }
+        // The segments that are not a jump (x[k] < x[k + 1]), in order.
+        let mut segs: Vec<usize> = (0..n - 1).filter(|&k| x[k + 1] > x[k]).collect();
+        if segs.is_empty() {
+            segs.push(0);
+        }
+        let bounds: Vec<f64> = segs[1..].iter().map(|&k| x[k]).collect();
+        let i = self.piece(sel, &bounds, strict);
+        let x0: Vec<f64> = segs.iter().map(|&k| x[k]).collect();
+        let x0 = self.gather(&x0, &i);
+        if tb.smoothness == "LinearSegments" {
+            if segs.len() == 1 && x[segs[0] + 1] == x[segs[0]] {
+                return V::C(if m == 0 { y[segs[0] + 1] } else { 0.0 });
+            }
+            let slope: Vec<f64> = segs
+                .iter()
+                .map(|&k| (y[k + 1] - y[k]) / (x[k + 1] - x[k]))
+                .collect();
+            let slope = self.gather(&slope, &i);
+            return match m {
+                0 => {
+                    let y0: Vec<f64> = segs.iter().map(|&k| y[k]).collect();
+                    let y0 = self.gather(&y0, &i);
+                    let q = self.arith("Sub", at, &x0);
+                    let p = self.arith("Mul", &slope, &q);
+                    self.arith("Add", &y0, &p)
+                }
+                1 => slope,
+                _ => V::C(0.0),
+            };
+        }
+        let mut coef = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+        for &k in &segs {
+            let h = x[k + 1] - x[k];
+            let (y0, y1, d0, d1) = (y[k], y[k + 1], s[k], s[k + 1]);
+            let mm = (y1 - y0) / h;
+            coef[0].push(y0);
+            coef[1].push(d0);
+            coef[2].push((3.0 * mm - 2.0 * d0 - d1) / h);
+            coef[3].push((d0 + d1 - 2.0 * mm) / (h * h));
+        }
+        let d0 = self.gather(&coef[1], &i);
+        let c2 = self.gather(&coef[2], &i);
+        let c3 = self.gather(&coef[3], &i);
+        let q = self.arith("Sub", at, &x0);
+        match m {
+            0 => {
+                let y0 = self.gather(&coef[0], &i);
+                let p = self.arith("Mul", &q, &c3);
+                let p = self.arith("Add", &c2, &p);
+                let p = self.arith("Mul", &q, &p);
+                let p = self.arith("Add", &d0, &p);
+                let p = self.arith("Mul", &q, &p);
+                self.arith("Add", &y0, &p)
+            }
+            1 => {
+                let c2x = self.arith("Mul", &V::C(2.0), &c2);
+                let c3x = self.arith("Mul", &V::C(3.0), &c3);
+                let p = self.arith("Mul", &c3x, &q);
+                let p = self.arith("Add", &c2x, &p);
+                let p = self.arith("Mul", &q, &p);
+                self.arith("Add", &d0, &p)
+            }
+            _ => {
+                let c2x = self.arith("Mul", &V::C(2.0), &c2);
+                let c3x = self.arith("Mul", &V::C(6.0), &c3);
+                let p = self.arith("Mul", &c3x, &q);
+                self.arith("Add", &c2x, &p)
+            }
+        }
+    }
+
+    /// Left of x[0] (or right of the last point) at t.
+    fn extrapolate(&mut self, tb: &TableInfo, c: usize, right: bool, t: &V, m: u8) -> V {
+        let x = &tb.x;
+        let y = &tb.columns[c].y;
+        let s = &tb.columns[c].slopes;
+        let n = x.len();
+        let (xe, ye) = if right {
+            (x[n - 1], y[n - 1])
+        } else {
+            (x[0], y[0])
+        };
+        let ex = tb.extrapolation.as_str();
+        if ex == "HoldLastPoint" || (ex == "LastTwoPoints" && n == 1) {
+            return V::C(if m == 0 { ye } else { 0.0 });
+        }
+        if ex != "LastTwoPoints" {
+            return V::C(f64::NAN);
+        }
+        let slope = if Self::cubic(tb) {
+            if right { s[n - 1] } else { s[0] }
+        } else {
+            let (a, b) = if right { (n - 2, n - 1) } else { (0, 1) };
+            let h = x[b] - x[a];
+            if h == 0.0 { 0.0 } else { (y[b] - y[a]) / h }
+        };
+        match m {
+            0 => {
+                let d = self.arith("Sub", t, &V::C(xe));
+                let p = self.arith("Mul", &V::C(slope), &d);
+                self.arith("Add", &V::C(ye), &p)
+            }
+            1 => V::C(slope),
+            _ => V::C(0.0),
+        }
+    }
+
+    /// The value at t (m-th derivative) with right-continuous segments.
+    fn evaluate(&mut self, tb: &TableInfo, c: usize, t: &V, m: u8) -> V {
+        let x = &tb.x;
+        let n = x.len();
+        if n == 1 {
+            return V::C(if m == 0 { tb.columns[c].y[0] } else { 0.0 });
+        }
+        if tb.extrapolation == "Periodic" {
+            let tp = self.periodic(x[0], x[n - 1], t);
+            return self.curve(tb, c, &tp, &tp, m, false);
+        }
+        let (x0, xn) = (x[0], x[n - 1]);
+        let left = self.compare("Less", t, &V::C(x0));
+        let right = self.compare("Greater", t, &V::C(xn));
+        let l = self.extrapolate(tb, c, false, t, m);
+        let r = self.extrapolate(tb, c, true, t, m);
+        let inside = self.curve(tb, c, t, t, m, false);
+        let v = self.choose(&right, &r, &inside);
+        self.choose(&left, &l, &v)
+    }
+
+    /// CombiTimeTable column `icol` at time `t` with the pending time event
+    /// `nxt` (causa-extfun `TimeTable::value`: while the event at nxt is
+    /// pending, t >= nxt, the segment that ends there is kept; derivatives
+    /// with respect to t).
+    fn time_value(&mut self, tb: &TableInfo, icol: f64, t: &V, nxt: &V, m: u8) -> V {
+        let Some(c) = Self::column(tb, icol) else {
+            return V::C(f64::NAN);
+        };
+        let x = &tb.x;
+        let n = x.len();
+        let pending = self.compare("LessOrEqual", nxt, t);
+        let early = self.compare("Less", t, &V::C(tb.start_time));
+        let at_start = self.compare("LessOrEqual", nxt, &V::C(tb.start_time));
+        let late_event = self.logic(true, &pending, &at_start);
+        let before = self.logic(false, &early, &late_event);
+        let shift = V::C(tb.shift_time);
+        let tt = self.arith("Sub", t, &shift);
+        let zero = V::C(0.0);
+        if n == 1 {
+            let v = V::C(if m == 0 { tb.columns[c].y[0] } else { 0.0 });
+            return self.choose(&before, &zero, &v);
+        }
+        let ev = self.arith("Sub", nxt, &shift);
+        let held = if tb.extrapolation == "Periodic" {
+            let el = self.periodic(x[0], x[n - 1], &ev);
+            let wrap = self.compare("LessOrEqual", &el, &V::C(x[0]));
+            let el = self.choose(&wrap, &V::C(x[n - 1]), &el);
+            let d = self.arith("Sub", &tt, &ev);
+            let at = self.arith("Add", &el, &d);
+            self.curve(tb, c, &el, &at, m, true)
+        } else {
+            let first = self.compare("LessOrEqual", &ev, &V::C(x[0]));
+            let inside = self.compare("LessOrEqual", &ev, &V::C(x[n - 1]));
+            let l = self.extrapolate(tb, c, false, &tt, m);
+            let kept = self.curve(tb, c, &ev, &tt, m, true);
+            let e = self.evaluate(tb, c, &tt, m);
+            let v = self.choose(&inside, &kept, &e);
+            self.choose(&first, &l, &v)
+        };
+        let e = self.evaluate(tb, c, &tt, m);
+        let v = self.choose(&pending, &held, &e);
+        self.choose(&before, &zero, &v)
+    }
+
+    /// The first time event after t (DBL_MAX when there is none;
+    /// causa-extfun `TimeTable::next_event`).
+    fn next_event(&mut self, tb: &TableInfo, t: &V) -> V {
+        let at = self.unary("Abs", t);
+        let big = self.arith("Max", &at, &V::C(1.0));
+        let tol = self.arith("Mul", &V::C(1e-12), &big);
+        let after = self.arith("Add", t, &tol);
+        let (start, shift) = (tb.start_time, tb.shift_time);
+        let x = &tb.x;
+        let period = x[x.len() - 1] - x[0];
+        let start_later = self.compare("Greater", &V::C(start), &after);
+        if tb.extrapolation == "Periodic" {
+            let mut best = self.choose(&start_later, &V::C(start), &V::C(DBL_MAX));
+            if period > 0.0 && !tb.events.is_empty() {
+                let d = self.arith("Sub", t, &V::C(shift));
+                let d = self.arith("Sub", &d, &V::C(x[0]));
+                let q = self.arith("Div", &d, &V::C(period));
+                let m0 = self.unary("Floor", &q);
+                for dm in [-1.0, 0.0, 1.0, 2.0] {
+                    for &e in &tb.events {
+                        let k = self.arith("Add", &m0, &V::C(dm));
+                        let off = self.arith("Mul", &k, &V::C(period));
+                        let cand = self.arith("Add", &V::C(e + shift), &off);
+                        let c1 = self.compare("Greater", &cand, &after);
+                        let c2 = self.compare("GreaterOrEqual", &cand, &V::C(start));
+                        let c3 = self.compare("Less", &cand, &best);
+                        let c = self.logic(true, &c1, &c2);
+                        let c = self.logic(true, &c, &c3);
+                        best = self.choose(&c, &cand, &best);
+                    }
+                }
+            }
+            return best;
+        }
+        // Sorted, distinct: the first one after t, unless startTime is.
+        let mut cands: Vec<f64> = tb
+            .events
+            .iter()
+            .map(|e| e + shift)
+            .filter(|e| *e >= start)
+            .collect();
+        let i = self.piece(&after, &cands, false);
+        cands.push(DBL_MAX);
+        let first = self.gather(&cands, &i);
+        self.choose(&start_later, &V::C(start), &first)
+    }
+
+    fn value_1d(&mut self, tb: &TableInfo, icol: f64, u: &V, m: u8) -> V {
+        match Self::column(tb, icol) {
+            Some(c) => self.evaluate(tb, c, u, m),
+            None => V::C(f64::NAN),
+        }
+    }
+
+    /// One axis of a 2-D table: (u mapped for the lookup, whether it is
+    /// held at an end, whether the lookup fails).
+    fn axis(&mut self, g: &[f64], u: &V, extrap: &str) -> (V, B, B) {
+        let n = g.len();
+        if n == 1 {
+            return (u.clone(), B::C(false), B::C(false));
+        }
+        let below = self.compare("Less", u, &V::C(g[0]));
+        let above = self.compare("Greater", u, &V::C(g[n - 1]));
+        let outside = self.logic(false, &below, &above);
+        match extrap {
+            "HoldLastPoint" => {
+                let a = self.arith("Max", u, &V::C(g[0]));
+                let a = self.arith("Min", &a, &V::C(g[n - 1]));
+                (a, outside, B::C(false))
+            }
+            "Periodic" => {
+                let p = self.periodic(g[0], g[n - 1], u);
+                (self.choose(&outside, &p, u), B::C(false), B::C(false))
+            }
+            "NoExtrapolation" => (u.clone(), B::C(false), outside),
+            _ => (u.clone(), B::C(false), B::C(false)),
+        }
+    }
+
+    /// CombiTable2D at (u1, u2), bilinear or by constant segments
+    /// (causa-extfun `Table2D::value`).
+    fn value_2d(&mut self, tb: &TableInfo, u1: &V, u2: &V, part: Part) -> V {
+        let (g1, g2, z) = (&tb.u1, &tb.u2, &tb.z);
+        let (n1, n2) = (g1.len(), g2.len());
+        let (a1, hold1, bad1) = self.axis(g1, u1, &tb.extrapolation);
+        let (a2, hold2, bad2) = self.axis(g2, u2, &tb.extrapolation);
+        let v = if tb.smoothness == "ConstantSegments" {
+            if part != Part::V {
+                V::C(0.0)
+            } else {
+                // The largest grid index at or below each coordinate.
+                let i = self.piece(&a1, &g1[1..], false);
+                let j = self.piece(&a2, &g2[1..], false);
+                let ij = self.flat_index(&i, n2, &j);
+                self.gather(z, &ij)
+            }
+        } else {
+            let (c1, c2) = ((n1 - 1).max(1), (n2 - 1).max(1));
+            let i = self.piece(&a1, &g1[1..(n1 - 1).max(1)], false);
+            let j = self.piece(&a2, &g2[1..(n2 - 1).max(1)], false);
+            let (s, ds) = self.local(g1, &a1, &i, &hold1);
+            let (r, dr) = self.local(g2, &a2, &j, &hold2);
+            let mut corners = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+            for ci in 0..c1 {
+                for cj in 0..c2 {
+                    let (i1, j1) = ((ci + 1).min(n1 - 1), (cj + 1).min(n2 - 1));
+                    corners[0].push(z[ci * n2 + cj]);
+                    corners[1].push(z[i1 * n2 + cj]);
+                    corners[2].push(z[ci * n2 + j1]);
+                    corners[3].push(z[i1 * n2 + j1]);
+                }
+            }
+            let ij = self.flat_index(&i, c2, &j);
+            let one = V::C(1.0);
+            match part {
+                Part::V => {
+                    let z00 = self.gather(&corners[0], &ij);
+                    let z10 = self.gather(&corners[1], &ij);
+                    let z01 = self.gather(&corners[2], &ij);
+                    let z11 = self.gather(&corners[3], &ij);
+                    let ms = self.arith("Sub", &one, &s);
+                    let mr = self.arith("Sub", &one, &r);
+                    let t = self.arith("Mul", &ms, &mr);
+                    let t0 = self.arith("Mul", &t, &z00);
+                    let t = self.arith("Mul", &s, &mr);
+                    let t1 = self.arith("Mul", &t, &z10);
+                    let t = self.arith("Mul", &ms, &r);
+                    let t2 = self.arith("Mul", &t, &z01);
+                    let t = self.arith("Mul", &s, &r);
+                    let t3 = self.arith("Mul", &t, &z11);
+                    let v = self.arith("Add", &t0, &t1);
+                    let v = self.arith("Add", &v, &t2);
+                    self.arith("Add", &v, &t3)
+                }
+                Part::D1 | Part::D2 => {
+                    // d1: ((1 - r)(z10 - z00) + r (z11 - z01)) ds;
+                    // d2: ((1 - s)(z01 - z00) + s (z11 - z10)) dr.
+                    let (w, dw, a, b) = if part == Part::D1 {
+                        (&r, &ds, (1, 0), (3, 2))
+                    } else {
+                        (&s, &dr, (2, 0), (3, 1))
+                    };
+                    let da: Vec<f64> = (0..corners[0].len())
+                        .map(|k| corners[a.0][k] - corners[a.1][k])
+                        .collect();
+                    let db: Vec<f64> = (0..corners[0].len())
+                        .map(|k| corners[b.0][k] - corners[b.1][k])
+                        .collect();
+                    let da = self.gather(&da, &ij);
+                    let db = self.gather(&db, &ij);
+                    let mw = self.arith("Sub", &one, w);
+                    let p = self.arith("Mul", &mw, &da);
+                    let q = self.arith("Mul", w, &db);
+                    let v = self.arith("Add", &p, &q);
+                    self.arith("Mul", &v, dw)
+                }
+                Part::D12 => {
+                    let d: Vec<f64> = (0..corners[0].len())
+                        .map(|k| corners[3][k] - corners[1][k] - corners[2][k] + corners[0][k])
+                        .collect();
+                    let d = self.gather(&d, &ij);
+                    let v = self.arith("Mul", &d, &ds);
+                    self.arith("Mul", &v, &dr)
+                }
+            }
+        };
+        let bad = self.logic(false, &bad1, &bad2);
+        self.choose(&bad, &V::C(f64::NAN), &v)
+    }
+
+    /// The local coordinate (0 at g[i], 1 at g[i + 1]) of a 2-D table's
+    /// axis and its derivative (0 where the coordinate is held at an end).
+    fn local(&mut self, g: &[f64], a: &V, i: &I, hold: &B) -> (V, V) {
+        let n = g.len();
+        if n == 1 {
+            return (V::C(0.0), V::C(0.0));
+        }
+        let lo: Vec<f64> = g[..n - 1].to_vec();
+        let h: Vec<f64> = (0..n - 1).map(|k| g[k + 1] - g[k]).collect();
+        let inv: Vec<f64> = h.iter().map(|h| 1.0 / h).collect();
+        let lo = self.gather(&lo, i);
+        let h = self.gather(&h, i);
+        let inv = self.gather(&inv, i);
+        let d = self.arith("Sub", a, &lo);
+        let s = self.arith("Div", &d, &h);
+        let ds = self.choose(hold, &V::C(0.0), &inv);
+        (s, ds)
+    }
+}
+
+/// What of a 2-D table: its value, its gradient, its mixed second derivative.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Part {
+    V,
+    D1,
+    D2,
+    D12,
 }
 
 #[cfg(test)]

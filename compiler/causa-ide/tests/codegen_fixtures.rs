@@ -250,8 +250,10 @@ fn targets_without_tables_refuse_them() {
     // objects: js and html (context 1.7 `tables`), since session 19 the C
     // targets (embedded-c, fmi2, fmi3: templates/embedded-c/tables.jinja)
     // and since session 20 the Python targets (casadi-mx, casadi-sx,
-    // sympy, jax: templates/casadi-mx/tables.jinja) run the lookups; the
-    // others refuse the feature (EC001), not an expression (EC003).
+    // sympy, jax: templates/casadi-mx/tables.jinja) and since session 21
+    // onnx (constants of the graph, causa-codegen onnx.rs) run the
+    // lookups; the others refuse the feature (EC001), not an expression
+    // (EC003).
     for (target, _) in targets() {
         let codes = codes_of("Tables.mo", &target);
         if [
@@ -264,6 +266,7 @@ fn targets_without_tables_refuse_them() {
             "casadi-sx",
             "sympy",
             "jax",
+            "onnx",
         ]
         .iter()
         .any(|t| target == *t)
