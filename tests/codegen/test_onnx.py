@@ -8,6 +8,7 @@ target accepts; the others are refused with a diagnostic naming the
 feature and its span."""
 
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -121,9 +122,10 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     if r.returncode != 0 and "error[EC" not in r.stderr:
         pytest.skip("does not reach the DAE: " + r.stderr.strip().splitlines()[-1])
     if r.returncode != 0:
-        assert "error[EC001]" in r.stderr or "error[EC002]" in r.stderr, r.stderr
+        # EC003: a compiled function calling an external C function.
+        assert "error[EC001]" in r.stderr or "error[EC002]" in r.stderr or "cannot translate the external function" in r.stderr, r.stderr
         assert f"--> {path.relative_to(ROOT)}:" in r.stderr or f"--> {path}:" in r.stderr, r.stderr
-        assert "cannot express" in r.stderr or "algebraic loop" in r.stderr
+        assert "cannot express" in r.stderr or "algebraic loop" in r.stderr or "cannot translate" in r.stderr
         pytest.skip("refused: " + r.stderr.splitlines()[0])
     (onnx_file,) = out.glob("*.onnx")
     _, meta, sess = session(onnx_file)
@@ -233,12 +235,43 @@ def test_a_loop_without_solution_is_nan(tmp_path):
     assert np.isnan(xdot[0])
 
 
+def test_compiled_functions_equal_native(tmp_path):
+    """Compiled functions (context 1.7) inlined as data flow with
+    fninterp's semantics: while loops (ONNX Loop with a condition), a
+    bisection that returns from inside its loop and asserts, a for loop
+    with a run-time bound indexing an array, break, a callee, mod/div, and
+    an index out of range (NaN, a failed call). der(x) equals `--eval-rhs`
+    within 1e-12 relative at 24 points, NaN where native is NaN."""
+    out = generate(tmp_path, "CompiledFunctions.mo", "onnx")
+    model, meta, sess = session(out / "CompiledFunctions.onnx")
+    assert any(n.op_type == "Loop" for n in model.graph.node)
+    rng = np.random.default_rng(2112)
+    points = []
+    for k in range(24):
+        # |x2| spans the pick index 1..3 and beyond (k = 4: NaN).
+        x2 = float(rng.uniform(-3.5, 3.5)) if k % 4 else float(rng.uniform(-0.9, 0.9))
+        points.append({"time": 0.0, "x1": float(rng.uniform(-3, 3)), "x2": x2,
+                       **{f"w[{i}]": float(rng.uniform(0, 6)) for i in range(1, 6)}})
+    _, native = native_rhs(tmp_path, "CompiledFunctions.mo", points)
+    # JSON has no NaN: --eval-rhs writes null.
+    native = [[math.nan if v is None else v for v in row] for row in native]
+    got = evaluate(sess, meta, points)
+    nan_native = [[np.isnan(v) for v in row] for row in native]
+    assert [[np.isnan(v) for v in row] for row in got] == nan_native
+    assert any(any(r) for r in nan_native) and not all(any(r) for r in nan_native)
+    finite = [[0.0 if n else v for v, n in zip(row, m)] for row, m in zip(got, nan_native)]
+    ref = [[0.0 if n else v for v, n in zip(row, m)] for row, m in zip(native, nan_native)]
+    err = max_relative_error(finite, ref)
+    print(f"onnxruntime vs native, compiled functions, {len(points)} points: max relative error {err:.3e}")
+    assert err <= 1e-12
+
+
 def test_unsupported_features_are_refused(tmp_path):
-    """What the graph cannot express (a compiled function's run-time
-    control flow) is refused with EC001 at its span."""
+    """What the graph cannot express (a compiled function calling an
+    external C function) is refused with a diagnostic naming it."""
     r = causa("codegen", str(FIXTURES / "Externals.mo"), "--target", "onnx", "-o", str(tmp_path / "e"))
     assert r.returncode != 0
-    assert "error[EC001]: target `onnx` cannot express the function" in r.stderr
+    assert "error[EC003]: target `onnx` cannot translate the external function" in r.stderr, r.stderr
     assert "Externals.mo:" in r.stderr
     assert not (tmp_path / "e").exists()
 

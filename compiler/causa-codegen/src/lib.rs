@@ -180,13 +180,21 @@ impl TargetSet {
         // The onnx filter reads the table objects' data (a lookup's
         // segments and coefficients become constants of the graph).
         let tables = std::sync::Arc::new(built.context.tables.clone());
+        let functions = std::sync::Arc::new(built.context.functions.clone());
         env.add_filter(
             "onnx",
             move |v: minijinja::Value,
                   out: String,
                   prefix: Option<String>,
                   names: Option<Vec<String>>| {
-                onnx_filter(&v, &out, prefix.as_deref(), names.as_deref(), &tables)
+                onnx_filter(
+                    &v,
+                    &out,
+                    prefix.as_deref(),
+                    names.as_deref(),
+                    &tables,
+                    &functions,
+                )
             },
         );
         let ctx = minijinja::Value::from(minijinja::value::Serde(&built.context));
@@ -289,6 +297,7 @@ fn onnx_filter(
     prefix: Option<&str>,
     names: Option<&[String]>,
     tables: &[context::TableInfo],
+    functions: &[function::FunctionInfo],
 ) -> Result<String, minijinja::Error> {
     let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
         return Err(minijinja::Error::new(
@@ -302,7 +311,7 @@ fn onnx_filter(
             .filter(|_| names.iter().any(|n| n == ident))
             .map(|p| format!("{p}{ident}"))
     };
-    onnx::nodes_renamed(&e.0, out, &rename, tables).map_err(|what| {
+    onnx::nodes_renamed(&e.0, out, &rename, tables, functions).map_err(|what| {
         minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("no ONNX translation of {what}"),

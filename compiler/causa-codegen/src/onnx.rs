@@ -23,6 +23,8 @@
 
 use crate::context::TableInfo;
 use crate::expr::{Bin, Builtin, Expr};
+use crate::function::{FunctionBody, FunctionInfo};
+use causa_ir::solve::{self, BinaryOp, CmpOp, FnExpr, FnStmt, UnaryOp};
 use std::fmt::Write;
 
 /// The kind of a tensor an expression yields.
@@ -41,6 +43,8 @@ struct Emitter<'a> {
     rename: &'a dyn Fn(&str) -> Option<String>,
     /// The table objects (context 1.7 `tables`) the lookups read.
     tables: &'a [TableInfo],
+    /// The compiled functions (context 1.7 `functions`) the calls inline.
+    functions: &'a [FunctionInfo],
 }
 
 const DOUBLE: i64 = 11;
@@ -57,17 +61,19 @@ const BOOL: i64 = 9;
 /// is being iterated, the initialization is over: MLS 16.5.1, 3.7.5), as in
 /// the Python targets' `f`.
 pub fn nodes(e: &Expr, out: &str) -> Result<String, String> {
-    nodes_renamed(e, out, &|_| None, &[])
+    nodes_renamed(e, out, &|_| None, &[], &[])
 }
 
 /// [`nodes`] with the variables for which `rename` gives a name read as
 /// that tensor (a variable, `der(x)` or `pre(v)`, by its identifier),
-/// the table lookups in the objects `tables` (context 1.7).
+/// the table lookups in the objects `tables` and the calls of the
+/// compiled `functions` (context 1.7).
 pub fn nodes_renamed(
     e: &Expr,
     out: &str,
     rename: &dyn Fn(&str) -> Option<String>,
     tables: &[TableInfo],
+    functions: &[FunctionInfo],
 ) -> Result<String, String> {
     let mut em = Emitter {
         out,
@@ -75,6 +81,7 @@ pub fn nodes_renamed(
         text: String::new(),
         rename,
         tables,
+        functions,
     };
     let v = em.num(e)?;
     // The last node computed `v`: it is renamed `out`, unless `v` is a
@@ -207,9 +214,12 @@ impl Emitter<'_> {
                 table,
                 args,
             } => (self.table(function, *table, args)?, Kind::Num),
-            Expr::Function { name, .. } => {
-                return Err(format!("the compiled function `{name}`"));
-            }
+            Expr::Function {
+                function,
+                output,
+                args,
+                ..
+            } => (self.function(*function, *output, args)?, Kind::Num),
         })
     }
 
@@ -987,7 +997,11 @@ impl Emitter<'_> {
 
     fn unary(&mut self, op: &str, a: &V) -> V {
         match a {
-            V::C(x) => V::C(if op == "Floor" { x.floor() } else { x.abs() }),
+            V::C(x) => V::C(match op {
+                "Floor" => x.floor(),
+                "Ceil" => x.ceil(),
+                _ => x.abs(),
+            }),
             V::T(s) => {
                 let s = s.clone();
                 V::T(self.op(op, "", &[&s]))
@@ -1635,6 +1649,689 @@ enum Part {
     D1,
     D2,
     D12,
+}
+
+// ───────────────────────────── compiled functions ─────────────────────────────
+
+/// The state of a compiled function's body at a statement (the semantics
+/// of causa-sim's `fninterp.rs`, as the js dialect prints it): the
+/// variables (inputs first, NaN before their first assignment), whether
+/// the body has returned, failed (an `assert`, an index out of range, a
+/// for-loop range that is not valid, more than 10⁷ iterations of a loop),
+/// left its innermost loop, and `live`: whether the statement runs (none
+/// of those). Every statement runs under `live` (its assignments are
+/// `Where (live, new, old)`), so `if`, `break`, `return` and `assert` are
+/// data flow; `while` and `for` are ONNX `Loop`s.
+#[derive(Clone)]
+struct FnState {
+    vars: Vec<V>,
+    ret: B,
+    fail: B,
+    brk: B,
+    live: B,
+    /// A failure of the statement's expressions (an index out of range).
+    efail: B,
+}
+
+/// The nesting of inlined callees at which a call is refused (a
+/// recursive function has no finite graph).
+const MAX_CALL_DEPTH: usize = 8;
+
+/// At most this many iterations of one loop, as the native interpreter's
+/// limit (fninterp: 10⁷ loop iterations in a call).
+const MAX_ITERATIONS: i64 = 10_000_000;
+
+impl Emitter<'_> {
+    fn not_b(&mut self, b: &B) -> B {
+        match b {
+            B::C(c) => B::C(!c),
+            B::T(s) => {
+                let s = s.clone();
+                B::T(self.op("Not", "", &[&s]))
+            }
+        }
+    }
+
+    fn btensor(&mut self, b: &B) -> String {
+        match b {
+            B::C(c) => {
+                let attrs = format!(" <value = bool[1] {{{}}}>", u8::from(*c));
+                self.op("Constant", &attrs, &[])
+            }
+            B::T(s) => s.clone(),
+        }
+    }
+
+    /// A number as a condition: not 0.
+    fn truthy(&mut self, v: &V) -> B {
+        match v {
+            V::C(x) => B::C(*x != 0.0),
+            V::T(_) => {
+                let z = self.compare_eq(v, &V::C(0.0));
+                self.not_b(&z)
+            }
+        }
+    }
+
+    fn compare_eq(&mut self, a: &V, b: &V) -> B {
+        if let (V::C(x), V::C(y)) = (a, b) {
+            return B::C(x == y);
+        }
+        let (x, y) = (self.tensor_of(a), self.tensor_of(b));
+        B::T(self.op("Equal", "", &[&x, &y]))
+    }
+
+    /// A condition as a number: 1 or 0.
+    fn number(&mut self, b: &B) -> V {
+        match b {
+            B::C(c) => V::C(if *c { 1.0 } else { 0.0 }),
+            B::T(s) => {
+                let s = s.clone();
+                V::T(self.cast(&s, DOUBLE))
+            }
+        }
+    }
+
+    /// Whether `x` is finite (`x - x` is 0, not NaN).
+    fn finite(&mut self, x: &V) -> B {
+        let d = self.arith("Sub", x, x);
+        self.compare_eq(&d, &V::C(0.0))
+    }
+
+    /// `builtin(args)` through the expression translation (the same
+    /// compositions as the right-hand side's).
+    fn builtin(&mut self, f: Builtin, args: &[V]) -> Result<V, String> {
+        let mut es = Vec::new();
+        for a in args {
+            es.push(Expr::Var {
+                name: String::new(),
+                ident: self.tensor_of(a),
+            });
+        }
+        Ok(V::T(self.call(f, &es)?))
+    }
+
+    /// Output `output` of compiled function `k` (context 1.7) at `args`.
+    fn function(&mut self, k: usize, output: usize, args: &[Expr]) -> Result<String, String> {
+        let mut a = Vec::new();
+        for e in args {
+            a.push(V::T(self.num(e)?));
+        }
+        let outs = self.inline(k, &a, &B::C(true), 0)?;
+        let v = outs
+            .get(output)
+            .cloned()
+            .ok_or_else(|| format!("output {output} of a compiled function"))?;
+        Ok(self.tensor_of(&v))
+    }
+
+    /// The outputs of compiled function `k` called with `args` where `live`
+    /// (elsewhere its loops do not run): NaN where the call fails, as the
+    /// native call's (a failed callee is NaN to its caller too).
+    fn inline(&mut self, k: usize, args: &[V], live: &B, depth: usize) -> Result<Vec<V>, String> {
+        let functions = self.functions;
+        let f = functions
+            .get(k)
+            .ok_or_else(|| format!("the compiled function {k}"))?;
+        if depth > MAX_CALL_DEPTH {
+            return Err(format!(
+                "the function `{}`, called more than {MAX_CALL_DEPTH} deep (recursion)",
+                f.name
+            ));
+        }
+        let mut vars = vec![V::C(f64::NAN); f.n_vars as usize];
+        for (v, a) in vars.iter_mut().zip(args) {
+            *v = a.clone();
+        }
+        let mut st = FnState {
+            vars,
+            ret: B::C(false),
+            fail: B::C(false),
+            brk: B::C(false),
+            live: live.clone(),
+            efail: B::C(false),
+        };
+        let body = &f.body;
+        self.stmts(&mut st, &body.body, body, depth)?;
+        let mut outs = Vec::new();
+        for &o in &f.outputs {
+            let v = st.vars[o as usize].clone();
+            outs.push(self.choose(&st.fail.clone(), &V::C(f64::NAN), &v));
+        }
+        Ok(outs)
+    }
+
+    /// A statement's expression failures: the body fails where it runs.
+    fn settle(&mut self, st: &mut FnState) {
+        let e = std::mem::replace(&mut st.efail, B::C(false));
+        let here = self.logic(true, &st.live, &e);
+        st.fail = self.logic(false, &st.fail, &here);
+        let ok = self.not_b(&e);
+        st.live = self.logic(true, &st.live, &ok);
+    }
+
+    fn assign(&mut self, st: &mut FnState, var: usize, value: &V) {
+        let old = st.vars[var].clone();
+        let live = st.live.clone();
+        st.vars[var] = self.choose(&live, value, &old);
+    }
+
+    fn stmts(
+        &mut self,
+        st: &mut FnState,
+        body: &[FnStmt],
+        f: &FunctionBody,
+        depth: usize,
+    ) -> Result<(), String> {
+        for s in body {
+            if matches!(st.live, B::C(false)) {
+                // Nothing after a `break` or `return` at this level runs.
+                break;
+            }
+            match s {
+                FnStmt::Assign { var, value } => {
+                    let v = self.fexpr(st, value, f, depth)?;
+                    self.settle(st);
+                    self.assign(st, *var as usize, &v);
+                }
+                FnStmt::AssignIndex { index, vars, value } => {
+                    let i = self.fexpr(st, index, f, depth)?;
+                    let v = self.fexpr(st, value, f, depth)?;
+                    let ok = self.in_range(&i, vars.len());
+                    let bad = self.not_b(&ok);
+                    st.efail = self.logic(false, &st.efail, &bad);
+                    self.settle(st);
+                    for (k, &var) in vars.iter().enumerate() {
+                        let at = self.compare_eq(&i, &V::C((k + 1) as f64));
+                        let old = st.vars[var as usize].clone();
+                        let here = self.logic(true, &st.live, &at);
+                        st.vars[var as usize] = self.choose(&here, &v, &old);
+                    }
+                }
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    let outer = st.live.clone();
+                    // Not taken yet: the conditions so far were false.
+                    let mut rest = outer.clone();
+                    for (c, b) in branches {
+                        st.live = rest.clone();
+                        let cv = self.fexpr(st, c, f, depth)?;
+                        self.settle(st);
+                        let rest_live = st.live.clone();
+                        let ct = self.truthy(&cv);
+                        st.live = self.logic(true, &rest_live, &ct);
+                        self.stmts(st, b, f, depth)?;
+                        let nc = self.not_b(&ct);
+                        rest = self.logic(true, &rest_live, &nc);
+                    }
+                    st.live = rest;
+                    self.stmts(st, else_body, f, depth)?;
+                    st.live = self.resume(&outer, st);
+                }
+                FnStmt::While { condition, body } => {
+                    let c = self.fexpr(st, condition, f, depth)?;
+                    self.settle(st);
+                    let ct = self.truthy(&c);
+                    let go = self.logic(true, &st.live, &ct);
+                    let more = self.fn_loop(st, body, None, &go, f, depth, &mut |em, st| {
+                        let end = em.resume(&B::C(true), st);
+                        st.live = end.clone();
+                        let c = em.fexpr(st, condition, f, depth)?;
+                        em.settle(st);
+                        let ct = em.truthy(&c);
+                        Ok(em.logic(true, &st.live, &ct))
+                    })?;
+                    // Still going after the most iterations: a failure.
+                    let over = self.logic(true, &st.live, &more);
+                    st.fail = self.logic(false, &st.fail, &over);
+                    let outer = st.live.clone();
+                    st.live = self.resume(&outer, st);
+                }
+                FnStmt::For {
+                    var,
+                    start,
+                    step,
+                    stop,
+                    body,
+                } => {
+                    // The range once: floor((z - a) / s + 1e-10) + 1
+                    // iterations (at least 0) of a + i s (MLS 11.2.2.1, as
+                    // causa-sim and the js dialect's `_range`).
+                    let a = self.fexpr(st, start, f, depth)?;
+                    let s = self.fexpr(st, step, f, depth)?;
+                    let z = self.fexpr(st, stop, f, depth)?;
+                    let fa = self.finite(&a);
+                    let fs = self.finite(&s);
+                    let fz = self.finite(&z);
+                    let s0 = self.compare_eq(&s, &V::C(0.0));
+                    let ns0 = self.not_b(&s0);
+                    let ok = self.logic(true, &fa, &fs);
+                    let ok = self.logic(true, &ok, &fz);
+                    let ok = self.logic(true, &ok, &ns0);
+                    let bad = self.not_b(&ok);
+                    st.efail = self.logic(false, &st.efail, &bad);
+                    let d = self.arith("Sub", &z, &a);
+                    let q = self.arith("Div", &d, &s);
+                    let q = self.arith("Add", &q, &V::C(1e-10));
+                    let q = self.unary("Floor", &q);
+                    let n = self.arith("Add", &q, &V::C(1.0));
+                    let n = self.arith("Max", &n, &V::C(0.0));
+                    let big = self.compare("Greater", &n, &V::C(MAX_ITERATIONS as f64));
+                    st.efail = self.logic(false, &st.efail, &big);
+                    self.settle(st);
+                    let live = st.live.clone();
+                    let n = self.choose(&live, &n, &V::C(0.0));
+                    let var = *var as usize;
+                    let (a, s) = (a.clone(), s.clone());
+                    self.fn_loop(
+                        st,
+                        body,
+                        Some((var, &n, &a, &s)),
+                        &live,
+                        f,
+                        depth,
+                        &mut |em, st| Ok(em.resume(&B::C(true), st)),
+                    )?;
+                    let outer = st.live.clone();
+                    st.live = self.resume(&outer, st);
+                }
+                FnStmt::Break => {
+                    st.brk = self.logic(false, &st.brk, &st.live.clone());
+                    st.live = B::C(false);
+                }
+                FnStmt::Return => {
+                    st.ret = self.logic(false, &st.ret, &st.live.clone());
+                    st.live = B::C(false);
+                }
+                FnStmt::Assert { condition, .. } => {
+                    let c = self.fexpr(st, condition, f, depth)?;
+                    let ct = self.truthy(&c);
+                    let bad = self.not_b(&ct);
+                    st.efail = self.logic(false, &st.efail, &bad);
+                    self.settle(st);
+                }
+                FnStmt::External { function, .. } => {
+                    return Err(format!(
+                        "the external function `{function}` called by the function `{}`",
+                        f.name
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `outer` where none of return, failure or break has happened since.
+    fn resume(&mut self, outer: &B, st: &FnState) -> B {
+        let stop = self.logic(false, &st.ret, &st.fail);
+        let stop = self.logic(false, &stop, &st.brk);
+        let go = self.not_b(&stop);
+        self.logic(true, outer, &go)
+    }
+
+    /// `i` is an integer in 1..=n.
+    fn in_range(&mut self, i: &V, n: usize) -> B {
+        let lo = self.compare("GreaterOrEqual", i, &V::C(1.0));
+        let hi = self.compare("LessOrEqual", i, &V::C(n as f64));
+        let fl = self.unary("Floor", i);
+        let int = self.compare_eq(&fl, i);
+        let r = self.logic(true, &lo, &hi);
+        self.logic(true, &r, &int)
+    }
+
+    /// The variables a body assigns (its loops' iterators among them).
+    fn assigned(body: &[FnStmt], out: &mut Vec<usize>) {
+        for s in body {
+            match s {
+                FnStmt::Assign { var, .. } => out.push(*var as usize),
+                FnStmt::AssignIndex { vars, .. } => out.extend(vars.iter().map(|v| *v as usize)),
+                FnStmt::If {
+                    branches,
+                    else_body,
+                } => {
+                    for (_, b) in branches {
+                        Self::assigned(b, out);
+                    }
+                    Self::assigned(else_body, out);
+                }
+                FnStmt::While { body, .. } => Self::assigned(body, out),
+                FnStmt::For { var, body, .. } => {
+                    out.push(*var as usize);
+                    Self::assigned(body, out);
+                }
+                FnStmt::External { result, .. } => out.extend(result.map(|v| v as usize)),
+                _ => {}
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// A `while` (iterations while the body's continuation holds, at most
+    /// [`MAX_ITERATIONS`]; returns whether it would go on) or a `for`
+    /// (`range`: the iterator, the number of iterations, start and step)
+    /// as an ONNX `Loop` carrying the variables the body assigns and the
+    /// return and failure flags; `go` whether it starts.
+    #[allow(clippy::too_many_arguments)]
+    fn fn_loop(
+        &mut self,
+        st: &mut FnState,
+        body: &[FnStmt],
+        range: Option<(usize, &V, &V, &V)>,
+        go: &B,
+        f: &FunctionBody,
+        depth: usize,
+        next: &mut dyn FnMut(&mut Self, &mut FnState) -> Result<B, String>,
+    ) -> Result<B, String> {
+        let mut carried = Vec::new();
+        Self::assigned(body, &mut carried);
+        if let Some((var, ..)) = range
+            && !carried.contains(&var)
+        {
+            carried.push(var);
+        }
+        let g = self.tmp();
+        let trip = match range {
+            Some((_, n, ..)) => {
+                let n = self.tensor_of(n);
+                let n = self.cast(&n, 7);
+                V::T(self.op("Squeeze", "", &[&n]))
+            }
+            None => V::T(self.op(
+                "Constant",
+                &format!(" <value = int64 {{{MAX_ITERATIONS}}}>"),
+                &[],
+            )),
+        };
+        let go_t = self.btensor(go);
+        let go_s = self.op("Squeeze", "", &[&go_t]);
+        let mut init = Vec::new();
+        for &k in &carried {
+            init.push(self.tensor_of(&st.vars[k].clone()));
+        }
+        init.push(self.btensor(&st.ret.clone()));
+        init.push(self.btensor(&st.fail.clone()));
+        init.push(go_t.clone());
+        // The body, in its own text.
+        let outer_text = std::mem::take(&mut self.text);
+        let i = format!("{g}_i");
+        let cin = format!("{g}_cin");
+        let ins: Vec<String> = (0..init.len()).map(|j| format!("{g}_in{j}")).collect();
+        let mut inner = st.clone();
+        for (j, &k) in carried.iter().enumerate() {
+            inner.vars[k] = V::T(ins[j].clone());
+        }
+        let nc = carried.len();
+        inner.ret = B::T(ins[nc].clone());
+        inner.fail = B::T(ins[nc + 1].clone());
+        inner.brk = B::C(false);
+        inner.live = B::C(true);
+        inner.efail = B::C(false);
+        let result = (|| -> Result<B, String> {
+            if let Some((var, _, a, s)) = range {
+                let id = self.cast(&i, DOUBLE);
+                let step = self.arith("Mul", &V::T(id), s);
+                inner.vars[var] = self.arith("Add", a, &step);
+            }
+            self.stmts(&mut inner, body, f, depth)?;
+            next(self, &mut inner)
+        })();
+        let cont = match result {
+            Ok(c) => c,
+            Err(e) => {
+                self.text = outer_text;
+                return Err(e);
+            }
+        };
+        let mut outs = Vec::new();
+        for &k in &carried {
+            let v = self.tensor_of(&inner.vars[k].clone());
+            outs.push(self.op("Identity", "", &[&v]));
+        }
+        let r = self.btensor(&inner.ret.clone());
+        outs.push(self.op("Identity", "", &[&r]));
+        let fl = self.btensor(&inner.fail.clone());
+        outs.push(self.op("Identity", "", &[&fl]));
+        let ct = self.btensor(&cont);
+        outs.push(self.op("Identity", "", &[&ct]));
+        let cout = self.op("Squeeze", "", &[&ct]);
+        let body_text = std::mem::replace(&mut self.text, outer_text);
+        // The loop node.
+        let results: Vec<String> = (0..init.len()).map(|j| format!("{g}_out{j}")).collect();
+        let sig = |names: &[String]| -> Vec<String> {
+            names
+                .iter()
+                .enumerate()
+                .map(|(j, n)| {
+                    let ty = if j < nc { "double[1]" } else { "bool[1]" };
+                    format!("{ty} {n}")
+                })
+                .collect()
+        };
+        let trip = self.tensor_of(&trip);
+        let _ = writeln!(
+            self.text,
+            "  {} = Loop <body = {g}_body (int64 {i}, bool {cin}, {}) => (bool {cout}, {})",
+            results.join(", "),
+            sig(&ins).join(", "),
+            sig(&outs).join(", ")
+        );
+        self.text.push_str("  {\n");
+        for line in body_text.lines() {
+            let _ = writeln!(self.text, "  {line}");
+        }
+        let _ = writeln!(self.text, "  }}> ({trip}, {go_s}, {})", init.join(", "));
+        for (j, &k) in carried.iter().enumerate() {
+            st.vars[k] = V::T(results[j].clone());
+        }
+        st.ret = B::T(results[nc].clone());
+        st.fail = B::T(results[nc + 1].clone());
+        Ok(B::T(results[nc + 2].clone()))
+    }
+
+    /// A compiled function's expression (fninterp's semantics), its
+    /// failures (an index out of range where it is evaluated) into
+    /// `st.efail`.
+    fn fexpr(
+        &mut self,
+        st: &mut FnState,
+        e: &FnExpr,
+        f: &FunctionBody,
+        depth: usize,
+    ) -> Result<V, String> {
+        Ok(match e {
+            FnExpr::Const(c) => V::C(*c),
+            FnExpr::Var(k) => st.vars[*k as usize].clone(),
+            FnExpr::Unary(op, a) => {
+                let a = self.fexpr(st, a, f, depth)?;
+                let b = match op {
+                    UnaryOp::Neg => {
+                        // -a, not 0 - a (the sign of zero).
+                        return Ok(match a {
+                            V::C(x) => V::C(-x),
+                            V::T(s) => V::T(self.op("Neg", "", &[&s])),
+                        });
+                    }
+                    UnaryOp::Not => {
+                        let t = self.truthy(&a);
+                        let n = self.not_b(&t);
+                        return Ok(self.number(&n));
+                    }
+                    UnaryOp::Abs => Builtin::Abs,
+                    UnaryOp::Sign => {
+                        // 1, -1 or 0 (NaN: 0), as fninterp's `sign`.
+                        let pos = self.compare("Greater", &a, &V::C(0.0));
+                        let neg = self.compare("Less", &a, &V::C(0.0));
+                        let m = self.choose(&neg, &V::C(-1.0), &V::C(0.0));
+                        return Ok(self.choose(&pos, &V::C(1.0), &m));
+                    }
+                    UnaryOp::Sqrt => Builtin::Sqrt,
+                    UnaryOp::Floor => Builtin::Floor,
+                    UnaryOp::Ceil => Builtin::Ceil,
+                    UnaryOp::Sin => Builtin::Sin,
+                    UnaryOp::Cos => Builtin::Cos,
+                    UnaryOp::Tan => Builtin::Tan,
+                    UnaryOp::Asin => Builtin::Asin,
+                    UnaryOp::Acos => Builtin::Acos,
+                    UnaryOp::Atan => Builtin::Atan,
+                    UnaryOp::Sinh => Builtin::Sinh,
+                    UnaryOp::Cosh => Builtin::Cosh,
+                    UnaryOp::Tanh => Builtin::Tanh,
+                    UnaryOp::Exp => Builtin::Exp,
+                    UnaryOp::Log => Builtin::Log,
+                    UnaryOp::Log10 => Builtin::Log10,
+                };
+                self.builtin(b, &[a])?
+            }
+            FnExpr::Binary(op, a, b) => {
+                let a = self.fexpr(st, a, f, depth)?;
+                let b = self.fexpr(st, b, f, depth)?;
+                match op {
+                    BinaryOp::Add => self.arith("Add", &a, &b),
+                    BinaryOp::Sub => self.arith("Sub", &a, &b),
+                    BinaryOp::Mul => self.arith("Mul", &a, &b),
+                    BinaryOp::Div => self.arith("Div", &a, &b),
+                    BinaryOp::Pow => {
+                        let (x, y) = (self.tensor_of(&a), self.tensor_of(&b));
+                        V::T(self.op("Pow", "", &[&x, &y]))
+                    }
+                    BinaryOp::Atan2 => self.builtin(Builtin::Atan2, &[a, b])?,
+                    BinaryOp::Min => {
+                        let c = self.compare("Less", &a, &b);
+                        self.choose(&c, &a, &b)
+                    }
+                    BinaryOp::Max => {
+                        let c = self.compare("Greater", &a, &b);
+                        self.choose(&c, &a, &b)
+                    }
+                    BinaryOp::DivTrunc => {
+                        let q = self.arith("Div", &a, &b);
+                        self.trunc(&q)
+                    }
+                    BinaryOp::Mod | BinaryOp::Rem => {
+                        let q = self.arith("Div", &a, &b);
+                        let w = if *op == BinaryOp::Mod {
+                            self.unary("Floor", &q)
+                        } else {
+                            self.trunc(&q)
+                        };
+                        let p = self.arith("Mul", &w, &b);
+                        self.arith("Sub", &a, &p)
+                    }
+                    BinaryOp::And | BinaryOp::Or => {
+                        let (x, y) = (self.truthy(&a), self.truthy(&b));
+                        let r = self.logic(*op == BinaryOp::And, &x, &y);
+                        self.number(&r)
+                    }
+                }
+            }
+            FnExpr::PowI(a, n) => {
+                // By squaring, as causa-sim's `powi` (LLVM's).
+                let mut a = self.fexpr(st, a, f, depth)?;
+                let recip = *n < 0;
+                let mut n = *n;
+                let mut r = V::C(1.0);
+                loop {
+                    if n & 1 != 0 {
+                        r = self.arith("Mul", &r, &a);
+                    }
+                    n /= 2;
+                    if n == 0 {
+                        break;
+                    }
+                    a = self.arith("Mul", &a, &a);
+                }
+                if recip {
+                    self.arith("Div", &V::C(1.0), &r)
+                } else {
+                    r
+                }
+            }
+            FnExpr::Compare(op, a, b) => {
+                let a = self.fexpr(st, a, f, depth)?;
+                let b = self.fexpr(st, b, f, depth)?;
+                let c = match op {
+                    CmpOp::Lt => self.compare("Less", &a, &b),
+                    CmpOp::Le => self.compare("LessOrEqual", &a, &b),
+                    CmpOp::Gt => self.compare("Greater", &a, &b),
+                    CmpOp::Ge => self.compare("GreaterOrEqual", &a, &b),
+                    CmpOp::Eq => self.compare_eq(&a, &b),
+                    CmpOp::Ne => {
+                        let e = self.compare_eq(&a, &b);
+                        self.not_b(&e)
+                    }
+                };
+                self.number(&c)
+            }
+            FnExpr::Select(c, a, b) => {
+                let c = self.fexpr(st, c, f, depth)?;
+                let ct = self.truthy(&c);
+                // Only the branch taken is evaluated: its failures only.
+                let before = std::mem::replace(&mut st.efail, B::C(false));
+                let live = st.live.clone();
+                st.live = self.logic(true, &live, &ct);
+                let a = self.fexpr(st, a, f, depth)?;
+                let fa = std::mem::replace(&mut st.efail, B::C(false));
+                let nt = self.not_b(&ct);
+                st.live = self.logic(true, &live, &nt);
+                let b = self.fexpr(st, b, f, depth)?;
+                let fb = std::mem::replace(&mut st.efail, B::C(false));
+                st.live = live;
+                let fa = self.logic(true, &ct, &fa);
+                let fb = self.logic(true, &nt, &fb);
+                let e = self.logic(false, &before, &fa);
+                st.efail = self.logic(false, &e, &fb);
+                self.choose(&ct, &a, &b)
+            }
+            FnExpr::Call { function, args } => {
+                let callee = solve::split_callable(function)
+                    .and_then(|(g, k)| f.callees.get(g).map(|j| (*j, k)));
+                let Some((j, k)) = callee else {
+                    return Err(format!(
+                        "the function `{function}` called by the function `{}`",
+                        f.name
+                    ));
+                };
+                let mut a = Vec::new();
+                for x in args {
+                    a.push(self.fexpr(st, x, f, depth)?);
+                }
+                let live = st.live.clone();
+                let outs = self.inline(j, &a, &live, depth + 1)?;
+                outs.get(k)
+                    .cloned()
+                    .ok_or_else(|| format!("output {k} of the function `{function}`"))?
+            }
+            FnExpr::Index { index, items } => {
+                let i = self.fexpr(st, index, f, depth)?;
+                let ok = self.in_range(&i, items.len());
+                let bad = self.not_b(&ok);
+                st.efail = self.logic(false, &st.efail, &bad);
+                // Only the item taken is evaluated: its failures only.
+                let mut v = V::C(f64::NAN);
+                for (k, x) in items.iter().enumerate().rev() {
+                    let at = self.compare_eq(&i, &V::C((k + 1) as f64));
+                    let before = std::mem::replace(&mut st.efail, B::C(false));
+                    let xv = self.fexpr(st, x, f, depth)?;
+                    let fx = std::mem::replace(&mut st.efail, B::C(false));
+                    let fx = self.logic(true, &at, &fx);
+                    st.efail = self.logic(false, &before, &fx);
+                    v = self.choose(&at, &xv, &v);
+                }
+                v
+            }
+        })
+    }
+
+    /// `x` rounded toward zero.
+    fn trunc(&mut self, x: &V) -> V {
+        let neg = self.compare("Less", x, &V::C(0.0));
+        let c = self.unary("Ceil", x);
+        let fl = self.unary("Floor", x);
+        self.choose(&neg, &c, &fl)
+    }
 }
 
 #[cfg(test)]

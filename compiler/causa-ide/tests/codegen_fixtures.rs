@@ -214,7 +214,8 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
     // compiled function: js and html run its body (template context 1.7
     // `functions`), the C targets (session 20: embedded-c, fmi2, fmi3,
     // templates/embedded-c/functions.jinja) compile it, the Modelica
-    // targets print it as a Modelica function per output; every other
+    // targets print it as a Modelica function per output, onnx inlines
+    // it (session 21, causa-codegen onnx.rs); every other
     // target refuses the model (EC001) naming the function, and writes
     // nothing.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -225,6 +226,8 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
             "js" | "html" => Some("function _f0("),
             "embedded-c" | "fmi2" | "fmi3" => Some("static int causa_f0_all("),
             "base-modelica" | "dae-modelica" => Some("function 'FunctionWhileNewton.cbrtNewton@1'"),
+            // Session 21: inlined, its while loop an ONNX Loop.
+            "onnx" => Some(" = Loop <body = "),
             _ => None,
         };
         if let Some(printed) = printed {
