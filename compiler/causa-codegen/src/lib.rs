@@ -181,6 +181,11 @@ impl TargetSet {
         // segments and coefficients become constants of the graph).
         let tables = std::sync::Arc::new(built.context.tables.clone());
         let functions = std::sync::Arc::new(built.context.functions.clone());
+        // What the graph cannot express (a function too large to inline,
+        // one calling itself) is a refusal of the target (EC001), not a
+        // template error.
+        let refused = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
+        let note = refused.clone();
         env.add_filter(
             "onnx",
             move |v: minijinja::Value,
@@ -195,6 +200,13 @@ impl TargetSet {
                     &tables,
                     &functions,
                 )
+                .map_err(|(what, e)| {
+                    if let (false, Ok(mut n)) = (what.starts_with("not an expression"), note.lock())
+                    {
+                        n.get_or_insert(what);
+                    }
+                    e
+                })
             },
         );
         let ctx = minijinja::Value::from(minijinja::value::Serde(&built.context));
@@ -204,7 +216,17 @@ impl TargetSet {
             let text = env
                 .get_template(&name)
                 .and_then(|t| t.render(&ctx))
-                .map_err(|e| vec![template_error(target, &e, dae.span)])?;
+                .map_err(|e| {
+                    let what = refused.lock().ok().and_then(|mut r| r.take());
+                    vec![match what {
+                        Some(what) => Diagnostic::error(
+                            codes::EC001,
+                            format!("target `{}` cannot express {what}", target.name),
+                            dae.span,
+                        ),
+                        None => template_error(target, &e, dae.span),
+                    }]
+                })?;
             out.push(OutputFile {
                 name: o.file.replace("{model}", &built.context.model.ident),
                 text,
@@ -298,12 +320,11 @@ fn onnx_filter(
     names: Option<&[String]>,
     tables: &[context::TableInfo],
     functions: &[function::FunctionInfo],
-) -> Result<String, minijinja::Error> {
+) -> Result<String, (String, minijinja::Error)> {
     let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
-        return Err(minijinja::Error::new(
-            minijinja::ErrorKind::InvalidOperation,
-            format!("not an expression: {v}"),
-        ));
+        let what = format!("not an expression: {v}");
+        let e = minijinja::Error::new(minijinja::ErrorKind::InvalidOperation, what.clone());
+        return Err((what, e));
     };
     let names = names.unwrap_or_default();
     let rename = |ident: &str| {
@@ -312,10 +333,11 @@ fn onnx_filter(
             .map(|p| format!("{p}{ident}"))
     };
     onnx::nodes_renamed(&e.0, out, &rename, tables, functions).map_err(|what| {
-        minijinja::Error::new(
+        let e = minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("no ONNX translation of {what}"),
-        )
+        );
+        (what, e)
     })
 }
 

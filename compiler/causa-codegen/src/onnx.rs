@@ -25,6 +25,7 @@ use crate::context::TableInfo;
 use crate::expr::{Bin, Builtin, Expr};
 use crate::function::{FunctionBody, FunctionInfo};
 use causa_ir::solve::{self, BinaryOp, CmpOp, FnExpr, FnStmt, UnaryOp};
+use std::collections::HashMap;
 use std::fmt::Write;
 
 /// The kind of a tensor an expression yields.
@@ -45,6 +46,10 @@ struct Emitter<'a> {
     tables: &'a [TableInfo],
     /// The compiled functions (context 1.7 `functions`) the calls inline.
     functions: &'a [FunctionInfo],
+    /// The outputs of the calls inlined so far, by callee, arguments and
+    /// `live`, per graph scope (a `Loop` body's values are not visible
+    /// outside it; the enclosing scopes' are).
+    calls: Vec<HashMap<String, Vec<V>>>,
 }
 
 const DOUBLE: i64 = 11;
@@ -82,6 +87,7 @@ pub fn nodes_renamed(
         rename,
         tables,
         functions,
+        calls: vec![HashMap::new()],
     };
     let v = em.num(e)?;
     // The last node computed `v`: it is renamed `out`, unless `v` is a
@@ -1675,7 +1681,11 @@ struct FnState {
 
 /// The nesting of inlined callees at which a call is refused (a
 /// recursive function has no finite graph).
-const MAX_CALL_DEPTH: usize = 8;
+const MAX_CALL_DEPTH: usize = 32;
+
+/// The most temporaries one expression's nodes may have: past it an
+/// inlined function is refused (each call site gets its own copy).
+const MAX_NODES: usize = 200_000;
 
 /// At most this many iterations of one loop, as the native interpreter's
 /// limit (fninterp: 10⁷ loop iterations in a call).
@@ -1773,6 +1783,16 @@ impl Emitter<'_> {
         let f = functions
             .get(k)
             .ok_or_else(|| format!("the compiled function {k}"))?;
+        if self.k > MAX_NODES {
+            return Err(format!(
+                "the function `{}` (inlined, its nodes exceed {MAX_NODES})",
+                f.name
+            ));
+        }
+        let key = format!("{k}|{args:?}|{live:?}");
+        if let Some(outs) = self.calls.iter().rev().find_map(|c| c.get(&key)) {
+            return Ok(outs.clone());
+        }
         if depth > MAX_CALL_DEPTH {
             return Err(format!(
                 "the function `{}`, called more than {MAX_CALL_DEPTH} deep (recursion)",
@@ -1797,6 +1817,9 @@ impl Emitter<'_> {
         for &o in &f.outputs {
             let v = st.vars[o as usize].clone();
             outs.push(self.choose(&st.fail.clone(), &V::C(f64::NAN), &v));
+        }
+        if let Some(c) = self.calls.last_mut() {
+            c.insert(key, outs.clone());
         }
         Ok(outs)
     }
@@ -1827,6 +1850,12 @@ impl Emitter<'_> {
             if matches!(st.live, B::C(false)) {
                 // Nothing after a `break` or `return` at this level runs.
                 break;
+            }
+            if self.k > MAX_NODES {
+                return Err(format!(
+                    "the function `{}` (inlined, its nodes exceed {MAX_NODES})",
+                    f.name
+                ));
             }
             match s {
                 FnStmt::Assign { var, value } => {
@@ -2069,6 +2098,7 @@ impl Emitter<'_> {
         inner.brk = B::C(false);
         inner.live = B::C(true);
         inner.efail = B::C(false);
+        self.calls.push(HashMap::new());
         let result = (|| -> Result<B, String> {
             if let Some((var, _, a, s)) = range {
                 let id = self.cast(&i, DOUBLE);
@@ -2081,6 +2111,7 @@ impl Emitter<'_> {
         let cont = match result {
             Ok(c) => c,
             Err(e) => {
+                self.calls.pop();
                 self.text = outer_text;
                 return Err(e);
             }
@@ -2097,6 +2128,7 @@ impl Emitter<'_> {
         let ct = self.btensor(&cont);
         outs.push(self.op("Identity", "", &[&ct]));
         let cout = self.op("Squeeze", "", &[&ct]);
+        self.calls.pop();
         let body_text = std::mem::replace(&mut self.text, outer_text);
         // The loop node.
         let results: Vec<String> = (0..init.len()).map(|j| format!("{g}_out{j}")).collect();
