@@ -8,6 +8,7 @@ target accepts; the others are refused with a diagnostic naming the
 feature and its span."""
 
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -121,9 +122,10 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     if r.returncode != 0 and "error[EC" not in r.stderr:
         pytest.skip("does not reach the DAE: " + r.stderr.strip().splitlines()[-1])
     if r.returncode != 0:
-        assert "error[EC001]" in r.stderr or "error[EC002]" in r.stderr, r.stderr
+        # EC003: a compiled function calling an external C function.
+        assert "error[EC001]" in r.stderr or "error[EC002]" in r.stderr or "cannot translate the external function" in r.stderr, r.stderr
         assert f"--> {path.relative_to(ROOT)}:" in r.stderr or f"--> {path}:" in r.stderr, r.stderr
-        assert "cannot express" in r.stderr or "algebraic loop" in r.stderr
+        assert "cannot express" in r.stderr or "algebraic loop" in r.stderr or "cannot translate" in r.stderr
         pytest.skip("refused: " + r.stderr.splitlines()[0])
     (onnx_file,) = out.glob("*.onnx")
     _, meta, sess = session(onnx_file)
@@ -195,7 +197,7 @@ def test_discretes_and_relations_equal_native(tmp_path):
         assert g[1] == pytest.approx([expect[r] for r in relations], rel=0, abs=1e-15)
 
 
-@pytest.mark.parametrize("fixture", ["AlgebraicLoop.mo", "NonlinearLoop.mo", "KinkLoop.mo", "OffStateTriac.mo"])
+@pytest.mark.parametrize("fixture", ["AlgebraicLoop.mo", "NonlinearLoop.mo", "KinkLoop.mo", "OffStateTriac.mo", "KinkStart.mo"])
 def test_algebraic_loops_equal_native(tmp_path, fixture):
     """An algebraic loop is solved in the graph (an ONNX Loop of Newton
     steps, the exact Jacobian from the block's tangents, Gaussian
@@ -233,11 +235,78 @@ def test_a_loop_without_solution_is_nan(tmp_path):
     assert np.isnan(xdot[0])
 
 
+def test_compiled_functions_equal_native(tmp_path):
+    """Compiled functions (context 1.7) inlined as data flow with
+    fninterp's semantics: while loops (ONNX Loop with a condition), a
+    bisection that returns from inside its loop and asserts, a for loop
+    with a run-time bound indexing an array, break, a callee, mod/div, and
+    an index out of range (NaN, a failed call). der(x) equals `--eval-rhs`
+    within 1e-12 relative at 24 points, NaN where native is NaN."""
+    out = generate(tmp_path, "CompiledFunctions.mo", "onnx")
+    model, meta, sess = session(out / "CompiledFunctions.onnx")
+    assert any(n.op_type == "Loop" for n in model.graph.node)
+    rng = np.random.default_rng(2112)
+    points = []
+    for k in range(24):
+        # |x2| spans the pick index 1..3 and beyond (k = 4: NaN).
+        x2 = float(rng.uniform(-3.5, 3.5)) if k % 4 else float(rng.uniform(-0.9, 0.9))
+        points.append({"time": 0.0, "x1": float(rng.uniform(-3, 3)), "x2": x2,
+                       **{f"w[{i}]": float(rng.uniform(0, 6)) for i in range(1, 6)}})
+    _, native = native_rhs(tmp_path, "CompiledFunctions.mo", points)
+    # JSON has no NaN: --eval-rhs writes null.
+    native = [[math.nan if v is None else v for v in row] for row in native]
+    got = evaluate(sess, meta, points)
+    nan_native = [[np.isnan(v) for v in row] for row in native]
+    assert [[np.isnan(v) for v in row] for row in got] == nan_native
+    assert any(any(r) for r in nan_native) and not all(any(r) for r in nan_native)
+    finite = [[0.0 if n else v for v, n in zip(row, m)] for row, m in zip(got, nan_native)]
+    ref = [[0.0 if n else v for v, n in zip(row, m)] for row, m in zip(native, nan_native)]
+    err = max_relative_error(finite, ref)
+    print(f"onnxruntime vs native, compiled functions, {len(points)} points: max relative error {err:.3e}")
+    assert err <= 1e-12
+
+
 def test_unsupported_features_are_refused(tmp_path):
-    """What the graph cannot express (a compiled function's run-time
-    control flow) is refused with EC001 at its span."""
+    """What the graph cannot express (a compiled function calling an
+    external C function) is refused with a diagnostic naming it."""
     r = causa("codegen", str(FIXTURES / "Externals.mo"), "--target", "onnx", "-o", str(tmp_path / "e"))
     assert r.returncode != 0
-    assert "error[EC001]: target `onnx` cannot express the function" in r.stderr
+    assert "error[EC003]: target `onnx` cannot translate the external function" in r.stderr, r.stderr
     assert "Externals.mo:" in r.stderr
     assert not (tmp_path / "e").exists()
+
+
+def test_tables_equal_native(tmp_path):
+    """The table objects of ModelicaStandardTables (CombiTimeTable,
+    CombiTable1D, CombiTable2D; every smoothness and extrapolation option,
+    startTime, shiftTime, a jump; MLS 12.9.7) as constants of the graph,
+    the segment found by comparisons with the abscissae (ReduceSum) and
+    its coefficients gathered: der(x) equals `--eval-rhs` within 1e-12
+    relative at 40 times across and beyond the tables' ranges, with the
+    time tables' pending events (the discretes nextTimeEvent) before, at
+    and after the time."""
+    out = generate(tmp_path, "Tables.mo", "onnx", model="Tables")
+    model, meta, sess = session(out / "Tables.onnx")
+    assert any(n.op_type == "ReduceSum" for n in model.graph.node)
+    discretes = json.loads(meta["causa.discretes"])
+    assert discretes == ["linear.nextTimeEvent", "akima.nextTimeEvent", "stairs.nextTimeEvent", "fritsch.nextTimeEvent"]
+    rng = np.random.default_rng(1207)
+    events = [0.0, 0.2, 0.5, 0.7, 1.0, 1.2, 1.4, 2.0, 2.2, 3.0, 3.5, 3.7, 1.7976931348623157e308]
+    points = []
+    for k in range(40):
+        # Exactly at abscissae and event times, and at random times.
+        t = float(events[k % 12]) if k < 12 else float(rng.uniform(-1.0, 9.0))
+        # The parameters (the tables' data among them) at their values:
+        # the objects are built from those at code generation.
+        pt = {"time": t, **dict(zip(json.loads(meta["causa.parameters"]), json.loads(meta["causa.parameter_values"])))}
+        for i in range(1, 5):
+            pt[f"x[{i}]"] = float(rng.uniform(-2, 2))
+        for d in discretes:
+            pt[d] = float(rng.choice(events))
+        points.append(pt)
+    _, native = native_rhs(tmp_path, "Tables.mo", points, model="Tables")
+    got = evaluate(sess, meta, points)
+    assert all(np.all(np.isfinite(g)) for g in got)
+    err = max_relative_error(got, native)
+    print(f"onnxruntime vs native, tables, {len(points)} points: max relative error {err:.3e}")
+    assert err <= 1e-12

@@ -174,9 +174,41 @@ impl TargetSet {
                 u.span,
             )]
         })?;
-        let env = self
+        let mut env = self
             .environment()
             .map_err(|e| vec![template_error(target, &e, dae.span)])?;
+        // The onnx filter reads the table objects' data (a lookup's
+        // segments and coefficients become constants of the graph).
+        let tables = std::sync::Arc::new(built.context.tables.clone());
+        let functions = std::sync::Arc::new(built.context.functions.clone());
+        // What the graph cannot express (a function too large to inline,
+        // one calling itself) is a refusal of the target (EC001), not a
+        // template error.
+        let refused = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
+        let note = refused.clone();
+        env.add_filter(
+            "onnx",
+            move |v: minijinja::Value,
+                  out: String,
+                  prefix: Option<String>,
+                  names: Option<Vec<String>>| {
+                onnx_filter(
+                    &v,
+                    &out,
+                    prefix.as_deref(),
+                    names.as_deref(),
+                    &tables,
+                    &functions,
+                )
+                .map_err(|(what, e)| {
+                    if let (false, Ok(mut n)) = (what.starts_with("not an expression"), note.lock())
+                    {
+                        n.get_or_insert(what);
+                    }
+                    e
+                })
+            },
+        );
         let ctx = minijinja::Value::from(minijinja::value::Serde(&built.context));
         let mut out = Vec::new();
         for o in &target.outputs {
@@ -184,7 +216,17 @@ impl TargetSet {
             let text = env
                 .get_template(&name)
                 .and_then(|t| t.render(&ctx))
-                .map_err(|e| vec![template_error(target, &e, dae.span)])?;
+                .map_err(|e| {
+                    let what = refused.lock().ok().and_then(|mut r| r.take());
+                    vec![match what {
+                        Some(what) => Diagnostic::error(
+                            codes::EC001,
+                            format!("target `{}` cannot express {what}", target.name),
+                            dae.span,
+                        ),
+                        None => template_error(target, &e, dae.span),
+                    }]
+                })?;
             out.push(OutputFile {
                 name: o.file.replace("{model}", &built.context.model.ident),
                 text,
@@ -218,15 +260,6 @@ impl TargetSet {
         });
         env.add_filter("mquote", |s: String| flat::quote(&s));
         env.add_filter("pyfloat", |v: minijinja::Value| py_float(&v));
-        env.add_filter(
-            "onnx",
-            |v: minijinja::Value,
-             out: String,
-             prefix: Option<String>,
-             names: Option<Vec<String>>| {
-                onnx_filter(&v, &out, prefix.as_deref(), names.as_deref())
-            },
-        );
         env.add_filter("onnxstr", |s: String| onnx::quote(&s));
         env.add_filter("inline_script", |s: String| inline_in_html(&s));
         let assets = self.assets.clone();
@@ -285,12 +318,13 @@ fn onnx_filter(
     out: &str,
     prefix: Option<&str>,
     names: Option<&[String]>,
-) -> Result<String, minijinja::Error> {
+    tables: &[context::TableInfo],
+    functions: &[function::FunctionInfo],
+) -> Result<String, (String, minijinja::Error)> {
     let Some(e) = v.downcast_object_ref::<context::ExprObject>() else {
-        return Err(minijinja::Error::new(
-            minijinja::ErrorKind::InvalidOperation,
-            format!("not an expression: {v}"),
-        ));
+        let what = format!("not an expression: {v}");
+        let e = minijinja::Error::new(minijinja::ErrorKind::InvalidOperation, what.clone());
+        return Err((what, e));
     };
     let names = names.unwrap_or_default();
     let rename = |ident: &str| {
@@ -298,11 +332,12 @@ fn onnx_filter(
             .filter(|_| names.iter().any(|n| n == ident))
             .map(|p| format!("{p}{ident}"))
     };
-    onnx::nodes_renamed(&e.0, out, &rename).map_err(|what| {
-        minijinja::Error::new(
+    onnx::nodes_renamed(&e.0, out, &rename, tables, functions).map_err(|what| {
+        let e = minijinja::Error::new(
             minijinja::ErrorKind::InvalidOperation,
             format!("no ONNX translation of {what}"),
-        )
+        );
+        (what, e)
     })
 }
 
