@@ -1036,8 +1036,11 @@ impl Printer {
             } => {
                 // js: the module's `_f<k>` (templates/js); the other
                 // dialects name the callable (their targets refuse
-                // `compiled_functions` before printing).
-                if self.d == Js {
+                // `compiled_functions` before printing) but C, Modelica
+                // and the Python targets' (below).
+                if matches!(self.d, Js | Python | Casadi | Sympy | Jax) {
+                    // js: the module's `_f<k>`; the Python targets' `_f<k>`
+                    // returns the list of the outputs (function_py.rs).
                     let _ = write!(self.out, "_f{function}(");
                 } else if self.d == C {
                     // templates/embedded-c/functions.jinja: the output's
@@ -1073,7 +1076,7 @@ impl Printer {
                     self.out.push('}');
                 }
                 self.out.push(')');
-                if self.d == Js {
+                if matches!(self.d, Js | Python | Casadi | Sympy | Jax) {
                     let _ = write!(self.out, "[{output}]");
                 }
             }

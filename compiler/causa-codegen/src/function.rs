@@ -106,12 +106,14 @@ const JS_IDEMPOTENT_EFFECTS: &[&str] = &["ModelicaRandom_setInternalState_xorshi
 /// The external functions a target's dialect of compiled bodies
 /// implements (the target option `function_dialect`: `js`, the default,
 /// [`JS_EXTERNALS`]; `c`, [`C_EXTERNALS`]; `modelica`,
-/// [`MODELICA_EXTERNALS`]).
+/// [`MODELICA_EXTERNALS`]; `casadi`, `sympy`, `jax`,
+/// [`crate::function_py::PY_EXTERNALS`]).
 pub fn externals_of(dialect: Option<&str>) -> &'static [&'static str] {
     match dialect {
         None | Some("js") => JS_EXTERNALS,
         Some("c") => C_EXTERNALS,
         Some("modelica") => MODELICA_EXTERNALS,
+        Some("casadi" | "sympy" | "jax") => crate::function_py::PY_EXTERNALS,
         Some(_) => &[],
     }
 }

@@ -21,6 +21,7 @@
 pub mod context;
 pub mod expr;
 pub mod function;
+pub mod function_py;
 pub mod onnx;
 
 use causa_base::{Diagnostic, Span, codes};
@@ -166,7 +167,7 @@ impl TargetSet {
             features: target.features.clone(),
             options: target.options.clone(),
         };
-        refuse_unsupported(target, &context::feature_uses(dae))?;
+        refuse_unsupported(target, dae, &context::feature_uses(dae))?;
         let built = context::build(dae, flat, info).map_err(|u| {
             vec![Diagnostic::error(
                 codes::EC003,
@@ -252,8 +253,11 @@ fn print_filter(v: &minijinja::Value, dialect: expr::Dialect) -> Result<String, 
             expr::Dialect::Js => function::js(b),
             expr::Dialect::C => function::c(b),
             expr::Dialect::Modelica => function::modelica(b),
+            expr::Dialect::Casadi => function_py::python(b, function_py::Flavor::Casadi),
+            expr::Dialect::Sympy => function_py::python(b, function_py::Flavor::Sympy),
+            expr::Dialect::Jax => function_py::python(b, function_py::Flavor::Jax),
             _ => Err(format!(
-                "the body of `{}` prints in the js, c and modelica dialects only",
+                "the body of `{}` prints in the js, c, modelica, casadi, sympy and jnp dialects only",
                 b.name
             )),
         };
@@ -379,14 +383,34 @@ fn template_error(target: &TargetSpec, e: &minijinja::Error, span: Span) -> Diag
 }
 
 /// `EC001`/`EC002` for each feature the model uses and the target lacks.
+///
+/// A Python target (option `function_dialect` `casadi` or `sympy`) that
+/// lists `compiled_functions` still refuses a function whose control flow
+/// its loop-free graphs cannot express (a `while` loop, a `for` loop over
+/// a run-time range; codegen's function_py.rs, [`function_py::refusal`]).
 fn refuse_unsupported(
     target: &TargetSpec,
+    dae: &dae::Dae,
     uses: &[context::FeatureUse],
 ) -> Result<(), Vec<Diagnostic>> {
     let mut out = Vec::new();
     let mut seen = Vec::new();
+    let flavor = function_py::Flavor::of_dialect(
+        target
+            .options
+            .get("function_dialect")
+            .and_then(toml::Value::as_str),
+    );
     for u in uses {
-        if target.features.iter().any(|f| f == u.feature.key()) || seen.contains(&u.feature) {
+        let mut why = None;
+        if let (Feature::CompiledFunctions, Some(name), Some(flavor)) = (u.feature, &u.name, flavor)
+            && let Some(f) = dae.functions.iter().find(|f| &f.name == name)
+        {
+            why = function_py::refusal(&f.body, f.n_inputs, f.n_vars, flavor);
+        }
+        if (why.is_none() && target.features.iter().any(|f| f == u.feature.key()))
+            || seen.contains(&u.feature)
+        {
             continue;
         }
         // One diagnostic per feature (at its first use), except algebraic
@@ -411,7 +435,7 @@ fn refuse_unsupported(
             }
             d.with_hint("use a target that accepts the DAE residual form (casadi-mx, casadi-sx, base-modelica)")
         } else if let (Feature::CompiledFunctions, Some(name)) = (u.feature, &u.name) {
-            Diagnostic::error(
+            let d = Diagnostic::error(
                 codes::EC001,
                 format!(
                     "target `{}` cannot express the function `{name}`, {} (it is called as a compiled function, not inlined)",
@@ -419,7 +443,14 @@ fn refuse_unsupported(
                     u.feature.describe()
                 ),
                 u.span,
-            )
+            );
+            match why {
+                Some(why) => d.with_hint(format!(
+                    "its body has {why}, which a `{}` graph cannot express (it unrolls `for` loops over ranges known at generation); the jax, js and C targets run it",
+                    target.name
+                )),
+                None => d,
+            }
         } else {
             Diagnostic::error(
                 codes::EC001,
