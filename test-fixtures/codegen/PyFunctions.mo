@@ -4,7 +4,8 @@
 // function_py.rs): nested `if`s of many branches (Fluid's regFun3 shape),
 // a `return` inside a branch, an `assert`, an index by a run-time
 // Integer, and a `for` loop over a range known at generation with a
-// run-time `break`, with two outputs. Each target's right-hand side at
+// run-time `break`, with two outputs. (causa-dae inlines a small function
+// without loops; regPieces' 120-term bump makes it too large to inline.) Each target's right-hand side at
 // random points equals the native evaluation; the consumer tests also
 // differentiate it.
 model PyFunctions
@@ -25,10 +26,13 @@ model PyFunctions
     Real b;
     Real w = 0;
   algorithm
+    assert(d0 > -10, "regPieces needs d0 > -10");
     t := (x - x0) / h;
-    if abs(Delta0) <= 100 * 1e-15 then
+    if abs(Delta0) <= 100 * 1e-15 or abs(y1 - y0) > 1e3 then
       y := y0 + (y1 - y0) * t;
-    elseif x <= x0 then
+      return;
+    end if;
+    if x <= x0 then
       if d0 >= 0 then
         y := y0 + d0 * (x - x0);
       else
@@ -63,22 +67,22 @@ model PyFunctions
       end if;
     end if;
   end regPieces;
-  function clampReturn "x clamped into [lo, hi], returning from the branches; asserts lo <= hi"
+  function clampReturn "x clamped into [lo, hi], each bound tried in turn, returning from the loop; asserts lo <= hi"
     input Real x;
     input Real lo;
     input Real hi;
     output Real y;
+  protected
+    Real b[2] = {lo, hi};
   algorithm
     assert(lo <= hi, "clampReturn needs lo <= hi");
-    y := lo;
-    if x < lo then
-      return;
-    end if;
-    y := hi;
-    if x > hi then
-      return;
-    end if;
     y := x;
+    for i in 1:2 loop
+      if (i == 1 and x < b[i]) or (i == 2 and x > b[i]) then
+        y := b[i];
+        return;
+      end if;
+    end for;
   end clampReturn;
   function pickTable "w[k] * x for k = integer(u): the row of a run-time Integer"
     input Real w[4];
@@ -88,10 +92,11 @@ model PyFunctions
   algorithm
     y := w[integer(u)] * x + w[5 - integer(u)];
   end pickTable;
-  function hornerBreak "The sum of c[i] x^(i-1) and its derivative, the terms up to the first one below tol"
+  function hornerBreak "The sum of c[i] x^(i-1) and its derivative, the terms up to the first one below tol (> 0), plus c[integer(u)]"
     input Real c[6];
     input Real x;
     input Real tol;
+    input Real u;
     output Real s;
     output Real ds;
   protected
@@ -109,6 +114,8 @@ model PyFunctions
       dp := dp * x + p;
       p := p * x;
     end for;
+    assert(tol > 0, "hornerBreak needs tol > 0");
+    s := s + c[integer(u)];
   end hornerBreak;
   parameter Real w[4] = {1.5, -2, 0.5, 3};
   parameter Real c[6] = {1, 0.5, 0.25, 0.125, 0.0625, 0.03125};
@@ -124,7 +131,7 @@ equation
   r = regPieces(x1, -0.5, 0.8, 0.1 * x3, 1 + x2 ^ 2, x2, x3);
   q = clampReturn(x2 + x3, -0.4, 0.6 + 0.1 * x1 ^ 2);
   k = pickTable(w, 1 + 3 * min(abs(x3), 0.99), x1);
-  (s, ds) = hornerBreak(c, x2, 1e-3 * (1 + x1 ^ 2));
+  (s, ds) = hornerBreak(c, x2, 1e-3 * (1 + x1 ^ 2), 1 + 5 * min(abs(x1), 0.99));
   der(x1) = -0.2 * x1 + r / 5 + q;
   der(x2) = -x2 + k / 10 + 0.1 * s;
   der(x3) = 0.05 * ds - 0.3 * x3 + 0.1 * r;
