@@ -214,9 +214,10 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
     // compiled function: js and html run its body (template context 1.7
     // `functions`), the C targets (session 20: embedded-c, fmi2, fmi3,
     // templates/embedded-c/functions.jinja) compile it, the Modelica
-    // targets print it as a Modelica function per output; every other
-    // target refuses the model (EC001) naming the function, and writes
-    // nothing.
+    // targets print it as a Modelica function per output, jax (session
+    // 21, function_py.rs) as a lax.while_loop; every other target (casadi
+    // and sympy graphs cannot loop a run-time number of times) refuses the
+    // model (EC001) naming the function, and writes nothing.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../test-fixtures/sim/function-while-newton.mo");
     for (target, _) in targets() {
@@ -225,6 +226,7 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
             "js" | "html" => Some("function _f0("),
             "embedded-c" | "fmi2" | "fmi3" => Some("static int causa_f0_all("),
             "base-modelica" | "dae-modelica" => Some("function 'FunctionWhileNewton.cbrtNewton@1'"),
+            "jax" => Some("_fn.while_loop(_wc"),
             _ => None,
         };
         if let Some(printed) = printed {
