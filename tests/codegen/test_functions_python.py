@@ -119,7 +119,8 @@ def jacobian(target, mod, x):
     if "J" not in _SYMPY:
         model = _SYMPY.setdefault("model", mod.Model())
         _SYMPY["J"] = model.numeric(model.jacobian_x())
-    return _SYMPY["J"](0.0, x, [], [], [], [], p, float("nan"), 0.0).reshape(len(x), len(x))
+    zp = [0.0] * len(_SYMPY["model"].zp)
+    return _SYMPY["J"](0.0, x, [], [], zp, [], p, float("nan"), 0.0).reshape(len(x), len(x))
 
 
 @pytest.fixture(scope="module")
