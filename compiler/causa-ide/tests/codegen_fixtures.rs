@@ -215,9 +215,10 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
     // `functions`), the C targets (session 20: embedded-c, fmi2, fmi3,
     // templates/embedded-c/functions.jinja) compile it, the Modelica
     // targets print it as a Modelica function per output, onnx inlines
-    // it (session 21, causa-codegen onnx.rs); every other
-    // target refuses the model (EC001) naming the function, and writes
-    // nothing.
+    // it (session 21, causa-codegen onnx.rs), jax (session 21,
+    // function_py.rs) runs it as a lax.while_loop; every other target
+    // (casadi and sympy graphs cannot loop a run-time number of times)
+    // refuses the model (EC001) naming the function, and writes nothing.
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../test-fixtures/sim/function-while-newton.mo");
     for (target, _) in targets() {
@@ -228,6 +229,7 @@ fn targets_without_compiled_functions_refuse_one_naming_it() {
             "base-modelica" | "dae-modelica" => Some("function 'FunctionWhileNewton.cbrtNewton@1'"),
             // Session 21: inlined, its while loop an ONNX Loop.
             "onnx" => Some(" = Loop <body = "),
+            "jax" => Some("_fn.while_loop(_wc"),
             _ => None,
         };
         if let Some(printed) = printed {
