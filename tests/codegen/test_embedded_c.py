@@ -1033,3 +1033,25 @@ def test_external_random_generators_and_fft_equal_causa_simulate(tmp_path):
         draws.add((got["r64"][k], got["r128"][k], got["r1024"][k]))
     # Samples at 0, 0.1, ..., 1, read after each: eleven draws.
     assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)
+
+
+def test_a_when_condition_reads_the_discrete_another_when_assigns(tmp_path):
+    """The sim fixture when-condition-after-when (MLS 8.6: at an event all
+    equations hold at once; 8.3.5: a `when` that is not activated keeps its
+    targets at their pre values): at t = 1 the sample sets d = 1, so c =
+    1 - 2 d = -1 at the instant and `when c > 0` never fires (n = 0, as
+    causa simulate, which orders the `when`s by data flow). The C core's
+    event pass fired it from d's old value (c = 1) and kept n = 1 when its
+    next step no longer fired it (LogicalSample, RotationalSample: "the
+    fixed step did not converge ... 2.00e+00")."""
+    src = FIXTURES.parent / "sim" / "when-condition-after-when.mo"
+    out = tmp_path / "c"
+    r = causa("codegen", str(src), "--target", "embedded-c", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    exe = compile_c(out, "WhenConditionAfterWhen", SIM_HARNESS, "sim")
+    res, events = c_simulate(exe, 0.01, 3.0, 0.1)
+    assert events >= 1
+    assert all(n == 0 for n in res["n"]), res["n"]
+    # d is 0 before the sample at t = 1 and 1 after it (at t = 1 either).
+    assert all(d == (t > 1.0) for t, d in zip(res["time"], res["d"]) if abs(t - 1.0) > 1e-9), res["d"]
+    assert all(c == -1.0 for c in res["c"]), res["c"]

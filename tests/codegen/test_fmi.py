@@ -819,3 +819,75 @@ def test_external_random_generators_and_fft_match_causa_simulate(tmp_path, targe
         assert all(abs(rows[-1][n] - float(res[n][k])) <= 1e-12 * (1 + abs(rows[-1][n])) for n in close), t
         draws.add(tuple(float(res[n][k]) for n in ["r64", "r128", "r1024"]))
     assert len(draws) == 11 and all(0 < r < 1 for draw in draws for r in draw)
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_when_condition_reads_the_discrete_another_when_assigns(tmp_path, target, kind):
+    """The sim fixture when-condition-after-when (MLS 8.6: at an event all
+    equations hold at once; 8.3.5: a `when` that is not activated keeps its
+    targets at their pre values): at t = 1 the sample sets d = 1, so c =
+    1 - 2 d = -1 at the instant and `when c > 0` never fires (n = 0, as
+    causa simulate, which orders the `when`s by data flow). The C core's
+    event pass fired it from d's old value (c = 1) and kept n = 1 when its
+    next step no longer fired it (Clocked LogicalSample, RotationalSample:
+    "Mo vs causa simulate max 2.00e+00 of range")."""
+    from fmpy import simulate_fmu
+
+    src = FIXTURES.parent / "sim" / "when-condition-after-when.mo"
+    out = tmp_path / target
+    r = causa("codegen", str(src), "--target", target, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    res = simulate_fmu(str(out / "WhenConditionAfterWhen.fmu"), fmi_type=kind, stop_time=3.0, output_interval=0.1,
+                       output=["n", "d", "c"])
+    assert all(int(n) == 0 for n in res["n"]), list(res["n"])
+    # d is 0 before the sample at t = 1 and 1 after it (at t = 1 either).
+    assert all(d == (t > 1.0) for t, d in zip(res["time"], res["d"]) if abs(t - 1.0) > 1e-9), list(res["d"])
+    assert all(c == -1.0 for c in res["c"]), list(res["c"])
+
+
+HELD_BRANCH_PAST_CROSSING = """
+model HeldBranchPastCrossing
+  Real x(start = 1, fixed = true);
+  Real y(start = 0.5);
+equation
+  der(x) = -1;
+  0 = if x > 0 then y^3 + y - sqrt(x + 1e-3) else y - x;
+  annotation(experiment(StopTime = 2, Interval = 0.01));
+end HeldBranchPastCrossing;
+"""
+
+
+@pytest.mark.parametrize("target", ["fmi2", "fmi3"])
+def test_a_point_past_a_crossing_is_evaluated_with_the_relations_there(tmp_path, target):
+    """Between events the relations are held (MLS 8.5), but CVode's steps
+    evaluate der(x) past a crossing before locating it: here x > 0 held
+    true at x < -1e-3, where the held branch's loop y^3 + y = sqrt(x +
+    1e-3) has no real solution. The C core evaluates such a point with the
+    relations' values there (the held value holds only up to the crossing,
+    which the indicator then locates); before, fmi2GetDerivatives
+    discarded it ("an algebraic loop did not converge"), which fmpy's
+    CVode took as an unrecoverable right-hand side failure in
+    HeatingRectifier (its diode's exponential branch past the linear
+    extension's switch)."""
+    from fmpy import simulate_fmu
+
+    src = tmp_path / "HeldBranchPastCrossing.mo"
+    src.write_text(HELD_BRANCH_PAST_CROSSING)
+    out = tmp_path / target
+    r = causa("codegen", str(src), "--target", target, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode() if isinstance(message, bytes) else str(message))
+
+    res = simulate_fmu(str(out / "HeldBranchPastCrossing.fmu"), fmi_type="ModelExchange", output_interval=0.01,
+                       output=["x", "y"], debug_logging=True, logger=logger)
+    assert not [m for m in messages if "did not converge" in m], messages[:3]
+    for t, x, y in zip(res["time"], res["x"], res["y"]):
+        assert abs(x - (1 - t)) <= 1e-6, (t, x)
+        if t > 1.0 + 1e-6:
+            assert abs(y - x) <= 1e-6, (t, x, y)
+        elif t < 1.0 - 1e-6:
+            assert abs(y**3 + y - math.sqrt(x + 1e-3)) <= 1e-6, (t, x, y)

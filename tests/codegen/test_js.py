@@ -1643,3 +1643,27 @@ console.log(JSON.stringify({ events: sim.events }));
     assert got["events"][0] == native[0], (got, native)
     t, before = native[0], math.nextafter(native[0], 0.0)
     assert t * t * t >= 0.027 and before * before * before < 0.027, native
+
+
+def test_a_when_condition_reads_the_discrete_another_when_assigns(tmp_path):
+    """The sim fixture when-condition-after-when (MLS 8.6: at an event all
+    equations hold at once; 8.3.5: a `when` that is not activated keeps its
+    targets at their pre values): at t = 1 the sample sets d = 1, so c =
+    1 - 2 d = -1 at the instant and `when c > 0` never fires (n = 0, as
+    causa simulate, which orders the `when`s by data flow). The event
+    update's steps fired it from d's old value (c = 1) and kept n = 1 when
+    the next step no longer fired it."""
+    src = FIXTURES.parent / "sim" / "when-condition-after-when.mo"
+    out = tmp_path / "js"
+    r = causa("codegen", str(src), "--target", "js", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    got = node(out / "WhenConditionAfterWhen.js", """
+const sim = m.simulate({ t1: 3, interval: 0.1, rtol: 1e-10, atol: 1e-12 });
+console.log(JSON.stringify({ discretes: m.DISCRETES, time: sim.time, d: sim.d.map((d) => d.map(Number)) }));
+""")
+    n = got["discretes"].index("n")
+    d = got["discretes"].index("d")
+    assert all(row[n] == 0 for row in got["d"]), got["d"]
+    assert [row[d] for t, row in zip(got["time"], got["d"]) if t > 1.05] == [1.0] * sum(t > 1.05 for t in got["time"])
+    ref = native_rows(src, "--stop", "3", "--interval", "0.1")
+    assert all(row["n"] == 0 for rows in ref.values() for row in rows)
