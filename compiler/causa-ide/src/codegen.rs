@@ -377,19 +377,63 @@ pub fn native_rhs(
         let mut x: Vec<f64> = m.states.iter().map(|v| v.start).collect();
         let mut p: Vec<f64> = m.parameters.iter().map(|v| v.start).collect();
         let mut d: Vec<f64> = m.discretes.iter().map(|v| v.start).collect();
-        let y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+        let mut y: Vec<f64> = m.algebraics.iter().map(|v| v.start).collect();
+        let mut given_state = vec![false; m.states.len()];
+        // Unknowns of the residual form `y_r` the point gives a value for:
+        // variables of the source's `der(..)` that index reduction did not
+        // select as states (MLS 3.7.4 leaves the selection to the tool;
+        // `y = x^2` with `der(x)` can make `y` the state and `x` an
+        // algebraic solved from it).
+        let mut given_algebraic: Vec<usize> = Vec::new();
         for (name, value) in &point.values {
             let slot = [&m.states, &m.parameters, &m.discretes]
                 .into_iter()
                 .zip([&mut x, &mut p, &mut d])
-                .find_map(|(vars, vals)| {
-                    vars.iter().position(|v| &v.name == name).map(|i| (vals, i))
+                .enumerate()
+                .find_map(|(kind, (vars, vals))| {
+                    vars.iter()
+                        .position(|v| &v.name == name)
+                        .map(|i| (kind, vals, i))
                 });
             match slot {
-                Some((vals, i)) => vals[i] = *value,
-                None => return Err(fail(format!("`{name}` is not a state, input or parameter"))),
+                Some((kind, vals, i)) => {
+                    vals[i] = *value;
+                    if kind == 0 {
+                        given_state[i] = true;
+                    }
+                }
+                None => match m.algebraics.iter().position(|v| &v.name == name) {
+                    Some(i) if nr.is_some_and(|nr| i < nr) => {
+                        y[i] = *value;
+                        given_algebraic.push(i);
+                    }
+                    _ => return Err(fail(not_a_state(&m, name, nr.is_some()))),
+                },
             }
         }
+        // A given unknown of `y_r` frees a state the point does not give:
+        // the residual form is solved for that state instead (the same
+        // number of unknowns), so the point fixes the state through the
+        // equations that relate them. Which free state takes which slot
+        // does not matter: the unknowns are the same set.
+        let free_states: Vec<usize> = (0..m.states.len()).filter(|&i| !given_state[i]).collect();
+        if !given_algebraic.is_empty() && free_states.len() != given_algebraic.len() {
+            let names: Vec<String> = given_algebraic
+                .iter()
+                .map(|&i| format!("`{}`", m.algebraics[i].name))
+                .collect();
+            return Err(fail(format!(
+                "the point gives {} (algebraic after index reduction, which selected the states {}) and leaves {} of the states free; a point gives as many such variables as states it leaves free",
+                names.join(", "),
+                state_list(&m),
+                free_states.len()
+            )));
+        }
+        let swapped: Vec<(usize, usize)> = given_algebraic
+            .iter()
+            .copied()
+            .zip(free_states.iter().copied())
+            .collect();
         let mut xdot = vec![0.0; m.states.len()];
         let mut uncertainty = vec![0.0; m.states.len()];
         match nr {
@@ -409,33 +453,48 @@ pub fn native_rhs(
                 }
             }
             Some(nr) => {
-                let mut w: Vec<f64> = vec![0.0; m.states.len()];
+                let ns = m.states.len();
+                let mut w: Vec<f64> = vec![0.0; ns];
                 w.extend_from_slice(&y[..nr]);
+                let mut nominal: Vec<f64> = m
+                    .states
+                    .iter()
+                    .chain(&m.algebraics[..nr])
+                    .map(|v| v.nominal)
+                    .collect();
+                let mut names: Vec<String> = m
+                    .states
+                    .iter()
+                    .map(|v| format!("der({})", v.name))
+                    .chain(m.algebraics[..nr].iter().map(|v| v.name.clone()))
+                    .collect();
+                // The slot of a given algebraic holds its free state.
+                for &(a, s) in &swapped {
+                    w[ns + a] = x[s];
+                    nominal[ns + a] = m.states[s].nominal;
+                    names[ns + a].clone_from(&m.states[s].name);
+                }
+                let given = y;
+                let mut xs = x.clone();
+                let mut yr = given[..nr].to_vec();
                 let mut f = |w: &[f64], r: &mut [f64]| {
-                    let (xd, yr) = w.split_at(m.states.len());
+                    let (xd, wy) = w.split_at(ns);
+                    yr.copy_from_slice(wy);
+                    for &(a, s) in &swapped {
+                        xs[s] = wy[a];
+                        yr[a] = given[a];
+                    }
                     let inputs = Inputs {
                         t: point.time,
-                        x: &x,
+                        x: &xs,
                         xdot: xd,
-                        y: yr,
+                        y: &yr,
                         p: &p,
                         d: &d,
                         ..Inputs::default()
                     };
                     backend.eval(0, &inputs, r);
                 };
-                let nominal: Vec<f64> = m
-                    .states
-                    .iter()
-                    .chain(&m.algebraics[..nr])
-                    .map(|v| v.nominal)
-                    .collect();
-                let names: Vec<String> = m
-                    .states
-                    .iter()
-                    .map(|v| format!("der({})", v.name))
-                    .chain(m.algebraics[..nr].iter().map(|v| v.name.clone()))
-                    .collect();
                 let u = solve_residual(&mut f, &mut w, &nominal, &names).map_err(|why| {
                     fail(format!(
                         "the residual form has no solution for der(x) at t = {}: {why}",
@@ -452,8 +511,37 @@ pub fn native_rhs(
     Ok(out)
 }
 
+/// The error of a point's name that is no state, parameter or discrete
+/// (nor, in a residual form, an unknown of `y_r`): the states index
+/// reduction selected, when the name is one of the model's algebraics.
+fn not_a_state(m: &causa_ir::solve::Model, name: &str, residual: bool) -> String {
+    if m.algebraics.iter().any(|v| v.name == name) {
+        let form = if residual {
+            "computed from the residual form's solution"
+        } else {
+            "computed by the explicit right-hand side"
+        };
+        format!(
+            "`{name}` is an algebraic variable {form} (index reduction selected the states {}): a point gives states, inputs and parameters",
+            state_list(m)
+        )
+    } else {
+        format!("`{name}` is not a state, input or parameter")
+    }
+}
+
+/// The model's state names, quoted, for a diagnostic.
+fn state_list(m: &causa_ir::solve::Model) -> String {
+    let names: Vec<String> = m.states.iter().map(|v| format!("`{}`", v.name)).collect();
+    if names.is_empty() {
+        "none".to_owned()
+    } else {
+        names.join(", ")
+    }
+}
+
 /// Solves `f(w) = 0` in place (a residual form for `w = [xdot; y_r]`):
-/// Newton's method with a forward-difference Jacobian, partial pivoting and
+/// Newton's method with a central-difference Jacobian, partial pivoting and
 /// halved steps. `nominal[j]` is the nominal of unknown `j` (MLS 4.9: the
 /// state's for a derivative, the algebraic's for `y_r`); the scale of an
 /// unknown is the larger of its magnitude and its nominal, so a component
@@ -484,6 +572,7 @@ fn solve_residual(
     let scale = |w: &[f64], j: usize| w[j].abs().max(nominal[j].abs());
     let mut r = vec![0.0; n];
     let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
     f(w, &mut r);
     let mut rn = norm(&r).ok_or("a non-finite residual at the first guess")?;
     for _ in 0..100 {
@@ -491,21 +580,36 @@ fn solve_residual(
             return Ok(uncertainty(f, w, &r, nominal));
         }
         let mut jac = vec![0.0; n * n];
-        // The forward differences' increments: the square root of the
+        // The Jacobian by central differences, whose error is of the second
+        // order in the increment: forward differences err by half the
+        // curvature times the increment, which dominates a slope that
+        // vanishes at the root (a multiple root, `y = x^2` at `y = 0`), so
+        // Newton's steps there shrink by `x^2 / h` instead of halving and
+        // never reach the step test. The increments: the cube root of the
         // machine epsilon of each unknown's scale (truncation and rounding
-        // errors balanced), made exactly representable.
-        let h: Vec<f64> = (0..n)
-            .map(|j| (w[j] + f64::EPSILON.sqrt() * scale(w, j)) - w[j])
+        // errors balanced for central differences), made exactly
+        // representable on both sides.
+        let hc: Vec<f64> = (0..n)
+            .map(|j| (w[j] + f64::EPSILON.cbrt() * scale(w, j)) - w[j])
             .collect();
         for j in 0..n {
             let wj = w[j];
-            w[j] = wj + h[j];
+            w[j] = wj + hc[j];
             f(w, &mut rp);
+            w[j] = wj - hc[j];
+            f(w, &mut rm);
             w[j] = wj;
             for i in 0..n {
-                jac[i * n + j] = (rp[i] - r[i]) / h[j];
+                jac[i * n + j] = (rp[i] - rm[i]) / (2.0 * hc[j]);
             }
         }
+        // The increments of the rounding-level probes: the square root of
+        // the machine epsilon of each unknown's scale (a curvature's
+        // departure from the linearization at them stays far below the
+        // rounding level being measured).
+        let h: Vec<f64> = (0..n)
+            .map(|j| (w[j] + f64::EPSILON.sqrt() * scale(w, j)) - w[j])
+            .collect();
         let Some(step) = causa_sim::lu_solve(jac.clone(), r.iter().map(|v| -v).collect(), n) else {
             return Err(singular(&jac, names));
         };
@@ -775,6 +879,24 @@ mod tests {
             (w[1] - 2.0).abs() <= 1e-14 && (w[0] + 6.0).abs() <= 1e-13,
             "{w:?}"
         );
+        Ok(())
+    }
+
+    #[test]
+    fn a_double_root_converges() -> Result<(), String> {
+        // The residual form of DerExpression at the state y = 0: y = x^2
+        // solved for x (a double root at 0, from the start value 1) and
+        // der(y) = 2 x der(x) with der(x) = -x. A forward-difference slope
+        // 2 x + h kept the steps at x^2 / h: 100 iterations ended at
+        // x = 3e-10 (a residual of 9e-20) short of the step test.
+        let mut f = |w: &[f64], r: &mut [f64]| {
+            r[0] = 0.0 - w[1] * w[1];
+            r[1] = w[0] - 2.0 * w[1] * -w[1];
+        };
+        let mut w = [0.0, 1.0];
+        solve_residual(&mut f, &mut w, &[1.0, 1.0], &names(2))?;
+        assert!(w[1].abs() <= 1e-11, "{w:?}");
+        assert!(w[0].abs() <= 1e-21, "{w:?}");
         Ok(())
     }
 

@@ -275,3 +275,77 @@ fn targets_without_tables_refuse_them() {
         }
     }
 }
+
+/// `native_rhs` on a `test-fixtures/sim/` model.
+fn native_rhs_of(
+    fixture: &str,
+    points: &[causa_ide::codegen::Point],
+) -> Result<causa_ide::codegen::NativeRhs, Vec<Diagnostic>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../test-fixtures/sim")
+        .join(fixture);
+    let text = std::fs::read_to_string(path).expect("fixture is readable");
+    let mut host = AnalysisHost::new(Arc::new(FsLoader), LibraryRoots::new());
+    let mut change = Change::new();
+    change.set_file_text("fixture.mo", text.as_str());
+    host.apply_change(change);
+    let file = host.load_file("fixture.mo".as_ref()).expect("overlay");
+    let model = host
+        .analysis()
+        .file(file)
+        .ast
+        .class_names()
+        .last()
+        .expect("a class")
+        .to_owned();
+    let mut flattener = Flattener::new();
+    flattener.add_standalone(file);
+    causa_ide::codegen::native_rhs(&mut host, &mut flattener, Some(file), &model, points)
+}
+
+fn point(time: f64, values: &[(&str, f64)]) -> causa_ide::codegen::Point {
+    causa_ide::codegen::Point {
+        time,
+        values: values.iter().map(|(n, v)| ((*n).to_owned(), *v)).collect(),
+    }
+}
+
+#[test]
+fn native_rhs_solves_a_multiple_root_and_points_on_unselected_states() {
+    // DerExpression: index reduction of y = x^2 selects y as the state,
+    // x is solved from it (an implicit block), der(y) = 2 x der(x) = -2 x^2.
+    let points = [
+        // The start point y = 0: x = 0 is a double root of y = x^2.
+        point(0.0, &[]),
+        // The source's state x (no state after index reduction) frees y.
+        point(0.3, &[("x", 0.7)]),
+        // The selected state y: x from its start value 1, the root 0.5.
+        point(0.2, &[("y", 0.25)]),
+    ];
+    let rhs = native_rhs_of("der-expression.mo", &points)
+        .map_err(|d| format!("{d:?}"))
+        .unwrap();
+    assert_eq!(rhs.states, ["y"]);
+    let expected = [0.0, -0.98, -0.5];
+    for (got, want) in rhs.xdot.iter().zip(expected) {
+        assert!(
+            (got[0] - want).abs() <= 1e-12,
+            "{:?} vs {expected:?}",
+            rhs.xdot
+        );
+    }
+    // x and y both given: no state left for x to fix.
+    let both = native_rhs_of(
+        "der-expression.mo",
+        &[point(0.0, &[("x", 0.7), ("y", 0.49)])],
+    );
+    let message = both.err().map(|d| d[0].message.clone()).unwrap_or_default();
+    assert!(
+        message.contains("`x`") && message.contains("`y`"),
+        "{message}"
+    );
+    // A name the model does not have.
+    let none = native_rhs_of("der-expression.mo", &[point(0.0, &[("q", 1.0)])]);
+    let message = none.err().map(|d| d[0].message.clone()).unwrap_or_default();
+    assert_eq!(message, "`q` is not a state, input or parameter");
+}
