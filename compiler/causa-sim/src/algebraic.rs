@@ -113,7 +113,126 @@ pub fn newton(sys: &mut System, t: f64, u: &mut [f64]) -> Result<(), SimError> {
 /// Damped Newton on the rows `first..` of `f(t, u) = 0` for the unknowns
 /// `u[first..]` (with `first = nx` in the semi-explicit residual form: the
 /// algebraic equations for the algebraic variables, the states fixed).
+///
+/// When Newton's iterations end without a solution (the one they start
+/// from has no continuation: a fold of the solution branch), the Newton
+/// homotopy's path from the start is tracked to a root
+/// ([`crate::homotopy`]) and Newton polishes it.
 pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Result<(), SimError> {
+    solve_from(sys, t, u, first, false)
+}
+
+/// [`newton_from`]; `strict`: a solution of the damped Newton counts only
+/// where it [`solves`] the equations (else the homotopy is tracked, and
+/// its solution must too): past the end of a branch, the kink where it
+/// ended is within the damped Newton's acceptance at the end of its
+/// iterations.
+pub fn solve_from(
+    sys: &mut System,
+    t: f64,
+    u: &mut [f64],
+    first: usize,
+    strict: bool,
+) -> Result<(), SimError> {
+    let start = u.to_vec();
+    let loose = || {
+        SimError::new("the algebraic equations have no solution near the previous one (only to a residual of 1e-8 of the unknowns)")
+            .at_time(t)
+    };
+    let e = match damped_newton(sys, t, u, first) {
+        Ok(()) if !strict || solves(sys, t, u, first) => return Ok(()),
+        Ok(()) => {
+            u.copy_from_slice(&start);
+            loose()
+        }
+        Err(Failure::Other(e)) => return Err(e),
+        Err(Failure::NoSolution(e)) => e,
+    };
+    let total = u.len();
+    let n = total - first;
+    let mut full = start.clone();
+    let mut out = vec![0.0; total];
+    let mut e_col = vec![0.0; total];
+    let mut col = vec![0.0; total];
+    let mut deadline = false;
+    let mut eval = |z: &[f64], r: &mut [f64], jac: &mut [f64]| -> bool {
+        if deadline || sys.check_deadline(t).is_err() {
+            deadline = true;
+            return false;
+        }
+        full[first..].copy_from_slice(z);
+        sys.rhs(t, &full, &mut out);
+        r.copy_from_slice(&out[first..]);
+        for k in 0..n {
+            e_col.iter_mut().for_each(|v| *v = 0.0);
+            e_col[first + k] = 1.0;
+            sys.jvp(t, &full, &e_col, &mut col);
+            for i in 0..n {
+                jac[i * n + k] = col[first + i];
+            }
+        }
+        r.iter().chain(jac.iter()).all(|v| v.is_finite())
+    };
+    let Some(z) = crate::homotopy::track(&start[first..], &mut eval) else {
+        sys.check_deadline(t)?;
+        return Err(e);
+    };
+    let mut w = start;
+    w[first..].copy_from_slice(&z);
+    match damped_newton(sys, t, &mut w, first) {
+        Ok(()) if !strict || solves(sys, t, &w, first) => {
+            u.copy_from_slice(&w);
+            Ok(())
+        }
+        Ok(()) => Err(e),
+        Err(Failure::Other(e2)) => Err(e2),
+        Err(Failure::NoSolution(_)) => Err(e),
+    }
+}
+
+/// Damped Newton alone on the rows `first..` (no homotopy): `Ok(true)`
+/// with `u` solved to a residual norm of at most 1e-10 (1 + |u|) (the
+/// first test of [`damped_newton`]; not the 1e-8 it accepts at the end of
+/// its iterations, which a kink of a limiter beyond the end of a branch
+/// meets: 1.4e-7 V past an op-amp's fold), `Ok(false)` when there is no
+/// such solution near the start (the branch it starts on has no point
+/// here), `Err` for any other failure.
+pub fn local_solution(
+    sys: &mut System,
+    t: f64,
+    u: &mut [f64],
+    first: usize,
+) -> Result<bool, SimError> {
+    match damped_newton(sys, t, u, first) {
+        Ok(()) => Ok(solves(sys, t, u, first)),
+        Err(Failure::NoSolution(_)) => Ok(false),
+        Err(Failure::Other(e)) => Err(e),
+    }
+}
+
+/// Whether `u` solves the rows `first..` to a residual norm of at most
+/// 1e-10 (1 + |u|) (see [`local_solution`]).
+pub fn solves(sys: &mut System, t: f64, u: &[f64], first: usize) -> bool {
+    let mut full = vec![0.0; u.len()];
+    sys.rhs(t, u, &mut full);
+    norm(&full[first..]) <= 1e-10 * (1.0 + norm(&u[first..]))
+}
+
+/// Why [`damped_newton`] failed: its iterations ended without a solution
+/// (a fold, a local minimum of the residual), or anything else (a
+/// non-finite value, a singular system, the deadline).
+enum Failure {
+    NoSolution(SimError),
+    Other(SimError),
+}
+
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Failure {
+        Failure::Other(e)
+    }
+}
+
+fn damped_newton(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Result<(), Failure> {
     let total = u.len();
     let n = total - first;
     if n == 0 {
@@ -128,12 +247,12 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
     eval(sys, u, &mut r);
     let mut rn = norm(&r);
     if !rn.is_finite() {
-        return Err(nonfinite(
+        return Err(Failure::Other(nonfinite(
             sys,
             t,
             u,
             "the algebraic equations evaluate to a non-finite value at the start of their solution",
-        ));
+        )));
     }
     let mut jac = vec![0.0; n * n];
     let mut e = vec![0.0; total];
@@ -152,11 +271,13 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
             sys.jvp(t, u, &e, &mut col);
             if col[first..].iter().any(|v| !v.is_finite()) {
                 let m = "the Jacobian of the algebraic equations is not finite";
-                return Err(match sys.explain_nonfinite_jvp(t, u, &e) {
-                    Some((what, span)) => SimError::new(format!("{m}: {what}")).at(span),
-                    None => SimError::new(m),
-                }
-                .at_time(t));
+                return Err(Failure::Other(
+                    match sys.explain_nonfinite_jvp(t, u, &e) {
+                        Some((what, span)) => SimError::new(format!("{m}: {what}")).at(span),
+                        None => SimError::new(m),
+                    }
+                    .at_time(t),
+                ));
             }
             for i in 0..n {
                 jac[i * n + k] = col[first + i];
@@ -207,12 +328,12 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
                 break;
             }
             if lambda < 1e-4 {
-                return Err(nonfinite(
+                return Err(Failure::Other(nonfinite(
                     sys,
                     t,
                     &trial,
                     "the algebraic equations evaluate to a non-finite value near the solution",
-                ));
+                )));
             }
             lambda *= 0.5;
         }
@@ -224,10 +345,12 @@ pub fn newton_from(sys: &mut System, t: f64, u: &mut [f64], first: usize) -> Res
     if rn <= 1e-8 * (1.0 + norm(&u[first..])) {
         return Ok(());
     }
-    Err(SimError::new(format!(
-        "the algebraic equations have no solution near the previous one (residual norm {rn:e} after 50 Newton iterations)"
+    Err(Failure::NoSolution(
+        SimError::new(format!(
+            "the algebraic equations have no solution near the previous one (residual norm {rn:e} after 50 Newton iterations)"
+        ))
+        .at_time(t),
     ))
-    .at_time(t))
 }
 
 /// `message`, with the operation that first produced a non-finite value

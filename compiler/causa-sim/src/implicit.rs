@@ -45,6 +45,99 @@ struct DiffsolStepper<'a, Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64
     trace: bool,
 }
 
+impl<'a, Eqn, S> DiffsolStepper<'a, Eqn, S>
+where
+    Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>, M = M, C = diffsol::NalgebraContext>
+        + 'a,
+    S: OdeSolverMethod<'a, Eqn>,
+{
+    /// After the method's Newton failed inside a step of the residual form
+    /// (its steps shrinking to nothing): whether the algebraic unknowns'
+    /// branch ends just ahead (a fold: an op-amp's `noEvent` limiter with
+    /// positive feedback, whose saturated branch ends where the capacitor
+    /// voltage crosses the threshold). There the DAE's solution continues
+    /// on another branch, a jump of the algebraic unknowns at fixed states
+    /// that no step of the method can take. Ahead of the last accepted
+    /// point along its derivatives (`x + δ ẋ`, `z + δ ż`), the damped
+    /// Newton of the algebraic equations from the old branch is tried at
+    /// growing `δ` (fourfold from the step size) until it has no
+    /// solution; the end of the branch by bisection between the last `δ`
+    /// with one and the first without (to a relative 1e-12 of the time);
+    /// there the other branch is found ([`crate::algebraic::newton_from`]:
+    /// the Newton homotopy) and the method restarts. `Ok(false)` when the
+    /// branch does not end before `t_stop` (no fold: the failure stands).
+    fn past_fold(&mut self, t_stop: f64) -> Result<bool, SimError> {
+        let (t0, y0, dy0, h) = {
+            let st = self.solver.state();
+            (
+                st.t,
+                st.y.batch_as_slice(0).to_vec(),
+                st.dy.batch_as_slice(0).to_vec(),
+                st.h.abs(),
+            )
+        };
+        let nx = self.sys.borrow().nx;
+        let ahead = |d: f64| -> Vec<f64> { y0.iter().zip(&dy0).map(|(y, v)| y + d * v).collect() };
+        let span = t_stop - t0;
+        if span <= 0.0 {
+            return Ok(false);
+        }
+        let solved = |sys: &mut System, d: f64| -> Result<bool, SimError> {
+            let mut u = ahead(d);
+            crate::algebraic::local_solution(sys, t0 + d, &mut u, nx)
+        };
+        let mut lo = 0.0;
+        let mut d = h.max(1e-14 * t0.abs().max(1.0)).min(span);
+        let hi = loop {
+            if !solved(&mut self.sys.borrow_mut(), d)? {
+                break d;
+            }
+            if d >= span {
+                return Ok(false);
+            }
+            lo = d;
+            d = (4.0 * d).min(span);
+        };
+        let mut hi = hi;
+        while hi - lo > 1e-12 * (t0 + hi).abs().max(1.0) {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if solved(&mut self.sys.borrow_mut(), mid)? {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // The other branch: a solution to [`crate::algebraic::solves`]'
+        // tolerance (just past the end, the kink where the old branch
+        // ended is within the damped Newton's acceptance at the end of its
+        // iterations), else the distance past the last point with a
+        // solution doubled until there is one.
+        let (t, u) = loop {
+            let t = t0 + hi;
+            let mut u = ahead(hi);
+            let mut sys = self.sys.borrow_mut();
+            if crate::algebraic::solve_from(&mut sys, t, &mut u, nx, true).is_ok() {
+                break (t, u);
+            }
+            if hi >= span {
+                return Ok(false);
+            }
+            hi = (lo + 2.0 * (hi - lo)).min(span);
+        };
+        if self.trace {
+            eprintln!(
+                "fold at t={t:.12e} (the last step at t={t0:.12e}): the algebraic unknowns continue on another branch"
+            );
+        }
+        self.restart(t, &u)?;
+        self.steps += 1;
+        Ok(true)
+    }
+}
+
 impl<'a, Eqn, S> Stepper for DiffsolStepper<'a, Eqn, S>
 where
     Eqn: OdeEquationsImplicit<T = f64, V = NalgebraVec<f64>, M = M, C = diffsol::NalgebraContext>
@@ -78,10 +171,23 @@ where
             }
         }
         self.restarted = false;
-        let reason = self.solver.step().map_err(|e| {
-            self.failed = true;
-            err(e)
-        })?;
+        let reason = match self.solver.step() {
+            Ok(reason) => reason,
+            Err(e) => {
+                let newton = matches!(
+                    e,
+                    DiffsolError::OdeSolverError(
+                        OdeSolverError::TooManyNonlinearSolverFailures { .. }
+                            | OdeSolverError::StepSizeTooSmall { .. }
+                    )
+                );
+                if newton && self.has_mass && self.past_fold(t_stop)? {
+                    return Ok(());
+                }
+                self.failed = true;
+                return Err(err(e));
+            }
+        };
         match reason {
             OdeSolverStopReason::InternalTimestep
             | OdeSolverStopReason::TstopReached

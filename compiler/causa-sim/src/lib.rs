@@ -33,6 +33,7 @@ pub mod delay;
 pub mod exec;
 pub mod fninterp;
 pub mod functions;
+mod homotopy;
 pub mod implicit;
 pub mod init;
 pub mod jit;
