@@ -554,7 +554,24 @@ pub fn reduce_index(d: &mut dae::Dae, diagnostics: &mut Vec<Diagnostic>) {
             vars,
         });
     }
-    let is_cont = |n: &str| continuous.contains(n);
+    // States constant in time, `der(p) = 0` (a parameter computed at
+    // initialization, `fixed = false`, MLS 8.6: a state for the
+    // initialization, constant afterwards): differentiated equations read
+    // them with a zero derivative, so index reduction never makes one a
+    // dummy state solved from a differentiated equation (MSL
+    // DemonstrateLightning: the impulse amplitude `eta`, solved from the
+    // source's `v = y` that does not read it before the start time, a
+    // singular Jacobian at t = 0).
+    let constant: HashSet<&str> = d
+        .equations
+        .iter()
+        .filter(|e| matches!(e.rhs, Expr::Integer(0)) || matches!(e.rhs, Expr::Real(v) if v == 0.0))
+        .filter_map(|e| match der_order(&e.lhs) {
+            Some((name, 1)) if continuous.contains(name) => Some(name),
+            _ => None,
+        })
+        .collect();
+    let is_cont = |n: &str| continuous.contains(n) && !constant.contains(n);
     let n_orig = g.eqs.len();
     for k in 0..n_orig {
         let mut i = k;

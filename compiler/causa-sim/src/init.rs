@@ -490,15 +490,21 @@ fn newton(
     if !res.is_finite() {
         return Err("the initial equations evaluate to a non-finite value".into());
     }
+    // An unknown's typical magnitude: its start value's, at least its
+    // nominal where one is given (the Solver IR's nominal is 1 when not
+    // given, MLS 4.9 defines no default): a default 1 under a start value
+    // of 1e-5 (the Heidler times of a lightning impulse, fixed = false
+    // parameters) made the Jacobian's increments 1e-7 absolute, 2 % of a
+    // time raised to the 5th power, and Newton stalled at a residual of
+    // 0.39 (MSL DemonstrateLightning).
     let typical: Vec<f64> = z
         .iter()
         .enumerate()
         .map(|(c, v)| {
             let nominal = scale.get(c).map_or(1.0, |s| s.abs());
+            let given = !scale.is_empty() && nominal != 1.0;
             if *v != 0.0 && v.is_finite() {
-                v.abs()
-                    .max(1e-6)
-                    .max(if scale.is_empty() { 0.0 } else { nominal })
+                v.abs().max(1e-6).max(if given { nominal } else { 0.0 })
             } else {
                 nominal
             }
@@ -785,5 +791,42 @@ mod tests {
             (z[0] - 2.0).abs() < 1e-8 && (z[1] - 6.0).abs() < 1e-8,
             "{z:?}"
         );
+    }
+
+    #[test]
+    fn newton_steps_follow_start_values_under_a_default_nominal() {
+        // The Heidler impulse's parameters (MSL LightningImpulse, m = 5,
+        // T1 = 1e-5 s, T2 = 3.5e-4 s) from their start values, with the
+        // default nominal 1: increments of 1e-7 absolute made the Jacobian
+        // 2 % off for T10 = 6e-6 s and Newton stalled at a residual of
+        // 0.389. The root (double-precision Newton, residual 1e-14):
+        // T = 2.40321464e-5, eta = 0.940524071, T10 = 6.13763971e-6,
+        // tau1 = 9.62713457e-6, tau2 = 4.70714406e-4.
+        let (m, t1, t2) = (5, 10e-6, 350e-6);
+        let g = |t: f64, tau1: f64, tau2: f64| {
+            let a = (t / tau1).powi(m);
+            a / (1.0 + a) * (-t / tau2).exp()
+        };
+        let mut f = |z: &[f64], out: &mut [f64]| {
+            let (t, eta, t10, tau1, tau2) = (z[0], z[1], z[2], z[3], z[4]);
+            out[0] = tau2 / t * f64::from(m) - 1.0 - (t / tau1).powi(m);
+            out[1] = eta - g(t, tau1, tau2);
+            out[2] = 0.1 * eta - g(t10, tau1, tau2);
+            out[3] = 0.9 * eta - g(t10 + 0.8 * t1, tau1, tau2);
+            out[4] = 0.5 * eta - g(t10 - 0.1 * t1 + t2, tau1, tau2);
+        };
+        let t0 = t1 * (f64::from(m) * t2 / t1).powf(1.0 / f64::from(m + 1));
+        let mut z = [t0, 1.0, 0.1 * t0, t1, t2];
+        newton(&mut z, &[], &[1.0; 5], &mut f).expect("converges");
+        let root = [
+            2.40321464e-5,
+            0.940524071,
+            6.13763971e-6,
+            9.62713457e-6,
+            4.70714406e-4,
+        ];
+        for (a, b) in z.iter().zip(root) {
+            assert!((a - b).abs() <= 1e-8 * b, "{z:?}");
+        }
     }
 }
