@@ -159,8 +159,14 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
     native = json.loads(r.stdout)
     assert native["states"] == names["states"]
     got = evaluate(sess, meta, points)
-    err = max_relative_error(got, native["xdot"]) if names["states"] else 0.0
-    print(f"{path.stem}: onnxruntime vs native, max relative error {err:.3e}")
+    # Within the native reference's uncertainty (its residual Newton's
+    # error bound) a difference is no error: at DerExpression's start
+    # point y = 0 the implicit x of y = x^2 is a double root, known to the
+    # square root of the rounding, and der(y) = -2 x^2 is 0 to 3e-17.
+    diff = np.abs(np.asarray(got, dtype=float) - np.asarray(native["xdot"], dtype=float))
+    within = diff <= np.asarray(native["uncertainty"], dtype=float)
+    err = max_relative_error(np.where(within, native["xdot"], got), native["xdot"]) if names["states"] else 0.0
+    print(f"{path.stem}: onnxruntime vs native, max relative error {err:.3e} beyond the native uncertainty")
     assert err <= 1e-12
 
 
