@@ -21,7 +21,7 @@ use std::sync::Arc;
 pub const CONTEXT_VERSION: u32 = 1;
 
 /// The minor number (CONTEXT.md): fields added since the major.
-pub const CONTEXT_MINOR: u32 = 13;
+pub const CONTEXT_MINOR: u32 = 14;
 
 /// An expression as the templates see it: a minijinja object printed by
 /// the dialect filters (and as Modelica by default); serialized as a tree
