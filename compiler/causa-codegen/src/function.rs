@@ -909,10 +909,17 @@ pub(crate) fn c_args(args: &[String]) -> String {
 
 /// A C double literal (parenthesised when negative).
 fn c_number(v: f64) -> String {
+    float_literal(v, ["NAN", "INFINITY", "(-INFINITY)"])
+}
+
+/// A double literal of a dialect: `v`'s shortest round-trip digits,
+/// parenthesised when negative (`-0.0` too), and the dialect's spellings
+/// of NaN, +infinity and -infinity (`special`).
+pub(crate) fn float_literal(v: f64, special: [&str; 3]) -> String {
     if v.is_nan() {
-        "NAN".into()
+        special[0].into()
     } else if v.is_infinite() {
-        if v > 0.0 { "INFINITY" } else { "(-INFINITY)" }.into()
+        if v > 0.0 { special[1] } else { special[2] }.into()
     } else if v.is_sign_negative() {
         format!("({v:?})")
     } else {
@@ -1355,35 +1362,12 @@ fn modelica_string(s: &str) -> String {
 
 /// A Modelica Real literal (NaN and the infinities as expressions).
 fn modelica_number(v: f64) -> String {
-    if v.is_nan() {
-        "(0.0 / 0.0)".into()
-    } else if v.is_infinite() {
-        if v > 0.0 {
-            "(1e308 * 10)"
-        } else {
-            "(-1e308 * 10)"
-        }
-        .into()
-    } else if v.is_sign_negative() {
-        format!("({v:?})")
-    } else {
-        format!("{v:?}")
-    }
+    float_literal(v, ["(0.0 / 0.0)", "(1e308 * 10)", "(-1e308 * 10)"])
 }
 
 /// A JavaScript number literal (parenthesised when negative).
 fn number(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "Infinity" } else { "(-Infinity)" }.into()
-    } else if v.is_sign_negative() {
-        format!("({v:?})")
-    } else {
-        let mut s = String::new();
-        let _ = write!(s, "{v:?}");
-        s
-    }
+    float_literal(v, ["NaN", "Infinity", "(-Infinity)"])
 }
 
 #[cfg(test)]

@@ -904,15 +904,7 @@ impl Py<'_> {
 
 /// A Python float literal (NaN and the infinities as `_fn`'s).
 fn number(v: f64) -> String {
-    if v.is_nan() {
-        "_fn.nan".into()
-    } else if v.is_infinite() {
-        if v > 0.0 { "_fn.inf" } else { "(-_fn.inf)" }.into()
-    } else if v.is_sign_negative() {
-        format!("({v:?})")
-    } else {
-        format!("{v:?}")
-    }
+    crate::function::float_literal(v, ["_fn.nan", "_fn.inf", "(-_fn.inf)"])
 }
 
 #[cfg(test)]
