@@ -2468,159 +2468,24 @@ fn update_order(
     discrete_index: &HashMap<&str, usize>,
     algebraics: &[Var],
 ) -> Vec<UpdateUnit> {
-    fn name(e: &flat::Expr) -> Option<&str> {
-        match e {
-            flat::Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
-                Some(&r.parts[0].name)
-            }
-            _ => None,
-        }
-    }
-    fn walk(e: &flat::Expr, f: &mut dyn FnMut(&flat::Expr)) {
-        f(e);
-        match e {
-            flat::Expr::Call { arguments, .. } => arguments.iter().for_each(|a| walk(a, f)),
-            flat::Expr::Unary { operand, .. } => walk(operand, f),
-            flat::Expr::Binary { lhs, rhs, .. } => {
-                walk(lhs, f);
-                walk(rhs, f);
-            }
-            flat::Expr::If {
-                branches,
-                else_value,
-            } => {
-                for (c, v) in branches {
-                    walk(c, f);
-                    walk(v, f);
-                }
-                walk(else_value, f);
-            }
-            _ => {}
-        }
-    }
-    fn reads(e: &flat::Expr, inlined: &HashMap<&str, &flat::Expr>, out: &mut HashSet<String>) {
-        match e {
-            flat::Expr::Call { function, .. } if function == "pre" => {}
-            flat::Expr::Ref(_) => {
-                if let Some(n) = name(e)
-                    && out.insert(n.to_owned())
-                    && let Some(solution) = inlined.get(n)
-                {
-                    reads(solution, inlined, out);
-                }
-            }
-            flat::Expr::Call { arguments, .. } => {
-                arguments.iter().for_each(|a| reads(a, inlined, out))
-            }
-            flat::Expr::Unary { operand, .. } => reads(operand, inlined, out),
-            flat::Expr::Binary { lhs, rhs, .. } => {
-                reads(lhs, inlined, out);
-                reads(rhs, inlined, out);
-            }
-            flat::Expr::If {
-                branches,
-                else_value,
-            } => {
-                for (c, v) in branches {
-                    reads(c, inlined, out);
-                    reads(v, inlined, out);
-                }
-                reads(else_value, inlined, out);
-            }
-            _ => {}
-        }
-    }
     // The explicitly solved algebraics that depend (through others) on a
-    // discrete: causa-solve's `discrete_dependent`.
+    // discrete, and the order: the DAE's, which causa-solve's event update
+    // takes too (`dae::Dae::discrete_dependent`, `dae::Dae::update_order`).
     let algebraic: HashSet<&str> = algebraics.iter().map(|v| v.name.as_str()).collect();
-    let mut inlined: HashMap<&str, &flat::Expr> = HashMap::new();
-    for b in &dae.blocks {
-        if let dae::Block::Solved {
-            unknown, solution, ..
-        } = b
-            && algebraic.contains(unknown.as_str())
-        {
-            let mut reads_discrete = false;
-            walk(solution, &mut |s| {
-                if let Some(n) = name(s) {
-                    reads_discrete |= discrete_index.contains_key(n) || inlined.contains_key(n);
-                }
-            });
-            if reads_discrete {
-                inlined.insert(unknown.as_str(), solution);
-            }
-        }
-    }
-    // Units: the discrete equations, then the when-equations.
-    let ne = dae.discrete_equations.len();
-    let n = ne + dae.whens.len();
-    let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
-    let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
-    for (u, e) in dae.discrete_equations.iter().enumerate() {
-        if let Some(lhs) = name(&e.lhs) {
-            assigned.entry(lhs).or_default().push(u);
-        }
-        reads(&e.rhs, &inlined, &mut read[u]);
-    }
-    for (w, when) in dae.whens.iter().enumerate() {
-        let u = ne + w;
-        for b in &when.branches {
-            reads(&b.condition, &inlined, &mut read[u]);
-            for a in &b.actions {
-                match a {
-                    dae::WhenAction::Assign { target, value, .. } => {
-                        assigned.entry(target.as_str()).or_default().push(u);
-                        reads(value, &inlined, &mut read[u]);
-                    }
-                    dae::WhenAction::Reinit { value, .. } => reads(value, &inlined, &mut read[u]),
-                    dae::WhenAction::Assert { condition, .. } => {
-                        reads(condition, &inlined, &mut read[u])
-                    }
-                    dae::WhenAction::Terminate { .. } => {}
-                }
-            }
-        }
-    }
-    let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (u, r) in read.iter().enumerate() {
-        for name in r {
-            if let Some(ws) = assigned.get(name.as_str()) {
-                before[u].extend(ws.iter().copied().filter(|&j| j != u));
-            }
-        }
-        before[u].sort_unstable();
-        before[u].dedup();
-    }
-    fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
-        if state[i] != 0 {
-            return; // placed, or a cycle: keep the source order
-        }
-        state[i] = 1;
-        for &j in &before[i] {
-            visit(j, before, state, order);
-        }
-        state[i] = 2;
-        order.push(i);
-    }
-    let mut state = vec![0u8; n];
-    let mut order = Vec::with_capacity(n);
-    for i in 0..n {
-        visit(i, &before, &mut state, &mut order);
-    }
-    order
+    let inlined = dae.discrete_dependent(&|n| algebraic.contains(n), &|n| {
+        discrete_index.contains_key(n)
+    });
+    dae.update_order(&inlined)
         .into_iter()
-        .map(|u| {
-            if u < ne {
-                UpdateUnit {
-                    kind: "equation",
-                    index: u,
-                }
-            } else {
-                UpdateUnit {
-                    kind: "when",
-                    index: u - ne,
-                }
-            }
+        .map(|piece| match piece {
+            dae::UpdatePiece::Equation(index) => UpdateUnit {
+                kind: "equation",
+                index,
+            },
+            dae::UpdatePiece::When(index) => UpdateUnit {
+                kind: "when",
+                index,
+            },
         })
         .collect()
 }

@@ -395,6 +395,201 @@ impl Dae {
     pub fn count(&self, role: Role) -> usize {
         self.variables.iter().filter(|v| v.role == role).count()
     }
+
+    /// The explicitly solved algebraics (`Block::Solved` whose unknown
+    /// `is_algebraic`) whose solution reads a discrete (`is_discrete`) or
+    /// another of them: the ones an event update computes in place, so that
+    /// a piece reading `y = f(r)` sees `r`'s new value (MLS 8.6: at an
+    /// event all equations hold at once). By name, with the solution.
+    pub fn discrete_dependent(
+        &self,
+        is_algebraic: &dyn Fn(&str) -> bool,
+        is_discrete: &dyn Fn(&str) -> bool,
+    ) -> std::collections::HashMap<String, &Expr> {
+        let mut dep: std::collections::HashMap<String, &Expr> = Default::default();
+        for b in &self.blocks {
+            if let Block::Solved {
+                unknown, solution, ..
+            } = b
+                && is_algebraic(unknown)
+            {
+                let mut reads_discrete = false;
+                walk_expr(solution, &mut |e| {
+                    if let Some(n) = plain_name(e) {
+                        reads_discrete |= is_discrete(n) || dep.contains_key(n);
+                    }
+                });
+                if reads_discrete {
+                    dep.insert(unknown.clone(), solution);
+                }
+            }
+        }
+        dep
+    }
+
+    /// The order in which an event update evaluates the discrete equations
+    /// and the when-equations: each after the pieces that define what it
+    /// reads outside `pre` (a variable a when-equation assigns, one a
+    /// discrete equation defines, also through the algebraics the update
+    /// computes in place, `inlined`: [`Dae::discrete_dependent`]), since
+    /// they all hold at the same event instant and are solved together by
+    /// data flow (MLS 8.4, 8.6, Appendix B: the discrete equations are
+    /// sorted like the continuous ones). Otherwise, and inside a dependency
+    /// cycle, the source order is kept (the discrete equations, already
+    /// sorted among themselves, then the when-equations). causa-solve's
+    /// event update and the code generators' (context 1.14
+    /// `update_order`) both take it from here.
+    pub fn update_order(
+        &self,
+        inlined: &std::collections::HashMap<String, &Expr>,
+    ) -> Vec<UpdatePiece> {
+        use std::collections::{HashMap, HashSet};
+        let reads = |e: &Expr, out: &mut HashSet<String>| reads_outside_pre(e, inlined, out);
+        let eqs = &self.discrete_equations;
+        let mut units: Vec<UpdatePiece> = (0..eqs.len()).map(UpdatePiece::Equation).collect();
+        units.extend((0..self.whens.len()).map(UpdatePiece::When));
+        let n = units.len();
+        let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
+        let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
+        for (u, unit) in units.iter().enumerate() {
+            match *unit {
+                UpdatePiece::Equation(i) => {
+                    if let Some(name) = plain_name(&eqs[i].lhs) {
+                        assigned.entry(name).or_default().push(u);
+                    }
+                    reads(&eqs[i].rhs, &mut read[u]);
+                }
+                UpdatePiece::When(w) => {
+                    for b in &self.whens[w].branches {
+                        reads(&b.condition, &mut read[u]);
+                        for a in &b.actions {
+                            match a {
+                                WhenAction::Assign { target, value, .. } => {
+                                    assigned.entry(target.as_str()).or_default().push(u);
+                                    reads(value, &mut read[u]);
+                                }
+                                WhenAction::Reinit { value, .. } => reads(value, &mut read[u]),
+                                WhenAction::Assert { condition, .. } => {
+                                    reads(condition, &mut read[u])
+                                }
+                                WhenAction::Terminate { .. } => {}
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // before[u]: the pieces that must come before `u`.
+        let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (u, r) in read.iter().enumerate() {
+            for name in r {
+                if let Some(ws) = assigned.get(name.as_str()) {
+                    before[u].extend(ws.iter().copied().filter(|&j| j != u));
+                }
+            }
+            before[u].sort_unstable();
+            before[u].dedup();
+        }
+        // Depth-first, in source order: each piece after what it reads.
+        let mut state = vec![0u8; n]; // 0 new, 1 on the stack, 2 placed
+        let mut order = Vec::with_capacity(n);
+        fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
+            if state[i] != 0 {
+                return; // placed, or a cycle: keep the source order
+            }
+            state[i] = 1;
+            for &j in &before[i] {
+                visit(j, before, state, order);
+            }
+            state[i] = 2;
+            order.push(i);
+        }
+        for i in 0..n {
+            visit(i, &before, &mut state, &mut order);
+        }
+        order.into_iter().map(|u| units[u]).collect()
+    }
+}
+
+/// One piece of an event update ([`Dae::update_order`]): a discrete
+/// equation or a when-equation, by index into `discrete_equations` and
+/// `whens`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdatePiece {
+    Equation(usize),
+    When(usize),
+}
+
+/// A reference to a whole scalar variable: its name.
+fn plain_name(e: &Expr) -> Option<&str> {
+    match e {
+        Expr::Ref(r) if r.parts.len() == 1 && r.parts[0].subscripts.is_empty() => {
+            Some(&r.parts[0].name)
+        }
+        _ => None,
+    }
+}
+
+fn walk_expr(e: &Expr, f: &mut dyn FnMut(&Expr)) {
+    f(e);
+    match e {
+        Expr::Call { arguments, .. } => arguments.iter().for_each(|a| walk_expr(a, f)),
+        Expr::Unary { operand, .. } => walk_expr(operand, f),
+        Expr::Binary { lhs, rhs, .. } => {
+            walk_expr(lhs, f);
+            walk_expr(rhs, f);
+        }
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                walk_expr(c, f);
+                walk_expr(v, f);
+            }
+            walk_expr(else_value, f);
+        }
+        _ => {}
+    }
+}
+
+/// Adds to `out` the variables `e` reads outside `pre(…)`, also through
+/// the algebraics computed in place (`inlined`, recursively).
+fn reads_outside_pre(
+    e: &Expr,
+    inlined: &std::collections::HashMap<String, &Expr>,
+    out: &mut std::collections::HashSet<String>,
+) {
+    match e {
+        Expr::Call { function, .. } if function == "pre" => {}
+        Expr::Ref(_) => {
+            if let Some(n) = plain_name(e)
+                && out.insert(n.to_owned())
+                && let Some(solution) = inlined.get(n)
+            {
+                reads_outside_pre(solution, inlined, out);
+            }
+        }
+        Expr::Call { arguments, .. } => arguments
+            .iter()
+            .for_each(|a| reads_outside_pre(a, inlined, out)),
+        Expr::Unary { operand, .. } => reads_outside_pre(operand, inlined, out),
+        Expr::Binary { lhs, rhs, .. } => {
+            reads_outside_pre(lhs, inlined, out);
+            reads_outside_pre(rhs, inlined, out);
+        }
+        Expr::If {
+            branches,
+            else_value,
+        } => {
+            for (c, v) in branches {
+                reads_outside_pre(c, inlined, out);
+                reads_outside_pre(v, inlined, out);
+            }
+            reads_outside_pre(else_value, inlined, out);
+        }
+        _ => {}
+    }
 }
 
 // ── Printing ────────────────────────────────────────────────────────────

@@ -1282,28 +1282,10 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
     // variable, which the same event may change (MLS 8.6: at an event all
     // equations hold at once; a when-equation reading `y = f(r)` must see
     // `r`'s new value, not `y` from before the event).
-    let discrete_dependent: HashMap<String, &Expr> = {
-        let mut dep: HashMap<String, &Expr> = HashMap::new();
-        for b in &d.blocks {
-            if let dae::Block::Solved {
-                unknown, solution, ..
-            } = b
-                && matches!(names.access.get(unknown.as_str()), Some(Access::Y(_)))
-            {
-                let mut reads_discrete = false;
-                walk(solution, &mut |s| {
-                    if let Some(n) = causa_dae_name(s) {
-                        reads_discrete |= matches!(names.access.get(n), Some(Access::D(_)))
-                            || dep.contains_key(n);
-                    }
-                });
-                if reads_discrete {
-                    dep.insert(unknown.clone(), solution);
-                }
-            }
-        }
-        dep
-    };
+    let discrete_dependent: HashMap<String, &Expr> = d.discrete_dependent(
+        &|n| matches!(names.access.get(n), Some(Access::Y(_))),
+        &|n| matches!(names.access.get(n), Some(Access::D(_))),
+    );
     let mut up = Emitter::new("update", nx + nd, &names, Mode::Loads);
     up.inline_alg = Some(&discrete_dependent);
     let mut x_new: Vec<Reg> = (0..nx).map(|i| up.load(Slot::X, i as u32)).collect();
@@ -1428,9 +1410,9 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
         offsets.push(n_branches);
         n_branches += when.branches.len();
     }
-    for unit in update_order(&d.discrete_equations, &d.whens, &discrete_dependent) {
+    for unit in d.update_order(&discrete_dependent) {
         match unit {
-            UpdateUnit::Equation(ei) => {
+            dae::UpdatePiece::Equation(ei) => {
                 let e = &d.discrete_equations[ei];
                 up.span = Some(e.span);
                 let Some(Access::D(i)) = causa_dae_name(&e.lhs).and_then(|n| names.access.get(n))
@@ -1451,7 +1433,7 @@ pub fn lower(d: &dae::Dae, config: &Config) -> Result<solve::Model, Vec<Diagnost
                     Err(m) => guard(Err(m), e.span),
                 }
             }
-            UpdateUnit::When(wi) => {
+            dae::UpdatePiece::When(wi) => {
                 let when = &d.whens[wi];
                 let mut k = offsets[wi];
                 let mut earlier: Option<Reg> = None;
@@ -2102,94 +2084,6 @@ fn initial_discrete_order(
         }
     }
     order
-}
-
-/// One piece of the event update: a discrete equation or a when-equation
-/// (by index).
-#[derive(Clone, Copy)]
-enum UpdateUnit {
-    Equation(usize),
-    When(usize),
-}
-
-/// The order in which the event update evaluates the discrete equations
-/// and the when-equations: each after the pieces that define what it reads
-/// outside `pre` (a variable a when-equation assigns, one a discrete
-/// equation defines, also through the algebraics the update computes in
-/// place), since they all hold at the same event instant and are solved
-/// together by data flow (MLS 8.4, 8.6, Appendix B: the discrete equations
-/// are sorted like the continuous ones). Otherwise, and inside a
-/// dependency cycle, the source order is kept (the discrete equations,
-/// already sorted among themselves, then the when-equations).
-fn update_order(
-    eqs: &[dae::Equation],
-    whens: &[dae::When],
-    inlined: &HashMap<String, &Expr>,
-) -> Vec<UpdateUnit> {
-    // What each unit reads outside `pre`, also through in-place algebraics.
-    let reads = |e: &Expr, out: &mut HashSet<String>| reads_through(e, inlined, false, out);
-    let mut units: Vec<UpdateUnit> = (0..eqs.len()).map(UpdateUnit::Equation).collect();
-    units.extend((0..whens.len()).map(UpdateUnit::When));
-    let n = units.len();
-    let mut assigned: HashMap<&str, Vec<usize>> = HashMap::new();
-    let mut read: Vec<HashSet<String>> = vec![HashSet::new(); n];
-    for (u, unit) in units.iter().enumerate() {
-        match *unit {
-            UpdateUnit::Equation(i) => {
-                if let Some(name) = causa_dae_name(&eqs[i].lhs) {
-                    assigned.entry(name).or_default().push(u);
-                }
-                reads(&eqs[i].rhs, &mut read[u]);
-            }
-            UpdateUnit::When(w) => {
-                for b in &whens[w].branches {
-                    reads(&b.condition, &mut read[u]);
-                    for a in &b.actions {
-                        match a {
-                            dae::WhenAction::Assign { target, value, .. } => {
-                                assigned.entry(target.as_str()).or_default().push(u);
-                                reads(value, &mut read[u]);
-                            }
-                            dae::WhenAction::Reinit { value, .. } => reads(value, &mut read[u]),
-                            dae::WhenAction::Assert { condition, .. } => {
-                                reads(condition, &mut read[u])
-                            }
-                            dae::WhenAction::Terminate { .. } => {}
-                        }
-                    }
-                }
-            }
-        }
-    }
-    // before[u]: the pieces that must come before `u`.
-    let mut before: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (u, r) in read.iter().enumerate() {
-        for name in r {
-            if let Some(ws) = assigned.get(name.as_str()) {
-                before[u].extend(ws.iter().copied().filter(|&j| j != u));
-            }
-        }
-        before[u].sort_unstable();
-        before[u].dedup();
-    }
-    // Depth-first, in source order: each piece after what it reads.
-    let mut state = vec![0u8; n]; // 0 new, 1 on the stack, 2 placed
-    let mut order = Vec::with_capacity(n);
-    fn visit(i: usize, before: &[Vec<usize>], state: &mut [u8], order: &mut Vec<usize>) {
-        if state[i] != 0 {
-            return; // placed, or a cycle: keep the source order
-        }
-        state[i] = 1;
-        for &j in &before[i] {
-            visit(j, before, state, order);
-        }
-        state[i] = 2;
-        order.push(i);
-    }
-    for i in 0..n {
-        visit(i, &before, &mut state, &mut order);
-    }
-    order.into_iter().map(|u| units[u]).collect()
 }
 
 fn walk(e: &Expr, f: &mut dyn FnMut(&Expr)) {
