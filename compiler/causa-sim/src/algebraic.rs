@@ -40,7 +40,14 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 /// Solves `a x = b` (dense, row-major, partial pivoting); `None` if singular.
-pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+pub fn lu_solve(a: Vec<f64>, b: Vec<f64>, n: usize) -> Option<Vec<f64>> {
+    lu_solve_signed(a, b, n).map(|(x, _)| x)
+}
+
+/// [`lu_solve`], with the sign of `det a` (the homotopy's tangent
+/// orientation, `homotopy.rs`).
+pub fn lu_solve_signed(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<(Vec<f64>, f64)> {
+    let mut sign = 1.0;
     for col in 0..n {
         let p = (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
         let scale = (0..n).map(|c| a[p * n + c].abs()).fold(0.0f64, f64::max);
@@ -52,8 +59,12 @@ pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> 
                 a.swap(p * n + c, col * n + c);
             }
             b.swap(p, col);
+            sign = -sign;
         }
         let pv = a[col * n + col];
+        if pv < 0.0 {
+            sign = -sign;
+        }
         for r in col + 1..n {
             let f = a[r * n + col] / pv;
             if f != 0.0 {
@@ -72,7 +83,7 @@ pub fn lu_solve(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<Vec<f64>> 
         }
         x[r] = s / a[r * n + r];
     }
-    Some(x)
+    Some((x, sign))
 }
 
 /// The time derivatives of the residual form's algebraic unknowns `u[nx..]`

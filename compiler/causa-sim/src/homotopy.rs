@@ -25,46 +25,10 @@
 //! the path also where it turns by more than a right angle at a corner.
 
 /// Solves `a x = b` (dense, row-major, partial pivoting): the solution
-/// and the sign of `det a`; `None` if singular.
-fn lu_det(mut a: Vec<f64>, mut b: Vec<f64>, n: usize) -> Option<(Vec<f64>, f64)> {
-    let mut sign = 1.0;
-    for col in 0..n {
-        let p = (col..n).max_by(|&r, &s| a[r * n + col].abs().total_cmp(&a[s * n + col].abs()))?;
-        let scale = (0..n).map(|c| a[p * n + c].abs()).fold(0.0f64, f64::max);
-        let pivot = a[p * n + col].abs();
-        if pivot.is_nan() || pivot <= 1e-14 * scale.max(f64::MIN_POSITIVE) {
-            return None;
-        }
-        if p != col {
-            for c in 0..n {
-                a.swap(p * n + c, col * n + c);
-            }
-            b.swap(p, col);
-            sign = -sign;
-        }
-        let pv = a[col * n + col];
-        if pv < 0.0 {
-            sign = -sign;
-        }
-        for r in col + 1..n {
-            let f = a[r * n + col] / pv;
-            if f != 0.0 {
-                for c in col..n {
-                    a[r * n + c] -= f * a[col * n + c];
-                }
-                b[r] -= f * b[col];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for r in (0..n).rev() {
-        let mut s = b[r];
-        for c in r + 1..n {
-            s -= a[r * n + c] * x[c];
-        }
-        x[r] = s / a[r * n + r];
-    }
-    x.iter().all(|v| v.is_finite()).then_some((x, sign))
+/// and the sign of `det a`; `None` if singular or not finite (a NaN
+/// entry, which the elimination carries into the solution).
+fn lu_det(a: Vec<f64>, b: Vec<f64>, n: usize) -> Option<(Vec<f64>, f64)> {
+    crate::algebraic::lu_solve_signed(a, b, n).filter(|(x, _)| x.iter().all(|v| v.is_finite()))
 }
 
 fn norm(v: &[f64]) -> f64 {
