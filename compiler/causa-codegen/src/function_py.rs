@@ -640,6 +640,22 @@ impl Py<'_> {
         Ok(false)
     }
 
+    /// A `for` range's start, step and stop, their failures (an index out
+    /// of range in them) set first.
+    fn range(
+        &mut self,
+        start: &FnExpr,
+        step: &FnExpr,
+        stop: &FnExpr,
+    ) -> Result<(String, String, String), String> {
+        let mut fails = Vec::new();
+        let a = self.expr(start, &[], &mut fails)?;
+        let s = self.expr(step, &[], &mut fails)?;
+        let z = self.expr(stop, &[], &mut fails)?;
+        self.fail(&fails);
+        Ok((a, s, z))
+    }
+
     /// A `for` over a range known at generation: a Python loop over its
     /// values (`_fn.range`: None for a range fninterp refuses).
     fn unrolled(
@@ -650,11 +666,7 @@ impl Py<'_> {
         stop: &FnExpr,
         body: &[FnStmt],
     ) -> Result<(), String> {
-        let mut fails = Vec::new();
-        let a = self.expr(start, &[], &mut fails)?;
-        let s = self.expr(step, &[], &mut fails)?;
-        let z = self.expr(stop, &[], &mut fails)?;
-        self.fail(&fails);
+        let (a, s, z) = self.range(start, step, stop)?;
         let n = self.fresh();
         self.line(&format!("_r{n} = _fn.range({a}, {s}, {z})"));
         self.line(&format!("if _r{n} is None:"));
@@ -793,11 +805,7 @@ impl Py<'_> {
         stop: &FnExpr,
         body: &[FnStmt],
     ) -> Result<(), String> {
-        let mut fails = Vec::new();
-        let a = self.expr(start, &[], &mut fails)?;
-        let s = self.expr(step, &[], &mut fails)?;
-        let z = self.expr(stop, &[], &mut fails)?;
-        self.fail(&fails);
+        let (a, s, z) = self.range(start, step, stop)?;
         let c = self.fresh();
         self.line(&format!("_a{c}, _s{c}, _z{c} = {a}, {s}, {z}"));
         self.line(&format!("_n{c} = _fn.count(_a{c}, _s{c}, _z{c})"));
