@@ -156,6 +156,9 @@ def test_sim_fixtures_emit_and_match_or_refuse(tmp_path, path):
         points_file.write_text(json.dumps(points))
         r = causa("codegen", str(path), *model, "--eval-rhs", str(points_file))
     if r.returncode != 0 and "error[EX001]" in r.stderr:
+        # No reference to compare with: a defect of the native reference,
+        # not of the graph (session 21: schmitt-fold, whose residual Newton
+        # stalls at the limiter's corner from the start values; open).
         pytest.skip("--eval-rhs has no solution at the points nor at the start: " + r.stderr.splitlines()[0])
     assert r.returncode == 0, r.stderr
     native = json.loads(r.stdout)
